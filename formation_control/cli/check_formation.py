@@ -1,0 +1,106 @@
+"""``check_formation CONFIG [--json]``: the feasibility planner.
+
+Prints every condition of the paper with its numbers and PASS/FAIL ((9), (13), (14), and for a
+formation (38), (39)), the ultimate bounds (21), (22), (27), (28) per robot, and the per-slot
+check (speed against v_max, direction rate against w_max - Omega_max) naming where each slot
+breaches. Exit code 0 when everything holds, 1 when anything fails, 2 on a bad config.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from typing import List, Optional
+
+from formation_control.cli.common import load_or_exit
+from formation_control.cli.simulate import _json_ready
+from formation_control.core.feasibility import FeasibilityReport, check_scenario
+from formation_control.core.params import Scenario
+
+
+def _verdict(ok: bool) -> str:
+    return 'PASS' if ok else 'FAIL'
+
+
+def _fmt(value: float) -> str:
+    return 'inf' if math.isinf(value) else f'{value:.4g}'
+
+
+def render(scenario: Scenario, report: FeasibilityReport, source: str) -> str:
+    """The human-readable report."""
+    ctrl, feas = scenario.controller, scenario.feasibility
+    lines = [f'check_formation: {source}',
+             f'  robot: v_max = {report.v_max:.6g} m/s, omega_max = {report.omega_max:.6g} rad/s'
+             f' (wheel limit {scenario.robot.max_wheel_speed:g} rad/s)',
+             f'  controller: eta_v = {ctrl.eta_v:g}, eta_omega = {ctrl.eta_omega:g}, '
+             f'tau = {ctrl.sample_time:g} s, epsilon = {ctrl.epsilon:g} rad/s, '
+             f'Omega_max = {ctrl.omega_margin:g} rad/s',
+             f'  reference ({scenario.trajectory.type}): |v_traj^sup| = {report.v_traj_sup:.6g} '
+             f'm/s (t = {report.t_v_traj_sup:.4g} s), R_des^min = {report.r_min:.6g} m '
+             f'(t = {report.t_r_min:.4g} s)']
+    if report.formation_size is not None:
+        lines.append(f'  formation: {len(scenario.follower_names)} followers, '
+                     f'R_f = {report.formation_size:.6g} m')
+    lines.append('Conditions')
+    for c in report.conditions:
+        rhs = c.rhs_text if c.rhs_text == _fmt(c.rhs) else f'{c.rhs_text} = {_fmt(c.rhs)}'
+        lines.append(f'  {_verdict(c.holds)} {c.equation:<5} {c.lhs_text} = {_fmt(c.lhs)} '
+                     f'{c.relation} {rhs}   ({c.description})')
+    lines.append(f'Ultimate bounds (zeta = {feas.zeta:g}, delta_theta = {feas.delta_theta:g})')
+    lines.append(f'  {"robot":<10} {"|v_sup|":>8} {"mu_D":>8} {"b_D":>8} {"T_D":>10} '
+                 f'{"mu_e":>9} {"b_e_theta":>9} {"T_e_theta":>10}')
+    for name, b in report.bounds.items():
+        lines.append(f'  {name:<10} {b.v_traj_sup:8.4f} {_fmt(b.mu_D):>8} {_fmt(b.b_D):>8} '
+                     f'{_fmt(b.T_D):>10} {_fmt(b.mu_e_theta):>9} {_fmt(b.b_e_theta):>9} '
+                     f'{_fmt(b.T_e_theta):>10}')
+    lines.append('  (b_D [m], b_e_theta [rad], T [s]; T_D, T_e_theta are the conservative '
+                 'settle times of (22), (28))')
+    lines.append('Per-slot check (slot point with the leader on x_d, heading along the path)')
+    for index, s in enumerate(report.slots):
+        label = 'virtual leader' if index == 0 else f'follower {index}'
+        lines.append(f'  {_verdict(s.ok)} {s.name} ({label}, R = {s.radius:.4g} m, '
+                     f'alpha = {s.angle:.4f} rad): max speed {s.max_speed:.4f} m/s '
+                     f'(limit {s.speed_limit:.4g}), max direction rate {s.max_rate:.4g} rad/s '
+                     f'(limit {s.rate_limit:.4g})')
+        for br in s.breaches:
+            what = 'speed' if br.kind == 'speed' else 'direction rate'
+            unit = 'm/s' if br.kind == 'speed' else 'rad/s'
+            lines.append(f'      breach: {what} {br.value:.4g} > {br.limit:.4g} {unit} at '
+                         f't = {br.t_peak:.2f} s (of a {scenario_period(report, s):.6g} s lap), '
+                         f'slot at ({br.slot_x:.2f}, {br.slot_y:.2f}), leader at '
+                         f'({br.leader_x:.2f}, {br.leader_y:.2f})')
+    if report.curvature_crossings:
+        lines.append(f'  radius of curvature of x_d equals R_f = {report.formation_size:g} m at '
+                     f'{len(report.curvature_crossings)} places a lap:')
+        for c in report.curvature_crossings:
+            lines.append(f'      t = {c.t:.2f} s at ({c.leader_x:.2f}, {c.leader_y:.2f})')
+    failed = [c.equation for c in report.conditions if not c.holds]
+    failed += [f'slot {s.name}' for s in report.slots if not s.ok]
+    lines.append('Result: ' + ('PASS (every condition holds)' if report.ok
+                               else 'FAIL: ' + ', '.join(failed)))
+    return '\n'.join(lines)
+
+
+def scenario_period(report: FeasibilityReport, _slot: object) -> float:
+    """Lap length [s] the breach times refer to (the breach times lie within one lap)."""
+    return report.lap_period
+
+
+def main(argv: Optional[List[str]] = None) -> int:
+    parser = argparse.ArgumentParser(prog='check_formation',
+                                     description=__doc__.split('\n\n')[0])
+    parser.add_argument('config', help='ROS 2 params file (config/*.yaml)')
+    parser.add_argument('--json', action='store_true', help='print the report as JSON')
+    args = parser.parse_args(argv)
+    scenario = load_or_exit('check_formation', args.config)
+    report = check_scenario(scenario)
+    if args.json:
+        print(json.dumps(_json_ready(report.to_dict()), indent=2))
+    else:
+        print(render(scenario, report, args.config))
+    return 0 if report.ok else 1
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,89 @@
+"""``simulate CONFIG [--duration S] [--out DIR]``: the offline simulator of DESIGN.md section 2.
+
+Writes DIR/trajectory.csv (one row per robot per step: state at t_k and the command issued at
+t_k; ``*_cmd`` before the wheel clamp, ``v, omega`` applied; wheel speeds are those the command
+asks for, so saturation shows as |wheel| > max_wheel_speed; theta is the continuous heading) and
+DIR/summary.json (per robot: maxima, w_max violations, wheel saturation, bounds, settle times).
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from pathlib import Path
+from typing import List, Optional
+
+import numpy as np
+
+from formation_control.cli.common import ProgressBar, fail, load_or_exit
+from formation_control.core.sim import COLUMNS, SimResult, simulate
+
+CSV_HEADER = ('t,robot,x,y,theta,v_cmd,omega_cmd,v,omega,D,e_theta,wheel_right,wheel_left')
+
+
+def write_csv(result: SimResult, path: Path) -> int:
+    """Write the history as CSV (rows ordered by time, then robot); returns the row count."""
+    cols = [COLUMNS.index(c) for c in CSV_HEADER.split(',')[2:]]
+    rows, robots = result.history.shape[:2]
+    data = result.history[:, :, cols]
+    with path.open('w') as out:
+        out.write(CSV_HEADER + '\n')
+        for k in range(rows):
+            t = f'{result.t[k]:.10g}'
+            for i in range(robots):
+                values = ','.join(f'{v:.15g}' for v in data[k, i])
+                out.write(f'{t},{result.names[i]},{values}\n')
+    return rows * robots
+
+
+def _json_ready(value: object) -> object:
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    if isinstance(value, dict):
+        return {k: _json_ready(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_json_ready(v) for v in value]
+    if isinstance(value, np.generic):
+        return value.item()
+    return value
+
+
+def main(argv: Optional[List[str]] = None) -> int:
+    parser = argparse.ArgumentParser(prog='simulate', description=__doc__.split('\n\n')[0])
+    parser.add_argument('config', help='ROS 2 params file (config/*.yaml)')
+    parser.add_argument('--duration', type=float, help='simulated time [s] (default: config)')
+    parser.add_argument('--out', default='sim_out', help='output directory (default: sim_out)')
+    args = parser.parse_args(argv)
+    scenario = load_or_exit('simulate', args.config)
+    if args.duration is not None and not (math.isfinite(args.duration) and args.duration > 0):
+        fail('simulate', f'--duration {args.duration}: must be a finite number > 0')
+    out = Path(args.out)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        fail('simulate', f'cannot create {out}: {exc.strerror}')
+    result = simulate(scenario, args.duration, progress=ProgressBar('simulate'))
+    rows = write_csv(result, out / 'trajectory.csv')
+    summary = {'config': str(args.config), 'duration': float(result.t[-1]),
+               'sample_time': result.tau, 'steps': len(result.t) - 1,
+               'robots': result.summary()}
+    (out / 'summary.json').write_text(json.dumps(_json_ready(summary), indent=2) + '\n')
+    worst = [name for name, s in summary['robots'].items() if s['omega_violation_steps']]
+    print(f'simulate: {len(result.t) - 1} steps of {result.tau} s, {len(result.names)} robots, '
+          f'{rows} rows -> {out / "trajectory.csv"}, {out / "summary.json"}')
+    if worst:
+        for name in worst:
+            s = summary['robots'][name]
+            print(f'simulate: {name} exceeds w_max = {s["omega_max"]} rad/s in '
+                  f'{s["omega_violation_steps"]} steps '
+                  f'({s["omega_violation_episodes"]} episodes), '
+                  f'first at t = {s["first_omega_violation_time"]} s, '
+                  f'max |omega_cmd| = {s["max_abs_omega_cmd"]:.3f} rad/s')
+    else:
+        print('simulate: no robot exceeds w_max')
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,271 @@
+"""The one parser of scenario parameters: a ROS 2 params file (``/**: ros__parameters:``) or the
+flat dotted parameters a node holds, into a :class:`Scenario` (DESIGN.md section 3).
+
+:data:`SCHEMA` lists every scenario parameter with its type, unit, range and default; the nodes
+declare exactly these (with descriptors), and :func:`scenario_from_parameters` validates them.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Dict, Mapping, Optional, Sequence, Tuple, Union
+
+import yaml
+
+from formation_control.core.errors import ParameterError
+from formation_control.core.formation import circular_slots, offset_slots, slot_goal
+from formation_control.core.params import (ControllerParams, FeasibilityParams, FormationParams,
+                                           RobotParams, Scenario, TrajectoryParams,
+                                           poses_from_flat)
+from formation_control.core.trajectory import make_trajectory
+
+
+@dataclass(frozen=True)
+class ParamSpec:
+    """One scenario parameter: dotted name, kind, description with unit, range, default."""
+
+    name: str
+    kind: str                      # 'double', 'double_array', 'string', 'string_array'
+    description: str
+    minimum: Optional[float] = None
+    maximum: Optional[float] = None
+    default: Any = None
+
+
+SCHEMA: Tuple[ParamSpec, ...] = (
+    ParamSpec('robot.wheel_radius', 'double', 'wheel radius R [m]', 1e-4, 10.0),
+    ParamSpec('robot.wheel_base', 'double', 'track width L [m]', 1e-4, 100.0),
+    ParamSpec('robot.max_wheel_speed', 'double', 'motor limit omega_{r,l}^max [rad/s]', 1e-6, 1e6),
+    ParamSpec('robot.max_linear_speed', 'double',
+              'v_max [m/s], optional, at most R omega_max_wheel / 2 (3)', 1e-9, 1e6),
+    ParamSpec('robot.max_angular_speed', 'double',
+              'omega_max [rad/s], optional, at most R omega_max_wheel / L (3)', 1e-9, 1e6),
+    ParamSpec('controller.eta_v', 'double', 'eta_v of (11) [1/m]', 1e-9, 1e6),
+    ParamSpec('controller.eta_omega', 'double', 'eta_omega of (12) [1/rad]', 1e-9, 1e6),
+    ParamSpec('controller.sample_time', 'double', 'sample time tau [s], in (0, 1)',
+              1e-5, 0.999999),
+    ParamSpec('controller.epsilon', 'double', 'epsilon_theta of (8) [rad/s]', 1e-12, 1e6),
+    ParamSpec('controller.omega_margin', 'double', 'Omega_max of (12), (14) [rad/s]',
+              1e-12, 1e6),
+    ParamSpec('trajectory.type', 'string', 'ellipse | circle | lemniscate | waypoints'),
+    ParamSpec('trajectory.center', 'double_array', 'centre [x, y] [m]', default=[0.0, 0.0]),
+    ParamSpec('trajectory.semi_axes', 'double_array',
+              'semi-axes [a, b] [m] (ellipse, lemniscate)'),
+    ParamSpec('trajectory.radius', 'double', 'radius [m] (circle)', 1e-9, 1e9),
+    ParamSpec('trajectory.period', 'double', 'period T [s] (ellipse, circle, lemniscate)',
+              1e-9, 1e12),
+    ParamSpec('trajectory.waypoints', 'double_array', 'closed spline points [x1, y1, ...] [m]'),
+    ParamSpec('trajectory.speed', 'double', 'speed along the waypoint spline [m/s]', 1e-9, 1e6),
+    ParamSpec('leader.initial_pose', 'double_array',
+              'leader start [x m, y m, theta rad]; default [x_d(0), y_d(0), 1.57]'),
+    ParamSpec('formation.radius', 'double', 'formation radius R_f [m] of (35)', 0.0, 1e9),
+    ParamSpec('formation.angles', 'double_array', 'slot angles alpha_i [rad] of (35)'),
+    ParamSpec('formation.offsets', 'double_array',
+              'slot offsets [x1, y1, ...] in the leader frame [m] (instead of radius + angles)'),
+    ParamSpec('formation.followers', 'string_array', 'follower names = namespaces'),
+    ParamSpec('formation.initial_poses', 'double_array',
+              'follower starts [x, y, theta, ...] [m, m, rad]; default: their slots at t = 0'),
+    ParamSpec('duration', 'double', 'run length [s]; default one period of x_d', 1e-9, 1e12),
+    ParamSpec('feasibility.delta_theta', 'double', 'delta_theta of (5), (9), in (0, 1)',
+              1e-9, 0.999999999, 0.99),
+    ParamSpec('feasibility.zeta', 'double', 'zeta of (17), (23), in (0, 1)', 1e-9, 0.999999999,
+              0.01),
+)
+SCHEMA_BY_NAME: Dict[str, ParamSpec] = {spec.name: spec for spec in SCHEMA}
+SECTIONS = ('robot', 'controller', 'trajectory', 'leader', 'formation', 'feasibility')
+
+
+def flatten(tree: Mapping[str, Any], prefix: str = '') -> Dict[str, Any]:
+    """Nested dicts -> dotted names, as ROS 2 reads a params file."""
+    out: Dict[str, Any] = {}
+    for key, value in tree.items():
+        name = f'{prefix}{key}'
+        if isinstance(value, Mapping):
+            out.update(flatten(value, name + '.'))
+        else:
+            out[name] = value
+    return out
+
+
+def read_params_file(path: Union[str, Path]) -> Dict[str, Any]:
+    """Flat parameters of a ROS 2 params file: ``/**`` (or the only entry) ``ros__parameters``.
+
+    Raises :class:`ParameterError` for an unreadable file or one without ``ros__parameters``.
+    """
+    path = Path(path)
+    try:
+        document = yaml.safe_load(path.read_text())
+    except OSError as exc:
+        raise ParameterError('CONFIG', str(path), f'cannot be read ({exc.strerror})') from exc
+    except yaml.YAMLError as exc:
+        raise ParameterError('CONFIG', str(path), f'is not valid YAML ({exc})') from exc
+    if not isinstance(document, Mapping):
+        raise ParameterError('CONFIG', str(path), 'must be a ROS 2 params file '
+                             '(/**: ros__parameters: ...)')
+    flat: Dict[str, Any] = {}
+    for node_name, entry in document.items():
+        if not isinstance(entry, Mapping) or 'ros__parameters' not in entry:
+            raise ParameterError('CONFIG', str(path),
+                                 f'entry {node_name!r} has no ros__parameters mapping')
+        params = entry['ros__parameters']
+        if not isinstance(params, Mapping):
+            raise ParameterError('CONFIG', str(path), 'ros__parameters must be a mapping')
+        if node_name == '/**' or len(document) == 1:
+            flat.update(flatten(params))
+    return flat
+
+
+def _number(name: str, value: Any) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ParameterError(name, value, 'must be a number')
+    out = float(value)
+    if not math.isfinite(out):
+        raise ParameterError(name, value, 'must be finite')
+    spec = SCHEMA_BY_NAME.get(name)
+    if spec is not None and spec.minimum is not None and out < spec.minimum:
+        raise ParameterError(name, value, f'must be >= {spec.minimum:g} ({spec.description})')
+    if spec is not None and spec.maximum is not None and out > spec.maximum:
+        raise ParameterError(name, value, f'must be <= {spec.maximum:g} ({spec.description})')
+    return out
+
+
+def _numbers(name: str, value: Any, length: Optional[int] = None) -> Tuple[float, ...]:
+    if isinstance(value, (str, bytes)) or not isinstance(value, Sequence):
+        raise ParameterError(name, value, 'must be a list of numbers')
+    out = tuple(_number(name, v) for v in value)
+    if length is not None and len(out) != length:
+        raise ParameterError(name, list(value), f'must have {length} numbers')
+    return out
+
+
+def _get(params: Mapping[str, Any], name: str, required: bool = False) -> Any:
+    value = params.get(name)
+    if value is None:
+        value = SCHEMA_BY_NAME[name].default
+    if value is None and required:
+        raise ParameterError(name, None, f'is required ({SCHEMA_BY_NAME[name].description})')
+    return value
+
+
+def scenario_from_parameters(params: Mapping[str, Any]) -> Scenario:
+    """Validate flat dotted parameters (None = not set) into a :class:`Scenario`.
+
+    Keys outside the scenario sections (node options) are ignored; an unknown key inside a
+    section is refused, so a typo never passes silently.
+    """
+    for name, value in params.items():
+        section = name.split('.', 1)[0]
+        if section in SECTIONS and name not in SCHEMA_BY_NAME and value is not None:
+            known = ', '.join(s.name for s in SCHEMA if s.name.startswith(section + '.'))
+            raise ParameterError(name, value, f'is not a known parameter of section {section!r} '
+                                 f'(known: {known})')
+
+    def num(name: str, required: bool = False) -> Optional[float]:
+        value = _get(params, name, required)
+        return None if value is None else _number(name, value)
+
+    robot = RobotParams(num('robot.wheel_radius', True) or 0.0,
+                        num('robot.wheel_base', True) or 0.0,
+                        num('robot.max_wheel_speed', True) or 0.0,
+                        num('robot.max_linear_speed'), num('robot.max_angular_speed'))
+    controller = ControllerParams(*(num(f'controller.{key}', True) or 0.0 for key in
+                                    ('eta_v', 'eta_omega', 'sample_time', 'epsilon',
+                                     'omega_margin')))
+    trajectory = _trajectory(params)
+    leader_pose = _get(params, 'leader.initial_pose')
+    leader = None if leader_pose is None else _numbers('leader.initial_pose', leader_pose, 3)
+    formation = _formation(params)
+    feasibility = FeasibilityParams(num('feasibility.delta_theta') or 0.99,
+                                    num('feasibility.zeta') or 0.01)
+    duration = num('duration')
+    if duration is None:
+        duration = make_trajectory(trajectory).period
+    return Scenario(robot, controller, trajectory,
+                    None if leader is None else (leader[0], leader[1], leader[2]),
+                    formation, duration, feasibility)
+
+
+def _trajectory(params: Mapping[str, Any]) -> TrajectoryParams:
+    kind = _get(params, 'trajectory.type', True)
+    if not isinstance(kind, str):
+        raise ParameterError('trajectory.type', kind, 'must be a string')
+    center = _numbers('trajectory.center', _get(params, 'trajectory.center'), 2)
+    fields: Dict[str, Any] = {'type': kind, 'center': (center[0], center[1])}
+    if kind in ('ellipse', 'lemniscate'):
+        axes = _numbers('trajectory.semi_axes', _get(params, 'trajectory.semi_axes', True), 2)
+        fields['semi_axes'] = (axes[0], axes[1])
+    if kind == 'circle':
+        fields['radius'] = _number('trajectory.radius', _get(params, 'trajectory.radius', True))
+    if kind in ('ellipse', 'circle', 'lemniscate'):
+        fields['period'] = _number('trajectory.period', _get(params, 'trajectory.period', True))
+    if kind == 'waypoints':
+        flat = _numbers('trajectory.waypoints', _get(params, 'trajectory.waypoints', True))
+        if len(flat) % 2:
+            raise ParameterError('trajectory.waypoints', list(flat),
+                                 'must be a flat list [x1, y1, x2, y2, ...]')
+        fields['waypoints'] = tuple((flat[i], flat[i + 1]) for i in range(0, len(flat), 2))
+        fields['speed'] = _number('trajectory.speed', _get(params, 'trajectory.speed', True))
+    return TrajectoryParams(**fields)
+
+
+def _formation(params: Mapping[str, Any]) -> Optional[FormationParams]:
+    present = {name: params.get(name) for name in SCHEMA_BY_NAME
+               if name.startswith('formation.') and params.get(name) is not None}
+    if not present:
+        return None
+    radius = present.get('formation.radius')
+    angles = present.get('formation.angles')
+    offsets = present.get('formation.offsets')
+    if offsets is not None and (radius is not None or angles is not None):
+        raise ParameterError('formation.offsets', offsets,
+                             'give either offsets or radius + angles, not both')
+    if offsets is not None:
+        flat = _numbers('formation.offsets', offsets)
+        if len(flat) % 2 or not flat:
+            raise ParameterError('formation.offsets', list(flat),
+                                 'must be a flat list [x1, y1, x2, y2, ...]')
+        slots = offset_slots([(flat[i], flat[i + 1]) for i in range(0, len(flat), 2)])
+        size = None
+    else:
+        if radius is None or angles is None:
+            missing = 'formation.radius' if radius is None else 'formation.angles'
+            raise ParameterError(missing, None, 'is required with a formation (or give '
+                                 'formation.offsets)')
+        size = _number('formation.radius', radius)
+        slots = circular_slots(size, _numbers('formation.angles', angles))
+    followers_value = present.get('formation.followers')
+    if followers_value is None:
+        followers = tuple(f'robot{i + 1}' for i in range(len(slots)))
+    else:
+        if isinstance(followers_value, str) or not all(isinstance(f, str)
+                                                       for f in followers_value):
+            raise ParameterError('formation.followers', followers_value,
+                                 'must be a list of names')
+        followers = tuple(followers_value)
+    poses_value = present.get('formation.initial_poses')
+    if poses_value is None:
+        poses = _slot_start_poses(params, slots)
+    else:
+        poses = poses_from_flat('formation.initial_poses',
+                                _numbers('formation.initial_poses', poses_value))
+    return FormationParams(followers, slots, poses, size)
+
+
+def _slot_start_poses(params: Mapping[str, Any], slots: Sequence[Any]) -> Tuple[
+        Tuple[float, float, float], ...]:
+    """Followers start on their slots around the leader's start pose, with its heading."""
+    pose = _get(params, 'leader.initial_pose')
+    if pose is None:
+        x0, y0 = make_trajectory(_trajectory(params)).position(0.0)
+        pose = (float(x0), float(y0), 1.57)
+    out = []
+    for slot in slots:
+        gx, gy = slot_goal(pose[0], pose[1], pose[2], slot.radius, slot.angle)
+        out.append((gx, gy, float(pose[2])))
+    return tuple(out)
+
+
+def load_scenario(path: Union[str, Path]) -> Scenario:
+    """Read and validate a params file (``config/*.yaml``) into a :class:`Scenario`."""
+    return scenario_from_parameters(read_params_file(path))

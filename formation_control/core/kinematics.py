@@ -1,0 +1,72 @@
+"""Differential-drive kinematics: wheel map (1), wheel-speed clamp, exact step of (34).
+
+Scalar functions on floats (``math`` only) so the ROS nodes call them directly and the offline
+simulator compiles the very same code into its kernel.
+"""
+from __future__ import annotations
+
+import math
+from typing import Tuple
+
+from formation_control.core._jit import jitable
+
+#: |omega| below which the exact step of (34) is taken as a straight line [rad/s].
+STRAIGHT_LINE_OMEGA = 1e-9
+
+
+@jitable
+def body_velocity(wheel_right: float, wheel_left: float, wheel_radius: float,
+                  wheel_base: float) -> Tuple[float, float]:
+    """(v [m/s], omega [rad/s]) from wheel speeds [rad/s], eq. (1)."""
+    v = wheel_radius * (wheel_right + wheel_left) / 2.0
+    omega = wheel_radius * (wheel_right - wheel_left) / wheel_base
+    return v, omega
+
+
+@jitable
+def wheel_speeds(v: float, omega: float, wheel_radius: float,
+                 wheel_base: float) -> Tuple[float, float]:
+    """(omega_r, omega_l) [rad/s] realising (v [m/s], omega [rad/s]): the inverse of (1)."""
+    wheel_right = (v + omega * wheel_base / 2.0) / wheel_radius
+    wheel_left = (v - omega * wheel_base / 2.0) / wheel_radius
+    return wheel_right, wheel_left
+
+
+@jitable
+def clamp_wheels(v: float, omega: float, wheel_radius: float, wheel_base: float,
+                 max_wheel_speed: float) -> Tuple[float, float, float, float, bool]:
+    """Apply the motors' limit (DESIGN.md section 2, step 4).
+
+    Each wheel speed of (1) is clipped to [-max_wheel_speed, max_wheel_speed] [rad/s] and the
+    clipped pair mapped back with (1).
+
+    Returns
+    -------
+    (v_applied [m/s], omega_applied [rad/s], wheel_right_cmd, wheel_left_cmd [rad/s], saturated)
+        ``wheel_*_cmd`` are the speeds the command asked for, before clipping.
+    """
+    wheel_right, wheel_left = wheel_speeds(v, omega, wheel_radius, wheel_base)
+    right = min(max(wheel_right, -max_wheel_speed), max_wheel_speed)
+    left = min(max(wheel_left, -max_wheel_speed), max_wheel_speed)
+    saturated = right != wheel_right or left != wheel_left
+    if not saturated:
+        return v, omega, wheel_right, wheel_left, False
+    v_applied, omega_applied = body_velocity(right, left, wheel_radius, wheel_base)
+    return v_applied, omega_applied, wheel_right, wheel_left, True
+
+
+@jitable
+def unicycle_step(x: float, y: float, theta: float, v: float, omega: float,
+                  dt: float) -> Tuple[float, float, float]:
+    """Exact solution of (34) over ``dt`` [s] with (v, omega) held constant.
+
+    An arc of radius v/omega; a straight line when |omega| < 1e-9 rad/s. The heading is not
+    wrapped: it is the continuous angle the controller compares theta_d with.
+    """
+    theta_next = theta + omega * dt
+    if abs(omega) < STRAIGHT_LINE_OMEGA:
+        return x + v * math.cos(theta) * dt, y + v * math.sin(theta) * dt, theta_next
+    ratio = v / omega
+    return (x + ratio * (math.sin(theta_next) - math.sin(theta)),
+            y - ratio * (math.cos(theta_next) - math.cos(theta)),
+            theta_next)

@@ -1,0 +1,350 @@
+"""Offline simulator with the exact discrete step of DESIGN.md section 2.
+
+Robot 0 of a scenario is the virtual leader tracking x_d(t_k); each follower tracks its slot
+B_i(t_k) of (36) computed from the leader pose at t_k. All robots compute their command from the
+poses at t_k, then all advance with the exact step of (34). The same scalar functions the ROS nodes
+call are compiled into one numba kernel, vectorised over robots and over a batch of scenarios
+(concatenated robot sets sharing tau and the horizon); :func:`simulate_reference` runs them in a
+plain Python loop (the baseline of ``benchmarks/sim_speed.py`` and a cross-check in the tests).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any, Callable, Dict, List, Optional, Sequence, Tuple
+
+import numpy as np
+from numpy.typing import NDArray
+
+from formation_control.core.controller import tracking_command
+from formation_control.core.feasibility import check_scenario
+from formation_control.core.formation import slot_goal
+from formation_control.core.kinematics import clamp_wheels, unicycle_step
+from formation_control.core.params import Scenario
+from formation_control.core.trajectory import make_trajectory
+
+from numba import njit
+
+#: Columns of the recorded history, in order (units: m, m, rad, m/s, rad/s, m/s, rad/s, m, rad,
+#: rad/s, rad/s, flag). ``*_cmd`` are before the wheel clamp; wheel speeds are the commanded ones.
+COLUMNS = ('x', 'y', 'theta', 'v_cmd', 'omega_cmd', 'v', 'omega', 'D', 'e_theta',
+           'wheel_right', 'wheel_left', 'saturated')
+_NCOL = len(COLUMNS)
+#: Per-robot statistics the kernel accumulates, in order.
+STATS = ('max_abs_v', 'max_abs_omega_cmd', 'omega_violation_steps', 'omega_violation_episodes',
+         'first_omega_violation_step', 'saturation_steps', 'max_D_after_settle',
+         'last_step_D_above_bound', 'last_step_e_theta_above_bound', 'final_D', 'final_e_theta')
+_NSTAT = len(STATS)
+
+
+@njit(cache=True, nogil=True)
+def _kernel(state: NDArray[np.float64], memory: NDArray[np.float64],
+            leader_of: NDArray[np.int64], slot_r: NDArray[np.float64],
+            slot_a: NDArray[np.float64], ref_row: NDArray[np.int64],
+            ref_x: NDArray[np.float64], ref_y: NDArray[np.float64],
+            robot: NDArray[np.float64], tau: float, steps: int, stride: int,
+            settle_step: NDArray[np.int64], bound_D: NDArray[np.float64],
+            bound_e: NDArray[np.float64], history: NDArray[np.float64],
+            stats: NDArray[np.float64], prev_violation: NDArray[np.bool_], k_begin: int,
+            k_end: int) -> None:
+    """Run steps k_begin <= k < k_end of 0..steps; record every ``stride`` steps (0: never).
+
+    At each k every robot's command is computed from the poses at t_k, then (for k < steps) all
+    poses advance to t_{k+1}. robot[i] = (R, L, max_wheel_speed, v_max, omega_max, eta_v,
+    eta_omega, Omega_max). leader_of[i] = -1 for a leader tracking ref_x/ref_y[ref_row[i]], else
+    the index of its leader. ``state``, ``memory``, ``stats``, ``prev_violation`` carry over
+    between calls.
+    """
+    count = state.shape[0]
+    applied = np.zeros((count, 2))
+    for k in range(k_begin, k_end):
+        for i in range(count):
+            lead = leader_of[i]
+            if lead < 0:
+                gx = ref_x[ref_row[i], k]
+                gy = ref_y[ref_row[i], k]
+            else:
+                gx, gy = slot_goal(state[lead, 0], state[lead, 1], state[lead, 2], slot_r[i],
+                                   slot_a[i])
+            v_cmd, w_cmd, dist, e_th, th_d, _ = tracking_command(
+                gx, gy, state[i, 0], state[i, 1], state[i, 2], memory[i], robot[i, 3],
+                robot[i, 4], robot[i, 5], robot[i, 6], robot[i, 7], tau)
+            memory[i] = th_d
+            v, w, wr, wl, sat = clamp_wheels(v_cmd, w_cmd, robot[i, 0], robot[i, 1], robot[i, 2])
+            applied[i, 0] = v
+            applied[i, 1] = w
+            if stride > 0 and k % stride == 0:
+                row = k // stride
+                history[row, i, 0] = state[i, 0]
+                history[row, i, 1] = state[i, 1]
+                history[row, i, 2] = state[i, 2]
+                history[row, i, 3] = v_cmd
+                history[row, i, 4] = w_cmd
+                history[row, i, 5] = v
+                history[row, i, 6] = w
+                history[row, i, 7] = dist
+                history[row, i, 8] = e_th
+                history[row, i, 9] = wr
+                history[row, i, 10] = wl
+                history[row, i, 11] = 1.0 if sat else 0.0
+            s = stats[i]
+            s[0] = max(s[0], abs(v))
+            s[1] = max(s[1], abs(w_cmd))
+            violation = abs(w_cmd) > robot[i, 4]
+            if violation:
+                s[2] += 1.0
+                if not prev_violation[i]:
+                    s[3] += 1.0
+                if s[4] < 0.0:
+                    s[4] = k
+            prev_violation[i] = violation
+            if sat:
+                s[5] += 1.0
+            if k >= settle_step[i]:
+                s[6] = max(s[6], dist)
+            if dist > bound_D[i]:
+                s[7] = k
+            if abs(e_th) > bound_e[i]:
+                s[8] = k
+            s[9] = dist
+            s[10] = e_th
+        if k == steps:
+            break
+        for i in range(count):
+            x, y, th = unicycle_step(state[i, 0], state[i, 1], state[i, 2], applied[i, 0],
+                                     applied[i, 1], tau)
+            state[i, 0] = x
+            state[i, 1] = y
+            state[i, 2] = th
+
+
+@dataclass
+class SimResult:
+    """History and per-robot statistics of one scenario.
+
+    ``history`` has shape (rows, robots, len(COLUMNS)); ``t`` [s] the row times; ``names`` the
+    robots ('leader' first, then the followers); ``stats`` one dict per robot (see ``summary``).
+    """
+
+    names: Tuple[str, ...]
+    t: NDArray[np.float64]
+    history: NDArray[np.float64]
+    stats: NDArray[np.float64]
+    tau: float
+    omega_max: float
+    v_max: float
+    bound_D: NDArray[np.float64]
+    bound_e: NDArray[np.float64]
+    settle_time: NDArray[np.float64]
+
+    def column(self, name: str) -> NDArray[np.float64]:
+        """History of one column, shape (rows, robots)."""
+        return self.history[:, :, COLUMNS.index(name)]
+
+    def summary(self) -> Dict[str, Dict[str, Any]]:
+        """Per-robot summary (JSON-ready): limits, maxima, violations, bounds, settle times."""
+        out: Dict[str, Dict[str, Any]] = {}
+        for i, name in enumerate(self.names):
+            s = self.stats[i]
+            first = None if s[4] < 0 else round(float(s[4]) * self.tau, 9)
+            settle = float(self.settle_time[i])
+            out[name] = {
+                'v_max': self.v_max,
+                'omega_max': self.omega_max,
+                'max_abs_v': float(s[0]),
+                'max_abs_omega_cmd': float(s[1]),
+                'omega_violation_steps': int(s[2]),
+                'omega_violation_episodes': int(s[3]),
+                'first_omega_violation_time': first,
+                'wheel_saturation_steps': int(s[5]),
+                'b_D': float(self.bound_D[i]),
+                'b_e_theta': float(self.bound_e[i]),
+                'T_D': settle if math.isfinite(settle) else None,
+                'max_D_after_T_D': float(s[6]) if s[6] > 0 or settle == 0.0 else None,
+                'time_within_b_D': round((float(s[7]) + 1.0) * self.tau, 9),
+                'time_within_b_e_theta': round((float(s[8]) + 1.0) * self.tau, 9),
+                'final_D': float(s[9]),
+                'final_e_theta': float(s[10]),
+            }
+        return out
+
+
+@dataclass(frozen=True)
+class _Layout:
+    """Kernel inputs of a set of scenarios laid end to end."""
+
+    state: NDArray[np.float64]
+    leader_of: NDArray[np.int64]
+    slot_r: NDArray[np.float64]
+    slot_a: NDArray[np.float64]
+    ref_row: NDArray[np.int64]
+    ref_x: NDArray[np.float64]
+    ref_y: NDArray[np.float64]
+    robot: NDArray[np.float64]
+    settle_step: NDArray[np.int64]
+    bound_D: NDArray[np.float64]
+    bound_e: NDArray[np.float64]
+    settle_time: NDArray[np.float64]
+    spans: Tuple[Tuple[int, int], ...]
+
+
+def leader_initial_pose(scenario: Scenario) -> Tuple[float, float, float]:
+    """The leader's start pose: ``leader.initial_pose``, else [x_d(0), y_d(0), 1.57]."""
+    if scenario.leader_initial_pose is not None:
+        return scenario.leader_initial_pose
+    x0, y0 = make_trajectory(scenario.trajectory).position(0.0)
+    return float(x0), float(y0), 1.57
+
+
+def reference_samples(scenario: Scenario,
+                      steps: int) -> Tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """x_d(t_k), y_d(t_k) for k = 0..steps, t_k = k tau [m]."""
+    t = np.arange(steps + 1, dtype=float) * scenario.controller.sample_time
+    xd, yd = make_trajectory(scenario.trajectory).position(t)
+    return np.asarray(xd, dtype=float), np.asarray(yd, dtype=float)
+
+
+def _layout(scenarios: Sequence[Scenario], steps: int, with_bounds: bool) -> _Layout:
+    rows: Dict[str, List[Any]] = {k: [] for k in ('state', 'leader_of', 'slot_r', 'slot_a',
+                                                  'ref_row', 'robot', 'settle_step', 'bound_D',
+                                                  'bound_e', 'settle_time')}
+    ref_x, ref_y, spans = [], [], []
+    tau = scenarios[0].controller.sample_time
+    for row, sc in enumerate(scenarios):
+        xd, yd = reference_samples(sc, steps)
+        ref_x.append(xd)
+        ref_y.append(yd)
+        first = len(rows['state'])
+        r, c = sc.robot, sc.controller
+        constants = [r.wheel_radius, r.wheel_base, r.max_wheel_speed, r.v_max, r.omega_max,
+                     c.eta_v, c.eta_omega, c.omega_margin]
+        poses = [leader_initial_pose(sc)]
+        slots = [(0.0, 0.0)]
+        if sc.formation is not None:
+            poses += list(sc.formation.initial_poses)
+            slots += [(s.radius, s.angle) for s in sc.formation.slots]
+        if with_bounds:
+            report = check_scenario(sc)
+            bounds = [report.bounds[name] for name in ('leader',) + sc.follower_names]
+        for i, (pose, slot) in enumerate(zip(poses, slots)):
+            rows['state'].append(list(pose))
+            rows['leader_of'].append(-1 if i == 0 else first)
+            rows['slot_r'].append(slot[0])
+            rows['slot_a'].append(slot[1])
+            rows['ref_row'].append(row)
+            rows['robot'].append(constants)
+            if with_bounds:
+                b = bounds[i]
+                settle = b.T_D
+                rows['bound_D'].append(b.b_D)
+                rows['bound_e'].append(b.b_e_theta)
+            else:
+                settle = math.inf
+                rows['bound_D'].append(math.inf)
+                rows['bound_e'].append(math.inf)
+            rows['settle_time'].append(settle)
+            rows['settle_step'].append(int(math.ceil(settle / tau - 1e-9))
+                                       if math.isfinite(settle) and settle / tau < steps + 1
+                                       else steps + 1)
+        spans.append((first, len(rows['state'])))
+    return _Layout(np.array(rows['state'], dtype=float),
+                   np.array(rows['leader_of'], dtype=np.int64),
+                   np.array(rows['slot_r'], dtype=float), np.array(rows['slot_a'], dtype=float),
+                   np.array(rows['ref_row'], dtype=np.int64), np.array(ref_x), np.array(ref_y),
+                   np.array(rows['robot'], dtype=float),
+                   np.array(rows['settle_step'], dtype=np.int64),
+                   np.array(rows['bound_D'], dtype=float), np.array(rows['bound_e'], dtype=float),
+                   np.array(rows['settle_time'], dtype=float), tuple(spans))
+
+
+def _steps(scenarios: Sequence[Scenario], duration: Optional[float]) -> Tuple[float, int]:
+    tau = scenarios[0].controller.sample_time
+    for sc in scenarios:
+        if sc.controller.sample_time != tau:
+            raise ValueError('a batch must share controller.sample_time')
+    horizon = scenarios[0].duration if duration is None else duration
+    if not horizon > 0:
+        raise ValueError(f'duration = {horizon!r}: must be > 0')
+    return tau, int(round(horizon / tau))
+
+
+Progress = Callable[[int, int], None]
+
+
+def simulate_batch(scenarios: Sequence[Scenario], duration: Optional[float] = None,
+                   record_every: int = 1, with_bounds: bool = True,
+                   progress: Optional[Progress] = None) -> List[SimResult]:
+    """Simulate several scenarios in one kernel (they share tau and the horizon [s]).
+
+    ``record_every`` = n keeps every n-th step in the history (0 keeps none: statistics only).
+    ``progress(done, total)`` is called between chunks of steps when given.
+    """
+    tau, steps = _steps(scenarios, duration)
+    lay = _layout(scenarios, steps, with_bounds)
+    count = lay.state.shape[0]
+    rows = steps // record_every + 1 if record_every > 0 else 0
+    history = np.zeros((rows, count, _NCOL))
+    stats = np.zeros((count, _NSTAT))
+    stats[:, [4, 7, 8]] = -1.0          # 'never' for first violation / last step above bound
+    memory = np.full(count, math.nan)
+    state = lay.state.copy()
+    prev_violation = np.zeros(count, dtype=np.bool_)
+    chunk = steps + 1 if progress is None else max(1, 200_000 // max(count, 1))
+    for k_begin in range(0, steps + 1, chunk):
+        k_end = min(steps + 1, k_begin + chunk)
+        _kernel(state, memory, lay.leader_of, lay.slot_r, lay.slot_a, lay.ref_row, lay.ref_x,
+                lay.ref_y, lay.robot, tau, steps, record_every, lay.settle_step, lay.bound_D,
+                lay.bound_e, history, stats, prev_violation, k_begin, k_end)
+        if progress is not None:
+            progress(k_end, steps + 1)
+    t = np.arange(rows, dtype=float) * tau * max(record_every, 1)
+    results = []
+    for sc, (a, b) in zip(scenarios, lay.spans):
+        results.append(SimResult(('leader',) + sc.follower_names, t, history[:, a:b], stats[a:b],
+                                 tau, sc.robot.omega_max, sc.robot.v_max, lay.bound_D[a:b],
+                                 lay.bound_e[a:b], lay.settle_time[a:b]))
+    return results
+
+
+def simulate(scenario: Scenario, duration: Optional[float] = None,
+             record_every: int = 1, with_bounds: bool = True,
+             progress: Optional[Progress] = None) -> SimResult:
+    """Simulate one scenario for ``duration`` [s] (default ``scenario.duration``)."""
+    return simulate_batch([scenario], duration, record_every, with_bounds, progress)[0]
+
+
+def simulate_reference(scenario: Scenario,
+                       duration: Optional[float] = None) -> NDArray[np.float64]:
+    """The same maths in a plain per-robot Python loop; returns the history array only."""
+    tau, steps = _steps([scenario], duration)
+    xd, yd = reference_samples(scenario, steps)
+    poses = [list(leader_initial_pose(scenario))]
+    slots = [(0.0, 0.0)]
+    if scenario.formation is not None:
+        poses += [list(p) for p in scenario.formation.initial_poses]
+        slots += [(s.radius, s.angle) for s in scenario.formation.slots]
+    r, c = scenario.robot, scenario.controller
+    memory = [math.nan] * len(poses)
+    history = np.zeros((steps + 1, len(poses), _NCOL))
+    for k in range(steps + 1):
+        applied = []
+        for i, pose in enumerate(poses):
+            if i == 0:
+                gx, gy = float(xd[k]), float(yd[k])
+            else:
+                lead = poses[0]
+                gx, gy = slot_goal(lead[0], lead[1], lead[2], slots[i][0], slots[i][1])
+            v_cmd, w_cmd, dist, e_th, th_d, _ = tracking_command(
+                gx, gy, pose[0], pose[1], pose[2], memory[i], r.v_max, r.omega_max, c.eta_v,
+                c.eta_omega, c.omega_margin, tau)
+            memory[i] = th_d
+            v, w, wr, wl, sat = clamp_wheels(v_cmd, w_cmd, r.wheel_radius, r.wheel_base,
+                                             r.max_wheel_speed)
+            history[k, i] = (pose[0], pose[1], pose[2], v_cmd, w_cmd, v, w, dist, e_th, wr, wl,
+                             float(sat))
+            applied.append((v, w))
+        if k == steps:
+            break
+        for pose, (v, w) in zip(poses, applied):
+            pose[0], pose[1], pose[2] = unicycle_step(pose[0], pose[1], pose[2], v, w, tau)
+    return history

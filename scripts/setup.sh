@@ -1,0 +1,47 @@
+#!/usr/bin/env bash
+# Idempotent setup: .venv on Python 3.11 with the pinned ROS 2 Jazzy wheels (requirements.txt),
+# then `colcon build` of this package into install/. Touches nothing outside the repository.
+# A second run with nothing changed only compares two checksums and takes well under a second.
+set -euo pipefail
+ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+cd "$ROOT"
+PY="${FORMATION_PYTHON:-python3.11}"
+VENV="$ROOT/.venv"
+stamp() { cat "$@" | sha256sum | cut -d' ' -f1; }
+
+if ! command -v "$PY" >/dev/null 2>&1; then
+    echo "setup.sh: $PY not found; install Python 3.11 (the ROS 2 Jazzy wheels are cp311)" >&2
+    exit 1
+fi
+if [ ! -x "$VENV/bin/python" ]; then
+    echo "setup.sh: creating $VENV with $($PY --version)"
+    "$PY" -m venv "$VENV"
+fi
+touch "$VENV/COLCON_IGNORE"   # colcon must not crawl site-packages
+
+want_deps="$(stamp requirements.txt)"
+if [ "$(cat "$VENV/.deps-stamp" 2>/dev/null)" != "$want_deps" ]; then
+    echo "setup.sh: installing pinned dependencies (requirements.txt)"
+    "$VENV/bin/python" -m pip install --quiet --disable-pip-version-check -r requirements.txt
+    echo "$want_deps" > "$VENV/.deps-stamp"
+fi
+
+# Rebuild when anything that ends up in install/ changed.
+mapfile -t src_files < <(find package.xml setup.py setup.cfg resource formation_control config \
+    -type f ! -name '*.pyc' ! -path '*/__pycache__/*' | sort)
+want_build="$(stamp requirements.txt "${src_files[@]}")"
+if [ "$(cat install/.build-stamp 2>/dev/null)" != "$want_build" ] || [ ! -f install/setup.bash ]; then
+    echo "setup.sh: colcon build -> install/"
+    mkdir -p log
+    if ! (
+        # shellcheck disable=SC1091
+        source "$VENV/bin/activate"
+        colcon --log-base log build --base-paths "$ROOT" --build-base build \
+            --install-base install >"$ROOT/log/colcon-build.txt" 2>&1
+    ); then
+        cat "$ROOT/log/colcon-build.txt" >&2
+        echo "setup.sh: colcon build failed (log/colcon-build.txt)" >&2
+        exit 1
+    fi
+    echo "$want_build" > install/.build-stamp
+fi

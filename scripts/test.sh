@@ -1,0 +1,15 @@
+#!/usr/bin/env bash
+# The test command: sets up on first use, then flake8 (99 columns), mypy on the pure core, pytest.
+# Extra arguments go to pytest (e.g. scripts/test.sh -k core -x).
+set -euo pipefail
+ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+cd "$ROOT"
+scripts/setup.sh
+# shellcheck disable=SC1091
+source scripts/env.sh
+echo "== flake8"
+flake8 formation_control test scripts/ros2_fallback/ros2
+echo "== mypy (formation_control/core)"
+mypy --strict --ignore-missing-imports formation_control/core
+echo "== pytest"
+python -m pytest -q test "$@"

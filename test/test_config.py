@@ -1,0 +1,88 @@
+"""The params-file parser: the examples, defaults and clear errors."""
+import math
+import textwrap
+
+import pytest
+from numpy.testing import assert_allclose
+
+from formation_control.core.config import load_scenario, read_params_file
+from formation_control.core.errors import ParameterError
+
+
+def write(tmp_path, body):
+    path = tmp_path / 'c.yaml'
+    path.write_text(textwrap.dedent(body))
+    return path
+
+
+BASE = """
+/**:
+  ros__parameters:
+    robot: {wheel_radius: 0.02, wheel_base: 0.09, max_wheel_speed: 52}
+    controller: {eta_v: 10, eta_omega: 10, sample_time: 0.01, epsilon: 0.1, omega_margin: 7.9}
+    trajectory: {type: circle, radius: 10.0, period: 200.0}
+"""
+
+
+def test_examples_load(example1, example2, example3):
+    assert example1.formation is None and example1.leader_initial_pose == (0.0, -1.0, 0.5)
+    assert example2.follower_names == ('robot1', 'robot2', 'robot3', 'robot4', 'robot5')
+    assert_allclose([s.angle for s in example2.formation.slots],
+                    [2 * math.pi * i / 5 for i in range(5)])
+    assert example3.formation.size == 4.0 and example3.duration == 360.0
+
+
+def test_defaults(tmp_path):
+    sc = load_scenario(write(tmp_path, BASE))
+    assert_allclose(sc.robot.v_max, 0.52)
+    assert sc.duration == 200.0                       # one period of x_d
+    assert sc.feasibility.delta_theta == 0.99 and sc.feasibility.zeta == 0.01
+    assert sc.leader_initial_pose is None
+
+
+def test_offsets_formation_and_default_poses(tmp_path):
+    sc = load_scenario(write(tmp_path, BASE + "    formation: {offsets: [1.0, 0.0, 0.0, 1.0]}\n"))
+    assert sc.follower_names == ('robot1', 'robot2')
+    # default start: on the slot around the leader start (10, 0, 1.57)
+    x, y, th = sc.formation.initial_poses[0]
+    assert_allclose((x, y, th), (10 + math.cos(1.57), math.sin(1.57), 1.57))
+
+
+@pytest.mark.parametrize('extra, name', [
+    ("    duration: -1.0\n", 'duration'),
+    ("    formation: {radius: 2.0}\n", 'formation.angles'),
+    ("    formation: {radius: 2.0, angles: [0.0], offsets: [1.0, 0.0]}\n", 'formation.offsets'),
+    ("    formation: {radius: 2.0, angles: [0.0, 1.0], followers: [a]}\n", 'formation.angles'),
+    ("    leader: {initial_pose: [1.0, 2.0]}\n", 'leader.initial_pose'),
+    ("    feasibility: {zeta: 1.5}\n", 'feasibility.zeta'),
+])
+def test_errors_name_the_parameter(tmp_path, extra, name):
+    with pytest.raises(ParameterError) as info:
+        load_scenario(write(tmp_path, BASE + extra))
+    assert info.value.name == name
+    assert name in str(info.value)
+
+
+def test_missing_required(tmp_path):
+    body = BASE.replace('wheel_base: 0.09, ', '')
+    with pytest.raises(ParameterError, match='robot.wheel_base.*required'):
+        load_scenario(write(tmp_path, body))
+
+
+def test_unknown_key_in_section_refused(tmp_path):
+    body = BASE.replace('eta_v: 10', 'eta_vv: 10')
+    with pytest.raises(ParameterError, match='controller.eta_vv.*not a known'):
+        load_scenario(write(tmp_path, body))
+
+
+def test_wheel_limit_rule(tmp_path):
+    body = BASE.replace('max_wheel_speed: 52', 'max_wheel_speed: 52, max_linear_speed: 0.6')
+    with pytest.raises(ParameterError, match='max_linear_speed.*wheel limit'):
+        load_scenario(write(tmp_path, body))
+
+
+def test_not_a_params_file(tmp_path):
+    with pytest.raises(ParameterError, match='ros__parameters'):
+        read_params_file(write(tmp_path, "robot: {wheel_radius: 1}\n"))
+    with pytest.raises(ParameterError, match='not valid YAML'):
+        read_params_file(write(tmp_path, "a: [\n"))

@@ -1,0 +1,78 @@
+"""Controller (4), (7), (11), (12) and the discrete-time contract of DESIGN.md section 2."""
+import math
+
+from numpy.testing import assert_allclose
+
+from formation_control.core.controller import (TrackingController, tracking_command,
+                                               unwrap_against, wrap_to_pi)
+
+VMAX, WMAX, EV, EW, OM, TAU = 0.52, 11.5, 10.0, 10.0, 7.9, 0.01
+
+
+def command(goal, pose, prev=math.nan):
+    return tracking_command(goal[0], goal[1], pose[0], pose[1], pose[2], prev, VMAX, WMAX, EV,
+                            EW, OM, TAU)
+
+
+def test_wrap_to_pi_half_open_interval():
+    assert_allclose([wrap_to_pi(a) for a in (0.0, math.pi, -math.pi, 3 * math.pi / 2, 7.0)],
+                    [0.0, math.pi, math.pi, -math.pi / 2, 7.0 - 2 * math.pi])
+
+
+def test_unwrap_against_reference():
+    assert_allclose(unwrap_against(-3.0, 3.0), 2 * math.pi - 3.0)
+    assert_allclose(unwrap_against(0.1, 4 * math.pi), 4 * math.pi + 0.1)
+
+
+def test_first_step_hand_values_eq11_eq12():
+    # goal (1, 1) from the origin heading 0: D = sqrt 2, theta_d = pi/4, e_theta = pi/4
+    v, w, dist, e_th, th_d, th_hat = command((1.0, 1.0), (0.0, 0.0, 0.0))
+    d = math.sqrt(2.0)
+    assert_allclose(dist, d)
+    assert_allclose((th_d, e_th, th_hat), (math.pi / 4, math.pi / 4, 0.0))
+    assert_allclose(v, VMAX * math.cos(math.pi / 4) * EV * d / (1 + EV * d))
+    assert_allclose(w, (WMAX - OM) * math.tanh(EW * math.pi / 4))
+
+
+def test_backward_difference_eq7():
+    prev = 0.2
+    v, w, dist, e_th, th_d, th_hat = command((1.0, 1.0), (0.0, 0.0, 0.0), prev)
+    assert_allclose(th_hat, (math.pi / 4 - prev) / TAU)
+    assert_allclose(w, (WMAX - OM) * math.tanh(EW * math.pi / 4) + th_hat)
+
+
+def test_unwrap_continues_past_pi():
+    # previous theta_d just below pi, new direction just past -pi: theta_d continues above pi
+    prev = math.pi - 0.01
+    _, _, _, _, th_d, th_hat = command((-1.0, -0.005), (0.0, 0.0, math.pi), prev)
+    assert th_d > math.pi
+    assert_allclose(th_hat, (th_d - prev) / TAU)
+    assert abs(th_hat) < 2.0
+
+
+def test_first_step_unwrapped_against_heading():
+    # heading 4 pi: e_theta must start in (-pi, pi]
+    _, _, _, e_th, th_d, _ = command((1.0, 0.0), (0.0, 0.0, 4 * math.pi))
+    assert_allclose((th_d, e_th), (4 * math.pi, 0.0), atol=1e-12)
+
+
+def test_backwards_driving_when_goal_behind():
+    v, *_ = command((-1.0, 0.0), (0.0, 0.0, 0.0))
+    # e_theta = pi: cos = -1, the robot backs up (11)
+    assert v < 0
+
+
+def test_singular_point_clears_memory():
+    v, w, dist, e_th, th_d, th_hat = command((0.0, 0.0), (0.0, 0.0, 1.0), 0.3)
+    assert (v, w, e_th, th_hat) == (0.0, 0.0, 0.0, 0.0)
+    assert math.isnan(th_d)
+
+
+def test_stateful_wrapper_and_reset():
+    ctrl = TrackingController(VMAX, WMAX, EV, EW, OM, TAU)
+    first = ctrl.command(1.0, 1.0, 0.0, 0.0, 0.0)
+    assert first.theta_d_hat == 0.0 and ctrl.theta_d_prev == first.theta_d
+    second = ctrl.command(1.0, 1.1, 0.0, 0.0, 0.0)
+    assert second.theta_d_hat != 0.0
+    ctrl.reset()
+    assert ctrl.command(1.0, 1.2, 0.0, 0.0, 0.0).theta_d_hat == 0.0
