@@ -1,0 +1,222 @@
+"""checker: flags every |omega_cmd| > w_max and every wheel saturation as it happens.
+
+Subscribes to every follower's ``cmd_vel`` and ``odom`` and to the leader's command and
+odometry. Each violation episode gives one log line when it starts (robot, time, position,
+value) and one when it ends; /diagnostics carries one status per robot (OK, WARN after wheel
+saturation, ERROR while or after w_max was exceeded) every ``diagnostics_period``; at shutdown a
+JSON summary goes to ``summary_path``; ``fail_on_violation`` makes the exit code 1 if any.
+"""
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Dict, List, Optional, Tuple
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from geometry_msgs.msg import Twist, TwistStamped
+from nav_msgs.msg import Odometry
+from rclpy.node import Node
+
+from formation_control.core.kinematics import clamp_wheels
+from formation_control.nodes.common import (LEADER_CMD_TOPIC, LEADER_ODOM_TOPIC, NS_PER_S,
+                                            STATE_QOS, declare, declare_scenario, finite, run,
+                                            scenario_of, stamp_ns, time_mode_of)
+
+
+@dataclass
+class Episode:
+    """One stretch of consecutive violating commands."""
+
+    start: float                 # s (message stamps)
+    start_step: int
+    position: Tuple[float, float]
+    peak: float
+    end: Optional[float] = None
+    steps: int = 1
+
+
+@dataclass
+class RobotWatch:
+    """What the checker knows about one robot."""
+
+    name: str
+    omega_max: float
+    position: Tuple[float, float] = (math.nan, math.nan)
+    commands: int = 0
+    max_abs_omega_cmd: float = 0.0
+    max_abs_v_cmd: float = 0.0
+    violation_steps: List[int] = field(default_factory=list)
+    violations: List[Episode] = field(default_factory=list)
+    saturation_steps: int = 0
+    saturations: List[Episode] = field(default_factory=list)
+    in_violation: bool = False
+    in_saturation: bool = False
+    refused: int = 0
+
+
+class Checker(Node):
+    """Watches the formation's commands against w_max and the wheel limit."""
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__('checker', **kwargs)
+        declare_scenario(self)
+        self.mode = time_mode_of(self)
+        self.fail_on_violation = declare(self, 'fail_on_violation', False,
+                                         'exit with status 1 when any w_max violation was seen')
+        self.summary_path = declare(self, 'summary_path', '',
+                                    'where to write the JSON summary at shutdown ("" = none)')
+        period = declare(self, 'diagnostics_period', 1.0, 'period of /diagnostics [s]',
+                         0.01, 3600.0)
+        stamped = declare(self, 'cmd_vel_stamped', True, 'followers publish TwistStamped')
+        self.scenario = scenario_of(self)
+        self.tau = self.scenario.controller.sample_time
+        omega_max = self.scenario.robot.omega_max
+        self.robots: Dict[str, RobotWatch] = {
+            name: RobotWatch(name, omega_max)
+            for name in ('leader',) + self.scenario.follower_names}
+        self.create_subscription(TwistStamped, LEADER_CMD_TOPIC,
+                                 lambda m: self._on_cmd('leader', m), STATE_QOS)
+        self.create_subscription(Odometry, LEADER_ODOM_TOPIC,
+                                 lambda m: self._on_odom('leader', m), STATE_QOS)
+        for name in self.scenario.follower_names:
+            self.create_subscription(TwistStamped if stamped else Twist, f'/{name}/cmd_vel',
+                                     lambda m, n=name: self._on_cmd(n, m), STATE_QOS)
+            self.create_subscription(Odometry, f'/{name}/odom',
+                                     lambda m, n=name: self._on_odom(n, m), STATE_QOS)
+        self.diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
+        self.create_timer(period, self._publish_diagnostics)
+        self.get_logger().info(f'checking {len(self.robots)} robots against w_max = '
+                               f'{omega_max:g} rad/s and wheel limit '
+                               f'{self.scenario.robot.max_wheel_speed:g} rad/s')
+
+    def _on_odom(self, name: str, msg: Odometry) -> None:
+        p = msg.pose.pose.position
+        self.robots[name].position = (float(p.x), float(p.y))
+
+    def _stamp_seconds(self, msg: Any) -> float:
+        if hasattr(msg, 'header'):
+            return stamp_ns(msg.header.stamp) / NS_PER_S
+        return self.get_clock().now().nanoseconds / NS_PER_S
+
+    def _on_cmd(self, name: str, msg: Any) -> None:
+        twist = msg.twist if hasattr(msg, 'twist') else msg
+        v, omega = float(twist.linear.x), float(twist.angular.z)
+        watch = self.robots[name]
+        if not finite(v, omega):
+            watch.refused += 1
+            return
+        t = self._stamp_seconds(msg)
+        step = int(round(t / self.tau))
+        watch.commands += 1
+        watch.max_abs_omega_cmd = max(watch.max_abs_omega_cmd, abs(omega))
+        watch.max_abs_v_cmd = max(watch.max_abs_v_cmd, abs(v))
+        robot = self.scenario.robot
+        saturated = clamp_wheels(v, omega, robot.wheel_radius, robot.wheel_base,
+                                 robot.max_wheel_speed)[4]
+        violation = abs(omega) > watch.omega_max
+        if violation:
+            watch.violation_steps.append(step)
+        if saturated:
+            watch.saturation_steps += 1
+        self._episode(watch, 'violations', 'in_violation', violation, t, step, abs(omega),
+                      f'|omega_cmd| = {abs(omega):.3f} rad/s > w_max = {watch.omega_max:g} rad/s')
+        self._episode(watch, 'saturations', 'in_saturation', saturated, t, step, abs(omega),
+                      f'wheel saturation (v_cmd = {v:.3f} m/s, omega_cmd = {omega:.3f} rad/s)')
+
+    def _episode(self, watch: RobotWatch, kind: str, flag: str, active: bool, t: float,
+                 step: int, value: float, what: str) -> None:
+        episodes: List[Episode] = getattr(watch, kind)
+        log = self.get_logger()
+        if active and not getattr(watch, flag):
+            episodes.append(Episode(t, step, watch.position, value))
+            setattr(watch, flag, True)
+            x, y = watch.position
+            (log.error if kind == 'violations' else log.warning)(
+                f'{watch.name}: {what} at t = {t:.2f} s, position ({x:.3f}, {y:.3f})')
+        elif active:
+            episodes[-1].steps += 1
+            episodes[-1].peak = max(episodes[-1].peak, value)
+        elif getattr(watch, flag):
+            setattr(watch, flag, False)
+            ep = episodes[-1]
+            ep.end = t
+            label = 'w_max' if kind == 'violations' else 'the wheel limit'
+            log.info(f'{watch.name}: back within {label} at t = {t:.2f} s after {ep.steps} '
+                     f'steps (peak {ep.peak:.3f} rad/s)')
+
+    def _publish_diagnostics(self) -> None:
+        array = DiagnosticArray()
+        array.header.stamp = self.get_clock().now().to_msg()
+        for watch in self.robots.values():
+            status = DiagnosticStatus()
+            status.name = f'formation_control/{watch.name}'
+            status.hardware_id = watch.name
+            if watch.violations:
+                status.level = DiagnosticStatus.ERROR
+                status.message = (f'{len(watch.violations)} w_max violation episode(s)'
+                                  + (' (now)' if watch.in_violation else ''))
+            elif watch.saturations:
+                status.level = DiagnosticStatus.WARN
+                status.message = f'{len(watch.saturations)} wheel saturation episode(s)'
+            else:
+                status.level = DiagnosticStatus.OK
+                status.message = 'within limits'
+            status.values = [KeyValue(key=k, value=str(v)) for k, v in (
+                ('commands', watch.commands),
+                ('max_abs_omega_cmd', f'{watch.max_abs_omega_cmd:.6g}'),
+                ('omega_max', f'{watch.omega_max:g}'),
+                ('violation_steps', len(watch.violation_steps)),
+                ('violation_episodes', len(watch.violations)),
+                ('saturation_steps', watch.saturation_steps),
+                ('refused_commands', watch.refused))]
+            array.status.append(status)
+        self.diag_pub.publish(array)
+
+    def summary(self) -> Dict[str, Any]:
+        """Per-robot summary (what goes to ``summary_path``)."""
+        robots = {}
+        for watch in self.robots.values():
+            robots[watch.name] = {
+                'omega_max': watch.omega_max,
+                'commands': watch.commands,
+                'max_abs_omega_cmd': watch.max_abs_omega_cmd,
+                'max_abs_v_cmd': watch.max_abs_v_cmd,
+                'omega_violation_steps': len(watch.violation_steps),
+                'omega_violation_episodes': len(watch.violations),
+                'first_omega_violation_time': (watch.violations[0].start
+                                               if watch.violations else None),
+                'violation_step_indices': watch.violation_steps,
+                'violations': [vars(e) for e in watch.violations],
+                'wheel_saturation_steps': watch.saturation_steps,
+                'wheel_saturation_episodes': len(watch.saturations),
+                'refused_commands': watch.refused,
+            }
+        violating = [n for n, r in robots.items() if r['omega_violation_steps']]
+        return {'sample_time': self.tau, 'violating_robots': violating, 'robots': robots}
+
+    def finish(self) -> int:
+        """Log the summary, write it, and return the process exit status."""
+        summary = self.summary()
+        for name, r in summary['robots'].items():
+            self.get_logger().info(
+                f'summary {name}: {r["commands"]} commands, max |omega_cmd| '
+                f'{r["max_abs_omega_cmd"]:.3f} rad/s, {r["omega_violation_steps"]} w_max '
+                f'violation steps in {r["omega_violation_episodes"]} episodes, '
+                f'{r["wheel_saturation_steps"]} wheel-saturated steps')
+        if self.summary_path:
+            path = Path(self.summary_path)
+            path.parent.mkdir(parents=True, exist_ok=True)
+            path.write_text(json.dumps(summary, indent=2) + '\n')
+            self.get_logger().info(f'summary written to {path}')
+        violated = bool(summary['violating_robots'])
+        return 1 if (violated and self.fail_on_violation) else 0
+
+
+def main(args: Optional[list] = None) -> None:
+    run(Checker, args, exit_code=lambda node: node.finish())
+
+
+if __name__ == '__main__':
+    main()

@@ -1,0 +1,195 @@
+"""What every node shares: scenario parameters with descriptors, the Jazzy main(), time modes,
+message helpers. No maths here: that lives in :mod:`formation_control.core`."""
+from __future__ import annotations
+
+import math
+import sys
+from typing import Any, Callable, Dict, List, Optional
+
+import rclpy
+from builtin_interfaces.msg import Time as TimeMsg
+from geometry_msgs.msg import Quaternion
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+from rclpy.exceptions import (InvalidParameterTypeException, InvalidParameterValueException,
+                              ParameterException)
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+from formation_control.core.config import SCHEMA, scenario_from_parameters
+from formation_control.core.errors import ParameterError
+from formation_control.core.params import Scenario
+
+TIME_MODES = ('realtime', 'lockstep')
+NS_PER_S = 1_000_000_000
+
+#: State and commands: reliable, keep last 50 (lockstep needs every sample; at 100 Hz this is
+#: 0.5 s of slack for a slow subscriber).
+STATE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=50,
+                       reliability=ReliabilityPolicy.RELIABLE,
+                       durability=DurabilityPolicy.VOLATILE)
+#: Paths and configuration: reliable + transient local, late joiners get the last one.
+LATCHED_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
+                         reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
+#: /clock as the lockstep nodes listen to it: reliable, every tick.
+CLOCK_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
+                       reliability=ReliabilityPolicy.RELIABLE,
+                       durability=DurabilityPolicy.VOLATILE)
+
+LEADER_POSE_TOPIC = '/formation/leader_pose'
+LEADER_ODOM_TOPIC = '/formation/leader/odom'
+LEADER_CMD_TOPIC = '/formation/leader/cmd_vel'
+REFERENCE_PATH_TOPIC = '/formation/reference_path'
+WORLD_FRAME = 'world'
+
+
+class StartupError(Exception):
+    """A node cannot start: the message names the parameter and why."""
+
+
+def declare(node: Node, name: str, default: Any, description: str,
+            minimum: Optional[float] = None, maximum: Optional[float] = None,
+            read_only: bool = False) -> Any:
+    """Declare a node option with a descriptor (and range); return its value."""
+    descriptor = ParameterDescriptor(description=description, read_only=read_only)
+    if minimum is not None and maximum is not None:
+        if isinstance(default, bool) or not isinstance(default, (int, float)):
+            pass
+        elif isinstance(default, int):
+            descriptor.integer_range = [IntegerRange(from_value=int(minimum),
+                                                     to_value=int(maximum), step=1)]
+        else:
+            descriptor.floating_point_range = [FloatingPointRange(
+                from_value=float(minimum), to_value=float(maximum), step=0.0)]
+    return node.declare_parameter(name, default, descriptor).value
+
+
+def declare_scenario(node: Node) -> None:
+    """Declare every scenario parameter of :data:`SCHEMA` (unset ones stay NOT_SET)."""
+    for spec in SCHEMA:
+        descriptor = ParameterDescriptor(description=spec.description, dynamic_typing=True,
+                                         read_only=True)
+        if spec.kind == 'double' and spec.minimum is not None and spec.maximum is not None:
+            descriptor.floating_point_range = [FloatingPointRange(
+                from_value=spec.minimum, to_value=spec.maximum, step=0.0)]
+        node.declare_parameter(spec.name, None, descriptor)
+
+
+def scenario_of(node: Node) -> Scenario:
+    """The node's scenario parameters, validated by the one core parser."""
+    values: Dict[str, Any] = {}
+    for spec in SCHEMA:
+        param = node.get_parameter(spec.name)
+        value = None if param.type_ == Parameter.Type.NOT_SET else param.value
+        if value is not None and not isinstance(value, (str, bool, int, float)):
+            value = list(value)
+        values[spec.name] = value
+    return scenario_from_parameters(values)
+
+
+def time_mode_of(node: Node) -> str:
+    """Declare and check ``time_mode``; lockstep switches ``use_sim_time`` on."""
+    mode = declare(node, 'time_mode', 'realtime', 'realtime (wall clock, timers at 1/tau) or '
+                   'lockstep (/clock advanced by lockstep_clock when every robot reported)')
+    if mode not in TIME_MODES:
+        raise StartupError(f'time_mode = {mode!r}: must be one of {", ".join(TIME_MODES)}')
+    if mode == 'lockstep' and not node.get_parameter('use_sim_time').value:
+        node.set_parameters([Parameter('use_sim_time', Parameter.Type.BOOL, True)])
+    return str(mode)
+
+
+def ns_to_step(stamp_ns: int, tau_ns: int) -> int:
+    """Step index k of a stamp t_k = k tau [ns]."""
+    return int(round(stamp_ns / tau_ns))
+
+
+def stamp_ns(stamp: TimeMsg) -> int:
+    """builtin_interfaces/Time -> integer nanoseconds."""
+    return int(stamp.sec) * NS_PER_S + int(stamp.nanosec)
+
+
+def time_msg(ns: int) -> TimeMsg:
+    """Integer nanoseconds -> builtin_interfaces/Time."""
+    return TimeMsg(sec=ns // NS_PER_S, nanosec=ns % NS_PER_S)
+
+
+def yaw_to_quaternion(yaw: float) -> Quaternion:
+    """Rotation about z by ``yaw`` [rad]."""
+    return Quaternion(x=0.0, y=0.0, z=math.sin(yaw / 2.0), w=math.cos(yaw / 2.0))
+
+
+def quaternion_to_yaw(q: Quaternion) -> float:
+    """Yaw [rad] in (-pi, pi] of a quaternion (any roll/pitch ignored)."""
+    return math.atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z))
+
+
+def finite(*values: float) -> bool:
+    """True when every value is a finite float."""
+    return all(math.isfinite(v) for v in values)
+
+
+def plausible_quaternion(q: Quaternion) -> bool:
+    """Finite and of unit norm within 1e-3."""
+    norm = math.sqrt(q.x * q.x + q.y * q.y + q.z * q.z + q.w * q.w)
+    return finite(q.x, q.y, q.z, q.w) and abs(norm - 1.0) < 1e-3
+
+
+class OnceLogger:
+    """Log a condition once when it starts; log again only after it cleared."""
+
+    def __init__(self, log: Callable[[str], Any]) -> None:
+        self._log = log
+        self._active: Dict[str, bool] = {}
+
+    def start(self, key: str, message: str) -> bool:
+        """Log ``message`` if ``key`` was not active; returns True when it logged."""
+        if self._active.get(key):
+            return False
+        self._active[key] = True
+        self._log(message)
+        return True
+
+    def clear(self, key: str, message: Optional[str] = None,
+              log: Optional[Callable[[str], Any]] = None) -> None:
+        """End ``key``; log ``message`` (with ``log`` or the default) if it was active."""
+        if self._active.pop(key, False) and message:
+            (log or self._log)(message)
+
+
+def run(node_factory: Callable[[], Any], args: Optional[List[str]] = None,
+        exit_code: Optional[Callable[[Any], int]] = None,
+        until: Optional[Callable[[Any], bool]] = None) -> None:
+    """The Jazzy ``main()``: init, spin, clean shutdown on Ctrl-C / external shutdown.
+
+    A bad parameter at start-up ends the process with one line naming it and exit code 2.
+    ``until(node)`` ends spinning when true; ``exit_code(node)`` (after spinning) gives the
+    process status, default 0.
+    """
+    rclpy.init(args=args)
+    node = None
+    code = 0
+    try:
+        node = node_factory()
+        if until is None:
+            rclpy.spin(node)
+        else:
+            while rclpy.ok() and not until(node):
+                rclpy.spin_once(node, timeout_sec=0.1)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except (StartupError, ParameterError, ParameterException, InvalidParameterValueException,
+            InvalidParameterTypeException) as exc:
+        name = sys.argv[0].rsplit('/', 1)[-1]
+        print(f'{name}: invalid parameter: {exc}', file=sys.stderr)
+        code = 2
+    finally:
+        if node is not None:
+            if exit_code is not None:
+                code = exit_code(node) or code
+            node.destroy_node()
+        rclpy.try_shutdown()
+    if code:
+        sys.exit(code)
+

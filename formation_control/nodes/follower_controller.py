@@ -1,0 +1,213 @@
+"""follower_controller: the controller (40), (41) of one follower on its slot (35), (36).
+
+Subscribes to /formation/leader_pose and its own ``odom``; publishes ``cmd_vel``. The slot comes
+from the formation (by follower name) and can be changed at run time with the parameters
+``slot_radius`` + ``slot_angle`` or ``slot_offset`` [x, y] (validated; a refused value leaves the
+old slot in force). realtime: one command per odom message, with the newest leader pose; a leader
+silent for longer than ``leader_timeout`` makes the follower command zero, and the estimator (7)
+restarts when it returns. lockstep: the command for t_k is computed once both the leader pose
+and the odom stamped t_k are here, steps strictly in order.
+"""
+from __future__ import annotations
+
+import math
+from typing import Any, Dict, List, Optional, Tuple
+
+from geometry_msgs.msg import PoseStamped, Twist, TwistStamped
+from nav_msgs.msg import Odometry
+from rcl_interfaces.msg import SetParametersResult
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.time import Time
+
+from formation_control.core.controller import TrackingController, unwrap_against
+from formation_control.core.formation import slot_goal
+from formation_control.core.params import Slot
+from formation_control.nodes.common import (LEADER_POSE_TOPIC, NS_PER_S, STATE_QOS, OnceLogger,
+                                            StartupError, declare, declare_scenario, finite,
+                                            ns_to_step, plausible_quaternion, quaternion_to_yaw,
+                                            run, scenario_of, stamp_ns, time_mode_of,
+                                            time_msg)
+
+#: A leader position farther than this from the origin [m] is refused as garbage.
+ABSURD_POSITION = 1e6
+Pose = Tuple[float, float, float]
+
+
+class FollowerController(Node):
+    """Controller of follower /<name>."""
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__('follower_controller', **kwargs)
+        declare_scenario(self)
+        self.mode = time_mode_of(self)
+        default_name = self.get_namespace().strip('/').split('/')[-1]
+        self.name = declare(self, 'robot_name', default_name,
+                            'follower name in formation.followers (default: the namespace)')
+        self.stamped = declare(self, 'cmd_vel_stamped', True,
+                               'publish geometry_msgs/TwistStamped (false: Twist)')
+        self.leader_timeout = declare(self, 'leader_timeout', 0.5,
+                                      'realtime: command zero when the leader pose is older [s]',
+                                      0.0, 3600.0)
+        self.scenario = scenario_of(self)
+        followers = self.scenario.follower_names
+        if self.name not in followers:
+            raise StartupError(f'robot_name = {self.name!r}: not in formation.followers '
+                               f'{list(followers)} (run in namespace /<follower>)')
+        slot = self.scenario.formation.slots[followers.index(self.name)]
+        declare(self, 'slot_radius', slot.radius, 'slot distance R_f from the leader [m] (35)',
+                0.0, 1e6)
+        declare(self, 'slot_angle', slot.angle, 'slot angle alpha_i [rad] (35)',
+                -4.0 * math.pi, 4.0 * math.pi)
+        declare(self, 'slot_offset', [0.0, 0.0],
+                'slot as [x, y] in the leader frame [m]; overrides radius/angle when set at '
+                'run time')
+        self.slot = slot
+        robot, ctrl = self.scenario.robot, self.scenario.controller
+        self.tau_ns = int(round(ctrl.sample_time * NS_PER_S))
+        self.controller = TrackingController(robot.v_max, robot.omega_max, ctrl.eta_v,
+                                             ctrl.eta_omega, ctrl.omega_margin,
+                                             ctrl.sample_time)
+        self.log = OnceLogger(self.get_logger().warning)
+        self.heading: Optional[float] = None          # continuous heading from odom yaws
+        # realtime
+        self.leader: Optional[Pose] = None
+        self.leader_time: Optional[Time] = None
+        # lockstep
+        self.next_step = 0
+        self.leader_by_step: Dict[int, Pose] = {}
+        self.odom_by_step: Dict[int, Pose] = {}
+        self.last_sent: Optional[Tuple[int, Any]] = None
+
+        self.cmd_pub = self.create_publisher(TwistStamped if self.stamped else Twist, 'cmd_vel',
+                                             STATE_QOS)
+        self.create_subscription(PoseStamped, LEADER_POSE_TOPIC, self._on_leader, STATE_QOS)
+        self.create_subscription(Odometry, 'odom', self._on_odom, STATE_QOS)
+        self.add_on_set_parameters_callback(self._on_set_parameters)
+        self.get_logger().info(f'{self.name}: slot R = {slot.radius:g} m, alpha = '
+                               f'{slot.angle:.4f} rad, {self.mode}')
+
+    # --- run-time slot changes -------------------------------------------------------------
+    def _on_set_parameters(self, params: List[Parameter]) -> SetParametersResult:
+        radius, angle = self.slot.radius, self.slot.angle
+        new_slot = None
+        for p in params:
+            if p.name == 'slot_radius':
+                radius = float(p.value)
+                new_slot = Slot(radius, angle)
+            elif p.name == 'slot_angle':
+                angle = float(p.value)
+                new_slot = Slot(radius, angle)
+            elif p.name == 'slot_offset':
+                value = list(p.value) if p.value is not None else []
+                if len(value) != 2 or not finite(*[float(v) for v in value]):
+                    reason = f'slot_offset = {value}: must be two finite numbers [x, y] in m'
+                    self.get_logger().warning(f'{self.name}: refused: {reason}; slot unchanged')
+                    return SetParametersResult(successful=False, reason=reason)
+                new_slot = Slot.from_offset(float(value[0]), float(value[1]))
+        if new_slot is not None:
+            if not finite(new_slot.radius, new_slot.angle) or new_slot.radius < 0:
+                reason = f'slot ({new_slot.radius}, {new_slot.angle}) is not a valid slot'
+                return SetParametersResult(successful=False, reason=reason)
+            self.slot = new_slot
+            self.get_logger().info(f'{self.name}: new slot R = {new_slot.radius:g} m, alpha = '
+                                   f'{new_slot.angle:.4f} rad')
+        return SetParametersResult(successful=True)
+
+    # --- inputs ----------------------------------------------------------------------------
+    def _leader_pose(self, msg: PoseStamped) -> Optional[Pose]:
+        p, q = msg.pose.position, msg.pose.orientation
+        if (not finite(p.x, p.y) or max(abs(p.x), abs(p.y)) > ABSURD_POSITION
+                or not plausible_quaternion(q)):
+            self.log.start('bad_leader', f'{self.name}: refused leader pose ({p.x}, {p.y}, '
+                           f'q = [{q.x}, {q.y}, {q.z}, {q.w}]): not finite or absurd; keeping '
+                           'the last good one')
+            return None
+        self.log.clear('bad_leader')
+        return float(p.x), float(p.y), quaternion_to_yaw(q)
+
+    def _own_pose(self, msg: Odometry) -> Pose:
+        p = msg.pose.pose.position
+        yaw = quaternion_to_yaw(msg.pose.pose.orientation)
+        # continuous heading: the controller compares it with the unwrapped theta_d
+        self.heading = yaw if self.heading is None else unwrap_against(yaw, self.heading)
+        return float(p.x), float(p.y), self.heading
+
+    def _on_leader(self, msg: PoseStamped) -> None:
+        pose = self._leader_pose(msg)
+        if pose is None:
+            return
+        if self.mode == 'lockstep':
+            k = ns_to_step(stamp_ns(msg.header.stamp), self.tau_ns)
+            if k >= self.next_step:
+                self.leader_by_step.setdefault(k, pose)
+            elif self.last_sent is not None and k == self.last_sent[0]:
+                self.cmd_pub.publish(self.last_sent[1])      # a repeated tick: resend
+            self._lockstep_compute()
+            return
+        if self.leader_time is not None and self._leader_stale():
+            self.controller.reset()                          # estimator (7) restarts
+            self.log.clear('leader_lost', f'{self.name}: leader pose again, resuming',
+                           self.get_logger().info)
+        self.leader = pose
+        self.leader_time = self.get_clock().now()
+
+    def _on_odom(self, msg: Odometry) -> None:
+        if self.mode == 'lockstep':
+            k = ns_to_step(stamp_ns(msg.header.stamp), self.tau_ns)
+            if k >= self.next_step and k not in self.odom_by_step:
+                self.odom_by_step[k] = self._own_pose(msg)
+            elif self.last_sent is not None and k == self.last_sent[0]:
+                self.cmd_pub.publish(self.last_sent[1])      # a repeated tick: resend
+            self._lockstep_compute()
+            return
+        own = self._own_pose(msg)
+        if self.leader is None or self._leader_stale():
+            if self.leader is not None:
+                self.log.start('leader_lost', f'{self.name}: no leader pose for more than '
+                               f'{self.leader_timeout} s: commanding zero')
+            self._send(0.0, 0.0, msg.header.stamp)
+            return
+        self._send(*self._command(self.leader, own), msg.header.stamp)
+
+    def _leader_stale(self) -> bool:
+        assert self.leader_time is not None
+        age = (self.get_clock().now() - self.leader_time).nanoseconds
+        return age > self.leader_timeout * NS_PER_S
+
+    # --- maths (core) and output -----------------------------------------------------------
+    def _command(self, leader: Pose, own: Pose) -> Tuple[float, float]:
+        gx, gy = slot_goal(leader[0], leader[1], leader[2], self.slot.radius, self.slot.angle)
+        cmd = self.controller.command(gx, gy, own[0], own[1], own[2])
+        return cmd.v, cmd.omega
+
+    def _send(self, v: float, omega: float, stamp: Any) -> Any:
+        if self.stamped:
+            msg = TwistStamped()
+            msg.header.stamp = stamp
+            msg.header.frame_id = f'{self.name}/base_link'
+            twist = msg.twist
+        else:
+            msg = Twist()
+            twist = msg
+        twist.linear.x = v
+        twist.angular.z = omega
+        self.cmd_pub.publish(msg)
+        return msg
+
+    def _lockstep_compute(self) -> None:
+        while self.next_step in self.leader_by_step and self.next_step in self.odom_by_step:
+            k = self.next_step
+            leader, own = self.leader_by_step.pop(k), self.odom_by_step.pop(k)
+            odom_stamp = k * self.tau_ns
+            msg = self._send(*self._command(leader, own), time_msg(odom_stamp))
+            self.last_sent = (k, msg)
+            self.next_step += 1
+
+
+def main(args: Optional[list] = None) -> None:
+    run(FollowerController, args)
+
+
+if __name__ == '__main__':
+    main()

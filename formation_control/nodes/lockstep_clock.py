@@ -1,0 +1,123 @@
+"""lockstep_clock: publishes /clock for the lockstep time mode (DESIGN.md section 4).
+
+Time advances from t_k to t_k+1 only when, for step k, the leader pose, every follower's odom and
+every follower's cmd_vel stamped t_k have arrived; so a run is the same on any load and equals
+the offline simulator. The current tick is sent again when nothing moved for ``nudge_period``
+(wall seconds), which covers discovery at start and lost messages; every node treats a repeated
+tick as a request to repeat its message for that step. Exits 0 after the last step.
+"""
+from __future__ import annotations
+
+import time
+from typing import Any, Dict, Optional, Set
+
+from geometry_msgs.msg import PoseStamped, TwistStamped
+from nav_msgs.msg import Odometry
+from rclpy.clock import Clock as RclClock, ClockType
+from rclpy.node import Node
+from rosgraph_msgs.msg import Clock
+
+from formation_control.nodes.common import (LEADER_POSE_TOPIC, NS_PER_S, STATE_QOS, declare,
+                                            declare_scenario, ns_to_step, run, scenario_of,
+                                            stamp_ns, time_msg)
+
+
+class LockstepClock(Node):
+    """Drives simulated time, one sample period at a time."""
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__('lockstep_clock', **kwargs)
+        declare_scenario(self)
+        self.nudge = declare(self, 'nudge_period', 0.25,
+                             'wall time without progress before the tick is sent again [s]',
+                             0.01, 60.0)
+        duration = declare(self, 'run_duration', 0.0,
+                           'simulated time to run [s]; 0 means the config duration', 0.0, 1e9)
+        self.scenario = scenario_of(self)
+        self.tau_ns = int(round(self.scenario.controller.sample_time * NS_PER_S))
+        horizon = duration if duration > 0 else self.scenario.duration
+        self.steps = int(round(horizon * NS_PER_S / self.tau_ns))
+        self.followers = self.scenario.follower_names
+        self.expected = {('pose', 'leader')} | {(kind, name) for name in self.followers
+                                                for kind in ('odom', 'cmd')}
+        self.step = 0
+        self.seen: Dict[int, Set[Any]] = {}
+        self.started = False
+        self.done = False
+        self.wall_start = 0.0
+        self.last_progress = time.monotonic()
+
+        self.clock_pub = self.create_publisher(Clock, '/clock', STATE_QOS)
+        self.create_subscription(PoseStamped, LEADER_POSE_TOPIC,
+                                 lambda m: self._report(m.header.stamp, ('pose', 'leader')),
+                                 STATE_QOS)
+        for name in self.followers:
+            self.create_subscription(Odometry, f'/{name}/odom',
+                                     lambda m, n=name: self._report(m.header.stamp, ('odom', n)),
+                                     STATE_QOS)
+            self.create_subscription(TwistStamped, f'/{name}/cmd_vel',
+                                     lambda m, n=name: self._report(m.header.stamp, ('cmd', n)),
+                                     STATE_QOS)
+        self.create_timer(self.nudge / 2.0, self._on_wall_timer,
+                          clock=RclClock(clock_type=ClockType.STEADY_TIME))
+        self.get_logger().info(f'lockstep: {self.steps} steps of {self.tau_ns / 1e9} s, waiting '
+                               f'for the leader and {len(self.followers)} followers')
+
+    def _subscribers_ready(self) -> bool:
+        """Every robot's node is up: leader + one sim per follower on /clock, every topic."""
+        if self.count_subscribers('/clock') < 1 + len(self.followers):
+            return False
+        topics = [LEADER_POSE_TOPIC] + [f'/{n}/{t}' for n in self.followers
+                                        for t in ('odom', 'cmd_vel')]
+        return all(self.count_publishers(t) >= 1 for t in topics)
+
+    def _tick(self) -> None:
+        self.clock_pub.publish(Clock(clock=time_msg(self.step * self.tau_ns)))
+
+    def _on_wall_timer(self) -> None:
+        if self.done:
+            return
+        if not self.started:
+            if not self._subscribers_ready():
+                return
+            self.started = True
+            self.wall_start = time.monotonic()
+            self.get_logger().info('every node is up: starting at t = 0')
+            self._tick()
+            self.last_progress = time.monotonic()
+            return
+        if time.monotonic() - self.last_progress > self.nudge:
+            missing = sorted(f'{kind} {name}' for kind, name in
+                             self.expected - self.seen.get(self.step, set()))
+            self.get_logger().debug(f'step {self.step}: still waiting for {", ".join(missing)}')
+            self._tick()
+            self.last_progress = time.monotonic()
+
+    def _report(self, stamp: Any, key: Any) -> None:
+        k = ns_to_step(stamp_ns(stamp), self.tau_ns)
+        if k < self.step or self.done:
+            return
+        self.seen.setdefault(k, set()).add(key)
+        while not self.done and self.expected <= self.seen.get(self.step, set()):
+            del self.seen[self.step]
+            if self.step >= self.steps:
+                self._finish()
+                return
+            self.step += 1
+            self._tick()
+            self.last_progress = time.monotonic()
+
+    def _finish(self) -> None:
+        self.done = True
+        wall = time.monotonic() - self.wall_start
+        sim = self.steps * self.tau_ns / NS_PER_S
+        self.get_logger().info(f'lockstep complete: {self.steps} steps, {sim:g} s simulated in '
+                               f'{wall:.2f} s wall (real-time factor {sim / max(wall, 1e-9):.2f})')
+
+
+def main(args: Optional[list] = None) -> None:
+    run(LockstepClock, args, until=lambda node: node.done)
+
+
+if __name__ == '__main__':
+    main()

@@ -1,0 +1,195 @@
+"""robot_sim: one simulated differential-drive robot, kinematics (34) with wheel clamping (1).
+
+Holds the last cmd_vel over each sample period, clips the wheel speeds to max_wheel_speed,
+integrates with the exact step and publishes ``odom`` (pose + applied twist) and ``joint_states``
+(applied and commanded wheel speeds). realtime: a timer at 1/tau, a command older than
+``cmd_vel_timeout`` stops the robot. lockstep: the command stamped t_k moves the pose from t_k to
+t_k+1, published on the /clock tick t_k+1.
+"""
+from __future__ import annotations
+
+from typing import Any, Optional, Tuple
+
+from geometry_msgs.msg import Twist, TwistStamped
+from nav_msgs.msg import Odometry
+from rclpy.clock import Clock as RclClock, ClockType
+from rclpy.node import Node
+from rclpy.time import Time
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+
+from formation_control.core.kinematics import clamp_wheels, unicycle_step
+from formation_control.nodes.common import (CLOCK_QOS, NS_PER_S, STATE_QOS, OnceLogger,
+                                            StartupError, declare, declare_scenario, finite,
+                                            ns_to_step, run, scenario_of, stamp_ns,
+                                            time_mode_of, time_msg, yaw_to_quaternion)
+
+#: Commands beyond this many times the wheel limits of (3) are refused as garbage, not clamped.
+ABSURD_FACTOR = 100.0
+
+
+class RobotSim(Node):
+    """Simulated robot in namespace /<name>."""
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__('robot_sim', **kwargs)
+        declare_scenario(self)
+        self.mode = time_mode_of(self)
+        self.stamped = declare(self, 'cmd_vel_stamped', True,
+                               'cmd_vel is geometry_msgs/TwistStamped (false: Twist)')
+        self.cmd_timeout = declare(self, 'cmd_vel_timeout', 0.5,
+                                   'realtime: stop when the last command is older [s]',
+                                   0.0, 3600.0)
+        default_name = self.get_namespace().strip('/').split('/')[-1]
+        self.name = declare(self, 'robot_name', default_name,
+                            'follower name in formation.followers (default: the namespace)')
+        self.scenario = scenario_of(self)
+        followers = self.scenario.follower_names
+        if self.name not in followers:
+            raise StartupError(f'robot_name = {self.name!r}: not in formation.followers '
+                               f'{list(followers)} (run in namespace /<follower>)')
+        if self.mode == 'lockstep' and not self.stamped:
+            raise StartupError('cmd_vel_stamped = False: lockstep needs stamped commands')
+        index = followers.index(self.name)
+        self.x, self.y, self.theta = self.scenario.formation.initial_poses[index]
+        robot = self.scenario.robot
+        self.robot = robot
+        self.tau = self.scenario.controller.sample_time
+        self.tau_ns = int(round(self.tau * NS_PER_S))
+        self.v = self.omega = 0.0                     # applied over the last step
+        self.wheels_cmd = (0.0, 0.0)
+        self.wheels_applied = (0.0, 0.0)
+        self.wheel_angle = [0.0, 0.0]
+        self.limit_v = ABSURD_FACTOR * robot.wheel_limit_linear_speed
+        self.limit_w = ABSURD_FACTOR * robot.wheel_limit_angular_speed
+        self.warn = OnceLogger(self.get_logger().warning)
+        # realtime
+        self.command: Tuple[float, float] = (0.0, 0.0)
+        self.command_time: Optional[Time] = None
+        self.started = False
+        # lockstep: pose held is at t_step; commands by step
+        self.step = 0
+        self.pending: dict = {}
+        self.tick = -1
+
+        self.odom_pub = self.create_publisher(Odometry, 'odom', STATE_QOS)
+        self.joint_pub = self.create_publisher(JointState, 'joint_states', STATE_QOS)
+        msg_type = TwistStamped if self.stamped else Twist
+        self.create_subscription(msg_type, 'cmd_vel', self._on_cmd, STATE_QOS)
+        self.cmd_topic = self.resolve_topic_name('cmd_vel')
+        self.create_timer(1.0, self._check_cmd_type, clock=RclClock(clock_type=ClockType.STEADY_TIME))
+        if self.mode == 'lockstep':
+            self.create_subscription(Clock, '/clock', self._on_clock, CLOCK_QOS)
+        else:
+            self.create_timer(self.tau, self._on_timer)
+        self.get_logger().info(
+            f'{self.name}: start ({self.x:.3f}, {self.y:.3f}, {self.theta:.3f}), wheel limit '
+            f'{robot.max_wheel_speed:g} rad/s, tau = {self.tau} s, {self.mode}, cmd_vel '
+            f'{msg_type.__name__}')
+
+    # --- input -----------------------------------------------------------------------------
+    def _valid(self, v: float, omega: float) -> bool:
+        if not finite(v, omega) or abs(v) > self.limit_v or abs(omega) > self.limit_w:
+            self.warn.start('bad_cmd', f'{self.name}: refused cmd_vel v = {v}, omega = {omega} '
+                            '(not finite or absurd); the robot stops until a valid command')
+            return False
+        self.warn.clear('bad_cmd', f'{self.name}: valid cmd_vel again',
+                        self.get_logger().info)
+        return True
+
+    def _on_cmd(self, msg: Any) -> None:
+        twist = msg.twist if self.stamped else msg
+        v, omega = float(twist.linear.x), float(twist.angular.z)
+        ok = self._valid(v, omega)
+        if self.mode == 'lockstep':
+            k = ns_to_step(stamp_ns(msg.header.stamp), self.tau_ns)
+            if k >= self.step and k not in self.pending:
+                self.pending[k] = (v, omega) if ok else (0.0, 0.0)
+            self._lockstep_advance()
+            return
+        self.command = (v, omega) if ok else (0.0, 0.0)
+        self.command_time = self.get_clock().now()
+
+    def _check_cmd_type(self) -> None:
+        expected = 'geometry_msgs/msg/TwistStamped' if self.stamped else 'geometry_msgs/msg/Twist'
+        others = {info.topic_type for info in self.get_publishers_info_by_topic(self.cmd_topic)
+                  if info.topic_type != expected}
+        if others:
+            self.warn.start('cmd_type', f'{self.name}: a publisher on {self.cmd_topic} sends '
+                            f'{", ".join(sorted(others))}, but this robot expects {expected} '
+                            f'(cmd_vel_stamped:={str(not self.stamped).lower()} to switch); '
+                            'those messages are ignored')
+        else:
+            self.warn.clear('cmd_type')
+
+    # --- one step --------------------------------------------------------------------------
+    def _integrate(self, v_cmd: float, omega_cmd: float) -> None:
+        r = self.robot
+        self.v, self.omega, wr, wl, _ = clamp_wheels(v_cmd, omega_cmd, r.wheel_radius,
+                                                     r.wheel_base, r.max_wheel_speed)
+        self.wheels_cmd = (wr, wl)
+        self.wheels_applied = (min(max(wr, -r.max_wheel_speed), r.max_wheel_speed),
+                               min(max(wl, -r.max_wheel_speed), r.max_wheel_speed))
+        self.wheel_angle[0] += self.wheels_applied[0] * self.tau
+        self.wheel_angle[1] += self.wheels_applied[1] * self.tau
+        self.x, self.y, self.theta = unicycle_step(self.x, self.y, self.theta, self.v,
+                                                   self.omega, self.tau)
+
+    def _publish(self, stamp: Any) -> None:
+        odom = Odometry()
+        odom.header.stamp = stamp
+        odom.header.frame_id = f'{self.name}/odom'
+        odom.child_frame_id = f'{self.name}/base_link'
+        odom.pose.pose.position.x = self.x
+        odom.pose.pose.position.y = self.y
+        odom.pose.pose.orientation = yaw_to_quaternion(self.theta)
+        odom.twist.twist.linear.x = self.v
+        odom.twist.twist.angular.z = self.omega
+        self.odom_pub.publish(odom)
+        joints = JointState()
+        joints.header.stamp = stamp
+        joints.name = [f'{self.name}/right_wheel_joint', f'{self.name}/left_wheel_joint',
+                       f'{self.name}/right_wheel_joint/commanded',
+                       f'{self.name}/left_wheel_joint/commanded']
+        joints.position = [*self.wheel_angle, *self.wheel_angle]
+        joints.velocity = [*self.wheels_applied, *self.wheels_cmd]
+        self.joint_pub.publish(joints)
+
+    def _on_timer(self) -> None:
+        now = self.get_clock().now()
+        if self.started:
+            fresh = (self.command_time is not None
+                     and (now - self.command_time).nanoseconds <= self.cmd_timeout * NS_PER_S)
+            if not fresh and self.command_time is not None:
+                self.warn.start('timeout', f'{self.name}: no cmd_vel for more than '
+                                f'{self.cmd_timeout} s, stopping')
+            elif fresh:
+                self.warn.clear('timeout', f'{self.name}: cmd_vel again',
+                                self.get_logger().info)
+            self._integrate(*(self.command if fresh else (0.0, 0.0)))
+        self.started = True
+        self._publish(now.to_msg())
+
+    def _on_clock(self, msg: Clock) -> None:
+        tick = ns_to_step(stamp_ns(msg.clock), self.tau_ns)
+        if tick < self.tick:
+            return
+        self.tick = tick
+        if tick == self.step:
+            self._publish(time_msg(self.step * self.tau_ns))   # (re)publish odom(t_step)
+        self._lockstep_advance()
+
+    def _lockstep_advance(self) -> None:
+        """Step while the clock is ahead and the command of the current step is here."""
+        while self.tick > self.step and self.step in self.pending:
+            self._integrate(*self.pending.pop(self.step))
+            self.step += 1
+            self._publish(time_msg(self.step * self.tau_ns))
+
+
+def main(args: Optional[list] = None) -> None:
+    run(RobotSim, args)
+
+
+if __name__ == '__main__':
+    main()

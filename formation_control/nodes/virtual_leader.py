@@ -1,0 +1,137 @@
+"""virtual_leader: the unicycle at the centre of the formation, tracking x_d(t) with (11), (12).
+
+Publishes its pose (/formation/leader_pose), odometry (/formation/leader/odom), its command
+(/formation/leader/cmd_vel, for the checker) and the reference path (/formation/reference_path,
+transient local). realtime: a timer at 1/tau; lockstep: one step per /clock tick.
+"""
+from __future__ import annotations
+
+import math
+from typing import Optional
+
+import numpy as np
+from geometry_msgs.msg import PoseStamped, TwistStamped
+from nav_msgs.msg import Odometry, Path
+from rclpy.node import Node
+from rosgraph_msgs.msg import Clock
+
+from formation_control.core.controller import TrackingController
+from formation_control.core.kinematics import clamp_wheels, unicycle_step
+from formation_control.core.sim import leader_initial_pose
+from formation_control.core.trajectory import make_trajectory
+from formation_control.nodes.common import (CLOCK_QOS, LATCHED_QOS, LEADER_CMD_TOPIC,
+                                            LEADER_ODOM_TOPIC, LEADER_POSE_TOPIC,
+                                            NS_PER_S, REFERENCE_PATH_TOPIC, STATE_QOS,
+                                            WORLD_FRAME, declare, declare_scenario, ns_to_step,
+                                            run, scenario_of, stamp_ns, time_mode_of, time_msg,
+                                            yaw_to_quaternion)
+
+
+class VirtualLeader(Node):
+    """The virtual leader (robot 0 of the paper's formation)."""
+
+    def __init__(self, **kwargs: object) -> None:
+        super().__init__('virtual_leader', **kwargs)
+        declare_scenario(self)
+        self.mode = time_mode_of(self)
+        path_points = declare(self, 'path_points', 400, 'poses in the published reference path',
+                              2, 100000)
+        self.scenario = scenario_of(self)
+        robot, ctrl = self.scenario.robot, self.scenario.controller
+        self.tau = ctrl.sample_time
+        self.tau_ns = int(round(self.tau * NS_PER_S))
+        self.trajectory = make_trajectory(self.scenario.trajectory)
+        self.controller = TrackingController(robot.v_max, robot.omega_max, ctrl.eta_v,
+                                             ctrl.eta_omega, ctrl.omega_margin, self.tau)
+        self.x, self.y, self.theta = leader_initial_pose(self.scenario)
+        self.v = self.omega = 0.0
+        self.step = 0                     # the pose held is the pose at t_step
+
+        self.pose_pub = self.create_publisher(PoseStamped, LEADER_POSE_TOPIC, STATE_QOS)
+        self.odom_pub = self.create_publisher(Odometry, LEADER_ODOM_TOPIC, STATE_QOS)
+        self.cmd_pub = self.create_publisher(TwistStamped, LEADER_CMD_TOPIC, STATE_QOS)
+        self.path_pub = self.create_publisher(Path, REFERENCE_PATH_TOPIC, LATCHED_QOS)
+        self._publish_path(int(path_points))
+        if self.mode == 'lockstep':
+            self.create_subscription(Clock, '/clock', self._on_clock, CLOCK_QOS)
+        else:
+            self.create_timer(self.tau, self._on_timer)
+        self.get_logger().info(
+            f'virtual leader on {self.scenario.trajectory.type} (period '
+            f'{self.trajectory.period:g} s) from ({self.x:.3f}, {self.y:.3f}, {self.theta:.3f}), '
+            f'tau = {self.tau} s, {self.mode}')
+
+    def _publish_path(self, count: int) -> None:
+        t = np.linspace(0.0, self.trajectory.period, count)
+        xs, ys = self.trajectory.position(t)
+        headings = self.trajectory.heading(t)
+        path = Path()
+        path.header.frame_id = WORLD_FRAME
+        path.header.stamp = self.get_clock().now().to_msg()
+        for x, y, yaw in zip(xs, ys, headings):
+            pose = PoseStamped()
+            pose.header.frame_id = WORLD_FRAME
+            pose.pose.position.x = float(x)
+            pose.pose.position.y = float(y)
+            pose.pose.orientation = yaw_to_quaternion(float(yaw))
+            path.poses.append(pose)
+        self.path_pub.publish(path)
+
+    # --- one step of DESIGN.md section 2 ---------------------------------------------------
+    def _advance(self) -> TwistStamped:
+        """Command at t_step from x_d(t_step), clamp, exact step to t_step+1."""
+        gx, gy = (float(v) for v in self.trajectory.position(self.step * self.tau))
+        cmd = self.controller.command(gx, gy, self.x, self.y, self.theta)
+        robot = self.scenario.robot
+        self.v, self.omega, *_ = clamp_wheels(cmd.v, cmd.omega, robot.wheel_radius,
+                                              robot.wheel_base, robot.max_wheel_speed)
+        msg = TwistStamped()
+        msg.header.frame_id = 'leader/base_link'
+        msg.twist.linear.x = cmd.v
+        msg.twist.angular.z = cmd.omega
+        self.x, self.y, self.theta = unicycle_step(self.x, self.y, self.theta, self.v,
+                                                   self.omega, self.tau)
+        self.step += 1
+        return msg
+
+    def _publish_state(self, stamp_ns_value: Optional[int] = None) -> None:
+        stamp = (time_msg(stamp_ns_value) if stamp_ns_value is not None
+                 else self.get_clock().now().to_msg())
+        pose = PoseStamped()
+        pose.header.stamp = stamp
+        pose.header.frame_id = WORLD_FRAME
+        pose.pose.position.x = self.x
+        pose.pose.position.y = self.y
+        pose.pose.orientation = yaw_to_quaternion(self.theta)
+        self.pose_pub.publish(pose)
+        odom = Odometry()
+        odom.header = pose.header
+        odom.child_frame_id = 'leader/base_link'
+        odom.pose.pose = pose.pose
+        odom.twist.twist.linear.x = self.v
+        odom.twist.twist.angular.z = self.omega
+        self.odom_pub.publish(odom)
+
+    def _on_timer(self) -> None:
+        self._publish_state()
+        msg = self._advance()
+        msg.header.stamp = self.get_clock().now().to_msg()
+        self.cmd_pub.publish(msg)
+
+    def _on_clock(self, msg: Clock) -> None:
+        tick = ns_to_step(stamp_ns(msg.clock), self.tau_ns)
+        if tick < self.step:
+            return                                   # an old tick
+        while self.step < tick:                      # normally exactly one step
+            cmd = self._advance()
+            cmd.header.stamp = time_msg((self.step - 1) * self.tau_ns)
+            self.cmd_pub.publish(cmd)
+        self._publish_state(self.step * self.tau_ns)  # (re)publish pose at t_tick
+
+
+def main(args: Optional[list] = None) -> None:
+    run(VirtualLeader, args)
+
+
+if __name__ == '__main__':
+    main()

@@ -1,0 +1,50 @@
+"""Helpers for in-process node tests: private contexts on their own domain, params files as
+parameter overrides, bounded spinning."""
+from __future__ import annotations
+
+import itertools
+import os
+import time
+from typing import Any, Callable, Iterable, List
+
+import rclpy
+from rclpy.context import Context
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.parameter import Parameter
+
+from formation_control.core.config import read_params_file
+
+_DOMAINS = itertools.count((os.getpid() * 7) % 150 + 20)
+
+
+def next_domain() -> int:
+    """A DDS domain id no other test of this run uses (20..169 wraps)."""
+    return 20 + (next(_DOMAINS) - 20) % 150
+
+
+def new_context() -> Context:
+    context = Context()
+    rclpy.init(context=context, domain_id=next_domain())
+    return context
+
+
+def overrides(config_path: Any, **extra: Any) -> List[Parameter]:
+    """A params file (plus keyword extras, dots as '__') as parameter overrides."""
+    flat = dict(read_params_file(config_path))
+    flat.update({k.replace('__', '.'): v for k, v in extra.items()})
+    return [Parameter(name, value=value) for name, value in flat.items()]
+
+
+def spin_until(executor: SingleThreadedExecutor, done: Callable[[], bool],
+               timeout: float) -> bool:
+    """Spin until ``done()`` or ``timeout`` wall seconds; returns ``done()``."""
+    deadline = time.monotonic() + timeout
+    while not done() and time.monotonic() < deadline:
+        executor.spin_once(timeout_sec=0.01)
+    return done()
+
+
+def destroy(executor: SingleThreadedExecutor, nodes: Iterable[Any]) -> None:
+    executor.shutdown()
+    for node in nodes:
+        node.destroy_node()

@@ -1,0 +1,95 @@
+"""In-process: leader, robot_sims, controllers, checker and the lockstep clock of Example 2 on
+one private Context; every pose equals the offline simulator within 1e-9 at every step."""
+import math
+
+import numpy as np
+import pytest
+import rclpy
+from nav_msgs.msg import Odometry
+from geometry_msgs.msg import PoseStamped
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.parameter import Parameter
+
+from formation_control.core.config import load_scenario
+from formation_control.core.sim import simulate
+from formation_control.nodes.checker import Checker
+from formation_control.nodes.common import quaternion_to_yaw
+from formation_control.nodes.follower_controller import FollowerController
+from formation_control.nodes.lockstep_clock import LockstepClock
+from formation_control.nodes.robot_sim import RobotSim
+from formation_control.nodes.virtual_leader import VirtualLeader
+from ros_helpers import destroy, new_context, overrides, spin_until
+
+DURATION = 5.0
+
+
+def build(ctx, config, duration):
+    params = overrides(config, time_mode='lockstep')
+    scenario = load_scenario(config)
+    nodes = [VirtualLeader(context=ctx, parameter_overrides=params),
+             Checker(context=ctx, parameter_overrides=params),
+             LockstepClock(context=ctx, parameter_overrides=params + [
+                 Parameter('run_duration', value=duration)])]
+    for name in scenario.follower_names:
+        nodes.append(RobotSim(context=ctx, namespace=f'/{name}', parameter_overrides=params))
+        nodes.append(FollowerController(context=ctx, namespace=f'/{name}',
+                                        parameter_overrides=params))
+    return scenario, nodes
+
+
+@pytest.fixture
+def ctx():
+    context = new_context()
+    yield context
+    rclpy.shutdown(context=context)
+
+
+def run_lockstep(ctx, config, duration):
+    scenario, nodes = build(ctx, config, duration)
+    probe = rclpy.create_node('probe', context=ctx)
+    poses = {}
+    probe.create_subscription(
+        PoseStamped, '/formation/leader_pose',
+        lambda m: poses.setdefault(('leader', stamp_step(m)), pose_of(m.pose)), 50)
+    for name in scenario.follower_names:
+        probe.create_subscription(Odometry, f'/{name}/odom',
+                                  lambda m, n=name: poses.setdefault((n, stamp_step(m)),
+                                                                     pose_of(m.pose.pose)), 50)
+    executor = SingleThreadedExecutor(context=ctx)
+    for node in nodes + [probe]:
+        executor.add_node(node)
+    clock = nodes[2]
+    finished = spin_until(executor, lambda: clock.done, timeout=120.0)
+    spin_until(executor, lambda: False, timeout=0.3)       # let the last messages land
+    summary = nodes[1].summary()
+    destroy(executor, nodes + [probe])
+    assert finished, f'lockstep stalled at step {clock.step}'
+    return scenario, poses, summary
+
+
+def stamp_step(msg):
+    return round((msg.header.stamp.sec * 1e9 + msg.header.stamp.nanosec) / 1e7)
+
+
+def pose_of(pose):
+    return (pose.position.x, pose.position.y, quaternion_to_yaw(pose.orientation))
+
+
+def test_example2_lockstep_equals_offline_simulator(ctx, root):
+    config = root / 'config/example2_pentagon.yaml'
+    scenario, poses, summary = run_lockstep(ctx, config, DURATION)
+    offline = simulate(scenario, duration=DURATION)
+    steps = int(round(DURATION / scenario.controller.sample_time))
+    worst = 0.0
+    for i, name in enumerate(offline.names):
+        for k in range(steps + 1):
+            assert (name, k) in poses, f'no pose of {name} at step {k}'
+            x, y, yaw = poses[(name, k)]
+            ex, ey, eth = offline.history[k, i, :3]
+            err = max(abs(x - ex), abs(y - ey),
+                      abs(math.remainder(yaw - eth, 2 * math.pi)))
+            worst = max(worst, err)
+    print(f'worst pose error over {steps + 1} steps x {len(offline.names)} robots: {worst:.3g}')
+    assert worst < 1e-9, worst
+    assert summary['violating_robots'] == []
+    assert summary['robots']['robot1']['commands'] == steps + 1
