@@ -1,0 +1,203 @@
+"""A rosbag2 (format 9) MCAP bag writer: what ``ros2 bag record -s mcap`` produces.
+
+The container is written by the ``mcap`` library (chunked, zstd or lz4, CRCs); this module adds
+the rosbag2 conventions: ``<name>_<i>.mcap`` files in a bag directory, ros2msg schemas, CDR
+channels with their offered QoS profiles, a ``rosbag2`` metadata record, and ``metadata.yaml``
+with per-topic counts, start and duration. Split by size or by duration is optional. A file cut
+short by a crash keeps every chunk written before it (the writer flushes after each chunk).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import IO, Any, Dict, List, Optional
+
+import yaml
+from mcap.writer import CompressionType, Writer as McapWriter
+
+from formation_control.bag.schemas import definition
+
+COMPRESSIONS = {'zstd': CompressionType.ZSTD, 'lz4': CompressionType.LZ4,
+                'none': CompressionType.NONE}
+
+
+class BagError(Exception):
+    """The bag cannot be written (exists already, bad option)."""
+
+
+@dataclass
+class _Topic:
+    name: str
+    msgtype: str
+    qos: List[Dict[str, Any]]
+    msgdef: str
+    rihs01: str
+    count: int = 0
+    channel_ids: Dict[int, int] = field(default_factory=dict)   # file index -> channel id
+
+
+@dataclass
+class _File:
+    path: Path
+    stream: IO[bytes]
+    writer: McapWriter
+    start: int = 2 ** 63 - 1
+    end: int = 0
+    count: int = 0
+    schema_ids: Dict[str, int] = field(default_factory=dict)
+
+
+def qos_dict(history: str = 'keep_last', depth: int = 10, reliability: str = 'reliable',
+             durability: str = 'volatile') -> Dict[str, Any]:
+    """An offered QoS profile in the rosbag2 v9 metadata form."""
+    infinite = {'sec': 9223372036, 'nsec': 854775807}
+    return {'history': history, 'depth': depth, 'reliability': reliability,
+            'durability': durability, 'deadline': dict(infinite), 'lifespan': dict(infinite),
+            'liveliness': 'automatic', 'liveliness_lease_duration': dict(infinite),
+            'avoid_ros_namespace_conventions': False}
+
+
+class BagWriter:
+    """Write a rosbag2 MCAP bag directory.
+
+    Parameters
+    ----------
+    path : Path
+        Bag directory; must not exist.
+    compression : str
+        'zstd', 'lz4' or 'none' (chunk compression).
+    chunk_size : int
+        Uncompressed chunk size [bytes] before a chunk is closed and flushed.
+    max_bag_size : int
+        Split to a new file beyond this many bytes (0: never).
+    max_bag_duration : float
+        Split to a new file after this many seconds of messages (0: never).
+    """
+
+    def __init__(self, path: Path, compression: str = 'zstd', chunk_size: int = 1 << 20,
+                 max_bag_size: int = 0, max_bag_duration: float = 0.0) -> None:
+        self.path = Path(path)
+        if self.path.exists():
+            raise BagError(f'{self.path} exists already, not overwriting')
+        if compression not in COMPRESSIONS:
+            raise BagError(f'compression {compression!r}: must be one of '
+                           f'{", ".join(COMPRESSIONS)}')
+        if chunk_size < 64:
+            raise BagError(f'chunk_size {chunk_size}: must be >= 64 bytes')
+        self.compression = compression
+        self.chunk_size = int(chunk_size)
+        self.max_bag_size = int(max_bag_size)
+        self.max_bag_duration_ns = int(max_bag_duration * 1e9)
+        self.path.mkdir(parents=True)
+        self.topics: Dict[str, _Topic] = {}
+        self.files: List[_File] = []
+        self.closed = False
+        self._open_file()
+
+    # --- files ------------------------------------------------------------------------------
+    def _open_file(self) -> None:
+        index = len(self.files)
+        path = self.path / f'{self.path.name}_{index}.mcap'
+        stream = path.open('xb')
+        writer = McapWriter(stream, chunk_size=self.chunk_size,
+                            compression=COMPRESSIONS[self.compression])
+        writer.start(profile='ros2', library='formation_control recorder')
+        self.files.append(_File(path, stream, writer))
+        for topic in self.topics.values():
+            self._register(topic)
+
+    def _register(self, topic: _Topic) -> None:
+        current = self.files[-1]
+        if topic.msgtype not in current.schema_ids:
+            current.schema_ids[topic.msgtype] = current.writer.register_schema(
+                name=topic.msgtype, encoding='ros2msg', data=topic.msgdef.encode())
+        topic.channel_ids[len(self.files) - 1] = current.writer.register_channel(
+            topic=topic.name, message_encoding='cdr',
+            schema_id=current.schema_ids[topic.msgtype],
+            metadata={'offered_qos_profiles': yaml.safe_dump(topic.qos, sort_keys=False),
+                      'topic_type_hash': topic.rihs01})
+
+    def _finish_file(self, current: _File) -> None:
+        current.writer.add_metadata('rosbag2', {'serialized_metadata': yaml.safe_dump(
+            self._metadata()['rosbag2_bagfile_information'], sort_keys=False)})
+        current.writer.finish()
+        current.stream.close()
+
+    def _maybe_split(self, timestamp: int) -> None:
+        current = self.files[-1]
+        if not current.count:
+            return
+        too_big = self.max_bag_size and current.stream.tell() >= self.max_bag_size
+        too_long = (self.max_bag_duration_ns
+                    and timestamp - current.start >= self.max_bag_duration_ns)
+        if too_big or too_long:
+            self._finish_file(current)
+            self._open_file()
+
+    # --- topics and messages ----------------------------------------------------------------
+    def add_topic(self, name: str, msgtype: str,
+                  qos: Optional[List[Dict[str, Any]]] = None) -> None:
+        """Declare a topic; raises UnknownMessageType when its definition is nowhere."""
+        if name in self.topics:
+            return
+        msgdef, rihs01 = definition(msgtype)
+        topic = _Topic(name, msgtype, qos or [qos_dict()], msgdef, rihs01)
+        self.topics[name] = topic
+        self._register(topic)
+
+    def write(self, topic_name: str, timestamp: int, data: bytes) -> None:
+        """Write one CDR-serialised message with log time ``timestamp`` [ns]."""
+        self._maybe_split(timestamp)
+        topic = self.topics[topic_name]
+        current = self.files[-1]
+        before = current.stream.tell()
+        current.writer.add_message(channel_id=topic.channel_ids[len(self.files) - 1],
+                                   log_time=timestamp, data=bytes(data),
+                                   publish_time=timestamp, sequence=topic.count)
+        if current.stream.tell() != before:
+            current.stream.flush()                   # a chunk was closed: make it durable
+        topic.count += 1
+        current.count += 1
+        current.start = min(current.start, timestamp)
+        current.end = max(current.end, timestamp)
+
+    @property
+    def message_count(self) -> int:
+        """Messages written so far."""
+        return sum(t.count for t in self.topics.values())
+
+    # --- metadata ---------------------------------------------------------------------------
+    def _metadata(self) -> Dict[str, Any]:
+        start = min((f.start for f in self.files if f.count), default=0)
+        end = max((f.end for f in self.files if f.count), default=0)
+        return {'rosbag2_bagfile_information': {
+            'version': 9,
+            'storage_identifier': 'mcap',
+            'duration': {'nanoseconds': max(0, end - start)},
+            'starting_time': {'nanoseconds_since_epoch': start},
+            'message_count': self.message_count,
+            'topics_with_message_count': [
+                {'topic_metadata': {'name': t.name, 'type': t.msgtype,
+                                    'serialization_format': 'cdr',
+                                    'offered_qos_profiles': t.qos,
+                                    'type_description_hash': t.rihs01},
+                 'message_count': t.count} for t in self.topics.values()],
+            'compression_format': '',
+            'compression_mode': '',
+            'relative_file_paths': [f.path.name for f in self.files],
+            'files': [{'path': f.path.name,
+                       'starting_time': {'nanoseconds_since_epoch': f.start if f.count else 0},
+                       'duration': {'nanoseconds': max(0, f.end - f.start) if f.count else 0},
+                       'message_count': f.count} for f in self.files],
+            'custom_data': {'writer': 'formation_control recorder'},
+            'ros_distro': 'jazzy',
+        }}
+
+    def close(self) -> None:
+        """Finish the last file (summary, footer) and write metadata.yaml."""
+        if self.closed:
+            return
+        self.closed = True
+        self._finish_file(self.files[-1])
+        (self.path / 'metadata.yaml').write_text(yaml.safe_dump(self._metadata(),
+                                                                sort_keys=False))

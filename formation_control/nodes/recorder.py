@@ -1,0 +1,157 @@
+"""recorder: writes a rosbag2 MCAP bag of the run, as ``ros2 bag record -s mcap`` would.
+
+Subscribes serialized (``raw=True``: the CDR bytes go straight to the bag, nothing is
+deserialised) to the topics named in ``topics`` or matching ``regex`` (default: everything under
+/formation and /robot*, /diagnostics and /clock), and picks up matching topics that appear later.
+Log times are receive times; with ``log_time:=header`` (the default in lockstep) they are the
+message's header stamp, so a lockstep bag is the same on every run. SIGINT/SIGTERM close the bag
+properly; a bag cut short by SIGKILL keeps every chunk flushed before it.
+"""
+from __future__ import annotations
+
+import importlib
+import re
+import struct
+import time
+from pathlib import Path
+from typing import Any, Dict, List, Optional
+
+from rclpy.clock import Clock as RclClock, ClockType
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rcl_interfaces.msg import ParameterDescriptor
+
+from formation_control.bag.schemas import UnknownMessageType, definition
+from formation_control.bag.writer import BagError, BagWriter, qos_dict
+from formation_control.nodes.common import StartupError, declare, run
+
+DEFAULT_REGEX = r'^/(formation|robot[^/]*)(/.*)?$|^/diagnostics$|^/clock$'
+
+
+def get_message(msgtype: str) -> Any:
+    """The Python class of ``pkg/msg/Name`` (what rosidl_runtime_py.get_message does)."""
+    package, kind, name = msgtype.split('/')
+    return getattr(importlib.import_module(f'{package}.{kind}'), name)
+
+
+def _stamp_first(msgdef: str) -> bool:
+    """True when the serialised message starts with a stamp (Header or Time first field)."""
+    first = msgdef.strip().split('\n', 1)[0].split()
+    return bool(first) and first[0] in ('std_msgs/Header', 'builtin_interfaces/Time')
+
+
+class Recorder(Node):
+    """Records topics into a rosbag2 MCAP bag."""
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__('recorder', **kwargs)
+        output = declare(self, 'output', '', 'bag directory to create (must not exist)')
+        topics = self.declare_parameter(
+            'topics', None, ParameterDescriptor(
+                description='exact topic names to record (overrides regex)',
+                dynamic_typing=True)).value
+        self.regex = re.compile(declare(self, 'regex', DEFAULT_REGEX,
+                                        'record topics matching this regex'))
+        compression = declare(self, 'compression', 'zstd', 'chunk compression: zstd, lz4, none')
+        chunk_size = declare(self, 'chunk_size', 1 << 20, 'uncompressed chunk size [bytes]',
+                             64, 1 << 30)
+        max_size = declare(self, 'max_bag_size', 0, 'split beyond this size [bytes], 0: never',
+                           0, 1 << 40)
+        max_duration = declare(self, 'max_bag_duration', 0.0,
+                               'split after this many seconds, 0: never', 0.0, 1e9)
+        self.log_time = declare(self, 'log_time', 'auto',
+                                'receive | header | auto (header when use_sim_time)')
+        self.topic_list: Optional[List[str]] = list(topics) if topics else None
+        if not output:
+            raise StartupError('output = "": name the bag directory to create')
+        if self.log_time not in ('auto', 'receive', 'header'):
+            raise StartupError(f'log_time = {self.log_time!r}: must be receive, header or auto')
+        if self.log_time == 'auto':
+            self.log_time = 'header' if self.get_parameter('use_sim_time').value else 'receive'
+        try:
+            self.bag = BagWriter(Path(output), compression, chunk_size, max_size, max_duration)
+        except (BagError, OSError) as exc:
+            raise StartupError(f'output = {output!r}: {exc}') from exc
+        self.received: Dict[str, int] = {}
+        self.use_header: Dict[str, bool] = {}
+        self.skipped: Dict[str, str] = {}
+        self.wall_start = time.monotonic()
+        self.create_timer(0.5, self._discover, clock=RclClock(clock_type=ClockType.STEADY_TIME))
+        self._discover()
+        self.get_logger().info(f'recording to {output} ({compression}, log time '
+                               f'{self.log_time}); topics: '
+                               f'{self.topic_list or self.regex.pattern}')
+
+    def _wanted(self, topic: str) -> bool:
+        if self.topic_list is not None:
+            return topic in self.topic_list
+        return bool(self.regex.search(topic))
+
+    def _discover(self) -> None:
+        for topic, types in self.get_topic_names_and_types():
+            if topic in self.received or topic in self.skipped or not self._wanted(topic):
+                continue
+            msgtype = types[0]
+            try:
+                msg_class = get_message(msgtype)
+                msgdef, _ = definition(msgtype)
+            except (UnknownMessageType, AttributeError, ModuleNotFoundError, ValueError) as exc:
+                self.skipped[topic] = msgtype
+                self.get_logger().warning(f'not recording {topic}: unknown type {msgtype} '
+                                          f'({exc.__class__.__name__})')
+                continue
+            offered = [self._qos(info.qos_profile)
+                       for info in self.get_publishers_info_by_topic(topic)]
+            qos = self._subscription_qos(self.get_publishers_info_by_topic(topic))
+            self.bag.add_topic(topic, msgtype, offered or None)
+            self.received[topic] = 0
+            self.use_header[topic] = self.log_time == 'header' and _stamp_first(msgdef)
+            self.create_subscription(msg_class, topic,
+                                     lambda data, t=topic: self._on_message(t, data), qos,
+                                     raw=True)
+            self.get_logger().info(f'recording {topic} [{msgtype}]')
+
+    @staticmethod
+    def _qos(profile: QoSProfile) -> Dict[str, Any]:
+        return qos_dict(profile.history.name.lower(), int(profile.depth),
+                        profile.reliability.name.lower(), profile.durability.name.lower())
+
+    @staticmethod
+    def _subscription_qos(infos: Any) -> QoSProfile:
+        """Reliable unless a publisher is best effort; transient local if all publishers are."""
+        infos = list(infos)
+        reliable = all(i.qos_profile.reliability == ReliabilityPolicy.RELIABLE for i in infos)
+        latched = bool(infos) and all(i.qos_profile.durability ==
+                                      DurabilityPolicy.TRANSIENT_LOCAL for i in infos)
+        return QoSProfile(depth=1000,
+                          reliability=(ReliabilityPolicy.RELIABLE if reliable
+                                       else ReliabilityPolicy.BEST_EFFORT),
+                          durability=(DurabilityPolicy.TRANSIENT_LOCAL if latched
+                                      else DurabilityPolicy.VOLATILE))
+
+    def _on_message(self, topic: str, data: bytes) -> None:
+        self.received[topic] += 1
+        if self.use_header[topic] and len(data) >= 12:
+            sec, nanosec = struct.unpack_from('<iI' if data[1] == 1 else '>iI', data, 4)
+            timestamp = sec * 1_000_000_000 + nanosec
+        else:
+            timestamp = self.get_clock().now().nanoseconds
+        self.bag.write(topic, timestamp, data)
+
+    def finish(self) -> int:
+        """Close the bag and report received against written per topic."""
+        self.bag.close()
+        received = sum(self.received.values())
+        written = self.bag.message_count
+        self.get_logger().info(f'bag closed: {written} messages written, {received} received, '
+                               f'{len(self.received)} topics in '
+                               f'{time.monotonic() - self.wall_start:.1f} s')
+        return 0 if received == written else 1
+
+
+def main(args: Optional[list] = None) -> None:
+    run(Recorder, args, exit_code=lambda node: node.finish())
+
+
+if __name__ == '__main__':
+    main()

@@ -1,0 +1,167 @@
+#!/usr/bin/env bash
+# The main job: run the formation as one process per node, started with `ros2 run`.
+#
+#   scripts/run_formation.sh [CONFIG] [--lockstep] [--duration S] [--out DIR]
+#                            [--no-record] [--no-analyze] [--timeout S]
+#
+# CONFIG defaults to config/example2_pentagon.yaml (Example 2). Starts the checker, the recorder,
+# the virtual leader, one robot_sim + follower_controller per follower (namespace /<name>), and in
+# lockstep the lockstep_clock; all logs go to DIR/logs. Stops everything cleanly on Ctrl-C or at
+# the end of the duration, then analyses the bag (DIR/report). Exits non-zero if a node died or
+# failed. Sets up on first use.
+set -uo pipefail
+ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+CONFIG="$ROOT/config/example2_pentagon.yaml"
+MODE=realtime
+DURATION=""
+OUT=""
+RECORD=1
+ANALYZE=1
+TIMEOUT=""
+usage() { sed -n '2,12p' "${BASH_SOURCE[0]}" | sed 's/^# \{0,1\}//'; }
+while [ $# -gt 0 ]; do
+    case "$1" in
+        --lockstep) MODE=lockstep ;;
+        --realtime) MODE=realtime ;;
+        --duration) DURATION="${2:?--duration needs seconds}"; shift ;;
+        --out) OUT="${2:?--out needs a directory}"; shift ;;
+        --timeout) TIMEOUT="${2:?--timeout needs seconds}"; shift ;;
+        --no-record) RECORD=0 ;;
+        --no-analyze) ANALYZE=0 ;;
+        -h|--help) usage; exit 0 ;;
+        -*) echo "run_formation.sh: unknown option $1" >&2; usage >&2; exit 2 ;;
+        *) CONFIG="$1" ;;
+    esac
+    shift
+done
+[ -f "$CONFIG" ] || { echo "run_formation.sh: config $CONFIG not found" >&2; exit 2; }
+CONFIG="$(cd "$(dirname "$CONFIG")" && pwd)/$(basename "$CONFIG")"
+
+"$ROOT/scripts/setup.sh" || exit 1
+# shellcheck disable=SC1091
+source "$ROOT/scripts/env.sh"
+
+# Followers and duration come from the config, through the same parser as everything else.
+read -r FOLLOWERS CONFIG_DURATION < <(python - "$CONFIG" <<'PY'
+import sys
+from formation_control.core.config import load_scenario
+from formation_control.core.errors import ParameterError
+try:
+    sc = load_scenario(sys.argv[1])
+except ParameterError as exc:
+    print(f'run_formation.sh: invalid config: {exc}', file=sys.stderr)
+    sys.exit(2)
+print(','.join(sc.follower_names) or '-', sc.duration)
+PY
+) || exit 2
+[ "$FOLLOWERS" = "-" ] && FOLLOWERS=""
+DURATION="${DURATION:-$CONFIG_DURATION}"
+OUT="${OUT:-$ROOT/runs/$(date +%Y%m%d-%H%M%S)-$(basename "$CONFIG" .yaml)-$MODE}"
+mkdir -p "$OUT/logs" || exit 1
+OUT="$(cd "$OUT" && pwd)"
+if [ -z "$TIMEOUT" ]; then
+    TIMEOUT=$(python -c "print(int(max(120, 20 * float('$DURATION'))))")
+fi
+echo "run_formation: $(basename "$CONFIG"), $MODE, ${DURATION} s, followers: ${FOLLOWERS:-none}"
+echo "run_formation: output in $OUT (ROS_DOMAIN_ID=${ROS_DOMAIN_ID:-0})"
+
+COMMON=(--params-file "$CONFIG" -p "time_mode:=$MODE")
+[ "$MODE" = lockstep ] && COMMON+=(-p use_sim_time:=true)
+declare -a PIDS=() NAMES=()
+start() {   # start NAME EXE [ros args...]
+    local name="$1" exe="$2"; shift 2
+    ros2 run formation_control "$exe" --ros-args "${COMMON[@]}" "$@" \
+        >"$OUT/logs/$name.log" 2>&1 &
+    PIDS+=("$!"); NAMES+=("$name")
+}
+alive() { kill -0 "$1" 2>/dev/null; }
+STATUS=0
+declare -A EXIT_CODE=()
+stop_all() {   # SIGINT the publishers first, then checker + recorder, then wait, then kill
+    local i pid deadline
+    for i in "${!PIDS[@]}"; do
+        case "${NAMES[$i]}" in checker|recorder) ;; *) alive "${PIDS[$i]}" && kill -INT "${PIDS[$i]}" ;; esac
+    done
+    sleep 1
+    for i in "${!PIDS[@]}"; do
+        case "${NAMES[$i]}" in checker|recorder) alive "${PIDS[$i]}" && kill -INT "${PIDS[$i]}" ;; esac
+    done
+    deadline=$((SECONDS + 15))
+    for i in "${!PIDS[@]}"; do
+        pid="${PIDS[$i]}"
+        while alive "$pid" && [ $SECONDS -lt $deadline ]; do sleep 0.1; done
+        if alive "$pid"; then
+            echo "run_formation: ${NAMES[$i]} did not stop, killing it" >&2
+            kill -KILL "$pid" 2>/dev/null
+        fi
+        wait "$pid" 2>/dev/null
+        EXIT_CODE["${NAMES[$i]}"]=$?
+    done
+}
+INTERRUPTED=0
+trap 'INTERRUPTED=1' INT TERM
+
+start checker checker -p "summary_path:=$OUT/checker_summary.json"
+if [ "$RECORD" = 1 ]; then start recorder recorder -p "output:=$OUT/bag"; fi
+IFS=',' read -r -a FOLLOWER_LIST <<<"$FOLLOWERS"
+for f in "${FOLLOWER_LIST[@]}"; do
+    start "$f.robot_sim" robot_sim -r "__ns:=/$f"
+    start "$f.follower_controller" follower_controller -r "__ns:=/$f"
+done
+if [ "$MODE" = lockstep ]; then
+    start lockstep_clock lockstep_clock -p "run_duration:=$DURATION"
+    sleep 1   # the recorder and checker subscribe before the first tick either way
+fi
+start virtual_leader virtual_leader
+
+# Wait for the end: lockstep_clock exiting (lockstep) or the duration (realtime).
+T0=$SECONDS
+FINISHED=0
+while [ $INTERRUPTED = 0 ]; do
+    for i in "${!PIDS[@]}"; do
+        if ! alive "${PIDS[$i]}"; then
+            wait "${PIDS[$i]}"; code=$?
+            if [ "${NAMES[$i]}" = lockstep_clock ] && [ $code = 0 ]; then FINISHED=1; break 2; fi
+            echo "run_formation: ${NAMES[$i]} died (exit $code); see $OUT/logs/${NAMES[$i]}.log" >&2
+            tail -n 5 "$OUT/logs/${NAMES[$i]}.log" >&2
+            STATUS=1; break 2
+        fi
+    done
+    if [ "$MODE" = realtime ] && [ $((SECONDS - T0)) -ge "${DURATION%.*}" ]; then FINISHED=1; break; fi
+    if [ $((SECONDS - T0)) -ge "$TIMEOUT" ]; then
+        echo "run_formation: timeout after $TIMEOUT s (lockstep stalled?)" >&2; STATUS=1; break
+    fi
+    sleep 0.2
+done
+[ $INTERRUPTED = 1 ] && echo "run_formation: interrupted, stopping every node"
+stop_all
+for i in "${!NAMES[@]}"; do
+    name="${NAMES[$i]}"; code="${EXIT_CODE[$name]:-0}"
+    # 130/143: stopped by our SIGINT before rclpy's handler was installed
+    if [ "$code" != 0 ] && [ "$code" != 130 ] && [ "$code" != 143 ]; then
+        [ "$name" = lockstep_clock ] && [ $FINISHED = 1 ] && continue
+        echo "run_formation: $name exited with status $code (log: $OUT/logs/$name.log)" >&2
+        STATUS=1
+    fi
+done
+if [ -f "$OUT/checker_summary.json" ]; then
+    python - "$OUT/checker_summary.json" <<'PY'
+import json, sys
+s = json.load(open(sys.argv[1]))
+bad = s['violating_robots']
+print('run_formation: checker: ' + ('no w_max violation' if not bad else
+      'w_max exceeded by ' + ', '.join(f"{n} ({s['robots'][n]['omega_violation_steps']} steps, "
+                                       f"first at t = {s['robots'][n]['first_omega_violation_time']:.2f} s)"
+                                       for n in bad)))
+PY
+fi
+if [ "$RECORD" = 1 ] && [ "$ANALYZE" = 1 ] && [ -d "$OUT/bag" ]; then
+    if ros2 run formation_control analyze "$OUT/bag" --config "$CONFIG" --out "$OUT/report" \
+            >"$OUT/logs/analyze.log" 2>&1; then
+        echo "run_formation: report in $OUT/report (summary.json, report.md, figures)"
+    else
+        echo "run_formation: analyze failed, see $OUT/logs/analyze.log" >&2; STATUS=1
+    fi
+fi
+[ $INTERRUPTED = 1 ] && [ $STATUS = 0 ] && STATUS=130
+exit $STATUS
