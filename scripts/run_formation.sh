@@ -114,6 +114,15 @@ if [ "$MODE" = lockstep ]; then
 fi
 start virtual_leader virtual_leader
 
+# Realtime: the duration counts from the leader's first step (its start-up line).
+if [ "$MODE" = realtime ]; then
+    ready_by=$((SECONDS + 60))
+    until grep -q 'virtual leader on' "$OUT/logs/virtual_leader.log" 2>/dev/null; do
+        [ $SECONDS -ge $ready_by ] && break
+        alive "${PIDS[-1]}" || break
+        sleep 0.1
+    done
+fi
 # Wait for the end: lockstep_clock exiting (lockstep) or the duration (realtime).
 T0=$SECONDS
 FINISHED=0

@@ -54,6 +54,7 @@ class RobotWatch:
     in_violation: bool = False
     in_saturation: bool = False
     refused: int = 0
+    last_stamp: int = -1
 
 
 class Checker(Node):
@@ -109,6 +110,11 @@ class Checker(Node):
             return
         t = self._stamp_seconds(msg)
         step = int(round(t / self.tau))
+        if hasattr(msg, 'header'):
+            ns = stamp_ns(msg.header.stamp)
+            if ns == watch.last_stamp:
+                return   # the same command again (lockstep resends on a repeated tick)
+            watch.last_stamp = ns
         watch.commands += 1
         watch.max_abs_omega_cmd = max(watch.max_abs_omega_cmd, abs(omega))
         watch.max_abs_v_cmd = max(watch.max_abs_v_cmd, abs(v))

@@ -3,7 +3,11 @@ message helpers. No maths here: that lives in :mod:`formation_control.core`."""
 from __future__ import annotations
 
 import math
+import signal
 import sys
+import tempfile
+import textwrap
+from pathlib import Path
 from typing import Any, Callable, Dict, List, Optional
 
 import rclpy
@@ -13,6 +17,7 @@ from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescri
 from rclpy.exceptions import (InvalidParameterTypeException, InvalidParameterValueException,
                               ParameterException)
 from rclpy.executors import ExternalShutdownException
+from rclpy.signals import SignalHandlerOptions
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -49,21 +54,42 @@ class StartupError(Exception):
     """A node cannot start: the message names the parameter and why."""
 
 
+#: Every node option declared through :func:`declare` in this process, for ``--help``.
+DECLARED: List[Dict[str, Any]] = []
+
+
 def declare(node: Node, name: str, default: Any, description: str,
             minimum: Optional[float] = None, maximum: Optional[float] = None,
             read_only: bool = False) -> Any:
-    """Declare a node option with a descriptor (and range); return its value."""
+    """Declare a node option with a descriptor (and range); return its checked value.
+
+    A float option also accepts an integer value (``-p run_duration:=5``), as a user expects;
+    a value of the wrong type or out of range raises :class:`StartupError` naming the option.
+    """
     descriptor = ParameterDescriptor(description=description, read_only=read_only)
-    if minimum is not None and maximum is not None:
-        if isinstance(default, bool) or not isinstance(default, (int, float)):
-            pass
-        elif isinstance(default, int):
-            descriptor.integer_range = [IntegerRange(from_value=int(minimum),
-                                                     to_value=int(maximum), step=1)]
-        else:
+    is_float = isinstance(default, float)
+    numeric = isinstance(default, (int, float)) and not isinstance(default, bool)
+    if numeric and minimum is not None and maximum is not None:
+        if is_float:
             descriptor.floating_point_range = [FloatingPointRange(
                 from_value=float(minimum), to_value=float(maximum), step=0.0)]
-    return node.declare_parameter(name, default, descriptor).value
+        else:
+            descriptor.integer_range = [IntegerRange(from_value=int(minimum),
+                                                     to_value=int(maximum), step=1)]
+    DECLARED.append({'name': name, 'default': default, 'description': description,
+                     'minimum': minimum, 'maximum': maximum})
+    if not is_float:
+        return node.declare_parameter(name, default, descriptor).value
+    descriptor.dynamic_typing = True
+    value = node.declare_parameter(name, default, descriptor).value
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise StartupError(f'{name} = {value!r}: must be a number')
+    value = float(value)
+    if not math.isfinite(value) or (minimum is not None and value < minimum) or (
+            maximum is not None and value > maximum):
+        raise StartupError(f'{name} = {value!r}: must be a finite number in '
+                           f'[{minimum}, {maximum}]')
+    return value
 
 
 def declare_scenario(node: Node) -> None:
@@ -158,38 +184,115 @@ class OnceLogger:
             (log or self._log)(message)
 
 
-def run(node_factory: Callable[[], Any], args: Optional[List[str]] = None,
+class _StopRequest:
+    """SIGINT/SIGTERM set a flag that the spin loop checks: no exception is thrown into
+    whatever C++ call the signal interrupts (a KeyboardInterrupt inside rclpy's take becomes
+    a RuntimeError), and the node ends within one spin timeout."""
+
+    def __init__(self) -> None:
+        self.signal: Optional[int] = None
+
+    def __call__(self, signum: int, frame: Any) -> None:
+        self.signal = signum
+
+
+def _wants_help(argv: List[str]) -> bool:
+    """``-h``/``--help`` among the non-ROS arguments."""
+    plain = argv[:argv.index('--ros-args')] if '--ros-args' in argv else argv
+    return any(a in ('-h', '--help') for a in plain[1:])
+
+
+def _example_config() -> Optional[str]:
+    """The installed Example 2 params file (what --help instantiates the node with)."""
+    try:
+        from ament_index_python.packages import get_package_share_directory
+        share = Path(get_package_share_directory('formation_control'))
+    except Exception:  # not installed: the source tree
+        share = Path(__file__).resolve().parents[2]
+    path = share / 'config' / 'example2_pentagon.yaml'
+    return str(path) if path.is_file() else None
+
+
+def print_help(node_factory: Callable[..., Any], exe: str) -> None:
+    """Usage, the node's docstring and every option it declares, with default and range."""
+    doc = (sys.modules[node_factory.__module__].__doc__ or '').strip()
+    print(f'usage: ros2 run formation_control {exe} --ros-args --params-file CONFIG '
+          '[-p NAME:=VALUE ...] [-r __ns:=/NAME]\n')
+    print(doc + '\n')
+    DECLARED.clear()
+    config = _example_config()
+    context = rclpy.Context()
+    with tempfile.TemporaryDirectory() as tmp:
+        ros_args = ['--ros-args', '--log-level', 'fatal', '-p', f'output:={tmp}/bag',
+                    '-r', '__ns:=/robot1']
+        if config:
+            ros_args += ['--params-file', config]
+        rclpy.init(args=[exe] + ros_args, context=context)
+        try:
+            node = node_factory(context=context)
+            node.destroy_node()
+        except Exception:  # the options declared before the failure are still listed
+            pass
+        finally:
+            rclpy.try_shutdown(context=context)
+    print('options (-p NAME:=VALUE):')
+    for opt in DECLARED:
+        limits = ''
+        if opt['minimum'] is not None and opt['maximum'] is not None:
+            limits = f", range [{opt['minimum']:g}, {opt['maximum']:g}]"
+        print(f"  {opt['name']} (default {opt['default']!r}{limits})\n      "
+              f"{opt['description']}")
+    print('  use_sim_time (default False): follow /clock (set by time_mode:=lockstep)')
+    names = ', '.join(spec.name for spec in SCHEMA)
+    print('\nscenario parameters (from the params file, DESIGN.md section 3; read-only):')
+    print(textwrap.fill(names, width=96, initial_indent='  ', subsequent_indent='  '))
+
+
+def run(node_factory: Callable[..., Any], args: Optional[List[str]] = None,
         exit_code: Optional[Callable[[Any], int]] = None,
         until: Optional[Callable[[Any], bool]] = None) -> None:
     """The Jazzy ``main()``: init, spin, clean shutdown on Ctrl-C / external shutdown.
 
-    A bad parameter at start-up ends the process with one line naming it and exit code 2.
-    ``until(node)`` ends spinning when true; ``exit_code(node)`` (after spinning) gives the
-    process status, default 0.
+    ``--help`` prints the usage and options. A bad parameter at start-up ends the process with
+    one line naming it and exit code 2. ``until(node)`` ends spinning when true;
+    ``exit_code(node)`` (after spinning) gives the process status, default 0.
     """
-    rclpy.init(args=args)
+    argv = list(sys.argv if args is None else args)
+    exe = (argv[0] if argv else 'node').rsplit('/', 1)[-1]
+    if _wants_help(argv):
+        print_help(node_factory, exe)
+        return
+    # Our own SIGINT/SIGTERM handling (rclpy's would shut the context down first): the node
+    # can still log its summary to /rosout and publish a last message while it stops. A shell
+    # starts background jobs with SIGINT ignored; a node must still stop on Ctrl-C.
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    stop = _StopRequest()
+    previous = {sig: signal.signal(sig, stop) for sig in (signal.SIGINT, signal.SIGTERM)}
     node = None
     code = 0
     try:
         node = node_factory()
-        if until is None:
-            rclpy.spin(node)
-        else:
-            while rclpy.ok() and not until(node):
-                rclpy.spin_once(node, timeout_sec=0.1)
+        while rclpy.ok() and stop.signal is None and (until is None or not until(node)):
+            rclpy.spin_once(node, timeout_sec=0.1)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except (StartupError, ParameterError, ParameterException, InvalidParameterValueException,
             InvalidParameterTypeException) as exc:
-        name = sys.argv[0].rsplit('/', 1)[-1]
-        print(f'{name}: invalid parameter: {exc}', file=sys.stderr)
+        print(f'{exe}: invalid parameter: {exc}', file=sys.stderr)
         code = 2
+    except Exception:
+        if rclpy.ok():
+            raise
+        # Ctrl-C arrived while the node was being built: the context is gone, nothing to do.
     finally:
-        if node is not None:
-            if exit_code is not None:
-                code = exit_code(node) or code
-            node.destroy_node()
-        rclpy.try_shutdown()
+        try:
+            if node is not None:
+                if exit_code is not None:
+                    code = exit_code(node) or code
+                node.destroy_node()
+        finally:
+            rclpy.try_shutdown()
+            for sig, handler in previous.items():
+                signal.signal(sig, handler)
     if code:
         sys.exit(code)
-

@@ -89,26 +89,43 @@ class FollowerController(Node):
 
     # --- run-time slot changes -------------------------------------------------------------
     def _on_set_parameters(self, params: List[Parameter]) -> SetParametersResult:
+        """Validate a run-time slot change; a refused value keeps the old slot in force."""
         radius, angle = self.slot.radius, self.slot.angle
         new_slot = None
+        reason = ''
         for p in params:
-            if p.name == 'slot_radius':
-                radius = float(p.value)
-                new_slot = Slot(radius, angle)
-            elif p.name == 'slot_angle':
-                angle = float(p.value)
-                new_slot = Slot(radius, angle)
+            if p.name not in ('slot_radius', 'slot_angle', 'slot_offset'):
+                continue
+            values = p.value if p.name == 'slot_offset' else [p.value]
+            values = list(values) if isinstance(values, (list, tuple)) or hasattr(
+                values, 'tolist') else []
+            numbers = [float(v) for v in values
+                       if isinstance(v, (int, float)) and not isinstance(v, bool)]
+            if len(numbers) != len(values) or not values or not finite(*numbers):
+                reason = f'{p.name} = {p.value!r}: must be finite number(s)'
             elif p.name == 'slot_offset':
-                value = list(p.value) if p.value is not None else []
-                if len(value) != 2 or not finite(*[float(v) for v in value]):
-                    reason = f'slot_offset = {value}: must be two finite numbers [x, y] in m'
-                    self.get_logger().warning(f'{self.name}: refused: {reason}; slot unchanged')
-                    return SetParametersResult(successful=False, reason=reason)
-                new_slot = Slot.from_offset(float(value[0]), float(value[1]))
-        if new_slot is not None:
-            if not finite(new_slot.radius, new_slot.angle) or new_slot.radius < 0:
-                reason = f'slot ({new_slot.radius}, {new_slot.angle}) is not a valid slot'
+                if len(numbers) != 2:
+                    reason = f'slot_offset = {values}: must be two numbers [x, y] in m'
+                else:
+                    new_slot = Slot.from_offset(numbers[0], numbers[1])
+            elif p.name == 'slot_radius':
+                if not 0.0 <= numbers[0] <= 1e6:
+                    reason = f'slot_radius = {numbers[0]}: must be in [0, 1e6] m'
+                else:
+                    radius = numbers[0]
+                    new_slot = Slot(radius, angle)
+            else:
+                if abs(numbers[0]) > 4.0 * math.pi:
+                    reason = f'slot_angle = {numbers[0]}: must be in [-4 pi, 4 pi] rad'
+                else:
+                    angle = numbers[0]
+                    new_slot = Slot(radius, angle)
+            if reason:
+                self.get_logger().warning(f'{self.name}: refused: {reason}; slot unchanged '
+                                          f'(R = {self.slot.radius:g} m, alpha = '
+                                          f'{self.slot.angle:.4f} rad)')
                 return SetParametersResult(successful=False, reason=reason)
+        if new_slot is not None:
             self.slot = new_slot
             self.get_logger().info(f'{self.name}: new slot R = {new_slot.radius:g} m, alpha = '
                                    f'{new_slot.angle:.4f} rad')
