@@ -1,0 +1,292 @@
+"""Per-robot metrics of a recorded run: limits, violations, bounds, and the offline reference.
+
+:func:`analyze_bag` takes a :class:`~formation_control.bag.reader.Bag` (and optionally the
+scenario it ran) and returns an :class:`Analysis` (a result object; plotting is separate, in
+:mod:`formation_control.analysis.plots`). With the scenario it also recomputes D and e_theta from
+the recorded poses exactly as the controllers did (the leader's goal is x_d(t_k), a follower's
+its slot (36) around the recorded leader pose at t_k), takes the ultimate bounds b_D, b_e_theta
+(21), (27) of Theorem 1, and runs the offline simulator of the same scenario to compare with.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, field
+from typing import Any, Dict, List, Optional
+
+import numpy as np
+
+from formation_control.bag.reader import LEADER, Bag, RobotTrack
+from formation_control.core.controller import TrackingController
+from formation_control.core.formation import slot_goal
+from formation_control.core.kinematics import clamp_wheels
+from formation_control.core.params import Scenario
+from formation_control.core.sim import SimResult, simulate
+from formation_control.core.trajectory import make_trajectory
+
+
+@dataclass
+class Violation:
+    """One episode of |omega_cmd| > w_max: start time [s], step index, place [m], peak [rad/s]."""
+
+    start: float
+    start_step: int
+    end: Optional[float]
+    steps: int
+    x: float
+    y: float
+    peak: float
+
+
+@dataclass
+class RobotMetrics:
+    """What :func:`analyze_bag` reports per robot (units: m, s, rad, m/s, rad/s)."""
+
+    name: str
+    samples: int
+    commands: int
+    duration: float
+    max_abs_v: float
+    max_abs_v_cmd: float
+    max_abs_omega_cmd: float
+    omega_max: Optional[float]
+    omega_violation_steps: int
+    violation_step_indices: List[int]
+    violations: List[Violation]
+    wheel_saturation_steps: int
+    b_D: Optional[float] = None
+    b_e_theta: Optional[float] = None
+    time_within_b_D: Optional[float] = None          # enters and stays within b_D from here
+    time_within_b_e_theta: Optional[float] = None
+    final_D: Optional[float] = None                   # formation error at the end [m]
+    max_pose_deviation_from_offline: Optional[float] = None
+    max_D_deviation_from_offline: Optional[float] = None
+    # arrays for the plots (not in the JSON summary)
+    D: np.ndarray = field(default_factory=lambda: np.empty(0), repr=False)
+    e_theta: np.ndarray = field(default_factory=lambda: np.empty(0), repr=False)
+    D_t: np.ndarray = field(default_factory=lambda: np.empty(0), repr=False)
+
+    def to_dict(self) -> Dict[str, Any]:
+        """JSON-ready summary (arrays left out)."""
+        out = {k: v for k, v in asdict(self).items() if k not in ('D', 'e_theta', 'D_t')}
+        return _clean(out)
+
+
+@dataclass
+class Analysis:
+    """The analysis of one bag."""
+
+    bag: Bag
+    scenario: Optional[Scenario]
+    tau: float
+    t0: float                                  # leader's first stamp [s] (0 in lockstep)
+    robots: Dict[str, RobotMetrics]
+    offline: Optional[SimResult] = None
+
+    @property
+    def violating_robots(self) -> List[str]:
+        """Robots with at least one |omega_cmd| > w_max, leader first."""
+        return [n for n, r in self.robots.items() if r.omega_violation_steps]
+
+    def to_dict(self) -> Dict[str, Any]:
+        """What ``analyze`` writes to summary.json."""
+        return {
+            'bag': str(self.bag.path),
+            'truncated': self.bag.truncated,
+            'truncation_reason': self.bag.truncation_reason,
+            'skipped_topics': self.bag.skipped,
+            'topics': {t.name: {'type': t.msgtype, 'count': t.count}
+                       for t in self.bag.topics.values()},
+            'sample_time': self.tau,
+            'violating_robots': self.violating_robots,
+            'robots': {n: r.to_dict() for n, r in self.robots.items()},
+        }
+
+
+def _clean(value: Any) -> Any:
+    """NaN/inf -> None, numpy scalars -> Python, recursively (strict JSON)."""
+    if isinstance(value, dict):
+        return {k: _clean(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_clean(v) for v in value]
+    if isinstance(value, (np.floating, float)):
+        return float(value) if math.isfinite(value) else None
+    if isinstance(value, np.integer):
+        return int(value)
+    return value
+
+
+def _omega_max_from_diagnostics(bag: Bag) -> Optional[float]:
+    for d in bag.diagnostics:
+        if 'omega_max' in d.values:
+            try:
+                return float(d.values['omega_max'])
+            except ValueError:
+                continue
+    return None
+
+
+def _sample_time(bag: Bag) -> float:
+    diffs = [np.diff(r.t) for r in bag.robots.values() if r.t.size > 2]
+    if not diffs:
+        return math.nan
+    return float(np.median(np.concatenate(diffs)))
+
+
+def violation_episodes(track: RobotTrack, omega_max: float, tau: float, t0: float
+                       ) -> List[Violation]:
+    """Episodes of consecutive commands with |omega_cmd| > omega_max [rad/s]."""
+    episodes: List[Violation] = []
+    active = False
+    for t, w in zip(track.cmd_t, track.omega_cmd):
+        if abs(w) > omega_max:
+            if not active:
+                x, y = _position_at(track, t)
+                episodes.append(Violation(float(t), int(round((t - t0) / tau)), None, 1,
+                                          x, y, abs(float(w))))
+                active = True
+            else:
+                episodes[-1].steps += 1
+                episodes[-1].peak = max(episodes[-1].peak, abs(float(w)))
+        elif active:
+            episodes[-1].end = float(t)
+            active = False
+    return episodes
+
+
+def _position_at(track: RobotTrack, t: float) -> tuple:
+    if track.t.size == 0:
+        return (math.nan, math.nan)
+    i = int(np.clip(np.searchsorted(track.t, t), 0, track.t.size - 1))
+    return (float(track.x[i]), float(track.y[i]))
+
+
+def entry_time(t: np.ndarray, value: np.ndarray, bound: float) -> Optional[float]:
+    """First time after which ``value`` stays <= ``bound`` to the end (None if never)."""
+    if t.size == 0 or not math.isfinite(bound):
+        return None
+    above = np.nonzero(np.abs(value) > bound)[0]
+    if above.size == 0:
+        return float(t[0])
+    last = int(above[-1])
+    return float(t[last + 1]) if last + 1 < t.size else None
+
+
+def _errors(scenario: Scenario, name: str, track: RobotTrack, leader: Optional[RobotTrack],
+            t0: float, tau: float) -> tuple:
+    """(t, D, e_theta) recomputed from the recorded poses, as the controller computed them."""
+    robot, ctrl = scenario.robot, scenario.controller
+    controller = TrackingController(robot.v_max, robot.omega_max, ctrl.eta_v, ctrl.eta_omega,
+                                    ctrl.omega_margin, ctrl.sample_time)
+    theta = np.unwrap(track.theta)
+    if name == LEADER:
+        goal = make_trajectory(scenario.trajectory).position(track.t - t0)
+        gx, gy = np.asarray(goal[0], dtype=float), np.asarray(goal[1], dtype=float)
+        ts = track.t
+        rows = range(track.t.size)
+        idx = np.arange(track.t.size)
+    else:
+        if leader is None or leader.t.size == 0 or name not in scenario.follower_names:
+            return np.empty(0), np.empty(0), np.empty(0)
+        slot = scenario.formation.slots[scenario.follower_names.index(name)]
+        # pair each follower sample with the leader sample of the same step
+        j = np.clip(np.searchsorted(leader.t, track.t - tau / 2), 0, leader.t.size - 1)
+        ok = np.abs(leader.t[j] - track.t) < tau / 2
+        idx = np.nonzero(ok)[0]
+        j = j[ok]
+        gx = np.empty(idx.size)
+        gy = np.empty(idx.size)
+        for n, jj in enumerate(j):
+            gx[n], gy[n] = slot_goal(float(leader.x[jj]), float(leader.y[jj]),
+                                     float(leader.theta[jj]), slot.radius, slot.angle)
+        ts = track.t[idx]
+        rows = range(idx.size)
+    D = np.empty(len(rows))
+    e = np.empty(len(rows))
+    for n in rows:
+        i = int(idx[n])
+        cmd = controller.command(float(gx[n]), float(gy[n]), float(track.x[i]),
+                                 float(track.y[i]), float(theta[i]))
+        D[n], e[n] = cmd.distance, cmd.e_theta
+    return ts, D, e
+
+
+def analyze_bag(bag: Bag, scenario: Optional[Scenario] = None,
+                compare_offline: bool = True) -> Analysis:
+    """Metrics of every robot in ``bag`` (see :class:`RobotMetrics`)."""
+    tau = scenario.controller.sample_time if scenario is not None else _sample_time(bag)
+    omega_max = (scenario.robot.omega_max if scenario is not None
+                 else _omega_max_from_diagnostics(bag))
+    leader = bag.robots.get(LEADER)
+    t0 = float(leader.t[0]) if leader is not None and leader.t.size else 0.0
+    offline = None
+    if scenario is not None and compare_offline and leader is not None and leader.t.size:
+        offline = simulate(scenario, duration=max(tau, float(leader.t[-1] - t0)))
+    robots: Dict[str, RobotMetrics] = {}
+    for name, track in bag.robots.items():
+        episodes = (violation_episodes(track, omega_max, tau, t0)
+                    if omega_max is not None else [])
+        steps = ([int(round((t - t0) / tau)) for t, w in zip(track.cmd_t, track.omega_cmd)
+                  if abs(w) > omega_max] if omega_max is not None else [])
+        metrics = RobotMetrics(
+            name=name, samples=int(track.t.size), commands=int(track.cmd_t.size),
+            duration=float(track.t[-1] - track.t[0]) if track.t.size else 0.0,
+            max_abs_v=_max_abs(track.v), max_abs_v_cmd=_max_abs(track.v_cmd),
+            max_abs_omega_cmd=_max_abs(track.omega_cmd), omega_max=omega_max,
+            omega_violation_steps=len(steps), violation_step_indices=steps,
+            violations=episodes, wheel_saturation_steps=_saturated(track, scenario))
+        if scenario is not None:
+            ts, D, e = _errors(scenario, name, track, leader, t0, tau)
+            metrics.D_t, metrics.D, metrics.e_theta = ts, D, e
+            if offline is not None and name in offline.names:
+                i = offline.names.index(name)
+                metrics.b_D = float(offline.bound_D[i])
+                metrics.b_e_theta = float(offline.bound_e[i])
+                metrics.time_within_b_D = _shift(entry_time(ts, D, metrics.b_D), t0)
+                metrics.time_within_b_e_theta = _shift(
+                    entry_time(ts, e, metrics.b_e_theta), t0)
+                _compare(metrics, track, offline, i, t0)
+            metrics.final_D = float(D[-1]) if D.size else None
+        robots[name] = metrics
+    ordered = {n: robots[n] for n in [LEADER] + bag.followers if n in robots}
+    return Analysis(bag, scenario, tau, t0, ordered, offline)
+
+
+def _shift(value: Optional[float], t0: float) -> Optional[float]:
+    return None if value is None else value - t0
+
+
+def _max_abs(values: np.ndarray) -> float:
+    return float(np.max(np.abs(values))) if values.size else 0.0
+
+
+def _saturated(track: RobotTrack, scenario: Optional[Scenario]) -> int:
+    """Steps whose command needed the wheel clamp (1)."""
+    if scenario is not None:
+        r = scenario.robot
+        return sum(1 for v, w in zip(track.v_cmd, track.omega_cmd) if clamp_wheels(
+            float(v), float(w), r.wheel_radius, r.wheel_base, r.max_wheel_speed)[4])
+    if track.wheel_t.size == 0:
+        return 0
+    return int(np.sum((np.abs(track.wheel_right_cmd) > np.abs(track.wheel_right) + 1e-9)
+                      | (np.abs(track.wheel_left_cmd) > np.abs(track.wheel_left) + 1e-9)))
+
+
+def _compare(metrics: RobotMetrics, track: RobotTrack, offline: SimResult, i: int,
+             t0: float) -> None:
+    """Largest deviation of the recorded pose and D from the offline run at the same times."""
+    if track.t.size == 0:
+        return
+    t_rel = track.t - t0
+    inside = t_rel <= offline.t[-1] + 1e-9
+    if not np.any(inside):
+        return
+    t_rel = t_rel[inside]
+    x = np.interp(t_rel, offline.t, offline.history[:, i, 0])
+    y = np.interp(t_rel, offline.t, offline.history[:, i, 1])
+    theta = np.interp(t_rel, offline.t, np.unwrap(offline.history[:, i, 2]))
+    dpos = np.hypot(track.x[inside] - x, track.y[inside] - y)
+    dtheta = np.abs(np.angle(np.exp(1j * (track.theta[inside] - theta))))
+    metrics.max_pose_deviation_from_offline = float(max(np.max(dpos), np.max(dtheta)))
+    if metrics.D.size:
+        d_off = np.interp(metrics.D_t - t0, offline.t, offline.history[:, i, 7])
+        metrics.max_D_deviation_from_offline = float(np.max(np.abs(metrics.D - d_off)))

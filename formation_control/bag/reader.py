@@ -1,0 +1,365 @@
+"""Reading a recorded run: a rosbag2 directory (or a lone ``.mcap``) into numpy arrays per robot.
+
+A complete bag is read with rosbags' :class:`~rosbags.highlevel.AnyReader` (its own MCAP parser).
+A bag cut short (no ``metadata.yaml``, or an MCAP file without its footer, as SIGKILL leaves it)
+is read with the ``mcap`` library's streaming reader up to its last complete record, and
+:attr:`Bag.truncated` says so. Messages of a type neither the bag's schemas nor the Jazzy
+typestore can decode are counted and skipped (:attr:`Bag.skipped`), never fatal.
+
+Topics understood (DESIGN.md section 4): ``/formation/leader/odom`` and ``/formation/leader/
+cmd_vel`` for the leader, ``/<robot>/odom``, ``/<robot>/cmd_vel`` (TwistStamped or Twist) and
+``/<robot>/joint_states`` for each follower, ``/diagnostics``. Times are header stamps in seconds
+(receive time for unstamped messages).
+"""
+from __future__ import annotations
+
+import math
+import re
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Dict, Iterator, List, Optional, Tuple
+
+import numpy as np
+import yaml
+from mcap.exceptions import McapError
+from mcap.records import Channel, Message, Schema
+from mcap.stream_reader import StreamReader
+from rosbags.highlevel import AnyReader, AnyReaderError
+from rosbags.rosbag2 import ReaderError
+from rosbags.typesys import get_types_from_msg
+from rosbags.typesys.store import Typestore
+
+from formation_control.bag.schemas import typestore
+
+MCAP_MAGIC = b'\x89MCAP0\r\n'
+LEADER = 'leader'
+_SEPARATOR = re.compile(r'^=+\s*$', re.MULTILINE)
+_ROBOT_TOPIC = re.compile(r'^/(?P<robot>[^/]+)/(?P<kind>odom|cmd_vel|joint_states)$')
+_LEADER_TOPICS = {'/formation/leader/odom': 'odom', '/formation/leader/cmd_vel': 'cmd_vel'}
+
+
+class BagReadError(Exception):
+    """The path is not a readable bag (missing, not MCAP, corrupt beyond its first record)."""
+
+
+@dataclass(frozen=True)
+class RawMessage:
+    """One recorded message, still CDR-serialised."""
+
+    topic: str
+    msgtype: str
+    log_time: int          # ns
+    data: bytes
+
+
+@dataclass
+class RobotTrack:
+    """Everything recorded about one robot, as arrays in time order.
+
+    ``t`` [s], ``x``, ``y`` [m], ``theta`` [rad, wrapped] and the applied twist ``v`` [m/s],
+    ``omega`` [rad/s] come from its odometry; ``cmd_t``, ``v_cmd``, ``omega_cmd`` from its
+    ``cmd_vel`` (before the wheel clamp); ``wheel_t`` and the wheel speeds [rad/s] (applied and
+    commanded) from ``joint_states``.
+    """
+
+    name: str
+    t: np.ndarray
+    x: np.ndarray
+    y: np.ndarray
+    theta: np.ndarray
+    v: np.ndarray
+    omega: np.ndarray
+    cmd_t: np.ndarray
+    v_cmd: np.ndarray
+    omega_cmd: np.ndarray
+    wheel_t: np.ndarray
+    wheel_right: np.ndarray
+    wheel_left: np.ndarray
+    wheel_right_cmd: np.ndarray
+    wheel_left_cmd: np.ndarray
+
+
+@dataclass(frozen=True)
+class DiagnosticSample:
+    """One status of one /diagnostics message."""
+
+    t: float
+    name: str
+    level: int
+    message: str
+    values: Dict[str, str]
+
+
+@dataclass(frozen=True)
+class TopicSummary:
+    """A topic as the bag lists it."""
+
+    name: str
+    msgtype: str
+    count: int
+
+
+@dataclass
+class Bag:
+    """A recorded run, read."""
+
+    path: Path
+    topics: Dict[str, TopicSummary]
+    robots: Dict[str, RobotTrack]
+    diagnostics: List[DiagnosticSample]
+    truncated: bool
+    truncation_reason: str
+    skipped: Dict[str, str] = field(default_factory=dict)   # topic -> why
+    metadata: Optional[Dict[str, Any]] = None
+
+    @property
+    def followers(self) -> List[str]:
+        """Robot names other than the leader, sorted."""
+        return sorted(n for n in self.robots if n != LEADER)
+
+
+# --- locating the files -------------------------------------------------------------------------
+def bag_files(path: Path) -> Tuple[List[Path], Optional[Dict[str, Any]]]:
+    """The MCAP files of a bag (in order) and its metadata.yaml content (None when absent)."""
+    path = Path(path)
+    if not path.exists():
+        raise BagReadError(f'{path}: no such file or directory')
+    if path.is_file():
+        if path.suffix != '.mcap':
+            raise BagReadError(f'{path}: not an .mcap file or a bag directory')
+        return [path], None
+    meta_path = path / 'metadata.yaml'
+    metadata = None
+    if meta_path.is_file():
+        try:
+            metadata = yaml.safe_load(meta_path.read_text())['rosbag2_bagfile_information']
+        except (yaml.YAMLError, KeyError, TypeError) as exc:
+            raise BagReadError(f'{meta_path}: not rosbag2 metadata ({exc})') from None
+        files = [path / name for name in metadata.get('relative_file_paths', [])]
+    else:
+        files = sorted(path.glob('*.mcap'), key=_file_index)
+    if not files:
+        raise BagReadError(f'{path}: no .mcap file in the bag directory')
+    return files, metadata
+
+
+def _file_index(path: Path) -> Tuple[int, str]:
+    match = re.search(r'_(\d+)\.mcap$', path.name)
+    return (int(match.group(1)) if match else -1, path.name)
+
+
+def mcap_complete(path: Path) -> bool:
+    """True when the file starts and ends with the MCAP magic (a writer closed it)."""
+    size = path.stat().st_size
+    if size < 2 * len(MCAP_MAGIC):
+        return False
+    with path.open('rb') as f:
+        head = f.read(len(MCAP_MAGIC))
+        f.seek(-len(MCAP_MAGIC), 2)
+        tail = f.read(len(MCAP_MAGIC))
+    return head == MCAP_MAGIC and tail == MCAP_MAGIC
+
+
+# --- raw messages --------------------------------------------------------------------------------
+@dataclass
+class _RawBag:
+    messages: List[RawMessage]
+    msgdefs: Dict[str, str]         # msgtype -> ros2msg text from the bag
+    topic_types: Dict[str, str]
+    truncated: bool
+    reason: str
+    metadata: Optional[Dict[str, Any]]
+
+
+def read_raw(path: Path) -> _RawBag:
+    """Every message of the bag, serialised, in log-time order."""
+    files, metadata = bag_files(Path(path))
+    for f in files:
+        if not f.is_file():
+            raise BagReadError(f'{f}: listed in metadata.yaml but missing')
+    complete = metadata is not None or (len(files) == 1 and Path(path).is_file())
+    complete = complete and all(mcap_complete(f) for f in files)
+    if complete:
+        try:
+            return _read_anyreader(Path(path), metadata)
+        except (AnyReaderError, ReaderError, FileNotFoundError, KeyError, ValueError) as exc:
+            raise BagReadError(f'{path}: cannot read the bag: {exc}') from None
+    messages: List[RawMessage] = []
+    msgdefs: Dict[str, str] = {}
+    topic_types: Dict[str, str] = {}
+    reasons = []
+    for f in files:
+        reason = _read_stream(f, messages, msgdefs, topic_types)
+        if reason:
+            reasons.append(f'{f.name}: {reason}')
+    if not messages and not topic_types:
+        raise BagReadError(f'{path}: not a readable MCAP bag ({"; ".join(reasons)})')
+    if metadata is None and not reasons:
+        reasons.append('no metadata.yaml (the recorder did not close the bag)')
+    messages.sort(key=lambda m: m.log_time)
+    return _RawBag(messages, msgdefs, topic_types, True, '; '.join(reasons), metadata)
+
+
+def _read_anyreader(path: Path, metadata: Optional[Dict[str, Any]]) -> _RawBag:
+    messages: List[RawMessage] = []
+    msgdefs: Dict[str, str] = {}
+    topic_types: Dict[str, str] = {}
+    with AnyReader([path]) as reader:
+        for conn in reader.connections:
+            topic_types[conn.topic] = conn.msgtype
+            if conn.msgdef and conn.msgdef.data:
+                msgdefs.setdefault(conn.msgtype, conn.msgdef.data)
+        for conn, timestamp, data in reader.messages():
+            messages.append(RawMessage(conn.topic, conn.msgtype, timestamp, bytes(data)))
+    return _RawBag(messages, msgdefs, topic_types, False, '', metadata)
+
+
+def _read_stream(path: Path, messages: List[RawMessage], msgdefs: Dict[str, str],
+                 topic_types: Dict[str, str]) -> str:
+    """Read one (possibly cut) MCAP file record by record; returns why it stopped early."""
+    schemas: Dict[int, Schema] = {}
+    channels: Dict[int, Channel] = {}
+    try:
+        with path.open('rb') as stream:
+            for record in StreamReader(stream, validate_crcs=True).records:
+                if isinstance(record, Schema):
+                    schemas[record.id] = record
+                    msgdefs.setdefault(record.name, record.data.decode())
+                elif isinstance(record, Channel):
+                    channels[record.id] = record
+                    schema = schemas.get(record.schema_id)
+                    if schema is not None:
+                        topic_types[record.topic] = schema.name
+                elif isinstance(record, Message):
+                    channel = channels.get(record.channel_id)
+                    if channel is not None and channel.topic in topic_types:
+                        messages.append(RawMessage(channel.topic, topic_types[channel.topic],
+                                                   record.log_time, bytes(record.data)))
+    except (McapError, EOFError, ValueError, OSError, AssertionError, KeyError) as exc:
+        return f'cut short after {len(messages)} messages ({type(exc).__name__}: {exc})'
+    except Exception as exc:  # the mcap library raises bare errors on garbage, e.g. zstd ones
+        return f'cut short after {len(messages)} messages ({type(exc).__name__}: {exc})'
+    return 'no footer' if not mcap_complete(path) else ''
+
+
+# --- decoding --------------------------------------------------------------------------------------
+def _decoder(msgdefs: Dict[str, str]) -> Tuple[Typestore, Dict[str, str]]:
+    """The Jazzy typestore, extended with the bag's own definitions of any other type."""
+    store = typestore()
+    failed: Dict[str, str] = {}
+    for msgtype, text in msgdefs.items():
+        if msgtype in store.types:
+            continue
+        try:
+            parts = _SEPARATOR.split(text)
+            types = dict(get_types_from_msg(parts[0], msgtype))
+            for part in parts[1:]:
+                head, _, body = part.strip().partition('\n')
+                if head.startswith('MSG: '):
+                    name = head[5:].strip()
+                    if '/msg/' not in name:
+                        name = name.replace('/', '/msg/', 1)
+                    types.update(get_types_from_msg(body, name))
+            store.register(types)
+        except Exception as exc:  # a definition rosbags cannot parse: skip that type
+            failed[msgtype] = f'cannot parse its definition ({exc})'
+    return store, failed
+
+
+def iter_decoded(path: Path) -> Iterator[Tuple[RawMessage, Any]]:
+    """(raw message, deserialised message) for every decodable message."""
+    raw = read_raw(path)
+    store, failed = _decoder(raw.msgdefs)
+    for m in raw.messages:
+        if m.msgtype in failed or m.msgtype not in store.types:
+            continue
+        yield m, store.deserialize_cdr(m.data, m.msgtype)
+
+
+def _seconds(stamp: Any) -> float:
+    return float(stamp.sec) + float(stamp.nanosec) * 1e-9
+
+
+def _yaw(q: Any) -> float:
+    return math.atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z))
+
+
+def read_bag(path: Path) -> Bag:
+    """Read a bag directory or a lone ``.mcap`` into per-robot arrays (see :class:`RobotTrack`).
+
+    Raises :class:`BagReadError` when the path is not a readable bag at all.
+    """
+    path = Path(path)
+    raw = read_raw(path)
+    store, failed = _decoder(raw.msgdefs)
+    skipped = {topic: f'{msgtype}: {failed[msgtype]}' for topic, msgtype in
+               raw.topic_types.items() if msgtype in failed}
+    for topic, msgtype in raw.topic_types.items():
+        if msgtype not in store.types and topic not in skipped:
+            skipped[topic] = f'{msgtype}: unknown message type (no definition in the bag)'
+    counts: Dict[str, int] = {t: 0 for t in raw.topic_types}
+    odom: Dict[str, List[Tuple[float, ...]]] = {}
+    cmd: Dict[str, List[Tuple[float, ...]]] = {}
+    wheels: Dict[str, List[Tuple[float, ...]]] = {}
+    diagnostics: List[DiagnosticSample] = []
+    for m in raw.messages:
+        counts[m.topic] = counts.get(m.topic, 0) + 1
+        robot, kind = _robot_topic(m.topic)
+        if (robot is None and m.topic != '/diagnostics') or m.topic in skipped:
+            continue
+        try:
+            msg = store.deserialize_cdr(m.data, m.msgtype)
+        except Exception as exc:  # one corrupt message: note the topic, keep the rest
+            skipped.setdefault(m.topic, f'{m.msgtype}: undecodable message ({exc})')
+            continue
+        if m.topic == '/diagnostics' and hasattr(msg, 'status'):
+            t = _seconds(msg.header.stamp)
+            for s in msg.status:
+                diagnostics.append(DiagnosticSample(t, s.name, int(s.level), s.message,
+                                                    {kv.key: kv.value for kv in s.values}))
+        elif kind == 'odom' and hasattr(msg, 'pose'):
+            p, tw = msg.pose.pose, msg.twist.twist
+            odom.setdefault(robot, []).append((_seconds(msg.header.stamp), p.position.x,
+                                               p.position.y, _yaw(p.orientation),
+                                               tw.linear.x, tw.angular.z))
+        elif kind == 'cmd_vel' and (hasattr(msg, 'linear') or hasattr(msg, 'twist')):
+            twist = msg.twist if hasattr(msg, 'twist') else msg
+            t = _seconds(msg.header.stamp) if hasattr(msg, 'header') else m.log_time * 1e-9
+            cmd.setdefault(robot, []).append((t, twist.linear.x, twist.angular.z))
+        elif kind == 'joint_states' and hasattr(msg, 'velocity'):
+            vel = list(msg.velocity) + [math.nan] * 4
+            wheels.setdefault(robot, []).append((_seconds(msg.header.stamp), *vel[:4]))
+    robots = {}
+    for name in sorted(set(odom) | set(cmd) | set(wheels)):
+        o = _dedupe(_columns(odom.get(name, []), 6))
+        c = _dedupe(_columns(cmd.get(name, []), 3))
+        w = _dedupe(_columns(wheels.get(name, []), 5))
+        robots[name] = RobotTrack(name, *o, *c, *w)
+    topics = {t: TopicSummary(t, raw.topic_types[t], counts.get(t, 0)) for t in raw.topic_types}
+    return Bag(path, topics, robots, diagnostics, raw.truncated, raw.reason, skipped,
+               raw.metadata)
+
+
+def _robot_topic(topic: str) -> Tuple[Optional[str], str]:
+    if topic in _LEADER_TOPICS:
+        return LEADER, _LEADER_TOPICS[topic]
+    match = _ROBOT_TOPIC.match(topic)
+    if match and match.group('robot') != 'formation':
+        return match.group('robot'), match.group('kind')
+    return None, ''
+
+
+def _columns(rows: List[Tuple[float, ...]], width: int) -> List[np.ndarray]:
+    if not rows:
+        return [np.empty(0) for _ in range(width)]
+    array = np.asarray(sorted(rows, key=lambda r: r[0]), dtype=float)
+    return [array[:, i].copy() for i in range(width)]
+
+
+def _dedupe(cols: List[np.ndarray]) -> List[np.ndarray]:
+    """Drop repeated samples of the same stamp (lockstep resends on a repeated tick)."""
+    t = cols[0]
+    if t.size < 2:
+        return cols
+    keep = np.concatenate([[True], np.diff(t) > 0])
+    return [c[keep] for c in cols]
