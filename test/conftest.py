@@ -34,3 +34,19 @@ def example3():
 
 def pytest_configure(config):
     os.environ.setdefault('NUMBA_CACHE_DIR', str(ROOT / 'build' / 'numba-cache'))
+
+
+_DOMAIN = iter(range((os.getpid() * 13) % 60 + 170, 10_000))
+
+
+@pytest.fixture
+def ros_env():
+    """Environment for subprocesses: the sourced workspace (scripts/env.sh, which
+    scripts/test.sh sources) on a DDS domain of the test's own."""
+    import shutil
+    if shutil.which('ros2') is None:
+        pytest.skip('ros2 is not on PATH: run through scripts/test.sh (source scripts/env.sh)')
+    env = dict(os.environ)
+    env['ROS_DOMAIN_ID'] = str(170 + (next(_DOMAIN) - 170) % 60)
+    env['PYTHONUNBUFFERED'] = '1'
+    return env

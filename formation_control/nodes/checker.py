@@ -139,8 +139,11 @@ class Checker(Node):
             episodes.append(Episode(t, step, watch.position, value))
             setattr(watch, flag, True)
             x, y = watch.position
-            (log.error if kind == 'violations' else log.warning)(
-                f'{watch.name}: {what} at t = {t:.2f} s, position ({x:.3f}, {y:.3f})')
+            line = f'{watch.name}: {what} at t = {t:.2f} s, position ({x:.3f}, {y:.3f})'
+            if kind == 'violations':
+                log.error(line)
+            else:
+                log.warning(line)
         elif active:
             episodes[-1].steps += 1
             episodes[-1].peak = max(episodes[-1].peak, value)

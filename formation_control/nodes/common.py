@@ -162,6 +162,27 @@ def plausible_quaternion(q: Quaternion) -> bool:
     return finite(q.x, q.y, q.z, q.w) and abs(norm - 1.0) < 1e-3
 
 
+def emit(log: Callable[[str], Any], message: str) -> None:
+    """Call a logger method (``logger.info`` ...) from a line of its own per severity.
+
+    rclpy keys its log-call context by the calling line and refuses a second severity from
+    the same line (``ValueError: Logger severity cannot be changed between calls``).
+    """
+    kind = getattr(log, '__name__', '')
+    if kind == 'debug':
+        log(message)
+    elif kind == 'info':
+        log(message)
+    elif kind in ('warning', 'warn'):
+        log(message)
+    elif kind == 'error':
+        log(message)
+    elif kind == 'fatal':
+        log(message)
+    else:
+        log(message)
+
+
 class OnceLogger:
     """Log a condition once when it starts; log again only after it cleared."""
 
@@ -174,14 +195,14 @@ class OnceLogger:
         if self._active.get(key):
             return False
         self._active[key] = True
-        self._log(message)
+        emit(self._log, message)
         return True
 
     def clear(self, key: str, message: Optional[str] = None,
               log: Optional[Callable[[str], Any]] = None) -> None:
         """End ``key``; log ``message`` (with ``log`` or the default) if it was active."""
         if self._active.pop(key, False) and message:
-            (log or self._log)(message)
+            emit(log or self._log, message)
 
 
 class _StopRequest:

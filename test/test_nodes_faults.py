@@ -1,0 +1,238 @@
+"""Bad input and lost links, in-process on private contexts: NaN/absurd commands and leader
+poses are refused and never integrated, a silent leader makes followers command zero, run-time
+slot changes are validated, out-of-range options end a node with one line naming them."""
+import math
+import subprocess
+import time
+
+import pytest
+import rclpy
+from geometry_msgs.msg import PoseStamped, TwistStamped
+from nav_msgs.msg import Odometry
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.parameter import Parameter
+
+from formation_control.nodes.common import StartupError, quaternion_to_yaw
+from formation_control.nodes.follower_controller import FollowerController
+from formation_control.nodes.robot_sim import RobotSim
+from ros_helpers import destroy, new_context, overrides, spin_until
+
+EXECUTABLES = ('virtual_leader', 'robot_sim', 'follower_controller', 'checker',
+               'lockstep_clock', 'recorder', 'replay', 'simulate', 'check_formation',
+               'analyze')
+
+
+@pytest.fixture
+def ctx():
+    context = new_context()
+    yield context
+    rclpy.shutdown(context=context)
+
+
+@pytest.fixture
+def config(root):
+    return root / 'config/example2_pentagon.yaml'
+
+
+def _cmd(v, w):
+    msg = TwistStamped()
+    msg.twist.linear.x = v
+    msg.twist.angular.z = w
+    return msg
+
+
+def test_robot_sim_refuses_nan_and_absurd_commands(ctx, config):
+    sim = RobotSim(context=ctx, namespace='/robot1', parameter_overrides=overrides(config))
+    probe = rclpy.create_node('probe', context=ctx)
+    odoms = []
+    probe.create_subscription(Odometry, '/robot1/odom', odoms.append, 50)
+    pub = probe.create_publisher(TwistStamped, '/robot1/cmd_vel', 50)
+    executor = SingleThreadedExecutor(context=ctx)
+    executor.add_node(sim)
+    executor.add_node(probe)
+    start = (sim.x, sim.y, sim.theta)
+    try:
+        assert spin_until(executor, lambda: pub.get_subscription_count() > 0, 5.0)
+        for bad in ((math.nan, 0.0), (0.1, math.inf), (1e6, 0.0)):
+            pub.publish(_cmd(*bad))
+            deadline = time.monotonic() + 0.3
+            spin_until(executor, lambda: time.monotonic() > deadline, 1.0)
+            assert math.isfinite(sim.x) and math.isfinite(sim.theta)
+            assert (sim.x, sim.y, sim.theta) == pytest.approx(start, abs=1e-12)
+            assert sim.command == (0.0, 0.0)
+        assert all(math.isfinite(o.pose.pose.position.x) for o in odoms)
+        # a valid command afterwards moves the robot again
+        pub.publish(_cmd(0.2, 0.0))
+        deadline = time.monotonic() + 0.3
+        spin_until(executor, lambda: time.monotonic() > deadline, 1.0)
+        assert math.hypot(sim.x - start[0], sim.y - start[1]) > 1e-3
+    finally:
+        destroy(executor, [sim, probe])
+
+
+def test_robot_sim_stops_when_commands_stop(ctx, config):
+    sim = RobotSim(context=ctx, namespace='/robot1', parameter_overrides=overrides(
+        config) + [Parameter('cmd_vel_timeout', value=0.2)])
+    probe = rclpy.create_node('probe', context=ctx)
+    pub = probe.create_publisher(TwistStamped, '/robot1/cmd_vel', 50)
+    executor = SingleThreadedExecutor(context=ctx)
+    executor.add_node(sim)
+    executor.add_node(probe)
+    try:
+        assert spin_until(executor, lambda: pub.get_subscription_count() > 0, 5.0)
+        pub.publish(_cmd(0.3, 0.0))
+        assert spin_until(executor, lambda: sim.v > 0.0, 2.0)
+        assert spin_until(executor, lambda: sim.v == 0.0, 2.0)   # 0.2 s without a command
+        x = sim.x
+        deadline = time.monotonic() + 0.3
+        spin_until(executor, lambda: time.monotonic() > deadline, 1.0)
+        assert sim.x == x
+    finally:
+        destroy(executor, [sim, probe])
+
+
+def _leader_pose(x, y, yaw=0.0, qw=None):
+    msg = PoseStamped()
+    msg.pose.position.x = x
+    msg.pose.position.y = y
+    msg.pose.orientation.z = math.sin(yaw / 2)
+    msg.pose.orientation.w = math.cos(yaw / 2) if qw is None else qw
+    return msg
+
+
+def _odom(x, y):
+    msg = Odometry()
+    msg.pose.pose.position.x = x
+    msg.pose.pose.position.y = y
+    msg.pose.pose.orientation.w = 1.0
+    return msg
+
+
+def _controller_rig(ctx, config, **extra):
+    ctrl = FollowerController(context=ctx, namespace='/robot1', parameter_overrides=overrides(
+        config) + [Parameter(k, value=v) for k, v in extra.items()])
+    probe = rclpy.create_node('probe', context=ctx)
+    cmds = []
+    probe.create_subscription(TwistStamped, '/robot1/cmd_vel', cmds.append, 50)
+    leader_pub = probe.create_publisher(PoseStamped, '/formation/leader_pose', 50)
+    odom_pub = probe.create_publisher(Odometry, '/robot1/odom', 50)
+    executor = SingleThreadedExecutor(context=ctx)
+    executor.add_node(ctrl)
+    executor.add_node(probe)
+    assert spin_until(executor, lambda: leader_pub.get_subscription_count() > 0
+                      and odom_pub.get_subscription_count() > 0
+                      and ctrl.cmd_pub.get_subscription_count() > 0, 5.0)
+    return ctrl, probe, executor, cmds, leader_pub, odom_pub
+
+
+def _exchange(executor, cmds, odom_pub, count=1):
+    """Send one odom, wait for the command it causes."""
+    before = len(cmds)
+    odom_pub.publish(_odom(0.0, 0.0))
+    assert spin_until(executor, lambda: len(cmds) > before, 2.0)
+    return cmds[-1].twist
+
+
+def test_follower_refuses_bad_leader_pose_and_keeps_the_last_good(ctx, config):
+    ctrl, probe, executor, cmds, leader_pub, odom_pub = _controller_rig(
+        ctx, config, leader_timeout=10.0)
+    try:
+        leader_pub.publish(_leader_pose(5.0, 0.0))
+        assert spin_until(executor, lambda: ctrl.leader is not None, 2.0)
+        good = ctrl.leader
+        for bad in (_leader_pose(math.nan, 0.0), _leader_pose(1e12, 0.0),
+                    _leader_pose(1.0, 1.0, qw=7.0)):
+            leader_pub.publish(bad)
+            deadline = time.monotonic() + 0.2
+            spin_until(executor, lambda: time.monotonic() > deadline, 1.0)
+            assert ctrl.leader == good
+        twist = _exchange(executor, cmds, odom_pub)
+        assert math.isfinite(twist.linear.x) and twist.linear.x > 0.0
+    finally:
+        destroy(executor, [ctrl, probe])
+
+
+def test_silent_leader_makes_the_follower_command_zero(ctx, config):
+    ctrl, probe, executor, cmds, leader_pub, odom_pub = _controller_rig(
+        ctx, config, leader_timeout=0.3)
+    try:
+        leader_pub.publish(_leader_pose(5.0, 0.0))
+        assert spin_until(executor, lambda: ctrl.leader is not None, 2.0)
+        moving = _exchange(executor, cmds, odom_pub)
+        assert moving.linear.x > 0.1
+        deadline = time.monotonic() + 0.5                   # leader silent > leader_timeout
+        spin_until(executor, lambda: time.monotonic() > deadline, 1.0)
+        stopped = _exchange(executor, cmds, odom_pub)
+        assert (stopped.linear.x, stopped.angular.z) == (0.0, 0.0)
+        # the leader returns: the estimator restarts (theta_d memory cleared), motion resumes
+        ctrl.controller.theta_d_prev = 123.0
+        leader_pub.publish(_leader_pose(5.0, 0.0))
+        assert spin_until(executor, lambda: ctrl.controller.theta_d_prev != 123.0, 2.0)
+        resumed = _exchange(executor, cmds, odom_pub)
+        assert resumed.linear.x > 0.1
+        assert abs(resumed.angular.z) <= ctrl.scenario.robot.omega_max
+    finally:
+        destroy(executor, [ctrl, probe])
+
+
+def test_slot_change_validated_and_refusal_keeps_old_slot(ctx, config):
+    ctrl, probe, executor, *_ = _controller_rig(ctx, config)
+    try:
+        old = ctrl.slot
+        for name, value in (('slot_radius', -1.0), ('slot_radius', math.nan),
+                            ('slot_angle', 100.0), ('slot_radius', 'wide'),
+                            ('slot_offset', [1.0, 2.0, 3.0])):
+            result = ctrl.set_parameters([Parameter(name, value=value)])[0]
+            assert not result.successful, (name, value)
+            assert name in result.reason
+            assert ctrl.slot == old
+        assert ctrl.set_parameters([Parameter('slot_radius', value=3)])[0].successful
+        assert ctrl.slot.radius == 3.0 and ctrl.slot.angle == old.angle
+        assert ctrl.set_parameters([Parameter('slot_offset', value=[0.0, -2.0])])[0].successful
+        assert ctrl.slot.radius == pytest.approx(2.0)
+        assert ctrl.slot.angle == pytest.approx(-math.pi / 2)
+    finally:
+        destroy(executor, [ctrl, probe])
+
+
+def test_unknown_follower_name_refused(ctx, config):
+    with pytest.raises(StartupError, match='robot_name'):
+        RobotSim(context=ctx, namespace='/robot9', parameter_overrides=overrides(config))
+
+
+@pytest.mark.parametrize('exe, option', [('robot_sim', 'cmd_vel_timeout:=-1.0'),
+                                         ('follower_controller', 'leader_timeout:=abc'),
+                                         ('virtual_leader', 'time_mode:=fast'),
+                                         ('lockstep_clock', 'run_duration:=-5')])
+def test_bad_option_at_startup_is_one_line_naming_it(ros_env, config, exe, option):
+    proc = subprocess.run(['ros2', 'run', 'formation_control', exe, '--ros-args',
+                           '--params-file', str(config), '-r', '__ns:=/robot1', '-p', option],
+                          env=ros_env, capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 2, proc.stderr
+    errors = [line for line in proc.stderr.splitlines() if line.strip()]
+    assert len(errors) == 1, proc.stderr
+    assert option.split(':=')[0] in errors[0]
+    assert 'Traceback' not in proc.stderr
+
+
+def test_bad_scenario_value_refused_with_its_name(ros_env, config):
+    proc = subprocess.run(['ros2', 'run', 'formation_control', 'virtual_leader', '--ros-args',
+                           '--params-file', str(config), '-p', 'controller.eta_v:=-2.0'],
+                          env=ros_env, capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 2
+    assert 'controller.eta_v' in proc.stderr and 'Traceback' not in proc.stderr
+
+
+@pytest.mark.parametrize('exe', EXECUTABLES)
+def test_every_executable_has_help(ros_env, exe):
+    proc = subprocess.run(['ros2', 'run', 'formation_control', exe, '--help'], env=ros_env,
+                          capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    assert 'usage' in proc.stdout.lower()
+    assert 'Traceback' not in proc.stderr
+
+
+def test_yaw_helper_roundtrip():
+    from formation_control.nodes.common import yaw_to_quaternion
+    for yaw in (-3.0, -1.0, 0.0, 2.5):
+        assert quaternion_to_yaw(yaw_to_quaternion(yaw)) == pytest.approx(yaw)
