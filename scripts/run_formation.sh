@@ -91,7 +91,9 @@ stop_all() {   # SIGINT the publishers first, then checker + recorder, then wait
         pid="${PIDS[$i]}"
         while alive "$pid" && [ $SECONDS -lt $deadline ]; do sleep 0.1; done
         if alive "$pid"; then
-            echo "run_formation: ${NAMES[$i]} did not stop, killing it" >&2
+            echo "run_formation: ${NAMES[$i]} did not stop, killing it (its Python stack is" \
+                 "at the end of $OUT/logs/${NAMES[$i]}.log)" >&2
+            kill -USR1 "$pid" 2>/dev/null; sleep 0.5
             kill -KILL "$pid" 2>/dev/null
         fi
         wait "$pid" 2>/dev/null
@@ -109,8 +111,10 @@ for f in "${FOLLOWER_LIST[@]}"; do
     start "$f.follower_controller" follower_controller -r "__ns:=/$f"
 done
 if [ "$MODE" = lockstep ]; then
-    start lockstep_clock lockstep_clock -p "run_duration:=$DURATION"
-    sleep 1   # the recorder and checker subscribe before the first tick either way
+    WAIT_FOR="checker"; [ "$RECORD" = 1 ] && WAIT_FOR="checker, recorder"
+    # t = 0 only once the checker and the recorder listen to every robot: nothing is missed
+    start lockstep_clock lockstep_clock -p "run_duration:=$DURATION" \
+        -p "wait_for_nodes:=[$WAIT_FOR]"
 fi
 start virtual_leader virtual_leader
 

@@ -47,6 +47,6 @@ def ros_env():
     if shutil.which('ros2') is None:
         pytest.skip('ros2 is not on PATH: run through scripts/test.sh (source scripts/env.sh)')
     env = dict(os.environ)
-    env['ROS_DOMAIN_ID'] = str(170 + (next(_DOMAIN) - 170) % 60)
+    env['ROS_DOMAIN_ID'] = str(170 + (next(_DOMAIN) - 170) % 45)   # 170..214
     env['PYTHONUNBUFFERED'] = '1'
     return env

@@ -89,7 +89,7 @@ class Analysis:
 
     def to_dict(self) -> Dict[str, Any]:
         """What ``analyze`` writes to summary.json."""
-        return {
+        return _clean({
             'bag': str(self.bag.path),
             'truncated': self.bag.truncated,
             'truncation_reason': self.bag.truncation_reason,
@@ -99,7 +99,7 @@ class Analysis:
             'sample_time': self.tau,
             'violating_robots': self.violating_robots,
             'robots': {n: r.to_dict() for n, r in self.robots.items()},
-        }
+        })
 
 
 def _clean(value: Any) -> Any:

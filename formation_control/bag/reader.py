@@ -24,8 +24,7 @@ import yaml
 from mcap.exceptions import McapError
 from mcap.records import Channel, Message, Schema
 from mcap.stream_reader import StreamReader
-from rosbags.highlevel import AnyReader, AnyReaderError
-from rosbags.rosbag2 import ReaderError
+from rosbags.highlevel import AnyReader
 from rosbags.typesys import get_types_from_msg
 from rosbags.typesys.store import Typestore
 
@@ -179,11 +178,12 @@ def read_raw(path: Path) -> _RawBag:
             raise BagReadError(f'{f}: listed in metadata.yaml but missing')
     complete = metadata is not None or (len(files) == 1 and Path(path).is_file())
     complete = complete and all(mcap_complete(f) for f in files)
+    anyreader_error = ''
     if complete:
         try:
             return _read_anyreader(Path(path), metadata)
-        except (AnyReaderError, ReaderError, FileNotFoundError, KeyError, ValueError) as exc:
-            raise BagReadError(f'{path}: cannot read the bag: {exc}') from None
+        except Exception as exc:  # e.g. a schema rosbags cannot parse: read record by record
+            anyreader_error = ' '.join(str(exc).split())
     messages: List[RawMessage] = []
     msgdefs: Dict[str, str] = {}
     topic_types: Dict[str, str] = {}
@@ -193,7 +193,11 @@ def read_raw(path: Path) -> _RawBag:
         if reason:
             reasons.append(f'{f.name}: {reason}')
     if not messages and not topic_types:
-        raise BagReadError(f'{path}: not a readable MCAP bag ({"; ".join(reasons)})')
+        why = '; '.join(reasons + ([f'rosbags: {anyreader_error}'] if anyreader_error else []))
+        raise BagReadError(f'{path}: not a readable MCAP bag ({why})')
+    if complete and not reasons:     # complete, only rosbags refused it: nothing is missing
+        messages.sort(key=lambda m: m.log_time)
+        return _RawBag(messages, msgdefs, topic_types, False, '', metadata)
     if metadata is None and not reasons:
         reasons.append('no metadata.yaml (the recorder did not close the bag)')
     messages.sort(key=lambda m: m.log_time)
@@ -250,6 +254,9 @@ def _decoder(msgdefs: Dict[str, str]) -> Tuple[Typestore, Dict[str, str]]:
     for msgtype, text in msgdefs.items():
         if msgtype in store.types:
             continue
+        if not text.strip():
+            failed[msgtype] = 'no definition in the bag'
+            continue
         try:
             parts = _SEPARATOR.split(text)
             types = dict(get_types_from_msg(parts[0], msgtype))
@@ -262,7 +269,7 @@ def _decoder(msgdefs: Dict[str, str]) -> Tuple[Typestore, Dict[str, str]]:
                     types.update(get_types_from_msg(body, name))
             store.register(types)
         except Exception as exc:  # a definition rosbags cannot parse: skip that type
-            failed[msgtype] = f'cannot parse its definition ({exc})'
+            failed[msgtype] = f'cannot parse its definition ({" ".join(str(exc).split())})'
     return store, failed
 
 

@@ -13,8 +13,8 @@ EXIT_BAD_INPUT = 2
 
 
 def fail(prog: str, message: str, code: int = EXIT_BAD_INPUT) -> NoReturn:
-    """Print ``prog: message`` on stderr and exit with ``code``."""
-    print(f'{prog}: {message}', file=sys.stderr)
+    """Print ``prog: message`` on one line on stderr and exit with ``code``."""
+    print(f'{prog}: {" ".join(message.split())}', file=sys.stderr)
     raise SystemExit(code)
 
 

@@ -2,6 +2,7 @@
 message helpers. No maths here: that lives in :mod:`formation_control.core`."""
 from __future__ import annotations
 
+import faulthandler
 import math
 import signal
 import sys
@@ -287,6 +288,8 @@ def run(node_factory: Callable[..., Any], args: Optional[List[str]] = None,
     # can still log its summary to /rosout and publish a last message while it stops. A shell
     # starts background jobs with SIGINT ignored; a node must still stop on Ctrl-C.
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    # SIGUSR1 dumps every thread's Python stack to stderr (what a hung node is doing).
+    faulthandler.register(signal.SIGUSR1, all_threads=True)
     stop = _StopRequest()
     previous = {sig: signal.signal(sig, stop) for sig in (signal.SIGINT, signal.SIGTERM)}
     node = None
@@ -295,6 +298,8 @@ def run(node_factory: Callable[..., Any], args: Optional[List[str]] = None,
         node = node_factory()
         while rclpy.ok() and stop.signal is None and (until is None or not until(node)):
             rclpy.spin_once(node, timeout_sec=0.1)
+        if stop.signal is not None:
+            node.get_logger().info(f'{signal.Signals(stop.signal).name}: shutting down')
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except (StartupError, ParameterError, ParameterException, InvalidParameterValueException,

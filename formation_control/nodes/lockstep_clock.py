@@ -14,10 +14,12 @@ from typing import Any, Dict, Optional, Set
 from geometry_msgs.msg import PoseStamped, TwistStamped
 from nav_msgs.msg import Odometry
 from rclpy.clock import Clock as RclClock, ClockType
+from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 
-from formation_control.nodes.common import (LEADER_POSE_TOPIC, NS_PER_S, STATE_QOS, declare,
+from formation_control.nodes.common import (LEADER_CMD_TOPIC, LEADER_ODOM_TOPIC,
+                                            LEADER_POSE_TOPIC, NS_PER_S, STATE_QOS, declare,
                                             declare_scenario, ns_to_step, run, scenario_of,
                                             stamp_ns, time_msg)
 
@@ -33,6 +35,15 @@ class LockstepClock(Node):
                              0.01, 60.0)
         duration = declare(self, 'run_duration', 0.0,
                            'simulated time to run [s]; 0 means the config duration', 0.0, 1e9)
+        self.wait_for_nodes = list(self.declare_parameter(
+            'wait_for_nodes', [''], ParameterDescriptor(
+                description='nodes (e.g. recorder, checker) that must subscribe to every '
+                'robot state topic before t = 0 (a recorder also to leader_pose and '
+                'joint_states)', read_only=True)).value)
+        self.wait_for_nodes = [n.strip('/') for n in self.wait_for_nodes if n]
+        self.settle = declare(self, 'start_delay', 0.5,
+                              'wall time between every node being up and t = 0, for the '
+                              'middleware to match publishers with subscribers [s]', 0.0, 60.0)
         self.scenario = scenario_of(self)
         self.tau_ns = int(round(self.scenario.controller.sample_time * NS_PER_S))
         horizon = duration if duration > 0 else self.scenario.duration
@@ -43,6 +54,7 @@ class LockstepClock(Node):
         self.step = 0
         self.seen: Dict[int, Set[Any]] = {}
         self.started = False
+        self.ready_since: Optional[float] = None
         self.done = False
         self.wall_start = 0.0
         self.last_progress = time.monotonic()
@@ -64,12 +76,23 @@ class LockstepClock(Node):
                                f'for the leader and {len(self.followers)} followers')
 
     def _subscribers_ready(self) -> bool:
-        """Every robot's node is up: leader + one sim per follower on /clock, every topic."""
+        """Every robot's node is up (leader + one sim per follower on /clock, a publisher on
+        every topic) and every node of ``wait_for_nodes`` subscribes to the state topics."""
         if self.count_subscribers('/clock') < 1 + len(self.followers):
             return False
         topics = [LEADER_POSE_TOPIC] + [f'/{n}/{t}' for n in self.followers
                                         for t in ('odom', 'cmd_vel')]
-        return all(self.count_publishers(t) >= 1 for t in topics)
+        if not all(self.count_publishers(t) >= 1 for t in topics):
+            return False
+        state = [LEADER_ODOM_TOPIC, LEADER_CMD_TOPIC] + [
+            f'/{n}/{t}' for n in self.followers for t in ('odom', 'cmd_vel')]
+        recorded = state + [LEADER_POSE_TOPIC] + [f'/{n}/joint_states' for n in self.followers]
+        for node in self.wait_for_nodes:
+            for topic in (recorded if 'recorder' in node else state):
+                names = {info.node_name for info in self.get_subscriptions_info_by_topic(topic)}
+                if node.rsplit('/', 1)[-1] not in names:
+                    return False
+        return True
 
     def _tick(self) -> None:
         self.clock_pub.publish(Clock(clock=time_msg(self.step * self.tau_ns)))
@@ -78,7 +101,11 @@ class LockstepClock(Node):
         if self.done:
             return
         if not self.started:
-            if not self._subscribers_ready():
+            if self.ready_since is None:
+                if not self._subscribers_ready():
+                    return
+                self.ready_since = time.monotonic()
+            if time.monotonic() - self.ready_since < self.settle:
                 return
             self.started = True
             self.wall_start = time.monotonic()

@@ -5,7 +5,8 @@ chunk) and publishes every message, still serialised, at its recorded log time s
 ``rate`` (2.0 = twice as fast). With ``publish_clock:=true`` it also publishes ``/clock`` at each
 message's log time (the recorded /clock is then not replayed), so nodes with
 ``use_sim_time:=true`` follow the bag's time. ``topics_regex`` selects topics. It waits
-``start_delay`` wall seconds for subscribers to connect, then exits 0 after the last message.
+``start_delay`` wall seconds for subscribers to connect (with ``wait_for_subscribers:=true``
+until every replayed topic has one), then exits 0 after the last message.
 """
 from __future__ import annotations
 
@@ -57,6 +58,9 @@ class Replay(Node):
         self.start_delay = declare(self, 'start_delay', 1.0,
                                    'wall time to wait for subscribers before the first message '
                                    '[s]', 0.0, 3600.0)
+        self.wait_for_subscribers = declare(
+            self, 'wait_for_subscribers', False,
+            'also wait until every replayed topic has a subscriber before the first message')
         if not bag:
             raise StartupError('bag = "": name the bag to replay')
         try:
@@ -108,6 +112,9 @@ class Replay(Node):
         now = time.monotonic()
         if self.wall_start is None:
             if now - self.created < self.start_delay:
+                return
+            if self.wait_for_subscribers and any(
+                    p.get_subscription_count() == 0 for p in self.publishers_.values()):
                 return
             self.wall_start = now
         first = self.messages[0].log_time

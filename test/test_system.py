@@ -1,0 +1,246 @@
+"""Whole-system tests through scripts/run_formation.sh: every node its own process started with
+`ros2 run`, on a DDS domain of the test's own. Lockstep Example 3 and Example 2 for 25 s of
+simulated time (checker, recorder, analyze, the bag against the offline simulator, two
+independent MCAP readers), a realtime Example 2 run, and Ctrl-C."""
+import json
+import os
+import signal
+import subprocess
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+import rclpy
+import yaml
+from mcap.reader import make_reader
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.parameter import Parameter
+from rosbags.highlevel import AnyReader
+
+from formation_control.bag.reader import read_bag
+from formation_control.core.config import load_scenario
+from formation_control.core.sim import simulate
+from formation_control.nodes.checker import Checker
+from formation_control.nodes.replay import Replay, finished
+from ros_helpers import destroy, new_context, overrides, spin_until
+
+ROOT = Path(__file__).resolve().parents[1]
+SCRIPT = ROOT / 'scripts' / 'run_formation.sh'
+EX2 = ROOT / 'config' / 'example2_pentagon.yaml'
+EX3 = ROOT / 'config' / 'example3_square.yaml'
+LOCKSTEP_SECONDS = 25.0
+
+
+def run_script(env, config, out, *extra, timeout=600):
+    return subprocess.run([str(SCRIPT), str(config), '--out', str(out), *extra], env=env,
+                          capture_output=True, text=True, timeout=timeout)
+
+
+def processes_with_domain(domain):
+    """PIDs of live processes whose environment has ROS_DOMAIN_ID=domain (our nodes)."""
+    found = []
+    needle = f'ROS_DOMAIN_ID={domain}'.encode()
+    for pid in os.listdir('/proc'):
+        if not pid.isdigit() or int(pid) == os.getpid():
+            continue
+        try:
+            environ = Path(f'/proc/{pid}/environ').read_bytes().split(b'\0')
+            cmdline = Path(f'/proc/{pid}/cmdline').read_bytes()
+        except OSError:
+            continue
+        if needle in environ and b'formation_control' in cmdline:
+            found.append(int(pid))
+    return found
+
+
+def assert_bag_equals_offline(bag_dir, config, seconds, tol=1e-9):
+    bag = read_bag(bag_dir)
+    scenario = load_scenario(config)
+    offline = simulate(scenario, duration=seconds)
+    steps = int(round(seconds / scenario.controller.sample_time))
+    worst = 0.0
+    for i, name in enumerate(offline.names):
+        track = bag.robots[name]
+        k = np.rint(track.t / scenario.controller.sample_time).astype(int)
+        assert np.array_equal(k, np.arange(steps + 1)), f'{name}: steps missing or repeated'
+        ref = offline.history[k, i, :3]
+        dtheta = np.angle(np.exp(1j * (track.theta - ref[:, 2])))
+        worst = max(worst, float(np.max(np.abs(track.x - ref[:, 0]))),
+                    float(np.max(np.abs(track.y - ref[:, 1]))), float(np.max(np.abs(dtheta))))
+    assert worst < tol, worst
+    return worst
+
+
+@pytest.fixture(scope='module')
+def domain_env():
+    import shutil
+    if shutil.which('ros2') is None:
+        pytest.skip('ros2 is not on PATH: run through scripts/test.sh')
+    base = dict(os.environ)
+    counter = iter(range(10_000))
+
+    def make():
+        env = dict(base)
+        env['ROS_DOMAIN_ID'] = str(230 - (os.getpid() + next(counter)) % 15)
+        return env
+    return make
+
+
+@pytest.fixture(scope='module')
+def ex3_run(domain_env, tmp_path_factory):
+    out = tmp_path_factory.mktemp('ex3') / 'run'
+    env = domain_env()
+    proc = run_script(env, EX3, out, '--lockstep', '--duration', str(LOCKSTEP_SECONDS))
+    return proc, out, env
+
+
+@pytest.fixture(scope='module')
+def ex2_run(domain_env, tmp_path_factory):
+    out = tmp_path_factory.mktemp('ex2') / 'run'
+    env = domain_env()
+    proc = run_script(env, EX2, out, '--lockstep', '--duration', str(LOCKSTEP_SECONDS))
+    return proc, out, env
+
+
+def test_example3_lockstep_checker_flags_follower2_only(ex3_run):
+    proc, out, env = ex3_run
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    summary = json.loads((out / 'checker_summary.json').read_text())
+    assert summary['violating_robots'] == ['robot2']
+    robot2 = summary['robots']['robot2']
+    assert robot2['first_omega_violation_time'] < 25.0
+    offline = simulate(load_scenario(EX3), duration=LOCKSTEP_SECONDS)
+    omega = np.abs(offline.column('omega_cmd')[:, offline.names.index('robot2')])
+    offline_steps = np.nonzero(omega > offline.omega_max)[0].tolist()
+    assert robot2['violation_step_indices'] == offline_steps
+    assert 'w_max exceeded by robot2' in proc.stdout
+    assert processes_with_domain(env['ROS_DOMAIN_ID']) == []
+
+
+def test_example3_bag_equals_offline_simulator(ex3_run):
+    _, out, _ = ex3_run
+    assert_bag_equals_offline(out / 'bag', EX3, LOCKSTEP_SECONDS)
+
+
+def test_example3_analyze_matches_checker_and_figures_exist(ex3_run):
+    _, out, _ = ex3_run
+    report = json.loads((out / 'report' / 'summary.json').read_text())
+    checker = json.loads((out / 'checker_summary.json').read_text())
+    assert report['violating_robots'] == ['robot2']
+    assert report['truncated'] is False
+    assert (report['robots']['robot2']['violation_step_indices']
+            == checker['robots']['robot2']['violation_step_indices'])
+    assert report['robots']['robot2']['max_pose_deviation_from_offline'] < 1e-9
+    for name in ('trajectories', 'errors', 'velocities', 'wheels'):
+        png = out / 'report' / f'{name}.png'
+        assert png.read_bytes()[:8] == b'\x89PNG\r\n\x1a\n'
+        assert png.stat().st_size > 10_000
+    assert 'robot2' in (out / 'report' / 'report.md').read_text()
+
+
+def test_replay_into_a_fresh_checker_gives_the_same_summary(ex3_run):
+    _, out, _ = ex3_run
+    recorded = json.loads((out / 'checker_summary.json').read_text())
+    ctx = new_context()
+    try:
+        params = overrides(EX3, time_mode='lockstep')
+        checker = Checker(context=ctx, parameter_overrides=params)
+        replay = Replay(context=ctx, parameter_overrides=[
+            Parameter('bag', value=str(out / 'bag')), Parameter('rate', value=5.0),
+            Parameter('topics_regex', value=r'cmd_vel$|odom$'),
+            Parameter('start_delay', value=0.2),
+            Parameter('wait_for_subscribers', value=True)])
+        executor = SingleThreadedExecutor(context=ctx)
+        executor.add_node(checker)
+        executor.add_node(replay)
+        assert spin_until(executor, lambda: finished(replay), 60.0)
+        summary = checker.summary()
+        destroy(executor, [checker, replay])
+    finally:
+        rclpy.shutdown(context=ctx)
+    assert summary['violating_robots'] == recorded['violating_robots'] == ['robot2']
+    for name, robot in recorded['robots'].items():
+        assert summary['robots'][name]['violation_step_indices'] == \
+            robot['violation_step_indices'], name
+        assert summary['robots'][name]['commands'] == robot['commands'], name
+
+
+def test_example2_lockstep_no_violation_and_bag_equals_offline(ex2_run):
+    proc, out, _ = ex2_run
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    summary = json.loads((out / 'checker_summary.json').read_text())
+    assert summary['violating_robots'] == []
+    assert all(r['commands'] > 2400 for r in summary['robots'].values())
+    assert 'no w_max violation' in proc.stdout
+    assert_bag_equals_offline(out / 'bag', EX2, LOCKSTEP_SECONDS)
+
+
+def test_example2_bag_read_by_two_readers_agrees_with_metadata(ex2_run):
+    _, out, _ = ex2_run
+    bag = out / 'bag'
+    meta = yaml.safe_load((bag / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
+    expected = {t['topic_metadata']['name']: (t['topic_metadata']['type'], t['message_count'])
+                for t in meta['topics_with_message_count']}
+    assert meta['message_count'] == sum(c for _, c in expected.values())
+    with AnyReader([bag]) as reader:
+        first = [(c.topic, c.msgtype, t, bytes(raw)) for c, t, raw in reader.messages()]
+    second = []
+    for name in meta['relative_file_paths']:
+        with (bag / name).open('rb') as f:
+            for schema, channel, message in make_reader(f, validate_crcs=True) \
+                    .iter_messages(log_time_order=True):
+                second.append((channel.topic, schema.name, message.log_time,
+                               bytes(message.data)))
+    for messages in (first, second):
+        counts = {}
+        for topic, msgtype, _, _ in messages:
+            assert expected[topic][0] == msgtype
+            counts[topic] = counts.get(topic, 0) + 1
+        assert counts == {t: c for t, (_, c) in expected.items() if c}
+    key = lambda m: (m[2], m[0], m[3])  # noqa: E731
+    assert sorted(first, key=key) == sorted(second, key=key)
+    assert len(first) > 30_000
+
+
+def test_realtime_example2_close_to_offline_and_recorder_keeps_up(domain_env, tmp_path):
+    env = domain_env()
+    out = tmp_path / 'rt'
+    proc = run_script(env, EX2, out, '--duration', '20')
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    report = json.loads((out / 'report' / 'summary.json').read_text())
+    deviations = {n: r['max_D_deviation_from_offline'] for n, r in report['robots'].items()
+                  if n != 'leader'}
+    print('realtime formation error deviation from offline [m]:', deviations)
+    assert max(deviations.values()) < 0.05, deviations
+    assert report['violating_robots'] == []
+    recorder_log = (out / 'logs' / 'recorder.log').read_text()
+    line = [ln for ln in recorder_log.splitlines() if 'bag closed' in ln][-1]
+    written, received = (int(line.split(' messages written, ')[0].split()[-1]),
+                         int(line.split(' messages written, ')[1].split()[0]))
+    assert written == received > 25_000
+    assert processes_with_domain(env['ROS_DOMAIN_ID']) == []
+
+
+def test_ctrl_c_stops_every_node_and_closes_the_bag(domain_env, tmp_path):
+    env = domain_env()
+    out = tmp_path / 'int'
+    proc = subprocess.Popen([str(SCRIPT), str(EX2), '--out', str(out), '--duration', '300',
+                             '--no-analyze'], env=env, stdout=subprocess.PIPE,
+                            stderr=subprocess.STDOUT, text=True, start_new_session=True)
+    leader_log = out / 'logs' / 'virtual_leader.log'
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline and not (
+            leader_log.exists() and 'virtual leader on' in leader_log.read_text()):
+        time.sleep(0.2)
+    time.sleep(3.0)
+    os.killpg(proc.pid, signal.SIGINT)            # what Ctrl-C in the terminal does
+    output, _ = proc.communicate(timeout=60)
+    assert proc.returncode == 130, output
+    assert 'interrupted' in output and 'did not stop' not in output
+    assert processes_with_domain(env['ROS_DOMAIN_ID']) == []
+    meta = yaml.safe_load((out / 'bag' / 'metadata.yaml').read_text())
+    assert meta['rosbag2_bagfile_information']['message_count'] > 1000
+    assert json.loads((out / 'checker_summary.json').read_text())['violating_robots'] == []
+    for log in (out / 'logs').glob('*.log'):
+        assert 'Traceback' not in log.read_text(), log.name
