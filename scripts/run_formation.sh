@@ -116,12 +116,19 @@ if [ "$MODE" = lockstep ]; then
     start lockstep_clock lockstep_clock -p "run_duration:=$DURATION" \
         -p "wait_for_nodes:=[$WAIT_FOR]"
 fi
-start virtual_leader virtual_leader
+if [ "$MODE" = realtime ]; then
+    # t = 0 once every robot's nodes, the checker and the recorder are wired up
+    LISTENERS="checker"; [ "$RECORD" = 1 ] && LISTENERS="checker, recorder"
+    start virtual_leader virtual_leader -p wait_for_graph:=true \
+        -p "wait_for_nodes:=[$LISTENERS]"
+else
+    start virtual_leader virtual_leader
+fi
 
 # Realtime: the duration counts from the leader's first step (its start-up line).
 if [ "$MODE" = realtime ]; then
     ready_by=$((SECONDS + 60))
-    until grep -q 'virtual leader on' "$OUT/logs/virtual_leader.log" 2>/dev/null; do
+    until grep -q 't = 0' "$OUT/logs/virtual_leader.log" 2>/dev/null; do
         [ $SECONDS -ge $ready_by ] && break
         alive "${PIDS[-1]}" || break
         sleep 0.1

@@ -2,7 +2,6 @@
 one private Context; every pose equals the offline simulator within 1e-9 at every step."""
 import math
 
-import numpy as np
 import pytest
 import rclpy
 from nav_msgs.msg import Odometry

@@ -78,7 +78,7 @@ class Analysis:
     bag: Bag
     scenario: Optional[Scenario]
     tau: float
-    t0: float                                  # leader's first stamp [s] (0 in lockstep)
+    t0: float                # the leader's t = 0 [s] (reference path stamp; 0 in lockstep)
     robots: Dict[str, RobotMetrics]
     offline: Optional[SimResult] = None
 
@@ -217,7 +217,10 @@ def analyze_bag(bag: Bag, scenario: Optional[Scenario] = None,
     omega_max = (scenario.robot.omega_max if scenario is not None
                  else _omega_max_from_diagnostics(bag))
     leader = bag.robots.get(LEADER)
-    t0 = float(leader.t[0]) if leader is not None and leader.t.size else 0.0
+    if bag.reference_start is not None:
+        t0 = bag.reference_start           # the leader's t = 0, even if recording began later
+    else:
+        t0 = float(leader.t[0]) if leader is not None and leader.t.size else 0.0
     offline = None
     if scenario is not None and compare_offline and leader is not None and leader.t.size:
         offline = simulate(scenario, duration=max(tau, float(leader.t[-1] - t0)))

@@ -32,6 +32,7 @@ from formation_control.bag.schemas import typestore
 
 MCAP_MAGIC = b'\x89MCAP0\r\n'
 LEADER = 'leader'
+REFERENCE_PATH = '/formation/reference_path'
 _SEPARATOR = re.compile(r'^=+\s*$', re.MULTILINE)
 _ROBOT_TOPIC = re.compile(r'^/(?P<robot>[^/]+)/(?P<kind>odom|cmd_vel|joint_states)$')
 _LEADER_TOPICS = {'/formation/leader/odom': 'odom', '/formation/leader/cmd_vel': 'cmd_vel'}
@@ -110,6 +111,8 @@ class Bag:
     truncation_reason: str
     skipped: Dict[str, str] = field(default_factory=dict)   # topic -> why
     metadata: Optional[Dict[str, Any]] = None
+    #: the leader's t = 0 [s]: the stamp of /formation/reference_path (None if not recorded)
+    reference_start: Optional[float] = None
 
     @property
     def followers(self) -> List[str]:
@@ -246,7 +249,7 @@ def _read_stream(path: Path, messages: List[RawMessage], msgdefs: Dict[str, str]
     return 'no footer' if not mcap_complete(path) else ''
 
 
-# --- decoding --------------------------------------------------------------------------------------
+# --- decoding ----------------------------------------------------------------------------------
 def _decoder(msgdefs: Dict[str, str]) -> Tuple[Typestore, Dict[str, str]]:
     """The Jazzy typestore, extended with the bag's own definitions of any other type."""
     store = typestore()
@@ -309,17 +312,21 @@ def read_bag(path: Path) -> Bag:
     cmd: Dict[str, List[Tuple[float, ...]]] = {}
     wheels: Dict[str, List[Tuple[float, ...]]] = {}
     diagnostics: List[DiagnosticSample] = []
+    reference_start: Optional[float] = None
     for m in raw.messages:
         counts[m.topic] = counts.get(m.topic, 0) + 1
         robot, kind = _robot_topic(m.topic)
-        if (robot is None and m.topic != '/diagnostics') or m.topic in skipped:
+        if (robot is None and m.topic not in ('/diagnostics', REFERENCE_PATH)) or \
+                m.topic in skipped:
             continue
         try:
             msg = store.deserialize_cdr(m.data, m.msgtype)
         except Exception as exc:  # one corrupt message: note the topic, keep the rest
             skipped.setdefault(m.topic, f'{m.msgtype}: undecodable message ({exc})')
             continue
-        if m.topic == '/diagnostics' and hasattr(msg, 'status'):
+        if m.topic == REFERENCE_PATH and hasattr(msg, 'poses'):
+            reference_start = _seconds(msg.header.stamp)
+        elif m.topic == '/diagnostics' and hasattr(msg, 'status'):
             t = _seconds(msg.header.stamp)
             for s in msg.status:
                 diagnostics.append(DiagnosticSample(t, s.name, int(s.level), s.message,
@@ -344,7 +351,7 @@ def read_bag(path: Path) -> Bag:
         robots[name] = RobotTrack(name, *o, *c, *w)
     topics = {t: TopicSummary(t, raw.topic_types[t], counts.get(t, 0)) for t in raw.topic_types}
     return Bag(path, topics, robots, diagnostics, raw.truncated, raw.reason, skipped,
-               raw.metadata)
+               raw.metadata, reference_start)
 
 
 def _robot_topic(topic: str) -> Tuple[Optional[str], str]:

@@ -18,10 +18,9 @@ from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 
-from formation_control.nodes.common import (LEADER_CMD_TOPIC, LEADER_ODOM_TOPIC,
-                                            LEADER_POSE_TOPIC, NS_PER_S, STATE_QOS, declare,
-                                            declare_scenario, ns_to_step, run, scenario_of,
-                                            stamp_ns, time_msg)
+from formation_control.nodes.common import (LEADER_POSE_TOPIC, NS_PER_S, STATE_QOS, declare,
+                                            declare_scenario, missing_subscriptions,
+                                            ns_to_step, run, scenario_of, stamp_ns, time_msg)
 
 
 class LockstepClock(Node):
@@ -77,22 +76,15 @@ class LockstepClock(Node):
 
     def _subscribers_ready(self) -> bool:
         """Every robot's node is up (leader + one sim per follower on /clock, a publisher on
-        every topic) and every node of ``wait_for_nodes`` subscribes to the state topics."""
+        every topic, every subscription of the graph in place, the nodes of
+        ``wait_for_nodes`` listening: see ``missing_subscriptions``)."""
         if self.count_subscribers('/clock') < 1 + len(self.followers):
             return False
         topics = [LEADER_POSE_TOPIC] + [f'/{n}/{t}' for n in self.followers
                                         for t in ('odom', 'cmd_vel')]
         if not all(self.count_publishers(t) >= 1 for t in topics):
             return False
-        state = [LEADER_ODOM_TOPIC, LEADER_CMD_TOPIC] + [
-            f'/{n}/{t}' for n in self.followers for t in ('odom', 'cmd_vel')]
-        recorded = state + [LEADER_POSE_TOPIC] + [f'/{n}/joint_states' for n in self.followers]
-        for node in self.wait_for_nodes:
-            for topic in (recorded if 'recorder' in node else state):
-                names = {info.node_name for info in self.get_subscriptions_info_by_topic(topic)}
-                if node.rsplit('/', 1)[-1] not in names:
-                    return False
-        return True
+        return not missing_subscriptions(self, self.followers, self.wait_for_nodes)
 
     def _tick(self) -> None:
         self.clock_pub.publish(Clock(clock=time_msg(self.step * self.tau_ns)))

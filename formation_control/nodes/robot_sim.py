@@ -28,6 +28,10 @@ from formation_control.nodes.common import (CLOCK_QOS, NS_PER_S, STATE_QOS, Once
 ABSURD_FACTOR = 100.0
 
 
+#: realtime: the longest interval [in tau] a late tick integrates over.
+MAX_REALTIME_STEP = 10.0
+
+
 class RobotSim(Node):
     """Simulated robot in namespace /<name>."""
 
@@ -67,6 +71,8 @@ class RobotSim(Node):
         self.command: Tuple[float, float] = (0.0, 0.0)
         self.command_time: Optional[Time] = None
         self.started = False
+        self.last_tick: Optional[Time] = None
+        self.step_seconds = self.tau                  # dt of the next step [s]
         # lockstep: pose held is at t_step; commands by step
         self.step = 0
         self.pending: dict = {}
@@ -77,7 +83,8 @@ class RobotSim(Node):
         msg_type = TwistStamped if self.stamped else Twist
         self.create_subscription(msg_type, 'cmd_vel', self._on_cmd, STATE_QOS)
         self.cmd_topic = self.resolve_topic_name('cmd_vel')
-        self.create_timer(1.0, self._check_cmd_type, clock=RclClock(clock_type=ClockType.STEADY_TIME))
+        self.create_timer(1.0, self._check_cmd_type,
+                          clock=RclClock(clock_type=ClockType.STEADY_TIME))
         if self.mode == 'lockstep':
             self.create_subscription(Clock, '/clock', self._on_clock, CLOCK_QOS)
         else:
@@ -130,10 +137,11 @@ class RobotSim(Node):
         self.wheels_cmd = (wr, wl)
         self.wheels_applied = (min(max(wr, -r.max_wheel_speed), r.max_wheel_speed),
                                min(max(wl, -r.max_wheel_speed), r.max_wheel_speed))
-        self.wheel_angle[0] += self.wheels_applied[0] * self.tau
-        self.wheel_angle[1] += self.wheels_applied[1] * self.tau
+        dt = self.step_seconds
+        self.wheel_angle[0] += self.wheels_applied[0] * dt
+        self.wheel_angle[1] += self.wheels_applied[1] * dt
         self.x, self.y, self.theta = unicycle_step(self.x, self.y, self.theta, self.v,
-                                                   self.omega, self.tau)
+                                                   self.omega, dt)
 
     def _publish(self, stamp: Any) -> None:
         odom = Odometry()
@@ -156,7 +164,14 @@ class RobotSim(Node):
         self.joint_pub.publish(joints)
 
     def _on_timer(self) -> None:
+        """realtime: integrate the held command over the time that really passed since the
+        last tick (the exact step (34) with that dt, at most MAX_REALTIME_STEP tau), so late
+        timer ticks slow nothing down; then publish the state stamped now."""
         now = self.get_clock().now()
+        if self.started and self.last_tick is not None:
+            dt = (now - self.last_tick).nanoseconds / NS_PER_S
+            self.step_seconds = min(max(dt, 0.0), MAX_REALTIME_STEP * self.tau)
+        self.last_tick = now
         if self.started:
             fresh = (self.command_time is not None
                      and (now - self.command_time).nanoseconds <= self.cmd_timeout * NS_PER_S)
@@ -169,6 +184,7 @@ class RobotSim(Node):
             self._integrate(*(self.command if fresh else (0.0, 0.0)))
         self.started = True
         self._publish(now.to_msg())
+        self.step_seconds = self.tau
 
     def _on_clock(self, msg: Clock) -> None:
         tick = ns_to_step(stamp_ns(msg.clock), self.tau_ns)

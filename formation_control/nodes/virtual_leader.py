@@ -6,13 +6,14 @@ transient local). realtime: a timer at 1/tau; lockstep: one step per /clock tick
 """
 from __future__ import annotations
 
-import math
 from typing import Optional
 
 import numpy as np
 from geometry_msgs.msg import PoseStamped, TwistStamped
 from nav_msgs.msg import Odometry, Path
+from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
+from rclpy.time import Time
 from rosgraph_msgs.msg import Clock
 
 from formation_control.core.controller import TrackingController
@@ -22,9 +23,15 @@ from formation_control.core.trajectory import make_trajectory
 from formation_control.nodes.common import (CLOCK_QOS, LATCHED_QOS, LEADER_CMD_TOPIC,
                                             LEADER_ODOM_TOPIC, LEADER_POSE_TOPIC,
                                             NS_PER_S, REFERENCE_PATH_TOPIC, STATE_QOS,
-                                            WORLD_FRAME, declare, declare_scenario, ns_to_step,
+                                            WORLD_FRAME, OnceLogger, declare,
+                                            missing_subscriptions, declare_scenario, ns_to_step,
                                             run, scenario_of, stamp_ns, time_mode_of, time_msg,
                                             yaw_to_quaternion)
+
+
+#: realtime: the longest interval [in tau] a late tick integrates over (a stalled process
+#: does not teleport the robot).
+MAX_REALTIME_STEP = 10.0
 
 
 class VirtualLeader(Node):
@@ -46,12 +53,29 @@ class VirtualLeader(Node):
         self.x, self.y, self.theta = leader_initial_pose(self.scenario)
         self.v = self.omega = 0.0
         self.step = 0                     # the pose held is the pose at t_step
+        self.start_time: Optional[Time] = None     # realtime: t = 0 (first tick)
+        self.last_time: Optional[Time] = None
 
         self.pose_pub = self.create_publisher(PoseStamped, LEADER_POSE_TOPIC, STATE_QOS)
         self.odom_pub = self.create_publisher(Odometry, LEADER_ODOM_TOPIC, STATE_QOS)
         self.cmd_pub = self.create_publisher(TwistStamped, LEADER_CMD_TOPIC, STATE_QOS)
         self.path_pub = self.create_publisher(Path, REFERENCE_PATH_TOPIC, LATCHED_QOS)
-        self._publish_path(int(path_points))
+        self.path_points = int(path_points)
+        self.wait_for_nodes = [n for n in self.declare_parameter(
+            'wait_for_nodes', [''], ParameterDescriptor(
+                description='realtime, with wait_for_graph: nodes (e.g. checker, recorder) that '
+                'must subscribe to the robot state topics before t = 0',
+                read_only=True)).value if n]
+        self.wait_for_graph = declare(
+            self, 'wait_for_graph', False, 'realtime: start (t = 0) only when every follower\'s '
+            'controller and robot_sim and every node of wait_for_nodes are subscribed')
+        self.start_delay = declare(self, 'start_delay', 1.0,
+                                   'realtime, with wait_for_graph: wall time between the graph '
+                                   'being complete and t = 0 [s]', 0.0, 60.0)
+        self.ready_since: Optional[Time] = None
+        self.waiting = OnceLogger(self.get_logger().info)
+        if self.mode == 'lockstep':
+            self._publish_path(0)                    # t = 0 is simulated time 0
         if self.mode == 'lockstep':
             self.create_subscription(Clock, '/clock', self._on_clock, CLOCK_QOS)
         else:
@@ -61,13 +85,15 @@ class VirtualLeader(Node):
             f'{self.trajectory.period:g} s) from ({self.x:.3f}, {self.y:.3f}, {self.theta:.3f}), '
             f'tau = {self.tau} s, {self.mode}')
 
-    def _publish_path(self, count: int) -> None:
-        t = np.linspace(0.0, self.trajectory.period, count)
+    def _publish_path(self, start_ns: int) -> None:
+        """The reference path, stamped with the leader's t = 0 (what ``analyze`` aligns x_d(t)
+        with; transient local, so a late recorder still gets it)."""
+        t = np.linspace(0.0, self.trajectory.period, self.path_points)
         xs, ys = self.trajectory.position(t)
         headings = self.trajectory.heading(t)
         path = Path()
         path.header.frame_id = WORLD_FRAME
-        path.header.stamp = self.get_clock().now().to_msg()
+        path.header.stamp = time_msg(start_ns)
         for x, y, yaw in zip(xs, ys, headings):
             pose = PoseStamped()
             pose.header.frame_id = WORLD_FRAME
@@ -113,10 +139,54 @@ class VirtualLeader(Node):
         self.odom_pub.publish(odom)
 
     def _on_timer(self) -> None:
-        self._publish_state()
-        msg = self._advance()
-        msg.header.stamp = self.get_clock().now().to_msg()
+        """realtime: the leader lives on the wall clock. Its pose is integrated (exactly, (34))
+        with the held command over the time that really passed since the last tick, and its
+        command is computed from x_d(t) at the real time t, so a late or missed timer tick
+        does not put the formation behind the reference."""
+        now = self.get_clock().now()
+        if self.start_time is None:
+            if self.ready_since is None:
+                missing = self._missing_subscribers()
+                if missing:
+                    more = f' and {len(missing) - 3} more' if len(missing) > 3 else ''
+                    self.waiting.start('wait', f'waiting before t = 0 for {", ".join(missing[:3])}'
+                                       f'{more}')
+                    return
+                self.ready_since = now
+            if self.wait_for_graph and \
+                    (now - self.ready_since).nanoseconds < self.start_delay * NS_PER_S:
+                return
+            self.waiting.clear('wait')
+            self.get_logger().info('realtime start: t = 0')
+            self.start_time = self.last_time = now
+            self._publish_path(now.nanoseconds)
+        else:
+            dt = (now - self.last_time).nanoseconds / NS_PER_S
+            dt = min(max(dt, 0.0), MAX_REALTIME_STEP * self.tau)
+            self.x, self.y, self.theta = unicycle_step(self.x, self.y, self.theta, self.v,
+                                                       self.omega, dt)
+            self.last_time = now
+        t = (now - self.start_time).nanoseconds / NS_PER_S
+        stamp = now.to_msg()
+        self._publish_state(stamp_ns(stamp))
+        gx, gy = (float(v) for v in self.trajectory.position(t))
+        cmd = self.controller.command(gx, gy, self.x, self.y, self.theta)
+        robot = self.scenario.robot
+        self.v, self.omega, *_ = clamp_wheels(cmd.v, cmd.omega, robot.wheel_radius,
+                                              robot.wheel_base, robot.max_wheel_speed)
+        msg = TwistStamped()
+        msg.header.stamp = stamp
+        msg.header.frame_id = 'leader/base_link'
+        msg.twist.linear.x = cmd.v
+        msg.twist.angular.z = cmd.omega
         self.cmd_pub.publish(msg)
+        self.step += 1
+
+    def _missing_subscribers(self) -> list:
+        """realtime: what must listen before t = 0 (see ``missing_subscriptions``)."""
+        if not self.wait_for_graph:
+            return []
+        return missing_subscriptions(self, self.scenario.follower_names, self.wait_for_nodes)
 
     def _on_clock(self, msg: Clock) -> None:
         tick = ns_to_step(stamp_ns(msg.clock), self.tau_ns)
