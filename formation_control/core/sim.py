@@ -23,7 +23,7 @@ from formation_control.core.kinematics import clamp_wheels, unicycle_step
 from formation_control.core.params import Scenario
 from formation_control.core.trajectory import make_trajectory
 
-from numba import njit
+from numba import njit, prange
 
 #: Columns of the recorded history, in order (units: m, m, rad, m/s, rad/s, m/s, rad/s, m, rad,
 #: rad/s, rad/s, flag). ``*_cmd`` are before the wheel clamp; wheel speeds are the commanded ones.
@@ -38,7 +38,7 @@ _NSTAT = len(STATS)
 
 
 @njit(cache=True, nogil=True)
-def _kernel(state: NDArray[np.float64], memory: NDArray[np.float64],
+def _kernel(first: int, last: int, state: NDArray[np.float64], memory: NDArray[np.float64],
             leader_of: NDArray[np.int64], slot_r: NDArray[np.float64],
             slot_a: NDArray[np.float64], ref_row: NDArray[np.int64],
             ref_x: NDArray[np.float64], ref_y: NDArray[np.float64],
@@ -47,7 +47,8 @@ def _kernel(state: NDArray[np.float64], memory: NDArray[np.float64],
             bound_e: NDArray[np.float64], history: NDArray[np.float64],
             stats: NDArray[np.float64], prev_violation: NDArray[np.bool_], k_begin: int,
             k_end: int) -> None:
-    """Run steps k_begin <= k < k_end of 0..steps; record every ``stride`` steps (0: never).
+    """Run steps k_begin <= k < k_end of 0..steps for robots first <= i < last (a set that
+    contains its leaders); record every ``stride`` steps (0: never).
 
     At each k every robot's command is computed from the poses at t_k, then (for k < steps) all
     poses advance to t_{k+1}. robot[i] = (R, L, max_wheel_speed, v_max, omega_max, eta_v,
@@ -55,10 +56,9 @@ def _kernel(state: NDArray[np.float64], memory: NDArray[np.float64],
     the index of its leader. ``state``, ``memory``, ``stats``, ``prev_violation`` carry over
     between calls.
     """
-    count = state.shape[0]
-    applied = np.zeros((count, 2))
+    applied = np.zeros((last - first, 2))
     for k in range(k_begin, k_end):
-        for i in range(count):
+        for i in range(first, last):
             lead = leader_of[i]
             if lead < 0:
                 gx = ref_x[ref_row[i], k]
@@ -71,8 +71,8 @@ def _kernel(state: NDArray[np.float64], memory: NDArray[np.float64],
                 robot[i, 4], robot[i, 5], robot[i, 6], robot[i, 7], tau)
             memory[i] = th_d
             v, w, wr, wl, sat = clamp_wheels(v_cmd, w_cmd, robot[i, 0], robot[i, 1], robot[i, 2])
-            applied[i, 0] = v
-            applied[i, 1] = w
+            applied[i - first, 0] = v
+            applied[i - first, 1] = w
             if stride > 0 and k % stride == 0:
                 row = k // stride
                 history[row, i, 0] = state[i, 0]
@@ -110,12 +110,31 @@ def _kernel(state: NDArray[np.float64], memory: NDArray[np.float64],
             s[10] = e_th
         if k == steps:
             break
-        for i in range(count):
-            x, y, th = unicycle_step(state[i, 0], state[i, 1], state[i, 2], applied[i, 0],
-                                     applied[i, 1], tau)
+        for i in range(first, last):
+            x, y, th = unicycle_step(state[i, 0], state[i, 1], state[i, 2],
+                                     applied[i - first, 0], applied[i - first, 1], tau)
             state[i, 0] = x
             state[i, 1] = y
             state[i, 2] = th
+
+
+
+@njit(cache=True, nogil=True, parallel=True)
+def _kernel_spans(spans: NDArray[np.int64], state: NDArray[np.float64],
+                  memory: NDArray[np.float64], leader_of: NDArray[np.int64],
+                  slot_r: NDArray[np.float64], slot_a: NDArray[np.float64],
+                  ref_row: NDArray[np.int64], ref_x: NDArray[np.float64],
+                  ref_y: NDArray[np.float64], robot: NDArray[np.float64], tau: float,
+                  steps: int, stride: int, settle_step: NDArray[np.int64],
+                  bound_D: NDArray[np.float64], bound_e: NDArray[np.float64],
+                  history: NDArray[np.float64], stats: NDArray[np.float64],
+                  prev_violation: NDArray[np.bool_], k_begin: int, k_end: int) -> None:
+    """:func:`_kernel` for independent scenarios (rows of ``spans``) on every core: each
+    scenario writes only its own robots' rows, so they run in parallel unchanged."""
+    for j in prange(spans.shape[0]):
+        _kernel(spans[j, 0], spans[j, 1], state, memory, leader_of, slot_r, slot_a, ref_row,
+                ref_x, ref_y, robot, tau, steps, stride, settle_step, bound_D, bound_e,
+                history, stats, prev_violation, k_begin, k_end)
 
 
 @dataclass
@@ -289,12 +308,17 @@ def simulate_batch(scenarios: Sequence[Scenario], duration: Optional[float] = No
     memory = np.full(count, math.nan)
     state = lay.state.copy()
     prev_violation = np.zeros(count, dtype=np.bool_)
+    spans = np.array(lay.spans, dtype=np.int64).reshape(-1, 2)
     chunk = steps + 1 if progress is None else max(1, 200_000 // max(count, 1))
     for k_begin in range(0, steps + 1, chunk):
         k_end = min(steps + 1, k_begin + chunk)
-        _kernel(state, memory, lay.leader_of, lay.slot_r, lay.slot_a, lay.ref_row, lay.ref_x,
+        args = (state, memory, lay.leader_of, lay.slot_r, lay.slot_a, lay.ref_row, lay.ref_x,
                 lay.ref_y, lay.robot, tau, steps, record_every, lay.settle_step, lay.bound_D,
                 lay.bound_e, history, stats, prev_violation, k_begin, k_end)
+        if len(lay.spans) > 1:
+            _kernel_spans(spans, *args)
+        else:
+            _kernel(0, count, *args)
         if progress is not None:
             progress(k_end, steps + 1)
     t = np.arange(rows, dtype=float) * tau * max(record_every, 1)
