@@ -6,8 +6,9 @@
 Prints, for Example 2 (N = 5 followers) and a generated ring of N = 1000 followers: the plain
 loop (``simulate_reference``, the same scalar maths), the compiled kernel on one scenario, and
 the kernel on a batch of scenarios (a parameter sweep), each as robot-steps/s and as a ratio to
-the plain loop measured in the same run. Compilation happens once before timing (numba cache); the ultimate bounds (a feasibility
-analysis per robot, not part of the stepping) are left out of the timed kernel runs.
+the plain loop measured in the same run. Compilation happens once before timing (numba
+cache); the ultimate bounds (a feasibility analysis per robot, not part of the stepping) are
+left out of the timed kernel runs. A batch runs its scenarios in parallel on every core.
 """
 from __future__ import annotations
 
@@ -69,7 +70,7 @@ def main() -> None:
         print(f'{"plain Python loop (simulate_reference)":44s} {robots:7d} {plain_rate:14.3e} '
               f'{1.0:13.1f}')
         t_one = best(lambda: simulate(sc, duration=args.duration, record_every=0,
-                                     with_bounds=False), args.repeat)
+                                      with_bounds=False), args.repeat)
         rate = robots * steps / t_one
         print(f'{"kernel, one scenario, stats only":44s} {robots:7d} {rate:14.3e} '
               f'{rate / plain_rate:13.1f}')
@@ -82,8 +83,8 @@ def main() -> None:
             batch = [dataclasses.replace(sc, controller=dataclasses.replace(
                 sc.controller, eta_v=float(e))) for e in np.linspace(2.0, 20.0, 200)]
             t_batch = best(lambda: simulate_batch(batch, duration=args.duration,
-                                                  record_every=0,
-                                     with_bounds=False), args.repeat)
+                                                  record_every=0, with_bounds=False),
+                           args.repeat)
             rate = robots * len(batch) * steps / t_batch
             print(f'{"kernel, batch of 200 scenarios (eta_v sweep)":44s} '
                   f'{robots * len(batch):7d} {rate:14.3e} {rate / plain_rate:13.1f}')

@@ -118,7 +118,6 @@ def _kernel(first: int, last: int, state: NDArray[np.float64], memory: NDArray[n
             state[i, 2] = th
 
 
-
 @njit(cache=True, nogil=True, parallel=True)
 def _kernel_spans(spans: NDArray[np.int64], state: NDArray[np.float64],
                   memory: NDArray[np.float64], leader_of: NDArray[np.int64],
