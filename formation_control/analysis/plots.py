@@ -80,15 +80,17 @@ def plot_errors(analysis: Analysis, path: Path) -> Path:
             continue
         line, = ax_d.plot(m.D_t - t0, m.D, lw=1.0, label=name)
         ax_e.plot(m.D_t - t0, np.abs(m.e_theta), lw=1.0, color=line.get_color())
-    bounds = [m for m in analysis.robots.values() if m.b_D is not None]
-    if bounds:
-        b_d = max(m.b_D for m in bounds if m.b_D is not None)
-        b_e = max(m.b_e_theta for m in bounds if m.b_e_theta is not None)
-        ax_d.axhline(b_d, color='red', ls='--', lw=1.0, label=f'$b_D$ = {b_d:.3g} m')
-        ax_e.axhline(b_e, color='red', ls='--', lw=1.0,
-                     label=f'$b_{{e\\theta}}$ = {b_e:.3g} rad')
+        if m.b_D is not None:      # each robot's own bound b_D (21), dashed in its colour
+            ax_d.axhline(m.b_D, color=line.get_color(), ls='--', lw=0.8, alpha=0.8)
+    b_e = [m.b_e_theta for m in analysis.robots.values() if m.b_e_theta is not None]
+    if b_e:
+        ax_d.plot([], [], color='0.3', ls='--', lw=0.8, label='$b_D$ of each robot (21)')
+        ax_e.axhline(max(b_e), color='red', ls='--', lw=1.0,
+                     label=f'$b_{{e\\theta}}$ = {max(b_e):.3g} rad (27)')
     ax_d.set_yscale('symlog', linthresh=1e-3)
     ax_e.set_yscale('symlog', linthresh=1e-4)
+    ax_d.set_ylim(bottom=0.0)
+    ax_e.set_ylim(bottom=0.0)
     ax_d.set_ylabel('D [m]')
     ax_e.set_ylabel('$|e_\\theta|$ [rad]')
     ax_e.set_xlabel('t [s]')
