@@ -12,11 +12,12 @@ import json
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Dict, List, Optional, Tuple
+from typing import Any, Dict, List, Optional, Set, Tuple
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import Twist, TwistStamped
 from nav_msgs.msg import Odometry
+from rclpy.clock import Clock as RclClock, ClockType
 from rclpy.node import Node
 
 from formation_control.core.kinematics import clamp_wheels
@@ -55,6 +56,7 @@ class RobotWatch:
     in_saturation: bool = False
     refused: int = 0
     last_stamp: int = -1
+    restarts: List[Dict[str, Any]] = field(default_factory=list)
 
 
 class Checker(Node):
@@ -88,6 +90,15 @@ class Checker(Node):
                                      lambda m, n=name: self._on_odom(n, m), STATE_QOS)
         self.diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
         self.create_timer(period, self._publish_diagnostics)
+        # who publishes each robot's command and state: a publisher replaced by another is a
+        # restarted node (checked on the steady clock, also while simulated time stands still)
+        followers = self.scenario.follower_names
+        sources = ([('leader', LEADER_ODOM_TOPIC, 'virtual_leader')]
+                   + [(n, f'/{n}/cmd_vel', 'follower_controller') for n in followers]
+                   + [(n, f'/{n}/odom', 'robot_sim') for n in followers])
+        self.watched: Dict[Tuple[str, str, str], Set[bytes]] = {key: set() for key in sources}
+        self.create_timer(0.2, self._watch_publishers,
+                          clock=RclClock(clock_type=ClockType.STEADY_TIME))
         self.get_logger().info(f'checking {len(self.robots)} robots against w_max = '
                                f'{omega_max:g} rad/s and wheel limit '
                                f'{self.scenario.robot.max_wheel_speed:g} rad/s')
@@ -155,6 +166,21 @@ class Checker(Node):
             log.info(f'{watch.name}: back within {label} at t = {t:.2f} s after {ep.steps} '
                      f'steps (peak {ep.peak:.3f} rad/s)')
 
+    def _watch_publishers(self) -> None:
+        """A new publisher on a robot's command/state topic after the first one: a restart."""
+        for key, known in self.watched.items():
+            name, topic, kind = key
+            now = {bytes(info.endpoint_gid) for info in self.get_publishers_info_by_topic(topic)}
+            if not now:
+                continue                  # gone for now: the next one to appear is a restart
+            if known and now - known:
+                t = self.get_clock().now().nanoseconds / NS_PER_S
+                self.robots[name].restarts.append({'node': kind, 'topic': topic, 'time': t})
+                still = ', the old one is still there' if known & now else ''
+                self.get_logger().warning(f'{name}: {kind} restarted (a new publisher on '
+                                          f'{topic} at t = {t:.2f} s{still})')
+            self.watched[key] = now
+
     def _publish_diagnostics(self) -> None:
         array = DiagnosticArray()
         array.header.stamp = self.get_clock().now().to_msg()
@@ -179,7 +205,8 @@ class Checker(Node):
                 ('violation_steps', len(watch.violation_steps)),
                 ('violation_episodes', len(watch.violations)),
                 ('saturation_steps', watch.saturation_steps),
-                ('refused_commands', watch.refused))]
+                ('refused_commands', watch.refused),
+                ('restarts', len(watch.restarts)))]
             array.status.append(status)
         self.diag_pub.publish(array)
 
@@ -201,6 +228,7 @@ class Checker(Node):
                 'wheel_saturation_steps': watch.saturation_steps,
                 'wheel_saturation_episodes': len(watch.saturations),
                 'refused_commands': watch.refused,
+                'restarts': watch.restarts,
             }
         violating = [n for n, r in robots.items() if r['omega_violation_steps']]
         return {'sample_time': self.tau, 'violating_robots': violating, 'robots': robots}

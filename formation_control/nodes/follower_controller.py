@@ -22,6 +22,7 @@ from rclpy.time import Time
 
 from formation_control.core.controller import TrackingController, unwrap_against
 from formation_control.core.formation import slot_goal
+from formation_control.core.kinematics import implausible_motion
 from formation_control.core.params import Slot
 from formation_control.nodes.common import (LEADER_POSE_TOPIC, NS_PER_S, STATE_QOS, OnceLogger,
                                             StartupError, declare, declare_scenario, finite,
@@ -78,6 +79,7 @@ class FollowerController(Node):
         self.leader_by_step: Dict[int, Pose] = {}
         self.odom_by_step: Dict[int, Pose] = {}
         self.last_sent: Optional[Tuple[int, Any]] = None
+        self.last_pose: Dict[str, Tuple[Pose, int]] = {}    # realtime jump detection
 
         self.cmd_pub = self.create_publisher(TwistStamped if self.stamped else Twist, 'cmd_vel',
                                              STATE_QOS)
@@ -156,12 +158,14 @@ class FollowerController(Node):
             return
         if self.mode == 'lockstep':
             k = ns_to_step(stamp_ns(msg.header.stamp), self.tau_ns)
+            self._join_at(k)
             if k >= self.next_step:
                 self.leader_by_step.setdefault(k, pose)
             elif self.last_sent is not None and k == self.last_sent[0]:
                 self.cmd_pub.publish(self.last_sent[1])      # a repeated tick: resend
             self._lockstep_compute()
             return
+        self._check_jump('leader', pose, stamp_ns(msg.header.stamp), 'leader pose')
         if self.leader_time is not None and self._leader_stale():
             self.controller.reset()                          # estimator (7) restarts
             self.log.clear('leader_lost', f'{self.name}: leader pose again, resuming',
@@ -172,6 +176,7 @@ class FollowerController(Node):
     def _on_odom(self, msg: Odometry) -> None:
         if self.mode == 'lockstep':
             k = ns_to_step(stamp_ns(msg.header.stamp), self.tau_ns)
+            self._join_at(k)
             if k >= self.next_step and k not in self.odom_by_step:
                 self.odom_by_step[k] = self._own_pose(msg)
             elif self.last_sent is not None and k == self.last_sent[0]:
@@ -179,6 +184,7 @@ class FollowerController(Node):
             self._lockstep_compute()
             return
         own = self._own_pose(msg)
+        self._check_jump('own', own, stamp_ns(msg.header.stamp), 'odometry')
         if self.leader is None or self._leader_stale():
             if self.leader is not None:
                 self.log.start('leader_lost', f'{self.name}: no leader pose for more than '
@@ -186,6 +192,23 @@ class FollowerController(Node):
             self._send(0.0, 0.0, msg.header.stamp)
             return
         self._send(*self._command(self.leader, own), msg.header.stamp)
+
+    def _check_jump(self, key: str, pose: Pose, stamp: int, what: str) -> None:
+        """realtime: a pose that moved more than the robot can (a restarted robot_sim or
+        leader, a relocalisation) restarts the estimator (7); else theta_d_hat would spike by
+        the jump of theta_d over tau and break w_max."""
+        last = self.last_pose.get(key)
+        self.last_pose[key] = (pose, stamp)
+        if last is None:
+            return
+        robot = self.scenario.robot
+        dt = (stamp - last[1]) / NS_PER_S
+        if dt < 0.0 or implausible_motion(last[0], pose, dt, robot.v_max, robot.omega_max):
+            self.controller.reset()
+            self.get_logger().warning(
+                f'{self.name}: {what} jumped from ({last[0][0]:.3f}, {last[0][1]:.3f}) to '
+                f'({pose[0]:.3f}, {pose[1]:.3f}) in {dt:.3f} s (restarted node?): the '
+                'estimator restarts')
 
     def _leader_stale(self) -> bool:
         assert self.leader_time is not None
@@ -211,6 +234,14 @@ class FollowerController(Node):
         twist.angular.z = omega
         self.cmd_pub.publish(msg)
         return msg
+
+    def _join_at(self, k: int) -> None:
+        """lockstep: a controller (re)started while the run is at step k > 0 joins there
+        (nothing of the earlier steps will ever come: the clock waits for this step)."""
+        if self.last_sent is None and k > self.next_step and not self.leader_by_step \
+                and not self.odom_by_step:
+            self.next_step = k
+            self.get_logger().info(f'{self.name}: joining the lockstep run at step {k}')
 
     def _lockstep_compute(self) -> None:
         while self.next_step in self.leader_by_step and self.next_step in self.odom_by_step:
