@@ -48,7 +48,8 @@ def test_realtime_restart_no_violation_and_checker_names_the_node(ctx, root, res
                 context=ctx, namespace='/robot1', parameter_overrides=params)}
     nodes = {'leader': VirtualLeader(context=ctx, parameter_overrides=params),
              'checker': Checker(context=ctx, parameter_overrides=params),
-             'robot_sim': make['robot_sim'](), 'follower_controller': make['follower_controller']()}
+             'robot_sim': make['robot_sim'](),
+             'follower_controller': make['follower_controller']()}
     executor = SingleThreadedExecutor(context=ctx)
     for node in nodes.values():
         executor.add_node(node)
