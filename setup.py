@@ -15,6 +15,7 @@ EXECUTABLES = {
     'lockstep_clock': 'formation_control.nodes.lockstep_clock:main',
     'recorder': 'formation_control.nodes.recorder:main',
     'replay': 'formation_control.nodes.replay:main',
+    'formation': 'formation_control.nodes.formation:main',   # every node in one process
     # offline tools (no ROS graph needed)
     'simulate': 'formation_control.cli.simulate:main',
     'check_formation': 'formation_control.cli.check_formation:main',

@@ -3,12 +3,14 @@
 #
 #   scripts/run_formation.sh [CONFIG] [--lockstep] [--duration S] [--out DIR]
 #                            [--no-record] [--no-analyze] [--timeout S]
+#                            [--single-process [--executor single|multi]]
 #
 # CONFIG defaults to config/example2_pentagon.yaml (Example 2). Starts the checker, the recorder,
 # the virtual leader, one robot_sim + follower_controller per follower (namespace /<name>), and in
 # lockstep the lockstep_clock; all logs go to DIR/logs. Stops everything cleanly on Ctrl-C or at
 # the end of the duration, then analyses the bag (DIR/report). Exits non-zero if a node died or
-# failed. Sets up on first use.
+# failed. Sets up on first use. --single-process runs every node in one process instead
+# (executable `formation`, one executor): cheaper with many followers on few cores.
 set -uo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 CONFIG="$ROOT/config/example2_pentagon.yaml"
@@ -18,6 +20,8 @@ OUT=""
 RECORD=1
 ANALYZE=1
 TIMEOUT=""
+SINGLE=0
+EXECUTOR=single
 usage() { sed -n '2,12p' "${BASH_SOURCE[0]}" | sed 's/^# \{0,1\}//'; }
 while [ $# -gt 0 ]; do
     case "$1" in
@@ -28,6 +32,8 @@ while [ $# -gt 0 ]; do
         --timeout) TIMEOUT="${2:?--timeout needs seconds}"; shift ;;
         --no-record) RECORD=0 ;;
         --no-analyze) ANALYZE=0 ;;
+        --single-process) SINGLE=1 ;;
+        --executor) EXECUTOR="${2:?--executor needs single or multi}"; shift ;;
         -h|--help) usage; exit 0 ;;
         -*) echo "run_formation.sh: unknown option $1" >&2; usage >&2; exit 2 ;;
         *) CONFIG="$1" ;;
@@ -103,6 +109,13 @@ stop_all() {   # SIGINT the publishers first, then checker + recorder, then wait
 INTERRUPTED=0
 trap 'INTERRUPTED=1' INT TERM
 
+if [ "$SINGLE" = 1 ]; then
+    ARGS=(-p "summary_path:=$OUT/checker_summary.json" -p "executor:=$EXECUTOR"
+          -p "run_duration:=$DURATION" -p wait_for_graph:=true
+          -p "wait_for_nodes:=[checker$([ "$RECORD" = 1 ] && echo ', recorder')]")
+    [ "$RECORD" = 1 ] && ARGS+=(-p "output:=$OUT/bag")
+    start formation formation "${ARGS[@]}"
+else
 start checker checker -p "summary_path:=$OUT/checker_summary.json"
 if [ "$RECORD" = 1 ]; then start recorder recorder -p "output:=$OUT/bag"; fi
 IFS=',' read -r -a FOLLOWER_LIST <<<"$FOLLOWERS"
@@ -124,11 +137,13 @@ if [ "$MODE" = realtime ]; then
 else
     start virtual_leader virtual_leader
 fi
+fi
 
 # Realtime: the duration counts from the leader's first step (its start-up line).
 if [ "$MODE" = realtime ]; then
     ready_by=$((SECONDS + 60))
-    until grep -q 't = 0' "$OUT/logs/virtual_leader.log" 2>/dev/null; do
+    LEADER_LOG="$OUT/logs/virtual_leader.log"; [ "$SINGLE" = 1 ] && LEADER_LOG="$OUT/logs/formation.log"
+    until grep -q 't = 0' "$LEADER_LOG" 2>/dev/null; do
         [ $SECONDS -ge $ready_by ] && break
         alive "${PIDS[-1]}" || break
         sleep 0.1
@@ -141,7 +156,8 @@ while [ $INTERRUPTED = 0 ]; do
     for i in "${!PIDS[@]}"; do
         if ! alive "${PIDS[$i]}"; then
             wait "${PIDS[$i]}"; code=$?
-            if [ "${NAMES[$i]}" = lockstep_clock ] && [ $code = 0 ]; then FINISHED=1; break 2; fi
+            if [ $code = 0 ] && [ "$MODE" = lockstep ] && { [ "${NAMES[$i]}" = lockstep_clock ] ||
+                    [ "${NAMES[$i]}" = formation ]; }; then FINISHED=1; break 2; fi
             echo "run_formation: ${NAMES[$i]} died (exit $code); see $OUT/logs/${NAMES[$i]}.log" >&2
             tail -n 5 "$OUT/logs/${NAMES[$i]}.log" >&2
             STATUS=1; break 2
@@ -159,7 +175,8 @@ for i in "${!NAMES[@]}"; do
     name="${NAMES[$i]}"; code="${EXIT_CODE[$name]:-0}"
     # 130/143: stopped by our SIGINT before rclpy's handler was installed
     if [ "$code" != 0 ] && [ "$code" != 130 ] && [ "$code" != 143 ]; then
-        [ "$name" = lockstep_clock ] && [ $FINISHED = 1 ] && continue
+        { [ "$name" = lockstep_clock ] || [ "$name" = formation ]; } && [ $FINISHED = 1 ] &&
+            [ "$code" = 0 ] && continue
         echo "run_formation: $name exited with status $code (log: $OUT/logs/$name.log)" >&2
         STATUS=1
     fi

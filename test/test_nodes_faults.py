@@ -18,7 +18,7 @@ from formation_control.nodes.robot_sim import RobotSim
 from ros_helpers import destroy, new_context, overrides, spin_until
 
 EXECUTABLES = ('virtual_leader', 'robot_sim', 'follower_controller', 'checker',
-               'lockstep_clock', 'recorder', 'replay', 'simulate', 'check_formation',
+               'lockstep_clock', 'recorder', 'replay', 'formation', 'simulate', 'check_formation',
                'analyze')
 
 

@@ -242,7 +242,7 @@ class OnceLogger:
             emit(log or self._log, message)
 
 
-class _StopRequest:
+class StopRequest:
     """SIGINT/SIGTERM set a flag that the spin loop checks: no exception is thrown into
     whatever C++ call the signal interrupts (a KeyboardInterrupt inside rclpy's take becomes
     a RuntimeError), and the node ends within one spin timeout."""
@@ -254,7 +254,7 @@ class _StopRequest:
         self.signal = signum
 
 
-def _wants_help(argv: List[str]) -> bool:
+def wants_help(argv: List[str]) -> bool:
     """``-h``/``--help`` among the non-ROS arguments."""
     plain = argv[:argv.index('--ros-args')] if '--ros-args' in argv else argv
     return any(a in ('-h', '--help') for a in plain[1:])
@@ -317,7 +317,7 @@ def run(node_factory: Callable[..., Any], args: Optional[List[str]] = None,
     """
     argv = list(sys.argv if args is None else args)
     exe = (argv[0] if argv else 'node').rsplit('/', 1)[-1]
-    if _wants_help(argv):
+    if wants_help(argv):
         print_help(node_factory, exe)
         return
     # Our own SIGINT/SIGTERM handling (rclpy's would shut the context down first): the node
@@ -326,7 +326,7 @@ def run(node_factory: Callable[..., Any], args: Optional[List[str]] = None,
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     # SIGUSR1 dumps every thread's Python stack to stderr (what a hung node is doing).
     faulthandler.register(signal.SIGUSR1, all_threads=True)
-    stop = _StopRequest()
+    stop = StopRequest()
     previous = {sig: signal.signal(sig, stop) for sig in (signal.SIGINT, signal.SIGTERM)}
     node = None
     code = 0
