@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import NamedTuple, Tuple
+from typing import NamedTuple, Optional, Tuple
 
 from formation_control.core._jit import jitable
 
@@ -104,11 +104,16 @@ class TrackingController:
     theta_d_prev: float = math.nan
 
     def command(self, goal_x: float, goal_y: float, x: float, y: float,
-                theta: float) -> Command:
-        """Controller output for this step; updates the theta_d memory."""
+                theta: float, dt: Optional[float] = None) -> Command:
+        """Controller output for this step; updates the theta_d memory.
+
+        ``dt`` [s] is the time since the previous step for the backward difference (7)
+        (default: tau, the discrete-time contract; realtime passes the measured interval).
+        """
+        step = self.tau if dt is None else dt
         result = Command(*tracking_command(goal_x, goal_y, x, y, theta, self.theta_d_prev,
                                            self.v_max, self.omega_max, self.eta_v,
-                                           self.eta_omega, self.omega_margin, self.tau))
+                                           self.eta_omega, self.omega_margin, step))
         self.theta_d_prev = result.theta_d
         return result
 

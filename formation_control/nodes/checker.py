@@ -11,17 +11,18 @@ from __future__ import annotations
 import json
 import math
 from dataclasses import dataclass, field
-from pathlib import Path
+from pathlib import Path as FilePath
 from typing import Any, Dict, List, Optional, Set, Tuple
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import Twist, TwistStamped
-from nav_msgs.msg import Odometry
+from nav_msgs.msg import Odometry, Path
 from rclpy.clock import Clock as RclClock, ClockType
 from rclpy.node import Node
 
 from formation_control.core.kinematics import clamp_wheels
-from formation_control.nodes.common import (LEADER_CMD_TOPIC, LEADER_ODOM_TOPIC, NS_PER_S,
+from formation_control.nodes.common import (LATCHED_QOS, LEADER_CMD_TOPIC, LEADER_ODOM_TOPIC,
+                                            NS_PER_S, REFERENCE_PATH_TOPIC,
                                             STATE_QOS, declare, declare_scenario, finite, run,
                                             scenario_of, stamp_ns, time_mode_of)
 
@@ -88,6 +89,9 @@ class Checker(Node):
                                      lambda m, n=name: self._on_cmd(n, m), STATE_QOS)
             self.create_subscription(Odometry, f'/{name}/odom',
                                      lambda m, n=name: self._on_odom(n, m), STATE_QOS)
+        self.t0 = 0.0
+        self.create_subscription(Path, REFERENCE_PATH_TOPIC, self._on_reference_path,
+                                 LATCHED_QOS)
         self.diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
         self.create_timer(period, self._publish_diagnostics)
         # who publishes each robot's command and state: a publisher replaced by another is a
@@ -107,10 +111,14 @@ class Checker(Node):
         p = msg.pose.pose.position
         self.robots[name].position = (float(p.x), float(p.y))
 
+    def _on_reference_path(self, msg: Path) -> None:
+        self.t0 = stamp_ns(msg.header.stamp) / NS_PER_S     # the leader's t = 0
+
     def _stamp_seconds(self, msg: Any) -> float:
+        """Message time [s] since the leader's t = 0 (the reference path's stamp)."""
         if hasattr(msg, 'header'):
-            return stamp_ns(msg.header.stamp) / NS_PER_S
-        return self.get_clock().now().nanoseconds / NS_PER_S
+            return stamp_ns(msg.header.stamp) / NS_PER_S - self.t0
+        return self.get_clock().now().nanoseconds / NS_PER_S - self.t0
 
     def _on_cmd(self, name: str, msg: Any) -> None:
         twist = msg.twist if hasattr(msg, 'twist') else msg
@@ -174,7 +182,7 @@ class Checker(Node):
             if not now:
                 continue                  # gone for now: the next one to appear is a restart
             if known and now - known:
-                t = self.get_clock().now().nanoseconds / NS_PER_S
+                t = self.get_clock().now().nanoseconds / NS_PER_S - self.t0
                 self.robots[name].restarts.append({'node': kind, 'topic': topic, 'time': t})
                 still = ', the old one is still there' if known & now else ''
                 self.get_logger().warning(f'{name}: {kind} restarted (a new publisher on '
@@ -243,7 +251,7 @@ class Checker(Node):
                 f'violation steps in {r["omega_violation_episodes"]} episodes, '
                 f'{r["wheel_saturation_steps"]} wheel-saturated steps')
         if self.summary_path:
-            path = Path(self.summary_path)
+            path = FilePath(self.summary_path)
             path.parent.mkdir(parents=True, exist_ok=True)
             path.write_text(json.dumps(summary, indent=2) + '\n')
             self.get_logger().info(f'summary written to {path}')

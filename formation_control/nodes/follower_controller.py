@@ -22,10 +22,11 @@ from rclpy.time import Time
 
 from formation_control.core.controller import TrackingController, unwrap_against
 from formation_control.core.formation import slot_goal
-from formation_control.core.kinematics import implausible_motion
+from formation_control.core.kinematics import implausible_motion, unicycle_step
 from formation_control.core.params import Slot
-from formation_control.nodes.common import (LEADER_POSE_TOPIC, NS_PER_S, STATE_QOS, OnceLogger,
-                                            StartupError, declare, declare_scenario, finite,
+from formation_control.nodes.common import (LEADER_ODOM_TOPIC, LEADER_POSE_TOPIC, NS_PER_S,
+                                            STATE_QOS, OnceLogger, StartupError, declare,
+                                            declare_scenario, finite,
                                             ns_to_step, plausible_quaternion, quaternion_to_yaw,
                                             run, scenario_of, stamp_ns, time_mode_of,
                                             time_msg)
@@ -74,6 +75,9 @@ class FollowerController(Node):
         # realtime
         self.leader: Optional[Pose] = None
         self.leader_time: Optional[Time] = None
+        self.leader_stamp: Optional[int] = None            # ns, of the newest leader pose
+        self.leader_twist: Optional[Tuple[float, float]] = None
+        self.last_command_stamp: Optional[int] = None
         # lockstep
         self.next_step = 0
         self.leader_by_step: Dict[int, Pose] = {}
@@ -84,6 +88,9 @@ class FollowerController(Node):
         self.cmd_pub = self.create_publisher(TwistStamped if self.stamped else Twist, 'cmd_vel',
                                              STATE_QOS)
         self.create_subscription(PoseStamped, LEADER_POSE_TOPIC, self._on_leader, STATE_QOS)
+        if self.mode == 'realtime':
+            self.create_subscription(Odometry, LEADER_ODOM_TOPIC, self._on_leader_odom,
+                                     STATE_QOS)
         self.create_subscription(Odometry, 'odom', self._on_odom, STATE_QOS)
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.get_logger().info(f'{self.name}: slot R = {slot.radius:g} m, alpha = '
@@ -172,6 +179,7 @@ class FollowerController(Node):
                            self.get_logger().info)
         self.leader = pose
         self.leader_time = self.get_clock().now()
+        self.leader_stamp = stamp_ns(msg.header.stamp)
 
     def _on_odom(self, msg: Odometry) -> None:
         if self.mode == 'lockstep':
@@ -191,7 +199,15 @@ class FollowerController(Node):
                                f'{self.leader_timeout} s: commanding zero')
             self._send(0.0, 0.0, msg.header.stamp)
             return
-        self._send(*self._command(self.leader, own), msg.header.stamp)
+        stamp = stamp_ns(msg.header.stamp)
+        leader = self._leader_at(stamp)
+        dt = None
+        if self.last_command_stamp is not None:
+            # (7) over the interval that really passed, within [tau / 2, 10 tau]
+            dt = min(max((stamp - self.last_command_stamp) / NS_PER_S, 0.5 * self.controller.tau),
+                     10.0 * self.controller.tau)
+        self.last_command_stamp = stamp
+        self._send(*self._command(leader, own, dt), msg.header.stamp)
 
     def _check_jump(self, key: str, pose: Pose, stamp: int, what: str) -> None:
         """realtime: a pose that moved more than the robot can (a restarted robot_sim or
@@ -216,9 +232,27 @@ class FollowerController(Node):
         return age > self.leader_timeout * NS_PER_S
 
     # --- maths (core) and output -----------------------------------------------------------
-    def _command(self, leader: Pose, own: Pose) -> Tuple[float, float]:
+    def _leader_at(self, stamp: int) -> Pose:
+        """realtime: the newest leader pose carried forward to ``stamp`` [ns] (the time of the
+        follower's own odometry) with the leader's applied twist, so the slot goal and the own
+        pose refer to the same instant whatever the delivery jitter (at most 10 tau ahead)."""
+        assert self.leader is not None
+        if self.leader_stamp is None or self.leader_twist is None:
+            return self.leader
+        dt = min(max((stamp - self.leader_stamp) / NS_PER_S, 0.0), 10.0 * self.controller.tau)
+        v, w = self.leader_twist
+        return unicycle_step(self.leader[0], self.leader[1], self.leader[2], v, w, dt)
+
+    def _on_leader_odom(self, msg: Odometry) -> None:
+        v, w = float(msg.twist.twist.linear.x), float(msg.twist.twist.angular.z)
+        robot = self.scenario.robot
+        if finite(v, w) and abs(v) <= 2.0 * robot.v_max and abs(w) <= 2.0 * robot.omega_max:
+            self.leader_twist = (v, w)
+
+    def _command(self, leader: Pose, own: Pose,
+                 dt: Optional[float] = None) -> Tuple[float, float]:
         gx, gy = slot_goal(leader[0], leader[1], leader[2], self.slot.radius, self.slot.angle)
-        cmd = self.controller.command(gx, gy, own[0], own[1], own[2])
+        cmd = self.controller.command(gx, gy, own[0], own[1], own[2], dt)
         return cmd.v, cmd.omega
 
     def _send(self, v: float, omega: float, stamp: Any) -> Any:

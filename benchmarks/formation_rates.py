@@ -1,0 +1,169 @@
+#!/usr/bin/env python3
+"""How fast the ROS graph runs: lockstep real-time factor and realtime rates, per layout.
+
+    python benchmarks/formation_rates.py [--lockstep-seconds S] [--realtime-seconds S]
+                                         [--followers 5 20] [--skip-lockstep]
+
+Runs scripts/run_formation.sh (each run on its own DDS domain) and prints:
+- lockstep, Example 2: real-time factor with one process per node, and with every node in one
+  process (single- and multi-threaded executor) — the first is the baseline of the ratio;
+- realtime, a ring of N followers: per-robot odometry rate against the 100 Hz of tau = 0.01 s
+  (missed deadlines = expected steps - samples), the state-to-command latency (odom stamp to
+  the recorder receiving the cmd_vel computed from it, p50/p99), and CPU per node (percent of
+  one core, sampled over the middle of the run), for both layouts.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import re
+import struct
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+from typing import Dict, List, Optional
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+SCRIPT = ROOT / 'scripts' / 'run_formation.sh'
+sys.path.insert(0, str(ROOT))
+
+from formation_control.bag.reader import read_raw  # noqa: E402
+
+DOMAIN = [90]
+
+
+def run(config: Path, out: Path, *extra: str, sample_cpu_at: Optional[float] = None
+        ) -> Dict[str, float]:
+    DOMAIN[0] += 1
+    env = dict(os.environ, ROS_DOMAIN_ID=str(DOMAIN[0]))
+    proc = subprocess.Popen([str(SCRIPT), str(config), '--out', str(out), '--no-analyze',
+                             *extra], env=env, stdout=subprocess.PIPE,
+                            stderr=subprocess.STDOUT, text=True)
+    cpu: Dict[str, float] = {}
+    if sample_cpu_at is not None:
+        time.sleep(sample_cpu_at)
+        cpu = cpu_per_node(str(DOMAIN[0]), 4.0)
+    output, _ = proc.communicate(timeout=3600)
+    if proc.returncode != 0:
+        raise SystemExit(f'run failed ({proc.returncode}):\n{output}')
+    return cpu
+
+
+def _our_pids(domain: str) -> Dict[int, str]:
+    pids = {}
+    for pid in os.listdir('/proc'):
+        if not pid.isdigit():
+            continue
+        try:
+            env = Path(f'/proc/{pid}/environ').read_bytes().split(b'\0')
+            args = Path(f'/proc/{pid}/cmdline').read_bytes().split(b'\0')
+        except OSError:
+            continue
+        if f'ROS_DOMAIN_ID={domain}'.encode() in env and len(args) > 1 and \
+                b'formation_control/lib' in args[1]:
+            name = Path(args[1].decode()).name
+            ns = next((a.decode().split('=', 1)[1] for a in args if a.startswith(b'__ns:=')),
+                      '')
+            pids[int(pid)] = f'{ns}/{name}' if ns else name
+    return pids
+
+
+def _ticks(pid: int) -> int:
+    fields = Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()
+    return int(fields[11]) + int(fields[12])
+
+
+def cpu_per_node(domain: str, seconds: float) -> Dict[str, float]:
+    """Percent of one core per node over ``seconds``."""
+    pids = _our_pids(domain)
+    start = {p: _ticks(p) for p in pids}
+    time.sleep(seconds)
+    hz = os.sysconf('SC_CLK_TCK')
+    out = {}
+    for p, name in pids.items():
+        try:
+            out[name] = 100.0 * (_ticks(p) - start[p]) / hz / seconds
+        except OSError:
+            pass
+    return out
+
+
+def rtf(log: Path) -> float:
+    m = re.search(r'real-time factor ([0-9.]+)', log.read_text())
+    return float(m.group(1)) if m else float('nan')
+
+
+def stamp_of(data: bytes) -> int:
+    sec, nanosec = struct.unpack_from('<iI' if data[1] == 1 else '>iI', data, 4)
+    return sec * 1_000_000_000 + nanosec
+
+
+def realtime_figures(bag: Path, seconds: float) -> Dict[str, float]:
+    raw = read_raw(bag)
+    odom: Dict[str, int] = {}
+    latency: List[float] = []
+    for m in raw.messages:
+        if m.topic.endswith('/odom') and not m.topic.startswith('/formation'):
+            odom[m.topic] = odom.get(m.topic, 0) + 1
+        elif m.topic.endswith('/cmd_vel') and not m.topic.startswith('/formation'):
+            latency.append((m.log_time - stamp_of(m.data)) / 1e6)
+    rates = np.array(list(odom.values())) / seconds
+    lat = np.array(latency)
+    return {'rate_min': float(rates.min()), 'rate_mean': float(rates.mean()),
+            'missed_pct': float(100.0 * (1.0 - rates.mean() / 100.0)),
+            'latency_p50_ms': float(np.percentile(lat, 50)),
+            'latency_p99_ms': float(np.percentile(lat, 99))}
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
+    parser.add_argument('--lockstep-seconds', type=float, default=10.0)
+    parser.add_argument('--realtime-seconds', type=float, default=20.0)
+    parser.add_argument('--followers', type=int, nargs='+', default=[5, 20])
+    parser.add_argument('--skip-lockstep', action='store_true')
+    args = parser.parse_args()
+    results: Dict[str, object] = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        if not args.skip_lockstep:
+            print(f'lockstep, Example 2, {args.lockstep_seconds:g} s simulated')
+            base = None
+            for label, extra in (('process per node', ()),
+                                 ('one process, single-threaded', ('--single-process',)),
+                                 ('one process, multi-threaded',
+                                  ('--single-process', '--executor', 'multi'))):
+                out = Path(tmp) / f'ls_{len(results)}'
+                run(ROOT / 'config/example2_pentagon.yaml', out, '--lockstep', '--duration',
+                    str(args.lockstep_seconds))
+                log = out / 'logs' / ('lockstep_clock.log' if not extra else 'formation.log')
+                factor = rtf(log)
+                base = base or factor
+                results[f'lockstep {label}'] = factor
+                print(f'  {label:32s} real-time factor {factor:5.2f}  ({factor / base:4.2f}x)')
+        for n in args.followers:
+            config = Path(tmp) / f'ring{n}.yaml'
+            subprocess.run([sys.executable, str(ROOT / 'scripts/ring_config.py'), str(n),
+                            '--out', str(config)], check=True)
+            print(f'realtime, ring of {n} followers, {args.realtime_seconds:g} s')
+            for label, extra in (('process per node', ()), ('one process', ('--single-process',))):
+                out = Path(tmp) / f'rt_{n}_{len(extra)}'
+                cpu = run(config, out, '--duration', str(args.realtime_seconds),
+                          sample_cpu_at=args.realtime_seconds / 2)
+                fig = realtime_figures(out / 'bag', args.realtime_seconds)
+                results[f'realtime {n} {label}'] = dict(fig, cpu=cpu)
+                top = sorted(cpu.items(), key=lambda kv: -kv[1])[:3]
+                print(f'  {label:18s} odom {fig["rate_mean"]:5.1f} Hz mean, '
+                      f'{fig["rate_min"]:5.1f} min ({fig["missed_pct"]:4.1f} % of the 100 Hz '
+                      f'steps missed); state->cmd latency p50 {fig["latency_p50_ms"]:.2f} ms, '
+                      f'p99 {fig["latency_p99_ms"]:.2f} ms; CPU total '
+                      f'{sum(cpu.values()):.0f} %, top: '
+                      + ', '.join(f'{k} {v:.0f} %' for k, v in top))
+    print(json.dumps(results, indent=1, default=float))
+
+
+if __name__ == '__main__':
+    main()
