@@ -45,7 +45,12 @@ def run(config: Path, out: Path, *extra: str, sample_cpu_at: Optional[float] = N
                              *extra], env=env, stdout=subprocess.PIPE,
                             stderr=subprocess.STDOUT, text=True)
     cpu: Dict[str, float] = {}
-    if sample_cpu_at is not None:
+    if sample_cpu_at is not None:       # seconds after the leader's t = 0
+        deadline = time.monotonic() + 300
+        while time.monotonic() < deadline and not any(
+                't = 0' in p.read_text() for p in (out / 'logs').glob('*.log')
+                if p.name in ('virtual_leader.log', 'formation.log')):
+            time.sleep(0.2)
         time.sleep(sample_cpu_at)
         cpu = cpu_per_node(str(DOMAIN[0]), 4.0)
     output, _ = proc.communicate(timeout=3600)
@@ -138,7 +143,7 @@ def main() -> None:
                                   ('--single-process', '--executor', 'multi'))):
                 out = Path(tmp) / f'ls_{len(results)}'
                 run(ROOT / 'config/example2_pentagon.yaml', out, '--lockstep', '--duration',
-                    str(args.lockstep_seconds))
+                    str(args.lockstep_seconds), *extra)
                 log = out / 'logs' / ('lockstep_clock.log' if not extra else 'formation.log')
                 factor = rtf(log)
                 base = base or factor
@@ -151,8 +156,8 @@ def main() -> None:
             print(f'realtime, ring of {n} followers, {args.realtime_seconds:g} s')
             for label, extra in (('process per node', ()), ('one process', ('--single-process',))):
                 out = Path(tmp) / f'rt_{n}_{len(extra)}'
-                cpu = run(config, out, '--duration', str(args.realtime_seconds),
-                          sample_cpu_at=args.realtime_seconds / 2)
+                cpu = run(config, out, '--duration', str(args.realtime_seconds), *extra,
+                          sample_cpu_at=args.realtime_seconds / 4)
                 fig = realtime_figures(out / 'bag', args.realtime_seconds)
                 results[f'realtime {n} {label}'] = dict(fig, cpu=cpu)
                 top = sorted(cpu.items(), key=lambda kv: -kv[1])[:3]

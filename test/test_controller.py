@@ -76,3 +76,17 @@ def test_stateful_wrapper_and_reset():
     assert second.theta_d_hat != 0.0
     ctrl.reset()
     assert ctrl.command(1.0, 1.2, 0.0, 0.0, 0.0).theta_d_hat == 0.0
+
+
+def test_rate_limit_keeps_omega_within_omega_max_on_a_direction_jump():
+    from formation_control.core.controller import TrackingController
+    free = TrackingController(0.52, 11.5, 10.0, 10.0, 7.9, 0.01)
+    limited = TrackingController(0.52, 11.5, 10.0, 10.0, 7.9, 0.01, rate_limit=7.9)
+    for ctrl in (free, limited):
+        ctrl.command(1.0, 0.0, 0.0, 0.0, 0.0)            # goal ahead: theta_d = 0
+    jump_free = free.command(0.0, 1.0, 0.0, 0.0, 0.0)     # goal to the left: +pi/2 in 10 ms
+    jump_limited = limited.command(0.0, 1.0, 0.0, 0.0, 0.0)
+    assert abs(jump_free.omega) > 11.5                     # the paper's (12): 157 rad/s + ...
+    assert jump_limited.theta_d_hat == 7.9
+    assert abs(jump_limited.omega) <= 11.5
+    assert jump_limited.v == jump_free.v and jump_limited.e_theta == jump_free.e_theta

@@ -244,3 +244,14 @@ def test_ctrl_c_stops_every_node_and_closes_the_bag(domain_env, tmp_path):
     assert json.loads((out / 'checker_summary.json').read_text())['violating_robots'] == []
     for log in (out / 'logs').glob('*.log'):
         assert 'Traceback' not in log.read_text(), log.name
+
+
+def test_single_process_lockstep_equals_offline(domain_env, tmp_path):
+    env = domain_env()
+    out = tmp_path / 'single'
+    proc = run_script(env, EX2, out, '--lockstep', '--duration', '5', '--single-process',
+                      '--no-analyze')
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    assert 'no w_max violation' in proc.stdout
+    assert_bag_equals_offline(out / 'bag', EX2, 5.0)
+    assert processes_with_domain(env['ROS_DOMAIN_ID']) == []

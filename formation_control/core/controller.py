@@ -102,6 +102,11 @@ class TrackingController:
     omega_margin: float
     tau: float
     theta_d_prev: float = math.nan
+    #: |theta_d_hat| is kept within this [rad/s] (inf: the paper's controller unchanged). With
+    #: Omega_max it makes |omega| <= omega_max hold by construction, which (13) only ensures
+    #: for exact sampling: realtime jitter near D = 0 can make the backward difference (7)
+    #: arbitrarily large.
+    rate_limit: float = math.inf
 
     def command(self, goal_x: float, goal_y: float, x: float, y: float,
                 theta: float, dt: Optional[float] = None) -> Command:
@@ -115,6 +120,10 @@ class TrackingController:
                                            self.v_max, self.omega_max, self.eta_v,
                                            self.eta_omega, self.omega_margin, step))
         self.theta_d_prev = result.theta_d
+        if abs(result.theta_d_hat) > self.rate_limit:
+            rate = math.copysign(self.rate_limit, result.theta_d_hat)
+            result = result._replace(omega=result.omega - result.theta_d_hat + rate,
+                                     theta_d_hat=rate)
         return result
 
     def reset(self) -> None:

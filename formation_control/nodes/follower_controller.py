@@ -51,6 +51,12 @@ class FollowerController(Node):
         self.leader_timeout = declare(self, 'leader_timeout', 0.5,
                                       'realtime: command zero when the leader pose is older [s]',
                                       0.0, 3600.0)
+        rate_limit = declare(self, 'theta_d_rate_limit', 'auto',
+                             'keep |theta_d_hat| of (7) within Omega_max, so |omega_cmd| <= '
+                             'w_max by construction: on, off, auto (on in realtime, off in '
+                             'lockstep: the paper-exact contract)')
+        if rate_limit not in ('auto', 'on', 'off'):
+            raise StartupError(f'theta_d_rate_limit = {rate_limit!r}: must be auto, on or off')
         self.scenario = scenario_of(self)
         followers = self.scenario.follower_names
         if self.name not in followers:
@@ -67,9 +73,12 @@ class FollowerController(Node):
         self.slot = slot
         robot, ctrl = self.scenario.robot, self.scenario.controller
         self.tau_ns = int(round(ctrl.sample_time * NS_PER_S))
+        limited = rate_limit == 'on' or (rate_limit == 'auto' and self.mode == 'realtime')
         self.controller = TrackingController(robot.v_max, robot.omega_max, ctrl.eta_v,
                                              ctrl.eta_omega, ctrl.omega_margin,
-                                             ctrl.sample_time)
+                                             ctrl.sample_time,
+                                             rate_limit=ctrl.omega_margin if limited
+                                             else math.inf)
         self.log = OnceLogger(self.get_logger().warning)
         self.heading: Optional[float] = None          # continuous heading from odom yaws
         # realtime

@@ -6,6 +6,7 @@ transient local). realtime: a timer at 1/tau; lockstep: one step per /clock tick
 """
 from __future__ import annotations
 
+import math
 from typing import Optional
 
 import numpy as np
@@ -23,7 +24,7 @@ from formation_control.core.trajectory import make_trajectory
 from formation_control.nodes.common import (CLOCK_QOS, LATCHED_QOS, LEADER_CMD_TOPIC,
                                             LEADER_ODOM_TOPIC, LEADER_POSE_TOPIC,
                                             NS_PER_S, REFERENCE_PATH_TOPIC, STATE_QOS,
-                                            WORLD_FRAME, OnceLogger, declare,
+                                            WORLD_FRAME, OnceLogger, StartupError, declare,
                                             missing_subscriptions, declare_scenario, ns_to_step,
                                             run, scenario_of, stamp_ns, time_mode_of, time_msg,
                                             yaw_to_quaternion)
@@ -48,8 +49,16 @@ class VirtualLeader(Node):
         self.tau = ctrl.sample_time
         self.tau_ns = int(round(self.tau * NS_PER_S))
         self.trajectory = make_trajectory(self.scenario.trajectory)
+        rate_limit = declare(self, 'theta_d_rate_limit', 'auto',
+                             'keep |theta_d_hat| of (7) within Omega_max: on, off, auto (on in '
+                             'realtime, off in lockstep)')
+        if rate_limit not in ('auto', 'on', 'off'):
+            raise StartupError(f'theta_d_rate_limit = {rate_limit!r}: must be auto, on or off')
+        limited = rate_limit == 'on' or (rate_limit == 'auto' and self.mode == 'realtime')
         self.controller = TrackingController(robot.v_max, robot.omega_max, ctrl.eta_v,
-                                             ctrl.eta_omega, ctrl.omega_margin, self.tau)
+                                             ctrl.eta_omega, ctrl.omega_margin, self.tau,
+                                             rate_limit=(ctrl.omega_margin if limited
+                                                         else math.inf))
         self.x, self.y, self.theta = leader_initial_pose(self.scenario)
         self.v = self.omega = 0.0
         self.step = 0                     # the pose held is the pose at t_step
@@ -160,7 +169,8 @@ class VirtualLeader(Node):
             self.get_logger().info('realtime start: t = 0')
             self.start_time = self.last_time = now
             self._publish_path(now.nanoseconds)
-        else:
+        dt = None
+        if self.step > 0:
             dt = (now - self.last_time).nanoseconds / NS_PER_S
             dt = min(max(dt, 0.0), MAX_REALTIME_STEP * self.tau)
             self.x, self.y, self.theta = unicycle_step(self.x, self.y, self.theta, self.v,
@@ -170,7 +180,9 @@ class VirtualLeader(Node):
         stamp = now.to_msg()
         self._publish_state(stamp_ns(stamp))
         gx, gy = (float(v) for v in self.trajectory.position(t))
-        cmd = self.controller.command(gx, gy, self.x, self.y, self.theta)
+        # (7) over the interval that really passed (at least tau / 2)
+        cmd = self.controller.command(gx, gy, self.x, self.y, self.theta,
+                                      None if dt is None else max(dt, 0.5 * self.tau))
         robot = self.scenario.robot
         self.v, self.omega, *_ = clamp_wheels(cmd.v, cmd.omega, robot.wheel_radius,
                                               robot.wheel_base, robot.max_wheel_speed)
