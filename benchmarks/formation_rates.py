@@ -48,7 +48,7 @@ def run(config: Path, out: Path, *extra: str, sample_cpu_at: Optional[float] = N
     if sample_cpu_at is not None:       # seconds after the leader's t = 0
         deadline = time.monotonic() + 300
         while time.monotonic() < deadline and not any(
-                't = 0' in p.read_text() for p in (out / 'logs').glob('*.log')
+                'realtime start: t = 0' in p.read_text() for p in (out / 'logs').glob('*.log')
                 if p.name in ('virtual_leader.log', 'formation.log')):
             time.sleep(0.2)
         time.sleep(sample_cpu_at)

@@ -139,20 +139,25 @@ else
 fi
 fi
 
-# Realtime: the duration counts from the leader's first step (its start-up line).
+# Realtime: the duration counts from the leader's t = 0 (it waits until the graph is wired).
 if [ "$MODE" = realtime ]; then
-    ready_by=$((SECONDS + 60))
     LEADER_LOG="$OUT/logs/virtual_leader.log"; [ "$SINGLE" = 1 ] && LEADER_LOG="$OUT/logs/formation.log"
-    until grep -q 't = 0' "$LEADER_LOG" 2>/dev/null; do
-        [ $SECONDS -ge $ready_by ] && break
-        alive "${PIDS[-1]}" || break
-        sleep 0.1
+    ready_by=$((SECONDS + ${START_TIMEOUT:-180}))
+    until grep -q 'realtime start: t = 0' "$LEADER_LOG" 2>/dev/null; do
+        if [ $SECONDS -ge $ready_by ] || ! alive "${PIDS[-1]}" || [ $INTERRUPTED = 1 ]; then
+            [ $INTERRUPTED = 1 ] || {
+                echo "run_formation: the leader did not start (graph incomplete?):" >&2
+                grep 'waiting before' "$LEADER_LOG" | tail -n 1 >&2
+                STATUS=1; }
+            break
+        fi
+        sleep 0.2
     done
 fi
 # Wait for the end: lockstep_clock exiting (lockstep) or the duration (realtime).
 T0=$SECONDS
 FINISHED=0
-while [ $INTERRUPTED = 0 ]; do
+while [ $INTERRUPTED = 0 ] && [ $STATUS = 0 ]; do
     for i in "${!PIDS[@]}"; do
         if ! alive "${PIDS[$i]}"; then
             wait "${PIDS[$i]}"; code=$?
