@@ -110,14 +110,15 @@ def stamp_of(data: bytes) -> int:
 
 def realtime_figures(bag: Path, seconds: float) -> Dict[str, float]:
     raw = read_raw(bag)
-    odom: Dict[str, int] = {}
+    odom: Dict[str, List[int]] = {}
     latency: List[float] = []
     for m in raw.messages:
         if m.topic.endswith('/odom') and not m.topic.startswith('/formation'):
-            odom[m.topic] = odom.get(m.topic, 0) + 1
+            odom.setdefault(m.topic, []).append(stamp_of(m.data))
         elif m.topic.endswith('/cmd_vel') and not m.topic.startswith('/formation'):
             latency.append((m.log_time - stamp_of(m.data)) / 1e6)
-    rates = np.array(list(odom.values())) / seconds
+    # samples per second of stamped time, over the span the robot published
+    rates = np.array([(len(v) - 1) / ((max(v) - min(v)) / 1e9) for v in odom.values()])
     lat = np.array(latency)
     return {'rate_min': float(rates.min()), 'rate_mean': float(rates.mean()),
             'missed_pct': float(100.0 * (1.0 - rates.mean() / 100.0)),

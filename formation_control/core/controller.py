@@ -124,6 +124,11 @@ class TrackingController:
             rate = math.copysign(self.rate_limit, result.theta_d_hat)
             result = result._replace(omega=result.omega - result.theta_d_hat + rate,
                                      theta_d_hat=rate)
+        if math.isfinite(self.rate_limit) and self.rate_limit <= self.omega_margin:
+            # |(w_max - Omega) tanh(.) + theta_d_hat| <= w_max holds exactly; keep it so in
+            # floating point too (3.6 + 7.9 = 11.500000000000002)
+            result = result._replace(omega=min(max(result.omega, -self.omega_max),
+                                               self.omega_max))
         return result
 
     def reset(self) -> None:
