@@ -20,11 +20,11 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.time import Time
 
-from formation_control.core.controller import TrackingController, unwrap_against
+from formation_control.core.controller import TrackingController, unwrap_against, wrap_to_pi
 from formation_control.core.formation import slot_goal
 from formation_control.core.kinematics import implausible_motion, unicycle_step
 from formation_control.core.params import Slot
-from formation_control.nodes.common import (LEADER_ODOM_TOPIC, LEADER_POSE_TOPIC, NS_PER_S,
+from formation_control.nodes.common import (LEADER_POSE_TOPIC, NS_PER_S,
                                             STATE_QOS, OnceLogger, StartupError, declare,
                                             declare_scenario, finite,
                                             ns_to_step, plausible_quaternion, quaternion_to_yaw,
@@ -97,9 +97,7 @@ class FollowerController(Node):
         self.cmd_pub = self.create_publisher(TwistStamped if self.stamped else Twist, 'cmd_vel',
                                              STATE_QOS)
         self.create_subscription(PoseStamped, LEADER_POSE_TOPIC, self._on_leader, STATE_QOS)
-        if self.mode == 'realtime':
-            self.create_subscription(Odometry, LEADER_ODOM_TOPIC, self._on_leader_odom,
-                                     STATE_QOS)
+
         self.create_subscription(Odometry, 'odom', self._on_odom, STATE_QOS)
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.get_logger().info(f'{self.name}: slot R = {slot.radius:g} m, alpha = '
@@ -186,6 +184,7 @@ class FollowerController(Node):
             self.controller.reset()                          # estimator (7) restarts
             self.log.clear('leader_lost', f'{self.name}: leader pose again, resuming',
                            self.get_logger().info)
+        self._leader_twist_from(pose, stamp_ns(msg.header.stamp))
         self.leader = pose
         self.leader_time = self.get_clock().now()
         self.leader_stamp = stamp_ns(msg.header.stamp)
@@ -243,8 +242,9 @@ class FollowerController(Node):
     # --- maths (core) and output -----------------------------------------------------------
     def _leader_at(self, stamp: int) -> Pose:
         """realtime: the newest leader pose carried forward to ``stamp`` [ns] (the time of the
-        follower's own odometry) with the leader's applied twist, so the slot goal and the own
-        pose refer to the same instant whatever the delivery jitter (at most 10 tau ahead)."""
+        follower's own odometry) with the leader's twist (from its last two poses), so the slot
+        goal and the own pose refer to the same instant whatever the delivery jitter (at most
+        10 tau ahead)."""
         assert self.leader is not None
         if self.leader_stamp is None or self.leader_twist is None:
             return self.leader
@@ -252,10 +252,19 @@ class FollowerController(Node):
         v, w = self.leader_twist
         return unicycle_step(self.leader[0], self.leader[1], self.leader[2], v, w, dt)
 
-    def _on_leader_odom(self, msg: Odometry) -> None:
-        v, w = float(msg.twist.twist.linear.x), float(msg.twist.twist.angular.z)
+    def _leader_twist_from(self, pose: Pose, stamp: int) -> None:
+        """realtime: the leader's (v, omega) from its last two poses (no extra topic)."""
+        if self.leader is None or self.leader_stamp is None:
+            return
+        dt = (stamp - self.leader_stamp) / NS_PER_S
+        if not 0.0 < dt < 0.5:
+            return
+        dx, dy = pose[0] - self.leader[0], pose[1] - self.leader[1]
+        forward = dx * math.cos(self.leader[2]) + dy * math.sin(self.leader[2])
+        v = math.copysign(math.hypot(dx, dy), forward) / dt
+        w = wrap_to_pi(pose[2] - self.leader[2]) / dt
         robot = self.scenario.robot
-        if finite(v, w) and abs(v) <= 2.0 * robot.v_max and abs(w) <= 2.0 * robot.omega_max:
+        if abs(v) <= 2.0 * robot.v_max and abs(w) <= 2.0 * robot.omega_max:
             self.leader_twist = (v, w)
 
     def _command(self, leader: Pose, own: Pose,
