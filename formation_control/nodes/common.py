@@ -17,7 +17,7 @@ from geometry_msgs.msg import Quaternion
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 from rclpy.exceptions import (InvalidParameterTypeException, InvalidParameterValueException,
                               ParameterException)
-from rclpy.executors import ExternalShutdownException
+from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
 from rclpy.signals import SignalHandlerOptions
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -306,36 +306,46 @@ def print_help(node_factory: Callable[..., Any], exe: str) -> None:
     print(textwrap.fill(names, width=96, initial_indent='  ', subsequent_indent='  '))
 
 
-def run(node_factory: Callable[..., Any], args: Optional[List[str]] = None,
-        exit_code: Optional[Callable[[Any], int]] = None,
-        until: Optional[Callable[[Any], bool]] = None) -> None:
-    """The Jazzy ``main()``: init, spin, clean shutdown on Ctrl-C / external shutdown.
+def run_nodes(build: Callable[[], List[Any]], args: Optional[List[str]] = None,
+              exit_code: Optional[Callable[[Any], int]] = None,
+              until: Optional[Callable[[List[Any]], bool]] = None,
+              help_factory: Optional[Callable[..., Any]] = None,
+              executor_factory: Optional[Callable[[List[Any]], Executor]] = None) -> None:
+    """The Jazzy ``main()`` for the nodes ``build()`` returns: init, spin them with one
+    executor (``executor_factory(nodes)``, default single-threaded), clean shutdown on Ctrl-C,
+    SIGTERM or external shutdown.
 
-    ``--help`` prints the usage and options. A bad parameter at start-up ends the process with
-    one line naming it and exit code 2. ``until(node)`` ends spinning when true;
-    ``exit_code(node)`` (after spinning) gives the process status, default 0.
+    ``--help`` prints the usage and the options of ``help_factory``. A bad parameter at
+    start-up ends the process with one line naming it and exit code 2. ``until(nodes)`` ends
+    spinning when true; ``exit_code(node)`` (after spinning, per node) gives the process
+    status, default 0.
     """
     argv = list(sys.argv if args is None else args)
     exe = (argv[0] if argv else 'node').rsplit('/', 1)[-1]
-    if wants_help(argv):
-        print_help(node_factory, exe)
+    if wants_help(argv) and help_factory is not None:
+        print_help(help_factory, exe)
         return
-    # Our own SIGINT/SIGTERM handling (rclpy's would shut the context down first): the node
-    # can still log its summary to /rosout and publish a last message while it stops. A shell
-    # starts background jobs with SIGINT ignored; a node must still stop on Ctrl-C.
+    # Our own SIGINT/SIGTERM handling (rclpy's would shut the context down first): the nodes
+    # can still log their summaries to /rosout and publish a last message while they stop. A
+    # shell starts background jobs with SIGINT ignored; a node must still stop on Ctrl-C.
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     # SIGUSR1 dumps every thread's Python stack to stderr (what a hung node is doing).
     faulthandler.register(signal.SIGUSR1, all_threads=True)
     stop = StopRequest()
     previous = {sig: signal.signal(sig, stop) for sig in (signal.SIGINT, signal.SIGTERM)}
-    node = None
+    nodes: List[Any] = []
+    executor: Optional[Executor] = None
     code = 0
     try:
-        node = node_factory()
-        while rclpy.ok() and stop.signal is None and (until is None or not until(node)):
-            rclpy.spin_once(node, timeout_sec=0.1)
+        nodes = build()
+        executor = (executor_factory(nodes) if executor_factory is not None
+                    else SingleThreadedExecutor())
+        for node in nodes:
+            executor.add_node(node)
+        while rclpy.ok() and stop.signal is None and (until is None or not until(nodes)):
+            executor.spin_once(timeout_sec=0.1)
         if stop.signal is not None:
-            node.get_logger().info(f'{signal.Signals(stop.signal).name}: shutting down')
+            nodes[0].get_logger().info(f'{signal.Signals(stop.signal).name}: shutting down')
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except (StartupError, ParameterError, ParameterException, InvalidParameterValueException,
@@ -348,7 +358,9 @@ def run(node_factory: Callable[..., Any], args: Optional[List[str]] = None,
         # Ctrl-C arrived while the node was being built: the context is gone, nothing to do.
     finally:
         try:
-            if node is not None:
+            if executor is not None:
+                executor.shutdown(timeout_sec=1.0)
+            for node in nodes:
                 if exit_code is not None:
                     code = exit_code(node) or code
                 node.destroy_node()
@@ -358,3 +370,11 @@ def run(node_factory: Callable[..., Any], args: Optional[List[str]] = None,
                 signal.signal(sig, handler)
     if code:
         sys.exit(code)
+
+
+def run(node_factory: Callable[..., Any], args: Optional[List[str]] = None,
+        exit_code: Optional[Callable[[Any], int]] = None,
+        until: Optional[Callable[[Any], bool]] = None) -> None:
+    """:func:`run_nodes` for one node: ``until(node)``, ``exit_code(node)``."""
+    run_nodes(lambda: [node_factory()], args, exit_code,
+              None if until is None else (lambda nodes: until(nodes[0])), node_factory)

@@ -10,21 +10,14 @@ Ctrl-C / SIGTERM, with the checker's and recorder's status.
 """
 from __future__ import annotations
 
-import signal
-import sys
 from typing import Any, List, Optional
 
-import rclpy
-from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor, \
-    SingleThreadedExecutor
+from rclpy.executors import Executor, MultiThreadedExecutor, SingleThreadedExecutor
 from rclpy.node import Node
-from rclpy.signals import SignalHandlerOptions
 
-from formation_control.core.errors import ParameterError
 from formation_control.nodes.checker import Checker
-from formation_control.nodes.common import (StartupError, declare, declare_scenario,
-                                            print_help, scenario_of, StopRequest,
-                                            wants_help)
+from formation_control.nodes.common import (StartupError, declare, declare_scenario, run_nodes,
+                                            scenario_of)
 from formation_control.nodes.follower_controller import FollowerController
 from formation_control.nodes.lockstep_clock import LockstepClock
 from formation_control.nodes.recorder import Recorder
@@ -64,47 +57,28 @@ def build() -> List[Node]:
     return nodes
 
 
+def _executor(nodes: List[Node]) -> Executor:
+    options = nodes[0]
+    assert isinstance(options, FormationOptions)
+    options.get_logger().info(f'{len(nodes) - 1} nodes in one process, '
+                              f'{options.executor_kind}-threaded executor')
+    if options.executor_kind == 'multi':
+        return MultiThreadedExecutor(num_threads=options.threads or None)
+    return SingleThreadedExecutor()
+
+
+def _lockstep_done(nodes: List[Node]) -> bool:
+    return any(isinstance(n, LockstepClock) and n.done for n in nodes)
+
+
+def _finish(node: Node) -> int:
+    """The checker's and the recorder's exit status (summary written, bag closed)."""
+    return node.finish() if isinstance(node, (Checker, Recorder)) else 0
+
+
 def main(args: Optional[list] = None) -> None:
-    argv = list(sys.argv if args is None else args)
-    if wants_help(argv):
-        print_help(FormationOptions, 'formation')
-        return
-    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    stop = StopRequest()
-    previous = {sig: signal.signal(sig, stop) for sig in (signal.SIGINT, signal.SIGTERM)}
-    nodes: List[Node] = []
-    code = 0
-    try:
-        nodes = build()
-        options = nodes[0]
-        assert isinstance(options, FormationOptions)
-        executor = (MultiThreadedExecutor(num_threads=options.threads or None)
-                    if options.executor_kind == 'multi' else SingleThreadedExecutor())
-        for node in nodes:
-            executor.add_node(node)
-        clock = next((n for n in nodes if isinstance(n, LockstepClock)), None)
-        options.get_logger().info(f'{len(nodes) - 1} nodes in one process, '
-                                  f'{options.executor_kind}-threaded executor')
-        while rclpy.ok() and stop.signal is None and not (clock is not None and clock.done):
-            executor.spin_once(timeout_sec=0.1)
-        executor.shutdown(timeout_sec=1.0)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except (StartupError, ParameterError) as exc:
-        print(f'formation: invalid parameter: {exc}', file=sys.stderr)
-        code = 2
-    finally:
-        try:
-            for node in nodes:
-                if isinstance(node, (Checker, Recorder)):
-                    code = node.finish() or code
-                node.destroy_node()
-        finally:
-            rclpy.try_shutdown()
-            for sig, handler in previous.items():
-                signal.signal(sig, handler)
-    if code:
-        sys.exit(code)
+    run_nodes(build, args, exit_code=_finish, until=_lockstep_done,
+              help_factory=FormationOptions, executor_factory=_executor)
 
 
 if __name__ == '__main__':
