@@ -163,6 +163,10 @@ while [ $INTERRUPTED = 0 ] && [ $STATUS = 0 ]; do
             wait "${PIDS[$i]}"; code=$?
             if [ $code = 0 ] && [ "$MODE" = lockstep ] && { [ "${NAMES[$i]}" = lockstep_clock ] ||
                     [ "${NAMES[$i]}" = formation ]; }; then FINISHED=1; break 2; fi
+            # Ctrl-C in a terminal reaches every node at once; bash runs our trap only after
+            # its current command, so give it a moment before calling this a death
+            sleep 0.5
+            [ $INTERRUPTED = 1 ] && break 2
             echo "run_formation: ${NAMES[$i]} died (exit $code); see $OUT/logs/${NAMES[$i]}.log" >&2
             tail -n 5 "$OUT/logs/${NAMES[$i]}.log" >&2
             STATUS=1; break 2

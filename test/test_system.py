@@ -147,7 +147,7 @@ def test_replay_into_a_fresh_checker_gives_the_same_summary(ex3_run):
         params = overrides(EX3, time_mode='lockstep')
         checker = Checker(context=ctx, parameter_overrides=params)
         replay = Replay(context=ctx, parameter_overrides=[
-            Parameter('bag', value=str(out / 'bag')), Parameter('rate', value=5.0),
+            Parameter('bag', value=str(out / 'bag')), Parameter('rate', value=3.0),
             Parameter('topics_regex', value=r'cmd_vel$|odom$'),
             Parameter('start_delay', value=0.2),
             Parameter('wait_for_subscribers', value=True)])

@@ -19,6 +19,7 @@ from geometry_msgs.msg import Twist, TwistStamped
 from nav_msgs.msg import Odometry, Path
 from rclpy.clock import Clock as RclClock, ClockType
 from rclpy.node import Node
+from rclpy.qos import QoSProfile
 
 from formation_control.core.kinematics import clamp_wheels
 from formation_control.nodes.common import (LATCHED_QOS, LEADER_CMD_TOPIC, LEADER_ODOM_TOPIC,
@@ -60,6 +61,12 @@ class RobotWatch:
     restarts: List[Dict[str, Any]] = field(default_factory=list)
 
 
+#: The checker must see every command even when it falls behind (a burst, a fast replay): the
+#: same reliable profile as the state topics, with a deep history.
+MONITOR_QOS = QoSProfile(history=STATE_QOS.history, depth=1000,
+                         reliability=STATE_QOS.reliability, durability=STATE_QOS.durability)
+
+
 class Checker(Node):
     """Watches the formation's commands against w_max and the wheel limit."""
 
@@ -81,14 +88,14 @@ class Checker(Node):
             name: RobotWatch(name, omega_max)
             for name in ('leader',) + self.scenario.follower_names}
         self.create_subscription(TwistStamped, LEADER_CMD_TOPIC,
-                                 lambda m: self._on_cmd('leader', m), STATE_QOS)
+                                 lambda m: self._on_cmd('leader', m), MONITOR_QOS)
         self.create_subscription(Odometry, LEADER_ODOM_TOPIC,
-                                 lambda m: self._on_odom('leader', m), STATE_QOS)
+                                 lambda m: self._on_odom('leader', m), MONITOR_QOS)
         for name in self.scenario.follower_names:
             self.create_subscription(TwistStamped if stamped else Twist, f'/{name}/cmd_vel',
-                                     lambda m, n=name: self._on_cmd(n, m), STATE_QOS)
+                                     lambda m, n=name: self._on_cmd(n, m), MONITOR_QOS)
             self.create_subscription(Odometry, f'/{name}/odom',
-                                     lambda m, n=name: self._on_odom(n, m), STATE_QOS)
+                                     lambda m, n=name: self._on_odom(n, m), MONITOR_QOS)
         self.t0 = 0.0
         self.create_subscription(Path, REFERENCE_PATH_TOPIC, self._on_reference_path,
                                  LATCHED_QOS)
