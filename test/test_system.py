@@ -247,12 +247,19 @@ def test_realtime_example2_process_per_node_no_violation_nothing_lost(domain_env
     assert processes_with_domain(env['ROS_DOMAIN_ID']) == []
 
 
+def _terminal_signals():
+    """SIGINT as a terminal gives it: a test runner started in the background inherits
+    SIGINT ignored, and bash cannot trap a signal that was ignored when it started."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def test_ctrl_c_stops_every_node_and_closes_the_bag(domain_env, tmp_path):
     env = domain_env()
     out = tmp_path / 'int'
     proc = subprocess.Popen([str(SCRIPT), str(EX2), '--out', str(out), '--duration', '300',
                              '--no-analyze'], env=env, stdout=subprocess.PIPE,
-                            stderr=subprocess.STDOUT, text=True, start_new_session=True)
+                            stderr=subprocess.STDOUT, text=True, start_new_session=True,
+                            preexec_fn=_terminal_signals)
     leader_log = out / 'logs' / 'virtual_leader.log'
     deadline = time.monotonic() + 60
     while time.monotonic() < deadline and not (
