@@ -44,6 +44,12 @@ def spin_until(executor: SingleThreadedExecutor, done: Callable[[], bool],
     return done()
 
 
+def spin_for(executor: SingleThreadedExecutor, seconds: float) -> None:
+    """Spin for ``seconds`` wall seconds, whatever happens."""
+    deadline = time.monotonic() + seconds
+    spin_until(executor, lambda: time.monotonic() > deadline, seconds + 1.0)
+
+
 def destroy(executor: SingleThreadedExecutor, nodes: Iterable[Any]) -> None:
     executor.shutdown()
     for node in nodes:

@@ -3,7 +3,6 @@ poses are refused and never integrated, a silent leader makes followers command 
 slot changes are validated, out-of-range options end a node with one line naming them."""
 import math
 import subprocess
-import time
 
 import pytest
 import rclpy
@@ -15,7 +14,7 @@ from rclpy.parameter import Parameter
 from formation_control.nodes.common import StartupError, quaternion_to_yaw
 from formation_control.nodes.follower_controller import FollowerController
 from formation_control.nodes.robot_sim import RobotSim
-from ros_helpers import destroy, new_context, overrides, spin_until
+from ros_helpers import destroy, new_context, overrides, spin_for, spin_until
 
 EXECUTABLES = ('virtual_leader', 'robot_sim', 'follower_controller', 'checker',
                'lockstep_clock', 'recorder', 'replay', 'formation', 'simulate', 'check_formation',
@@ -55,16 +54,14 @@ def test_robot_sim_refuses_nan_and_absurd_commands(ctx, config):
         assert spin_until(executor, lambda: pub.get_subscription_count() > 0, 5.0)
         for bad in ((math.nan, 0.0), (0.1, math.inf), (1e6, 0.0)):
             pub.publish(_cmd(*bad))
-            deadline = time.monotonic() + 0.3
-            spin_until(executor, lambda: time.monotonic() > deadline, 1.0)
+            spin_for(executor, 0.3)
             assert math.isfinite(sim.x) and math.isfinite(sim.theta)
             assert (sim.x, sim.y, sim.theta) == pytest.approx(start, abs=1e-12)
             assert sim.command == (0.0, 0.0)
         assert all(math.isfinite(o.pose.pose.position.x) for o in odoms)
         # a valid command afterwards moves the robot again
         pub.publish(_cmd(0.2, 0.0))
-        deadline = time.monotonic() + 0.3
-        spin_until(executor, lambda: time.monotonic() > deadline, 1.0)
+        spin_for(executor, 0.3)
         assert math.hypot(sim.x - start[0], sim.y - start[1]) > 1e-3
     finally:
         destroy(executor, [sim, probe])
@@ -84,8 +81,7 @@ def test_robot_sim_stops_when_commands_stop(ctx, config):
         assert spin_until(executor, lambda: sim.v > 0.0, 2.0)
         assert spin_until(executor, lambda: sim.v == 0.0, 2.0)   # 0.2 s without a command
         x = sim.x
-        deadline = time.monotonic() + 0.3
-        spin_until(executor, lambda: time.monotonic() > deadline, 1.0)
+        spin_for(executor, 0.3)
         assert sim.x == x
     finally:
         destroy(executor, [sim, probe])
@@ -143,8 +139,7 @@ def test_follower_refuses_bad_leader_pose_and_keeps_the_last_good(ctx, config):
         for bad in (_leader_pose(math.nan, 0.0), _leader_pose(1e12, 0.0),
                     _leader_pose(1.0, 1.0, qw=7.0)):
             leader_pub.publish(bad)
-            deadline = time.monotonic() + 0.2
-            spin_until(executor, lambda: time.monotonic() > deadline, 1.0)
+            spin_for(executor, 0.2)
             assert ctrl.leader == good
         twist = _exchange(executor, cmds, odom_pub)
         assert math.isfinite(twist.linear.x) and twist.linear.x > 0.0
@@ -160,8 +155,7 @@ def test_silent_leader_makes_the_follower_command_zero(ctx, config):
         assert spin_until(executor, lambda: ctrl.leader is not None, 2.0)
         moving = _exchange(executor, cmds, odom_pub)
         assert moving.linear.x > 0.1
-        deadline = time.monotonic() + 0.5                   # leader silent > leader_timeout
-        spin_until(executor, lambda: time.monotonic() > deadline, 1.0)
+        spin_for(executor, 0.5)                   # leader silent > leader_timeout
         stopped = _exchange(executor, cmds, odom_pub)
         assert (stopped.linear.x, stopped.angular.z) == (0.0, 0.0)
         # the leader returns: the estimator restarts (theta_d memory cleared), motion resumes

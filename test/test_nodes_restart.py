@@ -1,8 +1,6 @@
 """Node restarts, in-process on private contexts: a robot_sim or follower_controller destroyed
 and created again rejoins without a w_max violation caused by the restart, and the checker says
 which node restarted; in lockstep a restarted controller joins the run at the current step."""
-import time
-
 import pytest
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
@@ -14,7 +12,7 @@ from formation_control.nodes.follower_controller import FollowerController
 from formation_control.nodes.lockstep_clock import LockstepClock
 from formation_control.nodes.robot_sim import RobotSim
 from formation_control.nodes.virtual_leader import VirtualLeader
-from ros_helpers import destroy, new_context, overrides, spin_until
+from ros_helpers import destroy, new_context, overrides, spin_for, spin_until
 
 SINGLE = {'formation.followers': ['robot1'], 'formation.angles': [1.5707963],
           'formation.initial_poses': [10.0, 2.0, 1.57]}
@@ -34,11 +32,6 @@ def _params(root, mode, **extra):
         Parameter(k, value=v) for k, v in extra.items()]
 
 
-def _spin_for(executor, seconds):
-    deadline = time.monotonic() + seconds
-    spin_until(executor, lambda: time.monotonic() > deadline, seconds + 1)
-
-
 @pytest.mark.parametrize('restarted', ['robot_sim', 'follower_controller'])
 def test_realtime_restart_no_violation_and_checker_names_the_node(ctx, root, restarted):
     params = _params(root, 'realtime')
@@ -54,13 +47,13 @@ def test_realtime_restart_no_violation_and_checker_names_the_node(ctx, root, res
     for node in nodes.values():
         executor.add_node(node)
     try:
-        _spin_for(executor, 4.0)                        # the follower turns onto its slot
+        spin_for(executor, 4.0)                        # the follower turns onto its slot
         executor.remove_node(nodes[restarted])
         nodes[restarted].destroy_node()
-        _spin_for(executor, 0.3)
+        spin_for(executor, 0.3)
         nodes[restarted] = make[restarted]()            # a robot_sim restarts at its start pose
         executor.add_node(nodes[restarted])
-        _spin_for(executor, 3.0)
+        spin_for(executor, 3.0)
         summary = nodes['checker'].summary()['robots']['robot1']
     finally:
         destroy(executor, nodes.values())
@@ -86,13 +79,13 @@ def test_lockstep_controller_restart_joins_at_the_current_step(ctx, root):
         executor.remove_node(controller)
         controller.destroy_node()
         stalled_at = clock.step
-        _spin_for(executor, 0.5)
+        spin_for(executor, 0.5)
         assert clock.step == stalled_at                  # time waits for the missing node
         controller = FollowerController(context=ctx, namespace='/robot1',
                                         parameter_overrides=params)
         executor.add_node(controller)
         assert spin_until(executor, lambda: clock.done, 60.0), f'stalled at {clock.step}'
-        _spin_for(executor, 0.3)                         # let the last messages land
+        spin_for(executor, 0.3)                         # let the last messages land
         summary = nodes[1].summary()['robots']['robot1']
     finally:
         destroy(executor, nodes + [controller])

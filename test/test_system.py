@@ -87,20 +87,22 @@ def domain_env():
     return make
 
 
+def lockstep_run(domain_env, tmp_path_factory, config, name):
+    """(process, run directory, env) of a LOCKSTEP_SECONDS lockstep run of ``config``."""
+    out = tmp_path_factory.mktemp(name) / 'run'
+    env = domain_env()
+    proc = run_script(env, config, out, '--lockstep', '--duration', str(LOCKSTEP_SECONDS))
+    return proc, out, env
+
+
 @pytest.fixture(scope='module')
 def ex3_run(domain_env, tmp_path_factory):
-    out = tmp_path_factory.mktemp('ex3') / 'run'
-    env = domain_env()
-    proc = run_script(env, EX3, out, '--lockstep', '--duration', str(LOCKSTEP_SECONDS))
-    return proc, out, env
+    return lockstep_run(domain_env, tmp_path_factory, EX3, 'ex3')
 
 
 @pytest.fixture(scope='module')
 def ex2_run(domain_env, tmp_path_factory):
-    out = tmp_path_factory.mktemp('ex2') / 'run'
-    env = domain_env()
-    proc = run_script(env, EX2, out, '--lockstep', '--duration', str(LOCKSTEP_SECONDS))
-    return proc, out, env
+    return lockstep_run(domain_env, tmp_path_factory, EX2, 'ex2')
 
 
 def test_example3_lockstep_checker_flags_follower2_only(ex3_run):

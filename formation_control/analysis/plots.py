@@ -8,7 +8,7 @@ against the maximum wheel speed).
 from __future__ import annotations
 
 from pathlib import Path
-from typing import List
+from typing import Any, List, Sequence
 
 import matplotlib
 
@@ -91,14 +91,8 @@ def plot_errors(analysis: Analysis, path: Path) -> Path:
     ax_e.set_yscale('symlog', linthresh=1e-4)
     ax_d.set_ylim(bottom=0.0)
     ax_e.set_ylim(bottom=0.0)
-    ax_d.set_ylabel('D [m]')
-    ax_e.set_ylabel('$|e_\\theta|$ [rad]')
-    ax_e.set_xlabel('t [s]')
-    for ax in (ax_d, ax_e):
-        ax.grid(True, alpha=0.3)
-        ax.legend(fontsize=8, loc='upper right')
-    ax_d.set_title('Tracking errors against the ultimate bounds (cf. Fig. 5, 7, 12)')
-    return _save(fig, path)
+    return _save_panels(fig, (ax_d, ax_e), ('D [m]', '$|e_\\theta|$ [rad]'),
+                        'Tracking errors against the ultimate bounds (cf. Fig. 5, 7, 12)', path)
 
 
 def plot_velocities(analysis: Analysis, path: Path) -> Path:
@@ -117,14 +111,8 @@ def plot_velocities(analysis: Analysis, path: Path) -> Path:
         for sign in (1, -1):
             ax_w.axhline(sign * omega_max, color='red', ls='--', lw=1.0,
                          label=f'$\\pm w_{{max}}$ = {omega_max:.3g} rad/s' if sign > 0 else None)
-    ax_v.set_ylabel('v [m/s]')
-    ax_w.set_ylabel('$\\omega_{cmd}$ [rad/s]')
-    ax_w.set_xlabel('t [s]')
-    for ax in (ax_v, ax_w):
-        ax.grid(True, alpha=0.3)
-        ax.legend(fontsize=8, loc='upper right')
-    ax_v.set_title('Velocities against the limits (cf. Fig. 8)')
-    return _save(fig, path)
+    return _save_panels(fig, (ax_v, ax_w), ('v [m/s]', '$\\omega_{cmd}$ [rad/s]'),
+                        'Velocities against the limits (cf. Fig. 8)', path)
 
 
 def plot_wheels(analysis: Analysis, path: Path) -> Path:
@@ -158,6 +146,18 @@ def plot_all(analysis: Analysis, out: Path) -> List[Path]:
     if any(m.D.size for m in analysis.robots.values()):
         figures.insert(1, plot_errors(analysis, out / 'errors.png'))
     return figures
+
+
+def _save_panels(fig: 'plt.Figure', axes: Sequence[Any], ylabels: Sequence[str], title: str,
+                 path: Path) -> Path:
+    """Stacked time plots sharing t: labels, grid, legends, the title on top; then save."""
+    for ax, ylabel in zip(axes, ylabels):
+        ax.set_ylabel(ylabel)
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize=8, loc='upper right')
+    axes[-1].set_xlabel('t [s]')
+    axes[0].set_title(title)
+    return _save(fig, path)
 
 
 def _save(fig: 'plt.Figure', path: Path) -> Path:
