@@ -1,6 +1,8 @@
 """Node restarts, in-process on private contexts: a robot_sim or follower_controller destroyed
 and created again rejoins without a w_max violation caused by the restart, and the checker says
 which node restarted; in lockstep a restarted controller joins the run at the current step."""
+import math
+
 import pytest
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
@@ -99,3 +101,8 @@ def test_implausible_motion():
     assert implausible_motion((0.0, 0.0, 0.0), (1.0, 0.0, 0.0), 0.01, 0.52, 11.5)
     assert implausible_motion((0.0, 0.0, 0.0), (0.0, 0.0, 1.0), 0.01, 0.52, 11.5)
     assert not implausible_motion((0.0, 0.0, 0.0), (0.5, 0.0, 0.0), 1.0, 0.52, 11.5)
+    # a heading crossing +-pi (yaw from a quaternion) is a small turn, not a jump; seen in a
+    # realtime run: every follower restarted its estimator when the leader passed (0, 10)
+    assert not implausible_motion((0.002, 9.999, math.pi - 0.001),
+                                  (-0.001, 9.999, -math.pi + 0.001), 0.01, 0.52, 11.5)
+    assert implausible_motion((0.0, 0.0, math.pi - 0.001), (0.0, 0.0, 0.5), 0.01, 0.52, 11.5)

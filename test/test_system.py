@@ -178,6 +178,25 @@ def test_example2_lockstep_no_violation_and_bag_equals_offline(ex2_run):
     assert_bag_equals_offline(out / 'bag', EX2, LOCKSTEP_SECONDS)
 
 
+def test_analyze_baseline_same_run_within_other_run_outside(ex2_run, ex3_run, tmp_path):
+    from formation_control.cli import analyze
+    ex2_bag, ex3_bag = ex2_run[1] / 'bag', ex3_run[1] / 'bag'
+    out = tmp_path / 'same'
+    assert analyze.main([str(ex2_bag), '--config', str(EX2), '--out', str(out), '--no-plots',
+                         '--baseline', str(ex2_bag), '--settle', '10']) == 0
+    comparison = json.loads((out / 'summary.json').read_text())['comparison']
+    assert comparison['within'] and len(comparison['robots']) == 5
+    for r in comparison['robots'].values():
+        assert r['max_abs_D_difference'] == 0.0 and r['samples'] == 1501
+    assert 'Against the baseline' in (out / 'report.md').read_text()
+    # Example 3 flown against Example 2 as the baseline: far outside 2 b_D, exit 1
+    assert analyze.main([str(ex3_bag), '--config', str(EX3), '--out', str(tmp_path / 'other'),
+                         '--no-plots', '--baseline', str(ex2_bag), '--settle', '10']) == 1
+    with pytest.raises(SystemExit) as exc:
+        analyze.main([str(ex2_bag), '--baseline', str(ex2_bag)])     # no --config: no b_D
+    assert exc.value.code == 2
+
+
 def test_example2_bag_read_by_two_readers_agrees_with_metadata(ex2_run):
     _, out, _ = ex2_run
     bag = out / 'bag'

@@ -3,6 +3,7 @@ from __future__ import annotations
 
 from typing import List, Optional, Sequence
 
+from formation_control.analysis.compare import Comparison
 from formation_control.analysis.metrics import Analysis
 
 
@@ -12,8 +13,10 @@ def _f(value: Optional[float], fmt: str = '.4g', unit: str = '') -> str:
     return f'{value:{fmt}}{(" " + unit) if unit else ""}'
 
 
-def render_markdown(analysis: Analysis, figures: Sequence[str] = ()) -> str:
-    """A short Markdown report: verdict, per-robot table, every violation, the figures."""
+def render_markdown(analysis: Analysis, figures: Sequence[str] = (),
+                    comparison: Optional[Comparison] = None) -> str:
+    """A short Markdown report: verdict, per-robot table, every violation, the comparison with
+    a baseline run (if any), the figures."""
     bag = analysis.bag
     lines: List[str] = [f'# Run report: `{bag.path}`', '']
     total = sum(t.count for t in bag.topics.values())
@@ -47,6 +50,18 @@ def render_markdown(analysis: Analysis, figures: Sequence[str] = ()) -> str:
             lines.append(f'| {n} | {v.start - analysis.t0:.2f} | {v.start_step} | '
                          f'{_f(None if v.end is None else v.end - analysis.t0, ".2f")} | '
                          f'{v.steps} | ({v.x:.3f}, {v.y:.3f}) | {v.peak:.4g} |')
+    if comparison is not None:
+        lines += ['', f'## Against the baseline `{comparison.baseline}`', '',
+                  f'**{"within" if comparison.within else "OUTSIDE"} {comparison.factor:g} b_D '
+                  'after settling**', '',
+                  '| robot | b_D [m] | from t [s] | samples | max \\|D - D_base\\| [m] '
+                  '| mean [m] | limit [m] | max D [m] | max D baseline [m] | |',
+                  '|' + '---|' * 10]
+        for r in comparison.robots.values():
+            lines.append(f'| {r.name} | {r.b_D:.4g} | {r.settle_time:.2f} | {r.samples} | '
+                         f'{r.max_abs_D_difference:.4g} | {r.mean_abs_D_difference:.4g} | '
+                         f'{r.limit:.4g} | {r.max_D:.4g} | {r.max_D_baseline:.4g} | '
+                         f'{"ok" if r.within else "EXCEEDED"} |')
     if figures:
         lines += ['', '## Figures', '']
         lines += [f'![{f}]({f})' for f in figures]

@@ -5,13 +5,17 @@ max |omega_cmd|, every w_max violation with time and place, wheel saturation, an
 config: D and e_theta against the bounds b_D, b_e_theta, time to enter and stay within them,
 final formation error, deviation from the offline simulator) and writes ``DIR/summary.json``,
 ``DIR/report.md`` and the figures (PNG). A truncated bag is analysed up to its last complete
-chunk and reported as such. Exit code 0 on success, 2 when the bag or the config is unreadable.
-No ROS graph is needed.
+chunk and reported as such. ``--baseline OTHER_BAG`` compares the formation error D with another
+run of the same config (e.g. the same formation without packet loss): after settling,
+|D - D_baseline| must stay within ``--factor`` (default 2) times b_D for every follower. Exit code
+0 on success, 1 when the run left that band, 2 when a bag or the config is unreadable. No ROS
+graph is needed.
 """
 from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 from pathlib import Path
 from typing import List, Optional
@@ -23,7 +27,8 @@ PROG = 'analyze'
 
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog=PROG, description=__doc__.split('\n\n')[0],
-                                     epilog='Exit codes: 0 ok, 2 unreadable bag or config.')
+                                     epilog='Exit codes: 0 ok, 1 outside the --baseline band, '
+                                     '2 unreadable bag or config.')
     parser.add_argument('bag', help='bag directory (metadata.yaml + *.mcap) or a .mcap file')
     parser.add_argument('--config', help='the params file the run used (bounds, offline '
                         'comparison, D and e_theta)')
@@ -31,11 +36,27 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument('--no-plots', action='store_true', help='metrics and report only')
     parser.add_argument('--no-offline', action='store_true',
                         help='skip the offline-simulator comparison')
+    parser.add_argument('--baseline', metavar='BAG',
+                        help='compare D with this run of the same config (needs --config)')
+    parser.add_argument('--factor', type=float, default=2.0,
+                        help='with --baseline: allowed |D - D_baseline| in units of b_D '
+                        '(default 2)')
+    parser.add_argument('--settle', type=float,
+                        help='with --baseline: compare from this time [s after t = 0] '
+                        '(default: per robot, when the offline simulation enters b_D)')
     return parser
 
 
 def main(argv: Optional[List[str]] = None) -> int:
-    args = build_parser().parse_args(argv)
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if args.baseline and not args.config:
+        parser.error('--baseline needs --config (D and b_D come from the scenario)')
+    if not (args.factor > 0 and math.isfinite(args.factor)):
+        parser.error(f'--factor {args.factor}: must be finite and > 0')
+    if args.baseline and args.no_offline and args.settle is None:
+        parser.error('--baseline with --no-offline needs --settle (the default settle time '
+                     'comes from the offline simulation)')
     scenario = load_or_exit(PROG, args.config) if args.config else None
     # imported here so that --help stays fast
     from formation_control.analysis.metrics import analyze_bag
@@ -43,6 +64,7 @@ def main(argv: Optional[List[str]] = None) -> int:
     from formation_control.bag.reader import BagReadError, read_bag
     try:
         bag = read_bag(Path(args.bag))
+        base_bag = read_bag(Path(args.baseline)) if args.baseline else None
     except BagReadError as exc:
         fail(PROG, str(exc))
     if not bag.robots:
@@ -56,8 +78,14 @@ def main(argv: Optional[List[str]] = None) -> int:
         figures = [p.name for p in plot_all(analysis, out)]
     summary = analysis.to_dict()
     summary['figures'] = figures
+    comparison = None
+    if base_bag is not None:
+        from formation_control.analysis.compare import compare_runs
+        baseline = analyze_bag(base_bag, scenario, compare_offline=not args.no_offline)
+        comparison = compare_runs(analysis, baseline, args.factor, args.settle)
+        summary['comparison'] = comparison.to_dict()
     (out / 'summary.json').write_text(json.dumps(summary, indent=2, allow_nan=False) + '\n')
-    (out / 'report.md').write_text(render_markdown(analysis, figures))
+    (out / 'report.md').write_text(render_markdown(analysis, figures, comparison))
     if bag.truncated:
         print(f'{PROG}: bag truncated: {bag.truncation_reason}', file=sys.stderr)
     bad = analysis.violating_robots
@@ -66,6 +94,14 @@ def main(argv: Optional[List[str]] = None) -> int:
              if bad else 'none'))
     print(f'{PROG}: wrote {out / "summary.json"}, {out / "report.md"}'
           + (f' and {len(figures)} figures' if figures else ''))
+    if comparison is not None:
+        for r in comparison.robots.values():
+            print(f'{PROG}: {r.name}: max |D - D_baseline| = {r.max_abs_D_difference:.4f} m '
+                  f'after t = {r.settle_time:.1f} s, limit {r.limit:.4f} m '
+                  f'({comparison.factor:g} b_D): ' + ('ok' if r.within else 'EXCEEDED'))
+        if not comparison.within:
+            print(f'{PROG}: the run left the baseline band', file=sys.stderr)
+            return 1
     return 0
 
 

@@ -76,12 +76,13 @@ def implausible_motion(previous: Tuple[float, float, float], current: Tuple[floa
                        dt: float, v_max: float, omega_max: float,
                        slack_distance: float = 0.05, slack_angle: float = 0.1) -> bool:
     """True when a robot cannot have moved from ``previous`` to ``current`` (x [m], y [m],
-    theta [rad], theta continuous) in ``dt`` [s] within its limits v_max [m/s], omega_max
-    [rad/s] (twice the limits plus a slack): a restarted simulator or a relocalised pose. The
-    tracking estimator (7) must restart then, or theta_d_hat spikes by the jump over tau.
+    theta [rad]) in ``dt`` [s] within its limits v_max [m/s], omega_max [rad/s] (twice the
+    limits plus a slack): a restarted simulator or a relocalised pose. The tracking estimator
+    (7) must restart then, or theta_d_hat spikes by the jump over tau. The turn is the wrapped
+    heading difference: a heading that crosses +-pi (a yaw from a quaternion) has not jumped.
     """
     dt = max(dt, 0.0)
     distance = math.hypot(current[0] - previous[0], current[1] - previous[1])
-    turn = abs(current[2] - previous[2])
+    turn = abs(math.remainder(current[2] - previous[2], 2.0 * math.pi))
     return (distance > 2.0 * v_max * dt + slack_distance
             or turn > 2.0 * omega_max * dt + slack_angle)

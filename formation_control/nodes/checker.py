@@ -5,6 +5,14 @@ odometry. Each violation episode gives one log line when it starts (robot, time,
 value) and one when it ends; /diagnostics carries one status per robot (OK, WARN after wheel
 saturation, ERROR while or after w_max was exceeded) every ``diagnostics_period``; at shutdown a
 JSON summary goes to ``summary_path``; ``fail_on_violation`` makes the exit code 1 if any.
+
+In realtime the checker requests a DDS deadline (``qos_deadline``, 0.5 s) and an automatic
+liveliness lease (``qos_liveliness_lease``, 1 s) on every robot's command and state, as the
+formation's nodes offer them: a robot silent for longer than the deadline while its publisher is
+still there (a stalled node, a broken link) and a publisher that lost its liveliness (a hung or
+killed process) are logged and turn that robot's diagnostics WARN; both are counted in the
+summary. A publisher offering neither is incompatible: that is logged as an error naming the two
+parameters to set to 0.
 """
 from __future__ import annotations
 
@@ -18,14 +26,16 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import Twist, TwistStamped
 from nav_msgs.msg import Odometry, Path
 from rclpy.clock import Clock as RclClock, ClockType
+from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.node import Node
 from rclpy.qos import QoSProfile
 
 from formation_control.core.kinematics import clamp_wheels
 from formation_control.nodes.common import (LATCHED_QOS, LEADER_CMD_TOPIC, LEADER_ODOM_TOPIC,
                                             NS_PER_S, REFERENCE_PATH_TOPIC,
-                                            STATE_QOS, declare, declare_scenario, finite, run,
-                                            scenario_of, stamp_ns, time_mode_of)
+                                            STATE_QOS, declare, declare_qos_monitoring,
+                                            declare_scenario, finite, run, scenario_of,
+                                            stamp_ns, time_mode_of, with_monitoring)
 
 
 @dataclass
@@ -59,6 +69,11 @@ class RobotWatch:
     refused: int = 0
     last_stamp: int = -1
     restarts: List[Dict[str, Any]] = field(default_factory=list)
+    deadline_misses: int = 0          # requested deadline missed while a publisher was there
+    liveliness_lost: int = 0          # publishers that lost their liveliness
+    heard: Set[str] = field(default_factory=set)        # topics with at least one message
+    silent: Set[str] = field(default_factory=set)       # deadline missed, nothing since
+    not_alive: Dict[str, int] = field(default_factory=dict)   # topic -> publishers not alive
 
 
 #: The checker must see every command even when it falls behind (a burst, a fast replay): the
@@ -87,15 +102,15 @@ class Checker(Node):
         self.robots: Dict[str, RobotWatch] = {
             name: RobotWatch(name, omega_max)
             for name in ('leader',) + self.scenario.follower_names}
-        self.create_subscription(TwistStamped, LEADER_CMD_TOPIC,
-                                 lambda m: self._on_cmd('leader', m), MONITOR_QOS)
-        self.create_subscription(Odometry, LEADER_ODOM_TOPIC,
-                                 lambda m: self._on_odom('leader', m), MONITOR_QOS)
+        self.deadline, self.lease = declare_qos_monitoring(self, self.mode)
+        self.monitor_qos = with_monitoring(MONITOR_QOS, self.deadline, self.lease)
+        self.incompatible: Set[str] = set()
+        self._watch(TwistStamped, LEADER_CMD_TOPIC, 'leader', self._on_cmd)
+        self._watch(Odometry, LEADER_ODOM_TOPIC, 'leader', self._on_odom)
         for name in self.scenario.follower_names:
-            self.create_subscription(TwistStamped if stamped else Twist, f'/{name}/cmd_vel',
-                                     lambda m, n=name: self._on_cmd(n, m), MONITOR_QOS)
-            self.create_subscription(Odometry, f'/{name}/odom',
-                                     lambda m, n=name: self._on_odom(n, m), MONITOR_QOS)
+            self._watch(TwistStamped if stamped else Twist, f'/{name}/cmd_vel', name,
+                        self._on_cmd)
+            self._watch(Odometry, f'/{name}/odom', name, self._on_odom)
         self.t0 = 0.0
         self.create_subscription(Path, REFERENCE_PATH_TOPIC, self._on_reference_path,
                                  LATCHED_QOS)
@@ -113,6 +128,55 @@ class Checker(Node):
         self.get_logger().info(f'checking {len(self.robots)} robots against w_max = '
                                f'{omega_max:g} rad/s and wheel limit '
                                f'{self.scenario.robot.max_wheel_speed:g} rad/s')
+
+    def _watch(self, msg_type: Any, topic: str, name: str, handler: Any) -> None:
+        """Subscribe to a robot's topic with the monitoring QoS and its event callbacks."""
+        watch = self.robots[name]
+
+        def on_message(msg: Any) -> None:
+            if topic in watch.silent:
+                watch.silent.discard(topic)
+                self.get_logger().info(f'{name}: {topic} back')
+            watch.heard.add(topic)
+            handler(name, msg)
+        events = SubscriptionEventCallbacks(
+            deadline=lambda info: self._on_deadline(watch, topic, info),
+            liveliness=lambda info: self._on_liveliness(watch, topic, info),
+            incompatible_qos=lambda info: self._on_incompatible(topic, info))
+        self.create_subscription(msg_type, topic, on_message, self.monitor_qos,
+                                 event_callbacks=events)
+
+    def _on_deadline(self, watch: RobotWatch, topic: str, info: Any) -> None:
+        """Requested deadline missed: silent while its publisher is there (stalled or cut)."""
+        if topic not in watch.heard or topic in watch.silent:
+            return
+        if self.count_publishers(topic) == 0:
+            return                        # the node stopped: not a fault of the link
+        watch.silent.add(topic)
+        watch.deadline_misses += 1
+        self.get_logger().warning(f'{watch.name}: no message on {topic} for more than '
+                                  f'{self.deadline:g} s (deadline missed; its publisher is '
+                                  'still there: a stalled node or a broken link)')
+
+    def _on_liveliness(self, watch: RobotWatch, topic: str, info: Any) -> None:
+        """A publisher lost (hung or killed: no sign of life for the lease) or regained it."""
+        watch.not_alive[topic] = int(info.not_alive_count)
+        if info.not_alive_count_change > 0:
+            watch.liveliness_lost += int(info.not_alive_count_change)
+            self.get_logger().warning(
+                f'{watch.name}: the publisher of {topic} lost its liveliness (no sign of life '
+                f'for {self.lease:g} s: its node hung or was killed)')
+        elif info.not_alive_count_change < 0 and info.alive_count_change > 0:
+            self.get_logger().info(f'{watch.name}: the publisher of {topic} is alive again')
+
+    def _on_incompatible(self, topic: str, info: Any) -> None:
+        if topic in self.incompatible:
+            return
+        self.incompatible.add(topic)
+        self.get_logger().error(
+            f'{topic}: a publisher offers a QoS the checker cannot match (policy '
+            f'{info.last_policy_kind}); one offering no deadline or liveliness lease needs the '
+            'checker started with -p qos_deadline:=0.0 -p qos_liveliness_lease:=0.0')
 
     def _on_odom(self, name: str, msg: Odometry) -> None:
         p = msg.pose.pose.position
@@ -203,10 +267,17 @@ class Checker(Node):
             status = DiagnosticStatus()
             status.name = f'formation_control/{watch.name}'
             status.hardware_id = watch.name
+            silent = sorted(watch.silent)
+            dead = sorted(t for t, n in watch.not_alive.items() if n > 0)
             if watch.violations:
                 status.level = DiagnosticStatus.ERROR
                 status.message = (f'{len(watch.violations)} w_max violation episode(s)'
                                   + (' (now)' if watch.in_violation else ''))
+            elif silent or dead:
+                status.level = DiagnosticStatus.WARN
+                status.message = '; '.join(
+                    [f'no {t} within the {self.deadline:g} s deadline' for t in silent]
+                    + [f'publisher of {t} not alive' for t in dead])
             elif watch.saturations:
                 status.level = DiagnosticStatus.WARN
                 status.message = f'{len(watch.saturations)} wheel saturation episode(s)'
@@ -221,7 +292,9 @@ class Checker(Node):
                 ('violation_episodes', len(watch.violations)),
                 ('saturation_steps', watch.saturation_steps),
                 ('refused_commands', watch.refused),
-                ('restarts', len(watch.restarts)))]
+                ('restarts', len(watch.restarts)),
+                ('deadline_misses', watch.deadline_misses),
+                ('liveliness_lost', watch.liveliness_lost))]
             array.status.append(status)
         self.diag_pub.publish(array)
 
@@ -244,6 +317,8 @@ class Checker(Node):
                 'wheel_saturation_episodes': len(watch.saturations),
                 'refused_commands': watch.refused,
                 'restarts': watch.restarts,
+                'deadline_misses': watch.deadline_misses,
+                'liveliness_lost': watch.liveliness_lost,
             }
         violating = [n for n, r in robots.items() if r['omega_violation_steps']]
         return {'sample_time': self.tau, 'violating_robots': violating, 'robots': robots}

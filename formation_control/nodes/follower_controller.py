@@ -25,8 +25,9 @@ from formation_control.core.formation import slot_goal
 from formation_control.core.kinematics import implausible_motion, unicycle_step
 from formation_control.core.params import Slot
 from formation_control.nodes.common import (LEADER_POSE_TOPIC, NS_PER_S,
-                                            STATE_QOS, OnceLogger, StartupError, declare,
-                                            declare_scenario, finite,
+                                            STATE_QOS, OnceLogger, StartupError, control_qos,
+                                            declare, declare_qos_monitoring, declare_scenario,
+                                            finite, with_monitoring,
                                             ns_to_step, plausible_quaternion, quaternion_to_yaw,
                                             run, scenario_of, stamp_ns, time_mode_of,
                                             time_msg)
@@ -94,11 +95,13 @@ class FollowerController(Node):
         self.last_sent: Optional[Tuple[int, Any]] = None
         self.last_pose: Dict[str, Tuple[Pose, int]] = {}    # realtime jump detection
 
+        offered = with_monitoring(STATE_QOS, *declare_qos_monitoring(self, self.mode))
         self.cmd_pub = self.create_publisher(TwistStamped if self.stamped else Twist, 'cmd_vel',
-                                             STATE_QOS)
-        self.create_subscription(PoseStamped, LEADER_POSE_TOPIC, self._on_leader, STATE_QOS)
+                                             offered)
+        self.create_subscription(PoseStamped, LEADER_POSE_TOPIC, self._on_leader,
+                                 control_qos(self.mode))
 
-        self.create_subscription(Odometry, 'odom', self._on_odom, STATE_QOS)
+        self.create_subscription(Odometry, 'odom', self._on_odom, control_qos(self.mode))
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.get_logger().info(f'{self.name}: slot R = {slot.radius:g} m, alpha = '
                                f'{slot.angle:.4f} rad, {self.mode}')

@@ -7,10 +7,16 @@ all from the same params file and ``-p`` options (they apply to every node that 
 executor (``executor:=single`` or ``multi``). With many followers on few cores this avoids one
 Python interpreter and one DDS participant per node. Exits after the last lockstep step, or on
 Ctrl-C / SIGTERM, with the checker's and recorder's status.
+
+Hosts apart: ``host_followers``, ``host_leader`` and ``host_checker`` pick the part of the
+formation this process runs, so that each machine (or network namespace, see
+``scripts/netns_formation.sh``) runs its own share in one process: e.g. a ground station with
+``host_followers:=none`` (leader, checker, recorder) and one process per robot computer with
+``host_leader:=false -p host_checker:=false -p host_followers:=robot1,robot2``.
 """
 from __future__ import annotations
 
-from typing import Any, List, Optional
+from typing import Any, List, Optional, Sequence
 
 from rclpy.executors import Executor, MultiThreadedExecutor, SingleThreadedExecutor
 from rclpy.node import Node
@@ -37,30 +43,62 @@ class FormationOptions(Node):
                                'threads of the multi-threaded executor (0: one per core)', 0, 256)
         self.output = declare(self, 'output', '', 'record a bag here ("" = no recorder)')
         self.mode = declare(self, 'time_mode', 'realtime', 'realtime or lockstep')
+        hosted = declare(self, 'host_followers', 'all',
+                         'followers whose robot_sim and follower_controller run here: all, '
+                         'none, or comma-separated names')
+        self.host_leader = declare(self, 'host_leader', True,
+                                   'run the virtual leader here (and in lockstep the clock)')
+        self.host_checker = declare(self, 'host_checker', True, 'run the checker here')
         if self.executor_kind not in ('single', 'multi'):
             raise StartupError(f'executor = {self.executor_kind!r}: must be single or multi')
         self.scenario = scenario_of(self)
+        self.followers = hosted_followers(hosted, self.scenario.follower_names)
+
+
+def hosted_followers(spec: str, followers: Sequence[str]) -> List[str]:
+    """The followers named by ``host_followers`` (all, none, or a comma list), config order.
+
+    Raises :class:`StartupError` for a name that is not a follower of the scenario.
+    """
+    spec = spec.strip()
+    if spec == 'all':
+        return list(followers)
+    if spec in ('none', ''):
+        return []
+    names = [n.strip() for n in spec.split(',') if n.strip()]
+    unknown = [n for n in names if n not in followers]
+    if unknown:
+        raise StartupError(f'host_followers = {spec!r}: {", ".join(unknown)} not a follower of '
+                           f'the scenario ({", ".join(followers) or "none"})')
+    return [n for n in followers if n in names]
 
 
 def build() -> List[Node]:
     """Every node of the formation, options node first."""
     options = FormationOptions()
-    nodes: List[Node] = [options, Checker()]
+    if not (options.followers or options.host_leader or options.host_checker or options.output):
+        raise StartupError('nothing to run here: host_followers = none, host_leader and '
+                           'host_checker false, and no output')
+    nodes: List[Node] = [options]
+    if options.host_checker:
+        nodes.append(Checker())
     if options.output:
         nodes.append(Recorder())
-    for name in options.scenario.follower_names:
+    for name in options.followers:
         nodes.append(RobotSim(namespace=f'/{name}'))
         nodes.append(FollowerController(namespace=f'/{name}'))
-    if options.mode == 'lockstep':
-        nodes.append(LockstepClock())
-    nodes.append(VirtualLeader())
+    if options.host_leader:
+        if options.mode == 'lockstep':
+            nodes.append(LockstepClock())
+        nodes.append(VirtualLeader())
     return nodes
 
 
 def _executor(nodes: List[Node]) -> Executor:
     options = nodes[0]
     assert isinstance(options, FormationOptions)
-    options.get_logger().info(f'{len(nodes) - 1} nodes in one process, '
+    names = ', '.join(n.get_fully_qualified_name() for n in nodes[1:])
+    options.get_logger().info(f'{len(nodes) - 1} nodes in one process ({names}), '
                               f'{options.executor_kind}-threaded executor')
     if options.executor_kind == 'multi':
         return MultiThreadedExecutor(num_threads=options.threads or None)

@@ -22,8 +22,9 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rosgraph_msgs.msg import Clock
 
 from formation_control.bag.reader import BagReadError, RawMessage, read_raw
-from formation_control.nodes.common import (CLOCK_QOS, LATCHED_QOS, StartupError, declare, run,
-                                            time_msg)
+from formation_control.nodes.common import (CLOCK_QOS, LATCHED_QOS, StartupError, declare,
+                                            declare_qos_monitoring, run, time_msg,
+                                            with_monitoring)
 from formation_control.nodes.recorder import get_message
 
 REPLAY_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
@@ -61,6 +62,8 @@ class Replay(Node):
         self.wait_for_subscribers = declare(
             self, 'wait_for_subscribers', False,
             'also wait until every replayed topic has a subscriber before the first message')
+        # offered like the nodes that recorded it, so that a realtime checker matches
+        replay_qos = with_monitoring(REPLAY_QOS, *declare_qos_monitoring(self, 'realtime'))
         if not bag:
             raise StartupError('bag = "": name the bag to replay')
         try:
@@ -85,7 +88,7 @@ class Replay(Node):
                 skipped.append(f'{topic} [{msgtype}]')
                 continue
             self.publishers_[topic] = self.create_publisher(
-                cls, topic, LATCHED_QOS if topic in latched else REPLAY_QOS)
+                cls, topic, LATCHED_QOS if topic in latched else replay_qos)
         if skipped:
             self.get_logger().warning(f'not replayed (message type not installed): '
                                       f'{", ".join(skipped)}')

@@ -20,7 +20,9 @@ from sensor_msgs.msg import JointState
 
 from formation_control.core.kinematics import clamp_wheels, unicycle_step
 from formation_control.nodes.common import (CLOCK_QOS, NS_PER_S, STATE_QOS, OnceLogger,
-                                            StartupError, declare, declare_scenario, finite,
+                                            StartupError, control_qos, declare,
+                                            declare_qos_monitoring, declare_scenario, finite,
+                                            with_monitoring,
                                             ns_to_step, run, scenario_of, stamp_ns,
                                             time_mode_of, time_msg, yaw_to_quaternion)
 
@@ -78,10 +80,11 @@ class RobotSim(Node):
         self.pending: dict = {}
         self.tick = -1
 
-        self.odom_pub = self.create_publisher(Odometry, 'odom', STATE_QOS)
+        offered = with_monitoring(STATE_QOS, *declare_qos_monitoring(self, self.mode))
+        self.odom_pub = self.create_publisher(Odometry, 'odom', offered)
         self.joint_pub = self.create_publisher(JointState, 'joint_states', STATE_QOS)
         msg_type = TwistStamped if self.stamped else Twist
-        self.create_subscription(msg_type, 'cmd_vel', self._on_cmd, STATE_QOS)
+        self.create_subscription(msg_type, 'cmd_vel', self._on_cmd, control_qos(self.mode))
         self.cmd_topic = self.resolve_topic_name('cmd_vel')
         self.create_timer(1.0, self._check_cmd_type,
                           clock=RclClock(clock_type=ClockType.STEADY_TIME))

@@ -25,6 +25,7 @@ from formation_control.nodes.common import (CLOCK_QOS, LATCHED_QOS, LEADER_CMD_T
                                             LEADER_ODOM_TOPIC, LEADER_POSE_TOPIC,
                                             NS_PER_S, REFERENCE_PATH_TOPIC, STATE_QOS,
                                             WORLD_FRAME, OnceLogger, StartupError, declare,
+                                            declare_qos_monitoring, with_monitoring,
                                             missing_subscriptions, declare_scenario, ns_to_step,
                                             run, scenario_of, stamp_ns, time_mode_of, time_msg,
                                             yaw_to_quaternion)
@@ -65,9 +66,10 @@ class VirtualLeader(Node):
         self.start_time: Optional[Time] = None     # realtime: t = 0 (first tick)
         self.last_time: Optional[Time] = None
 
-        self.pose_pub = self.create_publisher(PoseStamped, LEADER_POSE_TOPIC, STATE_QOS)
-        self.odom_pub = self.create_publisher(Odometry, LEADER_ODOM_TOPIC, STATE_QOS)
-        self.cmd_pub = self.create_publisher(TwistStamped, LEADER_CMD_TOPIC, STATE_QOS)
+        offered = with_monitoring(STATE_QOS, *declare_qos_monitoring(self, self.mode))
+        self.pose_pub = self.create_publisher(PoseStamped, LEADER_POSE_TOPIC, offered)
+        self.odom_pub = self.create_publisher(Odometry, LEADER_ODOM_TOPIC, offered)
+        self.cmd_pub = self.create_publisher(TwistStamped, LEADER_CMD_TOPIC, offered)
         self.path_pub = self.create_publisher(Path, REFERENCE_PATH_TOPIC, LATCHED_QOS)
         self.path_points = int(path_points)
         self.wait_for_nodes = [n for n in self.declare_parameter(

@@ -1,0 +1,289 @@
+#!/usr/bin/env bash
+# Hosts apart: the formation across network namespaces joined by veth, with random packet loss.
+#
+#   scripts/netns_formation.sh [CONFIG] [--hosts N] [--loss P] [--duration S] [--out DIR]
+#                              [--baseline] [--settle S] [--keep-namespaces]
+#
+# Needs root and iproute2; --loss > 0 also needs iptables (Debian package `iptables`).
+# Makes the namespaces fc<pid>-sw (a bridge, the "switch"), fc<pid>-gs (the ground station: virtual
+# leader, checker, recorder) and fc<pid>-h1 .. -hN (robot computers: the followers dealt round
+# robin, each host's robot_sims and follower_controllers in one `formation` process), joined by
+# veth to the bridge on 10.213.0.0/24. Every address exists only inside those namespaces, which
+# are deleted on exit (also on Ctrl-C). DDS runs over UDPv4 only (no shared memory), with
+# discovery over multicast on the subnet, so every message crosses a veth. --loss P drops each
+# incoming packet with probability P inside every namespace (iptables -m statistic --mode random).
+#
+# Runs realtime for the duration (default 30 s), writes DIR/<run>/{bag,checker_summary.json,
+# report,logs}. With --baseline (the default when --loss > 0) it first runs the same formation
+# lossless and then compares the two bags with `analyze --baseline` (|D_loss - D_lossless| after
+# settling against 2 b_D). Exit codes: 0 ok, 1 a run or the comparison failed, 2 bad usage,
+# 77 cannot run here (not root, no `ip netns`, no iptables); the reason is printed.
+set -uo pipefail
+ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+CONFIG="$ROOT/config/example2_pentagon.yaml"
+HOSTS=2
+LOSS=0.1
+DURATION=30
+OUT=""
+BASELINE=auto
+SETTLE=""
+KEEP=0
+usage() { sed -n '2,20p' "${BASH_SOURCE[0]}" | sed 's/^# \{0,1\}//'; }
+while [ $# -gt 0 ]; do
+    case "$1" in
+        --hosts) HOSTS="${2:?--hosts needs a number}"; shift ;;
+        --loss) LOSS="${2:?--loss needs a probability}"; shift ;;
+        --duration) DURATION="${2:?--duration needs seconds}"; shift ;;
+        --out) OUT="${2:?--out needs a directory}"; shift ;;
+        --baseline) BASELINE=1 ;;
+        --no-baseline) BASELINE=0 ;;
+        --settle) SETTLE="${2:?--settle needs seconds}"; shift ;;
+        --keep-namespaces) KEEP=1 ;;
+        -h|--help) usage; exit 0 ;;
+        -*) echo "netns_formation.sh: unknown option $1" >&2; usage >&2; exit 2 ;;
+        *) CONFIG="$1" ;;
+    esac
+    shift
+done
+skip() { echo "netns_formation.sh: cannot run here: $*" >&2; exit 77; }
+[[ "$HOSTS" =~ ^[1-9][0-9]?$ ]] || { echo "netns_formation.sh: --hosts $HOSTS: 1..99" >&2; exit 2; }
+python3 -c "import sys; p = float(sys.argv[1]); sys.exit(not 0 <= p < 1)" "$LOSS" 2>/dev/null ||
+    { echo "netns_formation.sh: --loss $LOSS: a probability in [0, 1)" >&2; exit 2; }
+[[ "$DURATION" =~ ^[0-9]+$ ]] && [ "$DURATION" -gt 0 ] ||
+    { echo "netns_formation.sh: --duration $DURATION: whole seconds > 0" >&2; exit 2; }
+[ -f "$CONFIG" ] || { echo "netns_formation.sh: config $CONFIG not found" >&2; exit 2; }
+CONFIG="$(cd "$(dirname "$CONFIG")" && pwd)/$(basename "$CONFIG")"
+[ "$(id -u)" = 0 ] || skip "network namespaces need root (run as root or under sudo)"
+command -v ip >/dev/null || skip "iproute2's ip is not installed (Debian package iproute2)"
+LOSSY=$(python3 -c "import sys; print(int(float(sys.argv[1]) > 0))" "$LOSS")
+if [ "$LOSSY" = 1 ]; then
+    command -v iptables >/dev/null ||
+        skip "--loss needs iptables (Debian package iptables: apt-get install iptables)"
+fi
+[ "$BASELINE" = auto ] && BASELINE=$LOSSY
+
+"$ROOT/scripts/setup.sh" || exit 1
+# shellcheck disable=SC1091
+source "$ROOT/scripts/env.sh"
+
+read -r FOLLOWERS < <(python - "$CONFIG" <<'PY'
+import sys
+from formation_control.core.config import load_scenario
+from formation_control.core.errors import ParameterError
+try:
+    sc = load_scenario(sys.argv[1])
+except ParameterError as exc:
+    print(f'netns_formation.sh: invalid config: {exc}', file=sys.stderr)
+    sys.exit(2)
+print(','.join(sc.follower_names) or '-')
+PY
+) || exit 2
+[ "$FOLLOWERS" = "-" ] && { echo "netns_formation.sh: the config has no followers" >&2; exit 2; }
+IFS=',' read -r -a FOLLOWER_LIST <<<"$FOLLOWERS"
+[ "$HOSTS" -gt "${#FOLLOWER_LIST[@]}" ] && HOSTS=${#FOLLOWER_LIST[@]}
+declare -a HOST_FOLLOWERS=()
+for i in "${!FOLLOWER_LIST[@]}"; do
+    h=$((i % HOSTS))
+    HOST_FOLLOWERS[h]="${HOST_FOLLOWERS[h]:+${HOST_FOLLOWERS[h]},}${FOLLOWER_LIST[$i]}"
+done
+OUT="${OUT:-$ROOT/runs/$(date +%Y%m%d-%H%M%S)-netns-$(basename "$CONFIG" .yaml)}"
+mkdir -p "$OUT" || exit 1
+OUT="$(cd "$OUT" && pwd)"
+
+ID="fc$$"
+SW="$ID-sw"
+GS="$ID-gs"
+NAMESPACES=("$GS")
+for ((h = 1; h <= HOSTS; h++)); do NAMESPACES+=("$ID-h$h"); done
+declare -a PIDS=() NAMES=()
+cleanup() {
+    local pid
+    for pid in "${PIDS[@]}"; do kill -INT "$pid" 2>/dev/null; done
+    sleep 0.5
+    for pid in "${PIDS[@]}"; do kill -KILL "$pid" 2>/dev/null; done
+    if [ "$KEEP" = 0 ]; then
+        for ns in "${NAMESPACES[@]}" "$SW"; do
+            # a namespace's processes must be gone before its veth ends are freed
+            ip netns pids "$ns" 2>/dev/null | xargs -r kill -KILL 2>/dev/null
+            ip netns del "$ns" 2>/dev/null
+        done
+    fi
+}
+INTERRUPTED=0
+trap 'cleanup' EXIT
+trap 'INTERRUPTED=1' INT TERM
+
+echo "netns_formation: $(basename "$CONFIG"), ${DURATION} s realtime, loss $LOSS, hosts:" \
+     "$GS (leader, checker, recorder)$(for ((h = 1; h <= HOSTS; h++)); do
+         printf ', %s (%s)' "$ID-h$h" "${HOST_FOLLOWERS[h-1]}"; done)"
+echo "netns_formation: output in $OUT"
+net() { "$@" || { echo "netns_formation.sh: failed: $*" >&2; exit 1; }; }
+net ip netns add "$SW"
+net ip -n "$SW" link set lo up
+net ip -n "$SW" link add br0 type bridge mcast_snooping 0
+net ip -n "$SW" link set br0 up
+k=0
+for ns in "${NAMESPACES[@]}"; do
+    k=$((k + 1))
+    net ip netns add "$ns"
+    # created straight inside the namespaces: nothing appears in the caller's namespace
+    net ip -n "$SW" link add "port$k" type veth peer name eth0 netns "$ns"
+    net ip -n "$SW" link set "port$k" master br0 up
+    net ip -n "$ns" link set lo up
+    net ip -n "$ns" addr add "10.213.0.$k/24" dev eth0
+    net ip -n "$ns" link set eth0 up
+    net ip -n "$ns" route add 224.0.0.0/4 dev eth0   # DDS discovery multicast
+done
+
+# DDS across the namespaces: UDPv4 only (shared memory would bypass the veth and the loss),
+# discovery on the subnet, not localhost only.
+NETNS_ENV=(env -u ROS_LOCALHOST_ONLY ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET
+           FASTDDS_BUILTIN_TRANSPORTS=UDPv4 "ROS_DOMAIN_ID=${ROS_DOMAIN_ID:-0}")
+in_ns() {   # in_ns NS LOG CMD...: start CMD in NS in the background
+    local ns="$1" log="$2"; shift 2
+    ip netns exec "$ns" "${NETNS_ENV[@]}" "$@" >"$log" 2>&1 &
+    PIDS+=("$!"); NAMES+=("$(basename "$log" .log)")
+}
+set_loss() {   # set_loss P: drop incoming packets with probability P in every host namespace
+    local ns
+    for ns in "${NAMESPACES[@]}"; do
+        ip netns exec "$ns" iptables -F INPUT 2>/dev/null
+        if python3 -c "import sys; sys.exit(not float(sys.argv[1]) > 0)" "$1"; then
+            net ip netns exec "$ns" iptables -A INPUT -i eth0 -m statistic --mode random \
+                --probability "$1" -j DROP
+        fi
+    done
+}
+rx_packets() { ip -n "$1" -s link show eth0 | awk '/RX:/ {getline; print $2; exit}'; }
+declare -A RX0=()
+count_from_now() { local ns; for ns in "${NAMESPACES[@]}"; do RX0[$ns]=$(rx_packets "$ns"); done; }
+dropped() {   # packets the loss rule dropped of those that arrived since count_from_now
+    local ns drop rx
+    for ns in "${NAMESPACES[@]}"; do
+        drop=$(ip netns exec "$ns" iptables -L INPUT -v -n -x 2>/dev/null |
+            awk '/DROP/ {print $1; exit}')
+        rx=$(( $(rx_packets "$ns") - ${RX0[$ns]:-0} ))
+        python3 -c "import sys; d, r = int(sys.argv[2] or 0), int(sys.argv[3] or 0)
+print(f'{sys.argv[1]}: dropped {d} of {r} incoming packets ({100 * d / max(r, 1):.1f} %)')" \
+            "$ns" "$drop" "$rx"
+    done
+}
+
+run_once() {   # run_once NAME LOSS -> DIR/NAME
+    local name="$1" loss="$2" dir="$OUT/$1" h i code status=0
+    mkdir -p "$dir/logs"
+    PIDS=(); NAMES=()
+    set_loss "$loss"
+    count_from_now
+    COMMON=(--params-file "$CONFIG" -p time_mode:=realtime)
+    for ((h = 1; h <= HOSTS; h++)); do
+        in_ns "$ID-h$h" "$dir/logs/host$h.log" ros2 run formation_control formation \
+            --ros-args "${COMMON[@]}" -p host_leader:=false -p host_checker:=false \
+            -p "host_followers:=${HOST_FOLLOWERS[h-1]}"
+    done
+    in_ns "$GS" "$dir/logs/ground_station.log" ros2 run formation_control formation \
+        --ros-args "${COMMON[@]}" -p host_followers:=none -p "output:=$dir/bag" \
+        -p "summary_path:=$dir/checker_summary.json" -p "run_duration:=$DURATION" \
+        -p wait_for_graph:=true -p "wait_for_nodes:=[checker, recorder]"
+    echo "netns_formation: [$name] loss $loss: waiting for discovery across the namespaces"
+    local ready_by=$((SECONDS + ${START_TIMEOUT:-120}))
+    until grep -q 'realtime start: t = 0' "$dir/logs/ground_station.log" 2>/dev/null; do
+        for i in "${!PIDS[@]}"; do
+            kill -0 "${PIDS[$i]}" 2>/dev/null && continue
+            echo "netns_formation: [$name] ${NAMES[$i]} died; see $dir/logs/${NAMES[$i]}.log" >&2
+            tail -n 5 "$dir/logs/${NAMES[$i]}.log" >&2
+            return 1
+        done
+        if [ $SECONDS -ge $ready_by ] || [ $INTERRUPTED = 1 ]; then
+            [ $INTERRUPTED = 1 ] || { echo "netns_formation: [$name] the graph did not" \
+                "connect across the namespaces:" >&2
+                grep 'waiting before' "$dir/logs/ground_station.log" | tail -n 1 >&2; }
+            return 1
+        fi
+        sleep 0.2
+    done
+    echo "netns_formation: [$name] t = 0, running ${DURATION} s"
+    local end=$((SECONDS + DURATION))
+    while [ $SECONDS -lt $end ] && [ $INTERRUPTED = 0 ]; do
+        for i in "${!PIDS[@]}"; do
+            kill -0 "${PIDS[$i]}" 2>/dev/null && continue
+            echo "netns_formation: [$name] ${NAMES[$i]} died; see $dir/logs/${NAMES[$i]}.log" >&2
+            status=1
+        done
+        [ $status = 0 ] || break
+        sleep 0.2
+    done
+    python3 -c "import sys; sys.exit(not float(sys.argv[1]) > 0)" "$loss" &&
+        dropped | sed "s/^/netns_formation: [$name] /"
+    # robots first, then the ground station (the checker and the recorder see the last message)
+    for ((i = 0; i < ${#PIDS[@]} - 1; i++)); do kill -INT "${PIDS[$i]}" 2>/dev/null; done
+    sleep 1
+    kill -INT "${PIDS[-1]}" 2>/dev/null
+    for i in "${!PIDS[@]}"; do
+        local deadline=$((SECONDS + 15))
+        while kill -0 "${PIDS[$i]}" 2>/dev/null && [ $SECONDS -lt $deadline ]; do sleep 0.1; done
+        if kill -0 "${PIDS[$i]}" 2>/dev/null; then
+            echo "netns_formation: [$name] ${NAMES[$i]} did not stop, killing it" >&2
+            kill -KILL "${PIDS[$i]}" 2>/dev/null; status=1
+        fi
+        wait "${PIDS[$i]}"; code=$?
+        if [ "$code" != 0 ] && [ "$code" != 130 ]; then
+            echo "netns_formation: [$name] ${NAMES[$i]} exited with status $code" >&2; status=1
+        fi
+    done
+    PIDS=(); NAMES=()
+    [ $INTERRUPTED = 1 ] && return 130
+    return $status
+}
+
+STATUS=0
+RUNS=()
+if [ "$BASELINE" = 1 ]; then
+    run_once lossless 0 || STATUS=$?
+    RUNS+=(lossless)
+fi
+if [ $STATUS = 0 ] && { [ "$LOSSY" = 1 ] || [ "$BASELINE" = 0 ]; }; then
+    run_once "loss$LOSS" "$LOSS" || STATUS=$?
+    RUNS+=("loss$LOSS")
+fi
+[ $STATUS = 130 ] && { echo "netns_formation: interrupted"; exit 130; }
+for run in "${RUNS[@]}"; do
+    [ -d "$OUT/$run/bag" ] || { echo "netns_formation: [$run] no bag written" >&2; STATUS=1; continue; }
+    ARGS=("$OUT/$run/bag" --config "$CONFIG" --out "$OUT/$run/report")
+    if [ "$run" != lossless ] && [ "$BASELINE" = 1 ]; then
+        ARGS+=(--baseline "$OUT/lossless/bag")
+        [ -n "$SETTLE" ] && ARGS+=(--settle "$SETTLE")
+    fi
+    analyze "${ARGS[@]}" | sed "s/^/netns_formation: [$run] /"
+    code=${PIPESTATUS[0]}
+    [ "$code" = 0 ] || { echo "netns_formation: [$run] analyze exited $code" >&2; STATUS=1; }
+    python - "$OUT/$run/checker_summary.json" "$OUT/$run/report/summary.json" "$FOLLOWERS" \
+        "$run" <<'PY' || STATUS=1
+import json, sys
+checker_path, report_path, followers, run = sys.argv[1], sys.argv[2], sys.argv[3], sys.argv[4]
+checker = json.load(open(checker_path))
+report = json.load(open(report_path))
+expected = ['leader'] + followers.split(',')
+ok = True
+for who, seen in (('checker', checker['robots']), ('recorder', report['robots'])):
+    missing = [n for n in expected if n not in seen or not seen[n].get('commands')]
+    if missing:
+        print(f'netns_formation: [{run}] the {who} did not see {", ".join(missing)}')
+        ok = False
+bad = checker['violating_robots']
+print(f'netns_formation: [{run}] checker: '
+      + ('no w_max violation' if not bad else 'w_max exceeded by ' + ', '.join(bad)))
+ok = ok and not bad
+cmp = report.get('comparison')
+if cmp:
+    for name, r in cmp['robots'].items():
+        print(f"netns_formation: [{run}] {name}: max |D - D_lossless| = "
+              f"{r['max_abs_D_difference']:.4f} m after t = {r['settle_time']:.1f} s "
+              f"(limit {r['limit']:.4f} m = {cmp['factor']:g} b_D): "
+              + ('ok' if r['within'] else 'EXCEEDED'))
+    ok = ok and cmp['within']
+sys.exit(0 if ok else 1)
+PY
+done
+echo "netns_formation: $([ $STATUS = 0 ] && echo ok || echo FAILED); output in $OUT"
+exit $STATUS

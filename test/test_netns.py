@@ -1,0 +1,90 @@
+"""Hosts apart: scripts/netns_formation.sh puts the ground station (leader, checker, recorder)
+and two robot computers (the followers) in network namespaces of their own, joined by veth to a
+bridge, DDS over UDPv4 only, and drops 10 % of every namespace's incoming packets with iptables.
+The formation error after settling must stay within 2 b_D of the same run without loss, and the
+checker and the recorder must see every robot. Needs root, iproute2 and iptables (scripts/test.sh
+installs iptables from Debian's packages when it can); skips with the reason otherwise."""
+import json
+import os
+import re
+import shutil
+import subprocess
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+SCRIPT = ROOT / 'scripts' / 'netns_formation.sh'
+EX2 = ROOT / 'config' / 'example2_pentagon.yaml'
+# robot4 of Example 2 enters b_D at t = 47.1 s in the offline simulation: compare after that
+DURATION = 60
+
+
+def _why_not():
+    if os.geteuid() != 0:
+        return 'network namespaces need root'
+    if shutil.which('ip') is None:
+        return 'iproute2 (ip) is not installed'
+    if shutil.which('iptables') is None:
+        return 'iptables is not installed (Debian package iptables)'
+    if shutil.which('ros2') is None:
+        return 'ros2 is not on PATH: run through scripts/test.sh'
+    return None
+
+
+def _namespaces():
+    out = subprocess.run(['ip', 'netns', 'list'], capture_output=True, text=True).stdout
+    return {line.split()[0] for line in out.splitlines() if line.strip()}
+
+
+@pytest.fixture(scope='module')
+def netns_run(tmp_path_factory):
+    reason = _why_not()
+    if reason:
+        pytest.skip(reason)
+    out = tmp_path_factory.mktemp('netns') / 'run'
+    env = dict(os.environ, ROS_DOMAIN_ID='231')
+    before = _namespaces()
+    proc = subprocess.run([str(SCRIPT), str(EX2), '--hosts', '2', '--loss', '0.1',
+                           '--duration', str(DURATION), '--out', str(out)],
+                          env=env, capture_output=True, text=True, timeout=600)
+    return proc, out, before
+
+
+def test_formation_across_namespaces_with_10_percent_loss_stays_within_2_b_D(netns_run):
+    proc, out, _ = netns_run
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    summary = json.loads((out / 'loss0.1' / 'report' / 'summary.json').read_text())
+    comparison = summary['comparison']
+    assert comparison['within'] and comparison['factor'] == 2.0
+    followers = ['robot1', 'robot2', 'robot3', 'robot4', 'robot5']
+    assert sorted(comparison['robots']) == followers
+    for name, r in comparison['robots'].items():
+        assert r['samples'] > 100, name       # compared over a real stretch of the run
+        assert r['max_abs_D_difference'] <= 2 * r['b_D'], (name, r)
+    print({n: round(r['max_abs_D_difference'], 4) for n, r in comparison['robots'].items()})
+
+
+def test_loss_was_applied_and_every_message_crossed_a_veth(netns_run):
+    proc, _, _ = netns_run
+    # "fc123-h1: dropped 412 of 4120 incoming packets (10.0 %)", per namespace, lossy run only
+    rates = [float(m) for m in re.findall(r'dropped \d+ of \d+ incoming packets \(([\d.]+) %\)',
+                                          proc.stdout)]
+    assert len(rates) == 3, proc.stdout
+    assert all(7.0 <= r <= 13.0 for r in rates), rates
+
+
+def test_checker_and_recorder_saw_every_robot_in_both_runs(netns_run):
+    _, out, _ = netns_run
+    for run in ('lossless', 'loss0.1'):
+        checker = json.loads((out / run / 'checker_summary.json').read_text())
+        report = json.loads((out / run / 'report' / 'summary.json').read_text())
+        for name in ['leader', 'robot1', 'robot2', 'robot3', 'robot4', 'robot5']:
+            assert checker['robots'][name]['commands'] > 1000, (run, name)
+            assert report['robots'][name]['samples'] > 1000, (run, name)
+        assert checker['violating_robots'] == []
+
+
+def test_namespaces_deleted_afterwards(netns_run):
+    _, _, before = netns_run
+    assert _namespaces() <= before

@@ -1,0 +1,136 @@
+"""DDS deadline and liveliness events reach the checker's log, /diagnostics and summary: a robot
+whose publisher is there but silent (deadline missed), a robot_sim process that hangs (SIGSTOP:
+its liveliness lease runs out) and comes back, and a publisher offering no deadline (an
+incompatible QoS, named in an error)."""
+import os
+import signal
+import subprocess
+import time
+from pathlib import Path
+
+import pytest
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from nav_msgs.msg import Odometry
+from rclpy.context import Context
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+
+from formation_control.nodes.checker import Checker
+from formation_control.nodes.common import STATE_QOS, with_monitoring
+from ros_helpers import destroy, new_context, overrides, spin_for, spin_until
+
+EX2 = Path(__file__).resolve().parents[1] / 'config' / 'example2_pentagon.yaml'
+
+
+class Diagnostics(Node):
+    def __init__(self, **kwargs):
+        super().__init__('diag_listener', **kwargs)
+        self.last = {}
+        self.create_subscription(DiagnosticArray, '/diagnostics', self._on, 10)
+
+    def _on(self, msg):
+        for status in msg.status:
+            self.last[status.hardware_id] = status
+
+
+def _checker(ctx, config=EX2, **extra):
+    params = dict(time_mode='realtime', qos_deadline=0.2, qos_liveliness_lease=0.5,
+                  diagnostics_period=0.1)
+    params.update(extra)
+    return Checker(context=ctx, parameter_overrides=overrides(config, **params))
+
+
+def test_silent_publisher_misses_the_deadline_and_turns_diagnostics_warn():
+    ctx = new_context()
+    checker = _checker(ctx)
+    source = Node('fake_robot1', context=ctx)
+    pub = source.create_publisher(Odometry, '/robot1/odom', with_monitoring(STATE_QOS, 0.2, 0.5))
+    diag = Diagnostics(context=ctx)
+    executor = SingleThreadedExecutor(context=ctx)
+    for node in (checker, source, diag):
+        executor.add_node(node)
+    timer = source.create_timer(0.02, lambda: pub.publish(Odometry()))
+    watch = checker.robots['robot1']
+    try:
+        assert spin_until(executor, lambda: '/robot1/odom' in watch.heard, 10.0)
+        spin_for(executor, 0.5)
+        assert watch.deadline_misses == 0 and not watch.silent
+        timer.cancel()                              # the node stalls; its publisher stays
+        assert spin_until(executor, lambda: watch.silent == {'/robot1/odom'}, 3.0)
+        assert watch.deadline_misses == 1            # one episode, not one per period
+        assert spin_until(executor, lambda: diag.last.get('robot1') is not None and
+                          diag.last['robot1'].level == DiagnosticStatus.WARN, 3.0)
+        assert 'deadline' in diag.last['robot1'].message
+        timer.reset()                               # it comes back
+        assert spin_until(executor, lambda: not watch.silent, 3.0)
+        assert spin_until(executor, lambda: diag.last['robot1'].level == DiagnosticStatus.OK,
+                          3.0)
+        assert checker.summary()['robots']['robot1']['deadline_misses'] == 1
+        # a publisher that goes away (node stopped) is not a deadline fault
+        timer.cancel()
+        source.destroy_publisher(pub)
+        spin_for(executor, 1.0)
+        assert watch.deadline_misses == 1
+    finally:
+        destroy(executor, (checker, source, diag))
+        rclpy.shutdown(context=ctx)
+
+
+def test_hung_robot_sim_process_loses_liveliness_and_regains_it(ros_env):
+    ctx = Context()
+    rclpy.init(context=ctx, domain_id=int(ros_env['ROS_DOMAIN_ID']))
+    checker = _checker(ctx, EX2)
+    executor = SingleThreadedExecutor(context=ctx)
+    executor.add_node(checker)
+    proc = subprocess.Popen(
+        ['ros2', 'run', 'formation_control', 'robot_sim', '--ros-args', '--params-file',
+         str(EX2), '-r', '__ns:=/robot1', '-p', 'qos_deadline:=0.2',
+         '-p', 'qos_liveliness_lease:=0.5'],
+        env=ros_env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    watch = checker.robots['robot1']
+    try:
+        assert spin_until(executor, lambda: '/robot1/odom' in watch.heard, 30.0)
+        spin_for(executor, 0.5)
+        assert watch.liveliness_lost == 0
+        os.kill(proc.pid, signal.SIGSTOP)           # hangs: no DDS thread runs either
+        assert spin_until(executor, lambda: watch.liveliness_lost == 1, 5.0)
+        assert watch.not_alive['/robot1/odom'] == 1
+        assert checker.summary()['robots']['robot1']['liveliness_lost'] == 1
+        os.kill(proc.pid, signal.SIGCONT)
+        assert spin_until(executor, lambda: watch.not_alive['/robot1/odom'] == 0
+                          and not watch.silent, 5.0)
+    finally:
+        os.kill(proc.pid, signal.SIGCONT)
+        proc.send_signal(signal.SIGINT)
+        try:
+            proc.wait(timeout=15)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+        destroy(executor, (checker,))
+        rclpy.shutdown(context=ctx)
+
+
+@pytest.mark.parametrize('mode, matched', [('realtime', False), ('lockstep', True)])
+def test_publisher_without_deadline(mode, matched):
+    """realtime: incompatible, named in an error; lockstep requests no deadline: matched."""
+    ctx = new_context()
+    checker = _checker(ctx, time_mode=mode, qos_deadline=-1.0, qos_liveliness_lease=-1.0)
+    source = Node('plain_robot1', context=ctx)
+    pub = source.create_publisher(Odometry, '/robot1/odom', STATE_QOS)
+    executor = SingleThreadedExecutor(context=ctx)
+    executor.add_node(checker)
+    executor.add_node(source)
+    timer = source.create_timer(0.02, lambda: pub.publish(Odometry()))
+    try:
+        if matched:
+            assert spin_until(executor, lambda: '/robot1/odom' in
+                              checker.robots['robot1'].heard, 5.0)
+            assert not checker.incompatible
+        else:
+            assert spin_until(executor, lambda: '/robot1/odom' in checker.incompatible, 5.0)
+            assert '/robot1/odom' not in checker.robots['robot1'].heard
+    finally:
+        timer.cancel()
+        destroy(executor, (checker, source))
+        rclpy.shutdown(context=ctx)
