@@ -65,6 +65,17 @@ def test_formation_across_namespaces_with_10_percent_loss_stays_within_2_b_D(net
     print({n: round(r['max_abs_D_difference'], 4) for n, r in comparison['robots'].items()})
 
 
+def test_followers_never_starved_of_the_leader_pose(netns_run):
+    """Control loops subscribe best effort in realtime: a lost pose is skipped, not waited for.
+    With reliable subscriptions, repairs held later poses back for more than leader_timeout and
+    the followers commanded zero (5 times in a 60 s run with 10 % loss)."""
+    _, out, _ = netns_run
+    for log in sorted((out / 'loss0.1' / 'logs').glob('host*.log')):
+        text = log.read_text()
+        assert 'no leader pose' not in text, log
+        assert 'jumped' not in text, log        # the leader's heading crossing pi is no jump
+
+
 def test_loss_was_applied_and_every_message_crossed_a_veth(netns_run):
     proc, _, _ = netns_run
     # "fc123-h1: dropped 412 of 4120 incoming packets (10.0 %)", per namespace, lossy run only

@@ -5,7 +5,6 @@ incompatible QoS, named in an error)."""
 import os
 import signal
 import subprocess
-import time
 from pathlib import Path
 
 import pytest

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import json
 import math
+import time
 from dataclasses import dataclass, field
 from pathlib import Path as FilePath
 from typing import Any, Dict, List, Optional, Set, Tuple
@@ -74,7 +75,11 @@ class RobotWatch:
     heard: Set[str] = field(default_factory=set)        # topics with at least one message
     silent: Set[str] = field(default_factory=set)       # deadline missed, nothing since
     not_alive: Dict[str, int] = field(default_factory=dict)   # topic -> publishers not alive
+    reported: Dict[str, Tuple[float, int]] = field(default_factory=dict)   # last log, misses
 
+
+#: At most one deadline warning per topic in this many seconds [s] (the rest are counted).
+DEADLINE_REPORT_PERIOD = 10.0
 
 #: The checker must see every command even when it falls behind (a burst, a fast replay): the
 #: same reliable profile as the state topics, with a deep history.
@@ -136,7 +141,7 @@ class Checker(Node):
         def on_message(msg: Any) -> None:
             if topic in watch.silent:
                 watch.silent.discard(topic)
-                self.get_logger().info(f'{name}: {topic} back')
+                self.get_logger().debug(f'{name}: {topic} back')
             watch.heard.add(topic)
             handler(name, msg)
         events = SubscriptionEventCallbacks(
@@ -154,9 +159,17 @@ class Checker(Node):
             return                        # the node stopped: not a fault of the link
         watch.silent.add(topic)
         watch.deadline_misses += 1
+        # one line per topic every DEADLINE_REPORT_PERIOD at most (a lossy link misses often)
+        now = time.monotonic()
+        last, misses = watch.reported.get(topic, (-math.inf, 0))
+        if now - last < DEADLINE_REPORT_PERIOD:
+            watch.reported[topic] = (last, misses + 1)
+            return
+        watch.reported[topic] = (now, 0)
+        more = f'; {misses} more since the last report' if misses else ''
         self.get_logger().warning(f'{watch.name}: no message on {topic} for more than '
-                                  f'{self.deadline:g} s (deadline missed; its publisher is '
-                                  'still there: a stalled node or a broken link)')
+                                  f'{self.deadline:g} s (deadline missed{more}; its publisher '
+                                  'is still there: a stalled node or a broken link)')
 
     def _on_liveliness(self, watch: RobotWatch, topic: str, info: Any) -> None:
         """A publisher lost (hung or killed: no sign of life for the lease) or regained it."""
