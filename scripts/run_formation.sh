@@ -3,7 +3,7 @@
 #
 #   scripts/run_formation.sh [CONFIG] [--lockstep] [--duration S] [--out DIR]
 #                            [--no-record] [--no-analyze] [--timeout S]
-#                            [--single-process [--executor single|multi]]
+#                            [--single-process [--executor single|multi|events]]
 #
 # CONFIG defaults to config/example2_pentagon.yaml (Example 2). Starts the checker, the recorder,
 # the virtual leader, one robot_sim + follower_controller per follower (namespace /<name>), and in
@@ -33,7 +33,7 @@ while [ $# -gt 0 ]; do
         --no-record) RECORD=0 ;;
         --no-analyze) ANALYZE=0 ;;
         --single-process) SINGLE=1 ;;
-        --executor) EXECUTOR="${2:?--executor needs single or multi}"; shift ;;
+        --executor) EXECUTOR="${2:?--executor needs single, multi or events}"; shift ;;
         -h|--help) usage; exit 0 ;;
         -*) echo "run_formation.sh: unknown option $1" >&2; usage >&2; exit 2 ;;
         *) CONFIG="$1" ;;

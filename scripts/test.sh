@@ -5,6 +5,7 @@ set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$ROOT"
 scripts/setup.sh
+scripts/host_tools.sh   # iptables for the network-namespace test, when root (else it skips)
 # shellcheck disable=SC1091
 source scripts/env.sh
 echo "== flake8"

@@ -18,6 +18,8 @@ from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescri
 from rclpy.exceptions import (InvalidParameterTypeException, InvalidParameterValueException,
                               ParameterException)
 from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
+from rclpy.clock import Clock, ClockType
+from rclpy.task import Future
 from rclpy.signals import SignalHandlerOptions
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -54,6 +56,9 @@ CLOCK_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
 CONTROL_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=5,
                          reliability=ReliabilityPolicy.BEST_EFFORT,
                          durability=DurabilityPolicy.VOLATILE)
+
+#: How long the main loop lets the executor spin before it checks for a stop request [s].
+SPIN_SLICE = 0.05
 
 #: realtime defaults of qos_deadline and qos_liveliness_lease [s] (lockstep: 0 = none)
 REALTIME_DEADLINE = 0.5
@@ -399,8 +404,24 @@ def run_nodes(build: Callable[[], List[Any]], args: Optional[List[str]] = None,
                     else SingleThreadedExecutor())
         for node in nodes:
             executor.add_node(node)
-        while rclpy.ok() and stop.signal is None and (until is None or not until(nodes)):
-            executor.spin_once(timeout_sec=0.1)
+        # rclpy's Python executors: one callback per spin_once, then the checks (their
+        # spin_until_future_complete costs more per callback). The C++ events executor runs
+        # its own loop until ``done``; a steady timer completes it on a stop request or when
+        # ``until`` holds (with work always pending it does not return at its timeout).
+        done = Future()
+
+        def check() -> None:
+            if not done.done() and (stop.signal is not None
+                                    or (until is not None and until(nodes))):
+                done.set_result(True)
+        nodes[0].create_timer(SPIN_SLICE, check, clock=Clock(clock_type=ClockType.STEADY_TIME))
+        python_executor = isinstance(executor, Executor)
+        while rclpy.ok() and not done.done():
+            if python_executor:
+                executor.spin_once(timeout_sec=SPIN_SLICE)
+            else:
+                executor.spin_until_future_complete(done, timeout_sec=SPIN_SLICE)
+            check()
         if stop.signal is not None:
             nodes[0].get_logger().info(f'{signal.Signals(stop.signal).name}: shutting down')
     except (KeyboardInterrupt, ExternalShutdownException):

@@ -31,6 +31,9 @@ from formation_control.nodes.robot_sim import RobotSim
 from formation_control.nodes.virtual_leader import VirtualLeader
 
 
+EXECUTORS = ('single', 'multi', 'events')
+
+
 class FormationOptions(Node):
     """The process's own options (the nodes it builds read theirs from the same overrides)."""
 
@@ -38,7 +41,8 @@ class FormationOptions(Node):
         super().__init__('formation', **kwargs)
         declare_scenario(self)
         self.executor_kind = declare(self, 'executor', 'single',
-                                     'single (one thread) or multi (a thread pool)')
+                                     'single (one thread), multi (a thread pool) or events '
+                                     "(rclpy's experimental C++ events executor)")
         self.threads = declare(self, 'threads', 0,
                                'threads of the multi-threaded executor (0: one per core)', 0, 256)
         self.output = declare(self, 'output', '', 'record a bag here ("" = no recorder)')
@@ -49,8 +53,9 @@ class FormationOptions(Node):
         self.host_leader = declare(self, 'host_leader', True,
                                    'run the virtual leader here (and in lockstep the clock)')
         self.host_checker = declare(self, 'host_checker', True, 'run the checker here')
-        if self.executor_kind not in ('single', 'multi'):
-            raise StartupError(f'executor = {self.executor_kind!r}: must be single or multi')
+        if self.executor_kind not in EXECUTORS:
+            raise StartupError(f'executor = {self.executor_kind!r}: must be one of '
+                               f'{", ".join(EXECUTORS)}')
         self.scenario = scenario_of(self)
         self.followers = hosted_followers(hosted, self.scenario.follower_names)
 
@@ -102,11 +107,17 @@ def _executor(nodes: List[Node]) -> Executor:
                               f'{options.executor_kind}-threaded executor')
     if options.executor_kind == 'multi':
         return MultiThreadedExecutor(num_threads=options.threads or None)
+    if options.executor_kind == 'events':
+        from rclpy.experimental import EventsExecutor
+        return EventsExecutor()
     return SingleThreadedExecutor()
 
 
 def _lockstep_done(nodes: List[Node]) -> bool:
-    return any(isinstance(n, LockstepClock) and n.done for n in nodes)
+    clock = nodes[-1]          # build() puts the leader last and the clock just before it
+    if not isinstance(clock, LockstepClock) and len(nodes) > 1:
+        clock = nodes[-2]
+    return isinstance(clock, LockstepClock) and clock.done
 
 
 def _finish(node: Node) -> int:

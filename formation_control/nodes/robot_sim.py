@@ -8,6 +8,7 @@ t_k+1, published on the /clock tick t_k+1.
 """
 from __future__ import annotations
 
+import math
 from typing import Any, Optional, Tuple
 
 from geometry_msgs.msg import Twist, TwistStamped
@@ -22,9 +23,8 @@ from formation_control.core.kinematics import clamp_wheels, unicycle_step
 from formation_control.nodes.common import (CLOCK_QOS, NS_PER_S, STATE_QOS, OnceLogger,
                                             StartupError, control_qos, declare,
                                             declare_qos_monitoring, declare_scenario, finite,
-                                            with_monitoring,
                                             ns_to_step, run, scenario_of, stamp_ns,
-                                            time_mode_of, time_msg, yaw_to_quaternion)
+                                            time_mode_of, time_msg, with_monitoring)
 
 #: Commands beyond this many times the wheel limits of (3) are refused as garbage, not clamped.
 ABSURD_FACTOR = 100.0
@@ -82,6 +82,13 @@ class RobotSim(Node):
 
         offered = with_monitoring(STATE_QOS, *declare_qos_monitoring(self, self.mode))
         self.odom_pub = self.create_publisher(Odometry, 'odom', offered)
+        self.odom_msg = Odometry()
+        self.odom_msg.header.frame_id = f'{self.name}/odom'
+        self.odom_msg.child_frame_id = f'{self.name}/base_link'
+        self.joint_msg = JointState()
+        self.joint_msg.name = [f'{self.name}/right_wheel_joint', f'{self.name}/left_wheel_joint',
+                               f'{self.name}/right_wheel_joint/commanded',
+                               f'{self.name}/left_wheel_joint/commanded']
         self.joint_pub = self.create_publisher(JointState, 'joint_states', STATE_QOS)
         msg_type = TwistStamped if self.stamped else Twist
         self.create_subscription(msg_type, 'cmd_vel', self._on_cmd, control_qos(self.mode))
@@ -147,21 +154,19 @@ class RobotSim(Node):
                                                    self.omega, dt)
 
     def _publish(self, stamp: Any) -> None:
-        odom = Odometry()
+        # one message object each, refilled every step (publish serialises at once): building
+        # an Odometry from scratch was a tenth of the CPU of a 20-follower process
+        odom, joints = self.odom_msg, self.joint_msg
         odom.header.stamp = stamp
-        odom.header.frame_id = f'{self.name}/odom'
-        odom.child_frame_id = f'{self.name}/base_link'
         odom.pose.pose.position.x = self.x
         odom.pose.pose.position.y = self.y
-        odom.pose.pose.orientation = yaw_to_quaternion(self.theta)
+        half = 0.5 * self.theta
+        odom.pose.pose.orientation.z = math.sin(half)
+        odom.pose.pose.orientation.w = math.cos(half)
         odom.twist.twist.linear.x = self.v
         odom.twist.twist.angular.z = self.omega
         self.odom_pub.publish(odom)
-        joints = JointState()
         joints.header.stamp = stamp
-        joints.name = [f'{self.name}/right_wheel_joint', f'{self.name}/left_wheel_joint',
-                       f'{self.name}/right_wheel_joint/commanded',
-                       f'{self.name}/left_wheel_joint/commanded']
         joints.position = [*self.wheel_angle, *self.wheel_angle]
         joints.velocity = [*self.wheels_applied, *self.wheels_cmd]
         self.joint_pub.publish(joints)
