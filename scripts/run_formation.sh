@@ -3,14 +3,15 @@
 #
 #   scripts/run_formation.sh [CONFIG] [--lockstep] [--duration S] [--out DIR]
 #                            [--no-record] [--no-analyze] [--timeout S]
-#                            [--single-process [--executor single|multi|events]]
+#                            [--single-process] [--executor events|single|multi]
 #
 # CONFIG defaults to config/example2_pentagon.yaml (Example 2). Starts the checker, the recorder,
 # the virtual leader, one robot_sim + follower_controller per follower (namespace /<name>), and in
 # lockstep the lockstep_clock; all logs go to DIR/logs. Stops everything cleanly on Ctrl-C or at
 # the end of the duration, then analyses the bag (DIR/report). Exits non-zero if a node died or
 # failed. Sets up on first use. --single-process runs every node in one process instead
-# (executable `formation`, one executor): cheaper with many followers on few cores.
+# (executable `formation`): cheaper with many followers on few cores. --executor picks the rclpy
+# executor of every process (default events: rclpy's C++ events executor, the cheapest).
 set -uo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 CONFIG="$ROOT/config/example2_pentagon.yaml"
@@ -21,8 +22,8 @@ RECORD=1
 ANALYZE=1
 TIMEOUT=""
 SINGLE=0
-EXECUTOR=single
-usage() { sed -n '2,12p' "${BASH_SOURCE[0]}" | sed 's/^# \{0,1\}//'; }
+EXECUTOR=events
+usage() { sed -n '2,14p' "${BASH_SOURCE[0]}" | sed 's/^# \{0,1\}//'; }
 while [ $# -gt 0 ]; do
     case "$1" in
         --lockstep) MODE=lockstep ;;
@@ -33,7 +34,7 @@ while [ $# -gt 0 ]; do
         --no-record) RECORD=0 ;;
         --no-analyze) ANALYZE=0 ;;
         --single-process) SINGLE=1 ;;
-        --executor) EXECUTOR="${2:?--executor needs single, multi or events}"; shift ;;
+        --executor) EXECUTOR="${2:?--executor needs events, single or multi}"; shift ;;
         -h|--help) usage; exit 0 ;;
         -*) echo "run_formation.sh: unknown option $1" >&2; usage >&2; exit 2 ;;
         *) CONFIG="$1" ;;
@@ -71,7 +72,7 @@ fi
 echo "run_formation: $(basename "$CONFIG"), $MODE, ${DURATION} s, followers: ${FOLLOWERS:-none}"
 echo "run_formation: output in $OUT (ROS_DOMAIN_ID=${ROS_DOMAIN_ID:-0})"
 
-COMMON=(--params-file "$CONFIG" -p "time_mode:=$MODE")
+COMMON=(--params-file "$CONFIG" -p "time_mode:=$MODE" -p "executor:=$EXECUTOR")
 [ "$MODE" = lockstep ] && COMMON+=(-p use_sim_time:=true)
 declare -a PIDS=() NAMES=()
 start() {   # start NAME EXE [ros args...]
@@ -110,7 +111,7 @@ INTERRUPTED=0
 trap 'INTERRUPTED=1' INT TERM
 
 if [ "$SINGLE" = 1 ]; then
-    ARGS=(-p "summary_path:=$OUT/checker_summary.json" -p "executor:=$EXECUTOR"
+    ARGS=(-p "summary_path:=$OUT/checker_summary.json"
           -p "run_duration:=$DURATION" -p wait_for_graph:=true
           -p "wait_for_nodes:=[checker$([ "$RECORD" = 1 ] && echo ', recorder')]")
     [ "$RECORD" = 1 ] && ARGS+=(-p "output:=$OUT/bag")

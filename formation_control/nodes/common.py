@@ -17,7 +17,8 @@ from geometry_msgs.msg import Quaternion
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 from rclpy.exceptions import (InvalidParameterTypeException, InvalidParameterValueException,
                               ParameterException)
-from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import (Executor, ExternalShutdownException, MultiThreadedExecutor,
+                             SingleThreadedExecutor)
 from rclpy.clock import Clock, ClockType
 from rclpy.task import Future
 from rclpy.signals import SignalHandlerOptions
@@ -350,6 +351,8 @@ def print_help(node_factory: Callable[..., Any], exe: str) -> None:
         rclpy.init(args=[exe] + ros_args, context=context)
         try:
             node = node_factory(context=context)
+            if not node.has_parameter('executor'):
+                declare_executor(node)        # what run() declares for a node of its own
             node.destroy_node()
         except Exception:  # the options declared before the failure are still listed
             pass
@@ -366,6 +369,36 @@ def print_help(node_factory: Callable[..., Any], exe: str) -> None:
     names = ', '.join(spec.name for spec in SCHEMA)
     print('\nscenario parameters (from the params file, DESIGN.md section 3; read-only):')
     print(textwrap.fill(names, width=96, initial_indent='  ', subsequent_indent='  '))
+
+
+#: What ``executor`` may name: rclpy's SingleThreadedExecutor, MultiThreadedExecutor, or its C++
+#: EventsExecutor (rclpy.experimental; several times less CPU per callback).
+EXECUTORS = ('events', 'single', 'multi')
+
+
+def make_executor(kind: str, threads: int = 0) -> Any:
+    """The executor ``kind`` names (see :data:`EXECUTORS`)."""
+    if kind == 'multi':
+        return MultiThreadedExecutor(num_threads=threads or None)
+    if kind == 'events':
+        from rclpy.experimental import EventsExecutor
+        return EventsExecutor()
+    return SingleThreadedExecutor()
+
+
+def declare_executor(node: Node) -> str:
+    """Declare and check the ``executor`` option (default events)."""
+    kind = declare(node, 'executor', 'events',
+                   "events (rclpy's C++ events executor, the cheapest), single (rclpy's "
+                   'single-threaded executor) or multi (a thread pool)')
+    if kind not in EXECUTORS:
+        raise StartupError(f'executor = {kind!r}: must be one of {", ".join(EXECUTORS)}')
+    return str(kind)
+
+
+def node_executor(node: Node) -> Any:
+    """The executor a node's own process spins it with (its ``executor`` option)."""
+    return make_executor(declare_executor(node))
 
 
 def run_nodes(build: Callable[[], List[Any]], args: Optional[List[str]] = None,
@@ -401,7 +434,7 @@ def run_nodes(build: Callable[[], List[Any]], args: Optional[List[str]] = None,
     try:
         nodes = build()
         executor = (executor_factory(nodes) if executor_factory is not None
-                    else SingleThreadedExecutor())
+                    else node_executor(nodes[0]))
         for node in nodes:
             executor.add_node(node)
         # rclpy's Python executors: one callback per spin_once, then the checks (their

@@ -4,9 +4,9 @@ Builds the virtual leader, the checker, one robot_sim and one follower_controlle
 (namespace /<name>), in lockstep the lockstep_clock and, when ``output`` is set, the recorder,
 all from the same params file and ``-p`` options (they apply to every node that declares them:
 ``time_mode``, ``output``, ``summary_path``, ``run_duration``, ...), and spins them with one
-executor (``executor:=single`` or ``multi``). With many followers on few cores this avoids one
-Python interpreter and one DDS participant per node. Exits after the last lockstep step, or on
-Ctrl-C / SIGTERM, with the checker's and recorder's status.
+executor (``executor:=events``, the default, ``single`` or ``multi``). With many followers on
+few cores this avoids one Python interpreter and one DDS participant per node. Exits after the
+last lockstep step, or on Ctrl-C / SIGTERM, with the checker's and recorder's status.
 
 Hosts apart: ``host_followers``, ``host_leader`` and ``host_checker`` pick the part of the
 formation this process runs, so that each machine (or network namespace, see
@@ -18,11 +18,12 @@ from __future__ import annotations
 
 from typing import Any, List, Optional, Sequence
 
-from rclpy.executors import Executor, MultiThreadedExecutor, SingleThreadedExecutor
+from rclpy.executors import Executor
 from rclpy.node import Node
 
 from formation_control.nodes.checker import Checker
-from formation_control.nodes.common import (StartupError, declare, declare_scenario, run_nodes,
+from formation_control.nodes.common import (StartupError, declare, declare_executor,
+                                            declare_scenario, make_executor, run_nodes,
                                             scenario_of)
 from formation_control.nodes.follower_controller import FollowerController
 from formation_control.nodes.lockstep_clock import LockstepClock
@@ -31,18 +32,13 @@ from formation_control.nodes.robot_sim import RobotSim
 from formation_control.nodes.virtual_leader import VirtualLeader
 
 
-EXECUTORS = ('single', 'multi', 'events')
-
-
 class FormationOptions(Node):
     """The process's own options (the nodes it builds read theirs from the same overrides)."""
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__('formation', **kwargs)
         declare_scenario(self)
-        self.executor_kind = declare(self, 'executor', 'single',
-                                     'single (one thread), multi (a thread pool) or events '
-                                     "(rclpy's experimental C++ events executor)")
+        self.executor_kind = declare_executor(self)
         self.threads = declare(self, 'threads', 0,
                                'threads of the multi-threaded executor (0: one per core)', 0, 256)
         self.output = declare(self, 'output', '', 'record a bag here ("" = no recorder)')
@@ -53,9 +49,6 @@ class FormationOptions(Node):
         self.host_leader = declare(self, 'host_leader', True,
                                    'run the virtual leader here (and in lockstep the clock)')
         self.host_checker = declare(self, 'host_checker', True, 'run the checker here')
-        if self.executor_kind not in EXECUTORS:
-            raise StartupError(f'executor = {self.executor_kind!r}: must be one of '
-                               f'{", ".join(EXECUTORS)}')
         self.scenario = scenario_of(self)
         self.followers = hosted_followers(hosted, self.scenario.follower_names)
 
@@ -104,13 +97,8 @@ def _executor(nodes: List[Node]) -> Executor:
     assert isinstance(options, FormationOptions)
     names = ', '.join(n.get_fully_qualified_name() for n in nodes[1:])
     options.get_logger().info(f'{len(nodes) - 1} nodes in one process ({names}), '
-                              f'{options.executor_kind}-threaded executor')
-    if options.executor_kind == 'multi':
-        return MultiThreadedExecutor(num_threads=options.threads or None)
-    if options.executor_kind == 'events':
-        from rclpy.experimental import EventsExecutor
-        return EventsExecutor()
-    return SingleThreadedExecutor()
+                              f'{options.executor_kind} executor')
+    return make_executor(options.executor_kind, options.threads)
 
 
 def _lockstep_done(nodes: List[Node]) -> bool:
