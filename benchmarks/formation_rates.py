@@ -2,15 +2,19 @@
 """How fast the ROS graph runs: lockstep real-time factor and realtime rates, per layout.
 
     python benchmarks/formation_rates.py [--lockstep-seconds S] [--realtime-seconds S]
-                                         [--followers 5 20] [--skip-lockstep]
+                                         [--followers 5 20 50] [--skip-lockstep]
+                                         [--per-node-all]
 
 Runs scripts/run_formation.sh (each run on its own DDS domain) and prints:
-- lockstep, Example 2: real-time factor with one process per node, and with every node in one
-  process (single- and multi-threaded executor) — the first is the baseline of the ratio;
+- lockstep, Example 2: real-time factor with one process per node and with every node in one
+  process, per rclpy executor (single-threaded, multi-threaded, the C++ events executor); the
+  first line (process per node, single-threaded: what the nodes did before the events
+  executor) is the baseline of the ratios;
 - realtime, a ring of N followers: per-robot odometry rate against the 100 Hz of tau = 0.01 s
   (missed deadlines = expected steps - samples), the state-to-command latency (odom stamp to
   the recorder receiving the cmd_vel computed from it, p50/p99), and CPU per node (percent of
-  one core, sampled over the middle of the run), for both layouts.
+  one core, sampled over the middle of the run), per layout (one process per node only up to
+  5 followers unless --per-node-all: 2N + 3 processes do not finish discovery on 2 cores).
 """
 from __future__ import annotations
 
@@ -130,39 +134,52 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
     parser.add_argument('--lockstep-seconds', type=float, default=10.0)
     parser.add_argument('--realtime-seconds', type=float, default=20.0)
-    parser.add_argument('--followers', type=int, nargs='+', default=[5, 20])
+    parser.add_argument('--followers', type=int, nargs='+', default=[5, 20, 50])
     parser.add_argument('--skip-lockstep', action='store_true')
+    parser.add_argument('--per-node-all', action='store_true',
+                        help='also run more than 5 followers with one process per node')
     args = parser.parse_args()
     results: Dict[str, object] = {}
     with tempfile.TemporaryDirectory() as tmp:
         if not args.skip_lockstep:
             print(f'lockstep, Example 2, {args.lockstep_seconds:g} s simulated')
             base = None
-            for label, extra in (('process per node', ()),
-                                 ('one process, single-threaded', ('--single-process',)),
+            for label, extra in (('process per node, single-threaded', ('--executor', 'single')),
+                                 ('process per node, events', ('--executor', 'events')),
+                                 ('one process, single-threaded',
+                                  ('--single-process', '--executor', 'single')),
                                  ('one process, multi-threaded',
-                                  ('--single-process', '--executor', 'multi'))):
+                                  ('--single-process', '--executor', 'multi')),
+                                 ('one process, events',
+                                  ('--single-process', '--executor', 'events'))):
                 out = Path(tmp) / f'ls_{len(results)}'
                 run(ROOT / 'config/example2_pentagon.yaml', out, '--lockstep', '--duration',
                     str(args.lockstep_seconds), *extra)
-                log = out / 'logs' / ('lockstep_clock.log' if not extra else 'formation.log')
+                single = '--single-process' in extra
+                log = out / 'logs' / ('formation.log' if single else 'lockstep_clock.log')
                 factor = rtf(log)
                 base = base or factor
                 results[f'lockstep {label}'] = factor
-                print(f'  {label:32s} real-time factor {factor:5.2f}  ({factor / base:4.2f}x)')
+                print(f'  {label:36s} real-time factor {factor:5.2f}  ({factor / base:4.2f}x)')
         for n in args.followers:
             config = Path(tmp) / f'ring{n}.yaml'
             subprocess.run([sys.executable, str(ROOT / 'scripts/ring_config.py'), str(n),
                             '--out', str(config)], check=True)
             print(f'realtime, ring of {n} followers, {args.realtime_seconds:g} s')
-            for label, extra in (('process per node', ()), ('one process', ('--single-process',))):
-                out = Path(tmp) / f'rt_{n}_{len(extra)}'
+            layouts = [('process per node, events', ('--executor', 'events')),
+                       ('one process, single-threaded',
+                        ('--single-process', '--executor', 'single')),
+                       ('one process, events', ('--single-process', '--executor', 'events'))]
+            if n > 5 and not args.per_node_all:
+                layouts = layouts[1:]   # 2n + 3 processes: discovery alone takes minutes
+            for label, extra in layouts:
+                out = Path(tmp) / f'rt_{n}_{label.replace(" ", "_").replace(",", "")}'
                 cpu = run(config, out, '--duration', str(args.realtime_seconds), *extra,
                           sample_cpu_at=args.realtime_seconds / 4)
                 fig = realtime_figures(out / 'bag', args.realtime_seconds)
                 results[f'realtime {n} {label}'] = dict(fig, cpu=cpu)
                 top = sorted(cpu.items(), key=lambda kv: -kv[1])[:3]
-                print(f'  {label:18s} odom {fig["rate_mean"]:5.1f} Hz mean, '
+                print(f'  {label:30s} odom {fig["rate_mean"]:5.1f} Hz mean, '
                       f'{fig["rate_min"]:5.1f} min ({fig["missed_pct"]:4.1f} % of the 100 Hz '
                       f'steps missed); state->cmd latency p50 {fig["latency_p50_ms"]:.2f} ms, '
                       f'p99 {fig["latency_p99_ms"]:.2f} ms; CPU total '
