@@ -50,3 +50,28 @@ def test_check_formation_json(root, capsys):
     data = json.loads(capsys.readouterr().out)
     assert round(data['bounds']['leader']['b_D'], 3) == 0.163
     assert data['ok'] is True
+
+
+def test_check_formation_simulate_finds_the_start_transient_the_conditions_miss(
+        root, tmp_path, capsys):
+    """Followers placed on their slots: every condition holds, yet (7) spikes near D = 0 at the
+    start and one follower breaches w_max; --simulate says so, the exit code stays 0."""
+    import subprocess
+    import sys
+    config = tmp_path / 'ring8_on_slots.yaml'
+    subprocess.run([sys.executable, str(root / 'scripts/ring_config.py'), '8', '--behind', '0',
+                    '--out', str(config)], check=True)
+    assert check_formation.main([str(config)]) == 0
+    out = capsys.readouterr().out
+    assert 'Result: PASS' in out and '--simulate checks the start' in out
+    assert check_formation.main([str(config), '--simulate', '20']) == 0
+    out = capsys.readouterr().out
+    assert 'WARN robot3' in out and 'w_max exceeded by robot3' in out
+    assert check_formation.main([str(config), '--simulate', '20', '--json']) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert data['ok'] is True
+    assert data['simulated']['robot3']['omega_violation_steps'] > 0
+    assert data['simulated']['robot1']['omega_violation_steps'] == 0
+    # the shipped ring starts followers 1 m behind their slots: clean
+    assert check_formation.main([str(root / 'config/ring20.yaml'), '--simulate', '20']) == 0
+    assert 'no w_max violation in the simulated run' in capsys.readouterr().out

@@ -4,6 +4,12 @@ Prints every condition of the paper with its numbers and PASS/FAIL ((9), (13), (
 formation (38), (39)), the ultimate bounds (21), (22), (27), (28) per robot, and the per-slot
 check (speed against v_max, direction rate against w_max - Omega_max) naming where each slot
 breaches. Exit code 0 when everything holds, 1 when anything fails, 2 on a bad config.
+
+The conditions are asymptotic: a follower that starts on its slot or reaches it from the side
+can still breach w_max for a few steps while the estimator (7) sees D near 0. ``--simulate [S]``
+also runs the offline simulator from the configured initial poses (S seconds, default the
+config's duration) and reports every robot's largest |omega_cmd| and w_max violations; this is
+information and does not change the exit code.
 """
 from __future__ import annotations
 
@@ -92,14 +98,51 @@ def main(argv: Optional[List[str]] = None) -> int:
                                      description=__doc__.split('\n\n')[0])
     parser.add_argument('config', help='ROS 2 params file (config/*.yaml)')
     parser.add_argument('--json', action='store_true', help='print the report as JSON')
+    parser.add_argument('--simulate', nargs='?', type=float, const=-1.0, metavar='S',
+                        help='also simulate the start from the initial poses for S seconds '
+                        '(default: the config duration) and report |omega_cmd| against w_max '
+                        '(information only: the exit code stays that of the conditions)')
     args = parser.parse_args(argv)
+    if args.simulate is not None and args.simulate != -1.0 and not (
+            math.isfinite(args.simulate) and args.simulate > 0):
+        parser.error(f'--simulate {args.simulate}: seconds > 0')
     scenario = load_or_exit('check_formation', args.config)
     report = check_scenario(scenario)
+    transient = None
+    if args.simulate is not None:
+        from formation_control.core.sim import simulate
+        seconds = scenario.duration if args.simulate == -1.0 else args.simulate
+        transient = simulate(scenario, duration=seconds).summary()
     if args.json:
-        print(json.dumps(_json_ready(report.to_dict()), indent=2))
+        out = _json_ready(report.to_dict())
+        if transient is not None:
+            out['simulated'] = _json_ready(transient)
+        print(json.dumps(out, indent=2))
     else:
         print(render(scenario, report, args.config))
+        if transient is not None:
+            print(render_transient(transient, seconds))
+        elif report.ok:
+            print('Note: the conditions are asymptotic; --simulate checks the start from the '
+                  'configured initial poses too')
     return 0 if report.ok else 1
+
+
+def render_transient(summary: dict, seconds: float) -> str:
+    """The ``--simulate`` lines: per robot, largest |omega_cmd| and w_max violations."""
+    lines = [f'Simulated from the initial poses ({seconds:g} s, offline simulator)']
+    bad = []
+    for name, r in summary.items():
+        first = r['first_omega_violation_time']
+        verdict = 'ok  ' if not r['omega_violation_steps'] else 'WARN'
+        lines.append(f'  {verdict} {name}: max |omega_cmd| = {r["max_abs_omega_cmd"]:.4g} rad/s '
+                     f'(w_max {r["omega_max"]:g}), {r["omega_violation_steps"]} violation steps'
+                     + (f', first at t = {first:.2f} s' if first is not None else ''))
+        if r['omega_violation_steps']:
+            bad.append(name)
+    lines.append('  w_max exceeded by ' + ', '.join(bad) if bad
+                 else '  no w_max violation in the simulated run')
+    return '\n'.join(lines)
 
 
 if __name__ == '__main__':
