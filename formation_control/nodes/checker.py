@@ -32,6 +32,7 @@ from rclpy.node import Node
 from rclpy.qos import QoSProfile
 
 from formation_control.core.kinematics import clamp_wheels
+from formation_control.nodes.cdr import odometry_pose
 from formation_control.nodes.common import (LATCHED_QOS, LEADER_CMD_TOPIC, LEADER_ODOM_TOPIC,
                                             NS_PER_S, REFERENCE_PATH_TOPIC,
                                             STATE_QOS, declare, declare_qos_monitoring,
@@ -111,11 +112,11 @@ class Checker(Node):
         self.monitor_qos = with_monitoring(MONITOR_QOS, self.deadline, self.lease)
         self.incompatible: Set[str] = set()
         self._watch(TwistStamped, LEADER_CMD_TOPIC, 'leader', self._on_cmd)
-        self._watch(Odometry, LEADER_ODOM_TOPIC, 'leader', self._on_odom)
+        self._watch(Odometry, LEADER_ODOM_TOPIC, 'leader', self._on_odom, raw=True)
         for name in self.scenario.follower_names:
             self._watch(TwistStamped if stamped else Twist, f'/{name}/cmd_vel', name,
                         self._on_cmd)
-            self._watch(Odometry, f'/{name}/odom', name, self._on_odom)
+            self._watch(Odometry, f'/{name}/odom', name, self._on_odom, raw=True)
         self.t0 = 0.0
         self.create_subscription(Path, REFERENCE_PATH_TOPIC, self._on_reference_path,
                                  LATCHED_QOS)
@@ -134,8 +135,10 @@ class Checker(Node):
                                f'{omega_max:g} rad/s and wheel limit '
                                f'{self.scenario.robot.max_wheel_speed:g} rad/s')
 
-    def _watch(self, msg_type: Any, topic: str, name: str, handler: Any) -> None:
-        """Subscribe to a robot's topic with the monitoring QoS and its event callbacks."""
+    def _watch(self, msg_type: Any, topic: str, name: str, handler: Any,
+               raw: bool = False) -> None:
+        """Subscribe to a robot's topic with the monitoring QoS and its event callbacks
+        (``raw``: the handler gets the serialized bytes)."""
         watch = self.robots[name]
 
         def on_message(msg: Any) -> None:
@@ -149,7 +152,7 @@ class Checker(Node):
             liveliness=lambda info: self._on_liveliness(watch, topic, info),
             incompatible_qos=lambda info: self._on_incompatible(topic, info))
         self.create_subscription(msg_type, topic, on_message, self.monitor_qos,
-                                 event_callbacks=events)
+                                 event_callbacks=events, raw=raw)
 
     def _on_deadline(self, watch: RobotWatch, topic: str, info: Any) -> None:
         """Requested deadline missed: silent while its publisher is there (stalled or cut)."""
@@ -191,9 +194,10 @@ class Checker(Node):
             f'{info.last_policy_kind}); one offering no deadline or liveliness lease needs the '
             'checker started with -p qos_deadline:=0.0 -p qos_liveliness_lease:=0.0')
 
-    def _on_odom(self, name: str, msg: Odometry) -> None:
-        p = msg.pose.pose.position
-        self.robots[name].position = (float(p.x), float(p.y))
+    def _on_odom(self, name: str, data: bytes) -> None:
+        """Odometry as CDR bytes: only the position is needed (see nodes.cdr)."""
+        _, x, y = odometry_pose(data)[:3]
+        self.robots[name].position = (float(x), float(y))
 
     def _on_reference_path(self, msg: Path) -> None:
         self.t0 = stamp_ns(msg.header.stamp) / NS_PER_S     # the leader's t = 0

@@ -248,7 +248,12 @@ def yaw_to_quaternion(yaw: float) -> Quaternion:
 
 def quaternion_to_yaw(q: Quaternion) -> float:
     """Yaw [rad] in (-pi, pi] of a quaternion (any roll/pitch ignored)."""
-    return math.atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z))
+    return yaw_of(q.x, q.y, q.z, q.w)
+
+
+def yaw_of(qx: float, qy: float, qz: float, qw: float) -> float:
+    """Yaw [rad] in (-pi, pi] of the quaternion (qx, qy, qz, qw)."""
+    return math.atan2(2.0 * (qw * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
 
 
 def finite(*values: float) -> bool:

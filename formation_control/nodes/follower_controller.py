@@ -11,6 +11,7 @@ and the odom stamped t_k are here, steps strictly in order.
 from __future__ import annotations
 
 import math
+import time
 from typing import Any, Dict, List, Optional, Tuple
 
 from geometry_msgs.msg import PoseStamped, Twist, TwistStamped
@@ -18,17 +19,18 @@ from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rclpy.time import Time
 
 from formation_control.core.controller import TrackingController, unwrap_against, wrap_to_pi
 from formation_control.core.formation import slot_goal
 from formation_control.core.kinematics import implausible_motion, unicycle_step
 from formation_control.core.params import Slot
+from formation_control.nodes.cdr import OdometryPose, odometry_pose
 from formation_control.nodes.common import (LEADER_POSE_TOPIC, NS_PER_S,
                                             STATE_QOS, OnceLogger, StartupError, control_qos,
                                             declare, declare_qos_monitoring, declare_scenario,
                                             finite, with_monitoring,
                                             ns_to_step, plausible_quaternion, quaternion_to_yaw,
+                                            yaw_of,
                                             run, scenario_of, stamp_ns, time_mode_of,
                                             time_msg)
 
@@ -84,7 +86,7 @@ class FollowerController(Node):
         self.heading: Optional[float] = None          # continuous heading from odom yaws
         # realtime
         self.leader: Optional[Pose] = None
-        self.leader_time: Optional[Time] = None
+        self.leader_time: Optional[int] = None    # realtime: steady clock [ns] of the last pose
         self.leader_stamp: Optional[int] = None            # ns, of the newest leader pose
         self.leader_twist: Optional[Tuple[float, float]] = None
         self.last_command_stamp: Optional[int] = None
@@ -101,7 +103,9 @@ class FollowerController(Node):
         self.create_subscription(PoseStamped, LEADER_POSE_TOPIC, self._on_leader,
                                  control_qos(self.mode))
 
-        self.create_subscription(Odometry, 'odom', self._on_odom, control_qos(self.mode))
+        # raw: the pose is read from the CDR bytes (formation_control.nodes.cdr), 40x cheaper
+        self.create_subscription(Odometry, 'odom', self._on_odom, control_qos(self.mode),
+                                 raw=True)
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.get_logger().info(f'{self.name}: slot R = {slot.radius:g} m, alpha = '
                                f'{slot.angle:.4f} rad, {self.mode}')
@@ -162,12 +166,12 @@ class FollowerController(Node):
         self.log.clear('bad_leader')
         return float(p.x), float(p.y), quaternion_to_yaw(q)
 
-    def _own_pose(self, msg: Odometry) -> Pose:
-        p = msg.pose.pose.position
-        yaw = quaternion_to_yaw(msg.pose.pose.orientation)
+    def _own_pose(self, odom: OdometryPose) -> Pose:
+        _, x, y, qx, qy, qz, qw = odom
+        yaw = yaw_of(qx, qy, qz, qw)
         # continuous heading: the controller compares it with the unwrapped theta_d
         self.heading = yaw if self.heading is None else unwrap_against(yaw, self.heading)
-        return float(p.x), float(p.y), self.heading
+        return float(x), float(y), self.heading
 
     def _on_leader(self, msg: PoseStamped) -> None:
         pose = self._leader_pose(msg)
@@ -189,28 +193,29 @@ class FollowerController(Node):
                            self.get_logger().info)
         self._leader_twist_from(pose, stamp_ns(msg.header.stamp))
         self.leader = pose
-        self.leader_time = self.get_clock().now()
+        self.leader_time = time.monotonic_ns()
         self.leader_stamp = stamp_ns(msg.header.stamp)
 
-    def _on_odom(self, msg: Odometry) -> None:
+    def _on_odom(self, data: bytes) -> None:
+        odom = odometry_pose(data)
+        stamp = odom[0]
         if self.mode == 'lockstep':
-            k = ns_to_step(stamp_ns(msg.header.stamp), self.tau_ns)
+            k = ns_to_step(stamp, self.tau_ns)
             self._join_at(k)
             if k >= self.next_step and k not in self.odom_by_step:
-                self.odom_by_step[k] = self._own_pose(msg)
+                self.odom_by_step[k] = self._own_pose(odom)
             elif self.last_sent is not None and k == self.last_sent[0]:
                 self.cmd_pub.publish(self.last_sent[1])      # a repeated tick: resend
             self._lockstep_compute()
             return
-        own = self._own_pose(msg)
-        self._check_jump('own', own, stamp_ns(msg.header.stamp), 'odometry')
+        own = self._own_pose(odom)
+        self._check_jump('own', own, stamp, 'odometry')
         if self.leader is None or self._leader_stale():
             if self.leader is not None:
                 self.log.start('leader_lost', f'{self.name}: no leader pose for more than '
                                f'{self.leader_timeout} s: commanding zero')
-            self._send(0.0, 0.0, msg.header.stamp)
+            self._send(0.0, 0.0, time_msg(stamp))
             return
-        stamp = stamp_ns(msg.header.stamp)
         leader = self._leader_at(stamp)
         dt = None
         if self.last_command_stamp is not None:
@@ -218,7 +223,7 @@ class FollowerController(Node):
             dt = min(max((stamp - self.last_command_stamp) / NS_PER_S, 0.5 * self.controller.tau),
                      10.0 * self.controller.tau)
         self.last_command_stamp = stamp
-        self._send(*self._command(leader, own, dt), msg.header.stamp)
+        self._send(*self._command(leader, own, dt), time_msg(stamp))
 
     def _check_jump(self, key: str, pose: Pose, stamp: int, what: str) -> None:
         """realtime: a pose that moved more than the robot can (a restarted robot_sim or
@@ -239,8 +244,9 @@ class FollowerController(Node):
 
     def _leader_stale(self) -> bool:
         assert self.leader_time is not None
-        age = (self.get_clock().now() - self.leader_time).nanoseconds
-        return age > self.leader_timeout * NS_PER_S
+        # the steady clock (realtime only): cheaper than the node clock on every message, and
+        # a wall-clock step does not make the leader look silent
+        return time.monotonic_ns() - self.leader_time > self.leader_timeout * NS_PER_S
 
     # --- maths (core) and output -----------------------------------------------------------
     def _leader_at(self, stamp: int) -> Pose:

@@ -46,6 +46,10 @@ class RobotSim(Node):
         self.cmd_timeout = declare(self, 'cmd_vel_timeout', 0.5,
                                    'realtime: stop when the last command is older [s]',
                                    0.0, 3600.0)
+        self.joint_states_every = declare(
+            self, 'joint_states_every', 1, 'publish joint_states every this many steps (a '
+            'large formation on few cores: 10 saves a third of its messages)', 1, 100000)
+        self.published = 0
         default_name = self.get_namespace().strip('/').split('/')[-1]
         self.name = declare(self, 'robot_name', default_name,
                             'follower name in formation.followers (default: the namespace)')
@@ -166,6 +170,9 @@ class RobotSim(Node):
         odom.twist.twist.linear.x = self.v
         odom.twist.twist.angular.z = self.omega
         self.odom_pub.publish(odom)
+        self.published += 1
+        if (self.published - 1) % self.joint_states_every:
+            return
         joints.header.stamp = stamp
         joints.position = [*self.wheel_angle, *self.wheel_angle]
         joints.velocity = [*self.wheels_applied, *self.wheels_cmd]
