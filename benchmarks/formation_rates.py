@@ -9,7 +9,8 @@ Runs scripts/run_formation.sh (each run on its own DDS domain) and prints:
 - lockstep, Example 2: real-time factor with one process per node and with every node in one
   process, per rclpy executor (single-threaded, multi-threaded, the C++ events executor); the
   first line (process per node, single-threaded: what the nodes did before the events
-  executor) is the baseline of the ratios;
+  executor) is the baseline of the ratios; and a ground station process (leader, checker,
+  recorder) with the followers in robot processes (run_formation.sh --processes N);
 - realtime, a ring of N followers: per-robot odometry rate against the 100 Hz of tau = 0.01 s
   (missed deadlines = expected steps - samples), the state-to-command latency (odom stamp to
   the recorder receiving the cmd_vel computed from it, p50/p99), and CPU per node (percent of
@@ -151,16 +152,18 @@ def main() -> None:
                                  ('one process, multi-threaded',
                                   ('--single-process', '--executor', 'multi')),
                                  ('one process, events',
-                                  ('--single-process', '--executor', 'events'))):
+                                  ('--single-process', '--executor', 'events')),
+                                 ('ground station + 2 robot processes, events',
+                                  ('--processes', '2', '--executor', 'events'))):
                 out = Path(tmp) / f'ls_{len(results)}'
                 run(ROOT / 'config/example2_pentagon.yaml', out, '--lockstep', '--duration',
                     str(args.lockstep_seconds), *extra)
-                single = '--single-process' in extra
+                single = '--single-process' in extra or '--processes' in extra
                 log = out / 'logs' / ('formation.log' if single else 'lockstep_clock.log')
                 factor = rtf(log)
                 base = base or factor
                 results[f'lockstep {label}'] = factor
-                print(f'  {label:36s} real-time factor {factor:5.2f}  ({factor / base:4.2f}x)')
+                print(f'  {label:44s} real-time factor {factor:5.2f}  ({factor / base:4.2f}x)')
         for n in args.followers:
             config = Path(tmp) / f'ring{n}.yaml'
             subprocess.run([sys.executable, str(ROOT / 'scripts/ring_config.py'), str(n),
@@ -169,7 +172,8 @@ def main() -> None:
             layouts = [('process per node, events', ('--executor', 'events')),
                        ('one process, single-threaded',
                         ('--single-process', '--executor', 'single')),
-                       ('one process, events', ('--single-process', '--executor', 'events'))]
+                       ('one process, events', ('--single-process', '--executor', 'events')),
+                       ('ground station + 1 robot process', ('--processes', '1'))]
             if n > 5 and not args.per_node_all:
                 layouts = layouts[1:]   # 2n + 3 processes: discovery alone takes minutes
             for label, extra in layouts:
@@ -179,7 +183,7 @@ def main() -> None:
                 fig = realtime_figures(out / 'bag', args.realtime_seconds)
                 results[f'realtime {n} {label}'] = dict(fig, cpu=cpu)
                 top = sorted(cpu.items(), key=lambda kv: -kv[1])[:3]
-                print(f'  {label:30s} odom {fig["rate_mean"]:5.1f} Hz mean, '
+                print(f'  {label:32s} odom {fig["rate_mean"]:5.1f} Hz mean, '
                       f'{fig["rate_min"]:5.1f} min ({fig["missed_pct"]:4.1f} % of the 100 Hz '
                       f'steps missed); state->cmd latency p50 {fig["latency_p50_ms"]:.2f} ms, '
                       f'p99 {fig["latency_p99_ms"]:.2f} ms; CPU total '

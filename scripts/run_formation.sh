@@ -3,15 +3,18 @@
 #
 #   scripts/run_formation.sh [CONFIG] [--lockstep] [--duration S] [--out DIR]
 #                            [--no-record] [--no-analyze] [--timeout S]
-#                            [--single-process] [--executor events|single|multi]
+#                            [--single-process | --processes N] [--executor events|single|multi]
+#                            [-p NAME:=VALUE ...]
 #
 # CONFIG defaults to config/example2_pentagon.yaml (Example 2). Starts the checker, the recorder,
 # the virtual leader, one robot_sim + follower_controller per follower (namespace /<name>), and in
 # lockstep the lockstep_clock; all logs go to DIR/logs. Stops everything cleanly on Ctrl-C or at
 # the end of the duration, then analyses the bag (DIR/report). Exits non-zero if a node died or
 # failed. Sets up on first use. --single-process runs every node in one process instead
-# (executable `formation`): cheaper with many followers on few cores. --executor picks the rclpy
-# executor of every process (default events: rclpy's C++ events executor, the cheapest).
+# (executable `formation`): cheaper with many followers on few cores. --processes N runs a ground
+# station process (leader, checker, recorder) and N robot processes sharing the followers, as on
+# separate machines. --executor picks the rclpy executor of every process (default events:
+# rclpy's C++ events executor, the cheapest). -p NAME:=VALUE goes to every node.
 set -uo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 CONFIG="$ROOT/config/example2_pentagon.yaml"
@@ -23,7 +26,9 @@ ANALYZE=1
 TIMEOUT=""
 SINGLE=0
 EXECUTOR=events
-usage() { sed -n '2,14p' "${BASH_SOURCE[0]}" | sed 's/^# \{0,1\}//'; }
+PROCESSES=0
+declare -a EXTRA=()
+usage() { sed -n '2,18p' "${BASH_SOURCE[0]}" | sed 's/^# \{0,1\}//'; }
 while [ $# -gt 0 ]; do
     case "$1" in
         --lockstep) MODE=lockstep ;;
@@ -34,6 +39,8 @@ while [ $# -gt 0 ]; do
         --no-record) RECORD=0 ;;
         --no-analyze) ANALYZE=0 ;;
         --single-process) SINGLE=1 ;;
+        --processes) PROCESSES="${2:?--processes needs a number}"; shift ;;
+        -p) EXTRA+=(-p "${2:?-p needs NAME:=VALUE}"); shift ;;
         --executor) EXECUTOR="${2:?--executor needs events, single or multi}"; shift ;;
         -h|--help) usage; exit 0 ;;
         -*) echo "run_formation.sh: unknown option $1" >&2; usage >&2; exit 2 ;;
@@ -42,6 +49,9 @@ while [ $# -gt 0 ]; do
     shift
 done
 [ -f "$CONFIG" ] || { echo "run_formation.sh: config $CONFIG not found" >&2; exit 2; }
+[[ "$PROCESSES" =~ ^[0-9]+$ ]] ||
+    { echo "run_formation.sh: --processes $PROCESSES: a number of robot processes" >&2; exit 2; }
+[ "$PROCESSES" -gt 0 ] && SINGLE=1
 CONFIG="$(cd "$(dirname "$CONFIG")" && pwd)/$(basename "$CONFIG")"
 
 "$ROOT/scripts/setup.sh" || exit 1
@@ -72,7 +82,7 @@ fi
 echo "run_formation: $(basename "$CONFIG"), $MODE, ${DURATION} s, followers: ${FOLLOWERS:-none}"
 echo "run_formation: output in $OUT (ROS_DOMAIN_ID=${ROS_DOMAIN_ID:-0})"
 
-COMMON=(--params-file "$CONFIG" -p "time_mode:=$MODE" -p "executor:=$EXECUTOR")
+COMMON=(--params-file "$CONFIG" -p "time_mode:=$MODE" -p "executor:=$EXECUTOR" ${EXTRA[@]+"${EXTRA[@]}"})
 [ "$MODE" = lockstep ] && COMMON+=(-p use_sim_time:=true)
 declare -a PIDS=() NAMES=()
 start() {   # start NAME EXE [ros args...]
@@ -115,6 +125,22 @@ if [ "$SINGLE" = 1 ]; then
           -p "run_duration:=$DURATION" -p wait_for_graph:=true
           -p "wait_for_nodes:=[checker$([ "$RECORD" = 1 ] && echo ', recorder')]")
     [ "$RECORD" = 1 ] && ARGS+=(-p "output:=$OUT/bag")
+    if [ "$PROCESSES" -gt 0 ] && [ -n "$FOLLOWERS" ]; then
+        # robot processes first (the ground station, started last, is the one the end waits on)
+        IFS=',' read -r -a FOLLOWER_LIST <<<"$FOLLOWERS"
+        declare -a HOSTED=()
+        for i in "${!FOLLOWER_LIST[@]}"; do
+            h=$((i % PROCESSES))
+            HOSTED[h]="${HOSTED[h]:+${HOSTED[h]},}${FOLLOWER_LIST[$i]}"
+        done
+        for h in "${!HOSTED[@]}"; do
+            start "robots$((h + 1))" formation -p host_leader:=false -p host_checker:=false \
+                -p "host_followers:=${HOSTED[h]}"
+        done
+        ARGS+=(-p host_followers:=none)
+        echo "run_formation: ground station + ${#HOSTED[@]} robot processes:" \
+             "$(printf '[%s] ' "${HOSTED[@]}")"
+    fi
     start formation formation "${ARGS[@]}"
 else
 start checker checker -p "summary_path:=$OUT/checker_summary.json"

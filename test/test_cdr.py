@@ -4,10 +4,11 @@ import random
 import struct
 
 import pytest
+from geometry_msgs.msg import PoseStamped, TwistStamped
 from nav_msgs.msg import Odometry
 from rclpy.serialization import serialize_message
 
-from formation_control.nodes.cdr import odometry_pose
+from formation_control.nodes.cdr import odometry_pose, pose_stamped, twist_stamped
 
 
 def _odometry(rng, frame, child):
@@ -58,3 +59,24 @@ def test_big_endian_and_short_buffers():
     with pytest.raises(Exception):
         odometry_pose(b'\x00\x01')
     assert math.isfinite(expected[1])
+
+
+@pytest.mark.parametrize('frame_len', range(0, 9))
+def test_pose_and_twist_stamped_equal_rclpy(frame_len):
+    rng = random.Random(frame_len)
+    pose = PoseStamped()
+    pose.header.stamp.sec, pose.header.stamp.nanosec = 1234, rng.randrange(10**9)
+    pose.header.frame_id = 'w' * frame_len
+    p, q = pose.pose.position, pose.pose.orientation
+    p.x, p.y, p.z, q.x, q.y, q.z, q.w = (rng.uniform(-9, 9) for _ in range(7))
+    assert pose_stamped(serialize_message(pose)) == (
+        1234 * 10**9 + pose.header.stamp.nanosec, p.x, p.y, p.z, q.x, q.y, q.z, q.w)
+    twist = TwistStamped()
+    twist.header.stamp.sec, twist.header.stamp.nanosec = 7, 5
+    twist.header.frame_id = 'b' * frame_len
+    lin, ang = twist.twist.linear, twist.twist.angular
+    lin.x, lin.y, lin.z, ang.x, ang.y, ang.z = (rng.uniform(-9, 9) for _ in range(6))
+    lin.x = float('nan') if frame_len == 3 else lin.x      # NaN passes through for the caller
+    got = twist_stamped(serialize_message(twist))
+    assert got[0] == 7 * 10**9 + 5 and got[2:] == (lin.y, lin.z, ang.x, ang.y, ang.z)
+    assert (math.isnan(got[1]) and math.isnan(lin.x)) or got[1] == lin.x

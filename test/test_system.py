@@ -308,3 +308,22 @@ def test_single_process_lockstep_equals_offline(domain_env, tmp_path):
     assert 'no w_max violation' in proc.stdout
     assert_bag_equals_offline(out / 'bag', EX2, 5.0)
     assert processes_with_domain(env['ROS_DOMAIN_ID']) == []
+
+
+def test_ground_station_and_robot_processes_lockstep_equals_offline(domain_env, tmp_path):
+    """--processes 2: leader, checker, recorder in one process, the followers dealt to two
+    robot processes (formation host_*), as on separate machines; nothing changes the run."""
+    env = domain_env()
+    out = tmp_path / 'split'
+    proc = run_script(env, EX2, out, '--lockstep', '--duration', '5', '--processes', '2',
+                      '--no-analyze', '-p', 'joint_states_every:=5')
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    assert '2 robot processes: [robot1,robot3,robot5] [robot2,robot4]' in proc.stdout
+    assert sorted(p.name for p in (out / 'logs').glob('*.log')) == [
+        'formation.log', 'robots1.log', 'robots2.log']
+    assert_bag_equals_offline(out / 'bag', EX2, 5.0)
+    counts = {t['topic_metadata']['name']: t['message_count'] for t in yaml.safe_load(
+        (out / 'bag' / 'metadata.yaml').read_text())['rosbag2_bagfile_information'][
+            'topics_with_message_count']}
+    assert counts['/robot1/odom'] >= 501 and 100 <= counts['/robot1/joint_states'] <= 110
+    assert processes_with_domain(env['ROS_DOMAIN_ID']) == []

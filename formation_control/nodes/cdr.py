@@ -1,5 +1,8 @@
 """The few fields a hot path needs, read straight from a serialized message.
 
+Odometry, PoseStamped and TwistStamped as rmw_fastrtps sends them (CDR): the stamp and the
+doubles the controller, the simulator and the checker use.
+
 Deserializing a ``nav_msgs/msg/Odometry`` in rclpy costs about 50 us (it builds two
 36-element covariance arrays and nine sub-messages); with 20 followers at 100 Hz the
 controllers and the checker did that 4 000 times a second, a fifth of a core. The state a
@@ -12,11 +15,16 @@ from __future__ import annotations
 import struct
 from typing import Tuple
 
+from geometry_msgs.msg import PoseStamped, TwistStamped
 from nav_msgs.msg import Odometry
 from rclpy.serialization import deserialize_message
 
 #: (stamp [ns], x [m], y [m], qx, qy, qz, qw)
 OdometryPose = Tuple[int, float, float, float, float, float, float]
+#: (stamp [ns], x, y, z [m], qx, qy, qz, qw) of a PoseStamped
+StampedPose = Tuple[int, float, float, float, float, float, float, float]
+#: (stamp [ns], linear x, y, z [m/s], angular x, y, z [rad/s]) of a TwistStamped
+StampedTwist = Tuple[int, float, float, float, float, float, float]
 
 _ENCAPSULATION = {   # second byte of the RTPS encapsulation header: (byte order, max alignment)
     0x00: ('>', 8), 0x01: ('<', 8),     # CDR (XCDR1) big / little endian
@@ -46,8 +54,44 @@ def odometry_pose(data: bytes) -> OdometryPose:
     return sec * 1_000_000_000 + nanosec, x, y, qx, qy, qz, qw
 
 
+def _header_and_doubles(data: bytes, count: int) -> Tuple[int, Tuple[float, ...]]:
+    """Stamp [ns] and the ``count`` float64 right after a std_msgs/Header."""
+    order, align = _ENCAPSULATION[data[1]]
+    sec, nanosec = struct.unpack_from(order + 'iI', data, _HEADER)
+    offset = _string_end(data, 8, order)                # header.frame_id
+    offset = (offset + align - 1) & ~(align - 1)
+    values = struct.unpack_from(f'{order}{count}d', data, _HEADER + offset)
+    return sec * 1_000_000_000 + nanosec, values
+
+
+def pose_stamped(data: bytes) -> StampedPose:
+    """Stamp, position and orientation of a serialized geometry_msgs/PoseStamped."""
+    try:
+        stamp, v = _header_and_doubles(data, 7)
+    except (KeyError, IndexError, struct.error):
+        msg = deserialize_message(data, PoseStamped)
+        p, q = msg.pose.position, msg.pose.orientation
+        return (_stamp(msg), p.x, p.y, p.z, q.x, q.y, q.z, q.w)
+    return (stamp, v[0], v[1], v[2], v[3], v[4], v[5], v[6])
+
+
+def twist_stamped(data: bytes) -> StampedTwist:
+    """Stamp, linear and angular velocity of a serialized geometry_msgs/TwistStamped."""
+    try:
+        stamp, v = _header_and_doubles(data, 6)
+    except (KeyError, IndexError, struct.error):
+        msg = deserialize_message(data, TwistStamped)
+        lin, ang = msg.twist.linear, msg.twist.angular
+        return (_stamp(msg), lin.x, lin.y, lin.z, ang.x, ang.y, ang.z)
+    return (stamp, v[0], v[1], v[2], v[3], v[4], v[5])
+
+
+def _stamp(msg: object) -> int:
+    stamp = msg.header.stamp  # type: ignore[attr-defined]
+    return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
+
+
 def _slow_odometry_pose(data: bytes) -> OdometryPose:
     msg = deserialize_message(data, Odometry)
     p, q = msg.pose.pose.position, msg.pose.pose.orientation
-    stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
-    return stamp, p.x, p.y, q.x, q.y, q.z, q.w
+    return _stamp(msg), p.x, p.y, q.x, q.y, q.z, q.w

@@ -32,7 +32,7 @@ from rclpy.node import Node
 from rclpy.qos import QoSProfile
 
 from formation_control.core.kinematics import clamp_wheels
-from formation_control.nodes.cdr import odometry_pose
+from formation_control.nodes.cdr import odometry_pose, twist_stamped
 from formation_control.nodes.common import (LATCHED_QOS, LEADER_CMD_TOPIC, LEADER_ODOM_TOPIC,
                                             NS_PER_S, REFERENCE_PATH_TOPIC,
                                             STATE_QOS, declare, declare_qos_monitoring,
@@ -111,11 +111,14 @@ class Checker(Node):
         self.deadline, self.lease = declare_qos_monitoring(self, self.mode)
         self.monitor_qos = with_monitoring(MONITOR_QOS, self.deadline, self.lease)
         self.incompatible: Set[str] = set()
-        self._watch(TwistStamped, LEADER_CMD_TOPIC, 'leader', self._on_cmd)
+        self._watch(TwistStamped, LEADER_CMD_TOPIC, 'leader', self._on_cmd_stamped, raw=True)
         self._watch(Odometry, LEADER_ODOM_TOPIC, 'leader', self._on_odom, raw=True)
         for name in self.scenario.follower_names:
-            self._watch(TwistStamped if stamped else Twist, f'/{name}/cmd_vel', name,
-                        self._on_cmd)
+            if stamped:
+                self._watch(TwistStamped, f'/{name}/cmd_vel', name, self._on_cmd_stamped,
+                            raw=True)
+            else:
+                self._watch(Twist, f'/{name}/cmd_vel', name, self._on_cmd)
             self._watch(Odometry, f'/{name}/odom', name, self._on_odom, raw=True)
         self.t0 = 0.0
         self.create_subscription(Path, REFERENCE_PATH_TOPIC, self._on_reference_path,
@@ -202,26 +205,29 @@ class Checker(Node):
     def _on_reference_path(self, msg: Path) -> None:
         self.t0 = stamp_ns(msg.header.stamp) / NS_PER_S     # the leader's t = 0
 
-    def _stamp_seconds(self, msg: Any) -> float:
-        """Message time [s] since the leader's t = 0 (the reference path's stamp)."""
-        if hasattr(msg, 'header'):
-            return stamp_ns(msg.header.stamp) / NS_PER_S - self.t0
-        return self.get_clock().now().nanoseconds / NS_PER_S - self.t0
+    def _on_cmd_stamped(self, name: str, data: bytes) -> None:
+        """A TwistStamped as CDR bytes (see nodes.cdr)."""
+        stamp, v, _, _, _, _, omega = twist_stamped(data)
+        self._on_command(name, float(v), float(omega), stamp)
 
-    def _on_cmd(self, name: str, msg: Any) -> None:
-        twist = msg.twist if hasattr(msg, 'twist') else msg
-        v, omega = float(twist.linear.x), float(twist.angular.z)
+    def _on_cmd(self, name: str, msg: Twist) -> None:
+        """An unstamped command (cmd_vel_stamped:=false): timed on arrival."""
+        self._on_command(name, float(msg.linear.x), float(msg.angular.z), None)
+
+    def _on_command(self, name: str, v: float, omega: float, stamp: Optional[int]) -> None:
         watch = self.robots[name]
         if not finite(v, omega):
             watch.refused += 1
             return
-        t = self._stamp_seconds(msg)
+        if stamp is not None:
+            t = stamp / NS_PER_S - self.t0        # since the leader's t = 0 (reference path)
+        else:
+            t = self.get_clock().now().nanoseconds / NS_PER_S - self.t0
         step = int(round(t / self.tau))
-        if hasattr(msg, 'header'):
-            ns = stamp_ns(msg.header.stamp)
-            if ns == watch.last_stamp:
+        if stamp is not None:
+            if stamp == watch.last_stamp:
                 return   # the same command again (lockstep resends on a repeated tick)
-            watch.last_stamp = ns
+            watch.last_stamp = stamp
         watch.commands += 1
         watch.max_abs_omega_cmd = max(watch.max_abs_omega_cmd, abs(omega))
         watch.max_abs_v_cmd = max(watch.max_abs_v_cmd, abs(v))

@@ -263,8 +263,13 @@ def finite(*values: float) -> bool:
 
 def plausible_quaternion(q: Quaternion) -> bool:
     """Finite and of unit norm within 1e-3."""
-    norm = math.sqrt(q.x * q.x + q.y * q.y + q.z * q.z + q.w * q.w)
-    return finite(q.x, q.y, q.z, q.w) and abs(norm - 1.0) < 1e-3
+    return plausible_quaternion_values(q.x, q.y, q.z, q.w)
+
+
+def plausible_quaternion_values(qx: float, qy: float, qz: float, qw: float) -> bool:
+    """Finite and of unit norm within 1e-3."""
+    norm = math.sqrt(qx * qx + qy * qy + qz * qz + qw * qw)
+    return finite(qx, qy, qz, qw) and abs(norm - 1.0) < 1e-3
 
 
 def emit(log: Callable[[str], Any], message: str) -> None:

@@ -24,15 +24,13 @@ from formation_control.core.controller import TrackingController, unwrap_against
 from formation_control.core.formation import slot_goal
 from formation_control.core.kinematics import implausible_motion, unicycle_step
 from formation_control.core.params import Slot
-from formation_control.nodes.cdr import OdometryPose, odometry_pose
-from formation_control.nodes.common import (LEADER_POSE_TOPIC, NS_PER_S,
-                                            STATE_QOS, OnceLogger, StartupError, control_qos,
-                                            declare, declare_qos_monitoring, declare_scenario,
-                                            finite, with_monitoring,
-                                            ns_to_step, plausible_quaternion, quaternion_to_yaw,
-                                            yaw_of,
-                                            run, scenario_of, stamp_ns, time_mode_of,
-                                            time_msg)
+from formation_control.nodes.cdr import OdometryPose, StampedPose, odometry_pose, pose_stamped
+from formation_control.nodes.common import (LEADER_POSE_TOPIC, NS_PER_S, STATE_QOS, OnceLogger,
+                                            StartupError, control_qos, declare,
+                                            declare_qos_monitoring, declare_scenario, finite,
+                                            ns_to_step, plausible_quaternion_values, run,
+                                            scenario_of, time_mode_of, time_msg,
+                                            with_monitoring, yaw_of)
 
 #: A leader position farther than this from the origin [m] is refused as garbage.
 ABSURD_POSITION = 1e6
@@ -101,7 +99,7 @@ class FollowerController(Node):
         self.cmd_pub = self.create_publisher(TwistStamped if self.stamped else Twist, 'cmd_vel',
                                              offered)
         self.create_subscription(PoseStamped, LEADER_POSE_TOPIC, self._on_leader,
-                                 control_qos(self.mode))
+                                 control_qos(self.mode), raw=True)
 
         # raw: the pose is read from the CDR bytes (formation_control.nodes.cdr), 40x cheaper
         self.create_subscription(Odometry, 'odom', self._on_odom, control_qos(self.mode),
@@ -155,16 +153,16 @@ class FollowerController(Node):
         return SetParametersResult(successful=True)
 
     # --- inputs ----------------------------------------------------------------------------
-    def _leader_pose(self, msg: PoseStamped) -> Optional[Pose]:
-        p, q = msg.pose.position, msg.pose.orientation
-        if (not finite(p.x, p.y) or max(abs(p.x), abs(p.y)) > ABSURD_POSITION
-                or not plausible_quaternion(q)):
-            self.log.start('bad_leader', f'{self.name}: refused leader pose ({p.x}, {p.y}, '
-                           f'q = [{q.x}, {q.y}, {q.z}, {q.w}]): not finite or absurd; keeping '
+    def _leader_pose(self, msg: StampedPose) -> Optional[Pose]:
+        _, x, y, _, qx, qy, qz, qw = msg
+        if (not finite(x, y) or max(abs(x), abs(y)) > ABSURD_POSITION
+                or not plausible_quaternion_values(qx, qy, qz, qw)):
+            self.log.start('bad_leader', f'{self.name}: refused leader pose ({x}, {y}, '
+                           f'q = [{qx}, {qy}, {qz}, {qw}]): not finite or absurd; keeping '
                            'the last good one')
             return None
         self.log.clear('bad_leader')
-        return float(p.x), float(p.y), quaternion_to_yaw(q)
+        return float(x), float(y), yaw_of(qx, qy, qz, qw)
 
     def _own_pose(self, odom: OdometryPose) -> Pose:
         _, x, y, qx, qy, qz, qw = odom
@@ -173,12 +171,15 @@ class FollowerController(Node):
         self.heading = yaw if self.heading is None else unwrap_against(yaw, self.heading)
         return float(x), float(y), self.heading
 
-    def _on_leader(self, msg: PoseStamped) -> None:
+    def _on_leader(self, data: bytes) -> None:
+        """The leader pose as CDR bytes (read by formation_control.nodes.cdr)."""
+        msg = pose_stamped(data)
+        stamp = msg[0]
         pose = self._leader_pose(msg)
         if pose is None:
             return
         if self.mode == 'lockstep':
-            k = ns_to_step(stamp_ns(msg.header.stamp), self.tau_ns)
+            k = ns_to_step(stamp, self.tau_ns)
             self._join_at(k)
             if k >= self.next_step:
                 self.leader_by_step.setdefault(k, pose)
@@ -186,15 +187,15 @@ class FollowerController(Node):
                 self.cmd_pub.publish(self.last_sent[1])      # a repeated tick: resend
             self._lockstep_compute()
             return
-        self._check_jump('leader', pose, stamp_ns(msg.header.stamp), 'leader pose')
+        self._check_jump('leader', pose, stamp, 'leader pose')
         if self.leader_time is not None and self._leader_stale():
             self.controller.reset()                          # estimator (7) restarts
             self.log.clear('leader_lost', f'{self.name}: leader pose again, resuming',
                            self.get_logger().info)
-        self._leader_twist_from(pose, stamp_ns(msg.header.stamp))
+        self._leader_twist_from(pose, stamp)
         self.leader = pose
         self.leader_time = time.monotonic_ns()
-        self.leader_stamp = stamp_ns(msg.header.stamp)
+        self.leader_stamp = stamp
 
     def _on_odom(self, data: bytes) -> None:
         odom = odometry_pose(data)

@@ -20,6 +20,7 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
 from formation_control.core.kinematics import clamp_wheels, unicycle_step
+from formation_control.nodes.cdr import twist_stamped
 from formation_control.nodes.common import (CLOCK_QOS, NS_PER_S, STATE_QOS, OnceLogger,
                                             StartupError, control_qos, declare,
                                             declare_qos_monitoring, declare_scenario, finite,
@@ -94,8 +95,11 @@ class RobotSim(Node):
                                f'{self.name}/right_wheel_joint/commanded',
                                f'{self.name}/left_wheel_joint/commanded']
         self.joint_pub = self.create_publisher(JointState, 'joint_states', STATE_QOS)
-        msg_type = TwistStamped if self.stamped else Twist
-        self.create_subscription(msg_type, 'cmd_vel', self._on_cmd, control_qos(self.mode))
+        if self.stamped:    # raw: read from the CDR bytes (formation_control.nodes.cdr)
+            self.create_subscription(TwistStamped, 'cmd_vel', self._on_cmd_stamped,
+                                     control_qos(self.mode), raw=True)
+        else:
+            self.create_subscription(Twist, 'cmd_vel', self._on_cmd, control_qos(self.mode))
         self.cmd_topic = self.resolve_topic_name('cmd_vel')
         self.create_timer(1.0, self._check_cmd_type,
                           clock=RclClock(clock_type=ClockType.STEADY_TIME))
@@ -106,7 +110,7 @@ class RobotSim(Node):
         self.get_logger().info(
             f'{self.name}: start ({self.x:.3f}, {self.y:.3f}, {self.theta:.3f}), wheel limit '
             f'{robot.max_wheel_speed:g} rad/s, tau = {self.tau} s, {self.mode}, cmd_vel '
-            f'{msg_type.__name__}')
+            f'{"TwistStamped" if self.stamped else "Twist"}')
 
     # --- input -----------------------------------------------------------------------------
     def _valid(self, v: float, omega: float) -> bool:
@@ -118,12 +122,19 @@ class RobotSim(Node):
                         self.get_logger().info)
         return True
 
-    def _on_cmd(self, msg: Any) -> None:
-        twist = msg.twist if self.stamped else msg
-        v, omega = float(twist.linear.x), float(twist.angular.z)
+    def _on_cmd_stamped(self, data: bytes) -> None:
+        stamp, v, _, _, _, _, omega = twist_stamped(data)
+        self._take(float(v), float(omega), stamp)
+
+    def _on_cmd(self, msg: Twist) -> None:
+        """An unstamped command (cmd_vel_stamped:=false; realtime only)."""
+        self._take(float(msg.linear.x), float(msg.angular.z), None)
+
+    def _take(self, v: float, omega: float, stamp: Optional[int]) -> None:
         ok = self._valid(v, omega)
         if self.mode == 'lockstep':
-            k = ns_to_step(stamp_ns(msg.header.stamp), self.tau_ns)
+            assert stamp is not None                  # lockstep needs stamped commands
+            k = ns_to_step(stamp, self.tau_ns)
             if k >= self.step and k not in self.pending:
                 self.pending[k] = (v, omega) if ok else (0.0, 0.0)
             self._lockstep_advance()
