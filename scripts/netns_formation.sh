@@ -98,7 +98,7 @@ for ((h = 1; h <= HOSTS; h++)); do NAMESPACES+=("$ID-h$h"); done
 declare -a PIDS=() NAMES=()
 cleanup() {
     local pid
-    for pid in "${PIDS[@]}"; do kill -INT "$pid" 2>/dev/null; done
+    for pid in "${PIDS[@]}"; do kill -TERM "$pid" 2>/dev/null; done
     sleep 0.5
     for pid in "${PIDS[@]}"; do kill -KILL "$pid" 2>/dev/null; done
     if [ "$KEEP" = 0 ]; then
@@ -216,9 +216,9 @@ run_once() {   # run_once NAME LOSS -> DIR/NAME
     python3 -c "import sys; sys.exit(not float(sys.argv[1]) > 0)" "$loss" &&
         dropped | sed "s/^/netns_formation: [$name] /"
     # robots first, then the ground station (the checker and the recorder see the last message)
-    for ((i = 0; i < ${#PIDS[@]} - 1; i++)); do kill -INT "${PIDS[$i]}" 2>/dev/null; done
+    for ((i = 0; i < ${#PIDS[@]} - 1; i++)); do kill -TERM "${PIDS[$i]}" 2>/dev/null; done
     sleep 1
-    kill -INT "${PIDS[-1]}" 2>/dev/null
+    kill -TERM "${PIDS[-1]}" 2>/dev/null
     for i in "${!PIDS[@]}"; do
         local deadline=$((SECONDS + 15))
         while kill -0 "${PIDS[$i]}" 2>/dev/null && [ $SECONDS -lt $deadline ]; do sleep 0.1; done
@@ -227,7 +227,7 @@ run_once() {   # run_once NAME LOSS -> DIR/NAME
             kill -KILL "${PIDS[$i]}" 2>/dev/null; status=1
         fi
         wait "${PIDS[$i]}"; code=$?
-        if [ "$code" != 0 ] && [ "$code" != 130 ]; then
+        if [ "$code" != 0 ] && [ "$code" != 130 ] && [ "$code" != 143 ]; then
             echo "netns_formation: [$name] ${NAMES[$i]} exited with status $code" >&2; status=1
         fi
     done

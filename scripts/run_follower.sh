@@ -38,7 +38,7 @@ for exe in $WHICH; do
     ros2 run formation_control "$exe" "${ARGS[@]}" "${EXTRA[@]}" &
     PIDS+=("$!")
 done
-trap 'kill -INT "${PIDS[@]}" 2>/dev/null' INT TERM
+trap 'kill -TERM "${PIDS[@]}" 2>/dev/null' INT TERM
 STATUS=0
 for pid in "${PIDS[@]}"; do
     wait "$pid"; code=$?

@@ -94,14 +94,17 @@ start() {   # start NAME EXE [ros args...]
 alive() { kill -0 "$1" 2>/dev/null; }
 STATUS=0
 declare -A EXIT_CODE=()
-stop_all() {   # SIGINT the publishers first, then checker + recorder, then wait, then kill
+# SIGTERM, not SIGINT: a job a script starts in the background has SIGINT ignored until the node
+# installs its handler, so a stop early in start-up went unheard (the node ran on); SIGTERM stops
+# such a node at once and a running one as cleanly as SIGINT (summaries written, bag closed).
+stop_all() {   # SIGTERM the publishers first, then checker + recorder, then wait, then kill
     local i pid deadline
     for i in "${!PIDS[@]}"; do
-        case "${NAMES[$i]}" in checker|recorder) ;; *) alive "${PIDS[$i]}" && kill -INT "${PIDS[$i]}" ;; esac
+        case "${NAMES[$i]}" in checker|recorder) ;; *) alive "${PIDS[$i]}" && kill -TERM "${PIDS[$i]}" ;; esac
     done
     sleep 1
     for i in "${!PIDS[@]}"; do
-        case "${NAMES[$i]}" in checker|recorder) alive "${PIDS[$i]}" && kill -INT "${PIDS[$i]}" ;; esac
+        case "${NAMES[$i]}" in checker|recorder) alive "${PIDS[$i]}" && kill -TERM "${PIDS[$i]}" ;; esac
     done
     deadline=$((SECONDS + 15))
     for i in "${!PIDS[@]}"; do

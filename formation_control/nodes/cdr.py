@@ -13,7 +13,7 @@ does not know (another encapsulation, a short buffer) falls back to ``deserializ
 from __future__ import annotations
 
 import struct
-from typing import Tuple
+from typing import Any, Callable, Tuple, cast
 
 from geometry_msgs.msg import PoseStamped, TwistStamped
 from nav_msgs.msg import Odometry
@@ -64,26 +64,30 @@ def _header_and_doubles(data: bytes, count: int) -> Tuple[int, Tuple[float, ...]
     return sec * 1_000_000_000 + nanosec, values
 
 
+def _stamped(data: bytes, count: int, msg_type: Any, fields: Callable[[Any], Tuple[Any, ...]]
+             ) -> Tuple[Any, ...]:
+    """(stamp, the ``count`` doubles after the header); rclpy's deserializer (``fields`` of the
+    message) when the fast path cannot read ``data``."""
+    try:
+        stamp, values = _header_and_doubles(data, count)
+    except (KeyError, IndexError, struct.error):
+        msg = deserialize_message(data, msg_type)
+        return (_stamp(msg),) + fields(msg)
+    return (stamp,) + values
+
+
 def pose_stamped(data: bytes) -> StampedPose:
     """Stamp, position and orientation of a serialized geometry_msgs/PoseStamped."""
-    try:
-        stamp, v = _header_and_doubles(data, 7)
-    except (KeyError, IndexError, struct.error):
-        msg = deserialize_message(data, PoseStamped)
-        p, q = msg.pose.position, msg.pose.orientation
-        return (_stamp(msg), p.x, p.y, p.z, q.x, q.y, q.z, q.w)
-    return (stamp, v[0], v[1], v[2], v[3], v[4], v[5], v[6])
+    return cast(StampedPose, _stamped(data, 7, PoseStamped, lambda m: (
+        m.pose.position.x, m.pose.position.y, m.pose.position.z, m.pose.orientation.x,
+        m.pose.orientation.y, m.pose.orientation.z, m.pose.orientation.w)))
 
 
 def twist_stamped(data: bytes) -> StampedTwist:
     """Stamp, linear and angular velocity of a serialized geometry_msgs/TwistStamped."""
-    try:
-        stamp, v = _header_and_doubles(data, 6)
-    except (KeyError, IndexError, struct.error):
-        msg = deserialize_message(data, TwistStamped)
-        lin, ang = msg.twist.linear, msg.twist.angular
-        return (_stamp(msg), lin.x, lin.y, lin.z, ang.x, ang.y, ang.z)
-    return (stamp, v[0], v[1], v[2], v[3], v[4], v[5])
+    return cast(StampedTwist, _stamped(data, 6, TwistStamped, lambda m: (
+        m.twist.linear.x, m.twist.linear.y, m.twist.linear.z, m.twist.angular.x,
+        m.twist.angular.y, m.twist.angular.z)))
 
 
 def _stamp(msg: object) -> int:

@@ -8,6 +8,8 @@ import signal
 import sys
 import tempfile
 import textwrap
+import threading
+import time
 from pathlib import Path
 from typing import Any, Callable, Dict, List, Optional, Sequence, Tuple
 
@@ -19,7 +21,6 @@ from rclpy.exceptions import (InvalidParameterTypeException, InvalidParameterVal
                               ParameterException)
 from rclpy.executors import (Executor, ExternalShutdownException, MultiThreadedExecutor,
                              SingleThreadedExecutor)
-from rclpy.clock import Clock, ClockType
 from rclpy.task import Future
 from rclpy.signals import SignalHandlerOptions
 from rclpy.node import Node
@@ -411,6 +412,32 @@ def node_executor(node: Node) -> Any:
     return make_executor(declare_executor(node))
 
 
+def _spin_in_thread(executor: Any, done: Future, check: Callable[[], None]) -> None:
+    """The C++ events executor spins in a thread of its own until ``done``; this (main) thread
+    runs ``check`` every SPIN_SLICE and so sees a signal at once. Spun from the main thread it
+    sometimes never returned after a SIGINT while idle (3 of 20 robot_sim starts), as no
+    Python code ran there to take the signal."""
+    failure: List[BaseException] = []
+
+    def spin() -> None:
+        try:
+            while rclpy.ok() and not done.done():
+                executor.spin_until_future_complete(done, timeout_sec=10 * SPIN_SLICE)
+        except BaseException as exc:     # re-raised in the main thread
+            failure.append(exc)
+            if not done.done():
+                done.set_result(False)
+    thread = threading.Thread(target=spin, name='events_executor', daemon=True)
+    thread.start()
+    while thread.is_alive() and rclpy.ok() and not done.done():
+        time.sleep(SPIN_SLICE)
+        check()
+    executor.wake()
+    thread.join(timeout=5.0)
+    if failure:
+        raise failure[0]
+
+
 def run_nodes(build: Callable[[], List[Any]], args: Optional[List[str]] = None,
               exit_code: Optional[Callable[[Any], int]] = None,
               until: Optional[Callable[[List[Any]], bool]] = None,
@@ -447,24 +474,20 @@ def run_nodes(build: Callable[[], List[Any]], args: Optional[List[str]] = None,
                     else node_executor(nodes[0]))
         for node in nodes:
             executor.add_node(node)
-        # rclpy's Python executors: one callback per spin_once, then the checks (their
-        # spin_until_future_complete costs more per callback). The C++ events executor runs
-        # its own loop until ``done``; a steady timer completes it on a stop request or when
-        # ``until`` holds (with work always pending it does not return at its timeout).
         done = Future()
 
         def check() -> None:
             if not done.done() and (stop.signal is not None
                                     or (until is not None and until(nodes))):
                 done.set_result(True)
-        nodes[0].create_timer(SPIN_SLICE, check, clock=Clock(clock_type=ClockType.STEADY_TIME))
-        python_executor = isinstance(executor, Executor)
-        while rclpy.ok() and not done.done():
-            if python_executor:
+        if isinstance(executor, Executor):
+            # rclpy's Python executors: one callback per spin_once, then the checks (their
+            # spin_until_future_complete costs more per callback)
+            while rclpy.ok() and not done.done():
                 executor.spin_once(timeout_sec=SPIN_SLICE)
-            else:
-                executor.spin_until_future_complete(done, timeout_sec=SPIN_SLICE)
-            check()
+                check()
+        else:
+            _spin_in_thread(executor, done, check)
         if stop.signal is not None:
             nodes[0].get_logger().info(f'{signal.Signals(stop.signal).name}: shutting down')
     except (KeyboardInterrupt, ExternalShutdownException):
