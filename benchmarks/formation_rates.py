@@ -80,6 +80,11 @@ def _our_pids(domain: str) -> Dict[int, str]:
             ns = next((a.decode().split('=', 1)[1] for a in args if a.startswith(b'__ns:=')),
                       '')
             pids[int(pid)] = f'{ns}/{name}' if ns else name
+    # several processes of one executable (formation --processes N): tell them apart
+    names = list(pids.values())
+    for pid, name in sorted(pids.items()):
+        if names.count(name) > 1:
+            pids[pid] = f'{name}#{pid}'
     return pids
 
 
