@@ -234,10 +234,8 @@ def _recorder_counts(out):
 
 
 def test_realtime_example2_single_process_close_to_offline(domain_env, tmp_path):
-    """The formation error within 5 cm of the offline simulator at the same stamps. One
-    process for the whole formation: on 2 cores, 13 processes saturate the CPU, the loop rate
-    drops to 55-80 Hz and the heading loop's delay makes the followers oscillate (0.1-1.9 m
-    off the simulator measured); see the process-per-node test below."""
+    """The formation error within 5 cm of the offline simulator at the same stamps, with
+    every node in one process."""
     env = domain_env()
     out = tmp_path / 'rt1'
     proc = run_script(env, EX2, out, '--duration', '20', '--single-process')
@@ -253,12 +251,19 @@ def test_realtime_example2_single_process_close_to_offline(domain_env, tmp_path)
     assert processes_with_domain(env['ROS_DOMAIN_ID']) == []
 
 
-def test_realtime_example2_process_per_node_no_violation_nothing_lost(domain_env, tmp_path):
+def test_realtime_example2_process_per_node_close_to_offline(domain_env, tmp_path):
+    """13 processes on 2 cores. With rclpy's Python executor they saturated the CPU (55-85 Hz,
+    the heading loop oscillated, D 0.1-1.9 m off the simulator); with the events executor
+    they keep 100 Hz (D 1.1-1.4 cm off measured)."""
     env = domain_env()
     out = tmp_path / 'rt'
     proc = run_script(env, EX2, out, '--duration', '20')
     assert proc.returncode == 0, proc.stdout + proc.stderr
     report = json.loads((out / 'report' / 'summary.json').read_text())
+    deviations = {n: r['max_D_deviation_from_offline'] for n, r in report['robots'].items()
+                  if n != 'leader'}
+    print('realtime formation error deviation from offline [m]:', deviations)
+    assert max(deviations.values()) < 0.05, deviations
     assert report['violating_robots'] == []
     assert all(r['samples'] > 500 for r in report['robots'].values())
     written, received = _recorder_counts(out)
