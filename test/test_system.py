@@ -233,12 +233,10 @@ def _recorder_counts(out):
     return written, received
 
 
-def test_realtime_example2_single_process_close_to_offline(domain_env, tmp_path):
-    """The formation error within 5 cm of the offline simulator at the same stamps, with
-    every node in one process."""
-    env = domain_env()
-    out = tmp_path / 'rt1'
-    proc = run_script(env, EX2, out, '--duration', '20', '--single-process')
+def _realtime_example2_close_to_offline(env, out, *extra):
+    """A 20 s realtime run of Example 2: no violation, D within 5 cm of the offline simulator
+    at the same stamps. Returns analyze's summary."""
+    proc = run_script(env, EX2, out, '--duration', '20', *extra)
     assert proc.returncode == 0, proc.stdout + proc.stderr
     report = json.loads((out / 'report' / 'summary.json').read_text())
     deviations = {n: r['max_D_deviation_from_offline'] for n, r in report['robots'].items()
@@ -246,6 +244,15 @@ def test_realtime_example2_single_process_close_to_offline(domain_env, tmp_path)
     print('realtime formation error deviation from offline [m]:', deviations)
     assert max(deviations.values()) < 0.05, deviations
     assert report['violating_robots'] == []
+    return report
+
+
+def test_realtime_example2_single_process_close_to_offline(domain_env, tmp_path):
+    """The formation error within 5 cm of the offline simulator at the same stamps, with
+    every node in one process."""
+    env = domain_env()
+    out = tmp_path / 'rt1'
+    _realtime_example2_close_to_offline(env, out, '--single-process')
     written, received = _recorder_counts(out)
     assert written == received > 25_000
     assert processes_with_domain(env['ROS_DOMAIN_ID']) == []
@@ -257,14 +264,7 @@ def test_realtime_example2_process_per_node_close_to_offline(domain_env, tmp_pat
     they keep 100 Hz (D 1.1-1.4 cm off measured)."""
     env = domain_env()
     out = tmp_path / 'rt'
-    proc = run_script(env, EX2, out, '--duration', '20')
-    assert proc.returncode == 0, proc.stdout + proc.stderr
-    report = json.loads((out / 'report' / 'summary.json').read_text())
-    deviations = {n: r['max_D_deviation_from_offline'] for n, r in report['robots'].items()
-                  if n != 'leader'}
-    print('realtime formation error deviation from offline [m]:', deviations)
-    assert max(deviations.values()) < 0.05, deviations
-    assert report['violating_robots'] == []
+    report = _realtime_example2_close_to_offline(env, out)
     assert all(r['samples'] > 500 for r in report['robots'].values())
     written, received = _recorder_counts(out)
     assert written == received > 15_000

@@ -262,11 +262,6 @@ def finite(*values: float) -> bool:
     return all(math.isfinite(v) for v in values)
 
 
-def plausible_quaternion(q: Quaternion) -> bool:
-    """Finite and of unit norm within 1e-3."""
-    return plausible_quaternion_values(q.x, q.y, q.z, q.w)
-
-
 def plausible_quaternion_values(qx: float, qy: float, qz: float, qw: float) -> bool:
     """Finite and of unit norm within 1e-3."""
     norm = math.sqrt(qx * qx + qy * qy + qz * qz + qw * qw)
