@@ -66,26 +66,12 @@ fi
 # shellcheck disable=SC1091
 source "$ROOT/scripts/env.sh"
 
-read -r FOLLOWERS < <(python - "$CONFIG" <<'PY'
-import sys
-from formation_control.core.config import load_scenario
-from formation_control.core.errors import ParameterError
-try:
-    sc = load_scenario(sys.argv[1])
-except ParameterError as exc:
-    print(f'netns_formation.sh: invalid config: {exc}', file=sys.stderr)
-    sys.exit(2)
-print(','.join(sc.follower_names) or '-')
-PY
-) || exit 2
-[ "$FOLLOWERS" = "-" ] && { echo "netns_formation.sh: the config has no followers" >&2; exit 2; }
-IFS=',' read -r -a FOLLOWER_LIST <<<"$FOLLOWERS"
-[ "$HOSTS" -gt "${#FOLLOWER_LIST[@]}" ] && HOSTS=${#FOLLOWER_LIST[@]}
-declare -a HOST_FOLLOWERS=()
-for i in "${!FOLLOWER_LIST[@]}"; do
-    h=$((i % HOSTS))
-    HOST_FOLLOWERS[h]="${HOST_FOLLOWERS[h]:+${HOST_FOLLOWERS[h]},}${FOLLOWER_LIST[$i]}"
-done
+# shellcheck disable=SC1091
+source "$ROOT/scripts/formation_lib.sh"
+fc_read_config netns_formation.sh "$CONFIG"
+[ -n "$FOLLOWERS" ] || { echo "netns_formation.sh: the config has no followers" >&2; exit 2; }
+fc_deal_followers "$HOSTS"
+HOSTS=${#HOSTED[@]}          # no more hosts than followers
 OUT="${OUT:-$ROOT/runs/$(date +%Y%m%d-%H%M%S)-netns-$(basename "$CONFIG" .yaml)}"
 mkdir -p "$OUT" || exit 1
 OUT="$(cd "$OUT" && pwd)"
@@ -115,7 +101,7 @@ trap 'INTERRUPTED=1' INT TERM
 
 echo "netns_formation: $(basename "$CONFIG"), ${DURATION} s realtime, loss $LOSS, hosts:" \
      "$GS (leader, checker, recorder)$(for ((h = 1; h <= HOSTS; h++)); do
-         printf ', %s (%s)' "$ID-h$h" "${HOST_FOLLOWERS[h-1]}"; done)"
+         printf ', %s (%s)' "$ID-h$h" "${HOSTED[h-1]}"; done)"
 echo "netns_formation: output in $OUT"
 net() { "$@" || { echo "netns_formation.sh: failed: $*" >&2; exit 1; }; }
 net ip netns add "$SW"
@@ -179,7 +165,7 @@ run_once() {   # run_once NAME LOSS -> DIR/NAME
     for ((h = 1; h <= HOSTS; h++)); do
         in_ns "$ID-h$h" "$dir/logs/host$h.log" ros2 run formation_control formation \
             --ros-args "${COMMON[@]}" -p host_leader:=false -p host_checker:=false \
-            -p "host_followers:=${HOST_FOLLOWERS[h-1]}"
+            -p "host_followers:=${HOSTED[h-1]}"
     done
     in_ns "$GS" "$dir/logs/ground_station.log" ros2 run formation_control formation \
         --ros-args "${COMMON[@]}" -p host_followers:=none -p "output:=$dir/bag" \

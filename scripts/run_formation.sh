@@ -58,20 +58,10 @@ CONFIG="$(cd "$(dirname "$CONFIG")" && pwd)/$(basename "$CONFIG")"
 # shellcheck disable=SC1091
 source "$ROOT/scripts/env.sh"
 
+# shellcheck disable=SC1091
+source "$ROOT/scripts/formation_lib.sh"
 # Followers and duration come from the config, through the same parser as everything else.
-read -r FOLLOWERS CONFIG_DURATION < <(python - "$CONFIG" <<'PY'
-import sys
-from formation_control.core.config import load_scenario
-from formation_control.core.errors import ParameterError
-try:
-    sc = load_scenario(sys.argv[1])
-except ParameterError as exc:
-    print(f'run_formation.sh: invalid config: {exc}', file=sys.stderr)
-    sys.exit(2)
-print(','.join(sc.follower_names) or '-', sc.duration)
-PY
-) || exit 2
-[ "$FOLLOWERS" = "-" ] && FOLLOWERS=""
+fc_read_config run_formation.sh "$CONFIG"
 DURATION="${DURATION:-$CONFIG_DURATION}"
 OUT="${OUT:-$ROOT/runs/$(date +%Y%m%d-%H%M%S)-$(basename "$CONFIG" .yaml)-$MODE}"
 mkdir -p "$OUT/logs" || exit 1
@@ -130,12 +120,7 @@ if [ "$SINGLE" = 1 ]; then
     [ "$RECORD" = 1 ] && ARGS+=(-p "output:=$OUT/bag")
     if [ "$PROCESSES" -gt 0 ] && [ -n "$FOLLOWERS" ]; then
         # robot processes first (the ground station, started last, is the one the end waits on)
-        IFS=',' read -r -a FOLLOWER_LIST <<<"$FOLLOWERS"
-        declare -a HOSTED=()
-        for i in "${!FOLLOWER_LIST[@]}"; do
-            h=$((i % PROCESSES))
-            HOSTED[h]="${HOSTED[h]:+${HOSTED[h]},}${FOLLOWER_LIST[$i]}"
-        done
+        fc_deal_followers "$PROCESSES"
         for h in "${!HOSTED[@]}"; do
             start "robots$((h + 1))" formation -p host_leader:=false -p host_checker:=false \
                 -p "host_followers:=${HOSTED[h]}"

@@ -51,6 +51,7 @@ class FormationOptions(Node):
         self.host_checker = declare(self, 'host_checker', True, 'run the checker here')
         self.scenario = scenario_of(self)
         self.followers = hosted_followers(hosted, self.scenario.follower_names)
+        self.clock: Optional[LockstepClock] = None     # set by build() when it runs here
 
 
 def hosted_followers(spec: str, followers: Sequence[str]) -> List[str]:
@@ -87,7 +88,8 @@ def build() -> List[Node]:
         nodes.append(FollowerController(namespace=f'/{name}'))
     if options.host_leader:
         if options.mode == 'lockstep':
-            nodes.append(LockstepClock())
+            options.clock = LockstepClock()
+            nodes.append(options.clock)
         nodes.append(VirtualLeader())
     return nodes
 
@@ -102,10 +104,8 @@ def _executor(nodes: List[Node]) -> Executor:
 
 
 def _lockstep_done(nodes: List[Node]) -> bool:
-    clock = nodes[-1]          # build() puts the leader last and the clock just before it
-    if not isinstance(clock, LockstepClock) and len(nodes) > 1:
-        clock = nodes[-2]
-    return isinstance(clock, LockstepClock) and clock.done
+    clock = nodes[0].clock if isinstance(nodes[0], FormationOptions) else None
+    return clock is not None and clock.done
 
 
 def _finish(node: Node) -> int:
