@@ -51,6 +51,14 @@ done
 [ -f "$CONFIG" ] || { echo "run_formation.sh: config $CONFIG not found" >&2; exit 2; }
 [[ "$PROCESSES" =~ ^[0-9]+$ ]] ||
     { echo "run_formation.sh: --processes $PROCESSES: a number of robot processes" >&2; exit 2; }
+case "$EXECUTOR" in events|single|multi) ;; *)
+    echo "run_formation.sh: --executor $EXECUTOR: must be events, single or multi" >&2; exit 2 ;;
+esac
+# shellcheck disable=SC1091
+source "$ROOT/scripts/formation_lib.sh"
+# Arguments are data: checked here, passed on as arguments, never pasted into code.
+[ -z "$DURATION" ] || fc_positive_seconds run_formation.sh --duration "$DURATION"
+[ -z "$TIMEOUT" ] || fc_positive_seconds run_formation.sh --timeout "$TIMEOUT"
 [ "$PROCESSES" -gt 0 ] && SINGLE=1
 CONFIG="$(cd "$(dirname "$CONFIG")" && pwd)/$(basename "$CONFIG")"
 
@@ -58,19 +66,38 @@ CONFIG="$(cd "$(dirname "$CONFIG")" && pwd)/$(basename "$CONFIG")"
 # shellcheck disable=SC1091
 source "$ROOT/scripts/env.sh"
 
-# shellcheck disable=SC1091
-source "$ROOT/scripts/formation_lib.sh"
 # Followers and duration come from the config, through the same parser as everything else.
 fc_read_config run_formation.sh "$CONFIG"
 DURATION="${DURATION:-$CONFIG_DURATION}"
+DURATION_CEIL=$(fc_ceil "$DURATION")
+if [ -z "$TIMEOUT" ]; then
+    TIMEOUT=$(python3 -c 'import sys; print(int(max(120, 20 * float(sys.argv[1]))))' "$DURATION")
+fi
+TIMEOUT=$(fc_ceil "$TIMEOUT")
+# Every -p option is checked by the nodes' own argument check before anything starts.
+for p in ${EXTRA[@]+"${EXTRA[@]}"}; do
+    [ "$p" = -p ] && continue
+    python -c 'import sys
+from formation_control.core.config import known_option, unknown_key_error
+name = sys.argv[1].split(":=", 1)[0]
+if ":=" not in sys.argv[1] or not known_option(name):
+    rule = unknown_key_error(name, None).rule if ":=" in sys.argv[1] else "needs NAME:=VALUE"
+    sys.exit(f"run_formation.sh: -p {sys.argv[1]}: {rule}")' "$p" || exit 2
+done
+IFS=',' read -r -a FOLLOWER_LIST <<<"$FOLLOWERS"
+if [ "$SINGLE" = 0 ] && [ "${#FOLLOWER_LIST[@]}" -gt $((5 * $(nproc))) ]; then
+    echo "run_formation: hint: ${#FOLLOWER_LIST[@]} followers as $((2 * ${#FOLLOWER_LIST[@]} + 3))" \
+         "processes on $(nproc) cores may not all start in time; --single-process or" \
+         "--processes N run them in fewer processes" >&2
+fi
+fc_isolate run_formation.sh
+# single-host layouts keep discovery on this machine
+export ROS_AUTOMATIC_DISCOVERY_RANGE="${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}"
 OUT="${OUT:-$ROOT/runs/$(date +%Y%m%d-%H%M%S)-$(basename "$CONFIG" .yaml)-$MODE}"
 mkdir -p "$OUT/logs" || exit 1
 OUT="$(cd "$OUT" && pwd)"
-if [ -z "$TIMEOUT" ]; then
-    TIMEOUT=$(python -c "print(int(max(120, 20 * float('$DURATION'))))")
-fi
 echo "run_formation: $(basename "$CONFIG"), $MODE, ${DURATION} s, followers: ${FOLLOWERS:-none}"
-echo "run_formation: output in $OUT (ROS_DOMAIN_ID=${ROS_DOMAIN_ID:-0})"
+echo "run_formation: output in $OUT (ROS_DOMAIN_ID=$ROS_DOMAIN_ID)"
 
 COMMON=(--params-file "$CONFIG" -p "time_mode:=$MODE" -p "executor:=$EXECUTOR" ${EXTRA[@]+"${EXTRA[@]}"})
 [ "$MODE" = lockstep ] && COMMON+=(-p use_sim_time:=true)
@@ -114,10 +141,10 @@ INTERRUPTED=0
 trap 'INTERRUPTED=1' INT TERM
 
 if [ "$SINGLE" = 1 ]; then
-    ARGS=(-p "summary_path:=$OUT/checker_summary.json"
+    ARGS=(-p "summary_path:=$(fc_yaml_str "$OUT/checker_summary.json")"
           -p "run_duration:=$DURATION" -p wait_for_graph:=true
           -p "wait_for_nodes:=[checker$([ "$RECORD" = 1 ] && echo ', recorder')]")
-    [ "$RECORD" = 1 ] && ARGS+=(-p "output:=$OUT/bag")
+    [ "$RECORD" = 1 ] && ARGS+=(-p "output:=$(fc_yaml_str "$OUT/bag")")
     if [ "$PROCESSES" -gt 0 ] && [ -n "$FOLLOWERS" ]; then
         # robot processes first (the ground station, started last, is the one the end waits on)
         fc_deal_followers "$PROCESSES"
@@ -131,9 +158,8 @@ if [ "$SINGLE" = 1 ]; then
     fi
     start formation formation "${ARGS[@]}"
 else
-start checker checker -p "summary_path:=$OUT/checker_summary.json"
-if [ "$RECORD" = 1 ]; then start recorder recorder -p "output:=$OUT/bag"; fi
-IFS=',' read -r -a FOLLOWER_LIST <<<"$FOLLOWERS"
+start checker checker -p "summary_path:=$(fc_yaml_str "$OUT/checker_summary.json")"
+if [ "$RECORD" = 1 ]; then start recorder recorder -p "output:=$(fc_yaml_str "$OUT/bag")"; fi
 for f in "${FOLLOWER_LIST[@]}"; do
     start "$f.robot_sim" robot_sim -r "__ns:=/$f"
     start "$f.follower_controller" follower_controller -r "__ns:=/$f"
@@ -187,7 +213,7 @@ while [ $INTERRUPTED = 0 ] && [ $STATUS = 0 ]; do
             STATUS=1; break 2
         fi
     done
-    if [ "$MODE" = realtime ] && [ $((SECONDS - T0)) -ge "${DURATION%.*}" ]; then FINISHED=1; break; fi
+    if [ "$MODE" = realtime ] && [ $((SECONDS - T0)) -ge "$DURATION_CEIL" ]; then FINISHED=1; break; fi
     if [ $((SECONDS - T0)) -ge "$TIMEOUT" ]; then
         echo "run_formation: timeout after $TIMEOUT s (lockstep stalled?)" >&2; STATUS=1; break
     fi
@@ -206,15 +232,41 @@ for i in "${!NAMES[@]}"; do
     fi
 done
 if [ -f "$OUT/checker_summary.json" ]; then
-    python - "$OUT/checker_summary.json" <<'PY'
+    python - "$OUT/checker_summary.json" <<'PY' || STATUS=1
 import json, sys
-s = json.load(open(sys.argv[1]))
+try:
+    s = json.load(open(sys.argv[1]))
+except (OSError, ValueError) as exc:
+    sys.exit(f'run_formation: the checker summary {sys.argv[1]} is unreadable ({exc})')
 bad = s['violating_robots']
-print('run_formation: checker: ' + ('no w_max violation' if not bad else
-      'w_max exceeded by ' + ', '.join(f"{n} ({s['robots'][n]['omega_violation_steps']} steps, "
-                                       f"first at t = {s['robots'][n]['first_omega_violation_time']:.2f} s)"
-                                       for n in bad)))
+robots = s['robots']
+parts = ['no w_max violation' if not bad else
+         'w_max exceeded by ' + ', '.join(
+             f"{n} ({robots[n]['omega_violation_steps']} steps, first at t = "
+             f"{robots[n]['first_omega_violation_time']:.2f} s)"
+             if robots[n]['first_omega_violation_time'] is not None else n for n in bad)]
+foreign = s.get('foreign_publishers', [])
+if foreign:
+    dropped = sum(r.get('foreign_commands', 0) for r in robots.values())
+    parts.append(f'{len(foreign)} foreign publisher(s) ('
+                 + ', '.join(f"{f['node']} on {f['topic']}" for f in foreign[:3])
+                 + (', ...' if len(foreign) > 3 else '') + f'), {dropped} foreign commands '
+                 'dropped')
+for key, label in (('non_finite_commands', 'non-finite commands'),
+                   ('refused_commands', 'refused commands'),
+                   ('refused_states', 'refused odometry messages'),
+                   ('deadline_misses', 'deadline misses'),
+                   ('liveliness_lost', 'publishers that lost liveliness')):
+    count = sum(r.get(key, 0) for r in robots.values())
+    if count:
+        parts.append(f'{count} {label}')
+restarts = sum(len(r.get('restarts', [])) for r in robots.values())
+if restarts:
+    parts.append(f'{restarts} node restart(s)')
+print('run_formation: checker: ' + '; '.join(parts))
 PY
+elif [ $INTERRUPTED = 0 ]; then
+    echo "run_formation: no checker summary was written (see $OUT/logs/)" >&2; STATUS=1
 fi
 if [ "$RECORD" = 1 ] && [ "$ANALYZE" = 1 ] && [ -d "$OUT/bag" ]; then
     if ros2 run formation_control analyze "$OUT/bag" --config "$CONFIG" --out "$OUT/report" \

@@ -201,3 +201,21 @@ class BagWriter:
         self._finish_file(self.files[-1])
         (self.path / 'metadata.yaml').write_text(yaml.safe_dump(self._metadata(),
                                                                 sort_keys=False))
+
+    def abandon(self) -> None:
+        """Stop after a write failed (a full disk): close the file as it is, without the
+        summary it can no longer take; every chunk flushed before stays readable. Tries to
+        write metadata.yaml (small, it may still fit)."""
+        if self.closed:
+            return
+        self.closed = True
+        stream = self.files[-1].stream
+        try:
+            stream.close()
+        except OSError:
+            pass
+        try:
+            (self.path / 'metadata.yaml').write_text(yaml.safe_dump(self._metadata(),
+                                                                    sort_keys=False))
+        except OSError:
+            pass

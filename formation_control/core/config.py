@@ -6,6 +6,7 @@ declare exactly these (with descriptors), and :func:`scenario_from_parameters` v
 """
 from __future__ import annotations
 
+import difflib
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -14,6 +15,7 @@ from typing import Any, Dict, Mapping, Optional, Sequence, Tuple, Union
 import yaml
 
 from formation_control.core.errors import ParameterError
+from formation_control.core.names import check_follower_name
 from formation_control.core.formation import circular_slots, offset_slots, slot_goal
 from formation_control.core.params import (ControllerParams, FeasibilityParams, FormationParams,
                                            RobotParams, Scenario, TrajectoryParams,
@@ -52,21 +54,21 @@ SCHEMA: Tuple[ParamSpec, ...] = (
     ParamSpec('trajectory.center', 'double_array', 'centre [x, y] [m]', default=[0.0, 0.0]),
     ParamSpec('trajectory.semi_axes', 'double_array',
               'semi-axes [a, b] [m] (ellipse, lemniscate)'),
-    ParamSpec('trajectory.radius', 'double', 'radius [m] (circle)', 1e-9, 1e9),
+    ParamSpec('trajectory.radius', 'double', 'radius [m] (circle)', 1e-9, 1e6),
     ParamSpec('trajectory.period', 'double', 'period T [s] (ellipse, circle, lemniscate)',
               1e-9, 1e12),
     ParamSpec('trajectory.waypoints', 'double_array', 'closed spline points [x1, y1, ...] [m]'),
     ParamSpec('trajectory.speed', 'double', 'speed along the waypoint spline [m/s]', 1e-9, 1e6),
     ParamSpec('leader.initial_pose', 'double_array',
               'leader start [x m, y m, theta rad]; default [x_d(0), y_d(0), 1.57]'),
-    ParamSpec('formation.radius', 'double', 'formation radius R_f [m] of (35)', 0.0, 1e9),
+    ParamSpec('formation.radius', 'double', 'formation radius R_f [m] of (35)', 0.0, 1e6),
     ParamSpec('formation.angles', 'double_array', 'slot angles alpha_i [rad] of (35)'),
     ParamSpec('formation.offsets', 'double_array',
               'slot offsets [x1, y1, ...] in the leader frame [m] (instead of radius + angles)'),
     ParamSpec('formation.followers', 'string_array', 'follower names = namespaces'),
     ParamSpec('formation.initial_poses', 'double_array',
               'follower starts [x, y, theta, ...] [m, m, rad]; default: their slots at t = 0'),
-    ParamSpec('duration', 'double', 'run length [s]; default one period of x_d', 1e-9, 1e12),
+    ParamSpec('duration', 'double', 'run length [s]; default one period of x_d', 1e-9, 1e9),
     ParamSpec('feasibility.delta_theta', 'double', 'delta_theta of (5), (9), in (0, 1)',
               1e-9, 0.999999999, 0.99),
     ParamSpec('feasibility.zeta', 'double', 'zeta of (17), (23), in (0, 1)', 1e-9, 0.999999999,
@@ -88,19 +90,73 @@ def flatten(tree: Mapping[str, Any], prefix: str = '') -> Dict[str, Any]:
     return out
 
 
-def read_params_file(path: Union[str, Path]) -> Dict[str, Any]:
-    """Flat parameters of a ROS 2 params file: ``/**`` (or the only entry) ``ros__parameters``.
+#: Largest coordinate or length a config may give [m]: beyond it float64 positions lose the
+#: 1e-10 m the lockstep contract is held to, and 1e300 overflows the spline maths.
+MAX_COORDINATE = 1e6
 
-    Raises :class:`ParameterError` for an unreadable file or one without ``ros__parameters``.
+#: A reference lap must span at least this many sample times.
+MIN_SAMPLES_PER_PERIOD = 10
+
+#: Most sample periods one run may have (1e9: 116 days at tau = 0.01 s).
+MAX_STEPS = 1_000_000_000
+
+#: Node options (``-p NAME:=VALUE`` or a ``/**`` entry of a params file) that some node of the
+#: package declares; ``test_config.py`` keeps this set equal to what the nodes declare. ROS's own
+#: parameters (``use_sim_time``, ``qos_overrides.*``) are accepted as well.
+NODE_OPTIONS = frozenset((
+    'bag', 'chunk_size', 'cmd_vel_stamped', 'cmd_vel_timeout', 'compression',
+    'diagnostics_period', 'executor', 'fail_on_violation', 'host_checker', 'host_followers',
+    'host_leader', 'joint_states_every', 'leader_timeout', 'log_time', 'max_bag_duration',
+    'max_bag_size', 'nudge_period', 'output', 'path_points', 'publish_clock', 'qos_deadline',
+    'qos_liveliness_lease', 'rate', 'regex', 'robot_name', 'run_duration', 'slot_angle',
+    'slot_offset', 'slot_radius', 'start_delay', 'start_timeout', 'summary_path',
+    'theta_d_rate_limit', 'threads', 'time_mode', 'topics', 'topics_regex', 'wait_for_graph',
+    'wait_for_nodes', 'wait_for_subscribers'))
+ROS_OPTIONS = frozenset(('use_sim_time', 'start_type_description_service'))
+
+
+def known_option(name: str) -> bool:
+    """True for a scenario parameter, a node option or one of ROS's own parameters."""
+    return (name in SCHEMA_BY_NAME or name in NODE_OPTIONS or name in ROS_OPTIONS
+            or name.startswith('qos_overrides.'))
+
+
+def unknown_key_error(name: str, value: Any) -> ParameterError:
+    """The error for a parameter that no node and no scenario section knows, with the nearest
+    known name as a hint."""
+    known = sorted(set(SCHEMA_BY_NAME) | NODE_OPTIONS | ROS_OPTIONS)
+    near = difflib.get_close_matches(name, known, n=1, cutoff=0.6)
+    if not near and '.' in name:       # a misspelled section: compare with the section names
+        section, rest = name.split('.', 1)
+        close = difflib.get_close_matches(section, SECTIONS, n=1, cutoff=0.6)
+        if close:
+            fixed = f'{close[0]}.{rest}'
+            near = [fixed if fixed in SCHEMA_BY_NAME else f'section {close[0]!r}']
+    hint = f' (did you mean {near[0]}?)' if near else ''
+    return ParameterError(name, value, f'is not a known parameter{hint}')
+
+
+def read_params_file(path: Union[str, Path]) -> Dict[str, Any]:
+    """Flat parameters of a ROS 2 params file: the ``/**`` entry's ``ros__parameters``.
+
+    Raises :class:`ParameterError` for a missing or unreadable file, one that is not a params
+    file, a node-specific section (``/robot1/robot_sim:``: only ``/**`` is read, by every node
+    and by the offline tools alike, so that they can never disagree), a key that no node and no
+    scenario section knows (with the nearest known name), or a value no ROS parameter can hold
+    (a list of lists, a list mixing strings and numbers).
     """
     path = Path(path)
     try:
         document = yaml.safe_load(path.read_text())
-    except OSError as exc:
-        raise ParameterError('CONFIG', str(path), f'cannot be read ({exc.strerror})') from exc
+    except FileNotFoundError as exc:
+        raise ParameterError('CONFIG', str(path), 'not found') from exc
+    except (OSError, UnicodeDecodeError) as exc:
+        reason = getattr(exc, 'strerror', None) or str(exc)
+        raise ParameterError('CONFIG', str(path), f'cannot be read ({reason})') from exc
     except yaml.YAMLError as exc:
-        raise ParameterError('CONFIG', str(path), f'is not valid YAML ({exc})') from exc
-    if not isinstance(document, Mapping):
+        first = ' '.join(str(exc).split())
+        raise ParameterError('CONFIG', str(path), f'is not valid YAML ({first})') from exc
+    if not isinstance(document, Mapping) or not document:
         raise ParameterError('CONFIG', str(path), 'must be a ROS 2 params file '
                              '(/**: ros__parameters: ...)')
     flat: Dict[str, Any] = {}
@@ -108,12 +164,67 @@ def read_params_file(path: Union[str, Path]) -> Dict[str, Any]:
         if not isinstance(entry, Mapping) or 'ros__parameters' not in entry:
             raise ParameterError('CONFIG', str(path),
                                  f'entry {node_name!r} has no ros__parameters mapping')
+        if node_name != '/**':
+            raise ParameterError('CONFIG', str(path),
+                                 f'has a node-specific section {node_name!r}: only /** is '
+                                 'read (by every node and the offline tools alike); give '
+                                 'node options with -p NAME:=VALUE')
         params = entry['ros__parameters']
         if not isinstance(params, Mapping):
             raise ParameterError('CONFIG', str(path), 'ros__parameters must be a mapping')
-        if node_name == '/**' or len(document) == 1:
-            flat.update(flatten(params))
+        flat.update(flatten(params))
+    for name, value in flat.items():
+        if not isinstance(name, str) or not known_option(name):
+            raise unknown_key_error(str(name), value)
+        check_ros_value(name, value)
     return flat
+
+
+def check_ros_value(name: str, value: Any) -> None:
+    """``value`` is one a ROS parameter can hold: a scalar, or a non-empty flat list of scalars
+    of one kind (integers and floats mix: they are read as floats)."""
+    if value is None or isinstance(value, (bool, int, float, str)):
+        return
+    if not isinstance(value, (list, tuple)) or not value:
+        raise ParameterError(name, value, 'must be a number, a string, a bool or a non-empty '
+                             'flat list of them')
+    kinds = set()
+    for item in value:
+        if isinstance(item, bool):
+            kinds.add('bools')
+        elif isinstance(item, (int, float)):
+            kinds.add('numbers')
+        elif isinstance(item, str):
+            kinds.add('strings')
+        else:
+            raise ParameterError(name, list(value), 'must be a flat list (no nested lists or '
+                                 'maps)')
+    if len(kinds) > 1:
+        raise ParameterError(name, list(value), 'must not mix ' + ' and '.join(sorted(kinds)))
+
+
+def ros_params_document(flat: Mapping[str, Any]) -> Dict[str, Any]:
+    """A params-file document (``/**: ros__parameters:``) of flat parameters that rcl's own
+    parser reads exactly as :func:`read_params_file` does: the numbers of a double-array
+    parameter, or of a list mixing integers and floats, all written as floats (rcl refuses
+    ``[0, 0.5]`` outright), a double parameter given as an integer as a float."""
+    tree: Dict[str, Any] = {}
+    for name, value in flat.items():
+        spec = SCHEMA_BY_NAME.get(name)
+        numeric_list = isinstance(value, (list, tuple)) and all(
+            isinstance(v, (int, float)) and not isinstance(v, bool) for v in value)
+        if numeric_list and ((spec is not None and spec.kind == 'double_array')
+                             or any(isinstance(v, float) for v in value)):
+            value = [float(v) for v in value]
+        elif (spec is not None and spec.kind == 'double' and isinstance(value, int)
+              and not isinstance(value, bool)):
+            value = float(value)
+        node = tree
+        parts = name.split('.')
+        for part in parts[:-1]:
+            node = node.setdefault(part, {})
+        node[parts[-1]] = list(value) if isinstance(value, tuple) else value
+    return {'/**': {'ros__parameters': tree}}
 
 
 def _number(name: str, value: Any) -> float:
@@ -131,11 +242,16 @@ def _number(name: str, value: Any) -> float:
 
 
 def _numbers(name: str, value: Any, length: Optional[int] = None) -> Tuple[float, ...]:
+    """A list of finite numbers (integers accepted), each within +-MAX_COORDINATE."""
     if isinstance(value, (str, bytes)) or not isinstance(value, Sequence):
         raise ParameterError(name, value, 'must be a list of numbers')
     out = tuple(_number(name, v) for v in value)
     if length is not None and len(out) != length:
         raise ParameterError(name, list(value), f'must have {length} numbers')
+    for v in out:
+        if abs(v) > MAX_COORDINATE:
+            raise ParameterError(name, list(value), f'every value must lie within '
+                                 f'+-{MAX_COORDINATE:g}')
     return out
 
 
@@ -178,9 +294,20 @@ def scenario_from_parameters(params: Mapping[str, Any]) -> Scenario:
     formation = _formation(params)
     feasibility = FeasibilityParams(num('feasibility.delta_theta') or 0.99,
                                     num('feasibility.zeta') or 0.01)
+    period = make_trajectory(trajectory).period
+    if period < MIN_SAMPLES_PER_PERIOD * controller.sample_time:
+        key = 'trajectory.speed' if trajectory.type == 'waypoints' else 'trajectory.period'
+        raise ParameterError(key, period if key == 'trajectory.period' else trajectory.speed,
+                             f'one lap of x_d takes {period:.3g} s, less than '
+                             f'{MIN_SAMPLES_PER_PERIOD} sample times of '
+                             f'{controller.sample_time:g} s')
     duration = num('duration')
     if duration is None:
-        duration = make_trajectory(trajectory).period
+        duration = period
+    steps = duration / controller.sample_time
+    if steps > MAX_STEPS:
+        raise ParameterError('duration', duration, f'is {steps:.3g} sample times of '
+                             f'{controller.sample_time:g} s; at most {MAX_STEPS:.0e} are allowed')
     return Scenario(robot, controller, trajectory,
                     None if leader is None else (leader[0], leader[1], leader[2]),
                     formation, duration, feasibility)
@@ -205,8 +332,25 @@ def _trajectory(params: Mapping[str, Any]) -> TrajectoryParams:
             raise ParameterError('trajectory.waypoints', list(flat),
                                  'must be a flat list [x1, y1, x2, y2, ...]')
         fields['waypoints'] = tuple((flat[i], flat[i + 1]) for i in range(0, len(flat), 2))
+        if _collinear(fields['waypoints']):
+            raise ParameterError('trajectory.waypoints', list(flat), 'all points lie on one '
+                                 'line: a closed path through them turns back on itself')
         fields['speed'] = _number('trajectory.speed', _get(params, 'trajectory.speed', True))
     return TrajectoryParams(**fields)
+
+
+def _collinear(points: Sequence[Tuple[float, float]]) -> bool:
+    """True when every point lies within 1e-9 of the scale on the line through the two that are
+    farthest apart (or all points coincide)."""
+    pairs = [(a, b) for i, a in enumerate(points) for b in points[i + 1:]]
+    if not pairs:
+        return True
+    a, b = max(pairs, key=lambda ab: math.hypot(ab[0][0] - ab[1][0], ab[0][1] - ab[1][1]))
+    length = math.hypot(b[0] - a[0], b[1] - a[1])
+    if length == 0.0:
+        return True
+    return all(abs((b[0] - a[0]) * (p[1] - a[1]) - (b[1] - a[1]) * (p[0] - a[0])) / length
+               <= 1e-9 * length for p in points)
 
 
 def _formation(params: Mapping[str, Any]) -> Optional[FormationParams]:
@@ -233,7 +377,19 @@ def _formation(params: Mapping[str, Any]) -> Optional[FormationParams]:
             raise ParameterError(missing, None, 'is required with a formation (or give '
                                  'formation.offsets)')
         size = _number('formation.radius', radius)
+        if size <= 0.0:
+            raise ParameterError('formation.radius', radius, 'must be > 0 with followers (R_f = '
+                                 '0 puts every follower on the leader)')
         slots = circular_slots(size, _numbers('formation.angles', angles))
+    points = [slot.offset for slot in slots]
+    for i, p in enumerate(points):
+        for j in range(i):
+            if math.hypot(p[0] - points[j][0], p[1] - points[j][1]) < 1e-6:
+                raise ParameterError('formation.offsets' if offsets is not None
+                                     else 'formation.angles', None,
+                                     f'slots {j + 1} and {i + 1} are the same point')
+        if offsets is not None and math.hypot(*p) < 1e-6:
+            raise ParameterError('formation.offsets', list(p), f'slot {i + 1} is on the leader')
     followers_value = present.get('formation.followers')
     if followers_value is None:
         followers = tuple(f'robot{i + 1}' for i in range(len(slots)))
@@ -242,7 +398,7 @@ def _formation(params: Mapping[str, Any]) -> Optional[FormationParams]:
                                                        for f in followers_value):
             raise ParameterError('formation.followers', followers_value,
                                  'must be a list of names')
-        followers = tuple(followers_value)
+        followers = tuple(check_follower_name(f) for f in followers_value)
     poses_value = present.get('formation.initial_poses')
     if poses_value is None:
         poses = _slot_start_poses(params, slots)

@@ -10,6 +10,7 @@ from dataclasses import dataclass, field
 from typing import Optional, Sequence, Tuple
 
 from formation_control.core.errors import ParameterError
+from formation_control.core.names import check_follower_name
 
 Pose = Tuple[float, float, float]
 TRAJECTORY_TYPES = ('ellipse', 'circle', 'lemniscate', 'waypoints')
@@ -217,9 +218,7 @@ class FormationParams:
             raise ParameterError('formation.followers', list(self.followers),
                                  'names must be unique')
         for name in self.followers:
-            if not name or not name[0].isalpha() or not all(c.isalnum() or c == '_' for c in name):
-                raise ParameterError('formation.followers', name, 'each name must be a ROS name '
-                                     'token ([A-Za-z][A-Za-z0-9_]*)')
+            check_follower_name(name)
         if len(self.slots) != len(self.followers):
             raise ParameterError('formation.angles', len(self.slots),
                                  f'needs one slot per follower ({len(self.followers)})')

@@ -29,11 +29,13 @@ from nav_msgs.msg import Odometry, Path
 from rclpy.clock import Clock as RclClock, ClockType
 from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.node import Node
-from rclpy.qos import QoSProfile
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
+from formation_control.core.inputs import StateEcho, pose_problem
 from formation_control.core.kinematics import clamp_wheels
 from formation_control.nodes.cdr import odometry_pose, twist_stamped
 from formation_control.nodes.common import (LATCHED_QOS, LEADER_CMD_TOPIC, LEADER_ODOM_TOPIC,
+                                            LEADER_POSE_TOPIC,
                                             NS_PER_S, REFERENCE_PATH_TOPIC,
                                             STATE_QOS, declare, declare_qos_monitoring,
                                             declare_scenario, finite, run, scenario_of,
@@ -77,6 +79,23 @@ class RobotWatch:
     silent: Set[str] = field(default_factory=set)       # deadline missed, nothing since
     not_alive: Dict[str, int] = field(default_factory=dict)   # topic -> publishers not alive
     reported: Dict[str, Tuple[float, int]] = field(default_factory=dict)   # last log, misses
+    echo: StateEcho = field(default_factory=StateEcho)    # which commands answer its state
+    early: List[Tuple[float, float, int, float]] = field(default_factory=list)  # (v, w, stamp, t)
+    foreign_commands: int = 0         # commands that answer none of the robot's states
+    foreign_max_abs_omega: float = 0.0
+    foreign_over_omega_max: int = 0
+    non_finite_commands: int = 0      # own commands with a NaN or inf: violations
+    refused_states: int = 0           # odometry with a bad field
+
+
+#: Nodes whose publishers a robot's topics expect (anything else is a foreign publisher).
+EXPECTED_PUBLISHER = {'cmd_vel': 'follower_controller', 'odom': 'robot_sim',
+                      'joint_states': 'robot_sim'}
+#: How long a command newer than every state seen waits for that state [s] before it is
+#: taken as the robot's own (a violation is never hidden for want of a state).
+EARLY_WAIT = 0.5
+#: At most this many commands wait for their state per robot.
+EARLY_LIMIT = 256
 
 
 #: At most one deadline warning per topic in this many seconds [s] (the rest are counted).
@@ -111,6 +130,10 @@ class Checker(Node):
         self.deadline, self.lease = declare_qos_monitoring(self, self.mode)
         self.monitor_qos = with_monitoring(MONITOR_QOS, self.deadline, self.lease)
         self.incompatible: Set[str] = set()
+        self.watch_args: Dict[str, Tuple[Any, Any, bool]] = {}
+        self.fallbacks: Dict[str, Any] = {}      # topic -> its permissive second subscription
+        self.recent: Dict[str, Dict[bytes, int]] = {}    # topic -> bytes -> subscription
+        self.foreign: Dict[Tuple[str, str], float] = {}  # (topic, node) -> first seen [s]
         self._watch(TwistStamped, LEADER_CMD_TOPIC, 'leader', self._on_cmd_stamped, raw=True)
         self._watch(Odometry, LEADER_ODOM_TOPIC, 'leader', self._on_odom, raw=True)
         for name in self.scenario.follower_names:
@@ -128,7 +151,9 @@ class Checker(Node):
         # who publishes each robot's command and state: a publisher replaced by another is a
         # restarted node (checked on the steady clock, also while simulated time stands still)
         followers = self.scenario.follower_names
-        sources = ([('leader', LEADER_ODOM_TOPIC, 'virtual_leader')]
+        sources = ([('leader', LEADER_ODOM_TOPIC, 'virtual_leader'),
+                    ('leader', LEADER_POSE_TOPIC, 'virtual_leader'),
+                    ('leader', LEADER_CMD_TOPIC, 'virtual_leader')]
                    + [(n, f'/{n}/cmd_vel', 'follower_controller') for n in followers]
                    + [(n, f'/{n}/odom', 'robot_sim') for n in followers])
         self.watched: Dict[Tuple[str, str, str], Set[bytes]] = {key: set() for key in sources}
@@ -141,7 +166,9 @@ class Checker(Node):
     def _watch(self, msg_type: Any, topic: str, name: str, handler: Any,
                raw: bool = False) -> None:
         """Subscribe to a robot's topic with the monitoring QoS and its event callbacks
-        (``raw``: the handler gets the serialized bytes)."""
+        (``raw``: the handler gets the serialized bytes). A publisher that offers a QoS this
+        subscription cannot match (best effort, no deadline) is still heard: see
+        :meth:`_on_incompatible`."""
         watch = self.robots[name]
 
         def on_message(msg: Any) -> None:
@@ -154,8 +181,43 @@ class Checker(Node):
             deadline=lambda info: self._on_deadline(watch, topic, info),
             liveliness=lambda info: self._on_liveliness(watch, topic, info),
             incompatible_qos=lambda info: self._on_incompatible(topic, info))
-        self.create_subscription(msg_type, topic, on_message, self.monitor_qos,
-                                 event_callbacks=events, raw=raw)
+        self.create_subscription(msg_type, topic, self._once(topic, 0, on_message, raw),
+                                 self.monitor_qos, event_callbacks=events, raw=raw)
+        self.watch_args[topic] = (msg_type, on_message, raw)
+
+    def _once(self, topic: str, source: int, callback: Any, raw: bool) -> Any:
+        """``callback`` for subscription ``source`` (0: monitoring, 1: permissive) of
+        ``topic``, each message once although both subscriptions may deliver it."""
+        def deliver(msg: Any) -> None:
+            if topic in self.fallbacks:
+                key = msg if raw else bytes(str(msg), 'utf-8')
+                recent = self.recent.setdefault(topic, {})
+                other = recent.pop(key, None)
+                if other is not None and other != source:
+                    return                       # the other subscription had it first
+                recent[key] = source
+                while len(recent) > 4096:
+                    del recent[next(iter(recent))]
+            callback(msg)
+        return deliver
+
+    def _on_incompatible(self, topic: str, info: Any) -> None:
+        """A publisher offers less than the monitoring QoS asks (best effort, no deadline or
+        lease): a second, permissive subscription hears it, so the checker still sees every
+        command; deadline and liveliness cannot be checked for that publisher."""
+        if topic in self.incompatible:
+            return
+        self.incompatible.add(topic)
+        msg_type, on_message, raw = self.watch_args[topic]
+        permissive = QoSProfile(history=MONITOR_QOS.history, depth=MONITOR_QOS.depth,
+                                reliability=ReliabilityPolicy.BEST_EFFORT,
+                                durability=DurabilityPolicy.VOLATILE)
+        self.fallbacks[topic] = self.create_subscription(
+            msg_type, topic, self._once(topic, 1, on_message, raw), permissive, raw=raw)
+        self.get_logger().warning(
+            f'{topic}: a publisher offers a QoS the monitoring subscription cannot match (policy '
+            f'{info.last_policy_kind}); it is heard through a best-effort subscription, without '
+            'deadline or liveliness checks')
 
     def _on_deadline(self, watch: RobotWatch, topic: str, info: Any) -> None:
         """Requested deadline missed: silent while its publisher is there (stalled or cut)."""
@@ -188,19 +250,33 @@ class Checker(Node):
         elif info.not_alive_count_change < 0 and info.alive_count_change > 0:
             self.get_logger().info(f'{watch.name}: the publisher of {topic} is alive again')
 
-    def _on_incompatible(self, topic: str, info: Any) -> None:
-        if topic in self.incompatible:
-            return
-        self.incompatible.add(topic)
-        self.get_logger().error(
-            f'{topic}: a publisher offers a QoS the checker cannot match (policy '
-            f'{info.last_policy_kind}); one offering no deadline or liveliness lease needs the '
-            'checker started with -p qos_deadline:=0.0 -p qos_liveliness_lease:=0.0')
-
     def _on_odom(self, name: str, data: bytes) -> None:
-        """Odometry as CDR bytes: only the position is needed (see nodes.cdr)."""
-        _, x, y = odometry_pose(data)[:3]
-        self.robots[name].position = (float(x), float(y))
+        """Odometry as CDR bytes: the stamp (which commands answer it) and the position (see
+        nodes.cdr). A state with a bad field is counted and not used."""
+        watch = self.robots[name]
+        stamp, x, y, qx, qy, qz, qw = odometry_pose(data)
+        if stamp < 0 or pose_problem(x, y, qx, qy, qz, qw) is not None:
+            watch.refused_states += 1
+            return
+        watch.position = (float(x), float(y))
+        watch.echo.published(stamp)
+        self._settle_early(watch, stamp)
+
+    def _settle_early(self, watch: RobotWatch, newest: Optional[int] = None) -> None:
+        """Commands that came before the state they answer: decided once that state's time is
+        here (``newest`` [ns]) or after EARLY_WAIT."""
+        if not watch.early:
+            return
+        now = time.monotonic()
+        waiting = []
+        for v, omega, stamp, arrived in watch.early:
+            if newest is not None and stamp <= newest:
+                self._command_of(watch, v, omega, stamp, watch.echo.classify(stamp))
+            elif now - arrived > EARLY_WAIT:
+                self._command_of(watch, v, omega, stamp, 'own')
+            else:
+                waiting.append((v, omega, stamp, arrived))
+        watch.early = waiting
 
     def _on_reference_path(self, msg: Path) -> None:
         self.t0 = stamp_ns(msg.header.stamp) / NS_PER_S     # the leader's t = 0
@@ -215,10 +291,45 @@ class Checker(Node):
         self._on_command(name, float(msg.linear.x), float(msg.angular.z), None)
 
     def _on_command(self, name: str, v: float, omega: float, stamp: Optional[int]) -> None:
+        """A command on a robot's topic: the robot's own controller's when it answers one of
+        the robot's states (see StateEcho), else another publisher's, counted apart. While no
+        state of the robot was heard (a robot whose odometry is elsewhere) every command is
+        taken as its own."""
         watch = self.robots[name]
-        if not finite(v, omega):
-            watch.refused += 1
+        if stamp is None or watch.echo.newest < 0:
+            self._command_of(watch, v, omega, stamp, 'own')
             return
+        verdict = watch.echo.classify(stamp)
+        if verdict == 'early':
+            if len(watch.early) >= EARLY_LIMIT:
+                self._settle_early(watch, watch.early[0][2])
+            watch.early.append((v, omega, stamp, time.monotonic()))
+            return
+        self._command_of(watch, v, omega, stamp, verdict)
+
+    def _command_of(self, watch: RobotWatch, v: float, omega: float, stamp: Optional[int],
+                    verdict: str) -> None:
+        """Count a command as the robot's own (``own``, ``repeat``) or a foreign one."""
+        if verdict == 'foreign':
+            watch.foreign_commands += 1
+            if finite(v, omega):
+                watch.foreign_max_abs_omega = max(watch.foreign_max_abs_omega, abs(omega))
+            if not finite(v, omega) or abs(omega) > watch.omega_max:
+                watch.foreign_over_omega_max += 1
+            if watch.foreign_commands == 1:
+                self.get_logger().error(
+                    f'{watch.name}: a command that answers none of its states (another '
+                    f'publisher; omega = {omega:.6g} rad/s): counted apart as foreign, the '
+                    'robot does not follow it')
+            return
+        self._on_own_command(watch, v, omega, stamp)
+
+    def _on_own_command(self, watch: RobotWatch, v: float, omega: float,
+                        stamp: Optional[int]) -> None:
+        if not finite(v, omega):
+            # refused by the robot (it stops), but a controller that commanded it broke w_max
+            watch.refused += 1
+            watch.non_finite_commands += 1
         if stamp is not None:
             t = stamp / NS_PER_S - self.t0        # since the leader's t = 0 (reference path)
         else:
@@ -229,12 +340,15 @@ class Checker(Node):
                 return   # the same command again (lockstep resends on a repeated tick)
             watch.last_stamp = stamp
         watch.commands += 1
-        watch.max_abs_omega_cmd = max(watch.max_abs_omega_cmd, abs(omega))
-        watch.max_abs_v_cmd = max(watch.max_abs_v_cmd, abs(v))
         robot = self.scenario.robot
-        saturated = clamp_wheels(v, omega, robot.wheel_radius, robot.wheel_base,
-                                 robot.max_wheel_speed)[4]
-        violation = abs(omega) > watch.omega_max
+        if finite(v, omega):
+            watch.max_abs_omega_cmd = max(watch.max_abs_omega_cmd, abs(omega))
+            watch.max_abs_v_cmd = max(watch.max_abs_v_cmd, abs(v))
+            saturated = clamp_wheels(v, omega, robot.wheel_radius, robot.wheel_base,
+                                     robot.max_wheel_speed)[4]
+            violation = abs(omega) > watch.omega_max
+        else:
+            saturated, violation = False, True
         if violation:
             watch.violation_steps.append(step)
         if saturated:
@@ -269,10 +383,27 @@ class Checker(Node):
                      f'steps (peak {ep.peak:.3f} rad/s)')
 
     def _watch_publishers(self) -> None:
-        """A new publisher on a robot's command/state topic after the first one: a restart."""
+        """Who publishes each robot's command and state: a node other than the formation's own
+        (``/<robot>/follower_controller``, ``/<robot>/robot_sim``, ``/virtual_leader``) is a
+        foreign publisher, logged once and counted; a new publisher of the formation's own
+        after the first one is a restart."""
         for key, known in self.watched.items():
             name, topic, kind = key
-            now = {bytes(info.endpoint_gid) for info in self.get_publishers_info_by_topic(topic)}
+            infos = self.get_publishers_info_by_topic(topic)
+            own = f'/{kind}' if name == 'leader' else f'/{name}/{kind}'
+            for info in infos:
+                node = f'{info.node_namespace.rstrip("/")}/{info.node_name}'
+                if node != own and (topic, node) not in self.foreign:
+                    t = self.get_clock().now().nanoseconds / NS_PER_S - self.t0
+                    self.foreign[(topic, node)] = t
+                    self.get_logger().error(
+                        f'{name}: foreign publisher {node} on {topic} (expected only {own}) '
+                        f'at t = {t:.2f} s; ' + ('its commands are dropped by the robot and '
+                                                 'counted apart here' if kind ==
+                                                 'follower_controller' else 'it is not used '
+                                                 'while it is out of reach of the real one'))
+            now = {bytes(info.endpoint_gid) for info in infos
+                   if f'{info.node_namespace.rstrip("/")}/{info.node_name}' == own}
             if not now:
                 continue                  # gone for now: the next one to appear is a restart
             if known and now - known:
@@ -283,19 +414,39 @@ class Checker(Node):
                                           f'{topic} at t = {t:.2f} s{still})')
             self.watched[key] = now
 
+    def foreign_publishers(self) -> List[Dict[str, Any]]:
+        """Every foreign publisher seen: topic, node, first seen [s since t = 0]."""
+        return [{'topic': topic, 'node': node, 'first_seen': t}
+                for (topic, node), t in sorted(self.foreign.items())]
+
+    def _robot_of(self, topic: str) -> str:
+        for name in self.robots:
+            if name != 'leader' and topic.startswith(f'/{name}/'):
+                return name
+        return 'leader'
+
     def _publish_diagnostics(self) -> None:
         array = DiagnosticArray()
         array.header.stamp = self.get_clock().now().to_msg()
+        foreign_by_robot: Dict[str, List[str]] = {}
+        for (topic, node) in self.foreign:
+            foreign_by_robot.setdefault(self._robot_of(topic), []).append(f'{node} on {topic}')
         for watch in self.robots.values():
+            self._settle_early(watch)
             status = DiagnosticStatus()
             status.name = f'formation_control/{watch.name}'
             status.hardware_id = watch.name
             silent = sorted(watch.silent)
             dead = sorted(t for t, n in watch.not_alive.items() if n > 0)
+            foreign = foreign_by_robot.get(watch.name, [])
             if watch.violations:
                 status.level = DiagnosticStatus.ERROR
                 status.message = (f'{len(watch.violations)} w_max violation episode(s)'
                                   + (' (now)' if watch.in_violation else ''))
+            elif foreign or watch.foreign_commands:
+                status.level = DiagnosticStatus.ERROR
+                status.message = (f'foreign publisher(s): {", ".join(foreign) or "unnamed"}; '
+                                  f'{watch.foreign_commands} foreign command(s) dropped')
             elif silent or dead:
                 status.level = DiagnosticStatus.WARN
                 status.message = '; '.join(
@@ -317,7 +468,9 @@ class Checker(Node):
                 ('refused_commands', watch.refused),
                 ('restarts', len(watch.restarts)),
                 ('deadline_misses', watch.deadline_misses),
-                ('liveliness_lost', watch.liveliness_lost))]
+                ('liveliness_lost', watch.liveliness_lost),
+                ('foreign_commands', watch.foreign_commands),
+                ('refused_states', watch.refused_states))]
             array.status.append(status)
         self.diag_pub.publish(array)
 
@@ -342,26 +495,62 @@ class Checker(Node):
                 'restarts': watch.restarts,
                 'deadline_misses': watch.deadline_misses,
                 'liveliness_lost': watch.liveliness_lost,
+                'non_finite_commands': watch.non_finite_commands,
+                'foreign_commands': watch.foreign_commands,
+                'foreign_max_abs_omega': watch.foreign_max_abs_omega,
+                'foreign_over_omega_max': watch.foreign_over_omega_max,
+                'refused_states': watch.refused_states,
             }
         violating = [n for n, r in robots.items() if r['omega_violation_steps']]
-        return {'sample_time': self.tau, 'violating_robots': violating, 'robots': robots}
+        return {'sample_time': self.tau, 'violating_robots': violating, 'robots': robots,
+                'foreign_publishers': self.foreign_publishers(),
+                'incompatible_qos_topics': sorted(self.incompatible)}
 
     def finish(self) -> int:
         """Log the summary, write it, and return the process exit status."""
+        for watch in self.robots.values():      # commands still waiting for their state
+            for v, omega, stamp, _ in watch.early:
+                self._command_of(watch, v, omega, stamp, 'own')
+            watch.early = []
         summary = self.summary()
         for name, r in summary['robots'].items():
             self.get_logger().info(
                 f'summary {name}: {r["commands"]} commands, max |omega_cmd| '
                 f'{r["max_abs_omega_cmd"]:.3f} rad/s, {r["omega_violation_steps"]} w_max '
                 f'violation steps in {r["omega_violation_episodes"]} episodes, '
-                f'{r["wheel_saturation_steps"]} wheel-saturated steps')
+                f'{r["wheel_saturation_steps"]} wheel-saturated steps'
+                + (f', {r["foreign_commands"]} foreign commands (peak |omega| '
+                   f'{r["foreign_max_abs_omega"]:.3f} rad/s)' if r['foreign_commands'] else ''))
+        for item in summary['foreign_publishers']:
+            self.get_logger().warning(f'summary: foreign publisher {item["node"]} on '
+                                      f'{item["topic"]} (from t = {item["first_seen"]:.2f} s)')
         if self.summary_path:
             path = FilePath(self.summary_path)
-            path.parent.mkdir(parents=True, exist_ok=True)
-            path.write_text(json.dumps(summary, indent=2) + '\n')
-            self.get_logger().info(f'summary written to {path}')
+            text = json.dumps(_json_safe(summary), indent=2) + '\n'
+            tmp = path.with_name(path.name + '.part')
+            try:
+                path.parent.mkdir(parents=True, exist_ok=True)
+                tmp.write_text(text)
+                tmp.replace(path)           # never a half-written summary
+                self.get_logger().info(f'summary written to {path}')
+            except OSError as exc:
+                tmp.unlink(missing_ok=True)
+                self.get_logger().error(f'cannot write the summary to {path}: '
+                                        f'{exc.strerror or exc}')
+                return 1
         violated = bool(summary['violating_robots'])
         return 1 if (violated and self.fail_on_violation) else 0
+
+
+def _json_safe(value: Any) -> Any:
+    """``value`` with every non-finite float as None (strict JSON has no NaN or Infinity)."""
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    if isinstance(value, dict):
+        return {k: _json_safe(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_json_safe(v) for v in value]
+    return value
 
 
 def main(args: Optional[list] = None) -> None:

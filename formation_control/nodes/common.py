@@ -31,7 +31,9 @@ from rclpy.qos import (DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSPro
 
 from formation_control.core.config import SCHEMA, scenario_from_parameters
 from formation_control.core.errors import ParameterError
+from formation_control.core.inputs import Episodes
 from formation_control.core.params import Scenario
+from formation_control.nodes.arguments import ArgumentError, checked_ros_args
 
 TIME_MODES = ('realtime', 'lockstep')
 NS_PER_S = 1_000_000_000
@@ -71,6 +73,15 @@ LEADER_ODOM_TOPIC = '/formation/leader/odom'
 LEADER_CMD_TOPIC = '/formation/leader/cmd_vel'
 REFERENCE_PATH_TOPIC = '/formation/reference_path'
 WORLD_FRAME = 'world'
+
+
+def formation_topics(followers: Sequence[str]) -> List[str]:
+    """Every topic the formation of ``followers`` publishes (what the recorder records by
+    default): the leader's, each follower's odom, cmd_vel and joint_states, /diagnostics and
+    /clock."""
+    return ([LEADER_POSE_TOPIC, LEADER_ODOM_TOPIC, LEADER_CMD_TOPIC, REFERENCE_PATH_TOPIC,
+             '/diagnostics', '/clock']
+            + [f'/{f}/{t}' for f in followers for t in ('odom', 'cmd_vel', 'joint_states')])
 
 
 def missing_subscriptions(node: Node, followers: Sequence[str],
@@ -290,25 +301,35 @@ def emit(log: Callable[[str], Any], message: str) -> None:
 
 
 class OnceLogger:
-    """Log a condition once when it starts; log again only after it cleared."""
+    """Log a condition once when it starts; log again only after it has been clear for
+    ``quiet`` seconds (:class:`formation_control.core.inputs.Episodes`): good and bad input
+    interleaved (a foreign publisher beside a good one) give one line per episode, not one per
+    message. The closing line says how often the condition was seen."""
 
-    def __init__(self, log: Callable[[str], Any]) -> None:
+    def __init__(self, log: Callable[[str], Any], quiet: float = 1.0) -> None:
         self._log = log
-        self._active: Dict[str, bool] = {}
+        self.episodes = Episodes(quiet=quiet)
 
     def start(self, key: str, message: str) -> bool:
-        """Log ``message`` if ``key`` was not active; returns True when it logged."""
-        if self._active.get(key):
+        """The condition ``key`` holds: log ``message`` if this starts an episode."""
+        if not self.episodes.seen(key):
             return False
-        self._active[key] = True
         emit(self._log, message)
         return True
 
     def clear(self, key: str, message: Optional[str] = None,
               log: Optional[Callable[[str], Any]] = None) -> None:
-        """End ``key``; log ``message`` (with ``log`` or the default) if it was active."""
-        if self._active.pop(key, False) and message:
-            emit(log or self._log, message)
+        """The condition ``key`` does not hold: log ``message`` (with ``log`` or the default)
+        if this ends its episode."""
+        episode = self.episodes.clear(key)
+        if episode is not None and message:
+            seen = (f' (seen {episode.count} times over {episode.last - episode.start:.1f} s)'
+                    if episode.count > 1 else '')
+            emit(log or self._log, message + seen)
+
+    def count(self, key: str) -> int:
+        """How often ``key`` was seen in all."""
+        return self.episodes.total.get(key, 0)
 
 
 class StopRequest:
@@ -455,7 +476,12 @@ def run_nodes(build: Callable[[], List[Any]], args: Optional[List[str]] = None,
     # Our own SIGINT/SIGTERM handling (rclpy's would shut the context down first): the nodes
     # can still log their summaries to /rosout and publish a last message while they stop. A
     # shell starts background jobs with SIGINT ignored; a node must still stop on Ctrl-C.
-    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    try:
+        argv = checked_ros_args(argv)
+    except ArgumentError as exc:
+        print(f'{exe}: invalid argument: {exc}', file=sys.stderr)
+        sys.exit(2)
+    rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
     # SIGUSR1 dumps every thread's Python stack to stderr (what a hung node is doing).
     faulthandler.register(signal.SIGUSR1, all_threads=True)
     stop = StopRequest()

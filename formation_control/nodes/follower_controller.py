@@ -22,18 +22,18 @@ from rclpy.parameter import Parameter
 
 from formation_control.core.controller import TrackingController, unwrap_against, wrap_to_pi
 from formation_control.core.formation import slot_goal
-from formation_control.core.kinematics import implausible_motion, unicycle_step
+from formation_control.core.inputs import PoseGate, pose_problem, stamp_problem
+from formation_control.core.kinematics import unicycle_step
 from formation_control.core.params import Slot
-from formation_control.nodes.cdr import OdometryPose, StampedPose, odometry_pose, pose_stamped
+from formation_control.nodes.cdr import odometry_pose, pose_stamped
+from rclpy.clock import Clock as RclClock, ClockType
+
 from formation_control.nodes.common import (LEADER_POSE_TOPIC, NS_PER_S, STATE_QOS, OnceLogger,
                                             StartupError, control_qos, declare,
                                             declare_qos_monitoring, declare_scenario, finite,
-                                            ns_to_step, plausible_quaternion_values, run,
-                                            scenario_of, time_mode_of, time_msg,
-                                            with_monitoring, yaw_of)
+                                            ns_to_step, run, scenario_of, time_mode_of,
+                                            time_msg, with_monitoring, yaw_of)
 
-#: A leader position farther than this from the origin [m] is refused as garbage.
-ABSURD_POSITION = 1e6
 Pose = Tuple[float, float, float]
 
 
@@ -93,7 +93,13 @@ class FollowerController(Node):
         self.leader_by_step: Dict[int, Pose] = {}
         self.odom_by_step: Dict[int, Pose] = {}
         self.last_sent: Optional[Tuple[int, Any]] = None
-        self.last_pose: Dict[str, Tuple[Pose, int]] = {}    # realtime jump detection
+        # one pose stream per input, whoever else publishes on the topic
+        self.gates = {key: PoseGate(robot.v_max, robot.omega_max) for key in ('leader', 'own')}
+        self.publisher_counts = {'leader': 1, 'own': 1}           # publishers per input topic
+        self.refused = {'leader': 0, 'own': 0}              # messages not used, per input
+        self.odom_topic = self.resolve_topic_name('odom')
+        self.create_timer(0.5, self._count_publishers,
+                          clock=RclClock(clock_type=ClockType.STEADY_TIME))
 
         offered = with_monitoring(STATE_QOS, *declare_qos_monitoring(self, self.mode))
         self.cmd_pub = self.create_publisher(TwistStamped if self.stamped else Twist, 'cmd_vel',
@@ -153,41 +159,58 @@ class FollowerController(Node):
         return SetParametersResult(successful=True)
 
     # --- inputs ----------------------------------------------------------------------------
-    def _leader_pose(self, msg: StampedPose) -> Optional[Pose]:
-        _, x, y, _, qx, qy, qz, qw = msg
-        if (not finite(x, y) or max(abs(x), abs(y)) > ABSURD_POSITION
-                or not plausible_quaternion_values(qx, qy, qz, qw)):
-            self.log.start('bad_leader', f'{self.name}: refused leader pose ({x}, {y}, '
-                           f'q = [{qx}, {qy}, {qz}, {qw}]): not finite or absurd; keeping '
-                           'the last good one')
-            return None
-        self.log.clear('bad_leader')
-        return float(x), float(y), yaw_of(qx, qy, qz, qw)
+    def _count_publishers(self) -> None:
+        self.publisher_counts = {'leader': self.count_publishers(LEADER_POSE_TOPIC),
+                           'own': self.count_publishers(self.odom_topic)}
 
-    def _own_pose(self, odom: OdometryPose) -> Pose:
-        _, x, y, qx, qy, qz, qw = odom
-        yaw = yaw_of(qx, qy, qz, qw)
+    def _checked(self, key: str, what: str, stamp: int, x: float, y: float, qx: float,
+                 qy: float, qz: float, qw: float) -> Optional[Tuple[Pose, str]]:
+        """A received pose (leader or own odometry) and the gate's verdict, or None when it is
+        refused: a bad field, or another publisher's (see PoseGate). Never raises."""
+        problem = stamp_problem(stamp) or pose_problem(x, y, qx, qy, qz, qw)
+        if problem is None:
+            pose = (float(x), float(y), yaw_of(qx, qy, qz, qw))
+            verdict = self.gates[key].offer(pose, stamp, self.publisher_counts[key])
+            if verdict in ('take', 'jump'):
+                self.log.clear(f'bad_{key}', f'{self.name}: {what} usable again',
+                               self.get_logger().info)
+                return pose, verdict
+            problem = ('not newer than the last one, while several nodes publish it'
+                       if verdict == 'stale' else 'out of reach of the last one, while several '
+                       'nodes publish it: another publisher\'s')
+        self.refused[key] += 1
+        self.log.start(f'bad_{key}', f'{self.name}: refused {what} ({x}, {y}, q = [{qx}, '
+                       f'{qy}, {qz}, {qw}], stamp {stamp / NS_PER_S:.9f} s): {problem}; '
+                       'keeping the last good one')
+        return None
+
+    def _own_pose(self, pose: Pose) -> Pose:
         # continuous heading: the controller compares it with the unwrapped theta_d
+        yaw = pose[2]
         self.heading = yaw if self.heading is None else unwrap_against(yaw, self.heading)
-        return float(x), float(y), self.heading
+        return pose[0], pose[1], self.heading
 
     def _on_leader(self, data: bytes) -> None:
         """The leader pose as CDR bytes (read by formation_control.nodes.cdr)."""
         msg = pose_stamped(data)
         stamp = msg[0]
-        pose = self._leader_pose(msg)
-        if pose is None:
+        checked = self._checked('leader', 'leader pose', stamp, msg[1], msg[2], *msg[4:8])
+        if checked is None:
             return
+        pose, verdict = checked
         if self.mode == 'lockstep':
             k = ns_to_step(stamp, self.tau_ns)
             self._join_at(k)
-            if k >= self.next_step:
+            if k == self.next_step:                          # only the current step: bounded
                 self.leader_by_step.setdefault(k, pose)
             elif self.last_sent is not None and k == self.last_sent[0]:
                 self.cmd_pub.publish(self.last_sent[1])      # a repeated tick: resend
             self._lockstep_compute()
             return
-        self._check_jump('leader', pose, stamp, 'leader pose')
+        if verdict == 'jump':
+            self._jumped('leader pose', stamp)
+        else:
+            self.log.clear('jump_leader pose')
         if self.leader_time is not None and self._leader_stale():
             self.controller.reset()                          # estimator (7) restarts
             self.log.clear('leader_lost', f'{self.name}: leader pose again, resuming',
@@ -200,17 +223,24 @@ class FollowerController(Node):
     def _on_odom(self, data: bytes) -> None:
         odom = odometry_pose(data)
         stamp = odom[0]
+        checked = self._checked('own', 'odometry', stamp, *odom[1:])
+        if checked is None:
+            return
+        raw, verdict = checked
         if self.mode == 'lockstep':
             k = ns_to_step(stamp, self.tau_ns)
             self._join_at(k)
-            if k >= self.next_step and k not in self.odom_by_step:
-                self.odom_by_step[k] = self._own_pose(odom)
+            if k == self.next_step and k not in self.odom_by_step:
+                self.odom_by_step[k] = self._own_pose(raw)
             elif self.last_sent is not None and k == self.last_sent[0]:
                 self.cmd_pub.publish(self.last_sent[1])      # a repeated tick: resend
             self._lockstep_compute()
             return
-        own = self._own_pose(odom)
-        self._check_jump('own', own, stamp, 'odometry')
+        own = self._own_pose(raw)
+        if verdict == 'jump':
+            self._jumped('odometry', stamp)
+        else:
+            self.log.clear('jump_odometry')
         if self.leader is None or self._leader_stale():
             if self.leader is not None:
                 self.log.start('leader_lost', f'{self.name}: no leader pose for more than '
@@ -226,22 +256,13 @@ class FollowerController(Node):
         self.last_command_stamp = stamp
         self._send(*self._command(leader, own, dt), time_msg(stamp))
 
-    def _check_jump(self, key: str, pose: Pose, stamp: int, what: str) -> None:
+    def _jumped(self, what: str, stamp: int) -> None:
         """realtime: a pose that moved more than the robot can (a restarted robot_sim or
         leader, a relocalisation) restarts the estimator (7); else theta_d_hat would spike by
-        the jump of theta_d over tau and break w_max."""
-        last = self.last_pose.get(key)
-        self.last_pose[key] = (pose, stamp)
-        if last is None:
-            return
-        robot = self.scenario.robot
-        dt = (stamp - last[1]) / NS_PER_S
-        if dt < 0.0 or implausible_motion(last[0], pose, dt, robot.v_max, robot.omega_max):
-            self.controller.reset()
-            self.get_logger().warning(
-                f'{self.name}: {what} jumped from ({last[0][0]:.3f}, {last[0][1]:.3f}) to '
-                f'({pose[0]:.3f}, {pose[1]:.3f}) in {dt:.3f} s (restarted node?): the '
-                'estimator restarts')
+        the jump of theta_d over tau and break w_max. One log line per episode."""
+        self.controller.reset()
+        self.log.start(f'jump_{what}', f'{self.name}: {what} jumped at t = '
+                       f'{stamp / NS_PER_S:.3f} s (restarted node?): the estimator restarts')
 
     def _leader_stale(self) -> bool:
         assert self.leader_time is not None

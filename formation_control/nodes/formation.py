@@ -109,7 +109,10 @@ def _lockstep_done(nodes: List[Node]) -> bool:
 
 
 def _finish(node: Node) -> int:
-    """The checker's and the recorder's exit status (summary written, bag closed)."""
+    """The checker's and the recorder's exit status (summary written, bag closed); 1 when the
+    lockstep clock gave up waiting for the graph."""
+    if isinstance(node, LockstepClock):
+        return 1 if node.failed else 0
     return node.finish() if isinstance(node, (Checker, Recorder)) else 0
 
 

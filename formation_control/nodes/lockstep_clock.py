@@ -9,7 +9,7 @@ tick as a request to repeat its message for that step. Exits 0 after the last st
 from __future__ import annotations
 
 import time
-from typing import Any, Dict, Optional, Set
+from typing import Any, Dict, List, Optional, Set
 
 from geometry_msgs.msg import PoseStamped, TwistStamped
 from nav_msgs.msg import Odometry
@@ -43,6 +43,11 @@ class LockstepClock(Node):
         self.settle = declare(self, 'start_delay', 0.5,
                               'wall time between every node being up and t = 0, for the '
                               'middleware to match publishers with subscribers [s]', 0.0, 60.0)
+        self.start_timeout = declare(self, 'start_timeout', 120.0,
+                                     'wall time to wait for every node and subscription before '
+                                     'giving up with one line naming what is missing and exit '
+                                     'status 1 [s] (0: wait forever)', 0.0, 86400.0)
+        self.failed = ''
         self.scenario = scenario_of(self)
         self.tau_ns = int(round(self.scenario.controller.sample_time * NS_PER_S))
         horizon = duration if duration > 0 else self.scenario.duration
@@ -57,6 +62,7 @@ class LockstepClock(Node):
         self.done = False
         self.wall_start = 0.0
         self.last_progress = time.monotonic()
+        self.created = time.monotonic()
 
         self.clock_pub = self.create_publisher(Clock, '/clock', STATE_QOS)
         self.create_subscription(PoseStamped, LEADER_POSE_TOPIC,
@@ -74,17 +80,23 @@ class LockstepClock(Node):
         self.get_logger().info(f'lockstep: {self.steps} steps of {self.tau_ns / 1e9} s, waiting '
                                f'for the leader and {len(self.followers)} followers')
 
-    def _subscribers_ready(self) -> bool:
-        """Every robot's node is up (leader + one sim per follower on /clock, a publisher on
-        every topic, every subscription of the graph in place, the nodes of
-        ``wait_for_nodes`` listening: see ``missing_subscriptions``)."""
-        if self.count_subscribers('/clock') < 1 + len(self.followers):
-            return False
+    def missing(self) -> List[str]:
+        """What the graph still lacks before t = 0: the leader and one robot_sim per follower
+        on /clock, a publisher on every state topic, every subscription of the graph, the
+        nodes of ``wait_for_nodes`` listening (see ``missing_subscriptions``)."""
+        out: List[str] = []
+        clock_subs = {f'{i.node_namespace.rstrip("/")}/{i.node_name}'
+                      for i in self.get_subscriptions_info_by_topic('/clock')}
+        for node in ['/virtual_leader'] + [f'/{n}/robot_sim' for n in self.followers]:
+            if node not in clock_subs:
+                out.append(f'{node} <- /clock')
         topics = [LEADER_POSE_TOPIC] + [f'/{n}/{t}' for n in self.followers
                                         for t in ('odom', 'cmd_vel')]
-        if not all(self.count_publishers(t) >= 1 for t in topics):
-            return False
-        return not missing_subscriptions(self, self.followers, self.wait_for_nodes)
+        out += [f'a publisher on {t}' for t in topics if self.count_publishers(t) < 1]
+        return out + missing_subscriptions(self, self.followers, self.wait_for_nodes)
+
+    def _subscribers_ready(self) -> bool:
+        return not self.missing()
 
     def _tick(self) -> None:
         self.clock_pub.publish(Clock(clock=time_msg(self.step * self.tau_ns)))
@@ -95,6 +107,14 @@ class LockstepClock(Node):
         if not self.started:
             if self.ready_since is None:
                 if not self._subscribers_ready():
+                    waited = time.monotonic() - self.created
+                    if self.start_timeout > 0 and waited > self.start_timeout:
+                        missing = self.missing()
+                        self.failed = (f'the graph did not complete within start_timeout = '
+                                       f'{self.start_timeout:g} s; missing: '
+                                       f'{", ".join(missing)}')
+                        self.get_logger().error(self.failed)
+                        self.done = True
                     return
                 self.ready_since = time.monotonic()
             if time.monotonic() - self.ready_since < self.settle:
@@ -135,7 +155,8 @@ class LockstepClock(Node):
 
 
 def main(args: Optional[list] = None) -> None:
-    run(LockstepClock, args, until=lambda node: node.done)
+    run(LockstepClock, args, until=lambda node: node.done,
+        exit_code=lambda node: 1 if node.failed else 0)
 
 
 if __name__ == '__main__':

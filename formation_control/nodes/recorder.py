@@ -1,8 +1,12 @@
 """recorder: writes a rosbag2 MCAP bag of the run, as ``ros2 bag record -s mcap`` would.
 
 Subscribes serialized (``raw=True``: the CDR bytes go straight to the bag, nothing is
-deserialised) to the topics named in ``topics`` or matching ``regex`` (default: everything under
-/formation and /robot*, /diagnostics and /clock), and picks up matching topics that appear later.
+deserialised) to the topics named in ``topics`` or matching ``regex``, and picks up matching
+topics that appear later. By default, with a params file, exactly what the configured
+formation publishes (the leader's topics, every follower's odom, cmd_vel and joint_states,
+/diagnostics, /clock), so nobody else's topics can fill its disk; without one, everything
+under /formation, /robot*, /diagnostics and /clock. A full disk ends the recording cleanly: the
+bag stays readable up to its last chunk, one error line says so, the exit status is 1.
 Log times are receive times; with ``log_time:=header`` (the default in lockstep) they are the
 message's header stamp, so a lockstep bag is the same on every run. SIGINT/SIGTERM close the bag
 properly; a bag cut short by SIGKILL keeps every chunk flushed before it.
@@ -23,7 +27,11 @@ from rcl_interfaces.msg import ParameterDescriptor
 
 from formation_control.bag.schemas import UnknownMessageType, definition
 from formation_control.bag.writer import BagError, BagWriter, qos_dict
-from formation_control.nodes.common import StartupError, declare, run
+from rclpy.parameter import Parameter
+
+from formation_control.core.config import SCHEMA
+from formation_control.nodes.common import (StartupError, declare, declare_scenario,
+                                            formation_topics, run, scenario_of)
 
 DEFAULT_REGEX = r'^/(formation|robot[^/]*)(/.*)?$|^/diagnostics$|^/clock$'
 
@@ -50,8 +58,20 @@ class Recorder(Node):
             'topics', None, ParameterDescriptor(
                 description='exact topic names to record (overrides regex)',
                 dynamic_typing=True)).value
-        self.regex = re.compile(declare(self, 'regex', DEFAULT_REGEX,
-                                        'record topics matching this regex'))
+        regex = declare(self, 'regex', '', 'record topics matching this regex (default: the '
+                        'formation\'s topics, see topics)')
+        declare_scenario(self)
+        scenario = None
+        if any(self.get_parameter(spec.name).type_ != Parameter.Type.NOT_SET
+               for spec in SCHEMA):
+            scenario = scenario_of(self)
+        if not topics and not regex and scenario is not None:
+            topics = formation_topics(scenario.follower_names)
+        try:
+            self.regex = re.compile(regex or DEFAULT_REGEX)
+        except re.error as exc:
+            raise StartupError(f'regex = {regex!r}: {exc}') from exc
+        self.failed = ''
         compression = declare(self, 'compression', 'zstd', 'chunk compression: zstd, lz4, none')
         chunk_size = declare(self, 'chunk_size', 1 << 20, 'uncompressed chunk size [bytes]',
                              64, 1 << 30)
@@ -131,22 +151,44 @@ class Recorder(Node):
 
     def _on_message(self, topic: str, data: bytes) -> None:
         self.received[topic] += 1
+        if self.failed:
+            return
+        timestamp = -1
         if self.use_header[topic] and len(data) >= 12:
-            sec, nanosec = struct.unpack_from('<iI' if data[1] == 1 else '>iI', data, 4)
+            sec, nanosec = struct.unpack_from('<iI' if data[1] & 1 else '>iI', data, 4)
             timestamp = sec * 1_000_000_000 + nanosec
-        else:
+        if timestamp < 0:        # no header stamp, or a negative one (a foreign message)
             timestamp = self.get_clock().now().nanoseconds
-        self.bag.write(topic, timestamp, data)
+        try:
+            self.bag.write(topic, timestamp, data)
+        except OSError as exc:
+            self._fail(exc)
+
+    def _fail(self, exc: OSError) -> None:
+        """The disk is full (or gone): stop writing, keep what is on disk readable."""
+        self.failed = f'{exc.strerror or exc}'
+        self.get_logger().error(f'recording stopped: cannot write the bag ({self.failed}); '
+                                f'{self.bag.message_count} messages are in it, readable up to '
+                                'its last complete chunk')
+        try:
+            self.bag.abandon()
+        except OSError:
+            pass
 
     def finish(self) -> int:
         """Close the bag and report received against written per topic."""
-        self.bag.close()
+        if not self.failed:
+            try:
+                self.bag.close()
+            except OSError as exc:
+                self._fail(exc)
         received = sum(self.received.values())
         written = self.bag.message_count
         self.get_logger().info(f'bag closed: {written} messages written, {received} received, '
                                f'{len(self.received)} topics in '
-                               f'{time.monotonic() - self.wall_start:.1f} s')
-        return 0 if received == written else 1
+                               f'{time.monotonic() - self.wall_start:.1f} s'
+                               + (f' (stopped early: {self.failed})' if self.failed else ''))
+        return 0 if received == written and not self.failed else 1
 
 
 def main(args: Optional[list] = None) -> None:

@@ -19,17 +19,14 @@ from rclpy.time import Time
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
+from formation_control.core.inputs import StateEcho, command_problem, stamp_problem
 from formation_control.core.kinematics import clamp_wheels, unicycle_step
 from formation_control.nodes.cdr import twist_stamped
 from formation_control.nodes.common import (CLOCK_QOS, NS_PER_S, STATE_QOS, OnceLogger,
                                             StartupError, control_qos, declare,
-                                            declare_qos_monitoring, declare_scenario, finite,
+                                            declare_qos_monitoring, declare_scenario,
                                             ns_to_step, run, scenario_of, stamp_ns,
                                             time_mode_of, time_msg, with_monitoring)
-
-#: Commands beyond this many times the wheel limits of (3) are refused as garbage, not clamped.
-ABSURD_FACTOR = 100.0
-
 
 #: realtime: the longest interval [in tau] a late tick integrates over.
 MAX_REALTIME_STEP = 10.0
@@ -44,6 +41,13 @@ class RobotSim(Node):
         self.mode = time_mode_of(self)
         self.stamped = declare(self, 'cmd_vel_stamped', True,
                                'cmd_vel is geometry_msgs/TwistStamped (false: Twist)')
+        self.cmd_source = declare(
+            self, 'cmd_vel_source', 'answer', 'which stamped commands the robot follows: answer '
+            '(only a command stamped with one of its own odometry stamps, as follower_controller '
+            'sends them: one command source, a foreign publisher is dropped and reported) or '
+            'any (every publisher, e.g. a teleop or a controller stamping with its own clock)')
+        if self.cmd_source not in ('answer', 'any'):
+            raise StartupError(f'cmd_vel_source = {self.cmd_source!r}: must be answer or any')
         self.cmd_timeout = declare(self, 'cmd_vel_timeout', 0.5,
                                    'realtime: stop when the last command is older [s]',
                                    0.0, 3600.0)
@@ -71,9 +75,10 @@ class RobotSim(Node):
         self.wheels_cmd = (0.0, 0.0)
         self.wheels_applied = (0.0, 0.0)
         self.wheel_angle = [0.0, 0.0]
-        self.limit_v = ABSURD_FACTOR * robot.wheel_limit_linear_speed
-        self.limit_w = ABSURD_FACTOR * robot.wheel_limit_angular_speed
         self.warn = OnceLogger(self.get_logger().warning)
+        self.echo = StateEcho()
+        self.dropped = {'refused': 0, 'foreign': 0}     # commands not applied, by reason
+        self.foreign_nodes: set = set()
         # realtime
         self.command: Tuple[float, float] = (0.0, 0.0)
         self.command_time: Optional[Time] = None
@@ -114,9 +119,12 @@ class RobotSim(Node):
 
     # --- input -----------------------------------------------------------------------------
     def _valid(self, v: float, omega: float) -> bool:
-        if not finite(v, omega) or abs(v) > self.limit_v or abs(omega) > self.limit_w:
+        problem = command_problem(v, omega, self.robot.wheel_limit_linear_speed,
+                                  self.robot.wheel_limit_angular_speed)
+        if problem is not None:
+            self.dropped['refused'] += 1
             self.warn.start('bad_cmd', f'{self.name}: refused cmd_vel v = {v}, omega = {omega} '
-                            '(not finite or absurd); the robot stops until a valid command')
+                            f'({problem}); the robot stops until a valid command')
             return False
         self.warn.clear('bad_cmd', f'{self.name}: valid cmd_vel again',
                         self.get_logger().info)
@@ -130,12 +138,34 @@ class RobotSim(Node):
         """An unstamped command (cmd_vel_stamped:=false; realtime only)."""
         self._take(float(msg.linear.x), float(msg.angular.z), None)
 
+    def _from_own_controller(self, stamp: int) -> bool:
+        """A stamped command answers one of this robot's odometry stamps (``cmd_vel_source``
+        answer): anything else is another publisher's, dropped and reported."""
+        if stamp_problem(stamp) is not None:
+            verdict = 'foreign'
+        elif self.cmd_source == 'any' and self.mode == 'realtime':
+            return True
+        else:
+            verdict = self.echo.classify(stamp)
+        if verdict == 'own':
+            return True
+        if verdict == 'repeat':
+            return False        # answered already (a lockstep resend): the first one counts
+        self.dropped['foreign'] += 1
+        self.warn.start('foreign_cmd', f'{self.name}: dropped a cmd_vel that answers none of '
+                        f'this robot\'s odometry (stamp {stamp / NS_PER_S:.9f} s): another '
+                        f'publisher on {self.cmd_topic}; this robot follows its own controller '
+                        'only (cmd_vel_source:=any to follow every publisher)')
+        return False
+
     def _take(self, v: float, omega: float, stamp: Optional[int]) -> None:
+        if stamp is not None and not self._from_own_controller(stamp):
+            return
         ok = self._valid(v, omega)
         if self.mode == 'lockstep':
             assert stamp is not None                  # lockstep needs stamped commands
             k = ns_to_step(stamp, self.tau_ns)
-            if k >= self.step and k not in self.pending:
+            if k == self.step and k not in self.pending:   # only the current step: bounded
                 self.pending[k] = (v, omega) if ok else (0.0, 0.0)
             self._lockstep_advance()
             return
@@ -144,8 +174,17 @@ class RobotSim(Node):
 
     def _check_cmd_type(self) -> None:
         expected = 'geometry_msgs/msg/TwistStamped' if self.stamped else 'geometry_msgs/msg/Twist'
-        others = {info.topic_type for info in self.get_publishers_info_by_topic(self.cmd_topic)
-                  if info.topic_type != expected}
+        infos = self.get_publishers_info_by_topic(self.cmd_topic)
+        others = {info.topic_type for info in infos if info.topic_type != expected}
+        nodes = {f'{info.node_namespace.rstrip("/")}/{info.node_name}' for info in infos}
+        own = f'{self.get_namespace().rstrip("/")}/follower_controller'
+        for node in sorted(nodes - {own} - self.foreign_nodes):
+            self.foreign_nodes.add(node)
+            self.get_logger().warning(f'{self.name}: {node} publishes on {self.cmd_topic} '
+                                      f'too; this robot follows only commands that answer its '
+                                      'odometry' if self.cmd_source == 'answer' and self.stamped
+                                      else f'{self.name}: {node} publishes on '
+                                      f'{self.cmd_topic} too; every publisher is followed')
         if others:
             self.warn.start('cmd_type', f'{self.name}: a publisher on {self.cmd_topic} sends '
                             f'{", ".join(sorted(others))}, but this robot expects {expected} '
@@ -173,6 +212,7 @@ class RobotSim(Node):
         # an Odometry from scratch was a tenth of the CPU of a 20-follower process
         odom, joints = self.odom_msg, self.joint_msg
         odom.header.stamp = stamp
+        self.echo.published(stamp_ns(stamp))
         odom.pose.pose.position.x = self.x
         odom.pose.pose.position.y = self.y
         half = 0.5 * self.theta
@@ -215,6 +255,11 @@ class RobotSim(Node):
     def _on_clock(self, msg: Clock) -> None:
         tick = ns_to_step(stamp_ns(msg.clock), self.tau_ns)
         if tick < self.tick:
+            return
+        if tick > max(self.tick, self.step) + 1:
+            # the lockstep clock advances one step at a time: a leap is not its tick
+            self.warn.start('bad_clock', f'{self.name}: refused a /clock tick at step {tick} '
+                            f'(this robot is at step {self.step}): not from the lockstep clock')
             return
         self.tick = tick
         if tick == self.step:

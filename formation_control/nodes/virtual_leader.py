@@ -85,6 +85,7 @@ class VirtualLeader(Node):
                                    'being complete and t = 0 [s]', 0.0, 60.0)
         self.ready_since: Optional[Time] = None
         self.waiting = OnceLogger(self.get_logger().info)
+        self.warn = OnceLogger(self.get_logger().warning)
         if self.mode == 'lockstep':
             self._publish_path(0)                    # t = 0 is simulated time 0
         if self.mode == 'lockstep':
@@ -206,7 +207,14 @@ class VirtualLeader(Node):
         tick = ns_to_step(stamp_ns(msg.clock), self.tau_ns)
         if tick < self.step:
             return                                   # an old tick
-        while self.step < tick:                      # normally exactly one step
+        if tick > self.step + 1:
+            # the lockstep clock advances one step at a time: a leap is not its tick (and
+            # following it would compute every step in between in this callback)
+            self.warn.start('bad_clock', f'refused a /clock tick at step {tick} (the leader is '
+                            f'at step {self.step}): not from the lockstep clock')
+            return
+        self.warn.clear('bad_clock')
+        while self.step < tick:                      # exactly one step
             cmd = self._advance()
             cmd.header.stamp = time_msg((self.step - 1) * self.tau_ns)
             self.cmd_pub.publish(cmd)
