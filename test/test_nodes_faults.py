@@ -33,10 +33,14 @@ def config(root):
     return root / 'config/example2_pentagon.yaml'
 
 
-def _cmd(v, w):
+def _cmd(v, w, odoms=None):
+    """A command; answering the newest of ``odoms`` (stamped with its stamp), as the
+    formation's controller does: robot_sim follows only commands that answer its state."""
     msg = TwistStamped()
     msg.twist.linear.x = v
     msg.twist.angular.z = w
+    if odoms:
+        msg.header.stamp = odoms[-1].header.stamp
     return msg
 
 
@@ -51,16 +55,16 @@ def test_robot_sim_refuses_nan_and_absurd_commands(ctx, config):
     executor.add_node(probe)
     start = (sim.x, sim.y, sim.theta)
     try:
-        assert spin_until(executor, lambda: pub.get_subscription_count() > 0, 5.0)
+        assert spin_until(executor, lambda: pub.get_subscription_count() > 0 and odoms, 5.0)
         for bad in ((math.nan, 0.0), (0.1, math.inf), (1e6, 0.0)):
-            pub.publish(_cmd(*bad))
+            pub.publish(_cmd(*bad, odoms))
             spin_for(executor, 0.3)
             assert math.isfinite(sim.x) and math.isfinite(sim.theta)
             assert (sim.x, sim.y, sim.theta) == pytest.approx(start, abs=1e-12)
             assert sim.command == (0.0, 0.0)
         assert all(math.isfinite(o.pose.pose.position.x) for o in odoms)
         # a valid command afterwards moves the robot again
-        pub.publish(_cmd(0.2, 0.0))
+        pub.publish(_cmd(0.2, 0.0, odoms))
         spin_for(executor, 0.3)
         assert math.hypot(sim.x - start[0], sim.y - start[1]) > 1e-3
     finally:
@@ -72,12 +76,14 @@ def test_robot_sim_stops_when_commands_stop(ctx, config):
         config) + [Parameter('cmd_vel_timeout', value=0.2)])
     probe = rclpy.create_node('probe', context=ctx)
     pub = probe.create_publisher(TwistStamped, '/robot1/cmd_vel', 50)
+    odoms = []
+    probe.create_subscription(Odometry, '/robot1/odom', odoms.append, 50)
     executor = SingleThreadedExecutor(context=ctx)
     executor.add_node(sim)
     executor.add_node(probe)
     try:
-        assert spin_until(executor, lambda: pub.get_subscription_count() > 0, 5.0)
-        pub.publish(_cmd(0.3, 0.0))
+        assert spin_until(executor, lambda: pub.get_subscription_count() > 0 and odoms, 5.0)
+        pub.publish(_cmd(0.3, 0.0, odoms))
         assert spin_until(executor, lambda: sim.v > 0.0, 2.0)
         assert spin_until(executor, lambda: sim.v == 0.0, 2.0)   # 0.2 s without a command
         x = sim.x

@@ -43,7 +43,7 @@ def _checker(ctx, config=EX2, **extra):
 def test_silent_publisher_misses_the_deadline_and_turns_diagnostics_warn():
     ctx = new_context()
     checker = _checker(ctx)
-    source = Node('fake_robot1', context=ctx)
+    source = Node('robot_sim', namespace='/robot1', context=ctx)   # stands in for robot1's sim
     pub = source.create_publisher(Odometry, '/robot1/odom', with_monitoring(STATE_QOS, 0.2, 0.5))
     diag = Diagnostics(context=ctx)
     executor = SingleThreadedExecutor(context=ctx)
@@ -112,10 +112,11 @@ def test_hung_robot_sim_process_loses_liveliness_and_regains_it(ros_env):
 
 @pytest.mark.parametrize('mode, matched', [('realtime', False), ('lockstep', True)])
 def test_publisher_without_deadline(mode, matched):
-    """realtime: incompatible, named in an error; lockstep requests no deadline: matched."""
+    """realtime: incompatible with the monitoring subscription, named in a warning, and still
+    heard through the permissive one; lockstep requests no deadline: matched."""
     ctx = new_context()
     checker = _checker(ctx, time_mode=mode, qos_deadline=-1.0, qos_liveliness_lease=-1.0)
-    source = Node('plain_robot1', context=ctx)
+    source = Node('robot_sim', namespace='/robot1', context=ctx)
     pub = source.create_publisher(Odometry, '/robot1/odom', STATE_QOS)
     executor = SingleThreadedExecutor(context=ctx)
     executor.add_node(checker)
@@ -128,7 +129,8 @@ def test_publisher_without_deadline(mode, matched):
             assert not checker.incompatible
         else:
             assert spin_until(executor, lambda: '/robot1/odom' in checker.incompatible, 5.0)
-            assert '/robot1/odom' not in checker.robots['robot1'].heard
+            assert spin_until(executor, lambda: '/robot1/odom' in
+                              checker.robots['robot1'].heard, 5.0)
     finally:
         timer.cancel()
         destroy(executor, (checker, source))
