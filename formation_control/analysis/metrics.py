@@ -134,23 +134,30 @@ def _sample_time(bag: Bag) -> float:
 
 def violation_episodes(track: RobotTrack, omega_max: float, tau: float, t0: float
                        ) -> List[Violation]:
-    """Episodes of consecutive commands with |omega_cmd| > omega_max [rad/s]."""
+    """Episodes of consecutive commands with |omega_cmd| > omega_max [rad/s]; a non-finite
+    command (NaN, inf) is a violation too, of peak inf."""
     episodes: List[Violation] = []
     active = False
     for t, w in zip(track.cmd_t, track.omega_cmd):
-        if abs(w) > omega_max:
+        if _violates(w, omega_max):
+            peak = abs(float(w)) if math.isfinite(w) else math.inf
             if not active:
                 x, y = _position_at(track, t)
                 episodes.append(Violation(float(t), int(round((t - t0) / tau)), None, 1,
-                                          x, y, abs(float(w))))
+                                          x, y, peak))
                 active = True
             else:
                 episodes[-1].steps += 1
-                episodes[-1].peak = max(episodes[-1].peak, abs(float(w)))
+                episodes[-1].peak = max(episodes[-1].peak, peak)
         elif active:
             episodes[-1].end = float(t)
             active = False
     return episodes
+
+
+def _violates(omega: float, omega_max: float) -> bool:
+    """|omega| > omega_max, or omega is not a finite number [rad/s]."""
+    return not abs(omega) <= omega_max
 
 
 def _position_at(track: RobotTrack, t: float) -> tuple:
@@ -229,7 +236,7 @@ def analyze_bag(bag: Bag, scenario: Optional[Scenario] = None,
         episodes = (violation_episodes(track, omega_max, tau, t0)
                     if omega_max is not None else [])
         steps = ([int(round((t - t0) / tau)) for t, w in zip(track.cmd_t, track.omega_cmd)
-                  if abs(w) > omega_max] if omega_max is not None else [])
+                  if _violates(w, omega_max)] if omega_max is not None else [])
         metrics = RobotMetrics(
             name=name, samples=int(track.t.size), commands=int(track.cmd_t.size),
             duration=float(track.t[-1] - track.t[0]) if track.t.size else 0.0,
@@ -259,7 +266,9 @@ def _shift(value: Optional[float], t0: float) -> Optional[float]:
 
 
 def _max_abs(values: np.ndarray) -> float:
-    return float(np.max(np.abs(values))) if values.size else 0.0
+    """Largest finite |value| (non-finite ones are counted as violations, not maxima)."""
+    finite = values[np.isfinite(values)] if values.size else values
+    return float(np.max(np.abs(finite))) if finite.size else 0.0
 
 
 def _saturated(track: RobotTrack, scenario: Optional[Scenario]) -> int:

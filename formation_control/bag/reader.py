@@ -13,6 +13,7 @@ cmd_vel`` for the leader, ``/<robot>/odom``, ``/<robot>/cmd_vel`` (TwistStamped 
 """
 from __future__ import annotations
 
+import io
 import math
 import re
 from dataclasses import dataclass, field
@@ -21,7 +22,7 @@ from typing import Any, Dict, Iterator, List, Optional, Tuple
 
 import numpy as np
 import yaml
-from mcap.exceptions import McapError
+from mcap.exceptions import EndOfFile
 from mcap.records import Channel, Message, Schema
 from mcap.stream_reader import StreamReader
 from rosbags.highlevel import AnyReader
@@ -135,9 +136,14 @@ def bag_files(path: Path) -> Tuple[List[Path], Optional[Dict[str, Any]]]:
     if meta_path.is_file():
         try:
             metadata = yaml.safe_load(meta_path.read_text())['rosbag2_bagfile_information']
-        except (yaml.YAMLError, KeyError, TypeError) as exc:
-            raise BagReadError(f'{meta_path}: not rosbag2 metadata ({exc})') from None
-        files = [path / name for name in metadata.get('relative_file_paths', [])]
+            names = metadata.get('relative_file_paths', [])
+            if not isinstance(names, list) or not all(isinstance(n, str) for n in names):
+                raise TypeError('relative_file_paths is not a list of file names')
+        except (yaml.YAMLError, KeyError, TypeError, AttributeError, UnicodeDecodeError,
+                OSError) as exc:
+            why = ' '.join(str(exc).split())
+            raise BagReadError(f'{meta_path}: not rosbag2 metadata ({why})') from None
+        files = [path / name for name in names]
     else:
         files = sorted(path.glob('*.mcap'), key=_file_index)
     if not files:
@@ -182,11 +188,6 @@ def read_raw(path: Path) -> _RawBag:
     complete = metadata is not None or (len(files) == 1 and Path(path).is_file())
     complete = complete and all(mcap_complete(f) for f in files)
     anyreader_error = ''
-    if complete:
-        try:
-            return _read_anyreader(Path(path), metadata)
-        except Exception as exc:  # e.g. a schema rosbags cannot parse: read record by record
-            anyreader_error = ' '.join(str(exc).split())
     messages: List[RawMessage] = []
     msgdefs: Dict[str, str] = {}
     topic_types: Dict[str, str] = {}
@@ -198,7 +199,7 @@ def read_raw(path: Path) -> _RawBag:
     if not messages and not topic_types:
         why = '; '.join(reasons + ([f'rosbags: {anyreader_error}'] if anyreader_error else []))
         raise BagReadError(f'{path}: not a readable MCAP bag ({why})')
-    if complete and not reasons:     # complete, only rosbags refused it: nothing is missing
+    if complete and not reasons:     # every chunk's CRC held: nothing is missing
         messages.sort(key=lambda m: m.log_time)
         return _RawBag(messages, msgdefs, topic_types, False, '', metadata)
     if metadata is None and not reasons:
@@ -221,32 +222,97 @@ def _read_anyreader(path: Path, metadata: Optional[Dict[str, Any]]) -> _RawBag:
     return _RawBag(messages, msgdefs, topic_types, False, '', metadata)
 
 
+#: MCAP opcodes: a record of another kind (the summary section) carries no data of its own.
+_OP_FOOTER, _OP_SCHEMA, _OP_CHANNEL, _OP_MESSAGE, _OP_CHUNK = 0x02, 0x03, 0x04, 0x05, 0x06
+_OPCODES = frozenset(range(0x01, 0x10))
+
+
+def _next_chunk(data: bytes, start: int) -> Optional[int]:
+    """Offset of the next byte sequence from ``start`` that frames a chunk record followed by
+    a plausible record (how reading goes on after a record whose framing is corrupt)."""
+    pos = start
+    while True:
+        pos = data.find(bytes([_OP_CHUNK]), pos)
+        if pos < 0 or pos + 9 > len(data):
+            return None
+        end = pos + 9 + int.from_bytes(data[pos + 1:pos + 9], 'little')
+        if end == len(data) or (end < len(data) and data[end] in _OPCODES):
+            return pos
+        pos += 1
+
+
 def _read_stream(path: Path, messages: List[RawMessage], msgdefs: Dict[str, str],
                  topic_types: Dict[str, str]) -> str:
-    """Read one (possibly cut) MCAP file record by record; returns why it stopped early."""
+    """Read one MCAP file record by record, each chunk on its own with its CRC checked: a
+    corrupt chunk loses only its own messages (reading goes on with the next chunk, found by
+    its framing when the corrupt one's length is wrong too), a file cut short keeps everything
+    before the cut. Returns what was lost ('' when nothing was)."""
     schemas: Dict[int, Schema] = {}
     channels: Dict[int, Channel] = {}
     try:
-        with path.open('rb') as stream:
-            for record in StreamReader(stream, validate_crcs=True).records:
+        data = path.read_bytes()
+    except OSError as exc:
+        return f'unreadable ({exc.strerror})'
+    if not data.startswith(MCAP_MAGIC):
+        return 'not an MCAP file'
+    lost = 0
+    notes: List[str] = []
+    found: List[Message] = []
+    pos = len(MCAP_MAGIC)
+    while pos + 9 <= len(data):
+        op = data[pos]
+        end = pos + 9 + int.from_bytes(data[pos + 1:pos + 9], 'little')
+        if op not in _OPCODES or end > len(data):
+            resume = _next_chunk(data, pos + 1)
+            if resume is None:
+                notes.append(f'cut short after byte {pos}')
+                break
+            lost += 1
+            pos = resume
+            continue
+        if op == _OP_FOOTER:
+            break
+        if op in (_OP_SCHEMA, _OP_CHANNEL, _OP_MESSAGE, _OP_CHUNK):
+            records: List[Any] = []
+            try:
+                for record in StreamReader(io.BytesIO(data[pos:end]), skip_magic=True,
+                                           validate_crcs=True).records:
+                    records.append(record)
+            except EndOfFile:
+                pass                          # the end of this one record
+            except Exception:  # a corrupt chunk (CRC, compression, framing): that chunk only
+                lost += 1
+                records = []
+            for record in records:
                 if isinstance(record, Schema):
                     schemas[record.id] = record
-                    msgdefs.setdefault(record.name, record.data.decode())
                 elif isinstance(record, Channel):
                     channels[record.id] = record
-                    schema = schemas.get(record.schema_id)
-                    if schema is not None:
-                        topic_types[record.topic] = schema.name
                 elif isinstance(record, Message):
-                    channel = channels.get(record.channel_id)
-                    if channel is not None and channel.topic in topic_types:
-                        messages.append(RawMessage(channel.topic, topic_types[channel.topic],
-                                                   record.log_time, bytes(record.data)))
-    except (McapError, EOFError, ValueError, OSError, AssertionError, KeyError) as exc:
-        return f'cut short after {len(messages)} messages ({type(exc).__name__}: {exc})'
-    except Exception as exc:  # the mcap library raises bare errors on garbage, e.g. zstd ones
-        return f'cut short after {len(messages)} messages ({type(exc).__name__}: {exc})'
-    return 'no footer' if not mcap_complete(path) else ''
+                    found.append(record)
+        pos = end
+    # channels and schemas come from anywhere in the file (the summary repeats them): a lost
+    # chunk that held a channel's first record does not lose that channel's later messages
+    for schema in schemas.values():
+        msgdefs.setdefault(schema.name, schema.data.decode(errors='replace'))
+    for channel in channels.values():
+        if channel.schema_id in schemas:
+            topic_types[channel.topic] = schemas[channel.schema_id].name
+    unknown = 0
+    for record in found:
+        channel = channels.get(record.channel_id)
+        if channel is None or channel.topic not in topic_types:
+            unknown += 1
+            continue
+        messages.append(RawMessage(channel.topic, topic_types[channel.topic], record.log_time,
+                                   bytes(record.data)))
+    if unknown:
+        notes.append(f'{unknown} messages of a channel whose definition was lost')
+    if lost:
+        notes.insert(0, f'{lost} corrupt chunk(s) or record(s) skipped')
+    if not notes and not mcap_complete(path):
+        notes.append('no footer')
+    return '; '.join(notes)
 
 
 # --- decoding ----------------------------------------------------------------------------------

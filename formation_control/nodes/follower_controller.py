@@ -95,7 +95,7 @@ class FollowerController(Node):
         self.last_sent: Optional[Tuple[int, Any]] = None
         # one pose stream per input, whoever else publishes on the topic
         self.gates = {key: PoseGate(robot.v_max, robot.omega_max) for key in ('leader', 'own')}
-        self.publisher_counts = {'leader': 1, 'own': 1}           # publishers per input topic
+        self.publisher_counts = {'leader': 1, 'own': 1}     # publishers per input topic
         self.refused = {'leader': 0, 'own': 0}              # messages not used, per input
         self.odom_topic = self.resolve_topic_name('odom')
         self.create_timer(0.5, self._count_publishers,
@@ -161,7 +161,7 @@ class FollowerController(Node):
     # --- inputs ----------------------------------------------------------------------------
     def _count_publishers(self) -> None:
         self.publisher_counts = {'leader': self.count_publishers(LEADER_POSE_TOPIC),
-                           'own': self.count_publishers(self.odom_topic)}
+                                 'own': self.count_publishers(self.odom_topic)}
 
     def _checked(self, key: str, what: str, stamp: int, x: float, y: float, qx: float,
                  qy: float, qz: float, qw: float) -> Optional[Tuple[Pose, str]]:
