@@ -263,6 +263,9 @@ ok = ok and not bad
 cmp = report.get('comparison')
 if cmp:
     for name, r in cmp['robots'].items():
+        if not r.get('judged', True):
+            print(f"netns_formation: [{run}] {name}: not judged, {r['reason']}")
+            continue
         print(f"netns_formation: [{run}] {name}: max |D - D_lossless| = "
               f"{r['max_abs_D_difference']:.4f} m after t = {r['settle_time']:.1f} s "
               f"(limit {r['limit']:.4f} m = {cmp['factor']:g} b_D): "

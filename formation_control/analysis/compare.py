@@ -30,6 +30,8 @@ class RobotComparison:
     max_D: float              # the run's largest D after settling [m]
     max_D_baseline: float     # the baseline's [m]
     within: bool
+    judged: bool = True       # False: the runs are too short after settling (see ``reason``)
+    reason: str = ''
 
 
 @dataclass
@@ -41,9 +43,16 @@ class Comparison:
     robots: Dict[str, RobotComparison]
 
     @property
+    def judged(self) -> Dict[str, RobotComparison]:
+        """The robots with samples after settling in both runs."""
+        return {n: r for n, r in self.robots.items() if r.judged}
+
+    @property
     def within(self) -> bool:
-        """True when every robot stayed within its limit."""
-        return bool(self.robots) and all(r.within for r in self.robots.values())
+        """True when every judged robot stayed within its limit and at least one was judged
+        (a run too short to judge any robot does not pass)."""
+        judged = self.judged
+        return bool(judged) and all(r.within for r in judged.values())
 
     def to_dict(self) -> Dict[str, Any]:
         """JSON-ready (goes to summary.json under ``comparison``)."""
@@ -86,8 +95,16 @@ def compare_runs(run: Analysis, baseline: Analysis, factor: float = 2.0,
         if tr.size:
             keep = (tb >= t_settle) & (tb >= tr[0]) & (tb <= tr[-1])
         if not np.any(keep):
+            end = min(float(tb[-1]) if tb.size else 0.0, float(tr[-1]) if tr.size else 0.0)
+            if not math.isfinite(t_settle):
+                why = ('the offline simulation never enters b_D, so there is no settling time '
+                       'to compare from (give --settle)')
+            else:
+                why = (f'the runs end at t = {end:.1f} s, before its settling time '
+                       f't = {t_settle:.1f} s (when the offline simulation enters b_D)')
             robots[name] = RobotComparison(name, m.b_D, t_settle, limit, 0, math.nan, math.nan,
-                                           math.nan, math.nan, False)
+                                           math.nan, math.nan, False, False,
+                                           f'too short to judge: {why}')
             continue
         d_run = np.interp(tb[keep], tr, m.D)
         diff = np.abs(d_run - base.D[keep])

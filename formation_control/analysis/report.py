@@ -61,7 +61,10 @@ def render_markdown(analysis: Analysis, figures: Sequence[str] = (),
             lines.append(f'| {r.name} | {r.b_D:.4g} | {r.settle_time:.2f} | {r.samples} | '
                          f'{r.max_abs_D_difference:.4g} | {r.mean_abs_D_difference:.4g} | '
                          f'{r.limit:.4g} | {r.max_D:.4g} | {r.max_D_baseline:.4g} | '
-                         f'{"ok" if r.within else "EXCEEDED"} |')
+                         f'{"ok" if r.within else "EXCEEDED" if r.judged else "not judged"} |')
+        for r in comparison.robots.values():
+            if not r.judged:
+                lines.append(f'\n{r.name}: {r.reason}.')
     if figures:
         lines += ['', '## Figures', '']
         lines += [f'![{f}]({f})' for f in figures]

@@ -69,7 +69,11 @@ def main(argv: Optional[List[str]] = None) -> int:
         fail(PROG, str(exc))
     if not bag.robots:
         print(f'{PROG}: warning: no robot topics in {args.bag}', file=sys.stderr)
-    analysis = analyze_bag(bag, scenario, compare_offline=not args.no_offline)
+    from formation_control.core.errors import ParameterError
+    try:
+        analysis = analyze_bag(bag, scenario, compare_offline=not args.no_offline)
+    except ParameterError as exc:
+        fail(PROG, str(exc))
     out = Path(args.out) if args.out else Path(str(Path(args.bag)).rstrip('/') + '_report')
     out.mkdir(parents=True, exist_ok=True)
     figures: List[str] = []
@@ -98,9 +102,16 @@ def main(argv: Optional[List[str]] = None) -> int:
           + (f' and {len(figures)} figures' if figures else ''))
     if comparison is not None:
         for r in comparison.robots.values():
+            if not r.judged:
+                print(f'{PROG}: {r.name}: not judged, {r.reason}')
+                continue
             print(f'{PROG}: {r.name}: max |D - D_baseline| = {r.max_abs_D_difference:.4f} m '
                   f'after t = {r.settle_time:.1f} s, limit {r.limit:.4f} m '
                   f'({comparison.factor:g} b_D): ' + ('ok' if r.within else 'EXCEEDED'))
+        if not comparison.judged:
+            print(f'{PROG}: the runs are too short to judge any robot against the baseline',
+                  file=sys.stderr)
+            return 1
         if not comparison.within:
             print(f'{PROG}: the run left the baseline band', file=sys.stderr)
             return 1

@@ -19,7 +19,8 @@ import math
 import sys
 from typing import List, Optional
 
-from formation_control.cli.common import load_or_exit
+from formation_control.cli.common import fail, load_or_exit
+from formation_control.core.errors import ParameterError
 from formation_control.cli.simulate import _json_ready
 from formation_control.core.feasibility import FeasibilityReport, check_scenario
 from formation_control.core.params import Scenario
@@ -112,7 +113,10 @@ def main(argv: Optional[List[str]] = None) -> int:
     if args.simulate is not None:
         from formation_control.core.sim import simulate
         seconds = scenario.duration if args.simulate == -1.0 else args.simulate
-        transient = simulate(scenario, duration=seconds).summary()
+        try:
+            transient = simulate(scenario, duration=seconds).summary()
+        except ParameterError as exc:
+            fail('check_formation', str(exc))
     if args.json:
         out = _json_ready(report.to_dict())
         if transient is not None:

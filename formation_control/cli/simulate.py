@@ -16,6 +16,7 @@ from typing import List, Optional
 
 import numpy as np
 
+from formation_control.core.errors import ParameterError
 from formation_control.cli.common import ProgressBar, fail, load_or_exit
 from formation_control.core.sim import COLUMNS, SimResult, simulate
 
@@ -63,7 +64,10 @@ def main(argv: Optional[List[str]] = None) -> int:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         fail('simulate', f'cannot create {out}: {exc.strerror}')
-    result = simulate(scenario, args.duration, progress=ProgressBar('simulate'))
+    try:
+        result = simulate(scenario, args.duration, progress=ProgressBar('simulate'))
+    except ParameterError as exc:
+        fail('simulate', str(exc))
     rows = write_csv(result, out / 'trajectory.csv')
     summary = {'config': str(args.config), 'duration': float(result.t[-1]),
                'sample_time': result.tau, 'steps': len(result.t) - 1,

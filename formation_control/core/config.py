@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import difflib
 import math
+import re
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Dict, Mapping, Optional, Sequence, Tuple, Union
@@ -173,11 +174,26 @@ def read_params_file(path: Union[str, Path]) -> Dict[str, Any]:
         if not isinstance(params, Mapping):
             raise ParameterError('CONFIG', str(path), 'ros__parameters must be a mapping')
         flat.update(flatten(params))
-    for name, value in flat.items():
+    for name, value in list(flat.items()):
         if not isinstance(name, str) or not known_option(name):
             raise unknown_key_error(str(name), value)
+        value = flat[name] = _as_rcl_reads(value)
         check_ros_value(name, value)
     return flat
+
+
+#: A float as rcl's params-file parser reads one (strtod) but PyYAML's YAML 1.1 does not:
+#: ``1e-5``, ``9.0e6`` (no dot or no exponent sign).
+_FLOAT_TEXT = re.compile(r'^[-+]?(\.[0-9]+|[0-9]+(\.[0-9]*)?)[eE][-+]?[0-9]+$')
+
+
+def _as_rcl_reads(value: Any) -> Any:
+    """``value`` with the number strings rcl reads as doubles turned into floats."""
+    if isinstance(value, str) and _FLOAT_TEXT.match(value.strip()):
+        return float(value)
+    if isinstance(value, list):
+        return [_as_rcl_reads(v) for v in value]
+    return value
 
 
 def check_ros_value(name: str, value: Any) -> None:
@@ -394,8 +410,8 @@ def _formation(params: Mapping[str, Any]) -> Optional[FormationParams]:
     if followers_value is None:
         followers = tuple(f'robot{i + 1}' for i in range(len(slots)))
     else:
-        if isinstance(followers_value, str) or not all(isinstance(f, str)
-                                                       for f in followers_value):
+        if not isinstance(followers_value, (list, tuple)) or not all(
+                isinstance(f, str) for f in followers_value):
             raise ParameterError('formation.followers', followers_value,
                                  'must be a list of names')
         followers = tuple(check_follower_name(f) for f in followers_value)

@@ -10,6 +10,7 @@ plain Python loop (the baseline of ``benchmarks/sim_speed.py`` and a cross-check
 from __future__ import annotations
 
 import math
+import os
 from dataclasses import dataclass
 from typing import Any, Callable, Dict, List, Optional, Sequence, Tuple
 
@@ -20,6 +21,7 @@ from formation_control.core.controller import tracking_command
 from formation_control.core.feasibility import check_scenario
 from formation_control.core.formation import slot_goal
 from formation_control.core.kinematics import clamp_wheels, unicycle_step
+from formation_control.core.errors import ParameterError
 from formation_control.core.params import Scenario
 from formation_control.core.trajectory import make_trajectory
 
@@ -289,6 +291,29 @@ def _steps(scenarios: Sequence[Scenario], duration: Optional[float]) -> Tuple[fl
 Progress = Callable[[int, int], None]
 
 
+def available_memory() -> int:
+    """Memory this machine has free for a new allocation [bytes] (MemAvailable)."""
+    try:
+        with open('/proc/meminfo') as info:
+            for line in info:
+                if line.startswith('MemAvailable:'):
+                    return int(line.split()[1]) * 1024
+    except OSError:
+        pass
+    return int(os.sysconf('SC_AVPHYS_PAGES') * os.sysconf('SC_PAGE_SIZE'))
+
+
+def check_memory(needed: int, duration: float) -> None:
+    """Refuse a simulation of ``duration`` [s] that needs more than 80 % of the free memory
+    (``needed`` [bytes]), with the figure."""
+    free = available_memory()
+    if needed > 0.8 * free:
+        raise ParameterError('duration', duration, f'the offline simulation would need '
+                             f'{needed / 2**30:.3g} GiB, and this machine has '
+                             f'{free / 2**30:.3g} GiB free: shorten the duration or '
+                             'raise the sample time')
+
+
 def simulate_batch(scenarios: Sequence[Scenario], duration: Optional[float] = None,
                    record_every: int = 1, with_bounds: bool = True,
                    progress: Optional[Progress] = None) -> List[SimResult]:
@@ -298,9 +323,11 @@ def simulate_batch(scenarios: Sequence[Scenario], duration: Optional[float] = No
     ``progress(done, total)`` is called between chunks of steps when given.
     """
     tau, steps = _steps(scenarios, duration)
+    count_all = sum(1 + len(sc.follower_names) for sc in scenarios)
+    rows = steps // record_every + 1 if record_every > 0 else 0
+    check_memory(8 * ((steps + 1) * 2 * len(scenarios) + rows * count_all * _NCOL), steps * tau)
     lay = _layout(scenarios, steps, with_bounds)
     count = lay.state.shape[0]
-    rows = steps // record_every + 1 if record_every > 0 else 0
     history = np.zeros((rows, count, _NCOL))
     stats = np.zeros((count, _NSTAT))
     stats[:, [4, 7, 8]] = -1.0          # 'never' for first violation / last step above bound

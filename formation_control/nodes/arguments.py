@@ -18,8 +18,9 @@ from typing import List, Optional
 
 import yaml
 
-from formation_control.core.config import (known_option, read_params_file,
-                                           ros_params_document, unknown_key_error)
+from formation_control.core.config import (SCHEMA_BY_NAME, known_option, read_params_file,
+                                           ros_params_document, scenario_from_parameters,
+                                           unknown_key_error)
 from formation_control.core.errors import ParameterError
 
 
@@ -62,6 +63,8 @@ def checked_ros_args(argv: List[str]) -> List[str]:
             path = argv[i + 1]
             try:
                 flat = read_params_file(path)
+                if any(name in SCHEMA_BY_NAME for name in flat):
+                    scenario_from_parameters(flat)     # the scenario rules, as every tool
             except ParameterError as exc:
                 raise ArgumentError(f'--params-file {path}: {exc}') from exc
             out += [arg, _normalised_copy(flat, path)]

@@ -1,0 +1,344 @@
+"""Hardening at the boundaries, without a ROS graph: the one config validator (with fuzzing),
+follower names, the ROS argument check, the input gates, bags with corrupt chunks, analyze of
+a bag with a NaN command, short runs against a baseline."""
+from __future__ import annotations
+
+import json
+import math
+import random
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+from geometry_msgs.msg import TwistStamped
+from numpy.testing import assert_allclose
+from rclpy.serialization import serialize_message
+
+from formation_control.bag.reader import BagReadError, read_bag, read_raw
+from formation_control.bag.writer import BagWriter
+from formation_control.core.config import (load_scenario, read_params_file,
+                                           scenario_from_parameters)
+from formation_control.core.errors import ParameterError
+from formation_control.core.inputs import (Episodes, PoseGate, StateEcho, command_problem,
+                                           pose_problem)
+from formation_control.core.names import check_follower_name
+from formation_control.nodes.arguments import ArgumentError, checked_ros_args
+
+ROOT = Path(__file__).resolve().parents[1]
+EX2 = ROOT / 'config' / 'example2_pentagon.yaml'
+
+
+def _tree():
+    return yaml.safe_load(EX2.read_text())
+
+
+def _write(tmp_path, tree, name='c.yaml'):
+    path = tmp_path / name
+    path.write_text(yaml.safe_dump(tree, sort_keys=False))
+    return path
+
+
+def _set(tree, dotted, value):
+    node = tree['/**']['ros__parameters']
+    parts = dotted.split('.')
+    for part in parts[:-1]:
+        node = node.setdefault(part, {})
+    if value is DELETE:
+        node.pop(parts[-1], None)
+    else:
+        node[parts[-1]] = value
+
+
+DELETE = object()
+
+#: (dotted key, value, what the one line must name): every one refused by every entry point.
+BAD_CONFIGS = [
+    ('duraton', 30.0, 'did you mean duration'),
+    ('feasibilty.zeta', 0.01, 'feasibility.zeta'),
+    ('robot.wheel_radus', 0.02, 'robot.wheel_radius'),
+    ('formation.followers', ['röbot1', 'r2', 'r3', 'r4', 'r5'], 'ROS name'),
+    ('formation.followers', ['1robot', 'r2', 'r3', 'r4', 'r5'], 'ROS name'),
+    ('formation.followers', ['a__b', 'r2', 'r3', 'r4', 'r5'], 'ROS name'),
+    ('formation.followers', ['formation', 'r2', 'r3', 'r4', 'r5'], 'taken'),
+    ('formation.followers', ['r1', 'r1', 'r3', 'r4', 'r5'], 'unique'),
+    ('formation.radius', 0.0, 'formation.radius'),
+    ('formation.angles', [0.0, 0.0, 1.0, 2.0, 3.0], 'same point'),
+    ('trajectory.period', 1e-9, 'trajectory.period'),
+    ('trajectory.period', 0.05, 'sample times'),
+    ('trajectory.center', [1e300, 0.0], 'trajectory.center'),
+    ('trajectory.center', [0.0, 'a'], 'mix'),
+    ('trajectory.center', [[0.0], [1.0]], 'flat list'),
+    ('duration', 1e12, 'duration'),
+    ('controller.sample_time', 1e-9, 'controller.sample_time'),
+    ('robot.max_wheel_speed', math.nan, 'robot.max_wheel_speed'),
+    ('robot.max_wheel_speed', 'fast', 'robot.max_wheel_speed'),
+    ('leader.initial_pose', [0.0, 0.0], 'leader.initial_pose'),
+    ('formation.initial_poses', [0.0] * 14, 'formation.initial_poses'),
+]
+
+
+@pytest.mark.parametrize('key, value, named', BAD_CONFIGS)
+def test_bad_config_refused_with_one_line_everywhere(tmp_path, key, value, named):
+    tree = _tree()
+    _set(tree, key, value)
+    path = _write(tmp_path, tree)
+    with pytest.raises(ParameterError, match=named.replace('(', r'\(')):
+        load_scenario(path)
+    # a node's argument check: the same refusal before rclpy sees the file
+    with pytest.raises(ArgumentError, match=named.replace('(', r'\(')):
+        checked_ros_args(['exe', '--ros-args', '--params-file', str(path)])
+    # the CLI: exit 2, one line on stderr, no traceback
+    proc = subprocess.run([sys.executable, '-m', 'formation_control.cli.check_formation',
+                           str(path)], capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 2, proc.stdout + proc.stderr
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and 'Traceback' not in proc.stderr, proc.stderr
+    assert named.split()[-1] in lines[0]
+
+
+def test_collinear_waypoints_and_node_sections_refused(tmp_path):
+    tree = _tree()
+    _set(tree, 'trajectory', {'type': 'waypoints', 'waypoints': [0, 0, 1, 1, 2, 2, 3, 3],
+                              'speed': 0.1})
+    with pytest.raises(ParameterError, match='one line'):
+        load_scenario(_write(tmp_path, tree))
+    tree = _tree()
+    tree['/robot1/robot_sim'] = {'ros__parameters': {'cmd_vel_timeout': 1.0}}
+    with pytest.raises(ParameterError, match='node-specific section'):
+        load_scenario(_write(tmp_path, tree))
+
+
+def test_integers_accepted_wherever_floats_are_and_handed_to_rcl_as_floats(tmp_path):
+    tree = _tree()
+    _set(tree, 'trajectory.center', [0, 0.5])
+    _set(tree, 'formation.radius', 2)
+    path = _write(tmp_path, tree)
+    sc = load_scenario(path)
+    assert sc.trajectory.center == (0.0, 0.5)
+    args = checked_ros_args(['exe', '--ros-args', '--params-file', str(path)])
+    copy = yaml.safe_load(Path(args[3]).read_text())['/**']['ros__parameters']
+    assert copy['trajectory']['center'] == [0.0, 0.5]
+    assert all(isinstance(v, float) for v in copy['trajectory']['center'])
+    assert isinstance(copy['formation']['radius'], float)
+    assert scenario_from_parameters(read_params_file(args[3])) == sc
+
+
+def test_unknown_option_and_missing_file_refused():
+    with pytest.raises(ArgumentError, match='did you mean cmd_vel_timeout'):
+        checked_ros_args(['exe', '--ros-args', '-p', 'cmd_vel_timout:=1.0'])
+    with pytest.raises(ArgumentError, match='not found'):
+        checked_ros_args(['exe', '--ros-args', '--params-file', '/nonexistent/c.yaml'])
+    assert checked_ros_args(['exe', '--ros-args', '-p', 'use_sim_time:=true',
+                             '-r', '__ns:=/r1']) == ['exe', '--ros-args', '-p',
+                                                     'use_sim_time:=true', '-r', '__ns:=/r1']
+
+
+@pytest.mark.parametrize('name', ['r1', 'alpha', 'tb1', 'Bot_4', '_x', 'a' * 64])
+def test_valid_follower_names(name):
+    assert check_follower_name(name) == name
+
+
+@pytest.mark.parametrize('name', ['röbot1', '1r', 'a-b', 'a/b', '', 'a__b', 'a' * 65, 'leader'])
+def test_invalid_follower_names(name):
+    with pytest.raises(ParameterError):
+        check_follower_name(name)
+
+
+def _mutations(rng):
+    """Random damage to one key of Example 2: garbage of every kind a user can type."""
+    flat = read_params_file(EX2)
+    keys = sorted(flat)
+    garbage = [None, 0, -1, 1e308, -1e308, math.inf, math.nan, 'x', '', True, [], [1],
+               [0, 'a'], [[1, 2]], {'a': 1}, 1e-300, 3, [1e300, 1e300], ['a', 'b'],
+               [0.0] * 7, 12345678901234567890]
+    for _ in range(300):
+        tree = _tree()
+        key = rng.choice(keys + ['formation.offsets', 'trajectory.waypoints', 'unknown.key'])
+        _set(tree, key, DELETE if rng.random() < 0.1 else rng.choice(garbage))
+        yield key, tree
+
+
+def test_config_fuzz_never_crashes_and_every_entry_point_agrees(tmp_path):
+    """300 generated configs: each is accepted or refused with ParameterError, and the node's
+    argument check refuses exactly the ones the validator refuses at the file level."""
+    rng = random.Random(1234)
+    tried = refused = accepted = 0
+    for i, (key, tree) in enumerate(_mutations(rng)):
+        path = _write(tmp_path, tree, f'c{i}.yaml')
+        tried += 1
+        try:
+            load_scenario(path)
+        except ParameterError as exc:
+            refused += 1
+            assert '\n' not in str(exc)
+            with pytest.raises(ArgumentError, match=str(exc.name).replace('.', r'\.')):
+                checked_ros_args(['exe', '--ros-args', '--params-file', str(path)])
+            continue
+        accepted += 1
+        checked_ros_args(['exe', '--ros-args', '--params-file', str(path)])
+    print(f'config fuzz: {tried} tried, {refused} refused cleanly, {accepted} accepted')
+    assert tried == refused + accepted and refused > 100 and accepted > 10
+
+
+# --- input gates ---------------------------------------------------------------------------------
+def test_state_echo_tells_own_commands_from_foreign_ones():
+    echo = StateEcho(window=4)
+    for stamp in (10, 20, 30):
+        echo.published(stamp)
+    assert echo.classify(20) == 'own'
+    assert echo.classify(20) == 'repeat'          # answered already: the first one won
+    assert echo.classify(25) == 'foreign'         # answers no state
+    assert echo.classify(40) == 'early'           # newer than every state
+    for stamp in (40, 50, 60, 70):
+        echo.published(stamp)
+    assert echo.classify(10) == 'foreign'         # out of the window: memory stays bounded
+    assert len(echo._states) == 4
+
+
+def test_pose_gate_keeps_one_stream_when_several_publish():
+    gate = PoseGate(v_max=0.5, omega_max=10.0)
+    ns = 10_000_000
+    assert gate.offer((0.0, 0.0, 0.0), 0, 1) == 'take'
+    assert gate.offer((0.004, 0.0, 0.0), ns, 2) == 'take'
+    assert gate.offer((5.0, 5.0, 0.0), 2 * ns, 2) == 'foreign'    # a second leader elsewhere
+    assert gate.offer((0.004, 0.0, 0.0), ns, 2) == 'stale'
+    assert gate.offer((0.008, 0.0, 0.0), 3 * ns, 2) == 'take'
+    assert gate.offer((5.0, 5.0, 0.0), 4 * ns, 1) == 'jump'       # alone: a restart, taken
+    assert gate.last == (5.0, 5.0, 0.0)
+
+
+def test_field_checks():
+    assert pose_problem(0.0, 0.0, 0.0, 0.0, 0.0, 1.0) is None
+    assert pose_problem(math.nan, 0.0, 0.0, 0.0, 0.0, 1.0) == 'not finite'
+    assert 'quaternion' in pose_problem(0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+    assert 'position' in pose_problem(1e7, 0.0, 0.0, 0.0, 0.0, 1.0)
+    assert command_problem(0.1, 1.0, 0.52, 11.5) is None
+    assert command_problem(0.1, math.inf, 0.52, 11.5) == 'not finite'
+    assert command_problem(0.1, 2000.0, 0.52, 11.5) is not None
+    assert command_problem(0.1, 1000.0, 0.52, 11.5) is None       # clamped, and flagged
+
+
+def test_episodes_give_one_line_per_episode_under_flapping_input():
+    clock = [0.0]
+    ep = Episodes(quiet=1.0, now=lambda: clock[0])
+    starts = ends = 0
+    for i in range(300):                         # bad, good, bad, good ... every 10 ms
+        clock[0] = i * 0.01
+        if i % 2 == 0:
+            starts += ep.seen('bad')
+        elif ep.clear('bad') is not None:
+            ends += 1
+    assert (starts, ends) == (1, 0)
+    clock[0] = 10.0
+    episode = ep.clear('bad')
+    assert episode is not None and episode.count == 150
+
+
+# --- bags --------------------------------------------------------------------------------------
+def _cmd(t_ns, omega):
+    msg = TwistStamped()
+    msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(t_ns, 1_000_000_000)
+    msg.twist.angular.z = omega
+    return serialize_message(msg)
+
+
+def _small_bag(path, n=3000):
+    writer = BagWriter(path, compression='zstd', chunk_size=4096)
+    writer.add_topic('/r1/cmd_vel', 'geometry_msgs/msg/TwistStamped')
+    for k in range(n):
+        writer.write('/r1/cmd_vel', k * 10_000_000, _cmd(k * 10_000_000, 0.001 * k))
+    writer.close()
+    return writer
+
+
+def test_a_corrupt_chunk_loses_only_that_chunk(tmp_path):
+    src = tmp_path / 'bag'
+    _small_bag(src)
+    mcap = src / 'bag_0.mcap'
+    size = mcap.stat().st_size
+    total = len(read_raw(src).messages)
+    assert total == 3000
+    rng = random.Random(7)
+    worst = 0
+    offsets = sorted(rng.sample(range(8, size - 8), 40))
+    for offset in offsets:
+        bad = tmp_path / f'flip{offset}'
+        shutil.copytree(src, bad)
+        data = bytearray((bad / 'bag_0.mcap').read_bytes())
+        data[offset] ^= 1 << rng.randrange(8)
+        (bad / 'bag_0.mcap').write_bytes(bytes(data))
+        try:
+            raw = read_raw(bad)
+        except BagReadError:
+            continue                              # the file header itself: one clear error
+        lost = total - len(raw.messages)
+        assert lost == 0 or raw.truncated
+        worst = max(worst, lost)
+        shutil.rmtree(bad)
+    # a 4 KiB chunk holds about 100 of these messages: never more than one chunk lost
+    assert worst <= 200, worst
+
+
+def test_malformed_metadata_is_one_line_exit_2(tmp_path):
+    src = tmp_path / 'bag'
+    _small_bag(src, 10)
+    (src / 'metadata.yaml').write_text('rosbag2_bagfile_information: [1, 2')
+    with pytest.raises(BagReadError, match='not rosbag2 metadata'):
+        read_raw(src)
+    proc = subprocess.run([sys.executable, '-m', 'formation_control.cli.analyze', str(src),
+                           '--no-plots'], capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 2 and len(proc.stderr.strip().splitlines()) == 1, proc.stderr
+
+
+def test_analyze_counts_a_non_finite_command_as_a_violation(tmp_path):
+    bag = tmp_path / 'bag'
+    writer = BagWriter(bag, compression='none', chunk_size=1 << 16)
+    writer.add_topic('/r1/cmd_vel', 'geometry_msgs/msg/TwistStamped')
+    writer.add_topic('/r1/odom', 'nav_msgs/msg/Odometry')
+    for k, omega in enumerate([0.1, 0.2, math.nan, 0.1, math.inf, 0.0]):
+        writer.write('/r1/cmd_vel', k * 10_000_000, _cmd(k * 10_000_000, omega))
+    writer.close()
+    out = tmp_path / 'report'
+    proc = subprocess.run([sys.executable, '-m', 'formation_control.cli.analyze', str(bag),
+                           '--config', str(EX2), '--no-offline', '--no-plots', '--out',
+                           str(out)], capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    assert 'r1 (2 steps)' in proc.stdout
+    summary = json.loads((out / 'summary.json').read_text())
+    assert summary['robots']['r1']['omega_violation_steps'] == 2
+    assert_allclose(summary['robots']['r1']['max_abs_omega_cmd'], 0.2)
+    assert np.isfinite(read_bag(bag).robots['r1'].cmd_t).all()
+
+
+def test_short_run_gets_a_verdict_not_nan(tmp_path):
+    from formation_control.analysis.compare import compare_runs
+    from formation_control.analysis.metrics import analyze_bag
+    from formation_control.core.sim import simulate
+    sc = load_scenario(EX2)
+    bag = tmp_path / 'bag'
+    writer = BagWriter(bag, compression='none', chunk_size=1 << 20)
+    from nav_msgs.msg import Odometry
+    writer.add_topic('/formation/leader/odom', 'nav_msgs/msg/Odometry')
+    writer.add_topic('/robot1/odom', 'nav_msgs/msg/Odometry')
+    result = simulate(sc, duration=5.0)
+    for k, t in enumerate(result.t):
+        for i, topic in ((0, '/formation/leader/odom'), (1, '/robot1/odom')):
+            msg = Odometry()
+            ns = int(round(t * 1e9))
+            msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(ns, 1_000_000_000)
+            msg.pose.pose.position.x = float(result.history[k, i, 0])
+            msg.pose.pose.position.y = float(result.history[k, i, 1])
+            msg.pose.pose.orientation.z = math.sin(result.history[k, i, 2] / 2)
+            msg.pose.pose.orientation.w = math.cos(result.history[k, i, 2] / 2)
+            writer.write(topic, ns, serialize_message(msg))
+    writer.close()
+    run = analyze_bag(read_bag(bag), sc, compare_offline=True)
+    comparison = compare_runs(run, run)
+    r = comparison.robots['robot1']
+    assert not r.judged and 'before its settling time' in r.reason
+    assert not comparison.within           # too short to judge any robot: not a pass
+    json.dumps(comparison.to_dict(), allow_nan=False)
