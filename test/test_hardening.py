@@ -339,6 +339,6 @@ def test_short_run_gets_a_verdict_not_nan(tmp_path):
     run = analyze_bag(read_bag(bag), sc, compare_offline=True)
     comparison = compare_runs(run, run)
     r = comparison.robots['robot1']
-    assert not r.judged and 'before its settling time' in r.reason
+    assert not r.judged and r.reason.startswith('too short to judge') and 'b_D' in r.reason
     assert not comparison.within           # too short to judge any robot: not a pass
     json.dumps(comparison.to_dict(), allow_nan=False)

@@ -97,8 +97,9 @@ def compare_runs(run: Analysis, baseline: Analysis, factor: float = 2.0,
         if not np.any(keep):
             end = min(float(tb[-1]) if tb.size else 0.0, float(tr[-1]) if tr.size else 0.0)
             if not math.isfinite(t_settle):
-                why = ('the offline simulation never enters b_D, so there is no settling time '
-                       'to compare from (give --settle)')
+                why = (f'the runs end at t = {end:.1f} s and the offline simulation of that '
+                       'span has not entered b_D yet: no settling time to compare from (run '
+                       'longer, or give --settle)')
             else:
                 why = (f'the runs end at t = {end:.1f} s, before its settling time '
                        f't = {t_settle:.1f} s (when the offline simulation enters b_D)')

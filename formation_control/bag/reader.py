@@ -1,12 +1,13 @@
 """Reading a recorded run: a rosbag2 directory (or a lone ``.mcap``) into numpy arrays per robot.
 
-A complete bag is read with rosbags' :class:`~rosbags.highlevel.AnyReader` (its own MCAP parser).
-A bag cut short (no ``metadata.yaml``, or an MCAP file without its footer, as SIGKILL leaves it)
-is read with the ``mcap`` library's streaming reader up to its last complete record, and
-:attr:`Bag.truncated` says so. Messages of a type neither the bag's schemas nor the Jazzy
-typestore can decode are counted and skipped (:attr:`Bag.skipped`), never fatal.
+Every MCAP file is read record by record, each chunk on its own with its CRC checked (the
+``mcap`` library's record parser): a corrupt chunk loses only its own messages, a bag cut short
+(no ``metadata.yaml``, or an MCAP file without its footer, as SIGKILL or a full disk leaves it)
+keeps everything up to its last complete chunk, and :attr:`Bag.truncated` says what was lost.
+Messages of a type neither the bag's schemas nor the Jazzy typestore can decode are counted
+and skipped (:attr:`Bag.skipped`), never fatal.
 
-Topics understood (DESIGN.md section 4): ``/formation/leader/odom`` and ``/formation/leader/
+Topics understood: ``/formation/leader/odom`` and ``/formation/leader/
 cmd_vel`` for the leader, ``/<robot>/odom``, ``/<robot>/cmd_vel`` (TwistStamped or Twist) and
 ``/<robot>/joint_states`` for each follower, ``/diagnostics``. Times are header stamps in seconds
 (receive time for unstamped messages).
@@ -25,7 +26,6 @@ import yaml
 from mcap.exceptions import EndOfFile
 from mcap.records import Channel, Message, Schema
 from mcap.stream_reader import StreamReader
-from rosbags.highlevel import AnyReader
 from rosbags.typesys import get_types_from_msg
 from rosbags.typesys.store import Typestore
 
@@ -187,7 +187,6 @@ def read_raw(path: Path) -> _RawBag:
             raise BagReadError(f'{f}: listed in metadata.yaml but missing')
     complete = metadata is not None or (len(files) == 1 and Path(path).is_file())
     complete = complete and all(mcap_complete(f) for f in files)
-    anyreader_error = ''
     messages: List[RawMessage] = []
     msgdefs: Dict[str, str] = {}
     topic_types: Dict[str, str] = {}
@@ -196,8 +195,8 @@ def read_raw(path: Path) -> _RawBag:
         reason = _read_stream(f, messages, msgdefs, topic_types)
         if reason:
             reasons.append(f'{f.name}: {reason}')
-    if not messages and not topic_types:
-        why = '; '.join(reasons + ([f'rosbags: {anyreader_error}'] if anyreader_error else []))
+    if not messages and not topic_types and (reasons or not complete):
+        why = '; '.join(reasons)
         raise BagReadError(f'{path}: not a readable MCAP bag ({why})')
     if complete and not reasons:     # every chunk's CRC held: nothing is missing
         messages.sort(key=lambda m: m.log_time)
@@ -206,20 +205,6 @@ def read_raw(path: Path) -> _RawBag:
         reasons.append('no metadata.yaml (the recorder did not close the bag)')
     messages.sort(key=lambda m: m.log_time)
     return _RawBag(messages, msgdefs, topic_types, True, '; '.join(reasons), metadata)
-
-
-def _read_anyreader(path: Path, metadata: Optional[Dict[str, Any]]) -> _RawBag:
-    messages: List[RawMessage] = []
-    msgdefs: Dict[str, str] = {}
-    topic_types: Dict[str, str] = {}
-    with AnyReader([path]) as reader:
-        for conn in reader.connections:
-            topic_types[conn.topic] = conn.msgtype
-            if conn.msgdef and conn.msgdef.data:
-                msgdefs.setdefault(conn.msgtype, conn.msgdef.data)
-        for conn, timestamp, data in reader.messages():
-            messages.append(RawMessage(conn.topic, conn.msgtype, timestamp, bytes(data)))
-    return _RawBag(messages, msgdefs, topic_types, False, '', metadata)
 
 
 #: MCAP opcodes: a record of another kind (the summary section) carries no data of its own.
