@@ -202,12 +202,13 @@ def test_state_echo_tells_own_commands_from_foreign_ones():
 def test_pose_gate_keeps_one_stream_when_several_publish():
     gate = PoseGate(v_max=0.5, omega_max=10.0)
     ns = 10_000_000
-    assert gate.offer((0.0, 0.0, 0.0), 0, 1) == 'take'
-    assert gate.offer((0.004, 0.0, 0.0), ns, 2) == 'take'
-    assert gate.offer((5.0, 5.0, 0.0), 2 * ns, 2) == 'foreign'    # a second leader elsewhere
-    assert gate.offer((0.004, 0.0, 0.0), ns, 2) == 'stale'
-    assert gate.offer((0.008, 0.0, 0.0), 3 * ns, 2) == 'take'
-    assert gate.offer((5.0, 5.0, 0.0), 4 * ns, 1) == 'jump'       # alone: a restart, taken
+    one, two = (lambda: 1), (lambda: 2)
+    assert gate.offer((0.0, 0.0, 0.0), 0, one) == 'take'
+    assert gate.offer((0.004, 0.0, 0.0), ns, two) == 'take'
+    assert gate.offer((5.0, 5.0, 0.0), 2 * ns, two) == 'foreign'  # a second leader elsewhere
+    assert gate.offer((0.004, 0.0, 0.0), ns, two) == 'stale'
+    assert gate.offer((0.008, 0.0, 0.0), 3 * ns, two) == 'take'
+    assert gate.offer((5.0, 5.0, 0.0), 4 * ns, one) == 'jump'     # alone: a restart, taken
     assert gate.last == (5.0, 5.0, 0.0)
 
 

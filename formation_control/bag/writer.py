@@ -199,8 +199,17 @@ class BagWriter:
             return
         self.closed = True
         self._finish_file(self.files[-1])
-        (self.path / 'metadata.yaml').write_text(yaml.safe_dump(self._metadata(),
-                                                                sort_keys=False))
+        self._write_metadata()
+
+    def _write_metadata(self) -> None:
+        """metadata.yaml, whole or not at all (written aside, then renamed)."""
+        target = self.path / 'metadata.yaml'
+        part = self.path / 'metadata.yaml.part'
+        try:
+            part.write_text(yaml.safe_dump(self._metadata(), sort_keys=False))
+            part.replace(target)
+        finally:
+            part.unlink(missing_ok=True)
 
     def abandon(self) -> None:
         """Stop after a write failed (a full disk): close the file as it is, without the
@@ -215,7 +224,6 @@ class BagWriter:
         except OSError:
             pass
         try:
-            (self.path / 'metadata.yaml').write_text(yaml.safe_dump(self._metadata(),
-                                                                    sort_keys=False))
+            self._write_metadata()
         except OSError:
             pass

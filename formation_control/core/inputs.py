@@ -123,18 +123,17 @@ class PoseGate:
     last: Optional[Pose] = None
     last_stamp: int = -1
 
-    def offer(self, pose: Pose, stamp_ns: int, publishers: int) -> str:
+    def offer(self, pose: Pose, stamp_ns: int, publishers: Callable[[], int]) -> str:
         """``take``, ``jump`` (taken, but the pose jumped), ``stale`` (not newer: dropped) or
-        ``foreign`` (implausible while several publish: dropped)."""
+        ``foreign`` (implausible while several publish: dropped). ``publishers()`` counts the
+        topic's publishers now; it is asked only when a pose is not plainly the next one."""
         if self.last is None:
             self.last, self.last_stamp = pose, stamp_ns
             return 'take'
         dt = (stamp_ns - self.last_stamp) / NS_PER_S
-        if dt <= 0.0 and publishers > 1:
-            return 'stale'
         jumped = dt < 0.0 or implausible_motion(self.last, pose, dt, self.v_max, self.omega_max)
-        if jumped and publishers > 1:
-            return 'foreign'
+        if (jumped or dt == 0.0) and publishers() > 1:
+            return 'foreign' if jumped else 'stale'
         self.last, self.last_stamp = pose, stamp_ns
         return 'jump' if jumped else 'take'
 

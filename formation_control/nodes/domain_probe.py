@@ -3,7 +3,8 @@
 ``python -m formation_control.nodes.domain_probe DOMAIN [--seconds S] [--any]`` joins DOMAIN for
 S seconds (default 1.0, long enough for discovery on one host) and prints, on one line, the nodes
 of a formation it found there (a virtual_leader, lockstep_clock, checker, recorder, formation,
-robot_sim or follower_controller node), or with ``--any`` every node. Exit status 0 when there
+robot_sim or follower_controller node, or any node publishing /formation/leader_pose), or with
+``--any`` every node. Exit status 0 when there
 is none, 3 when there is, 2 on a bad argument.
 """
 from __future__ import annotations
@@ -11,18 +12,20 @@ from __future__ import annotations
 import argparse
 import sys
 import time
-from typing import List, Optional
+from typing import List, Optional, Tuple
 
 import rclpy
 from rclpy.context import Context
 
 #: Node names that only a formation of this package uses.
+LEADER_POSE = '/formation/leader_pose'
 FORMATION_NODES = ('virtual_leader', 'lockstep_clock', 'checker', 'recorder', 'formation',
                    'robot_sim', 'follower_controller')
 
 
-def nodes_on(domain: int, seconds: float) -> List[str]:
-    """Fully qualified names of the nodes discovered on ``domain`` within ``seconds``."""
+def nodes_on(domain: int, seconds: float) -> Tuple[List[str], List[str]]:
+    """Fully qualified names of the nodes discovered on ``domain`` within ``seconds``, and of
+    those publishing a leader pose (a formation's, whatever the node is called)."""
     context = Context()
     rclpy.init(args=['domain_probe', '--ros-args', '--log-level', 'fatal'], context=context,
                domain_id=domain)
@@ -37,8 +40,10 @@ def nodes_on(domain: int, seconds: float) -> List[str]:
             found = sorted(f'{ns.rstrip("/")}/{name}'
                            for name, ns in node.get_node_names_and_namespaces()
                            if name != 'formation_control_domain_probe')
+        leaders = sorted(f'{i.node_namespace.rstrip("/")}/{i.node_name} (publishes '
+                         f'{LEADER_POSE})' for i in node.get_publishers_info_by_topic(LEADER_POSE))
         node.destroy_node()
-        return found
+        return found, leaders
     finally:
         rclpy.try_shutdown(context=context)
 
@@ -53,9 +58,9 @@ def main(argv: Optional[List[str]] = None) -> int:
     if not 0 <= args.domain <= 232:
         print(f'domain_probe: domain {args.domain}: must be in 0..232', file=sys.stderr)
         return 2
-    found = nodes_on(args.domain, args.seconds)
+    found, leaders = nodes_on(args.domain, args.seconds)
     if not args.any:
-        found = [n for n in found if n.rsplit('/', 1)[-1] in FORMATION_NODES]
+        found = [n for n in found if n.rsplit('/', 1)[-1] in FORMATION_NODES] + leaders
     if found:
         print(', '.join(found))
         return 3

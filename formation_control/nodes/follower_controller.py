@@ -26,8 +26,6 @@ from formation_control.core.inputs import PoseGate, pose_problem, stamp_problem
 from formation_control.core.kinematics import unicycle_step
 from formation_control.core.params import Slot
 from formation_control.nodes.cdr import odometry_pose, pose_stamped
-from rclpy.clock import Clock as RclClock, ClockType
-
 from formation_control.nodes.common import (LEADER_POSE_TOPIC, NS_PER_S, STATE_QOS, OnceLogger,
                                             StartupError, control_qos, declare,
                                             declare_qos_monitoring, declare_scenario, finite,
@@ -95,11 +93,11 @@ class FollowerController(Node):
         self.last_sent: Optional[Tuple[int, Any]] = None
         # one pose stream per input, whoever else publishes on the topic
         self.gates = {key: PoseGate(robot.v_max, robot.omega_max) for key in ('leader', 'own')}
-        self.publisher_counts = {'leader': 1, 'own': 1}     # publishers per input topic
         self.refused = {'leader': 0, 'own': 0}              # messages not used, per input
-        self.odom_topic = self.resolve_topic_name('odom')
-        self.create_timer(0.5, self._count_publishers,
-                          clock=RclClock(clock_type=ClockType.STEADY_TIME))
+        odom_topic = self.resolve_topic_name('odom')
+        self.publisher_counts = {                           # publishers per input topic, now
+            'leader': lambda: self.count_publishers(LEADER_POSE_TOPIC),
+            'own': lambda: self.count_publishers(odom_topic)}
 
         offered = with_monitoring(STATE_QOS, *declare_qos_monitoring(self, self.mode))
         self.cmd_pub = self.create_publisher(TwistStamped if self.stamped else Twist, 'cmd_vel',
@@ -159,10 +157,6 @@ class FollowerController(Node):
         return SetParametersResult(successful=True)
 
     # --- inputs ----------------------------------------------------------------------------
-    def _count_publishers(self) -> None:
-        self.publisher_counts = {'leader': self.count_publishers(LEADER_POSE_TOPIC),
-                                 'own': self.count_publishers(self.odom_topic)}
-
     def _checked(self, key: str, what: str, stamp: int, x: float, y: float, qx: float,
                  qy: float, qz: float, qw: float) -> Optional[Tuple[Pose, str]]:
         """A received pose (leader or own odometry) and the gate's verdict, or None when it is

@@ -1,0 +1,305 @@
+"""Foreign nodes on the graph, in-process on private contexts: garbage on every input never
+kills a node nor reaches a robot's state; a robot follows one command source; a second leader
+is not obeyed; the checker hears a publisher of any QoS and counts foreign commands apart; the
+lockstep clock names what is missing instead of hanging; the recorder records the formation
+only; a full disk stops the recorder and the checker cleanly."""
+from __future__ import annotations
+
+import math
+import os
+import random
+import subprocess
+import time
+
+import pytest
+import rclpy
+from geometry_msgs.msg import PoseStamped, TwistStamped
+from nav_msgs.msg import Odometry
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rosgraph_msgs.msg import Clock
+
+from formation_control.bag.reader import read_raw
+from formation_control.nodes.checker import Checker
+from formation_control.nodes.follower_controller import FollowerController
+from formation_control.nodes.lockstep_clock import LockstepClock
+from formation_control.nodes.recorder import Recorder
+from formation_control.nodes.robot_sim import RobotSim
+from ros_helpers import destroy, new_context, overrides, spin_for, spin_until
+
+NAMES = ['r1', 'alpha', 'tb1', 'Bot_4', 'x5']
+
+
+@pytest.fixture
+def ctx():
+    context = new_context()
+    yield context
+    rclpy.shutdown(context=context)
+
+
+@pytest.fixture
+def config(root):
+    return root / 'config/example2_pentagon.yaml'
+
+
+def _params(config, **extra):
+    return overrides(config, formation__followers=NAMES, **extra)
+
+
+def _stamp(msg, ns):
+    msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(int(ns), 1_000_000_000)
+
+
+GARBAGE = [math.nan, math.inf, -math.inf, 1e308, -1e308, 0.0, 1e-320, 7.0, -3.5]
+
+
+def _garbage_odom(rng):
+    msg = Odometry()
+    _stamp(msg, rng.choice([0, 1, 2**62, rng.randrange(2**40)]))
+    p, q = msg.pose.pose.position, msg.pose.pose.orientation
+    p.x, p.y = rng.choice(GARBAGE), rng.choice(GARBAGE)
+    q.x, q.y, q.z, q.w = (rng.choice(GARBAGE) for _ in range(4))
+    return msg
+
+
+def _garbage_pose(rng):
+    msg = PoseStamped()
+    _stamp(msg, rng.randrange(2**40))
+    p, q = msg.pose.position, msg.pose.orientation
+    p.x, p.y = rng.choice(GARBAGE), rng.choice(GARBAGE)
+    q.x, q.y, q.z, q.w = (rng.choice(GARBAGE) for _ in range(4))
+    return msg
+
+
+def _garbage_cmd(rng):
+    msg = TwistStamped()
+    _stamp(msg, rng.randrange(2**40))
+    msg.twist.linear.x, msg.twist.angular.z = rng.choice(GARBAGE), rng.choice(GARBAGE)
+    return msg
+
+
+def test_message_fuzz_never_kills_a_node_nor_reaches_a_robot(ctx, config):
+    """A foreign node floods every input of a realtime robot with garbage (NaN, inf, 1e308,
+    zero quaternions, random stamps) while the robot runs: every node keeps running (a
+    callback exception would end spin_once), the robot's pose stays finite and where its own
+    (zero) commands keep it, and everything refused is counted."""
+    params = _params(config, time_mode='realtime', qos_deadline=0.0, qos_liveliness_lease=0.0)
+    sim = RobotSim(context=ctx, namespace='/r1', parameter_overrides=params)
+    ctrl = FollowerController(context=ctx, namespace='/r1', parameter_overrides=params)
+    checker = Checker(context=ctx, parameter_overrides=params)
+    intruder = rclpy.create_node('intruder', context=ctx)
+    pubs = [(intruder.create_publisher(Odometry, '/r1/odom', 50), _garbage_odom),
+            (intruder.create_publisher(PoseStamped, '/formation/leader_pose', 50),
+             _garbage_pose),
+            (intruder.create_publisher(TwistStamped, '/r1/cmd_vel', 50), _garbage_cmd)]
+    rng = random.Random(42)
+    sent = [0]
+
+    def flood():
+        for pub, make in pubs:
+            pub.publish(make(rng))
+            sent[0] += 1
+    intruder.create_timer(0.002, flood)
+    executor = SingleThreadedExecutor(context=ctx)
+    for node in (sim, ctrl, checker, intruder):
+        executor.add_node(node)
+    start = (sim.x, sim.y, sim.theta)
+    try:
+        spin_for(executor, 3.0)
+        assert sent[0] > 300
+        assert all(math.isfinite(v) for v in (sim.x, sim.y, sim.theta))
+        # the own controller commands zero (no leader): garbage never moved the robot
+        assert (sim.x, sim.y, sim.theta) == pytest.approx(start, abs=1e-9)
+        assert sim.dropped['foreign'] + sim.dropped['refused'] > 100
+        assert ctrl.refused['own'] > 100 and ctrl.refused['leader'] > 100
+        watch = checker.robots['r1']
+        assert watch.refused_states > 100
+        assert watch.foreign_commands > 100 and watch.violations == []
+        assert any(f['node'] == '/intruder' for f in checker.foreign_publishers())
+    finally:
+        destroy(executor, (sim, ctrl, checker, intruder))
+
+
+@pytest.mark.parametrize('reliability', [ReliabilityPolicy.RELIABLE,
+                                         ReliabilityPolicy.BEST_EFFORT])
+def test_a_hijacking_publisher_is_dropped_and_counted(ctx, config, reliability):
+    """omega = 1000 rad/s (under the absurd bar) from another node, reliable or best effort:
+    the robot does not turn, the checker (which hears both QoS) counts the commands as foreign,
+    names the publisher and sees no violation of the formation's own controller."""
+    params = _params(config, time_mode='realtime')
+    sim = RobotSim(context=ctx, namespace='/r1', parameter_overrides=params)
+    ctrl = FollowerController(context=ctx, namespace='/r1', parameter_overrides=params)
+    checker = Checker(context=ctx, parameter_overrides=params)
+    intruder = rclpy.create_node('teleop', context=ctx)
+    pub = intruder.create_publisher(TwistStamped, '/r1/cmd_vel',
+                                    QoSProfile(depth=10, reliability=reliability))
+
+    def hijack():
+        msg = TwistStamped()
+        msg.header.stamp = intruder.get_clock().now().to_msg()
+        msg.twist.angular.z = 1000.0
+        pub.publish(msg)
+    intruder.create_timer(0.005, hijack)
+    executor = SingleThreadedExecutor(context=ctx)
+    for node in (sim, ctrl, checker, intruder):
+        executor.add_node(node)
+    try:
+        theta = sim.theta
+        spin_for(executor, 2.0)
+        assert sim.theta == pytest.approx(theta, abs=1e-12)
+        assert sim.dropped['foreign'] > 50
+        summary = checker.summary()
+        r1 = summary['robots']['r1']
+        assert r1['foreign_commands'] > 50 and r1['foreign_over_omega_max'] > 50
+        assert r1['foreign_max_abs_omega'] == 1000.0
+        assert r1['omega_violation_steps'] == 0 and r1['commands'] > 50
+        assert {'topic': '/r1/cmd_vel', 'node': '/teleop'} in [
+            {k: f[k] for k in ('topic', 'node')} for f in summary['foreign_publishers']]
+    finally:
+        destroy(executor, (sim, ctrl, checker, intruder))
+
+
+def test_lockstep_accepts_a_command_only_for_the_current_step(ctx, config):
+    """Commands stamped for future steps (and for no step the robot published) never win a
+    step, and nothing is stored for them."""
+    params = _params(config, time_mode='lockstep', use_sim_time=True)
+    sim = RobotSim(context=ctx, namespace='/r1', parameter_overrides=params)
+    probe = rclpy.create_node('intruder', context=ctx)
+    clock = probe.create_publisher(Clock, '/clock', 10)
+    cmd = probe.create_publisher(TwistStamped, '/r1/cmd_vel', 100)
+    executor = SingleThreadedExecutor(context=ctx)
+    executor.add_node(sim)
+    executor.add_node(probe)
+    try:
+        assert spin_until(executor, lambda: clock.get_subscription_count() > 0
+                          and cmd.get_subscription_count() > 0, 5.0)
+        clock.publish(Clock())                       # t = 0: the robot publishes odom(0)
+        spin_for(executor, 0.2)
+        start = (sim.x, sim.y, sim.theta)
+        for k in range(1, 101):
+            msg = TwistStamped()
+            _stamp(msg, k * 10_000_000)
+            msg.twist.angular.z = 5.0
+            cmd.publish(msg)
+            spin_for(executor, 0.005)
+        spin_for(executor, 0.3)
+        assert sim.pending == {} and sim.step == 0
+        assert sim.dropped['foreign'] >= 90
+        # a leap of the clock is not the lockstep clock's tick
+        leap = Clock()
+        leap.clock.sec = 1000
+        clock.publish(leap)
+        spin_for(executor, 0.2)
+        assert sim.step == 0 and (sim.x, sim.y, sim.theta) == start
+    finally:
+        destroy(executor, (sim, probe))
+
+
+def test_a_second_leader_is_not_obeyed(ctx, config):
+    params = _params(config, time_mode='realtime', leader_timeout=5.0)
+    ctrl = FollowerController(context=ctx, namespace='/r1', parameter_overrides=params)
+    leader = rclpy.create_node('virtual_leader', context=ctx)
+    other = rclpy.create_node('other_leader', context=ctx)
+    real = leader.create_publisher(PoseStamped, '/formation/leader_pose', 10)
+    fake = other.create_publisher(PoseStamped, '/formation/leader_pose', 10)
+    t0 = time.monotonic_ns()
+
+    def pose(pub, node, x, y):
+        msg = PoseStamped()
+        msg.header.stamp = node.get_clock().now().to_msg()
+        msg.pose.position.x, msg.pose.position.y = x, y
+        msg.pose.orientation.w = 1.0
+        pub.publish(msg)
+    leader.create_timer(0.01, lambda: pose(real, leader, 10.0 + 0.1 * (time.monotonic_ns() - t0)
+                                           / 1e9, 0.0))
+    executor = SingleThreadedExecutor(context=ctx)
+    for node in (ctrl, leader, other):
+        executor.add_node(node)
+    try:
+        assert spin_until(executor, lambda: ctrl.leader is not None, 5.0)
+        # a second publisher appears while the run goes
+        other.create_timer(0.01, lambda: pose(fake, other, -30.0, 40.0))
+        spin_for(executor, 2.0)
+        assert ctrl.leader is not None and ctrl.leader[0] == pytest.approx(10.1, abs=0.2)
+        assert ctrl.refused['leader'] > 50
+    finally:
+        destroy(executor, (ctrl, leader, other))
+
+
+def test_lockstep_clock_names_what_is_missing_instead_of_hanging(ctx, config):
+    clock = LockstepClock(context=ctx, parameter_overrides=_params(
+        config, time_mode='lockstep', start_timeout=1.0, wait_for_nodes=['checker']))
+    executor = SingleThreadedExecutor(context=ctx)
+    executor.add_node(clock)
+    try:
+        assert spin_until(executor, lambda: clock.done, 5.0)
+        assert '/virtual_leader <- /clock' in clock.failed
+        assert '/tb1/robot_sim <- /clock' in clock.failed
+        assert 'checker <- /Bot_4/cmd_vel' in clock.failed
+    finally:
+        destroy(executor, (clock,))
+
+
+def test_recorder_records_the_formation_only(ctx, config, tmp_path):
+    rec = Recorder(context=ctx, parameter_overrides=_params(config, output=str(tmp_path / 'b')))
+    other = rclpy.create_node('someone', context=ctx)
+    pubs = {t: other.create_publisher(Odometry, t, 10)
+            for t in ('/r1/odom', '/robot1/odom', '/intruder/odom', '/formation/extra')}
+    timer = other.create_timer(0.02, lambda: [p.publish(Odometry()) for p in pubs.values()])
+    executor = SingleThreadedExecutor(context=ctx)
+    executor.add_node(rec)
+    executor.add_node(other)
+    try:
+        spin_for(executor, 2.0)
+        timer.cancel()
+        assert rec.finish() == 0
+        topics = {m.topic for m in read_raw(tmp_path / 'b').messages}
+        assert topics == {'/r1/odom'}
+    finally:
+        destroy(executor, (rec, other))
+
+
+@pytest.fixture
+def full_disk(tmp_path):
+    """A 256 KiB tmpfs (root only): a disk that fills up."""
+    mount = tmp_path / 'small'
+    mount.mkdir()
+    if os.geteuid() != 0 or subprocess.run(
+            ['mount', '-t', 'tmpfs', '-o', 'size=256k', 'tmpfs', str(mount)],
+            capture_output=True).returncode != 0:
+        pytest.skip('needs root to mount a small tmpfs')
+    yield mount
+    subprocess.run(['umount', '-l', str(mount)], check=False)
+
+
+def test_full_disk_stops_the_recorder_and_the_checker_cleanly(ctx, config, full_disk):
+    rec = Recorder(context=ctx, parameter_overrides=_params(
+        config, output=str(full_disk / 'bag'), compression='none', chunk_size=4096))
+    checker = Checker(context=ctx, parameter_overrides=_params(
+        config, summary_path=str(full_disk / 'summary.json')))
+    other = rclpy.create_node('robot_sim', namespace='/r1', context=ctx)
+    pub = other.create_publisher(Odometry, '/r1/odom', 100)
+    msg = Odometry()
+    msg.pose.pose.orientation.w = 1.0
+    count = [0]
+
+    def send():
+        for _ in range(20):
+            count[0] += 1
+            _stamp(msg, count[0] * 10_000_000)
+            pub.publish(msg)
+    other.create_timer(0.005, send)
+    executor = SingleThreadedExecutor(context=ctx)
+    for node in (rec, checker, other):
+        executor.add_node(node)
+    try:
+        assert spin_until(executor, lambda: bool(rec.failed), 30.0)
+        assert 'space' in rec.failed.lower()
+        spin_for(executor, 0.3)                       # it goes on receiving, without a fault
+        assert rec.finish() == 1
+        raw = read_raw(full_disk / 'bag')             # readable up to its last chunk
+        assert raw.truncated and len(raw.messages) > 100
+        assert checker.finish() == 1                   # no room for the summary: one line
+        assert not (full_disk / 'summary.json').exists()
+    finally:
+        destroy(executor, (rec, checker, other))
