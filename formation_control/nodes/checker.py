@@ -35,7 +35,7 @@ from formation_control.core.inputs import StateEcho, pose_problem
 from formation_control.core.kinematics import clamp_wheels
 from formation_control.nodes.cdr import odometry_pose, twist_stamped
 from formation_control.nodes.common import (LATCHED_QOS, LEADER_CMD_TOPIC, LEADER_ODOM_TOPIC,
-                                            LEADER_POSE_TOPIC,
+                                            LEADER_POSE_TOPIC, UNKNOWN_NODE,
                                             NS_PER_S, REFERENCE_PATH_TOPIC,
                                             STATE_QOS, declare, declare_qos_monitoring,
                                             declare_scenario, finite, run, scenario_of,
@@ -393,6 +393,8 @@ class Checker(Node):
             own = f'/{kind}' if name == 'leader' else f'/{name}/{kind}'
             for info in infos:
                 node = f'{info.node_namespace.rstrip("/")}/{info.node_name}'
+                if info.node_name == UNKNOWN_NODE:
+                    continue          # discovered before its node's name: look again later
                 if node != own and (topic, node) not in self.foreign:
                     t = self.get_clock().now().nanoseconds / NS_PER_S - self.t0
                     self.foreign[(topic, node)] = t

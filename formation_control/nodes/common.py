@@ -73,6 +73,8 @@ LEADER_ODOM_TOPIC = '/formation/leader/odom'
 LEADER_CMD_TOPIC = '/formation/leader/cmd_vel'
 REFERENCE_PATH_TOPIC = '/formation/reference_path'
 WORLD_FRAME = 'world'
+#: The name the graph gives an endpoint discovered before the name of its node.
+UNKNOWN_NODE = '_NODE_NAME_UNKNOWN_'
 
 
 def formation_topics(followers: Sequence[str]) -> List[str]:

@@ -22,7 +22,8 @@ from sensor_msgs.msg import JointState
 from formation_control.core.inputs import StateEcho, command_problem, stamp_problem
 from formation_control.core.kinematics import clamp_wheels, unicycle_step
 from formation_control.nodes.cdr import twist_stamped
-from formation_control.nodes.common import (CLOCK_QOS, NS_PER_S, STATE_QOS, OnceLogger,
+from formation_control.nodes.common import (CLOCK_QOS, NS_PER_S, STATE_QOS, UNKNOWN_NODE,
+                                            OnceLogger,
                                             StartupError, control_qos, declare,
                                             declare_qos_monitoring, declare_scenario,
                                             ns_to_step, run, scenario_of, stamp_ns,
@@ -176,7 +177,8 @@ class RobotSim(Node):
         expected = 'geometry_msgs/msg/TwistStamped' if self.stamped else 'geometry_msgs/msg/Twist'
         infos = self.get_publishers_info_by_topic(self.cmd_topic)
         others = {info.topic_type for info in infos if info.topic_type != expected}
-        nodes = {f'{info.node_namespace.rstrip("/")}/{info.node_name}' for info in infos}
+        nodes = {f'{info.node_namespace.rstrip("/")}/{info.node_name}' for info in infos
+                 if info.node_name != UNKNOWN_NODE}     # not yet named: look again later
         own = f'{self.get_namespace().rstrip("/")}/follower_controller'
         for node in sorted(nodes - {own} - self.foreign_nodes):
             self.foreign_nodes.add(node)

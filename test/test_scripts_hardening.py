@@ -1,0 +1,122 @@
+"""The run script at its edges: arguments are data, everything is checked before a node starts,
+runs are isolated (two at once both equal the offline simulator), a formation already on a
+user-given domain is refused."""
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import subprocess
+import time
+from pathlib import Path
+
+import pytest
+import rclpy
+import yaml
+
+from test_system import assert_bag_equals_offline, processes_with_domain
+
+ROOT = Path(__file__).resolve().parents[1]
+SCRIPT = ROOT / 'scripts' / 'run_formation.sh'
+EX2 = ROOT / 'config' / 'example2_pentagon.yaml'
+
+
+@pytest.fixture
+def env():
+    if shutil.which('ros2') is None:
+        pytest.skip('ros2 is not on PATH: run through scripts/test.sh')
+    out = dict(os.environ)
+    out.pop('ROS_DOMAIN_ID', None)
+    return out
+
+
+def _named_config(tmp_path, names):
+    tree = yaml.safe_load(EX2.read_text())
+    tree['/**']['ros__parameters']['formation']['followers'] = names
+    tree['/**']['ros__parameters']['trajectory']['center'] = [0, 0]      # integers: accepted
+    path = tmp_path / 'named.yaml'
+    path.write_text(yaml.safe_dump(tree, sort_keys=False))
+    return path
+
+
+@pytest.mark.parametrize('args, named', [
+    (['--duration', 'abc'], "--duration 'abc'"),
+    (['--duration', '-3'], '--duration'),
+    (['--duration', "1'))) + __import__('os').system('touch INJECTED'))#"], '--duration'),
+    (['--timeout', 'nan'], '--timeout'),
+    (['--executor', 'fast'], '--executor'),
+    (['-p', 'cmd_vel_timout:=1.0'], 'did you mean cmd_vel_timeout'),
+    (['--processes', 'two'], '--processes'),
+])
+def test_bad_arguments_end_the_script_before_anything_starts(env, tmp_path, args, named):
+    out = tmp_path / 'run'
+    proc = subprocess.run([str(SCRIPT), str(EX2), '--out', str(out), *args], env=env,
+                          cwd=tmp_path, capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 2, proc.stdout + proc.stderr
+    lines = [line for line in proc.stderr.splitlines() if not line.startswith('setup.sh')]
+    assert len(lines) == 1 and named in lines[0], proc.stderr
+    assert not out.exists()                       # nothing started, nothing written
+    assert not (tmp_path / 'INJECTED').exists() and not (ROOT / 'INJECTED').exists()
+
+
+def test_bad_config_ends_the_script_with_one_line(env, tmp_path):
+    tree = yaml.safe_load(EX2.read_text())
+    tree['/**']['ros__parameters']['duraton'] = 30.0
+    config = tmp_path / 'typo.yaml'
+    config.write_text(yaml.safe_dump(tree))
+    proc = subprocess.run([str(SCRIPT), str(config), '--out', str(tmp_path / 'run')], env=env,
+                          capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 2
+    assert 'duraton' in proc.stderr and 'did you mean duration' in proc.stderr
+    assert not (tmp_path / 'run').exists()
+
+
+def test_two_runs_at_once_are_isolated_and_both_equal_the_offline_simulator(env, tmp_path):
+    """Two shells, default settings, followers named their own way, output folders with a
+    space, '#', '$' and quotes: each run takes a domain of its own and records exactly its
+    own formation."""
+    config = _named_config(tmp_path, ['r1', 'alpha', 'tb1', 'Bot_4', 'x5'])
+    outs = [tmp_path / "run #1 $HOME 'a'", tmp_path / 'run "2" b']
+    procs = [subprocess.Popen([str(SCRIPT), str(config), '--lockstep', '--duration', '4',
+                               '--out', str(out)], env=env, stdout=subprocess.PIPE,
+                              stderr=subprocess.STDOUT, text=True) for out in outs]
+    outputs = [p.communicate(timeout=600)[0] for p in procs]
+    domains = []
+    for proc, out, output in zip(procs, outs, outputs):
+        assert proc.returncode == 0, output
+        assert 'checker: no w_max violation' in output, output
+        line = next(x for x in output.splitlines() if 'ROS_DOMAIN_ID=' in x)
+        domains.append(line.rsplit('ROS_DOMAIN_ID=', 1)[1].rstrip(')'))
+        assert_bag_equals_offline(out / 'bag', config, 4.0)
+        meta = yaml.safe_load((out / 'bag' / 'metadata.yaml').read_text())
+        counts = {t['topic_metadata']['name']: t['message_count']
+                  for t in meta['rosbag2_bagfile_information']['topics_with_message_count']}
+        assert counts['/tb1/cmd_vel'] >= 401 and not any('robot' in t for t in counts)
+        summary = json.loads((out / 'checker_summary.json').read_text())
+        assert summary['foreign_publishers'] == []
+        assert summary['robots']['Bot_4']['commands'] == 401
+    assert domains[0] != domains[1]
+    for domain in domains:
+        assert processes_with_domain(domain) == []
+
+
+def test_a_formation_on_a_given_domain_is_refused(env, tmp_path):
+    """ROS_DOMAIN_ID set by the user and a formation's node already on it: exit 2, one line,
+    before anything starts."""
+    domain = 231
+    context = rclpy.Context()
+    rclpy.init(context=context, domain_id=domain)
+    node = rclpy.create_node('virtual_leader', context=context)
+    try:
+        time.sleep(0.5)
+        env['ROS_DOMAIN_ID'] = str(domain)
+        proc = subprocess.run([str(SCRIPT), str(EX2), '--lockstep', '--duration', '1', '--out',
+                               str(tmp_path / 'run')], env=env, capture_output=True, text=True,
+                              timeout=120)
+    finally:
+        node.destroy_node()
+        rclpy.shutdown(context=context)
+    assert proc.returncode == 2, proc.stdout + proc.stderr
+    assert f'another formation is running on ROS_DOMAIN_ID={domain}' in proc.stderr
+    assert '/virtual_leader' in proc.stderr
+    assert not (tmp_path / 'run').exists()
