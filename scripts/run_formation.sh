@@ -228,6 +228,10 @@ for i in "${!NAMES[@]}"; do
         { [ "$name" = lockstep_clock ] || [ "$name" = formation ]; } && [ $FINISHED = 1 ] &&
             [ "$code" = 0 ] && continue
         echo "run_formation: $name exited with status $code (log: $OUT/logs/$name.log)" >&2
+        # the cause, as the node said it (a full disk, a graph that never completed, ...)
+        cause=$(grep -E '\[(ERROR|FATAL)\]|invalid (parameter|argument)' "$OUT/logs/$name.log" \
+                | tail -n 1)
+        [ -n "$cause" ] && echo "run_formation: $name: ${cause#*]: }" >&2
         STATUS=1
     fi
 done

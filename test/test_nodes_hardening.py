@@ -303,3 +303,120 @@ def test_full_disk_stops_the_recorder_and_the_checker_cleanly(ctx, config, full_
         assert not (full_disk / 'summary.json').exists()
     finally:
         destroy(executor, (rec, checker, other))
+
+
+def test_the_option_table_is_what_the_nodes_declare(ctx, config, tmp_path):
+    """``NODE_OPTIONS`` (what the argument check and the config validator accept) equals the
+    parameters the package's nodes declare, beyond the scenario's and ROS's own."""
+    from formation_control.core.config import NODE_OPTIONS, ROS_OPTIONS, SCHEMA_BY_NAME
+    from formation_control.nodes.formation import FormationOptions
+    from formation_control.nodes.replay import Replay
+    from formation_control.nodes.virtual_leader import VirtualLeader
+    from formation_control.nodes.common import declare_executor
+    from test_hardening import _small_bag
+    _small_bag(tmp_path / 'bag', 10)
+    params = _params(config, output=str(tmp_path / 'rec'), bag=str(tmp_path / 'bag'))
+    nodes = [VirtualLeader(context=ctx, parameter_overrides=params),
+             RobotSim(context=ctx, namespace='/r1', parameter_overrides=params),
+             FollowerController(context=ctx, namespace='/r1', parameter_overrides=params),
+             Checker(context=ctx, parameter_overrides=params),
+             LockstepClock(context=ctx, parameter_overrides=params),
+             Recorder(context=ctx, parameter_overrides=params),
+             Replay(context=ctx, parameter_overrides=params),
+             FormationOptions(context=ctx, parameter_overrides=params)]
+    declared = set()
+    try:
+        for node in nodes:
+            if not node.has_parameter('executor'):
+                declare_executor(node)
+            declared |= set(node.list_parameters([], 0).names)
+    finally:
+        for node in nodes:
+            node.destroy_node()
+    own = {n for n in declared if n not in SCHEMA_BY_NAME and n not in ROS_OPTIONS
+           and not n.startswith('qos_overrides.')}
+    assert own == set(NODE_OPTIONS)
+
+
+class StandInRobot(rclpy.node.Node):
+    """A robot the formation did not start (a diff_drive_controller stand-in, written apart
+    from robot_sim): geometry_msgs/Twist in, nav_msgs/Odometry out on diff_drive_controller/*,
+    its own Euler integration at 100 Hz in its own odom frame (odom -> base_footprint), starting
+    at that frame's origin."""
+
+    def __init__(self, **kwargs):
+        super().__init__('diff_drive_controller', **kwargs)
+        from geometry_msgs.msg import Twist
+        self.x = self.y = self.yaw = 0.0
+        self.v = self.w = 0.0
+        self.create_subscription(Twist, 'diff_drive_controller/cmd_vel', self._on_cmd, 10)
+        self.pub = self.create_publisher(Odometry, 'diff_drive_controller/odom', 10)
+        self.last = None
+        self.create_timer(0.01, self._tick)
+
+    def _on_cmd(self, msg):
+        self.v, self.w = msg.linear.x, msg.angular.z
+
+    def _tick(self):
+        now = time.monotonic()
+        if self.last is not None:
+            dt = now - self.last
+            self.x += self.v * math.cos(self.yaw) * dt
+            self.y += self.v * math.sin(self.yaw) * dt
+            self.yaw += self.w * dt
+        self.last = now
+        msg = Odometry()
+        msg.header.stamp = self.get_clock().now().to_msg()
+        msg.header.frame_id = 'odom'
+        msg.child_frame_id = 'base_footprint'
+        msg.pose.pose.position.x, msg.pose.pose.position.y = self.x, self.y
+        msg.pose.pose.orientation.z = math.sin(self.yaw / 2)
+        msg.pose.pose.orientation.w = math.cos(self.yaw / 2)
+        self.pub.publish(msg)
+
+
+def test_drives_a_robot_it_did_not_start(ctx, tmp_path):
+    """follower_controller with odom_origin, unstamped commands and standard remapping drives
+    the stand-in robot on its slot: the formation error stays within b_D."""
+    import yaml
+    from formation_control.core.config import load_scenario
+    from formation_control.core.feasibility import check_scenario
+    from formation_control.core.formation import slot_goal
+    from formation_control.core.frames import odom_to_world
+    from formation_control.nodes.virtual_leader import VirtualLeader
+    from conftest import CONFIG
+    tree = yaml.safe_load((CONFIG / 'example2_pentagon.yaml').read_text())
+    formation = tree['/**']['ros__parameters']['formation']
+    formation.update(followers=['tb'], angles=[0.0])
+    del formation['initial_poses']                 # the robot starts on its slot
+    config = tmp_path / 'tb.yaml'
+    config.write_text(yaml.safe_dump(tree))
+    sc = load_scenario(config)
+    origin = sc.formation.initial_poses[0]         # where the robot's odom frame lies
+    b_D = check_scenario(sc).bounds['tb'].b_D
+    params = overrides(config, time_mode='realtime')
+    leader = VirtualLeader(context=ctx, parameter_overrides=params)
+    ctrl = FollowerController(
+        context=ctx, namespace='/tb', parameter_overrides=params + [
+            rclpy.parameter.Parameter('odom_origin', value=list(origin)),
+            rclpy.parameter.Parameter('enable_stamped_cmd_vel', value=False)],
+        cli_args=['--ros-args', '-r', 'cmd_vel:=diff_drive_controller/cmd_vel',
+                  '-r', 'odom:=diff_drive_controller/odom'])
+    robot = StandInRobot(context=ctx, namespace='/tb')
+    executor = SingleThreadedExecutor(context=ctx)
+    for node in (leader, ctrl, robot):
+        executor.add_node(node)
+    errors = []
+    try:
+        deadline = time.monotonic() + 8.0
+        while time.monotonic() < deadline:
+            executor.spin_once(timeout_sec=0.01)
+            if leader.step > 100:
+                x, y, _ = odom_to_world(origin, robot.x, robot.y, robot.yaw)
+                gx, gy = slot_goal(leader.x, leader.y, leader.theta, 2.0, 0.0)
+                errors.append(math.hypot(gx - x, gy - y))
+        assert ctrl.stamped is False and len(errors) > 200
+        assert max(errors) < b_D, (max(errors), b_D)
+        assert math.hypot(robot.x, robot.y) > 0.5           # it really drove
+    finally:
+        destroy(executor, (leader, ctrl, robot))

@@ -16,12 +16,14 @@ from typing import Any, Dict, List, Optional, Tuple
 
 from geometry_msgs.msg import PoseStamped, Twist, TwistStamped
 from nav_msgs.msg import Odometry
-from rcl_interfaces.msg import SetParametersResult
+from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
 from formation_control.core.controller import TrackingController, unwrap_against, wrap_to_pi
+from formation_control.core.errors import ParameterError
 from formation_control.core.formation import slot_goal
+from formation_control.core.frames import IDENTITY, check_origin, odom_to_world
 from formation_control.core.inputs import PoseGate, pose_problem, stamp_problem
 from formation_control.core.kinematics import unicycle_step
 from formation_control.core.params import Slot
@@ -47,6 +49,22 @@ class FollowerController(Node):
                             'follower name in formation.followers (default: the namespace)')
         self.stamped = declare(self, 'cmd_vel_stamped', True,
                                'publish geometry_msgs/TwistStamped (false: Twist)')
+        alias = self.declare_parameter(
+            'enable_stamped_cmd_vel', None, ParameterDescriptor(
+                description="nav2's name for cmd_vel_stamped (wins when given)",
+                dynamic_typing=True, read_only=True)).value
+        if alias is not None:
+            if not isinstance(alias, bool):
+                raise StartupError(f'enable_stamped_cmd_vel = {alias!r}: must be true or false')
+            self.stamped = alias
+        origin = declare(self, 'odom_origin', [0.0, 0.0, 0.0],
+                         "pose [x m, y m, yaw rad] of this robot's odom frame in the "
+                         "formation's world frame: its odometry is in that frame (a robot "
+                         'the formation did not start; robot_sim: [0, 0, 0])')
+        try:
+            self.odom_origin = check_origin('odom_origin', list(origin))
+        except ParameterError as exc:
+            raise StartupError(str(exc)) from exc
         self.leader_timeout = declare(self, 'leader_timeout', 0.5,
                                       'realtime: command zero when the leader pose is older [s]',
                                       0.0, 3600.0)
@@ -164,6 +182,8 @@ class FollowerController(Node):
         problem = stamp_problem(stamp) or pose_problem(x, y, qx, qy, qz, qw)
         if problem is None:
             pose = (float(x), float(y), yaw_of(qx, qy, qz, qw))
+            if key == 'own' and self.odom_origin != IDENTITY:
+                pose = odom_to_world(self.odom_origin, *pose)     # odom frame -> world
             verdict = self.gates[key].offer(pose, stamp, self.publisher_counts[key])
             if verdict in ('take', 'jump'):
                 self.log.clear(f'bad_{key}', f'{self.name}: {what} usable again',

@@ -1,0 +1,43 @@
+"""Planar frames: a pose given in a robot's own odom frame, seen in the formation's world frame.
+
+A robot that the formation did not start (a TurtleBot3, a ros2_control diff_drive_controller)
+publishes odometry in its own ``odom`` frame, which starts where the robot was switched on.
+``odom_origin`` = (x [m], y [m], yaw [rad]) is the pose of that frame in the world frame of the
+formation (REP-105: world -> <robot>/odom); the controller works in world coordinates.
+"""
+from __future__ import annotations
+
+import math
+from typing import Sequence, Tuple
+
+from formation_control.core.errors import ParameterError
+
+Pose = Tuple[float, float, float]
+IDENTITY: Pose = (0.0, 0.0, 0.0)
+
+
+def check_origin(name: str, value: Sequence[float]) -> Pose:
+    """``value`` as an odom origin [x m, y m, yaw rad], or :class:`ParameterError`."""
+    numbers = [v for v in value if isinstance(v, (int, float)) and not isinstance(v, bool)]
+    if len(numbers) != 3 or len(numbers) != len(value) or not all(
+            math.isfinite(v) for v in numbers):
+        raise ParameterError(name, list(value), 'must be three finite numbers [x, y, yaw] '
+                             '(m, m, rad)')
+    if max(abs(numbers[0]), abs(numbers[1])) > 1e6 or abs(numbers[2]) > 4.0 * math.pi:
+        raise ParameterError(name, list(value), 'x, y within +-1e6 m, yaw within +-4 pi rad')
+    return float(numbers[0]), float(numbers[1]), float(numbers[2])
+
+
+def odom_to_world(origin: Pose, x: float, y: float, yaw: float) -> Pose:
+    """The pose (x, y [m], yaw [rad]) of the odom frame ``origin`` in the world frame."""
+    ox, oy, oyaw = origin
+    c, s = math.cos(oyaw), math.sin(oyaw)
+    return ox + c * x - s * y, oy + s * x + c * y, yaw + oyaw
+
+
+def world_to_odom(origin: Pose, x: float, y: float, yaw: float) -> Pose:
+    """The inverse of :func:`odom_to_world`."""
+    ox, oy, oyaw = origin
+    c, s = math.cos(oyaw), math.sin(oyaw)
+    dx, dy = x - ox, y - oy
+    return c * dx + s * dy, -s * dx + c * dy, yaw - oyaw
