@@ -28,16 +28,22 @@ fi
 
 # Rebuild when anything that ends up in install/ changed.
 mapfile -t src_files < <(find package.xml setup.py setup.cfg resource formation_control config \
-    -type f ! -name '*.pyc' ! -path '*/__pycache__/*' | sort)
+    interfaces -type f ! -name '*.pyc' ! -path '*/__pycache__/*' | sort)
 want_build="$(stamp requirements.txt "${src_files[@]}")"
 if [ "$(cat install/.build-stamp 2>/dev/null)" != "$want_build" ] || [ ! -f install/setup.bash ]; then
-    echo "setup.sh: colcon build -> install/"
+    echo "setup.sh: colcon build -> install/ (formation_control, tf2_msgs)"
     mkdir -p log
+    # tf2_msgs from its definition (interfaces/, which a workspace build ignores): a copy
+    # without the COLCON_IGNORE marker
+    rm -rf build/interfaces && mkdir -p build/interfaces
+    cp -r interfaces/tf2_msgs build/interfaces/
     if ! (
         # shellcheck disable=SC1091
         source "$VENV/bin/activate"
-        colcon --log-base log build --base-paths "$ROOT" --build-base build \
-            --install-base install >"$ROOT/log/colcon-build.txt" 2>&1
+        # the rosidl generators and ament_cmake come from the wheels in the venv
+        export AMENT_PREFIX_PATH="$VENV${AMENT_PREFIX_PATH:+:$AMENT_PREFIX_PATH}"
+        colcon --log-base log build --base-paths "$ROOT" "$ROOT/build/interfaces" \
+            --build-base build --install-base install >"$ROOT/log/colcon-build.txt" 2>&1
     ); then
         cat "$ROOT/log/colcon-build.txt" >&2
         echo "setup.sh: colcon build failed (log/colcon-build.txt)" >&2

@@ -99,3 +99,15 @@ def _slow_odometry_pose(data: bytes) -> OdometryPose:
     msg = deserialize_message(data, Odometry)
     p, q = msg.pose.pose.position, msg.pose.pose.orientation
     return _stamp(msg), p.x, p.y, q.x, q.y, q.z, q.w
+
+
+def frame_id(data: bytes) -> str:
+    """header.frame_id of a serialized message that starts with a std_msgs/Header ('' when it
+    cannot be read)."""
+    try:
+        order, _ = _ENCAPSULATION[data[1]]
+        (length,) = struct.unpack_from(order + 'I', data, _HEADER + 8)
+        raw = data[_HEADER + 12:_HEADER + 12 + length]
+        return raw.rstrip(b'\0').decode('utf-8', errors='replace') if len(raw) == length else ''
+    except (KeyError, IndexError, struct.error):
+        return ''

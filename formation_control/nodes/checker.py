@@ -26,11 +26,13 @@ from typing import Any, Dict, List, Optional, Set, Tuple
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import Twist, TwistStamped
 from nav_msgs.msg import Odometry, Path
+from visualization_msgs.msg import MarkerArray
 from rclpy.clock import Clock as RclClock, ClockType
 from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
+from formation_control.core.formation import slot_goal
 from formation_control.core.inputs import StateEcho, pose_problem
 from formation_control.core.kinematics import clamp_wheels
 from formation_control.nodes.cdr import odometry_pose, twist_stamped
@@ -39,7 +41,9 @@ from formation_control.nodes.common import (LATCHED_QOS, LEADER_CMD_TOPIC, LEADE
                                             NS_PER_S, REFERENCE_PATH_TOPIC,
                                             STATE_QOS, declare, declare_qos_monitoring,
                                             declare_scenario, finite, run, scenario_of,
-                                            stamp_ns, time_mode_of, with_monitoring)
+                                            stamp_ns, time_mode_of, time_msg, with_monitoring,
+                                            WORLD_FRAME, yaw_of)
+from formation_control.nodes.visuals import MARKERS_TOPIC, formation_markers
 
 
 @dataclass
@@ -61,6 +65,7 @@ class RobotWatch:
     name: str
     omega_max: float
     position: Tuple[float, float] = (math.nan, math.nan)
+    yaw: float = 0.0
     commands: int = 0
     max_abs_omega_cmd: float = 0.0
     max_abs_v_cmd: float = 0.0
@@ -88,6 +93,8 @@ class RobotWatch:
     refused_states: int = 0           # odometry with a bad field
 
 
+#: At most this many violation markers (the newest).
+MAX_VIOLATION_MARKERS = 500
 #: Nodes whose publishers a robot's topics expect (anything else is a foreign publisher).
 EXPECTED_PUBLISHER = {'cmd_vel': 'follower_controller', 'odom': 'robot_sim',
                       'joint_states': 'robot_sim'}
@@ -147,6 +154,11 @@ class Checker(Node):
         self.create_subscription(Path, REFERENCE_PATH_TOPIC, self._on_reference_path,
                                  LATCHED_QOS)
         self.diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
+        self.markers_every = declare(self, 'markers_every', 10,
+                                     'publish /formation/markers every this many leader states '
+                                     '(0: never)', 0, 100000)
+        self.markers_pub = self.create_publisher(MarkerArray, MARKERS_TOPIC, 10)
+        self.leader_states = 0
         self.create_timer(period, self._publish_diagnostics)
         # who publishes each robot's command and state: a publisher replaced by another is a
         # restarted node (checked on the steady clock, also while simulated time stands still)
@@ -259,8 +271,30 @@ class Checker(Node):
             watch.refused_states += 1
             return
         watch.position = (float(x), float(y))
+        watch.yaw = yaw_of(qx, qy, qz, qw)
+        if name == 'leader':
+            self._leader_state(stamp)
         watch.echo.published(stamp)
         self._settle_early(watch, stamp)
+
+    def _leader_state(self, stamp: int) -> None:
+        """Every ``markers_every``-th leader state: the formation's markers at that instant
+        (slots from the leader pose, every robot's body, every violation so far)."""
+        self.leader_states += 1
+        if not self.markers_every or (self.leader_states - 1) % self.markers_every:
+            return
+        leader = self.robots['leader']
+        lx, ly = leader.position
+        slots = [slot_goal(lx, ly, leader.yaw, slot.radius, slot.angle)
+                 for slot in (self.scenario.formation.slots if self.scenario.formation else ())]
+        robots = [(w.name, (w.position[0], w.position[1], w.yaw))
+                  for w in self.robots.values() if w.name != 'leader']
+        violations = [(w.name, e.position[0], e.position[1], e.peak)
+                      for w in self.robots.values() for e in w.violations
+                      if math.isfinite(e.position[0])][-MAX_VIOLATION_MARKERS:]
+        self.markers_pub.publish(formation_markers(
+            time_msg(stamp), WORLD_FRAME, (lx, ly, leader.yaw), slots, robots,
+            self.scenario.robot.wheel_base, violations))
 
     def _settle_early(self, watch: RobotWatch, newest: Optional[int] = None) -> None:
         """Commands that came before the state they answer: decided once that state's time is

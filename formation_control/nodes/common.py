@@ -79,11 +79,12 @@ UNKNOWN_NODE = '_NODE_NAME_UNKNOWN_'
 
 def formation_topics(followers: Sequence[str]) -> List[str]:
     """Every topic the formation of ``followers`` publishes (what the recorder records by
-    default): the leader's, each follower's odom, cmd_vel and joint_states, /diagnostics and
-    /clock."""
+    default): the leader's, the markers, each follower's odom, cmd_vel, joint_states and path,
+    /diagnostics, /clock, /tf and /tf_static."""
     return ([LEADER_POSE_TOPIC, LEADER_ODOM_TOPIC, LEADER_CMD_TOPIC, REFERENCE_PATH_TOPIC,
-             '/diagnostics', '/clock']
-            + [f'/{f}/{t}' for f in followers for t in ('odom', 'cmd_vel', 'joint_states')])
+             '/formation/markers', '/diagnostics', '/clock', '/tf', '/tf_static']
+            + [f'/{f}/{t}' for f in followers
+               for t in ('odom', 'cmd_vel', 'joint_states', 'path')])
 
 
 def missing_subscriptions(node: Node, followers: Sequence[str],

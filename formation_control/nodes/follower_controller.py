@@ -16,6 +16,7 @@ from typing import Any, Dict, List, Optional, Tuple
 
 from geometry_msgs.msg import PoseStamped, Twist, TwistStamped
 from nav_msgs.msg import Odometry
+from tf2_msgs.msg import TFMessage
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -27,12 +28,15 @@ from formation_control.core.frames import IDENTITY, check_origin, odom_to_world
 from formation_control.core.inputs import PoseGate, pose_problem, stamp_problem
 from formation_control.core.kinematics import unicycle_step
 from formation_control.core.params import Slot
-from formation_control.nodes.cdr import odometry_pose, pose_stamped
-from formation_control.nodes.common import (LEADER_POSE_TOPIC, NS_PER_S, STATE_QOS, OnceLogger,
+from formation_control.nodes.cdr import frame_id, odometry_pose, pose_stamped
+from formation_control.nodes.common import (LEADER_POSE_TOPIC, NS_PER_S, STATE_QOS, WORLD_FRAME,
+                                            OnceLogger,
                                             StartupError, control_qos, declare,
                                             declare_qos_monitoring, declare_scenario, finite,
                                             ns_to_step, run, scenario_of, time_mode_of,
                                             time_msg, with_monitoring, yaw_of)
+from formation_control.nodes.visuals import (TF_STATIC_QOS, TF_STATIC_TOPIC, tf_message,
+                                             transform)
 
 Pose = Tuple[float, float, float]
 
@@ -127,6 +131,12 @@ class FollowerController(Node):
         self.create_subscription(Odometry, 'odom', self._on_odom, control_qos(self.mode),
                                  raw=True)
         self.add_on_set_parameters_callback(self._on_set_parameters)
+        # /tf_static: world -> the robot's odom frame, from odom_origin (REP-105); the frame is
+        # <robot>/odom until the robot's odometry names its own (a robot it did not start)
+        self.tf_static_pub = self.create_publisher(TFMessage, TF_STATIC_TOPIC, TF_STATIC_QOS)
+        self.odom_frame = ''
+        self.heard_odom = False
+        self._publish_odom_origin(f'{self.name}/odom')
         self.get_logger().info(f'{self.name}: slot R = {slot.radius:g} m, alpha = '
                                f'{slot.angle:.4f} rad, {self.mode}')
 
@@ -198,6 +208,15 @@ class FollowerController(Node):
                        'keeping the last good one')
         return None
 
+    def _publish_odom_origin(self, frame: str) -> None:
+        """/tf_static world -> ``frame`` (the robot's odom frame) at ``odom_origin``."""
+        if not frame or frame == self.odom_frame:
+            return
+        self.odom_frame = frame
+        x, y, yaw = self.odom_origin
+        self.tf_static_pub.publish(tf_message([transform(
+            WORLD_FRAME, frame, self.get_clock().now().to_msg(), x, y, yaw)]))
+
     def _own_pose(self, pose: Pose) -> Pose:
         # continuous heading: the controller compares it with the unwrapped theta_d
         yaw = pose[2]
@@ -237,6 +256,9 @@ class FollowerController(Node):
     def _on_odom(self, data: bytes) -> None:
         odom = odometry_pose(data)
         stamp = odom[0]
+        if not self.heard_odom:                 # the robot's own name for its odom frame
+            self.heard_odom = True
+            self._publish_odom_origin(frame_id(data))
         checked = self._checked('own', 'odometry', stamp, *odom[1:])
         if checked is None:
             return

@@ -42,10 +42,18 @@ def get_message(msgtype: str) -> Any:
     return getattr(importlib.import_module(f'{package}.{kind}'), name)
 
 
-def _stamp_first(msgdef: str) -> bool:
-    """True when the serialised message starts with a stamp (Header or Time first field)."""
+#: Types whose first field is a sequence of stamped messages: the first one's stamp sits after
+#: the sequence length (TF and markers get their header stamp as log time too).
+_STAMPED_SEQUENCES = ('tf2_msgs/msg/TFMessage', 'visualization_msgs/msg/MarkerArray')
+
+
+def _stamp_offset(msgtype: str, msgdef: str) -> int:
+    """Where the header stamp of a serialised message starts (after the 4-byte encapsulation):
+    4 for a Header or Time first field, 8 for a sequence of stamped messages, 0 for none."""
+    if msgtype in _STAMPED_SEQUENCES:
+        return 8
     first = msgdef.strip().split('\n', 1)[0].split()
-    return bool(first) and first[0] in ('std_msgs/Header', 'builtin_interfaces/Time')
+    return 4 if first and first[0] in ('std_msgs/Header', 'builtin_interfaces/Time') else 0
 
 
 class Recorder(Node):
@@ -93,7 +101,7 @@ class Recorder(Node):
         except (BagError, OSError) as exc:
             raise StartupError(f'output = {output!r}: {exc}') from exc
         self.received: Dict[str, int] = {}
-        self.use_header: Dict[str, bool] = {}
+        self.use_header: Dict[str, int] = {}      # topic -> offset of its stamp, 0: none
         self.skipped: Dict[str, str] = {}
         self.wall_start = time.monotonic()
         self.create_timer(0.5, self._discover, clock=RclClock(clock_type=ClockType.STEADY_TIME))
@@ -125,7 +133,8 @@ class Recorder(Node):
             qos = self._subscription_qos(self.get_publishers_info_by_topic(topic))
             self.bag.add_topic(topic, msgtype, offered or None)
             self.received[topic] = 0
-            self.use_header[topic] = self.log_time == 'header' and _stamp_first(msgdef)
+            self.use_header[topic] = (_stamp_offset(msgtype, msgdef)
+                                      if self.log_time == 'header' else 0)
             self.create_subscription(msg_class, topic,
                                      lambda data, t=topic: self._on_message(t, data), qos,
                                      raw=True)
@@ -154,8 +163,9 @@ class Recorder(Node):
         if self.failed:
             return
         timestamp = -1
-        if self.use_header[topic] and len(data) >= 12:
-            sec, nanosec = struct.unpack_from('<iI' if data[1] & 1 else '>iI', data, 4)
+        offset = self.use_header[topic]
+        if offset and len(data) >= offset + 8:
+            sec, nanosec = struct.unpack_from('<iI' if data[1] & 1 else '>iI', data, offset)
             timestamp = sec * 1_000_000_000 + nanosec
         if timestamp < 0:        # no header stamp, or a negative one (a foreign message)
             timestamp = self.get_clock().now().nanoseconds

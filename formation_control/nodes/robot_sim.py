@@ -12,17 +12,21 @@ import math
 from typing import Any, Optional, Tuple
 
 from geometry_msgs.msg import Twist, TwistStamped
-from nav_msgs.msg import Odometry
+from nav_msgs.msg import Odometry, Path
 from rclpy.clock import Clock as RclClock, ClockType
 from rclpy.node import Node
 from rclpy.time import Time
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
+from tf2_msgs.msg import TFMessage
 
 from formation_control.core.inputs import StateEcho, command_problem, stamp_problem
 from formation_control.core.kinematics import clamp_wheels, unicycle_step
 from formation_control.nodes.cdr import twist_stamped
-from formation_control.nodes.common import (CLOCK_QOS, NS_PER_S, STATE_QOS, UNKNOWN_NODE,
+from formation_control.nodes.visuals import (PATH_PERIOD, TF_QOS, TF_TOPIC, PathBuffer,
+                                             tf_message, transform)
+from formation_control.nodes.common import (CLOCK_QOS, LATCHED_QOS, NS_PER_S, STATE_QOS,
+                                            UNKNOWN_NODE,
                                             OnceLogger,
                                             StartupError, control_qos, declare,
                                             declare_qos_monitoring, declare_scenario,
@@ -101,6 +105,13 @@ class RobotSim(Node):
                                f'{self.name}/right_wheel_joint/commanded',
                                f'{self.name}/left_wheel_joint/commanded']
         self.joint_pub = self.create_publisher(JointState, 'joint_states', STATE_QOS)
+        # TF (REP-105): <robot>/odom -> <robot>/base_link at every odometry stamp
+        self.tf_pub = self.create_publisher(TFMessage, TF_TOPIC, TF_QOS)
+        self.tf_msg = tf_message([transform(
+            self.odom_msg.header.frame_id, self.odom_msg.child_frame_id,
+            self.odom_msg.header.stamp, self.x, self.y, self.theta)])
+        self.path = PathBuffer(self.odom_msg.header.frame_id)
+        self.path_pub = self.create_publisher(Path, 'path', LATCHED_QOS)
         if self.stamped:    # raw: read from the CDR bytes (formation_control.nodes.cdr)
             self.create_subscription(TwistStamped, 'cmd_vel', self._on_cmd_stamped,
                                      control_qos(self.mode), raw=True)
@@ -223,6 +234,15 @@ class RobotSim(Node):
         odom.twist.twist.linear.x = self.v
         odom.twist.twist.angular.z = self.omega
         self.odom_pub.publish(odom)
+        tf = self.tf_msg.transforms[0]
+        tf.header.stamp = stamp
+        tf.transform.translation.x = self.x
+        tf.transform.translation.y = self.y
+        tf.transform.rotation = odom.pose.pose.orientation
+        self.tf_pub.publish(self.tf_msg)
+        self.path.add(stamp, self.x, self.y, self.theta)
+        if self.published % PATH_PERIOD == 0:
+            self.path_pub.publish(self.path.msg)
         self.published += 1
         if (self.published - 1) % self.joint_states_every:
             return

@@ -16,11 +16,13 @@ from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
 from rclpy.time import Time
 from rosgraph_msgs.msg import Clock
+from tf2_msgs.msg import TFMessage
 
 from formation_control.core.controller import TrackingController
 from formation_control.core.kinematics import clamp_wheels, unicycle_step
 from formation_control.core.sim import leader_initial_pose
 from formation_control.core.trajectory import make_trajectory
+from formation_control.nodes.visuals import TF_QOS, TF_TOPIC, tf_message, transform
 from formation_control.nodes.common import (CLOCK_QOS, LATCHED_QOS, LEADER_CMD_TOPIC,
                                             LEADER_ODOM_TOPIC, LEADER_POSE_TOPIC,
                                             NS_PER_S, REFERENCE_PATH_TOPIC, STATE_QOS,
@@ -30,6 +32,9 @@ from formation_control.nodes.common import (CLOCK_QOS, LATCHED_QOS, LEADER_CMD_T
                                             run, scenario_of, stamp_ns, time_mode_of, time_msg,
                                             yaw_to_quaternion)
 
+
+#: The leader's body frame (REP-105 with the formation's prefix).
+LEADER_FRAME = 'leader/base_link'
 
 #: realtime: the longest interval [in tau] a late tick integrates over (a stalled process
 #: does not teleport the robot).
@@ -71,6 +76,7 @@ class VirtualLeader(Node):
         self.odom_pub = self.create_publisher(Odometry, LEADER_ODOM_TOPIC, offered)
         self.cmd_pub = self.create_publisher(TwistStamped, LEADER_CMD_TOPIC, offered)
         self.path_pub = self.create_publisher(Path, REFERENCE_PATH_TOPIC, LATCHED_QOS)
+        self.tf_pub = self.create_publisher(TFMessage, TF_TOPIC, TF_QOS)   # world -> leader
         self.path_points = int(path_points)
         self.wait_for_nodes = [n for n in self.declare_parameter(
             'wait_for_nodes', [''], ParameterDescriptor(
@@ -124,7 +130,7 @@ class VirtualLeader(Node):
         self.v, self.omega, *_ = clamp_wheels(cmd.v, cmd.omega, robot.wheel_radius,
                                               robot.wheel_base, robot.max_wheel_speed)
         msg = TwistStamped()
-        msg.header.frame_id = 'leader/base_link'
+        msg.header.frame_id = LEADER_FRAME
         msg.twist.linear.x = cmd.v
         msg.twist.angular.z = cmd.omega
         self.x, self.y, self.theta = unicycle_step(self.x, self.y, self.theta, self.v,
@@ -144,11 +150,13 @@ class VirtualLeader(Node):
         self.pose_pub.publish(pose)
         odom = Odometry()
         odom.header = pose.header
-        odom.child_frame_id = 'leader/base_link'
+        odom.child_frame_id = LEADER_FRAME
         odom.pose.pose = pose.pose
         odom.twist.twist.linear.x = self.v
         odom.twist.twist.angular.z = self.omega
         self.odom_pub.publish(odom)
+        self.tf_pub.publish(tf_message([transform(WORLD_FRAME, LEADER_FRAME, stamp, self.x,
+                                                  self.y, self.theta)]))
 
     def _on_timer(self) -> None:
         """realtime: the leader lives on the wall clock. Its pose is integrated (exactly, (34))
@@ -191,7 +199,7 @@ class VirtualLeader(Node):
                                               robot.wheel_base, robot.max_wheel_speed)
         msg = TwistStamped()
         msg.header.stamp = stamp
-        msg.header.frame_id = 'leader/base_link'
+        msg.header.frame_id = LEADER_FRAME
         msg.twist.linear.x = cmd.v
         msg.twist.angular.z = cmd.omega
         self.cmd_pub.publish(msg)

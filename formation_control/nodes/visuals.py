@@ -1,0 +1,172 @@
+"""What a run shows in RViz or Foxglove: TF (REP-105), the markers of the formation, thinned
+robot paths. Message builders only; the nodes decide when to publish.
+
+- ``/tf``: ``<robot>/odom -> <robot>/base_link`` at every odometry stamp (robot_sim), equal to
+  the odometry pose; ``world -> leader/base_link`` (virtual_leader).
+- ``/tf_static`` (transient local): ``world -> <robot>/odom`` from each follower's
+  ``odom_origin`` (follower_controller).
+- ``/formation/markers`` (visualization_msgs/MarkerArray, checker): slots, formation polygon,
+  leader, each robot's body to scale, every w_max violation where it happened.
+- ``/<robot>/path`` (nav_msgs/Path, robot_sim): every ``PATH_EVERY``-th pose, the last
+  ``PATH_LENGTH``.
+"""
+from __future__ import annotations
+
+import math
+from typing import Iterable, List, Sequence, Tuple
+
+from builtin_interfaces.msg import Time as TimeMsg
+from geometry_msgs.msg import Point, PoseStamped, TransformStamped
+from nav_msgs.msg import Path
+from rclpy.duration import Duration
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from std_msgs.msg import ColorRGBA
+from tf2_msgs.msg import TFMessage
+from visualization_msgs.msg import Marker, MarkerArray
+
+TF_TOPIC = '/tf'
+TF_STATIC_TOPIC = '/tf_static'
+MARKERS_TOPIC = '/formation/markers'
+#: /tf as tf2's broadcaster offers it: reliable, keep last 100, volatile.
+TF_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
+                    reliability=ReliabilityPolicy.RELIABLE,
+                    durability=DurabilityPolicy.VOLATILE)
+#: /tf_static as tf2's static broadcaster offers it: reliable, transient local, depth 1.
+TF_STATIC_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
+                           reliability=ReliabilityPolicy.RELIABLE,
+                           durability=DurabilityPolicy.TRANSIENT_LOCAL)
+#: A robot path keeps every PATH_EVERY-th pose, the last PATH_LENGTH of them.
+PATH_EVERY = 10
+PATH_LENGTH = 2000
+#: robot_sim publishes its path every PATH_PERIOD steps (1 s at tau = 0.01 s).
+PATH_PERIOD = 100
+
+Pose = Tuple[float, float, float]
+
+
+def transform(parent: str, child: str, stamp: TimeMsg, x: float, y: float,
+              yaw: float) -> TransformStamped:
+    """``parent -> child``: the planar pose (x, y [m], yaw [rad]) of ``child`` in ``parent``."""
+    out = TransformStamped()
+    out.header.stamp = stamp
+    out.header.frame_id = parent
+    out.child_frame_id = child
+    out.transform.translation.x = float(x)
+    out.transform.translation.y = float(y)
+    out.transform.rotation.z = math.sin(0.5 * yaw)
+    out.transform.rotation.w = math.cos(0.5 * yaw)
+    return out
+
+
+def tf_message(transforms: Iterable[TransformStamped]) -> TFMessage:
+    """A tf2_msgs/TFMessage of ``transforms``."""
+    return TFMessage(transforms=list(transforms))
+
+
+class PathBuffer:
+    """The thinned path of one robot (see PATH_EVERY, PATH_LENGTH)."""
+
+    def __init__(self, frame: str) -> None:
+        self.msg = Path()
+        self.msg.header.frame_id = frame
+        self.count = 0
+
+    def add(self, stamp: TimeMsg, x: float, y: float, yaw: float) -> None:
+        """Offer one pose; every PATH_EVERY-th is kept."""
+        self.count += 1
+        if (self.count - 1) % PATH_EVERY:
+            return
+        pose = PoseStamped()
+        pose.header.stamp = stamp
+        pose.header.frame_id = self.msg.header.frame_id
+        pose.pose.position.x, pose.pose.position.y = float(x), float(y)
+        pose.pose.orientation.z = math.sin(0.5 * yaw)
+        pose.pose.orientation.w = math.cos(0.5 * yaw)
+        self.msg.poses.append(pose)
+        if len(self.msg.poses) > PATH_LENGTH:
+            del self.msg.poses[:len(self.msg.poses) - PATH_LENGTH]
+        self.msg.header.stamp = stamp
+
+
+def _color(r: float, g: float, b: float, a: float = 1.0) -> ColorRGBA:
+    return ColorRGBA(r=r, g=g, b=b, a=a)
+
+
+#: The colour of each robot in the markers (the leader grey), in config order.
+PALETTE = [(0.12, 0.47, 0.71), (1.0, 0.5, 0.05), (0.17, 0.63, 0.17), (0.58, 0.4, 0.74),
+           (0.55, 0.34, 0.29), (0.89, 0.47, 0.76), (0.74, 0.74, 0.13), (0.09, 0.75, 0.81)]
+LEADER_COLOR = (0.4, 0.4, 0.4)
+VIOLATION_COLOR = (0.84, 0.15, 0.16)
+
+
+def _marker(ns: str, marker_id: int, kind: int, stamp: TimeMsg, frame: str) -> Marker:
+    m = Marker()
+    m.header.stamp = stamp
+    m.header.frame_id = frame
+    m.ns = ns
+    m.id = marker_id
+    m.type = kind
+    m.action = Marker.ADD
+    m.pose.orientation.w = 1.0
+    m.frame_locked = False
+    m.lifetime = Duration(seconds=0).to_msg()
+    return m
+
+
+def formation_markers(stamp: TimeMsg, frame: str, leader: Pose,
+                      slots: Sequence[Tuple[float, float]], robots: Sequence[Tuple[str, Pose]],
+                      body_diameter: float,
+                      violations: Sequence[Tuple[str, float, float, float]]) -> MarkerArray:
+    """The markers of one instant: ``slots`` (goal points [m], follower order), the formation
+    polygon through them, the ``leader`` pose, each robot's body (a disc of ``body_diameter``
+    [m], to scale, with a heading arrow) and every violation (robot, x, y, peak |omega|)."""
+    out: List[Marker] = []
+    polygon = _marker('formation', 0, Marker.LINE_STRIP, stamp, frame)
+    polygon.scale.x = 0.02
+    polygon.color = _color(0.3, 0.3, 0.3, 0.6)
+    polygon.points = [Point(x=float(x), y=float(y)) for x, y in list(slots) + list(slots[:1])]
+    out.append(polygon)
+    for i, (x, y) in enumerate(slots):
+        slot = _marker('slots', i, Marker.SPHERE, stamp, frame)
+        slot.pose.position.x, slot.pose.position.y = float(x), float(y)
+        slot.scale.x = slot.scale.y = slot.scale.z = 0.5 * body_diameter
+        slot.color = _color(*PALETTE[i % len(PALETTE)], 0.35)
+        out.append(slot)
+    lead = _marker('leader', 0, Marker.ARROW, stamp, frame)
+    lead.pose.position.x, lead.pose.position.y = leader[0], leader[1]
+    lead.pose.orientation.z = math.sin(0.5 * leader[2])
+    lead.pose.orientation.w = math.cos(0.5 * leader[2])
+    lead.scale.x, lead.scale.y, lead.scale.z = 3.0 * body_diameter, body_diameter, body_diameter
+    lead.color = _color(*LEADER_COLOR)
+    out.append(lead)
+    for i, (name, (x, y, yaw)) in enumerate(robots):
+        if not (math.isfinite(x) and math.isfinite(y)):
+            continue
+        body = _marker('bodies', i, Marker.CYLINDER, stamp, frame)
+        body.pose.position.x, body.pose.position.y = x, y
+        body.scale.x = body.scale.y = body_diameter
+        body.scale.z = 0.3 * body_diameter
+        body.color = _color(*PALETTE[i % len(PALETTE)], 0.9)
+        out.append(body)
+        heading = _marker('headings', i, Marker.ARROW, stamp, frame)
+        heading.pose.position.x, heading.pose.position.y = x, y
+        heading.pose.orientation.z = math.sin(0.5 * yaw)
+        heading.pose.orientation.w = math.cos(0.5 * yaw)
+        heading.scale.x, heading.scale.y = body_diameter, 0.2 * body_diameter
+        heading.scale.z = 0.2 * body_diameter
+        heading.color = _color(0.1, 0.1, 0.1)
+        out.append(heading)
+        label = _marker('names', i, Marker.TEXT_VIEW_FACING, stamp, frame)
+        label.pose.position.x, label.pose.position.y = x, y + body_diameter
+        label.scale.z = body_diameter
+        label.color = _color(0.1, 0.1, 0.1)
+        label.text = name
+        out.append(label)
+    for k, (name, x, y, peak) in enumerate(violations):
+        mark = _marker('violations', k, Marker.SPHERE, stamp, frame)
+        mark.pose.position.x, mark.pose.position.y = float(x), float(y)
+        mark.scale.x = mark.scale.y = mark.scale.z = 1.5 * body_diameter
+        mark.color = _color(*VIOLATION_COLOR, 0.8)
+        mark.text = f'{name}: |omega_cmd| = {peak:.3g} rad/s'
+        out.append(mark)
+    return MarkerArray(markers=out)
