@@ -272,6 +272,21 @@ PY
 elif [ $INTERRUPTED = 0 ]; then
     echo "run_formation: no checker summary was written (see $OUT/logs/)" >&2; STATUS=1
 fi
+if [ "$RECORD" = 1 ] && [ -f "$OUT/bag/metadata.yaml" ] && [ $INTERRUPTED = 0 ]; then
+    # nothing lost: every robot's state and command topic is in the bag
+    python - "$OUT/bag/metadata.yaml" "$FOLLOWERS" <<'PY' || STATUS=1
+import sys, yaml
+info = yaml.safe_load(open(sys.argv[1]))['rosbag2_bagfile_information']
+counts = {t['topic_metadata']['name']: t['message_count']
+          for t in info['topics_with_message_count']}
+need = ['/formation/leader_pose', '/formation/leader/odom'] + [
+    f'/{f}/{kind}' for f in sys.argv[2].split(',') if f for kind in ('odom', 'cmd_vel')]
+empty = [t for t in need if not counts.get(t)]
+if empty:
+    sys.exit('run_formation: the bag has no message on ' + ', '.join(empty)
+             + ' (the recorder never matched their publishers)')
+PY
+fi
 if [ "$RECORD" = 1 ] && [ "$ANALYZE" = 1 ] && [ -d "$OUT/bag" ]; then
     if ros2 run formation_control analyze "$OUT/bag" --config "$CONFIG" --out "$OUT/report" \
             >"$OUT/logs/analyze.log" 2>&1; then

@@ -2,17 +2,26 @@
 
 Subscribes to every follower's ``cmd_vel`` and ``odom`` and to the leader's command and
 odometry. Each violation episode gives one log line when it starts (robot, time, position,
-value) and one when it ends; /diagnostics carries one status per robot (OK, WARN after wheel
-saturation, ERROR while or after w_max was exceeded) every ``diagnostics_period``; at shutdown a
-JSON summary goes to ``summary_path``; ``fail_on_violation`` makes the exit code 1 if any.
+value) and one when it ends; /diagnostics carries one status per robot (``checker: <robot>``:
+OK, WARN after wheel saturation, ERROR while or after w_max was exceeded or while a foreign
+publisher is on its topics) every ``diagnostics_period``; at shutdown a JSON summary goes to
+``summary_path``; ``fail_on_violation`` makes the exit code 1 if any. It also publishes what a
+viewer shows: ``/formation/markers`` (slots, polygon, leader, bodies, violations) and per
+follower ``/<robot>/formation_error`` (geometry_msgs/Vector3Stamped: e_x, e_y [m] in the world
+frame and D [m] in ``vector.z``).
+
+A command counts as the robot's own when it answers one of the robot's states (its stamp is an
+odometry stamp, as follower_controller sends them); anything else on the topic is another
+publisher's, counted apart (``foreign_commands``) with the publisher named in
+``foreign_publishers``.
 
 In realtime the checker requests a DDS deadline (``qos_deadline``, 0.5 s) and an automatic
 liveliness lease (``qos_liveliness_lease``, 1 s) on every robot's command and state, as the
 formation's nodes offer them: a robot silent for longer than the deadline while its publisher is
 still there (a stalled node, a broken link) and a publisher that lost its liveliness (a hung or
 killed process) are logged and turn that robot's diagnostics WARN; both are counted in the
-summary. A publisher offering neither is incompatible: that is logged as an error naming the two
-parameters to set to 0.
+summary. A publisher offering less (best effort, no deadline) is still heard through a second,
+permissive subscription (one warning per topic), without deadline or liveliness checks.
 """
 from __future__ import annotations
 
@@ -24,7 +33,7 @@ from pathlib import Path as FilePath
 from typing import Any, Dict, List, Optional, Set, Tuple
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from geometry_msgs.msg import Twist, TwistStamped
+from geometry_msgs.msg import Twist, TwistStamped, Vector3Stamped
 from nav_msgs.msg import Odometry, Path
 from visualization_msgs.msg import MarkerArray
 from rclpy.clock import Clock as RclClock, ClockType
@@ -158,6 +167,12 @@ class Checker(Node):
                                      'publish /formation/markers every this many leader states '
                                      '(0: never)', 0, 100000)
         self.markers_pub = self.create_publisher(MarkerArray, MARKERS_TOPIC, 10)
+        self.leader_poses: Dict[int, Tuple[float, float, float]] = {}   # stamp -> pose
+        formation = self.scenario.formation
+        self.slots = {} if formation is None else dict(zip(formation.followers, formation.slots))
+        self.error_pubs = {name: self.create_publisher(Vector3Stamped,
+                                                       f'/{name}/formation_error', 10)
+                           for name in self.slots}
         self.leader_states = 0
         self.create_timer(period, self._publish_diagnostics)
         # who publishes each robot's command and state: a publisher replaced by another is a
@@ -272,10 +287,33 @@ class Checker(Node):
             return
         watch.position = (float(x), float(y))
         watch.yaw = yaw_of(qx, qy, qz, qw)
-        if name == 'leader':
-            self._leader_state(stamp)
         watch.echo.published(stamp)
         self._settle_early(watch, stamp)
+        if name == 'leader':
+            self.leader_poses[stamp] = (float(x), float(y), watch.yaw)
+            while len(self.leader_poses) > 256:
+                del self.leader_poses[next(iter(self.leader_poses))]
+            self._leader_state(stamp)
+        else:
+            self._formation_error(watch, stamp)
+
+    def _formation_error(self, watch: RobotWatch, stamp: int) -> None:
+        """/<robot>/formation_error: e_x, e_y [m] (world frame) and D [m] of (36) at the
+        robot's state ``stamp``, against the leader pose of the same stamp (the newest one when
+        that one is not here: realtime)."""
+        pub = self.error_pubs.get(watch.name)
+        if pub is None or not self.leader_poses:
+            return
+        lx, ly, lyaw = self.leader_poses.get(stamp) or next(reversed(self.leader_poses.values()))
+        slot = self.slots[watch.name]
+        gx, gy = slot_goal(lx, ly, lyaw, slot.radius, slot.angle)
+        msg = Vector3Stamped()
+        msg.header.stamp = time_msg(stamp)
+        msg.header.frame_id = WORLD_FRAME
+        msg.vector.x = gx - watch.position[0]
+        msg.vector.y = gy - watch.position[1]
+        msg.vector.z = math.hypot(msg.vector.x, msg.vector.y)
+        pub.publish(msg)
 
     def _leader_state(self, stamp: int) -> None:
         """Every ``markers_every``-th leader state: the formation's markers at that instant
@@ -470,7 +508,7 @@ class Checker(Node):
         for watch in self.robots.values():
             self._settle_early(watch)
             status = DiagnosticStatus()
-            status.name = f'formation_control/{watch.name}'
+            status.name = f'checker: {watch.name}'     # diagnostic_updater's 'node: task'
             status.hardware_id = watch.name
             silent = sorted(watch.silent)
             dead = sorted(t for t, n in watch.not_alive.items() if n > 0)

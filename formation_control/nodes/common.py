@@ -84,7 +84,7 @@ def formation_topics(followers: Sequence[str]) -> List[str]:
     return ([LEADER_POSE_TOPIC, LEADER_ODOM_TOPIC, LEADER_CMD_TOPIC, REFERENCE_PATH_TOPIC,
              '/formation/markers', '/diagnostics', '/clock', '/tf', '/tf_static']
             + [f'/{f}/{t}' for f in followers
-               for t in ('odom', 'cmd_vel', 'joint_states', 'path')])
+               for t in ('odom', 'cmd_vel', 'joint_states', 'path', 'formation_error')])
 
 
 def missing_subscriptions(node: Node, followers: Sequence[str],
