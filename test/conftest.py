@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import os
+import subprocess
 from pathlib import Path
 
 import pytest
@@ -50,3 +51,48 @@ def ros_env():
     env['ROS_DOMAIN_ID'] = str(170 + (next(_DOMAIN) - 170) % 45)   # 170..214
     env['PYTHONUNBUFFERED'] = '1'
     return env
+
+
+# --- whole-system lockstep runs, shared by the modules that read their bags -----------------
+SCRIPT = ROOT / 'scripts' / 'run_formation.sh'
+EX2 = CONFIG / 'example2_pentagon.yaml'
+EX3 = CONFIG / 'example3_square.yaml'
+LOCKSTEP_SECONDS = 25.0
+
+
+def run_script(env, config, out, *extra, timeout=600):
+    return subprocess.run([str(SCRIPT), str(config), '--out', str(out), *extra], env=env,
+                          capture_output=True, text=True, timeout=timeout)
+
+
+@pytest.fixture(scope='session')
+def domain_env():
+    import shutil
+    if shutil.which('ros2') is None:
+        pytest.skip('ros2 is not on PATH: run through scripts/test.sh')
+    base = dict(os.environ)
+    counter = iter(range(10_000))
+
+    def make():
+        env = dict(base)
+        env['ROS_DOMAIN_ID'] = str(230 - (os.getpid() + next(counter)) % 15)
+        return env
+    return make
+
+
+def lockstep_run(domain_env, tmp_path_factory, config, name):
+    """(process, run directory, env) of a LOCKSTEP_SECONDS lockstep run of ``config``."""
+    out = tmp_path_factory.mktemp(name) / 'run'
+    env = domain_env()
+    proc = run_script(env, config, out, '--lockstep', '--duration', str(LOCKSTEP_SECONDS))
+    return proc, out, env
+
+
+@pytest.fixture(scope='session')
+def ex3_run(domain_env, tmp_path_factory):
+    return lockstep_run(domain_env, tmp_path_factory, EX3, 'ex3')
+
+
+@pytest.fixture(scope='session')
+def ex2_run(domain_env, tmp_path_factory):
+    return lockstep_run(domain_env, tmp_path_factory, EX2, 'ex2')

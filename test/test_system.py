@@ -25,16 +25,7 @@ from formation_control.nodes.checker import Checker
 from formation_control.nodes.replay import Replay, finished
 from ros_helpers import destroy, new_context, overrides, spin_until
 
-ROOT = Path(__file__).resolve().parents[1]
-SCRIPT = ROOT / 'scripts' / 'run_formation.sh'
-EX2 = ROOT / 'config' / 'example2_pentagon.yaml'
-EX3 = ROOT / 'config' / 'example3_square.yaml'
-LOCKSTEP_SECONDS = 25.0
-
-
-def run_script(env, config, out, *extra, timeout=600):
-    return subprocess.run([str(SCRIPT), str(config), '--out', str(out), *extra], env=env,
-                          capture_output=True, text=True, timeout=timeout)
+from conftest import EX2, EX3, LOCKSTEP_SECONDS, ROOT, SCRIPT, run_script  # noqa: F401
 
 
 def processes_with_domain(domain):
@@ -70,39 +61,6 @@ def assert_bag_equals_offline(bag_dir, config, seconds, tol=1e-9):
                     float(np.max(np.abs(track.y - ref[:, 1]))), float(np.max(np.abs(dtheta))))
     assert worst < tol, worst
     return worst
-
-
-@pytest.fixture(scope='module')
-def domain_env():
-    import shutil
-    if shutil.which('ros2') is None:
-        pytest.skip('ros2 is not on PATH: run through scripts/test.sh')
-    base = dict(os.environ)
-    counter = iter(range(10_000))
-
-    def make():
-        env = dict(base)
-        env['ROS_DOMAIN_ID'] = str(230 - (os.getpid() + next(counter)) % 15)
-        return env
-    return make
-
-
-def lockstep_run(domain_env, tmp_path_factory, config, name):
-    """(process, run directory, env) of a LOCKSTEP_SECONDS lockstep run of ``config``."""
-    out = tmp_path_factory.mktemp(name) / 'run'
-    env = domain_env()
-    proc = run_script(env, config, out, '--lockstep', '--duration', str(LOCKSTEP_SECONDS))
-    return proc, out, env
-
-
-@pytest.fixture(scope='module')
-def ex3_run(domain_env, tmp_path_factory):
-    return lockstep_run(domain_env, tmp_path_factory, EX3, 'ex3')
-
-
-@pytest.fixture(scope='module')
-def ex2_run(domain_env, tmp_path_factory):
-    return lockstep_run(domain_env, tmp_path_factory, EX2, 'ex2')
 
 
 def test_example3_lockstep_checker_flags_follower2_only(ex3_run):
