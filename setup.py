@@ -16,10 +16,12 @@ EXECUTABLES = {
     'recorder': 'formation_control.nodes.recorder:main',
     'replay': 'formation_control.nodes.replay:main',
     'formation': 'formation_control.nodes.formation:main',   # every node in one process
+    'foxglove_bridge': 'formation_control.nodes.foxglove_bridge:main',   # live view
     # offline tools (no ROS graph needed)
     'simulate': 'formation_control.cli.simulate:main',
     'check_formation': 'formation_control.cli.check_formation:main',
     'analyze': 'formation_control.cli.analyze:main',
+    'foxglove_layout': 'formation_control.cli.foxglove_layout:main',
 }
 
 setup(

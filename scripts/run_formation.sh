@@ -4,7 +4,7 @@
 #   scripts/run_formation.sh [CONFIG] [--lockstep] [--duration S] [--out DIR]
 #                            [--no-record] [--no-analyze] [--timeout S]
 #                            [--single-process | --processes N] [--executor events|single|multi]
-#                            [-p NAME:=VALUE ...]
+#                            [--foxglove [PORT]] [-p NAME:=VALUE ...]
 #
 # CONFIG defaults to config/example2_pentagon.yaml (Example 2). Starts the checker, the recorder,
 # the virtual leader, one robot_sim + follower_controller per follower (namespace /<name>), and in
@@ -14,7 +14,8 @@
 # (executable `formation`): cheaper with many followers on few cores. --processes N runs a ground
 # station process (leader, checker, recorder) and N robot processes sharing the followers, as on
 # separate machines. --executor picks the rclpy executor of every process (default events:
-# rclpy's C++ events executor, the cheapest). -p NAME:=VALUE goes to every node.
+# rclpy's C++ events executor, the cheapest). --foxglove [PORT] also starts foxglove_bridge, a
+# Foxglove WebSocket server for a live view (default port 8765). -p NAME:=VALUE goes to every node.
 set -uo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 CONFIG="$ROOT/config/example2_pentagon.yaml"
@@ -27,6 +28,7 @@ TIMEOUT=""
 SINGLE=0
 EXECUTOR=events
 PROCESSES=0
+FOXGLOVE=""
 declare -a EXTRA=()
 usage() { sed -n '2,18p' "${BASH_SOURCE[0]}" | sed 's/^# \{0,1\}//'; }
 while [ $# -gt 0 ]; do
@@ -42,6 +44,9 @@ while [ $# -gt 0 ]; do
         --processes) PROCESSES="${2:?--processes needs a number}"; shift ;;
         -p) EXTRA+=(-p "${2:?-p needs NAME:=VALUE}"); shift ;;
         --executor) EXECUTOR="${2:?--executor needs events, single or multi}"; shift ;;
+        --foxglove)
+            FOXGLOVE=8765
+            if [[ "${2:-}" =~ ^[0-9]+$ ]]; then FOXGLOVE="$2"; shift; fi ;;
         -h|--help) usage; exit 0 ;;
         -*) echo "run_formation.sh: unknown option $1" >&2; usage >&2; exit 2 ;;
         *) CONFIG="$1" ;;
@@ -49,6 +54,8 @@ while [ $# -gt 0 ]; do
     shift
 done
 [ -f "$CONFIG" ] || { echo "run_formation.sh: config $CONFIG not found" >&2; exit 2; }
+[ -z "$FOXGLOVE" ] || [ "$FOXGLOVE" -le 65535 ] ||
+    { echo "run_formation.sh: --foxglove $FOXGLOVE: a port number (0..65535)" >&2; exit 2; }
 [[ "$PROCESSES" =~ ^[0-9]+$ ]] ||
     { echo "run_formation.sh: --processes $PROCESSES: a number of robot processes" >&2; exit 2; }
 case "$EXECUTOR" in events|single|multi) ;; *)
@@ -180,12 +187,18 @@ else
 fi
 fi
 
+LEADER_PID="${PIDS[-1]}"       # the leader (or the formation process): started last so far
+if [ -n "$FOXGLOVE" ]; then
+    start foxglove_bridge foxglove_bridge -p "port:=$FOXGLOVE"
+    echo "run_formation: live view: ws://127.0.0.1:$FOXGLOVE (Foxglove: Open connection ->" \
+         "Foxglove WebSocket; layout: foxglove_layout $(basename "$CONFIG"))"
+fi
 # Realtime: the duration counts from the leader's t = 0 (it waits until the graph is wired).
 if [ "$MODE" = realtime ]; then
     LEADER_LOG="$OUT/logs/virtual_leader.log"; [ "$SINGLE" = 1 ] && LEADER_LOG="$OUT/logs/formation.log"
     ready_by=$((SECONDS + ${START_TIMEOUT:-180}))
     until grep -q 'realtime start: t = 0' "$LEADER_LOG" 2>/dev/null; do
-        if [ $SECONDS -ge $ready_by ] || ! alive "${PIDS[-1]}" || [ $INTERRUPTED = 1 ]; then
+        if [ $SECONDS -ge $ready_by ] || ! alive "$LEADER_PID" || [ $INTERRUPTED = 1 ]; then
             [ $INTERRUPTED = 1 ] || {
                 echo "run_formation: the leader did not start (graph incomplete?):" >&2
                 grep 'waiting before' "$LEADER_LOG" | tail -n 1 >&2

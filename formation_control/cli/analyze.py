@@ -80,6 +80,12 @@ def main(argv: Optional[List[str]] = None) -> int:
     if not args.no_plots and bag.robots:
         from formation_control.analysis.plots import plot_all
         figures = [p.name for p in plot_all(analysis, out)]
+        if '/formation/markers' in bag.topics:
+            from formation_control.analysis.scene import plot_scene
+            try:
+                figures.append(plot_scene(Path(args.bag), out / 'scene.png').name)
+            except ValueError as exc:       # markers topic without a marker in it
+                print(f'{PROG}: no scene figure: {exc}', file=sys.stderr)
     summary = analysis.to_dict()
     summary['figures'] = figures
     comparison = None

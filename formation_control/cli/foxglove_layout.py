@@ -1,0 +1,111 @@
+"""``foxglove_layout CONFIG [--out FILE]``: a Foxglove layout for a formation's runs.
+
+Writes a layout (JSON; Foxglove: Layouts -> Import from file) made for the formation of CONFIG:
+a 3D panel in the ``world`` frame with TF, ``/formation/markers``, the reference path and every
+robot's path; a plot of every follower's commanded omega with the y axis at +-1.1 w_max and a
+title naming w_max; a plot of every follower's formation error D (``/<robot>/formation_error``,
+``vector.z``) with each robot's ultimate bound b_D of (21) in the series name; and the
+``/diagnostics`` summary. Open a bag with Foxglove (Open local file: the ``bag_0.mcap`` of a run),
+then import the layout; a live run through ``foxglove_bridge`` uses the same layout.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+from typing import Any, Dict, List, Optional
+
+from formation_control.cli.common import fail, load_or_exit
+from formation_control.core.feasibility import check_scenario
+from formation_control.core.params import Scenario
+
+
+def layout(scenario: Scenario) -> Dict[str, Any]:
+    """The layout document for ``scenario`` (followers, w_max, b_D)."""
+    followers = list(scenario.follower_names)
+    w_max = scenario.robot.omega_max
+    bounds = check_scenario(scenario).bounds
+    topics: Dict[str, Any] = {'/formation/markers': {'visible': True},
+                              '/formation/reference_path': {'visible': True, 'lineWidth': 0.03,
+                                                            'gradient': ['#7f7f7fff',
+                                                                         '#7f7f7fff']}}
+    for name in followers:
+        topics[f'/{name}/path'] = {'visible': True, 'lineWidth': 0.02}
+    omega: List[Dict[str, Any]] = [
+        {'value': f'/{name}/cmd_vel.twist.angular.z', 'enabled': True, 'label': name,
+         'timestampMethod': 'headerStamp'} for name in followers]
+    distance: List[Dict[str, Any]] = []
+    for name in followers:
+        b_d = bounds[name].b_D if name in bounds else None
+        label = f'{name} (b_D = {b_d:.3g} m)' if b_d is not None else name
+        distance.append({'value': f'/{name}/formation_error.vector.z', 'enabled': True,
+                         'label': label, 'timestampMethod': 'headerStamp'})
+    return {
+        'configById': {
+            '3D!formation': {
+                'followTf': 'world',
+                'followMode': 'follow-none',
+                'cameraState': {'perspective': False, 'distance': 40.0, 'phi': 0.0,
+                                'thetaOffset': 0.0, 'target': [0, 0, 0],
+                                'targetOffset': [0, 0, 0], 'targetOrientation': [0, 0, 0, 1],
+                                'fovy': 45, 'near': 0.1, 'far': 5000},
+                'scene': {'transforms': {'showLabel': False, 'axisScale': 0.3}},
+                'transforms': {},
+                'topics': topics,
+                'layers': {'grid': {'layerId': 'foxglove.Grid', 'visible': True,
+                                    'frameId': 'world', 'size': 40, 'divisions': 40,
+                                    'lineWidth': 0.5, 'color': '#248eff33'}},
+            },
+            'Plot!omega': {
+                'title': f'omega_cmd [rad/s] (w_max = {w_max:g} rad/s)',
+                'paths': omega, 'showLegend': True, 'legendDisplay': 'floating',
+                'minYValue': -1.1 * w_max, 'maxYValue': 1.1 * w_max,
+                'xAxisVal': 'timestamp', 'showXAxisLabels': True, 'showYAxisLabels': True,
+            },
+            'Plot!D': {
+                'title': 'formation error D [m] of (36) against b_D of (21)',
+                'paths': distance, 'showLegend': True, 'legendDisplay': 'floating',
+                'minYValue': 0.0, 'xAxisVal': 'timestamp', 'showXAxisLabels': True,
+                'showYAxisLabels': True,
+            },
+            'DiagnosticSummary!diagnostics': {'topicToRender': '/diagnostics',
+                                              'pinnedIds': [], 'hardwareIdFilter': '',
+                                              'sortByLevel': True},
+        },
+        'globalVariables': {},
+        'userNodes': {},
+        'playbackConfig': {'speed': 1.0},
+        'layout': {
+            'direction': 'row', 'splitPercentage': 55, 'first': '3D!formation',
+            'second': {'direction': 'column', 'splitPercentage': 70,
+                       'first': {'direction': 'column', 'first': 'Plot!omega',
+                                 'second': 'Plot!D'},
+                       'second': 'DiagnosticSummary!diagnostics'},
+        },
+    }
+
+
+def main(argv: Optional[List[str]] = None) -> int:
+    parser = argparse.ArgumentParser(prog='foxglove_layout',
+                                     description=__doc__.split('\n\n')[0])
+    parser.add_argument('config', help='ROS 2 params file (config/*.yaml)')
+    parser.add_argument('--out', help='layout file to write (default: standard output)')
+    args = parser.parse_args(argv)
+    scenario = load_or_exit('foxglove_layout', args.config)
+    if not scenario.follower_names:
+        fail('foxglove_layout', f'{args.config}: the config has no followers')
+    text = json.dumps(layout(scenario), indent=2) + '\n'
+    if args.out:
+        try:
+            Path(args.out).write_text(text)
+        except OSError as exc:
+            fail('foxglove_layout', f'cannot write {args.out}: {exc.strerror}', 1)
+        print(f'foxglove_layout: wrote {args.out} ({len(scenario.follower_names)} followers)')
+    else:
+        sys.stdout.write(text)
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
