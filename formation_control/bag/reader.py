@@ -9,7 +9,8 @@ and skipped (:attr:`Bag.skipped`), never fatal.
 
 Topics understood: ``/formation/leader/odom`` and ``/formation/leader/
 cmd_vel`` for the leader, ``/<robot>/odom``, ``/<robot>/cmd_vel`` (TwistStamped or Twist) and
-``/<robot>/joint_states`` for each follower, ``/diagnostics``. Times are header stamps in seconds
+``/<robot>/joint_states`` (applied wheel speeds) and ``/<robot>/wheel_commands`` (commanded ones)
+for each follower, ``/diagnostics``. Times are header stamps in seconds
 (receive time for unstamped messages).
 """
 from __future__ import annotations
@@ -35,7 +36,8 @@ MCAP_MAGIC = b'\x89MCAP0\r\n'
 LEADER = 'leader'
 REFERENCE_PATH = '/formation/reference_path'
 _SEPARATOR = re.compile(r'^=+\s*$', re.MULTILINE)
-_ROBOT_TOPIC = re.compile(r'^/(?P<robot>[^/]+)/(?P<kind>odom|cmd_vel|joint_states)$')
+_ROBOT_TOPIC = re.compile(
+    r'^/(?P<robot>[^/]+)/(?P<kind>odom|cmd_vel|joint_states|wheel_commands)$')
 _LEADER_TOPICS = {'/formation/leader/odom': 'odom', '/formation/leader/cmd_vel': 'cmd_vel'}
 
 
@@ -362,6 +364,7 @@ def read_bag(path: Path) -> Bag:
     odom: Dict[str, List[Tuple[float, ...]]] = {}
     cmd: Dict[str, List[Tuple[float, ...]]] = {}
     wheels: Dict[str, List[Tuple[float, ...]]] = {}
+    wheel_rows: Dict[str, Dict[float, List[float]]] = {}    # robot -> stamp -> r, l, r cmd, l cmd
     diagnostics: List[DiagnosticSample] = []
     reference_start: Optional[float] = None
     for m in raw.messages:
@@ -391,9 +394,19 @@ def read_bag(path: Path) -> Bag:
             twist = msg.twist if hasattr(msg, 'twist') else msg
             t = _seconds(msg.header.stamp) if hasattr(msg, 'header') else m.log_time * 1e-9
             cmd.setdefault(robot, []).append((t, twist.linear.x, twist.angular.z))
-        elif kind == 'joint_states' and hasattr(msg, 'velocity'):
-            vel = list(msg.velocity) + [math.nan] * 4
-            wheels.setdefault(robot, []).append((_seconds(msg.header.stamp), *vel[:4]))
+        elif kind in ('joint_states', 'wheel_commands') and hasattr(msg, 'velocity'):
+            t = _seconds(msg.header.stamp)
+            speeds = dict(zip(msg.name, msg.velocity))
+            row = wheel_rows.setdefault(robot, {}).setdefault(t, [math.nan] * 4)
+            if 'wheel_right_joint' in speeds:       # names as a URDF has them
+                first = 0 if kind == 'joint_states' else 2
+                row[first] = speeds['wheel_right_joint']
+                row[first + 1] = speeds.get('wheel_left_joint', math.nan)
+            elif kind == 'joint_states':            # older bags: applied r, l, commanded r, l
+                vel = list(msg.velocity) + [math.nan] * 4
+                row[:] = vel[:4]
+    for robot, rows in wheel_rows.items():
+        wheels[robot] = [(t, *row) for t, row in rows.items()]
     robots = {}
     for name in sorted(set(odom) | set(cmd) | set(wheels)):
         o = _dedupe(_columns(odom.get(name, []), 6))

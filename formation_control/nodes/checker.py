@@ -106,7 +106,7 @@ class RobotWatch:
 MAX_VIOLATION_MARKERS = 500
 #: Nodes whose publishers a robot's topics expect (anything else is a foreign publisher).
 EXPECTED_PUBLISHER = {'cmd_vel': 'follower_controller', 'odom': 'robot_sim',
-                      'joint_states': 'robot_sim'}
+                      'joint_states': 'robot_sim', 'wheel_commands': 'robot_sim'}
 #: How long a command newer than every state seen waits for that state [s] before it is
 #: taken as the robot's own (a violation is never hidden for want of a state).
 EARLY_WAIT = 0.5

@@ -79,12 +79,14 @@ UNKNOWN_NODE = '_NODE_NAME_UNKNOWN_'
 
 def formation_topics(followers: Sequence[str]) -> List[str]:
     """Every topic the formation of ``followers`` publishes (what the recorder records by
-    default): the leader's, the markers, each follower's odom, cmd_vel, joint_states and path,
+    default): the leader's, the markers, each follower's odom, cmd_vel, joint_states,
+    wheel_commands, path and formation_error,
     /diagnostics, /clock, /tf and /tf_static."""
     return ([LEADER_POSE_TOPIC, LEADER_ODOM_TOPIC, LEADER_CMD_TOPIC, REFERENCE_PATH_TOPIC,
              '/formation/markers', '/diagnostics', '/clock', '/tf', '/tf_static']
             + [f'/{f}/{t}' for f in followers
-               for t in ('odom', 'cmd_vel', 'joint_states', 'path', 'formation_error')])
+               for t in ('odom', 'cmd_vel', 'joint_states', 'wheel_commands', 'path',
+                         'formation_error')])
 
 
 def missing_subscriptions(node: Node, followers: Sequence[str],

@@ -1,10 +1,13 @@
 """robot_sim: one simulated differential-drive robot, kinematics (34) with wheel clamping (1).
 
 Holds the last cmd_vel over each sample period, clips the wheel speeds to max_wheel_speed,
-integrates with the exact step and publishes ``odom`` (pose + applied twist) and ``joint_states``
-(applied and commanded wheel speeds). realtime: a timer at 1/tau, a command older than
-``cmd_vel_timeout`` stops the robot. lockstep: the command stamped t_k moves the pose from t_k to
-t_k+1, published on the /clock tick t_k+1.
+integrates with the exact step and publishes ``odom`` (pose + applied twist), ``joint_states``
+(``wheel_left_joint``, ``wheel_right_joint``: wheel angles and applied speeds),
+``wheel_commands`` (the same joints, the commanded speeds before the clamp), ``/tf`` and a
+thinned ``path``. realtime: a timer at 1/tau, a command older than ``cmd_vel_timeout`` stops the
+robot. lockstep: the command stamped t_k moves the pose from t_k to t_k+1, published on the
+/clock tick t_k+1. The robot follows only commands that answer its own odometry
+(``cmd_vel_source``).
 """
 from __future__ import annotations
 
@@ -32,6 +35,9 @@ from formation_control.nodes.common import (CLOCK_QOS, LATCHED_QOS, NS_PER_S, ST
                                             declare_qos_monitoring, declare_scenario,
                                             ns_to_step, run, scenario_of, stamp_ns,
                                             time_mode_of, time_msg, with_monitoring)
+
+#: The wheel joints, as a URDF (TurtleBot3, ros2_control's diff_drive_controller) names them.
+WHEEL_JOINTS = ('wheel_left_joint', 'wheel_right_joint')
 
 #: realtime: the longest interval [in tau] a late tick integrates over.
 MAX_REALTIME_STEP = 10.0
@@ -101,10 +107,13 @@ class RobotSim(Node):
         self.odom_msg.header.frame_id = f'{self.name}/odom'
         self.odom_msg.child_frame_id = f'{self.name}/base_link'
         self.joint_msg = JointState()
-        self.joint_msg.name = [f'{self.name}/right_wheel_joint', f'{self.name}/left_wheel_joint',
-                               f'{self.name}/right_wheel_joint/commanded',
-                               f'{self.name}/left_wheel_joint/commanded']
+        # as a URDF names them (the namespace tells the robots apart): applied speeds here, the
+        # commanded ones (before the wheel clamp (1)) on wheel_commands
+        self.joint_msg.name = list(WHEEL_JOINTS)
         self.joint_pub = self.create_publisher(JointState, 'joint_states', STATE_QOS)
+        self.wheel_cmd_msg = JointState()
+        self.wheel_cmd_msg.name = list(WHEEL_JOINTS)
+        self.wheel_cmd_pub = self.create_publisher(JointState, 'wheel_commands', STATE_QOS)
         # TF (REP-105): <robot>/odom -> <robot>/base_link at every odometry stamp
         self.tf_pub = self.create_publisher(TFMessage, TF_TOPIC, TF_QOS)
         self.tf_msg = tf_message([transform(
@@ -247,9 +256,13 @@ class RobotSim(Node):
         if (self.published - 1) % self.joint_states_every:
             return
         joints.header.stamp = stamp
-        joints.position = [*self.wheel_angle, *self.wheel_angle]
-        joints.velocity = [*self.wheels_applied, *self.wheels_cmd]
+        joints.position = [self.wheel_angle[1], self.wheel_angle[0]]        # left, right
+        joints.velocity = [self.wheels_applied[1], self.wheels_applied[0]]
         self.joint_pub.publish(joints)
+        commanded = self.wheel_cmd_msg
+        commanded.header.stamp = stamp
+        commanded.velocity = [self.wheels_cmd[1], self.wheels_cmd[0]]
+        self.wheel_cmd_pub.publish(commanded)
 
     def _on_timer(self) -> None:
         """realtime: integrate the held command over the time that really passed since the
