@@ -1,4 +1,4 @@
-"""``simulate CONFIG [--duration S] [--out DIR]``: the offline simulator of DESIGN.md section 2.
+"""``simulate CONFIG [--duration S] [--out DIR]``: the offline simulator (the exact discrete step).
 
 Writes DIR/trajectory.csv (one row per robot per step: state at t_k and the command issued at
 t_k; ``*_cmd`` before the wheel clamp, ``v, omega`` applied; wheel speeds are those the command

@@ -1,5 +1,5 @@
 """The one parser of scenario parameters: a ROS 2 params file (``/**: ros__parameters:``) or the
-flat dotted parameters a node holds, into a :class:`Scenario` (DESIGN.md section 3).
+flat dotted parameters a node holds, into a :class:`Scenario`.
 
 :data:`SCHEMA` lists every scenario parameter with its type, unit, range and default; the nodes
 declare exactly these (with descriptors), and :func:`scenario_from_parameters` validates them.

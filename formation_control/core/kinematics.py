@@ -35,7 +35,7 @@ def wheel_speeds(v: float, omega: float, wheel_radius: float,
 @jitable
 def clamp_wheels(v: float, omega: float, wheel_radius: float, wheel_base: float,
                  max_wheel_speed: float) -> Tuple[float, float, float, float, bool]:
-    """Apply the motors' limit (DESIGN.md section 2, step 4).
+    """Apply the motors' limit (step 4 of the discrete-time contract).
 
     Each wheel speed of (1) is clipped to [-max_wheel_speed, max_wheel_speed] [rad/s] and the
     clipped pair mapped back with (1).

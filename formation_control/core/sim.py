@@ -1,4 +1,4 @@
-"""Offline simulator with the exact discrete step of DESIGN.md section 2.
+"""Offline simulator with the exact discrete step of the lockstep contract.
 
 Robot 0 of a scenario is the virtual leader tracking x_d(t_k); each follower tracks its slot
 B_i(t_k) of (36) computed from the leader pose at t_k. All robots compute their command from the

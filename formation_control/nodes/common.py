@@ -399,7 +399,7 @@ def print_help(node_factory: Callable[..., Any], exe: str) -> None:
               f"{opt['description']}")
     print('  use_sim_time (default False): follow /clock (set by time_mode:=lockstep)')
     names = ', '.join(spec.name for spec in SCHEMA)
-    print('\nscenario parameters (from the params file, DESIGN.md section 3; read-only):')
+    print('\nscenario parameters (from the params file; read-only):')
     print(textwrap.fill(names, width=96, initial_indent='  ', subsequent_indent='  '))
 
 

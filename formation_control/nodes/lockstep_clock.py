@@ -1,4 +1,4 @@
-"""lockstep_clock: publishes /clock for the lockstep time mode (DESIGN.md section 4).
+"""lockstep_clock: publishes /clock for the lockstep time mode.
 
 Time advances from t_k to t_k+1 only when, for step k, the leader pose, every follower's odom and
 every follower's cmd_vel stamped t_k have arrived; so a run is the same on any load and equals

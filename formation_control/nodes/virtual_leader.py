@@ -121,7 +121,7 @@ class VirtualLeader(Node):
             path.poses.append(pose)
         self.path_pub.publish(path)
 
-    # --- one step of DESIGN.md section 2 ---------------------------------------------------
+    # --- one step of the discrete-time contract (README: Time modes) ----------------------
     def _advance(self) -> TwistStamped:
         """Command at t_step from x_d(t_step), clamp, exact step to t_step+1."""
         gx, gy = (float(v) for v in self.trajectory.position(self.step * self.tau))
