@@ -18,6 +18,22 @@ def root() -> Path:
     return ROOT
 
 
+@pytest.fixture
+def ctx():
+    """A private rclpy context on a DDS domain of the test's own."""
+    import rclpy
+    from ros_helpers import new_context
+    context = new_context()
+    yield context
+    rclpy.shutdown(context=context)
+
+
+@pytest.fixture
+def config(root):
+    """Example 2 (the pentagon)."""
+    return root / 'config/example2_pentagon.yaml'
+
+
 @pytest.fixture(scope='session')
 def example1():
     return load_scenario(CONFIG / 'example1_single.yaml')

@@ -14,23 +14,11 @@ from rclpy.parameter import Parameter
 from formation_control.nodes.common import StartupError, quaternion_to_yaw
 from formation_control.nodes.follower_controller import FollowerController
 from formation_control.nodes.robot_sim import RobotSim
-from ros_helpers import destroy, new_context, overrides, spin_for, spin_until
+from ros_helpers import destroy, overrides, spin_for, spin_until
 
 EXECUTABLES = ('virtual_leader', 'robot_sim', 'follower_controller', 'checker',
                'lockstep_clock', 'recorder', 'replay', 'formation', 'simulate', 'check_formation',
                'analyze')
-
-
-@pytest.fixture
-def ctx():
-    context = new_context()
-    yield context
-    rclpy.shutdown(context=context)
-
-
-@pytest.fixture
-def config(root):
-    return root / 'config/example2_pentagon.yaml'
 
 
 def _cmd(v, w, odoms=None):

@@ -25,21 +25,9 @@ from formation_control.nodes.follower_controller import FollowerController
 from formation_control.nodes.lockstep_clock import LockstepClock
 from formation_control.nodes.recorder import Recorder
 from formation_control.nodes.robot_sim import RobotSim
-from ros_helpers import destroy, new_context, overrides, spin_for, spin_until
+from ros_helpers import destroy, overrides, spin_for, spin_until
 
 NAMES = ['r1', 'alpha', 'tb1', 'Bot_4', 'x5']
-
-
-@pytest.fixture
-def ctx():
-    context = new_context()
-    yield context
-    rclpy.shutdown(context=context)
-
-
-@pytest.fixture
-def config(root):
-    return root / 'config/example2_pentagon.yaml'
 
 
 def _params(config, **extra):
@@ -310,6 +298,7 @@ def test_the_option_table_is_what_the_nodes_declare(ctx, config, tmp_path):
     parameters the package's nodes declare, beyond the scenario's and ROS's own."""
     from formation_control.core.config import NODE_OPTIONS, ROS_OPTIONS, SCHEMA_BY_NAME
     from formation_control.nodes.formation import FormationOptions
+    from formation_control.nodes.foxglove_bridge import FoxgloveBridge
     from formation_control.nodes.replay import Replay
     from formation_control.nodes.virtual_leader import VirtualLeader
     from formation_control.nodes.common import declare_executor
@@ -323,7 +312,9 @@ def test_the_option_table_is_what_the_nodes_declare(ctx, config, tmp_path):
              LockstepClock(context=ctx, parameter_overrides=params),
              Recorder(context=ctx, parameter_overrides=params),
              Replay(context=ctx, parameter_overrides=params),
-             FormationOptions(context=ctx, parameter_overrides=params)]
+             FormationOptions(context=ctx, parameter_overrides=params),
+             FoxgloveBridge(context=ctx, parameter_overrides=[
+                 rclpy.parameter.Parameter('port', value=0)])]
     declared = set()
     try:
         for node in nodes:
@@ -331,6 +322,7 @@ def test_the_option_table_is_what_the_nodes_declare(ctx, config, tmp_path):
                 declare_executor(node)
             declared |= set(node.list_parameters([], 0).names)
     finally:
+        nodes[-1].finish()
         for node in nodes:
             node.destroy_node()
     own = {n for n in declared if n not in SCHEMA_BY_NAME and n not in ROS_OPTIONS

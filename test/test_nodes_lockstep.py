@@ -2,7 +2,6 @@
 one private Context; every pose equals the offline simulator within 1e-9 at every step."""
 import math
 
-import pytest
 import rclpy
 from nav_msgs.msg import Odometry
 from geometry_msgs.msg import PoseStamped
@@ -17,7 +16,7 @@ from formation_control.nodes.follower_controller import FollowerController
 from formation_control.nodes.lockstep_clock import LockstepClock
 from formation_control.nodes.robot_sim import RobotSim
 from formation_control.nodes.virtual_leader import VirtualLeader
-from ros_helpers import destroy, new_context, overrides, spin_until
+from ros_helpers import destroy, overrides, spin_until
 
 DURATION = 5.0
 
@@ -34,13 +33,6 @@ def build(ctx, config, duration):
         nodes.append(FollowerController(context=ctx, namespace=f'/{name}',
                                         parameter_overrides=params))
     return scenario, nodes
-
-
-@pytest.fixture
-def ctx():
-    context = new_context()
-    yield context
-    rclpy.shutdown(context=context)
 
 
 def run_lockstep(ctx, config, duration):

@@ -4,7 +4,6 @@ which node restarted; in lockstep a restarted controller joins the run at the cu
 import math
 
 import pytest
-import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
 
@@ -14,17 +13,10 @@ from formation_control.nodes.follower_controller import FollowerController
 from formation_control.nodes.lockstep_clock import LockstepClock
 from formation_control.nodes.robot_sim import RobotSim
 from formation_control.nodes.virtual_leader import VirtualLeader
-from ros_helpers import destroy, new_context, overrides, spin_for, spin_until
+from ros_helpers import destroy, overrides, spin_for, spin_until
 
 SINGLE = {'formation.followers': ['robot1'], 'formation.angles': [1.5707963],
           'formation.initial_poses': [10.0, 2.0, 1.57]}
-
-
-@pytest.fixture
-def ctx():
-    context = new_context()
-    yield context
-    rclpy.shutdown(context=context)
 
 
 def _params(root, mode, **extra):

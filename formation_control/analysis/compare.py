@@ -13,7 +13,8 @@ from typing import Any, Dict, Optional
 
 import numpy as np
 
-from formation_control.analysis.metrics import Analysis, _clean, entry_time
+from formation_control.analysis.metrics import Analysis, entry_time
+from formation_control.core.json_ready import json_ready
 
 
 @dataclass
@@ -56,9 +57,9 @@ class Comparison:
 
     def to_dict(self) -> Dict[str, Any]:
         """JSON-ready (goes to summary.json under ``comparison``)."""
-        return _clean({'baseline': self.baseline, 'factor': self.factor,
-                       'within': self.within,
-                       'robots': {n: asdict(r) for n, r in self.robots.items()}})
+        return json_ready({'baseline': self.baseline, 'factor': self.factor,
+                           'within': self.within,
+                           'robots': {n: asdict(r) for n, r in self.robots.items()}})
 
 
 def settle_time(analysis: Analysis, name: str) -> Optional[float]:

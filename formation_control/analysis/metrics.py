@@ -18,6 +18,7 @@ import numpy as np
 from formation_control.bag.reader import LEADER, Bag, RobotTrack
 from formation_control.core.controller import TrackingController
 from formation_control.core.formation import slot_goal
+from formation_control.core.json_ready import json_ready
 from formation_control.core.kinematics import clamp_wheels
 from formation_control.core.params import Scenario
 from formation_control.core.sim import SimResult, simulate
@@ -68,7 +69,7 @@ class RobotMetrics:
     def to_dict(self) -> Dict[str, Any]:
         """JSON-ready summary (arrays left out)."""
         out = {k: v for k, v in asdict(self).items() if k not in ('D', 'e_theta', 'D_t')}
-        return _clean(out)
+        return json_ready(out)
 
 
 @dataclass
@@ -89,7 +90,7 @@ class Analysis:
 
     def to_dict(self) -> Dict[str, Any]:
         """What ``analyze`` writes to summary.json."""
-        return _clean({
+        return json_ready({
             'bag': str(self.bag.path),
             'truncated': self.bag.truncated,
             'truncation_reason': self.bag.truncation_reason,
@@ -100,19 +101,6 @@ class Analysis:
             'violating_robots': self.violating_robots,
             'robots': {n: r.to_dict() for n, r in self.robots.items()},
         })
-
-
-def _clean(value: Any) -> Any:
-    """NaN/inf -> None, numpy scalars -> Python, recursively (strict JSON)."""
-    if isinstance(value, dict):
-        return {k: _clean(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_clean(v) for v in value]
-    if isinstance(value, (np.floating, float)):
-        return float(value) if math.isfinite(value) else None
-    if isinstance(value, np.integer):
-        return int(value)
-    return value
 
 
 def _omega_max_from_diagnostics(bag: Bag) -> Optional[float]:

@@ -94,8 +94,8 @@ def main(argv: Optional[List[str]] = None) -> int:
         baseline = analyze_bag(base_bag, scenario, compare_offline=not args.no_offline)
         comparison = compare_runs(analysis, baseline, args.factor, args.settle)
         summary['comparison'] = comparison.to_dict()
-    from formation_control.cli.simulate import _json_ready
-    (out / 'summary.json').write_text(json.dumps(_json_ready(summary), indent=2,
+    from formation_control.core.json_ready import json_ready
+    (out / 'summary.json').write_text(json.dumps(json_ready(summary), indent=2,
                                                  allow_nan=False) + '\n')
     (out / 'report.md').write_text(render_markdown(analysis, figures, comparison))
     if bag.truncated:

@@ -21,7 +21,7 @@ from typing import List, Optional
 
 from formation_control.cli.common import fail, load_or_exit
 from formation_control.core.errors import ParameterError
-from formation_control.cli.simulate import _json_ready
+from formation_control.core.json_ready import json_ready
 from formation_control.core.feasibility import FeasibilityReport, check_scenario
 from formation_control.core.params import Scenario
 
@@ -118,9 +118,9 @@ def main(argv: Optional[List[str]] = None) -> int:
         except ParameterError as exc:
             fail('check_formation', str(exc))
     if args.json:
-        out = _json_ready(report.to_dict())
+        out = json_ready(report.to_dict())
         if transient is not None:
-            out['simulated'] = _json_ready(transient)
+            out['simulated'] = json_ready(transient)
         print(json.dumps(out, indent=2))
     else:
         print(render(scenario, report, args.config))

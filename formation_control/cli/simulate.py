@@ -14,9 +14,9 @@ import sys
 from pathlib import Path
 from typing import List, Optional
 
-import numpy as np
 
 from formation_control.core.errors import ParameterError
+from formation_control.core.json_ready import json_ready
 from formation_control.cli.common import ProgressBar, fail, load_or_exit
 from formation_control.core.sim import COLUMNS, SimResult, simulate
 
@@ -36,18 +36,6 @@ def write_csv(result: SimResult, path: Path) -> int:
                 values = ','.join(f'{v:.15g}' for v in data[k, i])
                 out.write(f'{t},{result.names[i]},{values}\n')
     return rows * robots
-
-
-def _json_ready(value: object) -> object:
-    if isinstance(value, float) and not math.isfinite(value):
-        return None
-    if isinstance(value, dict):
-        return {k: _json_ready(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_json_ready(v) for v in value]
-    if isinstance(value, np.generic):
-        return value.item()
-    return value
 
 
 def main(argv: Optional[List[str]] = None) -> int:
@@ -72,7 +60,7 @@ def main(argv: Optional[List[str]] = None) -> int:
     summary = {'config': str(args.config), 'duration': float(result.t[-1]),
                'sample_time': result.tau, 'steps': len(result.t) - 1,
                'robots': result.summary()}
-    (out / 'summary.json').write_text(json.dumps(_json_ready(summary), indent=2) + '\n')
+    (out / 'summary.json').write_text(json.dumps(json_ready(summary), indent=2) + '\n')
     worst = [name for name, s in summary['robots'].items() if s['omega_violation_steps']]
     print(f'simulate: {len(result.t) - 1} steps of {result.tau} s, {len(result.names)} robots, '
           f'{rows} rows -> {out / "trajectory.csv"}, {out / "summary.json"}')

@@ -1,8 +1,8 @@
 """Tracking controller with input constraints: (4), (7), (11), (12) for one robot, (40), (41).
 
-The discrete-time contract is the one of the README (Time modes). The only memory is theta_d of the previous
-step (NaN when there is none); it is an explicit argument and return value, so the same scalar
-function serves the ROS nodes, the offline simulator kernel and the plain-loop baseline.
+The discrete-time contract is the README's (Time modes). The only memory is theta_d of the
+previous step (NaN when there is none); it is an explicit argument and return value, so the same
+scalar function serves the ROS nodes, the offline simulator kernel and the plain-loop baseline.
 """
 from __future__ import annotations
 

@@ -42,6 +42,7 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
 from formation_control.core.formation import slot_goal
+from formation_control.core.json_ready import json_ready
 from formation_control.core.inputs import StateEcho, pose_problem
 from formation_control.core.kinematics import clamp_wheels
 from formation_control.nodes.cdr import odometry_pose, twist_stamped
@@ -600,7 +601,7 @@ class Checker(Node):
                                       f'{item["topic"]} (from t = {item["first_seen"]:.2f} s)')
         if self.summary_path:
             path = FilePath(self.summary_path)
-            text = json.dumps(_json_safe(summary), indent=2) + '\n'
+            text = json.dumps(json_ready(summary), indent=2) + '\n'
             tmp = path.with_name(path.name + '.part')
             try:
                 path.parent.mkdir(parents=True, exist_ok=True)
@@ -614,17 +615,6 @@ class Checker(Node):
                 return 1
         violated = bool(summary['violating_robots'])
         return 1 if (violated and self.fail_on_violation) else 0
-
-
-def _json_safe(value: Any) -> Any:
-    """``value`` with every non-finite float as None (strict JSON has no NaN or Infinity)."""
-    if isinstance(value, float) and not math.isfinite(value):
-        return None
-    if isinstance(value, dict):
-        return {k: _json_safe(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_json_safe(v) for v in value]
-    return value
 
 
 def main(args: Optional[list] = None) -> None:

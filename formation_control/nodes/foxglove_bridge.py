@@ -23,11 +23,11 @@ from foxglove import Channel, Schema
 from foxglove.websocket import Capability, ChannelView, Client, ServerListener
 from rclpy.clock import Clock as RclClock, ClockType
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.qos import DurabilityPolicy
 
-from formation_control.bag.schemas import UnknownMessageType, definition
+from formation_control.bag.schemas import UnknownMessageType
 from formation_control.nodes.common import StartupError, declare, run
-from formation_control.nodes.recorder import get_message
+from formation_control.nodes.recorder import matching_qos, message_type
 
 
 class _Latched(ServerListener):
@@ -86,23 +86,15 @@ class FoxgloveBridge(Node):
                 continue
             msgtype = types[0]
             try:
-                msg_class = get_message(msgtype)
-                msgdef, _ = definition(msgtype)
-            except (UnknownMessageType, AttributeError, ModuleNotFoundError, ValueError) as exc:
+                msg_class, msgdef = message_type(msgtype)
+            except UnknownMessageType as exc:
                 self.skipped[topic] = msgtype
-                self.get_logger().warning(f'not forwarding {topic}: unknown type {msgtype} '
-                                          f'({exc.__class__.__name__})')
+                self.get_logger().warning(f'not forwarding {topic}: {exc}')
                 continue
-            infos = list(self.get_publishers_info_by_topic(topic))
-            latched = bool(infos) and all(i.qos_profile.durability ==
-                                          DurabilityPolicy.TRANSIENT_LOCAL for i in infos)
-            reliable = all(i.qos_profile.reliability == ReliabilityPolicy.RELIABLE
-                           for i in infos)
-            qos = QoSProfile(depth=100 if not latched else self.latched_depth,
-                             reliability=(ReliabilityPolicy.RELIABLE if reliable
-                                          else ReliabilityPolicy.BEST_EFFORT),
-                             durability=(DurabilityPolicy.TRANSIENT_LOCAL if latched
-                                         else DurabilityPolicy.VOLATILE))
+            qos = matching_qos(list(self.get_publishers_info_by_topic(topic)), 100)
+            latched = qos.durability == DurabilityPolicy.TRANSIENT_LOCAL
+            if latched:
+                qos.depth = self.latched_depth
             self.channels[topic] = Channel(
                 topic, message_encoding='cdr',
                 schema=Schema(name=msgtype, encoding='ros2msg', data=msgdef.encode()))

@@ -18,7 +18,7 @@ import re
 import struct
 import time
 from pathlib import Path
-from typing import Any, Dict, List, Optional
+from typing import Any, Dict, List, Optional, Sequence, Tuple
 
 from rclpy.clock import Clock as RclClock, ClockType
 from rclpy.node import Node
@@ -45,6 +45,31 @@ def get_message(msgtype: str) -> Any:
 #: Types whose first field is a sequence of stamped messages: the first one's stamp sits after
 #: the sequence length (TF and markers get their header stamp as log time too).
 _STAMPED_SEQUENCES = ('tf2_msgs/msg/TFMessage', 'visualization_msgs/msg/MarkerArray')
+
+
+def message_type(msgtype: str) -> Tuple[Any, str]:
+    """The Python class and the ros2msg definition (with its dependencies) of ``pkg/msg/Name``;
+    :class:`UnknownMessageType` when either cannot be had here."""
+    try:
+        return get_message(msgtype), definition(msgtype)[0]
+    except UnknownMessageType:
+        raise
+    except (AttributeError, ModuleNotFoundError, ValueError) as exc:
+        raise UnknownMessageType(f'unknown type {msgtype} ({exc.__class__.__name__})') from exc
+
+
+def matching_qos(infos: Sequence[Any], depth: int) -> QoSProfile:
+    """A subscription that matches every publisher in ``infos`` (topic endpoint infos) and
+    gets what they offer: reliable unless one of them is best effort, transient local when all
+    of them are (a latched topic), keep last ``depth``."""
+    reliable = all(i.qos_profile.reliability == ReliabilityPolicy.RELIABLE for i in infos)
+    latched = bool(infos) and all(i.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL
+                                  for i in infos)
+    return QoSProfile(depth=depth,
+                      reliability=(ReliabilityPolicy.RELIABLE if reliable
+                                   else ReliabilityPolicy.BEST_EFFORT),
+                      durability=(DurabilityPolicy.TRANSIENT_LOCAL if latched
+                                  else DurabilityPolicy.VOLATILE))
 
 
 def _stamp_offset(msgtype: str, msgdef: str) -> int:
@@ -121,16 +146,14 @@ class Recorder(Node):
                 continue
             msgtype = types[0]
             try:
-                msg_class = get_message(msgtype)
-                msgdef, _ = definition(msgtype)
-            except (UnknownMessageType, AttributeError, ModuleNotFoundError, ValueError) as exc:
+                msg_class, msgdef = message_type(msgtype)
+            except UnknownMessageType as exc:
                 self.skipped[topic] = msgtype
-                self.get_logger().warning(f'not recording {topic}: unknown type {msgtype} '
-                                          f'({exc.__class__.__name__})')
+                self.get_logger().warning(f'not recording {topic}: {exc}')
                 continue
-            offered = [self._qos(info.qos_profile)
-                       for info in self.get_publishers_info_by_topic(topic)]
-            qos = self._subscription_qos(self.get_publishers_info_by_topic(topic))
+            infos = list(self.get_publishers_info_by_topic(topic))
+            offered = [self._qos(info.qos_profile) for info in infos]
+            qos = matching_qos(infos, 1000)
             self.bag.add_topic(topic, msgtype, offered or None)
             self.received[topic] = 0
             self.use_header[topic] = (_stamp_offset(msgtype, msgdef)
@@ -144,19 +167,6 @@ class Recorder(Node):
     def _qos(profile: QoSProfile) -> Dict[str, Any]:
         return qos_dict(profile.history.name.lower(), int(profile.depth),
                         profile.reliability.name.lower(), profile.durability.name.lower())
-
-    @staticmethod
-    def _subscription_qos(infos: Any) -> QoSProfile:
-        """Reliable unless a publisher is best effort; transient local if all publishers are."""
-        infos = list(infos)
-        reliable = all(i.qos_profile.reliability == ReliabilityPolicy.RELIABLE for i in infos)
-        latched = bool(infos) and all(i.qos_profile.durability ==
-                                      DurabilityPolicy.TRANSIENT_LOCAL for i in infos)
-        return QoSProfile(depth=1000,
-                          reliability=(ReliabilityPolicy.RELIABLE if reliable
-                                       else ReliabilityPolicy.BEST_EFFORT),
-                          durability=(DurabilityPolicy.TRANSIENT_LOCAL if latched
-                                      else DurabilityPolicy.VOLATILE))
 
     def _on_message(self, topic: str, data: bytes) -> None:
         self.received[topic] += 1
