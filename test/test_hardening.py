@@ -281,6 +281,7 @@ def test_a_corrupt_chunk_loses_only_that_chunk(tmp_path):
         worst = max(worst, lost)
         shutil.rmtree(bad)
     # a 4 KiB chunk holds about 100 of these messages: never more than one chunk lost
+    print(f'bag corruption: 40 flipped bits, at most {worst} of {total} messages lost')
     assert worst <= 200, worst
 
 

@@ -104,6 +104,10 @@ def test_message_fuzz_never_kills_a_node_nor_reaches_a_robot(ctx, config):
         assert watch.refused_states > 100
         assert watch.foreign_commands > 100 and watch.violations == []
         assert any(f['node'] == '/intruder' for f in checker.foreign_publishers())
+        print(f'message fuzz: {sent[0]} garbage messages in 3 s; robot_sim dropped '
+              f'{sim.dropped}, controller refused {ctrl.refused}, checker refused '
+              f'{watch.refused_states} states and counted {watch.foreign_commands} foreign '
+              'commands; robot moved 0 m')
     finally:
         destroy(executor, (sim, ctrl, checker, intruder))
 
@@ -141,6 +145,11 @@ def test_a_hijacking_publisher_is_dropped_and_counted(ctx, config, reliability):
         assert r1['foreign_commands'] > 50 and r1['foreign_over_omega_max'] > 50
         assert r1['foreign_max_abs_omega'] == 1000.0
         assert r1['omega_violation_steps'] == 0 and r1['commands'] > 50
+        print(f'hijack ({reliability.name}): {sim.dropped["foreign"]} commands dropped by the '
+              f'robot, checker: {r1["foreign_commands"]} foreign ({r1["foreign_over_omega_max"]} '
+              f'over w_max, peak {r1["foreign_max_abs_omega"]}), {r1["commands"]} own, '
+              f'{r1["omega_violation_steps"]} violations; theta moved '
+              f'{abs(sim.theta - theta):.1e} rad')
         assert {'topic': '/r1/cmd_vel', 'node': '/teleop'} in [
             {k: f[k] for k in ('topic', 'node')} for f in summary['foreign_publishers']]
     finally:

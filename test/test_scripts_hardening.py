@@ -87,7 +87,8 @@ def test_two_runs_at_once_are_isolated_and_both_equal_the_offline_simulator(env,
         assert 'checker: no w_max violation' in output, output
         line = next(x for x in output.splitlines() if 'ROS_DOMAIN_ID=' in x)
         domains.append(line.rsplit('ROS_DOMAIN_ID=', 1)[1].rstrip(')'))
-        assert_bag_equals_offline(out / 'bag', config, 4.0)
+        worst = assert_bag_equals_offline(out / 'bag', config, 4.0)
+        print(f'concurrent run {out.name!r}: {line.strip()}; max |pose - offline| = {worst:.2e}')
         meta = yaml.safe_load((out / 'bag' / 'metadata.yaml').read_text())
         counts = {t['topic_metadata']['name']: t['message_count']
                   for t in meta['rosbag2_bagfile_information']['topics_with_message_count']}
