@@ -32,6 +32,9 @@ done
 "$ROOT/scripts/setup.sh" || exit 1
 # shellcheck disable=SC1091
 source "$ROOT/scripts/env.sh"
+# run_formation.sh takes a domain of its own when ROS_DOMAIN_ID is unset: join it explicitly
+[ -n "${ROS_DOMAIN_ID:-}" ] || echo "run_follower.sh: ROS_DOMAIN_ID is not set: joining" \
+    "domain 0; a formation started by run_formation.sh names its domain in its first lines" >&2
 ARGS=(--ros-args --params-file "$CONFIG" -p "time_mode:=$MODE" -r "__ns:=/$NAME")
 declare -a PIDS=()
 for exe in $WHICH; do
