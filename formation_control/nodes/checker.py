@@ -471,12 +471,13 @@ class Checker(Node):
                 if node != own and (topic, node) not in self.foreign:
                     t = self.get_clock().now().nanoseconds / NS_PER_S - self.t0
                     self.foreign[(topic, node)] = t
-                    self.get_logger().error(
-                        f'{name}: foreign publisher {node} on {topic} (expected only {own}) '
-                        f'at t = {t:.2f} s; ' + ('its commands are dropped by the robot and '
-                                                 'counted apart here' if kind ==
-                                                 'follower_controller' else 'it is not used '
-                                                 'while it is out of reach of the real one'))
+                    when = (f'at t = {t:.2f} s' if self.t0 or self.mode == 'lockstep'
+                            else "before the run's t = 0")
+                    what = ('its commands are dropped by the robot and counted apart here'
+                            if kind == 'follower_controller' else
+                            'it is not used while it is out of reach of the real one')
+                    self.get_logger().error(f'{name}: foreign publisher {node} on {topic} '
+                                            f'(expected only {own}) {when}; {what}')
             now = {bytes(info.endpoint_gid) for info in infos
                    if f'{info.node_namespace.rstrip("/")}/{info.node_name}' == own}
             if not now:
