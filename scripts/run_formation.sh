@@ -4,7 +4,7 @@
 #   scripts/run_formation.sh [CONFIG] [--lockstep] [--duration S] [--out DIR]
 #                            [--no-record] [--no-analyze] [--timeout S]
 #                            [--single-process | --processes N] [--executor events|single|multi]
-#                            [--foxglove [PORT]] [-p NAME:=VALUE ...]
+#                            [--foxglove [PORT]] [--force] [-p NAME:=VALUE ...]
 #
 # CONFIG defaults to config/example2_pentagon.yaml (Example 2). Starts the checker, the recorder,
 # the virtual leader, one robot_sim + follower_controller per follower (namespace /<name>), and in
@@ -15,7 +15,9 @@
 # station process (leader, checker, recorder) and N robot processes sharing the followers, as on
 # separate machines. --executor picks the rclpy executor of every process (default events:
 # rclpy's C++ events executor, the cheapest). --foxglove [PORT] also starts foxglove_bridge, a
-# Foxglove WebSocket server for a live view (default port 8765). -p NAME:=VALUE goes to every node.
+# Foxglove WebSocket server for a live view (default port 8765). An existing --out is refused
+# unless --force (which replaces its bag, logs, report and summary). -p NAME:=VALUE goes to
+# every node. A progress line every 10 s; the last line says ok or what failed.
 set -uo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 CONFIG="$ROOT/config/example2_pentagon.yaml"
@@ -29,6 +31,7 @@ SINGLE=0
 EXECUTOR=events
 PROCESSES=0
 FOXGLOVE=""
+FORCE=0
 declare -a EXTRA=()
 usage() { sed -n '2,18p' "${BASH_SOURCE[0]}" | sed 's/^# \{0,1\}//'; }
 while [ $# -gt 0 ]; do
@@ -39,6 +42,7 @@ while [ $# -gt 0 ]; do
         --out) OUT="${2:?--out needs a directory}"; shift ;;
         --timeout) TIMEOUT="${2:?--timeout needs seconds}"; shift ;;
         --no-record) RECORD=0 ;;
+        --force) FORCE=1 ;;
         --no-analyze) ANALYZE=0 ;;
         --single-process) SINGLE=1 ;;
         --processes) PROCESSES="${2:?--processes needs a number}"; shift ;;
@@ -101,6 +105,14 @@ fc_isolate run_formation.sh
 # single-host layouts keep discovery on this machine
 export ROS_AUTOMATIC_DISCOVERY_RANGE="${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}"
 OUT="${OUT:-$ROOT/runs/$(date +%Y%m%d-%H%M%S)-$(basename "$CONFIG" .yaml)-$MODE}"
+if [ -e "$OUT" ] && [ "$FORCE" = 0 ]; then
+    echo "run_formation.sh: --out $OUT exists; name a new folder, or --force to replace its" \
+         "run" >&2
+    exit 2
+fi
+if [ -e "$OUT" ]; then      # --force: only what a run writes there
+    rm -rf "$OUT/bag" "$OUT/logs" "$OUT/report" "$OUT/checker_summary.json" || exit 1
+fi
 mkdir -p "$OUT/logs" || exit 1
 OUT="$(cd "$OUT" && pwd)"
 echo "run_formation: $(basename "$CONFIG"), $MODE, ${DURATION} s, followers: ${FOLLOWERS:-none}"
@@ -117,6 +129,11 @@ start() {   # start NAME EXE [ros args...]
 }
 alive() { kill -0 "$1" 2>/dev/null; }
 STATUS=0
+CHECKER_LINE=""
+CHECKER_BAD=0
+BAG_INCOMPLETE=0
+declare -a FAILURES=()
+fail_run() { echo "run_formation: $1" >&2; FAILURES+=("$1"); STATUS=1; }   # fail_run REASON
 declare -A EXIT_CODE=()
 # SIGTERM, not SIGINT: a job a script starts in the background has SIGINT ignored until the node
 # installs its handler, so a stop early in start-up went unheard (the node ran on); SIGTERM stops
@@ -200,9 +217,8 @@ if [ "$MODE" = realtime ]; then
     until grep -q 'realtime start: t = 0' "$LEADER_LOG" 2>/dev/null; do
         if [ $SECONDS -ge $ready_by ] || ! alive "$LEADER_PID" || [ $INTERRUPTED = 1 ]; then
             [ $INTERRUPTED = 1 ] || {
-                echo "run_formation: the leader did not start (graph incomplete?):" >&2
-                grep 'waiting before' "$LEADER_LOG" | tail -n 1 >&2
-                STATUS=1; }
+                waiting=$(grep 'waiting before' "$LEADER_LOG" | tail -n 1)
+                fail_run "the leader did not start (graph incomplete): ${waiting#*]: }"; }
             break
         fi
         sleep 0.2
@@ -210,7 +226,28 @@ if [ "$MODE" = realtime ]; then
 fi
 # Wait for the end: lockstep_clock exiting (lockstep) or the duration (realtime).
 T0=$SECONDS
+LAST_PROGRESS=$SECONDS
 FINISHED=0
+CLOCK_LOG="$OUT/logs/lockstep_clock.log"; CHECKER_LOG="$OUT/logs/checker.log"
+[ "$SINGLE" = 1 ] && CLOCK_LOG="$OUT/logs/formation.log" && CHECKER_LOG="$OUT/logs/formation.log"
+progress() {   # a line: simulated time, real-time factor, violation episodes so far
+    local t wall=$((SECONDS - T0)) violations
+    if [ "$MODE" = lockstep ]; then
+        t=$(grep -o 'progress: t = [0-9.]*' "$CLOCK_LOG" 2>/dev/null | tail -n 1)
+        t="${t##* }"; t="${t:-0.0}"
+    else
+        t="$wall.0"
+    fi
+    violations=$(grep -c 'rad/s > w_max' "$CHECKER_LOG" 2>/dev/null)
+    echo "run_formation: t = $t / $DURATION s (real-time factor" \
+         "$(python3 -c 'import sys; print(f"{float(sys.argv[1]) / max(int(sys.argv[2]), 1):.1f}")' \
+            "$t" "$wall"), violations so far: ${violations:-0})"
+}
+if [ "$MODE" = realtime ]; then
+    echo "run_formation: running $DURATION s of wall time"
+else
+    echo "run_formation: lockstep: $DURATION s of simulated time (at most $TIMEOUT s of wall time)"
+fi
 while [ $INTERRUPTED = 0 ] && [ $STATUS = 0 ]; do
     for i in "${!PIDS[@]}"; do
         if ! alive "${PIDS[$i]}"; then
@@ -221,15 +258,16 @@ while [ $INTERRUPTED = 0 ] && [ $STATUS = 0 ]; do
             # its current command, so give it a moment before calling this a death
             sleep 0.5
             [ $INTERRUPTED = 1 ] && break 2
-            echo "run_formation: ${NAMES[$i]} died (exit $code); see $OUT/logs/${NAMES[$i]}.log" >&2
             tail -n 5 "$OUT/logs/${NAMES[$i]}.log" >&2
-            STATUS=1; break 2
+            fail_run "${NAMES[$i]} died (exit $code), see $OUT/logs/${NAMES[$i]}.log"
+            break 2
         fi
     done
     if [ "$MODE" = realtime ] && [ $((SECONDS - T0)) -ge "$DURATION_CEIL" ]; then FINISHED=1; break; fi
     if [ $((SECONDS - T0)) -ge "$TIMEOUT" ]; then
-        echo "run_formation: timeout after $TIMEOUT s (lockstep stalled?)" >&2; STATUS=1; break
+        fail_run "timeout after $TIMEOUT s (lockstep stalled?)"; break
     fi
+    if [ $((SECONDS - LAST_PROGRESS)) -ge 10 ]; then progress; LAST_PROGRESS=$SECONDS; fi
     sleep 0.2
 done
 [ $INTERRUPTED = 1 ] && echo "run_formation: interrupted, stopping every node"
@@ -240,16 +278,14 @@ for i in "${!NAMES[@]}"; do
     if [ "$code" != 0 ] && [ "$code" != 130 ] && [ "$code" != 143 ]; then
         { [ "$name" = lockstep_clock ] || [ "$name" = formation ]; } && [ $FINISHED = 1 ] &&
             [ "$code" = 0 ] && continue
-        echo "run_formation: $name exited with status $code (log: $OUT/logs/$name.log)" >&2
         # the cause, as the node said it (a full disk, a graph that never completed, ...)
         cause=$(grep -E '\[(ERROR|FATAL)\]|invalid (parameter|argument)' "$OUT/logs/$name.log" \
                 | tail -n 1)
-        [ -n "$cause" ] && echo "run_formation: $name: ${cause#*]: }" >&2
-        STATUS=1
+        fail_run "$name exited with status $code${cause:+: ${cause#*]: }} (log: $OUT/logs/$name.log)"
     fi
 done
 if [ -f "$OUT/checker_summary.json" ]; then
-    python - "$OUT/checker_summary.json" <<'PY' || STATUS=1
+    python - "$OUT/checker_summary.json" >"$OUT/logs/checker_line.txt" <<'PY' || CHECKER_BAD=1
 import json, sys
 try:
     s = json.load(open(sys.argv[1]))
@@ -280,14 +316,17 @@ for key, label in (('non_finite_commands', 'non-finite commands'),
 restarts = sum(len(r.get('restarts', [])) for r in robots.values())
 if restarts:
     parts.append(f'{restarts} node restart(s)')
-print('run_formation: checker: ' + '; '.join(parts))
+print('; '.join(parts))
 PY
+    [ "$CHECKER_BAD" = 1 ] && fail_run "the checker summary is unreadable"
+    CHECKER_LINE=$(cat "$OUT/logs/checker_line.txt")
+    echo "run_formation: checker: $CHECKER_LINE"
 elif [ $INTERRUPTED = 0 ]; then
-    echo "run_formation: no checker summary was written (see $OUT/logs/)" >&2; STATUS=1
+    fail_run "no checker summary was written (see $OUT/logs/)"
 fi
 if [ "$RECORD" = 1 ] && [ -f "$OUT/bag/metadata.yaml" ] && [ $INTERRUPTED = 0 ]; then
     # nothing lost: every robot's state and command topic is in the bag
-    python - "$OUT/bag/metadata.yaml" "$FOLLOWERS" <<'PY' || STATUS=1
+    python - "$OUT/bag/metadata.yaml" "$FOLLOWERS" <<'PY' || BAG_INCOMPLETE=1
 import sys, yaml
 info = yaml.safe_load(open(sys.argv[1]))['rosbag2_bagfile_information']
 counts = {t['topic_metadata']['name']: t['message_count']
@@ -299,14 +338,28 @@ if empty:
     sys.exit('run_formation: the bag has no message on ' + ', '.join(empty)
              + ' (the recorder never matched their publishers)')
 PY
+    [ "$BAG_INCOMPLETE" = 1 ] && { FAILURES+=("messages missing from the bag"); STATUS=1; }
 fi
 if [ "$RECORD" = 1 ] && [ "$ANALYZE" = 1 ] && [ -d "$OUT/bag" ]; then
     if ros2 run formation_control analyze "$OUT/bag" --config "$CONFIG" --out "$OUT/report" \
             >"$OUT/logs/analyze.log" 2>&1; then
-        echo "run_formation: report in $OUT/report (summary.json, report.md, figures)"
+        if [ $STATUS = 0 ]; then
+            echo "run_formation: report in $OUT/report (summary.json, report.md, figures)"
+        else
+            echo "run_formation: report of the failed run in $OUT/report"
+        fi
     else
-        echo "run_formation: analyze failed, see $OUT/logs/analyze.log" >&2; STATUS=1
+        fail_run "analyze failed, see $OUT/logs/analyze.log"
     fi
 fi
 [ $INTERRUPTED = 1 ] && [ $STATUS = 0 ] && STATUS=130
+# the last line tells the truth: ok, interrupted, or every failure
+if [ $STATUS = 0 ]; then
+    echo "run_formation: ok (exit 0); checker: ${CHECKER_LINE:-no summary}"
+elif [ $STATUS = 130 ]; then
+    echo "run_formation: interrupted (exit 130)"
+else
+    more=""; [ "${#FAILURES[@]}" -gt 1 ] && more=" (and $((${#FAILURES[@]} - 1)) more above)"
+    echo "run_formation: FAILED (exit $STATUS): ${FAILURES[0]:-see above}$more"
+fi
 exit $STATUS

@@ -344,3 +344,15 @@ def test_short_run_gets_a_verdict_not_nan(tmp_path):
     assert not r.judged and r.reason.startswith('too short to judge') and 'b_D' in r.reason
     assert not comparison.within           # too short to judge any robot: not a pass
     json.dumps(comparison.to_dict(), allow_nan=False)
+
+
+def test_a_simulation_larger_than_the_memory_is_refused_up_front(tmp_path):
+    tree = _tree()
+    _set(tree, 'duration', 9.0e6)            # 9e8 steps of 6 robots: hundreds of GiB
+    path = _write(tmp_path, tree)
+    proc = subprocess.run([sys.executable, '-m', 'formation_control.cli.simulate', str(path),
+                           '--out', str(tmp_path / 'sim')], capture_output=True, text=True,
+                          timeout=120)
+    assert proc.returncode == 2, proc.stderr
+    line = proc.stderr.strip()
+    assert '\n' not in line and 'GiB' in line and 'free' in line, line

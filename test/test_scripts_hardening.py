@@ -121,3 +121,30 @@ def test_a_formation_on_a_given_domain_is_refused(env, tmp_path):
     assert f'another formation is running on ROS_DOMAIN_ID={domain}' in proc.stderr
     assert '/virtual_leader' in proc.stderr
     assert not (tmp_path / 'run').exists()
+
+
+def test_an_existing_out_is_refused_unless_force(env, tmp_path):
+    out = tmp_path / 'run'
+    out.mkdir()
+    (out / 'notes.txt').write_text('mine')
+    proc = subprocess.run([str(SCRIPT), str(EX2), '--lockstep', '--duration', '0.5', '--out',
+                           str(out)], env=env, capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 2 and 'exists' in proc.stderr and '--force' in proc.stderr
+    assert sorted(p.name for p in out.iterdir()) == ['notes.txt']      # not a byte changed
+    proc = subprocess.run([str(SCRIPT), str(EX2), '--lockstep', '--duration', '0.5', '--out',
+                           str(out), '--force', '--no-analyze'], env=env, capture_output=True,
+                          text=True, timeout=300)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    assert (out / 'notes.txt').read_text() == 'mine' and (out / 'bag').is_dir()
+    assert proc.stdout.strip().splitlines()[-1].startswith('run_formation: ok (exit 0)')
+
+
+def test_a_failed_node_makes_the_last_line_say_failed(env, tmp_path):
+    proc = subprocess.run([str(SCRIPT), str(EX2), '--lockstep', '--duration', '1', '--out',
+                           str(tmp_path / 'run'), '-p', 'cmd_vel_timeout:=-1'], env=env,
+                          capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 1
+    last = proc.stdout.strip().splitlines()[-1]
+    assert last.startswith('run_formation: FAILED (exit 1): robot')
+    assert 'cmd_vel_timeout' in proc.stderr
+    assert 'report in' not in proc.stdout

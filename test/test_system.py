@@ -133,6 +133,11 @@ def test_example2_lockstep_no_violation_and_bag_equals_offline(ex2_run):
     assert summary['violating_robots'] == []
     assert all(r['commands'] > 2400 for r in summary['robots'].values())
     assert 'no w_max violation' in proc.stdout
+    # progress while it runs (every 10 s of wall time), the truth on the last line
+    assert 'lockstep: 25.0 s of simulated time' in proc.stdout
+    assert 'run_formation: t = ' in proc.stdout and 'violations so far: 0' in proc.stdout
+    last = proc.stdout.strip().splitlines()[-1]
+    assert last == 'run_formation: ok (exit 0); checker: no w_max violation'
     assert_bag_equals_offline(out / 'bag', EX2, LOCKSTEP_SECONDS)
 
 

@@ -23,6 +23,10 @@ from formation_control.nodes.common import (LEADER_POSE_TOPIC, NS_PER_S, STATE_Q
                                             ns_to_step, run, scenario_of, stamp_ns, time_msg)
 
 
+#: Wall seconds between two progress lines (``progress: t = ...``, what run_formation.sh shows).
+PROGRESS_PERIOD = 5.0
+
+
 class LockstepClock(Node):
     """Drives simulated time, one sample period at a time."""
 
@@ -62,6 +66,7 @@ class LockstepClock(Node):
         self.done = False
         self.wall_start = 0.0
         self.last_progress = time.monotonic()
+        self.last_report = time.monotonic()
         self.created = time.monotonic()
 
         self.clock_pub = self.create_publisher(Clock, '/clock', STATE_QOS)
@@ -120,11 +125,15 @@ class LockstepClock(Node):
             if time.monotonic() - self.ready_since < self.settle:
                 return
             self.started = True
-            self.wall_start = time.monotonic()
+            self.wall_start = self.last_report = time.monotonic()
             self.get_logger().info('every node is up: starting at t = 0')
             self._tick()
             self.last_progress = time.monotonic()
             return
+        if time.monotonic() - self.last_report >= PROGRESS_PERIOD:
+            self.last_report = time.monotonic()
+            self.get_logger().info(f'progress: t = {self.step * self.tau_ns / NS_PER_S:.2f} s '
+                                   f'of {self.steps * self.tau_ns / NS_PER_S:g} s')
         if time.monotonic() - self.last_progress > self.nudge:
             missing = sorted(f'{kind} {name}' for kind, name in
                              self.expected - self.seen.get(self.step, set()))
