@@ -103,6 +103,8 @@ class RobotWatch:
     refused_states: int = 0           # odometry with a bad field
 
 
+#: This package's replay node plays a recorded run back: not a foreign publisher.
+REPLAY_NODE = '/replay'
 #: At most this many violation markers (the newest).
 MAX_VIOLATION_MARKERS = 500
 #: Nodes whose publishers a robot's topics expect (anything else is a foreign publisher).
@@ -457,9 +459,9 @@ class Checker(Node):
 
     def _watch_publishers(self) -> None:
         """Who publishes each robot's command and state: a node other than the formation's own
-        (``/<robot>/follower_controller``, ``/<robot>/robot_sim``, ``/virtual_leader``) is a
-        foreign publisher, logged once and counted; a new publisher of the formation's own
-        after the first one is a restart."""
+        (``/<robot>/follower_controller``, ``/<robot>/robot_sim``, ``/virtual_leader``, or
+        ``/replay`` playing a run back) is a foreign publisher, logged once and counted; a new
+        publisher of the formation's own after the first one is a restart."""
         for key, known in self.watched.items():
             name, topic, kind = key
             infos = self.get_publishers_info_by_topic(topic)
@@ -468,7 +470,7 @@ class Checker(Node):
                 node = f'{info.node_namespace.rstrip("/")}/{info.node_name}'
                 if info.node_name == UNKNOWN_NODE:
                     continue          # discovered before its node's name: look again later
-                if node != own and (topic, node) not in self.foreign:
+                if node not in (own, REPLAY_NODE) and (topic, node) not in self.foreign:
                     t = self.get_clock().now().nanoseconds / NS_PER_S - self.t0
                     self.foreign[(topic, node)] = t
                     when = (f'at t = {t:.2f} s' if self.t0 or self.mode == 'lockstep'

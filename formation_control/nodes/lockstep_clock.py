@@ -24,7 +24,7 @@ from formation_control.nodes.common import (LEADER_POSE_TOPIC, NS_PER_S, STATE_Q
 
 
 #: Wall seconds between two progress lines (``progress: t = ...``, what run_formation.sh shows).
-PROGRESS_PERIOD = 5.0
+PROGRESS_PERIOD = 2.0
 
 
 class LockstepClock(Node):
