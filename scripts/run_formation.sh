@@ -234,7 +234,8 @@ progress() {   # a line: simulated time, real-time factor, violation episodes so
     local t wall=$((SECONDS - T0)) violations
     if [ "$MODE" = lockstep ]; then
         t=$(grep -o 'progress: t = [0-9.]*' "$CLOCK_LOG" 2>/dev/null | tail -n 1)
-        t="${t##* }"; t="${t:-0.0}"
+        t="${t##* }"
+        [ -n "$t" ] || { echo "run_formation: waiting for every node before t = 0"; return; }
     else
         t="$wall.0"
     fi
