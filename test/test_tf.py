@@ -91,7 +91,7 @@ def test_markers_paths_and_formation_error(ex2_run):
         path = msgs[f'/{name}/path'][-1]
         assert 20 <= len(path.poses) <= 251 and path.header.frame_id == f'{name}/odom'
         errors = msgs[f'/{name}/formation_error']
-        assert len(errors) >= 2500
+        assert len(errors) >= 250                   # every errors_every = 10 states
         d = np.array([e.vector.z for e in errors])
         assert_allclose(d, np.hypot([e.vector.x for e in errors], [e.vector.y for e in errors]))
         assert d[-1] < d[0]                          # converging to its slot

@@ -107,14 +107,14 @@ MAX_STEPS = 1_000_000_000
 NODE_OPTIONS = frozenset((
     'address', 'bag', 'chunk_size', 'cmd_vel_source', 'cmd_vel_stamped', 'cmd_vel_timeout',
     'compression', 'diagnostics_period', 'discovery_period', 'enable_stamped_cmd_vel',
-    'executor', 'fail_on_violation', 'host_checker', 'host_followers', 'host_leader',
-    'joint_states_every', 'latched_depth', 'leader_timeout', 'log_time', 'markers_every',
-    'max_bag_duration', 'max_bag_size', 'message_backlog', 'nudge_period', 'odom_origin',
-    'output', 'path_points', 'port', 'publish_clock', 'qos_deadline', 'qos_liveliness_lease',
-    'rate', 'regex', 'robot_name', 'run_duration', 'slot_angle', 'slot_offset', 'slot_radius',
-    'start_delay', 'start_timeout', 'summary_path', 'theta_d_rate_limit', 'threads',
-    'time_mode', 'topics', 'topics_regex', 'wait_for_graph', 'wait_for_nodes',
-    'wait_for_subscribers'))
+    'errors_every', 'executor', 'fail_on_violation', 'host_checker', 'host_followers',
+    'host_leader', 'joint_states_every', 'latched_depth', 'leader_timeout', 'log_time',
+    'markers_every', 'max_bag_duration', 'max_bag_size', 'message_backlog', 'nudge_period',
+    'odom_origin', 'output', 'path_points', 'port', 'publish_clock', 'qos_deadline',
+    'qos_liveliness_lease', 'rate', 'regex', 'robot_name', 'run_duration', 'slot_angle',
+    'slot_offset', 'slot_radius', 'start_delay', 'start_timeout', 'summary_path',
+    'theta_d_rate_limit', 'threads', 'time_mode', 'topics', 'topics_regex', 'wait_for_graph',
+    'wait_for_nodes', 'wait_for_subscribers'))
 ROS_OPTIONS = frozenset(('use_sim_time', 'start_type_description_service'))
 
 

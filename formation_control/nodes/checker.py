@@ -101,6 +101,7 @@ class RobotWatch:
     foreign_over_omega_max: int = 0
     non_finite_commands: int = 0      # own commands with a NaN or inf: violations
     refused_states: int = 0           # odometry with a bad field
+    states: int = 0                   # odometry messages used
 
 
 #: This package's replay node plays a recorded run back: not a foreign publisher.
@@ -170,6 +171,9 @@ class Checker(Node):
                                      'publish /formation/markers every this many leader states '
                                      '(0: never)', 0, 100000)
         self.markers_pub = self.create_publisher(MarkerArray, MARKERS_TOPIC, 10)
+        self.errors_every = declare(self, 'errors_every', 10,
+                                    'publish /<robot>/formation_error every this many states '
+                                    'of the robot (0: never)', 0, 100000)
         self.leader_poses: Dict[int, Tuple[float, float, float]] = {}   # stamp -> pose
         formation = self.scenario.formation
         self.slots = {} if formation is None else dict(zip(formation.followers, formation.slots))
@@ -306,6 +310,9 @@ class Checker(Node):
         that one is not here: realtime)."""
         pub = self.error_pubs.get(watch.name)
         if pub is None or not self.leader_poses:
+            return
+        watch.states += 1
+        if not self.errors_every or (watch.states - 1) % self.errors_every:
             return
         lx, ly, lyaw = self.leader_poses.get(stamp) or next(reversed(self.leader_poses.values()))
         slot = self.slots[watch.name]
