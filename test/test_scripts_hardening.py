@@ -109,7 +109,7 @@ def test_a_formation_on_a_given_domain_is_refused(env, tmp_path):
     rclpy.init(context=context, domain_id=domain)
     node = rclpy.create_node('virtual_leader', context=context)
     try:
-        time.sleep(0.5)
+        time.sleep(1.0)
         env['ROS_DOMAIN_ID'] = str(domain)
         proc = subprocess.run([str(SCRIPT), str(EX2), '--lockstep', '--duration', '1', '--out',
                                str(tmp_path / 'run')], env=env, capture_output=True, text=True,

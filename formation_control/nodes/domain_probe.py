@@ -23,7 +23,8 @@ FORMATION_NODES = ('virtual_leader', 'lockstep_clock', 'checker', 'recorder', 'f
                    'robot_sim', 'follower_controller')
 
 
-def nodes_on(domain: int, seconds: float) -> Tuple[List[str], List[str]]:
+def nodes_on(domain: int, seconds: float,
+             stop_early: bool = False) -> Tuple[List[str], List[str]]:
     """Fully qualified names of the nodes discovered on ``domain`` within ``seconds``, and of
     those publishing a leader pose (a formation's, whatever the node is called)."""
     context = Context()
@@ -40,6 +41,8 @@ def nodes_on(domain: int, seconds: float) -> Tuple[List[str], List[str]]:
             found = sorted(f'{ns.rstrip("/")}/{name}'
                            for name, ns in node.get_node_names_and_namespaces()
                            if name != 'formation_control_domain_probe')
+            if stop_early and any(n.rsplit('/', 1)[-1] in FORMATION_NODES for n in found):
+                break                     # a formation is there: no need to listen longer
         leaders = sorted(f'{i.node_namespace.rstrip("/")}/{i.node_name} (publishes '
                          f'{LEADER_POSE})' for i in node.get_publishers_info_by_topic(LEADER_POSE))
         node.destroy_node()
@@ -58,7 +61,7 @@ def main(argv: Optional[List[str]] = None) -> int:
     if not 0 <= args.domain <= 232:
         print(f'domain_probe: domain {args.domain}: must be in 0..232', file=sys.stderr)
         return 2
-    found, leaders = nodes_on(args.domain, args.seconds)
+    found, leaders = nodes_on(args.domain, args.seconds, stop_early=not args.any)
     if not args.any:
         found = [n for n in found if n.rsplit('/', 1)[-1] in FORMATION_NODES] + leaders
     if found:

@@ -92,11 +92,13 @@ def _color(r: float, g: float, b: float, a: float = 1.0) -> ColorRGBA:
     return ColorRGBA(r=r, g=g, b=b, a=a)
 
 
-#: The colour of each robot in the markers (the leader grey), in config order.
-PALETTE = [(0.12, 0.47, 0.71), (1.0, 0.5, 0.05), (0.17, 0.63, 0.17), (0.58, 0.4, 0.74),
-           (0.55, 0.34, 0.29), (0.89, 0.47, 0.76), (0.74, 0.74, 0.13), (0.09, 0.75, 0.81)]
+#: The colour of each follower in the markers, in config order: matplotlib's tab10 (without its
+#: grey), the colours the figures of ``analyze`` give the same robots. The leader is grey.
+PALETTE = [(0.12, 0.47, 0.71), (1.0, 0.5, 0.05), (0.17, 0.63, 0.17), (0.84, 0.15, 0.16),
+           (0.58, 0.4, 0.74), (0.55, 0.34, 0.29), (0.89, 0.47, 0.76), (0.74, 0.74, 0.13),
+           (0.09, 0.75, 0.81)]
 LEADER_COLOR = (0.4, 0.4, 0.4)
-VIOLATION_COLOR = (0.84, 0.15, 0.16)
+VIOLATION_COLOR = (1.0, 0.0, 0.0)
 
 
 def _marker(ns: str, marker_id: int, kind: int, stamp: TimeMsg, frame: str) -> Marker:
