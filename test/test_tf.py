@@ -89,7 +89,7 @@ def test_markers_paths_and_formation_error(ex2_run):
         assert_allclose([marker.pose.position.x, marker.pose.position.y], [gx, gy], atol=1e-9)
     for name in sc.follower_names:
         path = msgs[f'/{name}/path'][-1]
-        assert 20 <= len(path.poses) <= 251 and path.header.frame_id == f'{name}/odom'
+        assert 100 <= len(path.poses) <= 126 and path.header.frame_id == f'{name}/odom'
         errors = msgs[f'/{name}/formation_error']
         assert len(errors) >= 250                   # every errors_every = 10 states
         d = np.array([e.vector.z for e in errors])

@@ -38,9 +38,11 @@ from formation_control.nodes.arguments import ArgumentError, checked_ros_args
 TIME_MODES = ('realtime', 'lockstep')
 NS_PER_S = 1_000_000_000
 
-#: State and commands: reliable, keep last 50 (lockstep needs every sample; at 100 Hz this is
-#: 0.5 s of slack for a slow subscriber).
-STATE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=50,
+#: State and commands: reliable, keep last 1000 (lockstep needs every sample, and so do the
+#: recorder and the checker: a reliable writer drops what a slow reader has not acknowledged
+#: once its history is full; at 100 Hz this is 10 s of slack; 50 lost commands of a loaded
+#: lockstep run, two runs at once on 2 cores).
+STATE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
                        reliability=ReliabilityPolicy.RELIABLE,
                        durability=DurabilityPolicy.VOLATILE)
 #: Paths and configuration: reliable + transient local, late joiners get the last one.

@@ -8,7 +8,7 @@ robot paths. Message builders only; the nodes decide when to publish.
 - ``/formation/markers`` (visualization_msgs/MarkerArray, checker): slots, formation polygon,
   leader, each robot's body to scale, every w_max violation where it happened.
 - ``/<robot>/path`` (nav_msgs/Path, robot_sim): every ``PATH_EVERY``-th pose, the last
-  ``PATH_LENGTH``.
+  ``PATH_LENGTH``, every ``PATH_PERIOD`` steps.
 """
 from __future__ import annotations
 
@@ -35,11 +35,13 @@ TF_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
 TF_STATIC_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
                            reliability=ReliabilityPolicy.RELIABLE,
                            durability=DurabilityPolicy.TRANSIENT_LOCAL)
-#: A robot path keeps every PATH_EVERY-th pose, the last PATH_LENGTH of them.
-PATH_EVERY = 10
-PATH_LENGTH = 2000
-#: robot_sim publishes its path every PATH_PERIOD steps (1 s at tau = 0.01 s).
-PATH_PERIOD = 100
+#: A robot path keeps every PATH_EVERY-th pose, the last PATH_LENGTH of them (100 s at
+#: tau = 0.01 s): serialising a Path costs about 5 us a pose in the robot's own control loop,
+#: so it stays short.
+PATH_EVERY = 20
+PATH_LENGTH = 500
+#: robot_sim publishes its path every PATH_PERIOD steps (2 s at tau = 0.01 s).
+PATH_PERIOD = 200
 
 Pose = Tuple[float, float, float]
 
