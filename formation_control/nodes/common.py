@@ -38,11 +38,9 @@ from formation_control.nodes.arguments import ArgumentError, checked_ros_args
 TIME_MODES = ('realtime', 'lockstep')
 NS_PER_S = 1_000_000_000
 
-#: State and commands: reliable, keep last 1000 (lockstep needs every sample, and so do the
-#: recorder and the checker: a reliable writer drops what a slow reader has not acknowledged
-#: once its history is full; at 100 Hz this is 10 s of slack; 50 lost commands of a loaded
-#: lockstep run, two runs at once on 2 cores).
-STATE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
+#: State and commands: reliable, keep last 50 (at 100 Hz this is 0.5 s of slack for a slow
+#: subscriber). Lockstep publishers keep 1000 (see :func:`state_qos`).
+STATE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=50,
                        reliability=ReliabilityPolicy.RELIABLE,
                        durability=DurabilityPolicy.VOLATILE)
 #: Paths and configuration: reliable + transient local, late joiners get the last one.
@@ -203,9 +201,24 @@ def time_mode_of(node: Node) -> str:
     return str(mode)
 
 
+#: lockstep: what state publishers offer. Every sample matters to the recorder and the
+#: checker, and a reliable writer drops what a slow reader has not acknowledged once its
+#: history is full (two lockstep runs at once on 2 cores lost 31 commands of one robot in the
+#: bag with 50); realtime keeps 50 (1000 made a loaded realtime run drift 77 cm).
+LOCKSTEP_STATE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
+                                reliability=ReliabilityPolicy.RELIABLE,
+                                durability=DurabilityPolicy.VOLATILE)
+
+
+def state_qos(mode: str) -> QoSProfile:
+    """What state publishers offer (and lockstep readers ask for) in time mode ``mode``."""
+    return LOCKSTEP_STATE_QOS if mode == 'lockstep' else STATE_QOS
+
+
 def control_qos(mode: str) -> QoSProfile:
-    """What a control loop subscribes to state with: CONTROL_QOS in realtime, else STATE_QOS."""
-    return CONTROL_QOS if mode == 'realtime' else STATE_QOS
+    """What a control loop subscribes to state with: CONTROL_QOS in realtime, else the lockstep
+    state profile."""
+    return CONTROL_QOS if mode == 'realtime' else LOCKSTEP_STATE_QOS
 
 
 def declare_qos_monitoring(node: Node, mode: str) -> Tuple[float, float]:

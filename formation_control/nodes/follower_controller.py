@@ -29,7 +29,7 @@ from formation_control.core.inputs import PoseGate, pose_problem, stamp_problem
 from formation_control.core.kinematics import unicycle_step
 from formation_control.core.params import Slot
 from formation_control.nodes.cdr import frame_id, odometry_pose, pose_stamped
-from formation_control.nodes.common import (LEADER_POSE_TOPIC, NS_PER_S, STATE_QOS, WORLD_FRAME,
+from formation_control.nodes.common import (LEADER_POSE_TOPIC, NS_PER_S, state_qos, WORLD_FRAME,
                                             OnceLogger,
                                             StartupError, control_qos, declare,
                                             declare_qos_monitoring, declare_scenario, finite,
@@ -121,7 +121,7 @@ class FollowerController(Node):
             'leader': lambda: self.count_publishers(LEADER_POSE_TOPIC),
             'own': lambda: self.count_publishers(odom_topic)}
 
-        offered = with_monitoring(STATE_QOS, *declare_qos_monitoring(self, self.mode))
+        offered = with_monitoring(state_qos(self.mode), *declare_qos_monitoring(self, self.mode))
         self.cmd_pub = self.create_publisher(TwistStamped if self.stamped else Twist, 'cmd_vel',
                                              offered)
         self.create_subscription(PoseStamped, LEADER_POSE_TOPIC, self._on_leader,

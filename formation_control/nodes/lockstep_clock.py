@@ -18,7 +18,8 @@ from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 
-from formation_control.nodes.common import (LEADER_POSE_TOPIC, NS_PER_S, STATE_QOS, declare,
+from formation_control.nodes.common import (LEADER_POSE_TOPIC, LOCKSTEP_STATE_QOS, NS_PER_S,
+                                            declare,
                                             declare_scenario, missing_subscriptions,
                                             ns_to_step, run, scenario_of, stamp_ns, time_msg)
 
@@ -69,17 +70,17 @@ class LockstepClock(Node):
         self.last_report = time.monotonic()
         self.created = time.monotonic()
 
-        self.clock_pub = self.create_publisher(Clock, '/clock', STATE_QOS)
+        self.clock_pub = self.create_publisher(Clock, '/clock', LOCKSTEP_STATE_QOS)
         self.create_subscription(PoseStamped, LEADER_POSE_TOPIC,
                                  lambda m: self._report(m.header.stamp, ('pose', 'leader')),
-                                 STATE_QOS)
+                                 LOCKSTEP_STATE_QOS)
         for name in self.followers:
             self.create_subscription(Odometry, f'/{name}/odom',
                                      lambda m, n=name: self._report(m.header.stamp, ('odom', n)),
-                                     STATE_QOS)
+                                     LOCKSTEP_STATE_QOS)
             self.create_subscription(TwistStamped, f'/{name}/cmd_vel',
                                      lambda m, n=name: self._report(m.header.stamp, ('cmd', n)),
-                                     STATE_QOS)
+                                     LOCKSTEP_STATE_QOS)
         self.create_timer(self.nudge / 2.0, self._on_wall_timer,
                           clock=RclClock(clock_type=ClockType.STEADY_TIME))
         self.get_logger().info(f'lockstep: {self.steps} steps of {self.tau_ns / 1e9} s, waiting '

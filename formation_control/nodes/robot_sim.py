@@ -28,7 +28,7 @@ from formation_control.core.kinematics import clamp_wheels, unicycle_step
 from formation_control.nodes.cdr import twist_stamped
 from formation_control.nodes.visuals import (PATH_PERIOD, TF_QOS, TF_TOPIC, PathBuffer,
                                              tf_message, transform)
-from formation_control.nodes.common import (CLOCK_QOS, LATCHED_QOS, NS_PER_S, STATE_QOS,
+from formation_control.nodes.common import (CLOCK_QOS, LATCHED_QOS, NS_PER_S, state_qos,
                                             UNKNOWN_NODE,
                                             OnceLogger,
                                             StartupError, control_qos, declare,
@@ -101,7 +101,7 @@ class RobotSim(Node):
         self.pending: dict = {}
         self.tick = -1
 
-        offered = with_monitoring(STATE_QOS, *declare_qos_monitoring(self, self.mode))
+        offered = with_monitoring(state_qos(self.mode), *declare_qos_monitoring(self, self.mode))
         self.odom_pub = self.create_publisher(Odometry, 'odom', offered)
         self.odom_msg = Odometry()
         self.odom_msg.header.frame_id = f'{self.name}/odom'
@@ -110,10 +110,11 @@ class RobotSim(Node):
         # as a URDF names them (the namespace tells the robots apart): applied speeds here, the
         # commanded ones (before the wheel clamp (1)) on wheel_commands
         self.joint_msg.name = list(WHEEL_JOINTS)
-        self.joint_pub = self.create_publisher(JointState, 'joint_states', STATE_QOS)
+        self.joint_pub = self.create_publisher(JointState, 'joint_states', state_qos(self.mode))
         self.wheel_cmd_msg = JointState()
         self.wheel_cmd_msg.name = list(WHEEL_JOINTS)
-        self.wheel_cmd_pub = self.create_publisher(JointState, 'wheel_commands', STATE_QOS)
+        self.wheel_cmd_pub = self.create_publisher(JointState, 'wheel_commands',
+                                                   state_qos(self.mode))
         # TF (REP-105): <robot>/odom -> <robot>/base_link at every odometry stamp
         self.tf_pub = self.create_publisher(TFMessage, TF_TOPIC, TF_QOS)
         self.tf_msg = tf_message([transform(

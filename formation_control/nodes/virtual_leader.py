@@ -25,7 +25,7 @@ from formation_control.core.trajectory import make_trajectory
 from formation_control.nodes.visuals import TF_QOS, TF_TOPIC, tf_message, transform
 from formation_control.nodes.common import (CLOCK_QOS, LATCHED_QOS, LEADER_CMD_TOPIC,
                                             LEADER_ODOM_TOPIC, LEADER_POSE_TOPIC,
-                                            NS_PER_S, REFERENCE_PATH_TOPIC, STATE_QOS,
+                                            NS_PER_S, REFERENCE_PATH_TOPIC, state_qos,
                                             WORLD_FRAME, OnceLogger, StartupError, declare,
                                             declare_qos_monitoring, with_monitoring,
                                             missing_subscriptions, declare_scenario, ns_to_step,
@@ -71,7 +71,7 @@ class VirtualLeader(Node):
         self.start_time: Optional[Time] = None     # realtime: t = 0 (first tick)
         self.last_time: Optional[Time] = None
 
-        offered = with_monitoring(STATE_QOS, *declare_qos_monitoring(self, self.mode))
+        offered = with_monitoring(state_qos(self.mode), *declare_qos_monitoring(self, self.mode))
         self.pose_pub = self.create_publisher(PoseStamped, LEADER_POSE_TOPIC, offered)
         self.odom_pub = self.create_publisher(Odometry, LEADER_ODOM_TOPIC, offered)
         self.cmd_pub = self.create_publisher(TwistStamped, LEADER_CMD_TOPIC, offered)
