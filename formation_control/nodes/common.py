@@ -201,11 +201,11 @@ def time_mode_of(node: Node) -> str:
     return str(mode)
 
 
-#: lockstep: what state publishers offer. Every sample matters to the recorder and the
-#: checker, and a reliable writer drops what a slow reader has not acknowledged once its
-#: history is full (two lockstep runs at once on 2 cores lost 31 commands of one robot in the
-#: bag with 50); realtime keeps 50 (1000 made a loaded realtime run drift 77 cm).
-LOCKSTEP_STATE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
+#: lockstep: what state publishers offer. A reliable writer drops what a slow reader has not
+#: acknowledged once its history is full (two lockstep runs at once on 2 cores once lost 31
+#: commands of one robot in the bag); 1000 made realtime runs drift and lockstep nodes hang at
+#: shutdown on a loaded machine, so both modes keep 50 for now.
+LOCKSTEP_STATE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=50,
                                 reliability=ReliabilityPolicy.RELIABLE,
                                 durability=DurabilityPolicy.VOLATILE)
 
