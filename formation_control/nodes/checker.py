@@ -94,7 +94,9 @@ class RobotWatch:
     silent: Set[str] = field(default_factory=set)       # deadline missed, nothing since
     not_alive: Dict[str, int] = field(default_factory=dict)   # topic -> publishers not alive
     reported: Dict[str, Tuple[float, int]] = field(default_factory=dict)   # last log, misses
-    echo: StateEcho = field(default_factory=StateEcho)    # which commands answer its state
+    # which commands answer its state; a deep window: the checker may read one topic far
+    # behind another on a loaded machine, and its own commands must never look foreign
+    echo: StateEcho = field(default_factory=lambda: StateEcho(window=8192))
     early: List[Tuple[float, float, int, float]] = field(default_factory=list)  # (v, w, stamp, t)
     foreign_commands: int = 0         # commands that answer none of the robot's states
     foreign_max_abs_omega: float = 0.0
