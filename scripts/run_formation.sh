@@ -111,12 +111,28 @@ if [ -e "$OUT" ] && [ "$FORCE" = 0 ]; then
     exit 2
 fi
 if [ -e "$OUT" ]; then      # --force: only what a run writes there
-    rm -rf "$OUT/bag" "$OUT/logs" "$OUT/report" "$OUT/checker_summary.json" || exit 1
+    rm -rf "$OUT/bag" "$OUT/logs" "$OUT/report" "$OUT/checker_summary.json" "$OUT/run.json" ||
+        exit 1
 fi
 mkdir -p "$OUT/logs" || exit 1
 OUT="$(cd "$OUT" && pwd)"
-echo "run_formation: $(basename "$CONFIG"), $MODE, ${DURATION} s, followers: ${FOLLOWERS:-none}"
+if [ "$PROCESSES" -gt 0 ]; then LAYOUT="ground station + $PROCESSES robot processes"
+elif [ "$SINGLE" = 1 ]; then LAYOUT="single process"
+else LAYOUT="one process per node"; fi
+echo "run_formation: $(basename "$CONFIG"), $MODE, ${DURATION} s, $LAYOUT, followers:" \
+     "${FOLLOWERS:-none}"
 echo "run_formation: output in $OUT (ROS_DOMAIN_ID=$ROS_DOMAIN_ID)"
+# what was run, for the report (run.json here, and recorded with the bag)
+COMMIT=$(git -C "$ROOT" rev-parse --short HEAD 2>/dev/null || echo unknown)
+[ "$COMMIT" != unknown ] && [ -n "$(git -C "$ROOT" status --porcelain -uno 2>/dev/null)" ] &&
+    COMMIT="$COMMIT (with uncommitted changes)"
+RUN_INFO=$(python3 -c 'import json, sys
+keys = ("config", "config_path", "time_mode", "layout", "duration", "commit", "date",
+        "followers", "ros_domain_id")
+print(json.dumps(dict(zip(keys, sys.argv[1:]))))' "$(basename "$CONFIG")" "$CONFIG" "$MODE" \
+    "$LAYOUT" "$DURATION" "$COMMIT" "$(date -u +%Y-%m-%dT%H:%M:%SZ)" "$FOLLOWERS" \
+    "$ROS_DOMAIN_ID")
+echo "$RUN_INFO" >"$OUT/run.json"
 
 COMMON=(--params-file "$CONFIG" -p "time_mode:=$MODE" -p "executor:=$EXECUTOR" ${EXTRA[@]+"${EXTRA[@]}"})
 [ "$MODE" = lockstep ] && COMMON+=(-p use_sim_time:=true)
@@ -130,6 +146,7 @@ start() {   # start NAME EXE [ros args...]
 alive() { kill -0 "$1" 2>/dev/null; }
 STATUS=0
 CHECKER_LINE=""
+BAG_LINE=""
 CHECKER_BAD=0
 BAG_INCOMPLETE=0
 declare -a FAILURES=()
@@ -168,7 +185,8 @@ if [ "$SINGLE" = 1 ]; then
     ARGS=(-p "summary_path:=$(fc_yaml_str "$OUT/checker_summary.json")"
           -p "run_duration:=$DURATION" -p wait_for_graph:=true
           -p "wait_for_nodes:=[checker$([ "$RECORD" = 1 ] && echo ', recorder')]")
-    [ "$RECORD" = 1 ] && ARGS+=(-p "output:=$(fc_yaml_str "$OUT/bag")")
+    [ "$RECORD" = 1 ] && ARGS+=(-p "output:=$(fc_yaml_str "$OUT/bag")"
+                                -p "run_info:=$(fc_yaml_str "$RUN_INFO")")
     if [ "$PROCESSES" -gt 0 ] && [ -n "$FOLLOWERS" ]; then
         # robot processes first (the ground station, started last, is the one the end waits on)
         fc_deal_followers "$PROCESSES"
@@ -183,7 +201,10 @@ if [ "$SINGLE" = 1 ]; then
     start formation formation "${ARGS[@]}"
 else
 start checker checker -p "summary_path:=$(fc_yaml_str "$OUT/checker_summary.json")"
-if [ "$RECORD" = 1 ]; then start recorder recorder -p "output:=$(fc_yaml_str "$OUT/bag")"; fi
+if [ "$RECORD" = 1 ]; then
+    start recorder recorder -p "output:=$(fc_yaml_str "$OUT/bag")" \
+        -p "run_info:=$(fc_yaml_str "$RUN_INFO")"
+fi
 for f in "${FOLLOWER_LIST[@]}"; do
     start "$f.robot_sim" robot_sim -r "__ns:=/$f"
     start "$f.follower_controller" follower_controller -r "__ns:=/$f"
@@ -327,18 +348,33 @@ elif [ $INTERRUPTED = 0 ]; then
 fi
 if [ "$RECORD" = 1 ] && [ -f "$OUT/bag/metadata.yaml" ] && [ $INTERRUPTED = 0 ]; then
     # nothing lost: every robot's state and command topic is in the bag
-    python - "$OUT/bag/metadata.yaml" "$FOLLOWERS" <<'PY' || BAG_INCOMPLETE=1
-import sys, yaml
+    python - "$OUT/bag/metadata.yaml" "$FOLLOWERS" "$OUT/checker_summary.json" \
+        >"$OUT/logs/bag_line.txt" <<'PY' || BAG_INCOMPLETE=1
+import json, sys, yaml
 info = yaml.safe_load(open(sys.argv[1]))['rosbag2_bagfile_information']
 counts = {t['topic_metadata']['name']: t['message_count']
           for t in info['topics_with_message_count']}
+followers = [f for f in sys.argv[2].split(',') if f]
 need = ['/formation/leader_pose', '/formation/leader/odom'] + [
-    f'/{f}/{kind}' for f in sys.argv[2].split(',') if f for kind in ('odom', 'cmd_vel')]
+    f'/{f}/{kind}' for f in followers for kind in ('odom', 'cmd_vel')]
 empty = [t for t in need if not counts.get(t)]
 if empty:
     sys.exit('run_formation: the bag has no message on ' + ', '.join(empty)
              + ' (the recorder never matched their publishers)')
+# lost: commands the checker saw that the bag does not hold
+try:
+    robots = json.load(open(sys.argv[3]))['robots']
+except (OSError, ValueError, KeyError):
+    robots = {}
+short = {f: robots[f]['commands'] - counts.get(f'/{f}/cmd_vel', 0) for f in followers
+         if isinstance(robots.get(f), dict) and 'commands' in robots[f]}
+short = {f: n for f, n in short.items() if n > 0}
+if short:
+    print(f'{sum(short.values())} commands missing from the bag ('
+          + ', '.join(f'{f}: {n}' for f, n in short.items()) + ')')
 PY
+    BAG_LINE=$(cat "$OUT/logs/bag_line.txt" 2>/dev/null)
+    [ -n "$BAG_LINE" ] && echo "run_formation: recorder: $BAG_LINE" >&2
     [ "$BAG_INCOMPLETE" = 1 ] && { FAILURES+=("messages missing from the bag"); STATUS=1; }
 fi
 if [ "$RECORD" = 1 ] && [ "$ANALYZE" = 1 ] && [ -d "$OUT/bag" ]; then
@@ -356,7 +392,7 @@ fi
 [ $INTERRUPTED = 1 ] && [ $STATUS = 0 ] && STATUS=130
 # the last line tells the truth: ok, interrupted, or every failure
 if [ $STATUS = 0 ]; then
-    echo "run_formation: ok (exit 0); checker: ${CHECKER_LINE:-no summary}"
+    echo "run_formation: ok (exit 0); checker: ${CHECKER_LINE:-no summary}${BAG_LINE:+; $BAG_LINE}"
 elif [ $STATUS = 130 ]; then
     echo "run_formation: interrupted (exit 130)"
 else

@@ -29,6 +29,7 @@ from formation_control.core.names import check_follower_name
 from formation_control.nodes.arguments import ArgumentError, checked_ros_args
 
 ROOT = Path(__file__).resolve().parents[1]
+EX1 = ROOT / 'config' / 'example1_single.yaml'
 EX2 = ROOT / 'config' / 'example2_pentagon.yaml'
 
 
@@ -306,7 +307,7 @@ def test_analyze_counts_a_non_finite_command_as_a_violation(tmp_path):
     writer.close()
     out = tmp_path / 'report'
     proc = subprocess.run([sys.executable, '-m', 'formation_control.cli.analyze', str(bag),
-                           '--config', str(EX2), '--no-offline', '--no-plots', '--out',
+                           '--config', str(EX1), '--no-offline', '--no-plots', '--out',
                            str(out)], capture_output=True, text=True, timeout=120)
     assert proc.returncode == 0, proc.stderr
     assert 'r1 (2 steps)' in proc.stdout

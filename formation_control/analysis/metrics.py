@@ -59,16 +59,22 @@ class RobotMetrics:
     time_within_b_D: Optional[float] = None          # enters and stays within b_D from here
     time_within_b_e_theta: Optional[float] = None
     final_D: Optional[float] = None                   # formation error at the end [m]
-    max_pose_deviation_from_offline: Optional[float] = None
+    max_pose_deviation_from_offline: Optional[float] = None   # max of the two below [m, rad]
+    max_position_deviation_from_offline: Optional[float] = None   # [m]
+    max_heading_deviation_from_offline: Optional[float] = None    # [rad]
     max_D_deviation_from_offline: Optional[float] = None
     # arrays for the plots (not in the JSON summary)
     D: np.ndarray = field(default_factory=lambda: np.empty(0), repr=False)
     e_theta: np.ndarray = field(default_factory=lambda: np.empty(0), repr=False)
     D_t: np.ndarray = field(default_factory=lambda: np.empty(0), repr=False)
+    #: e_x = x_goal - x, e_y = y_goal - y [m] at D_t (the error terms of Fig. 6)
+    e_x: np.ndarray = field(default_factory=lambda: np.empty(0), repr=False)
+    e_y: np.ndarray = field(default_factory=lambda: np.empty(0), repr=False)
 
     def to_dict(self) -> Dict[str, Any]:
         """JSON-ready summary (arrays left out)."""
-        out = {k: v for k, v in asdict(self).items() if k not in ('D', 'e_theta', 'D_t')}
+        out = {k: v for k, v in asdict(self).items()
+               if k not in ('D', 'e_theta', 'D_t', 'e_x', 'e_y')}
         return json_ready(out)
 
 
@@ -82,6 +88,14 @@ class Analysis:
     t0: float                # the leader's t = 0 [s] (reference path stamp; 0 in lockstep)
     robots: Dict[str, RobotMetrics]
     offline: Optional[SimResult] = None
+
+    @property
+    def followers(self) -> List[str]:
+        """The followers in config order (the bag's sorted order without a scenario), then
+        any other robot the bag holds."""
+        named = list(self.scenario.follower_names) if self.scenario is not None else []
+        return [n for n in named if n in self.robots] + sorted(
+            n for n in self.robots if n != LEADER and n not in named)
 
     @property
     def violating_robots(self) -> List[str]:
@@ -168,7 +182,8 @@ def entry_time(t: np.ndarray, value: np.ndarray, bound: float) -> Optional[float
 
 def _errors(scenario: Scenario, name: str, track: RobotTrack, leader: Optional[RobotTrack],
             t0: float, tau: float) -> tuple:
-    """(t, D, e_theta) recomputed from the recorded poses, as the controller computed them."""
+    """(t, D, e_theta, e_x, e_y) recomputed from the recorded poses, as the controller
+    computed them."""
     robot, ctrl = scenario.robot, scenario.controller
     controller = TrackingController(robot.v_max, robot.omega_max, ctrl.eta_v, ctrl.eta_omega,
                                     ctrl.omega_margin, ctrl.sample_time)
@@ -181,7 +196,7 @@ def _errors(scenario: Scenario, name: str, track: RobotTrack, leader: Optional[R
         idx = np.arange(track.t.size)
     else:
         if leader is None or leader.t.size == 0 or name not in scenario.follower_names:
-            return np.empty(0), np.empty(0), np.empty(0)
+            return np.empty(0), np.empty(0), np.empty(0), np.empty(0), np.empty(0)
         slot = scenario.formation.slots[scenario.follower_names.index(name)]
         # pair each follower sample with the leader sample of the same step
         j = np.clip(np.searchsorted(leader.t, track.t - tau / 2), 0, leader.t.size - 1)
@@ -202,7 +217,8 @@ def _errors(scenario: Scenario, name: str, track: RobotTrack, leader: Optional[R
         cmd = controller.command(float(gx[n]), float(gy[n]), float(track.x[i]),
                                  float(track.y[i]), float(theta[i]))
         D[n], e[n] = cmd.distance, cmd.e_theta
-    return ts, D, e
+    pos = idx.astype(int)
+    return ts, D, e, gx - track.x[pos], gy - track.y[pos]
 
 
 def analyze_bag(bag: Bag, scenario: Optional[Scenario] = None,
@@ -233,8 +249,9 @@ def analyze_bag(bag: Bag, scenario: Optional[Scenario] = None,
             omega_violation_steps=len(steps), violation_step_indices=steps,
             violations=episodes, wheel_saturation_steps=_saturated(track, scenario))
         if scenario is not None:
-            ts, D, e = _errors(scenario, name, track, leader, t0, tau)
+            ts, D, e, ex, ey = _errors(scenario, name, track, leader, t0, tau)
             metrics.D_t, metrics.D, metrics.e_theta = ts, D, e
+            metrics.e_x, metrics.e_y = ex, ey
             if offline is not None and name in offline.names:
                 i = offline.names.index(name)
                 metrics.b_D = float(offline.bound_D[i])
@@ -245,8 +262,9 @@ def analyze_bag(bag: Bag, scenario: Optional[Scenario] = None,
                 _compare(metrics, track, offline, i, t0)
             metrics.final_D = float(D[-1]) if D.size else None
         robots[name] = metrics
-    ordered = {n: robots[n] for n in [LEADER] + bag.followers if n in robots}
-    return Analysis(bag, scenario, tau, t0, ordered, offline)
+    analysis = Analysis(bag, scenario, tau, t0, robots, offline)
+    analysis.robots = {n: robots[n] for n in [LEADER] + analysis.followers if n in robots}
+    return analysis
 
 
 def _shift(value: Optional[float], t0: float) -> Optional[float]:
@@ -286,6 +304,8 @@ def _compare(metrics: RobotMetrics, track: RobotTrack, offline: SimResult, i: in
     theta = np.interp(t_rel, offline.t, np.unwrap(offline.history[:, i, 2]))
     dpos = np.hypot(track.x[inside] - x, track.y[inside] - y)
     dtheta = np.abs(np.angle(np.exp(1j * (track.theta[inside] - theta))))
+    metrics.max_position_deviation_from_offline = float(np.max(dpos))
+    metrics.max_heading_deviation_from_offline = float(np.max(dtheta))
     metrics.max_pose_deviation_from_offline = float(max(np.max(dpos), np.max(dtheta)))
     if metrics.D.size:
         d_off = np.interp(metrics.D_t - t0, offline.t, offline.history[:, i, 7])

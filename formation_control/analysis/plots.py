@@ -1,167 +1,340 @@
 """The paper's figures from an :class:`~formation_control.analysis.metrics.Analysis` (headless).
 
-``trajectories.png`` (Fig. 6, 11: paths, reference, the formation drawn at a few instants, the
-w_max violations marked), ``errors.png`` (Fig. 5, 7, 12: D and e_theta against b_D, b_e_theta),
-``velocities.png`` (Fig. 8: v and omega_cmd against v_max, w_max), ``wheels.png`` (wheel speeds
-against the maximum wheel speed).
+Each ``figure_*`` function returns a matplotlib Figure (for a notebook, or to test what was
+drawn); :func:`plot_all` saves them as PNG:
+
+- ``trajectories.png`` (cf. Figs. 5, 10, 11): paths, the reference x_d(t), the formation at a
+  few instants with their times, w_max violations marked where they happened;
+- ``errors.png`` (cf. Fig. 6): the error terms e_x, e_y, D, e_theta;
+- ``bounds.png`` (cf. Fig. 8): D and |e_theta| against the ultimate bounds b_D, b_e_theta;
+- ``velocities.png`` (cf. Figs. 7, 12): the inputs v, omega against v_max, w_max, commanded
+  (solid) and applied (dotted); a spike that would flatten the omega panel is clipped and its
+  peak written on the axis;
+- ``wheels.png``: right and left wheel speeds, applied and commanded, against the wheel limit.
+
+Every robot keeps one colour in every figure (:mod:`formation_control.analysis.colours`); each
+artist drawn for a robot carries the robot's name as its ``gid``. Every w_max violation episode
+is shaded, in the robot's colour, on every time plot.
 """
 from __future__ import annotations
 
+import math
 from pathlib import Path
-from typing import Any, List, Sequence
+from typing import Any, Dict, List, Optional, Sequence, Tuple
 
 import matplotlib
 
 matplotlib.use('Agg')
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+from matplotlib.figure import Figure  # noqa: E402
+from matplotlib.patches import Patch  # noqa: E402
 
+from formation_control.analysis.colours import RGB, robot_colours  # noqa: E402
 from formation_control.analysis.metrics import Analysis  # noqa: E402
 from formation_control.bag.reader import LEADER  # noqa: E402
 from formation_control.core.trajectory import make_trajectory  # noqa: E402
 
+LIMIT_COLOUR = 'black'
+#: An episode is shaded at least this share of the time axis wide, so one step shows.
+MIN_SHADE_SHARE = 0.004
+#: Clip the omega axis when the largest |omega| exceeds this many times the readable range.
+SPIKE_FACTOR = 2.0
 
-def _instants(t: np.ndarray, count: int = 5) -> List[int]:
+
+def colours_of(analysis: Analysis) -> Dict[str, RGB]:
+    """The colour of every robot of ``analysis`` (the leader, then followers in config order)."""
+    return robot_colours(analysis.followers)
+
+
+def _names(analysis: Analysis) -> List[str]:
+    return [n for n in [LEADER] + analysis.followers if n in analysis.bag.robots]
+
+
+def snapshot_times(t: np.ndarray, count: int = 5) -> List[float]:
+    """``count`` instants [s] spread evenly over ``t`` (the formation drawn at each)."""
     if t.size == 0:
         return []
-    return sorted({int(i) for i in np.linspace(0, t.size - 1, count)})
+    return sorted({float(t[int(i)]) for i in np.linspace(0, t.size - 1, count)})
 
 
-def plot_trajectories(analysis: Analysis, path: Path) -> Path:
+def figure_trajectories(analysis: Analysis) -> Figure:
     """Paths of every robot, the reference x_d and the formation polygon at a few instants."""
     fig, ax = plt.subplots(figsize=(7.5, 6.5))
-    bag = analysis.bag
+    bag, colours = analysis.bag, colours_of(analysis)
     if analysis.scenario is not None:
         traj = make_trajectory(analysis.scenario.trajectory)
         ts = np.linspace(0.0, traj.period, 800)
         xd, yd = traj.position(ts)
-        ax.plot(xd, yd, color='0.75', lw=1.0, ls='--', label='reference $x_d(t)$')
-    for name, track in bag.robots.items():
-        style = dict(lw=2.0, color='k') if name == LEADER else dict(lw=1.0)
-        line, = ax.plot(track.x, track.y, label=name, **style)
+        ax.plot(xd, yd, color='0.7', lw=1.0, ls='--', label='reference $x_d(t)$')
+    for name in _names(analysis):
+        track = bag.robots[name]
+        lw = 2.0 if name == LEADER else 1.1
+        ax.plot(track.x, track.y, lw=lw, color=colours[name], label=name, gid=name)
         if track.x.size:
-            ax.plot(track.x[0], track.y[0], 'o', ms=4, color=line.get_color())
+            ax.plot(track.x[0], track.y[0], 'o', ms=5, color=colours[name], gid=name)
         metrics = analysis.robots.get(name)
         if metrics is not None and metrics.violations:
-            vx = [v.x for v in metrics.violations]
-            vy = [v.y for v in metrics.violations]
-            ax.plot(vx, vy, 'x', ms=10, mew=2, color='red')
+            ax.plot([v.x for v in metrics.violations], [v.y for v in metrics.violations], 'X',
+                    ms=11, color=colours[name], mec='black', mew=1.0, gid=name)
     leader = bag.robots.get(LEADER)
-    if leader is not None and bag.followers:
-        for i in _instants(leader.t):
-            t = leader.t[i]
+    if leader is not None and leader.t.size and analysis.followers:
+        for t in snapshot_times(leader.t):
+            i = int(np.clip(np.searchsorted(leader.t, t), 0, leader.t.size - 1))
             pts = []
-            for name in bag.followers:
-                tr = bag.robots[name]
-                if tr.t.size:
+            for name in analysis.followers:
+                tr = bag.robots.get(name)
+                if tr is not None and tr.t.size:
                     j = int(np.clip(np.searchsorted(tr.t, t), 0, tr.t.size - 1))
                     pts.append((tr.x[j], tr.y[j]))
+                    ax.plot(tr.x[j], tr.y[j], 'o', ms=3.5, color=colours[name], gid=name)
             if len(pts) >= 2:
                 poly = np.array(pts + [pts[0]])
-                ax.plot(poly[:, 0], poly[:, 1], color='tab:gray', lw=0.8, alpha=0.8)
-            ax.plot(leader.x[i], leader.y[i], 's', color='k', ms=5)
+                ax.plot(poly[:, 0], poly[:, 1], color='0.45', lw=0.8, alpha=0.8)
+            ax.plot(leader.x[i], leader.y[i], 's', color=colours[LEADER], ms=5, gid=LEADER)
+            ax.annotate(f't = {t - analysis.t0:.0f} s', (leader.x[i], leader.y[i]),
+                        xytext=(4, 4), textcoords='offset points', fontsize=7, color='0.2')
     if any(m.violations for m in analysis.robots.values()):
-        ax.plot([], [], 'x', color='red', mew=2, label='$|\\omega| > w_{max}$')
+        ax.plot([], [], 'X', ms=9, mfc='white', mec='black',
+                label='$|\\omega_{cmd}| > w_{max}$ (robot colour)')
+    ax.plot([], [], color='0.45', lw=0.8, label='formation at the times written')
     ax.set_xlabel('x [m]')
     ax.set_ylabel('y [m]')
     ax.set_aspect('equal', adjustable='datalim')
     ax.grid(True, alpha=0.3)
     ax.legend(fontsize=8, loc='best')
-    ax.set_title('Trajectories and formation (cf. Fig. 6, 11)')
-    return _save(fig, path)
+    ax.set_title('Trajectories and formation (cf. Figs. 5, 10, 11)')
+    return fig
 
 
-def plot_errors(analysis: Analysis, path: Path) -> Path:
-    """D(t) and e_theta(t) of every robot against its ultimate bounds."""
-    fig, (ax_d, ax_e) = plt.subplots(2, 1, figsize=(8, 6.5), sharex=True)
-    t0 = analysis.t0
-    for name, m in analysis.robots.items():
-        if m.D.size == 0:
+def figure_errors(analysis: Analysis) -> Figure:
+    """The error terms e_x, e_y, D and e_theta of every robot (cf. Fig. 6)."""
+    fig, axes = plt.subplots(4, 1, figsize=(8, 9), sharex=True)
+    colours, t0 = colours_of(analysis), analysis.t0
+    for name in _names(analysis):
+        m = analysis.robots.get(name)
+        if m is None or m.D.size == 0:
             continue
-        line, = ax_d.plot(m.D_t - t0, m.D, lw=1.0, label=name)
-        ax_e.plot(m.D_t - t0, np.abs(m.e_theta), lw=1.0, color=line.get_color())
+        t = m.D_t - t0
+        for ax, values in zip(axes, (m.e_x, m.e_y, m.D, m.e_theta)):
+            ax.plot(t, values, lw=1.0, color=colours[name], label=name, gid=name)
+    _shade_violations(analysis, axes)
+    return _finish_panels(fig, axes, ('$e_x$ [m]', '$e_y$ [m]', '$D$ [m]',
+                                      '$e_\\theta$ [rad]'),
+                          'Error terms converging to a neighbourhood of zero (cf. Fig. 6)')
+
+
+def figure_bounds(analysis: Analysis) -> Figure:
+    """D(t) and |e_theta(t)| of every robot against its ultimate bounds (cf. Fig. 8)."""
+    fig, (ax_d, ax_e) = plt.subplots(2, 1, figsize=(8, 6.5), sharex=True)
+    colours, t0 = colours_of(analysis), analysis.t0
+    for name in _names(analysis):
+        m = analysis.robots.get(name)
+        if m is None or m.D.size == 0:
+            continue
+        ax_d.plot(m.D_t - t0, m.D, lw=1.0, color=colours[name], label=name, gid=name)
+        ax_e.plot(m.D_t - t0, np.abs(m.e_theta), lw=1.0, color=colours[name], gid=name)
         if m.b_D is not None:      # each robot's own bound b_D (21), dashed in its colour
-            ax_d.axhline(m.b_D, color=line.get_color(), ls='--', lw=0.8, alpha=0.8)
+            ax_d.axhline(m.b_D, color=colours[name], ls='--', lw=0.8, gid=name)
     b_e = [m.b_e_theta for m in analysis.robots.values() if m.b_e_theta is not None]
     if b_e:
-        ax_d.plot([], [], color='0.3', ls='--', lw=0.8, label='$b_D$ of each robot (21)')
-        ax_e.axhline(max(b_e), color='red', ls='--', lw=1.0,
+        ax_d.plot([], [], color='0.3', ls='--', lw=0.8, label='$b_D$ (21), robot colour')
+        ax_e.axhline(max(b_e), color=LIMIT_COLOUR, ls='--', lw=1.0,
                      label=f'$b_{{e\\theta}}$ = {max(b_e):.3g} rad (27)')
     ax_d.set_yscale('symlog', linthresh=1e-3)
     ax_e.set_yscale('symlog', linthresh=1e-4)
     ax_d.set_ylim(bottom=0.0)
     ax_e.set_ylim(bottom=0.0)
-    return _save_panels(fig, (ax_d, ax_e), ('D [m]', '$|e_\\theta|$ [rad]'),
-                        'Tracking errors against the ultimate bounds (cf. Fig. 5, 7, 12)', path)
+    _shade_violations(analysis, (ax_d, ax_e))
+    return _finish_panels(fig, (ax_d, ax_e), ('D [m]', '$|e_\\theta|$ [rad]'),
+                          'D and $|e_\\theta|$ ultimately bounded (cf. Fig. 8)')
 
 
-def plot_velocities(analysis: Analysis, path: Path) -> Path:
-    """Applied v(t) and commanded omega(t) against v_max and w_max."""
+def figure_velocities(analysis: Analysis) -> Figure:
+    """Commanded (solid) and applied (dotted) v and omega against v_max, w_max (cf. Figs. 7,
+    12); the omega axis is clipped around a spike, with the peak written on it."""
     fig, (ax_v, ax_w) = plt.subplots(2, 1, figsize=(8, 6.5), sharex=True)
-    t0 = analysis.t0
-    for name, track in analysis.bag.robots.items():
-        line, = ax_v.plot(track.t - t0, track.v, lw=1.0, label=name)
-        ax_w.plot(track.cmd_t - t0, track.omega_cmd, lw=1.0, color=line.get_color())
+    colours, t0 = colours_of(analysis), analysis.t0
+    for name in _names(analysis):
+        track = analysis.bag.robots[name]
+        c = colours[name]
+        ax_v.plot(track.cmd_t - t0, track.v_cmd, lw=1.0, color=c, label=name, gid=name)
+        ax_v.plot(track.t - t0, track.v, lw=1.0, ls=':', color=c, gid=name)
+        ax_w.plot(track.cmd_t - t0, track.omega_cmd, lw=1.0, color=c, gid=name)
+        ax_w.plot(track.t - t0, track.omega, lw=1.0, ls=':', color=c, gid=name)
     sc = analysis.scenario
     if sc is not None:
-        ax_v.axhline(sc.robot.v_max, color='red', ls='--', lw=1.0,
-                     label=f'$v_{{max}}$ = {sc.robot.v_max:.3g} m/s')
+        backwards = any((tr.v_cmd < 0).any() for tr in analysis.bag.robots.values())
+        for sign in (1, -1) if backwards else (1,):
+            ax_v.axhline(sign * sc.robot.v_max, color=LIMIT_COLOUR, ls='--', lw=1.0,
+                         label=f'$v_{{max}}$ = {sc.robot.v_max:.3g} m/s' if sign > 0
+                         else None)
     omega_max = next((m.omega_max for m in analysis.robots.values() if m.omega_max), None)
     if omega_max:
         for sign in (1, -1):
-            ax_w.axhline(sign * omega_max, color='red', ls='--', lw=1.0,
-                         label=f'$\\pm w_{{max}}$ = {omega_max:.3g} rad/s' if sign > 0 else None)
-    return _save_panels(fig, (ax_v, ax_w), ('v [m/s]', '$\\omega_{cmd}$ [rad/s]'),
-                        'Velocities against the limits (cf. Fig. 8)', path)
+            ax_w.axhline(sign * omega_max, color=LIMIT_COLOUR, ls='--', lw=1.0,
+                         label=f'$\\pm w_{{max}}$ = {omega_max:.3g} rad/s' if sign > 0
+                         else None)
+    ax_v.plot([], [], color='0.3', lw=1.0, label='commanded (cmd_vel)')
+    ax_v.plot([], [], color='0.3', lw=1.0, ls=':', label='applied (odometry)')
+    names = _names(analysis)
+    clip_spikes(ax_w, [(n, analysis.bag.robots[n].cmd_t - t0, analysis.bag.robots[n].omega_cmd)
+                       for n in names], omega_max, 'rad/s', colours)
+    _shade_violations(analysis, (ax_v, ax_w))
+    return _finish_panels(fig, (ax_v, ax_w), ('v [m/s]', '$\\omega$ [rad/s]'),
+                          'Control inputs and their limits (cf. Figs. 7, 12)')
 
 
-def plot_wheels(analysis: Analysis, path: Path) -> Path:
-    """Applied wheel speeds against the maximum wheel speed."""
-    fig, ax = plt.subplots(figsize=(8, 4))
-    t0 = analysis.t0
-    for name, track in analysis.bag.robots.items():
+def figure_wheels(analysis: Analysis) -> Figure:
+    """Applied (solid) and commanded (dotted) right and left wheel speeds against the limit."""
+    fig, (ax_r, ax_l) = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
+    colours, t0 = colours_of(analysis), analysis.t0
+    for name in _names(analysis):
+        track = analysis.bag.robots[name]
         if track.wheel_t.size == 0:
             continue
-        line, = ax.plot(track.wheel_t - t0, track.wheel_right, lw=1.0, label=f'{name} right')
-        ax.plot(track.wheel_t - t0, track.wheel_left, lw=1.0, ls=':', color=line.get_color())
-    if analysis.scenario is not None:
-        limit = analysis.scenario.robot.max_wheel_speed
-        for sign in (1, -1):
-            ax.axhline(sign * limit, color='red', ls='--', lw=1.0,
-                       label=f'max wheel speed {limit:g} rad/s' if sign > 0 else None)
-    ax.set_xlabel('t [s]')
-    ax.set_ylabel('wheel speed [rad/s] (right solid, left dotted)')
-    ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=7, loc='upper right', ncol=2)
-    ax.set_title('Wheel speeds')
-    return _save(fig, path)
+        t, c = track.wheel_t - t0, colours[name]
+        ax_r.plot(t, track.wheel_right, lw=1.0, color=c, label=name, gid=name)
+        ax_l.plot(t, track.wheel_left, lw=1.0, color=c, gid=name)
+        if np.isfinite(track.wheel_right_cmd).any():
+            ax_r.plot(t, track.wheel_right_cmd, lw=1.0, ls=':', color=c, gid=name)
+            ax_l.plot(t, track.wheel_left_cmd, lw=1.0, ls=':', color=c, gid=name)
+    limit = (analysis.scenario.robot.max_wheel_speed if analysis.scenario is not None
+             else None)
+    for ax, pick in ((ax_r, 'right'), (ax_l, 'left')):
+        series = []
+        for name in _names(analysis):
+            tr = analysis.bag.robots[name]
+            if tr.wheel_t.size:
+                series += [(name, tr.wheel_t - t0, getattr(tr, f'wheel_{pick}')),
+                           (name, tr.wheel_t - t0, getattr(tr, f'wheel_{pick}_cmd'))]
+        clip_spikes(ax, series, limit, 'rad/s', colours)
+    if limit is not None:
+        for ax in (ax_r, ax_l):
+            for sign in (1, -1):
+                ax.axhline(sign * limit, color=LIMIT_COLOUR, ls='--', lw=1.0,
+                           label=f'max wheel speed {limit:g} rad/s'
+                           if sign > 0 and ax is ax_r else None)
+    ax_r.plot([], [], color='0.3', lw=1.0, label='applied')
+    ax_r.plot([], [], color='0.3', lw=1.0, ls=':', label='commanded (before the clamp)')
+    _shade_violations(analysis, (ax_r, ax_l))
+    return _finish_panels(fig, (ax_r, ax_l), ('right wheel [rad/s]', 'left wheel [rad/s]'),
+                          'Wheel speeds against the motor limit (1)')
 
 
-def plot_all(analysis: Analysis, out: Path) -> List[Path]:
-    """Every figure into ``out``; returns their paths."""
-    out.mkdir(parents=True, exist_ok=True)
-    figures = [plot_trajectories(analysis, out / 'trajectories.png'),
-               plot_velocities(analysis, out / 'velocities.png'),
-               plot_wheels(analysis, out / 'wheels.png')]
-    if any(m.D.size for m in analysis.robots.values()):
-        figures.insert(1, plot_errors(analysis, out / 'errors.png'))
-    return figures
+Series = Tuple[str, np.ndarray, np.ndarray]      # robot, t [s after t = 0], values
 
 
-def _save_panels(fig: 'plt.Figure', axes: Sequence[Any], ylabels: Sequence[str], title: str,
-                 path: Path) -> Path:
-    """Stacked time plots sharing t: labels, grid, legends, the title on top; then save."""
+def clip_spikes(ax: Any, series: Sequence[Series], limit: Optional[float], unit: str,
+                colours: Dict[str, RGB]) -> List[str]:
+    """Clip the axis ``ax`` when one robot's peak would flatten everything else: the range then
+    covers ``limit`` and 99.5 % of the values, and each robot's clipped peak is written on the
+    axis edge (in ``unit``) with a triangle at its time. Returns the texts written."""
+    finite = [np.abs(v[np.isfinite(v)]) for _, _, v in series]
+    finite = [v for v in finite if v.size]
+    if not finite:
+        return []
+    every = np.concatenate(finite)
+    readable = 1.25 * max(float(np.percentile(every, 99.5)), limit or 0.0)
+    if not readable > 0 or float(every.max()) <= SPIKE_FACTOR * readable:
+        return []
+    ax.set_ylim(-readable, readable)
+    peaks: Dict[str, Tuple[float, float]] = {}
+    for name, t, values in series:
+        ok = np.isfinite(values)
+        if not ok.any():
+            continue
+        k = int(np.argmax(np.where(ok, np.abs(values), -1.0)))
+        if abs(values[k]) > readable and abs(values[k]) > abs(peaks.get(name, (0, 0))[1]):
+            peaks[name] = (float(t[k]), float(values[k]))
+    texts = []
+    for n, (name, (t, peak)) in enumerate(peaks.items()):
+        edge = math.copysign(0.96 * readable, peak)
+        ax.plot(t, edge, '^' if peak > 0 else 'v', ms=8, color=colours[name], mec='black',
+                gid=name)
+        text = f'{name}: peak {peak:.4g} {unit} at t = {t:.2f} s (axis clipped)'
+        ax.annotate(text, (t, edge), xytext=(6, (-12 if peak > 0 else 6) - 12 * n),
+                    textcoords='offset points', fontsize=7, color='black', gid=name,
+                    bbox=dict(boxstyle='round,pad=0.2', fc='white', ec=colours[name], lw=0.8))
+        texts.append(text)
+    return texts
+
+
+def violation_spans(analysis: Analysis) -> List[Tuple[str, float, float]]:
+    """``(robot, start, end)`` [s after t = 0] of every w_max violation episode; an episode
+    still open at the end of the bag ends at the robot's last command."""
+    spans = []
+    for name, m in analysis.robots.items():
+        track = analysis.bag.robots.get(name)
+        last = float(track.cmd_t[-1]) if track is not None and track.cmd_t.size else math.nan
+        for v in m.violations:
+            end = v.end if v.end is not None else last
+            spans.append((name, v.start - analysis.t0, end - analysis.t0))
+    return spans
+
+
+def _shade_violations(analysis: Analysis, axes: Sequence[Any]) -> None:
+    spans = violation_spans(analysis)
+    if not spans:
+        return
+    colours = colours_of(analysis)
+    times = [tr.t for tr in analysis.bag.robots.values() if tr.t.size]
+    extent = (max(float(t[-1]) for t in times) - min(float(t[0]) for t in times)
+              if times else 0.0)
+    width = MIN_SHADE_SHARE * extent
+    for ax in axes:
+        for name, start, end in spans:
+            mid, half = 0.5 * (start + end), 0.5 * max(end - start, width)
+            ax.axvspan(mid - half, mid + half, color=colours.get(name, 'red'), alpha=0.25,
+                       lw=0, gid=name)
+    axes[0].add_artist(axes[0].legend(
+        handles=[Patch(color='0.5', alpha=0.35, label='$|\\omega_{cmd}| > w_{max}$ '
+                       '(robot colour)')], fontsize=7, loc='lower right'))
+
+
+def _finish_panels(fig: Figure, axes: Sequence[Any], ylabels: Sequence[str],
+                   title: str) -> Figure:
+    """Stacked time plots sharing t: labels, grid, a legend on top, the title."""
     for ax, ylabel in zip(axes, ylabels):
         ax.set_ylabel(ylabel)
         ax.grid(True, alpha=0.3)
-        ax.legend(fontsize=8, loc='upper right')
+    handles, labels = axes[0].get_legend_handles_labels()
+    for ax in axes[1:]:
+        more = ax.get_legend_handles_labels()
+        handles += [h for h, lab in zip(*more) if lab not in labels]
+        labels += [lab for lab in more[1] if lab not in labels]
+    if handles:
+        axes[0].legend(handles, labels, fontsize=7, loc='upper right', ncol=2)
     axes[-1].set_xlabel('t [s]')
     axes[0].set_title(title)
-    return _save(fig, path)
-
-
-def _save(fig: 'plt.Figure', path: Path) -> Path:
     fig.tight_layout()
+    return fig
+
+
+def _save(fig: Figure, path: Path) -> Path:
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return path
+
+
+def figures_of(analysis: Analysis) -> Dict[str, Figure]:
+    """Every figure of ``analysis`` by file name (errors and bounds only with D, that is with
+    the scenario)."""
+    figures = {'trajectories.png': figure_trajectories(analysis)}
+    if any(m.D.size for m in analysis.robots.values()):
+        figures['errors.png'] = figure_errors(analysis)
+        figures['bounds.png'] = figure_bounds(analysis)
+    figures['velocities.png'] = figure_velocities(analysis)
+    figures['wheels.png'] = figure_wheels(analysis)
+    return figures
+
+
+def plot_all(analysis: Analysis, out: Path) -> List[Path]:
+    """Every figure into ``out`` (PNG); returns their paths."""
+    out.mkdir(parents=True, exist_ok=True)
+    return [_save(fig, out / name) for name, fig in figures_of(analysis).items()]
+
+
+__all__ = ['clip_spikes', 'colours_of', 'figure_bounds', 'figure_errors',
+           'figure_trajectories', 'figure_velocities', 'figure_wheels', 'figures_of',
+           'plot_all', 'snapshot_times', 'violation_spans']

@@ -1,71 +1,266 @@
-"""``report.md`` of an :class:`~formation_control.analysis.metrics.Analysis`: the run in a page."""
+"""``report.md`` of an :class:`~formation_control.analysis.metrics.Analysis`: the run in a page.
+
+What was run (config, time mode, layout, duration, commit, date), the verdict, the paper's
+conditions with their verdicts and the ultimate bounds, the virtual leader apart from the
+followers, every violation, the checker's warnings, the comparison with a baseline run, the
+figures. Every column says its unit.
+"""
 from __future__ import annotations
 
-from typing import List, Optional, Sequence
+import math
+from collections import OrderedDict
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Dict, List, Optional, Sequence, Tuple
 
 from formation_control.analysis.compare import Comparison
-from formation_control.analysis.metrics import Analysis
+from formation_control.analysis.metrics import Analysis, RobotMetrics
+from formation_control.bag.reader import LEADER
+from formation_control.core.feasibility import FeasibilityReport
+
+#: What each figure of :mod:`formation_control.analysis.plots` shows.
+FIGURE_CAPTIONS = {
+    'trajectories.png': 'Trajectories and the formation at the times written (cf. Figs. 5, 10, '
+                        '11)',
+    'errors.png': 'Error terms e_x, e_y, D, e_theta (cf. Fig. 6)',
+    'bounds.png': 'D and |e_theta| against the ultimate bounds b_D, b_e_theta (cf. Fig. 8)',
+    'velocities.png': 'Inputs v, omega, commanded and applied, against v_max, w_max (cf. Figs. '
+                      '7, 12)',
+    'wheels.png': 'Wheel speeds, applied and commanded, against the motor limit',
+    'scene.png': 'The markers of /formation/markers at a few instants',
+}
+
+#: Checker counters worth a line in the report, with what they count.
+CHECKER_COUNTS = (('non_finite_commands', 'non-finite commands'),
+                  ('refused_commands', 'refused commands'),
+                  ('refused_states', 'refused odometry messages'),
+                  ('foreign_commands', 'foreign commands dropped'),
+                  ('deadline_misses', 'deadline misses'),
+                  ('liveliness_lost', 'publishers that lost liveliness'),
+                  ('wheel_saturation_episodes', 'wheel saturation episode(s)'))
 
 
-def _f(value: Optional[float], fmt: str = '.4g', unit: str = '') -> str:
-    if value is None:
+@dataclass
+class ReportContext:
+    """What the report says besides the analysis: where the config came from, the run's
+    recorded description, the feasibility check of the config, the checker's summary, the
+    warnings ``analyze`` printed."""
+
+    config: str = ''
+    run: Dict[str, Any] = field(default_factory=dict)
+    feasibility: Optional[FeasibilityReport] = None
+    checker: Optional[Dict[str, Any]] = None
+    warnings: List[str] = field(default_factory=list)
+
+
+def _f(value: Optional[float], fmt: str = '.4g') -> str:
+    if value is None or (isinstance(value, float) and math.isnan(value)):
         return '-'
-    return f'{value:{fmt}}{(" " + unit) if unit else ""}'
+    return f'{value:{fmt}}'
+
+
+def _cell(text: str) -> str:
+    """A table cell: every '|' in it escaped (once), no line break."""
+    return ' '.join(str(text).replace('\\|', '|').replace('|', '\\|').split())
+
+
+def _table(header: Sequence[str], rows: Sequence[Sequence[str]]) -> List[str]:
+    return ['| ' + ' | '.join(_cell(h) for h in header) + ' |', '|' + '---|' * len(header)] + [
+        '| ' + ' | '.join(_cell(c) for c in row) + ' |' for row in rows]
+
+
+def _what_was_run(analysis: Analysis, context: ReportContext) -> List[str]:
+    bag, run = analysis.bag, context.run
+    total = sum(t.count for t in bag.topics.values())
+    leader = bag.robots.get(LEADER)
+    recorded = (float(leader.t[-1] - analysis.t0) if leader is not None and leader.t.size
+                else None)
+    duration = run.get('duration')
+    rows: List[Tuple[str, str]] = [
+        ('config', f'`{run["config"]}`' if run.get('config') else '-'),
+        ('config used by this report', context.config or 'none (D, bounds and the offline '
+         'comparison left out)'),
+        ('time mode', str(run.get('time_mode') or _time_mode(bag))),
+        ('layout', str(run.get('layout', '-'))),
+        ('duration [s]', (f'{duration} asked, ' if duration else '')
+         + (f'{recorded:.2f} recorded (leader odometry)' if recorded is not None else '-')),
+        ('commit', f'`{run["commit"]}`' if run.get('commit') else '-'),
+        ('date', str(run.get('date', '-'))),
+        ('bag', f'`{bag.path}`: {total} messages on {len(bag.topics)} topics'),
+        ('followers', ', '.join(analysis.followers) or 'none'),
+        ('sample time tau [s]', f'{analysis.tau:g}'),
+    ]
+    return ['## What was run', ''] + _table(('', ''), rows)
+
+
+def _time_mode(bag: Any) -> str:
+    log_time = bag.custom_data.get('formation_control.log_time')
+    if log_time == 'header':
+        return 'lockstep (header-stamped bag)'
+    if '/clock' in bag.topics:
+        return 'lockstep (/clock recorded)'
+    return '-'
+
+
+def _verdict(analysis: Analysis, context: ReportContext) -> List[str]:
+    bad = [n for n in analysis.violating_robots if n != LEADER]
+    parts = ['w_max exceeded by ' + ', '.join(
+        f'{n} ({analysis.robots[n].omega_violation_steps} steps)' for n in bad)
+        if bad else 'no follower exceeds w_max']
+    if LEADER in analysis.violating_robots:
+        parts.append(f'the virtual leader exceeds w_max in '
+                     f'{analysis.robots[LEADER].omega_violation_steps} steps')
+    saturated = [n for n, m in analysis.robots.items() if m.wheel_saturation_steps]
+    parts.append('wheel clamp (1) needed by ' + ', '.join(saturated) if saturated
+                 else 'the wheel clamp (1) never needed')
+    if context.checker is not None:
+        parts += _checker_counts(context.checker)
+    return [f'**{"; ".join(parts)}.**']
+
+
+def _checker_counts(summary: Dict[str, Any]) -> List[str]:
+    robots = summary.get('robots', {}) if isinstance(summary.get('robots'), dict) else {}
+    out = []
+    foreign = summary.get('foreign_publishers') or []
+    if foreign:
+        out.append(f'{len(foreign)} foreign publisher(s)')
+    for key, label in CHECKER_COUNTS:
+        count = sum(int(r.get(key, 0) or 0) for r in robots.values() if isinstance(r, dict))
+        if count:
+            out.append(f'{count} {label}')
+    restarts = sum(len(r.get('restarts', []) or []) for r in robots.values()
+                   if isinstance(r, dict))
+    if restarts:
+        out.append(f'{restarts} node restart(s)')
+    return out
+
+
+def _conditions(report: FeasibilityReport) -> List[str]:
+    rows = [(c.equation, c.description, f'{c.lhs_text} = {_f(c.lhs)}', c.relation,
+             f'{c.rhs_text} = {_f(c.rhs)}', 'PASS' if c.holds else 'FAIL')
+            for c in report.conditions]
+    lines = ['## The paper\'s conditions for this config', '']
+    lines += _table(('eq.', 'condition', 'value', '', 'limit', 'verdict'), rows)
+    lines += ['', f'Result: **{"PASS" if report.ok else "FAIL"}** (every condition and every '
+              'slot; `check_formation CONFIG` prints the per-slot check).', '',
+              'Ultimate bounds (21), (22), (27), (28):', '']
+    lines += _table(('robot', '\\|v_traj^sup\\| [m/s]', 'b_D [m]', 'T_D [s]', 'b_e_theta [rad]',
+                     'T_e_theta [s]'),
+                    [(name, _f(b.v_traj_sup), _f(b.b_D), _f(b.T_D), _f(b.b_e_theta),
+                      _f(b.T_e_theta)) for name, b in report.bounds.items()])
+    return lines
+
+
+ROBOT_COLUMNS: 'OrderedDict[str, Any]' = OrderedDict((
+    ('samples', lambda m: str(m.samples)),
+    ('max \\|v\\| [m/s]', lambda m: f'{m.max_abs_v:.4f}'),
+    ('max \\|omega_cmd\\| [rad/s]', lambda m: f'{m.max_abs_omega_cmd:.4g}'),
+    ('w_max [rad/s]', lambda m: _f(m.omega_max, 'g')),
+    ('violation steps', lambda m: str(m.omega_violation_steps)),
+    ('wheel-clamped steps', lambda m: str(m.wheel_saturation_steps)),
+    ('b_D [m]', lambda m: _f(m.b_D)),
+    ('within b_D from [s]', lambda m: _f(m.time_within_b_D, '.2f')),
+    ('b_e_theta [rad]', lambda m: _f(m.b_e_theta)),
+    ('within b_e_theta from [s]', lambda m: _f(m.time_within_b_e_theta, '.2f')),
+    ('final D [m]', lambda m: _f(m.final_D)),
+    ('max \\|D - D_offline\\| [m]', lambda m: _f(m.max_D_deviation_from_offline, '.2e')),
+    ('max position deviation from offline [m]',
+     lambda m: _f(m.max_position_deviation_from_offline, '.2e')),
+))
+
+
+def _robot_rows(robots: Sequence[RobotMetrics]) -> List[List[str]]:
+    return [[m.name] + [cell(m) for cell in ROBOT_COLUMNS.values()] for m in robots]
+
+
+def _warnings(analysis: Analysis, context: ReportContext) -> List[str]:
+    lines: List[str] = []
+    for w in context.warnings:
+        lines.append(f'- analyze: {w}')
+    grouped: Dict[Tuple[str, int], List[Any]] = {}
+    for d in analysis.bag.diagnostics:
+        if d.level > 0 and d.name.startswith('checker'):
+            grouped.setdefault((d.name, d.level), []).append(d)
+    level_names = {1: 'WARN', 2: 'ERROR', 3: 'STALE'}
+    for (name, level), samples in sorted(grouped.items()):
+        first, last = samples[0], samples[-1]
+        lines.append(f'- {name} ({level_names.get(level, level)}, {len(samples)} diagnostics '
+                     f'from t = {first.t - analysis.t0:.2f} s): {last.message}')
+    if context.checker is not None:
+        for f in context.checker.get('foreign_publishers') or []:
+            if isinstance(f, dict):
+                lines.append(f'- checker: foreign publisher {f.get("node", "?")} on '
+                             f'{f.get("topic", "?")}')
+    return lines
 
 
 def render_markdown(analysis: Analysis, figures: Sequence[str] = (),
-                    comparison: Optional[Comparison] = None) -> str:
-    """A short Markdown report: verdict, per-robot table, every violation, the comparison with
-    a baseline run (if any), the figures."""
+                    comparison: Optional[Comparison] = None,
+                    context: Optional[ReportContext] = None) -> str:
+    """The report: what was run, verdict, conditions and bounds, the leader, the followers,
+    every violation, warnings, the comparison with a baseline run (if any), the figures."""
+    context = context or ReportContext()
     bag = analysis.bag
-    lines: List[str] = [f'# Run report: `{bag.path}`', '']
-    total = sum(t.count for t in bag.topics.values())
-    lines.append(f'{total} messages on {len(bag.topics)} topics, {len(bag.robots)} robots, '
-                 f'sample time {analysis.tau:g} s.')
+    name = context.run.get('config') or Path(context.config).name or bag.path.name
+    lines: List[str] = [f'# Run report: {name}, {context.run.get("time_mode") or "run"} of '
+                        f'{len(analysis.followers)} followers', '']
+    lines += _verdict(analysis, context) + ['']
+    lines += _what_was_run(analysis, context)
     if bag.truncated:
         lines += ['', f'**Truncated bag**: {bag.truncation_reason}. Everything up to the last '
                   'complete chunk is analysed.']
     for topic, why in sorted(bag.skipped.items()):
         lines.append(f'- skipped `{topic}`: {why}')
-    bad = analysis.violating_robots
-    lines += ['', '**w_max violations: ' + (', '.join(bad) if bad else 'none') + '**', '',
-              '| robot | samples | max \\|v\\| [m/s] | max \\|omega_cmd\\| [rad/s] | w_max '
-              '| violation steps | wheel-saturated steps | b_D [m] | within b_D from [s] '
-              '| b_etheta [rad] | within b_etheta from [s] | final D [m] '
-              '| max deviation from offline |',
-              '|' + '---|' * 13]
-    for name, m in analysis.robots.items():
-        lines.append(
-            f'| {name} | {m.samples} | {m.max_abs_v:.4f} | {m.max_abs_omega_cmd:.4g} | '
-            f'{_f(m.omega_max, "g")} | {m.omega_violation_steps} | '
-            f'{m.wheel_saturation_steps} | {_f(m.b_D)} | {_f(m.time_within_b_D, ".2f")} | '
-            f'{_f(m.b_e_theta)} | {_f(m.time_within_b_e_theta, ".2f")} | {_f(m.final_D)} | '
-            f'{_f(m.max_pose_deviation_from_offline, ".2e")} |')
+    if context.feasibility is not None:
+        lines += [''] + _conditions(context.feasibility)
+    header = ['robot'] + list(ROBOT_COLUMNS)
+    leader = analysis.robots.get(LEADER)
+    if leader is not None:
+        lines += ['', '## Virtual leader', '', 'The unicycle tracking x_d(t) (no body, not a '
+                  'follower); D is its distance from x_d(t_k).', '']
+        lines += _table(header, _robot_rows([leader]))
+    followers = [analysis.robots[n] for n in analysis.followers if n in analysis.robots]
+    lines += ['', f'## Followers ({len(followers)})', '']
+    if followers:
+        lines += ['D is the distance from the slot (36) around the recorded leader pose; the '
+                  'offline columns compare with the offline simulator of the same config at '
+                  'the same stamps.', '']
+        lines += _table(header, _robot_rows(followers))
+    else:
+        lines.append('No follower in the bag.')
     episodes = [(n, v) for n, m in analysis.robots.items() for v in m.violations]
     if episodes:
-        lines += ['', '## Violations of w_max', '',
-                  '| robot | start [s] | step | end [s] | steps | place (x, y) [m] '
-                  '| peak \\|omega_cmd\\| [rad/s] |', '|' + '---|' * 7]
-        for n, v in episodes:
-            lines.append(f'| {n} | {v.start - analysis.t0:.2f} | {v.start_step} | '
-                         f'{_f(None if v.end is None else v.end - analysis.t0, ".2f")} | '
-                         f'{v.steps} | ({v.x:.3f}, {v.y:.3f}) | {v.peak:.4g} |')
+        lines += ['', '## Violations of w_max', '']
+        lines += _table(('robot', 'start [s]', 'step', 'end [s]', 'steps', 'place (x, y) [m]',
+                         'peak \\|omega_cmd\\| [rad/s]'),
+                        [(n, f'{v.start - analysis.t0:.2f}', str(v.start_step),
+                          _f(None if v.end is None else v.end - analysis.t0, '.2f'),
+                          str(v.steps), f'({v.x:.3f}, {v.y:.3f})', f'{v.peak:.4g}')
+                         for n, v in episodes])
+    warnings = _warnings(analysis, context)
+    lines += ['', '## Warnings', ''] + (warnings or ['None.'])
     if comparison is not None:
-        lines += ['', f'## Against the baseline `{comparison.baseline}`', '',
-                  f'**{"within" if comparison.within else "OUTSIDE"} {comparison.factor:g} b_D '
-                  'after settling**', '',
-                  '| robot | b_D [m] | from t [s] | samples | max \\|D - D_base\\| [m] '
-                  '| mean [m] | limit [m] | max D [m] | max D baseline [m] | |',
-                  '|' + '---|' * 10]
-        for r in comparison.robots.values():
-            lines.append(f'| {r.name} | {r.b_D:.4g} | {r.settle_time:.2f} | {r.samples} | '
-                         f'{r.max_abs_D_difference:.4g} | {r.mean_abs_D_difference:.4g} | '
-                         f'{r.limit:.4g} | {r.max_D:.4g} | {r.max_D_baseline:.4g} | '
-                         f'{"ok" if r.within else "EXCEEDED" if r.judged else "not judged"} |')
-        for r in comparison.robots.values():
-            if not r.judged:
-                lines.append(f'\n{r.name}: {r.reason}.')
+        lines += _comparison(comparison)
     if figures:
         lines += ['', '## Figures', '']
-        lines += [f'![{f}]({f})' for f in figures]
-    return '\n'.join(lines) + '\n'
+        for f in figures:
+            caption = FIGURE_CAPTIONS.get(f, f)
+            lines += [f'{caption}:', '', f'![{caption}]({f})', '']
+    return '\n'.join(lines).rstrip('\n') + '\n'
+
+
+def _comparison(comparison: Comparison) -> List[str]:
+    lines = ['', f'## Against the baseline `{comparison.baseline}`', '',
+             f'**{"within" if comparison.within else "OUTSIDE"} {comparison.factor:g} b_D '
+             'after settling**', '']
+    lines += _table(('robot', 'b_D [m]', 'from t [s]', 'samples', 'max \\|D - D_base\\| [m]',
+                     'mean [m]', 'limit [m]', 'max D [m]', 'max D baseline [m]', 'verdict'),
+                    [(r.name, f'{r.b_D:.4g}', f'{r.settle_time:.2f}', str(r.samples),
+                      f'{r.max_abs_D_difference:.4g}', f'{r.mean_abs_D_difference:.4g}',
+                      f'{r.limit:.4g}', f'{r.max_D:.4g}', f'{r.max_D_baseline:.4g}',
+                      'ok' if r.within else 'EXCEEDED' if r.judged else 'not judged')
+                     for r in comparison.robots.values()])
+    for r in comparison.robots.values():
+        if not r.judged:
+            lines.append(f'\n{r.name}: {r.reason}.')
+    return lines

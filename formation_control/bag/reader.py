@@ -20,12 +20,12 @@ import math
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Dict, Iterator, List, Optional, Tuple
+from typing import Any, Callable, Dict, Iterator, List, Optional, Tuple
 
 import numpy as np
 import yaml
 from mcap.exceptions import EndOfFile
-from mcap.records import Channel, Message, Schema
+from mcap.records import Channel, Message, Metadata, Schema
 from mcap.stream_reader import StreamReader
 from rosbags.typesys import get_types_from_msg
 from rosbags.typesys.store import Typestore
@@ -116,6 +116,10 @@ class Bag:
     metadata: Optional[Dict[str, Any]] = None
     #: the leader's t = 0 [s]: the stamp of /formation/reference_path (None if not recorded)
     reference_start: Optional[float] = None
+    #: the reference path x_d over one lap as recorded (N x 2, [m]; empty if not recorded)
+    reference_path: np.ndarray = field(default_factory=lambda: np.empty((0, 2)))
+    #: the writer's custom data (metadata.yaml, else the rosbag2 record of the first file)
+    custom_data: Dict[str, str] = field(default_factory=dict)
 
     @property
     def followers(self) -> List[str]:
@@ -179,6 +183,8 @@ class _RawBag:
     truncated: bool
     reason: str
     metadata: Optional[Dict[str, Any]]
+    #: the ``rosbag2`` metadata records of the files (their serialized_metadata, parsed)
+    records: List[Dict[str, Any]] = field(default_factory=list)
 
 
 def read_raw(path: Path) -> _RawBag:
@@ -193,8 +199,9 @@ def read_raw(path: Path) -> _RawBag:
     msgdefs: Dict[str, str] = {}
     topic_types: Dict[str, str] = {}
     reasons = []
+    records: List[Dict[str, Any]] = []
     for f in files:
-        reason = _read_stream(f, messages, msgdefs, topic_types)
+        reason = _read_stream(f, messages, msgdefs, topic_types, records)
         if reason:
             reasons.append(f'{f.name}: {reason}')
     if not messages and not topic_types and (reasons or not complete):
@@ -202,15 +209,17 @@ def read_raw(path: Path) -> _RawBag:
         raise BagReadError(f'{path}: not a readable MCAP bag ({why})')
     if complete and not reasons:     # every chunk's CRC held: nothing is missing
         messages.sort(key=lambda m: m.log_time)
-        return _RawBag(messages, msgdefs, topic_types, False, '', metadata)
+        return _RawBag(messages, msgdefs, topic_types, False, '', metadata, records)
     if metadata is None and not reasons:
         reasons.append('no metadata.yaml (the recorder did not close the bag)')
     messages.sort(key=lambda m: m.log_time)
-    return _RawBag(messages, msgdefs, topic_types, True, '; '.join(reasons), metadata)
+    return _RawBag(messages, msgdefs, topic_types, True, '; '.join(reasons), metadata,
+                   records)
 
 
 #: MCAP opcodes: a record of another kind (the summary section) carries no data of its own.
 _OP_FOOTER, _OP_SCHEMA, _OP_CHANNEL, _OP_MESSAGE, _OP_CHUNK = 0x02, 0x03, 0x04, 0x05, 0x06
+_OP_METADATA = 0x0C
 _OPCODES = frozenset(range(0x01, 0x10))
 
 
@@ -229,7 +238,8 @@ def _next_chunk(data: bytes, start: int) -> Optional[int]:
 
 
 def _read_stream(path: Path, messages: List[RawMessage], msgdefs: Dict[str, str],
-                 topic_types: Dict[str, str]) -> str:
+                 topic_types: Dict[str, str], records_out: Optional[List[Dict[str, Any]]] = None
+                 ) -> str:
     """Read one MCAP file record by record, each chunk on its own with its CRC checked: a
     corrupt chunk loses only its own messages (reading goes on with the next chunk, found by
     its framing when the corrupt one's length is wrong too), a file cut short keeps everything
@@ -259,7 +269,7 @@ def _read_stream(path: Path, messages: List[RawMessage], msgdefs: Dict[str, str]
             continue
         if op == _OP_FOOTER:
             break
-        if op in (_OP_SCHEMA, _OP_CHANNEL, _OP_MESSAGE, _OP_CHUNK):
+        if op in (_OP_SCHEMA, _OP_CHANNEL, _OP_MESSAGE, _OP_CHUNK, _OP_METADATA):
             records: List[Any] = []
             try:
                 for record in StreamReader(io.BytesIO(data[pos:end]), skip_magic=True,
@@ -277,6 +287,11 @@ def _read_stream(path: Path, messages: List[RawMessage], msgdefs: Dict[str, str]
                     channels[record.id] = record
                 elif isinstance(record, Message):
                     found.append(record)
+                elif (isinstance(record, Metadata) and record.name == 'rosbag2'
+                      and records_out is not None):
+                    info = _yaml_mapping(record.metadata.get('serialized_metadata', ''))
+                    if info is not None:
+                        records_out.append(info)
         pos = end
     # channels and schemas come from anywhere in the file (the summary repeats them): a lost
     # chunk that held a channel's first record does not lose that channel's later messages
@@ -300,6 +315,23 @@ def _read_stream(path: Path, messages: List[RawMessage], msgdefs: Dict[str, str]
     if not notes and not mcap_complete(path):
         notes.append('no footer')
     return '; '.join(notes)
+
+
+def _yaml_mapping(text: str) -> Optional[Dict[str, Any]]:
+    try:
+        value = yaml.safe_load(text)
+    except yaml.YAMLError:
+        return None
+    return value if isinstance(value, dict) else None
+
+
+def custom_data_of(raw: '_RawBag') -> Dict[str, str]:
+    """The writer's custom data: metadata.yaml's, else the first file's rosbag2 record's."""
+    for source in [raw.metadata] + list(raw.records):
+        data = source.get('custom_data') if isinstance(source, dict) else None
+        if isinstance(data, dict):
+            return {str(k): str(v) for k, v in data.items()}
+    return {}
 
 
 # --- decoding ----------------------------------------------------------------------------------
@@ -336,7 +368,24 @@ def iter_decoded(path: Path) -> Iterator[Tuple[RawMessage, Any]]:
     for m in raw.messages:
         if m.msgtype in failed or m.msgtype not in store.types:
             continue
-        yield m, store.deserialize_cdr(m.data, m.msgtype)
+        yield m, deserialize(store, m.data, m.msgtype)
+
+
+def deserialize(store: Typestore, data: bytes, msgtype: str) -> Any:
+    """The message in CDR ``data``. A serializer may pad the end to a multiple of 8 bytes
+    (rclpy's ``serialize_message`` does, with uninitialised bytes), which the strict size check
+    refuses: then the same bytes without 1 to 7 trailing ones are tried before giving up."""
+    try:
+        return store.deserialize_cdr(data, msgtype)
+    except Exception as first:  # noqa: BLE001 - re-raised below when no trim helps
+        if 'size mismatch' not in str(first):
+            raise
+        for trim in range(1, min(8, len(data) - 4)):
+            try:
+                return store.deserialize_cdr(data[:-trim], msgtype)
+            except Exception:  # noqa: BLE001 - try the next length
+                continue
+        raise first
 
 
 def _seconds(stamp: Any) -> float:
@@ -347,9 +396,10 @@ def _yaw(q: Any) -> float:
     return math.atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z))
 
 
-def read_bag(path: Path) -> Bag:
+def read_bag(path: Path, progress: Optional[Callable[[int, int], None]] = None) -> Bag:
     """Read a bag directory or a lone ``.mcap`` into per-robot arrays (see :class:`RobotTrack`).
 
+    ``progress(done, total)`` is called as messages are decoded (about every 2 %) when given.
     Raises :class:`BagReadError` when the path is not a readable bag at all.
     """
     path = Path(path)
@@ -367,19 +417,26 @@ def read_bag(path: Path) -> Bag:
     wheel_rows: Dict[str, Dict[float, List[float]]] = {}    # robot -> stamp -> r, l, r cmd, l cmd
     diagnostics: List[DiagnosticSample] = []
     reference_start: Optional[float] = None
-    for m in raw.messages:
+    reference_path = np.empty((0, 2))
+    total = len(raw.messages)
+    every = max(1, total // 50)
+    for n, m in enumerate(raw.messages):
+        if progress is not None and n % every == 0:
+            progress(n, total)
         counts[m.topic] = counts.get(m.topic, 0) + 1
         robot, kind = _robot_topic(m.topic)
         if (robot is None and m.topic not in ('/diagnostics', REFERENCE_PATH)) or \
                 m.topic in skipped:
             continue
         try:
-            msg = store.deserialize_cdr(m.data, m.msgtype)
+            msg = deserialize(store, m.data, m.msgtype)
         except Exception as exc:  # one corrupt message: note the topic, keep the rest
             skipped.setdefault(m.topic, f'{m.msgtype}: undecodable message ({exc})')
             continue
         if m.topic == REFERENCE_PATH and hasattr(msg, 'poses'):
             reference_start = _seconds(msg.header.stamp)
+            reference_path = np.array([(p.pose.position.x, p.pose.position.y)
+                                       for p in msg.poses], dtype=float).reshape(-1, 2)
         elif m.topic == '/diagnostics' and hasattr(msg, 'status'):
             t = _seconds(msg.header.stamp)
             for s in msg.status:
@@ -405,6 +462,8 @@ def read_bag(path: Path) -> Bag:
             elif kind == 'joint_states':            # older bags: applied r, l, commanded r, l
                 vel = list(msg.velocity) + [math.nan] * 4
                 row[:] = vel[:4]
+    if progress is not None:
+        progress(total, total)
     for robot, rows in wheel_rows.items():
         wheels[robot] = [(t, *row) for t, row in rows.items()]
     robots = {}
@@ -415,7 +474,7 @@ def read_bag(path: Path) -> Bag:
         robots[name] = RobotTrack(name, *o, *c, *w)
     topics = {t: TopicSummary(t, raw.topic_types[t], counts.get(t, 0)) for t in raw.topic_types}
     return Bag(path, topics, robots, diagnostics, raw.truncated, raw.reason, skipped,
-               raw.metadata, reference_start)
+               raw.metadata, reference_start, reference_path, custom_data_of(raw))
 
 
 def _robot_topic(topic: str) -> Tuple[Optional[str], str]:

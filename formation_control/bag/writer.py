@@ -16,9 +16,26 @@ import yaml
 from mcap.writer import CompressionType, Writer as McapWriter
 
 from formation_control.bag.schemas import definition
+from formation_control.core.config import ros_params_document
+
+#: custom_data keys: the scenario parameters of the run (a params file), the run's description
+SCENARIO_KEY = 'formation_control.scenario'
+RUN_KEY = 'formation_control.run'
 
 COMPRESSIONS = {'zstd': CompressionType.ZSTD, 'lz4': CompressionType.LZ4,
                 'none': CompressionType.NONE}
+
+
+def run_custom_data(scenario: Dict[str, Any], run_info: str, log_time: str) -> Dict[str, str]:
+    """What the recorder stores with the bag: the scenario parameters it was started with (a
+    params file ``analyze`` reads back as the run's config), the run's description, the log
+    time."""
+    data = {'formation_control.log_time': log_time}
+    if scenario:
+        data[SCENARIO_KEY] = yaml.safe_dump(ros_params_document(scenario), sort_keys=False)
+    if run_info:
+        data[RUN_KEY] = run_info
+    return data
 
 
 class BagError(Exception):
@@ -72,11 +89,17 @@ class BagWriter:
         Split to a new file beyond this many bytes (0: never).
     max_bag_duration : float
         Split to a new file after this many seconds of messages (0: never).
+    custom_data : dict
+        Strings stored under ``custom_data`` in the bag's metadata (metadata.yaml and the
+        ``rosbag2`` record of every file), as rosbag2 stores a writer's custom data.
     """
 
     def __init__(self, path: Path, compression: str = 'zstd', chunk_size: int = 1 << 20,
-                 max_bag_size: int = 0, max_bag_duration: float = 0.0) -> None:
+                 max_bag_size: int = 0, max_bag_duration: float = 0.0,
+                 custom_data: Optional[Dict[str, str]] = None) -> None:
         self.path = Path(path)
+        self.custom_data = {'writer': 'formation_control recorder',
+                            **{str(k): str(v) for k, v in (custom_data or {}).items()}}
         if self.path.exists():
             raise BagError(f'{self.path} exists already, not overwriting')
         if compression not in COMPRESSIONS:
@@ -189,7 +212,7 @@ class BagWriter:
                        'starting_time': {'nanoseconds_since_epoch': f.start if f.count else 0},
                        'duration': {'nanoseconds': max(0, f.end - f.start) if f.count else 0},
                        'message_count': f.count} for f in self.files],
-            'custom_data': {'writer': 'formation_control recorder'},
+            'custom_data': dict(self.custom_data),
             'ros_distro': 'jazzy',
         }}
 

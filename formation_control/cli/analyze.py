@@ -1,5 +1,10 @@
 """``analyze BAG [--config CONFIG] [--out DIR]``: a recorded run's metrics, report and figures.
 
+The config comes from ``--config`` or, without it, from the bag (the recorder stores the
+scenario it ran with); a ``--config`` that cannot be the bag's (other followers, another sample
+time, another reference path than the one recorded) is refused. Without either, D, e_theta,
+the bounds and the offline comparison are left out, and a line says so.
+
 Reads a rosbag2 MCAP bag directory (or a lone ``.mcap``), computes per-robot metrics (max |v|,
 max |omega_cmd|, every w_max violation with time and place, wheel saturation, and with the
 config: D and e_theta against the bounds b_D, b_e_theta, time to enter and stay within them,
@@ -18,9 +23,13 @@ import json
 import math
 import sys
 from pathlib import Path
-from typing import List, Optional
+from typing import TYPE_CHECKING, Any, Dict, List, Optional, Tuple
 
-from formation_control.cli.common import fail, load_or_exit
+from formation_control.cli.common import ProgressBar, fail, load_or_exit
+
+if TYPE_CHECKING:
+    from formation_control.bag.reader import Bag
+    from formation_control.core.params import Scenario
 
 PROG = 'analyze'
 
@@ -28,10 +37,11 @@ PROG = 'analyze'
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog=PROG, description=__doc__.split('\n\n')[0],
                                      epilog='Exit codes: 0 ok, 1 outside the --baseline band, '
-                                     '2 unreadable bag or config.')
+                                     '2 unreadable bag or config, or a config that does not '
+                                     'match the bag.')
     parser.add_argument('bag', help='bag directory (metadata.yaml + *.mcap) or a .mcap file')
-    parser.add_argument('--config', help='the params file the run used (bounds, offline '
-                        'comparison, D and e_theta)')
+    parser.add_argument('--config', help='the params file the run used (default: the one '
+                        'recorded in the bag); refused when it does not match the bag')
     parser.add_argument('--out', help='output directory (default: <bag>_report)')
     parser.add_argument('--no-plots', action='store_true', help='metrics and report only')
     parser.add_argument('--no-offline', action='store_true',
@@ -50,8 +60,6 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: Optional[List[str]] = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
-    if args.baseline and not args.config:
-        parser.error('--baseline needs --config (D and b_D come from the scenario)')
     if not (args.factor > 0 and math.isfinite(args.factor)):
         parser.error(f'--factor {args.factor}: must be finite and > 0')
     if args.baseline and args.no_offline and args.settle is None:
@@ -60,20 +68,35 @@ def main(argv: Optional[List[str]] = None) -> int:
     scenario = load_or_exit(PROG, args.config) if args.config else None
     # imported here so that --help stays fast
     from formation_control.analysis.metrics import analyze_bag
-    from formation_control.analysis.report import render_markdown
+    from formation_control.analysis.provenance import config_mismatch, run_description
+    from formation_control.analysis.report import ReportContext, render_markdown
     from formation_control.bag.reader import BagReadError, read_bag
     try:
-        bag = read_bag(Path(args.bag))
+        progress = ProgressBar(f'{PROG}: reading')
+        bag = read_bag(Path(args.bag), progress=progress)
         base_bag = read_bag(Path(args.baseline)) if args.baseline else None
     except BagReadError as exc:
         fail(PROG, str(exc))
     if not bag.robots:
         print(f'{PROG}: warning: no robot topics in {args.bag}', file=sys.stderr)
+    context = ReportContext(run=run_description(bag))
+    scenario, context.config = _resolve_config(args, bag, scenario, context.warnings)
+    if args.baseline and scenario is None:
+        fail(PROG, '--baseline needs a config (D and b_D come from the scenario): give '
+             '--config CONFIG')
+    if base_bag is not None and scenario is not None:
+        why = config_mismatch(base_bag, scenario)
+        if why:
+            fail(PROG, f'the baseline {args.baseline} is not a run of this config: {why}')
     from formation_control.core.errors import ParameterError
     try:
         analysis = analyze_bag(bag, scenario, compare_offline=not args.no_offline)
     except ParameterError as exc:
         fail(PROG, str(exc))
+    if scenario is not None:
+        from formation_control.core.feasibility import check_scenario
+        context.feasibility = check_scenario(scenario)
+    context.checker = _checker_summary(Path(args.bag))
     out = Path(args.out) if args.out else Path(str(Path(args.bag)).rstrip('/') + '_report')
     out.mkdir(parents=True, exist_ok=True)
     figures: List[str] = []
@@ -88,6 +111,9 @@ def main(argv: Optional[List[str]] = None) -> int:
                 print(f'{PROG}: no scene figure: {exc}', file=sys.stderr)
     summary = analysis.to_dict()
     summary['figures'] = figures
+    summary['config'] = context.config
+    summary['run'] = context.run
+    summary['warnings'] = context.warnings
     comparison = None
     if base_bag is not None:
         from formation_control.analysis.compare import compare_runs
@@ -97,7 +123,7 @@ def main(argv: Optional[List[str]] = None) -> int:
     from formation_control.core.json_ready import json_ready
     (out / 'summary.json').write_text(json.dumps(json_ready(summary), indent=2,
                                                  allow_nan=False) + '\n')
-    (out / 'report.md').write_text(render_markdown(analysis, figures, comparison))
+    (out / 'report.md').write_text(render_markdown(analysis, figures, comparison, context))
     if bag.truncated:
         print(f'{PROG}: bag truncated: {bag.truncation_reason}', file=sys.stderr)
     bad = analysis.violating_robots
@@ -122,6 +148,59 @@ def main(argv: Optional[List[str]] = None) -> int:
             print(f'{PROG}: the run left the baseline band', file=sys.stderr)
             return 1
     return 0
+
+
+def _resolve_config(args: argparse.Namespace, bag: 'Bag', given: Optional['Scenario'],
+                    warnings: List[str]) -> Tuple[Optional['Scenario'], str]:
+    """The scenario to analyse with and where it came from: ``--config`` when it matches the
+    bag (else exit 2 naming the difference), else the config recorded in the bag, else none
+    (a line says what is left out)."""
+    from formation_control.analysis.provenance import (config_differences, config_mismatch,
+                                                       recorded_scenario, run_description)
+    from formation_control.core.errors import ParameterError
+    try:
+        recorded = recorded_scenario(bag)
+    except ParameterError as exc:
+        warnings.append(f'the config recorded with the run is not valid here ({exc}); '
+                        'ignored')
+        print(f'{PROG}: warning: {warnings[-1]}', file=sys.stderr)
+        recorded = None
+    if given is not None:
+        why = config_mismatch(bag, given, recorded.scenario if recorded else None)
+        if why:
+            fail(PROG, f'--config {args.config} does not match {args.bag}: {why}')
+        if recorded is not None:
+            from formation_control.core.config import read_params_file
+            diffs = config_differences(read_params_file(args.config), recorded.parameters)
+            if diffs:
+                shown = ', '.join(diffs[:4]) + (f' and {len(diffs) - 4} more'
+                                                if len(diffs) > 4 else '')
+                warnings.append(f'--config differs from the config recorded with the run in '
+                                f'{len(diffs)} parameter(s): {shown} (given vs recorded); the '
+                                'analysis uses --config')
+                print(f'{PROG}: warning: {warnings[-1]}', file=sys.stderr)
+        return given, str(args.config)
+    if recorded is not None:
+        name = run_description(bag).get('config', '')
+        source = f'recorded with the run{f" ({name})" if name else ""}'
+        print(f'{PROG}: no --config: using the config {source}')
+        return recorded.scenario, source
+    warnings.append('no --config and no config recorded in the bag: D, e_theta, the bounds '
+                    'b_D, b_e_theta, the offline comparison, errors.png and bounds.png are '
+                    'left out (give --config CONFIG)')
+    print(f'{PROG}: {warnings[-1]}', file=sys.stderr)
+    return None, ''
+
+
+def _checker_summary(bag: Path) -> Optional[Dict[str, Any]]:
+    """The checker's summary of the run, when it lies beside the bag (run_formation.sh puts
+    ``checker_summary.json`` next to ``bag/``)."""
+    path = bag.resolve().parent / 'checker_summary.json'
+    try:
+        value = json.loads(path.read_text())
+    except (OSError, ValueError):
+        return None
+    return value if isinstance(value, dict) else None
 
 
 if __name__ == '__main__':

@@ -111,8 +111,8 @@ NODE_OPTIONS = frozenset((
     'host_leader', 'joint_states_every', 'latched_depth', 'leader_timeout', 'log_time',
     'markers_every', 'max_bag_duration', 'max_bag_size', 'message_backlog', 'nudge_period',
     'odom_origin', 'output', 'path_points', 'port', 'publish_clock', 'qos_deadline',
-    'qos_liveliness_lease', 'rate', 'regex', 'robot_name', 'run_duration', 'slot_angle',
-    'slot_offset', 'slot_radius', 'start_delay', 'start_timeout', 'summary_path',
+    'qos_liveliness_lease', 'rate', 'regex', 'robot_name', 'run_duration', 'run_info',
+    'slot_angle', 'slot_offset', 'slot_radius', 'start_delay', 'start_timeout', 'summary_path',
     'theta_d_rate_limit', 'threads', 'time_mode', 'topics', 'topics_regex', 'wait_for_graph',
     'wait_for_nodes', 'wait_for_subscribers'))
 ROS_OPTIONS = frozenset(('use_sim_time', 'start_type_description_service'))
@@ -150,12 +150,21 @@ def read_params_file(path: Union[str, Path]) -> Dict[str, Any]:
     """
     path = Path(path)
     try:
-        document = yaml.safe_load(path.read_text())
+        text = path.read_text()
     except FileNotFoundError as exc:
         raise ParameterError('CONFIG', str(path), 'not found') from exc
     except (OSError, UnicodeDecodeError) as exc:
         reason = getattr(exc, 'strerror', None) or str(exc)
         raise ParameterError('CONFIG', str(path), f'cannot be read ({reason})') from exc
+    return read_params_text(text, str(path))
+
+
+def read_params_text(text: str, source: str) -> Dict[str, Any]:
+    """Flat parameters of a params file's text (``source`` names it in errors); the rules of
+    :func:`read_params_file`."""
+    path = source
+    try:
+        document = yaml.safe_load(text)
     except yaml.YAMLError as exc:
         first = ' '.join(str(exc).split())
         raise ParameterError('CONFIG', str(path), f'is not valid YAML ({first})') from exc

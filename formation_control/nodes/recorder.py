@@ -26,7 +26,7 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rcl_interfaces.msg import ParameterDescriptor
 
 from formation_control.bag.schemas import UnknownMessageType, definition
-from formation_control.bag.writer import BagError, BagWriter, qos_dict
+from formation_control.bag.writer import BagError, BagWriter, qos_dict, run_custom_data
 from rclpy.parameter import Parameter
 
 from formation_control.core.config import SCHEMA
@@ -45,6 +45,12 @@ def get_message(msgtype: str) -> Any:
 #: Types whose first field is a sequence of stamped messages: the first one's stamp sits after
 #: the sequence length (TF and markers get their header stamp as log time too).
 _STAMPED_SEQUENCES = ('tf2_msgs/msg/TFMessage', 'visualization_msgs/msg/MarkerArray')
+
+
+def scenario_values(node: Node) -> Dict[str, Any]:
+    """The scenario parameters ``node`` was given (the unset ones left out)."""
+    return {spec.name: node.get_parameter(spec.name).value for spec in SCHEMA
+            if node.get_parameter(spec.name).type_ != Parameter.Type.NOT_SET}
 
 
 def message_type(msgtype: str) -> Tuple[Any, str]:
@@ -94,10 +100,7 @@ class Recorder(Node):
         regex = declare(self, 'regex', '', 'record topics matching this regex (default: the '
                         'formation\'s topics, see topics)')
         declare_scenario(self)
-        scenario = None
-        if any(self.get_parameter(spec.name).type_ != Parameter.Type.NOT_SET
-               for spec in SCHEMA):
-            scenario = scenario_of(self)
+        scenario = scenario_of(self) if scenario_values(self) else None
         if not topics and not regex and scenario is not None:
             topics = formation_topics(scenario.follower_names)
         try:
@@ -114,6 +117,9 @@ class Recorder(Node):
                                'split after this many seconds, 0: never', 0.0, 1e9)
         self.log_time = declare(self, 'log_time', 'auto',
                                 'receive | header | auto (header when use_sim_time)')
+        run_info = declare(self, 'run_info', '', 'free text stored with the bag as its custom '
+                           'data formation_control.run (run_formation.sh puts a JSON line '
+                           'there: config, time mode, layout, duration, commit, date)')
         self.topic_list: Optional[List[str]] = list(topics) if topics else None
         if not output:
             raise StartupError('output = "": name the bag directory to create')
@@ -122,7 +128,9 @@ class Recorder(Node):
         if self.log_time == 'auto':
             self.log_time = 'header' if self.get_parameter('use_sim_time').value else 'receive'
         try:
-            self.bag = BagWriter(Path(output), compression, chunk_size, max_size, max_duration)
+            self.bag = BagWriter(Path(output), compression, chunk_size, max_size, max_duration,
+                                 custom_data=run_custom_data(scenario_values(self), run_info,
+                                                             self.log_time))
         except (BagError, OSError) as exc:
             raise StartupError(f'output = {output!r}: {exc}') from exc
         self.received: Dict[str, int] = {}

@@ -24,6 +24,8 @@ from std_msgs.msg import ColorRGBA
 from tf2_msgs.msg import TFMessage
 from visualization_msgs.msg import Marker, MarkerArray
 
+from formation_control.analysis.colours import LEADER_COLOUR, PALETTE as PALETTE_RGB
+
 TF_TOPIC = '/tf'
 TF_STATIC_TOPIC = '/tf_static'
 MARKERS_TOPIC = '/formation/markers'
@@ -94,12 +96,10 @@ def _color(r: float, g: float, b: float, a: float = 1.0) -> ColorRGBA:
     return ColorRGBA(r=r, g=g, b=b, a=a)
 
 
-#: The colour of each follower in the markers, in config order: matplotlib's tab10 (without its
-#: grey), the colours the figures of ``analyze`` give the same robots. The leader is grey.
-PALETTE = [(0.12, 0.47, 0.71), (1.0, 0.5, 0.05), (0.17, 0.63, 0.17), (0.84, 0.15, 0.16),
-           (0.58, 0.4, 0.74), (0.55, 0.34, 0.29), (0.89, 0.47, 0.76), (0.74, 0.74, 0.13),
-           (0.09, 0.75, 0.81)]
-LEADER_COLOR = (0.4, 0.4, 0.4)
+#: Followers in config order take the colours the figures of ``analyze`` give the same robots
+#: (:mod:`formation_control.analysis.colours`); the leader is dark grey.
+PALETTE = PALETTE_RGB
+LEADER_COLOR = LEADER_COLOUR
 VIOLATION_COLOR = (1.0, 0.0, 0.0)
 
 

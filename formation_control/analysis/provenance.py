@@ -1,0 +1,134 @@
+"""What a bag says about the run that made it, and whether a config belongs to it.
+
+The recorder stores the scenario parameters it was started with and a description of the run
+(``run_formation.sh`` puts config name, time mode, layout, duration, commit and date there) as
+the bag's custom data. :func:`recorded_scenario` reads the first back as a params file through
+the one validator; :func:`config_mismatch` names the first way a ``--config`` cannot be the
+config of the bag (followers, sample time, the reference path recorded in the bag);
+:func:`config_differences` lists every other parameter it changes.
+"""
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass
+from typing import Any, Dict, List, Optional
+
+import numpy as np
+
+from formation_control.bag.reader import LEADER, Bag
+from formation_control.bag.writer import RUN_KEY, SCENARIO_KEY
+from formation_control.core.config import read_params_text, scenario_from_parameters
+from formation_control.core.params import Scenario
+from formation_control.core.trajectory import make_trajectory
+
+#: Largest distance [m] between the recorded reference path and the config's x_d(t).
+REFERENCE_TOLERANCE = 1e-6
+#: Largest relative difference between the bag's median sample period and the config's tau.
+SAMPLE_TIME_TOLERANCE = 0.05
+
+
+@dataclass
+class RecordedConfig:
+    """The scenario recorded with a run: its flat parameters and the validated scenario."""
+
+    parameters: Dict[str, Any]
+    scenario: Scenario
+
+
+def recorded_scenario(bag: Bag) -> Optional[RecordedConfig]:
+    """The scenario the recorder was started with, None when the bag holds none. Raises
+    :class:`~formation_control.core.errors.ParameterError` when it is there but invalid."""
+    text = bag.custom_data.get(SCENARIO_KEY)
+    if not text:
+        return None
+    flat = read_params_text(text, f'{bag.path} (recorded config)')
+    return RecordedConfig(flat, scenario_from_parameters(flat))
+
+
+def run_description(bag: Bag) -> Dict[str, Any]:
+    """The run's description recorded with the bag (``{}`` when none; ``{'run': text}`` when
+    it is not a JSON object)."""
+    text = bag.custom_data.get(RUN_KEY, '')
+    if not text:
+        return {}
+    try:
+        value = json.loads(text)
+    except ValueError:
+        return {'run': text}
+    return value if isinstance(value, dict) else {'run': text}
+
+
+def _names(names: List[str]) -> str:
+    return ', '.join(names) if names else 'none'
+
+
+def median_sample_time(bag: Bag) -> float:
+    """The median period between odometry samples of every robot [s] (nan without any)."""
+    diffs = [np.diff(r.t) for r in bag.robots.values() if r.t.size > 2]
+    return float(np.median(np.concatenate(diffs))) if diffs else math.nan
+
+
+def reference_gap(bag: Bag, scenario: Scenario) -> Optional[float]:
+    """Largest distance [m] between the recorded reference path (one lap of x_d, evenly
+    sampled) and the config's x_d at the same times; None when the bag has no path."""
+    path = bag.reference_path
+    if path.shape[0] < 2:
+        return None
+    traj = make_trajectory(scenario.trajectory)
+    t = np.linspace(0.0, traj.period, path.shape[0])
+    xd, yd = traj.position(t)
+    return float(np.max(np.hypot(path[:, 0] - np.asarray(xd), path[:, 1] - np.asarray(yd))))
+
+
+def config_mismatch(bag: Bag, scenario: Scenario,
+                    recorded: Optional[Scenario] = None) -> Optional[str]:
+    """The first way ``scenario`` cannot be the config of ``bag`` (whose own recorded config
+    is ``recorded``, if any), as one sentence; None when it can. A bag may hold more robots
+    than the formation (a wider recording), but every follower of the config must be in it."""
+    followers = sorted(n for n in bag.robots if n != LEADER)
+    configured = list(scenario.follower_names)
+    missing = [n for n in configured if n not in followers]
+    if (followers and missing) or (recorded is not None
+                                   and list(recorded.follower_names) != configured):
+        ran = list(recorded.follower_names) if recorded is not None else followers
+        return (f'the bag\'s followers ({_names(ran)}) are not the config\'s '
+                f'({_names(configured)})')
+    tau, measured = scenario.controller.sample_time, median_sample_time(bag)
+    if math.isfinite(measured) and abs(measured - tau) > SAMPLE_TIME_TOLERANCE * tau:
+        return (f'the bag was sampled every {measured:.4g} s, the config\'s sample time is '
+                f'{tau:g} s')
+    gap = reference_gap(bag, scenario)
+    if gap is not None and gap > REFERENCE_TOLERANCE:
+        return (f'the reference path recorded in the bag is not the config\'s x_d(t) '
+                f'({scenario.trajectory.type}; up to {gap:.3g} m apart)')
+    return None
+
+
+def config_differences(given: Dict[str, Any], recorded: Dict[str, Any]) -> List[str]:
+    """``name (given vs recorded)`` for every parameter where two flat configs differ."""
+    out = []
+    for name in sorted(set(given) | set(recorded)):
+        a, b = given.get(name), recorded.get(name)
+        if _same(a, b):
+            continue
+        out.append(f'{name} ({_text(a)} vs {_text(b)})')
+    return out
+
+
+def _same(a: Any, b: Any) -> bool:
+    if isinstance(a, (list, tuple)) and isinstance(b, (list, tuple)):
+        return len(a) == len(b) and all(_same(x, y) for x, y in zip(a, b))
+    numbers = (int, float)
+    if (isinstance(a, numbers) and isinstance(b, numbers) and not isinstance(a, bool)
+            and not isinstance(b, bool)):
+        return float(a) == float(b)
+    return bool(a == b)
+
+
+def _text(value: Any) -> str:
+    return 'unset' if value is None else str(value)
+
+
+__all__ = ['RecordedConfig', 'config_differences', 'config_mismatch',
+           'median_sample_time', 'recorded_scenario', 'reference_gap', 'run_description']

@@ -1,0 +1,92 @@
+"""A bag of an offline simulation, written as the nodes would publish it (no ROS graph)."""
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Any, Dict, Optional
+
+import numpy as np
+from geometry_msgs.msg import PoseStamped, TwistStamped
+from nav_msgs.msg import Odometry, Path as PathMsg
+from rclpy.serialization import serialize_message
+from sensor_msgs.msg import JointState
+
+from formation_control.bag.writer import BagWriter, run_custom_data
+from formation_control.core.config import read_params_file
+from formation_control.core.params import Scenario
+from formation_control.core.sim import COLUMNS, simulate
+from formation_control.core.trajectory import make_trajectory
+
+LEADER_TOPIC = '/formation/leader'
+
+
+def _stamp(msg: Any, ns: int) -> None:
+    msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(ns, 1_000_000_000)
+
+
+def simulated_bag(path: Path, scenario: Scenario, duration: float,
+                  config: Optional[Path] = None, run: str = '',
+                  every: int = 1) -> Path:
+    """Write ``duration`` s of the offline simulation of ``scenario`` as a bag at ``path``:
+    odometry, cmd_vel, joint_states (applied) and wheel_commands of every robot, the reference
+    path, and (with ``config``) the config recorded with the run, and ``run`` as its
+    description. Every ``every``-th step is written."""
+    result = simulate(scenario, duration=duration)
+    custom: Dict[str, str] = {}
+    if config is not None:
+        custom = run_custom_data(read_params_file(config), run, 'header')
+    writer = BagWriter(path, compression='none', chunk_size=1 << 20, custom_data=custom)
+    robot = scenario.robot
+    topics = {}
+    for i, name in enumerate(result.names):
+        base = LEADER_TOPIC if i == 0 else f'/{name}'
+        topics[name] = base
+        writer.add_topic(f'{base}/odom', 'nav_msgs/msg/Odometry')
+        writer.add_topic(f'{base}/cmd_vel', 'geometry_msgs/msg/TwistStamped')
+        if i:
+            writer.add_topic(f'{base}/joint_states', 'sensor_msgs/msg/JointState')
+            writer.add_topic(f'{base}/wheel_commands', 'sensor_msgs/msg/JointState')
+    writer.add_topic('/formation/reference_path', 'nav_msgs/msg/Path')
+    traj = make_trajectory(scenario.trajectory)
+    ts = np.linspace(0.0, traj.period, 200)
+    xs, ys = traj.position(ts)
+    ref = PathMsg()
+    _stamp(ref, 0)
+    for x, y in zip(xs, ys):
+        pose = PoseStamped()
+        pose.pose.position.x, pose.pose.position.y = float(x), float(y)
+        ref.poses.append(pose)
+    writer.write('/formation/reference_path', 0, serialize_message(ref))
+    col = {c: COLUMNS.index(c) for c in COLUMNS}
+    for k in range(0, len(result.t), every):
+        ns = int(round(result.t[k] * 1e9))
+        for i, name in enumerate(result.names):
+            row = result.history[k, i]
+            odom = Odometry()
+            _stamp(odom, ns)
+            odom.pose.pose.position.x = float(row[col['x']])
+            odom.pose.pose.position.y = float(row[col['y']])
+            odom.pose.pose.orientation.z = math.sin(row[col['theta']] / 2)
+            odom.pose.pose.orientation.w = math.cos(row[col['theta']] / 2)
+            odom.twist.twist.linear.x = float(row[col['v']])
+            odom.twist.twist.angular.z = float(row[col['omega']])
+            writer.write(f'{topics[name]}/odom', ns, serialize_message(odom))
+            cmd = TwistStamped()
+            _stamp(cmd, ns)
+            cmd.twist.linear.x = float(row[col['v_cmd']])
+            cmd.twist.angular.z = float(row[col['omega_cmd']])
+            writer.write(f'{topics[name]}/cmd_vel', ns, serialize_message(cmd))
+            if i == 0:
+                continue
+            half = 0.5 * robot.wheel_base * float(row[col['omega']])
+            applied = ((float(row[col['v']]) + half) / robot.wheel_radius,
+                       (float(row[col['v']]) - half) / robot.wheel_radius)
+            asked = (float(row[col['wheel_right']]), float(row[col['wheel_left']]))
+            for kind, (right, left) in (('joint_states', applied), ('wheel_commands', asked)):
+                js = JointState()
+                _stamp(js, ns)
+                js.name = ['wheel_left_joint', 'wheel_right_joint']
+                js.velocity = [left, right]
+                writer.write(f'{topics[name]}/{kind}', ns, serialize_message(js))
+    writer.close()
+    return path

@@ -1,0 +1,268 @@
+"""Figures and reports a reviewer can trust: one colour per robot in every figure (read back
+from what was drawn), the paper's figure numbers, the omega spike clipped with its peak
+written, violations shaded, snapshot times, applied and commanded told apart; ``analyze``
+refusing a config that does not match the bag and using the one recorded with it; report.md
+saying what was run."""
+from __future__ import annotations
+
+import json
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from matplotlib.colors import to_rgb
+from numpy.testing import assert_allclose
+
+from bag_helpers import simulated_bag
+from formation_control.analysis.colours import LEADER_COLOUR, robot_colours
+from formation_control.analysis.metrics import analyze_bag
+from formation_control.bag.reader import read_bag
+from formation_control.core.config import load_scenario
+
+ROOT = Path(__file__).resolve().parents[1]
+EX2 = ROOT / 'config' / 'example2_pentagon.yaml'
+EX3 = ROOT / 'config' / 'example3_square.yaml'
+RUN = json.dumps({'config': 'example3_square.yaml', 'time_mode': 'lockstep',
+                  'layout': 'one process per node', 'duration': '24', 'commit': 'abc1234',
+                  'date': '2026-12-14T10:00:00Z'})
+#: robot2 of Example 3 exceeds w_max at t = 20.93 s with |omega_cmd| = 254 rad/s
+SECONDS = 24.0
+
+
+@pytest.fixture(scope='module')
+def ex3_bag(tmp_path_factory):
+    """24 s of Example 3 (robot2's violation at 20.93 s) as a bag with its config recorded."""
+    path = tmp_path_factory.mktemp('ex3') / 'bag'
+    return simulated_bag(path, load_scenario(EX3), SECONDS, config=EX3, run=RUN)
+
+
+@pytest.fixture(scope='module')
+def figures(ex3_bag):
+    from formation_control.analysis.plots import figures_of
+    analysis = analyze_bag(read_bag(ex3_bag), load_scenario(EX3))
+    drawn = figures_of(analysis)
+    yield analysis, drawn
+    import matplotlib.pyplot as plt
+    for fig in drawn.values():
+        plt.close(fig)
+
+
+def _drawn_colours(fig):
+    """{robot: {colour, ...}} of every line and patch drawn for a robot (its gid)."""
+    out = {}
+    for ax in fig.axes:
+        for artist in list(ax.lines) + list(ax.patches):
+            name = artist.get_gid()
+            if not name:
+                continue
+            colour = (artist.get_color() if hasattr(artist, 'get_color')
+                      and not hasattr(artist, 'get_facecolor') else artist.get_facecolor())
+            out.setdefault(name, set()).add(tuple(round(c, 3) for c in to_rgb(colour)))
+    return out
+
+
+def test_every_robot_has_one_colour_in_every_figure(figures):
+    analysis, drawn = figures
+    assert set(drawn) == {'trajectories.png', 'errors.png', 'bounds.png', 'velocities.png',
+                          'wheels.png'}
+    expected = robot_colours(['robot1', 'robot2', 'robot3', 'robot4'])
+    seen = {}
+    for name, fig in drawn.items():
+        for robot, colours in _drawn_colours(fig).items():
+            assert len(colours) == 1, (name, robot, colours)
+            seen.setdefault(robot, {})[name] = colours.pop()
+    for robot, per_figure in seen.items():
+        want = tuple(round(c, 3) for c in expected[robot])
+        assert set(per_figure.values()) == {want}, (robot, per_figure)
+    # each follower in every figure, the leader in every one but the wheels (it has none)
+    for robot in ('robot1', 'robot2', 'robot3', 'robot4'):
+        assert set(seen[robot]) == set(drawn), robot
+    assert set(seen['leader']) == set(drawn) - {'wheels.png'}
+    follower_colours = [expected[f] for f in ('robot1', 'robot2', 'robot3', 'robot4')]
+    assert len(set(follower_colours)) == 4 and LEADER_COLOUR not in follower_colours
+
+
+def test_colours_follow_the_config_order_not_the_names():
+    colours = robot_colours(['zeta', 'alpha'])
+    assert colours['zeta'] == robot_colours(['x'])['x']        # the first follower's colour
+    assert colours['alpha'] != colours['zeta']
+    from formation_control.nodes.visuals import PALETTE
+    assert tuple(PALETTE[0]) == colours['zeta']               # the markers use the same
+
+
+def test_titles_carry_the_papers_figure_numbers(figures):
+    _, drawn = figures
+    titles = {name: fig.axes[0].get_title() for name, fig in drawn.items()}
+    assert 'Figs. 5, 10, 11' in titles['trajectories.png']
+    assert 'Fig. 6' in titles['errors.png']
+    assert 'Fig. 8' in titles['bounds.png']
+    assert 'Figs. 7, 12' in titles['velocities.png']
+    ylabels = [ax.get_ylabel() for ax in drawn['errors.png'].axes]
+    assert ylabels == ['$e_x$ [m]', '$e_y$ [m]', '$D$ [m]', '$e_\\theta$ [rad]']
+
+
+def test_error_terms_are_the_slot_errors(figures):
+    analysis, _ = figures
+    m = analysis.robots['robot1']
+    assert_allclose(np.hypot(m.e_x, m.e_y), m.D, atol=1e-12)
+
+
+def test_the_omega_spike_is_clipped_and_its_peak_written(figures):
+    analysis, drawn = figures
+    peak = analysis.robots['robot2'].max_abs_omega_cmd
+    assert peak > 200
+    omega_axis = drawn['velocities.png'].axes[1]
+    low, high = omega_axis.get_ylim()
+    assert 11.5 < high < 0.2 * peak and low == -high
+    texts = [t.get_text() for t in omega_axis.texts]
+    assert any(re.match(r'robot2: peak -?25\d\.\d rad/s at t = 20\.9\d s', t) for t in texts)
+    # without a spike nothing is clipped
+    calm = drawn['velocities.png'].axes[0]
+    assert not calm.texts
+
+
+def test_every_violation_is_shaded_on_every_time_plot(figures):
+    analysis, drawn = figures
+    (episode,) = analysis.robots['robot2'].violations
+    for name in ('errors.png', 'bounds.png', 'velocities.png', 'wheels.png'):
+        for ax in drawn[name].axes:
+            spans = [p for p in ax.patches if p.get_gid() == 'robot2']
+            assert spans, (name, ax.get_ylabel())
+            left, width = spans[0].get_x(), spans[0].get_width()
+            assert left <= episode.start - analysis.t0 <= left + width
+
+
+def test_trajectories_write_the_snapshot_times(figures):
+    _, drawn = figures
+    texts = [t.get_text() for t in drawn['trajectories.png'].axes[0].texts]
+    assert texts[0] == 't = 0 s' and texts[-1] == 't = 24 s' and len(texts) == 5
+
+
+def test_applied_and_commanded_are_told_apart(figures):
+    _, drawn = figures
+    v_axis = drawn['velocities.png'].axes[0]
+    styles = {line.get_linestyle() for line in v_axis.lines if line.get_gid() == 'robot1'}
+    assert styles == {'-', ':'}
+    labels = v_axis.get_legend_handles_labels()[1]
+    assert 'commanded (cmd_vel)' in labels and 'applied (odometry)' in labels
+
+
+def _analyze(*args):
+    return subprocess.run([sys.executable, '-m', 'formation_control.cli.analyze', *map(str, args)],
+                          capture_output=True, text=True, timeout=180)
+
+
+def _edited(tmp_path, old, new):
+    path = tmp_path / 'edited.yaml'
+    text = EX3.read_text()
+    assert old in text
+    path.write_text(text.replace(old, new))
+    return path
+
+
+@pytest.mark.parametrize('old, new, why', [
+    ('followers: [robot1, robot2, robot3, robot4]', 'followers: [robot1, robot2, robot4, robot3]',
+     "the bag's followers (robot1, robot2, robot3, robot4) are not the config's "
+     '(robot1, robot2, robot4, robot3)'),
+    ('sample_time: 0.01', 'sample_time: 0.02',
+     "the bag was sampled every 0.01 s, the config's sample time is 0.02 s"),
+    ('semi_axes: [10.0, 5.0]', 'semi_axes: [10.0, 6.0]',
+     "the reference path recorded in the bag is not the config's x_d(t) (ellipse; up to 1 m"),
+])
+def test_analyze_refuses_a_config_that_does_not_match(ex3_bag, tmp_path, old, new, why):
+    out = tmp_path / 'report'
+    proc = _analyze(ex3_bag, '--config', _edited(tmp_path, old, new), '--out', out,
+                    '--no-plots', '--no-offline')
+    assert proc.returncode == 2, proc.stdout + proc.stderr
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and 'does not match' in lines[0] and why in lines[0], lines
+    assert not out.exists()
+
+
+def test_analyze_refuses_another_examples_config(tmp_path):
+    bag = simulated_bag(tmp_path / 'bag', load_scenario(EX3), 2.0)     # nothing recorded
+    proc = _analyze(bag, '--config', EX2, '--out', tmp_path / 'r', '--no-plots')
+    assert proc.returncode == 2
+    assert "followers (robot1, robot2, robot3, robot4) are not the config's" in proc.stderr
+
+
+def test_analyze_uses_the_recorded_config_and_says_so(ex3_bag, tmp_path):
+    proc = _analyze(ex3_bag, '--out', tmp_path / 'r', '--no-plots', '--no-offline')
+    assert proc.returncode == 0, proc.stderr
+    assert ('analyze: no --config: using the config recorded with the run '
+            '(example3_square.yaml)') in proc.stdout
+    summary = json.loads((tmp_path / 'r' / 'summary.json').read_text())
+    assert summary['robots']['robot2']['b_D'] is None      # --no-offline: no bounds
+    assert summary['robots']['robot2']['final_D'] is not None
+    assert summary['config'] == 'recorded with the run (example3_square.yaml)'
+
+
+def test_analyze_without_any_config_says_what_it_leaves_out(tmp_path):
+    bag = simulated_bag(tmp_path / 'bag', load_scenario(EX3), 2.0)
+    proc = _analyze(bag, '--out', tmp_path / 'r')
+    assert proc.returncode == 0, proc.stderr
+    assert ('no --config and no config recorded in the bag: D, e_theta, the bounds b_D, '
+            'b_e_theta, the offline comparison, errors.png and bounds.png are left out'
+            ) in proc.stderr
+    assert not (tmp_path / 'r' / 'errors.png').exists()
+    assert (tmp_path / 'r' / 'velocities.png').exists()
+
+
+def test_analyze_warns_when_the_config_changes_a_recorded_parameter(ex3_bag, tmp_path):
+    config = _edited(tmp_path, 'eta_omega: 10.0', 'eta_omega: 8.0')
+    proc = _analyze(ex3_bag, '--config', config, '--out', tmp_path / 'r', '--no-plots',
+                    '--no-offline')
+    assert proc.returncode == 0, proc.stderr
+    assert ('warning: --config differs from the config recorded with the run in 1 '
+            'parameter(s): controller.eta_omega (8.0 vs 10.0)') in proc.stderr
+    assert 'controller.eta_omega (8.0 vs 10.0)' in (tmp_path / 'r' / 'report.md').read_text()
+
+
+def test_report_says_what_was_run(ex3_bag, tmp_path):
+    proc = _analyze(ex3_bag, '--config', EX3, '--out', tmp_path / 'r')
+    assert proc.returncode == 0, proc.stderr
+    report = (tmp_path / 'r' / 'report.md').read_text()
+    for row in ('| config | `example3_square.yaml` |', '| time mode | lockstep |',
+                '| layout | one process per node |', '| commit | `abc1234` |',
+                '| date | 2026-12-14T10:00:00Z |', '| duration [s] | 24 asked, 24.00 recorded'):
+        assert row in report, row
+    assert report.startswith('# Run report: example3_square.yaml, lockstep of 4 followers')
+    assert '**w_max exceeded by robot2 (' in report
+    for eq, verdict in (('(9)', 'PASS'), ('(13)', 'PASS'), ('(14)', 'PASS'), ('(38)', 'FAIL'),
+                        ('(39)', 'PASS')):
+        assert re.search(rf'^\| {re.escape(eq)} \|.*\| {verdict} \|$', report, re.M), eq
+    leader = report.index('## Virtual leader')
+    followers = report.index('## Followers (4)')
+    assert leader < followers
+    assert '| leader |' not in report[followers:]
+    table = report[followers:].split('\n\n')[2].splitlines()
+    header = [c.strip() for c in table[0].strip('|').split(' | ')]
+    unitless = {'robot', 'samples', 'violation steps', 'wheel-clamped steps'}
+    assert all('[' in c for c in header if c not in unitless), header
+    assert 'max \\|D - D_offline\\| [m]' in header
+    rows = {line.split(' | ')[0].strip('| '): line for line in table[2:]}
+    assert set(rows) == {'robot1', 'robot2', 'robot3', 'robot4'}
+    d_offline = header.index('max \\|D - D_offline\\| [m]')
+    for line in rows.values():
+        assert float(line.strip('|').split(' | ')[d_offline]) < 1e-9
+    for caption in ('cf. Figs. 5, 10, 11', 'cf. Fig. 6', 'cf. Fig. 8', 'cf. Figs. 7, 12'):
+        assert caption in report
+    assert '## Warnings' in report
+
+
+def test_reader_accepts_the_padding_rclpy_serialize_message_adds():
+    from rclpy.serialization import serialize_message
+    from rosbags.typesys import Stores, get_typestore
+    from sensor_msgs.msg import JointState
+    from formation_control.bag.reader import deserialize
+    msg = JointState(name=['wheel_left_joint', 'wheel_right_joint'], velocity=[1.5, -2.5])
+    data = serialize_message(msg)
+    store = get_typestore(Stores.ROS2_JAZZY)
+    with pytest.raises(Exception, match='size mismatch'):
+        store.deserialize_cdr(data, 'sensor_msgs/msg/JointState')     # rosbags alone refuses
+    assert list(deserialize(store, data, 'sensor_msgs/msg/JointState').velocity) == [1.5, -2.5]
+    with pytest.raises(Exception):
+        deserialize(store, data[:40], 'sensor_msgs/msg/JointState')    # a cut message stays bad
