@@ -235,7 +235,15 @@ fi
 if [ "$MODE" = realtime ]; then
     LEADER_LOG="$OUT/logs/virtual_leader.log"; [ "$SINGLE" = 1 ] && LEADER_LOG="$OUT/logs/formation.log"
     ready_by=$((SECONDS + ${START_TIMEOUT:-180}))
+    waiting_since=$SECONDS
+    echo "run_formation: starting $((2 * ${#FOLLOWER_LIST[@]} + 3)) nodes; t = 0 once every" \
+         "one is wired up (at most ${START_TIMEOUT:-180} s)"
     until grep -q 'realtime start: t = 0' "$LEADER_LOG" 2>/dev/null; do
+        if [ $(((SECONDS - waiting_since) % 10)) = 9 ] && [ "$SECONDS" != "${said:-}" ]; then
+            said=$SECONDS
+            echo "run_formation: waiting for every node before t = 0" \
+                 "($((SECONDS - waiting_since + 1)) s)"
+        fi
         if [ $SECONDS -ge $ready_by ] || ! alive "$LEADER_PID" || [ $INTERRUPTED = 1 ]; then
             [ $INTERRUPTED = 1 ] || {
                 waiting=$(grep 'waiting before' "$LEADER_LOG" | tail -n 1)
@@ -266,9 +274,11 @@ progress() {   # a line: simulated time, real-time factor, violation episodes so
             "$t" "$wall"), violations so far: ${violations:-0})"
 }
 if [ "$MODE" = realtime ]; then
-    echo "run_formation: running $DURATION s of wall time"
+    echo "run_formation: running $DURATION s of wall time (until about" \
+         "$(date -u -d "+$DURATION_CEIL seconds" +%H:%M:%S) UTC), then the report"
 else
-    echo "run_formation: lockstep: $DURATION s of simulated time (at most $TIMEOUT s of wall time)"
+    echo "run_formation: lockstep: $DURATION s of simulated time, as fast as the nodes go" \
+         "(at most $TIMEOUT s of wall time); a line every 10 s says how fast"
 fi
 while [ $INTERRUPTED = 0 ] && [ $STATUS = 0 ]; do
     for i in "${!PIDS[@]}"; do

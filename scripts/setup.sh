@@ -21,8 +21,17 @@ touch "$VENV/COLCON_IGNORE"   # colcon must not crawl site-packages
 
 want_deps="$(stamp requirements.txt)"
 if [ "$(cat "$VENV/.deps-stamp" 2>/dev/null)" != "$want_deps" ]; then
-    echo "setup.sh: installing pinned dependencies (requirements.txt)"
-    "$VENV/bin/python" -m pip install --quiet --disable-pip-version-check -r requirements.txt
+    echo "setup.sh: installing $(grep -c '==' requirements.txt) pinned packages" \
+         "(requirements.txt; the first time takes a few minutes, a line per package)"
+    # a line per package as pip goes (its "Collecting"/"Installing" lines), not pip's chatter
+    set +e
+    "$VENV/bin/python" -m pip install --disable-pip-version-check --progress-bar off \
+        -r requirements.txt | grep --line-buffered -E '^(Collecting|Installing|Successfully)' \
+        | sed -u 's/^/setup.sh: pip: /'
+    pip_status=${PIPESTATUS[0]}
+    set -e
+    [ "$pip_status" = 0 ] || { echo "setup.sh: pip install failed (its error is above)" >&2
+                               exit 1; }
     echo "$want_deps" > "$VENV/.deps-stamp"
 fi
 
@@ -31,7 +40,7 @@ mapfile -t src_files < <(find package.xml setup.py setup.cfg resource formation_
     interfaces -type f ! -name '*.pyc' ! -path '*/__pycache__/*' | sort)
 want_build="$(stamp requirements.txt "${src_files[@]}")"
 if [ "$(cat install/.build-stamp 2>/dev/null)" != "$want_build" ] || [ ! -f install/setup.bash ]; then
-    echo "setup.sh: colcon build -> install/ (formation_control, tf2_msgs)"
+    echo "setup.sh: colcon build -> install/ (formation_control, tf2_msgs; about a minute)"
     mkdir -p log
     # tf2_msgs from its definition (interfaces/, which a workspace build ignores): a copy
     # without the COLCON_IGNORE marker

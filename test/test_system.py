@@ -4,6 +4,7 @@ simulated time (checker, recorder, analyze, the bag against the offline simulato
 independent MCAP readers), a realtime Example 2 run, and Ctrl-C."""
 import json
 import os
+import re
 import signal
 import subprocess
 import time
@@ -92,11 +93,34 @@ def test_example3_analyze_matches_checker_and_figures_exist(ex3_run):
     assert (report['robots']['robot2']['violation_step_indices']
             == checker['robots']['robot2']['violation_step_indices'])
     assert report['robots']['robot2']['max_pose_deviation_from_offline'] < 1e-9
-    for name in ('trajectories', 'errors', 'velocities', 'wheels'):
+    for name in ('trajectories', 'errors', 'bounds', 'velocities', 'wheels'):
         png = out / 'report' / f'{name}.png'
         assert png.read_bytes()[:8] == b'\x89PNG\r\n\x1a\n'
         assert png.stat().st_size > 10_000
     assert 'robot2' in (out / 'report' / 'report.md').read_text()
+
+
+def test_example3_run_is_described_in_the_bag_and_the_report(ex3_run, tmp_path):
+    """run_formation.sh says what it ran (run.json, and with the bag); analyze without
+    --config uses the config recorded with the bag; the report says what was run."""
+    from formation_control.cli import analyze
+    _, out, _ = ex3_run
+    run = json.loads((out / 'run.json').read_text())
+    assert run['config'] == 'example3_square.yaml' and run['time_mode'] == 'lockstep'
+    assert run['layout'] == 'one process per node' and run['followers'].count(',') == 3
+    assert re.match(r'^[0-9a-f]{7,}', run['commit']) and run['date'].endswith('Z')
+    report = (out / 'report' / 'report.md').read_text()
+    for row in ('| config | `example3_square.yaml` |', '| time mode | lockstep |',
+                '| layout | one process per node |', f'| date | {run["date"]} |'):
+        assert row in report, row
+    assert analyze.main([str(out / 'bag'), '--out', str(tmp_path / 'r'), '--no-plots',
+                         '--no-offline']) == 0
+    summary = json.loads((tmp_path / 'r' / 'summary.json').read_text())
+    assert summary['config'] == 'recorded with the run (example3_square.yaml)'
+    assert summary['run'] == run
+    assert (summary['robots']['robot2']['violation_step_indices']
+            == json.loads((out / 'report' / 'summary.json').read_text())[
+                'robots']['robot2']['violation_step_indices'])
 
 
 def test_replay_into_a_fresh_checker_gives_the_same_summary(ex3_run):
