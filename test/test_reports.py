@@ -266,3 +266,18 @@ def test_reader_accepts_the_padding_rclpy_serialize_message_adds():
     assert list(deserialize(store, data, 'sensor_msgs/msg/JointState').velocity) == [1.5, -2.5]
     with pytest.raises(Exception):
         deserialize(store, data[:40], 'sensor_msgs/msg/JointState')    # a cut message stays bad
+
+
+def test_reading_a_bag_reports_progress_up_to_its_total(ex3_bag, capsys):
+    from formation_control.cli.common import ProgressBar
+    calls = []
+    read_bag(ex3_bag, progress=lambda done, total: calls.append((done, total)))
+    total = calls[-1][1]
+    assert calls[-1] == (total, total) and total > 10_000
+    assert [d for d, _ in calls] == sorted(d for d, _ in calls) and len(calls) >= 50
+    bar = ProgressBar('analyze: reading')
+    bar.enabled = True                         # as on a terminal
+    bar(total // 2, total)
+    bar(total, total)
+    err = capsys.readouterr().err
+    assert '\ranalyze: reading [' in err and ' 50.0%' in err and err.endswith('100.0%\n')
