@@ -358,7 +358,7 @@ elif [ $INTERRUPTED = 0 ]; then
 fi
 if [ "$RECORD" = 1 ] && [ -f "$OUT/bag/metadata.yaml" ] && [ $INTERRUPTED = 0 ]; then
     # nothing lost: every robot's state and command topic is in the bag
-    python - "$OUT/bag/metadata.yaml" "$FOLLOWERS" "$OUT/checker_summary.json" \
+    python - "$OUT/bag/metadata.yaml" "$FOLLOWERS" "$OUT/checker_summary.json" "$MODE" \
         >"$OUT/logs/bag_line.txt" <<'PY' || BAG_INCOMPLETE=1
 import json, sys, yaml
 info = yaml.safe_load(open(sys.argv[1]))['rosbag2_bagfile_information']
@@ -371,7 +371,11 @@ empty = [t for t in need if not counts.get(t)]
 if empty:
     sys.exit('run_formation: the bag has no message on ' + ', '.join(empty)
              + ' (the recorder never matched their publishers)')
-# lost: commands the checker saw that the bag does not hold
+# lost: commands the checker saw that the bag does not hold. Lockstep only: there both count
+# exactly one command per step; in realtime a follower holds still (zero commands) until the
+# leader's t = 0, and the checker may hear more of those than the recorder, which is no loss.
+if sys.argv[4] != 'lockstep':
+    sys.exit(0)
 try:
     robots = json.load(open(sys.argv[3]))['robots']
 except (OSError, ValueError, KeyError):
