@@ -121,19 +121,26 @@ def stamp_of(data: bytes) -> int:
 def realtime_figures(bag: Path, seconds: float) -> Dict[str, float]:
     raw = read_raw(bag)
     odom: Dict[str, List[int]] = {}
+    cmd: Dict[str, List[int]] = {}
     latency: List[float] = []
     for m in raw.messages:
         if m.topic.endswith('/odom') and not m.topic.startswith('/formation'):
             odom.setdefault(m.topic, []).append(stamp_of(m.data))
         elif m.topic.endswith('/cmd_vel') and not m.topic.startswith('/formation'):
+            cmd.setdefault(m.topic, []).append(stamp_of(m.data))
             latency.append((m.log_time - stamp_of(m.data)) / 1e6)
     # samples per second of stamped time, over the span the robot published
     rates = np.array([(len(v) - 1) / ((max(v) - min(v)) / 1e9) for v in odom.values()])
+    cmd_rates = np.array([(len(v) - 1) / ((max(v) - min(v)) / 1e9) for v in cmd.values()])
     lat = np.array(latency)
     return {'rate_min': float(rates.min()), 'rate_mean': float(rates.mean()),
+            'cmd_rate_min': float(cmd_rates.min()),
             'missed_pct': float(100.0 * (1.0 - rates.mean() / 100.0)),
             'latency_p50_ms': float(np.percentile(lat, 50)),
             'latency_p99_ms': float(np.percentile(lat, 99))}
+
+
+PUBLISH = {'objects': ('-p', 'serialized_publish:=false'), 'bytes': ()}
 
 
 def main() -> None:
@@ -144,56 +151,69 @@ def main() -> None:
     parser.add_argument('--skip-lockstep', action='store_true')
     parser.add_argument('--per-node-all', action='store_true',
                         help='also run more than 5 followers with one process per node')
+    parser.add_argument('--executors', action='store_true',
+                        help='lockstep: also the single- and multi-threaded rclpy executors')
+    parser.add_argument('--publish', choices=('both', 'bytes', 'objects'), default='both',
+                        help='how the nodes publish: CDR bytes (serialized_publish:=true, '
+                        'the default), rclpy message objects (the earlier path), or both, '
+                        'objects first, with the ratio (default)')
     args = parser.parse_args()
+    ways = ['objects', 'bytes'] if args.publish == 'both' else [args.publish]
     results: Dict[str, object] = {}
     with tempfile.TemporaryDirectory() as tmp:
         if not args.skip_lockstep:
-            print(f'lockstep, Example 2, {args.lockstep_seconds:g} s simulated')
-            base = None
-            for label, extra in (('process per node, single-threaded', ('--executor', 'single')),
-                                 ('process per node, events', ('--executor', 'events')),
-                                 ('one process, single-threaded',
-                                  ('--single-process', '--executor', 'single')),
-                                 ('one process, multi-threaded',
-                                  ('--single-process', '--executor', 'multi')),
-                                 ('one process, events',
-                                  ('--single-process', '--executor', 'events')),
-                                 ('ground station + 2 robot processes, events',
-                                  ('--processes', '2', '--executor', 'events'))):
-                out = Path(tmp) / f'ls_{len(results)}'
-                run(ROOT / 'config/example2_pentagon.yaml', out, '--lockstep', '--duration',
-                    str(args.lockstep_seconds), *extra)
-                single = '--single-process' in extra or '--processes' in extra
-                log = out / 'logs' / ('formation.log' if single else 'lockstep_clock.log')
-                factor = rtf(log)
-                base = base or factor
-                results[f'lockstep {label}'] = factor
-                print(f'  {label:44s} real-time factor {factor:5.2f}  ({factor / base:4.2f}x)')
+            print(f'lockstep, Example 2, {args.lockstep_seconds:g} s simulated; real-time '
+                  'factor per way of publishing' + (' (bytes / objects)' if len(ways) > 1
+                                                    else ''))
+            layouts = [('process per node, events', ('--executor', 'events')),
+                       ('one process, events', ('--single-process', '--executor', 'events')),
+                       ('ground station + 2 robot processes, events',
+                        ('--processes', '2', '--executor', 'events'))]
+            if args.executors:
+                layouts += [('process per node, single-threaded', ('--executor', 'single')),
+                            ('one process, single-threaded',
+                             ('--single-process', '--executor', 'single')),
+                            ('one process, multi-threaded',
+                             ('--single-process', '--executor', 'multi'))]
+            for label, extra in layouts:
+                factors = {}
+                for way in ways:
+                    out = Path(tmp) / f'ls_{len(results)}_{way}'
+                    run(ROOT / 'config/example2_pentagon.yaml', out, '--lockstep', '--duration',
+                        str(args.lockstep_seconds), *extra, *PUBLISH[way])
+                    single = '--single-process' in extra or '--processes' in extra
+                    log = out / 'logs' / ('formation.log' if single else 'lockstep_clock.log')
+                    factors[way] = rtf(log)
+                results[f'lockstep {label}'] = factors
+                line = ', '.join(f'{way} {f:5.2f}' for way, f in factors.items())
+                ratio = (f'  ({factors["bytes"] / factors["objects"]:4.2f}x)'
+                         if len(factors) > 1 else '')
+                print(f'  {label:44s} {line}{ratio}', flush=True)
         for n in args.followers:
             config = Path(tmp) / f'ring{n}.yaml'
             subprocess.run([sys.executable, str(ROOT / 'scripts/ring_config.py'), str(n),
                             '--out', str(config)], check=True)
             print(f'realtime, ring of {n} followers, {args.realtime_seconds:g} s')
             layouts = [('process per node, events', ('--executor', 'events')),
-                       ('one process, single-threaded',
-                        ('--single-process', '--executor', 'single')),
                        ('one process, events', ('--single-process', '--executor', 'events')),
                        ('ground station + 1 robot process', ('--processes', '1'))]
             if n > 5 and not args.per_node_all:
                 layouts = layouts[1:]   # 2n + 3 processes: discovery alone takes minutes
             for label, extra in layouts:
-                out = Path(tmp) / f'rt_{n}_{label.replace(" ", "_").replace(",", "")}'
-                cpu = run(config, out, '--duration', str(args.realtime_seconds), *extra,
-                          sample_cpu_at=args.realtime_seconds / 4)
-                fig = realtime_figures(out / 'bag', args.realtime_seconds)
-                results[f'realtime {n} {label}'] = dict(fig, cpu=cpu)
-                top = sorted(cpu.items(), key=lambda kv: -kv[1])[:3]
-                print(f'  {label:32s} odom {fig["rate_mean"]:5.1f} Hz mean, '
-                      f'{fig["rate_min"]:5.1f} min ({fig["missed_pct"]:4.1f} % of the 100 Hz '
-                      f'steps missed); state->cmd latency p50 {fig["latency_p50_ms"]:.2f} ms, '
-                      f'p99 {fig["latency_p99_ms"]:.2f} ms; CPU total '
-                      f'{sum(cpu.values()):.0f} %, top: '
-                      + ', '.join(f'{k} {v:.0f} %' for k, v in top))
+                for way in ways:
+                    out = Path(tmp) / f'rt_{n}_{label.replace(" ", "_").replace(",", "")}_{way}'
+                    cpu = run(config, out, '--duration', str(args.realtime_seconds), *extra,
+                              *PUBLISH[way], sample_cpu_at=args.realtime_seconds / 4)
+                    fig = realtime_figures(out / 'bag', args.realtime_seconds)
+                    results[f'realtime {n} {label} {way}'] = dict(fig, cpu=cpu)
+                    top = sorted(cpu.items(), key=lambda kv: -kv[1])[:3]
+                    print(f'  {label:32s} {way:7s} odom {fig["rate_mean"]:5.1f} Hz mean, '
+                          f'{fig["rate_min"]:5.1f} min ({fig["missed_pct"]:4.1f} % of the '
+                          f'100 Hz steps missed); cmd_vel {fig["cmd_rate_min"]:5.1f} Hz min; '
+                          f'state->cmd latency p50 {fig["latency_p50_ms"]:.2f} ms, '
+                          f'p99 {fig["latency_p99_ms"]:.2f} ms; CPU total '
+                          f'{sum(cpu.values()):.0f} %, top: '
+                          + ', '.join(f'{k} {v:.0f} %' for k, v in top), flush=True)
     print(json.dumps(results, indent=1, default=float))
 
 

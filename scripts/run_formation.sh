@@ -261,7 +261,9 @@ CLOCK_LOG="$OUT/logs/lockstep_clock.log"; CHECKER_LOG="$OUT/logs/checker.log"
 [ "$SINGLE" = 1 ] && CLOCK_LOG="$OUT/logs/formation.log" && CHECKER_LOG="$OUT/logs/formation.log"
 progress() {   # a line: simulated time, real-time factor, violation episodes so far
     local t wall=$((SECONDS - T0)) violations
-    if [ "$MODE" = lockstep ]; then
+    if [ "$MODE" = lockstep ] && [ "${1:-}" = final ]; then
+        t="$DURATION"                  # every step done
+    elif [ "$MODE" = lockstep ]; then
         t=$(grep -o 'progress: t = [0-9.]*' "$CLOCK_LOG" 2>/dev/null | tail -n 1)
         t="${t##* }"
         [ -n "$t" ] || { echo "run_formation: waiting for every node before t = 0"; return; }
@@ -302,6 +304,8 @@ while [ $INTERRUPTED = 0 ] && [ $STATUS = 0 ]; do
     if [ $((SECONDS - LAST_PROGRESS)) -ge 10 ]; then progress; LAST_PROGRESS=$SECONDS; fi
     sleep 0.2
 done
+# where it ended, and how fast (also for a run shorter than the 10 s between progress lines)
+[ $FINISHED = 1 ] && progress final
 [ $INTERRUPTED = 1 ] && echo "run_formation: interrupted, stopping every node"
 stop_all
 for i in "${!NAMES[@]}"; do

@@ -23,11 +23,13 @@ want_deps="$(stamp requirements.txt)"
 if [ "$(cat "$VENV/.deps-stamp" 2>/dev/null)" != "$want_deps" ]; then
     echo "setup.sh: installing $(grep -c '==' requirements.txt) pinned packages" \
          "(requirements.txt; the first time takes a few minutes, a line per package)"
-    # a line per package as pip goes (its "Collecting"/"Installing" lines), not pip's chatter
+    # a line per package as pip goes (the names of its "Collecting" lines), not pip's chatter
     set +e
     "$VENV/bin/python" -m pip install --disable-pip-version-check --progress-bar off \
-        -r requirements.txt | grep --line-buffered -E '^(Collecting|Installing|Successfully)' \
-        | sed -u 's/^/setup.sh: pip: /'
+        -r requirements.txt | sed -u -n -E \
+            -e 's/^Collecting ([^ ]+).*/setup.sh: pip: collecting \1/p' \
+            -e 's/^Installing collected packages.*/setup.sh: pip: installing them/p' \
+            -e 's/^Successfully installed.*/setup.sh: pip: installed/p'
     pip_status=${PIPESTATUS[0]}
     set -e
     [ "$pip_status" = 0 ] || { echo "setup.sh: pip install failed (its error is above)" >&2

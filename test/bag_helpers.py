@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
-from typing import Any, Dict, Optional
+from typing import Any, Dict, Optional, Tuple
 
 import numpy as np
 from geometry_msgs.msg import PoseStamped, TwistStamped
@@ -26,11 +26,12 @@ def _stamp(msg: Any, ns: int) -> None:
 
 def simulated_bag(path: Path, scenario: Scenario, duration: float,
                   config: Optional[Path] = None, run: str = '',
-                  every: int = 1) -> Path:
+                  every: int = 1, shift: Optional[Tuple[str, float, float]] = None) -> Path:
     """Write ``duration`` s of the offline simulation of ``scenario`` as a bag at ``path``:
     odometry, cmd_vel, joint_states (applied) and wheel_commands of every robot, the reference
     path, and (with ``config``) the config recorded with the run, and ``run`` as its
-    description. Every ``every``-th step is written."""
+    description. Every ``every``-th step is written. ``shift = (robot, t, dx)`` moves that
+    robot's recorded x by dx [m] from t [s] on (a run that left the formation)."""
     result = simulate(scenario, duration=duration)
     custom: Dict[str, str] = {}
     if config is not None:
@@ -64,7 +65,8 @@ def simulated_bag(path: Path, scenario: Scenario, duration: float,
             row = result.history[k, i]
             odom = Odometry()
             _stamp(odom, ns)
-            odom.pose.pose.position.x = float(row[col['x']])
+            moved = shift is not None and name == shift[0] and result.t[k] >= shift[1]
+            odom.pose.pose.position.x = float(row[col['x']]) + (shift[2] if moved else 0.0)
             odom.pose.pose.position.y = float(row[col['y']])
             odom.pose.pose.orientation.z = math.sin(row[col['theta']] / 2)
             odom.pose.pose.orientation.w = math.cos(row[col['theta']] / 2)

@@ -80,3 +80,82 @@ def test_pose_and_twist_stamped_equal_rclpy(frame_len):
     got = twist_stamped(serialize_message(twist))
     assert got[0] == 7 * 10**9 + 5 and got[2:] == (lin.y, lin.z, ang.x, ang.y, ang.z)
     assert (math.isnan(got[1]) and math.isnan(lin.x)) or got[1] == lin.x
+
+
+# --- the writers: our bytes against rclpy's, both ways ------------------------------------------
+def _names(rng, count):
+    return [''.join(rng.choice('abcdefgh_/') for _ in range(rng.randrange(0, 12)))
+            for _ in range(count)]
+
+
+def _writers(rng):
+    """(writer, the numbers it encodes, the rclpy message with the same content)."""
+    from sensor_msgs.msg import JointState
+    from tf2_msgs.msg import TFMessage
+    from geometry_msgs.msg import Twist, TransformStamped
+    from formation_control.nodes import cdr
+    stamp = rng.randrange(0, 2**31) * 10**9 + rng.randrange(0, 10**9)
+    sec, nanosec = divmod(stamp, 10**9)
+    frame, child = _names(rng, 2)
+    values = [rng.uniform(-1e3, 1e3) for _ in range(13)]
+    cases = []
+    odom = Odometry()
+    odom.header.stamp.sec, odom.header.stamp.nanosec = sec, nanosec
+    odom.header.frame_id, odom.child_frame_id = frame, child
+    p, q = odom.pose.pose.position, odom.pose.pose.orientation
+    p.x, p.y, p.z, q.x, q.y, q.z, q.w = values[:7]
+    t = odom.twist.twist
+    t.linear.x, t.linear.y, t.linear.z, t.angular.x, t.angular.y, t.angular.z = values[7:13]
+    cases.append((cdr.OdometryWriter(frame, child), (stamp, *values), odom))
+    ts = TwistStamped()
+    ts.header.stamp.sec, ts.header.stamp.nanosec, ts.header.frame_id = sec, nanosec, frame
+    ts.twist = t
+    cases.append((cdr.TwistStampedWriter(frame), (stamp, *values[7:13]), ts))
+    tw = Twist(linear=t.linear, angular=t.angular)
+    cases.append((cdr.TwistWriter(), tuple(values[7:13]), tw))
+    ps = PoseStamped()
+    ps.header.stamp.sec, ps.header.stamp.nanosec, ps.header.frame_id = sec, nanosec, frame
+    ps.pose = odom.pose.pose
+    cases.append((cdr.PoseStampedWriter(frame), (stamp, *values[:7]), ps))
+    tr = TransformStamped()
+    tr.header.stamp.sec, tr.header.stamp.nanosec, tr.header.frame_id = sec, nanosec, frame
+    tr.child_frame_id = child
+    tr.transform.translation.x, tr.transform.translation.y, tr.transform.translation.z = \
+        values[:3]
+    r = tr.transform.rotation
+    r.x, r.y, r.z, r.w = values[3:7]
+    cases.append((cdr.TransformWriter(frame, child), (stamp, *values[:7]),
+                  TFMessage(transforms=[tr])))
+    joints = _names(rng, rng.randrange(0, 4))
+    js = JointState(name=joints, position=values[:len(joints)],
+                    velocity=values[7:7 + len(joints)])
+    js.header.stamp.sec, js.header.stamp.nanosec, js.header.frame_id = sec, nanosec, frame
+    cases.append((cdr.JointStateWriter(frame, joints),
+                  (stamp, values[:len(joints)], values[7:7 + len(joints)]), js))
+    commanded = JointState(name=joints, velocity=values[7:7 + len(joints)], header=js.header)
+    cases.append((cdr.JointStateWriter(frame, joints, positions=False),
+                  (stamp, [], values[7:7 + len(joints)]), commanded))
+    return cases
+
+
+@pytest.mark.parametrize('seed', range(40))
+def test_writers_equal_rclpy_both_ways(seed):
+    """rclpy reads our bytes as the same message; our bytes equal rclpy's except in the
+    alignment padding (rclpy leaves it uninitialised) and the trailing padding rclpy adds."""
+    from rclpy.serialization import deserialize_message
+    for writer, args, msg in _writers(random.Random(seed)):
+        ours = writer.encode(*args)
+        assert deserialize_message(ours, type(msg)) == msg, type(msg).__name__
+        theirs = serialize_message(msg)
+        assert len(theirs) >= len(ours), type(msg).__name__     # rclpy pads the end
+        padding = {i for span in writer.padding for i in span}
+        assert all(ours[i] == 0 for i in padding)
+        mismatch = [i for i in range(len(ours)) if i not in padding and ours[i] != theirs[i]]
+        assert not mismatch, (type(msg).__name__, mismatch[:5])
+        assert len(ours) % 4 == 0 or type(msg).__name__ == 'JointState'
+
+
+def test_joint_state_writer_refuses_a_wrong_count():
+    from formation_control.nodes.cdr import JointStateWriter
+    with pytest.raises(ValueError, match='2 joints: got 1 positions'):
+        JointStateWriter('', ['a', 'b']).encode(0, [1.0], [1.0, 2.0])

@@ -16,13 +16,13 @@ from formation_control.nodes.follower_controller import FollowerController
 from formation_control.nodes.lockstep_clock import LockstepClock
 from formation_control.nodes.robot_sim import RobotSim
 from formation_control.nodes.virtual_leader import VirtualLeader
-from ros_helpers import destroy, overrides, spin_until
+from ros_helpers import destroy, new_context, overrides, spin_until
 
 DURATION = 5.0
 
 
-def build(ctx, config, duration):
-    params = overrides(config, time_mode='lockstep')
+def build(ctx, config, duration, **extra):
+    params = overrides(config, time_mode='lockstep', **extra)
     scenario = load_scenario(config)
     nodes = [VirtualLeader(context=ctx, parameter_overrides=params),
              Checker(context=ctx, parameter_overrides=params),
@@ -84,3 +84,58 @@ def test_example2_lockstep_equals_offline_simulator(ctx, root):
     assert worst < 1e-9, worst
     assert summary['violating_robots'] == []
     assert summary['robots']['robot1']['commands'] == steps + 1
+
+
+def _lockstep_messages(ctx, config, duration, serialized):
+    """Every message of robot1 and the leader of a lockstep run, decoded, by (topic, stamp)."""
+    from geometry_msgs.msg import TwistStamped
+    from rclpy.serialization import deserialize_message
+    from sensor_msgs.msg import JointState
+    from tf2_msgs.msg import TFMessage
+    _, nodes = build(ctx, config, duration, serialized_publish=serialized)
+    topics = {'/robot1/odom': Odometry, '/robot1/cmd_vel': TwistStamped,
+              '/robot1/joint_states': JointState, '/robot1/wheel_commands': JointState,
+              '/formation/leader_pose': PoseStamped, '/formation/leader/odom': Odometry,
+              '/formation/leader/cmd_vel': TwistStamped, '/tf': TFMessage}
+    probe = rclpy.create_node('probe', context=ctx)
+    seen = {}
+    for topic, kind in topics.items():
+        probe.create_subscription(kind, topic, lambda data, t=topic: seen.setdefault(
+            t, []).append(data), 1000, raw=True)
+    executor = SingleThreadedExecutor(context=ctx)
+    for node in nodes + [probe]:
+        executor.add_node(node)
+    assert spin_until(executor, lambda: nodes[2].done, timeout=120.0)
+    spin_until(executor, lambda: False, timeout=0.3)
+    destroy(executor, nodes + [probe])
+    out = {}
+    for topic, items in seen.items():
+        for data in items:
+            msg = deserialize_message(data, topics[topic])
+            stamp = msg.transforms[0].header.stamp if topic == '/tf' else msg.header.stamp
+            key = (topic, stamp.sec, stamp.nanosec,
+                   msg.transforms[0].child_frame_id if topic == '/tf' else '')
+            out.setdefault(key, msg)
+    return out
+
+
+def test_bytes_and_message_objects_publish_the_same_messages(root):
+    """serialized_publish (CDR packed by nodes.cdr, the default) and rclpy message objects
+    (serialized_publish:=false) give the same content on every per-step topic."""
+    config = root / 'config/example2_pentagon.yaml'
+    runs = []
+    for serialized in (False, True):
+        ctx = new_context()
+        try:
+            runs.append(_lockstep_messages(ctx, config, 1.0, serialized))
+        finally:
+            rclpy.try_shutdown(context=ctx)
+    objects, packed = runs
+    # reliable topics: every message in both; /tf is best effort (a slow reader may miss some)
+    reliable = {k for k in packed if k[0] != '/tf'}
+    assert reliable == {k for k in objects if k[0] != '/tf'}
+    assert len([k for k in packed if k[0] == '/robot1/odom']) == 101
+    tf_both = {k for k in packed if k[0] == '/tf'} & set(objects)
+    assert len(tf_both) > 200 and len({k[0] for k in packed}) == 8
+    for key in reliable | tf_both:
+        assert packed[key] == objects[key], key

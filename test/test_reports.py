@@ -281,3 +281,15 @@ def test_reading_a_bag_reports_progress_up_to_its_total(ex3_bag, capsys):
     bar(total, total)
     err = capsys.readouterr().err
     assert '\ranalyze: reading [' in err and ' 50.0%' in err and err.endswith('100.0%\n')
+
+
+def test_a_run_that_left_the_baseline_band_exits_1(ex3_bag, tmp_path):
+    moved = simulated_bag(tmp_path / 'moved', load_scenario(EX3), SECONDS, config=EX3,
+                          shift=('robot1', 15.0, 1.0))
+    proc = _analyze(moved, '--baseline', ex3_bag, '--settle', '10', '--out', tmp_path / 'r',
+                    '--no-plots')
+    assert proc.returncode == 1, proc.stdout + proc.stderr
+    assert re.search(r'robot1: max \|D - D_baseline\| = (0\.99|1\.00)\d* m .*: EXCEEDED',
+                     proc.stdout), proc.stdout
+    assert 'robot3: max |D - D_baseline| = 0.0000 m' in proc.stdout
+    assert 'the run left the baseline band' in proc.stderr

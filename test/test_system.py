@@ -139,6 +139,13 @@ def test_replay_into_a_fresh_checker_gives_the_same_summary(ex3_run):
         executor.add_node(checker)
         executor.add_node(replay)
         assert spin_until(executor, lambda: finished(replay), 60.0)
+
+        def caught_up():
+            # the replay is done; the checker may still hold messages in its queues
+            robots = checker.summary()['robots']
+            return all(robots[n]['commands'] >= r['commands']
+                       for n, r in recorded['robots'].items())
+        spin_until(executor, caught_up, 30.0)
         summary = checker.summary()
         destroy(executor, [checker, replay])
     finally:
@@ -176,12 +183,16 @@ def test_analyze_baseline_same_run_within_other_run_outside(ex2_run, ex3_run, tm
     for r in comparison['robots'].values():
         assert r['max_abs_D_difference'] == 0.0 and r['samples'] == 1501
     assert 'Against the baseline' in (out / 'report.md').read_text()
-    # Example 3 flown against Example 2 as the baseline: far outside 2 b_D, exit 1
-    assert analyze.main([str(ex3_bag), '--config', str(EX3), '--out', str(tmp_path / 'other'),
-                         '--no-plots', '--baseline', str(ex2_bag), '--settle', '10']) == 1
+    # Example 2 as the baseline of Example 3: not a run of the same config, refused (exit 2;
+    # a baseline outside the band is test_reports.py's)
     with pytest.raises(SystemExit) as exc:
-        analyze.main([str(ex2_bag), '--baseline', str(ex2_bag)])     # no --config: no b_D
+        analyze.main([str(ex3_bag), '--config', str(EX3), '--out', str(tmp_path / 'other'),
+                      '--no-plots', '--baseline', str(ex2_bag), '--settle', '10'])
     assert exc.value.code == 2
+    assert not (tmp_path / 'other').exists()
+    # no --config: the config recorded with the bag gives D and b_D
+    assert analyze.main([str(ex2_bag), '--baseline', str(ex2_bag), '--out',
+                         str(tmp_path / 'recorded'), '--no-plots', '--settle', '10']) == 0
 
 
 def test_example2_bag_read_by_two_readers_agrees_with_metadata(ex2_run):

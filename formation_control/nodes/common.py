@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import faulthandler
 import math
+import os
 import signal
 import sys
 import tempfile
@@ -123,6 +124,16 @@ def missing_subscriptions(node: Node, followers: Sequence[str],
         if who not in cache[topic]:
             missing.append(f'{who} <- {topic}')
     return missing
+
+
+def declare_serialized_publish(node: Node) -> bool:
+    """The ``serialized_publish`` option: publish the per-step messages (odometry, TF, joint
+    states, commands, the leader pose) as CDR bytes packed by :mod:`formation_control.nodes.cdr`
+    (true, 3-5x cheaper a message) or as rclpy message objects (false: the earlier path, kept
+    for comparison; the content is the same)."""
+    return bool(declare(node, 'serialized_publish', True, 'publish the per-step messages as '
+                        'CDR bytes packed here (false: rclpy message objects, the same '
+                        'content, 3-5x the CPU per message)'))
 
 
 class StartupError(Exception):
@@ -474,6 +485,26 @@ def _spin_in_thread(executor: Any, done: Future, check: Callable[[], None]) -> N
         raise failure[0]
 
 
+#: Seconds the teardown (destroy_node, rclpy shutdown) may take once everything is saved.
+SHUTDOWN_GRACE = 5.0
+
+
+def _exit_after(seconds: float, code: int, node: Any) -> threading.Timer:
+    """A timer that ends the process with ``code`` after ``seconds`` (cancel it when the
+    teardown returns), saying so on one line."""
+    def stop() -> None:
+        name = node.get_name() if node is not None else 'node'
+        print(f'[WARN] [{name}]: shutdown: teardown did not finish in {seconds:g} s (a handle '
+              f'still held by the executor); exiting with status {code} (everything was saved '
+              'before)', file=sys.stderr, flush=True)
+        sys.stdout.flush()
+        os._exit(code)
+    timer = threading.Timer(seconds, stop)
+    timer.daemon = True
+    timer.start()
+    return timer
+
+
 def run_nodes(build: Callable[[], List[Any]], args: Optional[List[str]] = None,
               exit_code: Optional[Callable[[Any], int]] = None,
               until: Optional[Callable[[List[Any]], bool]] = None,
@@ -542,15 +573,24 @@ def run_nodes(build: Callable[[], List[Any]], args: Optional[List[str]] = None,
             raise
         # Ctrl-C arrived while the node was being built: the context is gone, nothing to do.
     finally:
+        watchdog: Optional[threading.Timer] = None
         try:
             if executor is not None:
                 executor.shutdown(timeout_sec=1.0)
             for node in nodes:
                 if exit_code is not None:
                     code = exit_code(node) or code
+            # every summary is written and every bag closed: from here on nothing is lost, so
+            # a teardown that hangs (rclpy's destroy_node waits for a handle the C++ events
+            # executor may still hold after a stop early in start-up) ends the process with
+            # its exit code instead of hanging until the script kills it
+            watchdog = _exit_after(SHUTDOWN_GRACE, code, nodes[0] if nodes else None)
+            for node in nodes:
                 node.destroy_node()
         finally:
             rclpy.try_shutdown()
+            if watchdog is not None:
+                watchdog.cancel()
             for sig, handler in previous.items():
                 signal.signal(sig, handler)
     if code:

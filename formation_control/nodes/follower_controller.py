@@ -28,11 +28,13 @@ from formation_control.core.frames import IDENTITY, check_origin, odom_to_world
 from formation_control.core.inputs import PoseGate, pose_problem, stamp_problem
 from formation_control.core.kinematics import unicycle_step
 from formation_control.core.params import Slot
-from formation_control.nodes.cdr import frame_id, odometry_pose, pose_stamped
+from formation_control.nodes.cdr import (TwistStampedWriter, TwistWriter, frame_id,
+                                         odometry_pose, pose_stamped)
 from formation_control.nodes.common import (LEADER_POSE_TOPIC, NS_PER_S, state_qos, WORLD_FRAME,
                                             OnceLogger,
                                             StartupError, control_qos, declare,
-                                            declare_qos_monitoring, declare_scenario, finite,
+                                            declare_qos_monitoring, declare_scenario,
+                                            declare_serialized_publish, finite,
                                             ns_to_step, run, scenario_of, time_mode_of,
                                             time_msg, with_monitoring, yaw_of)
 from formation_control.nodes.visuals import (TF_STATIC_QOS, TF_STATIC_TOPIC, tf_message,
@@ -122,6 +124,9 @@ class FollowerController(Node):
             'own': lambda: self.count_publishers(odom_topic)}
 
         offered = with_monitoring(state_qos(self.mode), *declare_qos_monitoring(self, self.mode))
+        self.serialized = declare_serialized_publish(self)
+        self.cmd_writer = TwistStampedWriter(f'{self.name}/base_link')
+        self.twist_writer = TwistWriter()
         self.cmd_pub = self.create_publisher(TwistStamped if self.stamped else Twist, 'cmd_vel',
                                              offered)
         self.create_subscription(PoseStamped, LEADER_POSE_TOPIC, self._on_leader,
@@ -281,7 +286,7 @@ class FollowerController(Node):
             if self.leader is not None:
                 self.log.start('leader_lost', f'{self.name}: no leader pose for more than '
                                f'{self.leader_timeout} s: commanding zero')
-            self._send(0.0, 0.0, time_msg(stamp))
+            self._send(0.0, 0.0, stamp)
             return
         leader = self._leader_at(stamp)
         dt = None
@@ -290,7 +295,7 @@ class FollowerController(Node):
             dt = min(max((stamp - self.last_command_stamp) / NS_PER_S, 0.5 * self.controller.tau),
                      10.0 * self.controller.tau)
         self.last_command_stamp = stamp
-        self._send(*self._command(leader, own, dt), time_msg(stamp))
+        self._send(*self._command(leader, own, dt), stamp)
 
     def _jumped(self, what: str, stamp: int) -> None:
         """realtime: a pose that moved more than the robot can (a restarted robot_sim or
@@ -340,10 +345,17 @@ class FollowerController(Node):
         cmd = self.controller.command(gx, gy, own[0], own[1], own[2], dt)
         return cmd.v, cmd.omega
 
-    def _send(self, v: float, omega: float, stamp: Any) -> Any:
+    def _send(self, v: float, omega: float, stamp: int) -> Any:
+        """Publish the command (v [m/s], omega [rad/s]) answering the odometry of ``stamp``
+        [ns]; returns what was published (to resend on a repeated tick)."""
+        if self.serialized:
+            data = (self.cmd_writer.encode(stamp, v, 0.0, 0.0, 0.0, 0.0, omega)
+                    if self.stamped else self.twist_writer.encode(v, 0.0, 0.0, 0.0, 0.0, omega))
+            self.cmd_pub.publish(data)
+            return data
         if self.stamped:
             msg = TwistStamped()
-            msg.header.stamp = stamp
+            msg.header.stamp = time_msg(stamp)
             msg.header.frame_id = f'{self.name}/base_link'
             twist = msg.twist
         else:
@@ -367,7 +379,7 @@ class FollowerController(Node):
             k = self.next_step
             leader, own = self.leader_by_step.pop(k), self.odom_by_step.pop(k)
             odom_stamp = k * self.tau_ns
-            msg = self._send(*self._command(leader, own), time_msg(odom_stamp))
+            msg = self._send(*self._command(leader, own), odom_stamp)
             self.last_sent = (k, msg)
             self.next_step += 1
 

@@ -25,19 +25,26 @@ from tf2_msgs.msg import TFMessage
 
 from formation_control.core.inputs import StateEcho, command_problem, stamp_problem
 from formation_control.core.kinematics import clamp_wheels, unicycle_step
-from formation_control.nodes.cdr import twist_stamped
+from formation_control.nodes.cdr import (JointStateWriter, OdometryWriter, TransformWriter,
+                                         twist_stamped)
 from formation_control.nodes.visuals import (PATH_PERIOD, TF_QOS, TF_TOPIC, PathBuffer,
                                              tf_message, transform)
 from formation_control.nodes.common import (CLOCK_QOS, LATCHED_QOS, NS_PER_S, state_qos,
                                             UNKNOWN_NODE,
                                             OnceLogger,
                                             StartupError, control_qos, declare,
+                                            declare_serialized_publish,
                                             declare_qos_monitoring, declare_scenario,
                                             ns_to_step, run, scenario_of, stamp_ns,
                                             time_mode_of, time_msg, with_monitoring)
 
 #: The wheel joints, as a URDF (TurtleBot3, ros2_control's diff_drive_controller) names them.
 WHEEL_JOINTS = ('wheel_left_joint', 'wheel_right_joint')
+
+#: joint_states_every = 0 (the default): every step up to this many followers ...
+JOINT_STATES_ALL_UP_TO = 10
+#: ... and every this many steps in a larger formation.
+JOINT_STATES_LARGE_EVERY = 10
 
 #: realtime: the longest interval [in tau] a late tick integrates over.
 MAX_REALTIME_STEP = 10.0
@@ -63,14 +70,19 @@ class RobotSim(Node):
                                    'realtime: stop when the last command is older [s]',
                                    0.0, 3600.0)
         self.joint_states_every = declare(
-            self, 'joint_states_every', 1, 'publish joint_states every this many steps (a '
-            'large formation on few cores: 10 saves a third of its messages)', 1, 100000)
+            self, 'joint_states_every', 0, 'publish joint_states and wheel_commands every this '
+            f'many steps; 0: every step up to {JOINT_STATES_ALL_UP_TO} followers, every '
+            f'{JOINT_STATES_LARGE_EVERY}th beyond (the wheel topics are two of a robot\'s four '
+            'per-step messages)', 0, 100000)
         self.published = 0
         default_name = self.get_namespace().strip('/').split('/')[-1]
         self.name = declare(self, 'robot_name', default_name,
                             'follower name in formation.followers (default: the namespace)')
         self.scenario = scenario_of(self)
         followers = self.scenario.follower_names
+        if self.joint_states_every == 0:
+            self.joint_states_every = (1 if len(followers) <= JOINT_STATES_ALL_UP_TO
+                                       else JOINT_STATES_LARGE_EVERY)
         if self.name not in followers:
             raise StartupError(f'robot_name = {self.name!r}: not in formation.followers '
                                f'{list(followers)} (run in namespace /<follower>)')
@@ -120,6 +132,13 @@ class RobotSim(Node):
         self.tf_msg = tf_message([transform(
             self.odom_msg.header.frame_id, self.odom_msg.child_frame_id,
             self.odom_msg.header.stamp, self.x, self.y, self.theta)])
+        self.serialized = declare_serialized_publish(self)
+        self.odom_writer = OdometryWriter(self.odom_msg.header.frame_id,
+                                          self.odom_msg.child_frame_id)
+        self.tf_writer = TransformWriter(self.odom_msg.header.frame_id,
+                                         self.odom_msg.child_frame_id)
+        self.joint_writer = JointStateWriter('', WHEEL_JOINTS)
+        self.wheel_cmd_writer = JointStateWriter('', WHEEL_JOINTS, positions=False)
         self.path = PathBuffer(self.odom_msg.header.frame_id)
         self.path_pub = self.create_publisher(Path, 'path', LATCHED_QOS)
         if self.stamped:    # raw: read from the CDR bytes (formation_control.nodes.cdr)
@@ -231,6 +250,9 @@ class RobotSim(Node):
                                                    self.omega, dt)
 
     def _publish(self, stamp: Any) -> None:
+        if self.serialized:
+            self._publish_serialized(stamp)
+            return
         # one message object each, refilled every step (publish serialises at once): building
         # an Odometry from scratch was a tenth of the CPU of a 20-follower process
         odom, joints = self.odom_msg, self.joint_msg
@@ -264,6 +286,27 @@ class RobotSim(Node):
         commanded.header.stamp = stamp
         commanded.velocity = [self.wheels_cmd[1], self.wheels_cmd[0]]
         self.wheel_cmd_pub.publish(commanded)
+
+    def _publish_serialized(self, stamp: Any) -> None:
+        """What :meth:`_publish` sends, packed straight to CDR (the same content)."""
+        ns = stamp_ns(stamp)
+        self.echo.published(ns)
+        half = 0.5 * self.theta
+        qz, qw = math.sin(half), math.cos(half)
+        x, y = self.x, self.y
+        self.odom_pub.publish(self.odom_writer.encode(ns, x, y, 0.0, 0.0, 0.0, qz, qw, self.v,
+                                                      0.0, 0.0, 0.0, 0.0, self.omega))
+        self.tf_pub.publish(self.tf_writer.encode(ns, x, y, 0.0, 0.0, 0.0, qz, qw))
+        self.path.add(stamp, x, y, self.theta)
+        if self.published % PATH_PERIOD == 0:
+            self.path_pub.publish(self.path.msg)
+        self.published += 1
+        if (self.published - 1) % self.joint_states_every:
+            return
+        angle, applied, asked = self.wheel_angle, self.wheels_applied, self.wheels_cmd
+        self.joint_pub.publish(self.joint_writer.encode(ns, (angle[1], angle[0]),
+                                                        (applied[1], applied[0])))
+        self.wheel_cmd_pub.publish(self.wheel_cmd_writer.encode(ns, (), (asked[1], asked[0])))
 
     def _on_timer(self) -> None:
         """realtime: integrate the held command over the time that really passed since the

@@ -7,7 +7,7 @@ transient local). realtime: a timer at 1/tau; lockstep: one step per /clock tick
 from __future__ import annotations
 
 import math
-from typing import Optional
+from typing import Optional, Tuple
 
 import numpy as np
 from geometry_msgs.msg import PoseStamped, TwistStamped
@@ -22,11 +22,14 @@ from formation_control.core.controller import TrackingController
 from formation_control.core.kinematics import clamp_wheels, unicycle_step
 from formation_control.core.sim import leader_initial_pose
 from formation_control.core.trajectory import make_trajectory
+from formation_control.nodes.cdr import (OdometryWriter, PoseStampedWriter, TransformWriter,
+                                         TwistStampedWriter)
 from formation_control.nodes.visuals import TF_QOS, TF_TOPIC, tf_message, transform
 from formation_control.nodes.common import (CLOCK_QOS, LATCHED_QOS, LEADER_CMD_TOPIC,
                                             LEADER_ODOM_TOPIC, LEADER_POSE_TOPIC,
                                             NS_PER_S, REFERENCE_PATH_TOPIC, state_qos,
                                             WORLD_FRAME, OnceLogger, StartupError, declare,
+                                            declare_serialized_publish,
                                             declare_qos_monitoring, with_monitoring,
                                             missing_subscriptions, declare_scenario, ns_to_step,
                                             run, scenario_of, stamp_ns, time_mode_of, time_msg,
@@ -78,6 +81,11 @@ class VirtualLeader(Node):
         self.path_pub = self.create_publisher(Path, REFERENCE_PATH_TOPIC, LATCHED_QOS)
         self.tf_pub = self.create_publisher(TFMessage, TF_TOPIC, TF_QOS)   # world -> leader
         self.path_points = int(path_points)
+        self.serialized = declare_serialized_publish(self)
+        self.pose_writer = PoseStampedWriter(WORLD_FRAME)
+        self.odom_writer = OdometryWriter(WORLD_FRAME, LEADER_FRAME)
+        self.tf_writer = TransformWriter(WORLD_FRAME, LEADER_FRAME)
+        self.cmd_writer = TwistStampedWriter(LEADER_FRAME)
         self.wait_for_nodes = [n for n in self.declare_parameter(
             'wait_for_nodes', [''], ParameterDescriptor(
                 description='realtime, with wait_for_graph: nodes (e.g. checker, recorder) that '
@@ -122,25 +130,47 @@ class VirtualLeader(Node):
         self.path_pub.publish(path)
 
     # --- one step of the discrete-time contract (README: Time modes) ----------------------
-    def _advance(self) -> TwistStamped:
-        """Command at t_step from x_d(t_step), clamp, exact step to t_step+1."""
+    def _advance(self) -> Tuple[float, float]:
+        """Command at t_step from x_d(t_step), clamp, exact step to t_step+1; returns the
+        command (v [m/s], omega [rad/s]) before the clamp."""
         gx, gy = (float(v) for v in self.trajectory.position(self.step * self.tau))
         cmd = self.controller.command(gx, gy, self.x, self.y, self.theta)
         robot = self.scenario.robot
         self.v, self.omega, *_ = clamp_wheels(cmd.v, cmd.omega, robot.wheel_radius,
                                               robot.wheel_base, robot.max_wheel_speed)
-        msg = TwistStamped()
-        msg.header.frame_id = LEADER_FRAME
-        msg.twist.linear.x = cmd.v
-        msg.twist.angular.z = cmd.omega
         self.x, self.y, self.theta = unicycle_step(self.x, self.y, self.theta, self.v,
                                                    self.omega, self.tau)
         self.step += 1
-        return msg
+        return cmd.v, cmd.omega
+
+    def _publish_command(self, stamp: int, v: float, omega: float) -> None:
+        """The command (v [m/s], omega [rad/s]) computed at ``stamp`` [ns], for the checker."""
+        if self.serialized:
+            self.cmd_pub.publish(self.cmd_writer.encode(stamp, v, 0.0, 0.0, 0.0, 0.0, omega))
+            return
+        msg = TwistStamped()
+        msg.header.stamp = time_msg(stamp)
+        msg.header.frame_id = LEADER_FRAME
+        msg.twist.linear.x = v
+        msg.twist.angular.z = omega
+        self.cmd_pub.publish(msg)
 
     def _publish_state(self, stamp_ns_value: Optional[int] = None) -> None:
-        stamp = (time_msg(stamp_ns_value) if stamp_ns_value is not None
-                 else self.get_clock().now().to_msg())
+        stamp_value = (stamp_ns_value if stamp_ns_value is not None
+                       else self.get_clock().now().nanoseconds)
+        if self.serialized:
+            half = 0.5 * self.theta
+            qz, qw = math.sin(half), math.cos(half)
+            x, y = self.x, self.y
+            self.pose_pub.publish(self.pose_writer.encode(stamp_value, x, y, 0.0, 0.0, 0.0,
+                                                          qz, qw))
+            self.odom_pub.publish(self.odom_writer.encode(stamp_value, x, y, 0.0, 0.0, 0.0,
+                                                          qz, qw, self.v, 0.0, 0.0, 0.0, 0.0,
+                                                          self.omega))
+            self.tf_pub.publish(self.tf_writer.encode(stamp_value, x, y, 0.0, 0.0, 0.0, qz,
+                                                      qw))
+            return
+        stamp = time_msg(stamp_value)
         pose = PoseStamped()
         pose.header.stamp = stamp
         pose.header.frame_id = WORLD_FRAME
@@ -188,8 +218,8 @@ class VirtualLeader(Node):
                                                        self.omega, dt)
             self.last_time = now
         t = (now - self.start_time).nanoseconds / NS_PER_S
-        stamp = now.to_msg()
-        self._publish_state(stamp_ns(stamp))
+        stamp = now.nanoseconds
+        self._publish_state(stamp)
         gx, gy = (float(v) for v in self.trajectory.position(t))
         # (7) over the interval that really passed (at least tau / 2)
         cmd = self.controller.command(gx, gy, self.x, self.y, self.theta,
@@ -197,12 +227,7 @@ class VirtualLeader(Node):
         robot = self.scenario.robot
         self.v, self.omega, *_ = clamp_wheels(cmd.v, cmd.omega, robot.wheel_radius,
                                               robot.wheel_base, robot.max_wheel_speed)
-        msg = TwistStamped()
-        msg.header.stamp = stamp
-        msg.header.frame_id = LEADER_FRAME
-        msg.twist.linear.x = cmd.v
-        msg.twist.angular.z = cmd.omega
-        self.cmd_pub.publish(msg)
+        self._publish_command(stamp, cmd.v, cmd.omega)
         self.step += 1
 
     def _missing_subscribers(self) -> list:
@@ -223,9 +248,8 @@ class VirtualLeader(Node):
             return
         self.warn.clear('bad_clock')
         while self.step < tick:                      # exactly one step
-            cmd = self._advance()
-            cmd.header.stamp = time_msg((self.step - 1) * self.tau_ns)
-            self.cmd_pub.publish(cmd)
+            v, omega = self._advance()
+            self._publish_command((self.step - 1) * self.tau_ns, v, omega)
         self._publish_state(self.step * self.tau_ns)  # (re)publish pose at t_tick
 
 
