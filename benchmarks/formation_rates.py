@@ -149,6 +149,7 @@ def main() -> None:
     parser.add_argument('--realtime-seconds', type=float, default=20.0)
     parser.add_argument('--followers', type=int, nargs='+', default=[5, 20, 50])
     parser.add_argument('--skip-lockstep', action='store_true')
+    parser.add_argument('--skip-realtime', action='store_true')
     parser.add_argument('--per-node-all', action='store_true',
                         help='also run more than 5 followers with one process per node')
     parser.add_argument('--executors', action='store_true',
@@ -189,7 +190,7 @@ def main() -> None:
                 ratio = (f'  ({factors["bytes"] / factors["objects"]:4.2f}x)'
                          if len(factors) > 1 else '')
                 print(f'  {label:44s} {line}{ratio}', flush=True)
-        for n in args.followers:
+        for n in [] if args.skip_realtime else args.followers:
             config = Path(tmp) / f'ring{n}.yaml'
             subprocess.run([sys.executable, str(ROOT / 'scripts/ring_config.py'), str(n),
                             '--out', str(config)], check=True)

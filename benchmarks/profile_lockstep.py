@@ -18,8 +18,10 @@ import os
 import pstats
 import sys
 import tempfile
+import threading
 import time
 from pathlib import Path
+from typing import List
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
@@ -35,23 +37,36 @@ def profile(config: Path, seconds: float, serialized: bool, top: int) -> None:
                 '-p', f"summary_path:='{tmp}/checker_summary.json'",
                 '-p', f'serialized_publish:={str(serialized).lower()}']
         profiler = cProfile.Profile()
+        threads: List[cProfile.Profile] = []
+        original = threading.Thread.run
+
+        def profiled_run(thread: threading.Thread) -> None:   # the events executor's thread
+            own = cProfile.Profile()
+            threads.append(own)
+            own.runcall(original, thread)
+        threading.Thread.run = profiled_run  # type: ignore[method-assign]
         start = time.perf_counter()
         profiler.enable()
         try:
             formation.main(args)
         except SystemExit:
             pass
-        profiler.disable()
+        finally:
+            profiler.disable()
+            threading.Thread.run = original  # type: ignore[method-assign]
         wall = time.perf_counter() - start
     out = io.StringIO()
-    stats = pstats.Stats(profiler, stream=out).sort_stats('tottime')
+    stats = pstats.Stats(profiler, *threads, stream=out)
+    # the main thread only waits (sleeps) while the events executor's thread spins
+    stats.sort_stats('tottime')
     stats.print_stats(top)
     way = 'CDR bytes' if serialized else 'rclpy message objects'
     print(f'== publishing {way}: {seconds:g} s simulated in {wall:.1f} s wall under cProfile '
           f'(start-up included; real-time factor {seconds / wall:.2f})')
     lines = out.getvalue().splitlines()
     first = next(i for i, line in enumerate(lines) if line.strip().startswith('ncalls'))
-    print('\n'.join(lines[first - 2:first + top + 1]))
+    print('\n'.join(line for line in lines[first - 2:first + top + 1]
+                    if 'time.sleep' not in line))
 
 
 def main() -> int:

@@ -101,6 +101,17 @@ def _slow_odometry_pose(data: bytes) -> OdometryPose:
     return _stamp(msg), p.x, p.y, q.x, q.y, q.z, q.w
 
 
+def header_stamp(data: bytes) -> int:
+    """The stamp [ns] of a serialized message whose first field is a std_msgs/Header or a
+    builtin_interfaces/Time (a rosgraph_msgs/Clock); -1 when it cannot be read."""
+    try:
+        order, _ = _ENCAPSULATION[data[1]]
+        sec, nanosec = struct.unpack_from(order + 'iI', data, _HEADER)
+    except (KeyError, IndexError, struct.error):
+        return -1
+    return sec * 1_000_000_000 + nanosec
+
+
 def frame_id(data: bytes) -> str:
     """header.frame_id of a serialized message that starts with a std_msgs/Header ('' when it
     cannot be read)."""
@@ -196,6 +207,15 @@ class OdometryWriter:
         return self._struct.pack(ENCAPSULATION_LE, sec, nanosec, len(self._frame), self._frame,
                                  len(self._child), self._child, x, y, z, qx, qy, qz, qw,
                                  vx, vy, vz, wx, wy, wz)
+
+
+_CLOCK = struct.Struct('<4siI')
+
+
+def clock_bytes(stamp_ns: int) -> bytes:
+    """rosgraph_msgs/msg/Clock at ``stamp_ns`` [ns]."""
+    sec, nanosec = _split(stamp_ns)
+    return _CLOCK.pack(ENCAPSULATION_LE, sec, nanosec)
 
 
 class TwistStampedWriter:

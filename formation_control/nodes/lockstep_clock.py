@@ -21,7 +21,8 @@ from rosgraph_msgs.msg import Clock
 from formation_control.nodes.common import (LEADER_POSE_TOPIC, LOCKSTEP_STATE_QOS, NS_PER_S,
                                             declare,
                                             declare_scenario, missing_subscriptions,
-                                            ns_to_step, run, scenario_of, stamp_ns, time_msg)
+                                            ns_to_step, run, scenario_of)
+from formation_control.nodes.cdr import clock_bytes, header_stamp
 
 
 #: Wall seconds between two progress lines (``progress: t = ...``, what run_formation.sh shows).
@@ -71,16 +72,20 @@ class LockstepClock(Node):
         self.created = time.monotonic()
 
         self.clock_pub = self.create_publisher(Clock, '/clock', LOCKSTEP_STATE_QOS)
+        # raw: only the stamp is needed (nodes.cdr reads it without building the message)
         self.create_subscription(PoseStamped, LEADER_POSE_TOPIC,
-                                 lambda m: self._report(m.header.stamp, ('pose', 'leader')),
-                                 LOCKSTEP_STATE_QOS)
+                                 lambda data: self._report(header_stamp(data),
+                                                           ('pose', 'leader')),
+                                 LOCKSTEP_STATE_QOS, raw=True)
         for name in self.followers:
             self.create_subscription(Odometry, f'/{name}/odom',
-                                     lambda m, n=name: self._report(m.header.stamp, ('odom', n)),
-                                     LOCKSTEP_STATE_QOS)
+                                     lambda data, n=name: self._report(header_stamp(data),
+                                                                       ('odom', n)),
+                                     LOCKSTEP_STATE_QOS, raw=True)
             self.create_subscription(TwistStamped, f'/{name}/cmd_vel',
-                                     lambda m, n=name: self._report(m.header.stamp, ('cmd', n)),
-                                     LOCKSTEP_STATE_QOS)
+                                     lambda data, n=name: self._report(header_stamp(data),
+                                                                       ('cmd', n)),
+                                     LOCKSTEP_STATE_QOS, raw=True)
         self.create_timer(self.nudge / 2.0, self._on_wall_timer,
                           clock=RclClock(clock_type=ClockType.STEADY_TIME))
         self.get_logger().info(f'lockstep: {self.steps} steps of {self.tau_ns / 1e9} s, waiting '
@@ -105,7 +110,7 @@ class LockstepClock(Node):
         return not self.missing()
 
     def _tick(self) -> None:
-        self.clock_pub.publish(Clock(clock=time_msg(self.step * self.tau_ns)))
+        self.clock_pub.publish(clock_bytes(self.step * self.tau_ns))
 
     def _on_wall_timer(self) -> None:
         if self.done:
@@ -142,8 +147,11 @@ class LockstepClock(Node):
             self._tick()
             self.last_progress = time.monotonic()
 
-    def _report(self, stamp: Any, key: Any) -> None:
-        k = ns_to_step(stamp_ns(stamp), self.tau_ns)
+    def _report(self, stamp: int, key: Any) -> None:
+        """``key`` (kind, robot) published its message of the step at ``stamp`` [ns]."""
+        if stamp < 0:                   # unreadable
+            return
+        k = ns_to_step(stamp, self.tau_ns)
         if k < self.step or self.done:
             return
         self.seen.setdefault(k, set()).add(key)

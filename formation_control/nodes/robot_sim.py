@@ -26,6 +26,7 @@ from tf2_msgs.msg import TFMessage
 from formation_control.core.inputs import StateEcho, command_problem, stamp_problem
 from formation_control.core.kinematics import clamp_wheels, unicycle_step
 from formation_control.nodes.cdr import (JointStateWriter, OdometryWriter, TransformWriter,
+                                         header_stamp,
                                          twist_stamped)
 from formation_control.nodes.visuals import (PATH_PERIOD, TF_QOS, TF_TOPIC, PathBuffer,
                                              tf_message, transform)
@@ -150,7 +151,7 @@ class RobotSim(Node):
         self.create_timer(1.0, self._check_cmd_type,
                           clock=RclClock(clock_type=ClockType.STEADY_TIME))
         if self.mode == 'lockstep':
-            self.create_subscription(Clock, '/clock', self._on_clock, CLOCK_QOS)
+            self.create_subscription(Clock, '/clock', self._on_clock, CLOCK_QOS, raw=True)
         else:
             self.create_timer(self.tau, self._on_timer)
         self.get_logger().info(
@@ -331,8 +332,12 @@ class RobotSim(Node):
         self._publish(now.to_msg())
         self.step_seconds = self.tau
 
-    def _on_clock(self, msg: Clock) -> None:
-        tick = ns_to_step(stamp_ns(msg.clock), self.tau_ns)
+    def _on_clock(self, data: bytes) -> None:
+        """A /clock tick as CDR bytes (only its time is read, see nodes.cdr)."""
+        stamp = header_stamp(data)
+        if stamp < 0:
+            return
+        tick = ns_to_step(stamp, self.tau_ns)
         if tick < self.tick:
             return
         if tick > max(self.tick, self.step) + 1:

@@ -23,6 +23,7 @@ from formation_control.core.kinematics import clamp_wheels, unicycle_step
 from formation_control.core.sim import leader_initial_pose
 from formation_control.core.trajectory import make_trajectory
 from formation_control.nodes.cdr import (OdometryWriter, PoseStampedWriter, TransformWriter,
+                                         header_stamp,
                                          TwistStampedWriter)
 from formation_control.nodes.visuals import TF_QOS, TF_TOPIC, tf_message, transform
 from formation_control.nodes.common import (CLOCK_QOS, LATCHED_QOS, LEADER_CMD_TOPIC,
@@ -32,7 +33,7 @@ from formation_control.nodes.common import (CLOCK_QOS, LATCHED_QOS, LEADER_CMD_T
                                             declare_serialized_publish,
                                             declare_qos_monitoring, with_monitoring,
                                             missing_subscriptions, declare_scenario, ns_to_step,
-                                            run, scenario_of, stamp_ns, time_mode_of, time_msg,
+                                            run, scenario_of, time_mode_of, time_msg,
                                             yaw_to_quaternion)
 
 
@@ -103,7 +104,7 @@ class VirtualLeader(Node):
         if self.mode == 'lockstep':
             self._publish_path(0)                    # t = 0 is simulated time 0
         if self.mode == 'lockstep':
-            self.create_subscription(Clock, '/clock', self._on_clock, CLOCK_QOS)
+            self.create_subscription(Clock, '/clock', self._on_clock, CLOCK_QOS, raw=True)
         else:
             self.create_timer(self.tau, self._on_timer)
         self.get_logger().info(
@@ -236,8 +237,12 @@ class VirtualLeader(Node):
             return []
         return missing_subscriptions(self, self.scenario.follower_names, self.wait_for_nodes)
 
-    def _on_clock(self, msg: Clock) -> None:
-        tick = ns_to_step(stamp_ns(msg.clock), self.tau_ns)
+    def _on_clock(self, data: bytes) -> None:
+        """A /clock tick as CDR bytes (only its time is read, see nodes.cdr)."""
+        stamp = header_stamp(data)
+        if stamp < 0:
+            return
+        tick = ns_to_step(stamp, self.tau_ns)
         if tick < self.step:
             return                                   # an old tick
         if tick > self.step + 1:
