@@ -1,4 +1,5 @@
 """The rosbag2 MCAP writer: read back by rosbags (AnyReader) and by mcap with CRC checks."""
+import pytest
 import yaml
 from mcap.reader import make_reader
 from rosbags.highlevel import AnyReader
@@ -59,3 +60,36 @@ def test_split_by_size(tmp_path):
     assert len(files) > 1 and files[0] == 'split_0.mcap'
     with AnyReader([bag]) as reader:
         assert sum(1 for _ in reader.messages()) == 500
+
+
+@pytest.mark.parametrize('compression', ['zstd', 'none'])
+def test_the_fast_message_path_writes_the_same_file_as_mcap(tmp_path, compression):
+    """add_message_fast (one struct call a message) against mcap's own add_message: the same
+    bytes, over several chunks and channels, with out-of-order log times."""
+    import io
+    import random
+    from mcap.writer import CompressionType, Writer
+    from formation_control.bag.writer import add_message_fast
+    kinds = {'zstd': CompressionType.ZSTD, 'none': CompressionType.NONE}
+    files = []
+    for fast in (False, True):
+        stream = io.BytesIO()
+        writer = Writer(stream, chunk_size=4096, compression=kinds[compression])
+        writer.start(profile='ros2', library='test')
+        schema = writer.register_schema(name='std_msgs/msg/String', encoding='ros2msg',
+                                        data=b'string data')
+        channels = [writer.register_channel(topic=f'/t{i}', message_encoding='cdr',
+                                            schema_id=schema) for i in range(3)]
+        rng = random.Random(7)
+        for k in range(2000):
+            channel = rng.choice(channels)
+            log_time = 1_000_000 * k + rng.randrange(-5_000_000, 5_000_000) + 10**12
+            data = bytes(rng.randrange(256) for _ in range(rng.randrange(0, 200)))
+            if fast:
+                add_message_fast(writer, channel, log_time, data, log_time + 3, k)
+            else:
+                writer.add_message(channel_id=channel, log_time=log_time, data=data,
+                                   publish_time=log_time + 3, sequence=k)
+        writer.finish()
+        files.append(stream.getvalue())
+    assert len(files[0]) > 50_000 and files[0] == files[1]

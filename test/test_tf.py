@@ -95,3 +95,26 @@ def test_markers_paths_and_formation_error(ex2_run):
         d = np.array([e.vector.z for e in errors])
         assert_allclose(d, np.hypot([e.vector.x for e in errors], [e.vector.y for e in errors]))
         assert d[-1] < d[0]                          # converging to its slot
+
+
+def test_the_marker_cache_equals_building_the_markers_anew():
+    import random
+    from builtin_interfaces.msg import Time
+    from formation_control.nodes.visuals import MarkerCache, formation_markers
+    rng = random.Random(3)
+    cache = MarkerCache()
+    names = ['robot1', 'robot2', 'robot3']
+    violations = []
+    for k in range(60):
+        stamp = Time(sec=k, nanosec=10 * k)
+        leader = (rng.uniform(-5, 5), rng.uniform(-5, 5), rng.uniform(-3, 3))
+        slots = [(rng.uniform(-5, 5), rng.uniform(-5, 5)) for _ in names]
+        robots = [(n, (rng.uniform(-5, 5), rng.uniform(-5, 5), rng.uniform(-3, 3)))
+                  for n in names]
+        if k % 7 == 3:                          # a robot without a pose yet
+            robots[1] = ('robot2', (float('nan'), 0.0, 0.0))
+        if k % 10 == 5:                         # a new violation: the array grows
+            violations.append(('robot2', rng.uniform(-5, 5), rng.uniform(-5, 5), 250.0 + k))
+        got = cache.markers(stamp, 'world', leader, slots, robots, 0.09, list(violations))
+        assert got == formation_markers(stamp, 'world', leader, slots, robots, 0.09,
+                                        list(violations)), k

@@ -8,11 +8,14 @@ short by a crash keeps every chunk written before it (the writer flushes after e
 """
 from __future__ import annotations
 
+import struct
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import IO, Any, Dict, List, Optional
 
 import yaml
+from mcap.opcode import Opcode
+from mcap.records import MessageIndex
 from mcap.writer import CompressionType, Writer as McapWriter
 
 from formation_control.bag.schemas import definition
@@ -36,6 +39,52 @@ def run_custom_data(scenario: Dict[str, Any], run_info: str, log_time: str) -> D
     if run_info:
         data[RUN_KEY] = run_info
     return data
+
+
+#: A Message record's opcode, length and fixed fields (MCAP spec): opcode u8, record length
+#: u64, channel id u16, sequence u32, log time u64, publish time u64, then the data.
+_MESSAGE_HEAD = struct.Struct('<BQHIQQ')
+_MESSAGE_FIELDS = 2 + 4 + 8 + 8
+
+
+def add_message_fast(writer: McapWriter, channel_id: int, log_time: int, data: bytes,
+                     publish_time: int, sequence: int) -> None:
+    """What ``writer.add_message`` does for a chunked file (statistics, the chunk's message
+    index and times, the record), packing the record with one struct call instead of building
+    a Message object and writing it field by field (48 us a message in a 50-robot run, a fifth
+    of the recorder's process). The same bytes: ``test_bag_writer.py`` compares the files.
+    Falls back to ``add_message`` for a writer of another mcap version or without chunks."""
+    stats = getattr(writer, '_Writer__statistics', None)
+    chunk = getattr(writer, '_Writer__chunk_builder', None)
+    buffer = getattr(getattr(chunk, 'record_writer', None), '_buffer', None)
+    if stats is None or chunk is None or buffer is None:
+        writer.add_message(channel_id=channel_id, log_time=log_time, data=data,
+                           publish_time=publish_time, sequence=sequence)
+        return
+    if stats.message_count == 0:
+        stats.message_start_time = log_time
+    elif log_time < stats.message_start_time:
+        stats.message_start_time = log_time
+    if log_time > stats.message_end_time:
+        stats.message_end_time = log_time
+    stats.channel_message_counts[channel_id] += 1
+    stats.message_count += 1
+    if chunk.num_messages == 0:
+        chunk.message_start_time = log_time
+    elif log_time < chunk.message_start_time:
+        chunk.message_start_time = log_time
+    if log_time > chunk.message_end_time:
+        chunk.message_end_time = log_time
+    index = chunk.message_indices.get(channel_id)
+    if not index:
+        index = chunk.message_indices[channel_id] = MessageIndex(channel_id=channel_id,
+                                                                 records=[])
+    index.records.append((log_time, buffer.tell()))
+    chunk.num_messages += 1
+    buffer.write(_MESSAGE_HEAD.pack(Opcode.MESSAGE, _MESSAGE_FIELDS + len(data), channel_id,
+                                    sequence, log_time, publish_time))
+    buffer.write(data)
+    writer._Writer__maybe_finalize_chunk()  # type: ignore[attr-defined]
 
 
 class BagError(Exception):
@@ -174,9 +223,8 @@ class BagWriter:
         topic = self.topics[topic_name]
         current = self.files[-1]
         before = current.stream.tell()
-        current.writer.add_message(channel_id=topic.channel_ids[len(self.files) - 1],
-                                   log_time=timestamp, data=bytes(data),
-                                   publish_time=timestamp, sequence=topic.count)
+        add_message_fast(current.writer, topic.channel_ids[len(self.files) - 1], timestamp,
+                         bytes(data), timestamp, topic.count)
         if current.stream.tell() != before:
             current.stream.flush()                   # a chunk was closed: make it durable
         topic.count += 1

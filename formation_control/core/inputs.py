@@ -45,15 +45,20 @@ def pose_problem(x: float, y: float, qx: float, qy: float, qz: float,
     """Why a received planar pose (position [m], orientation quaternion) cannot be used:
     a non-finite value, a position beyond :data:`ABSURD_POSITION`, a quaternion not of unit
     norm; None when it can."""
-    values = (x, y, qx, qy, qz, qw)
-    if not all(math.isfinite(v) for v in values):
+    # on every received pose: one comparison chain (a NaN fails every comparison, an inf the
+    # bounds) instead of a generator over six isfinite calls
+    square = qx * qx + qy * qy + qz * qz + qw * qw
+    if (-ABSURD_POSITION <= x <= ABSURD_POSITION and -ABSURD_POSITION <= y <= ABSURD_POSITION
+            and (1.0 - QUATERNION_TOLERANCE) ** 2 <= square <= (1.0 + QUATERNION_TOLERANCE) ** 2):
+        return None
+    if not all(math.isfinite(v) for v in (x, y, qx, qy, qz, qw)):
         return 'not finite'
     if max(abs(x), abs(y)) > ABSURD_POSITION:
         return f'position beyond {ABSURD_POSITION:g} m'
-    norm = math.sqrt(qx * qx + qy * qy + qz * qz + qw * qw)
+    norm = math.sqrt(square)
     if abs(norm - 1.0) > QUATERNION_TOLERANCE:
         return f'quaternion of norm {norm:.6g}, not 1'
-    return None
+    return None          # at the edge of the tolerance, within it after all
 
 
 def command_problem(v: float, omega: float, v_limit: float,

@@ -53,7 +53,7 @@ from formation_control.nodes.common import (LATCHED_QOS, LEADER_CMD_TOPIC, LEADE
                                             declare_scenario, finite, run, scenario_of,
                                             stamp_ns, time_mode_of, time_msg, with_monitoring,
                                             WORLD_FRAME, yaw_of)
-from formation_control.nodes.visuals import MARKERS_TOPIC, formation_markers
+from formation_control.nodes.visuals import MARKERS_TOPIC, MarkerCache
 
 
 @dataclass
@@ -116,6 +116,9 @@ EXPECTED_PUBLISHER = {'cmd_vel': 'follower_controller', 'odom': 'robot_sim',
 #: How long a command newer than every state seen waits for that state [s] before it is
 #: taken as the robot's own (a violation is never hidden for want of a state).
 EARLY_WAIT = 0.5
+#: Topics whose publishers are looked up per 0.2 s tick (all of them up to 11 followers; in a
+#: larger formation each one every len / WATCH_PER_TICK ticks).
+WATCH_PER_TICK = 24
 #: At most this many commands wait for their state per robot.
 EARLY_LIMIT = 256
 
@@ -169,6 +172,7 @@ class Checker(Node):
         self.create_subscription(Path, REFERENCE_PATH_TOPIC, self._on_reference_path,
                                  LATCHED_QOS)
         self.diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
+        self.marker_cache = MarkerCache()
         self.markers_every = declare(self, 'markers_every', 10,
                                      'publish /formation/markers every this many leader states '
                                      '(0: never)', 0, 100000)
@@ -193,6 +197,7 @@ class Checker(Node):
                    + [(n, f'/{n}/cmd_vel', 'follower_controller') for n in followers]
                    + [(n, f'/{n}/odom', 'robot_sim') for n in followers])
         self.watched: Dict[Tuple[str, str, str], Set[bytes]] = {key: set() for key in sources}
+        self.watch_cursor = 0
         self.create_timer(0.2, self._watch_publishers,
                           clock=RclClock(clock_type=ClockType.STEADY_TIME))
         self.get_logger().info(f'checking {len(self.robots)} robots against w_max = '
@@ -342,7 +347,7 @@ class Checker(Node):
         violations = [(w.name, e.position[0], e.position[1], e.peak)
                       for w in self.robots.values() for e in w.violations
                       if math.isfinite(e.position[0])][-MAX_VIOLATION_MARKERS:]
-        self.markers_pub.publish(formation_markers(
+        self.markers_pub.publish(self.marker_cache.markers(
             time_msg(stamp), WORLD_FRAME, (lx, ly, leader.yaw), slots, robots,
             self.scenario.robot.wheel_base, violations))
 
@@ -471,7 +476,16 @@ class Checker(Node):
         (``/<robot>/follower_controller``, ``/<robot>/robot_sim``, ``/virtual_leader``, or
         ``/replay`` playing a run back) is a foreign publisher, logged once and counted; a new
         publisher of the formation's own after the first one is a restart."""
-        for key, known in self.watched.items():
+        keys = list(self.watched)
+        if len(keys) > WATCH_PER_TICK:
+            # a large formation: a slice per tick, each topic every few ticks (a graph query
+            # costs ~0.1 ms with 50 robots; all 101 topics five times a second took 5 % of a
+            # core)
+            start = self.watch_cursor % len(keys)
+            keys = (keys[start:] + keys[:start])[:WATCH_PER_TICK]
+            self.watch_cursor = start + WATCH_PER_TICK
+        for key in keys:
+            known = self.watched[key]
             name, topic, kind = key
             infos = self.get_publishers_info_by_topic(topic)
             own = f'/{kind}' if name == 'leader' else f'/{name}/{kind}'

@@ -13,7 +13,7 @@ robot paths. Message builders only; the nodes decide when to publish.
 from __future__ import annotations
 
 import math
-from typing import Iterable, List, Sequence, Tuple
+from typing import Any, Iterable, List, Optional, Sequence, Tuple
 
 from builtin_interfaces.msg import Time as TimeMsg
 from geometry_msgs.msg import Point, PoseStamped, TransformStamped
@@ -174,3 +174,55 @@ def formation_markers(stamp: TimeMsg, frame: str, leader: Pose,
         mark.text = f'{name}: |omega_cmd| = {peak:.3g} rad/s'
         out.append(mark)
     return MarkerArray(markers=out)
+
+
+class MarkerCache:
+    """:func:`formation_markers`, built once and then updated in place: the same messages at a
+    fraction of the cost (building ~25 Marker objects took 2.4 ms of a lockstep step every
+    ``markers_every`` steps). Rebuilt whenever what the array holds changes (the frame, the
+    robots with a finite pose, the number of slots or violations)."""
+
+    def __init__(self) -> None:
+        self.array: Optional[MarkerArray] = None
+        self.key: Optional[Tuple[Any, ...]] = None
+
+    def markers(self, stamp: TimeMsg, frame: str, leader: Pose,
+                slots: Sequence[Tuple[float, float]], robots: Sequence[Tuple[str, Pose]],
+                body_diameter: float,
+                violations: Sequence[Tuple[str, float, float, float]]) -> MarkerArray:
+        """What ``formation_markers`` with the same arguments returns."""
+        shown = tuple(name for name, (x, y, _) in robots
+                      if math.isfinite(x) and math.isfinite(y))
+        key = (frame, len(slots), shown, len(violations), body_diameter)
+        if self.array is None or key != self.key:
+            self.array = formation_markers(stamp, frame, leader, slots, robots, body_diameter,
+                                           violations)
+            self.key = key
+            return self.array
+        markers = self.array.markers
+        for m in markers:
+            m.header.stamp = stamp
+        polygon = markers[0]
+        for point, (x, y) in zip(polygon.points, list(slots) + list(slots[:1])):
+            point.x, point.y = float(x), float(y)
+        for m, (x, y) in zip(markers[1:1 + len(slots)], slots):
+            m.pose.position.x, m.pose.position.y = float(x), float(y)
+        lead = markers[1 + len(slots)]
+        lead.pose.position.x, lead.pose.position.y = leader[0], leader[1]
+        lead.pose.orientation.z = math.sin(0.5 * leader[2])
+        lead.pose.orientation.w = math.cos(0.5 * leader[2])
+        at = 2 + len(slots)
+        for name, (x, y, yaw) in robots:
+            if not (math.isfinite(x) and math.isfinite(y)):
+                continue
+            body, heading, label = markers[at:at + 3]
+            body.pose.position.x, body.pose.position.y = x, y
+            heading.pose.position.x, heading.pose.position.y = x, y
+            heading.pose.orientation.z = math.sin(0.5 * yaw)
+            heading.pose.orientation.w = math.cos(0.5 * yaw)
+            label.pose.position.x, label.pose.position.y = x, y + body_diameter
+            at += 3
+        for mark, (name, x, y, peak) in zip(markers[at:], violations):
+            mark.pose.position.x, mark.pose.position.y = float(x), float(y)
+            mark.text = f'{name}: |omega_cmd| = {peak:.3g} rad/s'
+        return self.array
