@@ -113,8 +113,8 @@ NODE_OPTIONS = frozenset((
     'odom_origin', 'output', 'path_points', 'port', 'publish_clock', 'qos_deadline',
     'qos_liveliness_lease', 'rate', 'regex', 'robot_name', 'run_duration', 'run_info',
     'serialized_publish', 'slot_angle', 'slot_offset', 'slot_radius', 'start_delay',
-    'start_timeout', 'summary_path', 'theta_d_rate_limit', 'threads', 'time_mode', 'topics',
-    'topics_regex', 'wait_for_graph', 'wait_for_nodes', 'wait_for_subscribers'))
+    'start_timeout', 'summary_path', 'tf_every', 'theta_d_rate_limit', 'threads', 'time_mode',
+    'topics', 'topics_regex', 'wait_for_graph', 'wait_for_nodes', 'wait_for_subscribers'))
 ROS_OPTIONS = frozenset(('use_sim_time', 'start_type_description_service'))
 
 
