@@ -19,6 +19,7 @@ import time
 from pathlib import Path
 from typing import Callable
 
+import numba
 import numpy as np
 
 from formation_control.core.config import load_scenario
@@ -71,7 +72,7 @@ def main() -> None:
               f'{1.0:13.1f}')
         t_one = best(lambda: simulate(sc, duration=args.duration, record_every=0,
                                       with_bounds=False), args.repeat)
-        rate = robots * steps / t_one
+        rate = rate_stats = robots * steps / t_one
         print(f'{"kernel, one scenario, stats only":44s} {robots:7d} {rate:14.3e} '
               f'{rate / plain_rate:13.1f}')
         t_hist = best(lambda: simulate(sc, duration=args.duration, with_bounds=False),
@@ -79,6 +80,17 @@ def main() -> None:
         rate = robots * steps / t_hist
         print(f'{"kernel, one scenario, full history":44s} {robots:7d} {rate:14.3e} '
               f'{rate / plain_rate:13.1f}')
+        if count == 1000:
+            cores = numba.get_num_threads()
+            numba.set_num_threads(1)        # one part: the followers on one core
+            t_core = best(lambda: simulate(sc, duration=args.duration, record_every=0,
+                                           with_bounds=False), args.repeat)
+            numba.set_num_threads(cores)
+            one_core = robots * steps / t_core
+            print(f'{"kernel, one scenario, stats only, one core":44s} {robots:7d} '
+                  f'{one_core:14.3e} {one_core / plain_rate:13.1f}')
+            print(f'  followers split over {cores} cores: {rate_stats / one_core:.2f}x the '
+                  'one-core figure (same results bit for bit)')
         if count == 5:
             batch = [dataclasses.replace(sc, controller=dataclasses.replace(
                 sc.controller, eta_v=float(e))) for e in np.linspace(2.0, 20.0, 200)]

@@ -78,3 +78,32 @@ def test_leader_starts_on_reference_singular_point(example2):
     run = simulate(example2, duration=0.05)
     assert run.column('v_cmd')[0, 0] == 0.0 and run.column('D')[0, 0] == 0.0
     assert run.column('D')[1, 0] > 1e-6
+
+
+def test_a_large_formation_split_over_cores_is_the_same_bit_for_bit(tmp_path, monkeypatch):
+    """Followers are independent given the leader: a scenario of 100 followers runs as one
+    part per core, each with its own copy of the leader, and gives exactly the result of one
+    part (the split forced to 2 parts here, whatever the machine's cores)."""
+    import subprocess
+    import sys
+    from pathlib import Path
+    import numba
+    from formation_control.core import sim
+    from formation_control.core.config import load_scenario
+    root = Path(__file__).resolve().parents[1]
+    config = tmp_path / 'ring100.yaml'
+    subprocess.run([sys.executable, str(root / 'scripts/ring_config.py'), '100', '--out',
+                    str(config)], check=True, capture_output=True)
+    scenario = load_scenario(config)
+    assert sim._parts(100, 2) == [(0, 50), (50, 100)] and sim._parts(40, 2) == [(0, 40)]
+    assert len(sim._layout([scenario], 300, False, 2).spans) == 2     # two leader copies
+    runs = []
+    for cores in (1, 2):
+        monkeypatch.setattr(numba, 'get_num_threads', lambda c=cores: c)
+        runs.append(simulate(scenario, duration=3.0))
+    one, split = runs
+    assert split.names == one.names and len(one.names) == 101
+    np.testing.assert_array_equal(split.history, one.history)
+    np.testing.assert_array_equal(split.stats, one.stats)
+    np.testing.assert_array_equal(split.bound_D, one.bound_D)
+    assert split.summary() == one.summary()

@@ -25,6 +25,7 @@ from formation_control.core.errors import ParameterError
 from formation_control.core.params import Scenario
 from formation_control.core.trajectory import make_trajectory
 
+import numba
 from numba import njit, prange
 
 #: Columns of the recorded history, in order (units: m, m, rad, m/s, rad/s, m/s, rad/s, m, rad,
@@ -206,6 +207,9 @@ class _Layout:
     bound_e: NDArray[np.float64]
     settle_time: NDArray[np.float64]
     spans: Tuple[Tuple[int, int], ...]
+    #: per scenario, its rows in the order of its robots (leader, then followers): a scenario
+    #: split into parts has a copy of its leader in each part, the first one is its leader
+    rows_of: Tuple[Tuple[int, ...], ...] = ()
 
 
 def leader_initial_pose(scenario: Scenario) -> Tuple[float, float, float]:
@@ -224,17 +228,32 @@ def reference_samples(scenario: Scenario,
     return np.asarray(xd, dtype=float), np.asarray(yd, dtype=float)
 
 
-def _layout(scenarios: Sequence[Scenario], steps: int, with_bounds: bool) -> _Layout:
+#: A scenario with at least this many followers per core is split into one part per core
+#: (followers are independent given the leader: each part runs its own copy of the leader, the
+#: same floating-point operations, so the results are the same bit for bit).
+SPLIT_FOLLOWERS_PER_PART = 32
+
+
+def _parts(followers: int, cores: int) -> List[Tuple[int, int]]:
+    """Follower index ranges [a, b) of the parts one scenario runs as."""
+    count = max(1, min(cores, followers // SPLIT_FOLLOWERS_PER_PART))
+    edges = [round(followers * k / count) for k in range(count + 1)]
+    return [(edges[k], edges[k + 1]) for k in range(count)]
+
+
+def _layout(scenarios: Sequence[Scenario], steps: int, with_bounds: bool,
+            cores: int = 1) -> _Layout:
     rows: Dict[str, List[Any]] = {k: [] for k in ('state', 'leader_of', 'slot_r', 'slot_a',
                                                   'ref_row', 'robot', 'settle_step', 'bound_D',
                                                   'bound_e', 'settle_time')}
-    ref_x, ref_y, spans = [], [], []
+    ref_x, ref_y = [], []
+    spans: List[Tuple[int, int]] = []
+    rows_of: List[Tuple[int, ...]] = []
     tau = scenarios[0].controller.sample_time
     for row, sc in enumerate(scenarios):
         xd, yd = reference_samples(sc, steps)
         ref_x.append(xd)
         ref_y.append(yd)
-        first = len(rows['state'])
         r, c = sc.robot, sc.controller
         constants = [r.wheel_radius, r.wheel_base, r.max_wheel_speed, r.v_max, r.omega_max,
                      c.eta_v, c.eta_omega, c.omega_margin]
@@ -243,30 +262,19 @@ def _layout(scenarios: Sequence[Scenario], steps: int, with_bounds: bool) -> _La
         if sc.formation is not None:
             poses += list(sc.formation.initial_poses)
             slots += [(s.radius, s.angle) for s in sc.formation.slots]
+        bounds: Optional[List[Any]] = None
         if with_bounds:
             report = check_scenario(sc)
             bounds = [report.bounds[name] for name in ('leader',) + sc.follower_names]
-        for i, (pose, slot) in enumerate(zip(poses, slots)):
-            rows['state'].append(list(pose))
-            rows['leader_of'].append(-1 if i == 0 else first)
-            rows['slot_r'].append(slot[0])
-            rows['slot_a'].append(slot[1])
-            rows['ref_row'].append(row)
-            rows['robot'].append(constants)
-            if with_bounds:
-                b = bounds[i]
-                settle = b.T_D
-                rows['bound_D'].append(b.b_D)
-                rows['bound_e'].append(b.b_e_theta)
-            else:
-                settle = math.inf
-                rows['bound_D'].append(math.inf)
-                rows['bound_e'].append(math.inf)
-            rows['settle_time'].append(settle)
-            rows['settle_step'].append(int(math.ceil(settle / tau - 1e-9))
-                                       if math.isfinite(settle) and settle / tau < steps + 1
-                                       else steps + 1)
-        spans.append((first, len(rows['state'])))
+        order: List[int] = []
+        for part, (a, b) in enumerate(_parts(len(poses) - 1, cores)):
+            first = len(rows['state'])
+            members = [0] + list(range(1 + a, 1 + b))
+            order += members if part == 0 else members[1:]
+            added = _add_rows(rows, members, poses, slots, first, row, constants, bounds, tau,
+                              steps)
+            spans.append((first, first + added))
+        rows_of.append(tuple(_positions(order, spans, len(_parts(len(poses) - 1, cores)))))
     return _Layout(np.array(rows['state'], dtype=float),
                    np.array(rows['leader_of'], dtype=np.int64),
                    np.array(rows['slot_r'], dtype=float), np.array(rows['slot_a'], dtype=float),
@@ -274,7 +282,45 @@ def _layout(scenarios: Sequence[Scenario], steps: int, with_bounds: bool) -> _La
                    np.array(rows['robot'], dtype=float),
                    np.array(rows['settle_step'], dtype=np.int64),
                    np.array(rows['bound_D'], dtype=float), np.array(rows['bound_e'], dtype=float),
-                   np.array(rows['settle_time'], dtype=float), tuple(spans))
+                   np.array(rows['settle_time'], dtype=float), tuple(spans), tuple(rows_of))
+
+
+def _positions(order: List[int], spans: List[Tuple[int, int]], parts: int) -> List[int]:
+    """The rows (in the layout) of a scenario's robots in its own order, from the last
+    ``parts`` spans: the first span's leader, then every part's followers."""
+    out = [spans[-parts][0]]
+    for a, b in spans[-parts:]:
+        out += list(range(a + 1, b))
+    assert len(out) == len(order)
+    return out
+
+
+def _add_rows(rows: Dict[str, List[Any]], members: List[int], poses: List[Any],
+              slots: List[Tuple[float, float]], first: int, row: int, constants: List[float],
+              bounds: Optional[List[Any]], tau: float, steps: int) -> int:
+    """Append the rows of robots ``members`` (0: the leader) of one part; returns how many."""
+    for i in members:
+        pose, slot = poses[i], slots[i]
+        rows['state'].append(list(pose))
+        rows['leader_of'].append(-1 if i == 0 else first)
+        rows['slot_r'].append(slot[0])
+        rows['slot_a'].append(slot[1])
+        rows['ref_row'].append(row)
+        rows['robot'].append(constants)
+        if bounds is not None:
+            b = bounds[i]
+            settle = b.T_D
+            rows['bound_D'].append(b.b_D)
+            rows['bound_e'].append(b.b_e_theta)
+        else:
+            settle = math.inf
+            rows['bound_D'].append(math.inf)
+            rows['bound_e'].append(math.inf)
+        rows['settle_time'].append(settle)
+        rows['settle_step'].append(int(math.ceil(settle / tau - 1e-9))
+                                   if math.isfinite(settle) and settle / tau < steps + 1
+                                   else steps + 1)
+    return len(members)
 
 
 def _steps(scenarios: Sequence[Scenario], duration: Optional[float]) -> Tuple[float, int]:
@@ -326,7 +372,7 @@ def simulate_batch(scenarios: Sequence[Scenario], duration: Optional[float] = No
     count_all = sum(1 + len(sc.follower_names) for sc in scenarios)
     rows = steps // record_every + 1 if record_every > 0 else 0
     check_memory(8 * ((steps + 1) * 2 * len(scenarios) + rows * count_all * _NCOL), steps * tau)
-    lay = _layout(scenarios, steps, with_bounds)
+    lay = _layout(scenarios, steps, with_bounds, numba.get_num_threads())
     count = lay.state.shape[0]
     history = np.zeros((rows, count, _NCOL))
     stats = np.zeros((count, _NSTAT))
@@ -349,10 +395,14 @@ def simulate_batch(scenarios: Sequence[Scenario], duration: Optional[float] = No
             progress(k_end, steps + 1)
     t = np.arange(rows, dtype=float) * tau * max(record_every, 1)
     results = []
-    for sc, (a, b) in zip(scenarios, lay.spans):
-        results.append(SimResult(('leader',) + sc.follower_names, t, history[:, a:b], stats[a:b],
-                                 tau, sc.robot.omega_max, sc.robot.v_max, lay.bound_D[a:b],
-                                 lay.bound_e[a:b], lay.settle_time[a:b]))
+    for sc, rows_of in zip(scenarios, lay.rows_of):
+        a, b = rows_of[0], rows_of[-1] + 1
+        # one part: its rows are contiguous (a view); a split scenario: its leader and the
+        # followers of every part, gathered (the leader copies of the other parts left out)
+        pick: Any = slice(a, b) if list(rows_of) == list(range(a, b)) else np.array(rows_of)
+        results.append(SimResult(('leader',) + sc.follower_names, t, history[:, pick],
+                                 stats[pick], tau, sc.robot.omega_max, sc.robot.v_max,
+                                 lay.bound_D[pick], lay.bound_e[pick], lay.settle_time[pick]))
     return results
 
 
