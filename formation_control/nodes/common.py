@@ -582,10 +582,17 @@ def run_nodes(build: Callable[[], List[Any]], args: Optional[List[str]] = None,
                     code = exit_code(node) or code
             # every summary is written and every bag closed: from here on nothing is lost, so
             # a teardown that hangs (rclpy's destroy_node waits for a handle the C++ events
-            # executor may still hold after a stop early in start-up) ends the process with
-            # its exit code instead of hanging until the script kills it
+            # executor may still hold) ends the process with its exit code instead of hanging
+            # until the script kills it (when the hang lets Python run: it may not)
             watchdog = _exit_after(SHUTDOWN_GRACE, code, nodes[0] if nodes else None)
             for node in nodes:
+                if executor is not None:
+                    # out of the executor first: Jazzy's destroy_node of a node still added
+                    # to an (events) executor can wait forever for its handle
+                    try:
+                        executor.remove_node(node)
+                    except Exception:  # noqa: BLE001 - already removed, or the executor gone
+                        pass
                 node.destroy_node()
         finally:
             rclpy.try_shutdown()
