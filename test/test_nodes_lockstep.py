@@ -139,3 +139,27 @@ def test_bytes_and_message_objects_publish_the_same_messages(root):
     assert len(tf_both) > 200 and len({k[0] for k in packed}) == 8
     for key in reliable | tf_both:
         assert packed[key] == objects[key], key
+
+
+def test_one_time_source_drives_every_clock_of_a_process(ctx):
+    """formation.share_time_source: one /clock subscription in the process, every node's
+    clock still follows /clock."""
+    from rclpy.node import Node
+    from rosgraph_msgs.msg import Clock
+    from builtin_interfaces.msg import Time
+    from formation_control.nodes.formation import share_time_source
+    sim = [Parameter('use_sim_time', value=True)]
+    nodes = [Node(f'n{i}', context=ctx, parameter_overrides=sim) for i in range(3)]
+    pub_node = rclpy.create_node('clock_pub', context=ctx)
+    pub = pub_node.create_publisher(Clock, '/clock', 10)
+    assert share_time_source(nodes) == 2
+    executor = SingleThreadedExecutor(context=ctx)
+    for node in nodes + [pub_node]:
+        executor.add_node(node)
+
+    def at(sec):
+        pub.publish(Clock(clock=Time(sec=sec)))
+        return all(n.get_clock().now().nanoseconds == sec * 10**9 for n in nodes)
+    assert spin_until(executor, lambda: at(42), 10.0)
+    assert spin_until(executor, lambda: pub_node.count_subscribers('/clock') == 1, 5.0)
+    destroy(executor, nodes + [pub_node])

@@ -91,7 +91,27 @@ def build() -> List[Node]:
             options.clock = LockstepClock()
             nodes.append(options.clock)
         nodes.append(VirtualLeader())
+    share_time_source(nodes)
     return nodes
+
+
+def share_time_source(nodes: List[Node]) -> int:
+    """Under sim time, one /clock subscription for the whole process: every node's clock is
+    driven by the first node's time source (rclpy gives each node its own, and each one
+    deserialised every /clock tick: 14 a step in a one-process lockstep run). Returns how many
+    subscriptions were saved."""
+    hub = getattr(nodes[0], '_time_source', None) if nodes else None
+    if hub is None or not hub.ros_time_is_active:
+        return 0
+    saved = 0
+    for node in nodes[1:]:
+        source = getattr(node, '_time_source', None)
+        if source is None or source is hub or not source.ros_time_is_active:
+            continue
+        source.detach_node()               # its /clock subscription goes
+        hub.attach_clock(node.get_clock())
+        saved += 1
+    return saved
 
 
 def _executor(nodes: List[Node]) -> Executor:
