@@ -42,8 +42,7 @@ from formation_control.nodes.common import (CLOCK_QOS, LATCHED_QOS, NS_PER_S, st
 #: The wheel joints, as a URDF (TurtleBot3, ros2_control's diff_drive_controller) names them.
 WHEEL_JOINTS = ('wheel_left_joint', 'wheel_right_joint')
 
-#: joint_states_every = 0 and tf_every = 0 (the defaults): every step up to this many
-#: followers ...
+#: joint_states_every = 0 (the default): every step up to this many followers ...
 JOINT_STATES_ALL_UP_TO = 10
 #: ... and every this many steps in a larger formation.
 JOINT_STATES_LARGE_EVERY = 10
@@ -77,10 +76,9 @@ class RobotSim(Node):
             f'{JOINT_STATES_LARGE_EVERY}th beyond (the wheel topics are two of a robot\'s four '
             'per-step messages)', 0, 100000)
         self.tf_every = declare(
-            self, 'tf_every', 0, 'publish the TF odom -> base_link every this many steps; 0: '
-            f'every step up to {JOINT_STATES_ALL_UP_TO} followers, every '
-            f'{JOINT_STATES_LARGE_EVERY}th beyond (in a large formation TF was a third of the '
-            'messages the recorder takes)', 0, 100000)
+            self, 'tf_every', 1, 'publish the TF odom -> base_link every this many steps (1: '
+            'at every odometry stamp; in a large formation TF is a third of the messages the '
+            'recorder takes)', 1, 100000)
         self.published = 0
         default_name = self.get_namespace().strip('/').split('/')[-1]
         self.name = declare(self, 'robot_name', default_name,
@@ -90,8 +88,6 @@ class RobotSim(Node):
         large = len(followers) > JOINT_STATES_ALL_UP_TO
         if self.joint_states_every == 0:
             self.joint_states_every = JOINT_STATES_LARGE_EVERY if large else 1
-        if self.tf_every == 0:
-            self.tf_every = JOINT_STATES_LARGE_EVERY if large else 1
         if self.name not in followers:
             raise StartupError(f'robot_name = {self.name!r}: not in formation.followers '
                                f'{list(followers)} (run in namespace /<follower>)')
