@@ -423,20 +423,20 @@ def test_drives_a_robot_it_did_not_start(ctx, tmp_path):
         destroy(executor, (leader, ctrl, robot))
 
 
-def test_a_hanging_teardown_ends_with_the_exit_code_and_one_line():
-    """Everything is saved before the teardown; if rclpy's destroy_node then hangs (a handle
-    the events executor still holds), the process exits with its code after the grace time
-    instead of waiting for the script's SIGKILL."""
+def test_a_hanging_teardown_ends_by_its_alarm():
+    """Everything is saved before the teardown; if rclpy's destroy_node then hangs (in C++,
+    with the GIL held), the process ends by SIGALRM after the grace time instead of waiting
+    for the script's SIGKILL."""
+    import signal
     import subprocess
     import sys
     import time
     code = ('import time\n'
-            'from formation_control.nodes.common import _exit_after\n'
-            '_exit_after(0.3, 3, None)\n'
+            'from formation_control.nodes.common import arm_teardown_alarm\n'
+            'assert arm_teardown_alarm(0.5)\n'
             'time.sleep(30)\n')
     start = time.monotonic()
     proc = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
                           timeout=20)
-    assert proc.returncode == 3 and time.monotonic() - start < 10
-    (line,) = proc.stderr.strip().splitlines()
-    assert 'shutdown: teardown did not finish in 0.3 s' in line and 'status 3' in line
+    assert proc.returncode == -signal.SIGALRM, proc.stderr
+    assert time.monotonic() - start < 10

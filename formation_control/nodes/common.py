@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import faulthandler
 import math
-import os
 import signal
 import sys
 import tempfile
@@ -489,20 +488,17 @@ def _spin_in_thread(executor: Any, done: Future, check: Callable[[], None]) -> N
 SHUTDOWN_GRACE = 5.0
 
 
-def _exit_after(seconds: float, code: int, node: Any) -> threading.Timer:
-    """A timer that ends the process with ``code`` after ``seconds`` (cancel it when the
-    teardown returns), saying so on one line."""
-    def stop() -> None:
-        name = node.get_name() if node is not None else 'node'
-        print(f'[WARN] [{name}]: shutdown: teardown did not finish in {seconds:g} s (a handle '
-              f'still held by the executor); exiting with status {code} (everything was saved '
-              'before)', file=sys.stderr, flush=True)
-        sys.stdout.flush()
-        os._exit(code)
-    timer = threading.Timer(seconds, stop)
-    timer.daemon = True
-    timer.start()
-    return timer
+def arm_teardown_alarm(seconds: float) -> bool:
+    """End the process by SIGALRM (exit status 142) if the teardown still runs after
+    ``seconds``. Everything is saved before the teardown; what can hang there is rclpy's
+    ``destroy_node``, waiting in C++ with the GIL held for a handle the events executor still
+    holds, so nothing in Python (a timer thread, a signal handler) could end it: the signal's
+    default action does. Only in the main thread; returns whether it was armed."""
+    if threading.current_thread() is not threading.main_thread():
+        return False
+    signal.signal(signal.SIGALRM, signal.SIG_DFL)
+    signal.alarm(max(1, int(math.ceil(seconds))))
+    return True
 
 
 def run_nodes(build: Callable[[], List[Any]], args: Optional[List[str]] = None,
@@ -573,7 +569,7 @@ def run_nodes(build: Callable[[], List[Any]], args: Optional[List[str]] = None,
             raise
         # Ctrl-C arrived while the node was being built: the context is gone, nothing to do.
     finally:
-        watchdog: Optional[threading.Timer] = None
+        armed = False
         try:
             if executor is not None:
                 executor.shutdown(timeout_sec=1.0)
@@ -581,10 +577,10 @@ def run_nodes(build: Callable[[], List[Any]], args: Optional[List[str]] = None,
                 if exit_code is not None:
                     code = exit_code(node) or code
             # every summary is written and every bag closed: from here on nothing is lost, so
-            # a teardown that hangs (rclpy's destroy_node waits for a handle the C++ events
-            # executor may still hold) ends the process with its exit code instead of hanging
-            # until the script kills it (when the hang lets Python run: it may not)
-            watchdog = _exit_after(SHUTDOWN_GRACE, code, nodes[0] if nodes else None)
+            # a teardown that hangs ends the process by SIGALRM (status 142, which
+            # run_formation.sh reports as a warning) instead of waiting for a SIGKILL. Only
+            # for a clean exit: a failing one must not turn into a warning.
+            armed = code == 0 and arm_teardown_alarm(SHUTDOWN_GRACE)
             for node in nodes:
                 if executor is not None:
                     # out of the executor first: Jazzy's destroy_node of a node still added
@@ -596,8 +592,8 @@ def run_nodes(build: Callable[[], List[Any]], args: Optional[List[str]] = None,
                 node.destroy_node()
         finally:
             rclpy.try_shutdown()
-            if watchdog is not None:
-                watchdog.cancel()
+            if armed:
+                signal.alarm(0)
             for sig, handler in previous.items():
                 signal.signal(sig, handler)
     if code:
