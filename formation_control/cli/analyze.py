@@ -47,7 +47,8 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument('--no-offline', action='store_true',
                         help='skip the offline-simulator comparison')
     parser.add_argument('--baseline', metavar='BAG',
-                        help='compare D with this run of the same config (needs --config)')
+                        help='compare D with this run of the same config (with the config from '
+                        '--config or recorded in the bag)')
     parser.add_argument('--factor', type=float, default=2.0,
                         help='with --baseline: allowed |D - D_baseline| in units of b_D '
                         '(default 2)')
