@@ -213,9 +213,9 @@ run_once() {   # run_once NAME LOSS -> DIR/NAME
             kill -KILL "${PIDS[$i]}" 2>/dev/null; status=1
         fi
         wait "${PIDS[$i]}"; code=$?
-        if [ "$code" = 142 ]; then   # the node's teardown alarm, after saving everything
+        if [ "$code" = 14 ]; then    # the node's teardown alarm, after saving everything
             echo "netns_formation: [$name] warning: ${NAMES[$i]} hung in rclpy's teardown" \
-                 "and ended by its 5 s alarm (exit 142)" >&2
+                 "and ended by its 5 s alarm (exit 14)" >&2
         elif [ "$code" != 0 ] && [ "$code" != 130 ] && [ "$code" != 143 ]; then
             echo "netns_formation: [$name] ${NAMES[$i]} exited with status $code" >&2; status=1
         fi

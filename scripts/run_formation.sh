@@ -311,9 +311,9 @@ stop_all
 for i in "${!NAMES[@]}"; do
     name="${NAMES[$i]}"; code="${EXIT_CODE[$name]:-0}"
     # 130/143: stopped by our SIGINT before rclpy's handler was installed
-    if [ "$code" = 142 ]; then     # SIGALRM: the node's own teardown alarm, after saving
+    if [ "$code" = 14 ]; then      # the node's own teardown alarm, after saving everything
         echo "run_formation: warning: $name hung in rclpy's teardown after saving" \
-             "everything and ended by its 5 s alarm (exit 142)" >&2
+             "everything and ended by its 5 s alarm (exit 14)" >&2
         continue
     fi
     if [ "$code" != 0 ] && [ "$code" != 130 ] && [ "$code" != 143 ]; then

@@ -425,8 +425,8 @@ def test_drives_a_robot_it_did_not_start(ctx, tmp_path):
 
 def test_a_hanging_teardown_ends_by_its_alarm():
     """Everything is saved before the teardown; if rclpy's destroy_node then hangs (in C++,
-    with the GIL held), the process ends by SIGALRM after the grace time instead of waiting
-    for the script's SIGKILL."""
+    with the GIL held), the process exits with status 14 after the grace time instead of
+    waiting for the script's SIGKILL."""
     import signal
     import subprocess
     import sys
@@ -438,5 +438,6 @@ def test_a_hanging_teardown_ends_by_its_alarm():
     start = time.monotonic()
     proc = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
                           timeout=20)
-    assert proc.returncode == -signal.SIGALRM, proc.stderr
+    # a normal exit with the alarm's status, not a death by the signal
+    assert proc.returncode == int(signal.SIGALRM) == 14, proc.stderr
     assert time.monotonic() - start < 10

@@ -2,6 +2,7 @@
 message helpers. No maths here: that lives in :mod:`formation_control.core`."""
 from __future__ import annotations
 
+import ctypes
 import faulthandler
 import math
 import signal
@@ -488,16 +489,26 @@ def _spin_in_thread(executor: Any, done: Future, check: Callable[[], None]) -> N
 SHUTDOWN_GRACE = 5.0
 
 
+#: The exit status of a process its teardown alarm ended (SIGALRM's number: the alarm calls
+#: ``_exit(signal number)``).
+TEARDOWN_ALARM_STATUS = int(signal.SIGALRM)
+
+
 def arm_teardown_alarm(seconds: float) -> bool:
-    """End the process by SIGALRM (exit status 142) if the teardown still runs after
-    ``seconds``. Everything is saved before the teardown; what can hang there is rclpy's
-    ``destroy_node``, waiting in C++ with the GIL held for a handle the events executor still
-    holds, so nothing in Python (a timer thread, a signal handler) could end it: the signal's
-    default action does. Only in the main thread; returns whether it was armed."""
+    """End the process with exit status :data:`TEARDOWN_ALARM_STATUS` if the teardown still
+    runs after ``seconds``. Everything is saved before the teardown; what can hang there is
+    rclpy's ``destroy_node``, waiting in C++ with the GIL held for a handle the events executor
+    still holds, so nothing in Python (a timer thread, a Python signal handler) could end it.
+    libc's ``_exit`` itself is installed as the C handler of SIGALRM: it needs no GIL, and the
+    process exits normally (a death by the signal would make bash print "Alarm clock" with
+    the command line). Only in the main thread; returns whether it was armed."""
     if threading.current_thread() is not threading.main_thread():
         return False
-    signal.signal(signal.SIGALRM, signal.SIG_DFL)
-    signal.alarm(max(1, int(math.ceil(seconds))))
+    libc = ctypes.CDLL(None)
+    libc.signal.argtypes = [ctypes.c_int, ctypes.c_void_p]
+    libc.signal.restype = ctypes.c_void_p
+    libc.signal(int(signal.SIGALRM), ctypes.cast(libc._exit, ctypes.c_void_p).value)
+    libc.alarm(max(1, int(math.ceil(seconds))))
     return True
 
 
@@ -577,9 +588,9 @@ def run_nodes(build: Callable[[], List[Any]], args: Optional[List[str]] = None,
                 if exit_code is not None:
                     code = exit_code(node) or code
             # every summary is written and every bag closed: from here on nothing is lost, so
-            # a teardown that hangs ends the process by SIGALRM (status 142, which
-            # run_formation.sh reports as a warning) instead of waiting for a SIGKILL. Only
-            # for a clean exit: a failing one must not turn into a warning.
+            # a teardown that hangs ends the process (status 14, which run_formation.sh
+            # reports as a warning) instead of waiting for a SIGKILL. Only for a clean exit:
+            # a failing one must not turn into a warning.
             armed = code == 0 and arm_teardown_alarm(SHUTDOWN_GRACE)
             for node in nodes:
                 if executor is not None:
@@ -593,7 +604,7 @@ def run_nodes(build: Callable[[], List[Any]], args: Optional[List[str]] = None,
         finally:
             rclpy.try_shutdown()
             if armed:
-                signal.alarm(0)
+                signal.alarm(0)           # the teardown returned: no alarm
             for sig, handler in previous.items():
                 signal.signal(sig, handler)
     if code:
