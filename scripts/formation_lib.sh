@@ -70,7 +70,7 @@ fc_isolate() {
                  "unset ROS_DOMAIN_ID to take a free domain" >&2; exit 2
         fi
         if found=$(python -m formation_control.nodes.domain_probe "$ROS_DOMAIN_ID" \
-                --seconds 2); then :; else
+                --seconds 4); then :; else
             [ $? = 3 ] || { echo "$prog: cannot look at ROS_DOMAIN_ID=$ROS_DOMAIN_ID" >&2; exit 1; }
             echo "$prog: another formation is running on ROS_DOMAIN_ID=$ROS_DOMAIN_ID" \
                  "($found); unset ROS_DOMAIN_ID to take a free domain" >&2; exit 2
