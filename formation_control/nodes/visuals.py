@@ -103,7 +103,7 @@ LEADER_COLOR = LEADER_COLOUR
 VIOLATION_COLOR = (1.0, 0.0, 0.0)
 
 
-def _marker(ns: str, marker_id: int, kind: int, stamp: TimeMsg, frame: str) -> Marker:
+def _new_marker(ns: str, marker_id: int, kind: int, stamp: TimeMsg, frame: str) -> Marker:
     m = Marker()
     m.header.stamp = stamp
     m.header.frame_id = frame
@@ -120,11 +120,25 @@ def _marker(ns: str, marker_id: int, kind: int, stamp: TimeMsg, frame: str) -> M
 def formation_markers(stamp: TimeMsg, frame: str, leader: Pose,
                       slots: Sequence[Tuple[float, float]], robots: Sequence[Tuple[str, Pose]],
                       body_diameter: float,
-                      violations: Sequence[Tuple[str, float, float, float]]) -> MarkerArray:
+                      violations: Sequence[Tuple[str, float, float, float]],
+                      reuse: Optional[MarkerArray] = None) -> MarkerArray:
     """The markers of one instant: ``slots`` (goal points [m], follower order), the formation
     polygon through them, the ``leader`` pose, each robot's body (a disc of ``body_diameter``
-    [m], to scale, with a heading arrow) and every violation (robot, x, y, peak |omega|)."""
+    [m], to scale, with a heading arrow) and every violation (robot, x, y, peak |omega|).
+
+    ``reuse``: an array this function returned before for the same frame, robots with a pose,
+    number of slots and violations; its markers are filled in again instead of built (building
+    ~25 Marker objects took 2.4 ms of a lockstep step every ``markers_every`` steps)."""
     out: List[Marker] = []
+    pool = iter(reuse.markers) if reuse is not None else None
+
+    def _marker(ns: str, marker_id: int, kind: int, stamp: TimeMsg, frame: str) -> Marker:
+        if pool is None:
+            return _new_marker(ns, marker_id, kind, stamp, frame)
+        m = next(pool)                  # the same ns, id, type and frame as when built
+        m.header.stamp = stamp
+        return m
+
     polygon = _marker('formation', 0, Marker.LINE_STRIP, stamp, frame)
     polygon.scale.x = 0.02
     polygon.color = _color(0.3, 0.3, 0.3, 0.6)
@@ -173,14 +187,13 @@ def formation_markers(stamp: TimeMsg, frame: str, leader: Pose,
         mark.color = _color(*VIOLATION_COLOR, 0.8)
         mark.text = f'{name}: |omega_cmd| = {peak:.3g} rad/s'
         out.append(mark)
-    return MarkerArray(markers=out)
+    return reuse if reuse is not None else MarkerArray(markers=out)
 
 
 class MarkerCache:
-    """:func:`formation_markers`, built once and then updated in place: the same messages at a
-    fraction of the cost (building ~25 Marker objects took 2.4 ms of a lockstep step every
-    ``markers_every`` steps). Rebuilt whenever what the array holds changes (the frame, the
-    robots with a finite pose, the number of slots or violations)."""
+    """:func:`formation_markers`, its array built once and then filled in again: the same
+    messages at a fraction of the cost. Built anew whenever what the array holds changes (the
+    frame, the robots with a finite pose, the number of slots or violations)."""
 
     def __init__(self) -> None:
         self.array: Optional[MarkerArray] = None
@@ -194,35 +207,8 @@ class MarkerCache:
         shown = tuple(name for name, (x, y, _) in robots
                       if math.isfinite(x) and math.isfinite(y))
         key = (frame, len(slots), shown, len(violations), body_diameter)
-        if self.array is None or key != self.key:
-            self.array = formation_markers(stamp, frame, leader, slots, robots, body_diameter,
-                                           violations)
-            self.key = key
-            return self.array
-        markers = self.array.markers
-        for m in markers:
-            m.header.stamp = stamp
-        polygon = markers[0]
-        for point, (x, y) in zip(polygon.points, list(slots) + list(slots[:1])):
-            point.x, point.y = float(x), float(y)
-        for m, (x, y) in zip(markers[1:1 + len(slots)], slots):
-            m.pose.position.x, m.pose.position.y = float(x), float(y)
-        lead = markers[1 + len(slots)]
-        lead.pose.position.x, lead.pose.position.y = leader[0], leader[1]
-        lead.pose.orientation.z = math.sin(0.5 * leader[2])
-        lead.pose.orientation.w = math.cos(0.5 * leader[2])
-        at = 2 + len(slots)
-        for name, (x, y, yaw) in robots:
-            if not (math.isfinite(x) and math.isfinite(y)):
-                continue
-            body, heading, label = markers[at:at + 3]
-            body.pose.position.x, body.pose.position.y = x, y
-            heading.pose.position.x, heading.pose.position.y = x, y
-            heading.pose.orientation.z = math.sin(0.5 * yaw)
-            heading.pose.orientation.w = math.cos(0.5 * yaw)
-            label.pose.position.x, label.pose.position.y = x, y + body_diameter
-            at += 3
-        for mark, (name, x, y, peak) in zip(markers[at:], violations):
-            mark.pose.position.x, mark.pose.position.y = float(x), float(y)
-            mark.text = f'{name}: |omega_cmd| = {peak:.3g} rad/s'
+        reuse = self.array if key == self.key else None
+        self.array = formation_markers(stamp, frame, leader, slots, robots, body_diameter,
+                                       violations, reuse)
+        self.key = key
         return self.array
