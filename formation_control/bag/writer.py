@@ -47,6 +47,15 @@ _MESSAGE_HEAD = struct.Struct('<BQHIQQ')
 _MESSAGE_FIELDS = 2 + 4 + 8 + 8
 
 
+def _widen(record: Any, empty: bool, log_time: int) -> None:
+    """Stretch the message time range of ``record`` (the file's statistics or the open
+    chunk; ``empty``: it holds no message yet) over ``log_time`` [ns]."""
+    if empty or log_time < record.message_start_time:
+        record.message_start_time = log_time
+    if log_time > record.message_end_time:
+        record.message_end_time = log_time
+
+
 def add_message_fast(writer: McapWriter, channel_id: int, log_time: int, data: bytes,
                      publish_time: int, sequence: int) -> None:
     """What ``writer.add_message`` does for a chunked file (statistics, the chunk's message
@@ -61,20 +70,10 @@ def add_message_fast(writer: McapWriter, channel_id: int, log_time: int, data: b
         writer.add_message(channel_id=channel_id, log_time=log_time, data=data,
                            publish_time=publish_time, sequence=sequence)
         return
-    if stats.message_count == 0:
-        stats.message_start_time = log_time
-    elif log_time < stats.message_start_time:
-        stats.message_start_time = log_time
-    if log_time > stats.message_end_time:
-        stats.message_end_time = log_time
+    _widen(stats, stats.message_count == 0, log_time)
     stats.channel_message_counts[channel_id] += 1
     stats.message_count += 1
-    if chunk.num_messages == 0:
-        chunk.message_start_time = log_time
-    elif log_time < chunk.message_start_time:
-        chunk.message_start_time = log_time
-    if log_time > chunk.message_end_time:
-        chunk.message_end_time = log_time
+    _widen(chunk, chunk.num_messages == 0, log_time)
     index = chunk.message_indices.get(channel_id)
     if not index:
         index = chunk.message_indices[channel_id] = MessageIndex(channel_id=channel_id,
