@@ -255,65 +255,66 @@ class RobotSim(Node):
                                                    self.omega, dt)
 
     def _publish(self, stamp: Any) -> None:
-        if self.serialized:
-            self._publish_serialized(stamp)
-            return
-        # one message object each, refilled every step (publish serialises at once): building
-        # an Odometry from scratch was a tenth of the CPU of a 20-follower process
-        odom, joints = self.odom_msg, self.joint_msg
-        odom.header.stamp = stamp
-        self.echo.published(stamp_ns(stamp))
-        odom.pose.pose.position.x = self.x
-        odom.pose.pose.position.y = self.y
+        """The state at ``stamp``: odometry, TF (every ``tf_every``-th), the path now and
+        then, the wheel states (every ``joint_states_every``-th); as CDR bytes, or with
+        ``serialized_publish:=false`` as message objects of the same content."""
+        ns = stamp_ns(stamp)
+        self.echo.published(ns)
         half = 0.5 * self.theta
-        odom.pose.pose.orientation.z = math.sin(half)
-        odom.pose.pose.orientation.w = math.cos(half)
-        odom.twist.twist.linear.x = self.v
-        odom.twist.twist.angular.z = self.omega
-        self.odom_pub.publish(odom)
-        tf = self.tf_msg.transforms[0]
-        tf.header.stamp = stamp
-        tf.transform.translation.x = self.x
-        tf.transform.translation.y = self.y
-        tf.transform.rotation = odom.pose.pose.orientation
+        qz, qw = math.sin(half), math.cos(half)
+        self.odom_pub.publish(self._odometry(stamp, ns, qz, qw))
         if self.published % self.tf_every == 0:
-            self.tf_pub.publish(self.tf_msg)
+            self.tf_pub.publish(self._transform(stamp, ns, qz, qw))
         self.path.add(stamp, self.x, self.y, self.theta)
         if self.published % PATH_PERIOD == 0:
             self.path_pub.publish(self.path.msg)
         self.published += 1
         if (self.published - 1) % self.joint_states_every:
             return
-        joints.header.stamp = stamp
-        joints.position = [self.wheel_angle[1], self.wheel_angle[0]]        # left, right
-        joints.velocity = [self.wheels_applied[1], self.wheels_applied[0]]
-        self.joint_pub.publish(joints)
-        commanded = self.wheel_cmd_msg
-        commanded.header.stamp = stamp
-        commanded.velocity = [self.wheels_cmd[1], self.wheels_cmd[0]]
-        self.wheel_cmd_pub.publish(commanded)
-
-    def _publish_serialized(self, stamp: Any) -> None:
-        """What :meth:`_publish` sends, packed straight to CDR (the same content)."""
-        ns = stamp_ns(stamp)
-        self.echo.published(ns)
-        half = 0.5 * self.theta
-        qz, qw = math.sin(half), math.cos(half)
-        x, y = self.x, self.y
-        self.odom_pub.publish(self.odom_writer.encode(ns, x, y, 0.0, 0.0, 0.0, qz, qw, self.v,
-                                                      0.0, 0.0, 0.0, 0.0, self.omega))
-        if self.published % self.tf_every == 0:
-            self.tf_pub.publish(self.tf_writer.encode(ns, x, y, 0.0, 0.0, 0.0, qz, qw))
-        self.path.add(stamp, x, y, self.theta)
-        if self.published % PATH_PERIOD == 0:
-            self.path_pub.publish(self.path.msg)
-        self.published += 1
-        if (self.published - 1) % self.joint_states_every:
-            return
         angle, applied, asked = self.wheel_angle, self.wheels_applied, self.wheels_cmd
-        self.joint_pub.publish(self.joint_writer.encode(ns, (angle[1], angle[0]),
-                                                        (applied[1], applied[0])))
-        self.wheel_cmd_pub.publish(self.wheel_cmd_writer.encode(ns, (), (asked[1], asked[0])))
+        self.joint_pub.publish(self._wheels(self.joint_msg, self.joint_writer, stamp, ns,
+                                            (angle[1], angle[0]), (applied[1], applied[0])))
+        self.wheel_cmd_pub.publish(self._wheels(self.wheel_cmd_msg, self.wheel_cmd_writer,
+                                                stamp, ns, (), (asked[1], asked[0])))
+
+    # one message object each, refilled every step (publish serialises at once): building an
+    # Odometry from scratch was a tenth of the CPU of a 20-follower process
+    def _odometry(self, stamp: Any, ns: int, qz: float, qw: float) -> Any:
+        if self.serialized:
+            return self.odom_writer.encode(ns, self.x, self.y, 0.0, 0.0, 0.0, qz, qw, self.v,
+                                           0.0, 0.0, 0.0, 0.0, self.omega)
+        odom = self.odom_msg
+        odom.header.stamp = stamp
+        odom.pose.pose.position.x = self.x
+        odom.pose.pose.position.y = self.y
+        odom.pose.pose.orientation.z = qz
+        odom.pose.pose.orientation.w = qw
+        odom.twist.twist.linear.x = self.v
+        odom.twist.twist.angular.z = self.omega
+        return odom
+
+    def _transform(self, stamp: Any, ns: int, qz: float, qw: float) -> Any:
+        if self.serialized:
+            return self.tf_writer.encode(ns, self.x, self.y, 0.0, 0.0, 0.0, qz, qw)
+        tf = self.tf_msg.transforms[0]
+        tf.header.stamp = stamp
+        tf.transform.translation.x = self.x
+        tf.transform.translation.y = self.y
+        tf.transform.rotation.z = qz
+        tf.transform.rotation.w = qw
+        return self.tf_msg
+
+    def _wheels(self, msg: JointState, writer: JointStateWriter, stamp: Any, ns: int,
+                position: Tuple[float, ...], velocity: Tuple[float, ...]) -> Any:
+        """Wheel positions [rad] (none for the commanded speeds) and speeds [rad/s], left then
+        right."""
+        if self.serialized:
+            return writer.encode(ns, position, velocity)
+        msg.header.stamp = stamp
+        if position:
+            msg.position = list(position)
+        msg.velocity = list(velocity)
+        return msg
 
     def _on_timer(self) -> None:
         """realtime: integrate the held command over the time that really passed since the
