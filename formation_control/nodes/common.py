@@ -40,7 +40,7 @@ TIME_MODES = ('realtime', 'lockstep')
 NS_PER_S = 1_000_000_000
 
 #: State and commands: reliable, keep last 50 (at 100 Hz this is 0.5 s of slack for a slow
-#: subscriber). Lockstep publishers keep 1000 (see :func:`state_qos`).
+#: subscriber), in both time modes (see :func:`state_qos`).
 STATE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=50,
                        reliability=ReliabilityPolicy.RELIABLE,
                        durability=DurabilityPolicy.VOLATILE)
@@ -212,13 +212,11 @@ def time_mode_of(node: Node) -> str:
     return str(mode)
 
 
-#: lockstep: what state publishers offer. A reliable writer drops what a slow reader has not
-#: acknowledged once its history is full (two lockstep runs at once on 2 cores once lost 31
-#: commands of one robot in the bag); 1000 made realtime runs drift and lockstep nodes hang at
-#: shutdown on a loaded machine, so both modes keep 50 for now.
-LOCKSTEP_STATE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=50,
-                                reliability=ReliabilityPolicy.RELIABLE,
-                                durability=DurabilityPolicy.VOLATILE)
+#: lockstep: what state publishers offer, for now the realtime profile. A reliable writer drops
+#: what a slow reader has not acknowledged once its history is full (two lockstep runs at once
+#: on 2 cores once lost 31 commands of one robot in the bag); a depth of 1000 made realtime runs
+#: drift and lockstep nodes hang at shutdown on a loaded machine.
+LOCKSTEP_STATE_QOS = STATE_QOS
 
 
 def state_qos(mode: str) -> QoSProfile:
