@@ -127,7 +127,8 @@ def _omega_max_from_diagnostics(bag: Bag) -> Optional[float]:
     return None
 
 
-def _sample_time(bag: Bag) -> float:
+def median_sample_time(bag: Bag) -> float:
+    """The median period between odometry samples of every robot [s] (nan without any)."""
     diffs = [np.diff(r.t) for r in bag.robots.values() if r.t.size > 2]
     if not diffs:
         return math.nan
@@ -224,7 +225,7 @@ def _errors(scenario: Scenario, name: str, track: RobotTrack, leader: Optional[R
 def analyze_bag(bag: Bag, scenario: Optional[Scenario] = None,
                 compare_offline: bool = True) -> Analysis:
     """Metrics of every robot in ``bag`` (see :class:`RobotMetrics`)."""
-    tau = scenario.controller.sample_time if scenario is not None else _sample_time(bag)
+    tau = scenario.controller.sample_time if scenario is not None else median_sample_time(bag)
     omega_max = (scenario.robot.omega_max if scenario is not None
                  else _omega_max_from_diagnostics(bag))
     leader = bag.robots.get(LEADER)

@@ -16,6 +16,7 @@ from typing import Any, Dict, List, Optional
 
 import numpy as np
 
+from formation_control.analysis.metrics import median_sample_time
 from formation_control.bag.reader import LEADER, Bag
 from formation_control.bag.writer import RUN_KEY, SCENARIO_KEY
 from formation_control.core.config import read_params_text, scenario_from_parameters
@@ -61,12 +62,6 @@ def run_description(bag: Bag) -> Dict[str, Any]:
 
 def _names(names: List[str]) -> str:
     return ', '.join(names) if names else 'none'
-
-
-def median_sample_time(bag: Bag) -> float:
-    """The median period between odometry samples of every robot [s] (nan without any)."""
-    diffs = [np.diff(r.t) for r in bag.robots.values() if r.t.size > 2]
-    return float(np.median(np.concatenate(diffs))) if diffs else math.nan
 
 
 def reference_gap(bag: Bag, scenario: Scenario) -> Optional[float]:
@@ -130,5 +125,5 @@ def _text(value: Any) -> str:
     return 'unset' if value is None else str(value)
 
 
-__all__ = ['RecordedConfig', 'config_differences', 'config_mismatch',
-           'median_sample_time', 'recorded_scenario', 'reference_gap', 'run_description']
+__all__ = ['RecordedConfig', 'config_differences', 'config_mismatch', 'recorded_scenario',
+           'reference_gap', 'run_description']
