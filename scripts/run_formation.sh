@@ -326,39 +326,8 @@ for i in "${!NAMES[@]}"; do
     fi
 done
 if [ -f "$OUT/checker_summary.json" ]; then
-    python - "$OUT/checker_summary.json" >"$OUT/logs/checker_line.txt" <<'PY' || CHECKER_BAD=1
-import json, sys
-try:
-    s = json.load(open(sys.argv[1]))
-except (OSError, ValueError) as exc:
-    sys.exit(f'run_formation: the checker summary {sys.argv[1]} is unreadable ({exc})')
-bad = s['violating_robots']
-robots = s['robots']
-parts = ['no w_max violation' if not bad else
-         'w_max exceeded by ' + ', '.join(
-             f"{n} ({robots[n]['omega_violation_steps']} steps, first at t = "
-             f"{robots[n]['first_omega_violation_time']:.2f} s)"
-             if robots[n]['first_omega_violation_time'] is not None else n for n in bad)]
-foreign = s.get('foreign_publishers', [])
-if foreign:
-    dropped = sum(r.get('foreign_commands', 0) for r in robots.values())
-    parts.append(f'{len(foreign)} foreign publisher(s) ('
-                 + ', '.join(f"{f['node']} on {f['topic']}" for f in foreign[:3])
-                 + (', ...' if len(foreign) > 3 else '') + f'), {dropped} foreign commands '
-                 'dropped')
-for key, label in (('non_finite_commands', 'non-finite commands'),
-                   ('refused_commands', 'refused commands'),
-                   ('refused_states', 'refused odometry messages'),
-                   ('deadline_misses', 'deadline misses'),
-                   ('liveliness_lost', 'publishers that lost liveliness')):
-    count = sum(r.get(key, 0) for r in robots.values())
-    if count:
-        parts.append(f'{count} {label}')
-restarts = sum(len(r.get('restarts', [])) for r in robots.values())
-if restarts:
-    parts.append(f'{restarts} node restart(s)')
-print('; '.join(parts))
-PY
+    python -m formation_control.analysis.checker_line "$OUT/checker_summary.json" \
+        >"$OUT/logs/checker_line.txt" || CHECKER_BAD=1
     [ "$CHECKER_BAD" = 1 ] && fail_run "the checker summary is unreadable"
     CHECKER_LINE=$(cat "$OUT/logs/checker_line.txt")
     echo "run_formation: checker: $CHECKER_LINE"

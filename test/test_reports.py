@@ -293,3 +293,19 @@ def test_a_run_that_left_the_baseline_band_exits_1(ex3_bag, tmp_path):
                      proc.stdout), proc.stdout
     assert 'robot3: max |D - D_baseline| = 0.0000 m' in proc.stdout
     assert 'the run left the baseline band' in proc.stderr
+
+
+def test_the_checker_line_counts_what_went_wrong():
+    """The one line run_formation.sh ends with (and report.md's counts) from a checker
+    summary: the w_max verdict, foreign publishers, every non-zero counter, restarts."""
+    from formation_control.analysis.checker_line import checker_line, main
+    robot = {'omega_violation_steps': 3, 'first_omega_violation_time': 20.931,
+             'foreign_commands': 7, 'deadline_misses': 2, 'restarts': [{'t': 3.0}]}
+    summary = {'violating_robots': ['r1'], 'robots': {'r1': robot, 'leader': {}},
+               'foreign_publishers': [{'node': '/teleop', 'topic': '/r1/cmd_vel'}]}
+    assert checker_line(summary) == (
+        'w_max exceeded by r1 (3 steps, first at t = 20.93 s); 1 foreign publisher(s) '
+        '(/teleop on /r1/cmd_vel), 7 foreign commands dropped; 2 deadline misses; '
+        '1 node restart(s)')
+    assert checker_line({'violating_robots': [], 'robots': {}}) == 'no w_max violation'
+    assert main(['/nonexistent/checker_summary.json']) == 1

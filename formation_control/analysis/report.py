@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Dict, List, Optional, Sequence, Tuple
 
+from formation_control.analysis.checker_line import counted
 from formation_control.analysis.compare import Comparison
 from formation_control.analysis.metrics import Analysis, RobotMetrics
 from formation_control.bag.reader import LEADER
@@ -29,15 +30,6 @@ FIGURE_CAPTIONS = {
     'wheels.png': 'Wheel speeds, applied and commanded, against the motor limit',
     'scene.png': 'The markers of /formation/markers at a few instants',
 }
-
-#: Checker counters worth a line in the report, with what they count.
-CHECKER_COUNTS = (('non_finite_commands', 'non-finite commands'),
-                  ('refused_commands', 'refused commands'),
-                  ('refused_states', 'refused odometry messages'),
-                  ('foreign_commands', 'foreign commands dropped'),
-                  ('deadline_misses', 'deadline misses'),
-                  ('liveliness_lost', 'publishers that lost liveliness'),
-                  ('wheel_saturation_episodes', 'wheel saturation episode(s)'))
 
 
 @dataclass
@@ -114,25 +106,8 @@ def _verdict(analysis: Analysis, context: ReportContext) -> List[str]:
     parts.append('wheel clamp (1) needed by ' + ', '.join(saturated) if saturated
                  else 'the wheel clamp (1) never needed')
     if context.checker is not None:
-        parts += _checker_counts(context.checker)
+        parts += counted(context.checker)
     return [f'**{"; ".join(parts)}.**']
-
-
-def _checker_counts(summary: Dict[str, Any]) -> List[str]:
-    robots = summary.get('robots', {}) if isinstance(summary.get('robots'), dict) else {}
-    out = []
-    foreign = summary.get('foreign_publishers') or []
-    if foreign:
-        out.append(f'{len(foreign)} foreign publisher(s)')
-    for key, label in CHECKER_COUNTS:
-        count = sum(int(r.get(key, 0) or 0) for r in robots.values() if isinstance(r, dict))
-        if count:
-            out.append(f'{count} {label}')
-    restarts = sum(len(r.get('restarts', []) or []) for r in robots.values()
-                   if isinstance(r, dict))
-    if restarts:
-        out.append(f'{restarts} node restart(s)')
-    return out
 
 
 def _conditions(report: FeasibilityReport) -> List[str]:

@@ -1,0 +1,74 @@
+"""The checker's summary in one line: what ``run_formation.sh`` ends with, and what report.md
+counts (``python -m formation_control.analysis.checker_line SUMMARY.json``). Pure: json only.
+"""
+from __future__ import annotations
+
+import json
+import sys
+from typing import Any, Dict, List, Optional
+
+#: Counters of the checker's per-robot summary worth a word, with what they count.
+COUNTS = (('non_finite_commands', 'non-finite commands'),
+          ('refused_commands', 'refused commands'),
+          ('refused_states', 'refused odometry messages'),
+          ('deadline_misses', 'deadline misses'),
+          ('liveliness_lost', 'publishers that lost liveliness'))
+
+
+def _robots(summary: Dict[str, Any]) -> Dict[str, Dict[str, Any]]:
+    robots = summary.get('robots')
+    return {n: r for n, r in robots.items() if isinstance(r, dict)} \
+        if isinstance(robots, dict) else {}
+
+
+def counted(summary: Dict[str, Any]) -> List[str]:
+    """Everything but the w_max verdict: foreign publishers (the first three named, the
+    commands dropped), each non-zero counter of :data:`COUNTS`, node restarts."""
+    robots = _robots(summary)
+    parts = []
+    foreign = [f for f in summary.get('foreign_publishers') or [] if isinstance(f, dict)]
+    if foreign:
+        dropped = sum(int(r.get('foreign_commands', 0) or 0) for r in robots.values())
+        parts.append(f'{len(foreign)} foreign publisher(s) ('
+                     + ', '.join(f"{f.get('node', '?')} on {f.get('topic', '?')}"
+                                 for f in foreign[:3])
+                     + (', ...' if len(foreign) > 3 else '') + f'), {dropped} foreign commands '
+                     'dropped')
+    for key, label in COUNTS:
+        count = sum(int(r.get(key, 0) or 0) for r in robots.values())
+        if count:
+            parts.append(f'{count} {label}')
+    restarts = sum(len(r.get('restarts', []) or []) for r in robots.values())
+    if restarts:
+        parts.append(f'{restarts} node restart(s)')
+    return parts
+
+
+def checker_line(summary: Dict[str, Any]) -> str:
+    """The w_max verdict (each robot over w_max with its steps and first time), then
+    :func:`counted`."""
+    robots = _robots(summary)
+    bad = summary['violating_robots']
+    verdict = ('no w_max violation' if not bad else 'w_max exceeded by ' + ', '.join(
+        f"{n} ({robots[n]['omega_violation_steps']} steps, first at t = "
+        f"{robots[n]['first_omega_violation_time']:.2f} s)"
+        if robots[n]['first_omega_violation_time'] is not None else n for n in bad))
+    return '; '.join([verdict] + counted(summary))
+
+
+def main(argv: Optional[List[str]] = None) -> int:
+    args = sys.argv[1:] if argv is None else argv
+    try:
+        with open(args[0]) as f:
+            summary = json.load(f)
+        print(checker_line(summary))
+    except (OSError, ValueError, KeyError, TypeError, IndexError) as exc:
+        name = args[0] if args else 'SUMMARY.json'
+        print(f'run_formation: the checker summary {name} is unreadable ({exc})',
+              file=sys.stderr)
+        return 1
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
