@@ -370,7 +370,8 @@ PY
     [ "$BAG_INCOMPLETE" = 1 ] && { FAILURES+=("messages missing from the bag"); STATUS=1; }
 fi
 if [ "$RECORD" = 1 ] && [ "$ANALYZE" = 1 ] && [ -d "$OUT/bag" ]; then
-    if ros2 run formation_control analyze "$OUT/bag" --config "$CONFIG" --out "$OUT/report" \
+    # the config recorded with the bag: the file plus every -p override of the run
+    if ros2 run formation_control analyze "$OUT/bag" --out "$OUT/report" \
             >"$OUT/logs/analyze.log" 2>&1; then
         if [ $STATUS = 0 ]; then
             echo "run_formation: report in $OUT/report (summary.json, report.md, figures)"

@@ -44,16 +44,34 @@ def counted(summary: Dict[str, Any]) -> List[str]:
     return parts
 
 
+def separation_part(summary: Dict[str, Any]) -> List[str]:
+    """The followers' contacts below 2 r (with the closest approach); with collision
+    avoidance on and no contact, that it held."""
+    separation = summary.get('separation')
+    if not isinstance(separation, dict) or separation.get('minimum') is None:
+        return []
+    pair = '-'.join(separation.get('closest_pair') or ['?', '?'])
+    closest = (f"closest {pair} {separation['minimum']:.3f} m at t = "
+               f"{separation.get('time_of_minimum') or 0.0:.2f} s")
+    episodes = int(separation.get('contact_episodes') or 0)
+    if episodes:
+        return [f"{episodes} contact episode(s) below 2 r = "
+                f"{separation.get('contact_distance'):g} m ({closest})"]
+    if summary.get('safety_enabled'):
+        return [f'no contact ({closest})']
+    return []
+
+
 def checker_line(summary: Dict[str, Any]) -> str:
     """The w_max verdict (each robot over w_max with its steps and first time), then
-    :func:`counted`."""
+    :func:`counted` and :func:`separation_part`."""
     robots = _robots(summary)
     bad = summary['violating_robots']
     verdict = ('no w_max violation' if not bad else 'w_max exceeded by ' + ', '.join(
         f"{n} ({robots[n]['omega_violation_steps']} steps, first at t = "
         f"{robots[n]['first_omega_violation_time']:.2f} s)"
         if robots[n]['first_omega_violation_time'] is not None else n for n in bad))
-    return '; '.join([verdict] + counted(summary))
+    return '; '.join([verdict] + counted(summary) + separation_part(summary))
 
 
 def main(argv: Optional[List[str]] = None) -> int:

@@ -21,6 +21,7 @@ from formation_control.core.formation import slot_goal
 from formation_control.core.json_ready import json_ready
 from formation_control.core.kinematics import clamp_wheels
 from formation_control.core.params import Scenario
+from formation_control.core.separation import SeparationReport, separation_report
 from formation_control.core.sim import SimResult, simulate
 from formation_control.core.trajectory import make_trajectory
 
@@ -88,6 +89,11 @@ class Analysis:
     t0: float                # the leader's t = 0 [s] (reference path stamp; 0 in lockstep)
     robots: Dict[str, RobotMetrics]
     offline: Optional[SimResult] = None
+    #: closest approach of every follower pair (two or more followers), times from t0
+    separation: Optional[SeparationReport] = None
+    #: (t [s from t0], x [m], y [m], names): the samples the separation was taken at, shape
+    #: (rows,) and (rows, followers)
+    separation_samples: Optional[Any] = None
 
     @property
     def followers(self) -> List[str]:
@@ -114,6 +120,10 @@ class Analysis:
             'sample_time': self.tau,
             'violating_robots': self.violating_robots,
             'robots': {n: r.to_dict() for n, r in self.robots.items()},
+            **({'safety_enabled': bool(self.scenario is not None
+                                       and self.scenario.barrier.enabled),
+                'separation': self.separation.to_dict()}
+               if self.separation is not None else {}),
         })
 
 
@@ -265,7 +275,32 @@ def analyze_bag(bag: Bag, scenario: Optional[Scenario] = None,
         robots[name] = metrics
     analysis = Analysis(bag, scenario, tau, t0, robots, offline)
     analysis.robots = {n: robots[n] for n in [LEADER] + analysis.followers if n in robots}
+    contact = scenario.barrier.separation if scenario is not None else math.nan
+    samples = follower_positions(bag, analysis.followers, tau)
+    if samples is not None:
+        t, x, y, names = samples
+        analysis.separation = separation_report(t - t0, x, y, names, contact)
+        analysis.separation_samples = (t - t0, x, y, names)
     return analysis
+
+
+def follower_positions(bag: Bag, names: List[str], tau: float) -> Optional[Any]:
+    """(t [s], x [m], y [m], names): every follower's position at common sample times, the
+    first follower's odometry stamps where every follower has odometry, the others
+    interpolated there (lockstep stamps coincide: the recorded values themselves). None with
+    fewer than two followers with odometry."""
+    used = [n for n in names if n in bag.robots and bag.robots[n].t.size]
+    tracks = [bag.robots[n] for n in used]
+    if len(tracks) < 2:
+        return None
+    start = max(float(tr.t[0]) for tr in tracks)
+    stop = min(float(tr.t[-1]) for tr in tracks)
+    grid = tracks[0].t[(tracks[0].t >= start - tau / 2) & (tracks[0].t <= stop + tau / 2)]
+    if grid.size == 0:
+        return None
+    x = np.column_stack([np.interp(grid, tr.t, tr.x) for tr in tracks])
+    y = np.column_stack([np.interp(grid, tr.t, tr.y) for tr in tracks])
+    return grid, x, y, used
 
 
 def _shift(value: Optional[float], t0: float) -> Optional[float]:

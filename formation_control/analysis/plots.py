@@ -28,7 +28,7 @@ matplotlib.use('Agg')
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
-from matplotlib.patches import Patch  # noqa: E402
+from matplotlib.patches import Circle, Patch  # noqa: E402
 
 from formation_control.analysis.colours import RGB, robot_colours  # noqa: E402
 from formation_control.analysis.metrics import Analysis  # noqa: E402
@@ -60,7 +60,7 @@ def snapshot_times(t: np.ndarray, count: int = 5) -> List[float]:
 
 def figure_trajectories(analysis: Analysis) -> Figure:
     """Paths of every robot, the reference x_d and the formation polygon at a few instants."""
-    fig, ax = plt.subplots(figsize=(7.5, 6.5))
+    fig, ax = plt.subplots(figsize=(9.5, 6.5))
     bag, colours = analysis.bag, colours_of(analysis)
     if analysis.scenario is not None:
         traj = make_trajectory(analysis.scenario.trajectory)
@@ -97,13 +97,121 @@ def figure_trajectories(analysis: Analysis) -> Figure:
     if any(m.violations for m in analysis.robots.values()):
         ax.plot([], [], 'X', ms=9, mfc='white', mec='black',
                 label='$|\\omega_{cmd}| > w_{max}$ (robot colour)')
+    _mark_closest_approaches(analysis, ax)
     ax.plot([], [], color='0.45', lw=0.8, label='formation at the times written')
     ax.set_xlabel('x [m]')
     ax.set_ylabel('y [m]')
     ax.set_aspect('equal', adjustable='datalim')
     ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=8, loc='best')
+    ax.legend(fontsize=8, loc='upper left', bbox_to_anchor=(1.02, 1.0))
     ax.set_title('Trajectories and formation (cf. Figs. 5, 10, 11)')
+    fig.tight_layout()
+    return fig
+
+
+#: Closest approaches marked on the trajectory figure at most (the closest first).
+MAX_MARKED_APPROACHES = 6
+CONTACT_COLOUR = '#d62728'
+
+
+def closest_approaches(analysis: Analysis) -> List[Tuple[str, str, float, float, bool]]:
+    """(a, b, distance [m], t [s from t0], contact) to mark: the closest instant of every
+    contact episode below 2 r, else the closest pair of the run; closest first."""
+    report = analysis.separation
+    if report is None or not report.pairs:
+        return []
+    marks = [(p.a, p.b, e.minimum, e.time, True) for p in report.pairs for e in p.episodes]
+    if not marks:
+        closest = report.closest
+        assert closest is not None
+        marks = [(closest.a, closest.b, closest.minimum, closest.time, False)]
+    return sorted(marks, key=lambda m: m[2])[:MAX_MARKED_APPROACHES]
+
+
+def _mark_closest_approaches(analysis: Analysis, ax: Any) -> None:
+    """Each closest approach: both robots joined at that instant; and a zoomed inset around the
+    closest one with the robots' paths and their discs of radius r there."""
+    samples = analysis.separation_samples
+    marks = closest_approaches(analysis)
+    if samples is None or not marks or analysis.separation is None:
+        return
+    t, x, y, names = samples
+    colours = colours_of(analysis)
+    for a, b, distance, when, contact in marks:
+        k = int(np.argmin(np.abs(t - when)))
+        i, j = names.index(a), names.index(b)
+        ax.plot([x[k, i], x[k, j]], [y[k, i], y[k, j]], '-o',
+                color=CONTACT_COLOUR if contact else '0.25', ms=7, mfc='none', mew=1.4, lw=1.2)
+    contact_distance = analysis.separation.contact
+    ax.plot([], [], '-o', color=CONTACT_COLOUR if marks[0][4] else '0.25', ms=6, mfc='none',
+            label=(f'closest approach below 2 r = {contact_distance:g} m' if marks[0][4]
+                   else 'closest approach of two followers'))
+    a, b, distance, when, contact = marks[0]
+    k = int(np.argmin(np.abs(t - when)))
+    i, j = names.index(a), names.index(b)
+    cx, cy = 0.5 * (x[k, i] + x[k, j]), 0.5 * (y[k, i] + y[k, j])
+    radius = 0.5 * contact_distance if math.isfinite(contact_distance) else 0.5 * distance
+    half = max(6.0 * radius, 2.0 * distance, 1e-3)
+    # the inset in the corner of the plotted data farthest from the approach
+    box = ax.dataLim
+    fx = (cx - box.x0) / max(box.width, 1e-9)
+    fy = (cy - box.y0) / max(box.height, 1e-9)
+    left = 0.03 if fx > 0.5 else 0.59
+    bottom = 0.59 if fy < 0.5 else 0.03
+    inset = ax.inset_axes([left, bottom, 0.38, 0.38])
+    window = np.abs(t - when) <= max(2.0, 40.0 * (t[1] - t[0]) if t.size > 1 else 2.0)
+    for n, name in enumerate(names):
+        inset.plot(x[window, n], y[window, n], lw=1.0, color=colours[name], gid=name)
+    for n, name in ((i, a), (j, b)):
+        inset.add_patch(Circle((x[k, n], y[k, n]), radius, fill=False, lw=1.2,
+                               color=colours[name], gid=name))
+    inset.plot([x[k, i], x[k, j]], [y[k, i], y[k, j]], '-', lw=1.0,
+               color=CONTACT_COLOUR if contact else '0.25')
+    inset.set_xlim(cx - half, cx + half)
+    inset.set_ylim(cy - half, cy + half)
+    inset.set_aspect('equal', adjustable='box')
+    inset.tick_params(labelsize=6)
+    inset.text(0.03, 0.97, f'{a}-{b}: {distance:.3f} m\nat t = {when:.2f} s'
+               + (' (contact)' if contact else '') + f'\ndiscs of r = {radius:g} m',
+               transform=inset.transAxes, fontsize=7, va='top',
+               color=CONTACT_COLOUR if contact else '0.2',
+               bbox={'facecolor': 'white', 'alpha': 0.8, 'lw': 0})
+    ax.indicate_inset_zoom(inset, edgecolor='0.4')
+
+
+def figure_separation(analysis: Analysis) -> Figure:
+    """Each follower's distance to its nearest other follower over time, against 2 r (and
+    the look-ahead separation 2 (r + l) the filter keeps, when it is on)."""
+    fig, ax = plt.subplots(figsize=(10, 4.2))
+    samples, colours = analysis.separation_samples, colours_of(analysis)
+    assert samples is not None and analysis.separation is not None
+    t, x, y, names = samples
+    nearest = np.empty_like(x)
+    for i in range(len(names)):                 # a robot at a time: rows x robots memory
+        d = np.hypot(x - x[:, i:i + 1], y - y[:, i:i + 1])
+        d[:, i] = np.inf
+        nearest[:, i] = d.min(axis=1)
+    for i, name in enumerate(names):
+        ax.plot(t, nearest[:, i], lw=1.0, color=colours[name], label=name, gid=name)
+    contact = analysis.separation.contact
+    if math.isfinite(contact):
+        ax.axhline(contact, color=CONTACT_COLOUR, lw=1.2, ls='--',
+                   label=f'2 r = {contact:g} m (contact)')
+    scenario = analysis.scenario
+    if scenario is not None and scenario.barrier.enabled:
+        ax.axhline(contact + 2.0 * scenario.barrier.lookahead, color='0.35', lw=0.9, ls=':',
+                   label=f'2 (r + l) = {scenario.barrier.safe_distance:g} m (barrier, on the '
+                   'look-ahead points)')
+    top = float(np.nanpercentile(nearest, 99.5)) if nearest.size else 1.0
+    ax.set_ylim(0.0, max(top, 2.5 * contact if math.isfinite(contact) else 0.0) * 1.05 or 1.0)
+    ax.set_xlabel('t [s]')
+    ax.set_ylabel('nearest follower [m]')
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=7, loc='upper left', bbox_to_anchor=(1.01, 1.0))
+    on = scenario is not None and scenario.barrier.enabled
+    ax.set_title('Separation of the followers (centre to centre), collision avoidance '
+                 + ('on' if on else 'off'))
+    fig.tight_layout()
     return fig
 
 
@@ -330,6 +438,8 @@ def figures_of(analysis: Analysis) -> Dict[str, Figure]:
         figures['bounds.png'] = figure_bounds(analysis)
     figures['velocities.png'] = figure_velocities(analysis)
     figures['wheels.png'] = figure_wheels(analysis)
+    if analysis.separation_samples is not None:
+        figures['separation.png'] = figure_separation(analysis)
     return figures
 
 
@@ -340,5 +450,6 @@ def plot_all(analysis: Analysis, out: Path) -> List[Path]:
 
 
 __all__ = ['clip_spikes', 'colours_of', 'figure_bounds', 'figure_errors',
-           'figure_trajectories', 'figure_velocities', 'figure_wheels', 'figures_of',
+           'figure_separation', 'figure_trajectories', 'figure_velocities', 'figure_wheels',
+           'figures_of', 'closest_approaches',
            'plot_all', 'snapshot_times', 'violation_spans']

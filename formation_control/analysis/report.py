@@ -29,6 +29,8 @@ FIGURE_CAPTIONS = {
                       '7, 12)',
     'wheels.png': 'Wheel speeds, applied and commanded, against the motor limit',
     'scene.png': 'The markers of /formation/markers at a few instants',
+    'separation.png': 'Distance of each follower to its nearest other follower, against the '
+                      'contact distance 2 r',
 }
 
 
@@ -107,7 +109,51 @@ def _verdict(analysis: Analysis, context: ReportContext) -> List[str]:
                  else 'the wheel clamp (1) never needed')
     if context.checker is not None:
         parts += counted(context.checker)
+    if analysis.separation is not None:
+        parts.append(_separation_verdict(analysis))
     return [f'**{"; ".join(parts)}.**']
+
+
+def _separation_verdict(analysis: Analysis) -> str:
+    report = analysis.separation
+    assert report is not None
+    closest = report.closest
+    assert closest is not None
+    where = f'{closest.a}-{closest.b} {closest.minimum:.3f} m at t = {closest.time:.2f} s'
+    if report.episodes:
+        return (f'{report.episodes} contact episode(s) below 2 r = {report.contact:g} m '
+                f'(closest {where})')
+    if math.isnan(report.contact):
+        return f'closest followers {where} (no config: 2 r unknown)'
+    return f'no follower pair below 2 r = {report.contact:g} m (closest {where})'
+
+
+def _separation(analysis: Analysis) -> List[str]:
+    """Closest approach of every pair, each episode below 2 r."""
+    report = analysis.separation
+    if report is None:
+        return []
+    scenario = analysis.scenario
+    on = scenario is not None and scenario.barrier.enabled
+    lines = ['', '## Separation of the followers', '',
+             f'Centre-to-centre distance of every follower pair at the odometry stamps, against '
+             f'2 r = {report.contact:g} m (safety.robot_radius); collision avoidance '
+             f'{"on" if on else "off"}.', '']
+    pairs = sorted(report.pairs, key=lambda p: p.minimum)
+    shown = pairs[:10]
+    lines += _table(('pair', 'closest [m]', 'at t [s]', 'episodes below 2 r'),
+                    [(f'{p.a}-{p.b}', f'{p.minimum:.4f}', f'{p.time:.2f}', str(len(p.episodes)))
+                     for p in shown])
+    if len(pairs) > len(shown):
+        lines += ['', f'({len(pairs) - len(shown)} more pairs, all farther apart: see '
+                  'summary.json)']
+    episodes = [(p, e) for p in pairs for e in p.episodes]
+    if episodes:
+        lines += ['', 'Contact episodes:', '']
+        lines += _table(('pair', 'start [s]', 'end [s]', 'closest [m]', 'at t [s]'),
+                        [(f'{p.a}-{p.b}', f'{e.start:.2f}', f'{e.end:.2f}', f'{e.minimum:.4f}',
+                          f'{e.time:.2f}') for p, e in episodes])
+    return lines
 
 
 def _conditions(report: FeasibilityReport) -> List[str]:
@@ -203,6 +249,7 @@ def render_markdown(analysis: Analysis, figures: Sequence[str] = (),
         lines += _table(header, _robot_rows(followers))
     else:
         lines.append('No follower in the bag.')
+    lines += _separation(analysis)
     episodes = [(n, v) for n, m in analysis.robots.items() for v in m.violations]
     if episodes:
         lines += ['', '## Violations of w_max', '']

@@ -1,9 +1,14 @@
-"""``check_formation CONFIG [--json]``: the feasibility planner.
+"""``check_formation CONFIG [--json] [--simulate [S]] [-p NAME:=VALUE ...]``: the feasibility
+planner.
 
 Prints every condition of the paper with its numbers and PASS/FAIL ((9), (13), (14), and for a
 formation (38), (39)), the ultimate bounds (21), (22), (27), (28) per robot, and the per-slot
 check (speed against v_max, direction rate against w_max - Omega_max) naming where each slot
-breaches. Exit code 0 when everything holds, 1 when anything fails, 2 on a bad config.
+breaches, and the slot spacing against the robots' bodies: two slots closer than 2 r
+(``safety.robot_radius``) put the robots on each other; with ``safety.enabled`` the filter keeps
+their look-ahead points 2 (r + l) apart, so slots closer than that cannot be held. Exit code 0
+when everything holds, 1 when anything fails (slots closer than 2 r only with safety on), 2 on a
+bad config.
 
 The conditions are asymptotic: a follower that starts on its slot or reaches it from the side
 can still breach w_max for a few steps while the estimator (7) sees D near 0. ``--simulate [S]``
@@ -17,13 +22,14 @@ import argparse
 import json
 import math
 import sys
-from typing import List, Optional
+from typing import List, Optional, Tuple
 
-from formation_control.cli.common import fail, load_or_exit
+from formation_control.cli.common import OVERRIDE_HELP, fail, load_or_exit
 from formation_control.core.errors import ParameterError
 from formation_control.core.json_ready import json_ready
 from formation_control.core.feasibility import FeasibilityReport, check_scenario
 from formation_control.core.params import Scenario
+from formation_control.core.separation import slot_spacing
 
 
 def _verdict(ok: bool) -> str:
@@ -82,11 +88,47 @@ def render(scenario: Scenario, report: FeasibilityReport, source: str) -> str:
                      f'{len(report.curvature_crossings)} places a lap:')
         for c in report.curvature_crossings:
             lines.append(f'      t = {c.t:.2f} s at ({c.leader_x:.2f}, {c.leader_y:.2f})')
+    spacing_lines, spacing_failed = render_spacing(scenario)
+    lines += spacing_lines
     failed = [c.equation for c in report.conditions if not c.holds]
     failed += [f'slot {s.name}' for s in report.slots if not s.ok]
-    lines.append('Result: ' + ('PASS (every condition holds)' if report.ok
+    failed += spacing_failed
+    lines.append('Result: ' + ('PASS (every condition holds)' if not failed
                                else 'FAIL: ' + ', '.join(failed)))
     return '\n'.join(lines)
+
+
+def spacing_problems(scenario: Scenario) -> Tuple[List[Tuple[str, str, float]], float, bool]:
+    """Slot pairs closer than the distance the bodies (or, with safety on, the barrier) need
+    [m]: (pairs with their spacing, that distance, whether it fails the check)."""
+    formation, barrier = scenario.formation, scenario.barrier
+    if formation is None or len(formation.slots) < 2:
+        return [], 0.0, False
+    need = barrier.safe_distance if barrier.enabled else barrier.separation
+    pairs = slot_spacing([slot.offset for slot in formation.slots], formation.followers)
+    return [p for p in pairs if p[2] < need], need, barrier.enabled
+
+
+def render_spacing(scenario: Scenario) -> Tuple[List[str], List[str]]:
+    """The slot-spacing lines and the failed items (with safety on)."""
+    formation, barrier = scenario.formation, scenario.barrier
+    if formation is None or len(formation.slots) < 2:
+        return [], []
+    close, need, fails = spacing_problems(scenario)
+    closest = slot_spacing([slot.offset for slot in formation.slots], formation.followers)[0]
+    what = (f'2 (r + l) = {need:.4g} m, the look-ahead separation the collision-avoidance '
+            'filter keeps (safety.enabled)' if barrier.enabled else
+            f'2 r = {need:.4g} m (safety.robot_radius; collision avoidance off)')
+    lines = [f'Slot spacing (against {what})']
+    if not close:
+        lines.append(f'  PASS closest slots {closest[0]} and {closest[1]}: {closest[2]:.4g} m')
+        return lines, []
+    verdict = 'FAIL' if fails else 'WARN'
+    for a, b, d in close:
+        lines.append(f'  {verdict} slots of {a} and {b} are {d:.4g} m apart, closer than '
+                     f'{need:.4g} m' + (': the filter keeps the robots from reaching them'
+                                        if fails else ': the robots would touch'))
+    return lines, ([f'slot spacing ({len(close)} pair(s))'] if fails else [])
 
 
 def scenario_period(report: FeasibilityReport, _slot: object) -> float:
@@ -103,12 +145,15 @@ def main(argv: Optional[List[str]] = None) -> int:
                         help='also simulate the start from the initial poses for S seconds '
                         '(default: the config duration) and report |omega_cmd| against w_max '
                         '(information only: the exit code stays that of the conditions)')
+    parser.add_argument('-p', dest='overrides', action='append', default=[],
+                        metavar='NAME:=VALUE', help=OVERRIDE_HELP)
     args = parser.parse_args(argv)
     if args.simulate is not None and args.simulate != -1.0 and not (
             math.isfinite(args.simulate) and args.simulate > 0):
         parser.error(f'--simulate {args.simulate}: seconds > 0')
-    scenario = load_or_exit('check_formation', args.config)
+    scenario = load_or_exit('check_formation', args.config, args.overrides)
     report = check_scenario(scenario)
+    close, need, spacing_fails = spacing_problems(scenario)
     transient = None
     if args.simulate is not None:
         from formation_control.core.sim import simulate
@@ -121,6 +166,10 @@ def main(argv: Optional[List[str]] = None) -> int:
         out = json_ready(report.to_dict())
         if transient is not None:
             out['simulated'] = json_ready(transient)
+        out['slot_spacing'] = {'required': need, 'safety_enabled': scenario.barrier.enabled,
+                               'fails': bool(close) and spacing_fails,
+                               'too_close': [{'pair': [a, b], 'distance': d}
+                                             for a, b, d in close]}
         print(json.dumps(out, indent=2))
     else:
         print(render(scenario, report, args.config))
@@ -129,7 +178,7 @@ def main(argv: Optional[List[str]] = None) -> int:
         elif report.ok:
             print('Note: the conditions are asymptotic; --simulate checks the start from the '
                   'configured initial poses too')
-    return 0 if report.ok else 1
+    return 0 if report.ok and not (close and spacing_fails) else 1
 
 
 def render_transient(summary: dict, seconds: float) -> str:

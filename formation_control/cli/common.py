@@ -3,9 +3,12 @@ from __future__ import annotations
 
 import sys
 from pathlib import Path
-from typing import NoReturn
+from typing import Any, Dict, NoReturn, Sequence
 
-from formation_control.core.config import load_scenario
+import yaml
+
+from formation_control.core.config import (SCHEMA_BY_NAME, check_ros_value, read_params_file,
+                                           scenario_from_parameters, unknown_key_error)
 from formation_control.core.errors import ParameterError
 from formation_control.core.params import Scenario
 
@@ -18,12 +21,36 @@ def fail(prog: str, message: str, code: int = EXIT_BAD_INPUT) -> NoReturn:
     raise SystemExit(code)
 
 
-def load_or_exit(prog: str, path: str) -> Scenario:
-    """The validated scenario of ``path``, or a one-line error and exit code 2."""
+OVERRIDE_HELP = ('override a scenario parameter of the config, as ros2 run takes it '
+                 '(e.g. -p safety.enabled:=false); repeatable')
+
+
+def parse_override(text: str) -> Dict[str, Any]:
+    """``NAME:=VALUE`` (VALUE read as YAML, as ``ros2 run ... -p`` does) of a scenario
+    parameter; raises :class:`ParameterError` for anything else."""
+    name, sep, value = text.partition(':=')
+    if not sep or not name:
+        raise ParameterError('-p', text, 'must be NAME:=VALUE')
+    if name not in SCHEMA_BY_NAME:
+        raise unknown_key_error(name, value)
+    try:
+        parsed = yaml.safe_load(value) if value.strip() else None
+    except yaml.YAMLError as exc:
+        raise ParameterError(name, value, 'is not a valid value') from exc
+    check_ros_value(name, parsed)
+    return {name: parsed}
+
+
+def load_or_exit(prog: str, path: str, overrides: Sequence[str] = ()) -> Scenario:
+    """The validated scenario of ``path`` with the ``-p NAME:=VALUE`` ``overrides``, or a
+    one-line error and exit code 2."""
     if not Path(path).is_file():
         fail(prog, f'config {path!r} not found')
     try:
-        return load_scenario(path)
+        params = read_params_file(path)
+        for text in overrides:
+            params.update(parse_override(text))
+        return scenario_from_parameters(params)
     except ParameterError as exc:
         fail(prog, f'invalid config {path}: {exc}')
 

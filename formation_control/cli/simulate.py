@@ -1,9 +1,12 @@
-"""``simulate CONFIG [--duration S] [--out DIR]``: the offline simulator (the exact discrete step).
+"""``simulate CONFIG [--duration S] [--out DIR] [-p NAME:=VALUE ...]``: the offline simulator
+(the exact discrete step).
 
 Writes DIR/trajectory.csv (one row per robot per step: state at t_k and the command issued at
 t_k; ``*_cmd`` before the wheel clamp, ``v, omega`` applied; wheel speeds are those the command
 asks for, so saturation shows as |wheel| > max_wheel_speed; theta is the continuous heading) and
-DIR/summary.json (per robot: maxima, w_max violations, wheel saturation, bounds, settle times).
+DIR/summary.json (per robot: maxima, w_max violations, wheel saturation, bounds, settle times;
+with two or more followers, the closest approach of every pair and each episode below 2 r of
+``safety.robot_radius``).
 """
 from __future__ import annotations
 
@@ -17,7 +20,7 @@ from typing import List, Optional
 
 from formation_control.core.errors import ParameterError
 from formation_control.core.json_ready import json_ready
-from formation_control.cli.common import ProgressBar, fail, load_or_exit
+from formation_control.cli.common import OVERRIDE_HELP, ProgressBar, fail, load_or_exit
 from formation_control.core.sim import COLUMNS, SimResult, simulate
 
 CSV_HEADER = ('t,robot,x,y,theta,v_cmd,omega_cmd,v,omega,D,e_theta,wheel_right,wheel_left')
@@ -43,8 +46,10 @@ def main(argv: Optional[List[str]] = None) -> int:
     parser.add_argument('config', help='ROS 2 params file (config/*.yaml)')
     parser.add_argument('--duration', type=float, help='simulated time [s] (default: config)')
     parser.add_argument('--out', default='sim_out', help='output directory (default: sim_out)')
+    parser.add_argument('-p', dest='overrides', action='append', default=[],
+                        metavar='NAME:=VALUE', help=OVERRIDE_HELP)
     args = parser.parse_args(argv)
-    scenario = load_or_exit('simulate', args.config)
+    scenario = load_or_exit('simulate', args.config, args.overrides)
     if args.duration is not None and not (math.isfinite(args.duration) and args.duration > 0):
         fail('simulate', f'--duration {args.duration}: must be a finite number > 0')
     out = Path(args.out)
@@ -60,6 +65,10 @@ def main(argv: Optional[List[str]] = None) -> int:
     summary = {'config': str(args.config), 'duration': float(result.t[-1]),
                'sample_time': result.tau, 'steps': len(result.t) - 1,
                'robots': result.summary()}
+    separation = result.separation() if len(result.names) > 2 else None
+    if separation is not None:
+        summary['safety_enabled'] = result.safety_enabled
+        summary['separation'] = separation.to_dict()
     (out / 'summary.json').write_text(json.dumps(json_ready(summary), indent=2) + '\n')
     worst = [name for name, s in summary['robots'].items() if s['omega_violation_steps']]
     print(f'simulate: {len(result.t) - 1} steps of {result.tau} s, {len(result.names)} robots, '
@@ -74,6 +83,13 @@ def main(argv: Optional[List[str]] = None) -> int:
                   f'max |omega_cmd| = {s["max_abs_omega_cmd"]:.3f} rad/s')
     else:
         print('simulate: no robot exceeds w_max')
+    if separation is not None:
+        print(f'simulate: {separation.line()}'
+              + (' (collision avoidance on)' if result.safety_enabled else ''))
+        for pair in separation.pairs:
+            for e in pair.episodes:
+                print(f'simulate: {pair.a} and {pair.b} closer than 2 r from t = {e.start:.2f} '
+                      f'to {e.end:.2f} s (closest {e.minimum:.3f} m at t = {e.time:.2f} s)')
     return 0
 
 

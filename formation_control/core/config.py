@@ -19,8 +19,8 @@ from formation_control.core.errors import ParameterError
 from formation_control.core.names import check_follower_name
 from formation_control.core.formation import circular_slots, offset_slots, slot_goal
 from formation_control.core.params import (ControllerParams, FeasibilityParams, FormationParams,
-                                           RobotParams, Scenario, TrajectoryParams,
-                                           poses_from_flat)
+                                           RobotParams, SafetyParams, Scenario,
+                                           TrajectoryParams, poses_from_flat, safety_params)
 from formation_control.core.trajectory import make_trajectory
 
 
@@ -29,7 +29,7 @@ class ParamSpec:
     """One scenario parameter: dotted name, kind, description with unit, range, default."""
 
     name: str
-    kind: str                      # 'double', 'double_array', 'string', 'string_array'
+    kind: str             # 'double', 'double_array', 'string', 'string_array', 'bool'
     description: str
     minimum: Optional[float] = None
     maximum: Optional[float] = None
@@ -74,9 +74,21 @@ SCHEMA: Tuple[ParamSpec, ...] = (
               1e-9, 0.999999999, 0.99),
     ParamSpec('feasibility.zeta', 'double', 'zeta of (17), (23), in (0, 1)', 1e-9, 0.999999999,
               0.01),
+    ParamSpec('safety.enabled', 'bool', 'filter every follower command through the collision '
+              'barrier (beyond the paper)', default=False),
+    ParamSpec('safety.robot_radius', 'double', 'radius r [m] of the disc that bounds one robot; '
+              'centres kept >= 2 r apart; default 0.75 robot.wheel_base', 1e-4, 100.0),
+    ParamSpec('safety.lookahead', 'double', 'look-ahead distance l [m] of the point the barrier '
+              'acts on; default 0.25 safety.robot_radius', 1e-6, 100.0),
+    ParamSpec('safety.gamma', 'double', 'barrier rate gamma [1/s]: the gap may shrink by gamma '
+              'tau of itself per step; <= 1 / tau; default 5', 1e-6, 1e6),
+    ParamSpec('safety.sensing_range', 'double', 'neighbours farther than this [m] are ignored; '
+              'default 10 (r + l), at least 2 (r + l) + 2 tau sqrt(v_max^2 + (l omega_max)^2)',
+              1e-6, 1e6),
 )
 SCHEMA_BY_NAME: Dict[str, ParamSpec] = {spec.name: spec for spec in SCHEMA}
-SECTIONS = ('robot', 'controller', 'trajectory', 'leader', 'formation', 'feasibility')
+SECTIONS = ('robot', 'controller', 'trajectory', 'leader', 'formation', 'feasibility',
+            'safety')
 
 
 def flatten(tree: Mapping[str, Any], prefix: str = '') -> Dict[str, Any]:
@@ -337,7 +349,22 @@ def scenario_from_parameters(params: Mapping[str, Any]) -> Scenario:
                              f'{controller.sample_time:g} s; at most {MAX_STEPS:.0e} are allowed')
     return Scenario(robot, controller, trajectory,
                     None if leader is None else (leader[0], leader[1], leader[2]),
-                    formation, duration, feasibility)
+                    formation, duration, feasibility,
+                    _safety(params, robot, controller.sample_time))
+
+
+def _safety(params: Mapping[str, Any], robot: RobotParams, tau: float) -> SafetyParams:
+    enabled = _get(params, 'safety.enabled')
+    if not isinstance(enabled, bool):
+        raise ParameterError('safety.enabled', enabled, 'must be true or false')
+
+    def num(name: str) -> Optional[float]:
+        value = _get(params, name)
+        return None if value is None else _number(name, value)
+
+    return safety_params(robot, tau, enabled, num('safety.robot_radius'),
+                         num('safety.lookahead'), num('safety.gamma'),
+                         num('safety.sensing_range'))
 
 
 def _trajectory(params: Mapping[str, Any]) -> TrajectoryParams:

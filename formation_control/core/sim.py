@@ -23,6 +23,8 @@ from formation_control.core.formation import slot_goal
 from formation_control.core.kinematics import clamp_wheels, unicycle_step
 from formation_control.core.errors import ParameterError
 from formation_control.core.params import Scenario
+from formation_control.core.safety import safety_filter, wire_heading
+from formation_control.core.separation import SeparationReport, separation_report
 from formation_control.core.trajectory import make_trajectory
 
 import numba
@@ -36,7 +38,11 @@ _NCOL = len(COLUMNS)
 #: Per-robot statistics the kernel accumulates, in order.
 STATS = ('max_abs_v', 'max_abs_omega_cmd', 'omega_violation_steps', 'omega_violation_episodes',
          'first_omega_violation_step', 'saturation_steps', 'max_D_after_settle',
-         'last_step_D_above_bound', 'last_step_e_theta_above_bound', 'final_D', 'final_e_theta')
+         'last_step_D_above_bound', 'last_step_e_theta_above_bound', 'final_D', 'final_e_theta',
+         'safety_active_steps')
+#: Columns of a robot's collision-avoidance row: enabled (0/1), r [m], l [m], gamma [1/s],
+#: sensing range [m] (see :class:`formation_control.core.params.SafetyParams`).
+SAFETY_COLUMNS = ('enabled', 'robot_radius', 'lookahead', 'gamma', 'sensing_range')
 _NSTAT = len(STATS)
 
 
@@ -49,7 +55,7 @@ def _kernel(first: int, last: int, state: NDArray[np.float64], memory: NDArray[n
             settle_step: NDArray[np.int64], bound_D: NDArray[np.float64],
             bound_e: NDArray[np.float64], history: NDArray[np.float64],
             stats: NDArray[np.float64], prev_violation: NDArray[np.bool_], k_begin: int,
-            k_end: int) -> None:
+            k_end: int, safety: NDArray[np.float64]) -> None:
     """Run steps k_begin <= k < k_end of 0..steps for robots first <= i < last (a set that
     contains its leaders); record every ``stride`` steps (0: never).
 
@@ -57,9 +63,11 @@ def _kernel(first: int, last: int, state: NDArray[np.float64], memory: NDArray[n
     poses advance to t_{k+1}. robot[i] = (R, L, max_wheel_speed, v_max, omega_max, eta_v,
     eta_omega, Omega_max). leader_of[i] = -1 for a leader tracking ref_x/ref_y[ref_row[i]], else
     the index of its leader. ``state``, ``memory``, ``stats``, ``prev_violation`` carry over
-    between calls.
+    between calls. A follower with ``safety[i, 0]`` on filters its command through the barrier
+    towards the other followers of its leader (poses at t_k, as the lockstep nodes do).
     """
     applied = np.zeros((last - first, 2))
+    neighbours = np.zeros((last - first, 4))
     for k in range(k_begin, k_end):
         for i in range(first, last):
             lead = leader_of[i]
@@ -73,6 +81,22 @@ def _kernel(first: int, last: int, state: NDArray[np.float64], memory: NDArray[n
                 gx, gy, state[i, 0], state[i, 1], state[i, 2], memory[i], robot[i, 3],
                 robot[i, 4], robot[i, 5], robot[i, 6], robot[i, 7], tau)
             memory[i] = th_d
+            if lead >= 0 and safety[i, 0] > 0.0:
+                m = 0
+                for j in range(first, last):
+                    if j != i and leader_of[j] == lead:
+                        neighbours[m, 0] = state[j, 0]
+                        neighbours[m, 1] = state[j, 1]
+                        neighbours[m, 2] = wire_heading(state[j, 2])
+                        m += 1
+                v_safe, w_safe, _, _ = safety_filter(
+                    v_cmd, w_cmd, state[i, 0], state[i, 1], wire_heading(state[i, 2]),
+                    neighbours, m,
+                    safety[i, 1], safety[i, 2], safety[i, 3], safety[i, 4], robot[i, 3],
+                    robot[i, 4], tau)
+                if v_safe != v_cmd or w_safe != w_cmd:
+                    stats[i, 11] += 1.0
+                v_cmd, w_cmd = v_safe, w_safe
             v, w, wr, wl, sat = clamp_wheels(v_cmd, w_cmd, robot[i, 0], robot[i, 1], robot[i, 2])
             applied[i - first, 0] = v
             applied[i - first, 1] = w
@@ -130,13 +154,14 @@ def _kernel_spans(spans: NDArray[np.int64], state: NDArray[np.float64],
                   steps: int, stride: int, settle_step: NDArray[np.int64],
                   bound_D: NDArray[np.float64], bound_e: NDArray[np.float64],
                   history: NDArray[np.float64], stats: NDArray[np.float64],
-                  prev_violation: NDArray[np.bool_], k_begin: int, k_end: int) -> None:
+                  prev_violation: NDArray[np.bool_], k_begin: int, k_end: int,
+                  safety: NDArray[np.float64]) -> None:
     """:func:`_kernel` for independent scenarios (rows of ``spans``) on every core: each
     scenario writes only its own robots' rows, so they run in parallel unchanged."""
     for j in prange(spans.shape[0]):
         _kernel(spans[j, 0], spans[j, 1], state, memory, leader_of, slot_r, slot_a, ref_row,
                 ref_x, ref_y, robot, tau, steps, stride, settle_step, bound_D, bound_e,
-                history, stats, prev_violation, k_begin, k_end)
+                history, stats, prev_violation, k_begin, k_end, safety)
 
 
 @dataclass
@@ -157,6 +182,10 @@ class SimResult:
     bound_D: NDArray[np.float64]
     bound_e: NDArray[np.float64]
     settle_time: NDArray[np.float64]
+    #: 2 r [m] (``safety.robot_radius``): the centre distance below which two robots touch
+    contact_distance: float = math.nan
+    #: the followers' commands went through the collision-avoidance filter
+    safety_enabled: bool = False
 
     def column(self, name: str) -> NDArray[np.float64]:
         """History of one column, shape (rows, robots)."""
@@ -187,7 +216,15 @@ class SimResult:
                 'final_D': float(s[9]),
                 'final_e_theta': float(s[10]),
             }
+            if self.safety_enabled and i > 0:
+                out[name]['safety_active_steps'] = int(s[11])
         return out
+
+    def separation(self) -> SeparationReport:
+        """Closest approach of every pair of followers over the recorded rows (every step with
+        ``record_every`` = 1), against the contact distance 2 r."""
+        x, y = self.column('x')[:, 1:], self.column('y')[:, 1:]
+        return separation_report(self.t, x, y, self.names[1:], self.contact_distance)
 
 
 @dataclass(frozen=True)
@@ -206,6 +243,7 @@ class _Layout:
     bound_D: NDArray[np.float64]
     bound_e: NDArray[np.float64]
     settle_time: NDArray[np.float64]
+    safety: NDArray[np.float64]
     spans: Tuple[Tuple[int, int], ...]
     #: per scenario, its rows in the order of its robots (leader, then followers): a scenario
     #: split into parts has a copy of its leader in each part, the first one is its leader
@@ -245,7 +283,7 @@ def _layout(scenarios: Sequence[Scenario], steps: int, with_bounds: bool,
             cores: int = 1) -> _Layout:
     rows: Dict[str, List[Any]] = {k: [] for k in ('state', 'leader_of', 'slot_r', 'slot_a',
                                                   'ref_row', 'robot', 'settle_step', 'bound_D',
-                                                  'bound_e', 'settle_time')}
+                                                  'bound_e', 'settle_time', 'safety')}
     ref_x, ref_y = [], []
     spans: List[Tuple[int, int]] = []
     rows_of: List[Tuple[int, ...]] = []
@@ -267,14 +305,20 @@ def _layout(scenarios: Sequence[Scenario], steps: int, with_bounds: bool,
             report = check_scenario(sc)
             bounds = [report.bounds[name] for name in ('leader',) + sc.follower_names]
         order: List[int] = []
-        for part, (a, b) in enumerate(_parts(len(poses) - 1, cores)):
+        barrier = sc.barrier
+        safety = [1.0 if barrier.enabled else 0.0, barrier.robot_radius, barrier.lookahead,
+                  barrier.gamma, barrier.sensing_range]
+        # followers with the barrier see each other: one part
+        parts = _parts(len(poses) - 1, 1 if barrier.enabled else cores)
+        for part, (a, b) in enumerate(parts):
             first = len(rows['state'])
             members = [0] + list(range(1 + a, 1 + b))
             order += members if part == 0 else members[1:]
             added = _add_rows(rows, members, poses, slots, first, row, constants, bounds, tau,
                               steps)
+            rows['safety'] += [safety] * added
             spans.append((first, first + added))
-        rows_of.append(tuple(_positions(order, spans, len(_parts(len(poses) - 1, cores)))))
+        rows_of.append(tuple(_positions(order, spans, len(parts))))
     return _Layout(np.array(rows['state'], dtype=float),
                    np.array(rows['leader_of'], dtype=np.int64),
                    np.array(rows['slot_r'], dtype=float), np.array(rows['slot_a'], dtype=float),
@@ -282,7 +326,9 @@ def _layout(scenarios: Sequence[Scenario], steps: int, with_bounds: bool,
                    np.array(rows['robot'], dtype=float),
                    np.array(rows['settle_step'], dtype=np.int64),
                    np.array(rows['bound_D'], dtype=float), np.array(rows['bound_e'], dtype=float),
-                   np.array(rows['settle_time'], dtype=float), tuple(spans), tuple(rows_of))
+                   np.array(rows['settle_time'], dtype=float),
+                   np.array(rows['safety'], dtype=float).reshape(-1, len(SAFETY_COLUMNS)),
+                   tuple(spans), tuple(rows_of))
 
 
 def _positions(order: List[int], spans: List[Tuple[int, int]], parts: int) -> List[int]:
@@ -386,7 +432,7 @@ def simulate_batch(scenarios: Sequence[Scenario], duration: Optional[float] = No
         k_end = min(steps + 1, k_begin + chunk)
         args = (state, memory, lay.leader_of, lay.slot_r, lay.slot_a, lay.ref_row, lay.ref_x,
                 lay.ref_y, lay.robot, tau, steps, record_every, lay.settle_step, lay.bound_D,
-                lay.bound_e, history, stats, prev_violation, k_begin, k_end)
+                lay.bound_e, history, stats, prev_violation, k_begin, k_end, lay.safety)
         if len(lay.spans) > 1:
             _kernel_spans(spans, *args)
         else:
@@ -402,7 +448,8 @@ def simulate_batch(scenarios: Sequence[Scenario], duration: Optional[float] = No
         pick: Any = slice(a, b) if list(rows_of) == list(range(a, b)) else np.array(rows_of)
         results.append(SimResult(('leader',) + sc.follower_names, t, history[:, pick],
                                  stats[pick], tau, sc.robot.omega_max, sc.robot.v_max,
-                                 lay.bound_D[pick], lay.bound_e[pick], lay.settle_time[pick]))
+                                 lay.bound_D[pick], lay.bound_e[pick], lay.settle_time[pick],
+                                 sc.barrier.separation, sc.barrier.enabled))
     return results
 
 
@@ -423,7 +470,7 @@ def simulate_reference(scenario: Scenario,
     if scenario.formation is not None:
         poses += [list(p) for p in scenario.formation.initial_poses]
         slots += [(s.radius, s.angle) for s in scenario.formation.slots]
-    r, c = scenario.robot, scenario.controller
+    r, c, barrier = scenario.robot, scenario.controller, scenario.barrier
     memory = [math.nan] * len(poses)
     history = np.zeros((steps + 1, len(poses), _NCOL))
     for k in range(steps + 1):
@@ -438,6 +485,15 @@ def simulate_reference(scenario: Scenario,
                 gx, gy, pose[0], pose[1], pose[2], memory[i], r.v_max, r.omega_max, c.eta_v,
                 c.eta_omega, c.omega_margin, tau)
             memory[i] = th_d
+            if i > 0 and barrier.enabled:
+                others = np.array([[p[0], p[1], wire_heading(p[2]), 0.0]
+                                   for j, p in enumerate(poses) if j not in (0, i)],
+                                  dtype=float).reshape(-1, 4)
+                v_cmd, w_cmd, _, _ = safety_filter(
+                    v_cmd, w_cmd, pose[0], pose[1], wire_heading(pose[2]), others,
+                    others.shape[0],
+                    barrier.robot_radius, barrier.lookahead, barrier.gamma,
+                    barrier.sensing_range, r.v_max, r.omega_max, tau)
             v, w, wr, wl, sat = clamp_wheels(v_cmd, w_cmd, r.wheel_radius, r.wheel_base,
                                              r.max_wheel_speed)
             history[k, i] = (pose[0], pose[1], pose[2], v_cmd, w_cmd, v, w, dist, e_th, wr, wl,

@@ -45,6 +45,7 @@ from formation_control.core.formation import slot_goal
 from formation_control.core.json_ready import json_ready
 from formation_control.core.inputs import StateEcho, pose_problem
 from formation_control.core.kinematics import clamp_wheels
+from formation_control.core.separation import ContactEpisode, SeparationMonitor
 from formation_control.nodes.cdr import odometry_pose, twist_stamped
 from formation_control.nodes.common import (LATCHED_QOS, LEADER_CMD_TOPIC, LEADER_ODOM_TOPIC,
                                             LEADER_POSE_TOPIC, UNKNOWN_NODE,
@@ -187,6 +188,12 @@ class Checker(Node):
                                                        f'/{name}/formation_error', 10)
                            for name in self.slots}
         self.leader_states = 0
+        # separation of the followers: per stamp once all reported (lockstep), else each
+        # robot's newest position against the others' (realtime)
+        self.separation = SeparationMonitor(self.scenario.barrier.separation,
+                                            self.scenario.follower_names)
+        self.positions_at: Dict[int, Dict[str, Tuple[float, float]]] = {}
+        self.newest_positions: Dict[str, Tuple[float, float]] = {}
         self.create_timer(period, self._publish_diagnostics)
         # who publishes each robot's command and state: a publisher replaced by another is a
         # restarted node (checked on the steady clock, also while simulated time stands still)
@@ -310,6 +317,37 @@ class Checker(Node):
             self._leader_state(stamp)
         else:
             self._formation_error(watch, stamp)
+            self._separation(name, stamp, watch.position)
+
+    def _separation(self, name: str, stamp: int, position: Tuple[float, float]) -> None:
+        """Closest approach of the followers; one log line when a pair comes closer than 2 r
+        (``safety.robot_radius``, centre to centre) and one when it is apart again."""
+        if len(self.slots) < 2:
+            return
+        if self.mode == 'lockstep':
+            at = self.positions_at.setdefault(stamp, {})
+            at.setdefault(name, position)
+            if len(at) < len(self.slots):
+                while len(self.positions_at) > 256:
+                    del self.positions_at[next(iter(self.positions_at))]
+                return
+            del self.positions_at[stamp]
+            started, ended = self.separation.sample(stamp / NS_PER_S, at)
+        else:
+            self.newest_positions[name] = position
+            started, ended = self.separation.update(stamp / NS_PER_S, name,
+                                                    self.newest_positions)
+        contact = self.separation.contact
+        for a, b, d in started:
+            self.get_logger().warning(
+                f'{a} and {b} closer than 2 r = {contact:g} m at t = {stamp / NS_PER_S:.2f} s: '
+                f'{d:.3f} m centre to centre')
+        for a, b, episode in ended:
+            self.get_logger().info(self._apart_line(a, b, episode))
+
+    def _apart_line(self, a: str, b: str, episode: ContactEpisode) -> str:
+        return (f'{a} and {b} apart again after t = {episode.end:.2f} s (closest '
+                f'{episode.minimum:.3f} m at t = {episode.time:.2f} s)')
 
     def _formation_error(self, watch: RobotWatch, stamp: int) -> None:
         """/<robot>/formation_error: e_x, e_y [m] (world frame) and D [m] of (36) at the
@@ -573,7 +611,35 @@ class Checker(Node):
                 ('foreign_commands', watch.foreign_commands),
                 ('refused_states', watch.refused_states))]
             array.status.append(status)
+        if len(self.slots) >= 2:
+            array.status.append(self._separation_status())
         self.diag_pub.publish(array)
+
+    def _separation_status(self) -> DiagnosticStatus:
+        """``checker: separation``: ERROR once two followers came closer than 2 r."""
+        report = self.separation.report()
+        closest = report.closest
+        status = DiagnosticStatus()
+        status.name = 'checker: separation'
+        status.hardware_id = 'formation'
+        if closest is None:
+            status.level = DiagnosticStatus.OK
+            status.message = 'no follower pair reported yet'
+        elif report.episodes:
+            status.level = DiagnosticStatus.ERROR
+            status.message = (f'{report.episodes} contact episode(s) below 2 r = '
+                              f'{report.contact:g} m')
+        else:
+            status.level = DiagnosticStatus.OK
+            status.message = f'never below 2 r = {report.contact:g} m'
+        values = [('contact_distance', f'{report.contact:g}'),
+                  ('contact_episodes', str(report.episodes))]
+        if closest is not None:
+            values += [('minimum_separation', f'{closest.minimum:.6g}'),
+                       ('closest_pair', f'{closest.a} {closest.b}'),
+                       ('time_of_minimum', f'{closest.time:.6g}')]
+        status.values = [KeyValue(key=k, value=v) for k, v in values]
+        return status
 
     def summary(self) -> Dict[str, Any]:
         """Per-robot summary (what goes to ``summary_path``)."""
@@ -605,7 +671,9 @@ class Checker(Node):
         violating = [n for n, r in robots.items() if r['omega_violation_steps']]
         return {'sample_time': self.tau, 'violating_robots': violating, 'robots': robots,
                 'foreign_publishers': self.foreign_publishers(),
-                'incompatible_qos_topics': sorted(self.incompatible)}
+                'incompatible_qos_topics': sorted(self.incompatible),
+                'safety_enabled': self.scenario.barrier.enabled,
+                'separation': self.separation.report().to_dict()}
 
     def finish(self) -> int:
         """Log the summary, write it, and return the process exit status."""
@@ -622,6 +690,8 @@ class Checker(Node):
                 f'{r["wheel_saturation_steps"]} wheel-saturated steps'
                 + (f', {r["foreign_commands"]} foreign commands (peak |omega| '
                    f'{r["foreign_max_abs_omega"]:.3f} rad/s)' if r['foreign_commands'] else ''))
+        if len(self.slots) >= 2:
+            self.get_logger().info('summary ' + self.separation.report().line())
         for item in summary['foreign_publishers']:
             self.get_logger().warning(f'summary: foreign publisher {item["node"]} on '
                                       f'{item["topic"]} (from t = {item["first_seen"]:.2f} s)')

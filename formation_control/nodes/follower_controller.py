@@ -7,11 +7,17 @@ old slot in force). realtime: one command per odom message, with the newest lead
 silent for longer than ``leader_timeout`` makes the follower command zero, and the estimator (7)
 restarts when it returns. lockstep: the command for t_k is computed once both the leader pose
 and the odom stamped t_k are here, steps strictly in order.
+
+With ``safety.enabled`` the command goes through the collision-avoidance filter
+(formation_control.core.safety) against the other followers' poses, read from their
+``/<follower>/odom``: in lockstep those stamped t_k (the step waits for them), in realtime the
+newest ones, each taken as having moved as fast as it can since.
 """
 from __future__ import annotations
 
 import math
 import time
+from functools import partial
 from typing import Any, Dict, List, Optional, Tuple
 
 from geometry_msgs.msg import PoseStamped, Twist, TwistStamped
@@ -27,6 +33,8 @@ from formation_control.core.formation import slot_goal
 from formation_control.core.frames import IDENTITY, check_origin, odom_to_world
 from formation_control.core.inputs import PoseGate, pose_problem, stamp_problem
 from formation_control.core.kinematics import unicycle_step
+from formation_control.core.neighbours import NeighbourPoses, lookahead_speed
+from formation_control.core.safety import safety_filter
 from formation_control.core.params import Slot
 from formation_control.nodes.cdr import (TwistStampedWriter, TwistWriter, frame_id,
                                          odometry_pose, pose_stamped)
@@ -114,6 +122,7 @@ class FollowerController(Node):
         self.next_step = 0
         self.leader_by_step: Dict[int, Pose] = {}
         self.odom_by_step: Dict[int, Pose] = {}
+        self.yaw_by_step: Dict[int, float] = {}     # the yaw as received (the filter's)
         self.last_sent: Optional[Tuple[int, Any]] = None
         # one pose stream per input, whoever else publishes on the topic
         self.gates = {key: PoseGate(robot.v_max, robot.omega_max) for key in ('leader', 'own')}
@@ -135,6 +144,25 @@ class FollowerController(Node):
         # raw: the pose is read from the CDR bytes (formation_control.nodes.cdr), 40x cheaper
         self.create_subscription(Odometry, 'odom', self._on_odom, control_qos(self.mode),
                                  raw=True)
+        self.barrier = self.scenario.barrier
+        self.neighbours: Optional[NeighbourPoses] = None
+        self.neighbour_gates: Dict[str, Tuple[PoseGate, Any]] = {}
+        if self.barrier.enabled:
+            others = [other for other in followers if other != self.name]
+            self.neighbours = NeighbourPoses(
+                others, lookahead_speed(robot.v_max, robot.omega_max, self.barrier.lookahead),
+                max(self.leader_timeout, 10.0 * ctrl.sample_time))
+            for other in others:
+                topic = f'/{other}/odom'
+                self.neighbour_gates[other] = (PoseGate(robot.v_max, robot.omega_max),
+                                               partial(self.count_publishers, topic))
+                self.create_subscription(Odometry, topic,
+                                         partial(self._on_neighbour, other),
+                                         control_qos(self.mode), raw=True)
+            self.get_logger().info(
+                f'{self.name}: collision avoidance on (r = {self.barrier.robot_radius:g} m, '
+                f'l = {self.barrier.lookahead:g} m, gamma = {self.barrier.gamma:g} 1/s, '
+                f'range {self.barrier.sensing_range:g} m) against {", ".join(others) or "nobody"}')
         self.add_on_set_parameters_callback(self._on_set_parameters)
         # /tf_static: world -> the robot's odom frame, from odom_origin (REP-105); the frame is
         # <robot>/odom until the robot's odometry names its own (a robot it did not start)
@@ -273,6 +301,7 @@ class FollowerController(Node):
             self._join_at(k)
             if k == self.next_step and k not in self.odom_by_step:
                 self.odom_by_step[k] = self._own_pose(raw)
+                self.yaw_by_step[k] = raw[2]
             elif self.last_sent is not None and k == self.last_sent[0]:
                 self.cmd_pub.publish(self.last_sent[1])      # a repeated tick: resend
             self._lockstep_compute()
@@ -295,7 +324,35 @@ class FollowerController(Node):
             dt = min(max((stamp - self.last_command_stamp) / NS_PER_S, 0.5 * self.controller.tau),
                      10.0 * self.controller.tau)
         self.last_command_stamp = stamp
-        self._send(*self._command(leader, own, dt), stamp)
+        v, omega = self._command(leader, own, dt)
+        if self.neighbours is not None:
+            v, omega = self._filtered(v, omega, raw, *self.neighbours.newest(stamp))
+        self._send(v, omega, stamp)
+
+    def _on_neighbour(self, name: str, data: bytes) -> None:
+        """Another follower's odometry (safety on): a pose the filter keeps clear of."""
+        assert self.neighbours is not None
+        stamp, x, y, qx, qy, qz, qw = odometry_pose(data)
+        problem = stamp_problem(stamp) or pose_problem(x, y, qx, qy, qz, qw)
+        if problem is not None:
+            self.log.start(f'bad_{name}', f'{self.name}: refused odometry of neighbour {name} '
+                           f'(stamp {stamp / NS_PER_S:.9f} s): {problem}')
+            return
+        pose = (float(x), float(y), yaw_of(qx, qy, qz, qw))
+        gate, publishers = self.neighbour_gates[name]
+        if gate.offer(pose, stamp, publishers) not in ('take', 'jump'):
+            self.log.start(f'bad_{name}', f'{self.name}: refused odometry of neighbour {name} '
+                           f'(stamp {stamp / NS_PER_S:.9f} s): not the stream it had while '
+                           'several nodes publish it')
+            return
+        self.log.clear(f'bad_{name}')
+        if self.mode != 'lockstep':
+            self.neighbours.offer(name, stamp, pose)
+            return
+        k = ns_to_step(stamp, self.tau_ns)
+        self._join_at(k)
+        self.neighbours.offer_step(name, k, pose, self.next_step)
+        self._lockstep_compute()
 
     def _jumped(self, what: str, stamp: int) -> None:
         """realtime: a pose that moved more than the robot can (a restarted robot_sim or
@@ -345,6 +402,16 @@ class FollowerController(Node):
         cmd = self.controller.command(gx, gy, own[0], own[1], own[2], dt)
         return cmd.v, cmd.omega
 
+    def _filtered(self, v: float, omega: float, own: Pose, rows: Any,
+                  count: int) -> Tuple[float, float]:
+        """The command (v [m/s], omega [rad/s]) through the collision-avoidance filter; ``own``
+        with the yaw as received (the offline simulator feeds the filter the same)."""
+        b, robot = self.barrier, self.scenario.robot
+        v, omega, _, _ = safety_filter(v, omega, own[0], own[1], own[2], rows, count,
+                                       b.robot_radius, b.lookahead, b.gamma, b.sensing_range,
+                                       robot.v_max, robot.omega_max, self.controller.tau)
+        return v, omega
+
     def _send(self, v: float, omega: float, stamp: int) -> Any:
         """Publish the command (v [m/s], omega [rad/s]) answering the odometry of ``stamp``
         [ns]; returns what was published (to resend on a repeated tick)."""
@@ -375,11 +442,17 @@ class FollowerController(Node):
             self.get_logger().info(f'{self.name}: joining the lockstep run at step {k}')
 
     def _lockstep_compute(self) -> None:
-        while self.next_step in self.leader_by_step and self.next_step in self.odom_by_step:
+        while (self.next_step in self.leader_by_step and self.next_step in self.odom_by_step
+               and (self.neighbours is None or self.neighbours.complete(self.next_step))):
             k = self.next_step
             leader, own = self.leader_by_step.pop(k), self.odom_by_step.pop(k)
+            yaw = self.yaw_by_step.pop(k)
             odom_stamp = k * self.tau_ns
-            msg = self._send(*self._command(leader, own), odom_stamp)
+            v, omega = self._command(leader, own)
+            if self.neighbours is not None:
+                v, omega = self._filtered(v, omega, (own[0], own[1], yaw),
+                                          *self.neighbours.at_step(k))
+            msg = self._send(v, omega, odom_stamp)
             self.last_sent = (k, msg)
             self.next_step += 1
 

@@ -1,0 +1,228 @@
+"""Separation between followers: the closest approach of every pair and the episodes below the
+contact distance 2 r (``safety.robot_radius``), from a whole run or one sample at a time.
+
+One module for the offline simulator's summary, the bag analyser and the live checker: the same
+numbers whichever produced the poses.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from itertools import combinations
+from typing import Any, Dict, List, Mapping, Optional, Sequence, Tuple
+
+import numpy as np
+from numpy.typing import NDArray
+
+
+@dataclass(frozen=True)
+class ContactEpisode:
+    """One stretch of consecutive samples with two robots closer than the contact distance.
+
+    ``start``, ``end`` [s] are the first and last sample below it; ``minimum`` [m] the
+    closest centre-to-centre distance within it, at ``time`` [s].
+    """
+
+    start: float
+    end: float
+    minimum: float
+    time: float
+
+    def to_dict(self) -> Dict[str, float]:
+        """JSON-ready."""
+        return {'start': self.start, 'end': self.end, 'minimum': self.minimum,
+                'time': self.time}
+
+
+@dataclass(frozen=True)
+class PairSeparation:
+    """Closest approach of robots ``a`` and ``b``: ``minimum`` [m] at ``time`` [s], and every
+    episode below the contact distance."""
+
+    a: str
+    b: str
+    minimum: float
+    time: float
+    episodes: Tuple[ContactEpisode, ...] = ()
+
+    def to_dict(self) -> Dict[str, Any]:
+        """JSON-ready."""
+        return {'pair': [self.a, self.b], 'minimum': self.minimum, 'time': self.time,
+                'episodes': [e.to_dict() for e in self.episodes]}
+
+
+@dataclass(frozen=True)
+class SeparationReport:
+    """Every pair's closest approach over a run, against ``contact`` = 2 r [m]."""
+
+    contact: float
+    pairs: Tuple[PairSeparation, ...]
+
+    @property
+    def closest(self) -> Optional[PairSeparation]:
+        """The pair that came closest (None with fewer than two robots)."""
+        return min(self.pairs, key=lambda p: p.minimum) if self.pairs else None
+
+    @property
+    def episodes(self) -> int:
+        """Episodes below the contact distance, over all pairs."""
+        return sum(len(p.episodes) for p in self.pairs)
+
+    def to_dict(self) -> Dict[str, Any]:
+        """JSON-ready: the contact distance, the closest pair, the episode count, every pair."""
+        closest = self.closest
+        return {'contact_distance': self.contact,
+                'minimum': None if closest is None else closest.minimum,
+                'closest_pair': None if closest is None else [closest.a, closest.b],
+                'time_of_minimum': None if closest is None else closest.time,
+                'contact_episodes': self.episodes,
+                'pairs': [p.to_dict() for p in self.pairs]}
+
+    def line(self) -> str:
+        """One line for a log or a report."""
+        closest = self.closest
+        if closest is None:
+            return 'separation: fewer than two followers'
+        verdict = (f'{self.episodes} contact episode(s) below 2 r = {self.contact:g} m'
+                   if self.episodes else f'never below 2 r = {self.contact:g} m')
+        return (f'separation: closest {closest.a}-{closest.b} {closest.minimum:.3f} m at '
+                f't = {closest.time:.2f} s; {verdict}')
+
+
+def _episodes(t: NDArray[np.float64], d: NDArray[np.float64],
+              contact: float) -> Tuple[ContactEpisode, ...]:
+    below = d < contact
+    if not below.any():
+        return ()
+    edges = np.flatnonzero(np.diff(np.concatenate(([0], below.astype(np.int8), [0]))))
+    out = []
+    for first, stop in zip(edges[::2], edges[1::2]):
+        k = first + int(np.argmin(d[first:stop]))
+        out.append(ContactEpisode(float(t[first]), float(t[stop - 1]), float(d[k]),
+                                  float(t[k])))
+    return tuple(out)
+
+
+def separation_report(t: NDArray[np.float64], x: NDArray[np.float64], y: NDArray[np.float64],
+                      names: Sequence[str], contact: float) -> SeparationReport:
+    """Closest approach of every pair of robots.
+
+    ``t`` [s] has shape (rows,), ``x``, ``y`` [m] shape (rows, robots) in the order of
+    ``names``; rows with a NaN position (a robot not heard yet) are left out of a pair.
+    """
+    pairs = []
+    for i, j in combinations(range(len(names)), 2):
+        d = np.hypot(x[:, i] - x[:, j], y[:, i] - y[:, j])
+        ok = np.isfinite(d)
+        if not ok.any():
+            continue
+        tt, dd = t[ok], d[ok]
+        k = int(np.argmin(dd))
+        pairs.append(PairSeparation(names[i], names[j], float(dd[k]), float(tt[k]),
+                                    _episodes(tt, dd, contact)))
+    return SeparationReport(contact, tuple(pairs))
+
+
+@dataclass
+class _Open:
+    start: float
+    last: float
+    minimum: float
+    time: float
+
+
+@dataclass
+class SeparationMonitor:
+    """The same numbers one sample at a time (the live checker): :meth:`update` with each
+    robot's newest position; it returns the pairs that just went below the contact distance
+    [m] and those that just came back above it."""
+
+    contact: float
+    #: the robots in config order: a pair is named in this order, as in separation_report
+    names: Tuple[str, ...] = ()
+    minimum: Dict[Tuple[str, str], Tuple[float, float]] = field(default_factory=dict)
+    episodes: Dict[Tuple[str, str], List[ContactEpisode]] = field(default_factory=dict)
+    _open: Dict[Tuple[str, str], _Open] = field(default_factory=dict)
+    _rank: Dict[str, int] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        self._rank = {name: i for i, name in enumerate(self.names)}
+
+    def update(self, t: float, name: str, positions: Mapping[str, Tuple[float, float]]
+               ) -> Tuple[List[Tuple[str, str, float]], List[Tuple[str, str, ContactEpisode]]]:
+        """Robot ``name`` reported at ``t`` [s]; ``positions`` holds every robot's newest
+        position [m] (realtime). Returns (pairs that started an episode, with their distance
+        [m]; pairs whose episode ended, with it)."""
+        started: List[Tuple[str, str, float]] = []
+        ended: List[Tuple[str, str, ContactEpisode]] = []
+        for other in positions:
+            if other != name:
+                self._pair(t, name, other, positions, started, ended)
+        return started, ended
+
+    def sample(self, t: float, positions: Mapping[str, Tuple[float, float]]
+               ) -> Tuple[List[Tuple[str, str, float]], List[Tuple[str, str, ContactEpisode]]]:
+        """Every robot's position [m] at the same instant ``t`` [s] (lockstep): every pair
+        once; returns what :meth:`update` does."""
+        started: List[Tuple[str, str, float]] = []
+        ended: List[Tuple[str, str, ContactEpisode]] = []
+        names = list(positions)
+        for i, name in enumerate(names):
+            for other in names[i + 1:]:
+                self._pair(t, name, other, positions, started, ended)
+        return started, ended
+
+    def _pair(self, t: float, name: str, other: str,
+              positions: Mapping[str, Tuple[float, float]],
+              started: List[Tuple[str, str, float]],
+              ended: List[Tuple[str, str, ContactEpisode]]) -> None:
+        here, there = positions[name], positions[other]
+        key = self._key(name, other)
+        d = math.hypot(here[0] - there[0], here[1] - there[1])
+        best = self.minimum.get(key)
+        if best is None or d < best[0]:
+            self.minimum[key] = (d, t)
+        episode = self._open.get(key)
+        if d < self.contact:
+            if episode is None:
+                self._open[key] = _Open(t, t, d, t)
+                started.append((key[0], key[1], d))
+            else:
+                episode.last = t
+                if d < episode.minimum:
+                    episode.minimum, episode.time = d, t
+        elif episode is not None:
+            done = ContactEpisode(episode.start, episode.last, episode.minimum,
+                                  episode.time)
+            self.episodes.setdefault(key, []).append(done)
+            del self._open[key]
+            ended.append((key[0], key[1], done))
+
+    def _key(self, a: str, b: str) -> Tuple[str, str]:
+        rank = self._rank
+        ka, kb = (rank.get(a, len(rank)), a), (rank.get(b, len(rank)), b)
+        return (a, b) if ka < kb else (b, a)
+
+    def report(self) -> SeparationReport:
+        """Everything so far (open episodes end at their last sample)."""
+        pairs = []
+        rank = self._rank
+        for key in sorted(self.minimum, key=lambda k: (rank.get(k[0], len(rank)), k[0],
+                                                       rank.get(k[1], len(rank)), k[1])):
+            episodes = list(self.episodes.get(key, []))
+            open_episode = self._open.get(key)
+            if open_episode is not None:
+                episodes.append(ContactEpisode(open_episode.start, open_episode.last,
+                                               open_episode.minimum, open_episode.time))
+            d, t = self.minimum[key]
+            pairs.append(PairSeparation(key[0], key[1], d, t, tuple(episodes)))
+        return SeparationReport(self.contact, tuple(pairs))
+
+
+def slot_spacing(offsets: Sequence[Tuple[float, float]],
+                 names: Sequence[str]) -> List[Tuple[str, str, float]]:
+    """Distance [m] between every pair of slots (offsets in the leader frame), closest first."""
+    out = [(names[i], names[j], math.hypot(offsets[i][0] - offsets[j][0],
+                                           offsets[i][1] - offsets[j][1]))
+           for i, j in combinations(range(len(names)), 2)]
+    return sorted(out, key=lambda item: item[2])

@@ -1,0 +1,236 @@
+"""Collision avoidance: the barrier filter (core), its config keys, the offline simulator with it,
+the separation report, and a lockstep run with it equal to the offline simulator."""
+import math
+
+import numpy as np
+import pytest
+from numba import njit
+from numpy.testing import assert_allclose, assert_array_equal
+
+from formation_control.core.config import read_params_file, scenario_from_parameters
+from formation_control.core.errors import ParameterError
+from formation_control.core.kinematics import clamp_wheels, unicycle_step
+from formation_control.core.neighbours import NeighbourPoses
+from formation_control.core.safety import safety_filter, wire_heading
+from formation_control.core.separation import SeparationMonitor, separation_report
+from formation_control.core.sim import simulate, simulate_reference
+
+from conftest import CONFIG
+
+CROSSING = CONFIG / 'crossing_safety.yaml'
+R, L, GAMMA, RANGE, V_MAX, W_MAX, TAU = 0.08, 0.02, 5.0, 1.0, 0.52, 11.5, 0.01
+
+
+def crossing(**changes):
+    params = read_params_file(CROSSING)
+    params.update({k.replace('__', '.'): v for k, v in changes.items()})
+    return scenario_from_parameters(params)
+
+
+def lookahead(x, y, theta):
+    return np.array([x + L * math.cos(theta), y + L * math.sin(theta)])
+
+
+def barrier_holds(v, omega, own, others):
+    """The exact reciprocal condition of every neighbour in range, for command (v, omega)."""
+    p = lookahead(*own)
+    nx, ny, nth = unicycle_step(own[0], own[1], own[2], v, omega, TAU)
+    step = lookahead(nx, ny, nth) - p
+    for other in others:
+        q = lookahead(*other[:3])
+        dist = float(np.hypot(*(p - q)))
+        if dist > RANGE:
+            continue
+        n = (p - q) / dist
+        h = dist - 2 * (R + L) - other[3]
+        if float(n @ step) < -0.5 * GAMMA * TAU * max(h, 0.0) - 1e-12:
+            return False
+    return True
+
+
+def filt(v, omega, own, others):
+    rows = np.array(others, dtype=float).reshape(-1, 4)
+    return safety_filter(v, omega, own[0], own[1], own[2], rows, rows.shape[0], R, L, GAMMA,
+                         RANGE, V_MAX, W_MAX, TAU)
+
+
+# --- the filter -------------------------------------------------------------------------------
+def test_no_neighbour_in_range_passes_the_command_clipped_to_the_box():
+    assert filt(0.3, -2.0, (0, 0, 0), []) == (0.3, -2.0, math.inf, 0)
+    far = [(5.0, 0.0, math.pi, 0.0)]
+    assert filt(0.3, -2.0, (0, 0, 0), far)[:2] == (0.3, -2.0)
+    # the paper's controller can exceed w_max where (13) fails: the filter never passes that
+    assert filt(0.9, 40.0, (0, 0, 0), far)[:2] == (V_MAX, W_MAX)
+
+
+def test_head_on_neighbour_slows_the_robot_to_what_the_barrier_allows():
+    own, other = (0.0, 0.0, 0.0), (0.27, 0.0, math.pi, 0.0)   # look-ahead gap 0.03 m
+    v, omega, gap, cuts = filt(0.5, 0.0, own, [other])
+    assert_allclose(gap, 0.27 - 2 * L - 2 * (R + L))
+    assert cuts == 1 and 0.0 <= v < 0.5
+    assert barrier_holds(v, omega, own, [other])
+    # the robot backing away is not held back
+    assert filt(-0.4, 0.0, own, [other])[:2] == (-0.4, 0.0)
+
+
+def test_overlapping_pair_may_not_get_any_closer():
+    own, other = (0.0, 0.0, 0.0), (0.1, 0.0, math.pi, 0.0)    # closer than 2 (r + l)
+    v, omega, gap, _ = filt(0.5, 0.0, own, [other])
+    assert gap < 0 and v <= 1e-12
+    assert barrier_holds(v, omega, own, [other])
+
+
+def test_random_scenes_keep_the_exact_barrier_and_the_box():
+    rng = np.random.default_rng(12)
+    changed = 0
+    for _ in range(3000):
+        own = (*rng.uniform(-0.3, 0.3, 2), rng.uniform(-math.pi, math.pi))
+        count = int(rng.integers(1, 8))
+        others = []
+        while len(others) < count:
+            cand = (*rng.uniform(-0.8, 0.8, 2), rng.uniform(-math.pi, math.pi),
+                    float(rng.choice([0.0, 0.0, 0.01])))
+            gap = float(np.hypot(*(lookahead(*own) - lookahead(*cand[:3])))) - 2 * (R + L)
+            if gap - cand[3] >= 0.0:          # a scene the barrier has kept so far
+                others.append(cand)
+        v0, w0 = rng.uniform(-0.7, 0.7), rng.uniform(-15.0, 15.0)
+        v, omega, _, _ = filt(v0, w0, own, others)
+        assert abs(v) <= V_MAX and abs(omega) <= W_MAX
+        _, _, _, _, saturated = clamp_wheels(v, omega, 0.02, 0.09, 52.0)
+        assert not saturated                      # the wheel clamp (1) never binds
+        assert barrier_holds(v, omega, own, others), (own, others, v0, w0, v, omega)
+        box = (min(max(v0, -V_MAX), V_MAX), min(max(w0, -W_MAX), W_MAX))
+        if barrier_holds(*box, own, others):
+            assert (v, omega) == box              # nothing changed when nothing must
+        else:
+            changed += 1
+    assert changed > 300                          # the scenes did exercise the filter
+
+
+def test_compiled_filter_is_the_same_code_bit_for_bit():
+    compiled = njit(safety_filter.py_func if hasattr(safety_filter, 'py_func')
+                    else safety_filter)
+    rng = np.random.default_rng(3)
+    for _ in range(300):
+        rows = np.column_stack([rng.uniform(-0.6, 0.6, (6, 2)), rng.uniform(-3, 3, 6),
+                                np.zeros(6)])
+        args = (rng.uniform(-0.6, 0.6), rng.uniform(-12, 12), 0.0, 0.0, rng.uniform(-3, 3),
+                rows, 6, R, L, GAMMA, RANGE, V_MAX, W_MAX, TAU)
+        assert safety_filter(*args) == compiled(*args)
+
+
+def test_wire_heading_is_what_a_node_reads_from_the_quaternion():
+    from formation_control.nodes.common import yaw_of
+    for theta in np.linspace(-20.0, 20.0, 401):
+        half = 0.5 * theta
+        assert wire_heading(theta) == yaw_of(0.0, 0.0, math.sin(half), math.cos(half))
+
+
+# --- config -----------------------------------------------------------------------------------
+def test_safety_keys_default_from_the_robot_and_are_validated():
+    sc = crossing(safety__enabled=False, safety__robot_radius=None)
+    assert not sc.barrier.enabled
+    assert_allclose(sc.barrier.robot_radius, 0.75 * 0.09)
+    assert_allclose(sc.barrier.lookahead, 0.25 * sc.barrier.robot_radius)
+    on = crossing()
+    assert on.barrier.enabled and on.barrier.robot_radius == 0.08
+    assert_allclose(on.barrier.separation, 0.16)
+    for key, value, words in (('safety.gamma', 200.0, '1 / controller.sample_time'),
+                              ('safety.sensing_range', 0.1, 'must be >='),
+                              ('safety.enabled', 'yes', 'true or false'),
+                              ('safety.robot_radius', -1.0, '>= 0.0001'),
+                              ('safety.radius', 0.1, 'safety.robot_radius')):
+        with pytest.raises(ParameterError) as err:
+            crossing(**{key.replace('.', '__'): value})
+        assert key in str(err.value) and words in str(err.value), str(err.value)
+
+
+# --- offline simulator ------------------------------------------------------------------------
+def test_crossing_paths_collide_without_the_filter_and_not_with_it():
+    off, on = simulate(crossing(safety__enabled=False)), simulate(crossing())
+    sep_off, sep_on = off.separation(), on.separation()
+    assert sep_off.closest.minimum < 0.16 and sep_off.episodes >= 1
+    assert sep_on.closest.minimum >= 0.16 and sep_on.episodes == 0
+    print(sep_off.line(), '|', sep_on.line())
+    s_on, s_off = on.summary(), off.summary()
+    for name in on.names[1:]:
+        assert s_on[name]['max_abs_omega_cmd'] <= W_MAX
+        assert s_on[name]['max_abs_v'] <= V_MAX
+        assert s_on[name]['wheel_saturation_steps'] == 0
+        assert s_on[name]['omega_violation_steps'] == 0
+        assert s_on[name]['safety_active_steps'] > 0 or name == 'robot5'
+        assert abs(s_on[name]['final_D'] - s_off[name]['final_D']) < 0.3
+    assert 'safety_active_steps' not in s_off['robot1']
+
+
+def test_reference_loop_equals_the_kernel_with_the_filter():
+    sc = crossing(duration=3.0)
+    assert_allclose(simulate_reference(sc), simulate(sc).history, rtol=0, atol=1e-12)
+
+
+def test_safety_keys_with_the_filter_off_change_nothing():
+    plain = read_params_file(CROSSING)
+    for key in [k for k in plain if k.startswith('safety.')]:
+        del plain[key]
+    base = simulate(scenario_from_parameters(plain))
+    keyed = simulate(crossing(safety__enabled=False, safety__gamma=1.0))
+    assert_array_equal(base.history, keyed.history)
+
+
+# --- separation -------------------------------------------------------------------------------
+def test_separation_report_finds_every_episode_and_the_monitor_agrees():
+    t = np.arange(8) * 0.5
+    x = np.array([[0, 1.0], [0, 0.5], [0, 0.1], [0, 0.12], [0, 0.5], [0, 0.1], [0, 1], [0, 2]])
+    y = np.zeros_like(x)
+    report = separation_report(t, x, y, ['a', 'b'], 0.2)
+    (pair,) = report.pairs
+    assert (pair.a, pair.b, pair.minimum, pair.time) == ('a', 'b', 0.1, 1.0)
+    assert [(e.start, e.end, e.minimum) for e in pair.episodes] == [(1.0, 1.5, 0.1),
+                                                                    (2.5, 2.5, 0.1)]
+    monitor = SeparationMonitor(0.2, ('a', 'b'))
+    for k in range(len(t)):
+        monitor.sample(float(t[k]), {'a': (x[k, 0], 0.0), 'b': (x[k, 1], 0.0)})
+    assert monitor.report() == report
+    assert report.to_dict()['contact_episodes'] == 2
+
+
+def test_neighbour_poses_wait_for_every_neighbour_of_a_step():
+    poses = NeighbourPoses(['a', 'b'], speed=1.0, timeout=0.5)
+    poses.offer_step('a', 3, (1.0, 2.0, 0.5), current=3)
+    assert not poses.complete(3) and poses.waiting_for(3) == ('b',)
+    poses.offer_step('b', 3, (4.0, 5.0, 0.1), current=3)
+    poses.offer_step('b', 3, (9.0, 9.0, 9.0), current=3)        # a repeated tick: first wins
+    poses.offer_step('a', 2, (0.0, 0.0, 0.0), current=3)        # a step already done: dropped
+    rows, count = poses.at_step(3)
+    assert count == 2
+    assert_array_equal(rows[:2], [[1.0, 2.0, 0.5, 0.0], [4.0, 5.0, 0.1, 0.0]])
+    # realtime: the newest pose, its age as a margin, a silent one left out
+    poses.offer('a', 1_000_000_000, (1.0, 1.0, 0.0))
+    poses.offer('b', 1_400_000_000, (2.0, 2.0, 0.0))
+    rows, count = poses.newest(1_600_000_000)
+    assert count == 1 and rows[0, 1] == 2.0
+    assert_allclose(rows[0, 3], 0.2)
+
+
+# --- lockstep nodes ---------------------------------------------------------------------------
+def test_lockstep_run_with_the_filter_equals_the_offline_simulator(ctx):
+    """Six follower_controllers, each on its neighbours' odometry, step for step as simulate."""
+    from test_nodes_lockstep import run_lockstep
+    duration = 3.0
+    scenario, poses, summary = run_lockstep(ctx, CROSSING, duration)
+    offline = simulate(scenario, duration=duration)
+    steps = int(round(duration / scenario.controller.sample_time))
+    worst = 0.0
+    for i, name in enumerate(offline.names):
+        for k in range(steps + 1):
+            x, y, yaw = poses[(name, k)]
+            ex, ey, eth = offline.history[k, i, :3]
+            worst = max(worst, abs(x - ex), abs(y - ey),
+                        abs(math.remainder(yaw - eth, 2 * math.pi)))
+    print(f'worst pose error with the filter over {steps + 1} steps: {worst:.3g}')
+    assert worst < 1e-9, worst
+    # the checker saw the same closest approach as the offline simulator
+    live, ref = summary['separation'], offline.separation().to_dict()
+    assert live['closest_pair'] == ref['closest_pair']
+    assert_allclose(live['minimum'], ref['minimum'], atol=1e-9)
+    assert live['contact_episodes'] == 0 and summary['safety_enabled']
