@@ -67,7 +67,7 @@ def _drawn_colours(fig):
 def test_every_robot_has_one_colour_in_every_figure(figures):
     analysis, drawn = figures
     assert set(drawn) == {'trajectories.png', 'errors.png', 'bounds.png', 'velocities.png',
-                          'wheels.png'}
+                          'wheels.png', 'separation.png'}
     expected = robot_colours(['robot1', 'robot2', 'robot3', 'robot4'])
     seen = {}
     for name, fig in drawn.items():
@@ -77,10 +77,11 @@ def test_every_robot_has_one_colour_in_every_figure(figures):
     for robot, per_figure in seen.items():
         want = tuple(round(c, 3) for c in expected[robot])
         assert set(per_figure.values()) == {want}, (robot, per_figure)
-    # each follower in every figure, the leader in every one but the wheels (it has none)
+    # each follower in every figure, the leader in every one but the wheels (it has none) and
+    # the separation of the followers
     for robot in ('robot1', 'robot2', 'robot3', 'robot4'):
         assert set(seen[robot]) == set(drawn), robot
-    assert set(seen['leader']) == set(drawn) - {'wheels.png'}
+    assert set(seen['leader']) == set(drawn) - {'wheels.png', 'separation.png'}
     follower_colours = [expected[f] for f in ('robot1', 'robot2', 'robot3', 'robot4')]
     assert len(set(follower_colours)) == 4 and LEADER_COLOUR not in follower_colours
 

@@ -234,3 +234,50 @@ def test_lockstep_run_with_the_filter_equals_the_offline_simulator(ctx):
     assert live['closest_pair'] == ref['closest_pair']
     assert_allclose(live['minimum'], ref['minimum'], atol=1e-9)
     assert live['contact_episodes'] == 0 and summary['safety_enabled']
+
+
+# --- the command lines ------------------------------------------------------------------------
+def test_check_formation_fails_slots_the_filter_cannot_hold(capsys):
+    from formation_control.cli import check_formation
+    assert check_formation.main([str(CROSSING)]) == 0
+    assert 'PASS closest slots robot4 and robot5: 1.5 m' in capsys.readouterr().out
+    assert check_formation.main([str(CROSSING), '-p', 'formation.radius:=0.15']) == 1
+    out = capsys.readouterr().out
+    assert 'FAIL slots of robot1 and robot2 are 0.15 m apart, closer than 0.2 m' in out
+    assert 'FAIL: slot spacing (6 pair(s))' in out
+    # with the filter off, touching bodies are a warning, not a failure
+    assert check_formation.main([str(CROSSING), '-p', 'formation.radius:=0.15',
+                                 '-p', 'safety.enabled:=false']) == 0
+    assert 'WARN slots of robot1 and robot2 are 0.15 m apart, closer than 0.16 m' in \
+        capsys.readouterr().out
+
+
+def test_simulate_reports_contacts_and_refuses_an_unknown_override(tmp_path, capsys):
+    import json
+    from formation_control.cli import simulate as cli
+    assert cli.main([str(CROSSING), '--out', str(tmp_path), '--duration', '5',
+                     '-p', 'safety.enabled:=false']) == 0
+    out = capsys.readouterr().out
+    assert 'closest robot3-robot4 0.004 m at t = 1.62 s; 5 contact episode(s)' in out
+    assert 'robot3 and robot4 closer than 2 r from t = 1.25 to 1.97 s' in out
+    summary = json.loads((tmp_path / 'summary.json').read_text())
+    assert summary['separation']['contact_episodes'] == 5
+    assert summary['safety_enabled'] is False
+    with pytest.raises(SystemExit) as exc:
+        cli.main([str(CROSSING), '--out', str(tmp_path), '-p', 'safety.enabld:=false'])
+    assert exc.value.code == 2
+    assert 'did you mean safety.enabled?' in capsys.readouterr().err
+
+
+def test_checker_line_names_the_contacts():
+    from formation_control.analysis.checker_line import checker_line
+    base = {'violating_robots': [], 'robots': {}}
+    sep = {'minimum': 0.004, 'closest_pair': ['robot3', 'robot4'], 'time_of_minimum': 1.62,
+           'contact_distance': 0.16, 'contact_episodes': 5}
+    assert checker_line({**base, 'separation': sep}) == (
+        'no w_max violation; 5 contact episode(s) below 2 r = 0.16 m (closest robot3-robot4 '
+        '0.004 m at t = 1.62 s)')
+    held = {**sep, 'minimum': 0.181, 'contact_episodes': 0}
+    assert checker_line({**base, 'separation': held, 'safety_enabled': True}).endswith(
+        'no contact (closest robot3-robot4 0.181 m at t = 1.62 s)')
+    assert checker_line({**base, 'separation': held}) == 'no w_max violation'

@@ -168,7 +168,11 @@ def test_example2_lockstep_no_violation_and_bag_equals_offline(ex2_run):
     assert 'lockstep: 25.0 s of simulated time' in proc.stdout
     assert 'run_formation: t = ' in proc.stdout and 'violations so far: 0' in proc.stdout
     last = proc.stdout.strip().splitlines()[-1]
-    assert last == 'run_formation: ok (exit 0); checker: no w_max violation'
+    # robot1 and robot2 of the paper's Example 2 pass 0.022 m apart (bodies of the default
+    # safety.robot_radius, 0.75 L): a contact the checker names
+    assert last == ('run_formation: ok (exit 0); checker: no w_max violation; 1 contact '
+                    'episode(s) below 2 r = 0.135 m (closest robot1-robot2 0.022 m at '
+                    't = 12.74 s)')
     assert_bag_equals_offline(out / 'bag', EX2, LOCKSTEP_SECONDS)
 
 

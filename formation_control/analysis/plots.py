@@ -27,6 +27,7 @@ import matplotlib
 matplotlib.use('Agg')
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+from matplotlib.colors import to_rgb  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
 from matplotlib.patches import Circle, Patch  # noqa: E402
 
@@ -163,8 +164,9 @@ def _mark_closest_approaches(analysis: Analysis, ax: Any) -> None:
     for n, name in enumerate(names):
         inset.plot(x[window, n], y[window, n], lw=1.0, color=colours[name], gid=name)
     for n, name in ((i, a), (j, b)):
-        inset.add_patch(Circle((x[k, n], y[k, n]), radius, fill=False, lw=1.2,
-                               color=colours[name], gid=name))
+        rgb = to_rgb(colours[name])
+        inset.add_patch(Circle((x[k, n], y[k, n]), radius, facecolor=(*rgb, 0.2),
+                               edgecolor=rgb, lw=1.2, gid=name))
     inset.plot([x[k, i], x[k, j]], [y[k, i], y[k, j]], '-', lw=1.0,
                color=CONTACT_COLOUR if contact else '0.25')
     inset.set_xlim(cx - half, cx + half)

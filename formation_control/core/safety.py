@@ -29,7 +29,7 @@ offline simulator run the same code.
 from __future__ import annotations
 
 import math
-from typing import Tuple
+from typing import Callable, List, Tuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -253,6 +253,15 @@ def _exact_interval(theta: float, omega: float, rows: NDArray[np.float64], used:
     return low, high
 
 
-def lookahead_point(x: float, y: float, theta: float, lookahead: float) -> Tuple[float, float]:
-    """p = (x, y) + l (cos theta, sin theta) [m]."""
-    return x + lookahead * math.cos(theta), y + lookahead * math.sin(theta)
+FilterFunction = Callable[..., Tuple[float, float, float, int]]
+_COMPILED: List[FilterFunction] = []
+
+
+def compiled_safety_filter() -> FilterFunction:
+    """:func:`safety_filter` compiled by numba (cached on disk), for the follower node: the
+    same results bit for bit (tested), 10 to 90 times faster than the plain Python function
+    (``benchmarks/safety_cost.py``). The first call in a process compiles or loads it."""
+    if not _COMPILED:
+        from numba import njit
+        _COMPILED.append(njit(cache=True, nogil=True)(safety_filter))
+    return _COMPILED[0]

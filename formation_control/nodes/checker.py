@@ -385,9 +385,11 @@ class Checker(Node):
         violations = [(w.name, e.position[0], e.position[1], e.peak)
                       for w in self.robots.values() for e in w.violations
                       if math.isfinite(e.position[0])][-MAX_VIOLATION_MARKERS:]
+        barrier = self.scenario.barrier
+        body = barrier.separation if barrier.enabled else self.scenario.robot.wheel_base
         self.markers_pub.publish(self.marker_cache.markers(
-            time_msg(stamp), WORLD_FRAME, (lx, ly, leader.yaw), slots, robots,
-            self.scenario.robot.wheel_base, violations))
+            time_msg(stamp), WORLD_FRAME, (lx, ly, leader.yaw), slots, robots, body,
+            violations))
 
     def _settle_early(self, watch: RobotWatch, newest: Optional[int] = None) -> None:
         """Commands that came before the state they answer: decided once that state's time is

@@ -34,7 +34,7 @@ from formation_control.core.frames import IDENTITY, check_origin, odom_to_world
 from formation_control.core.inputs import PoseGate, pose_problem, stamp_problem
 from formation_control.core.kinematics import unicycle_step
 from formation_control.core.neighbours import NeighbourPoses, lookahead_speed
-from formation_control.core.safety import safety_filter
+from formation_control.core.safety import compiled_safety_filter
 from formation_control.core.params import Slot
 from formation_control.nodes.cdr import (TwistStampedWriter, TwistWriter, frame_id,
                                          odometry_pose, pose_stamped)
@@ -159,6 +159,8 @@ class FollowerController(Node):
                 self.create_subscription(Odometry, topic,
                                          partial(self._on_neighbour, other),
                                          control_qos(self.mode), raw=True)
+            self.safety_filter = compiled_safety_filter()
+            self._filtered(0.0, 0.0, (0.0, 0.0, 0.0), *self.neighbours.newest(0))  # compile now
             self.get_logger().info(
                 f'{self.name}: collision avoidance on (r = {self.barrier.robot_radius:g} m, '
                 f'l = {self.barrier.lookahead:g} m, gamma = {self.barrier.gamma:g} 1/s, '
@@ -407,10 +409,11 @@ class FollowerController(Node):
         """The command (v [m/s], omega [rad/s]) through the collision-avoidance filter; ``own``
         with the yaw as received (the offline simulator feeds the filter the same)."""
         b, robot = self.barrier, self.scenario.robot
-        v, omega, _, _ = safety_filter(v, omega, own[0], own[1], own[2], rows, count,
-                                       b.robot_radius, b.lookahead, b.gamma, b.sensing_range,
-                                       robot.v_max, robot.omega_max, self.controller.tau)
-        return v, omega
+        v, omega, _, _ = self.safety_filter(
+            float(v), float(omega), float(own[0]), float(own[1]), float(own[2]), rows, count,
+            b.robot_radius, b.lookahead, b.gamma, b.sensing_range, robot.v_max,
+            robot.omega_max, self.controller.tau)
+        return float(v), float(omega)
 
     def _send(self, v: float, omega: float, stamp: int) -> Any:
         """Publish the command (v [m/s], omega [rad/s]) answering the odometry of ``stamp``
