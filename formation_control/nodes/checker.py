@@ -332,15 +332,16 @@ class Checker(Node):
                     del self.positions_at[next(iter(self.positions_at))]
                 return
             del self.positions_at[stamp]
-            started, ended = self.separation.sample(stamp / NS_PER_S, at)
+            t = stamp / NS_PER_S - self.t0          # since the leader's t = 0
+            started, ended = self.separation.sample(t, at)
         else:
             self.newest_positions[name] = position
-            started, ended = self.separation.update(stamp / NS_PER_S, name,
-                                                    self.newest_positions)
+            t = stamp / NS_PER_S - self.t0
+            started, ended = self.separation.update(t, name, self.newest_positions)
         contact = self.separation.contact
         for a, b, d in started:
             self.get_logger().warning(
-                f'{a} and {b} closer than 2 r = {contact:g} m at t = {stamp / NS_PER_S:.2f} s: '
+                f'{a} and {b} closer than 2 r = {contact:g} m at t = {t:.2f} s: '
                 f'{d:.3f} m centre to centre')
         for a, b, episode in ended:
             self.get_logger().info(self._apart_line(a, b, episode))
