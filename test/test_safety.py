@@ -281,3 +281,34 @@ def test_checker_line_names_the_contacts():
     assert checker_line({**base, 'separation': held, 'safety_enabled': True}).endswith(
         'no contact (closest robot3-robot4 0.181 m at t = 1.62 s)')
     assert checker_line({**base, 'separation': held}) == 'no w_max violation'
+
+
+def test_random_scenes_with_the_filter_never_touch():
+    """Random formations and starts: with the filter no pair comes closer than 2 r and every
+    command stays inside the box of (3)."""
+    import random
+    base = read_params_file(CROSSING)
+    rng = random.Random(7)
+    tried = 0
+    while tried < 25:
+        n = rng.randint(3, 8)
+        radius = rng.uniform(0.6, 2.0)
+        angles = sorted(rng.uniform(0, 2 * math.pi) for _ in range(n))
+        if any(2 * radius * math.sin(abs(a - b) / 2) < 0.22
+               for i, a in enumerate(angles) for b in angles[:i]):
+            continue
+        poses = []
+        for _ in angles:
+            b, d = rng.uniform(0, 2 * math.pi), rng.uniform(0.3, 2.5)
+            poses += [10 + d * math.cos(b), d * math.sin(b), rng.uniform(-3, 3)]
+        starts = [(poses[3 * i], poses[3 * i + 1]) for i in range(n)]
+        if any(math.dist(p, q) < 0.25 for i, p in enumerate(starts) for q in starts[:i]):
+            continue
+        tried += 1
+        params = {**base, 'formation.radius': radius, 'formation.angles': angles,
+                  'formation.followers': [f'f{i}' for i in range(n)],
+                  'formation.initial_poses': poses, 'duration': 20.0}
+        result = simulate(scenario_from_parameters(params))
+        assert result.separation().closest.minimum >= 0.16, (n, radius, angles, poses)
+        assert np.abs(result.column('v_cmd')[:, 1:]).max() <= V_MAX
+        assert np.abs(result.column('omega_cmd')[:, 1:]).max() <= W_MAX
