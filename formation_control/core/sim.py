@@ -45,8 +45,9 @@ def _drop_stale_kernel_cache() -> None:
         except OSError:
             return
     roots = [here / '__pycache__']
-    if numba.config.CACHE_DIR:
-        roots.append(Path(numba.config.CACHE_DIR))
+    cache_dir = str(getattr(numba.config, 'CACHE_DIR', '') or '')
+    if cache_dir:
+        roots.append(Path(cache_dir))
     for root in roots:
         stamp = root / 'formation_control_kernel_sources.sha256'
         try:
