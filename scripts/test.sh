@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
-# The test command: sets up on first use, then flake8 (99 columns), mypy on the pure core, pytest.
+# The test command: sets up on first use, then flake8 (99 columns), mypy --strict on the whole
+# package (setup.cfg says what of rclpy it lets pass), pytest.
 # Extra arguments go to pytest (e.g. scripts/test.sh -k core -x).
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
@@ -10,7 +11,7 @@ scripts/host_tools.sh   # iptables for the network-namespace test, when root (el
 source scripts/env.sh
 echo "== flake8"
 flake8 formation_control test scripts/ros2_fallback/ros2
-echo "== mypy (formation_control/core)"
-mypy --strict --ignore-missing-imports formation_control/core
+echo "== mypy --strict (formation_control)"
+mypy --strict formation_control
 echo "== pytest"
 python -m pytest -q test "$@"

@@ -57,9 +57,10 @@ class Comparison:
 
     def to_dict(self) -> Dict[str, Any]:
         """JSON-ready (goes to summary.json under ``comparison``)."""
-        return json_ready({'baseline': self.baseline, 'factor': self.factor,
-                           'within': self.within,
-                           'robots': {n: asdict(r) for n, r in self.robots.items()}})
+        ready: Dict[str, Any] = json_ready(
+            {'baseline': self.baseline, 'factor': self.factor, 'within': self.within,
+             'robots': {n: asdict(r) for n, r in self.robots.items()}})
+        return ready
 
 
 def settle_time(analysis: Analysis, name: str) -> Optional[float]:

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import asdict, dataclass, field
-from typing import Any, Dict, List, Optional
+from typing import Any, Dict, List, Optional, Tuple
 
 import numpy as np
 
@@ -76,7 +76,8 @@ class RobotMetrics:
         """JSON-ready summary (arrays left out)."""
         out = {k: v for k, v in asdict(self).items()
                if k not in ('D', 'e_theta', 'D_t', 'e_x', 'e_y')}
-        return json_ready(out)
+        ready: Dict[str, Any] = json_ready(out)
+        return ready
 
 
 @dataclass
@@ -110,7 +111,7 @@ class Analysis:
 
     def to_dict(self) -> Dict[str, Any]:
         """What ``analyze`` writes to summary.json."""
-        return json_ready({
+        ready: Dict[str, Any] = json_ready({
             'bag': str(self.bag.path),
             'truncated': self.bag.truncated,
             'truncation_reason': self.bag.truncation_reason,
@@ -125,6 +126,7 @@ class Analysis:
                 'separation': self.separation.to_dict()}
                if self.separation is not None else {}),
         })
+        return ready
 
 
 def _omega_max_from_diagnostics(bag: Bag) -> Optional[float]:
@@ -173,7 +175,7 @@ def _violates(omega: float, omega_max: float) -> bool:
     return not abs(omega) <= omega_max
 
 
-def _position_at(track: RobotTrack, t: float) -> tuple:
+def _position_at(track: RobotTrack, t: float) -> Tuple[float, float]:
     if track.t.size == 0:
         return (math.nan, math.nan)
     i = int(np.clip(np.searchsorted(track.t, t), 0, track.t.size - 1))
@@ -192,7 +194,7 @@ def entry_time(t: np.ndarray, value: np.ndarray, bound: float) -> Optional[float
 
 
 def _errors(scenario: Scenario, name: str, track: RobotTrack, leader: Optional[RobotTrack],
-            t0: float, tau: float) -> tuple:
+            t0: float, tau: float) -> Tuple[Any, Any, Any, Any, Any]:
     """(t, D, e_theta, e_x, e_y) recomputed from the recorded poses, as the controller
     computed them."""
     robot, ctrl = scenario.robot, scenario.controller
@@ -208,6 +210,7 @@ def _errors(scenario: Scenario, name: str, track: RobotTrack, leader: Optional[R
     else:
         if leader is None or leader.t.size == 0 or name not in scenario.follower_names:
             return np.empty(0), np.empty(0), np.empty(0), np.empty(0), np.empty(0)
+        assert scenario.formation is not None               # name is a follower
         slot = scenario.formation.slots[scenario.follower_names.index(name)]
         # pair each follower sample with the leader sample of the same step
         j = np.clip(np.searchsorted(leader.t, track.t - tau / 2), 0, leader.t.size - 1)

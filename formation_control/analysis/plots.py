@@ -359,14 +359,14 @@ def clip_spikes(ax: Any, series: Sequence[Series], limit: Optional[float], unit:
             peaks[name] = (float(t[k]), float(values[k]))
     texts = []
     t_end = max((float(np.nanmax(t)) for _, t, _ in series if t.size), default=0.0)
-    for n, (name, (t, peak)) in enumerate(peaks.items()):
-        late = t > 0.55 * t_end            # write it to the left, inside the axes
+    for n, (name, (t_peak, peak)) in enumerate(peaks.items()):
+        late = t_peak > 0.55 * t_end       # write it to the left, inside the axes
         edge = math.copysign(0.96 * readable, peak)
-        ax.plot(t, edge, '^' if peak > 0 else 'v', ms=8, color=colours[name], mec='black',
+        ax.plot(t_peak, edge, '^' if peak > 0 else 'v', ms=8, color=colours[name], mec='black',
                 gid=name)
-        text = f'{name}: peak {peak:.4g} {unit} at t = {t:.2f} s (axis clipped)'
-        ax.annotate(text, (t, edge), xytext=(-6 if late else 6, (-12 if peak > 0 else 6)
-                                             - 12 * n),
+        text = f'{name}: peak {peak:.4g} {unit} at t = {t_peak:.2f} s (axis clipped)'
+        ax.annotate(text, (t_peak, edge), xytext=(-6 if late else 6,
+                                                  (-12 if peak > 0 else 6) - 12 * n),
                     ha='right' if late else 'left', textcoords='offset points', fontsize=7,
                     color='black', gid=name,
                     bbox=dict(boxstyle='round,pad=0.2', fc='white', ec=colours[name], lw=0.8))

@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
-from typing import Any, Dict, List, Optional, Sequence
+from typing import Any, Dict, List, Optional, Sequence, Tuple
 
 import matplotlib
 
@@ -19,7 +19,7 @@ from formation_control.bag.reader import iter_decoded  # noqa: E402
 MARKERS = '/formation/markers'
 
 
-def _rgba(color: Any) -> tuple:
+def _rgba(color: Any) -> Tuple[float, float, float, float]:
     return (color.r, color.g, color.b, max(color.a, 0.15))
 
 

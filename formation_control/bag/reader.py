@@ -302,11 +302,11 @@ def _read_stream(path: Path, messages: List[RawMessage], msgdefs: Dict[str, str]
             topic_types[channel.topic] = schemas[channel.schema_id].name
     unknown = 0
     for record in found:
-        channel = channels.get(record.channel_id)
-        if channel is None or channel.topic not in topic_types:
+        known = channels.get(record.channel_id)
+        if known is None or known.topic not in topic_types:
             unknown += 1
             continue
-        messages.append(RawMessage(channel.topic, topic_types[channel.topic], record.log_time,
+        messages.append(RawMessage(known.topic, topic_types[known.topic], record.log_time,
                                    bytes(record.data)))
     if unknown:
         notes.append(f'{unknown} messages of a channel whose definition was lost')
@@ -424,10 +424,11 @@ def read_bag(path: Path, progress: Optional[Callable[[int, int], None]] = None) 
         if progress is not None and n % every == 0:
             progress(n, total)
         counts[m.topic] = counts.get(m.topic, 0) + 1
-        robot, kind = _robot_topic(m.topic)
-        if (robot is None and m.topic not in ('/diagnostics', REFERENCE_PATH)) or \
+        named, kind = _robot_topic(m.topic)
+        if (named is None and m.topic not in ('/diagnostics', REFERENCE_PATH)) or \
                 m.topic in skipped:
             continue
+        robot = named or ''
         try:
             msg = deserialize(store, m.data, m.msgtype)
         except Exception as exc:  # one corrupt message: note the topic, keep the rest

@@ -191,7 +191,7 @@ class BagWriter:
     def _finish_file(self, current: _File) -> None:
         current.writer.add_metadata('rosbag2', {'serialized_metadata': yaml.safe_dump(
             self._metadata()['rosbag2_bagfile_information'], sort_keys=False)})
-        current.writer.finish()
+        current.writer.finish()  # type: ignore[no-untyped-call]  # mcap's Writer is unannotated
         current.stream.close()
 
     def _maybe_split(self, timestamp: int) -> None:

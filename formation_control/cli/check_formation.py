@@ -22,7 +22,7 @@ import argparse
 import json
 import math
 import sys
-from typing import List, Optional, Tuple
+from typing import Any, Dict, List, Optional, Tuple
 
 from formation_control.cli.common import OVERRIDE_HELP, fail, load_or_exit
 from formation_control.core.errors import ParameterError
@@ -86,8 +86,9 @@ def render(scenario: Scenario, report: FeasibilityReport, source: str) -> str:
     if report.curvature_crossings:
         lines.append(f'  radius of curvature of x_d equals R_f = {report.formation_size:g} m at '
                      f'{len(report.curvature_crossings)} places a lap:')
-        for c in report.curvature_crossings:
-            lines.append(f'      t = {c.t:.2f} s at ({c.leader_x:.2f}, {c.leader_y:.2f})')
+        for crossing in report.curvature_crossings:
+            lines.append(f'      t = {crossing.t:.2f} s at ({crossing.leader_x:.2f}, '
+                         f'{crossing.leader_y:.2f})')
     spacing_lines, spacing_failed = render_spacing(scenario)
     lines += spacing_lines
     failed = [c.equation for c in report.conditions if not c.holds]
@@ -181,7 +182,7 @@ def main(argv: Optional[List[str]] = None) -> int:
     return 0 if report.ok and not (close and spacing_fails) else 1
 
 
-def render_transient(summary: dict, seconds: float) -> str:
+def render_transient(summary: Dict[str, Any], seconds: float) -> str:
     """The ``--simulate`` lines: per robot, largest |omega_cmd| and w_max violations."""
     lines = [f'Simulated from the initial poses ({seconds:g} s, offline simulator)']
     bad = []

@@ -15,7 +15,7 @@ import json
 import math
 import sys
 from pathlib import Path
-from typing import List, Optional
+from typing import Any, Dict, List, Optional
 
 
 from formation_control.core.errors import ParameterError
@@ -38,7 +38,7 @@ def write_csv(result: SimResult, path: Path) -> int:
             for i in range(robots):
                 values = ','.join(f'{v:.15g}' for v in data[k, i])
                 out.write(f'{t},{result.names[i]},{values}\n')
-    return rows * robots
+    return int(rows * robots)
 
 
 def main(argv: Optional[List[str]] = None) -> int:
@@ -62,9 +62,9 @@ def main(argv: Optional[List[str]] = None) -> int:
     except ParameterError as exc:
         fail('simulate', str(exc))
     rows = write_csv(result, out / 'trajectory.csv')
-    summary = {'config': str(args.config), 'duration': float(result.t[-1]),
-               'sample_time': result.tau, 'steps': len(result.t) - 1,
-               'robots': result.summary()}
+    summary: Dict[str, Any] = {
+        'config': str(args.config), 'duration': float(result.t[-1]), 'sample_time': result.tau,
+        'steps': len(result.t) - 1, 'robots': result.summary()}
     separation = result.separation() if len(result.names) > 2 else None
     if separation is not None:
         summary['safety_enabled'] = result.safety_enabled

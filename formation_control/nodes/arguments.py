@@ -14,7 +14,7 @@ import atexit
 import shutil
 import tempfile
 from pathlib import Path
-from typing import List, Optional
+from typing import Any, Dict, List, Optional
 
 import yaml
 
@@ -31,7 +31,7 @@ class ArgumentError(Exception):
 _TMP: Optional[Path] = None
 
 
-def _normalised_copy(flat: dict, source: str) -> str:
+def _normalised_copy(flat: Dict[str, Any], source: str) -> str:
     """A params file rcl reads exactly as the validator did (see ``ros_params_document``)."""
     global _TMP
     if _TMP is None:

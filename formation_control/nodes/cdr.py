@@ -37,7 +37,7 @@ def _string_end(data: bytes, offset: int, order: str) -> int:
     """Offset just past a CDR string (uint32 length incl. the NUL, then the bytes)."""
     offset = (offset + 3) & ~3
     (length,) = struct.unpack_from(order + 'I', data, _HEADER + offset)
-    return offset + 4 + length
+    return offset + 4 + int(length)
 
 
 def odometry_pose(data: bytes) -> OdometryPose:
@@ -109,7 +109,7 @@ def header_stamp(data: bytes) -> int:
         sec, nanosec = struct.unpack_from(order + 'iI', data, _HEADER)
     except (KeyError, IndexError, struct.error):
         return -1
-    return sec * 1_000_000_000 + nanosec
+    return int(sec) * 1_000_000_000 + int(nanosec)
 
 
 def frame_id(data: bytes) -> str:

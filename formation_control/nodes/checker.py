@@ -716,7 +716,7 @@ class Checker(Node):
         return 1 if (violated and self.fail_on_violation) else 0
 
 
-def main(args: Optional[list] = None) -> None:
+def main(args: Optional[List[str]] = None) -> None:
     run(Checker, args, exit_code=lambda node: node.finish())
 
 

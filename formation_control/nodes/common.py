@@ -12,7 +12,7 @@ import textwrap
 import threading
 import time
 from pathlib import Path
-from typing import Any, Callable, Dict, List, Optional, Sequence, Tuple
+from typing import Any, Callable, Dict, List, Optional, Sequence, Set, Tuple
 
 import rclpy
 from builtin_interfaces.msg import Time as TimeMsg
@@ -99,7 +99,7 @@ def missing_subscriptions(node: Node, followers: Sequence[str],
     to the state topics (leader odom and command, every follower's odom and cmd_vel; a
     recorder also to the leader pose and the joint states). Returns ``node <- topic`` items.
     """
-    def subscribers(topic: str) -> set:
+    def subscribers(topic: str) -> Set[str]:
         names = set()
         for info in node.get_subscriptions_info_by_topic(topic):
             ns = info.node_namespace.rstrip('/')
@@ -116,7 +116,7 @@ def missing_subscriptions(node: Node, followers: Sequence[str],
     recorded = state + [LEADER_POSE_TOPIC] + [f'/{f}/joint_states' for f in followers]
     for listener in listeners:
         need += [(listener, t) for t in (recorded if 'recorder' in listener else state)]
-    cache: Dict[str, set] = {}
+    cache: Dict[str, Set[str]] = {}
     missing = []
     for who, topic in need:
         if topic not in cache:

@@ -93,6 +93,7 @@ class FollowerController(Node):
         if self.name not in followers:
             raise StartupError(f'robot_name = {self.name!r}: not in formation.followers '
                                f'{list(followers)} (run in namespace /<follower>)')
+        assert self.scenario.formation is not None          # it has followers
         slot = self.scenario.formation.slots[followers.index(self.name)]
         declare(self, 'slot_radius', slot.radius, 'slot distance R_f from the leader [m] (35)',
                 0.0, 1e6)
@@ -368,7 +369,7 @@ class FollowerController(Node):
         assert self.leader_time is not None
         # the steady clock (realtime only): cheaper than the node clock on every message, and
         # a wall-clock step does not make the leader look silent
-        return time.monotonic_ns() - self.leader_time > self.leader_timeout * NS_PER_S
+        return bool(time.monotonic_ns() - self.leader_time > self.leader_timeout * NS_PER_S)
 
     # --- maths (core) and output -----------------------------------------------------------
     def _leader_at(self, stamp: int) -> Pose:
@@ -460,7 +461,7 @@ class FollowerController(Node):
             self.next_step += 1
 
 
-def main(args: Optional[list] = None) -> None:
+def main(args: Optional[List[str]] = None) -> None:
     run(FollowerController, args)
 
 

@@ -120,7 +120,8 @@ def _executor(nodes: List[Node]) -> Executor:
     names = ', '.join(n.get_fully_qualified_name() for n in nodes[1:])
     options.get_logger().info(f'{len(nodes) - 1} nodes in one process ({names}), '
                               f'{options.executor_kind} executor')
-    return make_executor(options.executor_kind, options.threads)
+    executor: Executor = make_executor(options.executor_kind, options.threads)
+    return executor
 
 
 def _lockstep_done(nodes: List[Node]) -> bool:
@@ -136,7 +137,7 @@ def _finish(node: Node) -> int:
     return node.finish() if isinstance(node, (Checker, Recorder)) else 0
 
 
-def main(args: Optional[list] = None) -> None:
+def main(args: Optional[List[str]] = None) -> None:
     run_nodes(build, args, exit_code=_finish, until=_lockstep_done,
               help_factory=FormationOptions, executor_factory=_executor)
 

@@ -12,6 +12,7 @@ and drops the oldest). Made with foxglove-sdk (PyPI).
 """
 from __future__ import annotations
 
+from functools import partial
 import re
 import threading
 import time
@@ -100,8 +101,7 @@ class FoxgloveBridge(Node):
                 schema=Schema(name=msgtype, encoding='ros2msg', data=msgdef.encode()))
             if latched:
                 self.latched[topic] = OrderedDict()
-            self.create_subscription(msg_class, topic,
-                                     lambda data, t=topic: self._forward(t, data), qos,
+            self.create_subscription(msg_class, topic, partial(self._forward, topic), qos,
                                      raw=True)
             self.get_logger().info(f'advertising {topic} [{msgtype}]'
                                    + (' (latched)' if latched else ''))

@@ -8,8 +8,9 @@ tick as a request to repeat its message for that step. Exits 0 after the last st
 """
 from __future__ import annotations
 
+from functools import partial
 import time
-from typing import Any, Dict, List, Optional, Set
+from typing import Any, Dict, List, Optional, Set, Tuple
 
 from geometry_msgs.msg import PoseStamped, TwistStamped
 from nav_msgs.msg import Odometry
@@ -74,17 +75,14 @@ class LockstepClock(Node):
         self.clock_pub = self.create_publisher(Clock, '/clock', LOCKSTEP_STATE_QOS)
         # raw: only the stamp is needed (nodes.cdr reads it without building the message)
         self.create_subscription(PoseStamped, LEADER_POSE_TOPIC,
-                                 lambda data: self._report(header_stamp(data),
-                                                           ('pose', 'leader')),
+                                 partial(self._on_stamped, ('pose', 'leader')),
                                  LOCKSTEP_STATE_QOS, raw=True)
         for name in self.followers:
             self.create_subscription(Odometry, f'/{name}/odom',
-                                     lambda data, n=name: self._report(header_stamp(data),
-                                                                       ('odom', n)),
+                                     partial(self._on_stamped, ('odom', name)),
                                      LOCKSTEP_STATE_QOS, raw=True)
             self.create_subscription(TwistStamped, f'/{name}/cmd_vel',
-                                     lambda data, n=name: self._report(header_stamp(data),
-                                                                       ('cmd', n)),
+                                     partial(self._on_stamped, ('cmd', name)),
                                      LOCKSTEP_STATE_QOS, raw=True)
         self.create_timer(self.nudge / 2.0, self._on_wall_timer,
                           clock=RclClock(clock_type=ClockType.STEADY_TIME))
@@ -147,6 +145,10 @@ class LockstepClock(Node):
             self._tick()
             self.last_progress = time.monotonic()
 
+    def _on_stamped(self, key: Tuple[str, str], data: bytes) -> None:
+        """A state or command as CDR bytes: only its stamp counts."""
+        self._report(header_stamp(data), key)
+
     def _report(self, stamp: int, key: Any) -> None:
         """``key`` (kind, robot) published its message of the step at ``stamp`` [ns]."""
         if stamp < 0:                   # unreadable
@@ -172,7 +174,7 @@ class LockstepClock(Node):
                                f'{wall:.2f} s wall (real-time factor {sim / max(wall, 1e-9):.2f})')
 
 
-def main(args: Optional[list] = None) -> None:
+def main(args: Optional[List[str]] = None) -> None:
     run(LockstepClock, args, until=lambda node: node.done,
         exit_code=lambda node: 1 if node.failed else 0)
 

@@ -13,6 +13,7 @@ properly; a bag cut short by SIGKILL keeps every chunk flushed before it.
 """
 from __future__ import annotations
 
+from functools import partial
 import importlib
 import re
 import struct
@@ -166,8 +167,7 @@ class Recorder(Node):
             self.received[topic] = 0
             self.use_header[topic] = (_stamp_offset(msgtype, msgdef)
                                       if self.log_time == 'header' else 0)
-            self.create_subscription(msg_class, topic,
-                                     lambda data, t=topic: self._on_message(t, data), qos,
+            self.create_subscription(msg_class, topic, partial(self._on_message, topic), qos,
                                      raw=True)
             self.get_logger().info(f'recording {topic} [{msgtype}]')
 
@@ -219,7 +219,7 @@ class Recorder(Node):
         return 0 if received == written and not self.failed else 1
 
 
-def main(args: Optional[list] = None) -> None:
+def main(args: Optional[List[str]] = None) -> None:
     run(Recorder, args, exit_code=lambda node: node.finish())
 
 

@@ -13,7 +13,7 @@ from __future__ import annotations
 import re
 import time
 from pathlib import Path
-from typing import Any, Dict, List, Optional
+from typing import Any, Dict, List, Optional, Set
 
 import yaml
 from rclpy.clock import Clock as RclClock, ClockType
@@ -32,7 +32,7 @@ REPLAY_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
                         durability=DurabilityPolicy.VOLATILE)
 
 
-def _latched_topics(metadata: Optional[Dict[str, Any]]) -> set:
+def _latched_topics(metadata: Optional[Dict[str, Any]]) -> Set[str]:
     """Topics whose recorded publishers were transient local (paths, configuration)."""
     latched = set()
     for entry in (metadata or {}).get('topics_with_message_count', []):
@@ -142,7 +142,7 @@ def finished(node: Replay, linger: float = 0.5) -> bool:
     return node.finished_at is not None and time.monotonic() - node.finished_at > linger
 
 
-def main(args: Optional[list] = None) -> None:
+def main(args: Optional[List[str]] = None) -> None:
     run(Replay, args, until=finished)
 
 

@@ -12,7 +12,7 @@ robot. lockstep: the command stamped t_k moves the pose from t_k to t_k+1, publi
 from __future__ import annotations
 
 import math
-from typing import Any, Optional, Tuple
+from typing import Any, Dict, List, Optional, Set, Tuple
 
 from geometry_msgs.msg import Twist, TwistStamped
 from nav_msgs.msg import Odometry, Path
@@ -94,6 +94,7 @@ class RobotSim(Node):
         if self.mode == 'lockstep' and not self.stamped:
             raise StartupError('cmd_vel_stamped = False: lockstep needs stamped commands')
         index = followers.index(self.name)
+        assert self.scenario.formation is not None          # it has followers
         self.x, self.y, self.theta = self.scenario.formation.initial_poses[index]
         robot = self.scenario.robot
         self.robot = robot
@@ -106,7 +107,7 @@ class RobotSim(Node):
         self.warn = OnceLogger(self.get_logger().warning)
         self.echo = StateEcho()
         self.dropped = {'refused': 0, 'foreign': 0}     # commands not applied, by reason
-        self.foreign_nodes: set = set()
+        self.foreign_nodes: Set[str] = set()
         # realtime
         self.command: Tuple[float, float] = (0.0, 0.0)
         self.command_time: Optional[Time] = None
@@ -115,7 +116,7 @@ class RobotSim(Node):
         self.step_seconds = self.tau                  # dt of the next step [s]
         # lockstep: pose held is at t_step; commands by step
         self.step = 0
-        self.pending: dict = {}
+        self.pending: Dict[int, Any] = {}
         self.tick = -1
 
         offered = with_monitoring(state_qos(self.mode), *declare_qos_monitoring(self, self.mode))
@@ -365,7 +366,7 @@ class RobotSim(Node):
             self._publish(time_msg(self.step * self.tau_ns))
 
 
-def main(args: Optional[list] = None) -> None:
+def main(args: Optional[List[str]] = None) -> None:
     run(RobotSim, args)
 
 

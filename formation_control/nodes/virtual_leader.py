@@ -7,7 +7,7 @@ transient local). realtime: a timer at 1/tau; lockstep: one step per /clock tick
 from __future__ import annotations
 
 import math
-from typing import Optional, Tuple
+from typing import Any, List, Optional, Tuple
 
 import numpy as np
 from geometry_msgs.msg import PoseStamped, TwistStamped
@@ -48,7 +48,7 @@ MAX_REALTIME_STEP = 10.0
 class VirtualLeader(Node):
     """The virtual leader (robot 0 of the paper's formation)."""
 
-    def __init__(self, **kwargs: object) -> None:
+    def __init__(self, **kwargs: Any) -> None:
         super().__init__('virtual_leader', **kwargs)
         declare_scenario(self)
         self.mode = time_mode_of(self)
@@ -213,6 +213,7 @@ class VirtualLeader(Node):
             self._publish_path(now.nanoseconds)
         dt = None
         if self.step > 0:
+            assert self.last_time is not None
             dt = (now - self.last_time).nanoseconds / NS_PER_S
             dt = min(max(dt, 0.0), MAX_REALTIME_STEP * self.tau)
             self.x, self.y, self.theta = unicycle_step(self.x, self.y, self.theta, self.v,
@@ -231,7 +232,7 @@ class VirtualLeader(Node):
         self._publish_command(stamp, cmd.v, cmd.omega)
         self.step += 1
 
-    def _missing_subscribers(self) -> list:
+    def _missing_subscribers(self) -> List[str]:
         """realtime: what must listen before t = 0 (see ``missing_subscriptions``)."""
         if not self.wait_for_graph:
             return []
@@ -258,7 +259,7 @@ class VirtualLeader(Node):
         self._publish_state(self.step * self.tau_ns)  # (re)publish pose at t_tick
 
 
-def main(args: Optional[list] = None) -> None:
+def main(args: Optional[List[str]] = None) -> None:
     run(VirtualLeader, args)
 
 
