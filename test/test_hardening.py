@@ -197,7 +197,7 @@ def test_state_echo_tells_own_commands_from_foreign_ones():
     for stamp in (40, 50, 60, 70):
         echo.published(stamp)
     assert echo.classify(10) == 'foreign'         # out of the window: memory stays bounded
-    assert len(echo._states) == 4
+    assert len(echo) == 4
 
 
 def test_pose_gate_keeps_one_stream_when_several_publish():

@@ -153,9 +153,9 @@ def test_silent_leader_makes_the_follower_command_zero(ctx, config):
         stopped = _exchange(executor, cmds, odom_pub)
         assert (stopped.linear.x, stopped.angular.z) == (0.0, 0.0)
         # the leader returns: the estimator restarts (theta_d memory cleared), motion resumes
-        ctrl.controller.theta_d_prev = 123.0
+        restarts = ctrl.estimator_restarts
         leader_pub.publish(_leader_pose(5.0, 0.0))
-        assert spin_until(executor, lambda: ctrl.controller.theta_d_prev != 123.0, 2.0)
+        assert spin_until(executor, lambda: ctrl.estimator_restarts == restarts + 1, 2.0)
         resumed = _exchange(executor, cmds, odom_pub)
         assert resumed.linear.x > 0.1
         assert abs(resumed.angular.z) <= ctrl.scenario.robot.omega_max

@@ -95,8 +95,9 @@ def test_a_large_formation_split_over_cores_is_the_same_bit_for_bit(tmp_path, mo
     subprocess.run([sys.executable, str(root / 'scripts/ring_config.py'), '100', '--out',
                     str(config)], check=True, capture_output=True)
     scenario = load_scenario(config)
-    assert sim._parts(100, 2) == [(0, 50), (50, 100)] and sim._parts(40, 2) == [(0, 40)]
-    assert len(sim._layout([scenario], 300, False, 2).spans) == 2     # two leader copies
+    assert sim.split_parts(100, 2) == [(0, 50), (50, 100)]
+    assert sim.split_parts(40, 2) == [(0, 40)]
+    assert len(sim.kernel_layout([scenario], 300, False, 2).spans) == 2   # two leader copies
     runs = []
     for cores in (1, 2):
         monkeypatch.setattr(numba, 'get_num_threads', lambda c=cores: c)

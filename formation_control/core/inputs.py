@@ -92,6 +92,10 @@ class StateEcho:
         self._states: 'OrderedDict[int, bool]' = OrderedDict()   # stamp -> answered
         self.newest = -1
 
+    def __len__(self) -> int:
+        """How many states it remembers (at most ``window``)."""
+        return len(self._states)
+
     def published(self, stamp_ns: int) -> None:
         """The robot published (or received, for a watcher) its state stamped ``stamp_ns``."""
         if stamp_ns in self._states:

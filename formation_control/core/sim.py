@@ -264,7 +264,7 @@ class SimResult:
 
 
 @dataclass(frozen=True)
-class _Layout:
+class KernelLayout:
     """Kernel inputs of a set of scenarios laid end to end."""
 
     state: NDArray[np.float64]
@@ -308,15 +308,18 @@ def reference_samples(scenario: Scenario,
 SPLIT_FOLLOWERS_PER_PART = 32
 
 
-def _parts(followers: int, cores: int) -> List[Tuple[int, int]]:
+def split_parts(followers: int, cores: int) -> List[Tuple[int, int]]:
     """Follower index ranges [a, b) of the parts one scenario runs as."""
     count = max(1, min(cores, followers // SPLIT_FOLLOWERS_PER_PART))
     edges = [round(followers * k / count) for k in range(count + 1)]
     return [(edges[k], edges[k + 1]) for k in range(count)]
 
 
-def _layout(scenarios: Sequence[Scenario], steps: int, with_bounds: bool,
-            cores: int = 1) -> _Layout:
+def kernel_layout(scenarios: Sequence[Scenario], steps: int, with_bounds: bool,
+                  cores: int = 1) -> KernelLayout:
+    """The kernel inputs of ``scenarios`` laid end to end; a scenario of many followers is
+    split into :func:`split_parts` for ``cores`` cores (not with collision avoidance on: its
+    followers see each other)."""
     rows: Dict[str, List[Any]] = {k: [] for k in ('state', 'leader_of', 'slot_r', 'slot_a',
                                                   'ref_row', 'robot', 'settle_step', 'bound_D',
                                                   'bound_e', 'settle_time', 'safety')}
@@ -345,7 +348,7 @@ def _layout(scenarios: Sequence[Scenario], steps: int, with_bounds: bool,
         safety = [1.0 if barrier.enabled else 0.0, barrier.robot_radius, barrier.lookahead,
                   barrier.gamma, barrier.sensing_range]
         # followers with the barrier see each other: one part
-        parts = _parts(len(poses) - 1, 1 if barrier.enabled else cores)
+        parts = split_parts(len(poses) - 1, 1 if barrier.enabled else cores)
         for part, (a, b) in enumerate(parts):
             first = len(rows['state'])
             members = [0] + list(range(1 + a, 1 + b))
@@ -355,7 +358,7 @@ def _layout(scenarios: Sequence[Scenario], steps: int, with_bounds: bool,
             rows['safety'] += [safety] * added
             spans.append((first, first + added))
         rows_of.append(tuple(_positions(order, spans, len(parts))))
-    return _Layout(np.array(rows['state'], dtype=float),
+    return KernelLayout(np.array(rows['state'], dtype=float),
                    np.array(rows['leader_of'], dtype=np.int64),
                    np.array(rows['slot_r'], dtype=float), np.array(rows['slot_a'], dtype=float),
                    np.array(rows['ref_row'], dtype=np.int64), np.array(ref_x), np.array(ref_y),
@@ -454,7 +457,7 @@ def simulate_batch(scenarios: Sequence[Scenario], duration: Optional[float] = No
     count_all = sum(1 + len(sc.follower_names) for sc in scenarios)
     rows = steps // record_every + 1 if record_every > 0 else 0
     check_memory(8 * ((steps + 1) * 2 * len(scenarios) + rows * count_all * _NCOL), steps * tau)
-    lay = _layout(scenarios, steps, with_bounds, numba.get_num_threads())
+    lay = kernel_layout(scenarios, steps, with_bounds, numba.get_num_threads())
     count = lay.state.shape[0]
     history = np.zeros((rows, count, _NCOL))
     stats = np.zeros((count, _NSTAT))

@@ -112,6 +112,8 @@ class FollowerController(Node):
                                              rate_limit=ctrl.omega_margin if limited
                                              else math.inf)
         self.log = OnceLogger(self.get_logger().warning)
+        #: how often the estimator (7) restarted (a leader back from silence, a pose jump)
+        self.estimator_restarts = 0
         self.heading: Optional[float] = None          # continuous heading from odom yaws
         # realtime
         self.leader: Optional[Pose] = None
@@ -281,7 +283,7 @@ class FollowerController(Node):
         else:
             self.log.clear('jump_leader pose')
         if self.leader_time is not None and self._leader_stale():
-            self.controller.reset()                          # estimator (7) restarts
+            self._restart_estimator()                          # estimator (7) restarts
             self.log.clear('leader_lost', f'{self.name}: leader pose again, resuming',
                            self.get_logger().info)
         self._leader_twist_from(pose, stamp)
@@ -361,9 +363,14 @@ class FollowerController(Node):
         """realtime: a pose that moved more than the robot can (a restarted robot_sim or
         leader, a relocalisation) restarts the estimator (7); else theta_d_hat would spike by
         the jump of theta_d over tau and break w_max. One log line per episode."""
-        self.controller.reset()
+        self._restart_estimator()
         self.log.start(f'jump_{what}', f'{self.name}: {what} jumped at t = '
                        f'{stamp / NS_PER_S:.3f} s (restarted node?): the estimator restarts')
+
+    def _restart_estimator(self) -> None:
+        """Forget theta_d: the next step restarts (7) with theta_d_hat = 0."""
+        self.controller.reset()
+        self.estimator_restarts += 1
 
     def _leader_stale(self) -> bool:
         assert self.leader_time is not None
