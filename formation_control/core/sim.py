@@ -359,15 +359,15 @@ def kernel_layout(scenarios: Sequence[Scenario], steps: int, with_bounds: bool,
             spans.append((first, first + added))
         rows_of.append(tuple(_positions(order, spans, len(parts))))
     return KernelLayout(np.array(rows['state'], dtype=float),
-                   np.array(rows['leader_of'], dtype=np.int64),
-                   np.array(rows['slot_r'], dtype=float), np.array(rows['slot_a'], dtype=float),
-                   np.array(rows['ref_row'], dtype=np.int64), np.array(ref_x), np.array(ref_y),
-                   np.array(rows['robot'], dtype=float),
-                   np.array(rows['settle_step'], dtype=np.int64),
-                   np.array(rows['bound_D'], dtype=float), np.array(rows['bound_e'], dtype=float),
-                   np.array(rows['settle_time'], dtype=float),
-                   np.array(rows['safety'], dtype=float).reshape(-1, len(SAFETY_COLUMNS)),
-                   tuple(spans), tuple(rows_of))
+                        np.array(rows['leader_of'], dtype=np.int64),
+                        np.array(rows['slot_r'], dtype=float), np.array(rows['slot_a'], dtype=float),
+                        np.array(rows['ref_row'], dtype=np.int64), np.array(ref_x), np.array(ref_y),
+                        np.array(rows['robot'], dtype=float),
+                        np.array(rows['settle_step'], dtype=np.int64),
+                        np.array(rows['bound_D'], dtype=float), np.array(rows['bound_e'], dtype=float),
+                        np.array(rows['settle_time'], dtype=float),
+                        np.array(rows['safety'], dtype=float).reshape(-1, len(SAFETY_COLUMNS)),
+                        tuple(spans), tuple(rows_of))
 
 
 def _positions(order: List[int], spans: List[Tuple[int, int]], parts: int) -> List[int]:
