@@ -358,14 +358,13 @@ def kernel_layout(scenarios: Sequence[Scenario], steps: int, with_bounds: bool,
             rows['safety'] += [safety] * added
             spans.append((first, first + added))
         rows_of.append(tuple(_positions(order, spans, len(parts))))
-    return KernelLayout(np.array(rows['state'], dtype=float),
-                        np.array(rows['leader_of'], dtype=np.int64),
-                        np.array(rows['slot_r'], dtype=float), np.array(rows['slot_a'], dtype=float),
-                        np.array(rows['ref_row'], dtype=np.int64), np.array(ref_x), np.array(ref_y),
-                        np.array(rows['robot'], dtype=float),
-                        np.array(rows['settle_step'], dtype=np.int64),
-                        np.array(rows['bound_D'], dtype=float), np.array(rows['bound_e'], dtype=float),
-                        np.array(rows['settle_time'], dtype=float),
+    integer = ('leader_of', 'ref_row', 'settle_step')
+    arrays = {key: np.array(rows[key], dtype=np.int64 if key in integer else float)
+              for key in rows if key != 'safety'}
+    return KernelLayout(arrays['state'], arrays['leader_of'], arrays['slot_r'],
+                        arrays['slot_a'], arrays['ref_row'], np.array(ref_x),
+                        np.array(ref_y), arrays['robot'], arrays['settle_step'],
+                        arrays['bound_D'], arrays['bound_e'], arrays['settle_time'],
                         np.array(rows['safety'], dtype=float).reshape(-1, len(SAFETY_COLUMNS)),
                         tuple(spans), tuple(rows_of))
 
