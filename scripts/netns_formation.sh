@@ -170,10 +170,11 @@ run_once() {   # run_once NAME LOSS -> DIR/NAME
     in_ns "$GS" "$dir/logs/ground_station.log" ros2 run formation_control formation \
         --ros-args "${COMMON[@]}" -p host_followers:=none -p "output:=$dir/bag" \
         -p "summary_path:=$dir/checker_summary.json" -p "run_duration:=$DURATION" \
-        -p wait_for_graph:=true -p "wait_for_nodes:=[checker, recorder]"
+        -p wait_for_graph:=true -p "wait_for_nodes:=[checker, recorder]" \
+        -p "ready_file:=$dir/logs/leader_started.json"
     echo "netns_formation: [$name] loss $loss: waiting for discovery across the namespaces"
     local ready_by=$((SECONDS + ${START_TIMEOUT:-120}))
-    until grep -q 'realtime start: t = 0' "$dir/logs/ground_station.log" 2>/dev/null; do
+    until [ -f "$dir/logs/leader_started.json" ]; do   # the leader writes it at t = 0
         for i in "${!PIDS[@]}"; do
             kill -0 "${PIDS[$i]}" 2>/dev/null && continue
             echo "netns_formation: [$name] ${NAMES[$i]} died; see $dir/logs/${NAMES[$i]}.log" >&2

@@ -181,10 +181,13 @@ stop_all() {   # SIGTERM the publishers first, then checker + recorder, then wai
 INTERRUPTED=0
 trap 'INTERRUPTED=1' INT TERM
 
+# the leader writes this file at t = 0: what the realtime wait below waits for
+READY_FILE="$OUT/logs/leader_started.json"
 if [ "$SINGLE" = 1 ]; then
     ARGS=(-p "summary_path:=$(fc_yaml_str "$OUT/checker_summary.json")"
           -p "run_duration:=$DURATION" -p wait_for_graph:=true
-          -p "wait_for_nodes:=[checker$([ "$RECORD" = 1 ] && echo ', recorder')]")
+          -p "wait_for_nodes:=[checker$([ "$RECORD" = 1 ] && echo ', recorder')]"
+          -p "ready_file:=$(fc_yaml_str "$READY_FILE")")
     [ "$RECORD" = 1 ] && ARGS+=(-p "output:=$(fc_yaml_str "$OUT/bag")"
                                 -p "run_info:=$(fc_yaml_str "$RUN_INFO")")
     if [ "$PROCESSES" -gt 0 ] && [ -n "$FOLLOWERS" ]; then
@@ -219,9 +222,9 @@ if [ "$MODE" = realtime ]; then
     # t = 0 once every robot's nodes, the checker and the recorder are wired up
     LISTENERS="checker"; [ "$RECORD" = 1 ] && LISTENERS="checker, recorder"
     start virtual_leader virtual_leader -p wait_for_graph:=true \
-        -p "wait_for_nodes:=[$LISTENERS]"
+        -p "wait_for_nodes:=[$LISTENERS]" -p "ready_file:=$(fc_yaml_str "$READY_FILE")"
 else
-    start virtual_leader virtual_leader
+    start virtual_leader virtual_leader -p "ready_file:=$(fc_yaml_str "$READY_FILE")"
 fi
 fi
 
@@ -238,7 +241,7 @@ if [ "$MODE" = realtime ]; then
     waiting_since=$SECONDS
     echo "run_formation: starting $((2 * ${#FOLLOWER_LIST[@]} + 3)) nodes; t = 0 once every" \
          "one is wired up (at most ${START_TIMEOUT:-180} s)"
-    until grep -q 'realtime start: t = 0' "$LEADER_LOG" 2>/dev/null; do
+    until [ -f "$READY_FILE" ]; do
         if [ $(((SECONDS - waiting_since) % 10)) = 9 ] && [ "$SECONDS" != "${said:-}" ]; then
             said=$SECONDS
             echo "run_formation: waiting for every node before t = 0" \

@@ -224,3 +224,24 @@ def test_yaw_helper_roundtrip():
     from formation_control.nodes.common import yaw_to_quaternion
     for yaw in (-3.0, -1.0, 0.0, 2.5):
         assert quaternion_to_yaw(yaw_to_quaternion(yaw)) == pytest.approx(yaw)
+
+
+def test_leader_writes_its_ready_file_at_t0(ctx, config, tmp_path):
+    """What the scripts wait for instead of a log line: a file, written once, at t = 0."""
+    import json
+    from formation_control.nodes.virtual_leader import VirtualLeader
+    ready = tmp_path / 'leader_started.json'
+    with pytest.raises(StartupError, match='ready_file'):
+        VirtualLeader(context=ctx, parameter_overrides=overrides(
+            config, ready_file=str(tmp_path / 'no' / 'such' / 'dir' / 'x.json')))
+    leader = VirtualLeader(context=ctx, parameter_overrides=overrides(
+        config, ready_file=str(ready)))
+    executor = SingleThreadedExecutor(context=ctx)
+    executor.add_node(leader)
+    try:
+        assert spin_until(executor, ready.exists, 3.0)
+        content = json.loads(ready.read_text())
+        assert content['time_mode'] == 'realtime' and content['t0_stamp_ns'] > 0
+        assert not (tmp_path / 'leader_started.json.part').exists()
+    finally:
+        destroy(executor, [leader])

@@ -288,11 +288,11 @@ def test_ctrl_c_stops_every_node_and_closes_the_bag(domain_env, tmp_path):
                              '--no-analyze'], env=env, stdout=subprocess.PIPE,
                             stderr=subprocess.STDOUT, text=True, start_new_session=True,
                             preexec_fn=_terminal_signals)
-    leader_log = out / 'logs' / 'virtual_leader.log'
+    started = out / 'logs' / 'leader_started.json'       # the leader writes it at t = 0
     deadline = time.monotonic() + 60
-    while time.monotonic() < deadline and not (
-            leader_log.exists() and 'realtime start: t = 0' in leader_log.read_text()):
+    while time.monotonic() < deadline and not started.exists():
         time.sleep(0.2)
+    assert json.loads(started.read_text())['time_mode'] == 'realtime'
     time.sleep(3.0)
     os.killpg(proc.pid, signal.SIGINT)            # what Ctrl-C in the terminal does
     output, _ = proc.communicate(timeout=60)

@@ -6,7 +6,10 @@ transient local). realtime: a timer at 1/tau; lockstep: one step per /clock tick
 """
 from __future__ import annotations
 
+import json
 import math
+import os
+import time
 from typing import Any, List, Optional, Tuple
 
 import numpy as np
@@ -98,7 +101,15 @@ class VirtualLeader(Node):
         self.start_delay = declare(self, 'start_delay', 1.0,
                                    'realtime, with wait_for_graph: wall time between the graph '
                                    'being complete and t = 0 [s]', 0.0, 60.0)
+        self.ready_file = declare(self, 'ready_file', '',
+                                  'a file written when the leader takes its first step (t = 0): '
+                                  'JSON with the stamp of t = 0 and the wall time; what scripts '
+                                  'wait for ("": none)')
+        if self.ready_file and not os.path.isdir(os.path.dirname(os.path.abspath(
+                self.ready_file))):
+            raise StartupError(f'ready_file = {self.ready_file!r}: its directory does not exist')
         self.ready_since: Optional[Time] = None
+        self.wrote_ready = False
         self.waiting = OnceLogger(self.get_logger().info)
         self.warn = OnceLogger(self.get_logger().warning)
         if self.mode == 'lockstep':
@@ -211,6 +222,7 @@ class VirtualLeader(Node):
             self.get_logger().info('realtime start: t = 0')
             self.start_time = self.last_time = now
             self._publish_path(now.nanoseconds)
+            self._started(now.nanoseconds)
         dt = None
         if self.step > 0:
             assert self.last_time is not None
@@ -238,6 +250,22 @@ class VirtualLeader(Node):
             return []
         return missing_subscriptions(self, self.scenario.follower_names, self.wait_for_nodes)
 
+    def _started(self, stamp_ns: int) -> None:
+        """t = 0: write ``ready_file`` (once, atomically: a reader never sees half of it)."""
+        if not self.ready_file or self.wrote_ready:
+            return
+        self.wrote_ready = True
+        text = json.dumps({'t0_stamp_ns': stamp_ns, 'wall_time': time.time(),
+                           'time_mode': self.mode}) + '\n'
+        part = f'{self.ready_file}.part'
+        try:
+            with open(part, 'w') as out:
+                out.write(text)
+            os.replace(part, self.ready_file)
+        except OSError as exc:
+            self.get_logger().error(f'cannot write ready_file {self.ready_file}: '
+                                    f'{exc.strerror or exc}')
+
     def _on_clock(self, data: bytes) -> None:
         """A /clock tick as CDR bytes (only its time is read, see nodes.cdr)."""
         stamp = header_stamp(data)
@@ -253,6 +281,8 @@ class VirtualLeader(Node):
                             f'at step {self.step}): not from the lockstep clock')
             return
         self.warn.clear('bad_clock')
+        if tick == 0 and self.step == 0:
+            self._started(0)
         while self.step < tick:                      # exactly one step
             v, omega = self._advance()
             self._publish_command((self.step - 1) * self.tau_ns, v, omega)
