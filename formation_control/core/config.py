@@ -123,8 +123,8 @@ NODE_OPTIONS = frozenset((
     'host_leader', 'joint_states_every', 'latched_depth', 'leader_timeout', 'log_time',
     'markers_every', 'max_bag_duration', 'max_bag_size', 'message_backlog', 'nudge_period',
     'odom_origin', 'output', 'path_points', 'port', 'publish_clock', 'qos_deadline',
-    'qos_liveliness_lease', 'rate', 'ready_file', 'regex', 'robot_name', 'run_duration', 'run_info',
-    'serialized_publish', 'slot_angle', 'slot_offset', 'slot_radius', 'start_delay',
+    'qos_liveliness_lease', 'rate', 'ready_file', 'regex', 'robot_name', 'run_duration',
+    'run_info', 'serialized_publish', 'slot_angle', 'slot_offset', 'slot_radius', 'start_delay',
     'start_timeout', 'summary_path', 'tf_every', 'theta_d_rate_limit', 'threads', 'time_mode',
     'topics', 'topics_regex', 'wait_for_graph', 'wait_for_nodes', 'wait_for_subscribers'))
 ROS_OPTIONS = frozenset(('use_sim_time', 'start_type_description_service'))
