@@ -120,7 +120,7 @@ def test_compiled_filter_is_the_same_code_bit_for_bit():
 
 
 def test_wire_heading_is_what_a_node_reads_from_the_quaternion():
-    from formation_control.nodes.common import yaw_of
+    from formation_control.core.stamps import yaw_of
     for theta in np.linspace(-20.0, 20.0, 401):
         half = 0.5 * theta
         assert wire_heading(theta) == yaw_of(0.0, 0.0, math.sin(half), math.cos(half))

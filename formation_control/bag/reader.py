@@ -30,6 +30,7 @@ from mcap.stream_reader import StreamReader
 from rosbags.typesys import get_types_from_msg
 from rosbags.typesys.store import Typestore
 
+from formation_control.core.stamps import stamp_seconds, yaw_of
 from formation_control.bag.schemas import typestore
 
 MCAP_MAGIC = b'\x89MCAP0\r\n'
@@ -389,11 +390,11 @@ def deserialize(store: Typestore, data: bytes, msgtype: str) -> Any:
 
 
 def _seconds(stamp: Any) -> float:
-    return float(stamp.sec) + float(stamp.nanosec) * 1e-9
+    return stamp_seconds(stamp.sec, stamp.nanosec)
 
 
 def _yaw(q: Any) -> float:
-    return math.atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z))
+    return yaw_of(q.x, q.y, q.z, q.w)
 
 
 def read_bag(path: Path, progress: Optional[Callable[[int, int], None]] = None) -> Bag:

@@ -20,6 +20,7 @@ from collections import OrderedDict
 from dataclasses import dataclass, field
 from typing import Callable, Dict, Optional, Tuple
 
+from formation_control.core.stamps import NS_PER_S
 from formation_control.core.kinematics import implausible_motion
 
 Pose = Tuple[float, float, float]
@@ -30,7 +31,6 @@ ABSURD_POSITION = 1e6
 ABSURD_FACTOR = 100.0
 #: A quaternion whose norm is off by more than this is refused.
 QUATERNION_TOLERANCE = 1e-3
-NS_PER_S = 1_000_000_000
 
 
 def stamp_problem(stamp_ns: int) -> Optional[str]:

@@ -35,6 +35,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from formation_control.core._jit import jitable
+from formation_control.core.stamps import yaw_of, yaw_quaternion
 
 #: |omega| [rad/s] below which the step of (34) is a straight line (as in kinematics).
 STRAIGHT_LINE_OMEGA = 1e-9
@@ -54,9 +55,8 @@ def wire_heading(theta: float) -> float:
     """The yaw [rad, in (-pi, pi]] a node reads back from the quaternion (0, 0, sin(theta/2),
     cos(theta/2)) robot_sim publishes for heading ``theta``: what the filter sees, so that the
     offline simulator feeds it the very numbers the lockstep nodes do."""
-    half = 0.5 * theta
-    qz, qw = math.sin(half), math.cos(half)
-    return math.atan2(2.0 * (qw * qz + 0.0 * 0.0), 1.0 - 2.0 * (0.0 * 0.0 + qz * qz))
+    qz, qw = yaw_quaternion(theta)
+    return yaw_of(0.0, 0.0, qz, qw)
 
 
 @jitable

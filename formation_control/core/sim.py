@@ -63,7 +63,7 @@ def _drop_stale_kernel_cache() -> None:
 
 #: The modules whose functions the kernels inline (their change must recompile the kernels).
 KERNEL_SOURCES = ('sim.py', 'controller.py', 'kinematics.py', 'formation.py', 'safety.py',
-                  '_jit.py')
+                  'stamps.py', '_jit.py')
 _drop_stale_kernel_cache()
 
 #: Columns of the recorded history, in order (units: m, m, rad, m/s, rad/s, m/s, rad/s, m, rad,

@@ -19,6 +19,8 @@ from geometry_msgs.msg import PoseStamped, TwistStamped
 from nav_msgs.msg import Odometry
 from rclpy.serialization import deserialize_message
 
+from formation_control.core.stamps import from_ns, to_ns
+
 #: (stamp [ns], x [m], y [m], qx, qy, qz, qw)
 OdometryPose = Tuple[int, float, float, float, float, float, float]
 #: (stamp [ns], x, y, z [m], qx, qy, qz, qw) of a PoseStamped
@@ -51,7 +53,7 @@ def odometry_pose(data: bytes) -> OdometryPose:
         x, y, _z, qx, qy, qz, qw = struct.unpack_from(order + '7d', data, _HEADER + offset)
     except (KeyError, IndexError, struct.error):
         return _slow_odometry_pose(data)
-    return sec * 1_000_000_000 + nanosec, x, y, qx, qy, qz, qw
+    return to_ns(sec, nanosec), x, y, qx, qy, qz, qw
 
 
 def _header_and_doubles(data: bytes, count: int) -> Tuple[int, Tuple[float, ...]]:
@@ -61,7 +63,7 @@ def _header_and_doubles(data: bytes, count: int) -> Tuple[int, Tuple[float, ...]
     offset = _string_end(data, 8, order)                # header.frame_id
     offset = (offset + align - 1) & ~(align - 1)
     values = struct.unpack_from(f'{order}{count}d', data, _HEADER + offset)
-    return sec * 1_000_000_000 + nanosec, values
+    return to_ns(sec, nanosec), values
 
 
 def _stamped(data: bytes, count: int, msg_type: Any, fields: Callable[[Any], Tuple[Any, ...]]
@@ -92,7 +94,7 @@ def twist_stamped(data: bytes) -> StampedTwist:
 
 def _stamp(msg: object) -> int:
     stamp = msg.header.stamp  # type: ignore[attr-defined]
-    return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
+    return to_ns(stamp.sec, stamp.nanosec)
 
 
 def _slow_odometry_pose(data: bytes) -> OdometryPose:
@@ -104,12 +106,19 @@ def _slow_odometry_pose(data: bytes) -> OdometryPose:
 def header_stamp(data: bytes) -> int:
     """The stamp [ns] of a serialized message whose first field is a std_msgs/Header or a
     builtin_interfaces/Time (a rosgraph_msgs/Clock); -1 when it cannot be read."""
+    return stamp_at(data, _HEADER)
+
+
+def stamp_at(data: bytes, offset: int) -> int:
+    """The builtin_interfaces/Time [ns] at byte ``offset`` of a serialized message (4: the
+    first field, right after the encapsulation header); -1 when it cannot be read (an
+    encapsulation other than plain CDR / XCDR2, a message too short)."""
     try:
         order, _ = _ENCAPSULATION[data[1]]
-        sec, nanosec = struct.unpack_from(order + 'iI', data, _HEADER)
+        sec, nanosec = struct.unpack_from(order + 'iI', data, offset)
     except (KeyError, IndexError, struct.error):
         return -1
-    return int(sec) * 1_000_000_000 + int(nanosec)
+    return to_ns(sec, nanosec)
 
 
 def frame_id(data: bytes) -> str:
@@ -179,8 +188,7 @@ class _Layout:
 
 
 def _split(stamp_ns: int) -> Tuple[int, int]:
-    sec, nanosec = divmod(int(stamp_ns), 1_000_000_000)
-    return sec, nanosec
+    return from_ns(stamp_ns)
 
 
 class OdometryWriter:

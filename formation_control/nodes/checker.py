@@ -47,13 +47,12 @@ from formation_control.core.inputs import StateEcho, pose_problem
 from formation_control.core.kinematics import clamp_wheels
 from formation_control.core.separation import ContactEpisode, SeparationMonitor
 from formation_control.nodes.cdr import odometry_pose, twist_stamped
+from formation_control.core.stamps import NS_PER_S, yaw_of
 from formation_control.nodes.common import (LATCHED_QOS, LEADER_CMD_TOPIC, LEADER_ODOM_TOPIC,
-                                            LEADER_POSE_TOPIC, UNKNOWN_NODE,
-                                            NS_PER_S, REFERENCE_PATH_TOPIC,
+                                            LEADER_POSE_TOPIC, UNKNOWN_NODE, REFERENCE_PATH_TOPIC,
                                             STATE_QOS, declare, declare_qos_monitoring,
-                                            declare_scenario, finite, run, scenario_of,
-                                            stamp_ns, time_mode_of, time_msg, with_monitoring,
-                                            WORLD_FRAME, yaw_of)
+                                            declare_scenario, finite, run, scenario_of, stamp_ns,
+                                            time_mode_of, time_msg, with_monitoring, WORLD_FRAME)
 from formation_control.nodes.visuals import MARKERS_TOPIC, MarkerCache
 
 

@@ -30,6 +30,7 @@ from rclpy.duration import Duration
 from rclpy.qos import (DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSProfile,
                        ReliabilityPolicy)
 
+from formation_control.core.stamps import NS_PER_S, from_ns, to_ns, yaw_of, yaw_quaternion
 from formation_control.core.config import SCHEMA, scenario_from_parameters
 from formation_control.core.errors import ParameterError
 from formation_control.core.inputs import Episodes
@@ -37,7 +38,6 @@ from formation_control.core.params import Scenario
 from formation_control.nodes.arguments import ArgumentError, checked_ros_args
 
 TIME_MODES = ('realtime', 'lockstep')
-NS_PER_S = 1_000_000_000
 
 #: State and commands: reliable, keep last 50 (at 100 Hz this is 0.5 s of slack for a slow
 #: subscriber), in both time modes (see :func:`state_qos`).
@@ -274,27 +274,24 @@ def ns_to_step(stamp_ns: int, tau_ns: int) -> int:
 
 def stamp_ns(stamp: TimeMsg) -> int:
     """builtin_interfaces/Time -> integer nanoseconds."""
-    return int(stamp.sec) * NS_PER_S + int(stamp.nanosec)
+    return to_ns(stamp.sec, stamp.nanosec)
 
 
 def time_msg(ns: int) -> TimeMsg:
     """Integer nanoseconds -> builtin_interfaces/Time."""
-    return TimeMsg(sec=ns // NS_PER_S, nanosec=ns % NS_PER_S)
+    sec, nanosec = from_ns(ns)
+    return TimeMsg(sec=sec, nanosec=nanosec)
 
 
 def yaw_to_quaternion(yaw: float) -> Quaternion:
     """Rotation about z by ``yaw`` [rad]."""
-    return Quaternion(x=0.0, y=0.0, z=math.sin(yaw / 2.0), w=math.cos(yaw / 2.0))
+    qz, qw = yaw_quaternion(yaw)
+    return Quaternion(x=0.0, y=0.0, z=qz, w=qw)
 
 
 def quaternion_to_yaw(q: Quaternion) -> float:
     """Yaw [rad] in (-pi, pi] of a quaternion (any roll/pitch ignored)."""
     return yaw_of(q.x, q.y, q.z, q.w)
-
-
-def yaw_of(qx: float, qy: float, qz: float, qw: float) -> float:
-    """Yaw [rad] in (-pi, pi] of the quaternion (qx, qy, qz, qw)."""
-    return math.atan2(2.0 * (qw * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
 
 
 def finite(*values: float) -> bool:

@@ -19,10 +19,10 @@ from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 
-from formation_control.nodes.common import (LEADER_POSE_TOPIC, LOCKSTEP_STATE_QOS, NS_PER_S,
-                                            declare,
-                                            declare_scenario, missing_subscriptions,
-                                            ns_to_step, run, scenario_of)
+from formation_control.core.stamps import NS_PER_S
+from formation_control.nodes.common import (LEADER_POSE_TOPIC, LOCKSTEP_STATE_QOS, declare,
+                                            declare_scenario, missing_subscriptions, ns_to_step,
+                                            run, scenario_of)
 from formation_control.nodes.cdr import clock_bytes, header_stamp
 
 

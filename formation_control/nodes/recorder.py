@@ -16,7 +16,6 @@ from __future__ import annotations
 from functools import partial
 import importlib
 import re
-import struct
 import time
 from pathlib import Path
 from typing import Any, Dict, List, Optional, Sequence, Tuple
@@ -31,6 +30,7 @@ from formation_control.bag.writer import BagError, BagWriter, qos_dict, run_cust
 from rclpy.parameter import Parameter
 
 from formation_control.core.config import SCHEMA
+from formation_control.nodes.cdr import stamp_at
 from formation_control.nodes.common import (StartupError, declare, declare_scenario,
                                             formation_topics, run, scenario_of)
 
@@ -180,11 +180,8 @@ class Recorder(Node):
         self.received[topic] += 1
         if self.failed:
             return
-        timestamp = -1
         offset = self.use_header[topic]
-        if offset and len(data) >= offset + 8:
-            sec, nanosec = struct.unpack_from('<iI' if data[1] & 1 else '>iI', data, offset)
-            timestamp = sec * 1_000_000_000 + nanosec
+        timestamp = stamp_at(data, offset) if offset else -1
         if timestamp < 0:        # no header stamp, or a negative one (a foreign message)
             timestamp = self.get_clock().now().nanoseconds
         try:

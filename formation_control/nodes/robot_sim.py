@@ -11,7 +11,6 @@ robot. lockstep: the command stamped t_k moves the pose from t_k to t_k+1, publi
 """
 from __future__ import annotations
 
-import math
 from typing import Any, Dict, List, Optional, Set, Tuple
 
 from geometry_msgs.msg import Twist, TwistStamped
@@ -23,6 +22,7 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from tf2_msgs.msg import TFMessage
 
+from formation_control.core.stamps import yaw_quaternion
 from formation_control.core.inputs import StateEcho, command_problem, stamp_problem
 from formation_control.core.kinematics import clamp_wheels, unicycle_step
 from formation_control.nodes.cdr import (JointStateWriter, OdometryWriter, TransformWriter,
@@ -30,14 +30,12 @@ from formation_control.nodes.cdr import (JointStateWriter, OdometryWriter, Trans
                                          twist_stamped)
 from formation_control.nodes.visuals import (PATH_PERIOD, TF_QOS, TF_TOPIC, PathBuffer,
                                              tf_message, transform)
-from formation_control.nodes.common import (CLOCK_QOS, LATCHED_QOS, NS_PER_S, state_qos,
-                                            UNKNOWN_NODE,
-                                            OnceLogger,
-                                            StartupError, control_qos, declare,
-                                            declare_serialized_publish,
-                                            declare_qos_monitoring, declare_scenario,
-                                            ns_to_step, run, scenario_of, stamp_ns,
-                                            time_mode_of, time_msg, with_monitoring)
+from formation_control.core.stamps import NS_PER_S
+from formation_control.nodes.common import (CLOCK_QOS, LATCHED_QOS, state_qos, UNKNOWN_NODE,
+                                            OnceLogger, StartupError, control_qos, declare,
+                                            declare_serialized_publish, declare_qos_monitoring,
+                                            declare_scenario, ns_to_step, run, scenario_of,
+                                            stamp_ns, time_mode_of, time_msg, with_monitoring)
 
 #: The wheel joints, as a URDF (TurtleBot3, ros2_control's diff_drive_controller) names them.
 WHEEL_JOINTS = ('wheel_left_joint', 'wheel_right_joint')
@@ -261,8 +259,7 @@ class RobotSim(Node):
         ``serialized_publish:=false`` as message objects of the same content."""
         ns = stamp_ns(stamp)
         self.echo.published(ns)
-        half = 0.5 * self.theta
-        qz, qw = math.sin(half), math.cos(half)
+        qz, qw = yaw_quaternion(self.theta)
         self.odom_pub.publish(self._odometry(stamp, ns, qz, qw))
         if self.published % self.tf_every == 0:
             self.tf_pub.publish(self._transform(stamp, ns, qz, qw))

@@ -29,15 +29,15 @@ from formation_control.nodes.cdr import (OdometryWriter, PoseStampedWriter, Tran
                                          header_stamp,
                                          TwistStampedWriter)
 from formation_control.nodes.visuals import TF_QOS, TF_TOPIC, tf_message, transform
+from formation_control.core.stamps import NS_PER_S
 from formation_control.nodes.common import (CLOCK_QOS, LATCHED_QOS, LEADER_CMD_TOPIC,
                                             LEADER_ODOM_TOPIC, LEADER_POSE_TOPIC,
-                                            NS_PER_S, REFERENCE_PATH_TOPIC, state_qos,
-                                            WORLD_FRAME, OnceLogger, StartupError, declare,
-                                            declare_serialized_publish,
-                                            declare_qos_monitoring, with_monitoring,
-                                            missing_subscriptions, declare_scenario, ns_to_step,
-                                            run, scenario_of, time_mode_of, time_msg,
-                                            yaw_to_quaternion)
+                                            REFERENCE_PATH_TOPIC, state_qos, WORLD_FRAME,
+                                            OnceLogger, StartupError, declare,
+                                            declare_serialized_publish, declare_qos_monitoring,
+                                            with_monitoring, missing_subscriptions,
+                                            declare_scenario, ns_to_step, run, scenario_of,
+                                            time_mode_of, time_msg, yaw_to_quaternion)
 
 
 #: The leader's body frame (REP-105 with the formation's prefix).
