@@ -30,7 +30,7 @@ from sensor_msgs.msg import JointState  # noqa: E402
 from tf2_msgs.msg import TFMessage  # noqa: E402
 
 from formation_control.nodes import cdr  # noqa: E402
-from formation_control.nodes.common import time_msg  # noqa: E402
+from formation_control.nodes.messages import time_msg  # noqa: E402
 from formation_control.nodes.visuals import tf_message, transform  # noqa: E402
 
 

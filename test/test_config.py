@@ -1,5 +1,6 @@
 """The params-file parser: the examples, defaults and clear errors."""
 import math
+import re
 import textwrap
 
 import pytest
@@ -86,3 +87,14 @@ def test_not_a_params_file(tmp_path):
         read_params_file(write(tmp_path, "robot: {wheel_radius: 1}\n"))
     with pytest.raises(ParameterError, match='not valid YAML'):
         read_params_file(write(tmp_path, "a: [\n"))
+
+
+def test_readme_layout_names_every_module(root):
+    """The README's Layout section lists every module of the package."""
+    text = (root / 'README.md').read_text()
+    layout = text[text.index('## Layout'):text.index('## ', text.index('## Layout') + 3)]
+    words = set(re.findall(r'[A-Za-z_][A-Za-z0-9_]*', layout))
+    modules = (root / 'formation_control').rglob('*.py')
+    missing = sorted(f'{p.parent.name}/{p.stem}' for p in modules
+                     if p.stem != '__init__' and p.stem not in words)
+    assert not missing, missing

@@ -11,7 +11,8 @@ from nav_msgs.msg import Odometry
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
 
-from formation_control.nodes.common import StartupError, quaternion_to_yaw
+from formation_control.nodes.messages import quaternion_to_yaw
+from formation_control.nodes.parameters import StartupError
 from formation_control.nodes.follower_controller import FollowerController
 from formation_control.nodes.robot_sim import RobotSim
 from ros_helpers import destroy, overrides, spin_for, spin_until
@@ -221,7 +222,7 @@ def test_every_executable_has_help(ros_env, exe):
 
 
 def test_yaw_helper_roundtrip():
-    from formation_control.nodes.common import yaw_to_quaternion
+    from formation_control.nodes.messages import yaw_to_quaternion
     for yaw in (-3.0, -1.0, 0.0, 2.5):
         assert quaternion_to_yaw(yaw_to_quaternion(yaw)) == pytest.approx(yaw)
 

@@ -310,7 +310,7 @@ def test_the_option_table_is_what_the_nodes_declare(ctx, config, tmp_path):
     from formation_control.nodes.foxglove_bridge import FoxgloveBridge
     from formation_control.nodes.replay import Replay
     from formation_control.nodes.virtual_leader import VirtualLeader
-    from formation_control.nodes.common import declare_executor
+    from formation_control.nodes.runtime import declare_executor
     from test_hardening import _small_bag
     _small_bag(tmp_path / 'bag', 10)
     params = _params(config, output=str(tmp_path / 'rec'), bag=str(tmp_path / 'bag'))

@@ -11,7 +11,7 @@ from rclpy.parameter import Parameter
 from formation_control.core.config import load_scenario
 from formation_control.core.sim import simulate
 from formation_control.nodes.checker import Checker
-from formation_control.nodes.common import quaternion_to_yaw
+from formation_control.nodes.messages import quaternion_to_yaw
 from formation_control.nodes.follower_controller import FollowerController
 from formation_control.nodes.lockstep_clock import LockstepClock
 from formation_control.nodes.robot_sim import RobotSim

@@ -21,7 +21,7 @@ from formation_control.bag.reader import BagReadError, read_bag
 from formation_control.bag.schemas import typestore
 from formation_control.bag.writer import BagWriter
 from formation_control.cli import analyze
-from formation_control.nodes.common import STATE_QOS
+from formation_control.nodes.qos import STATE_QOS
 
 #: deep enough that a burst never overwrites an unacknowledged sample
 QOS = QoSProfile(depth=5000, reliability=STATE_QOS.reliability)

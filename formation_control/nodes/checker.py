@@ -48,11 +48,13 @@ from formation_control.core.kinematics import clamp_wheels
 from formation_control.core.separation import ContactEpisode, SeparationMonitor
 from formation_control.nodes.cdr import odometry_pose, twist_stamped
 from formation_control.core.stamps import NS_PER_S, yaw_of
-from formation_control.nodes.common import (LATCHED_QOS, LEADER_CMD_TOPIC, LEADER_ODOM_TOPIC,
-                                            LEADER_POSE_TOPIC, UNKNOWN_NODE, REFERENCE_PATH_TOPIC,
-                                            STATE_QOS, declare, declare_qos_monitoring,
-                                            declare_scenario, finite, run, scenario_of, stamp_ns,
-                                            time_mode_of, time_msg, with_monitoring, WORLD_FRAME)
+from formation_control.nodes.graph import (LEADER_CMD_TOPIC, LEADER_ODOM_TOPIC, LEADER_POSE_TOPIC,
+                                           REFERENCE_PATH_TOPIC, UNKNOWN_NODE, WORLD_FRAME)
+from formation_control.nodes.messages import finite, stamp_ns, time_msg
+from formation_control.nodes.parameters import declare, declare_scenario, scenario_of, time_mode_of
+from formation_control.nodes.qos import (declare_qos_monitoring, LATCHED_QOS, STATE_QOS,
+                                         with_monitoring)
+from formation_control.nodes.runtime import run
 from formation_control.nodes.visuals import MARKERS_TOPIC, MarkerCache
 
 

@@ -39,11 +39,15 @@ from formation_control.core.params import Slot
 from formation_control.nodes.cdr import (TwistStampedWriter, TwistWriter, frame_id,
                                          odometry_pose, pose_stamped)
 from formation_control.core.stamps import NS_PER_S, yaw_of
-from formation_control.nodes.common import (LEADER_POSE_TOPIC, state_qos, WORLD_FRAME, OnceLogger,
-                                            StartupError, control_qos, declare,
-                                            declare_qos_monitoring, declare_scenario,
-                                            declare_serialized_publish, finite, ns_to_step, run,
-                                            scenario_of, time_mode_of, time_msg, with_monitoring)
+from formation_control.nodes.graph import LEADER_POSE_TOPIC, WORLD_FRAME
+from formation_control.nodes.logs import OnceLogger
+from formation_control.nodes.messages import finite, ns_to_step, time_msg
+from formation_control.nodes.parameters import (declare, declare_scenario,
+                                                declare_serialized_publish, scenario_of,
+                                                StartupError, time_mode_of)
+from formation_control.nodes.qos import (control_qos, declare_qos_monitoring, state_qos,
+                                         with_monitoring)
+from formation_control.nodes.runtime import run
 from formation_control.nodes.visuals import (TF_STATIC_QOS, TF_STATIC_TOPIC, tf_message,
                                              transform)
 

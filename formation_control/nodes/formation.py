@@ -22,9 +22,8 @@ from rclpy.executors import Executor
 from rclpy.node import Node
 
 from formation_control.nodes.checker import Checker
-from formation_control.nodes.common import (StartupError, declare, declare_executor,
-                                            declare_scenario, make_executor, run_nodes,
-                                            scenario_of)
+from formation_control.nodes.parameters import declare, declare_scenario, scenario_of, StartupError
+from formation_control.nodes.runtime import declare_executor, make_executor, run_nodes
 from formation_control.nodes.follower_controller import FollowerController
 from formation_control.nodes.lockstep_clock import LockstepClock
 from formation_control.nodes.recorder import Recorder

@@ -27,7 +27,8 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy
 
 from formation_control.bag.schemas import UnknownMessageType
-from formation_control.nodes.common import StartupError, declare, run
+from formation_control.nodes.parameters import declare, StartupError
+from formation_control.nodes.runtime import run
 from formation_control.nodes.recorder import matching_qos, message_type
 
 

@@ -20,9 +20,11 @@ from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 
 from formation_control.core.stamps import NS_PER_S
-from formation_control.nodes.common import (LEADER_POSE_TOPIC, LOCKSTEP_STATE_QOS, declare,
-                                            declare_scenario, missing_subscriptions, ns_to_step,
-                                            run, scenario_of)
+from formation_control.nodes.graph import LEADER_POSE_TOPIC, missing_subscriptions
+from formation_control.nodes.messages import ns_to_step
+from formation_control.nodes.parameters import declare, declare_scenario, scenario_of
+from formation_control.nodes.qos import LOCKSTEP_STATE_QOS
+from formation_control.nodes.runtime import run
 from formation_control.nodes.cdr import clock_bytes, header_stamp
 
 

@@ -31,8 +31,9 @@ from rclpy.parameter import Parameter
 
 from formation_control.core.config import SCHEMA
 from formation_control.nodes.cdr import stamp_at
-from formation_control.nodes.common import (StartupError, declare, declare_scenario,
-                                            formation_topics, run, scenario_of)
+from formation_control.nodes.graph import formation_topics
+from formation_control.nodes.parameters import declare, declare_scenario, scenario_of, StartupError
+from formation_control.nodes.runtime import run
 
 DEFAULT_REGEX = r'^/(formation|robot[^/]*)(/.*)?$|^/diagnostics$|^/clock$'
 

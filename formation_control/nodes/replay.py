@@ -22,9 +22,11 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rosgraph_msgs.msg import Clock
 
 from formation_control.bag.reader import BagReadError, RawMessage, read_raw
-from formation_control.nodes.common import (CLOCK_QOS, LATCHED_QOS, StartupError, declare,
-                                            declare_qos_monitoring, run, time_msg,
-                                            with_monitoring)
+from formation_control.nodes.messages import time_msg
+from formation_control.nodes.parameters import declare, StartupError
+from formation_control.nodes.qos import (CLOCK_QOS, declare_qos_monitoring, LATCHED_QOS,
+                                         with_monitoring)
+from formation_control.nodes.runtime import run
 from formation_control.nodes.recorder import get_message
 
 REPLAY_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,

@@ -31,11 +31,15 @@ from formation_control.nodes.cdr import (JointStateWriter, OdometryWriter, Trans
 from formation_control.nodes.visuals import (PATH_PERIOD, TF_QOS, TF_TOPIC, PathBuffer,
                                              tf_message, transform)
 from formation_control.core.stamps import NS_PER_S
-from formation_control.nodes.common import (CLOCK_QOS, LATCHED_QOS, state_qos, UNKNOWN_NODE,
-                                            OnceLogger, StartupError, control_qos, declare,
-                                            declare_serialized_publish, declare_qos_monitoring,
-                                            declare_scenario, ns_to_step, run, scenario_of,
-                                            stamp_ns, time_mode_of, time_msg, with_monitoring)
+from formation_control.nodes.graph import UNKNOWN_NODE
+from formation_control.nodes.logs import OnceLogger
+from formation_control.nodes.messages import ns_to_step, stamp_ns, time_msg
+from formation_control.nodes.parameters import (declare, declare_scenario,
+                                                declare_serialized_publish, scenario_of,
+                                                StartupError, time_mode_of)
+from formation_control.nodes.qos import (CLOCK_QOS, control_qos, declare_qos_monitoring,
+                                         LATCHED_QOS, state_qos, with_monitoring)
+from formation_control.nodes.runtime import run
 
 #: The wheel joints, as a URDF (TurtleBot3, ros2_control's diff_drive_controller) names them.
 WHEEL_JOINTS = ('wheel_left_joint', 'wheel_right_joint')

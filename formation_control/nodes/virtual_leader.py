@@ -30,14 +30,17 @@ from formation_control.nodes.cdr import (OdometryWriter, PoseStampedWriter, Tran
                                          TwistStampedWriter)
 from formation_control.nodes.visuals import TF_QOS, TF_TOPIC, tf_message, transform
 from formation_control.core.stamps import NS_PER_S
-from formation_control.nodes.common import (CLOCK_QOS, LATCHED_QOS, LEADER_CMD_TOPIC,
-                                            LEADER_ODOM_TOPIC, LEADER_POSE_TOPIC,
-                                            REFERENCE_PATH_TOPIC, state_qos, WORLD_FRAME,
-                                            OnceLogger, StartupError, declare,
-                                            declare_serialized_publish, declare_qos_monitoring,
-                                            with_monitoring, missing_subscriptions,
-                                            declare_scenario, ns_to_step, run, scenario_of,
-                                            time_mode_of, time_msg, yaw_to_quaternion)
+from formation_control.nodes.graph import (LEADER_CMD_TOPIC, LEADER_ODOM_TOPIC, LEADER_POSE_TOPIC,
+                                           missing_subscriptions, REFERENCE_PATH_TOPIC,
+                                           WORLD_FRAME)
+from formation_control.nodes.logs import OnceLogger
+from formation_control.nodes.messages import ns_to_step, time_msg, yaw_to_quaternion
+from formation_control.nodes.parameters import (declare, declare_scenario,
+                                                declare_serialized_publish, scenario_of,
+                                                StartupError, time_mode_of)
+from formation_control.nodes.qos import (CLOCK_QOS, declare_qos_monitoring, LATCHED_QOS, state_qos,
+                                         with_monitoring)
+from formation_control.nodes.runtime import run
 
 
 #: The leader's body frame (REP-105 with the formation's prefix).

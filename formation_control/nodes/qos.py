@@ -1,0 +1,103 @@
+"""QoS profiles of the formation's topics and the QoS event options."""
+from __future__ import annotations
+
+from typing import Tuple
+
+from rclpy.duration import Duration
+from rclpy.node import Node
+from rclpy.qos import (DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSProfile,
+                       ReliabilityPolicy)
+
+from formation_control.core.stamps import NS_PER_S
+from formation_control.nodes.parameters import declare
+
+
+#: State and commands: reliable, keep last 50 (at 100 Hz this is 0.5 s of slack for a slow
+#: subscriber), in both time modes (see :func:`state_qos`).
+STATE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=50,
+                       reliability=ReliabilityPolicy.RELIABLE,
+                       durability=DurabilityPolicy.VOLATILE)
+
+
+#: Paths and configuration: reliable + transient local, late joiners get the last one.
+LATCHED_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
+                         reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+
+#: /clock as the lockstep nodes listen to it: reliable, every tick.
+CLOCK_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
+                       reliability=ReliabilityPolicy.RELIABLE,
+                       durability=DurabilityPolicy.VOLATILE)
+
+
+#: realtime: how a control loop subscribes to the state it acts on (sensor-data style): best
+#: effort, keep the last 5. Only the newest sample matters; a reliable reader would hold every
+#: later sample back until a lost one is repaired, which on a lossy link took more than
+#: leader_timeout (the followers stopped). It matches the reliable publishers; the checker and
+#: the recorder stay reliable and see every message. Lockstep needs every sample: STATE_QOS.
+CONTROL_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=5,
+                         reliability=ReliabilityPolicy.BEST_EFFORT,
+                         durability=DurabilityPolicy.VOLATILE)
+
+
+#: realtime defaults of qos_deadline and qos_liveliness_lease [s] (lockstep: 0 = none)
+REALTIME_DEADLINE = 0.5
+
+
+REALTIME_LEASE = 1.0
+
+
+#: lockstep: what state publishers offer, for now the realtime profile. A reliable writer drops
+#: what a slow reader has not acknowledged once its history is full (two lockstep runs at once
+#: on 2 cores once lost 31 commands of one robot in the bag); a depth of 1000 made realtime runs
+#: drift and lockstep nodes hang at shutdown on a loaded machine.
+LOCKSTEP_STATE_QOS = STATE_QOS
+
+
+def state_qos(mode: str) -> QoSProfile:
+    """What state publishers offer (and lockstep readers ask for) in time mode ``mode``."""
+    return LOCKSTEP_STATE_QOS if mode == 'lockstep' else STATE_QOS
+
+
+def control_qos(mode: str) -> QoSProfile:
+    """What a control loop subscribes to state with: CONTROL_QOS in realtime, else the lockstep
+    state profile."""
+    return CONTROL_QOS if mode == 'realtime' else LOCKSTEP_STATE_QOS
+
+
+def declare_qos_monitoring(node: Node, mode: str) -> Tuple[float, float]:
+    """Declare ``qos_deadline`` and ``qos_liveliness_lease`` [s]: (deadline, lease), 0 = none.
+
+    -1 (the default) means 0.5 s and 1.0 s in realtime and none in lockstep (a lockstep run may
+    pause for a slow node; wall-clock deadlines mean nothing there).
+    """
+    deadline = declare(node, 'qos_deadline', -1.0,
+                       'state topics: DDS deadline offered by publishers and requested by the '
+                       f'checker [s] (-1: {REALTIME_DEADLINE} s in realtime, none in lockstep; '
+                       '0: none)', -1.0, 3600.0)
+    lease = declare(node, 'qos_liveliness_lease', -1.0,
+                    'state topics: DDS liveliness lease (automatic) [s] (-1: '
+                    f'{REALTIME_LEASE} s in realtime, none in lockstep; 0: none)', -1.0, 3600.0)
+    realtime = mode == 'realtime'
+    if deadline < 0:
+        deadline = REALTIME_DEADLINE if realtime else 0.0
+    if lease < 0:
+        lease = REALTIME_LEASE if realtime else 0.0
+    return float(deadline), float(lease)
+
+
+def with_monitoring(profile: QoSProfile, deadline: float, lease: float) -> QoSProfile:
+    """``profile`` with a DDS deadline and an automatic liveliness lease [s] (0 = none).
+
+    A publisher offering them matches every subscriber (offered <= requested); a subscriber
+    requesting them matches only publishers that offer at least as much.
+    """
+    out = QoSProfile(history=profile.history, depth=profile.depth,
+                     reliability=profile.reliability, durability=profile.durability)
+    if deadline > 0:
+        out.deadline = Duration(nanoseconds=int(deadline * NS_PER_S))
+    if lease > 0:
+        out.liveliness = LivelinessPolicy.AUTOMATIC
+        out.liveliness_lease_duration = Duration(nanoseconds=int(lease * NS_PER_S))
+    return out
