@@ -432,7 +432,7 @@ def test_a_hanging_teardown_ends_by_its_alarm():
     import sys
     import time
     code = ('import time\n'
-            'from formation_control.nodes.common import arm_teardown_alarm\n'
+            'from formation_control.nodes.runtime import arm_teardown_alarm\n'
             'assert arm_teardown_alarm(0.5)\n'
             'time.sleep(30)\n')
     start = time.monotonic()
