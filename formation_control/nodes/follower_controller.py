@@ -18,7 +18,7 @@ from __future__ import annotations
 import math
 import time
 from functools import partial
-from typing import Any, Dict, List, Optional, Tuple
+from typing import Any, Callable, Dict, List, Optional, Tuple
 
 from geometry_msgs.msg import PoseStamped, Twist, TwistStamped
 from nav_msgs.msg import Odometry
@@ -27,21 +27,21 @@ from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
-from formation_control.core.controller import TrackingController, unwrap_against, wrap_to_pi
+from formation_control.core.controller import TrackingController, unwrap_against
 from formation_control.core.errors import ParameterError
-from formation_control.core.formation import slot_goal
+from formation_control.core.formation import changed_slot, slot_goal
 from formation_control.core.frames import IDENTITY, check_origin, odom_to_world
 from formation_control.core.inputs import PoseGate, pose_problem, stamp_problem
-from formation_control.core.kinematics import unicycle_step
+from formation_control.core.leader_predictor import LeaderPredictor
+from formation_control.core.lockstep_inbox import LockstepInbox
 from formation_control.core.neighbours import NeighbourPoses, lookahead_speed
 from formation_control.core.safety import compiled_safety_filter
-from formation_control.core.params import Slot
 from formation_control.nodes.cdr import (TwistStampedWriter, TwistWriter, frame_id,
                                          odometry_pose, pose_stamped)
 from formation_control.core.stamps import NS_PER_S, yaw_of
 from formation_control.nodes.graph import LEADER_POSE_TOPIC, WORLD_FRAME
 from formation_control.nodes.logs import OnceLogger
-from formation_control.nodes.messages import finite, ns_to_step, time_msg
+from formation_control.nodes.messages import ns_to_step, time_msg
 from formation_control.nodes.parameters import (declare, declare_scenario,
                                                 declare_serialized_publish, scenario_of,
                                                 StartupError, time_mode_of)
@@ -118,18 +118,7 @@ class FollowerController(Node):
         #: how often the estimator (7) restarted (a leader back from silence, a pose jump)
         self.estimator_restarts = 0
         self.heading: Optional[float] = None          # continuous heading from odom yaws
-        # realtime
-        self.leader: Optional[Pose] = None
-        self.leader_time: Optional[int] = None    # realtime: steady clock [ns] of the last pose
-        self.leader_stamp: Optional[int] = None            # ns, of the newest leader pose
-        self.leader_twist: Optional[Tuple[float, float]] = None
-        self.last_command_stamp: Optional[int] = None
-        # lockstep
-        self.next_step = 0
-        self.leader_by_step: Dict[int, Pose] = {}
-        self.odom_by_step: Dict[int, Pose] = {}
-        self.yaw_by_step: Dict[int, float] = {}     # the yaw as received (the filter's)
-        self.last_sent: Optional[Tuple[int, Any]] = None
+        self.last_command_stamp: Optional[int] = None  # realtime: (7) over the real interval
         # one pose stream per input, whoever else publishes on the topic
         self.gates = {key: PoseGate(robot.v_max, robot.omega_max) for key in ('leader', 'own')}
         self.refused = {'leader': 0, 'own': 0}              # messages not used, per input
@@ -137,6 +126,24 @@ class FollowerController(Node):
         self.publisher_counts = {                           # publishers per input topic, now
             'leader': lambda: self.count_publishers(LEADER_POSE_TOPIC),
             'own': lambda: self.count_publishers(odom_topic)}
+        self.barrier = self.scenario.barrier
+        others = [other for other in followers if other != self.name]
+        self.neighbours = NeighbourPoses(
+            others, lookahead_speed(robot.v_max, robot.omega_max, self.barrier.lookahead),
+            max(self.leader_timeout, 10.0 * ctrl.sample_time)) if self.barrier.enabled else None
+        if self.neighbours is not None:
+            # compiled (or loaded from numba's cache) before the node subscribes to anything:
+            # a lockstep clock must not tick while a follower still compiles
+            self.safety_filter = compiled_safety_filter()
+            self._filtered(0.0, 0.0, (0.0, 0.0, 0.0), *self.neighbours.newest(0))
+        # the time mode, chosen here once: what a leader pose and an odometry message do
+        self.predictor = LeaderPredictor(robot.v_max, robot.omega_max, ctrl.sample_time,
+                                         self.leader_timeout)
+        self.inbox = LockstepInbox(self.neighbours)
+        lockstep = self.mode == 'lockstep'
+        self._take_leader = self._lockstep_leader if lockstep else self._realtime_leader
+        self._take_own = self._lockstep_own if lockstep else self._realtime_own
+        self._take_neighbour = self._lockstep_neighbour if lockstep else self._realtime_neighbour
 
         offered = with_monitoring(state_qos(self.mode), *declare_qos_monitoring(self, self.mode))
         self.serialized = declare_serialized_publish(self)
@@ -150,23 +157,14 @@ class FollowerController(Node):
         # raw: the pose is read from the CDR bytes (formation_control.nodes.cdr), 40x cheaper
         self.create_subscription(Odometry, 'odom', self._on_odom, control_qos(self.mode),
                                  raw=True)
-        self.barrier = self.scenario.barrier
-        self.neighbours: Optional[NeighbourPoses] = None
         self.neighbour_gates: Dict[str, Tuple[PoseGate, Any]] = {}
-        if self.barrier.enabled:
-            others = [other for other in followers if other != self.name]
-            self.neighbours = NeighbourPoses(
-                others, lookahead_speed(robot.v_max, robot.omega_max, self.barrier.lookahead),
-                max(self.leader_timeout, 10.0 * ctrl.sample_time))
+        if self.neighbours is not None:
             for other in others:
                 topic = f'/{other}/odom'
                 self.neighbour_gates[other] = (PoseGate(robot.v_max, robot.omega_max),
                                                partial(self.count_publishers, topic))
-                self.create_subscription(Odometry, topic,
-                                         partial(self._on_neighbour, other),
+                self.create_subscription(Odometry, topic, partial(self._on_neighbour, other),
                                          control_qos(self.mode), raw=True)
-            self.safety_filter = compiled_safety_filter()
-            self._filtered(0.0, 0.0, (0.0, 0.0, 0.0), *self.neighbours.newest(0))  # compile now
             self.get_logger().info(
                 f'{self.name}: collision avoidance on (r = {self.barrier.robot_radius:g} m, '
                 f'l = {self.barrier.lookahead:g} m, gamma = {self.barrier.gamma:g} 1/s, '
@@ -184,41 +182,12 @@ class FollowerController(Node):
     # --- run-time slot changes -------------------------------------------------------------
     def _on_set_parameters(self, params: List[Parameter]) -> SetParametersResult:
         """Validate a run-time slot change; a refused value keeps the old slot in force."""
-        radius, angle = self.slot.radius, self.slot.angle
-        new_slot = None
-        reason = ''
-        for p in params:
-            if p.name not in ('slot_radius', 'slot_angle', 'slot_offset'):
-                continue
-            values = p.value if p.name == 'slot_offset' else [p.value]
-            values = list(values) if isinstance(values, (list, tuple)) or hasattr(
-                values, 'tolist') else []
-            numbers = [float(v) for v in values
-                       if isinstance(v, (int, float)) and not isinstance(v, bool)]
-            if len(numbers) != len(values) or not values or not finite(*numbers):
-                reason = f'{p.name} = {p.value!r}: must be finite number(s)'
-            elif p.name == 'slot_offset':
-                if len(numbers) != 2:
-                    reason = f'slot_offset = {values}: must be two numbers [x, y] in m'
-                else:
-                    new_slot = Slot.from_offset(numbers[0], numbers[1])
-            elif p.name == 'slot_radius':
-                if not 0.0 <= numbers[0] <= 1e6:
-                    reason = f'slot_radius = {numbers[0]}: must be in [0, 1e6] m'
-                else:
-                    radius = numbers[0]
-                    new_slot = Slot(radius, angle)
-            else:
-                if abs(numbers[0]) > 4.0 * math.pi:
-                    reason = f'slot_angle = {numbers[0]}: must be in [-4 pi, 4 pi] rad'
-                else:
-                    angle = numbers[0]
-                    new_slot = Slot(radius, angle)
-            if reason:
-                self.get_logger().warning(f'{self.name}: refused: {reason}; slot unchanged '
-                                          f'(R = {self.slot.radius:g} m, alpha = '
-                                          f'{self.slot.angle:.4f} rad)')
-                return SetParametersResult(successful=False, reason=reason)
+        new_slot, reason = changed_slot(self.slot, [(p.name, p.value) for p in params])
+        if reason:
+            self.get_logger().warning(f'{self.name}: refused: {reason}; slot unchanged '
+                                      f'(R = {self.slot.radius:g} m, alpha = '
+                                      f'{self.slot.angle:.4f} rad)')
+            return SetParametersResult(successful=False, reason=reason)
         if new_slot is not None:
             self.slot = new_slot
             self.get_logger().info(f'{self.name}: new slot R = {new_slot.radius:g} m, alpha = '
@@ -267,79 +236,21 @@ class FollowerController(Node):
     def _on_leader(self, data: bytes) -> None:
         """The leader pose as CDR bytes (read by formation_control.nodes.cdr)."""
         msg = pose_stamped(data)
-        stamp = msg[0]
-        checked = self._checked('leader', 'leader pose', stamp, msg[1], msg[2], *msg[4:8])
-        if checked is None:
-            return
-        pose, verdict = checked
-        if self.mode == 'lockstep':
-            k = ns_to_step(stamp, self.tau_ns)
-            self._join_at(k)
-            if k == self.next_step:                          # only the current step: bounded
-                self.leader_by_step.setdefault(k, pose)
-            elif self.last_sent is not None and k == self.last_sent[0]:
-                self.cmd_pub.publish(self.last_sent[1])      # a repeated tick: resend
-            self._lockstep_compute()
-            return
-        if verdict == 'jump':
-            self._jumped('leader pose', stamp)
-        else:
-            self.log.clear('jump_leader pose')
-        if self.leader_time is not None and self._leader_stale():
-            self._restart_estimator()                          # estimator (7) restarts
-            self.log.clear('leader_lost', f'{self.name}: leader pose again, resuming',
-                           self.get_logger().info)
-        self._leader_twist_from(pose, stamp)
-        self.leader = pose
-        self.leader_time = time.monotonic_ns()
-        self.leader_stamp = stamp
+        checked = self._checked('leader', 'leader pose', msg[0], msg[1], msg[2], *msg[4:8])
+        if checked is not None:
+            self._take_leader(msg[0], *checked)
 
     def _on_odom(self, data: bytes) -> None:
         odom = odometry_pose(data)
-        stamp = odom[0]
         if not self.heard_odom:                 # the robot's own name for its odom frame
             self.heard_odom = True
             self._publish_odom_origin(frame_id(data))
-        checked = self._checked('own', 'odometry', stamp, *odom[1:])
-        if checked is None:
-            return
-        raw, verdict = checked
-        if self.mode == 'lockstep':
-            k = ns_to_step(stamp, self.tau_ns)
-            self._join_at(k)
-            if k == self.next_step and k not in self.odom_by_step:
-                self.odom_by_step[k] = self._own_pose(raw)
-                self.yaw_by_step[k] = raw[2]
-            elif self.last_sent is not None and k == self.last_sent[0]:
-                self.cmd_pub.publish(self.last_sent[1])      # a repeated tick: resend
-            self._lockstep_compute()
-            return
-        own = self._own_pose(raw)
-        if verdict == 'jump':
-            self._jumped('odometry', stamp)
-        else:
-            self.log.clear('jump_odometry')
-        if self.leader is None or self._leader_stale():
-            if self.leader is not None:
-                self.log.start('leader_lost', f'{self.name}: no leader pose for more than '
-                               f'{self.leader_timeout} s: commanding zero')
-            self._send(0.0, 0.0, stamp)
-            return
-        leader = self._leader_at(stamp)
-        dt = None
-        if self.last_command_stamp is not None:
-            # (7) over the interval that really passed, within [tau / 2, 10 tau]
-            dt = min(max((stamp - self.last_command_stamp) / NS_PER_S, 0.5 * self.controller.tau),
-                     10.0 * self.controller.tau)
-        self.last_command_stamp = stamp
-        v, omega = self._command(leader, own, dt)
-        if self.neighbours is not None:
-            v, omega = self._filtered(v, omega, raw, *self.neighbours.newest(stamp))
-        self._send(v, omega, stamp)
+        checked = self._checked('own', 'odometry', odom[0], *odom[1:])
+        if checked is not None:
+            self._take_own(odom[0], *checked)
 
     def _on_neighbour(self, name: str, data: bytes) -> None:
         """Another follower's odometry (safety on): a pose the filter keeps clear of."""
-        assert self.neighbours is not None
         stamp, x, y, qx, qy, qz, qw = odometry_pose(data)
         problem = stamp_problem(stamp) or pose_problem(x, y, qx, qy, qz, qw)
         if problem is not None:
@@ -354,13 +265,89 @@ class FollowerController(Node):
                            'several nodes publish it')
             return
         self.log.clear(f'bad_{name}')
-        if self.mode != 'lockstep':
-            self.neighbours.offer(name, stamp, pose)
-            return
+        self._take_neighbour(name, stamp, pose)
+
+    # --- lockstep: a step is computed once all its inputs are here, in step order ---------
+    def _lockstep_leader(self, stamp: int, pose: Pose, _verdict: str) -> None:
+        self._lockstep_offer(stamp, self.inbox.offer_leader, pose)
+
+    def _lockstep_own(self, stamp: int, pose: Pose, _verdict: str) -> None:
+        self._lockstep_offer(stamp, self.inbox.offer_own, pose)
+
+    def _lockstep_neighbour(self, name: str, stamp: int, pose: Pose) -> None:
         k = ns_to_step(stamp, self.tau_ns)
         self._join_at(k)
-        self.neighbours.offer_step(name, k, pose, self.next_step)
+        self.inbox.offer_neighbour(name, k, pose)
         self._lockstep_compute()
+
+    def _lockstep_offer(self, stamp: int, offer: Callable[[int, Pose], Any],
+                        pose: Pose) -> None:
+        k = ns_to_step(stamp, self.tau_ns)
+        self._join_at(k)
+        again = offer(k, pose)
+        if again is not None:
+            self.cmd_pub.publish(again)                 # a repeated tick: resend
+        self._lockstep_compute()
+
+    def _join_at(self, k: int) -> None:
+        """A controller (re)started while the run is at step k > 0 joins there."""
+        if self.inbox.join_at(k):
+            self.get_logger().info(f'{self.name}: joining the lockstep run at step {k}')
+
+    def _lockstep_compute(self) -> None:
+        step = self.inbox.ready()
+        while step is not None:
+            k, leader, raw = step
+            v, omega = self._command(leader, self._own_pose(raw))
+            if self.neighbours is not None:
+                v, omega = self._filtered(v, omega, raw, *self.neighbours.at_step(k))
+            self.inbox.sent(k, self._send(v, omega, k * self.tau_ns))
+            step = self.inbox.ready()
+
+    # --- realtime: one command per odometry message, the leader carried to its stamp -------
+    def _realtime_leader(self, stamp: int, pose: Pose, verdict: str) -> None:
+        if verdict == 'jump':
+            self._jumped('leader pose', stamp)
+        else:
+            self.log.clear('jump_leader pose')
+        if self.predictor.offer(pose, stamp, time.monotonic_ns()):
+            self._restart_estimator()                    # estimator (7) restarts
+            self.log.clear('leader_lost', f'{self.name}: leader pose again, resuming',
+                           self.get_logger().info)
+
+    def _realtime_own(self, stamp: int, raw: Pose, verdict: str) -> None:
+        own = self._own_pose(raw)
+        if verdict == 'jump':
+            self._jumped('odometry', stamp)
+        else:
+            self.log.clear('jump_odometry')
+        # the steady clock: a wall-clock step does not make the leader look silent
+        if self.predictor.stale(time.monotonic_ns()):
+            if self.predictor.pose is not None:
+                self.log.start('leader_lost', f'{self.name}: no leader pose for more than '
+                               f'{self.leader_timeout} s: commanding zero')
+            self._send(0.0, 0.0, stamp)
+            return
+        leader = self.predictor.at(stamp)
+        dt = None
+        if self.last_command_stamp is not None:
+            # (7) over the interval that really passed, within [tau / 2, 10 tau]
+            dt = min(max((stamp - self.last_command_stamp) / NS_PER_S, 0.5 * self.controller.tau),
+                     10.0 * self.controller.tau)
+        self.last_command_stamp = stamp
+        v, omega = self._command(leader, own, dt)
+        if self.neighbours is not None:
+            v, omega = self._filtered(v, omega, raw, *self.neighbours.newest(stamp))
+        self._send(v, omega, stamp)
+
+    def _realtime_neighbour(self, name: str, stamp: int, pose: Pose) -> None:
+        assert self.neighbours is not None
+        self.neighbours.offer(name, stamp, pose)
+
+    @property
+    def leader(self) -> Optional[Pose]:
+        """realtime: the newest leader pose taken (None before the first)."""
+        return self.predictor.pose
 
     def _jumped(self, what: str, stamp: int) -> None:
         """realtime: a pose that moved more than the robot can (a restarted robot_sim or
@@ -375,40 +362,7 @@ class FollowerController(Node):
         self.controller.reset()
         self.estimator_restarts += 1
 
-    def _leader_stale(self) -> bool:
-        assert self.leader_time is not None
-        # the steady clock (realtime only): cheaper than the node clock on every message, and
-        # a wall-clock step does not make the leader look silent
-        return bool(time.monotonic_ns() - self.leader_time > self.leader_timeout * NS_PER_S)
-
     # --- maths (core) and output -----------------------------------------------------------
-    def _leader_at(self, stamp: int) -> Pose:
-        """realtime: the newest leader pose carried forward to ``stamp`` [ns] (the time of the
-        follower's own odometry) with the leader's twist (from its last two poses), so the slot
-        goal and the own pose refer to the same instant whatever the delivery jitter (at most
-        10 tau ahead)."""
-        assert self.leader is not None
-        if self.leader_stamp is None or self.leader_twist is None:
-            return self.leader
-        dt = min(max((stamp - self.leader_stamp) / NS_PER_S, 0.0), 10.0 * self.controller.tau)
-        v, w = self.leader_twist
-        return unicycle_step(self.leader[0], self.leader[1], self.leader[2], v, w, dt)
-
-    def _leader_twist_from(self, pose: Pose, stamp: int) -> None:
-        """realtime: the leader's (v, omega) from its last two poses (no extra topic)."""
-        if self.leader is None or self.leader_stamp is None:
-            return
-        dt = (stamp - self.leader_stamp) / NS_PER_S
-        if not 0.0 < dt < 0.5:
-            return
-        dx, dy = pose[0] - self.leader[0], pose[1] - self.leader[1]
-        forward = dx * math.cos(self.leader[2]) + dy * math.sin(self.leader[2])
-        v = math.copysign(math.hypot(dx, dy), forward) / dt
-        w = wrap_to_pi(pose[2] - self.leader[2]) / dt
-        robot = self.scenario.robot
-        if abs(v) <= 2.0 * robot.v_max and abs(w) <= 2.0 * robot.omega_max:
-            self.leader_twist = (v, w)
-
     def _command(self, leader: Pose, own: Pose,
                  dt: Optional[float] = None) -> Tuple[float, float]:
         gx, gy = slot_goal(leader[0], leader[1], leader[2], self.slot.radius, self.slot.angle)
@@ -446,29 +400,6 @@ class FollowerController(Node):
         twist.angular.z = omega
         self.cmd_pub.publish(msg)
         return msg
-
-    def _join_at(self, k: int) -> None:
-        """lockstep: a controller (re)started while the run is at step k > 0 joins there
-        (nothing of the earlier steps will ever come: the clock waits for this step)."""
-        if self.last_sent is None and k > self.next_step and not self.leader_by_step \
-                and not self.odom_by_step:
-            self.next_step = k
-            self.get_logger().info(f'{self.name}: joining the lockstep run at step {k}')
-
-    def _lockstep_compute(self) -> None:
-        while (self.next_step in self.leader_by_step and self.next_step in self.odom_by_step
-               and (self.neighbours is None or self.neighbours.complete(self.next_step))):
-            k = self.next_step
-            leader, own = self.leader_by_step.pop(k), self.odom_by_step.pop(k)
-            yaw = self.yaw_by_step.pop(k)
-            odom_stamp = k * self.tau_ns
-            v, omega = self._command(leader, own)
-            if self.neighbours is not None:
-                v, omega = self._filtered(v, omega, (own[0], own[1], yaw),
-                                          *self.neighbours.at_step(k))
-            msg = self._send(v, omega, odom_stamp)
-            self.last_sent = (k, msg)
-            self.next_step += 1
 
 
 def main(args: Optional[List[str]] = None) -> None:
