@@ -38,7 +38,7 @@ def test_defaults(tmp_path):
     assert_allclose(sc.robot.v_max, 0.52)
     assert sc.duration == 200.0                       # one period of x_d
     assert sc.feasibility.delta_theta == 0.99 and sc.feasibility.zeta == 0.01
-    assert sc.leader_initial_pose is None
+    assert sc.leader_initial_pose == (10.0, 0.0, 1.57)         # filled in: [x_d(0), y_d(0), 1.57]
 
 
 def test_offsets_formation_and_default_poses(tmp_path):

@@ -19,7 +19,8 @@ from formation_control.core.errors import ParameterError
 from formation_control.core.names import check_follower_name
 from formation_control.core.formation import circular_slots, offset_slots, slot_goal
 from formation_control.core.params import (ControllerParams, FeasibilityParams, FormationParams,
-                                           RobotParams, SafetyParams, Scenario,
+                                           DEFAULT_LEADER_HEADING, RobotParams,
+                                           SafetyParams, Scenario,
                                            TrajectoryParams, poses_from_flat, safety_params)
 from formation_control.core.trajectory import make_trajectory
 
@@ -61,7 +62,8 @@ SCHEMA: Tuple[ParamSpec, ...] = (
     ParamSpec('trajectory.waypoints', 'double_array', 'closed spline points [x1, y1, ...] [m]'),
     ParamSpec('trajectory.speed', 'double', 'speed along the waypoint spline [m/s]', 1e-9, 1e6),
     ParamSpec('leader.initial_pose', 'double_array',
-              'leader start [x m, y m, theta rad]; default [x_d(0), y_d(0), 1.57]'),
+              f'leader start [x m, y m, theta rad]; default [x_d(0), y_d(0), '
+              f'{DEFAULT_LEADER_HEADING}]'),
     ParamSpec('formation.radius', 'double', 'formation radius R_f [m] of (35)', 0.0, 1e6),
     ParamSpec('formation.angles', 'double_array', 'slot angles alpha_i [rad] of (35)'),
     ParamSpec('formation.offsets', 'double_array',
@@ -328,8 +330,7 @@ def scenario_from_parameters(params: Mapping[str, Any]) -> Scenario:
                                     ('eta_v', 'eta_omega', 'sample_time', 'epsilon',
                                      'omega_margin')))
     trajectory = _trajectory(params)
-    leader_pose = _get(params, 'leader.initial_pose')
-    leader = None if leader_pose is None else _numbers('leader.initial_pose', leader_pose, 3)
+    leader = _leader_pose(params)
     formation = _formation(params)
     feasibility = FeasibilityParams(num('feasibility.delta_theta') or 0.99,
                                     num('feasibility.zeta') or 0.01)
@@ -462,13 +463,21 @@ def _formation(params: Mapping[str, Any]) -> Optional[FormationParams]:
     return FormationParams(followers, slots, poses, size)
 
 
+def _leader_pose(params: Mapping[str, Any]) -> Tuple[float, float, float]:
+    """``leader.initial_pose``, else [x_d(0), y_d(0), DEFAULT_LEADER_HEADING]: filled in here,
+    once, for every reader of the scenario."""
+    given = _get(params, 'leader.initial_pose')
+    if given is not None:
+        pose = _numbers('leader.initial_pose', given, 3)
+        return pose[0], pose[1], pose[2]
+    x0, y0 = make_trajectory(_trajectory(params)).position(0.0)
+    return float(x0), float(y0), DEFAULT_LEADER_HEADING
+
+
 def _slot_start_poses(params: Mapping[str, Any], slots: Sequence[Any]) -> Tuple[
         Tuple[float, float, float], ...]:
     """Followers start on their slots around the leader's start pose, with its heading."""
-    pose = _get(params, 'leader.initial_pose')
-    if pose is None:
-        x0, y0 = make_trajectory(_trajectory(params)).position(0.0)
-        pose = (float(x0), float(y0), 1.57)
+    pose = _leader_pose(params)
     out = []
     for slot in slots:
         gx, gy = slot_goal(pose[0], pose[1], pose[2], slot.radius, slot.angle)

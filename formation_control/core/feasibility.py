@@ -17,7 +17,7 @@ from numpy.typing import NDArray
 
 from formation_control.core.controller import wrap_to_pi
 from formation_control.core.formation import slot_goal
-from formation_control.core.params import Scenario, Slot
+from formation_control.core.params import DEFAULT_LEADER_HEADING, Scenario, Slot
 from formation_control.core.trajectory import (Trajectory, make_trajectory, max_speed,
                                                min_radius_of_curvature, radius_of_curvature)
 
@@ -288,7 +288,7 @@ def check_scenario(scenario: Scenario) -> FeasibilityReport:
                        condition_formation_speed(size, r_min, v_sup, v_max)]
 
     x0, y0 = (float(v) for v in trajectory.position(0.0))
-    leader_pose = scenario.leader_initial_pose or (x0, y0, 1.57)
+    leader_pose = scenario.leader_initial_pose or (x0, y0, DEFAULT_LEADER_HEADING)
     rate_limit = omega_max - ctrl.omega_margin
     slots = [check_slot(trajectory, 'leader', Slot(0.0, 0.0), v_max, rate_limit,
                         ctrl.sample_time)]

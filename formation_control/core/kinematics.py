@@ -33,6 +33,12 @@ def wheel_speeds(v: float, omega: float, wheel_radius: float,
 
 
 @jitable
+def clip_wheel_speed(speed: float, max_wheel_speed: float) -> float:
+    """A wheel speed [rad/s] clipped to [-max_wheel_speed, max_wheel_speed]: the motors' limit."""
+    return min(max(speed, -max_wheel_speed), max_wheel_speed)
+
+
+@jitable
 def clamp_wheels(v: float, omega: float, wheel_radius: float, wheel_base: float,
                  max_wheel_speed: float) -> Tuple[float, float, float, float, bool]:
     """Apply the motors' limit (step 4 of the discrete-time contract).
@@ -46,8 +52,8 @@ def clamp_wheels(v: float, omega: float, wheel_radius: float, wheel_base: float,
         ``wheel_*_cmd`` are the speeds the command asked for, before clipping.
     """
     wheel_right, wheel_left = wheel_speeds(v, omega, wheel_radius, wheel_base)
-    right = min(max(wheel_right, -max_wheel_speed), max_wheel_speed)
-    left = min(max(wheel_left, -max_wheel_speed), max_wheel_speed)
+    right = clip_wheel_speed(wheel_right, max_wheel_speed)
+    left = clip_wheel_speed(wheel_left, max_wheel_speed)
     saturated = right != wheel_right or left != wheel_left
     if not saturated:
         return v, omega, wheel_right, wheel_left, False

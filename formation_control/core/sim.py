@@ -23,7 +23,7 @@ from formation_control.core.feasibility import check_scenario
 from formation_control.core.formation import slot_goal
 from formation_control.core.kinematics import clamp_wheels, unicycle_step
 from formation_control.core.errors import ParameterError
-from formation_control.core.params import Scenario
+from formation_control.core.params import DEFAULT_LEADER_HEADING, Scenario
 from formation_control.core.safety import safety_filter, wire_heading
 from formation_control.core.separation import SeparationReport, separation_report
 from formation_control.core.trajectory import make_trajectory
@@ -287,11 +287,12 @@ class KernelLayout:
 
 
 def leader_initial_pose(scenario: Scenario) -> Tuple[float, float, float]:
-    """The leader's start pose: ``leader.initial_pose``, else [x_d(0), y_d(0), 1.57]."""
+    """The leader's start pose: ``leader.initial_pose`` (a config read fills it in), else
+    [x_d(0), y_d(0), DEFAULT_LEADER_HEADING]."""
     if scenario.leader_initial_pose is not None:
         return scenario.leader_initial_pose
     x0, y0 = make_trajectory(scenario.trajectory).position(0.0)
-    return float(x0), float(y0), 1.57
+    return float(x0), float(y0), DEFAULT_LEADER_HEADING
 
 
 def reference_samples(scenario: Scenario,

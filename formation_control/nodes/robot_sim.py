@@ -24,7 +24,7 @@ from tf2_msgs.msg import TFMessage
 
 from formation_control.core.stamps import yaw_quaternion
 from formation_control.core.inputs import StateEcho, command_problem, stamp_problem
-from formation_control.core.kinematics import clamp_wheels, unicycle_step
+from formation_control.core.kinematics import clamp_wheels, clip_wheel_speed, unicycle_step
 from formation_control.nodes.cdr import (JointStateWriter, OdometryWriter, TransformWriter,
                                          header_stamp,
                                          twist_stamped)
@@ -249,8 +249,8 @@ class RobotSim(Node):
         self.v, self.omega, wr, wl, _ = clamp_wheels(v_cmd, omega_cmd, r.wheel_radius,
                                                      r.wheel_base, r.max_wheel_speed)
         self.wheels_cmd = (wr, wl)
-        self.wheels_applied = (min(max(wr, -r.max_wheel_speed), r.max_wheel_speed),
-                               min(max(wl, -r.max_wheel_speed), r.max_wheel_speed))
+        self.wheels_applied = (clip_wheel_speed(wr, r.max_wheel_speed),
+                               clip_wheel_speed(wl, r.max_wheel_speed))
         dt = self.step_seconds
         self.wheel_angle[0] += self.wheels_applied[0] * dt
         self.wheel_angle[1] += self.wheels_applied[1] * dt
