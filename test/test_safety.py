@@ -312,3 +312,43 @@ def test_random_scenes_with_the_filter_never_touch():
         assert result.separation().closest.minimum >= 0.16, (n, radius, angles, poses)
         assert np.abs(result.column('v_cmd')[:, 1:]).max() <= V_MAX
         assert np.abs(result.column('omega_cmd')[:, 1:]).max() <= W_MAX
+
+
+def test_garbage_on_a_neighbours_odometry_is_refused_not_avoided(ctx):
+    """A foreign node floods /robot4/odom (NaN, absurd values, random stamps) while robot4's
+    robot_sim publishes: robot3's controller keeps running, refuses and counts the garbage,
+    and keeps filtering against robot4's real pose."""
+    import random
+    import rclpy
+    from nav_msgs.msg import Odometry
+    from rclpy.executors import SingleThreadedExecutor
+    from formation_control.nodes.follower_controller import FollowerController
+    from formation_control.nodes.robot_sim import RobotSim
+    from ros_helpers import destroy, overrides, spin_for
+    params = overrides(CROSSING, time_mode='realtime', qos_deadline=0.0,
+                       qos_liveliness_lease=0.0)
+    ctrl = FollowerController(context=ctx, namespace='/robot3', parameter_overrides=params)
+    sim = RobotSim(context=ctx, namespace='/robot4', parameter_overrides=params)
+    intruder = rclpy.create_node('intruder', context=ctx)
+    pub = intruder.create_publisher(Odometry, '/robot4/odom', 50)
+    rng = random.Random(3)
+
+    def flood():
+        msg = Odometry()
+        msg.header.stamp.sec = rng.randrange(2**30)
+        msg.pose.pose.position.x = rng.choice([math.nan, math.inf, 1e308, -3.0, 50.0])
+        msg.pose.pose.orientation.w = rng.choice([0.0, 1.0, math.nan])
+        pub.publish(msg)
+    intruder.create_timer(0.002, flood)
+    executor = SingleThreadedExecutor(context=ctx)
+    for node in (ctrl, sim, intruder):
+        executor.add_node(node)
+    try:
+        spin_for(executor, 2.0)
+        assert ctrl.refused['neighbours'] > 100
+        rows, count = ctrl.neighbours.newest(sim.get_clock().now().nanoseconds)
+        assert count == 1                  # robot4's real pose, the only neighbour publishing
+        assert np.isfinite(rows[0]).all()
+        assert_allclose(rows[0, :2], (sim.x, sim.y), atol=0.05)
+    finally:
+        destroy(executor, (ctrl, sim, intruder))

@@ -121,7 +121,7 @@ class FollowerController(Node):
         self.last_command_stamp: Optional[int] = None  # realtime: (7) over the real interval
         # one pose stream per input, whoever else publishes on the topic
         self.gates = {key: PoseGate(robot.v_max, robot.omega_max) for key in ('leader', 'own')}
-        self.refused = {'leader': 0, 'own': 0}              # messages not used, per input
+        self.refused = {'leader': 0, 'own': 0, 'neighbours': 0}   # messages not used, per input
         odom_topic = self.resolve_topic_name('odom')
         self.publisher_counts = {                           # publishers per input topic, now
             'leader': lambda: self.count_publishers(LEADER_POSE_TOPIC),
@@ -254,12 +254,14 @@ class FollowerController(Node):
         stamp, x, y, qx, qy, qz, qw = odometry_pose(data)
         problem = stamp_problem(stamp) or pose_problem(x, y, qx, qy, qz, qw)
         if problem is not None:
+            self.refused['neighbours'] += 1
             self.log.start(f'bad_{name}', f'{self.name}: refused odometry of neighbour {name} '
                            f'(stamp {stamp / NS_PER_S:.9f} s): {problem}')
             return
         pose = (float(x), float(y), yaw_of(qx, qy, qz, qw))
         gate, publishers = self.neighbour_gates[name]
         if gate.offer(pose, stamp, publishers) not in ('take', 'jump'):
+            self.refused['neighbours'] += 1
             self.log.start(f'bad_{name}', f'{self.name}: refused odometry of neighbour {name} '
                            f'(stamp {stamp / NS_PER_S:.9f} s): not the stream it had while '
                            'several nodes publish it')
