@@ -28,11 +28,10 @@ from __future__ import annotations
 import json
 import math
 import time
-from dataclasses import dataclass, field
 from pathlib import Path as FilePath
 from typing import Any, Dict, List, Optional, Set, Tuple
 
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import Twist, TwistStamped, Vector3Stamped
 from nav_msgs.msg import Odometry, Path
 from visualization_msgs.msg import MarkerArray
@@ -43,7 +42,7 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
 from formation_control.core.formation import slot_goal
 from formation_control.core.json_ready import json_ready
-from formation_control.core.inputs import StateEcho, pose_problem
+from formation_control.core.inputs import pose_problem
 from formation_control.core.kinematics import clamp_wheels
 from formation_control.core.separation import ContactEpisode, SeparationMonitor
 from formation_control.nodes.cdr import odometry_pose, twist_stamped
@@ -55,78 +54,13 @@ from formation_control.nodes.parameters import declare, declare_scenario, scenar
 from formation_control.nodes.qos import (declare_qos_monitoring, LATCHED_QOS, STATE_QOS,
                                          with_monitoring)
 from formation_control.nodes.runtime import run
+from formation_control.nodes.checker_watch import (DEADLINE_REPORT_PERIOD, EARLY_LIMIT, EARLY_WAIT,
+                                                   MAX_VIOLATION_MARKERS,
+                                                   REPLAY_NODE, WATCH_PER_TICK, Episode,
+                                                   RobotWatch, robot_status, robot_summary,
+                                                   separation_status, summary_line)
 from formation_control.nodes.visuals import MARKERS_TOPIC, MarkerCache
 
-
-@dataclass
-class Episode:
-    """One stretch of consecutive violating commands."""
-
-    start: float                 # s (message stamps)
-    start_step: int
-    position: Tuple[float, float]
-    peak: float
-    end: Optional[float] = None
-    steps: int = 1
-
-
-@dataclass
-class RobotWatch:
-    """What the checker knows about one robot."""
-
-    name: str
-    omega_max: float
-    position: Tuple[float, float] = (math.nan, math.nan)
-    yaw: float = 0.0
-    commands: int = 0
-    max_abs_omega_cmd: float = 0.0
-    max_abs_v_cmd: float = 0.0
-    violation_steps: List[int] = field(default_factory=list)
-    violations: List[Episode] = field(default_factory=list)
-    saturation_steps: int = 0
-    saturations: List[Episode] = field(default_factory=list)
-    in_violation: bool = False
-    in_saturation: bool = False
-    refused: int = 0
-    last_stamp: int = -1
-    restarts: List[Dict[str, Any]] = field(default_factory=list)
-    deadline_misses: int = 0          # requested deadline missed while a publisher was there
-    liveliness_lost: int = 0          # publishers that lost their liveliness
-    heard: Set[str] = field(default_factory=set)        # topics with at least one message
-    silent: Set[str] = field(default_factory=set)       # deadline missed, nothing since
-    not_alive: Dict[str, int] = field(default_factory=dict)   # topic -> publishers not alive
-    reported: Dict[str, Tuple[float, int]] = field(default_factory=dict)   # last log, misses
-    # which commands answer its state; a deep window: the checker may read one topic far
-    # behind another on a loaded machine, and its own commands must never look foreign
-    echo: StateEcho = field(default_factory=lambda: StateEcho(window=8192))
-    early: List[Tuple[float, float, int, float]] = field(default_factory=list)  # (v, w, stamp, t)
-    foreign_commands: int = 0         # commands that answer none of the robot's states
-    foreign_max_abs_omega: float = 0.0
-    foreign_over_omega_max: int = 0
-    non_finite_commands: int = 0      # own commands with a NaN or inf: violations
-    refused_states: int = 0           # odometry with a bad field
-    states: int = 0                   # odometry messages used
-
-
-#: This package's replay node plays a recorded run back: not a foreign publisher.
-REPLAY_NODE = '/replay'
-#: At most this many violation markers (the newest).
-MAX_VIOLATION_MARKERS = 500
-#: Nodes whose publishers a robot's topics expect (anything else is a foreign publisher).
-EXPECTED_PUBLISHER = {'cmd_vel': 'follower_controller', 'odom': 'robot_sim',
-                      'joint_states': 'robot_sim', 'wheel_commands': 'robot_sim'}
-#: How long a command newer than every state seen waits for that state [s] before it is
-#: taken as the robot's own (a violation is never hidden for want of a state).
-EARLY_WAIT = 0.5
-#: Topics whose publishers are looked up per 0.2 s tick (all of them up to 11 followers; in a
-#: larger formation each one every len / WATCH_PER_TICK ticks).
-WATCH_PER_TICK = 24
-#: At most this many commands wait for their state per robot.
-EARLY_LIMIT = 256
-
-
-#: At most one deadline warning per topic in this many seconds [s] (the rest are counted).
-DEADLINE_REPORT_PERIOD = 10.0
 
 #: The checker must see every command even when it falls behind (a burst, a fast replay): the
 #: same reliable profile as the state topics, with a deep history.
@@ -576,102 +510,15 @@ class Checker(Node):
             foreign_by_robot.setdefault(self._robot_of(topic), []).append(f'{node} on {topic}')
         for watch in self.robots.values():
             self._settle_early(watch)
-            status = DiagnosticStatus()
-            status.name = f'checker: {watch.name}'     # diagnostic_updater's 'node: task'
-            status.hardware_id = watch.name
-            silent = sorted(watch.silent)
-            dead = sorted(t for t, n in watch.not_alive.items() if n > 0)
-            foreign = foreign_by_robot.get(watch.name, [])
-            if watch.violations:
-                status.level = DiagnosticStatus.ERROR
-                status.message = (f'{len(watch.violations)} w_max violation episode(s)'
-                                  + (' (now)' if watch.in_violation else ''))
-            elif foreign or watch.foreign_commands:
-                status.level = DiagnosticStatus.ERROR
-                status.message = (f'foreign publisher(s): {", ".join(foreign) or "unnamed"}; '
-                                  f'{watch.foreign_commands} foreign command(s) dropped')
-            elif silent or dead:
-                status.level = DiagnosticStatus.WARN
-                status.message = '; '.join(
-                    [f'no {t} within the {self.deadline:g} s deadline' for t in silent]
-                    + [f'publisher of {t} not alive' for t in dead])
-            elif watch.saturations:
-                status.level = DiagnosticStatus.WARN
-                status.message = f'{len(watch.saturations)} wheel saturation episode(s)'
-            else:
-                status.level = DiagnosticStatus.OK
-                status.message = 'within limits'
-            status.values = [KeyValue(key=k, value=str(v)) for k, v in (
-                ('commands', watch.commands),
-                ('max_abs_omega_cmd', f'{watch.max_abs_omega_cmd:.6g}'),
-                ('omega_max', f'{watch.omega_max:g}'),
-                ('violation_steps', len(watch.violation_steps)),
-                ('violation_episodes', len(watch.violations)),
-                ('saturation_steps', watch.saturation_steps),
-                ('refused_commands', watch.refused),
-                ('restarts', len(watch.restarts)),
-                ('deadline_misses', watch.deadline_misses),
-                ('liveliness_lost', watch.liveliness_lost),
-                ('foreign_commands', watch.foreign_commands),
-                ('refused_states', watch.refused_states))]
-            array.status.append(status)
+            array.status.append(robot_status(watch, foreign_by_robot.get(watch.name, []),
+                                             self.deadline))
         if len(self.slots) >= 2:
-            array.status.append(self._separation_status())
+            array.status.append(separation_status(self.separation.report()))
         self.diag_pub.publish(array)
-
-    def _separation_status(self) -> DiagnosticStatus:
-        """``checker: separation``: ERROR once two followers came closer than 2 r."""
-        report = self.separation.report()
-        closest = report.closest
-        status = DiagnosticStatus()
-        status.name = 'checker: separation'
-        status.hardware_id = 'formation'
-        if closest is None:
-            status.level = DiagnosticStatus.OK
-            status.message = 'no follower pair reported yet'
-        elif report.episodes:
-            status.level = DiagnosticStatus.ERROR
-            status.message = (f'{report.episodes} contact episode(s) below 2 r = '
-                              f'{report.contact:g} m')
-        else:
-            status.level = DiagnosticStatus.OK
-            status.message = f'never below 2 r = {report.contact:g} m'
-        values = [('contact_distance', f'{report.contact:g}'),
-                  ('contact_episodes', str(report.episodes))]
-        if closest is not None:
-            values += [('minimum_separation', f'{closest.minimum:.6g}'),
-                       ('closest_pair', f'{closest.a} {closest.b}'),
-                       ('time_of_minimum', f'{closest.time:.6g}')]
-        status.values = [KeyValue(key=k, value=v) for k, v in values]
-        return status
 
     def summary(self) -> Dict[str, Any]:
         """Per-robot summary (what goes to ``summary_path``)."""
-        robots = {}
-        for watch in self.robots.values():
-            robots[watch.name] = {
-                'omega_max': watch.omega_max,
-                'commands': watch.commands,
-                'max_abs_omega_cmd': watch.max_abs_omega_cmd,
-                'max_abs_v_cmd': watch.max_abs_v_cmd,
-                'omega_violation_steps': len(watch.violation_steps),
-                'omega_violation_episodes': len(watch.violations),
-                'first_omega_violation_time': (watch.violations[0].start
-                                               if watch.violations else None),
-                'violation_step_indices': watch.violation_steps,
-                'violations': [vars(e) for e in watch.violations],
-                'wheel_saturation_steps': watch.saturation_steps,
-                'wheel_saturation_episodes': len(watch.saturations),
-                'refused_commands': watch.refused,
-                'restarts': watch.restarts,
-                'deadline_misses': watch.deadline_misses,
-                'liveliness_lost': watch.liveliness_lost,
-                'non_finite_commands': watch.non_finite_commands,
-                'foreign_commands': watch.foreign_commands,
-                'foreign_max_abs_omega': watch.foreign_max_abs_omega,
-                'foreign_over_omega_max': watch.foreign_over_omega_max,
-                'refused_states': watch.refused_states,
-            }
+        robots = {watch.name: robot_summary(watch) for watch in self.robots.values()}
         violating = [n for n, r in robots.items() if r['omega_violation_steps']]
         return {'sample_time': self.tau, 'violating_robots': violating, 'robots': robots,
                 'foreign_publishers': self.foreign_publishers(),
@@ -687,13 +534,7 @@ class Checker(Node):
             watch.early = []
         summary = self.summary()
         for name, r in summary['robots'].items():
-            self.get_logger().info(
-                f'summary {name}: {r["commands"]} commands, max |omega_cmd| '
-                f'{r["max_abs_omega_cmd"]:.3f} rad/s, {r["omega_violation_steps"]} w_max '
-                f'violation steps in {r["omega_violation_episodes"]} episodes, '
-                f'{r["wheel_saturation_steps"]} wheel-saturated steps'
-                + (f', {r["foreign_commands"]} foreign commands (peak |omega| '
-                   f'{r["foreign_max_abs_omega"]:.3f} rad/s)' if r['foreign_commands'] else ''))
+            self.get_logger().info(summary_line(name, r))
         if len(self.slots) >= 2:
             self.get_logger().info('summary ' + self.separation.report().line())
         for item in summary['foreign_publishers']:
