@@ -270,10 +270,10 @@ class FollowerController(Node):
         self._take_neighbour(name, stamp, pose)
 
     # --- lockstep: a step is computed once all its inputs are here, in step order ---------
-    def _lockstep_leader(self, stamp: int, pose: Pose, _verdict: str) -> None:
+    def _lockstep_leader(self, stamp: int, pose: Pose, verdict: str) -> None:
         self._lockstep_offer(stamp, self.inbox.offer_leader, pose)
 
-    def _lockstep_own(self, stamp: int, pose: Pose, _verdict: str) -> None:
+    def _lockstep_own(self, stamp: int, pose: Pose, verdict: str) -> None:
         self._lockstep_offer(stamp, self.inbox.offer_own, pose)
 
     def _lockstep_neighbour(self, name: str, stamp: int, pose: Pose) -> None:

@@ -11,7 +11,7 @@ robot. lockstep: the command stamped t_k moves the pose from t_k to t_k+1, publi
 """
 from __future__ import annotations
 
-from typing import Any, Dict, List, Optional, Set, Tuple
+from typing import Any, Callable, Dict, List, Optional, Set, Tuple
 
 from geometry_msgs.msg import Twist, TwistStamped
 from nav_msgs.msg import Odometry, Path
@@ -69,6 +69,8 @@ class RobotSim(Node):
             'any (every publisher, e.g. a teleop or a controller stamping with its own clock)')
         if self.cmd_source not in ('answer', 'any'):
             raise StartupError(f'cmd_vel_source = {self.cmd_source!r}: must be answer or any')
+        # lockstep follows only answers: a step's command must be the one of that step
+        self.follow_any = self.cmd_source == 'any' and self.mode == 'realtime'
         self.cmd_timeout = declare(self, 'cmd_vel_timeout', 0.5,
                                    'realtime: stop when the last command is older [s]',
                                    0.0, 3600.0)
@@ -157,9 +159,13 @@ class RobotSim(Node):
         self.cmd_topic = self.resolve_topic_name('cmd_vel')
         self.create_timer(1.0, self._check_cmd_type,
                           clock=RclClock(clock_type=ClockType.STEADY_TIME))
+        # the time mode, chosen here once: what drives a step and what a command does
+        self._hold: Callable[[Tuple[float, float], Optional[int]], None]
         if self.mode == 'lockstep':
+            self._hold = self._lockstep_hold
             self.create_subscription(Clock, '/clock', self._on_clock, CLOCK_QOS, raw=True)
         else:
+            self._hold = self._realtime_hold
             self.create_timer(self.tau, self._on_timer)
         self.get_logger().info(
             f'{self.name}: start ({self.x:.3f}, {self.y:.3f}, {self.theta:.3f}), wheel limit '
@@ -192,7 +198,7 @@ class RobotSim(Node):
         answer): anything else is another publisher's, dropped and reported."""
         if stamp_problem(stamp) is not None:
             verdict = 'foreign'
-        elif self.cmd_source == 'any' and self.mode == 'realtime':
+        elif self.follow_any:
             return True
         else:
             verdict = self.echo.classify(stamp)
@@ -210,15 +216,19 @@ class RobotSim(Node):
     def _take(self, v: float, omega: float, stamp: Optional[int]) -> None:
         if stamp is not None and not self._from_own_controller(stamp):
             return
-        ok = self._valid(v, omega)
-        if self.mode == 'lockstep':
-            assert stamp is not None                  # lockstep needs stamped commands
-            k = ns_to_step(stamp, self.tau_ns)
-            if k == self.step and k not in self.pending:   # only the current step: bounded
-                self.pending[k] = (v, omega) if ok else (0.0, 0.0)
-            self._lockstep_advance()
-            return
-        self.command = (v, omega) if ok else (0.0, 0.0)
+        self._hold((v, omega) if self._valid(v, omega) else (0.0, 0.0), stamp)
+
+    def _lockstep_hold(self, command: Tuple[float, float], stamp: Optional[int]) -> None:
+        """lockstep: the command of the current step (the first one wins), then step."""
+        assert stamp is not None                  # lockstep needs stamped commands
+        k = ns_to_step(stamp, self.tau_ns)
+        if k == self.step and k not in self.pending:   # only the current step: bounded
+            self.pending[k] = command
+        self._lockstep_advance()
+
+    def _realtime_hold(self, command: Tuple[float, float], stamp: Optional[int]) -> None:
+        """realtime: held until the next one, or until cmd_vel_timeout."""
+        self.command = command
         self.command_time = self.get_clock().now()
 
     def _check_cmd_type(self) -> None:
