@@ -98,3 +98,19 @@ def test_readme_layout_names_every_module(root):
     missing = sorted(f'{p.parent.name}/{p.stem}' for p in modules
                      if p.stem != '__init__' and p.stem not in words)
     assert not missing, missing
+
+
+def test_readme_option_table_names_every_node_option(root):
+    """The README's node option table and the options the nodes declare (NODE_OPTIONS, which
+    test_nodes_hardening.py's test_the_option_table_is_what_the_nodes_declare keeps equal to
+    the declarations) agree."""
+    from formation_control.core.config import NODE_OPTIONS
+    text = (root / 'README.md').read_text()
+    table = text[text.index('### Node options'):text.index('QoS per topic:')]
+    listed = set()
+    for line in table.splitlines():
+        cells = [c.strip() for c in line.strip().strip('|').split('|')]
+        if line.startswith('| ') and len(cells) >= 2 and cells[0] != 'node':
+            listed |= set(re.findall(r'`([a-z_]+)`', cells[1]))
+    assert sorted(NODE_OPTIONS - listed) == [], 'declared, not in the README table'
+    assert sorted(listed - NODE_OPTIONS) == [], 'in the README table, declared by no node'
