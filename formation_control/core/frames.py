@@ -41,3 +41,25 @@ def world_to_odom(origin: Pose, x: float, y: float, yaw: float) -> Pose:
     c, s = math.cos(oyaw), math.sin(oyaw)
     dx, dy = x - ox, y - oy
     return c * dx + s * dy, -s * dx + c * dy, yaw - oyaw
+
+
+class OdomFrames:
+    """The world -> odom transforms the formation's controllers announce (``/tf_static``), by
+    odom frame: a neighbour's odometry in its own odom frame, seen in the world frame. A frame
+    nobody announced is taken as the world frame itself (robot_sim's, whose origin is 0)."""
+
+    def __init__(self, world: str) -> None:
+        self.world = world
+        self._origins: dict[str, Pose] = {}
+
+    def offer(self, parent: str, child: str, origin: Pose) -> None:
+        """A transform ``parent -> child`` [m, m, rad]; kept when ``parent`` is the world."""
+        if parent == self.world and child:
+            self._origins[child] = origin
+
+    def to_world(self, frame: str, x: float, y: float, yaw: float) -> Pose:
+        """The pose (x, y [m], yaw [rad]) given in ``frame``, in the world frame."""
+        origin = self._origins.get(frame, IDENTITY)
+        if origin == IDENTITY:
+            return x, y, yaw
+        return odom_to_world(origin, x, y, yaw)

@@ -26,11 +26,12 @@ from tf2_msgs.msg import TFMessage
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from formation_control.core.controller import TrackingController, unwrap_against
 from formation_control.core.errors import ParameterError
 from formation_control.core.formation import changed_slot, slot_goal
-from formation_control.core.frames import IDENTITY, check_origin, odom_to_world
+from formation_control.core.frames import IDENTITY, OdomFrames, check_origin, odom_to_world
 from formation_control.core.inputs import PoseGate, pose_problem, stamp_problem
 from formation_control.core.leader_predictor import LeaderPredictor
 from formation_control.core.lockstep_inbox import LockstepInbox
@@ -41,7 +42,7 @@ from formation_control.nodes.cdr import (TwistStampedWriter, TwistWriter, frame_
 from formation_control.core.stamps import NS_PER_S, yaw_of
 from formation_control.nodes.graph import LEADER_POSE_TOPIC, WORLD_FRAME
 from formation_control.nodes.logs import OnceLogger
-from formation_control.nodes.messages import ns_to_step, time_msg
+from formation_control.nodes.messages import finite, ns_to_step, time_msg
 from formation_control.nodes.parameters import (declare, declare_scenario,
                                                 declare_serialized_publish, scenario_of,
                                                 StartupError, time_mode_of)
@@ -50,6 +51,12 @@ from formation_control.nodes.qos import (control_qos, declare_qos_monitoring, st
 from formation_control.nodes.runtime import run
 from formation_control.nodes.visuals import (TF_STATIC_QOS, TF_STATIC_TOPIC, tf_message,
                                              transform)
+
+#: /tf_static as a listener of every controller's announcement: transient local, deep enough
+#: for one latched message per publisher
+TF_STATIC_LISTEN_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
+                                  reliability=ReliabilityPolicy.RELIABLE,
+                                  durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 Pose = Tuple[float, float, float]
 
@@ -159,6 +166,12 @@ class FollowerController(Node):
                                  raw=True)
         self.neighbour_gates: Dict[str, Tuple[PoseGate, Any]] = {}
         if self.neighbours is not None:
+            # the neighbours' odom frames in the world frame, as their controllers announce
+            # them (odom_origin -> /tf_static): a robot the formation did not start is seen
+            # where it is
+            self.frames = OdomFrames(WORLD_FRAME)
+            self.create_subscription(TFMessage, TF_STATIC_TOPIC, self._on_tf_static,
+                                     TF_STATIC_LISTEN_QOS)
             for other in others:
                 topic = f'/{other}/odom'
                 self.neighbour_gates[other] = (PoseGate(robot.v_max, robot.omega_max),
@@ -258,7 +271,7 @@ class FollowerController(Node):
             self.log.start(f'bad_{name}', f'{self.name}: refused odometry of neighbour {name} '
                            f'(stamp {stamp / NS_PER_S:.9f} s): {problem}')
             return
-        pose = (float(x), float(y), yaw_of(qx, qy, qz, qw))
+        pose = self.frames.to_world(frame_id(data), float(x), float(y), yaw_of(qx, qy, qz, qw))
         gate, publishers = self.neighbour_gates[name]
         if gate.offer(pose, stamp, publishers) not in ('take', 'jump'):
             self.refused['neighbours'] += 1
@@ -268,6 +281,14 @@ class FollowerController(Node):
             return
         self.log.clear(f'bad_{name}')
         self._take_neighbour(name, stamp, pose)
+
+    def _on_tf_static(self, msg: TFMessage) -> None:
+        """world -> <robot>/odom transforms (safety on): where the neighbours' odom frames are."""
+        for tf in msg.transforms:
+            r, t = tf.transform.rotation, tf.transform.translation
+            if finite(t.x, t.y, r.x, r.y, r.z, r.w):
+                self.frames.offer(tf.header.frame_id, tf.child_frame_id,
+                                  (float(t.x), float(t.y), yaw_of(r.x, r.y, r.z, r.w)))
 
     # --- lockstep: a step is computed once all its inputs are here, in step order ---------
     def _lockstep_leader(self, stamp: int, pose: Pose, verdict: str) -> None:
