@@ -17,6 +17,7 @@ import numpy as np
 
 from formation_control.bag.reader import LEADER, Bag, RobotTrack
 from formation_control.core.controller import TrackingController
+from formation_control.core.episodes import Episode, EpisodeTracker
 from formation_control.core.formation import slot_goal
 from formation_control.core.json_ready import json_ready
 from formation_control.core.kinematics import clamp_wheels
@@ -24,19 +25,6 @@ from formation_control.core.params import Scenario
 from formation_control.core.separation import SeparationReport, separation_report
 from formation_control.core.sim import SimResult, simulate
 from formation_control.core.trajectory import make_trajectory
-
-
-@dataclass
-class Violation:
-    """One episode of |omega_cmd| > w_max: start time [s], step index, place [m], peak [rad/s]."""
-
-    start: float
-    start_step: int
-    end: Optional[float]
-    steps: int
-    x: float
-    y: float
-    peak: float
 
 
 @dataclass
@@ -53,7 +41,7 @@ class RobotMetrics:
     omega_max: Optional[float]
     omega_violation_steps: int
     violation_step_indices: List[int]
-    violations: List[Violation]
+    violations: List[Episode]          # |omega_cmd| > w_max (the checker's episodes)
     wheel_saturation_steps: int
     b_D: Optional[float] = None
     b_e_theta: Optional[float] = None
@@ -148,26 +136,16 @@ def median_sample_time(bag: Bag) -> float:
 
 
 def violation_episodes(track: RobotTrack, omega_max: float, tau: float, t0: float
-                       ) -> List[Violation]:
+                       ) -> List[Episode]:
     """Episodes of consecutive commands with |omega_cmd| > omega_max [rad/s]; a non-finite
     command (NaN, inf) is a violation too, of peak inf."""
-    episodes: List[Violation] = []
-    active = False
+    tracker = EpisodeTracker()
     for t, w in zip(track.cmd_t, track.omega_cmd):
-        if _violates(w, omega_max):
-            peak = abs(float(w)) if math.isfinite(w) else math.inf
-            if not active:
-                x, y = _position_at(track, t)
-                episodes.append(Violation(float(t), int(round((t - t0) / tau)), None, 1,
-                                          x, y, peak))
-                active = True
-            else:
-                episodes[-1].steps += 1
-                episodes[-1].peak = max(episodes[-1].peak, peak)
-        elif active:
-            episodes[-1].end = float(t)
-            active = False
-    return episodes
+        holds = _violates(w, omega_max)
+        peak = abs(float(w)) if math.isfinite(w) else math.inf
+        x, y = _position_at(track, t) if holds and not tracker.active else (math.nan, math.nan)
+        tracker.sample(holds, float(t), int(round((t - t0) / tau)), peak, x, y)
+    return tracker.episodes
 
 
 def _violates(omega: float, omega_max: float) -> bool:

@@ -42,6 +42,7 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
 from formation_control.core.formation import slot_goal
 from formation_control.core.json_ready import json_ready
+from formation_control.core.episodes import EpisodeTracker
 from formation_control.core.inputs import pose_problem
 from formation_control.core.kinematics import clamp_wheels
 from formation_control.core.separation import ContactEpisode, SeparationMonitor
@@ -56,7 +57,7 @@ from formation_control.nodes.qos import (declare_qos_monitoring, LATCHED_QOS, ST
 from formation_control.nodes.runtime import run
 from formation_control.nodes.checker_watch import (DEADLINE_REPORT_PERIOD, EARLY_LIMIT, EARLY_WAIT,
                                                    MAX_VIOLATION_MARKERS,
-                                                   REPLAY_NODE, WATCH_PER_TICK, Episode,
+                                                   REPLAY_NODE, WATCH_PER_TICK,
                                                    RobotWatch, robot_status, robot_summary,
                                                    separation_status, summary_line)
 from formation_control.nodes.visuals import MARKERS_TOPIC, MarkerCache
@@ -318,9 +319,9 @@ class Checker(Node):
                  for slot in (self.scenario.formation.slots if self.scenario.formation else ())]
         robots = [(w.name, (w.position[0], w.position[1], w.yaw))
                   for w in self.robots.values() if w.name != 'leader']
-        violations = [(w.name, e.position[0], e.position[1], e.peak)
+        violations = [(w.name, e.x, e.y, e.peak)
                       for w in self.robots.values() for e in w.violations
-                      if math.isfinite(e.position[0])][-MAX_VIOLATION_MARKERS:]
+                      if math.isfinite(e.x)][-MAX_VIOLATION_MARKERS:]
         barrier = self.scenario.barrier
         body = barrier.separation if barrier.enabled else self.scenario.robot.wheel_base
         self.markers_pub.publish(self.marker_cache.markers(
@@ -418,34 +419,25 @@ class Checker(Node):
             watch.violation_steps.append(step)
         if saturated:
             watch.saturation_steps += 1
-        self._episode(watch, 'violations', 'in_violation', violation, t, step, abs(omega),
+        self._episode(watch, watch.violation_track, True, violation, t, step, abs(omega),
                       f'|omega_cmd| = {abs(omega):.3f} rad/s > w_max = {watch.omega_max:g} rad/s')
-        self._episode(watch, 'saturations', 'in_saturation', saturated, t, step, abs(omega),
+        self._episode(watch, watch.saturation_track, False, saturated, t, step, abs(omega),
                       f'wheel saturation (v_cmd = {v:.3f} m/s, omega_cmd = {omega:.3f} rad/s)')
 
-    def _episode(self, watch: RobotWatch, kind: str, flag: str, active: bool, t: float,
-                 step: int, value: float, what: str) -> None:
-        episodes: List[Episode] = getattr(watch, kind)
-        log = self.get_logger()
-        if active and not getattr(watch, flag):
-            episodes.append(Episode(t, step, watch.position, value))
-            setattr(watch, flag, True)
-            x, y = watch.position
+    def _episode(self, watch: RobotWatch, track: EpisodeTracker, violation: bool,
+                 holds: bool, t: float, step: int, value: float, what: str) -> None:
+        """One command's sample of a condition: a line when an episode starts and one when it
+        ends."""
+        x, y = watch.position
+        change = track.sample(holds, t, step, value, x, y)
+        if change == 'start':
             line = f'{watch.name}: {what} at t = {t:.2f} s, position ({x:.3f}, {y:.3f})'
-            if kind == 'violations':
-                log.error(line)
-            else:
-                log.warning(line)
-        elif active:
-            episodes[-1].steps += 1
-            episodes[-1].peak = max(episodes[-1].peak, value)
-        elif getattr(watch, flag):
-            setattr(watch, flag, False)
-            ep = episodes[-1]
-            ep.end = t
-            label = 'w_max' if kind == 'violations' else 'the wheel limit'
-            log.info(f'{watch.name}: back within {label} at t = {t:.2f} s after {ep.steps} '
-                     f'steps (peak {ep.peak:.3f} rad/s)')
+            (self.get_logger().error if violation else self.get_logger().warning)(line)
+        elif change == 'end':
+            episode = track.episodes[-1]
+            label = 'w_max' if violation else 'the wheel limit'
+            self.get_logger().info(f'{watch.name}: back within {label} at t = {t:.2f} s after '
+                                   f'{episode.steps} steps (peak {episode.peak:.3f} rad/s)')
 
     def _watch_publishers(self) -> None:
         """Who publishes each robot's command and state: a node other than the formation's own

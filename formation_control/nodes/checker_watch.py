@@ -6,24 +6,13 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Any, Dict, List, Optional, Set, Tuple
+from typing import Any, Dict, List, Set, Tuple
 
 from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
 
+from formation_control.core.episodes import Episode, EpisodeTracker
 from formation_control.core.inputs import StateEcho
 from formation_control.core.separation import SeparationReport
-
-
-@dataclass
-class Episode:
-    """One stretch of consecutive violating commands."""
-
-    start: float                 # s (message stamps)
-    start_step: int
-    position: Tuple[float, float]
-    peak: float
-    end: Optional[float] = None
-    steps: int = 1
 
 
 @dataclass
@@ -38,11 +27,9 @@ class RobotWatch:
     max_abs_omega_cmd: float = 0.0
     max_abs_v_cmd: float = 0.0
     violation_steps: List[int] = field(default_factory=list)
-    violations: List[Episode] = field(default_factory=list)
+    violation_track: EpisodeTracker = field(default_factory=EpisodeTracker)
     saturation_steps: int = 0
-    saturations: List[Episode] = field(default_factory=list)
-    in_violation: bool = False
-    in_saturation: bool = False
+    saturation_track: EpisodeTracker = field(default_factory=EpisodeTracker)
     refused: int = 0
     last_stamp: int = -1
     restarts: List[Dict[str, Any]] = field(default_factory=list)
@@ -62,6 +49,21 @@ class RobotWatch:
     non_finite_commands: int = 0      # own commands with a NaN or inf: violations
     refused_states: int = 0           # odometry with a bad field
     states: int = 0                   # odometry messages used
+
+    @property
+    def violations(self) -> List[Episode]:
+        """Episodes of |omega_cmd| > w_max."""
+        return self.violation_track.episodes
+
+    @property
+    def in_violation(self) -> bool:
+        """The newest command exceeds w_max."""
+        return self.violation_track.active
+
+    @property
+    def saturations(self) -> List[Episode]:
+        """Episodes of a command beyond the wheel limit."""
+        return self.saturation_track.episodes
 
 
 #: This package's replay node plays a recorded run back: not a foreign publisher.
@@ -164,7 +166,7 @@ def robot_summary(watch: RobotWatch) -> Dict[str, Any]:
         'first_omega_violation_time': (watch.violations[0].start
                                        if watch.violations else None),
         'violation_step_indices': watch.violation_steps,
-        'violations': [vars(e) for e in watch.violations],
+        'violations': [e.to_dict() for e in watch.violations],
         'wheel_saturation_steps': watch.saturation_steps,
         'wheel_saturation_episodes': len(watch.saturations),
         'refused_commands': watch.refused,

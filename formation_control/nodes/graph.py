@@ -44,7 +44,10 @@ def missing_subscriptions(node: Node, followers: Sequence[str],
     Every follower's controller must subscribe to the leader pose and its own ``odom``, its
     robot_sim to its ``cmd_vel``; every node in ``listeners`` (e.g. ``checker``, ``recorder``)
     to the state topics (leader odom and command, every follower's odom and cmd_vel; a
-    recorder also to the leader pose and the joint states). Returns ``node <- topic`` items.
+    recorder also to the leader pose, the joint states and the reference path, and when a
+    checker listens too, to what the checker publishes: markers, /diagnostics, every
+    formation_error; a recorder that found those topics late lost their first seconds).
+    Returns ``node <- topic`` items.
     """
     def subscribers(topic: str) -> Set[str]:
         names = set()
@@ -60,7 +63,11 @@ def missing_subscriptions(node: Node, followers: Sequence[str],
                  (f'/{f}/robot_sim', f'/{f}/cmd_vel')]
     state = [LEADER_ODOM_TOPIC, LEADER_CMD_TOPIC] + [
         f'/{f}/{t}' for f in followers for t in ('odom', 'cmd_vel')]
-    recorded = state + [LEADER_POSE_TOPIC] + [f'/{f}/joint_states' for f in followers]
+    recorded = (state + [LEADER_POSE_TOPIC, REFERENCE_PATH_TOPIC]
+                + [f'/{f}/joint_states' for f in followers])
+    if any('checker' in listener for listener in listeners):
+        recorded += ['/formation/markers', '/diagnostics'] + [f'/{f}/formation_error'
+                                                              for f in followers]
     for listener in listeners:
         need += [(listener, t) for t in (recorded if 'recorder' in listener else state)]
     cache: Dict[str, Set[str]] = {}
