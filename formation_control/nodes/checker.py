@@ -432,7 +432,11 @@ class Checker(Node):
         change = track.sample(holds, t, step, value, x, y)
         if change == 'start':
             line = f'{watch.name}: {what} at t = {t:.2f} s, position ({x:.3f}, {y:.3f})'
-            (self.get_logger().error if violation else self.get_logger().warning)(line)
+            # one call site per severity: rclpy refuses a call site whose severity changes
+            if violation:
+                self.get_logger().error(line)
+            else:
+                self.get_logger().warning(line)
         elif change == 'end':
             episode = track.episodes[-1]
             label = 'w_max' if violation else 'the wheel limit'
