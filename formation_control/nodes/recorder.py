@@ -162,6 +162,11 @@ class Recorder(Node):
                 self.get_logger().warning(f'not recording {topic}: {exc}')
                 continue
             infos = list(self.get_publishers_info_by_topic(topic))
+            if not infos:
+                # only subscribers so far (the checker's latched subscription to the reference
+                # path): subscribe once a publisher says what it offers, or a latched topic
+                # would get a volatile subscription and lose its one message
+                continue
             offered = [self._qos(info.qos_profile) for info in infos]
             qos = matching_qos(infos, 1000)
             self.bag.add_topic(topic, msgtype, offered or None)
