@@ -10,7 +10,6 @@ rclpy-free: the follower node feeds it the neighbours' odometry and asks for the
 """
 from __future__ import annotations
 
-import math
 from typing import Dict, Sequence, Tuple
 
 import numpy as np
@@ -94,8 +93,3 @@ class NeighbourPoses:
         self._rows[row, 1] = pose[1]
         self._rows[row, 2] = pose[2]
         self._rows[row, 3] = margin
-
-
-def lookahead_speed(v_max: float, omega_max: float, lookahead: float) -> float:
-    """The fastest a look-ahead point moves inside the box of (3) [m/s]."""
-    return math.hypot(v_max, lookahead * omega_max)

@@ -302,12 +302,18 @@ class SafetyParams:
         return 2.0 * self.robot_radius
 
 
+def lookahead_speed(v_max: float, omega_max: float, lookahead: float) -> float:
+    """The fastest a look-ahead point ``lookahead`` [m] ahead of the axle moves inside the box
+    |v| <= v_max [m/s], |omega| <= omega_max [rad/s] of (3) [m/s]."""
+    return math.hypot(v_max, lookahead * omega_max)
+
+
 def min_sensing_range(robot_radius: float, lookahead: float, v_max: float, omega_max: float,
                       tau: float) -> float:
     """Smallest sensing range [m] that keeps the guarantee: 2 (r + l) plus the distance two
     look-ahead points close in one step, 2 tau sqrt(v_max^2 + (l omega_max)^2)."""
     return (2.0 * (robot_radius + lookahead)
-            + 2.0 * tau * math.hypot(v_max, lookahead * omega_max))
+            + 2.0 * tau * lookahead_speed(v_max, omega_max, lookahead))
 
 
 def safety_params(robot: 'RobotParams', tau: float, enabled: bool = False,

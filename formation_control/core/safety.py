@@ -34,11 +34,10 @@ from typing import Callable, List, Tuple
 import numpy as np
 from numpy.typing import NDArray
 
-from formation_control.core._jit import jitable
+from formation_control.core._jit import drop_stale_cache, jitable
+from formation_control.core.kinematics import unicycle_step
 from formation_control.core.stamps import yaw_of, yaw_quaternion
 
-#: |omega| [rad/s] below which the step of (34) is a straight line (as in kinematics).
-STRAIGHT_LINE_OMEGA = 1e-9
 #: Slack [in units of the constraint, m] of the polygon clipping: a point this close to a
 #: line counts as on it (the exact check of step 2 decides what is applied).
 CLIP_TOLERANCE = 1e-12
@@ -57,18 +56,6 @@ def wire_heading(theta: float) -> float:
     offline simulator feeds it the very numbers the lockstep nodes do."""
     qz, qw = yaw_quaternion(theta)
     return yaw_of(0.0, 0.0, qz, qw)
-
-
-@jitable
-def centre_displacement(theta: float, v: float, omega: float,
-                        tau: float) -> Tuple[float, float]:
-    """Displacement [m] of the wheel-axle centre over ``tau`` [s] at (v, omega), exact (34)."""
-    if abs(omega) < STRAIGHT_LINE_OMEGA:
-        return v * math.cos(theta) * tau, v * math.sin(theta) * tau
-    ratio = v / omega
-    theta_next = theta + omega * tau
-    return (ratio * (math.sin(theta_next) - math.sin(theta)),
-            -ratio * (math.cos(theta_next) - math.cos(theta)))
 
 
 @jitable
@@ -239,7 +226,7 @@ def _exact_interval(theta: float, omega: float, rows: NDArray[np.float64], used:
     theta_next = theta + omega * tau
     ex = lookahead * (math.cos(theta_next) - math.cos(theta))   # the arm's displacement
     ey = lookahead * (math.sin(theta_next) - math.sin(theta))
-    cx, cy = centre_displacement(theta, 1.0, omega, tau)        # the centre's, per unit v
+    cx, cy, _ = unicycle_step(0.0, 0.0, theta, 1.0, omega, tau)  # the centre's, per unit v
     for j in range(used):
         nx, ny, c = rows[j, 0], rows[j, 1], rows[j, 2]
         slope = nx * cx + ny * cy
@@ -254,6 +241,8 @@ def _exact_interval(theta: float, omega: float, rows: NDArray[np.float64], used:
 
 
 FilterFunction = Callable[..., Tuple[float, float, float, int]]
+#: The modules whose functions the compiled filter inlines.
+FILTER_SOURCES = ('safety.py', 'kinematics.py', '_jit.py')
 _COMPILED: List[FilterFunction] = []
 
 
@@ -263,5 +252,6 @@ def compiled_safety_filter() -> FilterFunction:
     (``benchmarks/safety_cost.py``). The first call in a process compiles or loads it."""
     if not _COMPILED:
         from numba import njit
+        drop_stale_cache(__file__, 'safety.safety_filter', FILTER_SOURCES)
         _COMPILED.append(njit(cache=True, nogil=True)(safety_filter))
     return _COMPILED[0]

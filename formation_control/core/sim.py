@@ -12,12 +12,12 @@ from __future__ import annotations
 import math
 import os
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any, Callable, Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 from numpy.typing import NDArray
 
+from formation_control.core._jit import drop_stale_cache
 from formation_control.core.controller import tracking_command
 from formation_control.core.feasibility import check_scenario
 from formation_control.core.formation import slot_goal
@@ -32,39 +32,10 @@ import numba
 from numba import njit, prange
 
 
-def _drop_stale_kernel_cache() -> None:
-    """numba keys its on-disk cache of the kernels below on this file alone, but they inline
-    the scalar functions of other modules (controller, kinematics, formation, safety): drop the
-    cached kernels when any of those changed, or a stale kernel would run."""
-    import hashlib
-    here = Path(__file__).resolve().parent
-    digest = hashlib.sha256()
-    for name in KERNEL_SOURCES:
-        try:
-            digest.update((here / name).read_bytes())
-        except OSError:
-            return
-    roots = [here / '__pycache__']
-    cache_dir = str(getattr(numba.config, 'CACHE_DIR', '') or '')
-    if cache_dir:
-        roots.append(Path(cache_dir))
-    for root in roots:
-        stamp = root / 'formation_control_kernel_sources.sha256'
-        try:
-            if stamp.is_file() and stamp.read_text() == digest.hexdigest():
-                continue
-            for stale in root.rglob('sim._kernel*'):
-                stale.unlink(missing_ok=True)
-            root.mkdir(parents=True, exist_ok=True)
-            stamp.write_text(digest.hexdigest())
-        except OSError:
-            pass                    # a read-only cache: numba itself will not write it either
-
-
 #: The modules whose functions the kernels inline (their change must recompile the kernels).
 KERNEL_SOURCES = ('sim.py', 'controller.py', 'kinematics.py', 'formation.py', 'safety.py',
                   'stamps.py', '_jit.py')
-_drop_stale_kernel_cache()
+drop_stale_cache(__file__, 'sim._kernel', KERNEL_SOURCES)
 
 #: Columns of the recorded history, in order (units: m, m, rad, m/s, rad/s, m/s, rad/s, m, rad,
 #: rad/s, rad/s, flag). ``*_cmd`` are before the wheel clamp; wheel speeds are the commanded ones.

@@ -18,7 +18,7 @@ from __future__ import annotations
 import math
 import time
 from functools import partial
-from typing import Any, Callable, Dict, List, Optional, Tuple
+from typing import Any, Callable, List, Optional, Tuple
 
 from geometry_msgs.msg import PoseStamped, Twist, TwistStamped
 from nav_msgs.msg import Odometry
@@ -26,7 +26,6 @@ from tf2_msgs.msg import TFMessage
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from formation_control.core.controller import TrackingController, unwrap_against
 from formation_control.core.errors import ParameterError
@@ -35,7 +34,8 @@ from formation_control.core.frames import IDENTITY, OdomFrames, check_origin, od
 from formation_control.core.inputs import PoseGate, pose_problem, stamp_problem
 from formation_control.core.leader_predictor import LeaderPredictor
 from formation_control.core.lockstep_inbox import LockstepInbox
-from formation_control.core.neighbours import NeighbourPoses, lookahead_speed
+from formation_control.core.neighbours import NeighbourPoses
+from formation_control.core.params import lookahead_speed
 from formation_control.core.safety import compiled_safety_filter
 from formation_control.nodes.cdr import (TwistStampedWriter, TwistWriter, frame_id,
                                          odometry_pose, pose_stamped)
@@ -49,16 +49,22 @@ from formation_control.nodes.parameters import (declare, declare_scenario,
 from formation_control.nodes.qos import (control_qos, declare_qos_monitoring, state_qos,
                                          with_monitoring)
 from formation_control.nodes.runtime import run
-from formation_control.nodes.visuals import (TF_STATIC_QOS, TF_STATIC_TOPIC, tf_message,
-                                             transform)
+from formation_control.nodes.visuals import (TF_STATIC_LISTEN_QOS, TF_STATIC_QOS,
+                                             TF_STATIC_TOPIC, tf_message, transform)
 
-#: /tf_static as a listener of every controller's announcement: transient local, deep enough
-#: for one latched message per publisher
-TF_STATIC_LISTEN_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
-                                  reliability=ReliabilityPolicy.RELIABLE,
-                                  durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 Pose = Tuple[float, float, float]
+
+
+def _as_given(x: float, y: float, yaw: float) -> Pose:
+    """A pose already in the world frame (the leader's)."""
+    return x, y, yaw
+
+
+def _neighbour(name: str) -> str:
+    """The input key of neighbour ``name`` (no follower name holds a space: no clash with the
+    keys 'leader' and 'own')."""
+    return f'neighbour {name}'
 
 
 class FollowerController(Node):
@@ -164,7 +170,6 @@ class FollowerController(Node):
         # raw: the pose is read from the CDR bytes (formation_control.nodes.cdr), 40x cheaper
         self.create_subscription(Odometry, 'odom', self._on_odom, control_qos(self.mode),
                                  raw=True)
-        self.neighbour_gates: Dict[str, Tuple[PoseGate, Any]] = {}
         if self.neighbours is not None:
             # the neighbours' odom frames in the world frame, as their controllers announce
             # them (odom_origin -> /tf_static): a robot the formation did not start is seen
@@ -174,8 +179,8 @@ class FollowerController(Node):
                                      TF_STATIC_LISTEN_QOS)
             for other in others:
                 topic = f'/{other}/odom'
-                self.neighbour_gates[other] = (PoseGate(robot.v_max, robot.omega_max),
-                                               partial(self.count_publishers, topic))
+                self.gates[_neighbour(other)] = PoseGate(robot.v_max, robot.omega_max)
+                self.publisher_counts[_neighbour(other)] = partial(self.count_publishers, topic)
                 self.create_subscription(Odometry, topic, partial(self._on_neighbour, other),
                                          control_qos(self.mode), raw=True)
             self.get_logger().info(
@@ -208,15 +213,16 @@ class FollowerController(Node):
         return SetParametersResult(successful=True)
 
     # --- inputs ----------------------------------------------------------------------------
-    def _checked(self, key: str, what: str, stamp: int, x: float, y: float, qx: float,
-                 qy: float, qz: float, qw: float) -> Optional[Tuple[Pose, str]]:
-        """A received pose (leader or own odometry) and the gate's verdict, or None when it is
-        refused: a bad field, or another publisher's (see PoseGate). Never raises."""
+    def _checked(self, key: str, counter: str, what: str, stamp: int, x: float, y: float,
+                 qx: float, qy: float, qz: float, qw: float,
+                 to_world: Callable[[float, float, float], Pose]) -> Optional[Tuple[Pose, str]]:
+        """A received pose (the leader's, the own odometry, a neighbour's) in the world frame
+        (``to_world`` maps it there) and its gate's verdict, or None when it is refused, counted
+        in ``refused[counter]``: a bad field, or another publisher's (see PoseGate). Never
+        raises."""
         problem = stamp_problem(stamp) or pose_problem(x, y, qx, qy, qz, qw)
         if problem is None:
-            pose = (float(x), float(y), yaw_of(qx, qy, qz, qw))
-            if key == 'own' and self.odom_origin != IDENTITY:
-                pose = odom_to_world(self.odom_origin, *pose)     # odom frame -> world
+            pose = to_world(float(x), float(y), yaw_of(qx, qy, qz, qw))
             verdict = self.gates[key].offer(pose, stamp, self.publisher_counts[key])
             if verdict in ('take', 'jump'):
                 self.log.clear(f'bad_{key}', f'{self.name}: {what} usable again',
@@ -225,7 +231,7 @@ class FollowerController(Node):
             problem = ('not newer than the last one, while several nodes publish it'
                        if verdict == 'stale' else 'out of reach of the last one, while several '
                        'nodes publish it: another publisher\'s')
-        self.refused[key] += 1
+        self.refused[counter] += 1
         self.log.start(f'bad_{key}', f'{self.name}: refused {what} ({x}, {y}, q = [{qx}, '
                        f'{qy}, {qz}, {qw}], stamp {stamp / NS_PER_S:.9f} s): {problem}; '
                        'keeping the last good one')
@@ -249,7 +255,8 @@ class FollowerController(Node):
     def _on_leader(self, data: bytes) -> None:
         """The leader pose as CDR bytes (read by formation_control.nodes.cdr)."""
         msg = pose_stamped(data)
-        checked = self._checked('leader', 'leader pose', msg[0], msg[1], msg[2], *msg[4:8])
+        checked = self._checked('leader', 'leader', 'leader pose', msg[0], msg[1], msg[2],
+                                *msg[4:8], _as_given)
         if checked is not None:
             self._take_leader(msg[0], *checked)
 
@@ -258,29 +265,23 @@ class FollowerController(Node):
         if not self.heard_odom:                 # the robot's own name for its odom frame
             self.heard_odom = True
             self._publish_odom_origin(frame_id(data))
-        checked = self._checked('own', 'odometry', odom[0], *odom[1:])
+        checked = self._checked('own', 'own', 'odometry', odom[0], *odom[1:], self._own_to_world)
         if checked is not None:
             self._take_own(odom[0], *checked)
 
     def _on_neighbour(self, name: str, data: bytes) -> None:
         """Another follower's odometry (safety on): a pose the filter keeps clear of."""
-        stamp, x, y, qx, qy, qz, qw = odometry_pose(data)
-        problem = stamp_problem(stamp) or pose_problem(x, y, qx, qy, qz, qw)
-        if problem is not None:
-            self.refused['neighbours'] += 1
-            self.log.start(f'bad_{name}', f'{self.name}: refused odometry of neighbour {name} '
-                           f'(stamp {stamp / NS_PER_S:.9f} s): {problem}')
-            return
-        pose = self.frames.to_world(frame_id(data), float(x), float(y), yaw_of(qx, qy, qz, qw))
-        gate, publishers = self.neighbour_gates[name]
-        if gate.offer(pose, stamp, publishers) not in ('take', 'jump'):
-            self.refused['neighbours'] += 1
-            self.log.start(f'bad_{name}', f'{self.name}: refused odometry of neighbour {name} '
-                           f'(stamp {stamp / NS_PER_S:.9f} s): not the stream it had while '
-                           'several nodes publish it')
-            return
-        self.log.clear(f'bad_{name}')
-        self._take_neighbour(name, stamp, pose)
+        odom = odometry_pose(data)
+        checked = self._checked(_neighbour(name), 'neighbours', f'odometry of neighbour {name}',
+                                odom[0], *odom[1:], partial(self.frames.to_world, frame_id(data)))
+        if checked is not None:
+            self._take_neighbour(name, odom[0], checked[0])
+
+    def _own_to_world(self, x: float, y: float, yaw: float) -> Pose:
+        """The own odometry (in this robot's odom frame, at ``odom_origin``) in the world."""
+        if self.odom_origin == IDENTITY:
+            return x, y, yaw
+        return odom_to_world(self.odom_origin, x, y, yaw)
 
     def _on_tf_static(self, msg: TFMessage) -> None:
         """world -> <robot>/odom transforms (safety on): where the neighbours' odom frames are."""

@@ -37,6 +37,11 @@ TF_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
 TF_STATIC_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
                            reliability=ReliabilityPolicy.RELIABLE,
                            durability=DurabilityPolicy.TRANSIENT_LOCAL)
+#: /tf_static as one listener of many static broadcasters (a follower learning every other
+#: robot's odom frame): transient local, deep enough for one latched message per publisher.
+TF_STATIC_LISTEN_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
+                                  reliability=ReliabilityPolicy.RELIABLE,
+                                  durability=DurabilityPolicy.TRANSIENT_LOCAL)
 #: A robot path keeps every PATH_EVERY-th pose, the last PATH_LENGTH of them (100 s at
 #: tau = 0.01 s): serialising a Path costs about 5 us a pose in the robot's own control loop,
 #: so it stays short.
