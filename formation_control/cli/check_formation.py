@@ -22,7 +22,7 @@ import argparse
 import json
 import math
 import sys
-from typing import Any, Dict, List, Optional, Tuple
+from typing import Any, Dict, List, NamedTuple, Optional, Tuple
 
 from formation_control.cli.common import OVERRIDE_HELP, fail, load_or_exit
 from formation_control.core.errors import ParameterError
@@ -40,7 +40,8 @@ def _fmt(value: float) -> str:
     return 'inf' if math.isinf(value) else f'{value:.4g}'
 
 
-def render(scenario: Scenario, report: FeasibilityReport, source: str) -> str:
+def render(scenario: Scenario, report: FeasibilityReport, source: str,
+           spacing: SlotSpacing) -> str:
     """The human-readable report."""
     ctrl, feas = scenario.controller, scenario.feasibility
     lines = [f'check_formation: {source}',
@@ -89,7 +90,7 @@ def render(scenario: Scenario, report: FeasibilityReport, source: str) -> str:
         for crossing in report.curvature_crossings:
             lines.append(f'      t = {crossing.t:.2f} s at ({crossing.leader_x:.2f}, '
                          f'{crossing.leader_y:.2f})')
-    spacing_lines, spacing_failed = render_spacing(scenario)
+    spacing_lines, spacing_failed = render_spacing(spacing)
     lines += spacing_lines
     failed = [c.equation for c in report.conditions if not c.holds]
     failed += [f'slot {s.name}' for s in report.slots if not s.ok]
@@ -99,30 +100,42 @@ def render(scenario: Scenario, report: FeasibilityReport, source: str) -> str:
     return '\n'.join(lines)
 
 
-def spacing_problems(scenario: Scenario) -> Tuple[List[Tuple[str, str, float]], float, bool]:
-    """Slot pairs closer than the distance the bodies (or, with safety on, the barrier) need
-    [m]: (pairs with their spacing, that distance, whether it fails the check)."""
+class SlotSpacing(NamedTuple):
+    """Every slot pair's distance [m], closest first; the distance the bodies need (or, with
+    safety on, the barrier: 2 (r + l)) [m]; whether a pair closer than that fails the check."""
+
+    pairs: List[Tuple[str, str, float]]
+    need: float
+    fails: bool
+
+    @property
+    def close(self) -> List[Tuple[str, str, float]]:
+        """The pairs closer than :attr:`need`."""
+        return [p for p in self.pairs if p[2] < self.need]
+
+
+def slot_spacing_of(scenario: Scenario) -> SlotSpacing:
+    """The slot spacing of ``scenario`` against its bodies (no pairs without two slots)."""
     formation, barrier = scenario.formation, scenario.barrier
-    if formation is None or len(formation.slots) < 2:
-        return [], 0.0, False
     need = barrier.safe_distance if barrier.enabled else barrier.separation
-    pairs = slot_spacing([slot.offset for slot in formation.slots], formation.followers)
-    return [p for p in pairs if p[2] < need], need, barrier.enabled
-
-
-def render_spacing(scenario: Scenario) -> Tuple[List[str], List[str]]:
-    """The slot-spacing lines and the failed items (with safety on)."""
-    formation, barrier = scenario.formation, scenario.barrier
     if formation is None or len(formation.slots) < 2:
+        return SlotSpacing([], need, barrier.enabled)
+    return SlotSpacing(slot_spacing([slot.offset for slot in formation.slots],
+                                    formation.followers), need, barrier.enabled)
+
+
+def render_spacing(spacing: SlotSpacing) -> Tuple[List[str], List[str]]:
+    """The slot-spacing lines and the failed items (with safety on)."""
+    if not spacing.pairs:
         return [], []
-    close, need, fails = spacing_problems(scenario)
-    closest = slot_spacing([slot.offset for slot in formation.slots], formation.followers)[0]
+    close, need, fails = spacing.close, spacing.need, spacing.fails
     what = (f'2 (r + l) = {need:.4g} m, the look-ahead separation the collision-avoidance '
-            'filter keeps (safety.enabled)' if barrier.enabled else
+            'filter keeps (safety.enabled)' if fails else
             f'2 r = {need:.4g} m (safety.robot_radius; collision avoidance off)')
     lines = [f'Slot spacing (against {what})']
     if not close:
-        lines.append(f'  PASS closest slots {closest[0]} and {closest[1]}: {closest[2]:.4g} m')
+        a, b, d = spacing.pairs[0]
+        lines.append(f'  PASS closest slots {a} and {b}: {d:.4g} m')
         return lines, []
     verdict = 'FAIL' if fails else 'WARN'
     for a, b, d in close:
@@ -154,7 +167,7 @@ def main(argv: Optional[List[str]] = None) -> int:
         parser.error(f'--simulate {args.simulate}: seconds > 0')
     scenario = load_or_exit('check_formation', args.config, args.overrides)
     report = check_scenario(scenario)
-    close, need, spacing_fails = spacing_problems(scenario)
+    spacing = slot_spacing_of(scenario)
     transient = None
     if args.simulate is not None:
         from formation_control.core.sim import simulate
@@ -167,19 +180,20 @@ def main(argv: Optional[List[str]] = None) -> int:
         out = json_ready(report.to_dict())
         if transient is not None:
             out['simulated'] = json_ready(transient)
-        out['slot_spacing'] = {'required': need, 'safety_enabled': scenario.barrier.enabled,
-                               'fails': bool(close) and spacing_fails,
+        out['slot_spacing'] = {'required': spacing.need,
+                               'safety_enabled': scenario.barrier.enabled,
+                               'fails': bool(spacing.close) and spacing.fails,
                                'too_close': [{'pair': [a, b], 'distance': d}
-                                             for a, b, d in close]}
+                                             for a, b, d in spacing.close]}
         print(json.dumps(out, indent=2))
     else:
-        print(render(scenario, report, args.config))
+        print(render(scenario, report, args.config, spacing))
         if transient is not None:
             print(render_transient(transient, seconds))
         elif report.ok:
             print('Note: the conditions are asymptotic; --simulate checks the start from the '
                   'configured initial poses too')
-    return 0 if report.ok and not (close and spacing_fails) else 1
+    return 0 if report.ok and not (spacing.close and spacing.fails) else 1
 
 
 def render_transient(summary: Dict[str, Any], seconds: float) -> str:

@@ -7,8 +7,9 @@ from typing import Any, Dict, NoReturn, Sequence
 
 import yaml
 
-from formation_control.core.config import (SCHEMA_BY_NAME, check_ros_value, read_params_file,
-                                           scenario_from_parameters, unknown_key_error)
+from formation_control.core.config import (SCHEMA_BY_NAME, check_ros_value, known_option,
+                                           read_params_file, scenario_from_parameters,
+                                           unknown_key_error)
 from formation_control.core.errors import ParameterError
 from formation_control.core.params import Scenario
 
@@ -32,6 +33,9 @@ def parse_override(text: str) -> Dict[str, Any]:
     if not sep or not name:
         raise ParameterError('-p', text, 'must be NAME:=VALUE')
     if name not in SCHEMA_BY_NAME:
+        if known_option(name):
+            raise ParameterError(name, value, 'is a node option, not a scenario parameter '
+                                 '(give it to the nodes: run_formation.sh -p, ros2 run ... -p)')
         raise unknown_key_error(name, value)
     try:
         parsed = yaml.safe_load(value) if value.strip() else None
@@ -48,11 +52,18 @@ def load_or_exit(prog: str, path: str, overrides: Sequence[str] = ()) -> Scenari
         fail(prog, f'config {path!r} not found')
     try:
         params = read_params_file(path)
-        for text in overrides:
-            params.update(parse_override(text))
-        return scenario_from_parameters(params)
     except ParameterError as exc:
         fail(prog, f'invalid config {path}: {exc}')
+    for text in overrides:
+        try:
+            params.update(parse_override(text))
+        except ParameterError as exc:
+            fail(prog, f'-p {text}: {exc.rule}')
+    try:
+        return scenario_from_parameters(params)
+    except ParameterError as exc:
+        given = f' with {" ".join("-p " + t for t in overrides)}' if overrides else ''
+        fail(prog, f'invalid config {path}{given}: {exc}')
 
 
 class ProgressBar:
