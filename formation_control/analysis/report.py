@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Dict, List, Optional, Sequence, Tuple
 
-from formation_control.analysis.checker_line import counted
+from formation_control.analysis.checker_line import counted, separation_part
 from formation_control.analysis.compare import Comparison
 from formation_control.analysis.metrics import Analysis, RobotMetrics
 from formation_control.bag.reader import LEADER
@@ -121,8 +121,8 @@ def _separation_verdict(analysis: Analysis) -> str:
     assert closest is not None
     where = f'{closest.a}-{closest.b} {closest.minimum:.3f} m at t = {closest.time:.2f} s'
     if report.episodes:
-        return (f'{report.episodes} contact episode(s) below 2 r = {report.contact:g} m '
-                f'(closest {where})')
+        # in the words of the run's last line
+        return separation_part({'separation': report.to_dict()})[0]
     if math.isnan(report.contact):
         return f'closest followers {where} (no config: 2 r unknown)'
     return f'no follower pair below 2 r = {report.contact:g} m (closest {where})'
