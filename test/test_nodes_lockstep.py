@@ -66,20 +66,26 @@ def pose_of(pose):
     return (pose.position.x, pose.position.y, quaternion_to_yaw(pose.orientation))
 
 
-def test_example2_lockstep_equals_offline_simulator(ctx, root):
-    config = root / 'config/example2_pentagon.yaml'
-    scenario, poses, summary = run_lockstep(ctx, config, DURATION)
-    offline = simulate(scenario, duration=DURATION)
-    steps = int(round(DURATION / scenario.controller.sample_time))
+def worst_pose_error(poses, offline, steps):
+    """Largest |x|, |y| [m] or |heading| [rad] difference between the lockstep poses by
+    (robot, step) and the offline simulator's, over steps 0..steps; every pose must be there."""
     worst = 0.0
     for i, name in enumerate(offline.names):
         for k in range(steps + 1):
             assert (name, k) in poses, f'no pose of {name} at step {k}'
             x, y, yaw = poses[(name, k)]
             ex, ey, eth = offline.history[k, i, :3]
-            err = max(abs(x - ex), abs(y - ey),
-                      abs(math.remainder(yaw - eth, 2 * math.pi)))
-            worst = max(worst, err)
+            worst = max(worst, abs(x - ex), abs(y - ey),
+                        abs(math.remainder(yaw - eth, 2 * math.pi)))
+    return worst
+
+
+def test_example2_lockstep_equals_offline_simulator(ctx, root):
+    config = root / 'config/example2_pentagon.yaml'
+    scenario, poses, summary = run_lockstep(ctx, config, DURATION)
+    offline = simulate(scenario, duration=DURATION)
+    steps = int(round(DURATION / scenario.controller.sample_time))
+    worst = worst_pose_error(poses, offline, steps)
     print(f'worst pose error over {steps + 1} steps x {len(offline.names)} robots: {worst:.3g}')
     assert worst < 1e-9, worst
     assert summary['violating_robots'] == []

@@ -215,18 +215,12 @@ def test_neighbour_poses_wait_for_every_neighbour_of_a_step():
 # --- lockstep nodes ---------------------------------------------------------------------------
 def test_lockstep_run_with_the_filter_equals_the_offline_simulator(ctx):
     """Six follower_controllers, each on its neighbours' odometry, step for step as simulate."""
-    from test_nodes_lockstep import run_lockstep
+    from test_nodes_lockstep import run_lockstep, worst_pose_error
     duration = 3.0
     scenario, poses, summary = run_lockstep(ctx, CROSSING, duration)
     offline = simulate(scenario, duration=duration)
     steps = int(round(duration / scenario.controller.sample_time))
-    worst = 0.0
-    for i, name in enumerate(offline.names):
-        for k in range(steps + 1):
-            x, y, yaw = poses[(name, k)]
-            ex, ey, eth = offline.history[k, i, :3]
-            worst = max(worst, abs(x - ex), abs(y - ey),
-                        abs(math.remainder(yaw - eth, 2 * math.pi)))
+    worst = worst_pose_error(poses, offline, steps)
     print(f'worst pose error with the filter over {steps + 1} steps: {worst:.3g}')
     assert worst < 1e-9, worst
     # the checker saw the same closest approach as the offline simulator
@@ -325,6 +319,7 @@ def test_garbage_on_a_neighbours_odometry_is_refused_not_avoided(ctx):
     from formation_control.nodes.follower_controller import FollowerController
     from formation_control.nodes.robot_sim import RobotSim
     from ros_helpers import destroy, overrides, spin_for
+    from test_nodes_hardening import _garbage_odom
     params = overrides(CROSSING, time_mode='realtime', qos_deadline=0.0,
                        qos_liveliness_lease=0.0)
     ctrl = FollowerController(context=ctx, namespace='/robot3', parameter_overrides=params)
@@ -333,13 +328,7 @@ def test_garbage_on_a_neighbours_odometry_is_refused_not_avoided(ctx):
     pub = intruder.create_publisher(Odometry, '/robot4/odom', 50)
     rng = random.Random(3)
 
-    def flood():
-        msg = Odometry()
-        msg.header.stamp.sec = rng.randrange(2**30)
-        msg.pose.pose.position.x = rng.choice([math.nan, math.inf, 1e308, -3.0, 50.0])
-        msg.pose.pose.orientation.w = rng.choice([0.0, 1.0, math.nan])
-        pub.publish(msg)
-    intruder.create_timer(0.002, flood)
+    intruder.create_timer(0.002, lambda: pub.publish(_garbage_odom(rng)))
     executor = SingleThreadedExecutor(context=ctx)
     for node in (ctrl, sim, intruder):
         executor.add_node(node)
