@@ -5,19 +5,13 @@ from typing import Dict, List, Sequence, Set, Tuple
 
 from rclpy.node import Node
 
+from formation_control.nodes.visuals import MARKERS_TOPIC, TF_STATIC_TOPIC, TF_TOPIC
+
 
 LEADER_POSE_TOPIC = '/formation/leader_pose'
-
-
 LEADER_ODOM_TOPIC = '/formation/leader/odom'
-
-
 LEADER_CMD_TOPIC = '/formation/leader/cmd_vel'
-
-
 REFERENCE_PATH_TOPIC = '/formation/reference_path'
-
-
 WORLD_FRAME = 'world'
 
 
@@ -31,7 +25,7 @@ def formation_topics(followers: Sequence[str]) -> List[str]:
     wheel_commands, path and formation_error,
     /diagnostics, /clock, /tf and /tf_static."""
     return ([LEADER_POSE_TOPIC, LEADER_ODOM_TOPIC, LEADER_CMD_TOPIC, REFERENCE_PATH_TOPIC,
-             '/formation/markers', '/diagnostics', '/clock', '/tf', '/tf_static']
+             MARKERS_TOPIC, '/diagnostics', '/clock', TF_TOPIC, TF_STATIC_TOPIC]
             + [f'/{f}/{t}' for f in followers
                for t in ('odom', 'cmd_vel', 'joint_states', 'wheel_commands', 'path',
                          'formation_error')])
@@ -66,8 +60,8 @@ def missing_subscriptions(node: Node, followers: Sequence[str],
     recorded = (state + [LEADER_POSE_TOPIC, REFERENCE_PATH_TOPIC]
                 + [f'/{f}/joint_states' for f in followers])
     if any('checker' in listener for listener in listeners):
-        recorded += ['/formation/markers', '/diagnostics'] + [f'/{f}/formation_error'
-                                                              for f in followers]
+        recorded += [MARKERS_TOPIC, '/diagnostics'] + [f'/{f}/formation_error'
+                                                       for f in followers]
     for listener in listeners:
         need += [(listener, t) for t in (recorded if 'recorder' in listener else state)]
     cache: Dict[str, Set[str]] = {}

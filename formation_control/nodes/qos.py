@@ -43,8 +43,6 @@ CONTROL_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=5,
 
 #: realtime defaults of qos_deadline and qos_liveliness_lease [s] (lockstep: 0 = none)
 REALTIME_DEADLINE = 0.5
-
-
 REALTIME_LEASE = 1.0
 
 
