@@ -49,7 +49,7 @@ class LockstepClock(Node):
                 'robot state topic before t = 0 (a recorder also to leader_pose and '
                 'joint_states)', read_only=True)).value)
         self.wait_for_nodes = [n.strip('/') for n in self.wait_for_nodes if n]
-        self.settle = declare(self, 'start_delay', 0.5,
+        self.settle = declare(self, 'start_delay', 2.0,
                               'wall time between every node being up and t = 0, for the '
                               'middleware to match publishers with subscribers [s]', 0.0, 60.0)
         self.start_timeout = declare(self, 'start_timeout', 120.0,

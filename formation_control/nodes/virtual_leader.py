@@ -101,7 +101,7 @@ class VirtualLeader(Node):
         self.wait_for_graph = declare(
             self, 'wait_for_graph', False, 'realtime: start (t = 0) only when every follower\'s '
             'controller and robot_sim and every node of wait_for_nodes are subscribed')
-        self.start_delay = declare(self, 'start_delay', 1.0,
+        self.start_delay = declare(self, 'start_delay', 2.0,
                                    'realtime, with wait_for_graph: wall time between the graph '
                                    'being complete and t = 0 [s]', 0.0, 60.0)
         self.ready_file = declare(self, 'ready_file', '',
