@@ -100,17 +100,12 @@ def test_readme_layout_names_every_module(root):
     assert not missing, missing
 
 
-def test_readme_option_table_names_every_node_option(root):
-    """The README's node option table and the options the nodes declare (NODE_OPTIONS, which
-    test_nodes_hardening.py's test_the_option_table_is_what_the_nodes_declare keeps equal to
-    the declarations) agree."""
-    from formation_control.core.config import NODE_OPTIONS
+def test_readme_option_table_is_the_generated_one(root):
+    """The README's node option table is what the nodes' option tables make of it
+    (``scripts/option_table.py`` writes it): no option missing, none left over, the same
+    defaults and ranges."""
+    from formation_control.core.node_options import markdown_table
     text = (root / 'README.md').read_text()
-    table = text[text.index('### Node options'):text.index('QoS per topic:')]
-    listed = set()
-    for line in table.splitlines():
-        cells = [c.strip() for c in line.strip().strip('|').split('|')]
-        if line.startswith('| ') and len(cells) >= 2 and cells[0] != 'node':
-            listed |= set(re.findall(r'`([a-z_]+)`', cells[1]))
-    assert sorted(NODE_OPTIONS - listed) == [], 'declared, not in the README table'
-    assert sorted(listed - NODE_OPTIONS) == [], 'in the README table, declared by no node'
+    begin, end = '<!-- node options: begin -->\n', '<!-- node options: end -->\n'
+    table = text[text.index(begin) + len(begin):text.index(end)]
+    assert table == markdown_table(), 'stale: run scripts/option_table.py'

@@ -1,7 +1,9 @@
 """The one episode tracker (checker and analyser)."""
 import math
 
-from formation_control.core.episodes import Episode, EpisodeTracker
+import numpy as np
+
+from formation_control.core.episodes import Episode, episodes_of, EpisodeTracker, LimitSummary
 
 
 def test_episodes_start_grow_and_end():
@@ -22,3 +24,28 @@ def test_an_open_episode_has_no_end():
     assert track.active and track.episodes[-1].end is None
     assert track.episodes[-1].to_dict() == {'start': 2.0, 'start_step': 200, 'x': 0.0,
                                             'y': 0.0, 'peak': 20.0, 'end': None, 'steps': 1}
+
+
+def test_a_whole_series_gives_the_trackers_episodes():
+    holds = [False, True, True, False, True, True, True]
+    value = [1.0, 12.0, 14.0, 2.0, 13.0, 15.0, 12.5]
+    t = 0.01 * np.arange(7)
+    x = np.arange(7.0)
+    track = EpisodeTracker()
+    for k in range(7):
+        track.sample(holds[k], t[k], 100 + k, value[k], x[k], -x[k])
+    assert episodes_of(t, holds, value, x, -x, first_step=100) == track.episodes
+    assert track.episodes[-1].end is None                  # still going at the end
+
+
+def test_the_shared_summary_block():
+    episodes = [Episode(1.5, 150, 0.0, 0.0, 12.0, 1.6, 10)]
+    block = LimitSummary(11.5, 12.0, 10, episodes, 3).to_dict()
+    assert block == {'omega_max': 11.5, 'max_abs_omega_cmd': 12.0,
+                     'omega_violation_steps': 10, 'omega_violation_episodes': 1,
+                     'first_omega_violation_time': 1.5, 'violations': [episodes[0].to_dict()],
+                     'wheel_saturation_steps': 3}
+    # episodes not kept (a simulator history thinned out): the count and first time only
+    thin = LimitSummary(11.5, 12.0, 10, None, 3, episode_count=2).to_dict(0.7)
+    assert thin['omega_violation_episodes'] == 2 and thin['violations'] is None
+    assert thin['first_omega_violation_time'] == 0.7

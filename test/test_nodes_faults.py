@@ -184,6 +184,29 @@ def test_slot_change_validated_and_refusal_keeps_old_slot(ctx, config):
         destroy(executor, [ctrl, probe])
 
 
+def test_slot_given_at_startup_is_in_force_and_shown(ctx, config):
+    """A slot option given at start-up goes through the same check and sets the slot; the
+    slot in force is what the parameters say (as `ros2 param get` shows it)."""
+    plain = FollowerController(context=ctx, namespace='/robot1',
+                               parameter_overrides=overrides(config))
+    moved = FollowerController(context=ctx, namespace='/robot2', parameter_overrides=overrides(
+        config) + [Parameter('slot_offset', value=[-1.0, 0.0])])
+    try:
+        slot = plain.scenario.formation.slots[0]
+        assert plain.slot == slot
+        assert plain.get_parameter('slot_radius').value == slot.radius
+        assert plain.get_parameter('slot_angle').value == slot.angle
+        assert moved.slot.radius == pytest.approx(1.0)
+        assert moved.slot.angle == pytest.approx(math.pi)
+        assert moved.get_parameter('slot_angle').value == pytest.approx(math.pi)
+    finally:
+        plain.destroy_node()
+        moved.destroy_node()
+    with pytest.raises(StartupError, match=r'slot_radius = -2.0: must be in \[0, 1e6\] m'):
+        FollowerController(context=ctx, namespace='/robot1', parameter_overrides=overrides(
+            config) + [Parameter('slot_radius', value=-2.0)])
+
+
 def test_unknown_follower_name_refused(ctx, config):
     with pytest.raises(StartupError, match='robot_name'):
         RobotSim(context=ctx, namespace='/robot9', parameter_overrides=overrides(config))
@@ -219,6 +242,9 @@ def test_every_executable_has_help(ros_env, exe):
     assert proc.returncode == 0, proc.stderr
     assert 'usage' in proc.stdout.lower()
     assert 'Traceback' not in proc.stderr
+    from formation_control.core.node_options import PROCESS, TABLES
+    for option in TABLES.get(exe, ()) + (PROCESS if exe in TABLES else ()):
+        assert f'  {option.name} (' in proc.stdout, option.name     # the node's whole table
 
 
 def test_yaw_helper_roundtrip():

@@ -42,6 +42,12 @@ def test_example3_only_follower2_breaches_early(run3):
     s = summary['robot2']
     assert s['first_omega_violation_time'] < 25.0      # paper: within the first 25 s
     assert s['omega_violation_episodes'] == 4          # four times a lap
+    # the episodes themselves, as the checker reports them (the same type and keys)
+    episodes = s['violations']
+    assert len(episodes) == 4 and sum(e['steps'] for e in episodes) == s[
+        'omega_violation_steps']
+    assert episodes[0]['start'] == s['first_omega_violation_time']
+    assert all(e['peak'] > 11.5 and e['end'] > e['start'] for e in episodes)
     w = run3.column('omega_cmd')[:, 2]
     x = run3.column('x')[:, 0]
     # every violation happens with the leader near an end of the major axis

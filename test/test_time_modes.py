@@ -87,23 +87,9 @@ def test_predictor_stale_after_the_timeout_and_says_when_the_leader_returns():
     ([('use_sim_time', True)], None),
 ])
 def test_slot_change(changes, expected):
-    new, why = changed_slot(Slot(2.0, 0.5), changes)
-    assert why == ''
+    new = changed_slot(Slot(2.0, 0.5), changes)
     if expected is None:
         assert new is None
     else:
         assert new is not None
         assert_allclose((new.radius, new.angle), (expected.radius, expected.angle))
-
-
-@pytest.mark.parametrize('changes, words', [
-    ([('slot_radius', -1.0)], 'must be in [0, 1e6] m'),
-    ([('slot_radius', math.nan)], 'finite'),
-    ([('slot_angle', 100.0)], '[-4 pi, 4 pi]'),
-    ([('slot_radius', 'wide')], 'finite'),
-    ([('slot_offset', [1.0, 2.0, 3.0])], 'two numbers'),
-    ([('slot_radius', 3.0), ('slot_angle', 99.0)], 'slot_angle'),
-])
-def test_slot_change_refused(changes, words):
-    new, why = changed_slot(Slot(2.0, 0.5), changes)
-    assert new is None and words in why

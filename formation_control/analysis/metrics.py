@@ -17,7 +17,7 @@ import numpy as np
 
 from formation_control.bag.reader import LEADER, Bag, RobotTrack
 from formation_control.core.controller import TrackingController
-from formation_control.core.episodes import Episode, EpisodeTracker
+from formation_control.core.episodes import Episode, EpisodeTracker, LimitSummary
 from formation_control.core.formation import slot_goal
 from formation_control.core.json_ready import json_ready
 from formation_control.core.kinematics import clamp_wheels
@@ -60,10 +60,16 @@ class RobotMetrics:
     e_x: np.ndarray = field(default_factory=lambda: np.empty(0), repr=False)
     e_y: np.ndarray = field(default_factory=lambda: np.empty(0), repr=False)
 
+    def limits(self) -> LimitSummary:
+        """The block every summary shares (the checker's, the simulator's)."""
+        return LimitSummary(self.omega_max, self.max_abs_omega_cmd, self.omega_violation_steps,
+                            self.violations, self.wheel_saturation_steps)
+
     def to_dict(self) -> Dict[str, Any]:
         """JSON-ready summary (arrays left out)."""
         out = {k: v for k, v in asdict(self).items()
                if k not in ('D', 'e_theta', 'D_t', 'e_x', 'e_y')}
+        out.update(self.limits().to_dict())
         ready: Dict[str, Any] = json_ready(out)
         return ready
 

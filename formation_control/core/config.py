@@ -17,6 +17,7 @@ import yaml
 
 from formation_control.core.errors import ParameterError
 from formation_control.core.names import check_follower_name
+from formation_control.core.node_options import NODE_OPTIONS
 from formation_control.core.formation import circular_slots, offset_slots, slot_goal
 from formation_control.core.params import (ControllerParams, FeasibilityParams, FormationParams,
                                            DEFAULT_LEADER_HEADING, RobotParams,
@@ -115,20 +116,7 @@ MIN_SAMPLES_PER_PERIOD = 10
 #: Most sample periods one run may have (1e9: 116 days at tau = 0.01 s).
 MAX_STEPS = 1_000_000_000
 
-#: Node options (``-p NAME:=VALUE`` or a ``/**`` entry of a params file) that some node of the
-#: package declares; ``test_config.py`` keeps this set equal to what the nodes declare. ROS's own
-#: parameters (``use_sim_time``, ``qos_overrides.*``) are accepted as well.
-NODE_OPTIONS = frozenset((
-    'address', 'bag', 'chunk_size', 'cmd_vel_source', 'cmd_vel_stamped', 'cmd_vel_timeout',
-    'compression', 'diagnostics_period', 'discovery_period', 'enable_stamped_cmd_vel',
-    'errors_every', 'executor', 'fail_on_violation', 'host_checker', 'host_followers',
-    'host_leader', 'joint_states_every', 'latched_depth', 'leader_timeout', 'log_time',
-    'markers_every', 'max_bag_duration', 'max_bag_size', 'message_backlog', 'nudge_period',
-    'odom_origin', 'output', 'path_points', 'port', 'publish_clock', 'qos_deadline',
-    'qos_liveliness_lease', 'rate', 'ready_file', 'regex', 'robot_name', 'run_duration',
-    'run_info', 'serialized_publish', 'slot_angle', 'slot_offset', 'slot_radius', 'start_delay',
-    'start_timeout', 'summary_path', 'tf_every', 'theta_d_rate_limit', 'threads', 'time_mode',
-    'topics', 'topics_regex', 'wait_for_graph', 'wait_for_nodes', 'wait_for_subscribers'))
+#: ROS's own parameters, accepted as well as the node options (``qos_overrides.*`` too).
 ROS_OPTIONS = frozenset(('use_sim_time', 'start_type_description_service'))
 
 

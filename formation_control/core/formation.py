@@ -40,36 +40,20 @@ def regular_polygon_angles(count: int, first: float = 0.0) -> Tuple[float, ...]:
 SLOT_OPTIONS = ('slot_radius', 'slot_angle', 'slot_offset')
 
 
-def changed_slot(slot: Slot, changes: Sequence[Tuple[str, Any]]) -> Tuple[Optional[Slot], str]:
-    """A run-time change of ``slot`` by (name, value) pairs of :data:`SLOT_OPTIONS` (others are
-    ignored): ``slot_radius`` R [m] in [0, 1e6], ``slot_angle`` alpha [rad] within 4 pi,
-    ``slot_offset`` [x, y] [m] in the leader frame. Returns (the new slot, '') — None when
-    nothing changed — or (None, why) for the first value refused (the old slot stays)."""
+def changed_slot(slot: Slot, changes: Sequence[Tuple[str, Any]]) -> Optional[Slot]:
+    """``slot`` after the (name, value) changes of :data:`SLOT_OPTIONS`, in order (other names
+    are ignored): ``slot_radius`` R [m], ``slot_angle`` alpha [rad], ``slot_offset`` [x, y] [m]
+    in the leader frame. None when nothing changed. The values are the checked ones (the
+    follower's option table: finite, in range, two numbers for an offset)."""
     radius, angle = slot.radius, slot.angle
     new_slot: Optional[Slot] = None
     for name, value in changes:
-        if name not in SLOT_OPTIONS:
-            continue
-        values = value if name == 'slot_offset' else [value]
-        values = list(values) if isinstance(values, (list, tuple)) or hasattr(
-            values, 'tolist') else []
-        numbers = [float(v) for v in values
-                   if isinstance(v, (int, float)) and not isinstance(v, bool)]
-        if len(numbers) != len(values) or not values or not all(
-                math.isfinite(v) for v in numbers):
-            return None, f'{name} = {value!r}: must be finite number(s)'
         if name == 'slot_offset':
-            if len(numbers) != 2:
-                return None, f'slot_offset = {values}: must be two numbers [x, y] in m'
-            new_slot = Slot.from_offset(numbers[0], numbers[1])
+            new_slot = Slot.from_offset(float(value[0]), float(value[1]))
         elif name == 'slot_radius':
-            if not 0.0 <= numbers[0] <= 1e6:
-                return None, f'slot_radius = {numbers[0]}: must be in [0, 1e6] m'
-            radius = numbers[0]
+            radius = float(value)
             new_slot = Slot(radius, angle)
-        else:
-            if abs(numbers[0]) > 4.0 * math.pi:
-                return None, f'slot_angle = {numbers[0]}: must be in [-4 pi, 4 pi] rad'
-            angle = numbers[0]
+        elif name == 'slot_angle':
+            angle = float(value)
             new_slot = Slot(radius, angle)
-    return new_slot, ''
+    return new_slot

@@ -19,6 +19,7 @@ from numpy.typing import NDArray
 
 from formation_control.core._jit import drop_stale_cache
 from formation_control.core.controller import tracking_command
+from formation_control.core.episodes import Episode, episodes_of, LimitSummary
 from formation_control.core.feasibility import check_scenario
 from formation_control.core.formation import slot_goal
 from formation_control.core.kinematics import clamp_wheels, unicycle_step
@@ -205,15 +206,13 @@ class SimResult:
             s = self.stats[i]
             first = None if s[4] < 0 else round(float(s[4]) * self.tau, 9)
             settle = float(self.settle_time[i])
+            limits = LimitSummary(self.omega_max, float(s[1]), int(s[2]),
+                                  self._violations(i) if s[2] else [], int(s[5]),
+                                  episode_count=int(s[3]))
             out[name] = {
                 'v_max': self.v_max,
-                'omega_max': self.omega_max,
                 'max_abs_v': float(s[0]),
-                'max_abs_omega_cmd': float(s[1]),
-                'omega_violation_steps': int(s[2]),
-                'omega_violation_episodes': int(s[3]),
-                'first_omega_violation_time': first,
-                'wheel_saturation_steps': int(s[5]),
+                **limits.to_dict(first_violation_time=first),
                 'b_D': float(self.bound_D[i]),
                 'b_e_theta': float(self.bound_e[i]),
                 'T_D': settle if math.isfinite(settle) else None,
@@ -226,6 +225,15 @@ class SimResult:
             if self.safety_enabled and i > 0:
                 out[name]['safety_active_steps'] = int(s[11])
         return out
+
+    def _violations(self, i: int) -> Optional[List[Episode]]:
+        """Robot ``i``'s episodes of |omega_cmd| > w_max from the history (None unless every
+        step was recorded: ``record_every`` = 1)."""
+        if self.t.size < 2 or abs(self.t[1] - self.t[0] - self.tau) > 1e-9 * self.tau:
+            return None
+        omega = np.abs(self.history[:-1, i, COLUMNS.index('omega_cmd')])
+        return episodes_of(self.t[:-1], omega > self.omega_max, omega,
+                           self.history[:-1, i, 0], self.history[:-1, i, 1])
 
     def separation(self) -> SeparationReport:
         """Closest approach of every pair of followers over the recorded rows (every step with

@@ -4,14 +4,17 @@
 here, the checker (:mod:`formation_control.nodes.checker`) feeds it."""
 from __future__ import annotations
 
+import json
 import math
 from dataclasses import dataclass, field
-from typing import Any, Dict, List, Set, Tuple
+from pathlib import Path
+from typing import Any, Dict, List, Optional, Set, Tuple
 
 from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
 
-from formation_control.core.episodes import Episode, EpisodeTracker
+from formation_control.core.episodes import Episode, EpisodeTracker, LimitSummary
 from formation_control.core.inputs import StateEcho
+from formation_control.core.json_ready import json_ready
 from formation_control.core.separation import SeparationReport
 
 
@@ -156,18 +159,13 @@ def separation_status(report: SeparationReport) -> DiagnosticStatus:
 
 def robot_summary(watch: RobotWatch) -> Dict[str, Any]:
     """The robot's entry of the checker's summary (``summary_path``)."""
+    limits = LimitSummary(watch.omega_max, watch.max_abs_omega_cmd,
+                          len(watch.violation_steps), watch.violations, watch.saturation_steps)
     return {
-        'omega_max': watch.omega_max,
+        **limits.to_dict(),
         'commands': watch.commands,
-        'max_abs_omega_cmd': watch.max_abs_omega_cmd,
         'max_abs_v_cmd': watch.max_abs_v_cmd,
-        'omega_violation_steps': len(watch.violation_steps),
-        'omega_violation_episodes': len(watch.violations),
-        'first_omega_violation_time': (watch.violations[0].start
-                                       if watch.violations else None),
         'violation_step_indices': watch.violation_steps,
-        'violations': [e.to_dict() for e in watch.violations],
-        'wheel_saturation_steps': watch.saturation_steps,
         'wheel_saturation_episodes': len(watch.saturations),
         'refused_commands': watch.refused,
         'restarts': watch.restarts,
@@ -189,3 +187,18 @@ def summary_line(name: str, r: Dict[str, Any]) -> str:
             f'{r["wheel_saturation_steps"]} wheel-saturated steps'
             + (f', {r["foreign_commands"]} foreign commands (peak |omega| '
                f'{r["foreign_max_abs_omega"]:.3f} rad/s)' if r['foreign_commands'] else ''))
+
+
+def write_summary(path: str, summary: Dict[str, Any]) -> Optional[str]:
+    """Write ``summary`` (JSON) to ``path`` whole or not at all (through a ``.part`` file);
+    the error in words, or None."""
+    target = Path(path)
+    tmp = target.with_name(target.name + '.part')
+    try:
+        target.parent.mkdir(parents=True, exist_ok=True)
+        tmp.write_text(json.dumps(json_ready(summary), indent=2) + '\n')
+        tmp.replace(target)           # never a half-written summary
+    except OSError as exc:
+        tmp.unlink(missing_ok=True)
+        return str(exc.strerror or exc)
+    return None

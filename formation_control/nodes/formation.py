@@ -21,33 +21,32 @@ from typing import Any, List, Optional, Sequence
 from rclpy.executors import Executor
 from rclpy.node import Node
 
+from formation_control.core.node_options import FORMATION, PROCESS
 from formation_control.nodes.checker import Checker
-from formation_control.nodes.parameters import declare, declare_scenario, scenario_of, StartupError
-from formation_control.nodes.runtime import declare_executor, make_executor, run_nodes
 from formation_control.nodes.follower_controller import FollowerController
 from formation_control.nodes.lockstep_clock import LockstepClock
+from formation_control.nodes.parameters import scenario_and_options, scenario_of, StartupError
 from formation_control.nodes.recorder import Recorder
 from formation_control.nodes.robot_sim import RobotSim
+from formation_control.nodes.runtime import make_executor, run_nodes
 from formation_control.nodes.virtual_leader import VirtualLeader
 
 
 class FormationOptions(Node):
     """The process's own options (the nodes it builds read theirs from the same overrides)."""
 
+    OPTIONS = FORMATION + PROCESS
+
     def __init__(self, **kwargs: Any) -> None:
         super().__init__('formation', **kwargs)
-        declare_scenario(self)
-        self.executor_kind = declare_executor(self)
-        self.threads = declare(self, 'threads', 0,
-                               'threads of the multi-threaded executor (0: one per core)', 0, 256)
-        self.output = declare(self, 'output', '', 'record a bag here ("" = no recorder)')
-        self.mode = declare(self, 'time_mode', 'realtime', 'realtime or lockstep')
-        hosted = declare(self, 'host_followers', 'all',
-                         'followers whose robot_sim and follower_controller run here: all, '
-                         'none, or comma-separated names')
-        self.host_leader = declare(self, 'host_leader', True,
-                                   'run the virtual leader here (and in lockstep the clock)')
-        self.host_checker = declare(self, 'host_checker', True, 'run the checker here')
+        self.options = scenario_and_options(self, self.OPTIONS)
+        self.executor_kind = self.options['executor']
+        self.threads = self.options['threads']
+        self.output = self.options['output']
+        self.mode = self.options['time_mode']
+        hosted = self.options['host_followers']
+        self.host_leader = self.options['host_leader']
+        self.host_checker = self.options['host_checker']
         self.scenario = scenario_of(self)
         self.followers = hosted_followers(hosted, self.scenario.follower_names)
         self.clock: Optional[LockstepClock] = None     # set by build() when it runs here

@@ -27,9 +27,10 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy
 
 from formation_control.bag.schemas import UnknownMessageType
-from formation_control.nodes.parameters import declare, StartupError
-from formation_control.nodes.runtime import run
+from formation_control.core.node_options import FOXGLOVE_BRIDGE
+from formation_control.nodes.parameters import NodeOptions, StartupError
 from formation_control.nodes.recorder import matching_qos, message_type
+from formation_control.nodes.runtime import run
 
 
 class _Latched(ServerListener):
@@ -45,23 +46,17 @@ class _Latched(ServerListener):
 class FoxgloveBridge(Node):
     """The graph's topics on a Foxglove WebSocket server."""
 
+    OPTIONS = FOXGLOVE_BRIDGE
+
     def __init__(self, **kwargs: Any) -> None:
         super().__init__('foxglove_bridge', **kwargs)
-        port = declare(self, 'port', 8765, 'WebSocket port (0: any free port)', 0, 65535)
-        address = declare(self, 'address', '127.0.0.1',
-                          'address to listen on (0.0.0.0: every interface)')
-        regex = declare(self, 'topics_regex', '.*', 'forward only topics matching this regex')
-        period = declare(self, 'discovery_period', 1.0, 'look for new topics every [s]',
-                         0.05, 60.0)
-        self.latched_depth = declare(self, 'latched_depth', 64,
-                                     'messages kept per transient-local topic', 1, 100000)
-        backlog = declare(self, 'message_backlog', 1024,
-                          'messages queued per slow client before the oldest are dropped',
-                          1, 1000000)
-        try:
-            self.pattern = re.compile(regex)
-        except re.error as exc:
-            raise StartupError(f'topics_regex = {regex!r}: {exc}') from exc
+        self.options = NodeOptions(self, self.OPTIONS)
+        port = self.options['port']
+        address = self.options['address']
+        self.pattern = re.compile(self.options['topics_regex'])
+        period = self.options['discovery_period']
+        self.latched_depth = self.options['latched_depth']
+        backlog = self.options['message_backlog']
         self.channels: Dict[str, Channel] = {}
         self.skipped: Dict[str, str] = {}
         self.latched: Dict[str, 'OrderedDict[bytes, int]'] = {}
@@ -80,7 +75,7 @@ class FoxgloveBridge(Node):
                           clock=RclClock(clock_type=ClockType.STEADY_TIME))
         self._discover()
         self.get_logger().info(f'Foxglove WebSocket server on ws://{address}:{self.port} '
-                               f'(topics matching {regex!r})')
+                               f'(topics matching {self.pattern.pattern!r})')
 
     def _discover(self) -> None:
         for topic, types in self.get_topic_names_and_types():

@@ -15,17 +15,17 @@ from typing import Any, Dict, List, Optional, Set, Tuple
 from geometry_msgs.msg import PoseStamped, TwistStamped
 from nav_msgs.msg import Odometry
 from rclpy.clock import Clock as RclClock, ClockType
-from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 
+from formation_control.core.node_options import LOCKSTEP_CLOCK
 from formation_control.core.stamps import NS_PER_S
+from formation_control.nodes.cdr import clock_bytes, header_stamp
 from formation_control.nodes.graph import LEADER_POSE_TOPIC, missing_subscriptions
 from formation_control.nodes.messages import ns_to_step
-from formation_control.nodes.parameters import declare, declare_scenario, scenario_of
+from formation_control.nodes.parameters import scenario_and_options, scenario_of
 from formation_control.nodes.qos import LOCKSTEP_STATE_QOS
 from formation_control.nodes.runtime import run
-from formation_control.nodes.cdr import clock_bytes, header_stamp
 
 
 #: Wall seconds between two progress lines (``progress: t = ...``, what run_formation.sh shows).
@@ -35,27 +35,16 @@ PROGRESS_PERIOD = 2.0
 class LockstepClock(Node):
     """Drives simulated time, one sample period at a time."""
 
+    OPTIONS = LOCKSTEP_CLOCK
+
     def __init__(self, **kwargs: Any) -> None:
         super().__init__('lockstep_clock', **kwargs)
-        declare_scenario(self)
-        self.nudge = declare(self, 'nudge_period', 0.25,
-                             'wall time without progress before the tick is sent again [s]',
-                             0.01, 60.0)
-        duration = declare(self, 'run_duration', 0.0,
-                           'simulated time to run [s]; 0 means the config duration', 0.0, 1e9)
-        self.wait_for_nodes = list(self.declare_parameter(
-            'wait_for_nodes', [''], ParameterDescriptor(
-                description='nodes (e.g. recorder, checker) that must subscribe to every '
-                'robot state topic before t = 0 (a recorder also to leader_pose and '
-                'joint_states)', read_only=True)).value)
-        self.wait_for_nodes = [n.strip('/') for n in self.wait_for_nodes if n]
-        self.settle = declare(self, 'start_delay', 2.0,
-                              'wall time between every node being up and t = 0, for the '
-                              'middleware to match publishers with subscribers [s]', 0.0, 60.0)
-        self.start_timeout = declare(self, 'start_timeout', 120.0,
-                                     'wall time to wait for every node and subscription before '
-                                     'giving up with one line naming what is missing and exit '
-                                     'status 1 [s] (0: wait forever)', 0.0, 86400.0)
+        self.options = scenario_and_options(self, self.OPTIONS)
+        self.nudge = self.options['nudge_period']
+        duration = self.options['run_duration']
+        self.wait_for_nodes = [n.strip('/') for n in self.options['wait_for_nodes']]
+        self.settle = self.options['start_delay']
+        self.start_timeout = self.options['start_timeout']
         self.failed = ''
         self.scenario = scenario_of(self)
         self.tau_ns = int(round(self.scenario.controller.sample_time * NS_PER_S))

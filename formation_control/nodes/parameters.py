@@ -1,81 +1,104 @@
-"""Node options and scenario parameters declared with descriptors, validated at start-up."""
+"""A node's options (its table in :mod:`formation_control.core.node_options`) and the scenario
+parameters, declared with descriptors and validated in one place.
+
+rclpy's split, as ros2/demos' ``set_parameters_callback.py`` shows it: the on-set callback
+validates (:func:`formation_control.core.node_options.checked`: type, range, choices), the
+post-set callback assigns the checked value. rclpy runs both for every ``declare_parameter``
+too, so a value given at start-up and one set at run time go through the same check.
+"""
 from __future__ import annotations
 
-import math
-from typing import Any, Dict, List, Optional
+from typing import Any, Callable, Dict, List, Mapping, Optional, Sequence
 
-from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
 from formation_control.core.config import SCHEMA, scenario_from_parameters
+from formation_control.core.errors import ParameterError
+from formation_control.core.node_options import Option, allowed, checked
 from formation_control.core.params import Scenario
-
-
-TIME_MODES = ('realtime', 'lockstep')
-
-
-def declare_serialized_publish(node: Node) -> bool:
-    """The ``serialized_publish`` option: publish the per-step messages (odometry, TF, joint
-    states, commands, the leader pose) as CDR bytes packed by :mod:`formation_control.nodes.cdr`
-    (true, 3-5x cheaper a message) or as rclpy message objects (false: the earlier path, kept
-    for comparison; the content is the same)."""
-    return bool(declare(node, 'serialized_publish', True, 'publish the per-step messages as '
-                        'CDR bytes packed here (false: rclpy message objects, the same '
-                        'content, 3-5x the CPU per message)'))
 
 
 class StartupError(Exception):
     """A node cannot start: the message names the parameter and why."""
 
 
-#: Every node option declared through :func:`declare` in this process, for ``--help``.
-DECLARED: List[Dict[str, Any]] = []
+def descriptor(option: Option) -> ParameterDescriptor:
+    """The ROS descriptor of ``option``: its description, the values allowed as the
+    descriptor's additional constraints, read-only unless the option is dynamic.
 
-
-def declare(node: Node, name: str, default: Any, description: str,
-            minimum: Optional[float] = None, maximum: Optional[float] = None,
-            read_only: bool = False) -> Any:
-    """Declare a node option with a descriptor (and range); return its checked value.
-
-    A float option also accepts an integer value (``-p run_duration:=5``), as a user expects;
-    a value of the wrong type or out of range raises :class:`StartupError` naming the option.
+    Dynamically typed, with no descriptor range: the one check is :func:`checked` (an integer
+    for a double is accepted, every refusal says the option's rule in the same words).
     """
-    descriptor = ParameterDescriptor(description=description, read_only=read_only)
-    is_float = isinstance(default, float)
-    numeric = isinstance(default, (int, float)) and not isinstance(default, bool)
-    if numeric and minimum is not None and maximum is not None:
-        if is_float:
-            descriptor.floating_point_range = [FloatingPointRange(
-                from_value=float(minimum), to_value=float(maximum), step=0.0)]
-        else:
-            descriptor.integer_range = [IntegerRange(from_value=int(minimum),
-                                                     to_value=int(maximum), step=1)]
-    DECLARED.append({'name': name, 'default': default, 'description': description,
-                     'minimum': minimum, 'maximum': maximum})
-    if not is_float:
-        return node.declare_parameter(name, default, descriptor).value
-    descriptor.dynamic_typing = True
-    value = node.declare_parameter(name, default, descriptor).value
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise StartupError(f'{name} = {value!r}: must be a number')
-    value = float(value)
-    if not math.isfinite(value) or (minimum is not None and value < minimum) or (
-            maximum is not None and value > maximum):
-        raise StartupError(f'{name} = {value!r}: must be a finite number in '
-                           f'[{minimum}, {maximum}]')
-    return value
+    return ParameterDescriptor(description=option.description, dynamic_typing=True,
+                               read_only=not option.dynamic,
+                               additional_constraints=allowed(option))
+
+
+class NodeOptions:
+    """The options ``table`` declared on ``node``, their checked values by name.
+
+    ``defaults`` replaces a table default that the node computes at start-up (``robot_name``:
+    the namespace). ``on_change(names)`` runs after a run-time change of dynamic options has
+    been assigned. A value refused at start-up raises :class:`StartupError` with the rule.
+    """
+
+    def __init__(self, node: Node, table: Sequence[Option],
+                 defaults: Optional[Mapping[str, Any]] = None) -> None:
+        self.options = {option.name: option for option in table}
+        self.values: Dict[str, Any] = {}
+        self.on_change: Optional[Callable[[List[str]], None]] = None
+        self.refusal = ''
+        self.declaring = True
+        node.add_on_set_parameters_callback(self._validate)
+        node.add_post_set_parameters_callback(self._assign)
+        defaults = defaults or {}
+        for option in table:
+            default = defaults.get(option.name, option.default)
+            try:
+                node.declare_parameter(option.name, None if default == [] else default,
+                                       descriptor(option))
+            except Exception as exc:  # noqa: BLE001 - rclpy's refusal: ours has the words
+                raise StartupError(self.refusal or str(exc)) from exc
+        self.declaring = False
+
+    def __getitem__(self, name: str) -> Any:
+        return self.values[name]
+
+    def _value(self, param: Parameter) -> Any:
+        option = self.options[param.name]
+        value = None if param.type_ == Parameter.Type.NOT_SET else param.value
+        if value is None:
+            return checked(option, [] if option.default == [] else None)
+        if not isinstance(value, (str, bool, int, float)):
+            value = list(value)               # an array parameter
+        return checked(option, value)
+
+    def _validate(self, params: List[Parameter]) -> SetParametersResult:
+        for param in params:
+            if param.name in self.options:
+                try:
+                    self._value(param)
+                except ParameterError as exc:
+                    self.refusal = str(exc)
+                    return SetParametersResult(successful=False, reason=str(exc))
+        return SetParametersResult(successful=True)
+
+    def _assign(self, params: List[Parameter]) -> None:
+        names = [p.name for p in params if p.name in self.options]
+        for param in params:
+            if param.name in self.options:
+                self.values[param.name] = self._value(param)
+        if names and not self.declaring and self.on_change is not None:
+            self.on_change(names)
 
 
 def declare_scenario(node: Node) -> None:
     """Declare every scenario parameter of :data:`SCHEMA` (unset ones stay NOT_SET)."""
     for spec in SCHEMA:
-        descriptor = ParameterDescriptor(description=spec.description, dynamic_typing=True,
-                                         read_only=True)
-        if spec.kind == 'double' and spec.minimum is not None and spec.maximum is not None:
-            descriptor.floating_point_range = [FloatingPointRange(
-                from_value=spec.minimum, to_value=spec.maximum, step=0.0)]
-        node.declare_parameter(spec.name, None, descriptor)
+        node.declare_parameter(spec.name, None, ParameterDescriptor(
+            description=spec.description, dynamic_typing=True, read_only=True))
 
 
 def scenario_of(node: Node) -> Scenario:
@@ -90,12 +113,19 @@ def scenario_of(node: Node) -> Scenario:
     return scenario_from_parameters(values)
 
 
-def time_mode_of(node: Node) -> str:
-    """Declare and check ``time_mode``; lockstep switches ``use_sim_time`` on."""
-    mode = declare(node, 'time_mode', 'realtime', 'realtime (wall clock, timers at 1/tau) or '
-                   'lockstep (/clock advanced by lockstep_clock when every robot reported)')
-    if mode not in TIME_MODES:
-        raise StartupError(f'time_mode = {mode!r}: must be one of {", ".join(TIME_MODES)}')
+def follow_time_mode(node: Node, mode: str) -> str:
+    """``mode`` (the node's ``time_mode``); lockstep switches ``use_sim_time`` on."""
     if mode == 'lockstep' and not node.get_parameter('use_sim_time').value:
         node.set_parameters([Parameter('use_sim_time', Parameter.Type.BOOL, True)])
-    return str(mode)
+    return mode
+
+
+def scenario_and_options(node: Node, table: Sequence[Option],
+                         defaults: Optional[Mapping[str, Any]] = None) -> NodeOptions:
+    """The scenario parameters and ``table`` declared on ``node``; a ``time_mode`` of lockstep
+    switches ``use_sim_time`` on."""
+    declare_scenario(node)
+    options = NodeOptions(node, table, defaults)
+    if 'time_mode' in options.options:
+        follow_time_mode(node, options['time_mode'])
+    return options

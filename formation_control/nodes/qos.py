@@ -4,12 +4,11 @@ from __future__ import annotations
 from typing import Tuple
 
 from rclpy.duration import Duration
-from rclpy.node import Node
 from rclpy.qos import (DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSProfile,
                        ReliabilityPolicy)
 
 from formation_control.core.stamps import NS_PER_S
-from formation_control.nodes.parameters import declare
+from formation_control.nodes.parameters import NodeOptions
 
 
 #: State and commands: reliable, keep last 50 (at 100 Hz this is 0.5 s of slack for a slow
@@ -64,19 +63,12 @@ def control_qos(mode: str) -> QoSProfile:
     return CONTROL_QOS if mode == 'realtime' else LOCKSTEP_STATE_QOS
 
 
-def declare_qos_monitoring(node: Node, mode: str) -> Tuple[float, float]:
-    """Declare ``qos_deadline`` and ``qos_liveliness_lease`` [s]: (deadline, lease), 0 = none.
-
-    -1 (the default) means 0.5 s and 1.0 s in realtime and none in lockstep (a lockstep run may
-    pause for a slow node; wall-clock deadlines mean nothing there).
-    """
-    deadline = declare(node, 'qos_deadline', -1.0,
-                       'state topics: DDS deadline offered by publishers and requested by the '
-                       f'checker [s] (-1: {REALTIME_DEADLINE} s in realtime, none in lockstep; '
-                       '0: none)', -1.0, 3600.0)
-    lease = declare(node, 'qos_liveliness_lease', -1.0,
-                    'state topics: DDS liveliness lease (automatic) [s] (-1: '
-                    f'{REALTIME_LEASE} s in realtime, none in lockstep; 0: none)', -1.0, 3600.0)
+def qos_monitoring(options: NodeOptions, mode: str) -> Tuple[float, float]:
+    """The node's ``qos_deadline`` and ``qos_liveliness_lease`` [s]: (deadline, lease), 0 =
+    none. -1 (the default) means REALTIME_DEADLINE and REALTIME_LEASE in realtime and none in
+    lockstep (a lockstep run may pause for a slow node; wall-clock deadlines mean nothing
+    there)."""
+    deadline, lease = options['qos_deadline'], options['qos_liveliness_lease']
     realtime = mode == 'realtime'
     if deadline < 0:
         deadline = REALTIME_DEADLINE if realtime else 0.0

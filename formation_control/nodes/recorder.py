@@ -13,26 +13,25 @@ properly; a bag cut short by SIGKILL keeps every chunk flushed before it.
 """
 from __future__ import annotations
 
-from functools import partial
 import importlib
 import re
 import time
+from functools import partial
 from pathlib import Path
 from typing import Any, Dict, List, Optional, Sequence, Tuple
 
 from rclpy.clock import Clock as RclClock, ClockType
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
-from rcl_interfaces.msg import ParameterDescriptor
-
-from formation_control.bag.schemas import UnknownMessageType, definition
-from formation_control.bag.writer import BagError, BagWriter, qos_dict, run_custom_data
 from rclpy.parameter import Parameter
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
+from formation_control.bag.schemas import definition, UnknownMessageType
+from formation_control.bag.writer import BagError, BagWriter, qos_dict, run_custom_data
 from formation_control.core.config import SCHEMA
+from formation_control.core.node_options import RECORDER
 from formation_control.nodes.cdr import stamp_at
 from formation_control.nodes.graph import formation_topics
-from formation_control.nodes.parameters import declare, declare_scenario, scenario_of, StartupError
+from formation_control.nodes.parameters import scenario_and_options, scenario_of, StartupError
 from formation_control.nodes.runtime import run
 
 DEFAULT_REGEX = r'^/(formation|robot[^/]*)(/.*)?$|^/diagnostics$|^/clock$'
@@ -92,41 +91,26 @@ def _stamp_offset(msgtype: str, msgdef: str) -> int:
 class Recorder(Node):
     """Records topics into a rosbag2 MCAP bag."""
 
+    OPTIONS = RECORDER
+
     def __init__(self, **kwargs: Any) -> None:
         super().__init__('recorder', **kwargs)
-        output = declare(self, 'output', '', 'bag directory to create (must not exist)')
-        topics = self.declare_parameter(
-            'topics', None, ParameterDescriptor(
-                description='exact topic names to record (overrides regex)',
-                dynamic_typing=True)).value
-        regex = declare(self, 'regex', '', 'record topics matching this regex (default: the '
-                        'formation\'s topics, see topics)')
-        declare_scenario(self)
+        self.options = scenario_and_options(self, self.OPTIONS)
+        output = self.options['output']
+        topics = self.options['topics']
+        regex = self.options['regex']
         scenario = scenario_of(self) if scenario_values(self) else None
         if not topics and not regex and scenario is not None:
             topics = formation_topics(scenario.follower_names)
-        try:
-            self.regex = re.compile(regex or DEFAULT_REGEX)
-        except re.error as exc:
-            raise StartupError(f'regex = {regex!r}: {exc}') from exc
+        self.regex = re.compile(regex or DEFAULT_REGEX)
         self.failed = ''
-        compression = declare(self, 'compression', 'zstd', 'chunk compression: zstd, lz4, none')
-        chunk_size = declare(self, 'chunk_size', 1 << 20, 'uncompressed chunk size [bytes]',
-                             64, 1 << 30)
-        max_size = declare(self, 'max_bag_size', 0, 'split beyond this size [bytes], 0: never',
-                           0, 1 << 40)
-        max_duration = declare(self, 'max_bag_duration', 0.0,
-                               'split after this many seconds, 0: never', 0.0, 1e9)
-        self.log_time = declare(self, 'log_time', 'auto',
-                                'receive | header | auto (header when use_sim_time)')
-        run_info = declare(self, 'run_info', '', 'free text stored with the bag as its custom '
-                           'data formation_control.run (run_formation.sh puts a JSON line '
-                           'there: config, time mode, layout, duration, commit, date)')
+        compression = self.options['compression']
+        chunk_size = self.options['chunk_size']
+        max_size = self.options['max_bag_size']
+        max_duration = self.options['max_bag_duration']
+        self.log_time = self.options['log_time']
+        run_info = self.options['run_info']
         self.topic_list: Optional[List[str]] = list(topics) if topics else None
-        if not output:
-            raise StartupError('output = "": name the bag directory to create')
-        if self.log_time not in ('auto', 'receive', 'header'):
-            raise StartupError(f'log_time = {self.log_time!r}: must be receive, header or auto')
         if self.log_time == 'auto':
             self.log_time = 'header' if self.get_parameter('use_sim_time').value else 'receive'
         try:

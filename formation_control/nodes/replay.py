@@ -22,12 +22,12 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rosgraph_msgs.msg import Clock
 
 from formation_control.bag.reader import BagReadError, RawMessage, read_raw
+from formation_control.core.node_options import REPLAY
 from formation_control.nodes.messages import time_msg
-from formation_control.nodes.parameters import declare, StartupError
-from formation_control.nodes.qos import (CLOCK_QOS, declare_qos_monitoring, LATCHED_QOS,
-                                         with_monitoring)
-from formation_control.nodes.runtime import run
+from formation_control.nodes.parameters import NodeOptions, StartupError
+from formation_control.nodes.qos import CLOCK_QOS, LATCHED_QOS, qos_monitoring, with_monitoring
 from formation_control.nodes.recorder import get_message
+from formation_control.nodes.runtime import run
 
 REPLAY_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
                         reliability=ReliabilityPolicy.RELIABLE,
@@ -51,27 +51,19 @@ def _latched_topics(metadata: Optional[Dict[str, Any]]) -> Set[str]:
 class Replay(Node):
     """Publishes a bag's messages at their recorded times."""
 
+    OPTIONS = REPLAY
+
     def __init__(self, **kwargs: Any) -> None:
         super().__init__('replay', **kwargs)
-        bag = declare(self, 'bag', '', 'bag directory or .mcap file to replay')
-        self.rate = declare(self, 'rate', 1.0, 'playback speed factor', 0.001, 1e6)
-        self.publish_clock = declare(self, 'publish_clock', False,
-                                     'publish /clock at the messages\' log times')
-        regex = declare(self, 'topics_regex', '.*', 'replay only topics matching this regex')
-        self.start_delay = declare(self, 'start_delay', 1.0,
-                                   'wall time to wait for subscribers before the first message '
-                                   '[s]', 0.0, 3600.0)
-        self.wait_for_subscribers = declare(
-            self, 'wait_for_subscribers', False,
-            'also wait until every replayed topic has a subscriber before the first message')
+        self.options = NodeOptions(self, self.OPTIONS)
+        bag = self.options['bag']
+        self.rate = self.options['rate']
+        self.publish_clock = self.options['publish_clock']
+        pattern = re.compile(self.options['topics_regex'])
+        self.start_delay = self.options['start_delay']
+        self.wait_for_subscribers = self.options['wait_for_subscribers']
         # offered like the nodes that recorded it, so that a realtime checker matches
-        replay_qos = with_monitoring(REPLAY_QOS, *declare_qos_monitoring(self, 'realtime'))
-        if not bag:
-            raise StartupError('bag = "": name the bag to replay')
-        try:
-            pattern = re.compile(regex)
-        except re.error as exc:
-            raise StartupError(f'topics_regex = {regex!r}: {exc}') from exc
+        replay_qos = with_monitoring(REPLAY_QOS, *qos_monitoring(self.options, 'realtime'))
         try:
             raw = read_raw(Path(bag))
         except BagReadError as exc:

@@ -22,24 +22,21 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from tf2_msgs.msg import TFMessage
 
-from formation_control.core.stamps import yaw_quaternion
 from formation_control.core.inputs import StateEcho, command_problem, stamp_problem
 from formation_control.core.kinematics import clamp_wheels, clip_wheel_speed, unicycle_step
-from formation_control.nodes.cdr import (JointStateWriter, OdometryWriter, TransformWriter,
-                                         header_stamp,
-                                         twist_stamped)
-from formation_control.nodes.visuals import (PATH_PERIOD, TF_QOS, TF_TOPIC, PathBuffer,
-                                             tf_message, transform)
-from formation_control.core.stamps import NS_PER_S
+from formation_control.core.node_options import ROBOT_SIM
+from formation_control.core.stamps import NS_PER_S, yaw_quaternion
+from formation_control.nodes.cdr import (header_stamp, JointStateWriter, OdometryWriter,
+                                         TransformWriter, twist_stamped)
 from formation_control.nodes.graph import UNKNOWN_NODE
 from formation_control.nodes.logs import OnceLogger
 from formation_control.nodes.messages import ns_to_step, stamp_ns, time_msg
-from formation_control.nodes.parameters import (declare, declare_scenario,
-                                                declare_serialized_publish, scenario_of,
-                                                StartupError, time_mode_of)
-from formation_control.nodes.qos import (CLOCK_QOS, control_qos, declare_qos_monitoring,
-                                         LATCHED_QOS, state_qos, with_monitoring)
+from formation_control.nodes.parameters import scenario_and_options, scenario_of, StartupError
+from formation_control.nodes.qos import (CLOCK_QOS, control_qos, LATCHED_QOS, qos_monitoring,
+                                         state_qos, with_monitoring)
 from formation_control.nodes.runtime import run
+from formation_control.nodes.visuals import (PATH_PERIOD, PathBuffer, TF_QOS, TF_TOPIC,
+                                             tf_message, transform)
 
 #: The wheel joints, as a URDF (TurtleBot3, ros2_control's diff_drive_controller) names them.
 WHEEL_JOINTS = ('wheel_left_joint', 'wheel_right_joint')
@@ -56,37 +53,22 @@ MAX_REALTIME_STEP = 10.0
 class RobotSim(Node):
     """Simulated robot in namespace /<name>."""
 
+    OPTIONS = ROBOT_SIM
+
     def __init__(self, **kwargs: Any) -> None:
         super().__init__('robot_sim', **kwargs)
-        declare_scenario(self)
-        self.mode = time_mode_of(self)
-        self.stamped = declare(self, 'cmd_vel_stamped', True,
-                               'cmd_vel is geometry_msgs/TwistStamped (false: Twist)')
-        self.cmd_source = declare(
-            self, 'cmd_vel_source', 'answer', 'which stamped commands the robot follows: answer '
-            '(only a command stamped with one of its own odometry stamps, as follower_controller '
-            'sends them: one command source, a foreign publisher is dropped and reported) or '
-            'any (every publisher, e.g. a teleop or a controller stamping with its own clock)')
-        if self.cmd_source not in ('answer', 'any'):
-            raise StartupError(f'cmd_vel_source = {self.cmd_source!r}: must be answer or any')
+        default_name = self.get_namespace().strip('/').split('/')[-1]
+        self.options = scenario_and_options(self, self.OPTIONS, {'robot_name': default_name})
+        self.mode = self.options['time_mode']
+        self.stamped = self.options['cmd_vel_stamped']
+        self.cmd_source = self.options['cmd_vel_source']
         # lockstep follows only answers: a step's command must be the one of that step
         self.follow_any = self.cmd_source == 'any' and self.mode == 'realtime'
-        self.cmd_timeout = declare(self, 'cmd_vel_timeout', 0.5,
-                                   'realtime: stop when the last command is older [s]',
-                                   0.0, 3600.0)
-        self.joint_states_every = declare(
-            self, 'joint_states_every', 0, 'publish joint_states and wheel_commands every this '
-            f'many steps; 0: every step up to {JOINT_STATES_ALL_UP_TO} followers, every '
-            f'{JOINT_STATES_LARGE_EVERY}th beyond (the wheel topics are two of a robot\'s four '
-            'per-step messages)', 0, 100000)
-        self.tf_every = declare(
-            self, 'tf_every', 1, 'publish the TF odom -> base_link every this many steps (1: '
-            'at every odometry stamp; in a large formation TF is a third of the messages the '
-            'recorder takes)', 1, 100000)
+        self.cmd_timeout = self.options['cmd_vel_timeout']
+        self.joint_states_every = self.options['joint_states_every']
+        self.tf_every = self.options['tf_every']
         self.published = 0
-        default_name = self.get_namespace().strip('/').split('/')[-1]
-        self.name = declare(self, 'robot_name', default_name,
-                            'follower name in formation.followers (default: the namespace)')
+        self.name = self.options['robot_name']
         self.scenario = scenario_of(self)
         followers = self.scenario.follower_names
         large = len(followers) > JOINT_STATES_ALL_UP_TO
@@ -123,7 +105,7 @@ class RobotSim(Node):
         self.pending: Dict[int, Any] = {}
         self.tick = -1
 
-        offered = with_monitoring(state_qos(self.mode), *declare_qos_monitoring(self, self.mode))
+        offered = with_monitoring(state_qos(self.mode), *qos_monitoring(self.options, self.mode))
         self.odom_pub = self.create_publisher(Odometry, 'odom', offered)
         self.odom_msg = Odometry()
         self.odom_msg.header.frame_id = f'{self.name}/odom'
@@ -142,7 +124,7 @@ class RobotSim(Node):
         self.tf_msg = tf_message([transform(
             self.odom_msg.header.frame_id, self.odom_msg.child_frame_id,
             self.odom_msg.header.stamp, self.x, self.y, self.theta)])
-        self.serialized = declare_serialized_publish(self)
+        self.serialized = self.options['serialized_publish']
         self.odom_writer = OdometryWriter(self.odom_msg.header.frame_id,
                                           self.odom_msg.child_frame_id)
         self.tf_writer = TransformWriter(self.odom_msg.header.frame_id,

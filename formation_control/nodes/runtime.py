@@ -7,11 +7,9 @@ import faulthandler
 import math
 import signal
 import sys
-import tempfile
 import textwrap
 import threading
 import time
-from pathlib import Path
 from typing import Any, Callable, List, Optional
 
 import rclpy
@@ -26,7 +24,8 @@ from rclpy.task import Future
 from formation_control.core.config import SCHEMA
 from formation_control.core.errors import ParameterError
 from formation_control.nodes.arguments import ArgumentError, checked_ros_args
-from formation_control.nodes.parameters import DECLARED, StartupError, declare
+from formation_control.core.node_options import help_text, PROCESS
+from formation_control.nodes.parameters import NodeOptions, StartupError
 
 
 #: How long the main loop lets the executor spin before it checks for a stop request [s].
@@ -51,61 +50,27 @@ def wants_help(argv: List[str]) -> bool:
     return any(a in ('-h', '--help') for a in plain[1:])
 
 
-def _example_config() -> Optional[str]:
-    """The installed Example 2 params file (what --help instantiates the node with)."""
-    try:
-        from ament_index_python.packages import get_package_share_directory
-        share = Path(get_package_share_directory('formation_control'))
-    except Exception:  # not installed: the source tree
-        share = Path(__file__).resolve().parents[2]
-    path = share / 'config' / 'example2_pentagon.yaml'
-    return str(path) if path.is_file() else None
-
-
-def print_help(node_factory: Callable[..., Any], exe: str) -> None:
-    """Usage, the node's docstring and every option it declares, with default and range."""
-    doc = (sys.modules[node_factory.__module__].__doc__ or '').strip()
+def print_help(node_class: Any, exe: str) -> None:
+    """Usage, the node's docstring and its options (its table ``node_class.OPTIONS``)."""
+    doc = (sys.modules[node_class.__module__].__doc__ or '').strip()
     print(f'usage: ros2 run formation_control {exe} --ros-args --params-file CONFIG '
           '[-p NAME:=VALUE ...] [-r __ns:=/NAME]\n')
     print(doc + '\n')
-    DECLARED.clear()
-    config = _example_config()
-    context = rclpy.Context()
-    with tempfile.TemporaryDirectory() as tmp:
-        ros_args = ['--ros-args', '--log-level', 'fatal', '-p', f'output:={tmp}/bag',
-                    '-r', '__ns:=/robot1']
-        if config:
-            ros_args += ['--params-file', config]
-        rclpy.init(args=[exe] + ros_args, context=context)
-        try:
-            node = node_factory(context=context)
-            if not node.has_parameter('executor'):
-                declare_executor(node)        # what run() declares for a node of its own
-            node.destroy_node()
-        except Exception:  # the options declared before the failure are still listed
-            pass
-        finally:
-            rclpy.try_shutdown(context=context)
+    options = tuple(node_class.OPTIONS)
+    if not any(option.name == 'executor' for option in options):
+        options += PROCESS                  # what run() declares for a node of its own
     print('options (-p NAME:=VALUE):')
-    for opt in DECLARED:
-        limits = ''
-        if opt['minimum'] is not None and opt['maximum'] is not None:
-            limits = f", range [{opt['minimum']:g}, {opt['maximum']:g}]"
-        print(f"  {opt['name']} (default {opt['default']!r}{limits})\n      "
-              f"{opt['description']}")
-    print('  use_sim_time (default False): follow /clock (set by time_mode:=lockstep)')
+    print(help_text(options))
+    print('  use_sim_time (bool, default false)\n      follow /clock (set by time_mode:=lockstep)')
     names = ', '.join(spec.name for spec in SCHEMA)
     print('\nscenario parameters (from the params file; read-only):')
     print(textwrap.fill(names, width=96, initial_indent='  ', subsequent_indent='  '))
 
 
-#: What ``executor`` may name: rclpy's SingleThreadedExecutor, MultiThreadedExecutor, or its C++
-#: EventsExecutor (rclpy.experimental; several times less CPU per callback).
-EXECUTORS = ('events', 'single', 'multi')
-
-
 def make_executor(kind: str, threads: int = 0) -> Any:
-    """The executor ``kind`` names (see :data:`EXECUTORS`)."""
+    """The executor ``kind`` names (the values of the ``executor`` option): rclpy's
+    SingleThreadedExecutor, MultiThreadedExecutor, or its C++ EventsExecutor
+    (rclpy.experimental; several times less CPU per callback)."""
     if kind == 'multi':
         return MultiThreadedExecutor(num_threads=threads or None)
     if kind == 'events':
@@ -115,13 +80,8 @@ def make_executor(kind: str, threads: int = 0) -> Any:
 
 
 def declare_executor(node: Node) -> str:
-    """Declare and check the ``executor`` option (default events)."""
-    kind = declare(node, 'executor', 'events',
-                   "events (rclpy's C++ events executor, the cheapest), single (rclpy's "
-                   'single-threaded executor) or multi (a thread pool)')
-    if kind not in EXECUTORS:
-        raise StartupError(f'executor = {kind!r}: must be one of {", ".join(EXECUTORS)}')
-    return str(kind)
+    """Declare and check the process's ``executor`` option (default events)."""
+    return str(NodeOptions(node, PROCESS)['executor'])
 
 
 def node_executor(node: Node) -> Any:
@@ -185,16 +145,16 @@ def arm_teardown_alarm(seconds: float) -> bool:
 def run_nodes(build: Callable[[], List[Any]], args: Optional[List[str]] = None,
               exit_code: Optional[Callable[[Any], int]] = None,
               until: Optional[Callable[[List[Any]], bool]] = None,
-              help_factory: Optional[Callable[..., Any]] = None,
+              help_factory: Optional[Any] = None,
               executor_factory: Optional[Callable[[List[Any]], Executor]] = None) -> None:
     """The Jazzy ``main()`` for the nodes ``build()`` returns: init, spin them with one
     executor (``executor_factory(nodes)``, default single-threaded), clean shutdown on Ctrl-C,
     SIGTERM or external shutdown.
 
-    ``--help`` prints the usage and the options of ``help_factory``. A bad parameter at
-    start-up ends the process with one line naming it and exit code 2. ``until(nodes)`` ends
-    spinning when true; ``exit_code(node)`` (after spinning, per node) gives the process
-    status, default 0.
+    ``--help`` prints the usage and the options of the node class ``help_factory``. A bad
+    parameter at start-up ends the process with one line naming it and exit code 2.
+    ``until(nodes)`` ends spinning when true; ``exit_code(node)`` (after spinning, per node)
+    gives the process status, default 0.
     """
     argv = list(sys.argv if args is None else args)
     exe = (argv[0] if argv else 'node').rsplit('/', 1)[-1]

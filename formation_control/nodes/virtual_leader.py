@@ -15,7 +15,6 @@ from typing import Any, List, Optional, Tuple
 import numpy as np
 from geometry_msgs.msg import PoseStamped, TwistStamped
 from nav_msgs.msg import Odometry, Path
-from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
 from rclpy.time import Time
 from rosgraph_msgs.msg import Clock
@@ -23,24 +22,22 @@ from tf2_msgs.msg import TFMessage
 
 from formation_control.core.controller import TrackingController
 from formation_control.core.kinematics import clamp_wheels, unicycle_step
+from formation_control.core.node_options import VIRTUAL_LEADER
 from formation_control.core.sim import leader_initial_pose
-from formation_control.core.trajectory import make_trajectory
-from formation_control.nodes.cdr import (OdometryWriter, PoseStampedWriter, TransformWriter,
-                                         header_stamp,
-                                         TwistStampedWriter)
-from formation_control.nodes.visuals import TF_QOS, TF_TOPIC, tf_message, transform
 from formation_control.core.stamps import NS_PER_S
+from formation_control.core.trajectory import make_trajectory
+from formation_control.nodes.cdr import (header_stamp, OdometryWriter, PoseStampedWriter,
+                                         TransformWriter, TwistStampedWriter)
 from formation_control.nodes.graph import (LEADER_CMD_TOPIC, LEADER_ODOM_TOPIC, LEADER_POSE_TOPIC,
                                            missing_subscriptions, REFERENCE_PATH_TOPIC,
                                            WORLD_FRAME)
 from formation_control.nodes.logs import OnceLogger
 from formation_control.nodes.messages import ns_to_step, time_msg, yaw_to_quaternion
-from formation_control.nodes.parameters import (declare, declare_scenario,
-                                                declare_serialized_publish, scenario_of,
-                                                StartupError, time_mode_of)
-from formation_control.nodes.qos import (CLOCK_QOS, declare_qos_monitoring, LATCHED_QOS, state_qos,
+from formation_control.nodes.parameters import scenario_and_options, scenario_of, StartupError
+from formation_control.nodes.qos import (CLOCK_QOS, LATCHED_QOS, qos_monitoring, state_qos,
                                          with_monitoring)
 from formation_control.nodes.runtime import run
+from formation_control.nodes.visuals import TF_QOS, TF_TOPIC, tf_message, transform
 
 
 #: The leader's body frame (REP-105 with the formation's prefix).
@@ -54,22 +51,18 @@ MAX_REALTIME_STEP = 10.0
 class VirtualLeader(Node):
     """The virtual leader (robot 0 of the paper's formation)."""
 
+    OPTIONS = VIRTUAL_LEADER
+
     def __init__(self, **kwargs: Any) -> None:
         super().__init__('virtual_leader', **kwargs)
-        declare_scenario(self)
-        self.mode = time_mode_of(self)
-        path_points = declare(self, 'path_points', 400, 'poses in the published reference path',
-                              2, 100000)
+        self.options = scenario_and_options(self, self.OPTIONS)
+        self.mode = self.options['time_mode']
         self.scenario = scenario_of(self)
         robot, ctrl = self.scenario.robot, self.scenario.controller
         self.tau = ctrl.sample_time
         self.tau_ns = int(round(self.tau * NS_PER_S))
         self.trajectory = make_trajectory(self.scenario.trajectory)
-        rate_limit = declare(self, 'theta_d_rate_limit', 'auto',
-                             'keep |theta_d_hat| of (7) within Omega_max: on, off, auto (on in '
-                             'realtime, off in lockstep)')
-        if rate_limit not in ('auto', 'on', 'off'):
-            raise StartupError(f'theta_d_rate_limit = {rate_limit!r}: must be auto, on or off')
+        rate_limit = self.options['theta_d_rate_limit']
         limited = rate_limit == 'on' or (rate_limit == 'auto' and self.mode == 'realtime')
         self.controller = TrackingController(robot.v_max, robot.omega_max, ctrl.eta_v,
                                              ctrl.eta_omega, ctrl.omega_margin, self.tau,
@@ -81,33 +74,23 @@ class VirtualLeader(Node):
         self.start_time: Optional[Time] = None     # realtime: t = 0 (first tick)
         self.last_time: Optional[Time] = None
 
-        offered = with_monitoring(state_qos(self.mode), *declare_qos_monitoring(self, self.mode))
+        monitoring = qos_monitoring(self.options, self.mode)
+        offered = with_monitoring(state_qos(self.mode), *monitoring)
         self.pose_pub = self.create_publisher(PoseStamped, LEADER_POSE_TOPIC, offered)
         self.odom_pub = self.create_publisher(Odometry, LEADER_ODOM_TOPIC, offered)
         self.cmd_pub = self.create_publisher(TwistStamped, LEADER_CMD_TOPIC, offered)
         self.path_pub = self.create_publisher(Path, REFERENCE_PATH_TOPIC, LATCHED_QOS)
         self.tf_pub = self.create_publisher(TFMessage, TF_TOPIC, TF_QOS)   # world -> leader
-        self.path_points = int(path_points)
-        self.serialized = declare_serialized_publish(self)
+        self.path_points = self.options['path_points']
+        self.serialized = self.options['serialized_publish']
         self.pose_writer = PoseStampedWriter(WORLD_FRAME)
         self.odom_writer = OdometryWriter(WORLD_FRAME, LEADER_FRAME)
         self.tf_writer = TransformWriter(WORLD_FRAME, LEADER_FRAME)
         self.cmd_writer = TwistStampedWriter(LEADER_FRAME)
-        self.wait_for_nodes = [n for n in self.declare_parameter(
-            'wait_for_nodes', [''], ParameterDescriptor(
-                description='realtime, with wait_for_graph: nodes (e.g. checker, recorder) that '
-                'must subscribe to the robot state topics before t = 0',
-                read_only=True)).value if n]
-        self.wait_for_graph = declare(
-            self, 'wait_for_graph', False, 'realtime: start (t = 0) only when every follower\'s '
-            'controller and robot_sim and every node of wait_for_nodes are subscribed')
-        self.start_delay = declare(self, 'start_delay', 2.0,
-                                   'realtime, with wait_for_graph: wall time between the graph '
-                                   'being complete and t = 0 [s]', 0.0, 60.0)
-        self.ready_file = declare(self, 'ready_file', '',
-                                  'a file written when the leader takes its first step (t = 0): '
-                                  'JSON with the stamp of t = 0 and the wall time; what scripts '
-                                  'wait for ("": none)')
+        self.wait_for_nodes = self.options['wait_for_nodes']
+        self.wait_for_graph = self.options['wait_for_graph']
+        self.start_delay = self.options['start_delay']
+        self.ready_file = self.options['ready_file']
         if self.ready_file and not os.path.isdir(os.path.dirname(os.path.abspath(
                 self.ready_file))):
             raise StartupError(f'ready_file = {self.ready_file!r}: its directory does not exist')
