@@ -29,7 +29,7 @@ from rclpy.qos import QoSProfile  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 from tf2_msgs.msg import TFMessage  # noqa: E402
 
-from formation_control.nodes import cdr  # noqa: E402
+from formation_control.nodes import cdr_writers as cdr  # noqa: E402
 from formation_control.nodes.messages import time_msg  # noqa: E402
 from formation_control.nodes.visuals import tf_message, transform  # noqa: E402
 

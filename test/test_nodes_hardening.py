@@ -414,7 +414,7 @@ def test_drives_a_robot_it_did_not_start(ctx, tmp_path):
             executor.spin_once(timeout_sec=0.01)
             if leader.step > 100:
                 x, y, _ = odom_to_world(origin, robot.x, robot.y, robot.yaw)
-                gx, gy = slot_goal(leader.x, leader.y, leader.theta, 2.0, 0.0)
+                gx, gy = slot_goal(*leader.pose, 2.0, 0.0)
                 errors.append(math.hypot(gx - x, gy - y))
         assert ctrl.stamped is False and len(errors) > 200
         assert max(errors) < b_D, (max(errors), b_D)

@@ -6,7 +6,8 @@ simulator compiles the very same code into its kernel.
 from __future__ import annotations
 
 import math
-from typing import Tuple
+from dataclasses import dataclass, field
+from typing import List, Tuple
 
 from formation_control.core._jit import jitable
 
@@ -92,3 +93,37 @@ def implausible_motion(previous: Tuple[float, float, float], current: Tuple[floa
     turn = abs(math.remainder(current[2] - previous[2], 2.0 * math.pi))
     return (distance > 2.0 * v_max * dt + slack_distance
             or turn > 2.0 * omega_max * dt + slack_angle)
+
+
+@dataclass
+class DiffDriveState:
+    """A differential-drive robot moved by (34) under the wheel clamp (1), one step at a time
+    (what ``robot_sim`` holds).
+
+    The pose (``x``, ``y`` [m], ``theta`` [rad], continuous), the body speeds applied over the
+    last step (``v`` [m/s], ``omega`` [rad/s]), the wheel speeds commanded before the clamp and
+    applied after it (right, left) [rad/s], and the wheel angles (right, left) [rad].
+    """
+
+    x: float
+    y: float
+    theta: float
+    v: float = 0.0
+    omega: float = 0.0
+    wheels_cmd: Tuple[float, float] = (0.0, 0.0)
+    wheels_applied: Tuple[float, float] = (0.0, 0.0)
+    wheel_angle: List[float] = field(default_factory=lambda: [0.0, 0.0])
+
+    def step(self, v_cmd: float, omega_cmd: float, dt: float, wheel_radius: float,
+             wheel_base: float, max_wheel_speed: float) -> None:
+        """Hold the command (v_cmd [m/s], omega_cmd [rad/s]) for ``dt`` [s]: the wheel speeds
+        it asks for, clipped to ``max_wheel_speed`` [rad/s] (1), then the exact step (34)."""
+        self.v, self.omega, right, left, _ = clamp_wheels(v_cmd, omega_cmd, wheel_radius,
+                                                          wheel_base, max_wheel_speed)
+        self.wheels_cmd = (right, left)
+        self.wheels_applied = (clip_wheel_speed(right, max_wheel_speed),
+                               clip_wheel_speed(left, max_wheel_speed))
+        self.wheel_angle[0] += self.wheels_applied[0] * dt
+        self.wheel_angle[1] += self.wheels_applied[1] * dt
+        self.x, self.y, self.theta = unicycle_step(self.x, self.y, self.theta, self.v,
+                                                   self.omega, dt)

@@ -34,6 +34,7 @@ from rclpy.clock import Clock as RclClock, ClockType
 from rclpy.node import Node
 
 from formation_control.core.inputs import pose_problem
+from formation_control.core.json_ready import write_json
 from formation_control.core.node_options import CHECKER
 from formation_control.core.separation import SeparationMonitor
 from formation_control.core.stamps import NS_PER_S, yaw_of
@@ -43,8 +44,7 @@ from formation_control.nodes.checker_publishers import PublisherWatch
 from formation_control.nodes.checker_qos import MonitoredSubscriptions
 from formation_control.nodes.checker_views import FormationViews
 from formation_control.nodes.checker_watch import (robot_status, robot_summary, RobotWatch,
-                                                   separation_status, summary_line,
-                                                   write_summary)
+                                                   separation_status, summary_line)
 from formation_control.nodes.graph import LEADER_CMD_TOPIC, LEADER_ODOM_TOPIC, REFERENCE_PATH_TOPIC
 from formation_control.nodes.messages import stamp_ns
 from formation_control.nodes.parameters import scenario_and_options, scenario_of
@@ -208,7 +208,7 @@ class Checker(Node):
                                       f'{item["topic"]} (from t = {item["first_seen"]:.2f} s)')
         path = self.options['summary_path']
         if path:
-            error = write_summary(path, summary)
+            error = write_json(path, summary)
             if error is not None:
                 self.get_logger().error(f'cannot write the summary to {path}: {error}')
                 return 1

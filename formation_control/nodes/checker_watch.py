@@ -4,17 +4,14 @@
 here, the checker (:mod:`formation_control.nodes.checker`) feeds it."""
 from __future__ import annotations
 
-import json
 import math
 from dataclasses import dataclass, field
-from pathlib import Path
-from typing import Any, Dict, List, Optional, Set, Tuple
+from typing import Any, Dict, List, Set, Tuple
 
 from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
 
 from formation_control.core.episodes import Episode, EpisodeTracker, LimitSummary
 from formation_control.core.inputs import StateEcho
-from formation_control.core.json_ready import json_ready
 from formation_control.core.separation import SeparationReport
 
 
@@ -187,18 +184,3 @@ def summary_line(name: str, r: Dict[str, Any]) -> str:
             f'{r["wheel_saturation_steps"]} wheel-saturated steps'
             + (f', {r["foreign_commands"]} foreign commands (peak |omega| '
                f'{r["foreign_max_abs_omega"]:.3f} rad/s)' if r['foreign_commands'] else ''))
-
-
-def write_summary(path: str, summary: Dict[str, Any]) -> Optional[str]:
-    """Write ``summary`` (JSON) to ``path`` whole or not at all (through a ``.part`` file);
-    the error in words, or None."""
-    target = Path(path)
-    tmp = target.with_name(target.name + '.part')
-    try:
-        target.parent.mkdir(parents=True, exist_ok=True)
-        tmp.write_text(json.dumps(json_ready(summary), indent=2) + '\n')
-        tmp.replace(target)           # never a half-written summary
-    except OSError as exc:
-        tmp.unlink(missing_ok=True)
-        return str(exc.strerror or exc)
-    return None

@@ -10,7 +10,7 @@ from geometry_msgs.msg import Twist, TwistStamped
 from rclpy.node import Node
 from rclpy.qos import QoSProfile
 
-from formation_control.nodes.cdr import TwistStampedWriter, TwistWriter
+from formation_control.nodes.cdr_writers import TwistStampedWriter, TwistWriter
 from formation_control.nodes.messages import time_msg
 
 

@@ -25,31 +25,28 @@ from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from tf2_msgs.msg import TFMessage
 
 from formation_control.core.controller import TrackingController, unwrap_against
 from formation_control.core.errors import ParameterError
 from formation_control.core.formation import changed_slot, SLOT_OPTIONS, slot_goal
-from formation_control.core.frames import check_origin, IDENTITY, odom_to_world, OdomFrames
+from formation_control.core.frames import check_origin
 from formation_control.core.leader_predictor import LeaderPredictor
 from formation_control.core.neighbours import NeighbourPoses
 from formation_control.core.node_options import FOLLOWER_CONTROLLER
 from formation_control.core.params import lookahead_speed
 from formation_control.core.safety import compiled_safety_filter
-from formation_control.core.stamps import NS_PER_S, yaw_of
+from formation_control.core.stamps import NS_PER_S
 from formation_control.nodes.cdr import frame_id, odometry_pose, pose_stamped
 from formation_control.nodes.command_output import CommandOutput
+from formation_control.nodes.follower_frames import FollowerFrames
 from formation_control.nodes.follower_inputs import neighbour_key, PoseInputs
 from formation_control.nodes.follower_modes import LockstepMode, RealtimeMode
-from formation_control.nodes.graph import LEADER_POSE_TOPIC, WORLD_FRAME
+from formation_control.nodes.graph import LEADER_POSE_TOPIC
 from formation_control.nodes.logs import OnceLogger
-from formation_control.nodes.messages import finite
 from formation_control.nodes.parameters import scenario_and_options, scenario_of, StartupError
 from formation_control.nodes.qos import (control_qos, qos_monitoring, state_qos,
                                          with_monitoring)
 from formation_control.nodes.runtime import run
-from formation_control.nodes.visuals import (TF_STATIC_LISTEN_QOS, TF_STATIC_QOS,
-                                             TF_STATIC_TOPIC, tf_message, transform)
 
 
 Pose = Tuple[float, float, float]
@@ -130,6 +127,7 @@ class FollowerController(Node):
         self.output = CommandOutput(self, 'cmd_vel', f'{self.name}/base_link', self.stamped,
                                     self.options['serialized_publish'], offered)
         self.cmd_pub = self.output.publisher
+        self.frames = FollowerFrames(self, self.name, self.odom_origin)
         # raw: the poses are read from the CDR bytes (formation_control.nodes.cdr), 40x cheaper
         self.create_subscription(PoseStamped, LEADER_POSE_TOPIC, self._on_leader,
                                  control_qos(self.mode), raw=True)
@@ -138,12 +136,6 @@ class FollowerController(Node):
         if self.neighbours is not None:
             self._subscribe_neighbours(others)
         self.options.on_change = self._slot_changed
-        # /tf_static: world -> the robot's odom frame, from odom_origin (REP-105); the frame is
-        # <robot>/odom until the robot's odometry names its own (a robot it did not start)
-        self.tf_static_pub = self.create_publisher(TFMessage, TF_STATIC_TOPIC, TF_STATIC_QOS)
-        self.odom_frame = ''
-        self.heard_odom = False
-        self._publish_odom_origin(f'{self.name}/odom')
         self.get_logger().info(f'{self.name}: slot R = {slot.radius:g} m, alpha = '
                                f'{slot.angle:.4f} rad, {self.mode}')
 
@@ -151,9 +143,7 @@ class FollowerController(Node):
         """Collision avoidance: the other followers' odometry, and where their odom frames are
         in the world frame as their controllers announce them (odom_origin -> /tf_static): a
         robot the formation did not start is seen where it is."""
-        self.frames = OdomFrames(WORLD_FRAME)
-        self.create_subscription(TFMessage, TF_STATIC_TOPIC, self._on_tf_static,
-                                 TF_STATIC_LISTEN_QOS)
+        self.frames.listen()
         for other in others:
             topic = f'/{other}/odom'
             self.inputs.add(neighbour_key(other), partial(self.count_publishers, topic))
@@ -188,11 +178,9 @@ class FollowerController(Node):
 
     def _on_odom(self, data: bytes) -> None:
         odom = odometry_pose(data)
-        if not self.heard_odom:                 # the robot's own name for its odom frame
-            self.heard_odom = True
-            self._publish_odom_origin(frame_id(data))
+        self.frames.odometry_frame(frame_id(data))     # the robot's own name for its frame
         checked = self.inputs.checked('own', 'own', 'odometry', odom[0], *odom[1:],
-                                      self._own_to_world)
+                                      self.frames.own_to_world)
         if checked is not None:
             self.time_mode.take_own(odom[0], *checked)
 
@@ -201,32 +189,9 @@ class FollowerController(Node):
         odom = odometry_pose(data)
         checked = self.inputs.checked(neighbour_key(name), 'neighbours',
                                       f'odometry of neighbour {name}', odom[0], *odom[1:],
-                                      partial(self.frames.to_world, frame_id(data)))
+                                      partial(self.frames.others.to_world, frame_id(data)))
         if checked is not None:
             self.time_mode.take_neighbour(name, odom[0], checked[0])
-
-    def _own_to_world(self, x: float, y: float, yaw: float) -> Pose:
-        """The own odometry (in this robot's odom frame, at ``odom_origin``) in the world."""
-        if self.odom_origin == IDENTITY:
-            return x, y, yaw
-        return odom_to_world(self.odom_origin, x, y, yaw)
-
-    def _on_tf_static(self, msg: TFMessage) -> None:
-        """world -> <robot>/odom transforms (safety on): where the neighbours' odom frames are."""
-        for tf in msg.transforms:
-            r, t = tf.transform.rotation, tf.transform.translation
-            if finite(t.x, t.y, r.x, r.y, r.z, r.w):
-                self.frames.offer(tf.header.frame_id, tf.child_frame_id,
-                                  (float(t.x), float(t.y), yaw_of(r.x, r.y, r.z, r.w)))
-
-    def _publish_odom_origin(self, frame: str) -> None:
-        """/tf_static world -> ``frame`` (the robot's odom frame) at ``odom_origin``."""
-        if not frame or frame == self.odom_frame:
-            return
-        self.odom_frame = frame
-        x, y, yaw = self.odom_origin
-        self.tf_static_pub.publish(tf_message([transform(
-            WORLD_FRAME, frame, self.get_clock().now().to_msg(), x, y, yaw)]))
 
     @property
     def leader(self) -> Optional[Pose]:

@@ -20,7 +20,8 @@ from rosgraph_msgs.msg import Clock
 
 from formation_control.core.node_options import LOCKSTEP_CLOCK
 from formation_control.core.stamps import NS_PER_S
-from formation_control.nodes.cdr import clock_bytes, header_stamp
+from formation_control.nodes.cdr import header_stamp
+from formation_control.nodes.cdr_writers import clock_bytes
 from formation_control.nodes.graph import LEADER_POSE_TOPIC, missing_subscriptions
 from formation_control.nodes.messages import ns_to_step
 from formation_control.nodes.parameters import scenario_and_options, scenario_of
