@@ -92,10 +92,11 @@ class Checker(Node):
         self.views = FormationViews(self, self.scenario, self.robots,
                                     self.options['markers_every'], self.options['errors_every'])
         # separation of the followers: per stamp once all reported (lockstep), else each
-        # robot's newest position against the others' (realtime)
+        # robot's newest position against the others' (realtime); chosen here once
         self.separation = SeparationMonitor(self.scenario.barrier.separation, followers)
         self.positions_at: Dict[int, Dict[str, Tuple[float, float]]] = {}
         self.newest_positions: Dict[str, Tuple[float, float]] = {}
+        self._sample_separation = self._at_stamp if self.mode == 'lockstep' else self._newest
         self.create_timer(self.options['diagnostics_period'], self._publish_diagnostics)
         # who publishes each robot's command and state: a publisher replaced by another is a
         # restarted node (checked on the steady clock, also while simulated time stands still)
@@ -136,18 +137,10 @@ class Checker(Node):
         if len(self.scenario.follower_names) < 2:
             return
         t = stamp / NS_PER_S - self.t0          # since the leader's t = 0
-        if self.mode == 'lockstep':
-            at = self.positions_at.setdefault(stamp, {})
-            at.setdefault(name, position)
-            if len(at) < len(self.scenario.follower_names):
-                while len(self.positions_at) > POSITIONS_KEPT:
-                    del self.positions_at[next(iter(self.positions_at))]
-                return
-            del self.positions_at[stamp]
-            started, ended = self.separation.sample(t, at)
-        else:
-            self.newest_positions[name] = position
-            started, ended = self.separation.update(t, name, self.newest_positions)
+        sampled = self._sample_separation(t, name, stamp, position)
+        if sampled is None:
+            return
+        started, ended = sampled
         for a, b, d in started:
             self.get_logger().warning(
                 f'{a} and {b} closer than 2 r = {self.separation.contact:g} m at t = {t:.2f} '
@@ -156,6 +149,24 @@ class Checker(Node):
             self.get_logger().info(
                 f'{a} and {b} apart again after t = {episode.end:.2f} s (closest '
                 f'{episode.minimum:.3f} m at t = {episode.time:.2f} s)')
+
+    def _at_stamp(self, t: float, name: str, stamp: int,
+                  position: Tuple[float, float]) -> Optional[Tuple[Any, Any]]:
+        """lockstep: every follower's position at ``stamp``, once all of them are here."""
+        at = self.positions_at.setdefault(stamp, {})
+        at.setdefault(name, position)
+        if len(at) < len(self.scenario.follower_names):
+            while len(self.positions_at) > POSITIONS_KEPT:
+                del self.positions_at[next(iter(self.positions_at))]
+            return None
+        del self.positions_at[stamp]
+        return self.separation.sample(t, at)
+
+    def _newest(self, t: float, name: str, stamp: int,
+                position: Tuple[float, float]) -> Optional[Tuple[Any, Any]]:
+        """realtime: each robot's newest position against the others'."""
+        self.newest_positions[name] = position
+        return self.separation.update(t, name, self.newest_positions)
 
     def _on_reference_path(self, msg: Path) -> None:
         self.t0 = stamp_ns(msg.header.stamp) / NS_PER_S     # the leader's t = 0

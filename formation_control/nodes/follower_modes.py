@@ -119,7 +119,6 @@ class RealtimeMode:
             f.log.clear('jump_leader pose')
         if self.predictor.offer(pose, stamp, time.monotonic_ns()):
             f.restart_estimator()                    # estimator (7) restarts
-            f.log.clear('leader_lost', f'{f.name}: leader pose again, resuming', f.info)
 
     def take_own(self, stamp: int, raw: Pose, verdict: str) -> None:
         f = self.follower
@@ -135,6 +134,9 @@ class RealtimeMode:
                             f'{self.leader_timeout} s: commanding zero')
             f.send(0.0, 0.0, stamp)
             return
+        # the episode ends once the leader has been back for a while (OnceLogger's quiet
+        # time): one line per loss, however many odometry messages it lasted
+        f.log.clear('leader_lost', f'{f.name}: leader pose again, resuming', f.info)
         leader = self.predictor.at(stamp)
         dt = None
         if self.last_command_stamp is not None:
