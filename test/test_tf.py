@@ -63,6 +63,10 @@ def test_tf_equals_every_odometry_pose_and_static_frames_place_every_robot(ex2_r
         assert (origin.translation.x, origin.translation.y, origin.rotation.w) == (0, 0, 1)
 
 
+def _stamp_of(msg):
+    return msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+
+
 def test_markers_paths_and_formation_error(ex2_run):
     _, out, _ = ex2_run
     msgs = _messages(out / 'bag')
@@ -95,6 +99,20 @@ def test_markers_paths_and_formation_error(ex2_run):
         d = np.array([e.vector.z for e in errors])
         assert_allclose(d, np.hypot([e.vector.x for e in errors], [e.vector.y for e in errors]))
         assert d[-1] < d[0]                          # converging to its slot
+        # lockstep: each error is e = B_des(t_k) - p(t_k), the leader pose and the robot's
+        # odometry of the same stamp (an error never waits on a newer or older leader pose)
+        leader_at = {_stamp_of(o): o.pose.pose for o in msgs['/formation/leader/odom']}
+        own_at = {_stamp_of(o): o.pose.pose for o in msgs[f'/{name}/odom']}
+        slot = sc.formation.slots[sc.follower_names.index(name)]
+        for e in errors:
+            lp, op = leader_at[_stamp_of(e)], own_at[_stamp_of(e)]
+            lyaw = 2 * math.atan2(lp.orientation.z, lp.orientation.w)
+            gx, gy = slot_goal(lp.position.x, lp.position.y, lyaw, slot.radius, slot.angle)
+            assert_allclose([e.vector.x, e.vector.y], [gx - op.position.x, gy - op.position.y],
+                            atol=1e-12)
+        # one error per errors_every distinct states: t_0, t_10, ... on every run
+        stamps = sorted(_stamp_of(e) for e in errors)
+        assert stamps == [k * 100_000_000 for k in range(len(stamps))]
 
 
 def test_the_marker_cache_equals_building_the_markers_anew():

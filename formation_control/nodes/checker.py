@@ -90,7 +90,8 @@ class Checker(Node):
                                  LATCHED_QOS)
         self.diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
         self.views = FormationViews(self, self.scenario, self.robots,
-                                    self.options['markers_every'], self.options['errors_every'])
+                                    self.options['markers_every'], self.options['errors_every'],
+                                    self.mode == 'lockstep')
         # separation of the followers: per stamp once all reported (lockstep), else each
         # robot's newest position against the others' (realtime); chosen here once
         self.separation = SeparationMonitor(self.scenario.barrier.separation, followers)

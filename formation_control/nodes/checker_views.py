@@ -1,11 +1,13 @@
 """What the checker publishes for a viewer (RViz, Foxglove): ``/formation/markers`` (slots,
 polygon, leader, bodies, violations) every ``markers_every`` leader states, and per follower
 ``/<robot>/formation_error`` (geometry_msgs/Vector3Stamped: e_x, e_y [m] in the world frame,
-D [m] of (36) in ``vector.z``) every ``errors_every`` states of the robot."""
+D [m] of (36) in ``vector.z``) every ``errors_every`` states of the robot. In lockstep a
+robot's error at t_k is against the leader pose of t_k (a state waits for it), so the topic is
+the same on every run; in realtime against the newest leader pose."""
 from __future__ import annotations
 
 import math
-from typing import Dict, Tuple
+from typing import Dict, List, Tuple
 
 from geometry_msgs.msg import Vector3Stamped
 from rclpy.node import Node
@@ -27,8 +29,12 @@ class FormationViews:
     """The markers and formation errors of ``scenario``'s formation, from ``robots``."""
 
     def __init__(self, node: Node, scenario: Scenario, robots: Dict[str, RobotWatch],
-                 markers_every: int, errors_every: int) -> None:
+                 markers_every: int, errors_every: int, lockstep: bool) -> None:
         self.scenario = scenario
+        self.lockstep = lockstep
+        #: lockstep: follower states waiting for the leader pose of their stamp
+        self.waiting: Dict[int, List[Tuple[RobotWatch, Tuple[float, float]]]] = {}
+        self.last_stamp: Dict[str, int] = {}          # robot -> its newest state's stamp
         self.robots = robots
         self.markers_every, self.errors_every = markers_every, errors_every
         formation = scenario.formation
@@ -44,10 +50,15 @@ class FormationViews:
     def leader_state(self, stamp: int, pose: Tuple[float, float, float]) -> None:
         """A leader state: kept for the followers' errors; every ``markers_every``-th one the
         formation's markers at that instant (slots from the leader pose, every robot's body,
-        every violation so far)."""
+        every violation so far). A stamp seen before (a repeated lockstep tick) is not counted
+        again."""
+        if stamp in self.leader_poses:
+            return
         self.leader_poses[stamp] = pose
         while len(self.leader_poses) > LEADER_POSES_KEPT:
             del self.leader_poses[next(iter(self.leader_poses))]
+        for watch, position in self.waiting.pop(stamp, ()):
+            self._error(watch, stamp, position)
         self.leader_states += 1
         if not self.markers_every or (self.leader_states - 1) % self.markers_every:
             return
@@ -66,9 +77,20 @@ class FormationViews:
 
     def follower_state(self, watch: RobotWatch, stamp: int) -> None:
         """/<robot>/formation_error at the robot's state ``stamp``, against the leader pose of
-        the same stamp (the newest one when that one is not here: realtime)."""
-        pub = self.error_pubs.get(watch.name)
-        if pub is None or not self.leader_poses:
+        the same stamp (lockstep: the state waits for it; realtime: the newest one when that
+        one is not here). A stamp seen before is not counted again."""
+        if watch.name not in self.error_pubs or self.last_stamp.get(watch.name) == stamp:
+            return
+        self.last_stamp[watch.name] = stamp
+        if self.lockstep and stamp not in self.leader_poses:
+            self.waiting.setdefault(stamp, []).append((watch, watch.position))
+            while len(self.waiting) > LEADER_POSES_KEPT:
+                del self.waiting[next(iter(self.waiting))]
+            return
+        self._error(watch, stamp, watch.position)
+
+    def _error(self, watch: RobotWatch, stamp: int, position: Tuple[float, float]) -> None:
+        if not self.leader_poses:
             return
         watch.states += 1
         if not self.errors_every or (watch.states - 1) % self.errors_every:
@@ -79,7 +101,7 @@ class FormationViews:
         msg = Vector3Stamped()
         msg.header.stamp = time_msg(stamp)
         msg.header.frame_id = WORLD_FRAME
-        msg.vector.x = gx - watch.position[0]
-        msg.vector.y = gy - watch.position[1]
+        msg.vector.x = gx - position[0]
+        msg.vector.y = gy - position[1]
         msg.vector.z = math.hypot(msg.vector.x, msg.vector.y)
-        pub.publish(msg)
+        self.error_pubs[watch.name].publish(msg)

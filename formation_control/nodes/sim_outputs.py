@@ -37,7 +37,8 @@ class SimOutputs:
         self.state = state
         self.serialized = serialized
         self.tf_every, self.joint_states_every = tf_every, joint_states_every
-        self.published = 0
+        self.published = 0                    # distinct stamps published
+        self.last_stamp = -1
         odom_frame, body_frame = f'{name}/odom', f'{name}/base_link'
         self.odom_pub = node.create_publisher(Odometry, 'odom', offered)
         self.odom_msg = Odometry()
@@ -63,11 +64,17 @@ class SimOutputs:
         self.path_pub = node.create_publisher(Path, 'path', LATCHED_QOS)
 
     def publish(self, stamp: Any) -> int:
-        """The state at ``stamp`` (a builtin_interfaces/Time); returns the stamp [ns]."""
+        """The state at ``stamp`` (a builtin_interfaces/Time); returns the stamp [ns]. The
+        same stamp again (a repeated lockstep tick) publishes the odometry only: what a
+        controller waits for; TF, path and wheel topics keep one message per stamp, thinned
+        the same way on every run."""
         ns = stamp_ns(stamp)
         s = self.state
         qz, qw = yaw_quaternion(s.theta)
         self.odom_pub.publish(self._odometry(stamp, ns, qz, qw))
+        if ns == self.last_stamp:
+            return ns
+        self.last_stamp = ns
         if self.published % self.tf_every == 0:
             self.tf_pub.publish(self._transform(stamp, ns, qz, qw))
         self.path.add(stamp, s.x, s.y, s.theta)
