@@ -232,7 +232,7 @@ class SimResult:
         if self.t.size < 2 or abs(self.t[1] - self.t[0] - self.tau) > 1e-9 * self.tau:
             return None
         omega = np.abs(self.history[:-1, i, COLUMNS.index('omega_cmd')])
-        return episodes_of(self.t[:-1], omega > self.omega_max, omega,
+        return episodes_of(np.round(self.t[:-1], 9), omega > self.omega_max, omega,
                            self.history[:-1, i, 0], self.history[:-1, i, 1])
 
     def separation(self) -> SeparationReport:
