@@ -40,9 +40,3 @@ def quaternion_to_yaw(q: Quaternion) -> float:
 def finite(*values: float) -> bool:
     """True when every value is a finite float."""
     return all(math.isfinite(v) for v in values)
-
-
-def plausible_quaternion_values(qx: float, qy: float, qz: float, qw: float) -> bool:
-    """Finite and of unit norm within 1e-3."""
-    norm = math.sqrt(qx * qx + qy * qy + qz * qz + qw * qw)
-    return finite(qx, qy, qz, qw) and abs(norm - 1.0) < 1e-3
