@@ -406,7 +406,11 @@ def rows() -> List[Tuple[str, Option]]:
 
 
 def _cell(text: str) -> str:
-    return text.replace('|', '\\|')
+    """``text`` as Markdown shows it literally in a table cell: ``|`` would end the cell, ``*``
+    start emphasis, ``<robot>`` be taken for an HTML tag."""
+    for char, escaped in (('|', '\\|'), ('*', '\\*'), ('<', '&lt;'), ('>', '&gt;')):
+        text = text.replace(char, escaped)
+    return text
 
 
 def markdown_table() -> str:
