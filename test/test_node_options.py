@@ -77,6 +77,9 @@ def test_every_option_is_in_one_row_of_the_readme_table():
     qos = dict((o.name, n) for n, o in rows())['qos_deadline']
     assert qos == 'virtual_leader, robot_sim, follower_controller, checker, replay'
     assert '\\|theta_d_hat\\|' in table                  # a | in a cell is escaped
+    # shown as written: no emphasis from /robot*/*, no HTML tag swallowing <robot>
+    assert '/robot\\*/\\*' in table and '/&lt;robot&gt;/formation_error' in table
+    assert '<robot>' not in table
 
 
 def test_help_lists_every_option_with_default_and_values():
