@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import math
 import re
+import textwrap
 from dataclasses import dataclass
 from typing import Any, Dict, List, Optional, Sequence, Tuple
 
@@ -51,7 +52,7 @@ class Option:
 
     def __post_init__(self) -> None:
         assert self.kind in KINDS, self.kind
-        if self.default is not None and self.default != [] and not self.shown_default:
+        if self.default is not None and not self.shown_default:
             checked(self, self.default)       # a table's own default must pass its rules
 
 
@@ -72,9 +73,10 @@ def _range_rule(option: Option) -> str:
 def checked(option: Option, value: Any) -> Any:
     """``value`` of ``option`` in its Python type (an int given for a double is a float), or
     :class:`ParameterError` naming the option, the value and the rule it breaks. None (not
-    set) is the default's own case."""
-    if value is None and option.default is None:
-        return None
+    set) is the option's default when that is None or [] (rclpy declares no empty list), and
+    refused otherwise."""
+    if value is None and option.default in (None, []):
+        return None if option.default is None else []
     kind = option.kind
     if kind == 'bool':
         if not isinstance(value, bool):
@@ -342,11 +344,6 @@ TABLES: Dict[str, Tuple[Option, ...]] = {
 NODE_OPTIONS = frozenset(o.name for table in TABLES.values() for o in table + PROCESS)
 
 
-def table(node: str) -> Tuple[Option, ...]:
-    """The options of ``node`` (a key of :data:`TABLES`)."""
-    return TABLES[node]
-
-
 # --- rendering ----------------------------------------------------------------------------------
 def _number(value: Optional[float], unit: str = '') -> str:
     if value is None:
@@ -405,6 +402,10 @@ def rows() -> List[Tuple[str, Option]]:
     return out
 
 
+def _run_time(option: Option) -> str:
+    return '; settable at run time' if option.dynamic else ''
+
+
 def _cell(text: str) -> str:
     """``text`` as Markdown shows it literally in a table cell: ``|`` would end the cell, ``*``
     start emphasis, ``<robot>`` be taken for an HTML tag."""
@@ -414,10 +415,10 @@ def _cell(text: str) -> str:
 
 
 def markdown_table() -> str:
-    """The README's node option table (``scripts/option_table.py --write`` puts it there)."""
+    """The README's node option table (``scripts/option_table.py`` puts it there)."""
     lines = ['| node | option | default | values | meaning |', '|---|---|---|---|---|']
     for nodes, option in rows():
-        meaning = option.description + ('; settable at run time' if option.dynamic else '')
+        meaning = option.description + _run_time(option)
         lines.append(f'| {nodes} | `{option.name}` | {_cell(shown_default(option))} | '
                      f'{_cell(allowed(option))} | {_cell(meaning)} |')
     return '\n'.join(lines) + '\n'
@@ -425,13 +426,11 @@ def markdown_table() -> str:
 
 def help_text(options: Sequence[Option], width: int = 96) -> str:
     """The options part of a node's ``--help``: name, default, values and description."""
-    import textwrap
     out = []
     for option in options:
         values = allowed(option)
         head = f'  {option.name} ({option.kind}, default {shown_default(option)}' + (
-            f'; {values}' if values else '') + ('; settable at run time' if option.dynamic
-                                                else '') + ')'
+            f'; {values}' if values else '') + _run_time(option) + ')'
         out.append(head)
         out.append(textwrap.fill(option.description, width=width, initial_indent='      ',
                                  subsequent_indent='      '))

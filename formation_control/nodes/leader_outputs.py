@@ -5,8 +5,6 @@
 ``serialized_publish:=false`` as message objects of the same content."""
 from __future__ import annotations
 
-import math
-
 import numpy as np
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Odometry, Path
@@ -15,6 +13,7 @@ from rclpy.qos import QoSProfile
 from tf2_msgs.msg import TFMessage
 
 from formation_control.core.kinematics import DiffDriveState
+from formation_control.core.stamps import yaw_quaternion
 from formation_control.core.trajectory import Trajectory
 from formation_control.nodes.cdr_writers import OdometryWriter, PoseStampedWriter, TransformWriter
 from formation_control.nodes.command_output import CommandOutput
@@ -69,8 +68,7 @@ class LeaderOutputs:
         step), TF."""
         s = self.state
         if self.serialized:
-            half = 0.5 * s.theta
-            qz, qw = math.sin(half), math.cos(half)
+            qz, qw = yaw_quaternion(s.theta)
             self.pose_pub.publish(self.pose_writer.encode(stamp, s.x, s.y, 0.0, 0.0, 0.0,
                                                           qz, qw))
             self.odom_pub.publish(self.odom_writer.encode(stamp, s.x, s.y, 0.0, 0.0, 0.0,

@@ -69,9 +69,7 @@ class NodeOptions:
     def _value(self, param: Parameter) -> Any:
         option = self.options[param.name]
         value = None if param.type_ == Parameter.Type.NOT_SET else param.value
-        if value is None:
-            return checked(option, [] if option.default == [] else None)
-        if not isinstance(value, (str, bool, int, float)):
+        if value is not None and not isinstance(value, (str, bool, int, float)):
             value = list(value)               # an array parameter
         return checked(option, value)
 

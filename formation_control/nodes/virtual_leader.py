@@ -103,8 +103,9 @@ class VirtualLeader(Node):
         s = self.state
         gx, gy = (float(v) for v in self.trajectory.position(self.step * self.tau))
         cmd = self.controller.command(gx, gy, s.x, s.y, s.theta)
-        self._clamped(cmd.v, cmd.omega)
-        s.x, s.y, s.theta = unicycle_step(s.x, s.y, s.theta, s.v, s.omega, self.tau)
+        robot = self.scenario.robot
+        s.step(cmd.v, cmd.omega, self.tau, robot.wheel_radius, robot.wheel_base,
+               robot.max_wheel_speed)
         self.step += 1
         return cmd.v, cmd.omega
 

@@ -25,6 +25,7 @@ from tf2_msgs.msg import TFMessage
 from visualization_msgs.msg import Marker, MarkerArray
 
 from formation_control.analysis.colours import LEADER_COLOUR, PALETTE as PALETTE_RGB
+from formation_control.core.stamps import yaw_quaternion
 
 TF_TOPIC = '/tf'
 TF_STATIC_TOPIC = '/tf_static'
@@ -62,8 +63,7 @@ def transform(parent: str, child: str, stamp: TimeMsg, x: float, y: float,
     out.child_frame_id = child
     out.transform.translation.x = float(x)
     out.transform.translation.y = float(y)
-    out.transform.rotation.z = math.sin(0.5 * yaw)
-    out.transform.rotation.w = math.cos(0.5 * yaw)
+    out.transform.rotation.z, out.transform.rotation.w = yaw_quaternion(yaw)
     return out
 
 
@@ -89,8 +89,7 @@ class PathBuffer:
         pose.header.stamp = stamp
         pose.header.frame_id = self.msg.header.frame_id
         pose.pose.position.x, pose.pose.position.y = float(x), float(y)
-        pose.pose.orientation.z = math.sin(0.5 * yaw)
-        pose.pose.orientation.w = math.cos(0.5 * yaw)
+        pose.pose.orientation.z, pose.pose.orientation.w = yaw_quaternion(yaw)
         self.msg.poses.append(pose)
         if len(self.msg.poses) > PATH_LENGTH:
             del self.msg.poses[:len(self.msg.poses) - PATH_LENGTH]
@@ -157,8 +156,7 @@ def formation_markers(stamp: TimeMsg, frame: str, leader: Pose,
         out.append(slot)
     lead = _marker('leader', 0, Marker.ARROW, stamp, frame)
     lead.pose.position.x, lead.pose.position.y = leader[0], leader[1]
-    lead.pose.orientation.z = math.sin(0.5 * leader[2])
-    lead.pose.orientation.w = math.cos(0.5 * leader[2])
+    lead.pose.orientation.z, lead.pose.orientation.w = yaw_quaternion(leader[2])
     lead.scale.x, lead.scale.y, lead.scale.z = 3.0 * body_diameter, body_diameter, body_diameter
     lead.color = _color(*LEADER_COLOR)
     out.append(lead)
@@ -173,8 +171,7 @@ def formation_markers(stamp: TimeMsg, frame: str, leader: Pose,
         out.append(body)
         heading = _marker('headings', i, Marker.ARROW, stamp, frame)
         heading.pose.position.x, heading.pose.position.y = x, y
-        heading.pose.orientation.z = math.sin(0.5 * yaw)
-        heading.pose.orientation.w = math.cos(0.5 * yaw)
+        heading.pose.orientation.z, heading.pose.orientation.w = yaw_quaternion(yaw)
         heading.scale.x, heading.scale.y = body_diameter, 0.2 * body_diameter
         heading.scale.z = 0.2 * body_diameter
         heading.color = _color(0.1, 0.1, 0.1)
