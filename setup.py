@@ -21,6 +21,7 @@ EXECUTABLES = {
     'simulate': 'formation_control.cli.simulate:main',
     'check_formation': 'formation_control.cli.check_formation:main',
     'analyze': 'formation_control.cli.analyze:main',
+    'sweep': 'formation_control.cli.sweep:main',
     'foxglove_layout': 'formation_control.cli.foxglove_layout:main',
 }
 

@@ -45,9 +45,10 @@ def parse_override(text: str) -> Dict[str, Any]:
     return {name: parsed}
 
 
-def load_or_exit(prog: str, path: str, overrides: Sequence[str] = ()) -> Scenario:
-    """The validated scenario of ``path`` with the ``-p NAME:=VALUE`` ``overrides``, or a
-    one-line error and exit code 2."""
+def load_params_or_exit(prog: str, path: str,
+                        overrides: Sequence[str] = ()) -> Dict[str, Any]:
+    """The flat parameters of ``path`` with the ``-p NAME:=VALUE`` ``overrides`` applied (not
+    yet validated as a scenario), or a one-line error and exit code 2."""
     if not Path(path).is_file():
         fail(prog, f'config {path!r} not found')
     try:
@@ -59,6 +60,13 @@ def load_or_exit(prog: str, path: str, overrides: Sequence[str] = ()) -> Scenari
             params.update(parse_override(text))
         except ParameterError as exc:
             fail(prog, f'-p {text}: {exc.rule}')
+    return params
+
+
+def load_or_exit(prog: str, path: str, overrides: Sequence[str] = ()) -> Scenario:
+    """The validated scenario of ``path`` with the ``-p NAME:=VALUE`` ``overrides``, or a
+    one-line error and exit code 2."""
+    params = load_params_or_exit(prog, path, overrides)
     try:
         return scenario_from_parameters(params)
     except ParameterError as exc:

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import asdict, dataclass, field
+from functools import lru_cache
 from typing import Any, Dict, List, Optional, Tuple
 
 import numpy as np
@@ -17,7 +18,8 @@ from numpy.typing import NDArray
 
 from formation_control.core.controller import wrap_to_pi
 from formation_control.core.formation import slot_goal
-from formation_control.core.params import DEFAULT_LEADER_HEADING, Scenario, Slot
+from formation_control.core.params import (DEFAULT_LEADER_HEADING, Scenario, Slot,
+                                           TrajectoryParams)
 from formation_control.core.trajectory import (Trajectory, make_trajectory, max_speed,
                                                min_radius_of_curvature, radius_of_curvature)
 
@@ -214,15 +216,57 @@ def slot_path(trajectory: Trajectory, slot: Slot, t: NDArray[np.float64]) -> Tup
         NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
     """Position [m] and velocity [m/s] of the slot point when the leader rides on x_d with its
     heading psi along the path: P = x_d + R(psi) b, P' = v_d + psi' J R(psi) b."""
-    xd, yd = trajectory.position(t)
-    vx, vy = trajectory.velocity(t)
-    ax, ay = trajectory.acceleration(t)
-    psi = np.arctan2(vy, vx)
-    psi_rate = (vx * ay - vy * ax) / np.maximum(vx * vx + vy * vy, 1e-300)
+    return _slot_path(_LapSamples.of(trajectory, t), slot)
+
+
+@dataclass(frozen=True)
+class _LapSamples:
+    """x_d, its velocity [m/s], its heading psi [rad] and heading rate psi' [rad/s] at the
+    times ``t`` [s]: what every slot's path is made from (computed once per lap, not per
+    slot)."""
+
+    t: NDArray[np.float64]
+    xd: NDArray[np.float64]
+    yd: NDArray[np.float64]
+    vx: NDArray[np.float64]
+    vy: NDArray[np.float64]
+    cos_psi: NDArray[np.float64]
+    sin_psi: NDArray[np.float64]
+    psi_rate: NDArray[np.float64]
+
+    @staticmethod
+    def of(trajectory: Trajectory, t: NDArray[np.float64]) -> '_LapSamples':
+        xd, yd = trajectory.position(t)
+        vx, vy = trajectory.velocity(t)
+        ax, ay = trajectory.acceleration(t)
+        psi = np.arctan2(vy, vx)
+        psi_rate = (vx * ay - vy * ax) / np.maximum(vx * vx + vy * vy, 1e-300)
+        return _LapSamples(t, xd, yd, vx, vy, np.cos(psi), np.sin(psi), psi_rate)
+
+
+def _slot_path(lap: _LapSamples, slot: Slot) -> Tuple[
+        NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
     bx, by = slot.offset
-    rx = np.cos(psi) * bx - np.sin(psi) * by
-    ry = np.sin(psi) * bx + np.cos(psi) * by
-    return xd + rx, yd + ry, vx - psi_rate * ry, vy + psi_rate * rx
+    rx = lap.cos_psi * bx - lap.sin_psi * by
+    ry = lap.sin_psi * bx + lap.cos_psi * by
+    return lap.xd + rx, lap.yd + ry, lap.vx - lap.psi_rate * ry, lap.vy + lap.psi_rate * rx
+
+
+def unwrap(angle: NDArray[np.float64]) -> NDArray[np.float64]:
+    """``numpy.unwrap(angle)`` [rad], the same bits, with its modulo taken only where a step
+    is at least pi (the few places a lap wraps) instead of at every sample."""
+    step = np.diff(angle)
+    jumps = np.flatnonzero(np.abs(step) >= math.pi)
+    out = np.array(angle, dtype=float, copy=True)
+    if jumps.size == 0:
+        return out
+    jump = step[jumps]
+    wrapped = np.mod(jump + math.pi, 2.0 * math.pi) - math.pi
+    np.copyto(wrapped, math.pi, where=(wrapped == -math.pi) & (jump > 0))
+    correction = np.zeros_like(step)
+    correction[jumps] = wrapped - jump
+    out[1:] = angle[1:] + correction.cumsum()
+    return out
 
 
 def _runs(mask: NDArray[np.bool_]) -> List[Tuple[int, int]]:
@@ -235,10 +279,16 @@ def check_slot(trajectory: Trajectory, name: str, slot: Slot, speed_limit: float
                rate_limit: float, tau: float) -> SlotCheck:
     """Numeric check of one slot over one period, sampled every ``tau`` [s]."""
     t = np.arange(0.0, trajectory.period + 0.5 * tau, tau)   # one lap, both ends included
-    px, py, pvx, pvy = slot_path(trajectory, slot, t)
-    xd, yd = trajectory.position(t)
+    return _check_slot(_LapSamples.of(trajectory, t), name, slot, speed_limit, rate_limit,
+                       tau)
+
+
+def _check_slot(lap: _LapSamples, name: str, slot: Slot, speed_limit: float,
+                rate_limit: float, tau: float) -> SlotCheck:
+    px, py, pvx, pvy = _slot_path(lap, slot)
+    t, xd, yd = lap.t, lap.xd, lap.yd
     speed = np.hypot(pvx, pvy)[1:]
-    direction = np.unwrap(np.arctan2(pvy, pvx))
+    direction = unwrap(np.arctan2(pvy, pvx))
     rate = np.abs(np.diff(direction)) / tau                 # backward difference, as (7)
     t, px, py, xd, yd = t[1:], px[1:], py[1:], xd[1:], yd[1:]
     breaches: List[Breach] = []
@@ -255,11 +305,59 @@ def check_slot(trajectory: Trajectory, name: str, slot: Slot, speed_limit: float
                      float(rate[kr]), float(t[kr]), rate_limit, tuple(breaches))
 
 
+@dataclass(frozen=True)
+class ReferenceProfile:
+    """What the checks read of x_d alone, for one trajectory and sample time: the trajectory,
+    |v_traj^sup| [m/s] and R_des^min [m] with their times [s], one lap sampled every tau for
+    the slot checks, and the radius of curvature [m] sampled for the crossings (a few are kept:
+    a lap of a long, finely sampled reference is large)."""
+
+    trajectory: Trajectory
+    v_sup: float
+    t_v_sup: float
+    r_min: float
+    t_r_min: float
+    lap: _LapSamples
+    crossing_t: NDArray[np.float64]
+    crossing_rho: NDArray[np.float64]
+
+
+@lru_cache(maxsize=1024)
+def _slot_check(params: TrajectoryParams, tau: float, name: str, slot: Slot, speed_limit: float,
+                rate_limit: float) -> SlotCheck:
+    """:func:`check_slot` on the kept :func:`reference_profile`, itself kept: a sweep that
+    does not vary the slots or the limits checks each slot once."""
+    return _check_slot(reference_profile(params, tau).lap, name, slot, speed_limit, rate_limit,
+                       tau)
+
+
+@lru_cache(maxsize=4)
+def reference_profile(params: TrajectoryParams, tau: float) -> ReferenceProfile:
+    """The :class:`ReferenceProfile` of ``params`` at ``tau`` [s], computed once and kept (a
+    sweep checks thousands of scenarios that share their reference)."""
+    trajectory = make_trajectory(params)
+    v_sup, t_v_sup = max_speed(trajectory)
+    r_min, t_r_min = min_radius_of_curvature(trajectory)
+    lap = _LapSamples.of(trajectory, np.arange(0.0, trajectory.period + 0.5 * tau, tau))
+    crossing_t = np.arange(0.0, trajectory.period, tau)
+    profile = ReferenceProfile(trajectory, v_sup, t_v_sup, r_min, t_r_min, lap, crossing_t,
+                               radius_of_curvature(trajectory, crossing_t))
+    for array in (lap.t, lap.xd, lap.yd, lap.vx, lap.vy, lap.cos_psi, lap.sin_psi,
+                  lap.psi_rate, crossing_t, profile.crossing_rho):
+        array.setflags(write=False)       # shared between calls: nobody may change it
+    return profile
+
+
 def curvature_crossings(trajectory: Trajectory, size: float,
                         tau: float) -> Tuple[CurvatureCrossing, ...]:
     """Times within one period where the radius of curvature of x_d equals ``size`` [m]."""
     t = np.arange(0.0, trajectory.period, tau)
-    gap = radius_of_curvature(trajectory, t) - size
+    return _crossings(trajectory, t, radius_of_curvature(trajectory, t), size, tau)
+
+
+def _crossings(trajectory: Trajectory, t: NDArray[np.float64], rho: NDArray[np.float64],
+               size: float, tau: float) -> Tuple[CurvatureCrossing, ...]:
+    gap = rho - size
     out = []
     for k in np.flatnonzero(np.sign(gap[:-1]) != np.sign(gap[1:])):
         frac = gap[k] / (gap[k] - gap[k + 1])
@@ -274,9 +372,10 @@ def curvature_crossings(trajectory: Trajectory, size: float,
 def check_scenario(scenario: Scenario) -> FeasibilityReport:
     """Evaluate every condition, the bounds per robot and the per-slot check of a scenario."""
     robot, ctrl, feas = scenario.robot, scenario.controller, scenario.feasibility
-    trajectory = make_trajectory(scenario.trajectory)
-    v_sup, t_v_sup = max_speed(trajectory)
-    r_min, t_r_min = min_radius_of_curvature(trajectory)
+    profile = reference_profile(scenario.trajectory, ctrl.sample_time)
+    trajectory = profile.trajectory
+    v_sup, t_v_sup = profile.v_sup, profile.t_v_sup
+    r_min, t_r_min = profile.r_min, profile.t_r_min
     v_max, omega_max = robot.v_max, robot.omega_max
     conditions = [condition_speed_ratio(v_max, feas.delta_theta, v_sup),
                   condition_eta_v(ctrl.eta_v, omega_max, ctrl.epsilon, v_max),
@@ -290,16 +389,15 @@ def check_scenario(scenario: Scenario) -> FeasibilityReport:
     x0, y0 = (float(v) for v in trajectory.position(0.0))
     leader_pose = scenario.leader_initial_pose or (x0, y0, DEFAULT_LEADER_HEADING)
     rate_limit = omega_max - ctrl.omega_margin
-    slots = [check_slot(trajectory, 'leader', Slot(0.0, 0.0), v_max, rate_limit,
-                        ctrl.sample_time)]
+    reference, tau = scenario.trajectory, ctrl.sample_time
+    slots = [_slot_check(reference, tau, 'leader', Slot(0.0, 0.0), v_max, rate_limit)]
     starts = [(math.hypot(x0 - leader_pose[0], y0 - leader_pose[1]),
                math.atan2(y0 - leader_pose[1], x0 - leader_pose[0]) - leader_pose[2]
                if math.hypot(x0 - leader_pose[0], y0 - leader_pose[1]) > 0 else 0.0)]
     if formation is not None:
         for name, slot, pose in zip(formation.followers, formation.slots,
                                     formation.initial_poses):
-            slots.append(check_slot(trajectory, name, slot, v_max, rate_limit,
-                                    ctrl.sample_time))
+            slots.append(_slot_check(reference, tau, name, slot, v_max, rate_limit))
             gx, gy = slot_goal(leader_pose[0], leader_pose[1], leader_pose[2], slot.radius,
                                slot.angle)
             dist = math.hypot(gx - pose[0], gy - pose[1])
@@ -314,7 +412,8 @@ def check_scenario(scenario: Scenario) -> FeasibilityReport:
                                              ctrl.eta_omega, feas.zeta, e0)
         bounds[check.name] = UltimateBounds(check.max_speed, mu_d, b_d, w_mu, t_d, mu_e, b_e,
                                             u_mu, t_e, d0, e0)
-    crossings = curvature_crossings(trajectory, size, ctrl.sample_time) if size else ()
+    crossings = (_crossings(trajectory, profile.crossing_t, profile.crossing_rho, size,
+                            ctrl.sample_time) if size else ())
     return FeasibilityReport(v_max, omega_max, v_sup, t_v_sup, r_min, t_r_min, size,
                              tuple(conditions), bounds, tuple(slots), crossings,
                              trajectory.period)

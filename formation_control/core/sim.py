@@ -12,6 +12,7 @@ from __future__ import annotations
 import math
 import os
 from dataclasses import dataclass
+from functools import lru_cache
 from typing import Any, Callable, Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
@@ -20,11 +21,12 @@ from numpy.typing import NDArray
 from formation_control.core._jit import drop_stale_cache
 from formation_control.core.controller import tracking_command
 from formation_control.core.episodes import Episode, episodes_of, LimitSummary
-from formation_control.core.feasibility import check_scenario
+from formation_control.core.feasibility import FeasibilityReport, check_scenario
 from formation_control.core.formation import slot_goal
 from formation_control.core.kinematics import clamp_wheels, unicycle_step
 from formation_control.core.errors import ParameterError
-from formation_control.core.params import DEFAULT_LEADER_HEADING, Scenario
+from formation_control.core.params import (DEFAULT_LEADER_HEADING, Scenario,
+                                           TrajectoryParams)
 from formation_control.core.safety import safety_filter, wire_heading
 from formation_control.core.separation import SeparationReport, separation_report
 from formation_control.core.trajectory import make_trajectory
@@ -47,7 +49,7 @@ _NCOL = len(COLUMNS)
 STATS = ('max_abs_v', 'max_abs_omega_cmd', 'omega_violation_steps', 'omega_violation_episodes',
          'first_omega_violation_step', 'saturation_steps', 'max_D_after_settle',
          'last_step_D_above_bound', 'last_step_e_theta_above_bound', 'final_D', 'final_e_theta',
-         'safety_active_steps')
+         'safety_active_steps', 'min_separation')
 #: Columns of a robot's collision-avoidance row: enabled (0/1), r [m], l [m], gamma [1/s],
 #: sensing range [m] (see :class:`formation_control.core.params.SafetyParams`).
 SAFETY_COLUMNS = ('enabled', 'robot_radius', 'lookahead', 'gamma', 'sensing_range')
@@ -63,7 +65,7 @@ def _kernel(first: int, last: int, state: NDArray[np.float64], memory: NDArray[n
             settle_step: NDArray[np.int64], bound_D: NDArray[np.float64],
             bound_e: NDArray[np.float64], history: NDArray[np.float64],
             stats: NDArray[np.float64], prev_violation: NDArray[np.bool_], k_begin: int,
-            k_end: int, safety: NDArray[np.float64]) -> None:
+            k_end: int, safety: NDArray[np.float64], track_separation: bool) -> None:
     """Run steps k_begin <= k < k_end of 0..steps for robots first <= i < last (a set that
     contains its leaders); record every ``stride`` steps (0: never).
 
@@ -72,7 +74,9 @@ def _kernel(first: int, last: int, state: NDArray[np.float64], memory: NDArray[n
     eta_omega, Omega_max). leader_of[i] = -1 for a leader tracking ref_x/ref_y[ref_row[i]], else
     the index of its leader. ``state``, ``memory``, ``stats``, ``prev_violation`` carry over
     between calls. A follower with ``safety[i, 0]`` on filters its command through the barrier
-    towards the other followers of its leader (poses at t_k, as the lockstep nodes do).
+    towards the other followers of its leader (poses at t_k, as the lockstep nodes do). With
+    ``track_separation`` a follower's stat ``min_separation`` [m] keeps its closest centre
+    distance at any t_k to the followers of its leader after it in the layout.
     """
     applied = np.zeros((last - first, 2))
     neighbours = np.zeros((last - first, 4))
@@ -143,6 +147,13 @@ def _kernel(first: int, last: int, state: NDArray[np.float64], memory: NDArray[n
                 s[8] = k
             s[9] = dist
             s[10] = e_th
+            if track_separation and lead >= 0:
+                for j in range(i + 1, last):
+                    if leader_of[j] == lead:
+                        dx = state[i, 0] - state[j, 0]
+                        dy = state[i, 1] - state[j, 1]
+                        if dx * dx + dy * dy < s[12] * s[12]:
+                            s[12] = math.hypot(dx, dy)
         if k == steps:
             break
         for i in range(first, last):
@@ -163,13 +174,13 @@ def _kernel_spans(spans: NDArray[np.int64], state: NDArray[np.float64],
                   bound_D: NDArray[np.float64], bound_e: NDArray[np.float64],
                   history: NDArray[np.float64], stats: NDArray[np.float64],
                   prev_violation: NDArray[np.bool_], k_begin: int, k_end: int,
-                  safety: NDArray[np.float64]) -> None:
+                  safety: NDArray[np.float64], track_separation: bool) -> None:
     """:func:`_kernel` for independent scenarios (rows of ``spans``) on every core: each
     scenario writes only its own robots' rows, so they run in parallel unchanged."""
     for j in prange(spans.shape[0]):
         _kernel(spans[j, 0], spans[j, 1], state, memory, leader_of, slot_r, slot_a, ref_row,
                 ref_x, ref_y, robot, tau, steps, stride, settle_step, bound_D, bound_e,
-                history, stats, prev_violation, k_begin, k_end, safety)
+                history, stats, prev_violation, k_begin, k_end, safety, track_separation)
 
 
 @dataclass
@@ -194,6 +205,9 @@ class SimResult:
     contact_distance: float = math.nan
     #: the followers' commands went through the collision-avoidance filter
     safety_enabled: bool = False
+    #: ``stats`` over the commands that were applied, t_0 .. t_{K-1} (the command at
+    #: t_K = duration is computed but never acts): shape (robots, len(STATS))
+    applied_stats: Optional[NDArray[np.float64]] = None
 
     def column(self, name: str) -> NDArray[np.float64]:
         """History of one column, shape (rows, robots)."""
@@ -234,6 +248,21 @@ class SimResult:
         omega = np.abs(self.history[:-1, i, COLUMNS.index('omega_cmd')])
         return episodes_of(np.round(self.t[:-1], 9), omega > self.omega_max, omega,
                            self.history[:-1, i, 0], self.history[:-1, i, 1])
+
+    def applied_count(self, stat: str) -> int:
+        """A count of :data:`STATS` (``omega_violation_steps``, ``saturation_steps``) summed over
+        the robots, leader included, over the applied commands t_0 .. t_{K-1}."""
+        stats = self.stats if self.applied_stats is None else self.applied_stats
+        return int(round(float(stats[:, STATS.index(stat)].sum())))
+
+    @property
+    def min_separation(self) -> float:
+        """Closest centre distance [m] of any two followers at any t_k, from the kernel's own
+        count (``simulate_batch(track_separation=True)``); nan with fewer than two followers or
+        when it was not tracked."""
+        if len(self.names) < 3:
+            return math.nan
+        return float(np.min(self.stats[1:, STATS.index('min_separation')]))
 
     def separation(self) -> SeparationReport:
         """Closest approach of every pair of followers over the recorded rows (every step with
@@ -276,10 +305,28 @@ def leader_initial_pose(scenario: Scenario) -> Tuple[float, float, float]:
 
 def reference_samples(scenario: Scenario,
                       steps: int) -> Tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """x_d(t_k), y_d(t_k) for k = 0..steps, t_k = k tau [m]."""
-    t = np.arange(steps + 1, dtype=float) * scenario.controller.sample_time
-    xd, yd = make_trajectory(scenario.trajectory).position(t)
-    return np.asarray(xd, dtype=float), np.asarray(yd, dtype=float)
+    """x_d(t_k), y_d(t_k) for k = 0..steps, t_k = k tau [m] (read-only: up to
+    :data:`KEPT_REFERENCE_STEPS` steps they are kept for the next scenario of the same
+    reference, as a sweep has thousands)."""
+    tau = scenario.controller.sample_time
+    if steps > KEPT_REFERENCE_STEPS:
+        return _reference_samples.__wrapped__(scenario.trajectory, tau, steps)
+    return _reference_samples(scenario.trajectory, tau, steps)
+
+
+#: Longest reference (in steps, 16 MB) :func:`reference_samples` keeps.
+KEPT_REFERENCE_STEPS = 1_000_000
+
+
+@lru_cache(maxsize=4)
+def _reference_samples(params: TrajectoryParams, tau: float,
+                       steps: int) -> Tuple[NDArray[np.float64], NDArray[np.float64]]:
+    t = np.arange(steps + 1, dtype=float) * tau
+    xd, yd = make_trajectory(params).position(t)
+    x, y = np.asarray(xd, dtype=float), np.asarray(yd, dtype=float)
+    x.setflags(write=False)
+    y.setflags(write=False)
+    return x, y
 
 
 #: A scenario with at least this many followers per core is split into one part per core
@@ -296,10 +343,12 @@ def split_parts(followers: int, cores: int) -> List[Tuple[int, int]]:
 
 
 def kernel_layout(scenarios: Sequence[Scenario], steps: int, with_bounds: bool,
-                  cores: int = 1) -> KernelLayout:
+                  cores: int = 1,
+                  reports: Optional[Sequence[FeasibilityReport]] = None) -> KernelLayout:
     """The kernel inputs of ``scenarios`` laid end to end; a scenario of many followers is
     split into :func:`split_parts` for ``cores`` cores (not with collision avoidance on: its
-    followers see each other)."""
+    followers see each other). The bounds come from ``reports`` (one per scenario) when given,
+    else from :func:`check_scenario`."""
     rows: Dict[str, List[Any]] = {k: [] for k in ('state', 'leader_of', 'slot_r', 'slot_a',
                                                   'ref_row', 'robot', 'settle_step', 'bound_D',
                                                   'bound_e', 'settle_time', 'safety')}
@@ -321,7 +370,7 @@ def kernel_layout(scenarios: Sequence[Scenario], steps: int, with_bounds: bool,
             slots += [(s.radius, s.angle) for s in sc.formation.slots]
         bounds: Optional[List[Any]] = None
         if with_bounds:
-            report = check_scenario(sc)
+            report = check_scenario(sc) if reports is None else reports[row]
             bounds = [report.bounds[name] for name in ('leader',) + sc.follower_names]
         order: List[int] = []
         barrier = sc.barrier
@@ -426,35 +475,53 @@ def check_memory(needed: int, duration: float) -> None:
 
 def simulate_batch(scenarios: Sequence[Scenario], duration: Optional[float] = None,
                    record_every: int = 1, with_bounds: bool = True,
-                   progress: Optional[Progress] = None) -> List[SimResult]:
+                   progress: Optional[Progress] = None, track_separation: bool = False,
+                   cores: Optional[int] = None,
+                   reports: Optional[Sequence[FeasibilityReport]] = None,
+                   parallel: bool = True) -> List[SimResult]:
     """Simulate several scenarios in one kernel (they share tau and the horizon [s]).
 
     ``record_every`` = n keeps every n-th step in the history (0 keeps none: statistics only).
     ``progress(done, total)`` is called between chunks of steps when given.
+    ``track_separation`` keeps the followers' closest approach in the statistics
+    (:attr:`SimResult.min_separation`, no history needed; a scenario then runs in one part).
+    ``cores`` is how many parts a scenario of many followers may be split into (default:
+    numba's thread count); the results are the same either way. ``reports`` (one
+    :func:`check_scenario` per scenario, when the caller has them) spare checking again.
+    ``parallel`` = False runs the whole batch on the calling thread (safe to call from several
+    threads at once, as a Dask worker does: numba's parallel kernels are not).
     """
     tau, steps = _steps(scenarios, duration)
     count_all = sum(1 + len(sc.follower_names) for sc in scenarios)
     rows = steps // record_every + 1 if record_every > 0 else 0
     check_memory(8 * ((steps + 1) * 2 * len(scenarios) + rows * count_all * _NCOL), steps * tau)
-    lay = kernel_layout(scenarios, steps, with_bounds, numba.get_num_threads())
+    parts = 1 if track_separation else (numba.get_num_threads() if cores is None else cores)
+    lay = kernel_layout(scenarios, steps, with_bounds, parts, reports)
     count = lay.state.shape[0]
     history = np.zeros((rows, count, _NCOL))
     stats = np.zeros((count, _NSTAT))
     stats[:, [4, 7, 8]] = -1.0          # 'never' for first violation / last step above bound
+    stats[:, STATS.index('min_separation')] = math.inf if track_separation else math.nan
     memory = np.full(count, math.nan)
     state = lay.state.copy()
     prev_violation = np.zeros(count, dtype=np.bool_)
     spans = np.array(lay.spans, dtype=np.int64).reshape(-1, 2)
     chunk = steps + 1 if progress is None else max(1, 200_000 // max(count, 1))
-    for k_begin in range(0, steps + 1, chunk):
-        k_end = min(steps + 1, k_begin + chunk)
+    # the last step (t_K: its command is never applied) runs on its own, so that the counts
+    # over the applied commands can be read before it
+    edges = sorted(set(range(0, steps + 1, chunk)) | {steps, steps + 1})
+    applied = stats.copy()
+    for k_begin, k_end in zip(edges[:-1], edges[1:]):
         args = (state, memory, lay.leader_of, lay.slot_r, lay.slot_a, lay.ref_row, lay.ref_x,
                 lay.ref_y, lay.robot, tau, steps, record_every, lay.settle_step, lay.bound_D,
-                lay.bound_e, history, stats, prev_violation, k_begin, k_end, lay.safety)
-        if len(lay.spans) > 1:
+                lay.bound_e, history, stats, prev_violation, k_begin, k_end, lay.safety,
+                track_separation)
+        if len(lay.spans) > 1 and parallel:
             _kernel_spans(spans, *args)
         else:
             _kernel(0, count, *args)
+        if k_end == steps:
+            applied = stats.copy()
         if progress is not None:
             progress(k_end, steps + 1)
     t = np.arange(rows, dtype=float) * tau * max(record_every, 1)
@@ -467,7 +534,7 @@ def simulate_batch(scenarios: Sequence[Scenario], duration: Optional[float] = No
         results.append(SimResult(('leader',) + sc.follower_names, t, history[:, pick],
                                  stats[pick], tau, sc.robot.omega_max, sc.robot.v_max,
                                  lay.bound_D[pick], lay.bound_e[pick], lay.settle_time[pick],
-                                 sc.barrier.separation, sc.barrier.enabled))
+                                 sc.barrier.separation, sc.barrier.enabled, applied[pick]))
     return results
 
 

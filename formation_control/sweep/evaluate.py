@@ -1,0 +1,239 @@
+"""One sweep scenario from its sample to its row: the config's parameters with the sampled
+values, the one validator (:func:`scenario_from_parameters`), the feasibility check of
+:func:`check_scenario` and the compiled simulator, statistics only.
+
+:func:`evaluate_samples` is what a worker runs, in this process, a process pool or on a Dask
+cluster: it draws its samples from the seed itself, so a task is a range of indices and the rows
+do not depend on where, or batched with which others, a sample ran. A task runs on the thread
+that calls it (one core; thread-safe, as a Dask worker's threads need).
+"""
+from __future__ import annotations
+
+import math
+from collections import defaultdict
+from dataclasses import dataclass
+from typing import Any, Dict, List, Mapping, Optional, Sequence, Tuple
+
+import numpy as np
+
+from formation_control.core.config import scenario_from_parameters
+from formation_control.core.errors import ParameterError
+from formation_control.core.feasibility import FeasibilityReport, check_scenario
+from formation_control.core.formation import slot_goal
+from formation_control.core.params import Scenario
+from formation_control.core.sim import STATS, SimResult, simulate_batch
+from formation_control.sweep.space import Sample, VaryRange, draw_sample, start_offset
+
+#: The paper's conditions, in the order of the verdict columns (``cond_9`` ...).
+CONDITIONS = ('(9)', '(13)', '(14)', '(38)', '(39)')
+PASS, FAIL, INVALID = 'PASS', 'FAIL', 'INVALID'
+
+#: Reference samples one simulator batch may hold [bytes]: a batch of long, finely sampled
+#: scenarios is cut smaller rather than refused.
+BATCH_REFERENCE_BYTES = 256 * 2**20
+
+
+@dataclass(frozen=True)
+class SweepSpec:
+    """What every scenario of a sweep shares: the config's flat parameters (``-p`` overrides
+    applied), the varied ranges, the seed, the horizon [s] (None: the config's), the radius [m]
+    of the random start around each slot (None: the config's starts) and the follower count."""
+
+    base: Mapping[str, Any]
+    ranges: Tuple[VaryRange, ...]
+    seed: int
+    duration: Optional[float]
+    pose_radius: Optional[float]
+    followers: int
+
+    def sample(self, index: int) -> Sample:
+        """Sample ``index`` (the same wherever it is drawn)."""
+        return draw_sample(self.ranges, self.seed, index, self.followers,
+                           self.pose_radius is not None)
+
+
+@dataclass(frozen=True)
+class Verdicts:
+    """PASS / FAIL of each condition of :data:`CONDITIONS` ('' where it does not apply), of
+    the per-slot check, and overall (INVALID when the sample was refused)."""
+
+    conditions: Tuple[str, ...]
+    slot_check: str
+    overall: str
+
+
+@dataclass(frozen=True)
+class Measured:
+    """What the simulation of one scenario measured, against the bounds of Theorem 1.
+
+    Lengths in m, angles in rad, times in s. ``b_D``, ``b_e_theta``, ``T_D`` are the largest
+    over the robots (leader included); ``max_D_final`` the largest follower D at t = duration;
+    ``max_D_after_settle`` the largest D of any robot after its own T_D (nan when some robot's
+    T_D is past the duration); ``D_ratio`` the largest of D after T_D over b_D of the same
+    robot; ``D_bound_held`` / ``e_theta_bound_held`` 'yes', 'no' or '' (not decided within
+    the duration); ``violation_steps`` the (robot, step) pairs with |omega_cmd| > w_max and
+    ``clamped_steps`` those whose wheel speeds were clamped, over t = 0 .. duration - tau;
+    ``min_separation`` the closest approach of two followers (nan with fewer than two).
+    """
+
+    b_D: float
+    b_e_theta: float
+    T_D: float
+    max_D_final: float
+    max_D_after_settle: float
+    D_ratio: float
+    D_bound_held: str
+    e_theta_bound_held: str
+    violation_steps: int
+    clamped_steps: int
+    min_separation: float
+    robot_steps: int
+
+
+@dataclass(frozen=True)
+class SweepRow:
+    """One row of ``results.csv``: the sample, its values, its verdicts and, for a valid
+    sample, what was measured; ``reason`` says why an invalid one was refused."""
+
+    sample: int
+    values: Tuple[float, ...]
+    verdicts: Verdicts
+    measured: Optional[Measured] = None
+    reason: str = ''
+
+
+def sample_parameters(spec: SweepSpec, sample: Sample) -> Dict[str, Any]:
+    """The flat parameters of one sample: the config's, the sampled values, the horizon."""
+    params = dict(spec.base)
+    for r, value in zip(spec.ranges, sample.values):
+        params[r.name] = value
+    if spec.duration is not None:
+        params['duration'] = spec.duration
+    return params
+
+
+def sample_scenario(spec: SweepSpec, sample: Sample) -> Tuple[Dict[str, Any], Scenario]:
+    """The flat parameters and the validated scenario of one sample; with random starts, the
+    followers' ``formation.initial_poses`` drawn around their slots at t = 0 of this sample's
+    formation. Raises :class:`ParameterError` for a sample the validator refuses."""
+    params = sample_parameters(spec, sample)
+    scenario = scenario_from_parameters(params)
+    if sample.pose_draws is None or scenario.formation is None or spec.pose_radius is None:
+        return params, scenario
+    lx, ly, lth = scenario.leader_initial_pose or (0.0, 0.0, 0.0)
+    poses: List[float] = []
+    for slot, draw in zip(scenario.formation.slots, sample.pose_draws):
+        gx, gy = slot_goal(lx, ly, lth, slot.radius, slot.angle)
+        dx, dy, heading = start_offset(draw, spec.pose_radius)
+        poses += [gx + dx, gy + dy, heading]
+    params['formation.initial_poses'] = poses
+    return params, scenario_from_parameters(params)
+
+
+def verdicts_of(report: FeasibilityReport) -> Verdicts:
+    """The verdict columns of a feasibility report."""
+    held = {c.equation: (PASS if c.holds else FAIL) for c in report.conditions}
+    slots = PASS if all(s.ok for s in report.slots) else FAIL
+    return Verdicts(tuple(held.get(eq, '') for eq in CONDITIONS), slots,
+                    PASS if report.ok else FAIL)
+
+
+def invalid_row(spec: SweepSpec, sample: Sample, reason: str) -> SweepRow:
+    """The row of a refused sample."""
+    blank = ('',) * len(CONDITIONS)
+    return SweepRow(sample.index, sample.values, Verdicts(blank, '', INVALID), None,
+                    ' '.join(reason.split()))
+
+
+def _settle_steps(times: Sequence[float], tau: float, steps: int) -> List[int]:
+    """The first step at or after each settle time [s] (steps + 1: past the horizon), as the
+    simulator counts them."""
+    return [int(math.ceil(t / tau - 1e-9)) if math.isfinite(t) and t / tau < steps + 1
+            else steps + 1 for t in times]
+
+
+def _held(last_above: Sequence[float], settle: Sequence[int], steps: int) -> str:
+    """'no' if some robot was above its bound after its settle step, '' if some robot's
+    settle step is past the horizon (and none broke it), else 'yes'."""
+    if any(last >= s for last, s in zip(last_above, settle) if s <= steps):
+        return 'no'
+    return '' if any(s > steps for s in settle) else 'yes'
+
+
+def measured_of(result: SimResult, report: FeasibilityReport, names: Sequence[str],
+                steps: int) -> Measured:
+    """The measured columns of one simulated scenario (statistics only)."""
+    tau = result.tau
+    stats = result.stats
+    bounds = [report.bounds[name] for name in names]
+    settle_d = _settle_steps([b.T_D for b in bounds], tau, steps)
+    settle_e = _settle_steps([b.T_e_theta for b in bounds], tau, steps)
+    after = stats[:, STATS.index('max_D_after_settle')]
+    decided = [i for i, s in enumerate(settle_d) if s <= steps]
+    ratios = [float(after[i]) / bounds[i].b_D for i in decided
+              if math.isfinite(bounds[i].b_D) and bounds[i].b_D > 0.0]
+    final_d = stats[1:, STATS.index('final_D')]
+    return Measured(
+        b_D=max(b.b_D for b in bounds),
+        b_e_theta=max(b.b_e_theta for b in bounds),
+        T_D=max(b.T_D for b in bounds),
+        max_D_final=float(np.max(final_d)) if final_d.size else math.nan,
+        max_D_after_settle=(float(max(after[i] for i in decided))
+                            if len(decided) == len(names) else math.nan),
+        D_ratio=max(ratios) if ratios else math.nan,
+        D_bound_held=_held(stats[:, STATS.index('last_step_D_above_bound')].tolist(),
+                           settle_d, steps),
+        e_theta_bound_held=_held(stats[:, STATS.index('last_step_e_theta_above_bound')].tolist(),
+                                 settle_e, steps),
+        violation_steps=result.applied_count('omega_violation_steps'),
+        clamped_steps=result.applied_count('saturation_steps'),
+        min_separation=result.min_separation,
+        robot_steps=len(names) * (steps + 1))
+
+
+@dataclass(frozen=True)
+class _Checked:
+    sample: Sample
+    scenario: Scenario
+    report: FeasibilityReport
+
+
+def evaluate_samples(spec: SweepSpec, first: int, stop: int) -> List[SweepRow]:
+    """The rows of samples ``first`` .. ``stop - 1``, in index order."""
+    rows: Dict[int, SweepRow] = {}
+    groups: Dict[Tuple[float, int], List[_Checked]] = defaultdict(list)
+    for index in range(first, stop):
+        sample = spec.sample(index)
+        try:
+            _, scenario = sample_scenario(spec, sample)
+            report = check_scenario(scenario)
+        except (ParameterError, ValueError, ArithmeticError) as exc:
+            rows[index] = invalid_row(spec, sample, str(exc))
+            continue
+        tau = scenario.controller.sample_time
+        groups[(tau, int(round(scenario.duration / tau)))].append(
+            _Checked(sample, scenario, report))
+    for (tau, steps), members in groups.items():
+        size = max(1, BATCH_REFERENCE_BYTES // (16 * (steps + 1)))
+        for a in range(0, len(members), size):
+            for row in _simulated(spec, members[a:a + size], steps):
+                rows[row.sample] = row
+    return [rows[i] for i in sorted(rows)]
+
+
+def _simulated(spec: SweepSpec, batch: Sequence[_Checked], steps: int) -> List[SweepRow]:
+    """Simulate one batch (shared tau and horizon); a batch the simulator refuses (memory)
+    becomes rows with its reason."""
+    try:
+        results = simulate_batch([c.scenario for c in batch], duration=batch[0].scenario.duration,
+                                 record_every=0, track_separation=True, cores=1,
+                                 reports=[c.report for c in batch], parallel=False)
+    except ParameterError as exc:
+        return [invalid_row(spec, c.sample, str(exc)) for c in batch]
+    rows = []
+    for checked, result in zip(batch, results):
+        names = ('leader',) + checked.scenario.follower_names
+        rows.append(SweepRow(checked.sample.index, checked.sample.values,
+                             verdicts_of(checked.report),
+                             measured_of(result, checked.report, names, steps)))
+    return rows

@@ -1,0 +1,158 @@
+"""Where the scenarios of a sweep run: this process, a local process pool, or an existing Dask
+distributed cluster. Each gets the same tasks (ranges of sample indices, see
+:func:`formation_control.sweep.evaluate.evaluate_samples`) and the rows come back in index
+order, so the table is the same bytes whichever ran it.
+"""
+from __future__ import annotations
+
+import math
+import multiprocessing
+import os
+import time
+from concurrent.futures import Future, ProcessPoolExecutor, as_completed
+from dataclasses import dataclass
+from typing import Any, Callable, Dict, Iterable, List, Optional, Sequence, Tuple
+
+from formation_control.sweep.evaluate import SweepRow, SweepSpec, evaluate_samples
+
+Task = Tuple[int, int]
+
+#: Scenarios per task at most (a task is one simulator batch of its valid samples).
+MAX_TASK = 64
+#: Seconds between two progress lines.
+PROGRESS_EVERY = 10.0
+#: Seconds to wait for a Dask scheduler to answer, and for its first worker.
+SCHEDULER_TIMEOUT = 10.0
+
+
+class SweepRunError(RuntimeError):
+    """The sweep could not run where it was asked to (the message says why, in one line);
+    ``code`` is the exit code: 2 when nothing ran (a scheduler that does not answer), else 1."""
+
+    def __init__(self, message: str, code: int = 1) -> None:
+        super().__init__(message)
+        self.code = code
+
+
+def tasks_of(count: int, workers: int) -> List[Task]:
+    """Index ranges [first, stop) covering 0 .. count - 1: at least four per worker (so that
+    the load balances), at most :data:`MAX_TASK` samples each."""
+    size = max(1, min(MAX_TASK, math.ceil(count / max(1, 4 * workers))))
+    return [(a, min(count, a + size)) for a in range(0, count, size)]
+
+
+@dataclass
+class Progress:
+    """Prints ``sweep: 1200 / 10000 scenarios, 95.3 scenarios/s, ETA 92 s`` at most every
+    :data:`PROGRESS_EVERY` seconds of wall time (``say`` receives the line)."""
+
+    total: int
+    say: Callable[[str], None]
+    every: float = PROGRESS_EVERY
+    done: int = 0
+    started: float = 0.0
+    last: float = 0.0
+
+    def __post_init__(self) -> None:
+        self.started = self.last = time.monotonic()
+
+    def add(self, count: int) -> None:
+        """``count`` more scenarios finished."""
+        self.done += count
+        now = time.monotonic()
+        if now - self.last >= self.every and self.done < self.total:
+            self.last = now
+            rate = self.done / max(now - self.started, 1e-9)
+            eta = (self.total - self.done) / rate if rate > 0 else math.inf
+            self.say(f'sweep: {self.done} / {self.total} scenarios, {rate:.1f} scenarios/s, '
+                     f'ETA {eta:.0f} s')
+
+
+def _collect(results: Iterable[List[SweepRow]], progress: Progress) -> List[SweepRow]:
+    rows: Dict[int, SweepRow] = {}
+    for chunk in results:
+        for row in chunk:
+            rows[row.sample] = row
+        progress.add(len(chunk))
+    return [rows[i] for i in sorted(rows)]
+
+
+def run_here(spec: SweepSpec, tasks: Sequence[Task], progress: Progress) -> List[SweepRow]:
+    """Every task in this process, one after the other (one core)."""
+    return _collect((evaluate_samples(spec, a, b) for a, b in tasks), progress)
+
+
+def run_pool(spec: SweepSpec, tasks: Sequence[Task], workers: int,
+             progress: Progress) -> List[SweepRow]:
+    """The tasks on a pool of ``workers`` fresh processes (spawned: numba's threads do not
+    survive a fork)."""
+    context = multiprocessing.get_context('spawn')
+    with ProcessPoolExecutor(max_workers=workers, mp_context=context) as pool:
+        futures: List[Future[List[SweepRow]]] = [pool.submit(evaluate_samples, spec, a, b)
+                                                 for a, b in tasks]
+        try:
+            return _collect((f.result() for f in as_completed(futures)), progress)
+        except BaseException:
+            for f in futures:
+                f.cancel()
+            raise
+
+
+def run_dask(spec: SweepSpec, tasks: Sequence[Task], address: str,
+             progress: Progress, timeout: Optional[float] = None) -> List[SweepRow]:
+    """The tasks on the Dask distributed cluster whose scheduler is at ``address``
+    (``tcp://HOST:PORT``); its workers must be able to import ``formation_control``."""
+    try:
+        from distributed import Client, as_completed as dask_completed
+    except ImportError as exc:       # pragma: no cover - pinned in requirements.txt
+        raise SweepRunError(f'--scheduler needs the distributed package ({exc})') from exc
+    timeout = SCHEDULER_TIMEOUT if timeout is None else timeout
+    try:
+        client = Client(address, timeout=f'{timeout}s', set_as_default=False)
+    except (OSError, TimeoutError, ValueError) as exc:
+        raise SweepRunError(f'cannot reach the Dask scheduler at {address}: '
+                            f'{" ".join(str(exc).split()) or type(exc).__name__}',
+                            code=2) from exc
+    try:
+        if not client.scheduler_info().get('workers'):
+            client.wait_for_workers(1, timeout=timeout)
+        futures = [client.submit(evaluate_samples, spec, a, b, pure=False) for a, b in tasks]
+        return _collect((f.result() for f in dask_completed(futures, loop=client.loop)),
+                        progress)
+    except (OSError, TimeoutError) as exc:
+        raise SweepRunError(f'the Dask cluster at {address} failed: '
+                            f'{" ".join(str(exc).split()) or type(exc).__name__}') from exc
+    except ModuleNotFoundError as exc:
+        raise SweepRunError(f'a Dask worker cannot import {exc.name}: start the workers in '
+                            'the environment formation_control is installed in') from exc
+    finally:
+        client.close()
+
+
+def default_workers() -> int:
+    """The cores this process may use."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:       # pragma: no cover - not on Linux
+        return max(1, os.cpu_count() or 1)
+
+
+def run(spec: SweepSpec, count: int, workers: Optional[int], scheduler: Optional[str],
+        say: Callable[[str], None]) -> Tuple[List[SweepRow], Dict[str, Any]]:
+    """Run ``count`` scenarios; returns the rows and how they ran (where, tasks, seconds)."""
+    progress = Progress(count, say)
+    if scheduler is not None:
+        tasks = tasks_of(count, 8)
+        rows = run_dask(spec, tasks, scheduler, progress)
+        where = f'Dask cluster at {scheduler}'
+    else:
+        n = default_workers() if workers is None else workers
+        tasks = tasks_of(count, n)
+        if n == 1 or len(tasks) == 1:
+            rows = run_here(spec, tasks, progress)
+            where = 'this process'
+        else:
+            rows = run_pool(spec, tasks, n, progress)
+            where = f'{n} worker processes'
+    return rows, {'where': where, 'tasks': len(tasks),
+                  'seconds': time.monotonic() - progress.started}

@@ -1,0 +1,325 @@
+"""Monte Carlo sweeps: the sampled space, the rows against ``simulate`` and an independent
+re-simulation, the table wherever it ran (one process, a pool, a Dask cluster), the report,
+counterexamples and the CLI's refusals."""
+from __future__ import annotations
+
+import csv
+import io
+import math
+import os
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+from typing import List
+
+import numpy as np
+import pytest
+from numpy.testing import assert_allclose
+
+from formation_control.cli import sweep as sweep_cli
+from formation_control.core.config import load_scenario, read_params_file
+from formation_control.core.errors import ParameterError
+from formation_control.core.feasibility import check_scenario
+from formation_control.core.formation import slot_goal
+from formation_control.core.sim import COLUMNS, simulate, simulate_reference
+from formation_control.sweep import executors, table
+from formation_control.sweep.evaluate import (FAIL, INVALID, PASS, SweepRow, SweepSpec,
+                                              evaluate_samples, sample_scenario)
+from formation_control.sweep.executors import Progress, tasks_of
+from formation_control.sweep.report import counterexample_config, counterexamples
+from formation_control.sweep.space import draw_sample, parse_vary
+
+ROOT = Path(__file__).resolve().parents[1]
+EX2 = ROOT / 'config' / 'example2_pentagon.yaml'
+EX3 = ROOT / 'config' / 'example3_square.yaml'
+ACCEPTANCE_VARY = ['--vary', 'controller.eta_v=1.0..12.0', '--vary', 'formation.radius=0.5..3.0']
+
+
+def _spec(config: Path = EX2, vary=('controller.eta_v=1.0..12.0', 'formation.radius=0.5..3.0'),
+          seed: int = 1, duration: float = 10.0, pose_radius=None) -> SweepSpec:
+    base = read_params_file(config)
+    followers = len(load_scenario(config).follower_names)
+    return SweepSpec(base, tuple(parse_vary(v) for v in vary), seed, duration, pose_radius,
+                     followers)
+
+
+# --- the sampled space -------------------------------------------------------------------
+
+def test_parse_vary_accepts_a_numeric_parameter():
+    r = parse_vary('controller.eta_v=1.0..12')
+    assert (r.name, r.low, r.high) == ('controller.eta_v', 1.0, 12.0)
+    assert parse_vary('formation.radius=2..2').draw(0.7) == 2.0
+
+
+@pytest.mark.parametrize('text, words', [
+    ('controller.eta=1..2', 'did you mean controller.eta_v'),
+    ('formation.angles=0..1', 'only a number can be varied'),
+    ('duration=1..2', '--duration'),
+    ('controller.eta_v=3..1', 'is above HI'),
+    ('controller.eta_v=1..inf', 'finite'),
+    ('controller.eta_v=a..b', 'must be numbers'),
+    ('controller.eta_v=1-2', 'LO..HI'),
+    ('controller.eta_v', 'NAME=LO..HI'),
+])
+def test_parse_vary_refuses_with_a_reason(text, words):
+    with pytest.raises(ParameterError) as info:
+        parse_vary(text)
+    assert words in str(info.value)
+
+
+def test_a_sample_depends_on_seed_and_index_only():
+    ranges = (parse_vary('controller.eta_v=1..12'), parse_vary('formation.radius=0.5..3'))
+    a = draw_sample(ranges, 7, 3, 5, True)
+    assert a == draw_sample(ranges, 7, 3, 5, True)
+    assert a != draw_sample(ranges, 8, 3, 5, True)
+    assert 1.0 <= a.values[0] < 12.0 and 0.5 <= a.values[1] < 3.0
+    assert a.pose_draws is not None and len(a.pose_draws) == 5
+    values = np.array([draw_sample(ranges, 7, i, 5, False).values for i in range(2000)])
+    assert_allclose(values.mean(axis=0), [6.5, 1.75], rtol=0.03)   # uniform over the ranges
+
+
+def test_random_starts_lie_within_the_radius_of_their_slots():
+    spec = _spec(pose_radius=0.4)
+    headings = []
+    for index in range(5):
+        _, scenario = sample_scenario(spec, spec.sample(index))
+        lx, ly, lth = scenario.leader_initial_pose
+        for start, slot in zip(scenario.formation.initial_poses, scenario.formation.slots):
+            gx, gy = slot_goal(lx, ly, lth, slot.radius, slot.angle)
+            assert math.hypot(start[0] - gx, start[1] - gy) <= 0.4 + 1e-12
+            headings.append(start[2])
+    assert min(headings) < -1.5 and max(headings) > 1.5       # any heading
+
+
+# --- a row against simulate and an independent re-simulation -----------------------------
+
+@pytest.fixture(scope='module')
+def ex3_rows() -> List[SweepRow]:
+    """Example 3 with random starts: samples that exceed w_max and clamp the wheels."""
+    spec = _spec(EX3, ('controller.eta_v=2..12', 'formation.radius=0.5..1.5'), seed=1,
+                 duration=8.0, pose_radius=1.0)
+    return evaluate_samples(spec, 0, 6)
+
+
+def test_rows_equal_what_simulate_reports(ex3_rows):
+    spec = _spec(EX3, ('controller.eta_v=2..12', 'formation.radius=0.5..1.5'), seed=1,
+                 duration=8.0, pose_radius=1.0)
+    assert any(r.measured and r.measured.violation_steps for r in ex3_rows[:4])
+    assert any(r.measured and r.measured.clamped_steps for r in ex3_rows[:4])
+    for row in ex3_rows[:4]:
+        _, scenario = sample_scenario(spec, spec.sample(row.sample))
+        result = simulate(scenario)
+        summary = result.summary()
+        m = row.measured
+        assert m is not None
+        assert m.max_D_final == max(summary[n]['final_D'] for n in scenario.follower_names)
+        omega = np.abs(result.history[:-1, :, COLUMNS.index('omega_cmd')])
+        assert m.violation_steps == int((omega > scenario.robot.omega_max).sum())
+        assert m.clamped_steps == int(result.history[:-1, :, COLUMNS.index('saturated')].sum())
+        assert_allclose(m.min_separation, result.separation().closest.minimum, rtol=1e-15)
+        report = check_scenario(scenario)
+        assert m.b_D == max(b.b_D for b in report.bounds.values())
+        assert row.verdicts.overall == (PASS if report.ok else FAIL)
+
+
+def test_rows_agree_with_the_plain_python_simulation(ex3_rows):
+    spec = _spec(EX3, ('controller.eta_v=2..12', 'formation.radius=0.5..1.5'), seed=1,
+                 duration=8.0, pose_radius=1.0)
+    for row in ex3_rows[1:4]:
+        _, scenario = sample_scenario(spec, spec.sample(row.sample))
+        history = simulate_reference(scenario)
+        m = row.measured
+        assert m is not None
+        assert_allclose(m.max_D_final, history[-1, 1:, COLUMNS.index('D')].max(), atol=1e-6)
+        omega = np.abs(history[:-1, :, COLUMNS.index('omega_cmd')])
+        assert m.violation_steps == int((omega > scenario.robot.omega_max).sum())
+
+
+def test_a_refused_sample_is_a_row_with_its_reason():
+    spec = _spec(vary=('robot.max_linear_speed=0.3..2.0',), duration=2.0)
+    rows = evaluate_samples(spec, 0, 12)
+    refused = [r for r in rows if r.verdicts.overall == INVALID]
+    assert refused and len(refused) < len(rows)
+    assert all('robot.max_linear_speed' in r.reason and r.measured is None for r in refused)
+    written = {r['sample']: r for r in csv.DictReader(io.StringIO(
+        table.render(spec.ranges, rows)))}
+    assert written[str(refused[0].sample)]['reason'] == refused[0].reason
+    assert written[str(refused[0].sample)]['verdict'] == INVALID
+    assert written[str(refused[0].sample)]['max_D_final'] == ''
+
+
+def test_rows_do_not_depend_on_how_samples_are_batched():
+    spec = _spec(duration=3.0)
+    whole = evaluate_samples(spec, 0, 9)
+    parts = evaluate_samples(spec, 0, 4) + evaluate_samples(spec, 4, 5) + evaluate_samples(
+        spec, 5, 9)
+    assert table.render(spec.ranges, whole) == table.render(spec.ranges, parts)
+
+
+def test_counterexample_config_reproduces_the_row(ex3_rows, tmp_path):
+    spec = _spec(EX3, ('controller.eta_v=2..12', 'formation.radius=0.5..1.5'), seed=1,
+                 duration=8.0, pose_radius=1.0)
+    fake = [r for r in ex3_rows if r.measured and r.measured.violation_steps]
+    path = tmp_path / 'c.yaml'
+    path.write_text(counterexample_config(spec, fake[0], 'ex3.yaml'))
+    scenario = load_scenario(path)
+    result = simulate(scenario)
+    m = fake[0].measured
+    assert scenario.duration == 8.0
+    assert max(result.summary()[n]['final_D'] for n in scenario.follower_names) == m.max_D_final
+    omega = np.abs(result.history[:-1, :, COLUMNS.index('omega_cmd')])
+    assert int((omega > scenario.robot.omega_max).sum()) == m.violation_steps
+    assert [c.row.sample for c in counterexamples(ex3_rows)] == [
+        r.sample for r in ex3_rows if r.verdicts.overall == PASS and r.measured
+        and (r.measured.violation_steps or 'no' in (r.measured.D_bound_held,
+                                                    r.measured.e_theta_bound_held))]
+
+
+def test_tasks_cover_every_sample_once():
+    for count, workers in ((1, 2), (48, 2), (10_000, 2), (97, 8)):
+        tasks = tasks_of(count, workers)
+        covered = [i for a, b in tasks for i in range(a, b)]
+        assert covered == list(range(count))
+        assert max(b - a for a, b in tasks) <= 64
+
+
+def test_progress_lines_say_done_rate_and_eta():
+    lines: List[str] = []
+    progress = Progress(100, lines.append, every=0.0)
+    progress.add(40)
+    progress.add(60)         # done: no line
+    assert len(lines) == 1 and lines[0].startswith('sweep: 40 / 100 scenarios, ')
+    assert 'scenarios/s, ETA' in lines[0]
+
+
+# --- the CLI --------------------------------------------------------------------------------
+
+@pytest.mark.parametrize('args, words', [
+    (['--samples', '0'], '--samples 0'),
+    (['--samples', '4', '--duration', 'nan'], '--duration nan'),
+    (['--samples', '4', '--random-initial-poses', '-1'], '--random-initial-poses'),
+    (['--samples', '4', '--workers', '0'], '--workers 0'),
+    (['--samples', '4', '--scheduler', 'localhost'], 'tcp://HOST:PORT'),
+    (['--samples', '4', '--vary', 'bogus.name=1..2'], 'bogus.name'),
+    (['--samples', '4', '--vary', 'controller.eta_v=1..2'], 'given twice'),
+    (['--samples', '4', '-p', 'robot.wheel_radius:=-1'], 'robot.wheel_radius'),
+])
+def test_cli_refuses_bad_input_in_one_line(tmp_path, capsys, args, words):
+    argv = [str(EX2), '--vary', 'controller.eta_v=1..12', '--out', str(tmp_path / 'o')] + args
+    with pytest.raises(SystemExit) as info:
+        sweep_cli.main(argv)
+    assert info.value.code == 2
+    err = capsys.readouterr().err.strip()
+    assert words in err and len(err.splitlines()) == 1 and 'Traceback' not in err
+    assert not (tmp_path / 'o' / 'results.csv').exists()
+
+
+def test_cli_refuses_a_non_empty_out(tmp_path, capsys):
+    (tmp_path / 'keep.txt').write_text('mine')
+    with pytest.raises(SystemExit) as info:
+        sweep_cli.main([str(EX2), '--vary', 'controller.eta_v=1..12', '--samples', '2',
+                        '--out', str(tmp_path)])
+    assert info.value.code == 2
+    assert 'not an empty directory' in capsys.readouterr().err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ['keep.txt']
+
+
+def test_cli_all_samples_refused_is_exit_2_with_the_table(tmp_path, capsys):
+    with pytest.raises(SystemExit) as info:
+        sweep_cli.main([str(EX2), '--vary', 'robot.max_linear_speed=1..2', '--samples', '3',
+                        '--duration', '1', '--workers', '1', '--out', str(tmp_path / 'o')])
+    assert info.value.code == 2
+    assert 'every sample was refused' in capsys.readouterr().err
+    assert len(table.read(tmp_path / 'o' / 'results.csv')) == 3
+
+
+def test_cli_unreachable_scheduler_is_one_line_exit_2(tmp_path, capsys, monkeypatch):
+    monkeypatch.setattr(executors, 'SCHEDULER_TIMEOUT', 1.0)
+    with socket.socket() as s:
+        s.bind(('127.0.0.1', 0))
+        port = s.getsockname()[1]        # closed again: nobody listens there
+    with pytest.raises(SystemExit) as info:
+        sweep_cli.main([str(EX2), '--vary', 'controller.eta_v=1..12', '--samples', '2',
+                        '--scheduler', f'tcp://127.0.0.1:{port}', '--out', str(tmp_path / 'o')])
+    assert info.value.code == 2
+    err = capsys.readouterr().err.strip()
+    assert 'cannot reach the Dask scheduler' in err and len(err.splitlines()) == 1
+
+
+def _run_cli(out: Path, *extra: str) -> subprocess.CompletedProcess[str]:
+    return subprocess.run([sys.executable, '-m', 'formation_control.cli.sweep', str(EX2),
+                           *ACCEPTANCE_VARY, '--samples', '12', '--seed', '5', '--duration',
+                           '6', '--out', str(out), *extra], capture_output=True, text=True,
+                          timeout=240, cwd=ROOT)
+
+
+@pytest.fixture(scope='module')
+def pool_run(tmp_path_factory) -> Path:
+    out = tmp_path_factory.mktemp('sweep') / 'pool'
+    done = _run_cli(out, '--workers', '2')
+    assert done.returncode == 0, done.stderr
+    return out
+
+
+def test_cli_pool_writes_table_report_and_figures(pool_run):
+    rows = table.read(pool_run / 'results.csv')
+    assert len(rows) == 12 and [r['sample'] for r in rows] == [str(i) for i in range(12)]
+    assert list(rows[0])[:3] == ['sample', 'controller.eta_v', 'formation.radius']
+    for column in ('b_D', 'b_e_theta', 'T_D', 'max_D_final', 'max_D_after_settle',
+                   'violation_steps', 'clamped_steps', 'min_separation', 'verdict'):
+        assert column in rows[0]
+    report_md = (pool_run / 'report.md').read_text()
+    assert '# Sweep of' in report_md and '| PASS | ' in report_md
+    for name in ('D_vs_bound.png', 'within_bounds.png', 'parameters.png'):
+        assert (pool_run / name).stat().st_size > 10_000
+        assert f'({name})' in report_md
+
+
+def test_cli_one_process_gives_the_same_table_as_the_pool(pool_run, tmp_path):
+    done = _run_cli(tmp_path / 'one', '--workers', '1')
+    assert done.returncode == 0, done.stderr
+    assert (tmp_path / 'one' / 'results.csv').read_bytes() == (
+        pool_run / 'results.csv').read_bytes()
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(('127.0.0.1', 0))
+        return int(s.getsockname()[1])
+
+
+def test_cli_on_a_dask_cluster_gives_the_same_table(pool_run, tmp_path):
+    port = _free_port()
+    env = dict(os.environ, PYTHONPATH=str(ROOT) + os.pathsep + os.environ.get('PYTHONPATH', ''))
+    log = (tmp_path / 'dask.log').open('w')
+    scheduler = subprocess.Popen([sys.executable, '-m', 'distributed.cli.dask_scheduler',
+                                  '--host', '127.0.0.1', '--port', str(port),
+                                  '--dashboard-address', ':0', '--no-show'],
+                                 stdout=log, stderr=log, env=env)
+    worker = subprocess.Popen([sys.executable, '-m', 'distributed.cli.dask_worker',
+                               f'tcp://127.0.0.1:{port}', '--nworkers', '1', '--nthreads', '2',
+                               '--no-dashboard', '--local-directory', str(tmp_path / 'w')],
+                              stdout=log, stderr=log, env=env)
+    try:
+        deadline = time.monotonic() + 60
+        done = None
+        while time.monotonic() < deadline:
+            done = _run_cli(tmp_path / 'dask', '--scheduler', f'tcp://127.0.0.1:{port}')
+            if done.returncode == 0 or 'cannot reach' not in done.stderr:
+                break
+            time.sleep(1.0)            # the scheduler is still starting
+        assert done is not None and done.returncode == 0, done.stderr if done else ''
+        assert 'Dask cluster' in done.stdout
+        assert (tmp_path / 'dask' / 'results.csv').read_bytes() == (
+            pool_run / 'results.csv').read_bytes()
+    finally:
+        for proc in (worker, scheduler):
+            proc.terminate()
+        for proc in (worker, scheduler):
+            try:
+                proc.wait(timeout=20)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+        log.close()
