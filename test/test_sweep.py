@@ -182,7 +182,7 @@ def test_tasks_cover_every_sample_once():
         tasks = tasks_of(count, workers)
         covered = [i for a, b in tasks for i in range(a, b)]
         assert covered == list(range(count))
-        assert max(b - a for a, b in tasks) <= 64
+        assert max(b - a for a, b in tasks) <= executors.MAX_TASK
 
 
 def test_progress_lines_say_done_rate_and_eta():
@@ -268,7 +268,9 @@ def test_cli_pool_writes_table_report_and_figures(pool_run):
     assert len(rows) == 12 and [r['sample'] for r in rows] == [str(i) for i in range(12)]
     assert list(rows[0])[:3] == ['sample', 'controller.eta_v', 'formation.radius']
     for column in ('b_D', 'b_e_theta', 'T_D', 'max_D_final', 'max_D_after_settle',
-                   'violation_steps', 'clamped_steps', 'min_separation', 'verdict'):
+                   'violation_steps', 'clamped_steps', 'min_separation', 'verdict',
+                   'cond_9', 'cond_13', 'cond_14', 'cond_38', 'cond_39', 'slot_check',
+                   'D_broken_until', 'first_violation_time', 'reason'):
         assert column in rows[0]
     report_md = (pool_run / 'report.md').read_text()
     assert '# Sweep of' in report_md and '| PASS | ' in report_md
@@ -323,3 +325,71 @@ def test_cli_on_a_dask_cluster_gives_the_same_table(pool_run, tmp_path):
             except subprocess.TimeoutExpired:
                 proc.kill()
         log.close()
+
+
+@pytest.mark.parametrize('pose_radius', [None, 1.0])
+def test_acceptance_sweep_agrees_with_an_independent_simulation(pose_radius):
+    """Example 2 over eta_v in [1, 12] and R_f in [0.5, 3], 48 samples of 40 s (as configured,
+    and with random starts, which exceed w_max): every row's max_D_final (1e-6 m) and
+    violation_steps as a second implementation of the paper finds them."""
+    from independent_sim import Batch, run
+    spec = _spec(duration=40.0, seed=0, pose_radius=pose_radius)
+    rows = evaluate_samples(spec, 0, 48)
+    assert len(rows) == 48 and all(r.measured is not None for r in rows)
+    if pose_radius is not None:
+        assert sum(r.measured.violation_steps > 0 for r in rows) >= 5
+    scenarios = [sample_scenario(spec, spec.sample(r.sample))[1] for r in rows]
+    leader = [sc.leader_initial_pose for sc in scenarios]
+    poses = np.array([[lp] + list(sc.formation.initial_poses) for lp, sc in zip(leader,
+                                                                                scenarios)])
+    slots = [[(0.0, 0.0)] + [(s.radius, s.angle) for s in sc.formation.slots]
+             for sc in scenarios]
+
+    def each(get):
+        return np.array([get(sc) for sc in scenarios], dtype=float)
+
+    batch = Batch(poses, np.array(slots)[:, :, 0], np.array(slots)[:, :, 1],
+                  np.array([sc.trajectory.center for sc in scenarios]),
+                  np.array([[sc.trajectory.radius] * 2 for sc in scenarios]),
+                  each(lambda sc: sc.trajectory.period), each(lambda sc: sc.robot.wheel_radius),
+                  each(lambda sc: sc.robot.wheel_base), each(lambda sc: sc.robot.max_wheel_speed),
+                  each(lambda sc: sc.robot.v_max), each(lambda sc: sc.robot.omega_max),
+                  each(lambda sc: sc.controller.eta_v), each(lambda sc: sc.controller.eta_omega),
+                  each(lambda sc: sc.controller.omega_margin))
+    other = run(batch, 0.01, 4000)
+    assert_allclose([r.measured.max_D_final for r in rows], other['final_D'][:, 1:].max(axis=1),
+                    atol=1e-6)
+    assert [r.measured.violation_steps for r in rows] == other['violations'].tolist()
+
+
+def test_broken_bounds_say_until_when(ex3_rows):
+    """A row that exceeds w_max says when it first did; one that keeps its bounds says
+    nothing of when they broke."""
+    for row in ex3_rows:
+        m = row.measured
+        assert m is not None
+        assert (m.violation_steps > 0) == (m.first_violation_time == m.first_violation_time)
+        if m.D_bound_held != 'no':
+            assert math.isnan(m.D_broken_until)
+        else:
+            assert 0.0 <= m.D_broken_until <= 8.0
+    spec = _spec(EX3, ('controller.eta_v=2..12', 'formation.radius=0.5..1.5'), seed=1,
+                 duration=8.0, pose_radius=1.0)
+    row = next(r for r in ex3_rows if r.measured and r.measured.violation_steps)
+    _, scenario = sample_scenario(spec, spec.sample(row.sample))
+    result = simulate(scenario)
+    omega = np.abs(result.history[:-1, :, COLUMNS.index('omega_cmd')])
+    first = int(np.flatnonzero((omega > scenario.robot.omega_max).any(axis=1))[0])
+    assert_allclose(row.measured.first_violation_time, first * 0.01, rtol=1e-12)
+
+
+def test_a_worker_that_fails_is_one_line_exit_1(tmp_path, capsys, monkeypatch):
+    def broken(*_args):
+        raise RuntimeError('disk full')
+    monkeypatch.setattr(executors, 'evaluate_samples', broken)
+    with pytest.raises(SystemExit) as info:
+        sweep_cli.main([str(EX2), '--vary', 'controller.eta_v=1..12', '--samples', '2',
+                        '--workers', '1', '--out', str(tmp_path / 'o')])
+    assert info.value.code == 1
+    err = capsys.readouterr().err.strip()
+    assert err == 'sweep: a worker failed: RuntimeError: disk full'

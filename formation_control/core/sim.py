@@ -183,6 +183,24 @@ def _kernel_spans(spans: NDArray[np.int64], state: NDArray[np.float64],
                 history, stats, prev_violation, k_begin, k_end, safety, track_separation)
 
 
+@njit(cache=True, nogil=True)
+def _kernel_spans_serial(spans: NDArray[np.int64], state: NDArray[np.float64],
+                         memory: NDArray[np.float64], leader_of: NDArray[np.int64],
+                         slot_r: NDArray[np.float64], slot_a: NDArray[np.float64],
+                         ref_row: NDArray[np.int64], ref_x: NDArray[np.float64],
+                         ref_y: NDArray[np.float64], robot: NDArray[np.float64], tau: float,
+                         steps: int, stride: int, settle_step: NDArray[np.int64],
+                         bound_D: NDArray[np.float64], bound_e: NDArray[np.float64],
+                         history: NDArray[np.float64], stats: NDArray[np.float64],
+                         prev_violation: NDArray[np.bool_], k_begin: int, k_end: int,
+                         safety: NDArray[np.float64], track_separation: bool) -> None:
+    """:func:`_kernel_spans` on the calling thread, one scenario after the other."""
+    for j in range(spans.shape[0]):
+        _kernel(spans[j, 0], spans[j, 1], state, memory, leader_of, slot_r, slot_a, ref_row,
+                ref_x, ref_y, robot, tau, steps, stride, settle_step, bound_D, bound_e,
+                history, stats, prev_violation, k_begin, k_end, safety, track_separation)
+
+
 @dataclass
 class SimResult:
     """History and per-robot statistics of one scenario.
@@ -516,8 +534,8 @@ def simulate_batch(scenarios: Sequence[Scenario], duration: Optional[float] = No
                 lay.ref_y, lay.robot, tau, steps, record_every, lay.settle_step, lay.bound_D,
                 lay.bound_e, history, stats, prev_violation, k_begin, k_end, lay.safety,
                 track_separation)
-        if len(lay.spans) > 1 and parallel:
-            _kernel_spans(spans, *args)
+        if len(lay.spans) > 1:
+            (_kernel_spans if parallel else _kernel_spans_serial)(spans, *args)
         else:
             _kernel(0, count, *args)
         if k_end == steps:

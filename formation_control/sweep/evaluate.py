@@ -74,6 +74,9 @@ class Measured:
     the duration); ``violation_steps`` the (robot, step) pairs with |omega_cmd| > w_max and
     ``clamped_steps`` those whose wheel speeds were clamped, over t = 0 .. duration - tau;
     ``min_separation`` the closest approach of two followers (nan with fewer than two).
+    Where a bound was broken after its settle time, ``D_broken_until`` / ``e_theta_broken_until``
+    is the last instant any robot was above it (a start transient or the whole run);
+    ``first_violation_time`` the first instant some command exceeded w_max (nan: none).
     """
 
     b_D: float
@@ -88,6 +91,9 @@ class Measured:
     clamped_steps: int
     min_separation: float
     robot_steps: int
+    D_broken_until: float = math.nan
+    e_theta_broken_until: float = math.nan
+    first_violation_time: float = math.nan
 
 
 @dataclass(frozen=True)
@@ -152,12 +158,15 @@ def _settle_steps(times: Sequence[float], tau: float, steps: int) -> List[int]:
             else steps + 1 for t in times]
 
 
-def _held(last_above: Sequence[float], settle: Sequence[int], steps: int) -> str:
-    """'no' if some robot was above its bound after its settle step, '' if some robot's
-    settle step is past the horizon (and none broke it), else 'yes'."""
-    if any(last >= s for last, s in zip(last_above, settle) if s <= steps):
-        return 'no'
-    return '' if any(s > steps for s in settle) else 'yes'
+def _held(last_above: Sequence[float], settle: Sequence[int], steps: int,
+          tau: float) -> Tuple[str, float]:
+    """('no', the last instant [s] a robot was above its bound after its settle step), or
+    ('', nan) if some robot's settle step is past the horizon and none broke it, else
+    ('yes', nan)."""
+    broken = [last for last, s in zip(last_above, settle) if s <= steps and last >= s]
+    if broken:
+        return 'no', round(max(broken) * tau, 9)
+    return ('' if any(s > steps for s in settle) else 'yes'), math.nan
 
 
 def measured_of(result: SimResult, report: FeasibilityReport, names: Sequence[str],
@@ -173,6 +182,12 @@ def measured_of(result: SimResult, report: FeasibilityReport, names: Sequence[st
     ratios = [float(after[i]) / bounds[i].b_D for i in decided
               if math.isfinite(bounds[i].b_D) and bounds[i].b_D > 0.0]
     final_d = stats[1:, STATS.index('final_D')]
+    d_held, d_until = _held(stats[:, STATS.index('last_step_D_above_bound')].tolist(),
+                            settle_d, steps, tau)
+    e_held, e_until = _held(stats[:, STATS.index('last_step_e_theta_above_bound')].tolist(),
+                            settle_e, steps, tau)
+    violations = result.applied_count('omega_violation_steps')
+    first = stats[:, STATS.index('first_omega_violation_step')]
     return Measured(
         b_D=max(b.b_D for b in bounds),
         b_e_theta=max(b.b_e_theta for b in bounds),
@@ -181,14 +196,15 @@ def measured_of(result: SimResult, report: FeasibilityReport, names: Sequence[st
         max_D_after_settle=(float(max(after[i] for i in decided))
                             if len(decided) == len(names) else math.nan),
         D_ratio=max(ratios) if ratios else math.nan,
-        D_bound_held=_held(stats[:, STATS.index('last_step_D_above_bound')].tolist(),
-                           settle_d, steps),
-        e_theta_bound_held=_held(stats[:, STATS.index('last_step_e_theta_above_bound')].tolist(),
-                                 settle_e, steps),
-        violation_steps=result.applied_count('omega_violation_steps'),
+        D_bound_held=d_held,
+        e_theta_bound_held=e_held,
+        violation_steps=violations,
         clamped_steps=result.applied_count('saturation_steps'),
         min_separation=result.min_separation,
-        robot_steps=len(names) * (steps + 1))
+        robot_steps=len(names) * (steps + 1),
+        D_broken_until=d_until, e_theta_broken_until=e_until,
+        first_violation_time=(round(float(first[first >= 0].min()) * tau, 9) if violations
+                              else math.nan))
 
 
 @dataclass(frozen=True)

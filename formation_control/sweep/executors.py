@@ -10,6 +10,7 @@ import multiprocessing
 import os
 import time
 from concurrent.futures import Future, ProcessPoolExecutor, as_completed
+from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass
 from typing import Any, Callable, Dict, Iterable, List, Optional, Sequence, Tuple
 
@@ -18,7 +19,7 @@ from formation_control.sweep.evaluate import SweepRow, SweepSpec, evaluate_sampl
 Task = Tuple[int, int]
 
 #: Scenarios per task at most (a task is one simulator batch of its valid samples).
-MAX_TASK = 64
+MAX_TASK = 16
 #: Seconds between two progress lines.
 PROGRESS_EVERY = 10.0
 #: Seconds to wait for a Dask scheduler to answer, and for its first worker.
@@ -92,10 +93,11 @@ def run_pool(spec: SweepSpec, tasks: Sequence[Task], workers: int,
                                                  for a, b in tasks]
         try:
             return _collect((f.result() for f in as_completed(futures)), progress)
-        except BaseException:
+        except BrokenProcessPool as exc:
+            raise SweepRunError(f'a worker process died ({exc})') from exc
+        finally:
             for f in futures:
                 f.cancel()
-            raise
 
 
 def run_dask(spec: SweepSpec, tasks: Sequence[Task], address: str,
@@ -139,7 +141,19 @@ def default_workers() -> int:
 
 def run(spec: SweepSpec, count: int, workers: Optional[int], scheduler: Optional[str],
         say: Callable[[str], None]) -> Tuple[List[SweepRow], Dict[str, Any]]:
-    """Run ``count`` scenarios; returns the rows and how they ran (where, tasks, seconds)."""
+    """Run ``count`` scenarios; returns the rows and how they ran (where, tasks, seconds).
+    Raises :class:`SweepRunError` when it cannot run there or a task fails."""
+    try:
+        return _run(spec, count, workers, scheduler, say)
+    except SweepRunError:
+        raise
+    except Exception as exc:        # a task's own failure, raised again here by its runner
+        raise SweepRunError(f'a worker failed: {type(exc).__name__}: '
+                            f'{" ".join(str(exc).split())}') from exc
+
+
+def _run(spec: SweepSpec, count: int, workers: Optional[int], scheduler: Optional[str],
+         say: Callable[[str], None]) -> Tuple[List[SweepRow], Dict[str, Any]]:
     progress = Progress(count, say)
     if scheduler is not None:
         tasks = tasks_of(count, 8)

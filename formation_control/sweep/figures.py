@@ -33,9 +33,10 @@ def _measured(rows: Sequence[SweepRow], verdict: str) -> List[Measured]:
 def figure_d_vs_bound(rows: Sequence[SweepRow]) -> Figure:
     """Measured D [m] against b_D [m], one point per scenario."""
     fig, ax = plt.subplots(figsize=(6.4, 5.2))
-    top = 0.0
+    top, bottom = 0.0, math.inf
     for verdict, colour in COLOURS.items():
-        ms = [m for m in _measured(rows, verdict) if math.isfinite(m.b_D)]
+        ms = [m for m in _measured(rows, verdict) if math.isfinite(m.b_D) and m.b_D > 0
+              and m.max_D_final > 0]
         after = [m for m in ms if math.isfinite(m.max_D_after_settle)]
         final = [m for m in ms if not math.isfinite(m.max_D_after_settle)]
         if after:
@@ -46,8 +47,11 @@ def figure_d_vs_bound(rows: Sequence[SweepRow]) -> Figure:
                        facecolors='none', edgecolors=colour,
                        label=f'{verdict}: D at t = duration, T_D later ({len(final)})')
         top = max([top] + [m.b_D for m in ms])
+        bottom = min([bottom] + [m.b_D for m in ms])
     if top > 0:
-        ax.plot([0.0, top], [0.0, top], color='black', lw=0.8, label='D = b_D')
+        ax.plot([bottom, top], [bottom, top], color='black', lw=0.8, label='D = b_D')
+        ax.set_xscale('log')
+        ax.set_yscale('log')
     ax.set_xlabel('b_D, largest over the robots [m]')
     ax.set_ylabel('measured D [m]')
     ax.set_title('Measured distance error against the ultimate bound')
@@ -84,24 +88,31 @@ def figure_within_bounds(rows: Sequence[SweepRow]) -> Figure:
 
 
 def figure_parameters(ranges: Sequence[VaryRange], rows: Sequence[SweepRow]) -> Figure:
-    """D at t = duration over b_D against each varied parameter."""
+    """D at t = duration over b_D (log scale) against each varied parameter."""
     count = max(1, len(ranges))
-    fig, axes = plt.subplots(1, count, figsize=(4.2 * count, 3.8), squeeze=False)
-    for k, r in enumerate(ranges):
-        ax = axes[0][k]
+    cols = min(2, count)
+    lines = math.ceil(count / cols)
+    fig, axes = plt.subplots(lines, cols, figsize=(5.2 * cols, 3.6 * lines), squeeze=False)
+    for k in range(lines * cols):
+        ax = axes[k // cols][k % cols]
+        if k >= len(ranges):
+            ax.set_visible(False)
+            continue
         for verdict, colour in COLOURS.items():
             mine = [(row.values[k], row.measured) for row in rows
                     if row.verdicts.overall == verdict and row.measured is not None
-                    and math.isfinite(row.measured.b_D) and row.measured.b_D > 0]
-            ax.scatter([v for v, _ in mine], [m.max_D_final / m.b_D for _, m in mine], s=10,
-                       color=colour, label=verdict)
+                    and math.isfinite(row.measured.b_D) and row.measured.b_D > 0
+                    and row.measured.max_D_final > 0]
+            ax.scatter([v for v, _ in mine], [m.max_D_final / m.b_D for _, m in mine], s=8,
+                       color=colour, label=verdict, alpha=0.6)
         ax.axhline(1.0, color='black', lw=0.8)
-        ax.set_xlabel(r.name)
+        ax.set_yscale('log')
+        ax.set_xlabel(ranges[k].name)
         ax.set_ylabel('D at t = duration / b_D')
         ax.grid(alpha=0.3)
         if ax.get_legend_handles_labels()[0]:
             ax.legend(fontsize=8)
-    fig.suptitle('Effect of the varied parameters')
+    fig.suptitle('Effect of the varied parameters (the line: D = b_D)')
     fig.tight_layout()
     return fig
 

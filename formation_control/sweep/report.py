@@ -7,6 +7,7 @@ w_max. Each is written as a complete params file that ``simulate`` runs as it ra
 """
 from __future__ import annotations
 
+import math
 import statistics
 from collections import Counter
 from dataclasses import dataclass
@@ -76,6 +77,34 @@ def write_counterexamples(spec: SweepSpec, found: Sequence[Counterexample], conf
         path.write_text(counterexample_config(spec, c.row, config))
         paths.append(path)
     return paths
+
+
+#: A promise broken only before this instant [s] is counted as a start transient.
+START_TRANSIENT = 1.0
+
+
+def _instant(row: SweepRow, promise: str) -> float:
+    """When a row broke ``promise``: the last instant above b_D / b_e_theta, the first w_max
+    violation [s]."""
+    m = row.measured
+    assert m is not None
+    return {'b_D': m.D_broken_until, 'b_e_theta': m.e_theta_broken_until,
+            'w_max': m.first_violation_time}[promise]
+
+
+def counterexample_table(found: Sequence[Counterexample]) -> List[str]:
+    """Per promise: how many counterexamples broke it, and how many only at the start."""
+    lines = ['| promise | broken in | of them only before t = '
+             f'{START_TRANSIENT:g} s | median instant [s] |', '|---|---|---|---|']
+    for promise, instant in (('b_D', 'last above'), ('b_e_theta', 'last above'),
+                             ('w_max', 'first violation')):
+        times = [_instant(c.row, promise) for c in found if promise in c.broken]
+        if not times:
+            continue
+        early = sum(t < START_TRANSIENT for t in times)
+        lines.append(f'| {promise} | {len(times)} | {early} | {statistics.median(times):.2f} '
+                     f'({instant}) |')
+    return lines
 
 
 def _share(part: int, whole: int) -> str:
@@ -154,13 +183,19 @@ def render(spec: SweepSpec, rows: Sequence[SweepRow], found: Sequence[Counterexa
                      + ', '.join(f'{k}: {n}' for k, n in sorted(kinds.items())) + '). '
                      f'Configs (the first {len(written)}) in `counterexamples/`, each run by '
                      '`simulate counterexamples/sample_N.yaml`.')
-        lines += ['', '| sample | broken | values | D after T_D / b_D | w_max steps |',
-                  '|---|---|---|---|---|']
+        lines += [''] + counterexample_table(found)
+        lines += ['', '| sample | broken | values | D after T_D / b_D | broken until [s] '
+                  '| w_max steps |', '|---|---|---|---|---|---|']
         for c in found[:20]:
             m = c.row.measured
             assert m is not None
+            until = max((t for t in (m.D_broken_until, m.e_theta_broken_until) if t == t),
+                        default=math.nan)
+            first = (f' (first at {m.first_violation_time:.2f})' if m.violation_steps
+                     else '')
             lines.append(f'| {c.row.sample} | {", ".join(c.broken)} | {_values(ranges, c.row)} '
-                         f'| {m.D_ratio:.4f} | {m.violation_steps} |')
+                         f'| {m.D_ratio:.4f} | {"-" if until != until else f"{until:.2f}"} '
+                         f'| {m.violation_steps}{first} |')
     lines += ['', '## Figures', '']
     lines += [f'![{name}]({name})' for name in figures]
     return '\n'.join(lines) + '\n'

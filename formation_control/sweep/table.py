@@ -20,8 +20,9 @@ from formation_control.sweep.space import VaryRange
 VERDICT_COLUMNS = (tuple('cond_' + eq.strip('()') for eq in CONDITIONS)
                    + ('slot_check', 'verdict'))
 MEASURED_COLUMNS = ('b_D', 'b_e_theta', 'T_D', 'max_D_final', 'max_D_after_settle',
-                    'D_after_settle_over_b_D', 'D_bound_held', 'e_theta_bound_held',
-                    'violation_steps', 'clamped_steps', 'min_separation')
+                    'D_after_settle_over_b_D', 'D_bound_held', 'D_broken_until',
+                    'e_theta_bound_held', 'e_theta_broken_until', 'violation_steps',
+                    'first_violation_time', 'clamped_steps', 'min_separation')
 
 
 def header(ranges: Sequence[VaryRange]) -> List[str]:
@@ -50,7 +51,9 @@ def cells(row: SweepRow) -> List[str]:
     else:
         out += [number(m.b_D), number(m.b_e_theta), number(m.T_D), number(m.max_D_final),
                 number(m.max_D_after_settle), number(m.D_ratio), m.D_bound_held,
-                m.e_theta_bound_held, str(m.violation_steps), str(m.clamped_steps),
+                number(m.D_broken_until), m.e_theta_bound_held,
+                number(m.e_theta_broken_until), str(m.violation_steps),
+                number(m.first_violation_time), str(m.clamped_steps),
                 number(m.min_separation)]
     return out + [row.reason]
 
