@@ -32,7 +32,7 @@ from formation_control.core.config import scenario_from_parameters
 from formation_control.core.errors import ParameterError
 from formation_control.core.json_ready import json_ready, write_json
 from formation_control.sweep import figures, report, table
-from formation_control.sweep.evaluate import INVALID, SweepRow, SweepSpec
+from formation_control.sweep.evaluate import INVALID, PASS, SweepRow, SweepSpec
 from formation_control.sweep.executors import SweepRunError, run
 from formation_control.sweep.space import check_ranges, parse_vary
 
@@ -43,11 +43,17 @@ MAX_POSE_RADIUS = 1e6
 
 
 def _parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog=PROG, description=__doc__.split('\n\n')[0],
-                                     epilog='Example: sweep config/example2_pentagon.yaml '
-                                     '--vary controller.eta_v=1..12 --vary '
-                                     'formation.radius=0.5..3 --samples 48 --seed 1 '
-                                     '--duration 40 --out runs/sweep1')
+    parser = argparse.ArgumentParser(
+        prog=PROG, formatter_class=argparse.RawDescriptionHelpFormatter,
+        description='Monte Carlo sweeps of the paper\'s conditions and bounds: N scenarios of '
+        'one config,\neach varied parameter drawn uniformly from its range, checked as '
+        'check_formation\nchecks and simulated as simulate does; writes OUT/results.csv, '
+        'report.md with figures,\nsummary.json and OUT/counterexamples/*.yaml.',
+        epilog='example:\n  sweep config/example2_pentagon.yaml --vary controller.eta_v=1..12 '
+        '--vary formation.radius=0.5..3 \\\n        --samples 48 --seed 1 --duration 40 '
+        '--out runs/sweep48\n\nexit codes: 0 done (counterexamples are findings); 1 a worker '
+        'or the cluster failed;\n2 bad input, nothing run, or every sample refused; 130 '
+        'Ctrl-C')
     parser.add_argument('config', help='ROS 2 params file (config/*.yaml)')
     parser.add_argument('--vary', action='append', required=True, metavar='NAME=LO..HI',
                         help='a numeric scenario parameter and its range (e.g. '
@@ -171,8 +177,11 @@ def main(argv: Optional[List[str]] = None) -> int:
               + ', '.join(f'{k} broken in {n}' for k, n in sorted(kinds.items()))
               + f') -> {out / "counterexamples"}')
     else:
-        print(f'{PROG}: no counterexample: every scenario that passes every condition kept '
-              'its bounds and w_max')
+        passed = [r.measured for r in rows if r.verdicts.overall == PASS and r.measured]
+        decided = sum(1 for m in passed if m.D_bound_held)
+        print(f'{PROG}: no counterexample: the {len(passed)} scenarios that pass every '
+              f'condition kept w_max, and b_D where it was decided within the duration '
+              f'({decided} of them)')
     if verdicts[INVALID] == len(rows):
         reason = Counter(r.reason for r in rows).most_common(1)[0][0]
         fail(PROG, f'every sample was refused, e.g. {reason}', EXIT_BAD_INPUT)

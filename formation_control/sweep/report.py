@@ -175,8 +175,9 @@ def render(spec: SweepSpec, rows: Sequence[SweepRow], found: Sequence[Counterexa
         lines += [f'- {n} x {reason}' for reason, n in invalid.most_common(5)]
     lines += ['', '## Counterexamples', '']
     if not found:
-        lines.append('None: every scenario whose conditions all pass kept every bound that '
-                     'was decided within the duration, and w_max.')
+        lines.append('None: every scenario whose conditions all pass kept w_max, and every '
+                     'bound that was decided within the duration (see the table above for how '
+                     'many were).')
     else:
         kinds = Counter(k for c in found for k in c.broken)
         lines.append(f'{len(found)} scenarios pass every condition and break a promise ('
