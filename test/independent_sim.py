@@ -49,10 +49,9 @@ def run(batch: Batch, tau: float, steps: int) -> dict:
         gy = np.empty_like(y)
         gx[:, 0] = batch.centre[:, 0] + batch.axes[:, 0] * np.cos(phase)
         gy[:, 0] = batch.centre[:, 1] + batch.axes[:, 1] * np.sin(phase)
-        gx[:, 1:] = col(x[:, 0]) + batch.slot_radius[:, 1:] * np.cos(col(th[:, 0])
-                                                                      + batch.slot_angle[:, 1:])
-        gy[:, 1:] = col(y[:, 0]) + batch.slot_radius[:, 1:] * np.sin(col(th[:, 0])
-                                                                      + batch.slot_angle[:, 1:])
+        bearing = col(th[:, 0]) + batch.slot_angle[:, 1:]
+        gx[:, 1:] = col(x[:, 0]) + batch.slot_radius[:, 1:] * np.cos(bearing)
+        gy[:, 1:] = col(y[:, 0]) + batch.slot_radius[:, 1:] * np.sin(bearing)
         ex, ey = gx - x, gy - y
         dist = np.sqrt(ex * ex + ey * ey)
         at_goal = dist < 1e-6
