@@ -37,7 +37,8 @@ from formation_control.sweep.executors import SweepRunError, run
 from formation_control.sweep.space import check_ranges, parse_vary
 
 PROG = 'sweep'
-MAX_SAMPLES = 10_000_000
+#: A row takes about 1.2 kB until the table is written: 2 million rows are 2.4 GB.
+MAX_SAMPLES = 2_000_000
 MAX_WORKERS = 1024
 MAX_POSE_RADIUS = 1e6
 

@@ -65,8 +65,9 @@ def counterexample_config(spec: SweepSpec, row: SweepRow, config: str) -> str:
 
 
 def write_counterexamples(spec: SweepSpec, found: Sequence[Counterexample], config: str,
-                          out: Path, limit: int = 100) -> List[Path]:
-    """``out/counterexamples/sample_<n>.yaml`` for the first ``limit`` counterexamples."""
+                          out: Path, limit: int = 10_000) -> List[Path]:
+    """``out/counterexamples/sample_<n>.yaml`` for every counterexample (the first ``limit``:
+    a folder of more files is no help to anyone; ``summary.json`` lists them all)."""
     if not found:
         return []
     folder = out / 'counterexamples'
@@ -182,8 +183,9 @@ def render(spec: SweepSpec, rows: Sequence[SweepRow], found: Sequence[Counterexa
         kinds = Counter(k for c in found for k in c.broken)
         lines.append(f'{len(found)} scenarios pass every condition and break a promise ('
                      + ', '.join(f'{k}: {n}' for k, n in sorted(kinds.items())) + '). '
-                     f'Configs (the first {len(written)}) in `counterexamples/`, each run by '
-                     '`simulate counterexamples/sample_N.yaml`.')
+                     f'{len(written)} configs in `counterexamples/`'
+                     + ('' if len(written) == len(found) else ' (the first ones)')
+                     + ', each run by `simulate counterexamples/sample_N.yaml`.')
         lines += [''] + counterexample_table(found)
         lines += ['', '| sample | broken | values | D after T_D / b_D | broken until [s] '
                   '| w_max steps |', '|---|---|---|---|---|---|']
