@@ -92,3 +92,21 @@ def simulated_bag(path: Path, scenario: Scenario, duration: float,
                 writer.write(f'{topics[name]}/{kind}', ns, serialize_message(js))
     writer.close()
     return path
+
+
+def command_cdr(t_ns: int, omega: float) -> bytes:
+    """A TwistStamped command stamped ``t_ns`` [ns] turning at ``omega`` [rad/s], as CDR."""
+    msg = TwistStamped()
+    msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(t_ns, 1_000_000_000)
+    msg.twist.angular.z = omega
+    return bytes(serialize_message(msg))
+
+
+def small_command_bag(path: Path, n: int = 3000) -> BagWriter:
+    """A bag of ``n`` commands on /r1/cmd_vel every 10 ms, zstd in 4 kB chunks."""
+    writer = BagWriter(path, compression='zstd', chunk_size=4096)
+    writer.add_topic('/r1/cmd_vel', 'geometry_msgs/msg/TwistStamped')
+    for k in range(n):
+        writer.write('/r1/cmd_vel', k * 10_000_000, command_cdr(k * 10_000_000, 0.001 * k))
+    writer.close()
+    return writer

@@ -1,4 +1,14 @@
-"""Shared fixtures: repository paths and the example scenarios."""
+"""Shared fixtures: repository paths, the example scenarios, the ROS contexts and the shared
+lockstep runs; the test tiers.
+
+Tiers, one folder each, each test marked with its folder's name:
+
+- ``unit``: no ROS graph (core maths, the offline tools, bags, CLIs in-process): seconds;
+- ``ros``: nodes spun in this process on a private context (and a few started with ros2 run);
+- ``system``: the scripts and multi-process runs (run_formation.sh, network namespaces).
+
+``scripts/test.sh --unit`` runs the first, ``scripts/test.sh`` all three.
+"""
 from __future__ import annotations
 
 import os
@@ -49,8 +59,30 @@ def example3():
     return load_scenario(CONFIG / 'example3_square.yaml')
 
 
+TIERS = {
+    'unit': 'no ROS graph: core maths, offline tools, bags, CLIs in-process',
+    'ros': 'nodes in this process on a private rclpy context',
+    'system': 'scripts and multi-process runs',
+}
+
+
 def pytest_configure(config):
     os.environ.setdefault('NUMBA_CACHE_DIR', str(ROOT / 'build' / 'numba-cache'))
+    for tier, what in TIERS.items():
+        config.addinivalue_line('markers', f'{tier}: {what}')
+
+
+def pytest_collection_modifyitems(config, items):
+    """Mark every test with its tier (its folder); a test outside the tiers is an error."""
+    stray = []
+    for item in items:
+        tier = Path(str(item.fspath)).resolve().relative_to(ROOT / 'test').parts[0]
+        if tier not in TIERS:
+            stray.append(item.nodeid)
+            continue
+        item.add_marker(getattr(pytest.mark, tier))
+    if stray:
+        raise pytest.UsageError(f'tests outside test/unit, test/ros, test/system: {stray}')
 
 
 _DOMAIN = iter(range((os.getpid() * 13) % 60 + 170, 10_000))

@@ -22,7 +22,7 @@ from formation_control.analysis.metrics import analyze_bag
 from formation_control.bag.reader import read_bag
 from formation_control.core.config import load_scenario
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 EX2 = ROOT / 'config' / 'example2_pentagon.yaml'
 EX3 = ROOT / 'config' / 'example3_square.yaml'
 RUN = json.dumps({'config': 'example3_square.yaml', 'time_mode': 'lockstep',

@@ -5,7 +5,7 @@ from pathlib import Path
 
 import pytest
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 ROS2 = ROOT / 'scripts' / 'ros2_fallback' / 'ros2'
 INSTALL = ROOT / 'install' / 'formation_control'
 EXECUTABLES = sorted(p.name for p in (INSTALL / 'lib' / 'formation_control').iterdir())

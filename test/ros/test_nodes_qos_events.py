@@ -19,7 +19,7 @@ from formation_control.nodes.checker import Checker
 from formation_control.nodes.qos import STATE_QOS, with_monitoring
 from ros_helpers import destroy, new_context, overrides, spin_for, spin_until
 
-EX2 = Path(__file__).resolve().parents[1] / 'config' / 'example2_pentagon.yaml'
+EX2 = Path(__file__).resolve().parents[2] / 'config' / 'example2_pentagon.yaml'
 
 
 class Diagnostics(Node):

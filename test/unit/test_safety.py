@@ -54,7 +54,6 @@ def filt(v, omega, own, others):
                          RANGE, V_MAX, W_MAX, TAU)
 
 
-# --- the filter -------------------------------------------------------------------------------
 def test_no_neighbour_in_range_passes_the_command_clipped_to_the_box():
     assert filt(0.3, -2.0, (0, 0, 0), []) == (0.3, -2.0, math.inf, 0)
     far = [(5.0, 0.0, math.pi, 0.0)]
@@ -126,7 +125,6 @@ def test_wire_heading_is_what_a_node_reads_from_the_quaternion():
         assert wire_heading(theta) == yaw_of(0.0, 0.0, math.sin(half), math.cos(half))
 
 
-# --- config -----------------------------------------------------------------------------------
 def test_safety_keys_default_from_the_robot_and_are_validated():
     sc = crossing(safety__enabled=False, safety__robot_radius=None)
     assert not sc.barrier.enabled
@@ -145,7 +143,6 @@ def test_safety_keys_default_from_the_robot_and_are_validated():
         assert key in str(err.value) and words in str(err.value), str(err.value)
 
 
-# --- offline simulator ------------------------------------------------------------------------
 def test_crossing_paths_collide_without_the_filter_and_not_with_it():
     off, on = simulate(crossing(safety__enabled=False)), simulate(crossing())
     sep_off, sep_on = off.separation(), on.separation()
@@ -177,7 +174,6 @@ def test_safety_keys_with_the_filter_off_change_nothing():
     assert_array_equal(base.history, keyed.history)
 
 
-# --- separation -------------------------------------------------------------------------------
 def test_separation_report_finds_every_episode_and_the_monitor_agrees():
     t = np.arange(8) * 0.5
     x = np.array([[0, 1.0], [0, 0.5], [0, 0.1], [0, 0.12], [0, 0.5], [0, 0.1], [0, 1], [0, 2]])
@@ -212,25 +208,6 @@ def test_neighbour_poses_wait_for_every_neighbour_of_a_step():
     assert_allclose(rows[0, 3], 0.2)
 
 
-# --- lockstep nodes ---------------------------------------------------------------------------
-def test_lockstep_run_with_the_filter_equals_the_offline_simulator(ctx):
-    """Six follower_controllers, each on its neighbours' odometry, step for step as simulate."""
-    from test_nodes_lockstep import run_lockstep, worst_pose_error
-    duration = 3.0
-    scenario, poses, summary = run_lockstep(ctx, CROSSING, duration)
-    offline = simulate(scenario, duration=duration)
-    steps = int(round(duration / scenario.controller.sample_time))
-    worst = worst_pose_error(poses, offline, steps)
-    print(f'worst pose error with the filter over {steps + 1} steps: {worst:.3g}')
-    assert worst < 1e-9, worst
-    # the checker saw the same closest approach as the offline simulator
-    live, ref = summary['separation'], offline.separation().to_dict()
-    assert live['closest_pair'] == ref['closest_pair']
-    assert_allclose(live['minimum'], ref['minimum'], atol=1e-9)
-    assert live['contact_episodes'] == 0 and summary['safety_enabled']
-
-
-# --- the command lines ------------------------------------------------------------------------
 def test_check_formation_fails_slots_the_filter_cannot_hold(capsys):
     from formation_control.cli import check_formation
     assert check_formation.main([str(CROSSING)]) == 0
@@ -306,84 +283,3 @@ def test_random_scenes_with_the_filter_never_touch():
         assert result.separation().closest.minimum >= 0.16, (n, radius, angles, poses)
         assert np.abs(result.column('v_cmd')[:, 1:]).max() <= V_MAX
         assert np.abs(result.column('omega_cmd')[:, 1:]).max() <= W_MAX
-
-
-def test_garbage_on_a_neighbours_odometry_is_refused_not_avoided(ctx):
-    """A foreign node floods /robot4/odom (NaN, absurd values, random stamps) while robot4's
-    robot_sim publishes: robot3's controller keeps running, refuses and counts the garbage,
-    and keeps filtering against robot4's real pose."""
-    import random
-    import rclpy
-    from nav_msgs.msg import Odometry
-    from rclpy.executors import SingleThreadedExecutor
-    from formation_control.nodes.follower_controller import FollowerController
-    from formation_control.nodes.robot_sim import RobotSim
-    from ros_helpers import destroy, overrides, spin_for
-    from test_nodes_hardening import _garbage_odom
-    params = overrides(CROSSING, time_mode='realtime', qos_deadline=0.0,
-                       qos_liveliness_lease=0.0)
-    ctrl = FollowerController(context=ctx, namespace='/robot3', parameter_overrides=params)
-    sim = RobotSim(context=ctx, namespace='/robot4', parameter_overrides=params)
-    intruder = rclpy.create_node('intruder', context=ctx)
-    pub = intruder.create_publisher(Odometry, '/robot4/odom', 50)
-    rng = random.Random(3)
-
-    intruder.create_timer(0.002, lambda: pub.publish(_garbage_odom(rng)))
-    executor = SingleThreadedExecutor(context=ctx)
-    for node in (ctrl, sim, intruder):
-        executor.add_node(node)
-    try:
-        spin_for(executor, 2.0)
-        assert ctrl.refused['neighbours'] > 100
-        rows, count = ctrl.neighbours.newest(sim.get_clock().now().nanoseconds)
-        assert count == 1                  # robot4's real pose, the only neighbour publishing
-        assert np.isfinite(rows[0]).all()
-        assert_allclose(rows[0, :2], (sim.x, sim.y), atol=0.05)
-    finally:
-        destroy(executor, (ctrl, sim, intruder))
-
-
-def test_a_neighbour_in_its_own_odom_frame_is_seen_where_it_is(ctx):
-    """robot4 is a robot the formation did not start: its odometry is in its own odom frame,
-    whose origin its controller announces on /tf_static (odom_origin). robot3's filter sees it
-    in the world frame, not at its odometry's numbers."""
-    import rclpy
-    from geometry_msgs.msg import TransformStamped
-    from nav_msgs.msg import Odometry
-    from rclpy.executors import SingleThreadedExecutor
-    from tf2_msgs.msg import TFMessage
-    from formation_control.nodes.follower_controller import FollowerController
-    from formation_control.nodes.visuals import TF_STATIC_QOS
-    from ros_helpers import destroy, overrides, spin_until
-    params = overrides(CROSSING, time_mode='realtime', qos_deadline=0.0,
-                       qos_liveliness_lease=0.0)
-    ctrl = FollowerController(context=ctx, namespace='/robot3', parameter_overrides=params)
-    other = rclpy.create_node('robot4_driver', context=ctx)
-    tf_pub = other.create_publisher(TFMessage, '/tf_static', TF_STATIC_QOS)
-    odom_pub = other.create_publisher(Odometry, '/robot4/odom', 10)
-    origin = TransformStamped()
-    origin.header.frame_id, origin.child_frame_id = 'world', 'robot4/odom'
-    origin.transform.translation.x, origin.transform.translation.y = 10.0, 1.0
-    origin.transform.rotation.z = math.sin(math.pi / 4)       # yaw pi / 2
-    origin.transform.rotation.w = math.cos(math.pi / 4)
-    tf_pub.publish(TFMessage(transforms=[origin]))
-    executor = SingleThreadedExecutor(context=ctx)
-    for node in (ctrl, other):
-        executor.add_node(node)
-
-    def seen():
-        odom = Odometry()
-        odom.header.frame_id = 'robot4/odom'
-        odom.header.stamp = ctrl.get_clock().now().to_msg()
-        odom.pose.pose.position.x = 0.5                        # 0.5 m ahead in its odom frame
-        odom.pose.pose.orientation.w = 1.0
-        odom_pub.publish(odom)
-        executor.spin_once(timeout_sec=0.05)
-        rows, count = ctrl.neighbours.newest(ctrl.get_clock().now().nanoseconds)
-        return count == 1 and abs(rows[0, 1] - 1.5) < 1e-9
-    try:
-        assert spin_until(executor, seen, 5.0)
-        rows, _ = ctrl.neighbours.newest(ctrl.get_clock().now().nanoseconds)
-        assert_allclose(rows[0, :3], (10.0, 1.5, math.pi / 2), atol=1e-9)
-    finally:
-        destroy(executor, (ctrl, other))

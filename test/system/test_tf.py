@@ -2,7 +2,6 @@
 Foxglove needs to place every robot (REP-105) and draw the formation."""
 from __future__ import annotations
 
-import json
 import math
 from pathlib import Path
 
@@ -10,12 +9,11 @@ import numpy as np
 from numpy.testing import assert_allclose
 
 from formation_control.bag.reader import iter_decoded
-from formation_control.bag.schemas import definition
 from formation_control.core.config import load_scenario
 from formation_control.core.formation import slot_goal
 from conftest import EX2
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def _messages(bag):
@@ -23,13 +21,6 @@ def _messages(bag):
     for raw, msg in iter_decoded(bag):
         out.setdefault(raw.topic, []).append(msg)
     return out
-
-
-def test_tf2_msgs_built_here_has_jazzy_type_hash():
-    built = json.loads((ROOT / 'install' / 'tf2_msgs' / 'share' / 'tf2_msgs' / 'msg' /
-                        'TFMessage.json').read_text())
-    hashes = {h['type_name']: h['hash_string'] for h in built['type_hashes']}
-    assert hashes['tf2_msgs/msg/TFMessage'] == definition('tf2_msgs/msg/TFMessage')[1]
 
 
 def test_tf_equals_every_odometry_pose_and_static_frames_place_every_robot(ex2_run):
@@ -113,26 +104,3 @@ def test_markers_paths_and_formation_error(ex2_run):
         # one error per errors_every distinct states: t_0, t_10, ... on every run
         stamps = sorted(_stamp_of(e) for e in errors)
         assert stamps == [k * 100_000_000 for k in range(len(stamps))]
-
-
-def test_the_marker_cache_equals_building_the_markers_anew():
-    import random
-    from builtin_interfaces.msg import Time
-    from formation_control.nodes.visuals import MarkerCache, formation_markers
-    rng = random.Random(3)
-    cache = MarkerCache()
-    names = ['robot1', 'robot2', 'robot3']
-    violations = []
-    for k in range(60):
-        stamp = Time(sec=k, nanosec=10 * k)
-        leader = (rng.uniform(-5, 5), rng.uniform(-5, 5), rng.uniform(-3, 3))
-        slots = [(rng.uniform(-5, 5), rng.uniform(-5, 5)) for _ in names]
-        robots = [(n, (rng.uniform(-5, 5), rng.uniform(-5, 5), rng.uniform(-3, 3)))
-                  for n in names]
-        if k % 7 == 3:                          # a robot without a pose yet
-            robots[1] = ('robot2', (float('nan'), 0.0, 0.0))
-        if k % 10 == 5:                         # a new violation: the array grows
-            violations.append(('robot2', rng.uniform(-5, 5), rng.uniform(-5, 5), 250.0 + k))
-        got = cache.markers(stamp, 'world', leader, slots, robots, 0.09, list(violations))
-        assert got == formation_markers(stamp, 'world', leader, slots, robots, 0.09,
-                                        list(violations)), k

@@ -16,7 +16,7 @@ import yaml
 
 from test_system import assert_bag_equals_offline, processes_with_domain
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 SCRIPT = ROOT / 'scripts' / 'run_formation.sh'
 EX2 = ROOT / 'config' / 'example2_pentagon.yaml'
 

@@ -311,8 +311,8 @@ def test_the_option_table_is_what_the_nodes_declare(ctx, config, tmp_path):
     from formation_control.nodes.replay import Replay
     from formation_control.nodes.virtual_leader import VirtualLeader
     from formation_control.nodes.runtime import declare_executor
-    from test_hardening import _small_bag
-    _small_bag(tmp_path / 'bag', 10)
+    from bag_helpers import small_command_bag
+    small_command_bag(tmp_path / 'bag', 10)
     params = _params(config, output=str(tmp_path / 'rec'), bag=str(tmp_path / 'bag'))
     nodes = [VirtualLeader(context=ctx, parameter_overrides=params),
              RobotSim(context=ctx, namespace='/r1', parameter_overrides=params),

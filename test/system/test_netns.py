@@ -13,7 +13,7 @@ from pathlib import Path
 
 import pytest
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 SCRIPT = ROOT / 'scripts' / 'netns_formation.sh'
 EX2 = ROOT / 'config' / 'example2_pentagon.yaml'
 # robot4 of Example 2 enters b_D at t = 47.1 s in the offline simulation: compare after that

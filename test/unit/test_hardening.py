@@ -13,8 +13,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from bag_helpers import command_cdr, small_command_bag
 import yaml
-from geometry_msgs.msg import TwistStamped
 from numpy.testing import assert_allclose
 from rclpy.serialization import serialize_message
 
@@ -28,7 +28,7 @@ from formation_control.core.inputs import (Episodes, PoseGate, StateEcho, comman
 from formation_control.core.names import check_follower_name
 from formation_control.nodes.arguments import ArgumentError, checked_ros_args
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 EX1 = ROOT / 'config' / 'example1_single.yaml'
 EX2 = ROOT / 'config' / 'example2_pentagon.yaml'
 
@@ -241,25 +241,9 @@ def test_episodes_give_one_line_per_episode_under_flapping_input():
 
 
 # --- bags --------------------------------------------------------------------------------------
-def _cmd(t_ns, omega):
-    msg = TwistStamped()
-    msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(t_ns, 1_000_000_000)
-    msg.twist.angular.z = omega
-    return serialize_message(msg)
-
-
-def _small_bag(path, n=3000):
-    writer = BagWriter(path, compression='zstd', chunk_size=4096)
-    writer.add_topic('/r1/cmd_vel', 'geometry_msgs/msg/TwistStamped')
-    for k in range(n):
-        writer.write('/r1/cmd_vel', k * 10_000_000, _cmd(k * 10_000_000, 0.001 * k))
-    writer.close()
-    return writer
-
-
 def test_a_corrupt_chunk_loses_only_that_chunk(tmp_path):
     src = tmp_path / 'bag'
-    _small_bag(src)
+    small_command_bag(src)
     mcap = src / 'bag_0.mcap'
     size = mcap.stat().st_size
     total = len(read_raw(src).messages)
@@ -288,7 +272,7 @@ def test_a_corrupt_chunk_loses_only_that_chunk(tmp_path):
 
 def test_malformed_metadata_is_one_line_exit_2(tmp_path):
     src = tmp_path / 'bag'
-    _small_bag(src, 10)
+    small_command_bag(src, 10)
     (src / 'metadata.yaml').write_text('rosbag2_bagfile_information: [1, 2')
     with pytest.raises(BagReadError, match='not rosbag2 metadata'):
         read_raw(src)
@@ -303,7 +287,7 @@ def test_analyze_counts_a_non_finite_command_as_a_violation(tmp_path):
     writer.add_topic('/r1/cmd_vel', 'geometry_msgs/msg/TwistStamped')
     writer.add_topic('/r1/odom', 'nav_msgs/msg/Odometry')
     for k, omega in enumerate([0.1, 0.2, math.nan, 0.1, math.inf, 0.0]):
-        writer.write('/r1/cmd_vel', k * 10_000_000, _cmd(k * 10_000_000, omega))
+        writer.write('/r1/cmd_vel', k * 10_000_000, command_cdr(k * 10_000_000, omega))
     writer.close()
     out = tmp_path / 'report'
     proc = subprocess.run([sys.executable, '-m', 'formation_control.cli.analyze', str(bag),

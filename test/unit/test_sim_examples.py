@@ -96,7 +96,7 @@ def test_a_large_formation_split_over_cores_is_the_same_bit_for_bit(tmp_path, mo
     import numba
     from formation_control.core import sim
     from formation_control.core.config import load_scenario
-    root = Path(__file__).resolve().parents[1]
+    root = Path(__file__).resolve().parents[2]
     config = tmp_path / 'ring100.yaml'
     subprocess.run([sys.executable, str(root / 'scripts/ring_config.py'), '100', '--out',
                     str(config)], check=True, capture_output=True)
