@@ -1,11 +1,11 @@
 #!/usr/bin/env python3
-"""Write the README's node option table from the nodes' option tables.
+"""Write the node option table of docs/reference.md from the nodes' option tables.
 
-    scripts/option_table.py [--check] [README]
+    scripts/option_table.py [--check] [PAGE]
 
 The table between the lines ``<!-- node options: begin -->`` and ``<!-- node options: end -->``
 is made by ``formation_control.core.node_options.markdown_table()``: every option of every node,
-stated once in that module. ``--check`` only says whether the README is up to date (exit 1 if
+stated once in that module. ``--check`` only says whether the page is up to date (exit 1 if
 not); ``test_config.py`` runs the same comparison.
 """
 from __future__ import annotations
@@ -24,9 +24,9 @@ END = '<!-- node options: end -->\n'
 
 
 def with_table(text: str) -> str:
-    """``text`` (the README) with the generated table between the markers."""
+    """``text`` (docs/reference.md) with the generated table between the markers."""
     if BEGIN not in text or END not in text:
-        raise SystemExit(f'option_table.py: no {BEGIN.strip()} ... {END.strip()} in the README')
+        raise SystemExit(f'option_table.py: no {BEGIN.strip()} ... {END.strip()} in the page')
     head, rest = text.split(BEGIN, 1)
     _, tail = rest.split(END, 1)
     return head + BEGIN + markdown_table() + END + tail
@@ -34,7 +34,7 @@ def with_table(text: str) -> str:
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
-    parser.add_argument('readme', nargs='?', default=str(ROOT / 'README.md'))
+    parser.add_argument('readme', nargs='?', default=str(ROOT / 'docs' / 'reference.md'))
     parser.add_argument('--check', action='store_true', help='exit 1 if the table is stale')
     args = parser.parse_args()
     path = Path(args.readme)

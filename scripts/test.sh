@@ -20,7 +20,7 @@ scripts/setup.sh
 # shellcheck disable=SC1091
 source scripts/env.sh
 echo "== flake8"
-flake8 formation_control test scripts/ros2_fallback/ros2 benchmarks
+flake8 formation_control test scripts/ros2_fallback/ros2 scripts/option_table.py benchmarks
 if [ "$UNIT" = 0 ]; then
     echo "== mypy --strict (formation_control)"
     mypy --strict formation_control

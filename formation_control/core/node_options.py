@@ -3,8 +3,9 @@
 An :class:`Option` gives the name, type, default, unit, range (or the values allowed) and the
 description of one ``-p NAME:=VALUE`` option. Everything else is made from the tables: the
 nodes declare them with descriptors and validate every value with :func:`checked`
-(``formation_control.nodes.parameters``), ``--help`` prints :func:`help_text`, the README's
-option table is :func:`markdown_table` (a test keeps the two equal), and the argument check
+(``formation_control.nodes.parameters``), ``--help`` prints :func:`help_text`, the option
+table of docs/reference.md is :func:`markdown_table` (a test keeps the two equal), and the
+argument check
 knows the names (:data:`NODE_OPTIONS`). The scenario's own parameters (``robot.*``,
 ``formation.*``, ...) are the schema of :mod:`formation_control.core.config`.
 
@@ -29,11 +30,11 @@ class Option:
     """One node option.
 
     ``default`` None means not set (an option the node does without unless it is given);
-    ``shown_default`` replaces the default in ``--help`` and the README where the node computes
-    it at start-up (``robot_name``: the namespace). ``minimum``/``maximum`` bound a number (in
-    ``unit``), ``choices`` a string, ``length`` an array. ``regex`` says a string is a regular
-    expression; ``required`` (a hint) that an empty string is refused. ``dynamic`` options may
-    be set at run time, every other one is read-only once the node runs.
+    ``shown_default`` replaces the default in ``--help`` and docs/reference.md where the node
+    computes it at start-up (``robot_name``: the namespace). ``minimum``/``maximum`` bound a
+    number (in ``unit``), ``choices`` a string, ``length`` an array. ``regex`` says a string is
+    a regular expression; ``required`` (a hint) that an empty string is refused. ``dynamic``
+    options may be set at run time, every other one is read-only once the node runs.
     """
 
     name: str
@@ -333,7 +334,7 @@ FOXGLOVE_BRIDGE = (
            'messages queued per slow client before the oldest are dropped', minimum=1,
            maximum=1000000))
 
-#: Every node's table, by node name (README order).
+#: Every node's table, by node name (the order of docs/reference.md).
 TABLES: Dict[str, Tuple[Option, ...]] = {
     'virtual_leader': VIRTUAL_LEADER, 'robot_sim': ROBOT_SIM,
     'follower_controller': FOLLOWER_CONTROLLER, 'checker': CHECKER,
@@ -358,7 +359,7 @@ def _number(value: Optional[float], unit: str = '') -> str:
 
 
 def shown_default(option: Option) -> str:
-    """The default as ``--help`` and the README show it."""
+    """The default as ``--help`` and docs/reference.md show it."""
     if option.shown_default:
         return option.shown_default
     value = option.default
@@ -415,7 +416,8 @@ def _cell(text: str) -> str:
 
 
 def markdown_table() -> str:
-    """The README's node option table (``scripts/option_table.py`` puts it there)."""
+    """The node option table of docs/reference.md (``scripts/option_table.py`` puts it
+    there)."""
     lines = ['| node | option | default | values | meaning |', '|---|---|---|---|---|']
     for nodes, option in rows():
         meaning = option.description + _run_time(option)

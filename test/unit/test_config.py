@@ -90,8 +90,8 @@ def test_not_a_params_file(tmp_path):
 
 
 def test_readme_layout_names_every_module(root):
-    """The README's Layout section lists every module of the package."""
-    text = (root / 'README.md').read_text()
+    """The Layout section of docs/design.md lists every module of the package."""
+    text = (root / 'docs' / 'design.md').read_text()
     layout = text[text.index('## Layout'):text.index('## ', text.index('## Layout') + 3)]
     words = set(re.findall(r'[A-Za-z_][A-Za-z0-9_]*', layout))
     modules = (root / 'formation_control').rglob('*.py')
@@ -101,11 +101,26 @@ def test_readme_layout_names_every_module(root):
 
 
 def test_readme_option_table_is_the_generated_one(root):
-    """The README's node option table is what the nodes' option tables make of it
+    """The node option table of docs/reference.md is what the nodes' option tables make of it
     (``scripts/option_table.py`` writes it): no option missing, none left over, the same
     defaults and ranges."""
     from formation_control.core.node_options import markdown_table
-    text = (root / 'README.md').read_text()
+    text = (root / 'docs' / 'reference.md').read_text()
     begin, end = '<!-- node options: begin -->\n', '<!-- node options: end -->\n'
     table = text[text.index(begin) + len(begin):text.index(end)]
     assert table == markdown_table(), 'stale: run scripts/option_table.py'
+
+
+def test_readme_is_short_and_every_link_and_picture_is_there(root):
+    """The README stays a newcomer's page (at most 350 lines): the reference lives in docs/,
+    and every relative link and image of the README and the docs pages exists."""
+    readme = root / 'README.md'
+    assert len(readme.read_text().splitlines()) <= 350
+    pages = [readme] + sorted((root / 'docs').glob('*.md'))
+    for page in pages:
+        for target in re.findall(r'\]\(([^)#\s]+)(?:#[^)]*)?\)', page.read_text()):
+            if '://' in target:
+                continue
+            assert (page.parent / target).exists(), f'{page.name}: {target}'
+    linked = set(re.findall(r'\]\(docs/([^)#]+\.md)', readme.read_text()))
+    assert linked == {p.name for p in pages[1:]}, linked

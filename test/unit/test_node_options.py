@@ -1,5 +1,5 @@
 """The nodes' option tables (core/node_options.py): the one check every value goes through,
-and what --help and the README are made of. No ROS graph."""
+and what --help and docs/reference.md are made of. No ROS graph."""
 import math
 
 import pytest
