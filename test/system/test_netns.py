@@ -16,8 +16,31 @@ import pytest
 ROOT = Path(__file__).resolve().parents[2]
 SCRIPT = ROOT / 'scripts' / 'netns_formation.sh'
 EX2 = ROOT / 'config' / 'example2_pentagon.yaml'
-# robot4 of Example 2 enters b_D at t = 47.1 s in the offline simulation: compare after that
-DURATION = 60
+#: Example 2 with every follower 0.6 m behind its slot, heading as the leader: offline, every
+#: robot is within b_D by t = 5.2 s and none exceeds w_max (Example 2's own starts take until
+#: 47.1 s, and two realtime runs of 60 s each were a quarter of the whole suite's time)
+BEHIND = 0.6
+DURATION = 25
+
+
+def _near_slots_config(path: Path) -> Path:
+    """Example 2 with the followers starting BEHIND m behind their slots."""
+    import math
+    import yaml
+    from formation_control.core.config import (read_params_file, ros_params_document,
+                                               scenario_from_parameters)
+    from formation_control.core.formation import slot_goal
+    params = read_params_file(EX2)
+    del params['formation.initial_poses']
+    scenario = scenario_from_parameters(params)
+    lx, ly, lth = scenario.leader_initial_pose
+    poses = []
+    for slot in scenario.formation.slots:
+        gx, gy = slot_goal(lx, ly, lth, slot.radius, slot.angle)
+        poses += [gx - BEHIND * math.cos(lth), gy - BEHIND * math.sin(lth), lth]
+    params['formation.initial_poses'] = poses
+    path.write_text(yaml.safe_dump(ros_params_document(params), sort_keys=False))
+    return path
 
 
 def _why_not():
@@ -42,10 +65,12 @@ def netns_run(tmp_path_factory):
     reason = _why_not()
     if reason:
         pytest.skip(reason)
-    out = tmp_path_factory.mktemp('netns') / 'run'
+    folder = tmp_path_factory.mktemp('netns')
+    out = folder / 'run'
+    config = _near_slots_config(folder / 'example2_near_slots.yaml')
     env = dict(os.environ, ROS_DOMAIN_ID='231')
     before = _namespaces()
-    proc = subprocess.run([str(SCRIPT), str(EX2), '--hosts', '2', '--loss', '0.1',
+    proc = subprocess.run([str(SCRIPT), str(config), '--hosts', '2', '--loss', '0.1',
                            '--duration', str(DURATION), '--out', str(out)],
                           env=env, capture_output=True, text=True, timeout=600)
     return proc, out, before
