@@ -19,6 +19,7 @@ import textwrap
 from dataclasses import dataclass
 from typing import Any, Dict, List, Optional, Sequence, Tuple
 
+from formation_control.core.time_mode import TIME_MODES
 from formation_control.core.errors import ParameterError
 
 #: The value types an option may have (ROS parameter types).
@@ -132,7 +133,7 @@ def _unit_words(option: Option) -> str:
 TIME_MODE = Option(
     'time_mode', 'string', 'realtime',
     'realtime: wall clock, timers at 1/tau; lockstep: /clock advanced by lockstep_clock when '
-    'every robot reported (sets use_sim_time)', choices=('realtime', 'lockstep'))
+    'every robot reported (sets use_sim_time)', choices=tuple(TIME_MODES))
 RATE_LIMIT = Option(
     'theta_d_rate_limit', 'string', 'auto',
     'keep |theta_d_hat| of (7) within Omega_max, so |omega_cmd| <= w_max by construction; '

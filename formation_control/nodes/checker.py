@@ -33,6 +33,7 @@ from nav_msgs.msg import Odometry, Path
 from rclpy.clock import Clock as RclClock, ClockType
 from rclpy.node import Node
 
+from formation_control.core.time_mode import time_mode
 from formation_control.core.inputs import pose_problem
 from formation_control.core.json_ready import write_json
 from formation_control.core.node_options import CHECKER
@@ -63,7 +64,7 @@ class Checker(Node):
     def __init__(self, **kwargs: Any) -> None:
         super().__init__('checker', **kwargs)
         self.options = scenario_and_options(self, self.OPTIONS)
-        self.mode = self.options['time_mode']
+        self.mode = time_mode(self.options['time_mode'])
         self.scenario = scenario_of(self)
         self.tau = self.scenario.controller.sample_time
         omega_max = self.scenario.robot.omega_max
@@ -91,18 +92,18 @@ class Checker(Node):
         self.diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
         self.views = FormationViews(self, self.scenario, self.robots,
                                     self.options['markers_every'], self.options['errors_every'],
-                                    self.mode == 'lockstep')
+                                    self.mode.joins_by_stamp)
         # separation of the followers: per stamp once all reported (lockstep), else each
         # robot's newest position against the others' (realtime); chosen here once
         self.separation = SeparationMonitor(self.scenario.barrier.separation, followers)
         self.positions_at: Dict[int, Dict[str, Tuple[float, float]]] = {}
         self.newest_positions: Dict[str, Tuple[float, float]] = {}
-        self._sample_separation = self._at_stamp if self.mode == 'lockstep' else self._newest
+        self._sample_separation = self._at_stamp if self.mode.joins_by_stamp else self._newest
         self.create_timer(self.options['diagnostics_period'], self._publish_diagnostics)
         # who publishes each robot's command and state: a publisher replaced by another is a
         # restarted node (checked on the steady clock, also while simulated time stands still)
         self.publishers_watch = PublisherWatch(self, self.robots, followers, lambda: self.t0,
-                                               self.mode == 'lockstep')
+                                               self.mode.sim_time)
         self.create_timer(0.2, self.publishers_watch.look,
                           clock=RclClock(clock_type=ClockType.STEADY_TIME))
         self.get_logger().info(f'checking {len(self.robots)} robots against w_max = '

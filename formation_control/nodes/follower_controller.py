@@ -26,6 +26,7 @@ from nav_msgs.msg import Odometry
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
+from formation_control.core.time_mode import time_mode
 from formation_control.core.controller import TrackingController, unwrap_against
 from formation_control.core.errors import ParameterError
 from formation_control.core.formation import changed_slot, SLOT_OPTIONS, slot_goal
@@ -44,7 +45,7 @@ from formation_control.nodes.follower_modes import LockstepMode, RealtimeMode
 from formation_control.nodes.graph import LEADER_POSE_TOPIC
 from formation_control.nodes.logs import OnceLogger
 from formation_control.nodes.parameters import scenario_and_options, scenario_of, StartupError
-from formation_control.nodes.qos import (control_qos, qos_monitoring, state_qos,
+from formation_control.nodes.qos import (control_qos, qos_monitoring, STATE_QOS,
                                          with_monitoring)
 from formation_control.nodes.runtime import run
 
@@ -66,7 +67,7 @@ class FollowerController(Node):
         super().__init__('follower_controller', **kwargs)
         default_name = self.get_namespace().strip('/').split('/')[-1]
         self.options = scenario_and_options(self, self.OPTIONS, {'robot_name': default_name})
-        self.mode = self.options['time_mode']
+        self.mode = time_mode(self.options['time_mode'])
         self.name = self.options['robot_name']
         alias = self.options['enable_stamped_cmd_vel']
         self.stamped = self.options['cmd_vel_stamped'] if alias is None else alias
@@ -88,7 +89,7 @@ class FollowerController(Node):
                              Parameter('slot_angle', value=slot.angle)])
         robot, ctrl = self.scenario.robot, self.scenario.controller
         rate_limit = self.options['theta_d_rate_limit']
-        limited = rate_limit == 'on' or (rate_limit == 'auto' and self.mode == 'realtime')
+        limited = self.mode.rate_limited(rate_limit)
         self.controller = TrackingController(robot.v_max, robot.omega_max, ctrl.eta_v,
                                              ctrl.eta_omega, ctrl.omega_margin,
                                              ctrl.sample_time,
@@ -118,12 +119,12 @@ class FollowerController(Node):
         # the time mode, chosen here once: what a leader pose and an odometry message do
         self.time_mode: Union[LockstepMode, RealtimeMode] = (
             LockstepMode(self, int(round(ctrl.sample_time * NS_PER_S)))
-            if self.mode == 'lockstep' else
+            if self.mode.stepped else
             RealtimeMode(self, LeaderPredictor(robot.v_max, robot.omega_max, ctrl.sample_time,
                                                leader_timeout),
                          ctrl.sample_time, leader_timeout))
 
-        offered = with_monitoring(state_qos(self.mode), *qos_monitoring(self.options, self.mode))
+        offered = with_monitoring(STATE_QOS, *qos_monitoring(self.options, self.mode))
         self.output = CommandOutput(self, 'cmd_vel', f'{self.name}/base_link', self.stamped,
                                     self.options['serialized_publish'], offered)
         self.cmd_pub = self.output.publisher

@@ -21,6 +21,7 @@ from typing import Any, List, Optional, Sequence
 from rclpy.executors import Executor
 from rclpy.node import Node
 
+from formation_control.core.time_mode import time_mode
 from formation_control.core.node_options import FORMATION, PROCESS
 from formation_control.nodes.checker import Checker
 from formation_control.nodes.follower_controller import FollowerController
@@ -43,7 +44,7 @@ class FormationOptions(Node):
         self.executor_kind = self.options['executor']
         self.threads = self.options['threads']
         self.output = self.options['output']
-        self.mode = self.options['time_mode']
+        self.mode = time_mode(self.options['time_mode'])
         hosted = self.options['host_followers']
         self.host_leader = self.options['host_leader']
         self.host_checker = self.options['host_checker']
@@ -85,7 +86,7 @@ def build() -> List[Node]:
         nodes.append(RobotSim(namespace=f'/{name}'))
         nodes.append(FollowerController(namespace=f'/{name}'))
     if options.host_leader:
-        if options.mode == 'lockstep':
+        if options.mode.stepped:
             options.clock = LockstepClock()
             nodes.append(options.clock)
         nodes.append(VirtualLeader())

@@ -8,11 +8,12 @@ from rclpy.qos import (DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSPro
                        ReliabilityPolicy)
 
 from formation_control.core.stamps import NS_PER_S
+from formation_control.core.time_mode import TimeMode
 from formation_control.nodes.parameters import NodeOptions
 
 
 #: State and commands: reliable, keep last 50 (at 100 Hz this is 0.5 s of slack for a slow
-#: subscriber), in both time modes (see :func:`state_qos`).
+#: subscriber), in both time modes: every state publisher offers it.
 STATE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=50,
                        reliability=ReliabilityPolicy.RELIABLE,
                        durability=DurabilityPolicy.VOLATILE)
@@ -52,28 +53,22 @@ REALTIME_LEASE = 1.0
 LOCKSTEP_STATE_QOS = STATE_QOS
 
 
-def state_qos(mode: str) -> QoSProfile:
-    """What state publishers offer (and lockstep readers ask for) in time mode ``mode``."""
-    return LOCKSTEP_STATE_QOS if mode == 'lockstep' else STATE_QOS
+def control_qos(mode: TimeMode) -> QoSProfile:
+    """What a control loop subscribes to state with: CONTROL_QOS (best effort) in realtime,
+    else the lockstep state profile. State publishers offer STATE_QOS in both modes."""
+    return CONTROL_QOS if mode.best_effort_control else LOCKSTEP_STATE_QOS
 
 
-def control_qos(mode: str) -> QoSProfile:
-    """What a control loop subscribes to state with: CONTROL_QOS in realtime, else the lockstep
-    state profile."""
-    return CONTROL_QOS if mode == 'realtime' else LOCKSTEP_STATE_QOS
-
-
-def qos_monitoring(options: NodeOptions, mode: str) -> Tuple[float, float]:
+def qos_monitoring(options: NodeOptions, mode: TimeMode) -> Tuple[float, float]:
     """The node's ``qos_deadline`` and ``qos_liveliness_lease`` [s]: (deadline, lease), 0 =
     none. -1 (the default) means REALTIME_DEADLINE and REALTIME_LEASE in realtime and none in
     lockstep (a lockstep run may pause for a slow node; wall-clock deadlines mean nothing
     there)."""
     deadline, lease = options['qos_deadline'], options['qos_liveliness_lease']
-    realtime = mode == 'realtime'
     if deadline < 0:
-        deadline = REALTIME_DEADLINE if realtime else 0.0
+        deadline = REALTIME_DEADLINE if mode.watches_deadlines else 0.0
     if lease < 0:
-        lease = REALTIME_LEASE if realtime else 0.0
+        lease = REALTIME_LEASE if mode.watches_deadlines else 0.0
     return float(deadline), float(lease)
 
 

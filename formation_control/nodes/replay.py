@@ -21,6 +21,7 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 
+from formation_control.core.time_mode import REALTIME
 from formation_control.bag.reader import BagReadError, RawMessage, read_raw
 from formation_control.core.node_options import REPLAY
 from formation_control.nodes.messages import time_msg
@@ -63,7 +64,7 @@ class Replay(Node):
         self.start_delay = self.options['start_delay']
         self.wait_for_subscribers = self.options['wait_for_subscribers']
         # offered like the nodes that recorded it, so that a realtime checker matches
-        replay_qos = with_monitoring(REPLAY_QOS, *qos_monitoring(self.options, 'realtime'))
+        replay_qos = with_monitoring(REPLAY_QOS, *qos_monitoring(self.options, REALTIME))
         try:
             raw = read_raw(Path(bag))
         except BagReadError as exc:

@@ -19,6 +19,7 @@ from rclpy.node import Node
 from rclpy.time import Time
 from rosgraph_msgs.msg import Clock
 
+from formation_control.core.time_mode import time_mode
 from formation_control.core.inputs import StateEcho
 from formation_control.core.kinematics import DiffDriveState
 from formation_control.core.node_options import ROBOT_SIM
@@ -27,7 +28,7 @@ from formation_control.nodes.cdr import header_stamp, twist_stamped
 from formation_control.nodes.logs import OnceLogger
 from formation_control.nodes.messages import ns_to_step, stamp_ns, time_msg
 from formation_control.nodes.parameters import scenario_and_options, scenario_of, StartupError
-from formation_control.nodes.qos import (CLOCK_QOS, control_qos, qos_monitoring, state_qos,
+from formation_control.nodes.qos import (CLOCK_QOS, control_qos, qos_monitoring, STATE_QOS,
                                          with_monitoring)
 from formation_control.nodes.runtime import run
 from formation_control.nodes.sim_commands import CommandFilter
@@ -51,7 +52,7 @@ class RobotSim(Node):
         super().__init__('robot_sim', **kwargs)
         default_name = self.get_namespace().strip('/').split('/')[-1]
         self.options = scenario_and_options(self, self.OPTIONS, {'robot_name': default_name})
-        self.mode = self.options['time_mode']
+        self.mode = time_mode(self.options['time_mode'])
         self.stamped = self.options['cmd_vel_stamped']
         self.cmd_timeout = self.options['cmd_vel_timeout']
         self.name = self.options['robot_name']
@@ -60,8 +61,8 @@ class RobotSim(Node):
         if self.name not in followers:
             raise StartupError(f'robot_name = {self.name!r}: not in formation.followers '
                                f'{list(followers)} (run in namespace /<follower>)')
-        if self.mode == 'lockstep' and not self.stamped:
-            raise StartupError('cmd_vel_stamped = False: lockstep needs stamped commands')
+        if self.mode.needs_stamped_commands and not self.stamped:
+            raise StartupError(f'cmd_vel_stamped = False: {self.mode} needs stamped commands')
         assert self.scenario.formation is not None          # it has followers
         self.state = DiffDriveState(*self.scenario.formation.initial_poses[
             followers.index(self.name)])
@@ -83,12 +84,12 @@ class RobotSim(Node):
 
         every = self.options['joint_states_every'] or (
             JOINT_STATES_LARGE_EVERY if len(followers) > JOINT_STATES_ALL_UP_TO else 1)
-        offered = with_monitoring(state_qos(self.mode), *qos_monitoring(self.options, self.mode))
-        self.outputs = SimOutputs(self, self.name, self.state, offered, state_qos(self.mode),
+        offered = with_monitoring(STATE_QOS, *qos_monitoring(self.options, self.mode))
+        self.outputs = SimOutputs(self, self.name, self.state, offered, STATE_QOS,
                                   self.options['serialized_publish'], self.options['tf_every'],
                                   every)
         # lockstep follows only answers: a step's command must be the one of that step
-        follow_any = self.options['cmd_vel_source'] == 'any' and self.mode == 'realtime'
+        follow_any = self.options['cmd_vel_source'] == 'any' and self.mode.follows_any_command
         self.commands = CommandFilter(self, self.name, self.robot, self.echo, self.warn,
                                       self.stamped, follow_any)
         self.dropped = self.commands.dropped           # commands not applied, by reason
@@ -101,7 +102,7 @@ class RobotSim(Node):
                           clock=RclClock(clock_type=ClockType.STEADY_TIME))
         # the time mode, chosen here once: what drives a step and what a command does
         self._hold: Callable[[Tuple[float, float], Optional[int]], None]
-        if self.mode == 'lockstep':
+        if self.mode.stepped:
             self._hold = self._lockstep_hold
             self.create_subscription(Clock, '/clock', self._on_clock, CLOCK_QOS, raw=True)
         else:

@@ -15,6 +15,7 @@ from rclpy.node import Node
 from rclpy.time import Time
 from rosgraph_msgs.msg import Clock
 
+from formation_control.core.time_mode import time_mode
 from formation_control.core.controller import TrackingController
 from formation_control.core.json_ready import write_json
 from formation_control.core.kinematics import clamp_wheels, DiffDriveState, unicycle_step
@@ -28,7 +29,7 @@ from formation_control.nodes.leader_outputs import LeaderOutputs
 from formation_control.nodes.logs import OnceLogger
 from formation_control.nodes.messages import ns_to_step
 from formation_control.nodes.parameters import scenario_and_options, scenario_of, StartupError
-from formation_control.nodes.qos import CLOCK_QOS, qos_monitoring, state_qos, with_monitoring
+from formation_control.nodes.qos import CLOCK_QOS, STATE_QOS, qos_monitoring, with_monitoring
 from formation_control.nodes.runtime import run
 
 #: realtime: the longest interval [in tau] a late tick integrates over (a stalled process
@@ -44,14 +45,14 @@ class VirtualLeader(Node):
     def __init__(self, **kwargs: Any) -> None:
         super().__init__('virtual_leader', **kwargs)
         self.options = scenario_and_options(self, self.OPTIONS)
-        self.mode = self.options['time_mode']
+        self.mode = time_mode(self.options['time_mode'])
         self.scenario = scenario_of(self)
         robot, ctrl = self.scenario.robot, self.scenario.controller
         self.tau = ctrl.sample_time
         self.tau_ns = int(round(self.tau * NS_PER_S))
         self.trajectory = make_trajectory(self.scenario.trajectory)
         rate_limit = self.options['theta_d_rate_limit']
-        limited = rate_limit == 'on' or (rate_limit == 'auto' and self.mode == 'realtime')
+        limited = self.mode.rate_limited(rate_limit)
         self.controller = TrackingController(robot.v_max, robot.omega_max, ctrl.eta_v,
                                              ctrl.eta_omega, ctrl.omega_margin, self.tau,
                                              rate_limit=(ctrl.omega_margin if limited
@@ -60,7 +61,7 @@ class VirtualLeader(Node):
         self.step = 0                     # the pose held is the pose at t_step
         self.start_time: Optional[Time] = None     # realtime: t = 0 (first tick)
         self.last_time: Optional[Time] = None
-        offered = with_monitoring(state_qos(self.mode), *qos_monitoring(self.options, self.mode))
+        offered = with_monitoring(STATE_QOS, *qos_monitoring(self.options, self.mode))
         self.outputs = LeaderOutputs(self, self.state, offered,
                                      self.options['serialized_publish'])
         self.ready_file = self.options['ready_file']
@@ -71,7 +72,7 @@ class VirtualLeader(Node):
         self.wrote_ready = False
         self.waiting = OnceLogger(self.get_logger().info)
         self.warn = OnceLogger(self.get_logger().warning)
-        if self.mode == 'lockstep':
+        if self.mode.stepped:
             self._publish_path(0)                    # t = 0 is simulated time 0
             self.create_subscription(Clock, '/clock', self._on_clock, CLOCK_QOS, raw=True)
         else:
@@ -167,7 +168,7 @@ class VirtualLeader(Node):
             return
         self.wrote_ready = True
         error = write_json(self.ready_file, {'t0_stamp_ns': stamp_ns, 'wall_time': time.time(),
-                                             'time_mode': self.mode}, indent=None)
+                                             'time_mode': self.mode.name}, indent=None)
         if error is not None:
             self.get_logger().error(f'cannot write ready_file {self.ready_file}: {error}')
 

@@ -93,3 +93,27 @@ def test_slot_change(changes, expected):
     else:
         assert new is not None
         assert_allclose((new.radius, new.angle), (expected.radius, expected.angle))
+
+
+def test_each_time_mode_says_what_it_means_and_only_its_option_names_it():
+    """One TimeMode per mode: the option's values, and no node module compares a mode's name
+    (the names stand only where the modes are defined and the option is declared)."""
+    import re
+    from pathlib import Path
+    from formation_control.core.node_options import TIME_MODE
+    from formation_control.core.time_mode import LOCKSTEP, REALTIME, TIME_MODES, time_mode
+    assert set(TIME_MODE.choices) == set(TIME_MODES) == {'realtime', 'lockstep'}
+    assert time_mode('lockstep') is LOCKSTEP and time_mode('realtime') is REALTIME
+    assert LOCKSTEP.sim_time and LOCKSTEP.stepped and LOCKSTEP.needs_stamped_commands
+    assert REALTIME.follows_any_command and REALTIME.best_effort_control
+    assert REALTIME.rate_limited('auto') and not LOCKSTEP.rate_limited('auto')
+    assert LOCKSTEP.rate_limited('on') and not REALTIME.rate_limited('off')
+    with pytest.raises(ValueError, match='must be one of realtime, lockstep'):
+        time_mode('fast')
+    package = Path(__file__).resolve().parents[2] / 'formation_control'
+    allowed = {package / 'core' / 'time_mode.py', package / 'core' / 'node_options.py'}
+    named = [f'{p.relative_to(package)}:{n}' for p in sorted(package.rglob('*.py'))
+             if p not in allowed
+             for n, line in enumerate(p.read_text().splitlines(), 1)
+             if re.search(r"""['"](lockstep|realtime)['"]""", line)]
+    assert not named, named
