@@ -8,11 +8,11 @@ formation (REP-105: world -> <robot>/odom); the controller works in world coordi
 from __future__ import annotations
 
 import math
-from typing import Sequence, Tuple
+from typing import Sequence
 
+from formation_control.core.pose import Pose
 from formation_control.core.errors import ParameterError
 
-Pose = Tuple[float, float, float]
 IDENTITY: Pose = (0.0, 0.0, 0.0)
 
 

@@ -18,12 +18,12 @@ import math
 import time
 from collections import OrderedDict
 from dataclasses import dataclass, field
-from typing import Callable, Dict, Optional, Tuple
+from typing import Callable, Dict, Optional
 
+from formation_control.core.pose import Pose
 from formation_control.core.stamps import NS_PER_S
 from formation_control.core.kinematics import implausible_motion
 
-Pose = Tuple[float, float, float]
 
 #: A received position farther than this from the origin [m] is refused as garbage.
 ABSURD_POSITION = 1e6

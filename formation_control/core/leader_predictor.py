@@ -13,11 +13,10 @@ from __future__ import annotations
 import math
 from typing import Optional, Tuple
 
+from formation_control.core.pose import Pose
 from formation_control.core.controller import wrap_to_pi
 from formation_control.core.kinematics import unicycle_step
 from formation_control.core.stamps import NS_PER_S
-
-Pose = Tuple[float, float, float]
 
 
 class LeaderPredictor:

@@ -10,9 +10,8 @@ from __future__ import annotations
 
 from typing import Any, Dict, Optional, Tuple
 
+from formation_control.core.pose import Pose
 from formation_control.core.neighbours import NeighbourPoses
-
-Pose = Tuple[float, float, float]
 
 
 class LockstepInbox:

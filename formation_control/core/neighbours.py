@@ -15,9 +15,9 @@ from typing import Dict, Sequence, Tuple
 import numpy as np
 from numpy.typing import NDArray
 
+from formation_control.core.pose import Pose
 from formation_control.core.stamps import NS_PER_S
 
-Pose = Tuple[float, float, float]
 #: Steps ahead of the current one a lockstep follower keeps neighbour poses for.
 MAX_STEPS_AHEAD = 64
 

@@ -9,10 +9,10 @@ import math
 from dataclasses import dataclass, field
 from typing import Optional, Sequence, Tuple
 
+from formation_control.core.pose import Pose
 from formation_control.core.errors import ParameterError
 from formation_control.core.names import check_follower_name
 
-Pose = Tuple[float, float, float]
 #: The leader's start heading [rad] when ``leader.initial_pose`` is not given (Examples 1-3).
 DEFAULT_LEADER_HEADING = 1.57
 TRAJECTORY_TYPES = ('ellipse', 'circle', 'lemniscate', 'waypoints')

@@ -26,6 +26,7 @@ from nav_msgs.msg import Odometry
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
+from formation_control.core.pose import Pose
 from formation_control.core.time_mode import time_mode
 from formation_control.core.controller import TrackingController, unwrap_against
 from formation_control.core.errors import ParameterError
@@ -48,9 +49,6 @@ from formation_control.nodes.parameters import scenario_and_options, scenario_of
 from formation_control.nodes.qos import (control_qos, qos_monitoring, STATE_QOS,
                                          with_monitoring)
 from formation_control.nodes.runtime import run
-
-
-Pose = Tuple[float, float, float]
 
 
 def _as_given(x: float, y: float, yaw: float) -> Pose:

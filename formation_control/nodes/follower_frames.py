@@ -5,19 +5,17 @@ avoidance the other followers' odom frames are read from /tf_static as their con
 announce them, so a neighbour is seen where it is."""
 from __future__ import annotations
 
-from typing import Tuple
 
 from rclpy.node import Node
 from tf2_msgs.msg import TFMessage
 
+from formation_control.core.pose import Pose
 from formation_control.core.frames import IDENTITY, odom_to_world, OdomFrames
 from formation_control.core.stamps import yaw_of
 from formation_control.nodes.graph import WORLD_FRAME
 from formation_control.nodes.messages import finite
 from formation_control.nodes.visuals import (TF_STATIC_LISTEN_QOS, TF_STATIC_QOS,
                                              TF_STATIC_TOPIC, tf_message, transform)
-
-Pose = Tuple[float, float, float]
 
 
 class FollowerFrames:

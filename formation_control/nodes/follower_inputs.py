@@ -6,11 +6,10 @@ from __future__ import annotations
 
 from typing import Callable, Dict, Optional, Tuple
 
+from formation_control.core.pose import Pose
 from formation_control.core.inputs import pose_problem, PoseGate, stamp_problem
 from formation_control.core.stamps import NS_PER_S, yaw_of
 from formation_control.nodes.logs import OnceLogger
-
-Pose = Tuple[float, float, float]
 
 
 def neighbour_key(name: str) -> str:

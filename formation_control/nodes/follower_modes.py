@@ -13,14 +13,13 @@ from __future__ import annotations
 import time
 from typing import Any, Callable, Optional, Protocol, Tuple
 
+from formation_control.core.pose import Pose
 from formation_control.core.leader_predictor import LeaderPredictor
 from formation_control.core.lockstep_inbox import LockstepInbox
 from formation_control.core.neighbours import NeighbourPoses
 from formation_control.core.stamps import NS_PER_S
 from formation_control.nodes.logs import OnceLogger
 from formation_control.nodes.messages import ns_to_step
-
-Pose = Tuple[float, float, float]
 
 
 class Follower(Protocol):

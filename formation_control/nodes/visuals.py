@@ -24,6 +24,7 @@ from std_msgs.msg import ColorRGBA
 from tf2_msgs.msg import TFMessage
 from visualization_msgs.msg import Marker, MarkerArray
 
+from formation_control.core.pose import Pose
 from formation_control.analysis.colours import LEADER_COLOUR, PALETTE as PALETTE_RGB
 from formation_control.core.stamps import yaw_quaternion
 
@@ -50,8 +51,6 @@ PATH_EVERY = 20
 PATH_LENGTH = 500
 #: robot_sim publishes its path every PATH_PERIOD steps (2 s at tau = 0.01 s).
 PATH_PERIOD = 200
-
-Pose = Tuple[float, float, float]
 
 
 def transform(parent: str, child: str, stamp: TimeMsg, x: float, y: float,

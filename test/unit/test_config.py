@@ -124,3 +124,11 @@ def test_readme_is_short_and_every_link_and_picture_is_there(root):
             assert (page.parent / target).exists(), f'{page.name}: {target}'
     linked = set(re.findall(r'\]\(docs/([^)#]+\.md)', readme.read_text()))
     assert linked == {p.name for p in pages[1:]}, linked
+
+
+def test_one_pose_type_for_the_package(root):
+    """(x, y, theta) is core.pose.Pose everywhere: no module defines a pose alias of its own."""
+    package = root / 'formation_control'
+    own = [str(p.relative_to(package)) for p in sorted(package.rglob('*.py'))
+           if p.name != 'pose.py' and re.search(r'(?m)^Pose\s*=', p.read_text())]
+    assert not own, own
