@@ -183,24 +183,6 @@ def _kernel_spans(spans: NDArray[np.int64], state: NDArray[np.float64],
                 history, stats, prev_violation, k_begin, k_end, safety, track_separation)
 
 
-@njit(cache=True, nogil=True)
-def _kernel_spans_serial(spans: NDArray[np.int64], state: NDArray[np.float64],
-                         memory: NDArray[np.float64], leader_of: NDArray[np.int64],
-                         slot_r: NDArray[np.float64], slot_a: NDArray[np.float64],
-                         ref_row: NDArray[np.int64], ref_x: NDArray[np.float64],
-                         ref_y: NDArray[np.float64], robot: NDArray[np.float64], tau: float,
-                         steps: int, stride: int, settle_step: NDArray[np.int64],
-                         bound_D: NDArray[np.float64], bound_e: NDArray[np.float64],
-                         history: NDArray[np.float64], stats: NDArray[np.float64],
-                         prev_violation: NDArray[np.bool_], k_begin: int, k_end: int,
-                         safety: NDArray[np.float64], track_separation: bool) -> None:
-    """:func:`_kernel_spans` on the calling thread, one scenario after the other."""
-    for j in range(spans.shape[0]):
-        _kernel(spans[j, 0], spans[j, 1], state, memory, leader_of, slot_r, slot_a, ref_row,
-                ref_x, ref_y, robot, tau, steps, stride, settle_step, bound_D, bound_e,
-                history, stats, prev_violation, k_begin, k_end, safety, track_separation)
-
-
 @dataclass
 class SimResult:
     """History and per-robot statistics of one scenario.
@@ -327,17 +309,15 @@ def reference_samples(scenario: Scenario,
     :data:`KEPT_REFERENCE_STEPS` steps they are kept for the next scenario of the same
     reference, as a sweep has thousands)."""
     tau = scenario.controller.sample_time
-    if steps > KEPT_REFERENCE_STEPS:
-        return _reference_samples.__wrapped__(scenario.trajectory, tau, steps)
-    return _reference_samples(scenario.trajectory, tau, steps)
+    sample = _sampled_reference if steps > KEPT_REFERENCE_STEPS else _kept_reference
+    return sample(scenario.trajectory, tau, steps)
 
 
 #: Longest reference (in steps, 16 MB) :func:`reference_samples` keeps.
 KEPT_REFERENCE_STEPS = 1_000_000
 
 
-@lru_cache(maxsize=4)
-def _reference_samples(params: TrajectoryParams, tau: float,
+def _sampled_reference(params: TrajectoryParams, tau: float,
                        steps: int) -> Tuple[NDArray[np.float64], NDArray[np.float64]]:
     t = np.arange(steps + 1, dtype=float) * tau
     xd, yd = make_trajectory(params).position(t)
@@ -345,6 +325,9 @@ def _reference_samples(params: TrajectoryParams, tau: float,
     x.setflags(write=False)
     y.setflags(write=False)
     return x, y
+
+
+_kept_reference = lru_cache(maxsize=4)(_sampled_reference)
 
 
 #: A scenario with at least this many followers per core is split into one part per core
@@ -448,10 +431,16 @@ def _add_rows(rows: Dict[str, List[Any]], members: List[int], poses: List[Any],
             rows['bound_D'].append(math.inf)
             rows['bound_e'].append(math.inf)
         rows['settle_time'].append(settle)
-        rows['settle_step'].append(int(math.ceil(settle / tau - 1e-9))
-                                   if math.isfinite(settle) and settle / tau < steps + 1
-                                   else steps + 1)
+        rows['settle_step'].append(settle_step(settle, tau, steps))
     return len(members)
+
+
+def settle_step(settle_time: float, tau: float, steps: int) -> int:
+    """The first step k (t_k = k tau) at or after ``settle_time`` [s], or steps + 1 when it
+    lies past the horizon (or is infinite): from this step on a bound must hold."""
+    if math.isfinite(settle_time) and settle_time / tau < steps + 1:
+        return int(math.ceil(settle_time / tau - 1e-9))
+    return steps + 1
 
 
 def _steps(scenarios: Sequence[Scenario], duration: Optional[float]) -> Tuple[float, int]:
@@ -534,10 +523,11 @@ def simulate_batch(scenarios: Sequence[Scenario], duration: Optional[float] = No
                 lay.ref_y, lay.robot, tau, steps, record_every, lay.settle_step, lay.bound_D,
                 lay.bound_e, history, stats, prev_violation, k_begin, k_end, lay.safety,
                 track_separation)
-        if len(lay.spans) > 1:
-            (_kernel_spans if parallel else _kernel_spans_serial)(spans, *args)
-        else:
-            _kernel(0, count, *args)
+        if parallel and len(lay.spans) > 1:
+            _kernel_spans(spans, *args)
+        else:                          # one scenario after the other, on this thread
+            for first, last in lay.spans:
+                _kernel(first, last, *args)
         if k_end == steps:
             applied = stats.copy()
         if progress is not None:

@@ -14,7 +14,7 @@ from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
-from formation_control.core.time_mode import TimeMode, time_mode
+from formation_control.core.time_mode import time_mode
 from formation_control.core.config import SCHEMA, scenario_from_parameters
 from formation_control.core.errors import ParameterError
 from formation_control.core.node_options import Option, allowed, checked
@@ -112,13 +112,10 @@ def scenario_of(node: Node) -> Scenario:
     return scenario_from_parameters(values)
 
 
-def follow_time_mode(node: Node, name: str) -> TimeMode:
-    """The mode the node's ``time_mode`` names; one on simulated time (lockstep) switches
-    ``use_sim_time`` on."""
-    mode = time_mode(name)
-    if mode.sim_time and not node.get_parameter('use_sim_time').value:
+def follow_time_mode(node: Node, name: str) -> None:
+    """A mode on simulated time (lockstep) switches the node's ``use_sim_time`` on."""
+    if time_mode(name).sim_time and not node.get_parameter('use_sim_time').value:
         node.set_parameters([Parameter('use_sim_time', Parameter.Type.BOOL, True)])
-    return mode
 
 
 def scenario_and_options(node: Node, table: Sequence[Option],

@@ -21,7 +21,8 @@ from formation_control.core.errors import ParameterError
 from formation_control.core.feasibility import FeasibilityReport, check_scenario
 from formation_control.core.formation import slot_goal
 from formation_control.core.params import Scenario
-from formation_control.core.sim import STATS, SimResult, simulate_batch
+from formation_control.core.sim import (STATS, SimResult, leader_initial_pose, settle_step,
+                                        simulate_batch)
 from formation_control.sweep.space import Sample, VaryRange, draw_sample, start_offset
 
 #: The paper's conditions, in the order of the verdict columns (``cond_9`` ...).
@@ -126,7 +127,7 @@ def sample_scenario(spec: SweepSpec, sample: Sample) -> Tuple[Dict[str, Any], Sc
     scenario = scenario_from_parameters(params)
     if sample.pose_draws is None or scenario.formation is None or spec.pose_radius is None:
         return params, scenario
-    lx, ly, lth = scenario.leader_initial_pose or (0.0, 0.0, 0.0)
+    lx, ly, lth = leader_initial_pose(scenario)
     poses: List[float] = []
     for slot, draw in zip(scenario.formation.slots, sample.pose_draws):
         gx, gy = slot_goal(lx, ly, lth, slot.radius, slot.angle)
@@ -144,18 +145,11 @@ def verdicts_of(report: FeasibilityReport) -> Verdicts:
                     PASS if report.ok else FAIL)
 
 
-def invalid_row(spec: SweepSpec, sample: Sample, reason: str) -> SweepRow:
+def invalid_row(sample: Sample, reason: str) -> SweepRow:
     """The row of a refused sample."""
     blank = ('',) * len(CONDITIONS)
     return SweepRow(sample.index, sample.values, Verdicts(blank, '', INVALID), None,
                     ' '.join(reason.split()))
-
-
-def _settle_steps(times: Sequence[float], tau: float, steps: int) -> List[int]:
-    """The first step at or after each settle time [s] (steps + 1: past the horizon), as the
-    simulator counts them."""
-    return [int(math.ceil(t / tau - 1e-9)) if math.isfinite(t) and t / tau < steps + 1
-            else steps + 1 for t in times]
 
 
 def _held(last_above: Sequence[float], settle: Sequence[int], steps: int,
@@ -175,8 +169,8 @@ def measured_of(result: SimResult, report: FeasibilityReport, names: Sequence[st
     tau = result.tau
     stats = result.stats
     bounds = [report.bounds[name] for name in names]
-    settle_d = _settle_steps([b.T_D for b in bounds], tau, steps)
-    settle_e = _settle_steps([b.T_e_theta for b in bounds], tau, steps)
+    settle_d = [settle_step(b.T_D, tau, steps) for b in bounds]
+    settle_e = [settle_step(b.T_e_theta, tau, steps) for b in bounds]
     after = stats[:, STATS.index('max_D_after_settle')]
     decided = [i for i, s in enumerate(settle_d) if s <= steps]
     ratios = [float(after[i]) / bounds[i].b_D for i in decided
@@ -224,7 +218,7 @@ def evaluate_samples(spec: SweepSpec, first: int, stop: int) -> List[SweepRow]:
             _, scenario = sample_scenario(spec, sample)
             report = check_scenario(scenario)
         except (ParameterError, ValueError, ArithmeticError) as exc:
-            rows[index] = invalid_row(spec, sample, str(exc))
+            rows[index] = invalid_row(sample, str(exc))
             continue
         tau = scenario.controller.sample_time
         groups[(tau, int(round(scenario.duration / tau)))].append(
@@ -245,7 +239,7 @@ def _simulated(spec: SweepSpec, batch: Sequence[_Checked], steps: int) -> List[S
                                  record_every=0, track_separation=True, cores=1,
                                  reports=[c.report for c in batch], parallel=False)
     except ParameterError as exc:
-        return [invalid_row(spec, c.sample, str(exc)) for c in batch]
+        return [invalid_row(c.sample, str(exc)) for c in batch]
     rows = []
     for checked, result in zip(batch, results):
         names = ('leader',) + checked.scenario.follower_names

@@ -134,7 +134,7 @@ def verdict_table(rows: Sequence[SweepRow]) -> List[str]:
 def tightest(rows: Sequence[SweepRow]) -> Optional[SweepRow]:
     """The PASS row whose D came closest to (or went farthest past) its bound after T_D."""
     ranked = [r for r in rows if r.verdicts.overall == PASS and r.measured is not None
-              and r.measured.D_ratio == r.measured.D_ratio]
+              and not math.isnan(r.measured.D_ratio)]
     return max(ranked, key=lambda r: r.measured.D_ratio if r.measured else 0.0, default=None)
 
 
@@ -165,7 +165,7 @@ def render(spec: SweepSpec, rows: Sequence[SweepRow], found: Sequence[Counterexa
     best = tightest(rows)
     if best is not None and best.measured is not None:
         ratios = [r.measured.D_ratio for r in rows if r.verdicts.overall == PASS
-                  and r.measured is not None and r.measured.D_ratio == r.measured.D_ratio]
+                  and r.measured is not None and not math.isnan(r.measured.D_ratio)]
         lines += ['', 'Tightest, over the robots whose T_D lies within the duration: D after '
                   f'T_D reached {best.measured.D_ratio:.4f} of b_D '
                   f'(sample {best.sample}: {_values(ranges, best)}); median over the PASS '
