@@ -12,9 +12,10 @@ that ``simulate`` reproduces. Runs on a local process pool (``--workers``, defau
 or on an existing Dask distributed cluster (``--scheduler tcp://HOST:PORT``), with the same
 results.csv either way.
 
-Exit codes: 0 done (counterexamples are findings, not errors); 1 the run failed (a worker or
-the cluster); 2 bad input, nothing run (config, option, existing non-empty --out, a scheduler
-that does not answer), or every sample refused (the table is still written); 130 Ctrl-C.
+Exit codes: 0 done (counterexamples are findings, not errors); 1 the run failed (a worker, the
+cluster, or writing the results: a full disk); 2 bad input, nothing run (config, option,
+existing non-empty --out, a scheduler that does not answer), or every sample refused (the
+table is still written); 130 Ctrl-C.
 """
 from __future__ import annotations
 
@@ -52,9 +53,9 @@ def _parser() -> argparse.ArgumentParser:
         'report.md with figures,\nsummary.json and OUT/counterexamples/*.yaml.',
         epilog='example:\n  sweep config/example2_pentagon.yaml --vary controller.eta_v=1..12 '
         '--vary formation.radius=0.5..3 \\\n        --samples 48 --seed 1 --duration 40 '
-        '--out runs/sweep48\n\nexit codes: 0 done (counterexamples are findings); 1 a worker '
-        'or the cluster failed;\n2 bad input, nothing run, or every sample refused; 130 '
-        'Ctrl-C')
+        '--out runs/sweep48\n\nexit codes: 0 done (counterexamples are findings); 1 a worker, '
+        'the cluster or writing the results failed;\n2 bad input, nothing run, or every sample '
+        'refused; 130 Ctrl-C')
     parser.add_argument('config', help='ROS 2 params file (config/*.yaml)')
     parser.add_argument('--vary', action='append', required=True, metavar='NAME=LO..HI',
                         help='a numeric scenario parameter and its range (e.g. '
@@ -167,7 +168,10 @@ def main(argv: Optional[List[str]] = None) -> int:
     robot_steps = sum(r.measured.robot_steps for r in rows if r.measured is not None)
     run_info.update(robot_steps=robot_steps,
                     rate=robot_steps / max(run_info['seconds'], 1e-9))
-    found = _write(spec, args, out, rows, run_info, argv)
+    try:
+        found = _write(spec, args, out, rows, run_info, argv)
+    except OSError as exc:          # a full disk, a folder removed under the run
+        fail(PROG, f'cannot write the results to {out}: {exc.strerror or exc}', 1)
     verdicts = Counter(r.verdicts.overall for r in rows)
     print(f'{PROG}: {len(rows)} scenarios ({verdicts["PASS"]} PASS, {verdicts["FAIL"]} FAIL, '
           f'{verdicts[INVALID]} refused) on {run_info["where"]} in {run_info["seconds"]:.1f} s, '

@@ -71,8 +71,11 @@ def render(ranges: Sequence[VaryRange], rows: Sequence[SweepRow]) -> str:
 def write(path: Path, ranges: Sequence[VaryRange], rows: Sequence[SweepRow]) -> None:
     """Write ``results.csv`` whole (a temporary file renamed over it)."""
     partial = path.with_name(path.name + '.partial')
-    partial.write_text(render(ranges, rows))
-    partial.replace(path)
+    try:
+        partial.write_text(render(ranges, rows))
+        partial.replace(path)
+    finally:
+        partial.unlink(missing_ok=True)     # nothing half-written is left behind
 
 
 def read(path: Path) -> List[Dict[str, str]]:

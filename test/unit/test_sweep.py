@@ -304,3 +304,22 @@ def test_a_worker_that_fails_is_one_line_exit_1(tmp_path, capsys, monkeypatch):
     assert info.value.code == 1
     err = capsys.readouterr().err.strip()
     assert err == 'sweep: a worker failed: RuntimeError: disk full'
+
+
+def test_a_full_disk_is_one_line_exit_1_and_no_partial_table(tmp_path, capsys, monkeypatch):
+    write_text = Path.write_text
+
+    def full(self, *args, **kwargs):      # the disk fills while the table is written
+        if self.name.endswith('.partial'):
+            raise OSError(28, 'No space left on device')
+        return write_text(self, *args, **kwargs)
+    monkeypatch.setattr(Path, 'write_text', full)
+    out = tmp_path / 'o'
+    out.mkdir()
+    with pytest.raises(SystemExit) as info:
+        sweep_cli.main([str(EX2), '--vary', 'controller.eta_v=1..12', '--samples', '2',
+                        '--duration', '1', '--workers', '1', '--out', str(out)])
+    assert info.value.code == 1
+    err = capsys.readouterr().err.strip()
+    assert err.endswith('No space left on device') and len(err.splitlines()) == 1
+    assert 'cannot write' in err and not list(out.glob('*.partial'))
