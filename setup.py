@@ -8,15 +8,15 @@ PACKAGE = 'formation_control'
 # Every executable: `ros2 run formation_control <name>` and a console script of the same name.
 EXECUTABLES = {
     # ROS 2 nodes
-    'virtual_leader': 'formation_control.nodes.virtual_leader:main',
-    'robot_sim': 'formation_control.nodes.robot_sim:main',
-    'follower_controller': 'formation_control.nodes.follower_controller:main',
-    'checker': 'formation_control.nodes.checker:main',
-    'lockstep_clock': 'formation_control.nodes.lockstep_clock:main',
-    'recorder': 'formation_control.nodes.recorder:main',
-    'replay': 'formation_control.nodes.replay:main',
-    'formation': 'formation_control.nodes.formation:main',   # every node in one process
-    'foxglove_bridge': 'formation_control.nodes.foxglove_bridge:main',   # live view
+    'virtual_leader': 'formation_control.nodes.leader.virtual_leader:main',
+    'robot_sim': 'formation_control.nodes.robot_sim.robot_sim:main',
+    'follower_controller': 'formation_control.nodes.follower.follower_controller:main',
+    'checker': 'formation_control.nodes.checker.checker:main',
+    'lockstep_clock': 'formation_control.nodes.lockstep_clock.lockstep_clock:main',
+    'recorder': 'formation_control.nodes.recording.recorder:main',
+    'replay': 'formation_control.nodes.recording.replay:main',
+    'formation': 'formation_control.nodes.one_process.all_nodes:main',   # every node in one process
+    'foxglove_bridge': 'formation_control.nodes.live.foxglove_bridge:main',   # live view
     # offline tools (no ROS graph needed)
     'simulate': 'formation_control.cli.simulate:main',
     'check_formation': 'formation_control.cli.check_formation:main',

@@ -28,7 +28,7 @@ sys.path.insert(0, str(ROOT))
 
 
 def profile(config: Path, seconds: float, serialized: bool, top: int) -> None:
-    from formation_control.nodes import formation
+    from formation_control.nodes.one_process import all_nodes as formation
     with tempfile.TemporaryDirectory() as tmp:
         args = ['formation', '--ros-args', '--params-file', str(config),
                 '-p', 'time_mode:=lockstep', '-p', 'use_sim_time:=true',

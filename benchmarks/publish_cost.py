@@ -6,9 +6,10 @@
 For each message type on the per-step paths (Odometry, TwistStamped, TFMessage with one
 transform, JointState, PoseStamped) prints the cost of filling the message object and
 ``publish(msg)`` (the earlier path, ``serialized_publish:=false``) and of packing the same
-content with :mod:`formation_control.nodes.cdr` and ``publish(bytes)`` (the default), in
-microseconds per message, and the ratio. One raw subscription in the same process matches each
-publisher (so the middleware really delivers); it is not spun, so only the publish side counts.
+content with :mod:`formation_control.nodes.plumbing.cdr_readers` and ``publish(bytes)`` (the
+default), in microseconds per message, and the ratio. One raw subscription in the same process
+matches each publisher (so the middleware really delivers); it is not spun, so only the publish
+side counts.
 """
 from __future__ import annotations
 
@@ -29,9 +30,9 @@ from rclpy.qos import QoSProfile  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 from tf2_msgs.msg import TFMessage  # noqa: E402
 
-from formation_control.nodes import cdr_writers as cdr  # noqa: E402
-from formation_control.nodes.messages import time_msg  # noqa: E402
-from formation_control.nodes.visuals import tf_message, transform  # noqa: E402
+from formation_control.nodes.plumbing import cdr_writers as cdr  # noqa: E402
+from formation_control.nodes.plumbing.messages import time_msg  # noqa: E402
+from formation_control.nodes.plumbing.visuals import tf_message, transform  # noqa: E402
 
 
 def _cases() -> Dict[str, Tuple[Any, Callable[[int], Any], Callable[[int], bytes]]]:

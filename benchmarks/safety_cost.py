@@ -6,8 +6,8 @@
 For 5 and 50 neighbours, all within sensing range (the worst case: none is left out):
 
 * plain Python: one controller step, and one controller step plus the filter
-  (formation_control.core.safety.safety_filter), in microseconds and as a ratio; and what the
-  follower node runs: the controller in Python, the filter compiled (compiled_safety_filter);
+  (formation_control.core.control.safety.safety_filter), in microseconds and as a ratio; and what
+  the follower node runs: the controller in Python, the filter compiled (compiled_safety_filter);
 * the offline simulator's path (the same functions compiled by numba), the same two figures;
 * the solver of step 1, the projection onto the linearised barriers: the closed form used
   (polygon clipping, numba) against the well-kept dense QP solver quadprog (Goldfarb-Idnani)
@@ -30,9 +30,9 @@ from numba import njit
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))          # the working tree, not the installed copy
 
-from formation_control.core import safety  # noqa: E402
-from formation_control.core._jit import jitable  # noqa: E402
-from formation_control.core.controller import tracking_command  # noqa: E402
+from formation_control.core.control import safety  # noqa: E402
+from formation_control.core.simulation._jit import jitable  # noqa: E402
+from formation_control.core.control.controller import tracking_command  # noqa: E402
 
 # Table I robot, the crossing example's body
 R, L, GAMMA, RANGE, V_MAX, W_MAX, TAU = 0.08, 0.02, 5.0, 3.0, 0.52, 11.5, 0.01

@@ -22,10 +22,11 @@ from typing import Callable
 import numba
 import numpy as np
 
-from formation_control.core.config import load_scenario
-from formation_control.core.formation import circular_slots, regular_polygon_angles
-from formation_control.core.params import FormationParams, Scenario
-from formation_control.core.sim import simulate, simulate_batch, simulate_reference
+from formation_control.core.config.parser import load_scenario
+from formation_control.core.control.slots import circular_slots, regular_polygon_angles
+from formation_control.core.config.scenario import FormationParams, Scenario
+from formation_control.core.simulation.simulator import (simulate, simulate_batch,
+                                                         simulate_reference)
 
 ROOT = Path(__file__).resolve().parents[1]
 

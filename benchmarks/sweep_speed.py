@@ -20,8 +20,8 @@ from pathlib import Path
 
 import numpy as np
 
-from formation_control.core.config import load_scenario, read_params_file
-from formation_control.core.sim import simulate, simulate_batch
+from formation_control.core.config.parser import load_scenario, read_params_file
+from formation_control.core.simulation.simulator import simulate, simulate_batch
 from formation_control.sweep.evaluate import SweepSpec
 from formation_control.sweep.executors import default_workers, run
 from formation_control.sweep.space import parse_vary

@@ -5,8 +5,8 @@
 fc_read_config() {
     read -r FOLLOWERS CONFIG_DURATION < <(python - "$1" "$2" <<'PY'
 import sys
-from formation_control.core.config import load_scenario
-from formation_control.core.errors import ParameterError
+from formation_control.core.config.parser import load_scenario
+from formation_control.core.config.errors import ParameterError
 try:
     sc = load_scenario(sys.argv[2])
 except ParameterError as exc:
@@ -69,7 +69,7 @@ fc_isolate() {
             echo "$prog: another formation_control run is using ROS_DOMAIN_ID=$ROS_DOMAIN_ID;" \
                  "unset ROS_DOMAIN_ID to take a free domain" >&2; exit 2
         fi
-        if found=$(python -m formation_control.nodes.domain_probe "$ROS_DOMAIN_ID" \
+        if found=$(python -m formation_control.cli.domain_probe "$ROS_DOMAIN_ID" \
                 --seconds 4); then :; else
             [ $? = 3 ] || { echo "$prog: cannot look at ROS_DOMAIN_ID=$ROS_DOMAIN_ID" >&2; exit 1; }
             echo "$prog: another formation is running on ROS_DOMAIN_ID=$ROS_DOMAIN_ID" \
@@ -79,7 +79,7 @@ fc_isolate() {
         for d in $(seq 215 232) $(seq 1 214); do
             exec {FC_LOCK_FD}>"$FC_LOCK_DIR/$d.lock"
             if flock -n "$FC_LOCK_FD"; then
-                if python -m formation_control.nodes.domain_probe "$d" --any >/dev/null; then
+                if python -m formation_control.cli.domain_probe "$d" --any >/dev/null; then
                     export ROS_DOMAIN_ID="$d"; break
                 fi
             fi

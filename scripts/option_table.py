@@ -4,7 +4,7 @@
     scripts/option_table.py [--check] [PAGE]
 
 The table between the lines ``<!-- node options: begin -->`` and ``<!-- node options: end -->``
-is made by ``formation_control.core.node_options.markdown_table()``: every option of every node,
+is made by ``formation_control.core.config.schema.markdown_table()``: every option of every node,
 stated once in that module. ``--check`` only says whether the page is up to date (exit 1 if
 not); ``test_config.py`` runs the same comparison.
 """
@@ -17,7 +17,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from formation_control.core.node_options import markdown_table  # noqa: E402
+from formation_control.nodes.option_tables import markdown_table  # noqa: E402
 
 BEGIN = '<!-- node options: begin -->\n'
 END = '<!-- node options: end -->\n'

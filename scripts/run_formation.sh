@@ -89,7 +89,7 @@ TIMEOUT=$(fc_ceil "$TIMEOUT")
 for p in ${EXTRA[@]+"${EXTRA[@]}"}; do
     [ "$p" = -p ] && continue
     python -c 'import sys
-from formation_control.core.config import known_option, unknown_key_error
+from formation_control.core.config.parser import known_option, unknown_key_error
 name = sys.argv[1].split(":=", 1)[0]
 if ":=" not in sys.argv[1] or not known_option(name):
     rule = unknown_key_error(name, None).rule if ":=" in sys.argv[1] else "needs NAME:=VALUE"

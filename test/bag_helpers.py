@@ -12,10 +12,10 @@ from rclpy.serialization import serialize_message
 from sensor_msgs.msg import JointState
 
 from formation_control.bag.writer import BagWriter, run_custom_data
-from formation_control.core.config import read_params_file
-from formation_control.core.params import Scenario
-from formation_control.core.sim import COLUMNS, simulate
-from formation_control.core.trajectory import make_trajectory
+from formation_control.core.config.parser import read_params_file
+from formation_control.core.config.scenario import Scenario
+from formation_control.core.simulation.simulator import COLUMNS, simulate
+from formation_control.core.reference.trajectory import make_trajectory
 
 LEADER_TOPIC = '/formation/leader'
 

@@ -17,7 +17,7 @@ from pathlib import Path
 
 import pytest
 
-from formation_control.core.config import load_scenario
+from formation_control.core.config.parser import load_scenario
 
 ROOT = Path(__file__).resolve().parents[1]
 CONFIG = ROOT / 'config'

@@ -12,7 +12,7 @@ from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
 
-from formation_control.core.config import read_params_file
+from formation_control.core.config.parser import read_params_file
 
 _DOMAINS = itertools.count((os.getpid() * 7) % 150 + 20)
 

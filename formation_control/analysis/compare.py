@@ -14,7 +14,7 @@ from typing import Any, Dict, Optional
 import numpy as np
 
 from formation_control.analysis.metrics import Analysis, entry_time
-from formation_control.core.json_ready import json_ready
+from formation_control.core.config.json_ready import json_ready
 
 
 @dataclass

@@ -16,15 +16,15 @@ from typing import Any, Dict, List, Optional, Tuple
 import numpy as np
 
 from formation_control.bag.reader import LEADER, Bag, RobotTrack
-from formation_control.core.controller import TrackingController
-from formation_control.core.episodes import Episode, EpisodeTracker, LimitSummary
-from formation_control.core.formation import slot_goal
-from formation_control.core.json_ready import json_ready
-from formation_control.core.kinematics import clamp_wheels
-from formation_control.core.params import Scenario
-from formation_control.core.separation import SeparationReport, separation_report
-from formation_control.core.sim import SimResult, simulate
-from formation_control.core.trajectory import make_trajectory
+from formation_control.core.control.controller import TrackingController
+from formation_control.core.inputs.episodes import Episode, EpisodeTracker, LimitSummary
+from formation_control.core.control.slots import slot_goal
+from formation_control.core.config.json_ready import json_ready
+from formation_control.core.control.kinematics import clamp_wheels
+from formation_control.core.config.scenario import Scenario
+from formation_control.core.control.separation import SeparationReport, separation_report
+from formation_control.core.simulation.simulator import SimResult, simulate
+from formation_control.core.reference.trajectory import make_trajectory
 
 
 @dataclass

@@ -34,7 +34,7 @@ from matplotlib.patches import Circle, Patch  # noqa: E402
 from formation_control.analysis.colours import RGB, robot_colours  # noqa: E402
 from formation_control.analysis.metrics import Analysis  # noqa: E402
 from formation_control.bag.reader import LEADER  # noqa: E402
-from formation_control.core.trajectory import make_trajectory  # noqa: E402
+from formation_control.core.reference.trajectory import make_trajectory  # noqa: E402
 
 LIMIT_COLOUR = 'black'
 #: An episode is shaded at least this share of the time axis wide, so one step shows.

@@ -19,9 +19,9 @@ import numpy as np
 from formation_control.analysis.metrics import median_sample_time
 from formation_control.bag.reader import LEADER, Bag
 from formation_control.bag.writer import RUN_KEY, SCENARIO_KEY
-from formation_control.core.config import read_params_text, scenario_from_parameters
-from formation_control.core.params import Scenario
-from formation_control.core.trajectory import make_trajectory
+from formation_control.core.config.parser import read_params_text, scenario_from_parameters
+from formation_control.core.config.scenario import Scenario
+from formation_control.core.reference.trajectory import make_trajectory
 
 #: Largest distance [m] between the recorded reference path and the config's x_d(t).
 REFERENCE_TOLERANCE = 1e-6
@@ -39,7 +39,7 @@ class RecordedConfig:
 
 def recorded_scenario(bag: Bag) -> Optional[RecordedConfig]:
     """The scenario the recorder was started with, None when the bag holds none. Raises
-    :class:`~formation_control.core.errors.ParameterError` when it is there but invalid."""
+    :class:`~formation_control.core.config.errors.ParameterError` when it is there but invalid."""
     text = bag.custom_data.get(SCENARIO_KEY)
     if not text:
         return None

@@ -17,7 +17,7 @@ from formation_control.analysis.checker_line import counted, separation_part
 from formation_control.analysis.compare import Comparison
 from formation_control.analysis.metrics import Analysis, RobotMetrics
 from formation_control.bag.reader import LEADER
-from formation_control.core.feasibility import FeasibilityReport
+from formation_control.core.reference.feasibility import FeasibilityReport
 
 #: What each figure of :mod:`formation_control.analysis.plots` shows.
 FIGURE_CAPTIONS = {

@@ -30,7 +30,7 @@ from mcap.stream_reader import StreamReader
 from rosbags.typesys import get_types_from_msg
 from rosbags.typesys.store import Typestore
 
-from formation_control.core.stamps import stamp_seconds, yaw_of
+from formation_control.core.inputs.stamps import stamp_seconds, yaw_of
 from formation_control.bag.schemas import typestore
 
 MCAP_MAGIC = b'\x89MCAP0\r\n'

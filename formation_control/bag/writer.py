@@ -19,7 +19,7 @@ from mcap.records import MessageIndex
 from mcap.writer import CompressionType, Writer as McapWriter
 
 from formation_control.bag.schemas import definition
-from formation_control.core.config import ros_params_document
+from formation_control.core.config.parser import ros_params_document
 
 #: custom_data keys: the scenario parameters of the run (a params file), the run's description
 SCENARIO_KEY = 'formation_control.scenario'

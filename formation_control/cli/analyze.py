@@ -29,7 +29,7 @@ from formation_control.cli.common import ProgressBar, fail, load_or_exit
 
 if TYPE_CHECKING:
     from formation_control.bag.reader import Bag
-    from formation_control.core.params import Scenario
+    from formation_control.core.config.scenario import Scenario
 
 PROG = 'analyze'
 
@@ -89,13 +89,13 @@ def main(argv: Optional[List[str]] = None) -> int:
         why = config_mismatch(base_bag, scenario)
         if why:
             fail(PROG, f'the baseline {args.baseline} is not a run of this config: {why}')
-    from formation_control.core.errors import ParameterError
+    from formation_control.core.config.errors import ParameterError
     try:
         analysis = analyze_bag(bag, scenario, compare_offline=not args.no_offline)
     except ParameterError as exc:
         fail(PROG, str(exc))
     if scenario is not None:
-        from formation_control.core.feasibility import check_scenario
+        from formation_control.core.reference.feasibility import check_scenario
         context.feasibility = check_scenario(scenario)
     context.checker = _checker_summary(Path(args.bag))
     out = Path(args.out) if args.out else Path(str(Path(args.bag)).rstrip('/') + '_report')
@@ -121,7 +121,7 @@ def main(argv: Optional[List[str]] = None) -> int:
         baseline = analyze_bag(base_bag, scenario, compare_offline=not args.no_offline)
         comparison = compare_runs(analysis, baseline, args.factor, args.settle)
         summary['comparison'] = comparison.to_dict()
-    from formation_control.core.json_ready import json_ready
+    from formation_control.core.config.json_ready import json_ready
     (out / 'summary.json').write_text(json.dumps(json_ready(summary), indent=2,
                                                  allow_nan=False) + '\n')
     (out / 'report.md').write_text(render_markdown(analysis, figures, comparison, context))
@@ -158,7 +158,7 @@ def _resolve_config(args: argparse.Namespace, bag: 'Bag', given: Optional['Scena
     (a line says what is left out)."""
     from formation_control.analysis.provenance import (config_differences, config_mismatch,
                                                        recorded_scenario, run_description)
-    from formation_control.core.errors import ParameterError
+    from formation_control.core.config.errors import ParameterError
     try:
         recorded = recorded_scenario(bag)
     except ParameterError as exc:
@@ -171,7 +171,7 @@ def _resolve_config(args: argparse.Namespace, bag: 'Bag', given: Optional['Scena
         if why:
             fail(PROG, f'--config {args.config} does not match {args.bag}: {why}')
         if recorded is not None:
-            from formation_control.core.config import read_params_file
+            from formation_control.core.config.parser import read_params_file
             diffs = config_differences(read_params_file(args.config), recorded.parameters)
             if diffs:
                 shown = ', '.join(diffs[:4]) + (f' and {len(diffs) - 4} more'

@@ -25,11 +25,11 @@ import sys
 from typing import Any, Dict, List, NamedTuple, Optional, Tuple
 
 from formation_control.cli.common import OVERRIDE_HELP, fail, load_or_exit
-from formation_control.core.errors import ParameterError
-from formation_control.core.json_ready import json_ready
-from formation_control.core.feasibility import FeasibilityReport, check_scenario
-from formation_control.core.params import Scenario
-from formation_control.core.separation import slot_spacing
+from formation_control.core.config.errors import ParameterError
+from formation_control.core.config.json_ready import json_ready
+from formation_control.core.reference.feasibility import FeasibilityReport, check_scenario
+from formation_control.core.config.scenario import Scenario
+from formation_control.core.control.separation import slot_spacing
 
 
 def _verdict(ok: bool) -> str:
@@ -170,7 +170,7 @@ def main(argv: Optional[List[str]] = None) -> int:
     spacing = slot_spacing_of(scenario)
     transient = None
     if args.simulate is not None:
-        from formation_control.core.sim import simulate
+        from formation_control.core.simulation.simulator import simulate
         seconds = scenario.duration if args.simulate == -1.0 else args.simulate
         try:
             transient = simulate(scenario, duration=seconds).summary()

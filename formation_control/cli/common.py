@@ -7,11 +7,11 @@ from typing import Any, Dict, NoReturn, Sequence
 
 import yaml
 
-from formation_control.core.config import (SCHEMA_BY_NAME, check_ros_value, known_option,
-                                           read_params_file, scenario_from_parameters,
-                                           unknown_key_error)
-from formation_control.core.errors import ParameterError
-from formation_control.core.params import Scenario
+from formation_control.core.config.parser import (SCHEMA_BY_NAME, check_ros_value, known_option,
+                                                  read_params_file, scenario_from_parameters,
+                                                  unknown_key_error)
+from formation_control.core.config.errors import ParameterError
+from formation_control.core.config.scenario import Scenario
 
 EXIT_BAD_INPUT = 2
 

@@ -17,8 +17,8 @@ from pathlib import Path
 from typing import Any, Dict, List, Optional
 
 from formation_control.cli.common import fail, load_or_exit
-from formation_control.core.feasibility import check_scenario
-from formation_control.core.params import Scenario
+from formation_control.core.reference.feasibility import check_scenario
+from formation_control.core.config.scenario import Scenario
 
 
 def layout(scenario: Scenario) -> Dict[str, Any]:

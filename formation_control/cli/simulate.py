@@ -18,10 +18,10 @@ from pathlib import Path
 from typing import Any, Dict, List, Optional
 
 
-from formation_control.core.errors import ParameterError
-from formation_control.core.json_ready import json_ready
+from formation_control.core.config.errors import ParameterError
+from formation_control.core.config.json_ready import json_ready
 from formation_control.cli.common import OVERRIDE_HELP, ProgressBar, fail, load_or_exit
-from formation_control.core.sim import COLUMNS, SimResult, simulate
+from formation_control.core.simulation.simulator import COLUMNS, SimResult, simulate
 
 CSV_HEADER = ('t,robot,x,y,theta,v_cmd,omega_cmd,v,omega,D,e_theta,wheel_right,wheel_left')
 

@@ -29,10 +29,10 @@ from typing import Any, Dict, List, Optional
 
 from formation_control.cli.common import (EXIT_BAD_INPUT, OVERRIDE_HELP, fail,
                                           load_params_or_exit)
-from formation_control.core.config import scenario_from_parameters
-from formation_control.core.errors import ParameterError
-from formation_control.core.json_ready import json_ready, write_json
-from formation_control.sweep import figures, report, table
+from formation_control.core.config.parser import scenario_from_parameters
+from formation_control.core.config.errors import ParameterError
+from formation_control.core.config.json_ready import json_ready, write_json
+from formation_control.sweep import figures, findings, table
 from formation_control.sweep.evaluate import INVALID, PASS, SweepRow, SweepSpec
 from formation_control.sweep.executors import SweepRunError, run
 from formation_control.sweep.space import check_ranges, parse_vary
@@ -130,7 +130,7 @@ def _out_dir(text: str) -> Path:
     return out
 
 
-def _summary(rows: List[SweepRow], found: List[report.Counterexample],
+def _summary(rows: List[SweepRow], found: List[findings.Counterexample],
              run_info: Dict[str, Any]) -> Dict[str, Any]:
     verdicts = Counter(r.verdicts.overall for r in rows)
     return {'scenarios': len(rows), 'verdicts': dict(sorted(verdicts.items())),
@@ -139,14 +139,14 @@ def _summary(rows: List[SweepRow], found: List[report.Counterexample],
 
 
 def _write(spec: SweepSpec, args: argparse.Namespace, out: Path, rows: List[SweepRow],
-           run_info: Dict[str, Any], argv: List[str]) -> List[report.Counterexample]:
+           run_info: Dict[str, Any], argv: List[str]) -> List[findings.Counterexample]:
     table.write(out / 'results.csv', spec.ranges, rows)
-    found = report.counterexamples(rows)
-    written = report.write_counterexamples(spec, found, args.config, out)
+    found = findings.counterexamples(rows)
+    written = findings.write_counterexamples(spec, found, args.config, out)
     names = figures.save_all(spec.ranges, rows, out)
     command = 'sweep ' + ' '.join(shlex.quote(a) for a in argv)
-    (out / 'report.md').write_text(report.render(spec, rows, found, written, args.config,
-                                                 command, run_info, names))
+    (out / 'report.md').write_text(findings.render(spec, rows, found, written, args.config,
+                                                   command, run_info, names))
     write_json(out / 'summary.json', json_ready(_summary(rows, found, run_info)))
     return found
 

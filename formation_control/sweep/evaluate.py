@@ -16,13 +16,13 @@ from typing import Any, Dict, List, Mapping, Optional, Sequence, Tuple
 
 import numpy as np
 
-from formation_control.core.config import scenario_from_parameters
-from formation_control.core.errors import ParameterError
-from formation_control.core.feasibility import FeasibilityReport, check_scenario
-from formation_control.core.formation import slot_goal
-from formation_control.core.params import Scenario
-from formation_control.core.sim import (STATS, SimResult, leader_initial_pose, settle_step,
-                                        simulate_batch)
+from formation_control.core.config.parser import scenario_from_parameters
+from formation_control.core.config.errors import ParameterError
+from formation_control.core.reference.feasibility import FeasibilityReport, check_scenario
+from formation_control.core.control.slots import slot_goal
+from formation_control.core.config.scenario import Scenario
+from formation_control.core.simulation.simulator import (STATS, SimResult, leader_initial_pose,
+                                                         settle_step, simulate_batch)
 from formation_control.sweep.space import Sample, VaryRange, draw_sample, start_offset
 
 #: The paper's conditions, in the order of the verdict columns (``cond_9`` ...).

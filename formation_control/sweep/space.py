@@ -14,8 +14,8 @@ from typing import List, Optional, Sequence, Tuple
 
 import numpy as np
 
-from formation_control.core.config import SCHEMA_BY_NAME, unknown_key_error
-from formation_control.core.errors import ParameterError
+from formation_control.core.config.parser import SCHEMA_BY_NAME, unknown_key_error
+from formation_control.core.config.errors import ParameterError
 
 #: Scenario parameters a sweep may not vary: the horizon is ``--duration``.
 NOT_VARIED = {'duration': 'give the horizon with --duration'}

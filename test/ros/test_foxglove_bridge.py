@@ -17,10 +17,10 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.serialization import deserialize_message
 from std_msgs.msg import String
 
-from formation_control.nodes.follower_controller import FollowerController
-from formation_control.nodes.foxglove_bridge import FoxgloveBridge
-from formation_control.nodes.robot_sim import RobotSim
-from formation_control.nodes.virtual_leader import VirtualLeader
+from formation_control.nodes.follower.follower_controller import FollowerController
+from formation_control.nodes.live.foxglove_bridge import FoxgloveBridge
+from formation_control.nodes.robot_sim.robot_sim import RobotSim
+from formation_control.nodes.leader.virtual_leader import VirtualLeader
 from ros_helpers import destroy, new_context, overrides
 
 websockets = pytest.importorskip('websockets')

@@ -11,10 +11,10 @@ from nav_msgs.msg import Odometry
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
 
-from formation_control.nodes.messages import quaternion_to_yaw
-from formation_control.nodes.parameters import StartupError
-from formation_control.nodes.follower_controller import FollowerController
-from formation_control.nodes.robot_sim import RobotSim
+from formation_control.nodes.plumbing.messages import quaternion_to_yaw
+from formation_control.nodes.plumbing.declared_options import StartupError
+from formation_control.nodes.follower.follower_controller import FollowerController
+from formation_control.nodes.robot_sim.robot_sim import RobotSim
 from ros_helpers import destroy, overrides, spin_for, spin_until
 
 EXECUTABLES = ('virtual_leader', 'robot_sim', 'follower_controller', 'checker',
@@ -242,13 +242,13 @@ def test_every_executable_has_help(ros_env, exe):
     assert proc.returncode == 0, proc.stderr
     assert 'usage' in proc.stdout.lower()
     assert 'Traceback' not in proc.stderr
-    from formation_control.core.node_options import PROCESS, TABLES
+    from formation_control.nodes.option_tables import PROCESS, TABLES
     for option in TABLES.get(exe, ()) + (PROCESS if exe in TABLES else ()):
         assert f'  {option.name} (' in proc.stdout, option.name     # the node's whole table
 
 
 def test_yaw_helper_roundtrip():
-    from formation_control.nodes.messages import yaw_to_quaternion
+    from formation_control.nodes.plumbing.messages import yaw_to_quaternion
     for yaw in (-3.0, -1.0, 0.0, 2.5):
         assert quaternion_to_yaw(yaw_to_quaternion(yaw)) == pytest.approx(yaw)
 
@@ -256,7 +256,7 @@ def test_yaw_helper_roundtrip():
 def test_leader_writes_its_ready_file_at_t0(ctx, config, tmp_path):
     """What the scripts wait for instead of a log line: a file, written once, at t = 0."""
     import json
-    from formation_control.nodes.virtual_leader import VirtualLeader
+    from formation_control.nodes.leader.virtual_leader import VirtualLeader
     ready = tmp_path / 'leader_started.json'
     with pytest.raises(StartupError, match='ready_file'):
         VirtualLeader(context=ctx, parameter_overrides=overrides(

@@ -20,11 +20,11 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 
 from formation_control.bag.reader import read_raw
-from formation_control.nodes.checker import Checker
-from formation_control.nodes.follower_controller import FollowerController
-from formation_control.nodes.lockstep_clock import LockstepClock
-from formation_control.nodes.recorder import Recorder
-from formation_control.nodes.robot_sim import RobotSim
+from formation_control.nodes.checker.checker import Checker
+from formation_control.nodes.follower.follower_controller import FollowerController
+from formation_control.nodes.lockstep_clock.lockstep_clock import LockstepClock
+from formation_control.nodes.recording.recorder import Recorder
+from formation_control.nodes.robot_sim.robot_sim import RobotSim
 from ros_helpers import destroy, overrides, spin_for, spin_until
 
 NAMES = ['r1', 'alpha', 'tb1', 'Bot_4', 'x5']
@@ -305,12 +305,13 @@ def test_full_disk_stops_the_recorder_and_the_checker_cleanly(ctx, config, full_
 def test_the_option_table_is_what_the_nodes_declare(ctx, config, tmp_path):
     """``NODE_OPTIONS`` (what the argument check and the config validator accept) equals the
     parameters the package's nodes declare, beyond the scenario's and ROS's own."""
-    from formation_control.core.config import NODE_OPTIONS, ROS_OPTIONS, SCHEMA_BY_NAME
-    from formation_control.nodes.formation import FormationOptions
-    from formation_control.nodes.foxglove_bridge import FoxgloveBridge
-    from formation_control.nodes.replay import Replay
-    from formation_control.nodes.virtual_leader import VirtualLeader
-    from formation_control.nodes.runtime import declare_executor
+    from formation_control.core.config.parser import ROS_OPTIONS, SCHEMA_BY_NAME
+    from formation_control.nodes.option_tables import NODE_OPTIONS
+    from formation_control.nodes.one_process.all_nodes import FormationOptions
+    from formation_control.nodes.live.foxglove_bridge import FoxgloveBridge
+    from formation_control.nodes.recording.replay import Replay
+    from formation_control.nodes.leader.virtual_leader import VirtualLeader
+    from formation_control.nodes.plumbing.runtime import declare_executor
     from bag_helpers import small_command_bag
     small_command_bag(tmp_path / 'bag', 10)
     params = _params(config, output=str(tmp_path / 'rec'), bag=str(tmp_path / 'bag'))
@@ -380,11 +381,11 @@ def test_drives_a_robot_it_did_not_start(ctx, tmp_path):
     """follower_controller with odom_origin, unstamped commands and standard remapping drives
     the stand-in robot on its slot: the formation error stays within b_D."""
     import yaml
-    from formation_control.core.config import load_scenario
-    from formation_control.core.feasibility import check_scenario
-    from formation_control.core.formation import slot_goal
-    from formation_control.core.frames import odom_to_world
-    from formation_control.nodes.virtual_leader import VirtualLeader
+    from formation_control.core.config.parser import load_scenario
+    from formation_control.core.reference.feasibility import check_scenario
+    from formation_control.core.control.slots import slot_goal
+    from formation_control.core.inputs.frames import odom_to_world
+    from formation_control.nodes.leader.virtual_leader import VirtualLeader
     from conftest import CONFIG
     tree = yaml.safe_load((CONFIG / 'example2_pentagon.yaml').read_text())
     formation = tree['/**']['ros__parameters']['formation']
@@ -432,7 +433,7 @@ def test_a_hanging_teardown_ends_by_its_alarm():
     import sys
     import time
     code = ('import time\n'
-            'from formation_control.nodes.runtime import arm_teardown_alarm\n'
+            'from formation_control.nodes.plumbing.runtime import arm_teardown_alarm\n'
             'assert arm_teardown_alarm(0.5)\n'
             'time.sleep(30)\n')
     start = time.monotonic()

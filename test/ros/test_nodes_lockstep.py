@@ -8,14 +8,14 @@ from geometry_msgs.msg import PoseStamped
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
 
-from formation_control.core.config import load_scenario
-from formation_control.core.sim import simulate
-from formation_control.nodes.checker import Checker
-from formation_control.nodes.messages import quaternion_to_yaw
-from formation_control.nodes.follower_controller import FollowerController
-from formation_control.nodes.lockstep_clock import LockstepClock
-from formation_control.nodes.robot_sim import RobotSim
-from formation_control.nodes.virtual_leader import VirtualLeader
+from formation_control.core.config.parser import load_scenario
+from formation_control.core.simulation.simulator import simulate
+from formation_control.nodes.checker.checker import Checker
+from formation_control.nodes.plumbing.messages import quaternion_to_yaw
+from formation_control.nodes.follower.follower_controller import FollowerController
+from formation_control.nodes.lockstep_clock.lockstep_clock import LockstepClock
+from formation_control.nodes.robot_sim.robot_sim import RobotSim
+from formation_control.nodes.leader.virtual_leader import VirtualLeader
 from ros_helpers import destroy, new_context, overrides, spin_until
 
 DURATION = 5.0
@@ -153,7 +153,7 @@ def test_one_time_source_drives_every_clock_of_a_process(ctx):
     from rclpy.node import Node
     from rosgraph_msgs.msg import Clock
     from builtin_interfaces.msg import Time
-    from formation_control.nodes.formation import share_time_source
+    from formation_control.nodes.one_process.all_nodes import share_time_source
     sim = [Parameter('use_sim_time', value=True)]
     nodes = [Node(f'n{i}', context=ctx, parameter_overrides=sim) for i in range(3)]
     pub_node = rclpy.create_node('clock_pub', context=ctx)

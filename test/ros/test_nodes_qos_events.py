@@ -15,8 +15,8 @@ from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 
-from formation_control.nodes.checker import Checker
-from formation_control.nodes.qos import STATE_QOS, with_monitoring
+from formation_control.nodes.checker.checker import Checker
+from formation_control.nodes.plumbing.qos import STATE_QOS, with_monitoring
 from ros_helpers import destroy, new_context, overrides, spin_for, spin_until
 
 EX2 = Path(__file__).resolve().parents[2] / 'config' / 'example2_pentagon.yaml'

@@ -7,12 +7,12 @@ import pytest
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
 
-from formation_control.core.kinematics import implausible_motion
-from formation_control.nodes.checker import Checker
-from formation_control.nodes.follower_controller import FollowerController
-from formation_control.nodes.lockstep_clock import LockstepClock
-from formation_control.nodes.robot_sim import RobotSim
-from formation_control.nodes.virtual_leader import VirtualLeader
+from formation_control.core.control.kinematics import implausible_motion
+from formation_control.nodes.checker.checker import Checker
+from formation_control.nodes.follower.follower_controller import FollowerController
+from formation_control.nodes.lockstep_clock.lockstep_clock import LockstepClock
+from formation_control.nodes.robot_sim.robot_sim import RobotSim
+from formation_control.nodes.leader.virtual_leader import VirtualLeader
 from ros_helpers import destroy, overrides, spin_for, spin_until
 
 SINGLE = {'formation.followers': ['robot1'], 'formation.angles': [1.5707963],

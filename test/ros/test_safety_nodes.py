@@ -5,7 +5,7 @@ import math
 import numpy as np
 from numpy.testing import assert_allclose
 
-from formation_control.core.sim import simulate
+from formation_control.core.simulation.simulator import simulate
 
 from conftest import CONFIG
 
@@ -37,8 +37,8 @@ def test_garbage_on_a_neighbours_odometry_is_refused_not_avoided(ctx):
     import rclpy
     from nav_msgs.msg import Odometry
     from rclpy.executors import SingleThreadedExecutor
-    from formation_control.nodes.follower_controller import FollowerController
-    from formation_control.nodes.robot_sim import RobotSim
+    from formation_control.nodes.follower.follower_controller import FollowerController
+    from formation_control.nodes.robot_sim.robot_sim import RobotSim
     from ros_helpers import destroy, overrides, spin_for
     from test_nodes_hardening import _garbage_odom
     params = overrides(CROSSING, time_mode='realtime', qos_deadline=0.0,
@@ -73,8 +73,8 @@ def test_a_neighbour_in_its_own_odom_frame_is_seen_where_it_is(ctx):
     from nav_msgs.msg import Odometry
     from rclpy.executors import SingleThreadedExecutor
     from tf2_msgs.msg import TFMessage
-    from formation_control.nodes.follower_controller import FollowerController
-    from formation_control.nodes.visuals import TF_STATIC_QOS
+    from formation_control.nodes.follower.follower_controller import FollowerController
+    from formation_control.nodes.plumbing.visuals import TF_STATIC_QOS
     from ros_helpers import destroy, overrides, spin_until
     params = overrides(CROSSING, time_mode='realtime', qos_deadline=0.0,
                        qos_liveliness_lease=0.0)

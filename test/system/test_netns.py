@@ -27,9 +27,9 @@ def _near_slots_config(path: Path) -> Path:
     """Example 2 with the followers starting BEHIND m behind their slots."""
     import math
     import yaml
-    from formation_control.core.config import (read_params_file, ros_params_document,
-                                               scenario_from_parameters)
-    from formation_control.core.formation import slot_goal
+    from formation_control.core.config.parser import (read_params_file, ros_params_document,
+                                                      scenario_from_parameters)
+    from formation_control.core.control.slots import slot_goal
     params = read_params_file(EX2)
     del params['formation.initial_poses']
     scenario = scenario_from_parameters(params)

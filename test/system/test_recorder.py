@@ -13,7 +13,7 @@ from rclpy.qos import QoSProfile
 
 from formation_control.bag.reader import read_bag
 from formation_control.cli import analyze
-from formation_control.nodes.qos import STATE_QOS
+from formation_control.nodes.plumbing.qos import STATE_QOS
 
 #: deep enough that a burst never overwrites an unacknowledged sample
 QOS = QoSProfile(depth=5000, reliability=STATE_QOS.reliability)

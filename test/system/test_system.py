@@ -20,10 +20,10 @@ from rclpy.parameter import Parameter
 from rosbags.highlevel import AnyReader
 
 from formation_control.bag.reader import read_bag
-from formation_control.core.config import load_scenario
-from formation_control.core.sim import simulate
-from formation_control.nodes.checker import Checker
-from formation_control.nodes.replay import Replay, finished
+from formation_control.core.config.parser import load_scenario
+from formation_control.core.simulation.simulator import simulate
+from formation_control.nodes.checker.checker import Checker
+from formation_control.nodes.recording.replay import Replay, finished
 from ros_helpers import destroy, new_context, overrides, spin_until
 
 from conftest import EX2, EX3, LOCKSTEP_SECONDS, ROOT, SCRIPT, run_script  # noqa: F401

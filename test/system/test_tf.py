@@ -9,8 +9,8 @@ import numpy as np
 from numpy.testing import assert_allclose
 
 from formation_control.bag.reader import iter_decoded
-from formation_control.core.config import load_scenario
-from formation_control.core.formation import slot_goal
+from formation_control.core.config.parser import load_scenario
+from formation_control.core.control.slots import slot_goal
 from conftest import EX2
 
 ROOT = Path(__file__).resolve().parents[2]

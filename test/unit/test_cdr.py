@@ -8,7 +8,7 @@ from geometry_msgs.msg import PoseStamped, TwistStamped
 from nav_msgs.msg import Odometry
 from rclpy.serialization import serialize_message
 
-from formation_control.nodes.cdr import odometry_pose, pose_stamped, twist_stamped
+from formation_control.nodes.plumbing.cdr_readers import odometry_pose, pose_stamped, twist_stamped
 
 
 def _odometry(rng, frame, child):
@@ -93,7 +93,7 @@ def _writers(rng):
     from sensor_msgs.msg import JointState
     from tf2_msgs.msg import TFMessage
     from geometry_msgs.msg import Twist, TransformStamped
-    from formation_control.nodes import cdr_writers as cdr
+    from formation_control.nodes.plumbing import cdr_writers as cdr
     stamp = rng.randrange(0, 2**31) * 10**9 + rng.randrange(0, 10**9)
     sec, nanosec = divmod(stamp, 10**9)
     frame, child = _names(rng, 2)
@@ -156,6 +156,6 @@ def test_writers_equal_rclpy_both_ways(seed):
 
 
 def test_joint_state_writer_refuses_a_wrong_count():
-    from formation_control.nodes.cdr_writers import JointStateWriter
+    from formation_control.nodes.plumbing.cdr_writers import JointStateWriter
     with pytest.raises(ValueError, match='2 joints: got 1 positions'):
         JointStateWriter('', ['a', 'b']).encode(0, [1.0], [1.0, 2.0])

@@ -6,8 +6,8 @@ import textwrap
 import pytest
 from numpy.testing import assert_allclose
 
-from formation_control.core.config import load_scenario, read_params_file
-from formation_control.core.errors import ParameterError
+from formation_control.core.config.parser import load_scenario, read_params_file
+from formation_control.core.config.errors import ParameterError
 
 
 def write(tmp_path, body):
@@ -104,7 +104,7 @@ def test_readme_option_table_is_the_generated_one(root):
     """The node option table of docs/reference.md is what the nodes' option tables make of it
     (``scripts/option_table.py`` writes it): no option missing, none left over, the same
     defaults and ranges."""
-    from formation_control.core.node_options import markdown_table
+    from formation_control.nodes.option_tables import markdown_table
     text = (root / 'docs' / 'reference.md').read_text()
     begin, end = '<!-- node options: begin -->\n', '<!-- node options: end -->\n'
     table = text[text.index(begin) + len(begin):text.index(end)]

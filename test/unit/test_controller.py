@@ -3,8 +3,8 @@ import math
 
 from numpy.testing import assert_allclose
 
-from formation_control.core.controller import (TrackingController, tracking_command,
-                                               unwrap_against, wrap_to_pi)
+from formation_control.core.control.controller import (TrackingController, tracking_command,
+                                                       unwrap_against, wrap_to_pi)
 
 VMAX, WMAX, EV, EW, OM, TAU = 0.52, 11.5, 10.0, 10.0, 7.9, 0.01
 
@@ -79,7 +79,7 @@ def test_stateful_wrapper_and_reset():
 
 
 def test_rate_limit_keeps_omega_within_omega_max_on_a_direction_jump():
-    from formation_control.core.controller import TrackingController
+    from formation_control.core.control.controller import TrackingController
     free = TrackingController(0.52, 11.5, 10.0, 10.0, 7.9, 0.01)
     limited = TrackingController(0.52, 11.5, 10.0, 10.0, 7.9, 0.01, rate_limit=7.9)
     for ctrl in (free, limited):

@@ -3,7 +3,8 @@ import math
 
 import numpy as np
 
-from formation_control.core.episodes import Episode, episodes_of, EpisodeTracker, LimitSummary
+from formation_control.core.inputs.episodes import (Episode, episodes_of, EpisodeTracker,
+                                                    LimitSummary)
 
 
 def test_episodes_start_grow_and_end():

@@ -4,10 +4,11 @@ import math
 import pytest
 from numpy.testing import assert_allclose
 
-from formation_control.core.feasibility import (check_scenario, condition_eta_v,
-                                                condition_formation_speed,
-                                                condition_omega_margin, condition_speed_ratio,
-                                                distance_bound, heading_bound)
+from formation_control.core.reference.feasibility import (check_scenario, condition_eta_v,
+                                                          condition_formation_speed,
+                                                          condition_omega_margin,
+                                                          condition_speed_ratio, distance_bound,
+                                                          heading_bound)
 
 
 def test_conditions_hand_values_table1():
@@ -89,7 +90,7 @@ def test_report_to_dict_is_json_ready(example3):
 def test_slot_side_decides(example3, angle, expected):
     from dataclasses import replace
 
-    from formation_control.core.params import Slot
+    from formation_control.core.config.scenario import Slot
     formation = replace(example3.formation, followers=('a',), slots=(Slot(4.0, angle),),
                         initial_poses=((0.0, 0.0, 0.0),))
     report = check_scenario(replace(example3, formation=formation))

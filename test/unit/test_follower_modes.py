@@ -2,10 +2,10 @@
 graph, no node."""
 import pytest
 
-from formation_control.core.leader_predictor import LeaderPredictor
-from formation_control.nodes import follower_modes
-from formation_control.nodes.follower_modes import LockstepMode, RealtimeMode
-from formation_control.nodes.logs import OnceLogger
+from formation_control.core.control.leader_predictor import LeaderPredictor
+from formation_control.nodes.follower import strategies as follower_modes
+from formation_control.nodes.follower.strategies import LockstepMode, RealtimeMode
+from formation_control.nodes.plumbing.logs import OnceLogger
 
 MS = 1_000_000
 TAU_NS = 10 * MS

@@ -3,8 +3,8 @@ import math
 
 from numpy.testing import assert_allclose
 
-from formation_control.core.formation import (circular_slots, offset_slots,
-                                              regular_polygon_angles, slot_goal)
+from formation_control.core.control.slots import (circular_slots, offset_slots,
+                                                  regular_polygon_angles, slot_goal)
 
 
 def test_eq35_local_position():

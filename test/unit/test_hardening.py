@@ -20,13 +20,13 @@ from rclpy.serialization import serialize_message
 
 from formation_control.bag.reader import BagReadError, read_bag, read_raw
 from formation_control.bag.writer import BagWriter
-from formation_control.core.config import (load_scenario, read_params_file,
-                                           scenario_from_parameters)
-from formation_control.core.errors import ParameterError
-from formation_control.core.inputs import (Episodes, PoseGate, StateEcho, command_problem,
-                                           pose_problem)
-from formation_control.core.names import check_follower_name
-from formation_control.nodes.arguments import ArgumentError, checked_ros_args
+from formation_control.core.config.parser import (load_scenario, read_params_file,
+                                                  scenario_from_parameters)
+from formation_control.core.config.errors import ParameterError
+from formation_control.core.inputs.received import (Episodes, PoseGate, StateEcho, command_problem,
+                                                    pose_problem)
+from formation_control.core.config.names import check_follower_name
+from formation_control.nodes.plumbing.arguments import ArgumentError, checked_ros_args
 
 ROOT = Path(__file__).resolve().parents[2]
 EX1 = ROOT / 'config' / 'example1_single.yaml'
@@ -304,7 +304,7 @@ def test_analyze_counts_a_non_finite_command_as_a_violation(tmp_path):
 def test_short_run_gets_a_verdict_not_nan(tmp_path):
     from formation_control.analysis.compare import compare_runs
     from formation_control.analysis.metrics import analyze_bag
-    from formation_control.core.sim import simulate
+    from formation_control.core.simulation.simulator import simulate
     sc = load_scenario(EX2)
     bag = tmp_path / 'bag'
     writer = BagWriter(bag, compression='none', chunk_size=1 << 20)

@@ -4,10 +4,10 @@ import math
 import pytest
 from numpy.testing import assert_allclose
 
-from formation_control.core.errors import ParameterError
-from formation_control.core.kinematics import (body_velocity, clamp_wheels, unicycle_step,
-                                               wheel_speeds)
-from formation_control.core.params import RobotParams
+from formation_control.core.config.errors import ParameterError
+from formation_control.core.control.kinematics import (body_velocity, clamp_wheels, unicycle_step,
+                                                       wheel_speeds)
+from formation_control.core.config.scenario import RobotParams
 
 R, L, WMAX = 0.02, 0.09, 52.0
 

@@ -4,10 +4,11 @@ import math
 
 import pytest
 
-from formation_control.core.errors import ParameterError
-from formation_control.core.node_options import (checked, FOLLOWER_CONTROLLER, help_text,
-                                                 markdown_table, NODE_OPTIONS, Option, PROCESS,
-                                                 RECORDER, REPLAY, ROBOT_SIM, rows, TABLES)
+from formation_control.core.config.errors import ParameterError
+from formation_control.core.config.schema import checked, help_text, Option
+from formation_control.nodes.option_tables import (FOLLOWER_CONTROLLER, markdown_table,
+                                                   NODE_OPTIONS, PROCESS, RECORDER, REPLAY,
+                                                   ROBOT_SIM, rows, TABLES)
 
 
 def _option(table, name):

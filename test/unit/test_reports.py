@@ -20,7 +20,7 @@ from bag_helpers import simulated_bag
 from formation_control.analysis.colours import LEADER_COLOUR, robot_colours
 from formation_control.analysis.metrics import analyze_bag
 from formation_control.bag.reader import read_bag
-from formation_control.core.config import load_scenario
+from formation_control.core.config.parser import load_scenario
 
 ROOT = Path(__file__).resolve().parents[2]
 EX2 = ROOT / 'config' / 'example2_pentagon.yaml'
@@ -90,7 +90,7 @@ def test_colours_follow_the_config_order_not_the_names():
     colours = robot_colours(['zeta', 'alpha'])
     assert colours['zeta'] == robot_colours(['x'])['x']        # the first follower's colour
     assert colours['alpha'] != colours['zeta']
-    from formation_control.nodes.visuals import PALETTE
+    from formation_control.nodes.plumbing.visuals import PALETTE
     assert tuple(PALETTE[0]) == colours['zeta']               # the markers use the same
 
 

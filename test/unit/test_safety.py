@@ -7,13 +7,13 @@ import pytest
 from numba import njit
 from numpy.testing import assert_allclose, assert_array_equal
 
-from formation_control.core.config import read_params_file, scenario_from_parameters
-from formation_control.core.errors import ParameterError
-from formation_control.core.kinematics import clamp_wheels, unicycle_step
-from formation_control.core.neighbours import NeighbourPoses
-from formation_control.core.safety import safety_filter, wire_heading
-from formation_control.core.separation import SeparationMonitor, separation_report
-from formation_control.core.sim import simulate, simulate_reference
+from formation_control.core.config.parser import read_params_file, scenario_from_parameters
+from formation_control.core.config.errors import ParameterError
+from formation_control.core.control.kinematics import clamp_wheels, unicycle_step
+from formation_control.core.control.neighbours import NeighbourPoses
+from formation_control.core.control.safety import safety_filter, wire_heading
+from formation_control.core.control.separation import SeparationMonitor, separation_report
+from formation_control.core.simulation.simulator import simulate, simulate_reference
 
 from conftest import CONFIG
 
@@ -119,7 +119,7 @@ def test_compiled_filter_is_the_same_code_bit_for_bit():
 
 
 def test_wire_heading_is_what_a_node_reads_from_the_quaternion():
-    from formation_control.core.stamps import yaw_of
+    from formation_control.core.inputs.stamps import yaw_of
     for theta in np.linspace(-20.0, 20.0, 401):
         half = 0.5 * theta
         assert wire_heading(theta) == yaw_of(0.0, 0.0, math.sin(half), math.cos(half))

@@ -4,7 +4,8 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from formation_control.core.sim import COLUMNS, simulate, simulate_batch, simulate_reference
+from formation_control.core.simulation.simulator import (COLUMNS, simulate, simulate_batch,
+                                                         simulate_reference)
 
 
 @pytest.fixture(scope='module')
@@ -94,8 +95,8 @@ def test_a_large_formation_split_over_cores_is_the_same_bit_for_bit(tmp_path, mo
     import sys
     from pathlib import Path
     import numba
-    from formation_control.core import sim
-    from formation_control.core.config import load_scenario
+    from formation_control.core.simulation import simulator as sim
+    from formation_control.core.config.parser import load_scenario
     root = Path(__file__).resolve().parents[2]
     config = tmp_path / 'ring100.yaml'
     subprocess.run([sys.executable, str(root / 'scripts/ring_config.py'), '100', '--out',

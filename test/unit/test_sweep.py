@@ -15,16 +15,16 @@ import pytest
 from numpy.testing import assert_allclose
 
 from formation_control.cli import sweep as sweep_cli
-from formation_control.core.config import load_scenario, read_params_file
-from formation_control.core.errors import ParameterError
-from formation_control.core.feasibility import check_scenario
-from formation_control.core.formation import slot_goal
-from formation_control.core.sim import COLUMNS, simulate, simulate_reference
+from formation_control.core.config.parser import load_scenario, read_params_file
+from formation_control.core.config.errors import ParameterError
+from formation_control.core.reference.feasibility import check_scenario
+from formation_control.core.control.slots import slot_goal
+from formation_control.core.simulation.simulator import COLUMNS, simulate, simulate_reference
 from formation_control.sweep import executors, table
 from formation_control.sweep.evaluate import (FAIL, INVALID, PASS, SweepRow, SweepSpec,
                                               evaluate_samples, sample_scenario)
 from formation_control.sweep.executors import Progress, tasks_of
-from formation_control.sweep.report import counterexample_config, counterexamples
+from formation_control.sweep.findings import counterexample_config, counterexamples
 from formation_control.sweep.space import draw_sample, parse_vary
 
 ROOT = Path(__file__).resolve().parents[2]

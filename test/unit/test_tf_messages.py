@@ -21,7 +21,7 @@ def test_tf2_msgs_built_here_has_jazzy_type_hash():
 def test_the_marker_cache_equals_building_the_markers_anew():
     import random
     from builtin_interfaces.msg import Time
-    from formation_control.nodes.visuals import MarkerCache, formation_markers
+    from formation_control.nodes.plumbing.visuals import MarkerCache, formation_markers
     rng = random.Random(3)
     cache = MarkerCache()
     names = ['robot1', 'robot2', 'robot3']

@@ -5,12 +5,12 @@ import math
 import pytest
 from numpy.testing import assert_allclose
 
-from formation_control.core.formation import changed_slot
-from formation_control.core.kinematics import unicycle_step
-from formation_control.core.leader_predictor import LeaderPredictor
-from formation_control.core.lockstep_inbox import LockstepInbox
-from formation_control.core.neighbours import NeighbourPoses
-from formation_control.core.params import Slot
+from formation_control.core.control.slots import changed_slot
+from formation_control.core.control.kinematics import unicycle_step
+from formation_control.core.control.leader_predictor import LeaderPredictor
+from formation_control.core.inputs.lockstep_inbox import LockstepInbox
+from formation_control.core.control.neighbours import NeighbourPoses
+from formation_control.core.config.scenario import Slot
 
 MS = 1_000_000      # ns
 
@@ -100,7 +100,7 @@ def test_each_time_mode_says_what_it_means_and_only_its_option_names_it():
     (the names stand only where the modes are defined and the option is declared)."""
     import re
     from pathlib import Path
-    from formation_control.core.node_options import TIME_MODE
+    from formation_control.nodes.plumbing.shared_options import TIME_MODE
     from formation_control.core.time_mode import LOCKSTEP, REALTIME, TIME_MODES, time_mode
     assert set(TIME_MODE.choices) == set(TIME_MODES) == {'realtime', 'lockstep'}
     assert time_mode('lockstep') is LOCKSTEP and time_mode('realtime') is REALTIME
@@ -111,7 +111,8 @@ def test_each_time_mode_says_what_it_means_and_only_its_option_names_it():
     with pytest.raises(ValueError, match='must be one of realtime, lockstep'):
         time_mode('fast')
     package = Path(__file__).resolve().parents[2] / 'formation_control'
-    allowed = {package / 'core' / 'time_mode.py', package / 'core' / 'node_options.py'}
+    allowed = {package / 'core' / 'time_mode.py',
+               package / 'nodes' / 'plumbing' / 'shared_options.py'}
     named = [f'{p.relative_to(package)}:{n}' for p in sorted(package.rglob('*.py'))
              if p not in allowed
              for n, line in enumerate(p.read_text().splitlines(), 1)

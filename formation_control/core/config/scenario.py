@@ -1,0 +1,398 @@
+"""Scenario parameters as frozen, validated dataclasses (Table I, Examples 1-3).
+
+Every field carries its unit; validation raises :class:`ParameterError` naming the dotted
+parameter of the params file (``robot.max_wheel_speed``), the value and the rule.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Optional, Sequence, Tuple
+
+from formation_control.core.pose import Pose
+from formation_control.core.config.errors import ParameterError
+from formation_control.core.config.names import check_follower_name
+
+#: The leader's start heading [rad] when ``leader.initial_pose`` is not given (Examples 1-3).
+DEFAULT_LEADER_HEADING = 1.57
+TRAJECTORY_TYPES = ('ellipse', 'circle', 'lemniscate', 'waypoints')
+
+
+def _finite(name: str, value: float) -> None:
+    if not isinstance(value, (int, float)) or isinstance(value, bool) or not math.isfinite(value):
+        raise ParameterError(name, value, 'must be a finite number')
+
+
+def _positive(name: str, value: float) -> None:
+    _finite(name, value)
+    if value <= 0.0:
+        raise ParameterError(name, value, 'must be > 0')
+
+
+def _open_unit(name: str, value: float) -> None:
+    _finite(name, value)
+    if not 0.0 < value < 1.0:
+        raise ParameterError(name, value, 'must lie in the open interval (0, 1)')
+
+
+@dataclass(frozen=True)
+class RobotParams:
+    """Differential-drive robot (Table I).
+
+    Attributes
+    ----------
+    wheel_radius : float
+        R [m].
+    wheel_base : float
+        Track width L [m].
+    max_wheel_speed : float
+        omega_{r,l}^max [rad/s], the motors' limit.
+    max_linear_speed, max_angular_speed : float or None
+        v_max [m/s], omega_max [rad/s]; default to (3). A given value must not exceed (3).
+    """
+
+    wheel_radius: float
+    wheel_base: float
+    max_wheel_speed: float
+    max_linear_speed: Optional[float] = None
+    max_angular_speed: Optional[float] = None
+
+    def __post_init__(self) -> None:
+        _positive('robot.wheel_radius', self.wheel_radius)
+        _positive('robot.wheel_base', self.wheel_base)
+        _positive('robot.max_wheel_speed', self.max_wheel_speed)
+        for name, given, limit in (
+                ('robot.max_linear_speed', self.max_linear_speed, self.wheel_limit_linear_speed),
+                ('robot.max_angular_speed', self.max_angular_speed,
+                 self.wheel_limit_angular_speed)):
+            if given is None:
+                continue
+            _positive(name, given)
+            if given > limit * (1.0 + 1e-12):
+                raise ParameterError(name, given,
+                                     f'must not exceed the wheel limit of (3), {limit:.6g}')
+
+    @property
+    def wheel_limit_linear_speed(self) -> float:
+        """R * omega_wheel_max / 2, eq. (3) [m/s]."""
+        return self.wheel_radius * self.max_wheel_speed / 2.0
+
+    @property
+    def wheel_limit_angular_speed(self) -> float:
+        """R * omega_wheel_max / L, eq. (3) [rad/s]."""
+        return self.wheel_radius * self.max_wheel_speed / self.wheel_base
+
+    @property
+    def v_max(self) -> float:
+        """v_max used by the controller (11) [m/s]: the given value, else (3)."""
+        if self.max_linear_speed is None:
+            return self.wheel_limit_linear_speed
+        return self.max_linear_speed
+
+    @property
+    def omega_max(self) -> float:
+        """omega_max used by the controller (12) and the checker [rad/s]: given, else (3)."""
+        if self.max_angular_speed is None:
+            return self.wheel_limit_angular_speed
+        return self.max_angular_speed
+
+
+@dataclass(frozen=True)
+class ControllerParams:
+    """Gains of the controller (11), (12) (Table I).
+
+    Attributes
+    ----------
+    eta_v : float
+        eta_v of (11) [1/m].
+    eta_omega : float
+        eta_omega of (12) [1/rad].
+    sample_time : float
+        tau [s] of (7), in (0, 1).
+    epsilon : float
+        epsilon_theta [rad/s], bound on the error of the estimate (7), eq. (8).
+    omega_margin : float
+        Omega_max [rad/s] of (12), (14).
+    """
+
+    eta_v: float
+    eta_omega: float
+    sample_time: float
+    epsilon: float
+    omega_margin: float
+
+    def __post_init__(self) -> None:
+        _positive('controller.eta_v', self.eta_v)
+        _positive('controller.eta_omega', self.eta_omega)
+        _open_unit('controller.sample_time', self.sample_time)
+        _positive('controller.epsilon', self.epsilon)
+        _positive('controller.omega_margin', self.omega_margin)
+
+
+@dataclass(frozen=True)
+class TrajectoryParams:
+    """Reference trajectory x_d(t) of the virtual leader.
+
+    ``type`` is one of ellipse (center, semi_axes, period), circle (center, radius, period),
+    lemniscate (center, semi_axes, period) or waypoints (closed spline through ``waypoints`` at
+    constant ``speed``). Lengths in m, period in s, speed in m/s.
+    """
+
+    type: str
+    center: Tuple[float, float] = (0.0, 0.0)
+    semi_axes: Tuple[float, float] = (10.0, 10.0)
+    radius: float = 10.0
+    period: float = 200.0
+    waypoints: Tuple[Tuple[float, float], ...] = ()
+    speed: float = 0.1
+
+    def __post_init__(self) -> None:
+        if self.type not in TRAJECTORY_TYPES:
+            raise ParameterError('trajectory.type', self.type,
+                                 f'must be one of {", ".join(TRAJECTORY_TYPES)}')
+        if len(self.center) != 2:
+            raise ParameterError('trajectory.center', self.center, 'must be [x, y]')
+        for value in self.center:
+            _finite('trajectory.center', value)
+        if self.type in ('ellipse', 'lemniscate'):
+            if len(self.semi_axes) != 2:
+                raise ParameterError('trajectory.semi_axes', self.semi_axes, 'must be [a, b]')
+            for value in self.semi_axes:
+                _positive('trajectory.semi_axes', value)
+        if self.type == 'circle':
+            _positive('trajectory.radius', self.radius)
+        if self.type == 'waypoints':
+            if len(self.waypoints) < 3:
+                raise ParameterError('trajectory.waypoints', self.waypoints,
+                                     'needs at least 3 points (a flat [x1, y1, x2, y2, ...] list)')
+            for point in self.waypoints:
+                for value in point:
+                    _finite('trajectory.waypoints', value)
+            for a, b in zip(self.waypoints, self.waypoints[1:] + self.waypoints[:1]):
+                if math.hypot(a[0] - b[0], a[1] - b[1]) < 1e-9:
+                    raise ParameterError('trajectory.waypoints', a,
+                                         'consecutive waypoints must differ')
+            _positive('trajectory.speed', self.speed)
+        else:
+            _positive('trajectory.period', self.period)
+
+
+@dataclass(frozen=True)
+class Slot:
+    """A formation slot in polar form about the virtual leader, eq. (35).
+
+    Attributes
+    ----------
+    radius : float
+        R_f (or the slot's distance from the leader) [m], >= 0.
+    angle : float
+        alpha_i [rad], measured from the leader's heading.
+    """
+
+    radius: float
+    angle: float
+
+    @staticmethod
+    def from_offset(x: float, y: float) -> 'Slot':
+        """Slot of a local offset (x forward, y left) in the leader frame [m]."""
+        return Slot(math.hypot(x, y), math.atan2(y, x))
+
+    @property
+    def offset(self) -> Tuple[float, float]:
+        """b_i^des of (35): (R_f cos alpha, R_f sin alpha) [m]."""
+        return (self.radius * math.cos(self.angle), self.radius * math.sin(self.angle))
+
+
+@dataclass(frozen=True)
+class FormationParams:
+    """Followers, their slots and initial poses [x m, y m, theta rad]."""
+
+    followers: Tuple[str, ...]
+    slots: Tuple[Slot, ...]
+    initial_poses: Tuple[Pose, ...]
+    radius: Optional[float] = None   # R_f when given as a circle (radius + angles)
+
+    def __post_init__(self) -> None:
+        if len(self.followers) == 0:
+            raise ParameterError('formation.followers', list(self.followers),
+                                 'needs at least one follower')
+        if len(set(self.followers)) != len(self.followers):
+            raise ParameterError('formation.followers', list(self.followers),
+                                 'names must be unique')
+        for name in self.followers:
+            check_follower_name(name)
+        if len(self.slots) != len(self.followers):
+            raise ParameterError('formation.angles', len(self.slots),
+                                 f'needs one slot per follower ({len(self.followers)})')
+        if len(self.initial_poses) != len(self.followers):
+            raise ParameterError('formation.initial_poses', len(self.initial_poses),
+                                 f'needs one [x, y, theta] per follower ({len(self.followers)})')
+        for slot in self.slots:
+            _finite('formation.angles', slot.angle)
+            _finite('formation.radius', slot.radius)
+            if slot.radius < 0.0:
+                raise ParameterError('formation.radius', slot.radius, 'must be >= 0')
+        for pose in self.initial_poses:
+            for value in pose:
+                _finite('formation.initial_poses', value)
+
+    @property
+    def size(self) -> float:
+        """Formation size used for (38), (39) [m]: R_f, or the farthest slot's distance."""
+        if self.radius is not None:
+            return self.radius
+        return max(slot.radius for slot in self.slots)
+
+
+@dataclass(frozen=True)
+class FeasibilityParams:
+    """delta_theta of (5), (9) and zeta of (17), (23) (both dimensionless, in (0, 1))."""
+
+    delta_theta: float = 0.99
+    zeta: float = 0.01
+
+    def __post_init__(self) -> None:
+        _open_unit('feasibility.delta_theta', self.delta_theta)
+        _open_unit('feasibility.zeta', self.zeta)
+
+
+#: Defaults of the collision-avoidance filter, relative to the robot (a key not given).
+DEFAULT_RADIUS_PER_WHEEL_BASE = 0.75     # safety.robot_radius = 0.75 L [m]
+DEFAULT_LOOKAHEAD_PER_RADIUS = 0.25      # safety.lookahead = 0.25 robot_radius [m]
+DEFAULT_GAMMA = 5.0                      # safety.gamma [1/s]
+DEFAULT_RANGE_PER_SAFE_DISTANCE = 5.0    # safety.sensing_range = 5 x 2 (r + l) [m]
+
+
+@dataclass(frozen=True)
+class SafetyParams:
+    """The collision-avoidance filter (``safety.*``), beyond the paper.
+
+    Attributes
+    ----------
+    enabled : bool
+        Filter every follower's command through the barrier of
+        :mod:`formation_control.core.control.safety`.
+    robot_radius : float
+        r [m]: the disc that bounds one robot; robot centres are kept >= 2 r apart.
+    lookahead : float
+        l [m]: the barrier acts on the point l ahead of the wheel axle, which moves in any
+        direction (a unicycle's centre cannot move sideways).
+    gamma : float
+        [1/s]: the gap to the safe distance may shrink by at most gamma tau of itself per step
+        (the discrete-time barrier condition); gamma tau <= 1.
+    sensing_range : float
+        [m]: neighbours whose look-ahead points are farther apart than this are ignored; at
+        least the safe distance 2 (r + l) plus what two robots can close in one step.
+    """
+
+    enabled: bool
+    robot_radius: float
+    lookahead: float
+    gamma: float
+    sensing_range: float
+
+    @property
+    def safe_distance(self) -> float:
+        """2 (r + l) [m]: the look-ahead points' separation the barrier keeps."""
+        return 2.0 * (self.robot_radius + self.lookahead)
+
+    @property
+    def separation(self) -> float:
+        """2 r [m]: the centre-to-centre separation below which two robots touch."""
+        return 2.0 * self.robot_radius
+
+
+def lookahead_speed(v_max: float, omega_max: float, lookahead: float) -> float:
+    """The fastest a look-ahead point ``lookahead`` [m] ahead of the axle moves inside the box
+    |v| <= v_max [m/s], |omega| <= omega_max [rad/s] of (3) [m/s]."""
+    return math.hypot(v_max, lookahead * omega_max)
+
+
+def min_sensing_range(robot_radius: float, lookahead: float, v_max: float, omega_max: float,
+                      tau: float) -> float:
+    """Smallest sensing range [m] that keeps the guarantee: 2 (r + l) plus the distance two
+    look-ahead points close in one step, 2 tau sqrt(v_max^2 + (l omega_max)^2)."""
+    return (2.0 * (robot_radius + lookahead)
+            + 2.0 * tau * lookahead_speed(v_max, omega_max, lookahead))
+
+
+def safety_params(robot: 'RobotParams', tau: float, enabled: bool = False,
+                  robot_radius: Optional[float] = None, lookahead: Optional[float] = None,
+                  gamma: Optional[float] = None,
+                  sensing_range: Optional[float] = None) -> SafetyParams:
+    """:class:`SafetyParams` with the defaults filled in and the cross-key rules checked:
+    gamma tau <= 1, sensing_range >= :func:`min_sensing_range`."""
+    radius = (DEFAULT_RADIUS_PER_WHEEL_BASE * robot.wheel_base if robot_radius is None
+              else robot_radius)
+    _positive('safety.robot_radius', radius)
+    ahead = DEFAULT_LOOKAHEAD_PER_RADIUS * radius if lookahead is None else lookahead
+    _positive('safety.lookahead', ahead)
+    rate = DEFAULT_GAMMA if gamma is None else gamma
+    _positive('safety.gamma', rate)
+    if rate * tau > 1.0:
+        raise ParameterError('safety.gamma', rate, f'must be <= 1 / controller.sample_time = '
+                             f'{1.0 / tau:.6g} 1/s (the gap may shrink by at most itself in '
+                             'one step)')
+    least = min_sensing_range(radius, ahead, robot.v_max, robot.omega_max, tau)
+    reach = DEFAULT_RANGE_PER_SAFE_DISTANCE * 2.0 * (radius + ahead)
+    reach = max(reach, least) if sensing_range is None else sensing_range
+    _positive('safety.sensing_range', reach)
+    if reach < least * (1.0 - 1e-12):
+        raise ParameterError('safety.sensing_range', reach, f'must be >= {least:.6g} m: the '
+                             'safe distance 2 (safety.robot_radius + safety.lookahead) plus what '
+                             'two robots close in one sample time')
+    return SafetyParams(bool(enabled), float(radius), float(ahead), float(rate), float(reach))
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """Everything one run needs: robots, gains, reference, leader, formation, duration [s]."""
+
+    robot: RobotParams
+    controller: ControllerParams
+    trajectory: TrajectoryParams
+    leader_initial_pose: Optional[Pose] = None
+    formation: Optional[FormationParams] = None
+    duration: float = 200.0
+    feasibility: FeasibilityParams = field(default_factory=FeasibilityParams)
+    #: the collision-avoidance filter; None: off, with the robot's defaults (filled in here)
+    safety: Optional[SafetyParams] = None
+
+    def __post_init__(self) -> None:
+        if self.safety is None:
+            object.__setattr__(self, 'safety',
+                               safety_params(self.robot, self.controller.sample_time))
+        _positive('duration', self.duration)
+        if self.duration < self.controller.sample_time:
+            raise ParameterError('duration', self.duration,
+                                 'must be at least one sample time')
+        if self.leader_initial_pose is not None:
+            if len(self.leader_initial_pose) != 3:
+                raise ParameterError('leader.initial_pose', self.leader_initial_pose,
+                                     'must be [x, y, theta]')
+            for value in self.leader_initial_pose:
+                _finite('leader.initial_pose', value)
+
+    @property
+    def barrier(self) -> SafetyParams:
+        """The collision-avoidance parameters (``safety``, filled in by the constructor)."""
+        assert self.safety is not None
+        return self.safety
+
+    @property
+    def follower_names(self) -> Tuple[str, ...]:
+        """Follower names in config order (empty without a formation)."""
+        return () if self.formation is None else self.formation.followers
+
+    @property
+    def steps(self) -> int:
+        """Number of sample periods in ``duration``."""
+        return int(round(self.duration / self.controller.sample_time))
+
+
+def poses_from_flat(name: str, flat: Sequence[float]) -> Tuple[Pose, ...]:
+    """[x1, y1, th1, x2, ...] -> ((x1, y1, th1), ...); the length must be a multiple of 3."""
+    if len(flat) % 3 != 0:
+        raise ParameterError(name, list(flat), 'must be a flat list [x, y, theta, x, ...]')
+    values = [float(v) for v in flat]
+    return tuple((values[i], values[i + 1], values[i + 2]) for i in range(0, len(values), 3))

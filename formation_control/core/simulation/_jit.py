@@ -1,0 +1,58 @@
+"""Make a scalar core function callable from numba-compiled kernels, unchanged for Python callers.
+
+``register_jitable`` leaves the function a plain Python function (the ROS nodes call it as such)
+and lets :mod:`formation_control.core.simulation.simulator` compile it into its kernel: one source
+for both.
+"""
+from __future__ import annotations
+
+import hashlib
+from pathlib import Path
+from typing import Callable, Sequence, TypeVar
+
+F = TypeVar('F', bound=Callable[..., object])
+
+try:
+    from numba.extending import register_jitable as _register_jitable
+    HAVE_NUMBA = True
+except ImportError:  # pragma: no cover - numba is pinned in requirements.txt
+    HAVE_NUMBA = False
+
+
+def jitable(func: F) -> F:
+    """Return ``func`` itself, registered for use inside numba kernels when numba is present."""
+    if not HAVE_NUMBA:  # pragma: no cover
+        return func
+    registered: F = _register_jitable(func)
+    return registered
+
+
+def drop_stale_cache(module_file: str, cached: str, sources: Sequence[str]) -> None:
+    """numba keys its on-disk cache of a compiled function on the file that defines it alone,
+    but the function inlines the scalar functions of other modules: drop the cache files named
+    ``cached``* (e.g. ``sim._kernel``) when any of ``sources`` (files beside ``module_file``)
+    changed, or a stale compiled function would run."""
+    here = Path(module_file).resolve().parent
+    digest = hashlib.sha256()
+    for name in sources:
+        try:
+            digest.update((here / name).read_bytes())
+        except OSError:
+            return
+    roots = [here / '__pycache__']
+    if HAVE_NUMBA:
+        import numba
+        cache_dir = str(getattr(numba.config, 'CACHE_DIR', '') or '')
+        if cache_dir:
+            roots.append(Path(cache_dir))
+    for root in roots:
+        stamp = root / f'formation_control_{cached}.sha256'
+        try:
+            if stamp.is_file() and stamp.read_text() == digest.hexdigest():
+                continue
+            for stale in root.rglob(f'{cached}*'):
+                stale.unlink(missing_ok=True)
+            root.mkdir(parents=True, exist_ok=True)
+            stamp.write_text(digest.hexdigest())
+        except OSError:
+            pass                    # a read-only cache: numba itself will not write it either

@@ -1,0 +1,241 @@
+"""checker: flags every |omega_cmd| > w_max and every wheel saturation as it happens.
+
+Subscribes to every follower's ``cmd_vel`` and ``odom`` and to the leader's command and
+odometry. Each violation episode gives one log line when it starts (robot, time, position,
+value) and one when it ends; /diagnostics carries one status per robot (``checker: <robot>``:
+OK, WARN after wheel saturation, ERROR while or after w_max was exceeded or while a foreign
+publisher is on its topics) every ``diagnostics_period``; at shutdown a JSON summary goes to
+``summary_path``; ``fail_on_violation`` makes the exit code 1 if any. It also publishes what a
+viewer shows: ``/formation/markers`` (slots, polygon, leader, bodies, violations) and per
+follower ``/<robot>/formation_error`` (geometry_msgs/Vector3Stamped: e_x, e_y [m] in the world
+frame and D [m] in ``vector.z``).
+
+A command counts as the robot's own when it answers one of the robot's states (its stamp is an
+odometry stamp, as follower_controller sends them); anything else on the topic is another
+publisher's, counted apart (``foreign_commands``) with the publisher named in
+``foreign_publishers``.
+
+In realtime the checker requests a DDS deadline (``qos_deadline``, 0.5 s) and an automatic
+liveliness lease (``qos_liveliness_lease``, 1 s) on every robot's command and state, as the
+formation's nodes offer them: a robot silent for longer than the deadline while its publisher is
+still there (a stalled node, a broken link) and a publisher that lost its liveliness (a hung or
+killed process) are logged and turn that robot's diagnostics WARN; both are counted in the
+summary. A publisher offering less (best effort, no deadline) is still heard through a second,
+permissive subscription (one warning per topic), without deadline or liveliness checks.
+"""
+from __future__ import annotations
+
+from typing import Any, Dict, List, Optional, Tuple
+
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import Twist, TwistStamped
+from nav_msgs.msg import Odometry, Path
+from rclpy.clock import Clock as RclClock, ClockType
+from rclpy.node import Node
+
+from formation_control.core.time_mode import time_mode
+from formation_control.core.inputs.received import pose_problem
+from formation_control.core.config.json_ready import write_json
+from formation_control.nodes.checker.checker_options import CheckerOptions
+from formation_control.core.control.separation import SeparationMonitor
+from formation_control.core.inputs.stamps import NS_PER_S, yaw_of
+from formation_control.nodes.plumbing.cdr_readers import odometry_pose, twist_stamped
+from formation_control.nodes.checker.command_watch import CommandJudge
+from formation_control.nodes.checker.foreign_publishers import PublisherWatch
+from formation_control.nodes.checker.liveness import MonitoredSubscriptions
+from formation_control.nodes.checker.formation_views import FormationViews
+from formation_control.nodes.checker.robot_watch import (robot_status, robot_summary, RobotWatch,
+                                                         separation_status, summary_line)
+from formation_control.nodes.plumbing.graph import (LEADER_CMD_TOPIC, LEADER_ODOM_TOPIC,
+                                                    REFERENCE_PATH_TOPIC)
+from formation_control.nodes.plumbing.messages import stamp_ns
+from formation_control.nodes.plumbing.declared_options import scenario_and_options, scenario_of
+from formation_control.nodes.plumbing.qos import LATCHED_QOS, qos_monitoring
+from formation_control.nodes.plumbing.runtime import run
+
+#: Positions kept per stamp while a lockstep step waits for every follower's.
+POSITIONS_KEPT = 256
+
+
+class Checker(Node):
+    """Watches the formation's commands against w_max and the wheel limit."""
+
+    OPTIONS = CheckerOptions
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__('checker', **kwargs)
+        self.options = scenario_and_options(self, self.OPTIONS)
+        self.mode = time_mode(self.options.now.time_mode)
+        self.scenario = scenario_of(self)
+        self.tau = self.scenario.controller.sample_time
+        omega_max = self.scenario.robot.omega_max
+        followers = self.scenario.follower_names
+        self.robots: Dict[str, RobotWatch] = {
+            name: RobotWatch(name, omega_max) for name in ('leader',) + followers}
+        self.t0 = 0.0                 # the leader's t = 0 [s] (the reference path's stamp)
+        self.deadline, self.lease = qos_monitoring(self.options.now.qos_deadline,
+                                                   self.options.now.qos_liveliness_lease,
+                                                   self.mode)
+        self.subscriptions_ = MonitoredSubscriptions(self, self.deadline, self.lease)
+        self.commands = CommandJudge(self, self.robots, self.scenario.robot, self.tau,
+                                     lambda: self.t0)
+        watch = self.subscriptions_.watch
+        watch(self.robots['leader'], TwistStamped, LEADER_CMD_TOPIC, self._on_cmd_stamped,
+              raw=True)
+        watch(self.robots['leader'], Odometry, LEADER_ODOM_TOPIC, self._on_odom, raw=True)
+        for name in followers:
+            if self.options.now.cmd_vel_stamped:
+                watch(self.robots[name], TwistStamped, f'/{name}/cmd_vel',
+                      self._on_cmd_stamped, raw=True)
+            else:
+                watch(self.robots[name], Twist, f'/{name}/cmd_vel', self._on_cmd)
+            watch(self.robots[name], Odometry, f'/{name}/odom', self._on_odom, raw=True)
+        self.create_subscription(Path, REFERENCE_PATH_TOPIC, self._on_reference_path,
+                                 LATCHED_QOS)
+        self.diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
+        self.views = FormationViews(self, self.scenario, self.robots,
+                                    self.options.now.markers_every, self.options.now.errors_every,
+                                    self.mode.joins_by_stamp)
+        # separation of the followers: per stamp once all reported (lockstep), else each
+        # robot's newest position against the others' (realtime); chosen here once
+        self.separation = SeparationMonitor(self.scenario.barrier.separation, followers)
+        self.positions_at: Dict[int, Dict[str, Tuple[float, float]]] = {}
+        self.newest_positions: Dict[str, Tuple[float, float]] = {}
+        self._sample_separation = self._at_stamp if self.mode.joins_by_stamp else self._newest
+        self.create_timer(self.options.now.diagnostics_period, self._publish_diagnostics)
+        # who publishes each robot's command and state: a publisher replaced by another is a
+        # restarted node (checked on the steady clock, also while simulated time stands still)
+        self.publishers_watch = PublisherWatch(self, self.robots, followers, lambda: self.t0,
+                                               self.mode.sim_time)
+        self.create_timer(0.2, self.publishers_watch.look,
+                          clock=RclClock(clock_type=ClockType.STEADY_TIME))
+        self.get_logger().info(f'checking {len(self.robots)} robots against w_max = '
+                               f'{omega_max:g} rad/s and wheel limit '
+                               f'{self.scenario.robot.max_wheel_speed:g} rad/s')
+
+    @property
+    def incompatible(self) -> List[str]:
+        """Topics where a publisher offered less than the monitoring QoS."""
+        return sorted(self.subscriptions_.incompatible)
+
+    def _on_odom(self, name: str, data: bytes) -> None:
+        """Odometry as CDR bytes: the stamp (which commands answer it) and the position (see
+        nodes.cdr). A state with a bad field is counted and not used."""
+        watch = self.robots[name]
+        stamp, x, y, qx, qy, qz, qw = odometry_pose(data)
+        if stamp < 0 or pose_problem(x, y, qx, qy, qz, qw) is not None:
+            watch.refused_states += 1
+            return
+        watch.position = (float(x), float(y))
+        watch.yaw = yaw_of(qx, qy, qz, qw)
+        watch.echo.published(stamp)
+        self.commands.settle_early(watch, stamp)
+        if name == 'leader':
+            self.views.leader_state(stamp, (float(x), float(y), watch.yaw))
+        else:
+            self.views.follower_state(watch, stamp)
+            self._separation(name, stamp, watch.position)
+
+    def _separation(self, name: str, stamp: int, position: Tuple[float, float]) -> None:
+        """Closest approach of the followers; one log line when a pair comes closer than 2 r
+        (``safety.robot_radius``, centre to centre) and one when it is apart again."""
+        if len(self.scenario.follower_names) < 2:
+            return
+        t = stamp / NS_PER_S - self.t0          # since the leader's t = 0
+        sampled = self._sample_separation(t, name, stamp, position)
+        if sampled is None:
+            return
+        started, ended = sampled
+        for a, b, d in started:
+            self.get_logger().warning(
+                f'{a} and {b} closer than 2 r = {self.separation.contact:g} m at t = {t:.2f} '
+                f's: {d:.3f} m centre to centre')
+        for a, b, episode in ended:
+            self.get_logger().info(
+                f'{a} and {b} apart again after t = {episode.end:.2f} s (closest '
+                f'{episode.minimum:.3f} m at t = {episode.time:.2f} s)')
+
+    def _at_stamp(self, t: float, name: str, stamp: int,
+                  position: Tuple[float, float]) -> Optional[Tuple[Any, Any]]:
+        """lockstep: every follower's position at ``stamp``, once all of them are here."""
+        at = self.positions_at.setdefault(stamp, {})
+        at.setdefault(name, position)
+        if len(at) < len(self.scenario.follower_names):
+            while len(self.positions_at) > POSITIONS_KEPT:
+                del self.positions_at[next(iter(self.positions_at))]
+            return None
+        del self.positions_at[stamp]
+        return self.separation.sample(t, at)
+
+    def _newest(self, t: float, name: str, stamp: int,
+                position: Tuple[float, float]) -> Optional[Tuple[Any, Any]]:
+        """realtime: each robot's newest position against the others'."""
+        self.newest_positions[name] = position
+        return self.separation.update(t, name, self.newest_positions)
+
+    def _on_reference_path(self, msg: Path) -> None:
+        self.t0 = stamp_ns(msg.header.stamp) / NS_PER_S     # the leader's t = 0
+
+    def _on_cmd_stamped(self, name: str, data: bytes) -> None:
+        """A TwistStamped as CDR bytes (see nodes.cdr)."""
+        stamp, v, _, _, _, _, omega = twist_stamped(data)
+        self.commands.command(name, float(v), float(omega), stamp)
+
+    def _on_cmd(self, name: str, msg: Twist) -> None:
+        """An unstamped command (cmd_vel_stamped:=false): timed on arrival."""
+        self.commands.command(name, float(msg.linear.x), float(msg.angular.z), None)
+
+    def _publish_diagnostics(self) -> None:
+        array = DiagnosticArray()
+        array.header.stamp = self.get_clock().now().to_msg()
+        foreign_by_robot = self.publishers_watch.by_robot()
+        for watch in self.robots.values():
+            self.commands.settle_early(watch)
+            array.status.append(robot_status(watch, foreign_by_robot.get(watch.name, []),
+                                             self.deadline))
+        if len(self.scenario.follower_names) >= 2:
+            array.status.append(separation_status(self.separation.report()))
+        self.diag_pub.publish(array)
+
+    def foreign_publishers(self) -> List[Dict[str, Any]]:
+        """Every foreign publisher seen: topic, node, first seen [s since t = 0]."""
+        return self.publishers_watch.summary()
+
+    def summary(self) -> Dict[str, Any]:
+        """Per-robot summary (what goes to ``summary_path``)."""
+        robots = {watch.name: robot_summary(watch) for watch in self.robots.values()}
+        violating = [n for n, r in robots.items() if r['omega_violation_steps']]
+        return {'sample_time': self.tau, 'violating_robots': violating, 'robots': robots,
+                'foreign_publishers': self.foreign_publishers(),
+                'incompatible_qos_topics': self.incompatible,
+                'safety_enabled': self.scenario.barrier.enabled,
+                'separation': self.separation.report().to_dict()}
+
+    def finish(self) -> int:
+        """Log the summary, write it, and return the process exit status."""
+        self.commands.settle_all()          # commands still waiting for their state
+        summary = self.summary()
+        for name, r in summary['robots'].items():
+            self.get_logger().info(summary_line(name, r))
+        if len(self.scenario.follower_names) >= 2:
+            self.get_logger().info('summary ' + self.separation.report().line())
+        for item in summary['foreign_publishers']:
+            self.get_logger().warning(f'summary: foreign publisher {item["node"]} on '
+                                      f'{item["topic"]} (from t = {item["first_seen"]:.2f} s)')
+        path = self.options.now.summary_path
+        if path:
+            error = write_json(path, summary)
+            if error is not None:
+                self.get_logger().error(f'cannot write the summary to {path}: {error}')
+                return 1
+            self.get_logger().info(f'summary written to {path}')
+        violated = bool(summary['violating_robots'])
+        return 1 if (violated and self.options.now.fail_on_violation) else 0
+
+
+def main(args: Optional[List[str]] = None) -> None:
+    run(Checker, args, exit_code=lambda node: node.finish())
+
+
+if __name__ == '__main__':
+    main()

@@ -1,0 +1,107 @@
+"""Who publishes each robot's command and state, as the checker watches it: a node other than
+the formation's own is a foreign publisher (logged once, counted, named in the summary); a new
+publisher of the formation's own after the first one is a restart."""
+from __future__ import annotations
+
+from typing import Any, Callable, Dict, List, Sequence, Set, Tuple
+
+from rclpy.node import Node
+
+from formation_control.core.inputs.stamps import NS_PER_S
+from formation_control.nodes.checker.robot_watch import REPLAY_NODE, RobotWatch, WATCH_PER_TICK
+from formation_control.nodes.plumbing.graph import (LEADER_CMD_TOPIC, LEADER_ODOM_TOPIC,
+                                                    LEADER_POSE_TOPIC, UNKNOWN_NODE)
+
+
+def watched_sources(followers: Sequence[str]) -> List[Tuple[str, str, str]]:
+    """(robot, topic, the node kind that should publish it) for every watched topic."""
+    return ([('leader', LEADER_ODOM_TOPIC, 'virtual_leader'),
+             ('leader', LEADER_POSE_TOPIC, 'virtual_leader'),
+             ('leader', LEADER_CMD_TOPIC, 'virtual_leader')]
+            + [(n, f'/{n}/cmd_vel', 'follower_controller') for n in followers]
+            + [(n, f'/{n}/odom', 'robot_sim') for n in followers])
+
+
+class PublisherWatch:
+    """The publishers of the watched topics of ``robots``, looked up by :meth:`look` (a slice
+    per call in a large formation). ``t0()`` is the run's t = 0 [s] (0 before it is known),
+    ``lockstep`` says whether the clock is simulated."""
+
+    def __init__(self, node: Node, robots: Dict[str, RobotWatch], followers: Sequence[str],
+                 t0: Callable[[], float], lockstep: bool) -> None:
+        self.node = node
+        self.robots = robots
+        self.t0 = t0
+        self.lockstep = lockstep
+        self.watched: Dict[Tuple[str, str, str], Set[bytes]] = {
+            key: set() for key in watched_sources(followers)}
+        self.cursor = 0
+        #: (topic, node) -> first seen [s since t = 0]
+        self.foreign: Dict[Tuple[str, str], float] = {}
+
+    def _now(self) -> float:
+        return self.node.get_clock().now().nanoseconds / NS_PER_S - self.t0()
+
+    def look(self) -> None:
+        """One round of lookups: a foreign publisher is logged once and counted; a new own
+        publisher after the first is a restart (``RobotWatch.restarts``)."""
+        keys = list(self.watched)
+        if len(keys) > WATCH_PER_TICK:
+            # a large formation: a slice per tick, each topic every few ticks (a graph query
+            # costs ~0.1 ms with 50 robots; all 101 topics five times a second took 5 % of a
+            # core)
+            start = self.cursor % len(keys)
+            keys = (keys[start:] + keys[:start])[:WATCH_PER_TICK]
+            self.cursor = start + WATCH_PER_TICK
+        for key in keys:
+            name, topic, kind = key
+            infos = self.node.get_publishers_info_by_topic(topic)
+            own = f'/{kind}' if name == 'leader' else f'/{name}/{kind}'
+            for info in infos:
+                self._foreign(info, name, topic, kind, own)
+            now = {bytes(info.endpoint_gid) for info in infos
+                   if f'{info.node_namespace.rstrip("/")}/{info.node_name}' == own}
+            if not now:
+                continue                  # gone for now: the next one to appear is a restart
+            known = self.watched[key]
+            if known and now - known:
+                t = self._now()
+                self.robots[name].restarts.append({'node': kind, 'topic': topic, 'time': t})
+                still = ', the old one is still there' if known & now else ''
+                self.node.get_logger().warning(f'{name}: {kind} restarted (a new publisher on '
+                                               f'{topic} at t = {t:.2f} s{still})')
+            self.watched[key] = now
+
+    def _foreign(self, info: Any, name: str, topic: str, kind: str, own: str) -> None:
+        node = f'{info.node_namespace.rstrip("/")}/{info.node_name}'
+        if info.node_name == UNKNOWN_NODE:
+            return                        # discovered before its node's name: look again later
+        if node in (own, REPLAY_NODE) or (topic, node) in self.foreign:
+            return
+        t = self._now()
+        self.foreign[(topic, node)] = t
+        when = (f'at t = {t:.2f} s' if self.t0() or self.lockstep
+                else "before the run's t = 0")
+        what = ('its commands are dropped by the robot and counted apart here'
+                if kind == 'follower_controller' else
+                'it is not used while it is out of reach of the real one')
+        self.node.get_logger().error(f'{name}: foreign publisher {node} on {topic} '
+                                     f'(expected only {own}) {when}; {what}')
+
+    def summary(self) -> List[Dict[str, Any]]:
+        """Every foreign publisher seen: topic, node, first seen [s since t = 0]."""
+        return [{'topic': topic, 'node': node, 'first_seen': t}
+                for (topic, node), t in sorted(self.foreign.items())]
+
+    def by_robot(self) -> Dict[str, List[str]]:
+        """The foreign publishers per robot ('<node> on <topic>')."""
+        out: Dict[str, List[str]] = {}
+        for (topic, node) in self.foreign:
+            out.setdefault(self._robot_of(topic), []).append(f'{node} on {topic}')
+        return out
+
+    def _robot_of(self, topic: str) -> str:
+        for name in self.robots:
+            if name != 'leader' and topic.startswith(f'/{name}/'):
+                return name
+        return 'leader'

@@ -1,0 +1,107 @@
+"""What the checker publishes for a viewer (RViz, Foxglove): ``/formation/markers`` (slots,
+polygon, leader, bodies, violations) every ``markers_every`` leader states, and per follower
+``/<robot>/formation_error`` (geometry_msgs/Vector3Stamped: e_x, e_y [m] in the world frame,
+D [m] of (36) in ``vector.z``) every ``errors_every`` states of the robot. In lockstep a
+robot's error at t_k is against the leader pose of t_k (a state waits for it), so the topic is
+the same on every run; in realtime against the newest leader pose."""
+from __future__ import annotations
+
+import math
+from typing import Dict, List, Tuple
+
+from geometry_msgs.msg import Vector3Stamped
+from rclpy.node import Node
+from visualization_msgs.msg import MarkerArray
+
+from formation_control.core.control.slots import slot_goal
+from formation_control.core.config.scenario import Scenario
+from formation_control.nodes.checker.robot_watch import MAX_VIOLATION_MARKERS, RobotWatch
+from formation_control.nodes.plumbing.graph import WORLD_FRAME
+from formation_control.nodes.plumbing.messages import time_msg
+from formation_control.nodes.plumbing.visuals import MARKERS_TOPIC, MarkerCache
+
+#: Leader poses kept by stamp (the formation error of a state is against the leader pose of the
+#: same stamp).
+LEADER_POSES_KEPT = 256
+
+
+class FormationViews:
+    """The markers and formation errors of ``scenario``'s formation, from ``robots``."""
+
+    def __init__(self, node: Node, scenario: Scenario, robots: Dict[str, RobotWatch],
+                 markers_every: int, errors_every: int, lockstep: bool) -> None:
+        self.scenario = scenario
+        self.lockstep = lockstep
+        #: lockstep: follower states waiting for the leader pose of their stamp
+        self.waiting: Dict[int, List[Tuple[RobotWatch, Tuple[float, float]]]] = {}
+        self.last_stamp: Dict[str, int] = {}          # robot -> its newest state's stamp
+        self.robots = robots
+        self.markers_every, self.errors_every = markers_every, errors_every
+        formation = scenario.formation
+        self.slots = {} if formation is None else dict(zip(formation.followers, formation.slots))
+        self.leader_poses: Dict[int, Tuple[float, float, float]] = {}   # stamp -> pose
+        self.leader_states = 0
+        self.markers_pub = node.create_publisher(MarkerArray, MARKERS_TOPIC, 10)
+        self.marker_cache = MarkerCache()
+        self.error_pubs = {name: node.create_publisher(Vector3Stamped,
+                                                       f'/{name}/formation_error', 10)
+                           for name in self.slots}
+
+    def leader_state(self, stamp: int, pose: Tuple[float, float, float]) -> None:
+        """A leader state: kept for the followers' errors; every ``markers_every``-th one the
+        formation's markers at that instant (slots from the leader pose, every robot's body,
+        every violation so far). A stamp seen before (a repeated lockstep tick) is not counted
+        again."""
+        if stamp in self.leader_poses:
+            return
+        self.leader_poses[stamp] = pose
+        while len(self.leader_poses) > LEADER_POSES_KEPT:
+            del self.leader_poses[next(iter(self.leader_poses))]
+        for watch, position in self.waiting.pop(stamp, ()):
+            self._error(watch, stamp, position)
+        self.leader_states += 1
+        if not self.markers_every or (self.leader_states - 1) % self.markers_every:
+            return
+        lx, ly, lyaw = pose
+        slots = [slot_goal(lx, ly, lyaw, slot.radius, slot.angle)
+                 for slot in self.slots.values()]
+        robots = [(w.name, (w.position[0], w.position[1], w.yaw))
+                  for w in self.robots.values() if w.name != 'leader']
+        violations = [(w.name, e.x, e.y, e.peak)
+                      for w in self.robots.values() for e in w.violations
+                      if math.isfinite(e.x)][-MAX_VIOLATION_MARKERS:]
+        barrier = self.scenario.barrier
+        body = barrier.separation if barrier.enabled else self.scenario.robot.wheel_base
+        self.markers_pub.publish(self.marker_cache.markers(
+            time_msg(stamp), WORLD_FRAME, pose, slots, robots, body, violations))
+
+    def follower_state(self, watch: RobotWatch, stamp: int) -> None:
+        """/<robot>/formation_error at the robot's state ``stamp``, against the leader pose of
+        the same stamp (lockstep: the state waits for it; realtime: the newest one when that
+        one is not here). A stamp seen before is not counted again."""
+        if watch.name not in self.error_pubs or self.last_stamp.get(watch.name) == stamp:
+            return
+        self.last_stamp[watch.name] = stamp
+        if self.lockstep and stamp not in self.leader_poses:
+            self.waiting.setdefault(stamp, []).append((watch, watch.position))
+            while len(self.waiting) > LEADER_POSES_KEPT:
+                del self.waiting[next(iter(self.waiting))]
+            return
+        self._error(watch, stamp, watch.position)
+
+    def _error(self, watch: RobotWatch, stamp: int, position: Tuple[float, float]) -> None:
+        if not self.leader_poses:
+            return
+        watch.states += 1
+        if not self.errors_every or (watch.states - 1) % self.errors_every:
+            return
+        lx, ly, lyaw = self.leader_poses.get(stamp) or next(reversed(self.leader_poses.values()))
+        slot = self.slots[watch.name]
+        gx, gy = slot_goal(lx, ly, lyaw, slot.radius, slot.angle)
+        msg = Vector3Stamped()
+        msg.header.stamp = time_msg(stamp)
+        msg.header.frame_id = WORLD_FRAME
+        msg.vector.x = gx - position[0]
+        msg.vector.y = gy - position[1]
+        msg.vector.z = math.hypot(msg.vector.x, msg.vector.y)
+        self.error_pubs[watch.name].publish(msg)

@@ -1,0 +1,252 @@
+"""follower_controller: the controller (40), (41) of one follower on its slot (35), (36).
+
+Subscribes to /formation/leader_pose and its own ``odom``; publishes ``cmd_vel``. The slot comes
+from the formation (by follower name) and can be changed at run time with the parameters
+``slot_radius`` + ``slot_angle`` or ``slot_offset`` [x, y] (validated; a refused value leaves the
+old slot in force). The time mode is a strategy chosen once (formation_control.nodes.
+follower_modes): realtime, one command per odom message, with the newest leader pose; a leader
+silent for longer than ``leader_timeout`` makes the follower command zero, and the estimator (7)
+restarts when it returns. lockstep: the command for t_k is computed once both the leader pose
+and the odom stamped t_k are here, steps strictly in order. Every received pose goes through
+one input check (formation_control.nodes.follower.pose_checks).
+
+With ``safety.enabled`` the command goes through the collision-avoidance filter
+(formation_control.core.control.safety) against the other followers' poses, read from their
+``/<follower>/odom``: in lockstep those stamped t_k (the step waits for them), in realtime the
+newest ones, each taken as having moved as fast as it can since.
+"""
+from __future__ import annotations
+
+import math
+from functools import partial
+from typing import Any, List, Optional, Tuple, Union
+
+from geometry_msgs.msg import PoseStamped
+from nav_msgs.msg import Odometry
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+
+from formation_control.core.pose import Pose
+from formation_control.core.time_mode import time_mode
+from formation_control.core.control.controller import TrackingController, unwrap_against
+from formation_control.core.config.errors import ParameterError
+from formation_control.core.control.slots import changed_slot, SLOT_OPTIONS, slot_goal
+from formation_control.core.inputs.frames import check_origin
+from formation_control.core.control.leader_predictor import LeaderPredictor
+from formation_control.core.control.neighbours import NeighbourPoses
+from formation_control.nodes.follower.follower_options import FollowerOptions
+from formation_control.core.config.scenario import lookahead_speed
+from formation_control.core.control.safety import compiled_safety_filter
+from formation_control.core.inputs.stamps import NS_PER_S
+from formation_control.nodes.plumbing.cdr_readers import frame_id, odometry_pose, pose_stamped
+from formation_control.nodes.plumbing.command_output import CommandOutput
+from formation_control.nodes.follower.static_frames import FollowerFrames
+from formation_control.nodes.follower.pose_checks import neighbour_key, PoseInputs
+from formation_control.nodes.follower.strategies import LockstepMode, RealtimeMode
+from formation_control.nodes.plumbing.graph import LEADER_POSE_TOPIC
+from formation_control.nodes.plumbing.logs import OnceLogger
+from formation_control.nodes.plumbing.declared_options import (scenario_and_options, scenario_of,
+                                                               StartupError)
+from formation_control.nodes.plumbing.qos import (control_qos, qos_monitoring, STATE_QOS,
+                                                  with_monitoring)
+from formation_control.nodes.plumbing.runtime import run
+
+
+def _as_given(x: float, y: float, yaw: float) -> Pose:
+    """A pose already in the world frame (the leader's)."""
+    return x, y, yaw
+
+
+class FollowerController(Node):
+    """Controller of follower /<name>."""
+
+    OPTIONS = FollowerOptions
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__('follower_controller', **kwargs)
+        default_name = self.get_namespace().strip('/').split('/')[-1]
+        self.options = scenario_and_options(self, self.OPTIONS, {'robot_name': default_name})
+        self.mode = time_mode(self.options.now.time_mode)
+        self.name = self.options.now.robot_name
+        alias = self.options.now.enable_stamped_cmd_vel
+        self.stamped = self.options.now.cmd_vel_stamped if alias is None else alias
+        try:
+            self.odom_origin = check_origin('odom_origin', self.options.now.odom_origin)
+        except ParameterError as exc:
+            raise StartupError(str(exc)) from exc
+        self.scenario = scenario_of(self)
+        followers = self.scenario.follower_names
+        if self.name not in followers:
+            raise StartupError(f'robot_name = {self.name!r}: not in formation.followers '
+                               f'{list(followers)} (run in namespace /<follower>)')
+        assert self.scenario.formation is not None          # it has followers
+        self.slot = self.scenario.formation.slots[followers.index(self.name)]
+        self._slot_changed(list(SLOT_OPTIONS))            # a slot given at start-up
+        slot = self.slot
+        # the slot in force, as `ros2 param get` shows it
+        self.set_parameters([Parameter('slot_radius', value=slot.radius),
+                             Parameter('slot_angle', value=slot.angle)])
+        robot, ctrl = self.scenario.robot, self.scenario.controller
+        rate_limit = self.options.now.theta_d_rate_limit
+        limited = self.mode.rate_limited(rate_limit)
+        self.controller = TrackingController(robot.v_max, robot.omega_max, ctrl.eta_v,
+                                             ctrl.eta_omega, ctrl.omega_margin,
+                                             ctrl.sample_time,
+                                             rate_limit=ctrl.omega_margin if limited
+                                             else math.inf)
+        self.log = OnceLogger(self.get_logger().warning)
+        #: how often the estimator (7) restarted (a leader back from silence, a pose jump)
+        self.estimator_restarts = 0
+        self.heading: Optional[float] = None          # continuous heading from odom yaws
+        # one pose stream per input, whoever else publishes on the topic
+        self.inputs = PoseInputs(self.name, robot.v_max, robot.omega_max, self.log, self.info)
+        self.refused = self.inputs.refused             # messages not used, per input
+        odom_topic = self.resolve_topic_name('odom')
+        self.inputs.add('leader', partial(self.count_publishers, LEADER_POSE_TOPIC))
+        self.inputs.add('own', partial(self.count_publishers, odom_topic))
+        self.barrier = self.scenario.barrier
+        others = [other for other in followers if other != self.name]
+        leader_timeout = self.options.now.leader_timeout
+        self.neighbours = NeighbourPoses(
+            others, lookahead_speed(robot.v_max, robot.omega_max, self.barrier.lookahead),
+            max(leader_timeout, 10.0 * ctrl.sample_time)) if self.barrier.enabled else None
+        if self.neighbours is not None:
+            # compiled (or loaded from numba's cache) before the node subscribes to anything:
+            # a lockstep clock must not tick while a follower still compiles
+            self.safety_filter = compiled_safety_filter()
+            self.filtered(0.0, 0.0, (0.0, 0.0, 0.0), *self.neighbours.newest(0))
+        # the time mode, chosen here once: what a leader pose and an odometry message do
+        self.time_mode: Union[LockstepMode, RealtimeMode] = (
+            LockstepMode(self, int(round(ctrl.sample_time * NS_PER_S)))
+            if self.mode.stepped else
+            RealtimeMode(self, LeaderPredictor(robot.v_max, robot.omega_max, ctrl.sample_time,
+                                               leader_timeout),
+                         ctrl.sample_time, leader_timeout))
+
+        offered = with_monitoring(STATE_QOS, *qos_monitoring(
+            self.options.now.qos_deadline, self.options.now.qos_liveliness_lease, self.mode))
+        self.output = CommandOutput(self, 'cmd_vel', f'{self.name}/base_link', self.stamped,
+                                    self.options.now.serialized_publish, offered)
+        self.cmd_pub = self.output.publisher
+        self.frames = FollowerFrames(self, self.name, self.odom_origin)
+        # raw: the poses are read from the CDR bytes
+        # (formation_control.nodes.plumbing.cdr_readers), 40x cheaper
+        self.create_subscription(PoseStamped, LEADER_POSE_TOPIC, self._on_leader,
+                                 control_qos(self.mode), raw=True)
+        self.create_subscription(Odometry, 'odom', self._on_odom, control_qos(self.mode),
+                                 raw=True)
+        if self.neighbours is not None:
+            self._subscribe_neighbours(others)
+        self.options.on_change = self._slot_changed
+        self.get_logger().info(f'{self.name}: slot R = {slot.radius:g} m, alpha = '
+                               f'{slot.angle:.4f} rad, {self.mode}')
+
+    def _subscribe_neighbours(self, others: List[str]) -> None:
+        """Collision avoidance: the other followers' odometry, and where their odom frames are
+        in the world frame as their controllers announce them (odom_origin -> /tf_static): a
+        robot the formation did not start is seen where it is."""
+        self.frames.listen()
+        for other in others:
+            topic = f'/{other}/odom'
+            self.inputs.add(neighbour_key(other), partial(self.count_publishers, topic))
+            self.create_subscription(Odometry, topic, partial(self._on_neighbour, other),
+                                     control_qos(self.mode), raw=True)
+        b = self.barrier
+        self.get_logger().info(
+            f'{self.name}: collision avoidance on (r = {b.robot_radius:g} m, l = '
+            f'{b.lookahead:g} m, gamma = {b.gamma:g} 1/s, range {b.sensing_range:g} m) '
+            f'against {", ".join(others) or "nobody"}')
+
+    # --- run-time slot changes -------------------------------------------------------------
+    def _slot_changed(self, names: List[str]) -> None:
+        """The slot after a change of ``slot_radius``, ``slot_angle`` or ``slot_offset`` among
+        ``names`` (already checked: a refused value never gets here and the old slot stays)."""
+        changes = [(name, self.options.values[name]) for name in names
+                   if name in SLOT_OPTIONS and self.options.values[name] is not None]
+        new_slot = changed_slot(self.slot, changes)
+        if new_slot is not None and new_slot != self.slot:
+            self.slot = new_slot
+            self.get_logger().info(f'{self.name}: slot R = {new_slot.radius:g} m, alpha = '
+                                   f'{new_slot.angle:.4f} rad')
+
+    # --- inputs ----------------------------------------------------------------------------
+    def _on_leader(self, data: bytes) -> None:
+        """The leader pose as CDR bytes (read by formation_control.nodes.plumbing.cdr_readers)."""
+        msg = pose_stamped(data)
+        checked = self.inputs.checked('leader', 'leader', 'leader pose', msg[0], msg[1],
+                                      msg[2], *msg[4:8], _as_given)
+        if checked is not None:
+            self.time_mode.take_leader(msg[0], *checked)
+
+    def _on_odom(self, data: bytes) -> None:
+        odom = odometry_pose(data)
+        self.frames.odometry_frame(frame_id(data))     # the robot's own name for its frame
+        checked = self.inputs.checked('own', 'own', 'odometry', odom[0], *odom[1:],
+                                      self.frames.own_to_world)
+        if checked is not None:
+            self.time_mode.take_own(odom[0], *checked)
+
+    def _on_neighbour(self, name: str, data: bytes) -> None:
+        """Another follower's odometry (safety on): a pose the filter keeps clear of."""
+        odom = odometry_pose(data)
+        checked = self.inputs.checked(neighbour_key(name), 'neighbours',
+                                      f'odometry of neighbour {name}', odom[0], *odom[1:],
+                                      partial(self.frames.others.to_world, frame_id(data)))
+        if checked is not None:
+            self.time_mode.take_neighbour(name, odom[0], checked[0])
+
+    @property
+    def leader(self) -> Optional[Pose]:
+        """realtime: the newest leader pose taken (None before the first)."""
+        return self.time_mode.leader
+
+    # --- what the time modes use (formation_control.nodes.follower.strategies.Follower) ---------
+    def info(self, line: str) -> None:
+        """An info line on the node's logger."""
+        self.get_logger().info(line)
+
+    def own_pose(self, raw: Pose) -> Pose:
+        """The own pose with a continuous heading: the controller compares it with the
+        unwrapped theta_d."""
+        yaw = raw[2]
+        self.heading = yaw if self.heading is None else unwrap_against(yaw, self.heading)
+        return raw[0], raw[1], self.heading
+
+    def restart_estimator(self) -> None:
+        """Forget theta_d: the next step restarts (7) with theta_d_hat = 0."""
+        self.controller.reset()
+        self.estimator_restarts += 1
+
+    def command(self, leader: Pose, own: Pose,
+                dt: Optional[float] = None) -> Tuple[float, float]:
+        """(40), (41) towards the slot goal (36) of ``leader``: (v [m/s], omega [rad/s])."""
+        gx, gy = slot_goal(leader[0], leader[1], leader[2], self.slot.radius, self.slot.angle)
+        cmd = self.controller.command(gx, gy, own[0], own[1], own[2], dt)
+        return cmd.v, cmd.omega
+
+    def filtered(self, v: float, omega: float, own: Pose, rows: Any,
+                 count: int) -> Tuple[float, float]:
+        """The command (v [m/s], omega [rad/s]) through the collision-avoidance filter; ``own``
+        with the yaw as received (the offline simulator feeds the filter the same)."""
+        b, robot = self.barrier, self.scenario.robot
+        v, omega, _, _ = self.safety_filter(
+            float(v), float(omega), float(own[0]), float(own[1]), float(own[2]), rows, count,
+            b.robot_radius, b.lookahead, b.gamma, b.sensing_range, robot.v_max,
+            robot.omega_max, self.controller.tau)
+        return float(v), float(omega)
+
+    def send(self, v: float, omega: float, stamp: int) -> Any:
+        """Publish the command answering the odometry of ``stamp`` [ns]."""
+        return self.output.send(v, omega, stamp)
+
+    def resend(self, published: Any) -> None:
+        """Publish a command again (a repeated lockstep tick)."""
+        self.output.resend(published)
+
+
+def main(args: Optional[List[str]] = None) -> None:
+    run(FollowerController, args)
+
+
+if __name__ == '__main__':
+    main()

@@ -1,0 +1,97 @@
+"""What ``virtual_leader`` publishes: its pose (/formation/leader_pose), odometry
+(/formation/leader/odom) and the TF world -> leader/base_link at every step, its command
+(/formation/leader/cmd_vel, for the checker), and once the reference path
+(/formation/reference_path, transient local). As CDR bytes packed here, or with
+``serialized_publish:=false`` as message objects of the same content."""
+from __future__ import annotations
+
+import numpy as np
+from geometry_msgs.msg import PoseStamped
+from nav_msgs.msg import Odometry, Path
+from rclpy.node import Node
+from rclpy.qos import QoSProfile
+from tf2_msgs.msg import TFMessage
+
+from formation_control.core.control.kinematics import DiffDriveState
+from formation_control.core.inputs.stamps import yaw_quaternion
+from formation_control.core.reference.trajectory import Trajectory
+from formation_control.nodes.plumbing.cdr_writers import (OdometryWriter, PoseStampedWriter,
+                                                          TransformWriter)
+from formation_control.nodes.plumbing.command_output import CommandOutput
+from formation_control.nodes.plumbing.graph import (LEADER_CMD_TOPIC, LEADER_ODOM_TOPIC,
+                                                    LEADER_POSE_TOPIC, REFERENCE_PATH_TOPIC,
+                                                    WORLD_FRAME)
+from formation_control.nodes.plumbing.messages import time_msg, yaw_to_quaternion
+from formation_control.nodes.plumbing.qos import LATCHED_QOS
+from formation_control.nodes.plumbing.visuals import TF_QOS, TF_TOPIC, tf_message, transform
+
+#: The leader's body frame (REP-105 with the formation's prefix).
+LEADER_FRAME = 'leader/base_link'
+
+
+class LeaderOutputs:
+    """The leader's publishers on ``node``: the state topics offered with ``offered``."""
+
+    def __init__(self, node: Node, state: DiffDriveState, offered: QoSProfile,
+                 serialized: bool) -> None:
+        self.state = state
+        self.serialized = serialized
+        self.pose_pub = node.create_publisher(PoseStamped, LEADER_POSE_TOPIC, offered)
+        self.odom_pub = node.create_publisher(Odometry, LEADER_ODOM_TOPIC, offered)
+        self.command = CommandOutput(node, LEADER_CMD_TOPIC, LEADER_FRAME, True, serialized,
+                                     offered)
+        self.path_pub = node.create_publisher(Path, REFERENCE_PATH_TOPIC, LATCHED_QOS)
+        self.tf_pub = node.create_publisher(TFMessage, TF_TOPIC, TF_QOS)   # world -> leader
+        self.pose_writer = PoseStampedWriter(WORLD_FRAME)
+        self.odom_writer = OdometryWriter(WORLD_FRAME, LEADER_FRAME)
+        self.tf_writer = TransformWriter(WORLD_FRAME, LEADER_FRAME)
+
+    def path(self, trajectory: Trajectory, points: int, start_ns: int) -> None:
+        """The reference path, ``points`` poses over one period, stamped with the leader's
+        t = 0 (what ``analyze`` aligns x_d(t) with; transient local, so a late recorder still
+        gets it)."""
+        t = np.linspace(0.0, trajectory.period, points)
+        xs, ys = trajectory.position(t)
+        headings = trajectory.heading(t)
+        path = Path()
+        path.header.frame_id = WORLD_FRAME
+        path.header.stamp = time_msg(start_ns)
+        for x, y, yaw in zip(xs, ys, headings):
+            pose = PoseStamped()
+            pose.header.frame_id = WORLD_FRAME
+            pose.pose.position.x = float(x)
+            pose.pose.position.y = float(y)
+            pose.pose.orientation = yaw_to_quaternion(float(yaw))
+            path.poses.append(pose)
+        self.path_pub.publish(path)
+
+    def publish(self, stamp: int) -> None:
+        """The state stamped ``stamp`` [ns]: pose, odometry (the twist applied over the last
+        step), TF."""
+        s = self.state
+        if self.serialized:
+            qz, qw = yaw_quaternion(s.theta)
+            self.pose_pub.publish(self.pose_writer.encode(stamp, s.x, s.y, 0.0, 0.0, 0.0,
+                                                          qz, qw))
+            self.odom_pub.publish(self.odom_writer.encode(stamp, s.x, s.y, 0.0, 0.0, 0.0,
+                                                          qz, qw, s.v, 0.0, 0.0, 0.0, 0.0,
+                                                          s.omega))
+            self.tf_pub.publish(self.tf_writer.encode(stamp, s.x, s.y, 0.0, 0.0, 0.0, qz, qw))
+            return
+        stamp_msg = time_msg(stamp)
+        pose = PoseStamped()
+        pose.header.stamp = stamp_msg
+        pose.header.frame_id = WORLD_FRAME
+        pose.pose.position.x = s.x
+        pose.pose.position.y = s.y
+        pose.pose.orientation = yaw_to_quaternion(s.theta)
+        self.pose_pub.publish(pose)
+        odom = Odometry()
+        odom.header = pose.header
+        odom.child_frame_id = LEADER_FRAME
+        odom.pose.pose = pose.pose
+        odom.twist.twist.linear.x = s.v
+        odom.twist.twist.angular.z = s.omega
+        self.odom_pub.publish(odom)
+        self.tf_pub.publish(tf_message([transform(WORLD_FRAME, LEADER_FRAME, stamp_msg, s.x,
+                                                  s.y, s.theta)]))

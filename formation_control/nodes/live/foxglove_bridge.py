@@ -1,0 +1,141 @@
+"""foxglove_bridge: a Foxglove WebSocket server for the running graph (watch a run live).
+
+``ros2 run formation_control foxglove_bridge --ros-args -p port:=8765``, then in Foxglove: Open
+connection -> Foxglove WebSocket -> ``ws://localhost:8765``. Every topic of the graph (or those
+matching ``topics_regex``) is advertised with its ros2msg schema and forwarded as the CDR bytes
+it arrived in (subscribed serialized: nothing is deserialised); topics that appear later are
+picked up within ``discovery_period``. A transient-local topic (the reference path,
+/tf_static) keeps its last messages (one per distinct message, at most ``latched_depth``) and
+gives them to every client that subscribes later, as a latched topic should. One process; a
+slow client costs bounded memory (the server keeps at most ``message_backlog`` messages for it
+and drops the oldest). Made with foxglove-sdk (PyPI).
+"""
+from __future__ import annotations
+
+from functools import partial
+import re
+import threading
+import time
+from collections import OrderedDict
+from typing import Any, Dict, List, Optional
+
+import foxglove
+from foxglove import Channel, Schema
+from foxglove.websocket import Capability, ChannelView, Client, ServerListener
+from rclpy.clock import Clock as RclClock, ClockType
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy
+
+from formation_control.bag.schemas import UnknownMessageType
+from formation_control.nodes.live.bridge_options import BridgeOptions
+from formation_control.nodes.plumbing.declared_options import NodeOptions, StartupError
+from formation_control.nodes.recording.recorder import matching_qos, message_type
+from formation_control.nodes.plumbing.runtime import run
+
+
+class _Latched(ServerListener):
+    """Hands a client that subscribes to a transient-local topic its kept messages."""
+
+    def __init__(self, bridge: 'FoxgloveBridge') -> None:
+        self.bridge = bridge
+
+    def on_subscribe(self, client: Client, channel: ChannelView) -> None:
+        self.bridge.replay_latched(channel.topic)
+
+
+class FoxgloveBridge(Node):
+    """The graph's topics on a Foxglove WebSocket server."""
+
+    OPTIONS = BridgeOptions
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__('foxglove_bridge', **kwargs)
+        self.options = NodeOptions(self, self.OPTIONS)
+        port = self.options.now.port
+        address = self.options.now.address
+        self.pattern = re.compile(self.options.now.topics_regex)
+        period = self.options.now.discovery_period
+        self.latched_depth = self.options.now.latched_depth
+        backlog = self.options.now.message_backlog
+        self.channels: Dict[str, Channel] = {}
+        self.skipped: Dict[str, str] = {}
+        self.latched: Dict[str, 'OrderedDict[bytes, int]'] = {}
+        self.lock = threading.Lock()
+        self.forwarded = 0
+        try:
+            self.server = foxglove.start_server(
+                name='formation_control', host=address, port=int(port),
+                capabilities=[Capability.Time], supported_encodings=['cdr'],
+                server_listener=_Latched(self), message_backlog_size=int(backlog))
+        except Exception as exc:   # the port is taken, the address is not ours
+            raise StartupError(f'port = {port}, address = {address!r}: cannot listen '
+                               f'({exc})') from exc
+        self.port = self.server.port
+        self.create_timer(period, self._discover,
+                          clock=RclClock(clock_type=ClockType.STEADY_TIME))
+        self._discover()
+        self.get_logger().info(f'Foxglove WebSocket server on ws://{address}:{self.port} '
+                               f'(topics matching {self.pattern.pattern!r})')
+
+    def _discover(self) -> None:
+        for topic, types in self.get_topic_names_and_types():
+            if topic in self.channels or topic in self.skipped or not self.pattern.search(topic):
+                continue
+            msgtype = types[0]
+            try:
+                msg_class, msgdef = message_type(msgtype)
+            except UnknownMessageType as exc:
+                self.skipped[topic] = msgtype
+                self.get_logger().warning(f'not forwarding {topic}: {exc}')
+                continue
+            qos = matching_qos(list(self.get_publishers_info_by_topic(topic)), 100)
+            latched = qos.durability == DurabilityPolicy.TRANSIENT_LOCAL
+            if latched:
+                qos.depth = self.latched_depth
+            self.channels[topic] = Channel(
+                topic, message_encoding='cdr',
+                schema=Schema(name=msgtype, encoding='ros2msg', data=msgdef.encode()))
+            if latched:
+                self.latched[topic] = OrderedDict()
+            self.create_subscription(msg_class, topic, partial(self._forward, topic), qos,
+                                     raw=True)
+            self.get_logger().info(f'advertising {topic} [{msgtype}]'
+                                   + (' (latched)' if latched else ''))
+
+    def _forward(self, topic: str, data: bytes) -> None:
+        data = bytes(data)
+        now = time.time_ns()
+        kept = self.latched.get(topic)
+        if kept is not None:
+            with self.lock:
+                kept.pop(data, None)
+                kept[data] = now
+                while len(kept) > self.latched_depth:
+                    kept.popitem(last=False)
+        self.channels[topic].log(data, log_time=now)
+        self.forwarded += 1
+
+    def replay_latched(self, topic: str) -> None:
+        """A client subscribed: give it the kept messages of a transient-local topic."""
+        kept = self.latched.get(topic)
+        if not kept:
+            return
+        with self.lock:
+            messages = list(kept.items())
+        for data, stamp in messages:
+            self.channels[topic].log(data, log_time=stamp)
+
+    def finish(self) -> int:
+        """Stop the server; report what was forwarded."""
+        self.server.stop()
+        self.get_logger().info(f'stopped: {self.forwarded} messages forwarded on '
+                               f'{len(self.channels)} topics')
+        return 0
+
+
+def main(args: Optional[List[str]] = None) -> None:
+    run(FoxgloveBridge, args, exit_code=lambda node: node.finish())
+
+
+if __name__ == '__main__':
+    main()

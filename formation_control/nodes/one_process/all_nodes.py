@@ -1,0 +1,147 @@
+"""formation: every node of a formation in one process (an alternative to one process per node).
+
+Builds the virtual leader, the checker, one robot_sim and one follower_controller per follower
+(namespace /<name>), in lockstep the lockstep_clock and, when ``output`` is set, the recorder,
+all from the same params file and ``-p`` options (they apply to every node that declares them:
+``time_mode``, ``output``, ``summary_path``, ``run_duration``, ...), and spins them with one
+executor (``executor:=events``, the default, ``single`` or ``multi``). With many followers on
+few cores this avoids one Python interpreter and one DDS participant per node. Exits after the
+last lockstep step, or on Ctrl-C / SIGTERM, with the checker's and recorder's status.
+
+Hosts apart: ``host_followers``, ``host_leader`` and ``host_checker`` pick the part of the
+formation this process runs, so that each machine (or network namespace, see
+``scripts/netns_formation.sh``) runs its own share in one process: e.g. a ground station with
+``host_followers:=none`` (leader, checker, recorder) and one process per robot computer with
+``host_leader:=false -p host_checker:=false -p host_followers:=robot1,robot2``.
+"""
+from __future__ import annotations
+
+from typing import Any, List, Optional, Sequence
+
+from rclpy.executors import Executor
+from rclpy.node import Node
+
+from formation_control.core.time_mode import time_mode
+from formation_control.nodes.one_process.one_process_options import OneProcessOptions
+from formation_control.nodes.plumbing.shared_options import ProcessOptions
+from formation_control.nodes.checker.checker import Checker
+from formation_control.nodes.follower.follower_controller import FollowerController
+from formation_control.nodes.lockstep_clock.lockstep_clock import LockstepClock
+from formation_control.nodes.plumbing.declared_options import (NodeOptions, scenario_and_options,
+                                                               scenario_of, StartupError)
+from formation_control.nodes.recording.recorder import Recorder
+from formation_control.nodes.robot_sim.robot_sim import RobotSim
+from formation_control.nodes.plumbing.runtime import make_executor, run_nodes
+from formation_control.nodes.leader.virtual_leader import VirtualLeader
+
+
+class FormationOptions(Node):
+    """The process's own options (the nodes it builds read theirs from the same overrides)."""
+
+    OPTIONS = OneProcessOptions
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__('formation', **kwargs)
+        self.options = scenario_and_options(self, self.OPTIONS)
+        self.executor_kind = NodeOptions(self, ProcessOptions).now.executor
+        self.threads = self.options.now.threads
+        self.output = self.options.now.output
+        self.mode = time_mode(self.options.now.time_mode)
+        hosted = self.options.now.host_followers
+        self.host_leader = self.options.now.host_leader
+        self.host_checker = self.options.now.host_checker
+        self.scenario = scenario_of(self)
+        self.followers = hosted_followers(hosted, self.scenario.follower_names)
+        self.clock: Optional[LockstepClock] = None     # set by build() when it runs here
+
+
+def hosted_followers(spec: str, followers: Sequence[str]) -> List[str]:
+    """The followers named by ``host_followers`` (all, none, or a comma list), config order.
+
+    Raises :class:`StartupError` for a name that is not a follower of the scenario.
+    """
+    spec = spec.strip()
+    if spec == 'all':
+        return list(followers)
+    if spec in ('none', ''):
+        return []
+    names = [n.strip() for n in spec.split(',') if n.strip()]
+    unknown = [n for n in names if n not in followers]
+    if unknown:
+        raise StartupError(f'host_followers = {spec!r}: {", ".join(unknown)} not a follower of '
+                           f'the scenario ({", ".join(followers) or "none"})')
+    return [n for n in followers if n in names]
+
+
+def build() -> List[Node]:
+    """Every node of the formation, options node first."""
+    options = FormationOptions()
+    if not (options.followers or options.host_leader or options.host_checker or options.output):
+        raise StartupError('nothing to run here: host_followers = none, host_leader and '
+                           'host_checker false, and no output')
+    nodes: List[Node] = [options]
+    if options.host_checker:
+        nodes.append(Checker())
+    if options.output:
+        nodes.append(Recorder())
+    for name in options.followers:
+        nodes.append(RobotSim(namespace=f'/{name}'))
+        nodes.append(FollowerController(namespace=f'/{name}'))
+    if options.host_leader:
+        if options.mode.stepped:
+            options.clock = LockstepClock()
+            nodes.append(options.clock)
+        nodes.append(VirtualLeader())
+    share_time_source(nodes)
+    return nodes
+
+
+def share_time_source(nodes: List[Node]) -> int:
+    """Under sim time, one /clock subscription for the whole process: every node's clock is
+    driven by the first node's time source (rclpy gives each node its own, and each one
+    deserialised every /clock tick: 14 a step in a one-process lockstep run). Returns how many
+    subscriptions were saved."""
+    hub = getattr(nodes[0], '_time_source', None) if nodes else None
+    if hub is None or not hub.ros_time_is_active:
+        return 0
+    saved = 0
+    for node in nodes[1:]:
+        source = getattr(node, '_time_source', None)
+        if source is None or source is hub or not source.ros_time_is_active:
+            continue
+        source.detach_node()               # its /clock subscription goes
+        hub.attach_clock(node.get_clock())
+        saved += 1
+    return saved
+
+
+def _executor(nodes: List[Node]) -> Executor:
+    options = nodes[0]
+    assert isinstance(options, FormationOptions)
+    names = ', '.join(n.get_fully_qualified_name() for n in nodes[1:])
+    options.get_logger().info(f'{len(nodes) - 1} nodes in one process ({names}), '
+                              f'{options.executor_kind} executor')
+    executor: Executor = make_executor(options.executor_kind, options.threads)
+    return executor
+
+
+def _lockstep_done(nodes: List[Node]) -> bool:
+    clock = nodes[0].clock if isinstance(nodes[0], FormationOptions) else None
+    return clock is not None and clock.done
+
+
+def _finish(node: Node) -> int:
+    """The checker's and the recorder's exit status (summary written, bag closed); 1 when the
+    lockstep clock gave up waiting for the graph."""
+    if isinstance(node, LockstepClock):
+        return 1 if node.failed else 0
+    return node.finish() if isinstance(node, (Checker, Recorder)) else 0
+
+
+def main(args: Optional[List[str]] = None) -> None:
+    run_nodes(build, args, exit_code=_finish, until=_lockstep_done,
+              help_factory=FormationOptions, executor_factory=_executor)
+
+
+if __name__ == '__main__':
+    main()

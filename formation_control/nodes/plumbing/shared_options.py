@@ -1,0 +1,60 @@
+"""The node options several nodes share (each node's own table names them), and the options
+of a node's process. Pure: no ROS import."""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from formation_control.core.config.schema import Option, option_field, table_of
+from formation_control.core.time_mode import TIME_MODES
+
+TIME_MODE = Option(
+    'time_mode', 'string', 'realtime',
+    'realtime: wall clock, timers at 1/tau; lockstep: /clock advanced by lockstep_clock when '
+    'every robot reported (sets use_sim_time)', choices=tuple(TIME_MODES))
+RATE_LIMIT = Option(
+    'theta_d_rate_limit', 'string', 'auto',
+    'keep |theta_d_hat| of (7) within Omega_max, so |omega_cmd| <= w_max by construction; '
+    "auto: on in realtime, off in lockstep (the paper's controller exactly)",
+    choices=('auto', 'on', 'off'))
+SERIALIZED_PUBLISH = Option(
+    'serialized_publish', 'bool', True,
+    'publish the per-step messages (odometry, TF, joint states, commands, the leader pose) as '
+    'CDR bytes packed by the package (3-5x cheaper a message); false: rclpy message objects, '
+    'the same content')
+QOS_DEADLINE = Option(
+    'qos_deadline', 'double', -1.0,
+    'state topics: DDS deadline offered by publishers and requested by the checker (-1: '
+    '0.5 s in realtime, none in lockstep; 0: none, needed for a checker watching publishers '
+    'that offer none)', unit='s', minimum=-1.0, maximum=3600.0)
+QOS_LIVELINESS_LEASE = Option(
+    'qos_liveliness_lease', 'double', -1.0,
+    'state topics: DDS automatic liveliness lease (-1: 1 s in realtime, none in lockstep; 0: '
+    'none)', unit='s', minimum=-1.0, maximum=3600.0)
+ROBOT_NAME = Option(
+    'robot_name', 'string', '', 'follower name in formation.followers',
+    shown_default='the namespace')
+CMD_VEL_STAMPED = Option(
+    'cmd_vel_stamped', 'bool', True,
+    'cmd_vel is geometry_msgs/TwistStamped (false: Twist; the other type on the topic gives '
+    'one warning; lockstep needs stamped commands)')
+WAIT_FOR_NODES = Option(
+    'wait_for_nodes', 'string_array', [],
+    'nodes (e.g. checker, recorder) that must subscribe to every robot state topic before '
+    't = 0 (a recorder also to the leader pose, the wheel topics, the reference path and the '
+    "checker's outputs)")
+EXECUTOR = Option(
+    'executor', 'string', 'events',
+    "rclpy executor of the node's process: events (rclpy's C++ events executor, several "
+    "times less CPU per callback), single (rclpy's single-threaded executor), multi (a thread "
+    'pool)', choices=('events', 'single', 'multi'))
+
+
+@dataclass(frozen=True)
+class ProcessOptions:
+    """Options of a node's process rather than of one node (declared by the process's main())."""
+
+    executor: str = option_field(EXECUTOR)
+
+
+#: The process's table.
+PROCESS = table_of(ProcessOptions)

@@ -1,0 +1,131 @@
+"""What ``robot_sim`` publishes of its state at each odometry stamp: ``odom`` (pose and applied
+twist), ``/tf`` (``<robot>/odom -> <robot>/base_link``, every ``tf_every``-th), a thinned
+``path``, ``joint_states`` (wheel angles and applied speeds) and ``wheel_commands`` (the
+speeds commanded before the clamp), every ``joint_states_every``-th. As CDR bytes packed here,
+or with ``serialized_publish:=false`` as message objects of the same content (one object each,
+refilled every step: building an Odometry from scratch was a tenth of the CPU of a 20-follower
+process)."""
+from __future__ import annotations
+
+from typing import Any, Tuple
+
+from nav_msgs.msg import Odometry, Path
+from rclpy.node import Node
+from rclpy.qos import QoSProfile
+from sensor_msgs.msg import JointState
+from tf2_msgs.msg import TFMessage
+
+from formation_control.core.control.kinematics import DiffDriveState
+from formation_control.core.inputs.stamps import yaw_quaternion
+from formation_control.nodes.plumbing.cdr_writers import (JointStateWriter, OdometryWriter,
+                                                          TransformWriter)
+from formation_control.nodes.plumbing.messages import stamp_ns
+from formation_control.nodes.plumbing.qos import LATCHED_QOS
+from formation_control.nodes.plumbing.visuals import (PATH_PERIOD, PathBuffer, TF_QOS, TF_TOPIC,
+                                                      tf_message, transform)
+
+#: The wheel joints, as a URDF (TurtleBot3, ros2_control's diff_drive_controller) names them.
+WHEEL_JOINTS = ('wheel_left_joint', 'wheel_right_joint')
+
+
+class SimOutputs:
+    """The per-step publishers of robot ``name`` on ``node`` (odometry offered with
+    ``offered``, the wheel topics with ``state``)."""
+
+    def __init__(self, node: Node, name: str, state: DiffDriveState, offered: QoSProfile,
+                 wheel_qos: QoSProfile, serialized: bool, tf_every: int,
+                 joint_states_every: int) -> None:
+        self.state = state
+        self.serialized = serialized
+        self.tf_every, self.joint_states_every = tf_every, joint_states_every
+        self.published = 0                    # distinct stamps published
+        self.last_stamp = -1
+        odom_frame, body_frame = f'{name}/odom', f'{name}/base_link'
+        self.odom_pub = node.create_publisher(Odometry, 'odom', offered)
+        self.odom_msg = Odometry()
+        self.odom_msg.header.frame_id = odom_frame
+        self.odom_msg.child_frame_id = body_frame
+        # as a URDF names them (the namespace tells the robots apart): applied speeds here, the
+        # commanded ones (before the wheel clamp (1)) on wheel_commands
+        self.joint_msg = JointState()
+        self.joint_msg.name = list(WHEEL_JOINTS)
+        self.joint_pub = node.create_publisher(JointState, 'joint_states', wheel_qos)
+        self.wheel_cmd_msg = JointState()
+        self.wheel_cmd_msg.name = list(WHEEL_JOINTS)
+        self.wheel_cmd_pub = node.create_publisher(JointState, 'wheel_commands', wheel_qos)
+        # TF (REP-105): <robot>/odom -> <robot>/base_link at the odometry stamps
+        self.tf_pub = node.create_publisher(TFMessage, TF_TOPIC, TF_QOS)
+        self.tf_msg = tf_message([transform(odom_frame, body_frame, self.odom_msg.header.stamp,
+                                            state.x, state.y, state.theta)])
+        self.odom_writer = OdometryWriter(odom_frame, body_frame)
+        self.tf_writer = TransformWriter(odom_frame, body_frame)
+        self.joint_writer = JointStateWriter('', WHEEL_JOINTS)
+        self.wheel_cmd_writer = JointStateWriter('', WHEEL_JOINTS, positions=False)
+        self.path = PathBuffer(odom_frame)
+        self.path_pub = node.create_publisher(Path, 'path', LATCHED_QOS)
+
+    def publish(self, stamp: Any) -> int:
+        """The state at ``stamp`` (a builtin_interfaces/Time); returns the stamp [ns]. The
+        same stamp again (a repeated lockstep tick) publishes the odometry only: what a
+        controller waits for; TF, path and wheel topics keep one message per stamp, thinned
+        the same way on every run."""
+        ns = stamp_ns(stamp)
+        s = self.state
+        qz, qw = yaw_quaternion(s.theta)
+        self.odom_pub.publish(self._odometry(stamp, ns, qz, qw))
+        if ns == self.last_stamp:
+            return ns
+        self.last_stamp = ns
+        if self.published % self.tf_every == 0:
+            self.tf_pub.publish(self._transform(stamp, ns, qz, qw))
+        self.path.add(stamp, s.x, s.y, s.theta)
+        if self.published % PATH_PERIOD == 0:
+            self.path_pub.publish(self.path.msg)
+        self.published += 1
+        if (self.published - 1) % self.joint_states_every:
+            return ns
+        angle, applied, asked = s.wheel_angle, s.wheels_applied, s.wheels_cmd
+        self.joint_pub.publish(self._wheels(self.joint_msg, self.joint_writer, stamp, ns,
+                                            (angle[1], angle[0]), (applied[1], applied[0])))
+        self.wheel_cmd_pub.publish(self._wheels(self.wheel_cmd_msg, self.wheel_cmd_writer,
+                                                stamp, ns, (), (asked[1], asked[0])))
+        return ns
+
+    def _odometry(self, stamp: Any, ns: int, qz: float, qw: float) -> Any:
+        s = self.state
+        if self.serialized:
+            return self.odom_writer.encode(ns, s.x, s.y, 0.0, 0.0, 0.0, qz, qw, s.v,
+                                           0.0, 0.0, 0.0, 0.0, s.omega)
+        odom = self.odom_msg
+        odom.header.stamp = stamp
+        odom.pose.pose.position.x = s.x
+        odom.pose.pose.position.y = s.y
+        odom.pose.pose.orientation.z = qz
+        odom.pose.pose.orientation.w = qw
+        odom.twist.twist.linear.x = s.v
+        odom.twist.twist.angular.z = s.omega
+        return odom
+
+    def _transform(self, stamp: Any, ns: int, qz: float, qw: float) -> Any:
+        s = self.state
+        if self.serialized:
+            return self.tf_writer.encode(ns, s.x, s.y, 0.0, 0.0, 0.0, qz, qw)
+        tf = self.tf_msg.transforms[0]
+        tf.header.stamp = stamp
+        tf.transform.translation.x = s.x
+        tf.transform.translation.y = s.y
+        tf.transform.rotation.z = qz
+        tf.transform.rotation.w = qw
+        return self.tf_msg
+
+    def _wheels(self, msg: JointState, writer: JointStateWriter, stamp: Any, ns: int,
+                position: Tuple[float, ...], velocity: Tuple[float, ...]) -> Any:
+        """Wheel positions [rad] (none for the commanded speeds) and speeds [rad/s], left then
+        right."""
+        if self.serialized:
+            return writer.encode(ns, position, velocity)
+        msg.header.stamp = stamp
+        if position:
+            msg.position = list(position)
+        msg.velocity = list(velocity)
+        return msg

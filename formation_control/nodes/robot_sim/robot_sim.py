@@ -1,0 +1,231 @@
+"""robot_sim: one simulated differential-drive robot, kinematics (34) with wheel clamping (1).
+
+Holds the last cmd_vel over each sample period, clips the wheel speeds to max_wheel_speed,
+integrates with the exact step and publishes ``odom`` (pose + applied twist), ``joint_states``
+(``wheel_left_joint``, ``wheel_right_joint``: wheel angles and applied speeds),
+``wheel_commands`` (the same joints, the commanded speeds before the clamp), ``/tf`` and a
+thinned ``path``. realtime: a timer at 1/tau, a command older than ``cmd_vel_timeout`` stops the
+robot. lockstep: the command stamped t_k moves the pose from t_k to t_k+1, published on the
+/clock tick t_k+1. The robot follows only commands that answer its own odometry
+(``cmd_vel_source``).
+"""
+from __future__ import annotations
+
+from typing import Any, Callable, Dict, List, Optional, Tuple
+
+from geometry_msgs.msg import Twist, TwistStamped
+from rclpy.clock import Clock as RclClock, ClockType
+from rclpy.node import Node
+from rclpy.time import Time
+from rosgraph_msgs.msg import Clock
+
+from formation_control.core.time_mode import time_mode
+from formation_control.core.inputs.received import StateEcho
+from formation_control.core.control.kinematics import DiffDriveState
+from formation_control.nodes.robot_sim.robot_sim_options import RobotSimOptions
+from formation_control.core.inputs.stamps import NS_PER_S
+from formation_control.nodes.plumbing.cdr_readers import header_stamp, twist_stamped
+from formation_control.nodes.plumbing.logs import OnceLogger
+from formation_control.nodes.plumbing.messages import ns_to_step, stamp_ns, time_msg
+from formation_control.nodes.plumbing.declared_options import (scenario_and_options, scenario_of,
+                                                               StartupError)
+from formation_control.nodes.plumbing.qos import (CLOCK_QOS, control_qos, qos_monitoring,
+                                                  STATE_QOS, with_monitoring)
+from formation_control.nodes.plumbing.runtime import run
+from formation_control.nodes.robot_sim.command_source import CommandFilter
+from formation_control.nodes.robot_sim.robot_outputs import SimOutputs
+
+#: joint_states_every = 0 (the default): every step up to this many followers ...
+JOINT_STATES_ALL_UP_TO = 10
+#: ... and every this many steps in a larger formation.
+JOINT_STATES_LARGE_EVERY = 10
+
+#: realtime: the longest interval [in tau] a late tick integrates over.
+MAX_REALTIME_STEP = 10.0
+
+
+class RobotSim(Node):
+    """Simulated robot in namespace /<name>."""
+
+    OPTIONS = RobotSimOptions
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__('robot_sim', **kwargs)
+        default_name = self.get_namespace().strip('/').split('/')[-1]
+        self.options = scenario_and_options(self, self.OPTIONS, {'robot_name': default_name})
+        self.mode = time_mode(self.options.now.time_mode)
+        self.stamped = self.options.now.cmd_vel_stamped
+        self.cmd_timeout = self.options.now.cmd_vel_timeout
+        self.name = self.options.now.robot_name
+        self.scenario = scenario_of(self)
+        followers = self.scenario.follower_names
+        if self.name not in followers:
+            raise StartupError(f'robot_name = {self.name!r}: not in formation.followers '
+                               f'{list(followers)} (run in namespace /<follower>)')
+        if self.mode.needs_stamped_commands and not self.stamped:
+            raise StartupError(f'cmd_vel_stamped = False: {self.mode} needs stamped commands')
+        assert self.scenario.formation is not None          # it has followers
+        self.state = DiffDriveState(*self.scenario.formation.initial_poses[
+            followers.index(self.name)])
+        self.robot = self.scenario.robot
+        self.tau = self.scenario.controller.sample_time
+        self.tau_ns = int(round(self.tau * NS_PER_S))
+        self.warn = OnceLogger(self.get_logger().warning)
+        self.echo = StateEcho()
+        # realtime
+        self.command: Tuple[float, float] = (0.0, 0.0)
+        self.command_time: Optional[Time] = None
+        self.started = False
+        self.last_tick: Optional[Time] = None
+        self.step_seconds = self.tau                  # dt of the next step [s]
+        # lockstep: pose held is at t_step; commands by step
+        self.step = 0
+        self.pending: Dict[int, Any] = {}
+        self.tick = -1
+
+        every = self.options.now.joint_states_every or (
+            JOINT_STATES_LARGE_EVERY if len(followers) > JOINT_STATES_ALL_UP_TO else 1)
+        offered = with_monitoring(STATE_QOS, *qos_monitoring(
+            self.options.now.qos_deadline, self.options.now.qos_liveliness_lease, self.mode))
+        self.outputs = SimOutputs(self, self.name, self.state, offered, STATE_QOS,
+                                  self.options.now.serialized_publish, self.options.now.tf_every,
+                                  every)
+        # lockstep follows only answers: a step's command must be the one of that step
+        follow_any = self.options.now.cmd_vel_source == 'any' and self.mode.follows_any_command
+        self.commands = CommandFilter(self, self.name, self.robot, self.echo, self.warn,
+                                      self.stamped, follow_any)
+        self.dropped = self.commands.dropped           # commands not applied, by reason
+        if self.stamped:    # raw: read from the CDR bytes (nodes.plumbing.cdr_readers)
+            self.create_subscription(TwistStamped, 'cmd_vel', self._on_cmd_stamped,
+                                     control_qos(self.mode), raw=True)
+        else:
+            self.create_subscription(Twist, 'cmd_vel', self._on_cmd, control_qos(self.mode))
+        self.create_timer(1.0, self.commands.check_publishers,
+                          clock=RclClock(clock_type=ClockType.STEADY_TIME))
+        # the time mode, chosen here once: what drives a step and what a command does
+        self._hold: Callable[[Tuple[float, float], Optional[int]], None]
+        if self.mode.stepped:
+            self._hold = self._lockstep_hold
+            self.create_subscription(Clock, '/clock', self._on_clock, CLOCK_QOS, raw=True)
+        else:
+            self._hold = self._realtime_hold
+            self.create_timer(self.tau, self._on_timer)
+        s = self.state
+        self.get_logger().info(
+            f'{self.name}: start ({s.x:.3f}, {s.y:.3f}, {s.theta:.3f}), wheel limit '
+            f'{self.robot.max_wheel_speed:g} rad/s, tau = {self.tau} s, {self.mode}, cmd_vel '
+            f'{"TwistStamped" if self.stamped else "Twist"}')
+
+    @property
+    def x(self) -> float:
+        """The pose held: x [m] (``state`` holds the rest)."""
+        return self.state.x
+
+    @property
+    def y(self) -> float:
+        """y [m]."""
+        return self.state.y
+
+    @property
+    def theta(self) -> float:
+        """Heading [rad], continuous."""
+        return self.state.theta
+
+    @property
+    def v(self) -> float:
+        """The linear speed applied over the last step [m/s]."""
+        return self.state.v
+
+    # --- input -----------------------------------------------------------------------------
+    def _on_cmd_stamped(self, data: bytes) -> None:
+        stamp, v, _, _, _, _, omega = twist_stamped(data)
+        self._take(float(v), float(omega), stamp)
+
+    def _on_cmd(self, msg: Twist) -> None:
+        """An unstamped command (cmd_vel_stamped:=false; realtime only)."""
+        self._take(float(msg.linear.x), float(msg.angular.z), None)
+
+    def _take(self, v: float, omega: float, stamp: Optional[int]) -> None:
+        if stamp is not None and not self.commands.from_own_controller(stamp):
+            return
+        self._hold((v, omega) if self.commands.valid(v, omega) else (0.0, 0.0), stamp)
+
+    def _lockstep_hold(self, command: Tuple[float, float], stamp: Optional[int]) -> None:
+        """lockstep: the command of the current step (the first one wins), then step."""
+        assert stamp is not None                  # lockstep needs stamped commands
+        k = ns_to_step(stamp, self.tau_ns)
+        if k == self.step and k not in self.pending:   # only the current step: bounded
+            self.pending[k] = command
+        self._lockstep_advance()
+
+    def _realtime_hold(self, command: Tuple[float, float], stamp: Optional[int]) -> None:
+        """realtime: held until the next one, or until cmd_vel_timeout."""
+        self.command = command
+        self.command_time = self.get_clock().now()
+
+    # --- one step --------------------------------------------------------------------------
+    def _integrate(self, v_cmd: float, omega_cmd: float) -> None:
+        r = self.robot
+        self.state.step(v_cmd, omega_cmd, self.step_seconds, r.wheel_radius, r.wheel_base,
+                        r.max_wheel_speed)
+
+    def _publish(self, stamp: Any) -> None:
+        """The state at ``stamp``: a command answering it is the robot's own from now on."""
+        self.echo.published(stamp_ns(stamp))
+        self.outputs.publish(stamp)
+
+    def _on_timer(self) -> None:
+        """realtime: integrate the held command over the time that really passed since the
+        last tick (the exact step (34) with that dt, at most MAX_REALTIME_STEP tau), so late
+        timer ticks slow nothing down; then publish the state stamped now."""
+        now = self.get_clock().now()
+        if self.started and self.last_tick is not None:
+            dt = (now - self.last_tick).nanoseconds / NS_PER_S
+            self.step_seconds = min(max(dt, 0.0), MAX_REALTIME_STEP * self.tau)
+        self.last_tick = now
+        if self.started:
+            fresh = (self.command_time is not None
+                     and (now - self.command_time).nanoseconds <= self.cmd_timeout * NS_PER_S)
+            if not fresh and self.command_time is not None:
+                self.warn.start('timeout', f'{self.name}: no cmd_vel for more than '
+                                f'{self.cmd_timeout} s, stopping')
+            elif fresh:
+                self.warn.clear('timeout', f'{self.name}: cmd_vel again',
+                                self.get_logger().info)
+            self._integrate(*(self.command if fresh else (0.0, 0.0)))
+        self.started = True
+        self._publish(now.to_msg())
+        self.step_seconds = self.tau
+
+    def _on_clock(self, data: bytes) -> None:
+        """A /clock tick as CDR bytes (only its time is read, see nodes.cdr)."""
+        stamp = header_stamp(data)
+        if stamp < 0:
+            return
+        tick = ns_to_step(stamp, self.tau_ns)
+        if tick < self.tick:
+            return
+        if tick > max(self.tick, self.step) + 1:
+            # the lockstep clock advances one step at a time: a leap is not its tick
+            self.warn.start('bad_clock', f'{self.name}: refused a /clock tick at step {tick} '
+                            f'(this robot is at step {self.step}): not from the lockstep clock')
+            return
+        self.tick = tick
+        if tick == self.step:
+            self._publish(time_msg(self.step * self.tau_ns))   # (re)publish odom(t_step)
+        self._lockstep_advance()
+
+    def _lockstep_advance(self) -> None:
+        """Step while the clock is ahead and the command of the current step is here."""
+        while self.tick > self.step and self.step in self.pending:
+            self._integrate(*self.pending.pop(self.step))
+            self.step += 1
+            self._publish(time_msg(self.step * self.tau_ns))
+
+
+def main(args: Optional[List[str]] = None) -> None:
+    run(RobotSim, args)
+
+
+if __name__ == '__main__':
+    main()
