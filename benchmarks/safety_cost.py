@@ -31,7 +31,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))          # the working tree, not the installed copy
 
 from formation_control.core.control import safety  # noqa: E402
-from formation_control.core.simulation._jit import jitable  # noqa: E402
+from formation_control.core._jit import jitable  # noqa: E402
 from formation_control.core.control.controller import tracking_command  # noqa: E402
 
 # Table I robot, the crossing example's body

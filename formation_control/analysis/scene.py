@@ -27,10 +27,8 @@ def _seconds(stamp: Any) -> float:
     return float(stamp.sec) + 1e-9 * float(stamp.nanosec)
 
 
-def plot_scene(bag: Path, out: Path, instants: Optional[Sequence[float]] = None,
-               count: int = 4) -> Path:
-    """Draw the markers of ``bag`` at ``instants`` [s of the bag] (default: ``count`` evenly
-    spread) into ``out`` (PNG). Raises ValueError when the bag has no markers."""
+def _read_markers(bag: Path) -> Tuple[List[Any], Dict[str, Any], Any]:
+    """The non-empty marker arrays, each robot's last path and the reference path of ``bag``."""
     arrays: List[Any] = []
     paths: Dict[str, Any] = {}
     reference = None
@@ -41,7 +39,55 @@ def plot_scene(bag: Path, out: Path, instants: Optional[Sequence[float]] = None,
             paths[raw.topic.split('/')[1]] = msg
         elif raw.topic == '/formation/reference_path':
             reference = msg
-    arrays = [a for a in arrays if a.markers]
+    return [a for a in arrays if a.markers], paths, reference
+
+
+def _robot_colours(markers: Sequence[Any]) -> Dict[str, Any]:
+    """Each robot's colour by name, from the names and the bodies of one marker array."""
+    colors = {m.text: _rgba(m.color) for m in markers if m.ns == 'names'}
+    bodies = [m for m in markers if m.ns == 'bodies']
+    names = [m for m in markers if m.ns == 'names']
+    for body, label in zip(bodies, names):
+        colors[label.text] = _rgba(body.color)
+    return colors
+
+
+def _arrow(ax: Any, m: Any, lw: float, color: str) -> None:
+    x, y = m.pose.position.x, m.pose.position.y
+    yaw = 2.0 * math.atan2(m.pose.orientation.z, m.pose.orientation.w)
+    ax.annotate('', (x + m.scale.x * math.cos(yaw), y + m.scale.x * math.sin(yaw)),
+                (x, y), arrowprops=dict(arrowstyle='-|>', lw=lw, color=color))
+
+
+def _draw_marker(ax: Any, m: Any, last: bool, violations_drawn: bool) -> bool:
+    """Draw one marker; names and violations only at the ``last`` instant. True once a
+    violation has been drawn (it is labelled once)."""
+    x, y = m.pose.position.x, m.pose.position.y
+    if m.ns == 'formation':
+        ax.plot([p.x for p in m.points], [p.y for p in m.points], color=_rgba(m.color), lw=0.8)
+    elif m.ns == 'slots':      # drawn larger than to scale, to be seen
+        ax.plot(x, y, 'o', mfc='none', mec=_rgba(m.color)[:3], ms=7)
+    elif m.ns == 'bodies':     # to scale (a disc of the wheel base), and a dot
+        ax.add_patch(Circle((x, y), m.scale.x / 2, color=_rgba(m.color)))
+        ax.plot(x, y, 'o', color=_rgba(m.color)[:3], ms=4)
+    elif m.ns == 'headings':
+        _arrow(ax, m, 0.8, 'k')
+    elif m.ns == 'leader':
+        _arrow(ax, m, 1.5, '0.3')
+    elif m.ns == 'names' and last:
+        ax.text(x, y, m.text, fontsize=7, ha='center', va='bottom')
+    elif m.ns == 'violations' and last:
+        ax.plot(x, y, 'X', color=_rgba(m.color)[:3], ms=11,
+                label=None if violations_drawn else 'w_max violation')
+        return True
+    return violations_drawn
+
+
+def plot_scene(bag: Path, out: Path, instants: Optional[Sequence[float]] = None,
+               count: int = 4) -> Path:
+    """Draw the markers of ``bag`` at ``instants`` [s of the bag] (default: ``count`` evenly
+    spread) into ``out`` (PNG). Raises ValueError when the bag has no markers."""
+    arrays, paths, reference = _read_markers(bag)
     if not arrays:
         raise ValueError(f'{bag}: no {MARKERS} in the bag')
     times = [_seconds(a.markers[0].header.stamp) for a in arrays]
@@ -54,39 +100,14 @@ def plot_scene(bag: Path, out: Path, instants: Optional[Sequence[float]] = None,
         ax.plot([p.pose.position.x for p in reference.poses],
                 [p.pose.position.y for p in reference.poses], color='0.75', ls='--', lw=1.0,
                 label='reference path')
-    colors = {m.text: _rgba(m.color) for m in arrays[-1].markers if m.ns == 'names'}
-    bodies = [m for m in arrays[-1].markers if m.ns == 'bodies']
-    names = [m for m in arrays[-1].markers if m.ns == 'names']
-    for body, label in zip(bodies, names):
-        colors[label.text] = _rgba(body.color)
+    colors = _robot_colours(arrays[-1].markers)
     for name, path in sorted(paths.items()):
         ax.plot([p.pose.position.x for p in path.poses], [p.pose.position.y for p in path.poses],
                 lw=0.8, color=colors.get(name, '0.55'), alpha=0.6, label=f'{name} path')
     violations_drawn = False
     for index in chosen:
         for m in arrays[index].markers:
-            x, y = m.pose.position.x, m.pose.position.y
-            yaw = 2.0 * math.atan2(m.pose.orientation.z, m.pose.orientation.w)
-            if m.ns == 'formation':
-                ax.plot([p.x for p in m.points], [p.y for p in m.points], color=_rgba(m.color),
-                        lw=0.8)
-            elif m.ns == 'slots':      # drawn larger than to scale, to be seen
-                ax.plot(x, y, 'o', mfc='none', mec=_rgba(m.color)[:3], ms=7)
-            elif m.ns == 'bodies':     # to scale (a disc of the wheel base), and a dot
-                ax.add_patch(Circle((x, y), m.scale.x / 2, color=_rgba(m.color)))
-                ax.plot(x, y, 'o', color=_rgba(m.color)[:3], ms=4)
-            elif m.ns == 'headings':
-                ax.annotate('', (x + m.scale.x * math.cos(yaw), y + m.scale.x * math.sin(yaw)),
-                            (x, y), arrowprops=dict(arrowstyle='-|>', lw=0.8, color='k'))
-            elif m.ns == 'leader':
-                ax.annotate('', (x + m.scale.x * math.cos(yaw), y + m.scale.x * math.sin(yaw)),
-                            (x, y), arrowprops=dict(arrowstyle='-|>', lw=1.5, color='0.3'))
-            elif m.ns == 'names' and index == chosen[-1]:
-                ax.text(x, y, m.text, fontsize=7, ha='center', va='bottom')
-            elif m.ns == 'violations' and index == chosen[-1]:
-                ax.plot(x, y, 'X', color=_rgba(m.color)[:3], ms=11,
-                        label=None if violations_drawn else 'w_max violation')
-                violations_drawn = True
+            violations_drawn = _draw_marker(ax, m, index == chosen[-1], violations_drawn)
         leader = next((m for m in arrays[index].markers if m.ns == 'leader'), None)
         if leader is not None:
             ax.text(leader.pose.position.x, leader.pose.position.y - 0.6,

@@ -238,6 +238,44 @@ def _next_chunk(data: bytes, start: int) -> Optional[int]:
         pos += 1
 
 
+def _records_of(record: bytes) -> Optional[List[Any]]:
+    """The records of one top-level MCAP record (a chunk holds many), CRC checked; None when it
+    is corrupt (that record only is lost)."""
+    records: List[Any] = []
+    try:
+        for item in StreamReader(io.BytesIO(record), skip_magic=True,
+                                 validate_crcs=True).records:
+            records.append(item)
+    except EndOfFile:
+        pass                          # the end of this one record
+    except Exception:  # noqa: BLE001 - CRC, compression, framing: that record only
+        return None
+    return records
+
+
+def _resolve(schemas: Dict[int, Schema], channels: Dict[int, Channel], found: List[Message],
+             messages: List[RawMessage], msgdefs: Dict[str, str],
+             topic_types: Dict[str, str]) -> int:
+    """Messages of ``found`` with their topic and type into ``messages``; the number whose
+    channel's definition was lost. Channels and schemas come from anywhere in the file (the
+    summary repeats them): a lost chunk that held a channel's first record does not lose that
+    channel's later messages."""
+    for schema in schemas.values():
+        msgdefs.setdefault(schema.name, schema.data.decode(errors='replace'))
+    for channel in channels.values():
+        if channel.schema_id in schemas:
+            topic_types[channel.topic] = schemas[channel.schema_id].name
+    unknown = 0
+    for record in found:
+        known = channels.get(record.channel_id)
+        if known is None or known.topic not in topic_types:
+            unknown += 1
+            continue
+        messages.append(RawMessage(known.topic, topic_types[known.topic], record.log_time,
+                                   bytes(record.data)))
+    return unknown
+
+
 def _read_stream(path: Path, messages: List[RawMessage], msgdefs: Dict[str, str],
                  topic_types: Dict[str, str], records_out: Optional[List[Dict[str, Any]]] = None
                  ) -> str:
@@ -271,17 +309,10 @@ def _read_stream(path: Path, messages: List[RawMessage], msgdefs: Dict[str, str]
         if op == _OP_FOOTER:
             break
         if op in (_OP_SCHEMA, _OP_CHANNEL, _OP_MESSAGE, _OP_CHUNK, _OP_METADATA):
-            records: List[Any] = []
-            try:
-                for record in StreamReader(io.BytesIO(data[pos:end]), skip_magic=True,
-                                           validate_crcs=True).records:
-                    records.append(record)
-            except EndOfFile:
-                pass                          # the end of this one record
-            except Exception:  # a corrupt chunk (CRC, compression, framing): that chunk only
+            records = _records_of(data[pos:end])
+            if records is None:               # a corrupt chunk (CRC, compression, framing)
                 lost += 1
-                records = []
-            for record in records:
+            for record in records or []:
                 if isinstance(record, Schema):
                     schemas[record.id] = record
                 elif isinstance(record, Channel):
@@ -294,21 +325,7 @@ def _read_stream(path: Path, messages: List[RawMessage], msgdefs: Dict[str, str]
                     if info is not None:
                         records_out.append(info)
         pos = end
-    # channels and schemas come from anywhere in the file (the summary repeats them): a lost
-    # chunk that held a channel's first record does not lose that channel's later messages
-    for schema in schemas.values():
-        msgdefs.setdefault(schema.name, schema.data.decode(errors='replace'))
-    for channel in channels.values():
-        if channel.schema_id in schemas:
-            topic_types[channel.topic] = schemas[channel.schema_id].name
-    unknown = 0
-    for record in found:
-        known = channels.get(record.channel_id)
-        if known is None or known.topic not in topic_types:
-            unknown += 1
-            continue
-        messages.append(RawMessage(known.topic, topic_types[known.topic], record.log_time,
-                                   bytes(record.data)))
+    unknown = _resolve(schemas, channels, found, messages, msgdefs, topic_types)
     if unknown:
         notes.append(f'{unknown} messages of a channel whose definition was lost')
     if lost:
@@ -397,6 +414,84 @@ def _yaw(q: Any) -> float:
     return yaw_of(q.x, q.y, q.z, q.w)
 
 
+#: The fields of :class:`RobotTrack` that each kind of message fills, in the order of its rows.
+ODOM_FIELDS = ('t', 'x', 'y', 'theta', 'v', 'omega')
+CMD_FIELDS = ('cmd_t', 'v_cmd', 'omega_cmd')
+WHEEL_FIELDS = ('wheel_t', 'wheel_right', 'wheel_left', 'wheel_right_cmd', 'wheel_left_cmd')
+
+
+class _Tracks:
+    """What :func:`read_bag` collects, message by message: rows per robot, the diagnostics and
+    the reference path."""
+
+    def __init__(self) -> None:
+        self.odom: Dict[str, List[Tuple[float, ...]]] = {}
+        self.cmd: Dict[str, List[Tuple[float, ...]]] = {}
+        self.wheel_rows: Dict[str, Dict[float, List[float]]] = {}   # stamp -> r, l, r cmd, l cmd
+        self.diagnostics: List[DiagnosticSample] = []
+        self.reference_start: Optional[float] = None
+        self.reference_path = np.empty((0, 2))
+
+    def add(self, m: RawMessage, msg: Any, robot: str, kind: str) -> None:
+        """One decoded message of ``robot``'s topic ``kind`` (or a formation-wide topic)."""
+        if m.topic == REFERENCE_PATH and hasattr(msg, 'poses'):
+            self.reference_start = _seconds(msg.header.stamp)
+            self.reference_path = np.array([(p.pose.position.x, p.pose.position.y)
+                                            for p in msg.poses], dtype=float).reshape(-1, 2)
+        elif m.topic == '/diagnostics' and hasattr(msg, 'status'):
+            t = _seconds(msg.header.stamp)
+            for s in msg.status:
+                self.diagnostics.append(DiagnosticSample(
+                    t, s.name, int(s.level), s.message, {kv.key: kv.value for kv in s.values}))
+        elif kind == 'odom' and hasattr(msg, 'pose'):
+            p, tw = msg.pose.pose, msg.twist.twist
+            self.odom.setdefault(robot, []).append((_seconds(msg.header.stamp), p.position.x,
+                                                    p.position.y, _yaw(p.orientation),
+                                                    tw.linear.x, tw.angular.z))
+        elif kind == 'cmd_vel' and (hasattr(msg, 'linear') or hasattr(msg, 'twist')):
+            twist = msg.twist if hasattr(msg, 'twist') else msg
+            t = _seconds(msg.header.stamp) if hasattr(msg, 'header') else m.log_time * 1e-9
+            self.cmd.setdefault(robot, []).append((t, twist.linear.x, twist.angular.z))
+        elif kind in ('joint_states', 'wheel_commands') and hasattr(msg, 'velocity'):
+            self._wheels(robot, kind, msg)
+
+    def _wheels(self, robot: str, kind: str, msg: Any) -> None:
+        t = _seconds(msg.header.stamp)
+        speeds = dict(zip(msg.name, msg.velocity))
+        row = self.wheel_rows.setdefault(robot, {}).setdefault(t, [math.nan] * 4)
+        if 'wheel_right_joint' in speeds:       # names as a URDF has them
+            first = 0 if kind == 'joint_states' else 2
+            row[first] = speeds['wheel_right_joint']
+            row[first + 1] = speeds.get('wheel_left_joint', math.nan)
+        elif kind == 'joint_states':            # older bags: applied r, l, commanded r, l
+            vel = list(msg.velocity) + [math.nan] * 4
+            row[:] = vel[:4]
+
+    def robots(self) -> Dict[str, RobotTrack]:
+        """A :class:`RobotTrack` per robot, each array in time order, repeated stamps dropped."""
+        wheels = {robot: [(t, *row) for t, row in rows.items()]
+                  for robot, rows in self.wheel_rows.items()}
+        out = {}
+        for name in sorted(set(self.odom) | set(self.cmd) | set(wheels)):
+            columns: Dict[str, np.ndarray] = {}
+            for fields_, rows in ((ODOM_FIELDS, self.odom), (CMD_FIELDS, self.cmd),
+                                  (WHEEL_FIELDS, wheels)):
+                columns.update(zip(fields_, _dedupe(_columns(rows.get(name, []),
+                                                             len(fields_)))))
+            out[name] = RobotTrack(name=name, **columns)
+        return out
+
+
+def _skipped_topics(raw: _RawBag, store: Typestore, failed: Dict[str, str]) -> Dict[str, str]:
+    """The topics whose type cannot be decoded, with why."""
+    skipped = {topic: f'{msgtype}: {failed[msgtype]}' for topic, msgtype in
+               raw.topic_types.items() if msgtype in failed}
+    for topic, msgtype in raw.topic_types.items():
+        if msgtype not in store.types and topic not in skipped:
+            skipped[topic] = f'{msgtype}: unknown message type (no definition in the bag)'
+    return skipped
+
+
 def read_bag(path: Path, progress: Optional[Callable[[int, int], None]] = None) -> Bag:
     """Read a bag directory or a lone ``.mcap`` into per-robot arrays (see :class:`RobotTrack`).
 
@@ -406,19 +501,9 @@ def read_bag(path: Path, progress: Optional[Callable[[int, int], None]] = None) 
     path = Path(path)
     raw = read_raw(path)
     store, failed = _decoder(raw.msgdefs)
-    skipped = {topic: f'{msgtype}: {failed[msgtype]}' for topic, msgtype in
-               raw.topic_types.items() if msgtype in failed}
-    for topic, msgtype in raw.topic_types.items():
-        if msgtype not in store.types and topic not in skipped:
-            skipped[topic] = f'{msgtype}: unknown message type (no definition in the bag)'
+    skipped = _skipped_topics(raw, store, failed)
     counts: Dict[str, int] = {t: 0 for t in raw.topic_types}
-    odom: Dict[str, List[Tuple[float, ...]]] = {}
-    cmd: Dict[str, List[Tuple[float, ...]]] = {}
-    wheels: Dict[str, List[Tuple[float, ...]]] = {}
-    wheel_rows: Dict[str, Dict[float, List[float]]] = {}    # robot -> stamp -> r, l, r cmd, l cmd
-    diagnostics: List[DiagnosticSample] = []
-    reference_start: Optional[float] = None
-    reference_path = np.empty((0, 2))
+    tracks = _Tracks()
     total = len(raw.messages)
     every = max(1, total // 50)
     for n, m in enumerate(raw.messages):
@@ -429,54 +514,18 @@ def read_bag(path: Path, progress: Optional[Callable[[int, int], None]] = None) 
         if (named is None and m.topic not in ('/diagnostics', REFERENCE_PATH)) or \
                 m.topic in skipped:
             continue
-        robot = named or ''
         try:
             msg = deserialize(store, m.data, m.msgtype)
         except Exception as exc:  # one corrupt message: note the topic, keep the rest
             skipped.setdefault(m.topic, f'{m.msgtype}: undecodable message ({exc})')
             continue
-        if m.topic == REFERENCE_PATH and hasattr(msg, 'poses'):
-            reference_start = _seconds(msg.header.stamp)
-            reference_path = np.array([(p.pose.position.x, p.pose.position.y)
-                                       for p in msg.poses], dtype=float).reshape(-1, 2)
-        elif m.topic == '/diagnostics' and hasattr(msg, 'status'):
-            t = _seconds(msg.header.stamp)
-            for s in msg.status:
-                diagnostics.append(DiagnosticSample(t, s.name, int(s.level), s.message,
-                                                    {kv.key: kv.value for kv in s.values}))
-        elif kind == 'odom' and hasattr(msg, 'pose'):
-            p, tw = msg.pose.pose, msg.twist.twist
-            odom.setdefault(robot, []).append((_seconds(msg.header.stamp), p.position.x,
-                                               p.position.y, _yaw(p.orientation),
-                                               tw.linear.x, tw.angular.z))
-        elif kind == 'cmd_vel' and (hasattr(msg, 'linear') or hasattr(msg, 'twist')):
-            twist = msg.twist if hasattr(msg, 'twist') else msg
-            t = _seconds(msg.header.stamp) if hasattr(msg, 'header') else m.log_time * 1e-9
-            cmd.setdefault(robot, []).append((t, twist.linear.x, twist.angular.z))
-        elif kind in ('joint_states', 'wheel_commands') and hasattr(msg, 'velocity'):
-            t = _seconds(msg.header.stamp)
-            speeds = dict(zip(msg.name, msg.velocity))
-            row = wheel_rows.setdefault(robot, {}).setdefault(t, [math.nan] * 4)
-            if 'wheel_right_joint' in speeds:       # names as a URDF has them
-                first = 0 if kind == 'joint_states' else 2
-                row[first] = speeds['wheel_right_joint']
-                row[first + 1] = speeds.get('wheel_left_joint', math.nan)
-            elif kind == 'joint_states':            # older bags: applied r, l, commanded r, l
-                vel = list(msg.velocity) + [math.nan] * 4
-                row[:] = vel[:4]
+        tracks.add(m, msg, named or '', kind)
     if progress is not None:
         progress(total, total)
-    for robot, rows in wheel_rows.items():
-        wheels[robot] = [(t, *row) for t, row in rows.items()]
-    robots = {}
-    for name in sorted(set(odom) | set(cmd) | set(wheels)):
-        o = _dedupe(_columns(odom.get(name, []), 6))
-        c = _dedupe(_columns(cmd.get(name, []), 3))
-        w = _dedupe(_columns(wheels.get(name, []), 5))
-        robots[name] = RobotTrack(name, *o, *c, *w)
     topics = {t: TopicSummary(t, raw.topic_types[t], counts.get(t, 0)) for t in raw.topic_types}
-    return Bag(path, topics, robots, diagnostics, raw.truncated, raw.reason, skipped,
-               raw.metadata, reference_start, reference_path, custom_data_of(raw))
+    return Bag(path, topics, tracks.robots(), tracks.diagnostics, raw.truncated, raw.reason,
+               skipped, raw.metadata, tracks.reference_start, tracks.reference_path,
+               custom_data_of(raw))
 
 
 def _robot_topic(topic: str) -> Tuple[Optional[str], str]:

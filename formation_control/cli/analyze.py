@@ -28,6 +28,8 @@ from typing import TYPE_CHECKING, Any, Dict, List, Optional, Tuple
 from formation_control.cli.common import ProgressBar, fail, load_or_exit
 
 if TYPE_CHECKING:
+    from formation_control.analysis.compare import Comparison
+    from formation_control.analysis.metrics import Analysis
     from formation_control.bag.reader import Bag
     from formation_control.core.config.scenario import Scenario
 
@@ -71,13 +73,7 @@ def main(argv: Optional[List[str]] = None) -> int:
     from formation_control.analysis.metrics import analyze_bag
     from formation_control.analysis.provenance import config_mismatch, run_description
     from formation_control.analysis.report import ReportContext, render_markdown
-    from formation_control.bag.reader import BagReadError, read_bag
-    try:
-        progress = ProgressBar(f'{PROG}: reading')
-        bag = read_bag(Path(args.bag), progress=progress)
-        base_bag = read_bag(Path(args.baseline)) if args.baseline else None
-    except BagReadError as exc:
-        fail(PROG, str(exc))
+    bag, base_bag = _read_bags(args)
     if not bag.robots:
         print(f'{PROG}: warning: no robot topics in {args.bag}', file=sys.stderr)
     context = ReportContext(run=run_description(bag))
@@ -100,16 +96,7 @@ def main(argv: Optional[List[str]] = None) -> int:
     context.checker = _checker_summary(Path(args.bag))
     out = Path(args.out) if args.out else Path(str(Path(args.bag)).rstrip('/') + '_report')
     out.mkdir(parents=True, exist_ok=True)
-    figures: List[str] = []
-    if not args.no_plots and bag.robots:
-        from formation_control.analysis.plots import plot_all
-        figures = [p.name for p in plot_all(analysis, out)]
-        if '/formation/markers' in bag.topics:
-            from formation_control.analysis.scene import plot_scene
-            try:
-                figures.append(plot_scene(Path(args.bag), out / 'scene.png').name)
-            except ValueError as exc:       # markers topic without a marker in it
-                print(f'{PROG}: no scene figure: {exc}', file=sys.stderr)
+    figures = _figures(args, bag, analysis, out) if not args.no_plots and bag.robots else []
     summary = analysis.to_dict()
     summary['figures'] = figures
     summary['config'] = context.config
@@ -133,21 +120,52 @@ def main(argv: Optional[List[str]] = None) -> int:
              if bad else 'none'))
     print(f'{PROG}: wrote {out / "summary.json"}, {out / "report.md"}'
           + (f' and {len(figures)} figures' if figures else ''))
-    if comparison is not None:
-        for r in comparison.robots.values():
-            if not r.judged:
-                print(f'{PROG}: {r.name}: not judged, {r.reason}')
-                continue
-            print(f'{PROG}: {r.name}: max |D - D_baseline| = {r.max_abs_D_difference:.4f} m '
-                  f'after t = {r.settle_time:.1f} s, limit {r.limit:.4f} m '
-                  f'({comparison.factor:g} b_D): ' + ('ok' if r.within else 'EXCEEDED'))
-        if not comparison.judged:
-            print(f'{PROG}: the runs are too short to judge any robot against the baseline',
-                  file=sys.stderr)
-            return 1
-        if not comparison.within:
-            print(f'{PROG}: the run left the baseline band', file=sys.stderr)
-            return 1
+    return 0 if comparison is None else _comparison_status(comparison)
+
+
+def _read_bags(args: argparse.Namespace) -> Tuple['Bag', Optional['Bag']]:
+    """The bag and the ``--baseline`` bag (exit 2 with one line when either is unreadable)."""
+    from formation_control.bag.reader import BagReadError, read_bag
+    try:
+        progress = ProgressBar(f'{PROG}: reading')
+        bag = read_bag(Path(args.bag), progress=progress)
+        base_bag = read_bag(Path(args.baseline)) if args.baseline else None
+    except BagReadError as exc:
+        fail(PROG, str(exc))
+    return bag, base_bag
+
+
+def _figures(args: argparse.Namespace, bag: 'Bag', analysis: 'Analysis',
+             out: Path) -> List[str]:
+    """The figures written into ``out`` (names): the metrics' and, with markers, the scene."""
+    from formation_control.analysis.plots import plot_all
+    figures = [p.name for p in plot_all(analysis, out)]
+    if '/formation/markers' in bag.topics:
+        from formation_control.analysis.scene import plot_scene
+        try:
+            figures.append(plot_scene(Path(args.bag), out / 'scene.png').name)
+        except ValueError as exc:       # markers topic without a marker in it
+            print(f'{PROG}: no scene figure: {exc}', file=sys.stderr)
+    return figures
+
+
+def _comparison_status(comparison: 'Comparison') -> int:
+    """One line per robot against the baseline; 1 when a robot left the band or none could be
+    judged, else 0."""
+    for r in comparison.robots.values():
+        if not r.judged:
+            print(f'{PROG}: {r.name}: not judged, {r.reason}')
+            continue
+        print(f'{PROG}: {r.name}: max |D - D_baseline| = {r.max_abs_D_difference:.4f} m '
+              f'after t = {r.settle_time:.1f} s, limit {r.limit:.4f} m '
+              f'({comparison.factor:g} b_D): ' + ('ok' if r.within else 'EXCEEDED'))
+    if not comparison.judged:
+        print(f'{PROG}: the runs are too short to judge any robot against the baseline',
+              file=sys.stderr)
+        return 1
+    if not comparison.within:
+        print(f'{PROG}: the run left the baseline band', file=sys.stderr)
+        return 1
     return 0
 
 

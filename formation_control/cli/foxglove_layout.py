@@ -21,6 +21,24 @@ from formation_control.core.reference.feasibility import check_scenario
 from formation_control.core.config.scenario import Scenario
 
 
+def _scene_panel(topics: Dict[str, Any]) -> Dict[str, Any]:
+    """The 3D panel: the world frame from above, the grid, and ``topics`` shown."""
+    return {
+        'followTf': 'world',
+        'followMode': 'follow-none',
+        'cameraState': {'perspective': False, 'distance': 40.0, 'phi': 0.0,
+                        'thetaOffset': 0.0, 'target': [0, 0, 0],
+                        'targetOffset': [0, 0, 0], 'targetOrientation': [0, 0, 0, 1],
+                        'fovy': 45, 'near': 0.1, 'far': 5000},
+        'scene': {'transforms': {'showLabel': False, 'axisScale': 0.3}},
+        'transforms': {},
+        'topics': topics,
+        'layers': {'grid': {'layerId': 'foxglove.Grid', 'visible': True,
+                            'frameId': 'world', 'size': 40, 'divisions': 40,
+                            'lineWidth': 0.5, 'color': '#248eff33'}},
+    }
+
+
 def layout(scenario: Scenario) -> Dict[str, Any]:
     """The layout document for ``scenario`` (followers, w_max, b_D)."""
     followers = list(scenario.follower_names)
@@ -43,20 +61,7 @@ def layout(scenario: Scenario) -> Dict[str, Any]:
                          'label': label, 'timestampMethod': 'headerStamp'})
     return {
         'configById': {
-            '3D!formation': {
-                'followTf': 'world',
-                'followMode': 'follow-none',
-                'cameraState': {'perspective': False, 'distance': 40.0, 'phi': 0.0,
-                                'thetaOffset': 0.0, 'target': [0, 0, 0],
-                                'targetOffset': [0, 0, 0], 'targetOrientation': [0, 0, 0, 1],
-                                'fovy': 45, 'near': 0.1, 'far': 5000},
-                'scene': {'transforms': {'showLabel': False, 'axisScale': 0.3}},
-                'transforms': {},
-                'topics': topics,
-                'layers': {'grid': {'layerId': 'foxglove.Grid', 'visible': True,
-                                    'frameId': 'world', 'size': 40, 'divisions': 40,
-                                    'lineWidth': 0.5, 'color': '#248eff33'}},
-            },
+            '3D!formation': _scene_panel(topics),
             'Plot!omega': {
                 'title': f'omega_cmd [rad/s] (w_max = {w_max:g} rad/s)',
                 'paths': omega, 'showLegend': True, 'legendDisplay': 'floating',

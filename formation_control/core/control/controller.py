@@ -10,7 +10,7 @@ import math
 from dataclasses import dataclass
 from typing import NamedTuple, Optional, Tuple
 
-from formation_control.core.simulation._jit import jitable
+from formation_control.core._jit import jitable
 
 #: D [m] below which the robot is at its goal: v = omega = 0 and the memory is cleared
 #: (the singular point of (4)).

@@ -9,7 +9,7 @@ import math
 from dataclasses import dataclass, field
 from typing import List, Tuple
 
-from formation_control.core.simulation._jit import jitable
+from formation_control.core._jit import jitable
 
 #: |omega| below which the exact step of (34) is taken as a straight line [rad/s].
 STRAIGHT_LINE_OMEGA = 1e-9

@@ -34,7 +34,7 @@ from typing import Callable, List, Tuple
 import numpy as np
 from numpy.typing import NDArray
 
-from formation_control.core.simulation._jit import drop_stale_cache, jitable
+from formation_control.core._jit import drop_stale_cache, jitable
 from formation_control.core.control.kinematics import unicycle_step
 from formation_control.core.inputs.stamps import yaw_of, yaw_quaternion
 
@@ -146,11 +146,37 @@ def safety_filter(v_nominal: float, omega_nominal: float, x: float, y: float, th
         box keeps every barrier exactly and comes back unchanged).
     """
     ux, uy = math.cos(theta), math.sin(theta)
+    rows, used, gap = _barrier_rows(x, y, theta, neighbours, count, robot_radius, lookahead,
+                                    gamma, sensing_range, tau)
+    v0 = min(max(v_nominal, -v_max), v_max)
+    w0 = min(max(omega_nominal, -omega_max), omega_max)
+    if used == 0:
+        return float(v0), float(w0), gap, 0
+    low, high = _exact_interval(theta, w0, rows, used, lookahead, v_max, tau)
+    if low <= v0 <= high:                       # the nominal command keeps every barrier
+        return float(v0), float(w0), gap, 0
+    a, b, cuts = _box_projection(ux, uy, v0, w0, rows, used, lookahead, v_max, omega_max, tau)
+    v = min(max(a, -v_max), v_max)
+    omega = min(max(b / lookahead, -omega_max), omega_max)
+    # step 2: the exact displacement over the step
+    for attempt in range(OMEGA_HALVINGS + 1):
+        low, high = _exact_interval(theta, omega, rows, used, lookahead, v_max, tau)
+        if low <= high:
+            return float(min(max(v, low), high)), float(omega), gap, max(cuts, 1)
+        omega = 0.0 if attempt == OMEGA_HALVINGS - 1 else 0.5 * omega
+    return 0.0, 0.0, gap, max(cuts, 1)
+
+
+@jitable
+def _barrier_rows(x: float, y: float, theta: float, neighbours: NDArray[np.float64],
+                  count: int, robot_radius: float, lookahead: float, gamma: float,
+                  sensing_range: float, tau: float) -> Tuple[NDArray[np.float64], int, float]:
+    """The barrier rows (n_x, n_y, right-hand side c: n . dp >= c) of the neighbours in range,
+    how many there are, and the smallest look-ahead gap h [m] (inf: none in range)."""
+    ux, uy = math.cos(theta), math.sin(theta)
     px, py = x + lookahead * ux, y + lookahead * uy
     safe = 2.0 * (robot_radius + lookahead)
     rate = gamma * tau
-    b_max = lookahead * omega_max
-    # barrier rows: n_x, n_y, right-hand side c (n . dp >= c)
     rows = np.empty((max(count, 1), 3))
     used = 0
     gap = math.inf
@@ -171,14 +197,16 @@ def safety_filter(v_nominal: float, omega_nominal: float, x: float, y: float, th
         rows[used, 1] = ny
         rows[used, 2] = -0.5 * rate * max(h, 0.0)
         used += 1
-    v0 = min(max(v_nominal, -v_max), v_max)
-    w0 = min(max(omega_nominal, -omega_max), omega_max)
-    if used == 0:
-        return float(v0), float(w0), gap, 0
-    low, high = _exact_interval(theta, w0, rows, used, lookahead, v_max, tau)
-    if low <= v0 <= high:                       # the nominal command keeps every barrier
-        return float(v0), float(w0), gap, 0
-    # step 1: the box in z = (v, l omega), cut by the linearised barriers
+    return rows, used, gap
+
+
+@jitable
+def _box_projection(ux: float, uy: float, v0: float, w0: float, rows: NDArray[np.float64],
+                    used: int, lookahead: float, v_max: float, omega_max: float,
+                    tau: float) -> Tuple[float, float, int]:
+    """Step 1: the point (v [m/s], l omega [m/s]) nearest the clipped nominal command in the
+    box of (3) cut by the linearised barriers, and how many barriers cut the box."""
+    b_max = lookahead * omega_max
     poly = np.empty((4 + used + 1, 2))
     other = np.empty((4 + used + 1, 2))
     poly[0, 0], poly[0, 1] = v_max, -b_max
@@ -205,15 +233,7 @@ def safety_filter(v_nominal: float, omega_nominal: float, x: float, y: float, th
         a, b = a0, b0
     else:
         a, b = _nearest_on_polygon(poly, vertices, a0, b0)
-    v = min(max(a, -v_max), v_max)
-    omega = min(max(b / lookahead, -omega_max), omega_max)
-    # step 2: the exact displacement over the step
-    for attempt in range(OMEGA_HALVINGS + 1):
-        low, high = _exact_interval(theta, omega, rows, used, lookahead, v_max, tau)
-        if low <= high:
-            return float(min(max(v, low), high)), float(omega), gap, max(cuts, 1)
-        omega = 0.0 if attempt == OMEGA_HALVINGS - 1 else 0.5 * omega
-    return 0.0, 0.0, gap, max(cuts, 1)
+    return a, b, cuts
 
 
 @jitable
@@ -242,7 +262,7 @@ def _exact_interval(theta: float, omega: float, rows: NDArray[np.float64], used:
 
 FilterFunction = Callable[..., Tuple[float, float, float, int]]
 #: The modules whose functions the compiled filter inlines.
-FILTER_SOURCES = ('safety.py', 'kinematics.py', '_jit.py')
+FILTER_SOURCES = ('control/safety.py', 'control/kinematics.py', 'inputs/stamps.py', '_jit.py')
 _COMPILED: List[FilterFunction] = []
 
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 import math
 from typing import Any, Optional, Sequence, Tuple
 
-from formation_control.core.simulation._jit import jitable
+from formation_control.core._jit import jitable
 from formation_control.core.config.errors import ParameterError
 from formation_control.core.config.scenario import Slot
 

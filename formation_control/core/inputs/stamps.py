@@ -9,7 +9,7 @@ from __future__ import annotations
 import math
 from typing import Tuple
 
-from formation_control.core.simulation._jit import jitable
+from formation_control.core._jit import jitable
 
 #: Nanoseconds per second.
 NS_PER_S = 1_000_000_000

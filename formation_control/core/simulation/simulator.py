@@ -18,7 +18,7 @@ from typing import Any, Callable, Dict, List, Optional, Sequence, Tuple
 import numpy as np
 from numpy.typing import NDArray
 
-from formation_control.core.simulation._jit import drop_stale_cache
+from formation_control.core._jit import drop_stale_cache
 from formation_control.core.control.controller import tracking_command
 from formation_control.core.inputs.episodes import Episode, episodes_of, LimitSummary
 from formation_control.core.reference.feasibility import FeasibilityReport, check_scenario
@@ -36,9 +36,10 @@ from numba import njit, prange
 
 
 #: The modules whose functions the kernels inline (their change must recompile the kernels).
-KERNEL_SOURCES = ('sim.py', 'controller.py', 'kinematics.py', 'formation.py', 'safety.py',
-                  'stamps.py', '_jit.py')
-drop_stale_cache(__file__, 'sim._kernel', KERNEL_SOURCES)
+KERNEL_SOURCES = ('simulation/simulator.py', 'control/controller.py', 'control/kinematics.py',
+                  'control/slots.py', 'control/safety.py', 'inputs/stamps.py',
+                  '_jit.py')
+drop_stale_cache(__file__, 'simulator.', KERNEL_SOURCES)
 
 #: Columns of the recorded history, in order (units: m, m, rad, m/s, rad/s, m/s, rad/s, m, rad,
 #: rad/s, rad/s, flag). ``*_cmd`` are before the wheel clamp; wheel speeds are the commanded ones.
@@ -54,6 +55,112 @@ STATS = ('max_abs_v', 'max_abs_omega_cmd', 'omega_violation_steps', 'omega_viola
 #: sensing range [m] (see :class:`formation_control.core.config.scenario.SafetyParams`).
 SAFETY_COLUMNS = ('enabled', 'robot_radius', 'lookahead', 'gamma', 'sensing_range')
 _NSTAT = len(STATS)
+
+
+#: Each stat's column in ``stats`` (the kernels index by these; Python code by name).
+(_MAX_ABS_V, _MAX_ABS_OMEGA_CMD, _VIOLATION_STEPS, _VIOLATION_EPISODES, _FIRST_VIOLATION,
+ _SATURATION_STEPS, _MAX_D_AFTER_SETTLE, _LAST_D_ABOVE, _LAST_E_THETA_ABOVE, _FINAL_D,
+ _FINAL_E_THETA, _SAFETY_ACTIVE, _MIN_SEPARATION) = range(len(STATS))
+
+
+@njit(cache=True, nogil=True)
+def _command(k: int, i: int, first: int, last: int, state: NDArray[np.float64],
+             memory: NDArray[np.float64], leader_of: NDArray[np.int64],
+             slot_r: NDArray[np.float64], slot_a: NDArray[np.float64],
+             ref_row: NDArray[np.int64], ref_x: NDArray[np.float64], ref_y: NDArray[np.float64],
+             robot: NDArray[np.float64], tau: float, safety: NDArray[np.float64],
+             neighbours: NDArray[np.float64],
+             stats: NDArray[np.float64]) -> Tuple[float, float, float, float]:
+    """Robot ``i``'s command at t_k from the poses at t_k: (v_cmd [m/s], omega_cmd [rad/s], D
+    [m], e_theta [rad]); the estimate (7) carried in ``memory``; through the barrier filter
+    when its safety row says so (counted in ``safety_active_steps``)."""
+    lead = leader_of[i]
+    if lead < 0:
+        gx = ref_x[ref_row[i], k]
+        gy = ref_y[ref_row[i], k]
+    else:
+        gx, gy = slot_goal(state[lead, 0], state[lead, 1], state[lead, 2], slot_r[i],
+                           slot_a[i])
+    v_cmd, w_cmd, dist, e_th, th_d, _ = tracking_command(
+        gx, gy, state[i, 0], state[i, 1], state[i, 2], memory[i], robot[i, 3],
+        robot[i, 4], robot[i, 5], robot[i, 6], robot[i, 7], tau)
+    memory[i] = th_d
+    if lead >= 0 and safety[i, 0] > 0.0:
+        m = 0
+        for j in range(first, last):
+            if j != i and leader_of[j] == lead:
+                neighbours[m, 0] = state[j, 0]
+                neighbours[m, 1] = state[j, 1]
+                neighbours[m, 2] = wire_heading(state[j, 2])
+                m += 1
+        v_safe, w_safe, _, _ = safety_filter(
+            v_cmd, w_cmd, state[i, 0], state[i, 1], wire_heading(state[i, 2]),
+            neighbours, m,
+            safety[i, 1], safety[i, 2], safety[i, 3], safety[i, 4], robot[i, 3],
+            robot[i, 4], tau)
+        if v_safe != v_cmd or w_safe != w_cmd:
+            stats[i, _SAFETY_ACTIVE] += 1.0
+        v_cmd, w_cmd = v_safe, w_safe
+    return v_cmd, w_cmd, dist, e_th
+
+
+@njit(cache=True, nogil=True)
+def _record(history: NDArray[np.float64], row: int, i: int, state: NDArray[np.float64],
+            v_cmd: float, w_cmd: float, v: float, w: float, dist: float, e_th: float,
+            wr: float, wl: float, sat: bool) -> None:
+    """One row of robot ``i``'s history, in the order of :data:`COLUMNS`."""
+    history[row, i, 0] = state[i, 0]
+    history[row, i, 1] = state[i, 1]
+    history[row, i, 2] = state[i, 2]
+    history[row, i, 3] = v_cmd
+    history[row, i, 4] = w_cmd
+    history[row, i, 5] = v
+    history[row, i, 6] = w
+    history[row, i, 7] = dist
+    history[row, i, 8] = e_th
+    history[row, i, 9] = wr
+    history[row, i, 10] = wl
+    history[row, i, 11] = 1.0 if sat else 0.0
+
+
+@njit(cache=True, nogil=True)
+def _accumulate(s: NDArray[np.float64], k: int, v: float, w_cmd: float, dist: float,
+                e_th: float, sat: bool, omega_max: float, settle_step: int, bound_D: float,
+                bound_e: float, was_violating: bool) -> bool:
+    """Robot's stats ``s`` (:data:`STATS`) after step k; whether |omega_cmd| > w_max now."""
+    s[_MAX_ABS_V] = max(s[_MAX_ABS_V], abs(v))
+    s[_MAX_ABS_OMEGA_CMD] = max(s[_MAX_ABS_OMEGA_CMD], abs(w_cmd))
+    violation = abs(w_cmd) > omega_max
+    if violation:
+        s[_VIOLATION_STEPS] += 1.0
+        if not was_violating:
+            s[_VIOLATION_EPISODES] += 1.0
+        if s[_FIRST_VIOLATION] < 0.0:
+            s[_FIRST_VIOLATION] = k
+    if sat:
+        s[_SATURATION_STEPS] += 1.0
+    if k >= settle_step:
+        s[_MAX_D_AFTER_SETTLE] = max(s[_MAX_D_AFTER_SETTLE], dist)
+    if dist > bound_D:
+        s[_LAST_D_ABOVE] = k
+    if abs(e_th) > bound_e:
+        s[_LAST_E_THETA_ABOVE] = k
+    s[_FINAL_D] = dist
+    s[_FINAL_E_THETA] = e_th
+    return violation
+
+
+@njit(cache=True, nogil=True)
+def _closest(s: NDArray[np.float64], i: int, last: int, lead: int,
+             leader_of: NDArray[np.int64], state: NDArray[np.float64]) -> None:
+    """``min_separation``: robot ``i``'s closest centre distance [m] so far to the followers of
+    its leader after it in the layout."""
+    for j in range(i + 1, last):
+        if leader_of[j] == lead:
+            dx = state[i, 0] - state[j, 0]
+            dy = state[i, 1] - state[j, 1]
+            if dx * dx + dy * dy < s[_MIN_SEPARATION] * s[_MIN_SEPARATION]:
+                s[_MIN_SEPARATION] = math.hypot(dx, dy)
 
 
 @njit(cache=True, nogil=True)
@@ -82,78 +189,20 @@ def _kernel(first: int, last: int, state: NDArray[np.float64], memory: NDArray[n
     neighbours = np.zeros((last - first, 4))
     for k in range(k_begin, k_end):
         for i in range(first, last):
-            lead = leader_of[i]
-            if lead < 0:
-                gx = ref_x[ref_row[i], k]
-                gy = ref_y[ref_row[i], k]
-            else:
-                gx, gy = slot_goal(state[lead, 0], state[lead, 1], state[lead, 2], slot_r[i],
-                                   slot_a[i])
-            v_cmd, w_cmd, dist, e_th, th_d, _ = tracking_command(
-                gx, gy, state[i, 0], state[i, 1], state[i, 2], memory[i], robot[i, 3],
-                robot[i, 4], robot[i, 5], robot[i, 6], robot[i, 7], tau)
-            memory[i] = th_d
-            if lead >= 0 and safety[i, 0] > 0.0:
-                m = 0
-                for j in range(first, last):
-                    if j != i and leader_of[j] == lead:
-                        neighbours[m, 0] = state[j, 0]
-                        neighbours[m, 1] = state[j, 1]
-                        neighbours[m, 2] = wire_heading(state[j, 2])
-                        m += 1
-                v_safe, w_safe, _, _ = safety_filter(
-                    v_cmd, w_cmd, state[i, 0], state[i, 1], wire_heading(state[i, 2]),
-                    neighbours, m,
-                    safety[i, 1], safety[i, 2], safety[i, 3], safety[i, 4], robot[i, 3],
-                    robot[i, 4], tau)
-                if v_safe != v_cmd or w_safe != w_cmd:
-                    stats[i, 11] += 1.0
-                v_cmd, w_cmd = v_safe, w_safe
+            v_cmd, w_cmd, dist, e_th = _command(k, i, first, last, state, memory, leader_of,
+                                                slot_r, slot_a, ref_row, ref_x, ref_y, robot,
+                                                tau, safety, neighbours, stats)
             v, w, wr, wl, sat = clamp_wheels(v_cmd, w_cmd, robot[i, 0], robot[i, 1], robot[i, 2])
             applied[i - first, 0] = v
             applied[i - first, 1] = w
             if stride > 0 and k % stride == 0:
-                row = k // stride
-                history[row, i, 0] = state[i, 0]
-                history[row, i, 1] = state[i, 1]
-                history[row, i, 2] = state[i, 2]
-                history[row, i, 3] = v_cmd
-                history[row, i, 4] = w_cmd
-                history[row, i, 5] = v
-                history[row, i, 6] = w
-                history[row, i, 7] = dist
-                history[row, i, 8] = e_th
-                history[row, i, 9] = wr
-                history[row, i, 10] = wl
-                history[row, i, 11] = 1.0 if sat else 0.0
-            s = stats[i]
-            s[0] = max(s[0], abs(v))
-            s[1] = max(s[1], abs(w_cmd))
-            violation = abs(w_cmd) > robot[i, 4]
-            if violation:
-                s[2] += 1.0
-                if not prev_violation[i]:
-                    s[3] += 1.0
-                if s[4] < 0.0:
-                    s[4] = k
-            prev_violation[i] = violation
-            if sat:
-                s[5] += 1.0
-            if k >= settle_step[i]:
-                s[6] = max(s[6], dist)
-            if dist > bound_D[i]:
-                s[7] = k
-            if abs(e_th) > bound_e[i]:
-                s[8] = k
-            s[9] = dist
-            s[10] = e_th
-            if track_separation and lead >= 0:
-                for j in range(i + 1, last):
-                    if leader_of[j] == lead:
-                        dx = state[i, 0] - state[j, 0]
-                        dy = state[i, 1] - state[j, 1]
-                        if dx * dx + dy * dy < s[12] * s[12]:
-                            s[12] = math.hypot(dx, dy)
+                _record(history, k // stride, i, state, v_cmd, w_cmd, v, w, dist, e_th, wr, wl,
+                        sat)
+            prev_violation[i] = _accumulate(stats[i], k, v, w_cmd, dist, e_th, sat,
+                                            robot[i, 4], settle_step[i], bound_D[i],
+                                            bound_e[i], prev_violation[i])
+            if track_separation and leader_of[i] >= 0:
+                _closest(stats[i], i, last, leader_of[i], leader_of, state)
         if k == steps:
             break
         for i in range(first, last):
@@ -213,31 +262,40 @@ class SimResult:
         """History of one column, shape (rows, robots)."""
         return self.history[:, :, COLUMNS.index(name)]
 
+    def stats_of(self, robot: int) -> Dict[str, float]:
+        """Robot ``robot``'s statistics by name (:data:`STATS`)."""
+        return {name: float(value) for name, value in zip(STATS, self.stats[robot])}
+
     def summary(self) -> Dict[str, Dict[str, Any]]:
         """Per-robot summary (JSON-ready): limits, maxima, violations, bounds, settle times."""
         out: Dict[str, Dict[str, Any]] = {}
         for i, name in enumerate(self.names):
-            s = self.stats[i]
-            first = None if s[4] < 0 else round(float(s[4]) * self.tau, 9)
+            s = self.stats_of(i)
+            step = s['first_omega_violation_step']
+            first = None if step < 0 else round(step * self.tau, 9)
             settle = float(self.settle_time[i])
-            limits = LimitSummary(self.omega_max, float(s[1]), int(s[2]),
-                                  self._violations(i) if s[2] else [], int(s[5]),
-                                  episode_count=int(s[3]))
+            steps = int(s['omega_violation_steps'])
+            limits = LimitSummary(self.omega_max, s['max_abs_omega_cmd'], steps,
+                                  self._violations(i) if steps else [],
+                                  int(s['saturation_steps']),
+                                  episode_count=int(s['omega_violation_episodes']))
+            after = s['max_D_after_settle']
             out[name] = {
                 'v_max': self.v_max,
-                'max_abs_v': float(s[0]),
+                'max_abs_v': s['max_abs_v'],
                 **limits.to_dict(first_violation_time=first),
                 'b_D': float(self.bound_D[i]),
                 'b_e_theta': float(self.bound_e[i]),
                 'T_D': settle if math.isfinite(settle) else None,
-                'max_D_after_T_D': float(s[6]) if s[6] > 0 or settle == 0.0 else None,
-                'time_within_b_D': round((float(s[7]) + 1.0) * self.tau, 9),
-                'time_within_b_e_theta': round((float(s[8]) + 1.0) * self.tau, 9),
-                'final_D': float(s[9]),
-                'final_e_theta': float(s[10]),
+                'max_D_after_T_D': after if after > 0 or settle == 0.0 else None,
+                'time_within_b_D': round((s['last_step_D_above_bound'] + 1.0) * self.tau, 9),
+                'time_within_b_e_theta': round((s['last_step_e_theta_above_bound'] + 1.0)
+                                               * self.tau, 9),
+                'final_D': s['final_D'],
+                'final_e_theta': s['final_e_theta'],
             }
             if self.safety_enabled and i > 0:
-                out[name]['safety_active_steps'] = int(s[11])
+                out[name]['safety_active_steps'] = int(s['safety_active_steps'])
         return out
 
     def _violations(self, i: int) -> Optional[List[Episode]]:
@@ -507,8 +565,9 @@ def simulate_batch(scenarios: Sequence[Scenario], duration: Optional[float] = No
     count = lay.state.shape[0]
     history = np.zeros((rows, count, _NCOL))
     stats = np.zeros((count, _NSTAT))
-    stats[:, [4, 7, 8]] = -1.0          # 'never' for first violation / last step above bound
-    stats[:, STATS.index('min_separation')] = math.inf if track_separation else math.nan
+    # 'never' for the first violation and the last steps above the bounds
+    stats[:, [_FIRST_VIOLATION, _LAST_D_ABOVE, _LAST_E_THETA_ABOVE]] = -1.0
+    stats[:, _MIN_SEPARATION] = math.inf if track_separation else math.nan
     memory = np.full(count, math.nan)
     state = lay.state.copy()
     prev_violation = np.zeros(count, dtype=np.bool_)

@@ -64,6 +64,36 @@ class FollowerController(Node):
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__('follower_controller', **kwargs)
+        self._read_options()
+        robot, ctrl = self.scenario.robot, self.scenario.controller
+        self.controller = self._tracking_controller()
+        self.log = OnceLogger(self.get_logger().warning)
+        #: how often the estimator (7) restarted (a leader back from silence, a pose jump)
+        self.estimator_restarts = 0
+        self.heading: Optional[float] = None          # continuous heading from odom yaws
+        # one pose stream per input, whoever else publishes on the topic
+        self.inputs = PoseInputs(self.name, robot.v_max, robot.omega_max, self.log, self.info)
+        self.refused = self.inputs.refused             # messages not used, per input
+        odom_topic = self.resolve_topic_name('odom')
+        self.inputs.add('leader', partial(self.count_publishers, LEADER_POSE_TOPIC))
+        self.inputs.add('own', partial(self.count_publishers, odom_topic))
+        others = [other for other in self.scenario.follower_names if other != self.name]
+        self._collision_avoidance(others)
+        leader_timeout = self.options.now.leader_timeout
+        # the time mode, chosen here once: what a leader pose and an odometry message do
+        self.time_mode: Union[LockstepMode, RealtimeMode] = (
+            LockstepMode(self, int(round(ctrl.sample_time * NS_PER_S)))
+            if self.mode.stepped else
+            RealtimeMode(self, LeaderPredictor(robot.v_max, robot.omega_max, ctrl.sample_time,
+                                               leader_timeout),
+                         ctrl.sample_time, leader_timeout))
+        self._connect(others)
+        self.options.on_change = self._slot_changed
+        self.get_logger().info(f'{self.name}: slot R = {self.slot.radius:g} m, alpha = '
+                               f'{self.slot.angle:.4f} rad, {self.mode}')
+
+    def _read_options(self) -> None:
+        """The options, the scenario and this follower's slot (StartupError when refused)."""
         default_name = self.get_namespace().strip('/').split('/')[-1]
         self.options = scenario_and_options(self, self.OPTIONS, {'robot_name': default_name})
         self.mode = time_mode(self.options.now.time_mode)
@@ -86,43 +116,31 @@ class FollowerController(Node):
         # the slot in force, as `ros2 param get` shows it
         self.set_parameters([Parameter('slot_radius', value=slot.radius),
                              Parameter('slot_angle', value=slot.angle)])
+
+    def _tracking_controller(self) -> TrackingController:
+        """The controller (11), (12) with the estimator (7), rate-limited as the mode says."""
         robot, ctrl = self.scenario.robot, self.scenario.controller
-        rate_limit = self.options.now.theta_d_rate_limit
-        limited = self.mode.rate_limited(rate_limit)
-        self.controller = TrackingController(robot.v_max, robot.omega_max, ctrl.eta_v,
-                                             ctrl.eta_omega, ctrl.omega_margin,
-                                             ctrl.sample_time,
-                                             rate_limit=ctrl.omega_margin if limited
-                                             else math.inf)
-        self.log = OnceLogger(self.get_logger().warning)
-        #: how often the estimator (7) restarted (a leader back from silence, a pose jump)
-        self.estimator_restarts = 0
-        self.heading: Optional[float] = None          # continuous heading from odom yaws
-        # one pose stream per input, whoever else publishes on the topic
-        self.inputs = PoseInputs(self.name, robot.v_max, robot.omega_max, self.log, self.info)
-        self.refused = self.inputs.refused             # messages not used, per input
-        odom_topic = self.resolve_topic_name('odom')
-        self.inputs.add('leader', partial(self.count_publishers, LEADER_POSE_TOPIC))
-        self.inputs.add('own', partial(self.count_publishers, odom_topic))
+        limited = self.mode.rate_limited(self.options.now.theta_d_rate_limit)
+        return TrackingController(robot.v_max, robot.omega_max, ctrl.eta_v, ctrl.eta_omega,
+                                  ctrl.omega_margin, ctrl.sample_time,
+                                  rate_limit=ctrl.omega_margin if limited else math.inf)
+
+    def _collision_avoidance(self, others: List[str]) -> None:
+        """With ``safety.enabled``: the neighbours' poses and the compiled barrier filter."""
+        robot, ctrl = self.scenario.robot, self.scenario.controller
         self.barrier = self.scenario.barrier
-        others = [other for other in followers if other != self.name]
-        leader_timeout = self.options.now.leader_timeout
         self.neighbours = NeighbourPoses(
             others, lookahead_speed(robot.v_max, robot.omega_max, self.barrier.lookahead),
-            max(leader_timeout, 10.0 * ctrl.sample_time)) if self.barrier.enabled else None
+            max(self.options.now.leader_timeout, 10.0 * ctrl.sample_time)
+        ) if self.barrier.enabled else None
         if self.neighbours is not None:
             # compiled (or loaded from numba's cache) before the node subscribes to anything:
             # a lockstep clock must not tick while a follower still compiles
             self.safety_filter = compiled_safety_filter()
             self.filtered(0.0, 0.0, (0.0, 0.0, 0.0), *self.neighbours.newest(0))
-        # the time mode, chosen here once: what a leader pose and an odometry message do
-        self.time_mode: Union[LockstepMode, RealtimeMode] = (
-            LockstepMode(self, int(round(ctrl.sample_time * NS_PER_S)))
-            if self.mode.stepped else
-            RealtimeMode(self, LeaderPredictor(robot.v_max, robot.omega_max, ctrl.sample_time,
-                                               leader_timeout),
-                         ctrl.sample_time, leader_timeout))
 
+    def _connect(self, others: List[str]) -> None:
+        """The command output, the odom frames and every subscription."""
         offered = with_monitoring(STATE_QOS, *qos_monitoring(
             self.options.now.qos_deadline, self.options.now.qos_liveliness_lease, self.mode))
         self.output = CommandOutput(self, 'cmd_vel', f'{self.name}/base_link', self.stamped,
@@ -137,9 +155,6 @@ class FollowerController(Node):
                                  raw=True)
         if self.neighbours is not None:
             self._subscribe_neighbours(others)
-        self.options.on_change = self._slot_changed
-        self.get_logger().info(f'{self.name}: slot R = {slot.radius:g} m, alpha = '
-                               f'{slot.angle:.4f} rad, {self.mode}')
 
     def _subscribe_neighbours(self, others: List[str]) -> None:
         """Collision avoidance: the other followers' odometry, and where their odom frames are

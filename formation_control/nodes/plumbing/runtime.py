@@ -10,7 +10,7 @@ import sys
 import textwrap
 import threading
 import time
-from typing import Any, Callable, List, Optional
+from typing import Any, Callable, Dict, List, Optional
 
 import rclpy
 from rclpy.exceptions import (InvalidParameterTypeException, InvalidParameterValueException,
@@ -183,22 +183,7 @@ def run_nodes(build: Callable[[], List[Any]], args: Optional[List[str]] = None,
         nodes = build()
         executor = (executor_factory(nodes) if executor_factory is not None
                     else node_executor(nodes[0]))
-        for node in nodes:
-            executor.add_node(node)
-        done = Future()
-
-        def check() -> None:
-            if not done.done() and (stop.signal is not None
-                                    or (until is not None and until(nodes))):
-                done.set_result(True)
-        if isinstance(executor, Executor):
-            # rclpy's Python executors: one callback per spin_once, then the checks (their
-            # spin_until_future_complete costs more per callback)
-            while rclpy.ok() and not done.done():
-                executor.spin_once(timeout_sec=SPIN_SLICE)
-                check()
-        else:
-            _spin_in_thread(executor, done, check)
+        _spin(executor, nodes, stop, until)
         if stop.signal is not None:
             nodes[0].get_logger().info(f'{signal.Signals(stop.signal).name}: shutting down')
     except (KeyboardInterrupt, ExternalShutdownException):
@@ -212,35 +197,64 @@ def run_nodes(build: Callable[[], List[Any]], args: Optional[List[str]] = None,
             raise
         # Ctrl-C arrived while the node was being built: the context is gone, nothing to do.
     finally:
-        armed = False
-        try:
-            if executor is not None:
-                executor.shutdown(timeout_sec=1.0)
-            for node in nodes:
-                if exit_code is not None:
-                    code = exit_code(node) or code
-            # every summary is written and every bag closed: from here on nothing is lost, so
-            # a teardown that hangs ends the process (status 14, which run_formation.sh
-            # reports as a warning) instead of waiting for a SIGKILL. Only for a clean exit:
-            # a failing one must not turn into a warning.
-            armed = code == 0 and arm_teardown_alarm(SHUTDOWN_GRACE)
-            for node in nodes:
-                if executor is not None:
-                    # out of the executor first: Jazzy's destroy_node of a node still added
-                    # to an (events) executor can wait forever for its handle
-                    try:
-                        executor.remove_node(node)
-                    except Exception:  # noqa: BLE001 - already removed, or the executor gone
-                        pass
-                node.destroy_node()
-        finally:
-            rclpy.try_shutdown()
-            if armed:
-                signal.alarm(0)           # the teardown returned: no alarm
-            for sig, handler in previous.items():
-                signal.signal(sig, handler)
+        code = _teardown(executor, nodes, exit_code, code, previous)
     if code:
         sys.exit(code)
+
+
+def _spin(executor: Any, nodes: List[Any], stop: StopRequest,
+          until: Optional[Callable[[List[Any]], bool]]) -> None:
+    """Spin ``nodes`` on ``executor`` until a stop signal or ``until(nodes)``."""
+    for node in nodes:
+        executor.add_node(node)
+    done = Future()
+
+    def check() -> None:
+        if not done.done() and (stop.signal is not None
+                                or (until is not None and until(nodes))):
+            done.set_result(True)
+    if isinstance(executor, Executor):
+        # rclpy's Python executors: one callback per spin_once, then the checks (their
+        # spin_until_future_complete costs more per callback)
+        while rclpy.ok() and not done.done():
+            executor.spin_once(timeout_sec=SPIN_SLICE)
+            check()
+    else:
+        _spin_in_thread(executor, done, check)
+
+
+def _teardown(executor: Any, nodes: List[Any], exit_code: Optional[Callable[[Any], int]],
+              code: int, previous: Dict[Any, Any]) -> int:
+    """Shut the executor down, collect the nodes' exit status, destroy them, shut rclpy down
+    and restore the signal handlers; the process's exit status."""
+    armed = False
+    try:
+        if executor is not None:
+            executor.shutdown(timeout_sec=1.0)
+        for node in nodes:
+            if exit_code is not None:
+                code = exit_code(node) or code
+        # every summary is written and every bag closed: from here on nothing is lost, so
+        # a teardown that hangs ends the process (status 14, which run_formation.sh
+        # reports as a warning) instead of waiting for a SIGKILL. Only for a clean exit:
+        # a failing one must not turn into a warning.
+        armed = code == 0 and arm_teardown_alarm(SHUTDOWN_GRACE)
+        for node in nodes:
+            if executor is not None:
+                # out of the executor first: Jazzy's destroy_node of a node still added
+                # to an (events) executor can wait forever for its handle
+                try:
+                    executor.remove_node(node)
+                except Exception:  # noqa: BLE001 - already removed, or the executor gone
+                    pass
+            node.destroy_node()
+    finally:
+        rclpy.try_shutdown()
+        if armed:
+            signal.alarm(0)           # the teardown returned: no alarm
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+    return code
 
 
 def run(node_factory: Callable[..., Any], args: Optional[List[str]] = None,

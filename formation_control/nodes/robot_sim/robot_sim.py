@@ -51,19 +51,8 @@ class RobotSim(Node):
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__('robot_sim', **kwargs)
-        default_name = self.get_namespace().strip('/').split('/')[-1]
-        self.options = scenario_and_options(self, self.OPTIONS, {'robot_name': default_name})
-        self.mode = time_mode(self.options.now.time_mode)
-        self.stamped = self.options.now.cmd_vel_stamped
-        self.cmd_timeout = self.options.now.cmd_vel_timeout
-        self.name = self.options.now.robot_name
-        self.scenario = scenario_of(self)
+        self._read_options()
         followers = self.scenario.follower_names
-        if self.name not in followers:
-            raise StartupError(f'robot_name = {self.name!r}: not in formation.followers '
-                               f'{list(followers)} (run in namespace /<follower>)')
-        if self.mode.needs_stamped_commands and not self.stamped:
-            raise StartupError(f'cmd_vel_stamped = False: {self.mode} needs stamped commands')
         assert self.scenario.formation is not None          # it has followers
         self.state = DiffDriveState(*self.scenario.formation.initial_poses[
             followers.index(self.name)])
@@ -82,9 +71,33 @@ class RobotSim(Node):
         self.step = 0
         self.pending: Dict[int, Any] = {}
         self.tick = -1
+        self._connect(len(followers))
+        s = self.state
+        self.get_logger().info(
+            f'{self.name}: start ({s.x:.3f}, {s.y:.3f}, {s.theta:.3f}), wheel limit '
+            f'{self.robot.max_wheel_speed:g} rad/s, tau = {self.tau} s, {self.mode}, cmd_vel '
+            f'{"TwistStamped" if self.stamped else "Twist"}')
 
+    def _read_options(self) -> None:
+        """The options and the scenario (StartupError when refused)."""
+        default_name = self.get_namespace().strip('/').split('/')[-1]
+        self.options = scenario_and_options(self, self.OPTIONS, {'robot_name': default_name})
+        self.mode = time_mode(self.options.now.time_mode)
+        self.stamped = self.options.now.cmd_vel_stamped
+        self.cmd_timeout = self.options.now.cmd_vel_timeout
+        self.name = self.options.now.robot_name
+        self.scenario = scenario_of(self)
+        followers = self.scenario.follower_names
+        if self.name not in followers:
+            raise StartupError(f'robot_name = {self.name!r}: not in formation.followers '
+                               f'{list(followers)} (run in namespace /<follower>)')
+        if self.mode.needs_stamped_commands and not self.stamped:
+            raise StartupError(f'cmd_vel_stamped = False: {self.mode} needs stamped commands')
+
+    def _connect(self, team_size: int) -> None:
+        """The outputs, the command filter, the subscriptions and what drives a step."""
         every = self.options.now.joint_states_every or (
-            JOINT_STATES_LARGE_EVERY if len(followers) > JOINT_STATES_ALL_UP_TO else 1)
+            JOINT_STATES_LARGE_EVERY if team_size > JOINT_STATES_ALL_UP_TO else 1)
         offered = with_monitoring(STATE_QOS, *qos_monitoring(
             self.options.now.qos_deadline, self.options.now.qos_liveliness_lease, self.mode))
         self.outputs = SimOutputs(self, self.name, self.state, offered, STATE_QOS,
@@ -110,11 +123,6 @@ class RobotSim(Node):
         else:
             self._hold = self._realtime_hold
             self.create_timer(self.tau, self._on_timer)
-        s = self.state
-        self.get_logger().info(
-            f'{self.name}: start ({s.x:.3f}, {s.y:.3f}, {s.theta:.3f}), wheel limit '
-            f'{self.robot.max_wheel_speed:g} rad/s, tau = {self.tau} s, {self.mode}, cmd_vel '
-            f'{"TwistStamped" if self.stamped else "Twist"}')
 
     @property
     def x(self) -> float:

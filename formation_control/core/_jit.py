@@ -27,18 +27,22 @@ def jitable(func: F) -> F:
     return registered
 
 
+#: The ``core`` package: what the kernels' sources are named relative to.
+CORE_DIR = Path(__file__).resolve().parent
+
+
 def drop_stale_cache(module_file: str, cached: str, sources: Sequence[str]) -> None:
     """numba keys its on-disk cache of a compiled function on the file that defines it alone,
     but the function inlines the scalar functions of other modules: drop the cache files named
-    ``cached``* (e.g. ``sim._kernel``) when any of ``sources`` (files beside ``module_file``)
-    changed, or a stale compiled function would run."""
+    ``cached``* (e.g. ``simulator.``: every compiled function of that module) when any of
+    ``sources`` (paths relative to the ``core`` package, e.g. ``control/controller.py``)
+    changed, or a stale compiled function would run. A source that does not exist is an error:
+    the check must not pass unnoticed."""
     here = Path(module_file).resolve().parent
+    core = CORE_DIR
     digest = hashlib.sha256()
     for name in sources:
-        try:
-            digest.update((here / name).read_bytes())
-        except OSError:
-            return
+        digest.update((core / name).read_bytes())
     roots = [here / '__pycache__']
     if HAVE_NUMBA:
         import numba
