@@ -69,8 +69,9 @@ def test_pose_and_twist_stamped_equal_rclpy(frame_len):
     pose.header.frame_id = 'w' * frame_len
     p, q = pose.pose.position, pose.pose.orientation
     p.x, p.y, p.z, q.x, q.y, q.z, q.w = (rng.uniform(-9, 9) for _ in range(7))
-    assert pose_stamped(serialize_message(pose)) == (
-        1234 * 10**9 + pose.header.stamp.nanosec, p.x, p.y, p.z, q.x, q.y, q.z, q.w)
+    got_pose = pose_stamped(serialize_message(pose))
+    assert got_pose == (1234 * 10**9 + pose.header.stamp.nanosec, p.x, p.y, q.x, q.y, q.z, q.w)
+    assert (got_pose.stamp, got_pose.x, got_pose.qw) == (got_pose[0], p.x, q.w)   # by name
     twist = TwistStamped()
     twist.header.stamp.sec, twist.header.stamp.nanosec = 7, 5
     twist.header.frame_id = 'b' * frame_len
@@ -78,8 +79,8 @@ def test_pose_and_twist_stamped_equal_rclpy(frame_len):
     lin.x, lin.y, lin.z, ang.x, ang.y, ang.z = (rng.uniform(-9, 9) for _ in range(6))
     lin.x = float('nan') if frame_len == 3 else lin.x      # NaN passes through for the caller
     got = twist_stamped(serialize_message(twist))
-    assert got[0] == 7 * 10**9 + 5 and got[2:] == (lin.y, lin.z, ang.x, ang.y, ang.z)
-    assert (math.isnan(got[1]) and math.isnan(lin.x)) or got[1] == lin.x
+    assert got.stamp == 7 * 10**9 + 5 and got.omega == ang.z
+    assert (math.isnan(got.v) and math.isnan(lin.x)) or got.v == lin.x
 
 
 # --- the writers: our bytes against rclpy's, both ways ------------------------------------------

@@ -23,8 +23,9 @@ from formation_control.bag.writer import BagWriter
 from formation_control.core.config.parser import (load_scenario, read_params_file,
                                                   scenario_from_parameters)
 from formation_control.core.config.errors import ParameterError
-from formation_control.core.inputs.received import (Episodes, PoseGate, StateEcho, command_problem,
-                                                    pose_problem)
+from formation_control.core.inputs.received import (CommandOrigin, command_problem, Episodes,
+                                                    pose_problem, PoseGate, PoseVerdict,
+                                                    StateEcho)
 from formation_control.core.config.names import check_follower_name
 from formation_control.nodes.plumbing.arguments import ArgumentError, checked_ros_args
 
@@ -190,13 +191,14 @@ def test_state_echo_tells_own_commands_from_foreign_ones():
     echo = StateEcho(window=4)
     for stamp in (10, 20, 30):
         echo.published(stamp)
-    assert echo.classify(20) == 'own'
-    assert echo.classify(20) == 'repeat'          # answered already: the first one won
-    assert echo.classify(25) == 'foreign'         # answers no state
-    assert echo.classify(40) == 'early'           # newer than every state
+    assert echo.classify(20) is CommandOrigin.OWN
+    assert echo.classify(20) is CommandOrigin.REPEAT          # answered already: the first one won
+    assert echo.classify(25) is CommandOrigin.FOREIGN         # answers no state
+    assert echo.classify(40) is CommandOrigin.EARLY           # newer than every state
     for stamp in (40, 50, 60, 70):
         echo.published(stamp)
-    assert echo.classify(10) == 'foreign'         # out of the window: memory stays bounded
+    # out of the window: memory stays bounded
+    assert echo.classify(10) is CommandOrigin.FOREIGN
     assert len(echo) == 4
 
 
@@ -204,12 +206,14 @@ def test_pose_gate_keeps_one_stream_when_several_publish():
     gate = PoseGate(v_max=0.5, omega_max=10.0)
     ns = 10_000_000
     one, two = (lambda: 1), (lambda: 2)
-    assert gate.offer((0.0, 0.0, 0.0), 0, one) == 'take'
-    assert gate.offer((0.004, 0.0, 0.0), ns, two) == 'take'
-    assert gate.offer((5.0, 5.0, 0.0), 2 * ns, two) == 'foreign'  # a second leader elsewhere
-    assert gate.offer((0.004, 0.0, 0.0), ns, two) == 'stale'
-    assert gate.offer((0.008, 0.0, 0.0), 3 * ns, two) == 'take'
-    assert gate.offer((5.0, 5.0, 0.0), 4 * ns, one) == 'jump'     # alone: a restart, taken
+    assert gate.offer((0.0, 0.0, 0.0), 0, one) is PoseVerdict.TAKE
+    assert gate.offer((0.004, 0.0, 0.0), ns, two) is PoseVerdict.TAKE
+    # a second leader elsewhere
+    assert gate.offer((5.0, 5.0, 0.0), 2 * ns, two) is PoseVerdict.FOREIGN
+    assert gate.offer((0.004, 0.0, 0.0), ns, two) is PoseVerdict.STALE
+    assert gate.offer((0.008, 0.0, 0.0), 3 * ns, two) is PoseVerdict.TAKE
+    # alone: a restart, taken
+    assert gate.offer((5.0, 5.0, 0.0), 4 * ns, one) is PoseVerdict.JUMP
     assert gate.last == (5.0, 5.0, 0.0)
 
 

@@ -18,6 +18,7 @@ import math
 import time
 from collections import OrderedDict
 from dataclasses import dataclass, field
+from enum import Enum
 from typing import Callable, Dict, Optional
 
 from formation_control.core.pose import Pose
@@ -74,6 +75,29 @@ def command_problem(v: float, omega: float, v_limit: float,
     return None
 
 
+class CommandOrigin(Enum):
+    """Whose command a stamped command is (:meth:`StateEcho.classify`)."""
+
+    OWN = 'own'            # the first answer to one of the robot's recent states
+    REPEAT = 'repeat'      # a state answered already (a lockstep resend; the first one won)
+    EARLY = 'early'        # newer than every state so far (its state may still come)
+    FOREIGN = 'foreign'    # answers none of the robot's states: another publisher's
+
+
+class PoseVerdict(Enum):
+    """What a pose stream does with a received pose (:meth:`PoseGate.offer`)."""
+
+    TAKE = 'take'          # the next pose of the stream
+    JUMP = 'jump'          # taken, but it moved more than the robot can (a restart)
+    STALE = 'stale'        # not newer than the last one while several publish: dropped
+    FOREIGN = 'foreign'    # out of reach while several publish: another publisher's, dropped
+
+    @property
+    def taken(self) -> bool:
+        """The pose is used."""
+        return self in (PoseVerdict.TAKE, PoseVerdict.JUMP)
+
+
 class StateEcho:
     """One command source per robot: a command must answer a state the robot published.
 
@@ -105,15 +129,15 @@ class StateEcho:
         while len(self._states) > self.window:
             self._states.popitem(last=False)
 
-    def classify(self, stamp_ns: int) -> str:
-        """``own``, ``repeat``, ``early`` or ``foreign`` (see the class)."""
+    def classify(self, stamp_ns: int) -> 'CommandOrigin':
+        """Whose command a command stamped ``stamp_ns`` is (see the class)."""
         answered = self._states.get(stamp_ns)
         if answered is None:
-            return 'early' if stamp_ns > self.newest else 'foreign'
+            return CommandOrigin.EARLY if stamp_ns > self.newest else CommandOrigin.FOREIGN
         if answered:
-            return 'repeat'
+            return CommandOrigin.REPEAT
         self._states[stamp_ns] = True
-        return 'own'
+        return CommandOrigin.OWN
 
 
 @dataclass
@@ -132,19 +156,18 @@ class PoseGate:
     last: Optional[Pose] = None
     last_stamp: int = -1
 
-    def offer(self, pose: Pose, stamp_ns: int, publishers: Callable[[], int]) -> str:
-        """``take``, ``jump`` (taken, but the pose jumped), ``stale`` (not newer: dropped) or
-        ``foreign`` (implausible while several publish: dropped). ``publishers()`` counts the
+    def offer(self, pose: Pose, stamp_ns: int, publishers: Callable[[], int]) -> 'PoseVerdict':
+        """What to do with ``pose`` (see :class:`PoseVerdict`). ``publishers()`` counts the
         topic's publishers now; it is asked only when a pose is not plainly the next one."""
         if self.last is None:
             self.last, self.last_stamp = pose, stamp_ns
-            return 'take'
+            return PoseVerdict.TAKE
         dt = (stamp_ns - self.last_stamp) / NS_PER_S
         jumped = dt < 0.0 or implausible_motion(self.last, pose, dt, self.v_max, self.omega_max)
         if (jumped or dt == 0.0) and publishers() > 1:
-            return 'foreign' if jumped else 'stale'
+            return PoseVerdict.FOREIGN if jumped else PoseVerdict.STALE
         self.last, self.last_stamp = pose, stamp_ns
-        return 'jump' if jumped else 'take'
+        return PoseVerdict.JUMP if jumped else PoseVerdict.TAKE
 
     def reset(self) -> None:
         """Forget the stream (its publisher is gone)."""

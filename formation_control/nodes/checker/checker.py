@@ -178,7 +178,7 @@ class Checker(Node):
 
     def _on_cmd_stamped(self, name: str, data: bytes) -> None:
         """A TwistStamped as CDR bytes (see nodes.cdr)."""
-        stamp, v, _, _, _, _, omega = twist_stamped(data)
+        stamp, v, omega = twist_stamped(data)
         self.commands.command(name, float(v), float(omega), stamp)
 
     def _on_cmd(self, name: str, msg: Twist) -> None:

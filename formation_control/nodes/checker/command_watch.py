@@ -9,6 +9,7 @@ from typing import Callable, Dict, Optional
 from rclpy.node import Node
 
 from formation_control.core.inputs.episodes import EpisodeTracker
+from formation_control.core.inputs.received import CommandOrigin
 from formation_control.core.control.kinematics import clamp_wheels
 from formation_control.core.config.scenario import RobotParams
 from formation_control.core.inputs.stamps import NS_PER_S
@@ -35,10 +36,10 @@ class CommandJudge:
         taken as its own."""
         watch = self.robots[name]
         if stamp is None or watch.echo.newest < 0:
-            self._judge(watch, v, omega, stamp, 'own')
+            self._judge(watch, v, omega, stamp, CommandOrigin.OWN)
             return
         verdict = watch.echo.classify(stamp)
-        if verdict == 'early':
+        if verdict is CommandOrigin.EARLY:
             if len(watch.early) >= EARLY_LIMIT:
                 self.settle_early(watch, watch.early[0][2])
             watch.early.append((v, omega, stamp, time.monotonic()))
@@ -56,7 +57,7 @@ class CommandJudge:
             if newest is not None and stamp <= newest:
                 self._judge(watch, v, omega, stamp, watch.echo.classify(stamp))
             elif now - arrived > EARLY_WAIT:
-                self._judge(watch, v, omega, stamp, 'own')
+                self._judge(watch, v, omega, stamp, CommandOrigin.OWN)
             else:
                 waiting.append((v, omega, stamp, arrived))
         watch.early = waiting
@@ -66,13 +67,13 @@ class CommandJudge:
         own."""
         for watch in self.robots.values():
             for v, omega, stamp, _ in watch.early:
-                self._judge(watch, v, omega, stamp, 'own')
+                self._judge(watch, v, omega, stamp, CommandOrigin.OWN)
             watch.early = []
 
     def _judge(self, watch: RobotWatch, v: float, omega: float, stamp: Optional[int],
-               verdict: str) -> None:
-        """Count a command as the robot's own (``own``, ``repeat``) or a foreign one."""
-        if verdict == 'foreign':
+               verdict: CommandOrigin) -> None:
+        """Count a command as the robot's own (OWN, REPEAT) or a foreign one."""
+        if verdict is CommandOrigin.FOREIGN:
             watch.foreign_commands += 1
             if finite(v, omega):
                 watch.foreign_max_abs_omega = max(watch.foreign_max_abs_omega, abs(omega))

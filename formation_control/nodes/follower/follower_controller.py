@@ -75,8 +75,9 @@ class FollowerController(Node):
         self.inputs = PoseInputs(self.name, robot.v_max, robot.omega_max, self.log, self.info)
         self.refused = self.inputs.refused             # messages not used, per input
         odom_topic = self.resolve_topic_name('odom')
-        self.inputs.add('leader', partial(self.count_publishers, LEADER_POSE_TOPIC))
-        self.inputs.add('own', partial(self.count_publishers, odom_topic))
+        self.inputs.add('leader', 'leader', 'leader pose',
+                        partial(self.count_publishers, LEADER_POSE_TOPIC))
+        self.inputs.add('own', 'own', 'odometry', partial(self.count_publishers, odom_topic))
         others = [other for other in self.scenario.follower_names if other != self.name]
         self._collision_avoidance(others)
         leader_timeout = self.options.now.leader_timeout
@@ -163,7 +164,8 @@ class FollowerController(Node):
         self.frames.listen()
         for other in others:
             topic = f'/{other}/odom'
-            self.inputs.add(neighbour_key(other), partial(self.count_publishers, topic))
+            self.inputs.add(neighbour_key(other), 'neighbours', f'odometry of neighbour {other}',
+                            partial(self.count_publishers, topic))
             self.create_subscription(Odometry, topic, partial(self._on_neighbour, other),
                                      control_qos(self.mode), raw=True)
         b = self.barrier
@@ -187,28 +189,25 @@ class FollowerController(Node):
     # --- inputs ----------------------------------------------------------------------------
     def _on_leader(self, data: bytes) -> None:
         """The leader pose as CDR bytes (read by formation_control.nodes.plumbing.cdr_readers)."""
-        msg = pose_stamped(data)
-        checked = self.inputs.checked('leader', 'leader', 'leader pose', msg[0], msg[1],
-                                      msg[2], *msg[4:8], _as_given)
+        received = pose_stamped(data)
+        checked = self.inputs.checked('leader', received, _as_given)
         if checked is not None:
-            self.time_mode.take_leader(msg[0], *checked)
+            self.time_mode.take_leader(received.stamp, checked)
 
     def _on_odom(self, data: bytes) -> None:
-        odom = odometry_pose(data)
+        received = odometry_pose(data)
         self.frames.odometry_frame(frame_id(data))     # the robot's own name for its frame
-        checked = self.inputs.checked('own', 'own', 'odometry', odom[0], *odom[1:],
-                                      self.frames.own_to_world)
+        checked = self.inputs.checked('own', received, self.frames.own_to_world)
         if checked is not None:
-            self.time_mode.take_own(odom[0], *checked)
+            self.time_mode.take_own(received.stamp, checked)
 
     def _on_neighbour(self, name: str, data: bytes) -> None:
         """Another follower's odometry (safety on): a pose the filter keeps clear of."""
-        odom = odometry_pose(data)
-        checked = self.inputs.checked(neighbour_key(name), 'neighbours',
-                                      f'odometry of neighbour {name}', odom[0], *odom[1:],
+        received = odometry_pose(data)
+        checked = self.inputs.checked(neighbour_key(name), received,
                                       partial(self.frames.others.to_world, frame_id(data)))
         if checked is not None:
-            self.time_mode.take_neighbour(name, odom[0], checked[0])
+            self.time_mode.take_neighbour(name, received.stamp, checked.pose)
 
     @property
     def leader(self) -> Optional[Pose]:

@@ -4,10 +4,11 @@ neighbour's) is checked field by field and against the one pose stream of its to
 counted per input and logged once per episode."""
 from __future__ import annotations
 
-from typing import Callable, Dict, Optional, Tuple
+from typing import Callable, Dict, NamedTuple, Optional
 
-from formation_control.core.pose import Pose
-from formation_control.core.inputs.received import pose_problem, PoseGate, stamp_problem
+from formation_control.core.inputs.received import (pose_problem, PoseGate, PoseVerdict,
+                                                    stamp_problem)
+from formation_control.core.pose import Pose, StampedPose
 from formation_control.core.inputs.stamps import NS_PER_S, yaw_of
 from formation_control.nodes.plumbing.logs import OnceLogger
 
@@ -16,6 +17,23 @@ def neighbour_key(name: str) -> str:
     """The input key of neighbour ``name`` (no follower name holds a space: no clash with the
     keys 'leader' and 'own')."""
     return f'neighbour {name}'
+
+
+class CheckedPose(NamedTuple):
+    """A received pose that passed the check: in the world frame, and its stream's verdict
+    (:attr:`PoseVerdict.TAKE` or :attr:`PoseVerdict.JUMP`)."""
+
+    pose: Pose
+    verdict: PoseVerdict
+
+
+class Input(NamedTuple):
+    """One input of the follower: the counter of ``PoseInputs.refused`` its refusals go to,
+    what the log lines call it, and how many publishers its topic has now."""
+
+    counter: str
+    what: str
+    publisher_count: Callable[[], int]
 
 
 class PoseInputs:
@@ -30,32 +48,33 @@ class PoseInputs:
         self.log = log
         self.info = info
         self.gates: Dict[str, PoseGate] = {}
-        self.publisher_counts: Dict[str, Callable[[], int]] = {}   # publishers per topic, now
+        self.inputs: Dict[str, Input] = {}
         self.refused = {'leader': 0, 'own': 0, 'neighbours': 0}
 
-    def add(self, key: str, publisher_count: Callable[[], int]) -> None:
-        """An input ``key`` whose topic has ``publisher_count()`` publishers."""
+    def add(self, key: str, counter: str, what: str, publisher_count: Callable[[], int]) -> None:
+        """An input ``key`` (its refusals counted in ``refused[counter]``, called ``what`` in
+        the log) whose topic has ``publisher_count()`` publishers."""
         self.gates[key] = PoseGate(self.v_max, self.omega_max)
-        self.publisher_counts[key] = publisher_count
+        self.inputs[key] = Input(counter, what, publisher_count)
 
-    def checked(self, key: str, counter: str, what: str, stamp: int, x: float, y: float,
-                qx: float, qy: float, qz: float, qw: float,
-                to_world: Callable[[float, float, float], Pose]) -> Optional[Tuple[Pose, str]]:
-        """A received pose in the world frame (``to_world`` maps it there) and its gate's
-        verdict ('take' or 'jump'), or None when it is refused, counted in
-        ``refused[counter]``: a bad field, or another publisher's (see PoseGate). Never
-        raises."""
+    def checked(self, key: str, received: StampedPose,
+                to_world: Callable[[float, float, float], Pose]) -> Optional[CheckedPose]:
+        """A pose received on input ``key`` in the world frame (``to_world`` maps it there) and
+        its stream's verdict, or None when it is refused and counted: a bad field, or another
+        publisher's (see PoseGate). Never raises."""
+        stamp, x, y, qx, qy, qz, qw = received
+        what = self.inputs[key].what
         problem = stamp_problem(stamp) or pose_problem(x, y, qx, qy, qz, qw)
         if problem is None:
             pose = to_world(float(x), float(y), yaw_of(qx, qy, qz, qw))
-            verdict = self.gates[key].offer(pose, stamp, self.publisher_counts[key])
-            if verdict in ('take', 'jump'):
+            verdict = self.gates[key].offer(pose, stamp, self.inputs[key].publisher_count)
+            if verdict.taken:
                 self.log.clear(f'bad_{key}', f'{self.name}: {what} usable again', self.info)
-                return pose, verdict
+                return CheckedPose(pose, verdict)
             problem = ('not newer than the last one, while several nodes publish it'
-                       if verdict == 'stale' else 'out of reach of the last one, while several '
-                       'nodes publish it: another publisher\'s')
-        self.refused[counter] += 1
+                       if verdict is PoseVerdict.STALE else 'out of reach of the last one, '
+                       'while several nodes publish it: another publisher\'s')
+        self.refused[self.inputs[key].counter] += 1
         self.log.start(f'bad_{key}', f'{self.name}: refused {what} ({x}, {y}, q = [{qx}, '
                        f'{qy}, {qz}, {qw}], stamp {stamp / NS_PER_S:.9f} s): {problem}; '
                        'keeping the last good one')

@@ -17,7 +17,9 @@ from formation_control.core.pose import Pose
 from formation_control.core.control.leader_predictor import LeaderPredictor
 from formation_control.core.inputs.lockstep_inbox import LockstepInbox
 from formation_control.core.control.neighbours import NeighbourPoses
+from formation_control.core.inputs.received import PoseVerdict
 from formation_control.core.inputs.stamps import NS_PER_S
+from formation_control.nodes.follower.pose_checks import CheckedPose
 from formation_control.nodes.plumbing.logs import OnceLogger
 from formation_control.nodes.plumbing.messages import ns_to_step
 
@@ -56,11 +58,11 @@ class LockstepMode:
         self.inbox = LockstepInbox(follower.neighbours)
         self.leader: Optional[Pose] = None         # realtime's notion: not used here
 
-    def take_leader(self, stamp: int, pose: Pose, verdict: str) -> None:
-        self._offer(stamp, self.inbox.offer_leader, pose)
+    def take_leader(self, stamp: int, checked: CheckedPose) -> None:
+        self._offer(stamp, self.inbox.offer_leader, checked.pose)
 
-    def take_own(self, stamp: int, pose: Pose, verdict: str) -> None:
-        self._offer(stamp, self.inbox.offer_own, pose)
+    def take_own(self, stamp: int, checked: CheckedPose) -> None:
+        self._offer(stamp, self.inbox.offer_own, checked.pose)
 
     def take_neighbour(self, name: str, stamp: int, pose: Pose) -> None:
         k = ns_to_step(stamp, self.tau_ns)
@@ -110,19 +112,21 @@ class RealtimeMode:
         """The newest leader pose taken (None before the first)."""
         return self.predictor.pose
 
-    def take_leader(self, stamp: int, pose: Pose, verdict: str) -> None:
+    def take_leader(self, stamp: int, checked: CheckedPose) -> None:
         f = self.follower
-        if verdict == 'jump':
+        pose = checked.pose
+        if checked.verdict is PoseVerdict.JUMP:
             self._jumped('leader pose', stamp)
         else:
             f.log.clear('jump_leader pose')
         if self.predictor.offer(pose, stamp, time.monotonic_ns()):
             f.restart_estimator()                    # estimator (7) restarts
 
-    def take_own(self, stamp: int, raw: Pose, verdict: str) -> None:
+    def take_own(self, stamp: int, checked: CheckedPose) -> None:
         f = self.follower
+        raw = checked.pose
         own = f.own_pose(raw)
-        if verdict == 'jump':
+        if checked.verdict is PoseVerdict.JUMP:
             self._jumped('odometry', stamp)
         else:
             f.log.clear('jump_odometry')

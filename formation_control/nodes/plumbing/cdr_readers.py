@@ -14,20 +14,14 @@ does not know (another encapsulation, a short buffer) falls back to ``deserializ
 from __future__ import annotations
 
 import struct
-from typing import Any, Callable, Tuple, cast
+from typing import Any, Callable, Tuple
 
 from geometry_msgs.msg import PoseStamped, TwistStamped
 from nav_msgs.msg import Odometry
 from rclpy.serialization import deserialize_message
 
 from formation_control.core.inputs.stamps import to_ns
-
-#: (stamp [ns], x [m], y [m], qx, qy, qz, qw)
-OdometryPose = Tuple[int, float, float, float, float, float, float]
-#: (stamp [ns], x, y, z [m], qx, qy, qz, qw) of a PoseStamped
-StampedPose = Tuple[int, float, float, float, float, float, float, float]
-#: (stamp [ns], linear x, y, z [m/s], angular x, y, z [rad/s]) of a TwistStamped
-StampedTwist = Tuple[int, float, float, float, float, float, float]
+from formation_control.core.pose import StampedPose, StampedTwist
 
 _ENCAPSULATION = {   # second byte of the RTPS encapsulation header: (byte order, max alignment)
     0x00: ('>', 8), 0x01: ('<', 8),     # CDR (XCDR1) big / little endian
@@ -43,7 +37,7 @@ def _string_end(data: bytes, offset: int, order: str) -> int:
     return offset + 4 + int(length)
 
 
-def odometry_pose(data: bytes) -> OdometryPose:
+def odometry_pose(data: bytes) -> StampedPose:
     """Stamp, position (x, y) and orientation quaternion of a serialized Odometry."""
     try:
         order, align = _ENCAPSULATION[data[1]]
@@ -54,7 +48,7 @@ def odometry_pose(data: bytes) -> OdometryPose:
         x, y, _z, qx, qy, qz, qw = struct.unpack_from(order + '7d', data, _HEADER + offset)
     except (KeyError, IndexError, struct.error):
         return _slow_odometry_pose(data)
-    return to_ns(sec, nanosec), x, y, qx, qy, qz, qw
+    return StampedPose(to_ns(sec, nanosec), x, y, qx, qy, qz, qw)
 
 
 def _header_and_doubles(data: bytes, count: int) -> Tuple[int, Tuple[float, ...]]:
@@ -80,17 +74,20 @@ def _stamped(data: bytes, count: int, msg_type: Any, fields: Callable[[Any], Tup
 
 
 def pose_stamped(data: bytes) -> StampedPose:
-    """Stamp, position and orientation of a serialized geometry_msgs/PoseStamped."""
-    return cast(StampedPose, _stamped(data, 7, PoseStamped, lambda m: (
+    """Stamp, position (x, y; z is not used) and orientation of a serialized
+    geometry_msgs/PoseStamped."""
+    stamp, x, y, _z, qx, qy, qz, qw = _stamped(data, 7, PoseStamped, lambda m: (
         m.pose.position.x, m.pose.position.y, m.pose.position.z, m.pose.orientation.x,
-        m.pose.orientation.y, m.pose.orientation.z, m.pose.orientation.w)))
+        m.pose.orientation.y, m.pose.orientation.z, m.pose.orientation.w))
+    return StampedPose(stamp, x, y, qx, qy, qz, qw)
 
 
 def twist_stamped(data: bytes) -> StampedTwist:
-    """Stamp, linear and angular velocity of a serialized geometry_msgs/TwistStamped."""
-    return cast(StampedTwist, _stamped(data, 6, TwistStamped, lambda m: (
+    """Stamp, v (linear.x) and omega (angular.z) of a serialized geometry_msgs/TwistStamped."""
+    stamp, v, _vy, _vz, _wx, _wy, omega = _stamped(data, 6, TwistStamped, lambda m: (
         m.twist.linear.x, m.twist.linear.y, m.twist.linear.z, m.twist.angular.x,
-        m.twist.angular.y, m.twist.angular.z)))
+        m.twist.angular.y, m.twist.angular.z))
+    return StampedTwist(stamp, v, omega)
 
 
 def _stamp(msg: object) -> int:
@@ -98,10 +95,10 @@ def _stamp(msg: object) -> int:
     return to_ns(stamp.sec, stamp.nanosec)
 
 
-def _slow_odometry_pose(data: bytes) -> OdometryPose:
+def _slow_odometry_pose(data: bytes) -> StampedPose:
     msg = deserialize_message(data, Odometry)
     p, q = msg.pose.pose.position, msg.pose.pose.orientation
-    return _stamp(msg), p.x, p.y, q.x, q.y, q.z, q.w
+    return StampedPose(_stamp(msg), p.x, p.y, q.x, q.y, q.z, q.w)
 
 
 def header_stamp(data: bytes) -> int:

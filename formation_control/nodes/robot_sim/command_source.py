@@ -9,7 +9,8 @@ from typing import Set
 
 from rclpy.node import Node
 
-from formation_control.core.inputs.received import command_problem, stamp_problem, StateEcho
+from formation_control.core.inputs.received import (command_problem, CommandOrigin, stamp_problem,
+                                                    StateEcho)
 from formation_control.core.config.scenario import RobotParams
 from formation_control.core.inputs.stamps import NS_PER_S
 from formation_control.nodes.plumbing.graph import UNKNOWN_NODE
@@ -49,14 +50,14 @@ class CommandFilter:
         """A stamped command answers one of this robot's odometry stamps (``cmd_vel_source``
         answer): anything else is another publisher's, dropped and reported."""
         if stamp_problem(stamp) is not None:
-            verdict = 'foreign'
+            verdict = CommandOrigin.FOREIGN
         elif self.follow_any:
             return True
         else:
             verdict = self.echo.classify(stamp)
-        if verdict == 'own':
+        if verdict is CommandOrigin.OWN:
             return True
-        if verdict == 'repeat':
+        if verdict is CommandOrigin.REPEAT:
             return False        # answered already (a lockstep resend): the first one counts
         self.dropped['foreign'] += 1
         self.warn.start('foreign_cmd', f'{self.name}: dropped a cmd_vel that answers none of '

@@ -146,7 +146,7 @@ class RobotSim(Node):
 
     # --- input -----------------------------------------------------------------------------
     def _on_cmd_stamped(self, data: bytes) -> None:
-        stamp, v, _, _, _, _, omega = twist_stamped(data)
+        stamp, v, omega = twist_stamped(data)
         self._take(float(v), float(omega), stamp)
 
     def _on_cmd(self, msg: Twist) -> None:
