@@ -47,24 +47,23 @@ while [ $# -gt 0 ]; do
 done
 skip() { echo "netns_formation.sh: cannot run here: $*" >&2; exit 77; }
 [[ "$HOSTS" =~ ^[1-9][0-9]?$ ]] || { echo "netns_formation.sh: --hosts $HOSTS: 1..99" >&2; exit 2; }
-python3 -c "import sys; p = float(sys.argv[1]); sys.exit(not 0 <= p < 1)" "$LOSS" 2>/dev/null ||
-    { echo "netns_formation.sh: --loss $LOSS: a probability in [0, 1)" >&2; exit 2; }
 [[ "$DURATION" =~ ^[0-9]+$ ]] && [ "$DURATION" -gt 0 ] ||
     { echo "netns_formation.sh: --duration $DURATION: whole seconds > 0" >&2; exit 2; }
 [ -f "$CONFIG" ] || { echo "netns_formation.sh: config $CONFIG not found" >&2; exit 2; }
 CONFIG="$(cd "$(dirname "$CONFIG")" && pwd)/$(basename "$CONFIG")"
 [ "$(id -u)" = 0 ] || skip "network namespaces need root (run as root or under sudo)"
 command -v ip >/dev/null || skip "iproute2's ip is not installed (Debian package iproute2)"
-LOSSY=$(python3 -c "import sys; print(int(float(sys.argv[1]) > 0))" "$LOSS")
+"$ROOT/scripts/setup.sh" || exit 1
+# shellcheck disable=SC1091
+source "$ROOT/scripts/env.sh"
+RUNS=(python -m formation_control.runs)
+LOSSY=$("${RUNS[@]}" probability "$LOSS") ||
+    { echo "netns_formation.sh: --loss $LOSS: a probability in [0, 1)" >&2; exit 2; }
 if [ "$LOSSY" = 1 ]; then
     command -v iptables >/dev/null ||
         skip "--loss needs iptables (Debian package iptables: apt-get install iptables)"
 fi
 [ "$BASELINE" = auto ] && BASELINE=$LOSSY
-
-"$ROOT/scripts/setup.sh" || exit 1
-# shellcheck disable=SC1091
-source "$ROOT/scripts/env.sh"
 
 # shellcheck disable=SC1091
 source "$ROOT/scripts/formation_lib.sh"
@@ -134,7 +133,7 @@ set_loss() {   # set_loss P: drop incoming packets with probability P in every h
     local ns
     for ns in "${NAMESPACES[@]}"; do
         ip netns exec "$ns" iptables -F INPUT 2>/dev/null
-        if python3 -c "import sys; sys.exit(not float(sys.argv[1]) > 0)" "$1"; then
+        if "${RUNS[@]}" positive "$1"; then
             net ip netns exec "$ns" iptables -A INPUT -i eth0 -m statistic --mode random \
                 --probability "$1" -j DROP
         fi
@@ -149,9 +148,7 @@ dropped() {   # packets the loss rule dropped of those that arrived since count_
         drop=$(ip netns exec "$ns" iptables -L INPUT -v -n -x 2>/dev/null |
             awk '/DROP/ {print $1; exit}')
         rx=$(( $(rx_packets "$ns") - ${RX0[$ns]:-0} ))
-        python3 -c "import sys; d, r = int(sys.argv[2] or 0), int(sys.argv[3] or 0)
-print(f'{sys.argv[1]}: dropped {d} of {r} incoming packets ({100 * d / max(r, 1):.1f} %)')" \
-            "$ns" "$drop" "$rx"
+        "${RUNS[@]}" dropped "$ns" "$drop" "$rx"
     done
 }
 
@@ -200,7 +197,7 @@ run_once() {   # run_once NAME LOSS -> DIR/NAME
         [ $status = 0 ] || break
         sleep 0.2
     done
-    python3 -c "import sys; sys.exit(not float(sys.argv[1]) > 0)" "$loss" &&
+    "${RUNS[@]}" positive "$loss" &&
         dropped | sed "s/^/netns_formation: [$name] /"
     # robots first, then the ground station (the checker and the recorder see the last message)
     for ((i = 0; i < ${#PIDS[@]} - 1; i++)); do kill -TERM "${PIDS[$i]}" 2>/dev/null; done
@@ -247,36 +244,8 @@ for run in "${RUNS[@]}"; do
     analyze "${ARGS[@]}" | sed "s/^/netns_formation: [$run] /"
     code=${PIPESTATUS[0]}
     [ "$code" = 0 ] || { echo "netns_formation: [$run] analyze exited $code" >&2; STATUS=1; }
-    python - "$OUT/$run/checker_summary.json" "$OUT/$run/report/summary.json" "$FOLLOWERS" \
-        "$run" <<'PY' || STATUS=1
-import json, sys
-checker_path, report_path, followers, run = sys.argv[1], sys.argv[2], sys.argv[3], sys.argv[4]
-checker = json.load(open(checker_path))
-report = json.load(open(report_path))
-expected = ['leader'] + followers.split(',')
-ok = True
-for who, seen in (('checker', checker['robots']), ('recorder', report['robots'])):
-    missing = [n for n in expected if n not in seen or not seen[n].get('commands')]
-    if missing:
-        print(f'netns_formation: [{run}] the {who} did not see {", ".join(missing)}')
-        ok = False
-bad = checker['violating_robots']
-print(f'netns_formation: [{run}] checker: '
-      + ('no w_max violation' if not bad else 'w_max exceeded by ' + ', '.join(bad)))
-ok = ok and not bad
-cmp = report.get('comparison')
-if cmp:
-    for name, r in cmp['robots'].items():
-        if not r.get('judged', True):
-            print(f"netns_formation: [{run}] {name}: not judged, {r['reason']}")
-            continue
-        print(f"netns_formation: [{run}] {name}: max |D - D_lossless| = "
-              f"{r['max_abs_D_difference']:.4f} m after t = {r['settle_time']:.1f} s "
-              f"(limit {r['limit']:.4f} m = {cmp['factor']:g} b_D): "
-              + ('ok' if r['within'] else 'EXCEEDED'))
-    ok = ok and cmp['within']
-sys.exit(0 if ok else 1)
-PY
+    "${RUNS[@]}" netns-verdict "$OUT/$run/checker_summary.json" \
+        "$OUT/$run/report/summary.json" "$FOLLOWERS" "$run" || STATUS=1
 done
 echo "netns_formation: $([ $STATUS = 0 ] && echo ok || echo FAILED); output in $OUT"
 exit $STATUS
