@@ -56,8 +56,8 @@ command -v ip >/dev/null || skip "iproute2's ip is not installed (Debian package
 "$ROOT/scripts/setup.sh" || exit 1
 # shellcheck disable=SC1091
 source "$ROOT/scripts/env.sh"
-RUNS=(python -m formation_control.runs)
-LOSSY=$("${RUNS[@]}" probability "$LOSS") ||
+FC_PY=(python -m formation_control.runs)
+LOSSY=$("${FC_PY[@]}" probability "$LOSS") ||
     { echo "netns_formation.sh: --loss $LOSS: a probability in [0, 1)" >&2; exit 2; }
 if [ "$LOSSY" = 1 ]; then
     command -v iptables >/dev/null ||
@@ -133,7 +133,7 @@ set_loss() {   # set_loss P: drop incoming packets with probability P in every h
     local ns
     for ns in "${NAMESPACES[@]}"; do
         ip netns exec "$ns" iptables -F INPUT 2>/dev/null
-        if "${RUNS[@]}" positive "$1"; then
+        if "${FC_PY[@]}" positive "$1"; then
             net ip netns exec "$ns" iptables -A INPUT -i eth0 -m statistic --mode random \
                 --probability "$1" -j DROP
         fi
@@ -148,7 +148,7 @@ dropped() {   # packets the loss rule dropped of those that arrived since count_
         drop=$(ip netns exec "$ns" iptables -L INPUT -v -n -x 2>/dev/null |
             awk '/DROP/ {print $1; exit}')
         rx=$(( $(rx_packets "$ns") - ${RX0[$ns]:-0} ))
-        "${RUNS[@]}" dropped "$ns" "$drop" "$rx"
+        "${FC_PY[@]}" dropped "$ns" "$drop" "$rx"
     done
 }
 
@@ -197,7 +197,7 @@ run_once() {   # run_once NAME LOSS -> DIR/NAME
         [ $status = 0 ] || break
         sleep 0.2
     done
-    "${RUNS[@]}" positive "$loss" &&
+    "${FC_PY[@]}" positive "$loss" &&
         dropped | sed "s/^/netns_formation: [$name] /"
     # robots first, then the ground station (the checker and the recorder see the last message)
     for ((i = 0; i < ${#PIDS[@]} - 1; i++)); do kill -TERM "${PIDS[$i]}" 2>/dev/null; done
@@ -244,7 +244,7 @@ for run in "${RUNS[@]}"; do
     analyze "${ARGS[@]}" | sed "s/^/netns_formation: [$run] /"
     code=${PIPESTATUS[0]}
     [ "$code" = 0 ] || { echo "netns_formation: [$run] analyze exited $code" >&2; STATUS=1; }
-    "${RUNS[@]}" netns-verdict "$OUT/$run/checker_summary.json" \
+    "${FC_PY[@]}" netns-verdict "$OUT/$run/checker_summary.json" \
         "$OUT/$run/report/summary.json" "$FOLLOWERS" "$run" || STATUS=1
 done
 echo "netns_formation: $([ $STATUS = 0 ] && echo ok || echo FAILED); output in $OUT"

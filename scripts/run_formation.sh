@@ -32,12 +32,12 @@ done
 source "$ROOT/scripts/env.sh"
 # shellcheck disable=SC1091
 source "$ROOT/scripts/formation_lib.sh"
-RUNS=(python -m formation_control.runs)
+FC_PY=(python -m formation_control.runs)
 # every argument and the config checked before anything starts; then a domain of the run's own
-"${RUNS[@]}" plan --check "$ROOT" "$@" || exit $?
+"${FC_PY[@]}" plan --check "$ROOT" "$@" || exit $?
 fc_isolate run_formation.sh
 export ROS_AUTOMATIC_DISCOVERY_RANGE="${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}"
-PLAN=$("${RUNS[@]}" plan "$ROOT" "$@") || exit $?
+PLAN=$("${FC_PY[@]}" plan "$ROOT" "$@") || exit $?
 eval "$PLAN"                   # NAME=value lines, every value quoted by the plan
 printf '%s\n' "${ANNOUNCE[@]}"
 
@@ -81,7 +81,7 @@ stop_all() {   # SIGTERM the publishers first, then checker + recorder, then wai
 }
 INTERRUPTED=0
 trap 'INTERRUPTED=1' INT TERM
-progress() { "${RUNS[@]}" progress "$STEPPED" "$DURATION" $((SECONDS - T0)) "$CLOCK_LOG" \
+progress() { "${FC_PY[@]}" progress "$STEPPED" "$DURATION" $((SECONDS - T0)) "$CLOCK_LOG" \
                  "$CHECKER_LOG" "$@"; }
 # Realtime: the duration counts from the leader's t = 0 (it waits until the graph is wired).
 if [ "$STEPPED" = 0 ]; then
@@ -134,6 +134,6 @@ done
 [ $FINISHED = 1 ] && progress final     # where it ended, and how fast
 [ $INTERRUPTED = 1 ] && echo "run_formation: interrupted, stopping every node"
 stop_all
-"${RUNS[@]}" finish "$OUT" "$STEPPED" "$FOLLOWERS" "$RECORD" "$ANALYZE" "$INTERRUPTED" \
+"${FC_PY[@]}" finish "$OUT" "$STEPPED" "$FOLLOWERS" "$RECORD" "$ANALYZE" "$INTERRUPTED" \
     ${EXITS[@]+"${EXITS[@]}"} ${FAILURES[@]+"${FAILURES[@]}"}
 exit $?

@@ -1,30 +1,41 @@
 """Make a scalar core function callable from numba-compiled kernels, unchanged for Python callers.
 
-``register_jitable`` leaves the function a plain Python function (the ROS nodes call it as such)
-and lets :mod:`formation_control.core.simulation.simulator` compile it into its kernel: one source
-for both.
+:func:`jitable` leaves the function a plain Python function (the ROS nodes call it as such) and
+notes it; :func:`register_jitables`, called by the modules that compile kernels
+(:mod:`formation_control.core.simulation.simulator`, the compiled barrier filter) before they
+compile, registers the noted functions with numba (``register_jitable``), so that a kernel
+inlines them: one source for both. A node that compiles nothing never imports numba (a fifth
+of a second of start-up per process).
 """
 from __future__ import annotations
 
 import hashlib
 from pathlib import Path
-from typing import Callable, Sequence, TypeVar
+from typing import Callable, List, Sequence, TypeVar
 
 F = TypeVar('F', bound=Callable[..., object])
 
-try:
-    from numba.extending import register_jitable as _register_jitable
-    HAVE_NUMBA = True
-except ImportError:  # pragma: no cover - numba is pinned in requirements.txt
-    HAVE_NUMBA = False
+_PENDING: List[Callable[..., object]] = []
+_REGISTERED: List[bool] = []            # [True] once numba has been given the functions
 
 
 def jitable(func: F) -> F:
-    """Return ``func`` itself, registered for use inside numba kernels when numba is present."""
-    if not HAVE_NUMBA:  # pragma: no cover
-        return func
-    registered: F = _register_jitable(func)
-    return registered
+    """Return ``func`` itself, noted for use inside numba kernels."""
+    if _REGISTERED:
+        from numba.extending import register_jitable
+        register_jitable(func)
+    else:
+        _PENDING.append(func)
+    return func
+
+
+def register_jitables() -> None:
+    """Register every :func:`jitable` function with numba (imported here): before compiling a
+    kernel that calls them."""
+    from numba.extending import register_jitable
+    while _PENDING:
+        register_jitable(_PENDING.pop(0))
+    _REGISTERED[:] = [True]
 
 
 #: The ``core`` package: what the kernels' sources are named relative to.
@@ -44,11 +55,10 @@ def drop_stale_cache(module_file: str, cached: str, sources: Sequence[str]) -> N
     for name in sources:
         digest.update((core / name).read_bytes())
     roots = [here / '__pycache__']
-    if HAVE_NUMBA:
-        import numba
-        cache_dir = str(getattr(numba.config, 'CACHE_DIR', '') or '')
-        if cache_dir:
-            roots.append(Path(cache_dir))
+    import numba
+    cache_dir = str(getattr(numba.config, 'CACHE_DIR', '') or '')
+    if cache_dir:
+        roots.append(Path(cache_dir))
     for root in roots:
         stamp = root / f'formation_control_{cached}.sha256'
         try:

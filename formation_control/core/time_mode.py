@@ -7,12 +7,17 @@ compares the mode's name. What the modes mean (the discrete-time contract is the
   time that really passed. Commands may come from anything that publishes on ``cmd_vel``
   (``cmd_vel_source: any``), control loops subscribe best effort (a lost pose is skipped, not
   waited for), QoS deadlines and liveliness are watched on the wall clock, the estimate (7) is
-  limited to Omega_max by default (jitter near D = 0 makes the backward difference large), and
-  the checker compares each robot's newest state with the others'.
+  limited to Omega_max by default (jitter near D = 0 makes the backward difference large), the
+  checker compares each robot's newest state with the others', and the recorder logs each
+  message at its receive time.
 - **lockstep**: simulated time on ``/clock`` (``use_sim_time``); a step is one tick of the
   lockstep clock, which ticks once every robot has answered the step before. A command must
   carry the stamp of the state it answers, the state topics are reliable, there are no
-  wall-clock deadlines, (7) is the paper's unchanged, and states are joined by their stamp.
+  wall-clock deadlines, (7) is the paper's unchanged, states are joined by their stamp, and
+  the recorder logs each message at its header stamp (identical bags run to run).
+
+The run scripts ask the same modes (``formation_control.runs``): what drives the end of a run
+(the clock's last step, or the duration of wall time) follows ``stepped``.
 """
 from __future__ import annotations
 
@@ -43,6 +48,9 @@ class TimeMode:
     watches_deadlines: bool
     #: ``theta_d_rate_limit: auto`` limits theta_d_hat of (7) to Omega_max
     limits_rate_by_default: bool
+    #: the recorder's ``log_time: auto`` is a message's header stamp (identical bags run to
+    #: run), not when it was received
+    logs_header_time: bool
 
     def rate_limited(self, option: str) -> bool:
         """Whether theta_d_hat is limited, for the ``theta_d_rate_limit`` option
@@ -55,10 +63,12 @@ class TimeMode:
 
 REALTIME = TimeMode('realtime', sim_time=False, stepped=False, needs_stamped_commands=False,
                     follows_any_command=True, joins_by_stamp=False, best_effort_control=True,
-                    watches_deadlines=True, limits_rate_by_default=True)
+                    watches_deadlines=True, limits_rate_by_default=True,
+                    logs_header_time=False)
 LOCKSTEP = TimeMode('lockstep', sim_time=True, stepped=True, needs_stamped_commands=True,
                     follows_any_command=False, joins_by_stamp=True, best_effort_control=False,
-                    watches_deadlines=False, limits_rate_by_default=False)
+                    watches_deadlines=False, limits_rate_by_default=False,
+                    logs_header_time=True)
 #: Every mode by its option value.
 TIME_MODES: Dict[str, TimeMode] = {mode.name: mode for mode in (REALTIME, LOCKSTEP)}
 

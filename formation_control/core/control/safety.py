@@ -34,7 +34,7 @@ from typing import Callable, List, Tuple
 import numpy as np
 from numpy.typing import NDArray
 
-from formation_control.core._jit import drop_stale_cache, jitable
+from formation_control.core._jit import drop_stale_cache, jitable, register_jitables
 from formation_control.core.control.kinematics import unicycle_step
 from formation_control.core.inputs.stamps import yaw_of, yaw_quaternion
 
@@ -273,5 +273,6 @@ def compiled_safety_filter() -> FilterFunction:
     if not _COMPILED:
         from numba import njit
         drop_stale_cache(__file__, 'safety.safety_filter', FILTER_SOURCES)
+        register_jitables()
         _COMPILED.append(njit(cache=True, nogil=True)(safety_filter))
     return _COMPILED[0]

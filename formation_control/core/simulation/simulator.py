@@ -18,7 +18,7 @@ from typing import Any, Callable, Dict, List, Optional, Sequence, Tuple
 import numpy as np
 from numpy.typing import NDArray
 
-from formation_control.core._jit import drop_stale_cache
+from formation_control.core._jit import drop_stale_cache, register_jitables
 from formation_control.core.control.controller import tracking_command
 from formation_control.core.inputs.episodes import Episode, episodes_of, LimitSummary
 from formation_control.core.reference.feasibility import FeasibilityReport, check_scenario
@@ -40,6 +40,7 @@ KERNEL_SOURCES = ('simulation/simulator.py', 'control/controller.py', 'control/k
                   'control/slots.py', 'control/safety.py', 'inputs/stamps.py',
                   '_jit.py')
 drop_stale_cache(__file__, 'simulator.', KERNEL_SOURCES)
+register_jitables()                # the kernels inline the core's scalar functions
 
 #: Columns of the recorded history, in order (units: m, m, rad, m/s, rad/s, m/s, rad/s, m, rad,
 #: rad/s, rad/s, flag). ``*_cmd`` are before the wheel clamp; wheel speeds are the commanded ones.

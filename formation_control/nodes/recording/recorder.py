@@ -27,6 +27,7 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
 from formation_control.bag.schemas import definition, UnknownMessageType
 from formation_control.bag.writer import BagError, BagWriter, qos_dict, run_custom_data
+from formation_control.core.time_mode import time_mode
 from formation_control.core.config.parser import SCHEMA
 from formation_control.nodes.recording.recorder_options import RecorderOptions
 from formation_control.nodes.plumbing.cdr_readers import stamp_at
@@ -113,7 +114,10 @@ class Recorder(Node):
         run_info = self.options.now.run_info
         self.topic_list: Optional[List[str]] = list(topics) if topics else None
         if self.log_time == 'auto':
-            self.log_time = 'header' if self.get_parameter('use_sim_time').value else 'receive'
+            # a mode that logs header stamps, or a recorder on sim time from elsewhere
+            header = (time_mode(self.options.now.time_mode).logs_header_time
+                      or self.get_parameter('use_sim_time').value)
+            self.log_time = 'header' if header else 'receive'
         try:
             self.bag = BagWriter(Path(output), compression, chunk_size, max_size, max_duration,
                                  custom_data=run_custom_data(scenario_values(self), run_info,

@@ -6,12 +6,14 @@ from dataclasses import dataclass
 from typing import List
 
 from formation_control.core.config.schema import Option, option_field, table_of
+from formation_control.nodes.plumbing.shared_options import TIME_MODE
 
 
 @dataclass(frozen=True)
 class RecorderOptions:
     """What ``recorder`` was started with, checked (the table below is made from it)."""
 
+    time_mode: str = option_field(TIME_MODE)
     output: str = option_field(
         Option('output', 'string', '', 'bag directory to create (refused if it exists)',
                required='name the bag directory to create', shown_default='required'))
@@ -38,7 +40,8 @@ class RecorderOptions:
     log_time: str = option_field(
         Option('log_time', 'string', 'auto',
                'the log time of a message: when it was received or its header stamp; auto: the '
-               'header stamp under sim time (identical lockstep bags), else receive',
+               'header stamp in lockstep or under sim time (identical lockstep bags), else '
+               'receive',
                choices=('auto', 'receive', 'header')))
     run_info: str = option_field(
         Option('run_info', 'string', '',
