@@ -128,19 +128,37 @@ def domain_env():
     return make
 
 
-def lockstep_run(domain_env, tmp_path_factory, config, name):
-    """(process, run directory, env) of a LOCKSTEP_SECONDS lockstep run of ``config``."""
-    out = tmp_path_factory.mktemp(name) / 'run'
-    env = domain_env()
-    proc = run_script(env, config, out, '--lockstep', '--duration', str(LOCKSTEP_SECONDS))
-    return proc, out, env
+def lockstep_runs(domain_env, tmp_path_factory, configs):
+    """{name: (process, run directory, env)} of LOCKSTEP_SECONDS lockstep runs of ``configs``
+    ({name: config}), all at once, each on its own domain: lockstep results do not depend on
+    timing, so runs that share the machine still equal the offline simulator."""
+    started = {}
+    for name, config in configs.items():
+        out = tmp_path_factory.mktemp(name) / 'run'
+        env = domain_env()
+        started[name] = (subprocess.Popen(
+            [str(SCRIPT), str(config), '--out', str(out), '--lockstep', '--duration',
+             str(LOCKSTEP_SECONDS)], env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+            text=True), out, env)
+    runs = {}
+    for name, (proc, out, env) in started.items():
+        stdout, stderr = proc.communicate(timeout=600)
+        runs[name] = (subprocess.CompletedProcess(proc.args, proc.returncode, stdout, stderr),
+                      out, env)
+    return runs
 
 
 @pytest.fixture(scope='session')
-def ex3_run(domain_env, tmp_path_factory):
-    return lockstep_run(domain_env, tmp_path_factory, EX3, 'ex3')
+def example_runs(domain_env, tmp_path_factory):
+    """The lockstep runs of Examples 2 and 3, started together."""
+    return lockstep_runs(domain_env, tmp_path_factory, {'ex2': EX2, 'ex3': EX3})
 
 
 @pytest.fixture(scope='session')
-def ex2_run(domain_env, tmp_path_factory):
-    return lockstep_run(domain_env, tmp_path_factory, EX2, 'ex2')
+def ex3_run(example_runs):
+    return example_runs['ex3']
+
+
+@pytest.fixture(scope='session')
+def ex2_run(example_runs):
+    return example_runs['ex2']

@@ -132,8 +132,8 @@ def test_an_existing_out_is_refused_unless_force(env, tmp_path):
     assert proc.returncode == 2 and 'exists' in proc.stderr and '--force' in proc.stderr
     assert sorted(p.name for p in out.iterdir()) == ['notes.txt']      # not a byte changed
     proc = subprocess.run([str(SCRIPT), str(EX2), '--lockstep', '--duration', '0.5', '--out',
-                           str(out), '--force', '--no-analyze'], env=env, capture_output=True,
-                          text=True, timeout=300)
+                           str(out), '--force', '--no-analyze', '--single-process'], env=env,
+                          capture_output=True, text=True, timeout=300)
     assert proc.returncode == 0, proc.stdout + proc.stderr
     assert (out / 'notes.txt').read_text() == 'mine' and (out / 'bag').is_dir()
     assert proc.stdout.strip().splitlines()[-1].startswith('run_formation: ok (exit 0)')

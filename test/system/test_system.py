@@ -235,10 +235,14 @@ def _recorder_counts(out):
     return written, received
 
 
+#: Realtime runs of Example 2 [s]: the start transient and settled tracking (b_D by ~5 s).
+REALTIME_SECONDS = 12
+
+
 def _realtime_example2_close_to_offline(env, out, *extra):
-    """A 20 s realtime run of Example 2: no violation, D within 5 cm of the offline simulator
-    at the same stamps. Returns analyze's summary."""
-    proc = run_script(env, EX2, out, '--duration', '20', *extra)
+    """A REALTIME_SECONDS realtime run of Example 2: no violation, D within 5 cm of the offline
+    simulator at the same stamps. Returns analyze's summary."""
+    proc = run_script(env, EX2, out, '--duration', str(REALTIME_SECONDS), *extra)
     assert proc.returncode == 0, proc.stdout + proc.stderr
     report = json.loads((out / 'report' / 'summary.json').read_text())
     deviations = {n: r['max_D_deviation_from_offline'] for n, r in report['robots'].items()
@@ -256,7 +260,7 @@ def test_realtime_example2_single_process_close_to_offline(domain_env, tmp_path)
     out = tmp_path / 'rt1'
     _realtime_example2_close_to_offline(env, out, '--single-process')
     written, received = _recorder_counts(out)
-    assert written == received > 25_000
+    assert written == received > 1250 * REALTIME_SECONDS
     assert processes_with_domain(env['ROS_DOMAIN_ID']) == []
 
 
@@ -269,7 +273,7 @@ def test_realtime_example2_process_per_node_close_to_offline(domain_env, tmp_pat
     report = _realtime_example2_close_to_offline(env, out)
     assert all(r['samples'] > 500 for r in report['robots'].values())
     written, received = _recorder_counts(out)
-    assert written == received > 15_000
+    assert written == received > 750 * REALTIME_SECONDS
     for log in (out / 'logs').glob('*.log'):
         assert 'Traceback' not in log.read_text(), log.name
     assert processes_with_domain(env['ROS_DOMAIN_ID']) == []
