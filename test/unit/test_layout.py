@@ -59,3 +59,16 @@ def test_the_compiled_kernels_name_every_source_they_inline():
     jitted = sorted(str(p.relative_to(CORE_DIR)) for p in CORE_DIR.rglob('*.py')
                     if '@jitable' in p.read_text() and p.name != '_jit.py')
     assert set(jitted) <= set(KERNEL_SOURCES), jitted
+
+
+def test_no_module_of_the_package_is_ignored_by_git():
+    """A module a .gitignore pattern hides is missing from every clean clone (CI's too)."""
+    import shutil
+    import subprocess
+    if shutil.which('git') is None or not (PACKAGE.parent / '.git').exists():
+        import pytest
+        pytest.skip('not a git checkout')
+    files = [str(p.relative_to(PACKAGE.parent)) for p in PACKAGE.rglob('*.py')]
+    ignored = subprocess.run(['git', 'check-ignore', '--no-index', *files],
+                             cwd=PACKAGE.parent, capture_output=True, text=True).stdout.split()
+    assert ignored == []
