@@ -110,6 +110,8 @@ class Analysis:
             'truncated': self.bag.truncated,
             'truncation_reason': self.bag.truncation_reason,
             'skipped_topics': self.bag.skipped,
+            'ignored_messages': self.bag.refused,
+            'repeated_stamps': self.bag.repeated,
             'topics': {t.name: {'type': t.msgtype, 'count': t.count}
                        for t in self.bag.topics.values()},
             'sample_time': self.tau,

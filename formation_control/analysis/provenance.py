@@ -84,11 +84,12 @@ def config_mismatch(bag: Bag, scenario: Scenario,
     followers = sorted(n for n in bag.robots if n != LEADER)
     configured = list(scenario.follower_names)
     missing = [n for n in configured if n not in followers]
-    if (followers and missing) or (recorded is not None
-                                   and list(recorded.follower_names) != configured):
-        ran = list(recorded.follower_names) if recorded is not None else followers
-        return (f'the bag\'s followers ({_names(ran)}) are not the config\'s '
-                f'({_names(configured)})')
+    if recorded is not None and list(recorded.follower_names) != configured:
+        return (f'the run was recorded with followers {_names(list(recorded.follower_names))}'
+                f', the config has {_names(configured)}')
+    if followers and missing:
+        return (f'follower(s) {_names(missing)} of the config have no data in the bag (it '
+                f'holds {_names(followers)})')
     tau, measured = scenario.controller.sample_time, median_sample_time(bag)
     if math.isfinite(measured) and abs(measured - tau) > SAMPLE_TIME_TOLERANCE * tau:
         return (f'the bag was sampled every {measured:.4g} s, the config\'s sample time is '

@@ -30,6 +30,7 @@ from mcap.stream_reader import StreamReader
 from rosbags.typesys import get_types_from_msg
 from rosbags.typesys.store import Typestore
 
+from formation_control.core.inputs.received import pose_problem, stamp_problem
 from formation_control.core.inputs.stamps import stamp_seconds, yaw_of
 from formation_control.bag.schemas import typestore
 
@@ -121,6 +122,26 @@ class Bag:
     reference_path: np.ndarray = field(default_factory=lambda: np.empty((0, 2)))
     #: the writer's custom data (metadata.yaml, else the rosbag2 record of the first file)
     custom_data: Dict[str, str] = field(default_factory=dict)
+    #: recorded messages not used as data, by topic and reason (the nodes' own input checks)
+    refused: Dict[str, Dict[str, int]] = field(default_factory=dict)
+    #: messages dropped because an earlier one of the same topic had their stamp (first wins)
+    repeated: Dict[str, int] = field(default_factory=dict)
+
+    def refusal_lines(self) -> List[str]:
+        """One line per topic with refused messages: how many, and why."""
+        return [f'{topic}: {sum(reasons.values())} recorded message(s) ignored ('
+                + ', '.join(f'{n} {why}' for why, n in sorted(reasons.items())) + ')'
+                for topic, reasons in sorted(self.refused.items())]
+
+    def thin_lines(self) -> List[str]:
+        """A line per topic where repeated stamps left under half of the messages."""
+        out = []
+        for topic, dropped in sorted(self.repeated.items()):
+            total = self.topics[topic].count if topic in self.topics else dropped
+            if total and dropped * 2 > total:
+                out.append(f'{topic}: {dropped} of {total} messages repeat an earlier stamp: '
+                           f'only {total - dropped} sample(s) of it are used')
+        return out
 
     @property
     def followers(self) -> List[str]:
@@ -264,15 +285,15 @@ def _resolve(schemas: Dict[int, Schema], channels: Dict[int, Channel], found: Li
         msgdefs.setdefault(schema.name, schema.data.decode(errors='replace'))
     for channel in channels.values():
         if channel.schema_id in schemas:
-            topic_types[channel.topic] = schemas[channel.schema_id].name
+            topic_types.setdefault(channel.topic, schemas[channel.schema_id].name)
     unknown = 0
     for record in found:
         known = channels.get(record.channel_id)
-        if known is None or known.topic not in topic_types:
+        if known is None or known.schema_id not in schemas:
             unknown += 1
             continue
-        messages.append(RawMessage(known.topic, topic_types[known.topic], record.log_time,
-                                   bytes(record.data)))
+        messages.append(RawMessage(known.topic, schemas[known.schema_id].name,
+                                   record.log_time, bytes(record.data)))
     return unknown
 
 
@@ -386,7 +407,11 @@ def iter_decoded(path: Path) -> Iterator[Tuple[RawMessage, Any]]:
     for m in raw.messages:
         if m.msgtype in failed or m.msgtype not in store.types:
             continue
-        yield m, deserialize(store, m.data, m.msgtype)
+        try:
+            msg = deserialize(store, m.data, m.msgtype)
+        except Exception:  # noqa: BLE001 - one corrupt message: the rest are read
+            continue
+        yield m, msg
 
 
 def deserialize(store: Typestore, data: bytes, msgtype: str) -> Any:
@@ -420,9 +445,36 @@ CMD_FIELDS = ('cmd_t', 'v_cmd', 'omega_cmd')
 WHEEL_FIELDS = ('wheel_t', 'wheel_right', 'wheel_left', 'wheel_right_cmd', 'wheel_left_cmd')
 
 
+#: The message types each kind of topic may hold (another type there is ignored and counted).
+EXPECTED_TYPES = {
+    'odom': ('nav_msgs/msg/Odometry',),
+    'cmd_vel': ('geometry_msgs/msg/TwistStamped', 'geometry_msgs/msg/Twist'),
+    'joint_states': ('sensor_msgs/msg/JointState',),
+    'wheel_commands': ('sensor_msgs/msg/JointState',),
+    REFERENCE_PATH: ('nav_msgs/msg/Path',),
+    '/diagnostics': ('diagnostic_msgs/msg/DiagnosticArray',),
+}
+#: A track's stamps farther than this [s] (or than its own middle 98 % spans, if more) outside
+#: that middle 98 % are refused as not of this run.
+STAMP_MARGIN = 60.0
+
+
+def _header_problem(header: Any) -> Optional[str]:
+    """Why a recorded header stamp is not a time (the nodes' stamp check, and its fields)."""
+    stamp = header.stamp
+    if not 0 <= stamp.nanosec < 1_000_000_000:
+        return 'nanosec out of range'
+    return stamp_problem(int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec))
+
+
+def _finite(*values: float) -> bool:
+    return all(math.isfinite(v) for v in values)
+
+
 class _Tracks:
     """What :func:`read_bag` collects, message by message: rows per robot, the diagnostics and
-    the reference path."""
+    the reference path. Every message goes through the nodes' input checks first
+    (:mod:`formation_control.core.inputs.received`); :meth:`add` says why one is refused."""
 
     def __init__(self) -> None:
         self.odom: Dict[str, List[Tuple[float, ...]]] = {}
@@ -431,31 +483,61 @@ class _Tracks:
         self.diagnostics: List[DiagnosticSample] = []
         self.reference_start: Optional[float] = None
         self.reference_path = np.empty((0, 2))
+        self.refused: Dict[str, Dict[str, int]] = {}
+        self.repeated: Dict[str, int] = {}
 
-    def add(self, m: RawMessage, msg: Any, robot: str, kind: str) -> None:
-        """One decoded message of ``robot``'s topic ``kind`` (or a formation-wide topic)."""
-        if m.topic == REFERENCE_PATH and hasattr(msg, 'poses'):
-            self.reference_start = _seconds(msg.header.stamp)
-            self.reference_path = np.array([(p.pose.position.x, p.pose.position.y)
-                                            for p in msg.poses], dtype=float).reshape(-1, 2)
-        elif m.topic == '/diagnostics' and hasattr(msg, 'status'):
+    def add(self, m: RawMessage, msg: Any, robot: str, kind: str) -> Optional[str]:
+        """One decoded message of ``robot``'s topic ``kind`` (or a formation-wide topic); why
+        it is refused (None: taken)."""
+        if hasattr(msg, 'header'):
+            problem = _header_problem(msg.header)
+            if problem is not None:
+                return problem
+        if m.topic == REFERENCE_PATH:
+            return self._reference(msg)
+        if m.topic == '/diagnostics':
             t = _seconds(msg.header.stamp)
             for s in msg.status:
                 self.diagnostics.append(DiagnosticSample(
                     t, s.name, int(s.level), s.message, {kv.key: kv.value for kv in s.values}))
-        elif kind == 'odom' and hasattr(msg, 'pose'):
-            p, tw = msg.pose.pose, msg.twist.twist
-            self.odom.setdefault(robot, []).append((_seconds(msg.header.stamp), p.position.x,
-                                                    p.position.y, _yaw(p.orientation),
-                                                    tw.linear.x, tw.angular.z))
-        elif kind == 'cmd_vel' and (hasattr(msg, 'linear') or hasattr(msg, 'twist')):
+            return None
+        if kind == 'odom':
+            return self._odometry(robot, msg)
+        if kind == 'cmd_vel':
             twist = msg.twist if hasattr(msg, 'twist') else msg
+            if not _finite(twist.linear.x, twist.angular.z):
+                # the robot refuses it; its controller broke w_max: a violation, as the
+                # checker counts it
+                self.refuse(m.topic, 'command not finite (a w_max violation)')
             t = _seconds(msg.header.stamp) if hasattr(msg, 'header') else m.log_time * 1e-9
             self.cmd.setdefault(robot, []).append((t, twist.linear.x, twist.angular.z))
-        elif kind in ('joint_states', 'wheel_commands') and hasattr(msg, 'velocity'):
-            self._wheels(robot, kind, msg)
+            return None
+        return self._wheels(robot, kind, msg)
 
-    def _wheels(self, robot: str, kind: str, msg: Any) -> None:
+    def _odometry(self, robot: str, msg: Any) -> Optional[str]:
+        p, tw = msg.pose.pose, msg.twist.twist
+        q = p.orientation
+        problem = pose_problem(p.position.x, p.position.y, q.x, q.y, q.z, q.w)
+        if problem is None and not _finite(tw.linear.x, tw.angular.z):
+            problem = 'twist not finite'
+        if problem is None:
+            self.odom.setdefault(robot, []).append((
+                _seconds(msg.header.stamp), p.position.x, p.position.y, _yaw(q),
+                tw.linear.x, tw.angular.z))
+        return problem
+
+    def _reference(self, msg: Any) -> Optional[str]:
+        path = np.array([(p.pose.position.x, p.pose.position.y) for p in msg.poses],
+                        dtype=float).reshape(-1, 2)
+        if not np.all(np.isfinite(path)):
+            return 'reference path not finite'
+        self.reference_start = _seconds(msg.header.stamp)
+        self.reference_path = path
+        return None
+
+    def _wheels(self, robot: str, kind: str, msg: Any) -> Optional[str]:
+        if not _finite(*msg.velocity):
+            return 'wheel speed not finite'
         t = _seconds(msg.header.stamp)
         speeds = dict(zip(msg.name, msg.velocity))
         row = self.wheel_rows.setdefault(robot, {}).setdefault(t, [math.nan] * 4)
@@ -466,20 +548,53 @@ class _Tracks:
         elif kind == 'joint_states':            # older bags: applied r, l, commanded r, l
             vel = list(msg.velocity) + [math.nan] * 4
             row[:] = vel[:4]
+        return None
+
+    def refuse(self, topic: str, reason: str, count: int = 1) -> None:
+        """Count ``count`` messages of ``topic`` not used, for ``reason``."""
+        reasons = self.refused.setdefault(topic, {})
+        reasons[reason] = reasons.get(reason, 0) + count
+
+    def _track(self, topic: str, rows: List[Tuple[float, ...]], width: int) -> List[np.ndarray]:
+        """The rows of one topic as columns in stamp order: stamps far outside the rest refused,
+        the first message of a repeated stamp kept (the others counted in ``repeated``)."""
+        columns = _columns(rows, width)
+        t = columns[0]
+        if t.size >= 5:
+            low, high = np.percentile(t, [1.0, 99.0])
+            margin = max(STAMP_MARGIN, float(high - low))
+            inside = (t >= low - margin) & (t <= high + margin)
+            if not inside.all():
+                self.refuse(topic, 'stamp far outside the run', int((~inside).sum()))
+                columns = [c[inside] for c in columns]
+        kept = _dedupe(columns)
+        if kept[0].size < columns[0].size:
+            self.repeated[topic] = columns[0].size - kept[0].size
+        return kept
 
     def robots(self) -> Dict[str, RobotTrack]:
-        """A :class:`RobotTrack` per robot, each array in time order, repeated stamps dropped."""
+        """A :class:`RobotTrack` per robot, each array in stamp order (see :meth:`_track`)."""
         wheels = {robot: [(t, *row) for t, row in rows.items()]
                   for robot, rows in self.wheel_rows.items()}
         out = {}
         for name in sorted(set(self.odom) | set(self.cmd) | set(wheels)):
             columns: Dict[str, np.ndarray] = {}
-            for fields_, rows in ((ODOM_FIELDS, self.odom), (CMD_FIELDS, self.cmd),
-                                  (WHEEL_FIELDS, wheels)):
-                columns.update(zip(fields_, _dedupe(_columns(rows.get(name, []),
-                                                             len(fields_)))))
+            for fields_, rows, kind in ((ODOM_FIELDS, self.odom, 'odom'),
+                                        (CMD_FIELDS, self.cmd, 'cmd_vel'),
+                                        (WHEEL_FIELDS, wheels, 'joint_states')):
+                topic = f'/formation/leader/{kind}' if name == LEADER else f'/{name}/{kind}'
+                columns.update(zip(fields_, self._track(topic, rows.get(name, []),
+                                                        len(fields_))))
             out[name] = RobotTrack(name=name, **columns)
         return out
+
+
+def _expected(topic: str, kind: str, msgtype: str) -> Optional[str]:
+    """Why a message of ``msgtype`` on ``topic`` is not what the topic holds (None: it is)."""
+    allowed = EXPECTED_TYPES.get(topic) or EXPECTED_TYPES.get(kind)
+    if allowed is None or msgtype in allowed:
+        return None
+    return f'of type {msgtype}, not {" or ".join(allowed)}'
 
 
 def _skipped_topics(raw: _RawBag, store: Typestore, failed: Dict[str, str]) -> Dict[str, str]:
@@ -511,21 +626,31 @@ def read_bag(path: Path, progress: Optional[Callable[[int, int], None]] = None) 
             progress(n, total)
         counts[m.topic] = counts.get(m.topic, 0) + 1
         named, kind = _robot_topic(m.topic)
-        if (named is None and m.topic not in ('/diagnostics', REFERENCE_PATH)) or \
-                m.topic in skipped:
+        if named is None and m.topic not in ('/diagnostics', REFERENCE_PATH):
             continue
-        try:
-            msg = deserialize(store, m.data, m.msgtype)
-        except Exception as exc:  # one corrupt message: note the topic, keep the rest
-            skipped.setdefault(m.topic, f'{m.msgtype}: undecodable message ({exc})')
-            continue
-        tracks.add(m, msg, named or '', kind)
+        why = _expected(m.topic, kind, m.msgtype) or _undecodable(m.msgtype, store, failed)
+        if why is None:
+            try:
+                why = tracks.add(m, deserialize(store, m.data, m.msgtype), named or '', kind)
+            except Exception:  # noqa: BLE001 - one corrupt message: counted, the rest read
+                why = 'undecodable'
+        if why is not None:
+            tracks.refuse(m.topic, why)
     if progress is not None:
         progress(total, total)
     topics = {t: TopicSummary(t, raw.topic_types[t], counts.get(t, 0)) for t in raw.topic_types}
-    return Bag(path, topics, tracks.robots(), tracks.diagnostics, raw.truncated, raw.reason,
+    robots = tracks.robots()
+    return Bag(path, topics, robots, tracks.diagnostics, raw.truncated, raw.reason,
                skipped, raw.metadata, tracks.reference_start, tracks.reference_path,
-               custom_data_of(raw))
+               custom_data_of(raw), tracks.refused, tracks.repeated)
+
+
+def _undecodable(msgtype: str, store: Typestore, failed: Dict[str, str]) -> Optional[str]:
+    if msgtype in failed:
+        return f'undecodable ({failed[msgtype]})'
+    if msgtype not in store.types:
+        return f'undecodable ({msgtype}: no definition in the bag)'
+    return None
 
 
 def _robot_topic(topic: str) -> Tuple[Optional[str], str]:

@@ -25,7 +25,7 @@ import sys
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Dict, List, Optional, Tuple
 
-from formation_control.cli.common import ProgressBar, fail, load_or_exit
+from formation_control.cli.common import check_out_dir, fail, load_or_exit, ProgressBar
 
 if TYPE_CHECKING:
     from formation_control.analysis.compare import Comparison
@@ -61,22 +61,17 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Optional[List[str]] = None) -> int:
-    parser = build_parser()
-    args = parser.parse_args(argv)
-    if not (args.factor > 0 and math.isfinite(args.factor)):
-        parser.error(f'--factor {args.factor}: must be finite and > 0')
-    if args.baseline and args.no_offline and args.settle is None:
-        parser.error('--baseline with --no-offline needs --settle (the default settle time '
-                     'comes from the offline simulation)')
+    args = _arguments(argv)
     scenario = load_or_exit(PROG, args.config) if args.config else None
+    out = Path(args.out) if args.out else Path(str(Path(args.bag)).rstrip('/') + '_report')
+    check_out_dir(PROG, out)
     # imported here so that --help stays fast
     from formation_control.analysis.metrics import analyze_bag
     from formation_control.analysis.provenance import config_mismatch, run_description
     from formation_control.analysis.report import ReportContext, render_markdown
     bag, base_bag = _read_bags(args)
-    if not bag.robots:
-        print(f'{PROG}: warning: no robot topics in {args.bag}', file=sys.stderr)
     context = ReportContext(run=run_description(bag))
+    _ignored(bag, context.warnings)
     scenario, context.config = _resolve_config(args, bag, scenario, context.warnings)
     if args.baseline and scenario is None:
         fail(PROG, '--baseline needs a config (D and b_D come from the scenario): give '
@@ -94,9 +89,11 @@ def main(argv: Optional[List[str]] = None) -> int:
         from formation_control.core.reference.feasibility import check_scenario
         context.feasibility = check_scenario(scenario)
     context.checker = _checker_summary(Path(args.bag))
-    out = Path(args.out) if args.out else Path(str(Path(args.bag)).rstrip('/') + '_report')
-    out.mkdir(parents=True, exist_ok=True)
-    figures = _figures(args, bag, analysis, out) if not args.no_plots and bag.robots else []
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        figures = _figures(args, bag, analysis, out) if not args.no_plots and bag.robots else []
+    except OSError as exc:
+        fail(PROG, f'--out {out}: cannot write there ({exc.strerror or exc})')
     summary = analysis.to_dict()
     summary['figures'] = figures
     summary['config'] = context.config
@@ -109,18 +106,48 @@ def main(argv: Optional[List[str]] = None) -> int:
         comparison = compare_runs(analysis, baseline, args.factor, args.settle)
         summary['comparison'] = comparison.to_dict()
     from formation_control.core.config.json_ready import json_ready
-    (out / 'summary.json').write_text(json.dumps(json_ready(summary), indent=2,
-                                                 allow_nan=False) + '\n')
-    (out / 'report.md').write_text(render_markdown(analysis, figures, comparison, context))
-    if bag.truncated:
-        print(f'{PROG}: bag truncated: {bag.truncation_reason}', file=sys.stderr)
-    bad = analysis.violating_robots
-    print(f'{PROG}: {len(bag.robots)} robots, w_max violations: '
-          + (', '.join(f'{n} ({analysis.robots[n].omega_violation_steps} steps)' for n in bad)
-             if bad else 'none'))
+    try:
+        (out / 'summary.json').write_text(json.dumps(json_ready(summary), indent=2,
+                                                     allow_nan=False) + '\n')
+        (out / 'report.md').write_text(render_markdown(analysis, figures, comparison, context))
+    except OSError as exc:
+        fail(PROG, f'--out {out}: cannot write there ({exc.strerror or exc})', 1)
+    _say_result(bag, analysis)
     print(f'{PROG}: wrote {out / "summary.json"}, {out / "report.md"}'
           + (f' and {len(figures)} figures' if figures else ''))
     return 0 if comparison is None else _comparison_status(comparison)
+
+
+def _arguments(argv: Optional[List[str]]) -> argparse.Namespace:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if not (args.factor > 0 and math.isfinite(args.factor)):
+        parser.error(f'--factor {args.factor}: must be finite and > 0')
+    if args.baseline and args.no_offline and args.settle is None:
+        parser.error('--baseline with --no-offline needs --settle (the default settle time '
+                     'comes from the offline simulation)')
+    return args
+
+
+def _ignored(bag: 'Bag', warnings: List[str]) -> None:
+    """A warning per topic with recorded messages the nodes would refuse (never used as
+    data), and per topic thinned by repeated stamps."""
+    for line in bag.refusal_lines() + bag.thin_lines():
+        warnings.append(line)
+        print(f'{PROG}: warning: {line}', file=sys.stderr)
+
+
+def _say_result(bag: 'Bag', analysis: 'Analysis') -> None:
+    """The result line: robots, violations, and how many recorded messages were ignored."""
+    if bag.truncated:
+        print(f'{PROG}: bag truncated: {bag.truncation_reason}', file=sys.stderr)
+    bad = analysis.violating_robots
+    ignored = sum(sum(reasons.values()) for reasons in bag.refused.values())
+    print(f'{PROG}: {len(bag.robots)} robots, w_max violations: '
+          + (', '.join(f'{n} ({analysis.robots[n].omega_violation_steps} steps)' for n in bad)
+             if bad else 'none')
+          + (f'; {ignored} recorded messages ignored (see the report\'s Warnings)'
+             if ignored else ''))
 
 
 def _read_bags(args: argparse.Namespace) -> Tuple['Bag', Optional['Bag']]:
@@ -132,6 +159,9 @@ def _read_bags(args: argparse.Namespace) -> Tuple['Bag', Optional['Bag']]:
         base_bag = read_bag(Path(args.baseline)) if args.baseline else None
     except BagReadError as exc:
         fail(PROG, str(exc))
+    if not bag.robots:
+        fail(PROG, f'no robot data in {args.bag} (no odometry, command or wheel topic of a '
+             'robot with a usable message): nothing to analyse')
     return bag, base_bag
 
 
@@ -200,6 +230,9 @@ def _resolve_config(args: argparse.Namespace, bag: 'Bag', given: Optional['Scena
                 print(f'{PROG}: warning: {warnings[-1]}', file=sys.stderr)
         return given, str(args.config)
     if recorded is not None:
+        why = config_mismatch(bag, recorded.scenario)
+        if why:
+            fail(PROG, f'the config recorded with {args.bag} does not match its data: {why}')
         name = run_description(bag).get('config', '')
         source = f'recorded with the run{f" ({name})" if name else ""}'
         print(f'{PROG}: no --config: using the config {source}')

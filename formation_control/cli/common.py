@@ -1,6 +1,7 @@
 """Shared CLI plumbing: loading a config with a one-line error and exit code 2."""
 from __future__ import annotations
 
+import os
 import sys
 from pathlib import Path
 from typing import Any, Dict, NoReturn, Sequence
@@ -20,6 +21,21 @@ def fail(prog: str, message: str, code: int = EXIT_BAD_INPUT) -> NoReturn:
     """Print ``prog: message`` on one line on stderr and exit with ``code``."""
     print(f'{prog}: {" ".join(message.split())}', file=sys.stderr)
     raise SystemExit(code)
+
+
+def check_out_dir(prog: str, out: Path) -> None:
+    """An output directory that can be written: an existing directory, or one that can be made
+    in the nearest existing directory above it; else one line and exit 2, before any work."""
+    if out.exists() and not out.is_dir():
+        fail(prog, f'--out {out}: exists and is not a directory')
+    above = out
+    while not above.exists():
+        above = above.parent
+    if not above.is_dir():
+        fail(prog, f'--out {out}: {above} is not a directory')
+    if not os.access(above, os.W_OK | os.X_OK) or str(above.resolve()).startswith(
+            ('/proc', '/sys')):
+        fail(prog, f'--out {out}: {above} cannot be written')
 
 
 OVERRIDE_HELP = ('override a scenario parameter of the config, as ros2 run takes it '

@@ -6,6 +6,7 @@ import time
 
 import numpy as np
 import rclpy
+import pytest
 import yaml
 from nav_msgs.msg import Odometry
 from rclpy.context import Context
@@ -103,8 +104,9 @@ def test_empty_bag(ros_env, tmp_path, capsys):
     assert meta['message_count'] == 0
     bag = read_bag(out)
     assert bag.robots == {} and not bag.truncated
-    assert analyze.main([str(out), '--out', str(tmp_path / 'report')]) == 0
-    assert 'no robot topics' in capsys.readouterr().err
+    with pytest.raises(SystemExit) as caught:
+        analyze.main([str(out), '--out', str(tmp_path / 'report')])
+    assert caught.value.code == 2 and 'no robot data' in capsys.readouterr().err
 
 
 def test_recorder_refuses_existing_output(ros_env, tmp_path):

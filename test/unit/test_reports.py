@@ -166,8 +166,8 @@ def _edited(tmp_path, old, new):
 
 @pytest.mark.parametrize('old, new, why', [
     ('followers: [robot1, robot2, robot3, robot4]', 'followers: [robot1, robot2, robot4, robot3]',
-     "the bag's followers (robot1, robot2, robot3, robot4) are not the config's "
-     '(robot1, robot2, robot4, robot3)'),
+     'the run was recorded with followers robot1, robot2, robot3, robot4, the config has '
+     'robot1, robot2, robot4, robot3'),
     ('sample_time: 0.01', 'sample_time: 0.02',
      "the bag was sampled every 0.01 s, the config's sample time is 0.02 s"),
     ('semi_axes: [10.0, 5.0]', 'semi_axes: [10.0, 6.0]',
@@ -187,7 +187,8 @@ def test_analyze_refuses_another_examples_config(tmp_path):
     bag = simulated_bag(tmp_path / 'bag', load_scenario(EX3), 2.0)     # nothing recorded
     proc = _analyze(bag, '--config', EX2, '--out', tmp_path / 'r', '--no-plots')
     assert proc.returncode == 2
-    assert "followers (robot1, robot2, robot3, robot4) are not the config's" in proc.stderr
+    assert ('follower(s) robot5 of the config have no data in the bag (it holds robot1, '
+            'robot2, robot3, robot4)') in proc.stderr
 
 
 def test_analyze_uses_the_recorded_config_and_says_so(ex3_bag, tmp_path):
