@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import math
+import subprocess
 from pathlib import Path
 from typing import Any, Dict, Optional, Tuple
 
@@ -110,3 +111,19 @@ def small_command_bag(path: Path, n: int = 3000) -> BagWriter:
         writer.write('/r1/cmd_vel', k * 10_000_000, command_cdr(k * 10_000_000, 0.001 * k))
     writer.close()
     return writer
+
+
+def run_in_process(tool, *args):
+    """``tool``'s main() in this process (as its console script runs it): a CompletedProcess
+    with its exit status, stdout and stderr."""
+    import contextlib
+    import importlib
+    import io
+    module = importlib.import_module(f'formation_control.cli.{tool}')
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        try:
+            code = module.main([str(a) for a in args])
+        except SystemExit as exc:
+            code = exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 1)
+    return subprocess.CompletedProcess([tool, *args], code, out.getvalue(), err.getvalue())

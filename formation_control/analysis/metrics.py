@@ -126,12 +126,16 @@ class Analysis:
 
 
 def _omega_max_from_diagnostics(bag: Bag) -> Optional[float]:
+    """w_max [rad/s] as the checker's diagnostics give it: the first finite value > 0 (a
+    foreign status with nan, -1, inf or text is passed over)."""
     for d in bag.diagnostics:
         if 'omega_max' in d.values:
             try:
-                return float(d.values['omega_max'])
+                value = float(d.values['omega_max'])
             except ValueError:
                 continue
+            if math.isfinite(value) and value > 0:
+                return value
     return None
 
 

@@ -35,6 +35,8 @@ from formation_control.core.inputs.stamps import stamp_seconds, yaw_of
 from formation_control.bag.schemas import typestore
 
 MCAP_MAGIC = b'\x89MCAP0\r\n'
+#: Largest metadata.yaml read [bytes] (a recorder's is a few kB).
+MAX_METADATA_BYTES = 16 << 20
 LEADER = 'leader'
 REFERENCE_PATH = '/formation/reference_path'
 _SEPARATOR = re.compile(r'^=+\s*$', re.MULTILINE)
@@ -163,15 +165,24 @@ def bag_files(path: Path) -> Tuple[List[Path], Optional[Dict[str, Any]]]:
     metadata = None
     if meta_path.is_file():
         try:
+            if meta_path.stat().st_size > MAX_METADATA_BYTES:
+                raise ValueError(f'larger than {MAX_METADATA_BYTES >> 20} MiB')
             metadata = yaml.safe_load(meta_path.read_text())['rosbag2_bagfile_information']
             names = metadata.get('relative_file_paths', [])
             if not isinstance(names, list) or not all(isinstance(n, str) for n in names):
                 raise TypeError('relative_file_paths is not a list of file names')
+        except RecursionError:
+            raise BagReadError(f'{meta_path}: not rosbag2 metadata (nested too deeply)') from None
         except (yaml.YAMLError, KeyError, TypeError, AttributeError, UnicodeDecodeError,
-                OSError) as exc:
-            why = ' '.join(str(exc).split())
+                OSError, ValueError) as exc:
+            why = ' '.join(str(exc).split())[:200]
             raise BagReadError(f'{meta_path}: not rosbag2 metadata ({why})') from None
         files = [path / name for name in names]
+        inside = path.resolve()
+        for f in files:
+            if inside not in f.resolve().parents:
+                raise BagReadError(f'{meta_path}: lists {f.name!r}, a file outside the bag '
+                                   'directory: refused')
     else:
         files = sorted(path.glob('*.mcap'), key=_file_index)
     if not files:
@@ -628,7 +639,10 @@ def read_bag(path: Path, progress: Optional[Callable[[int, int], None]] = None) 
         named, kind = _robot_topic(m.topic)
         if named is None and m.topic not in ('/diagnostics', REFERENCE_PATH):
             continue
-        why = _expected(m.topic, kind, m.msgtype) or _undecodable(m.msgtype, store, failed)
+        why = ('a robot may not be named leader (the virtual leader\'s name)'
+               if named == LEADER and m.topic not in _LEADER_TOPICS else None)
+        why = why or _expected(m.topic, kind, m.msgtype) or _undecodable(m.msgtype, store,
+                                                                         failed)
         if why is None:
             try:
                 why = tracks.add(m, deserialize(store, m.data, m.msgtype), named or '', kind)

@@ -150,19 +150,23 @@ def scenario_period(report: FeasibilityReport, _slot: object) -> float:
     return report.lap_period
 
 
+#: ``--simulate`` without a value: the config's duration (no number a user can type).
+CONFIG_DURATION = object()
+
+
 def main(argv: Optional[List[str]] = None) -> int:
     parser = argparse.ArgumentParser(prog='check_formation',
                                      description=__doc__.split('\n\n')[0])
     parser.add_argument('config', help='ROS 2 params file (config/*.yaml)')
     parser.add_argument('--json', action='store_true', help='print the report as JSON')
-    parser.add_argument('--simulate', nargs='?', type=float, const=-1.0, metavar='S',
+    parser.add_argument('--simulate', nargs='?', type=float, const=CONFIG_DURATION, metavar='S',
                         help='also simulate the start from the initial poses for S seconds '
                         '(default: the config duration) and report |omega_cmd| against w_max '
                         '(information only: the exit code stays that of the conditions)')
     parser.add_argument('-p', dest='overrides', action='append', default=[],
                         metavar='NAME:=VALUE', help=OVERRIDE_HELP)
     args = parser.parse_args(argv)
-    if args.simulate is not None and args.simulate != -1.0 and not (
+    if args.simulate is not None and args.simulate is not CONFIG_DURATION and not (
             math.isfinite(args.simulate) and args.simulate > 0):
         parser.error(f'--simulate {args.simulate}: seconds > 0')
     scenario = load_or_exit('check_formation', args.config, args.overrides)
@@ -171,7 +175,7 @@ def main(argv: Optional[List[str]] = None) -> int:
     transient = None
     if args.simulate is not None:
         from formation_control.core.simulation.simulator import simulate
-        seconds = scenario.duration if args.simulate == -1.0 else args.simulate
+        seconds = scenario.duration if args.simulate is CONFIG_DURATION else args.simulate
         try:
             transient = simulate(scenario, duration=seconds).summary()
         except ParameterError as exc:

@@ -11,7 +11,7 @@ import yaml
 from formation_control.core.config.parser import (SCHEMA_BY_NAME, check_ros_value, known_option,
                                                   read_params_file, scenario_from_parameters,
                                                   unknown_key_error)
-from formation_control.core.config.errors import ParameterError
+from formation_control.core.config.errors import ParameterError, shortened
 from formation_control.core.config.scenario import Scenario
 
 EXIT_BAD_INPUT = 2
@@ -38,6 +38,9 @@ def check_out_dir(prog: str, out: Path) -> None:
         fail(prog, f'--out {out}: {above} cannot be written')
 
 
+#: Longest value a ``-p NAME:=VALUE`` may give [characters].
+MAX_VALUE_CHARACTERS = 65536
+
 OVERRIDE_HELP = ('override a scenario parameter of the config, as ros2 run takes it '
                  '(e.g. -p safety.enabled:=false); repeatable')
 
@@ -53,8 +56,12 @@ def parse_override(text: str) -> Dict[str, Any]:
             raise ParameterError(name, value, 'is a node option, not a scenario parameter '
                                  '(give it to the nodes: run_formation.sh -p, ros2 run ... -p)')
         raise unknown_key_error(name, value)
+    if len(value) > MAX_VALUE_CHARACTERS:
+        raise ParameterError(name, value, f'longer than {MAX_VALUE_CHARACTERS} characters')
     try:
         parsed = yaml.safe_load(value) if value.strip() else None
+    except RecursionError:
+        raise ParameterError(name, value, 'is nested too deeply') from None
     except yaml.YAMLError as exc:
         raise ParameterError(name, value, 'is not a valid value') from exc
     check_ros_value(name, parsed)
@@ -65,8 +72,10 @@ def load_params_or_exit(prog: str, path: str,
                         overrides: Sequence[str] = ()) -> Dict[str, Any]:
     """The flat parameters of ``path`` with the ``-p NAME:=VALUE`` ``overrides`` applied (not
     yet validated as a scenario), or a one-line error and exit code 2."""
-    if not Path(path).is_file():
+    if not Path(path).exists():
         fail(prog, f'config {path!r} not found')
+    if not Path(path).is_file():
+        fail(prog, f'config {path!r} is not a regular file')
     try:
         params = read_params_file(path)
     except ParameterError as exc:
@@ -75,7 +84,7 @@ def load_params_or_exit(prog: str, path: str,
         try:
             params.update(parse_override(text))
         except ParameterError as exc:
-            fail(prog, f'-p {text}: {exc.rule}')
+            fail(prog, f'-p {shortened(text)}: {exc.rule}')
     return params
 
 

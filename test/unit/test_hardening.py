@@ -344,4 +344,4 @@ def test_a_simulation_larger_than_the_memory_is_refused_up_front(tmp_path):
                           timeout=120)
     assert proc.returncode == 2, proc.stderr
     line = proc.stderr.strip()
-    assert '\n' not in line and 'GiB' in line and 'free' in line, line
+    assert '\n' not in line and 'GiB' in line and 'left' in line, line

@@ -21,4 +21,16 @@ class ParameterError(ValueError):
         self.name = name
         self.value = value
         self.rule = rule
-        super().__init__(f'{name} = {value!r}: {rule}')
+        super().__init__(f'{name} = {shortened(repr(value))}: {rule}')
+
+
+#: Longest value a message quotes whole [characters].
+LONGEST_VALUE = 120
+
+
+def shortened(text: str, longest: int = LONGEST_VALUE) -> str:
+    """``text``, cut in the middle to at most ``longest`` characters."""
+    if len(text) <= longest:
+        return text
+    half = (longest - 5) // 2
+    return f'{text[:half]} ... {text[-half:]} ({len(text)} characters)'

@@ -96,13 +96,20 @@ SECTIONS = ('robot', 'controller', 'trajectory', 'leader', 'formation', 'feasibi
             'safety')
 
 
-def flatten(tree: Mapping[str, Any], prefix: str = '') -> Dict[str, Any]:
+#: Deepest nesting of sections a params file may have (the schema's is 2).
+MAX_DEPTH = 16
+
+
+def flatten(tree: Mapping[str, Any], prefix: str = '', depth: int = 0) -> Dict[str, Any]:
     """Nested dicts -> dotted names, as ROS 2 reads a params file."""
+    if depth > MAX_DEPTH:
+        raise ParameterError('CONFIG', prefix.rstrip('.'), f'nested deeper than {MAX_DEPTH} '
+                             'sections')
     out: Dict[str, Any] = {}
     for key, value in tree.items():
         name = f'{prefix}{key}'
         if isinstance(value, Mapping):
-            out.update(flatten(value, name + '.'))
+            out.update(flatten(value, name + '.', depth + 1))
         else:
             out[name] = value
     return out
@@ -117,6 +124,13 @@ MIN_SAMPLES_PER_PERIOD = 10
 
 #: Most sample periods one run may have (1e9: 116 days at tau = 0.01 s).
 MAX_STEPS = 1_000_000_000
+
+#: Most waypoints a spline reference may pass through.
+MAX_WAYPOINTS = 10_000
+
+#: Largest params file read [bytes]: a config is a few kB; a bigger file is refused before
+#: YAML parsing (a 50 MB list took minutes and gigabytes to refuse).
+MAX_CONFIG_BYTES = 1 << 20
 
 #: ROS's own parameters, accepted as well as the node options (``qos_overrides.*`` too).
 ROS_OPTIONS = frozenset(('use_sim_time', 'start_type_description_service'))
@@ -154,6 +168,11 @@ def read_params_file(path: Union[str, Path]) -> Dict[str, Any]:
     """
     path = Path(path)
     try:
+        if path.exists() and not path.is_file():
+            raise ParameterError('CONFIG', str(path), 'is not a regular file')
+        if path.stat().st_size > MAX_CONFIG_BYTES:
+            raise ParameterError('CONFIG', str(path), f'is larger than {MAX_CONFIG_BYTES >> 10}'
+                                 ' KiB: not a params file')
         text = path.read_text()
     except FileNotFoundError as exc:
         raise ParameterError('CONFIG', str(path), 'not found') from exc
@@ -167,8 +186,13 @@ def read_params_text(text: str, source: str) -> Dict[str, Any]:
     """Flat parameters of a params file's text (``source`` names it in errors); the rules of
     :func:`read_params_file`."""
     path = source
+    if len(text) > MAX_CONFIG_BYTES:
+        raise ParameterError('CONFIG', str(path), f'is larger than {MAX_CONFIG_BYTES >> 10} KiB:'
+                             ' not a params file')
     try:
         document = yaml.safe_load(text)
+    except RecursionError:
+        raise ParameterError('CONFIG', str(path), 'is nested too deeply') from None
     except yaml.YAMLError as exc:
         first = ' '.join(str(exc).split())
         raise ParameterError('CONFIG', str(path), f'is not valid YAML ({first})') from exc
@@ -376,6 +400,9 @@ def _trajectory(params: Mapping[str, Any]) -> TrajectoryParams:
         if len(flat) % 2:
             raise ParameterError('trajectory.waypoints', list(flat),
                                  'must be a flat list [x1, y1, x2, y2, ...]')
+        if len(flat) > 2 * MAX_WAYPOINTS:
+            raise ParameterError('trajectory.waypoints', f'{len(flat) // 2} points',
+                                 f'at most {MAX_WAYPOINTS} points')
         fields['waypoints'] = tuple((flat[i], flat[i + 1]) for i in range(0, len(flat), 2))
         if _collinear(fields['waypoints']):
             raise ParameterError('trajectory.waypoints', list(flat), 'all points lie on one '
@@ -385,12 +412,16 @@ def _trajectory(params: Mapping[str, Any]) -> TrajectoryParams:
 
 
 def _collinear(points: Sequence[Tuple[float, float]]) -> bool:
-    """True when every point lies within 1e-9 of the scale on the line through the two that are
-    farthest apart (or all points coincide)."""
-    pairs = [(a, b) for i, a in enumerate(points) for b in points[i + 1:]]
-    if not pairs:
+    """True when every point lies within 1e-9 of the scale on the line through two far-apart
+    points (the point farthest from the first, and the point farthest from that one; all the
+    points coincide: True). O(n): a list of many waypoints is checked in linear time."""
+    if len(points) < 2:
         return True
-    a, b = max(pairs, key=lambda ab: math.hypot(ab[0][0] - ab[1][0], ab[0][1] - ab[1][1]))
+
+    def farthest(p: Tuple[float, float]) -> Tuple[float, float]:
+        return max(points, key=lambda q: math.hypot(q[0] - p[0], q[1] - p[1]))
+    a = farthest(points[0])
+    b = farthest(a)
     length = math.hypot(b[0] - a[0], b[1] - a[1])
     if length == 0.0:
         return True

@@ -25,6 +25,7 @@ from formation_control.core.reference.feasibility import FeasibilityReport, chec
 from formation_control.core.control.slots import slot_goal
 from formation_control.core.control.kinematics import clamp_wheels, unicycle_step
 from formation_control.core.config.errors import ParameterError
+from formation_control.core.config.parser import MAX_STEPS
 from formation_control.core.config.scenario import (DEFAULT_LEADER_HEADING, Scenario,
                                                     TrajectoryParams)
 from formation_control.core.control.safety import safety_filter, wire_heading
@@ -510,6 +511,11 @@ def _steps(scenarios: Sequence[Scenario], duration: Optional[float]) -> Tuple[fl
     horizon = scenarios[0].duration if duration is None else duration
     if not horizon > 0:
         raise ValueError(f'duration = {horizon!r}: must be > 0')
+    if not horizon / tau <= MAX_STEPS:
+        raise ParameterError('duration', horizon, f'more than {MAX_STEPS:.0e} sample periods '
+                             f'of {tau:g} s')
+    if horizon < tau:
+        raise ParameterError('duration', horizon, f'shorter than one sample time ({tau:g} s)')
     return tau, int(round(horizon / tau))
 
 
@@ -517,6 +523,26 @@ Progress = Callable[[int, int], None]
 
 
 def available_memory() -> int:
+    """Memory this process may still allocate [bytes]: the machine's free memory
+    (MemAvailable), or less when the process's own address-space limit (RLIMIT_AS) leaves
+    less."""
+    free = _free_memory()
+    try:
+        import resource
+        limit = resource.getrlimit(resource.RLIMIT_AS)[0]
+    except (ImportError, OSError, ValueError):
+        return free
+    if limit == resource.RLIM_INFINITY:
+        return free
+    try:
+        with open('/proc/self/statm') as statm:
+            used = int(statm.read().split()[0]) * os.sysconf('SC_PAGE_SIZE')
+    except (OSError, ValueError, IndexError):
+        used = 0
+    return max(0, min(free, int(limit) - used))
+
+
+def _free_memory() -> int:
     """Memory this machine has free for a new allocation [bytes] (MemAvailable)."""
     try:
         with open('/proc/meminfo') as info:
@@ -534,8 +560,8 @@ def check_memory(needed: int, duration: float) -> None:
     free = available_memory()
     if needed > 0.8 * free:
         raise ParameterError('duration', duration, f'the offline simulation would need '
-                             f'{needed / 2**30:.3g} GiB, and this machine has '
-                             f'{free / 2**30:.3g} GiB free: shorten the duration or '
+                             f'{needed / 2**30:.3g} GiB, and this process has '
+                             f'{free / 2**30:.3g} GiB left: shorten the duration or '
                              'raise the sample time')
 
 

@@ -21,7 +21,7 @@ import yaml
 from formation_control.core.config.parser import (SCHEMA_BY_NAME, known_option, read_params_file,
                                                   ros_params_document, scenario_from_parameters,
                                                   unknown_key_error)
-from formation_control.core.config.errors import ParameterError
+from formation_control.core.config.errors import ParameterError, shortened
 
 
 class ArgumentError(Exception):
@@ -75,7 +75,8 @@ def checked_ros_args(argv: List[str]) -> List[str]:
                 raise ArgumentError(f'{arg} needs NAME:=VALUE')
             name = argv[i + 1].split(':=', 1)[0]
             if not known_option(name):
-                raise ArgumentError(f'-p {argv[i + 1]}: {unknown_key_error(name, None).rule}')
+                rule = unknown_key_error(name, None).rule
+                raise ArgumentError(f'-p {shortened(argv[i + 1])}: {rule}')
             out += [arg, argv[i + 1]]
             i += 2
             continue

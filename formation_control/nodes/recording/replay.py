@@ -17,6 +17,7 @@ from typing import Any, Dict, List, Optional, Set
 
 import yaml
 from rclpy.clock import Clock as RclClock, ClockType
+from rclpy.exceptions import InvalidTopicNameException
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
@@ -81,16 +82,21 @@ class Replay(Node):
                 continue
             try:
                 cls = get_message(msgtype)
+                self.publishers_[topic] = self.create_publisher(
+                    cls, topic, LATCHED_QOS if topic in latched else replay_qos)
             except (ImportError, AttributeError, ValueError):
-                skipped.append(f'{topic} [{msgtype}]')
-                continue
-            self.publishers_[topic] = self.create_publisher(
-                cls, topic, LATCHED_QOS if topic in latched else replay_qos)
-        if skipped:
-            self.get_logger().warning(f'not replayed (message type not installed): '
-                                      f'{", ".join(skipped)}')
+                skipped.append(f'{topic} [{msgtype}]: message type not installed')
+            except InvalidTopicNameException:
+                skipped.append(f'{topic!r}: not a valid ROS topic name')
+        # types per channel: a message of another type than its topic's publisher is not sent
         self.messages: List[RawMessage] = [m for m in raw.messages
-                                           if m.topic in self.publishers_]
+                                           if m.topic in self.publishers_
+                                           and m.msgtype == raw.topic_types[m.topic]]
+        others = sum(1 for m in raw.messages if m.topic in self.publishers_) - len(self.messages)
+        if others:
+            skipped.append(f'{others} message(s) of another type than their topic\'s')
+        if skipped:
+            self.get_logger().warning(f'not replayed: {"; ".join(skipped)}')
         self.clock_pub = (self.create_publisher(Clock, '/clock', CLOCK_QOS)
                           if self.publish_clock else None)
         self.index = 0

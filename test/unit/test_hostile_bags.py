@@ -1,0 +1,162 @@
+"""Recorded data is input too: a bag holding what a foreign node, a broken disk or a careless
+user put there is analysed with what the nodes would refuse left out and counted, or refused
+with one line; never a traceback (issue 22)."""
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+from nav_msgs.msg import Odometry
+from rclpy.serialization import serialize_message
+
+from bag_helpers import command_cdr, run_in_process, simulated_bag
+from formation_control.bag.reader import read_bag, read_raw
+from formation_control.bag.writer import BagWriter
+from formation_control.core.config.parser import load_scenario
+
+ROOT = Path(__file__).resolve().parents[2]
+EX2 = ROOT / 'config' / 'example2_pentagon.yaml'
+EX3 = ROOT / 'config' / 'example3_square.yaml'
+SECONDS = 2.0
+
+
+@pytest.fixture(scope='module')
+def clean_bag(tmp_path_factory):
+    """2 s of Example 2 as the nodes record it, with its config."""
+    return simulated_bag(tmp_path_factory.mktemp('clean') / 'bag', load_scenario(EX2), SECONDS,
+                         config=EX2)
+
+
+def odometry_cdr(t_ns, x=1.0, y=2.0, q=(0.0, 0.0, 0.0, 1.0), sec=None, nanosec=None):
+    msg = Odometry()
+    msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(t_ns, 1_000_000_000)
+    if sec is not None:
+        msg.header.stamp.sec = sec
+    if nanosec is not None:
+        msg.header.stamp.nanosec = nanosec
+    p, o = msg.pose.pose.position, msg.pose.pose.orientation
+    p.x, p.y = x, y
+    o.x, o.y, o.z, o.w = q
+    return bytes(serialize_message(msg))
+
+
+def with_messages(clean, path, extra, types=None):
+    """``clean`` rewritten to ``path`` with ``extra`` [(topic, log time ns, CDR)] among its
+    messages; ``types`` names the type of a new topic."""
+    raw = read_raw(clean)
+    writer = BagWriter(path, compression='none', chunk_size=1 << 20,
+                       custom_data=read_bag(clean).custom_data)
+    for topic, msgtype in {**raw.topic_types, **(types or {})}.items():
+        writer.add_topic(topic, msgtype)
+    messages = [(m.topic, m.log_time, m.data) for m in raw.messages] + list(extra)
+    for topic, log_time, data in sorted(messages, key=lambda m: m[1]):
+        writer.write(topic, log_time, data)
+    writer.close()
+    return path
+
+
+def analyze(bag, *args):
+    return run_in_process('analyze', bag, '--no-plots', '--no-offline', *args)
+
+
+@pytest.mark.parametrize('name, data, reason', [
+    ('nan pose', odometry_cdr(500_000_000, x=math.nan), 'not finite'),
+    ('nan quaternion', odometry_cdr(500_000_000, q=(0.0, 0.0, math.nan, 1.0)), 'not finite'),
+    ('1e308', odometry_cdr(500_000_000, x=1e308, y=-1e308), 'position beyond'),
+    ('zero quaternion', odometry_cdr(500_000_000, q=(0.0, 0.0, 0.0, 0.0)), 'quaternion'),
+    ('negative stamp', odometry_cdr(0, sec=-5), 'negative stamp'),
+    ('nanosec', odometry_cdr(0, nanosec=2_000_000_000), 'nanosec out of range'),
+    ('far future', odometry_cdr(100_000 * 1_000_000_000), 'stamp far outside the run'),
+    ('undecodable', b'\x00\x01\x00\x00garbage', 'undecodable'),
+    ('empty', b'', 'undecodable'),
+])
+def test_a_foreign_odometry_is_ignored_counted_and_said(clean_bag, tmp_path, name, data,
+                                                        reason):
+    """The run ends ok, the report says what was ignored, the data stays the nodes' own."""
+    bag = with_messages(clean_bag, tmp_path / 'bag', [('/robot1/odom', 500_000_000, data)])
+    out = tmp_path / 'report'
+    proc = analyze(bag, '--out', out)
+    assert proc.returncode == 0, proc.stderr
+    assert 'Traceback' not in proc.stderr
+    summary = json.loads((out / 'summary.json').read_text())
+    ignored = summary['ignored_messages']['/robot1/odom']
+    assert sum(ignored.values()) == 1 and reason in next(iter(ignored)), ignored
+    assert any('/robot1/odom: 1 recorded message(s) ignored' in w for w in summary['warnings'])
+    assert '1 recorded messages ignored' in proc.stdout
+    report = (out / 'report.md').read_text()
+    assert '1 recorded messages ignored, as the nodes would refuse them' in report
+    track = read_bag(bag).robots['robot1']
+    assert np.isfinite(track.x).all() and track.t.max() <= SECONDS + 1e-9
+
+
+def test_the_same_bag_without_garbage_has_nothing_ignored(clean_bag, tmp_path):
+    proc = analyze(clean_bag, '--out', tmp_path / 'r')
+    assert proc.returncode == 0, proc.stderr
+    summary = json.loads((tmp_path / 'r' / 'summary.json').read_text())
+    assert summary['ignored_messages'] == {} and 'ignored' not in proc.stdout
+
+
+def test_a_topic_of_another_type_is_ignored_not_fatal(clean_bag, tmp_path):
+    """PoseStamped where odometry belongs, Odometry where a command belongs."""
+    from geometry_msgs.msg import PoseStamped
+    pose = bytes(serialize_message(PoseStamped()))
+    bag = with_messages(clean_bag, tmp_path / 'bag', [
+        ('/robot9/odom', 10, pose), ('/robot9/cmd_vel', 20, odometry_cdr(20))],
+        types={'/robot9/odom': 'geometry_msgs/msg/PoseStamped',
+               '/robot9/cmd_vel': 'nav_msgs/msg/Odometry'})
+    read = read_bag(bag)
+    assert 'robot9' not in read.robots
+    assert 'of type geometry_msgs/msg/PoseStamped' in next(iter(read.refused['/robot9/odom']))
+    assert 'of type nav_msgs/msg/Odometry' in next(iter(read.refused['/robot9/cmd_vel']))
+    assert analyze(bag, '--out', tmp_path / 'r').returncode == 0
+
+
+def test_non_finite_commands_are_violations_and_said(clean_bag, tmp_path):
+    """As the checker counts them: the robot refuses them, their controller broke w_max."""
+    bag = with_messages(clean_bag, tmp_path / 'bag', [
+        ('/robot2/cmd_vel', 505_000_000, command_cdr(505_000_000, math.inf))])
+    read = read_bag(bag)
+    assert read.refused['/robot2/cmd_vel'] == {'command not finite (a w_max violation)': 1}
+
+
+def test_commands_on_one_repeated_stamp_are_said_to_be_one_sample(tmp_path):
+    """801 commands stamped alike keep one sample, and the warning says so."""
+    writer = BagWriter(tmp_path / 'bag', compression='none', chunk_size=1 << 16)
+    writer.add_topic('/r1/cmd_vel', 'geometry_msgs/msg/TwistStamped')
+    for k in range(801):
+        writer.write('/r1/cmd_vel', k * 10_000_000, command_cdr(0, 0.1))
+    writer.close()
+    bag = read_bag(tmp_path / 'bag')
+    assert bag.robots['r1'].cmd_t.size == 1 and bag.repeated['/r1/cmd_vel'] == 800
+    assert bag.thin_lines() == ['/r1/cmd_vel: 800 of 801 messages repeat an earlier stamp: '
+                                'only 1 sample(s) of it are used']
+
+
+def test_a_bag_without_robot_data_is_exit_2(tmp_path):
+    writer = BagWriter(tmp_path / 'bag', compression='none', chunk_size=1 << 16)
+    writer.add_topic('/r1/odom', 'nav_msgs/msg/Odometry')
+    writer.write('/r1/odom', 0, odometry_cdr(0, x=math.nan))
+    writer.close()
+    proc = analyze(tmp_path / 'bag', '--out', tmp_path / 'r')
+    assert proc.returncode == 2 and 'no robot data' in proc.stderr
+    assert len(proc.stderr.strip().splitlines()) <= 2, proc.stderr
+
+
+def test_a_recorded_config_that_is_not_the_datas_is_exit_2(tmp_path):
+    """Example 3's config recorded with pentagon data."""
+    bag = simulated_bag(tmp_path / 'bag', load_scenario(EX2), SECONDS, config=EX3)
+    proc = analyze(bag, '--out', tmp_path / 'r')
+    assert proc.returncode == 2, proc.stdout + proc.stderr
+    assert 'the config recorded with' in proc.stderr and 'does not match its data' in proc.stderr
+
+
+@pytest.mark.parametrize('where', ['file', 'under a file', '/dev/null', '/proc/formation'])
+def test_an_output_that_cannot_be_written_is_one_line_before_any_work(clean_bag, tmp_path,
+                                                                      where):
+    (tmp_path / 'f').write_text('x')
+    out = {'file': tmp_path / 'f', 'under a file': tmp_path / 'f' / 'r'}.get(where, where)
+    proc = analyze(clean_bag, '--out', out)
+    assert proc.returncode == 2, proc.stderr
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and '--out' in lines[0] and 'Traceback' not in proc.stderr

@@ -1,0 +1,176 @@
+"""Configs, overrides, durations and bag metadata as a careless or hostile user gives them:
+bounded before parsing, one line and exit 2, never a traceback or a hang (issue 22)."""
+import os
+import time
+from pathlib import Path
+
+import pytest
+import yaml
+
+from bag_helpers import run_in_process, small_command_bag
+from formation_control.analysis.metrics import _omega_max_from_diagnostics
+from formation_control.bag.reader import BagReadError, DiagnosticSample, read_bag, read_raw
+from formation_control.bag.writer import BagWriter
+
+ROOT = Path(__file__).resolve().parents[2]
+EX2 = ROOT / 'config' / 'example2_pentagon.yaml'
+TOOLS = {'check_formation': [], 'simulate': ['--duration', '0.1'], 'analyze': None}
+
+
+def _run(tool, *args, timeout=60):
+    start = time.monotonic()
+    proc = run_in_process(tool, *args)
+    return proc, time.monotonic() - start
+
+
+def _one_line(proc, *words):
+    assert proc.returncode == 2, proc.stdout + proc.stderr
+    assert 'Traceback' not in proc.stderr, proc.stderr
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1, lines
+    for word in words:
+        assert word in lines[0], lines[0]
+    assert len(lines[0]) < 600, len(lines[0])
+    return lines[0]
+
+
+def _config(tmp_path, edit, name='c.yaml', flow=False):
+    tree = yaml.safe_load(EX2.read_text())
+    edit(tree['/**']['ros__parameters'])
+    path = tmp_path / name
+    path.write_text(yaml.safe_dump(tree, sort_keys=False, width=1 << 30,
+                                   default_flow_style=True if flow else False))
+    return path
+
+
+def _deep(tmp_path, depth=1000):
+    """A params file whose value is a list nested ``depth`` deep."""
+    path = tmp_path / 'deep.yaml'
+    path.write_text(EX2.read_text() + '    extra: ' + '[' * depth + ']' * depth + '\n')
+    return path
+
+
+def _deep_mapping(tmp_path, depth=1000):
+    path = tmp_path / 'deep_map.yaml'
+    lines = ['/**:', '  ros__parameters:'] + [' ' * (4 + i) + f'k{i}:' for i in range(depth)]
+    path.write_text('\n'.join(lines) + ' 1\n')
+    return path
+
+
+@pytest.mark.parametrize('tool', ['check_formation', 'simulate'])
+@pytest.mark.parametrize('make', [_deep, _deep_mapping])
+def test_a_config_nested_1000_deep_is_one_line(tmp_path, tool, make):
+    proc, _ = _run(tool, make(tmp_path), *TOOLS[tool])
+    _one_line(proc, 'CONFIG')
+
+
+def test_analyze_with_a_deep_config_is_one_line(tmp_path):
+    bag = tmp_path / 'bag'
+    small_command_bag(bag, 10)
+    proc, _ = _run('analyze', bag, '--config', _deep(tmp_path), '--out', tmp_path / 'r')
+    _one_line(proc)
+
+
+def test_an_override_nested_1000_deep_is_one_line(tmp_path):
+    proc, _ = _run('simulate', EX2, '--duration', '0.1', '-p',
+                   'formation.radius:=' + '[' * 1000 + ']' * 1000)
+    _one_line(proc, 'formation.radius')
+
+
+def test_a_50_mb_config_is_refused_at_once(tmp_path):
+    path = tmp_path / 'big.yaml'
+    path.write_text(EX2.read_text() + '    junk: [' + '1, ' * 12_000_000 + '1]\n')
+    for tool in ('check_formation', 'simulate'):
+        proc, seconds = _run(tool, path, *TOOLS[tool])
+        _one_line(proc, 'larger than 1024 KiB')
+        assert seconds < 10, seconds
+
+
+@pytest.mark.parametrize('what', ['dev zero', 'fifo', 'directory'])
+def test_a_config_that_is_not_a_file_says_so(tmp_path, what):
+    path = {'dev zero': Path('/dev/zero'), 'directory': tmp_path}.get(what, tmp_path / 'fifo')
+    if what == 'fifo':
+        os.mkfifo(path)
+    proc, _ = _run('check_formation', path, timeout=20)
+    _one_line(proc, 'is not a regular file')
+
+
+def test_100_000_waypoints_are_refused_quickly_and_10_000_are_checked_in_linear_time(tmp_path):
+    many = _config(tmp_path, lambda p: p['trajectory'].update(
+        type='waypoints', speed=1.0, waypoints=[1] * 200_000), flow=True)
+    proc, seconds = _run('check_formation', many)
+    _one_line(proc, 'at most 10000 points')
+    assert seconds < 10, seconds
+    from formation_control.core.config.parser import _collinear
+    points = [(float(i), 2.0 * i) for i in range(10_000)]
+    start = time.monotonic()
+    assert _collinear(points) and not _collinear(points + [(0.0, 1.0)])
+    assert time.monotonic() - start < 1.0
+
+
+def test_a_huge_value_is_shortened_in_its_message(tmp_path):
+    path = _config(tmp_path, lambda p: p['trajectory'].update(type='x' * 10_000_000))
+    path.write_text(path.read_text())                # 10 MB: over the size bound as well
+    proc, _ = _run('check_formation', path)
+    _one_line(proc)
+    small = _config(tmp_path, lambda p: p['trajectory'].update(type='y' * 100_000), 's.yaml')
+    proc, _ = _run('check_formation', small)
+    line = _one_line(proc, 'trajectory.type', '100002 characters')
+    assert len(line) < 400
+
+
+@pytest.mark.parametrize('args, words', [
+    (['simulate', EX2, '--duration', '1e308'], 'sample periods'),
+    (['simulate', EX2, '--duration', '1e-300'], 'shorter than one sample time'),
+    (['check_formation', EX2, '--simulate', '1e308'], 'sample periods'),
+])
+def test_durations_beyond_the_step_limit_are_one_line(args, words):
+    proc, _ = _run(*args)
+    _one_line(proc, words)
+
+
+def test_simulate_minus_one_is_refused_not_the_configs_duration():
+    proc, _ = _run('check_formation', EX2, '--simulate', '-1')
+    assert proc.returncode == 2 and 'seconds > 0' in proc.stderr
+    assert 'Traceback' not in proc.stderr
+
+
+def test_metadata_nested_deep_or_pointing_outside_the_bag_is_refused(tmp_path):
+    bag = tmp_path / 'bag'
+    small_command_bag(bag, 10)
+    meta = bag / 'metadata.yaml'
+    info = yaml.safe_load(meta.read_text())
+    info['rosbag2_bagfile_information']['relative_file_paths'] = ['../../../../etc/passwd']
+    meta.write_text(yaml.safe_dump(info))
+    with pytest.raises(BagReadError, match='outside the bag directory'):
+        read_raw(bag)
+    meta.write_text('rosbag2_bagfile_information: ' + '[' * 1000 + ']' * 1000 + '\n')
+    with pytest.raises(BagReadError, match='not rosbag2 metadata'):
+        read_raw(bag)
+    proc, _ = _run('analyze', bag, '--out', tmp_path / 'r')
+    _one_line(proc, 'not rosbag2 metadata')
+
+
+def test_w_max_from_diagnostics_passes_over_garbage():
+    def sample(value):
+        return DiagnosticSample(0.0, 'checker: x', 0, '', {'omega_max': value})
+
+    class FakeBag:
+        diagnostics = [sample(v) for v in ('nan', '-1', 'inf', 'abc', '11.5')]
+    assert _omega_max_from_diagnostics(FakeBag()) == 11.5
+    FakeBag.diagnostics = FakeBag.diagnostics[:4]
+    assert _omega_max_from_diagnostics(FakeBag()) is None
+
+
+def test_a_robot_named_leader_does_not_merge_into_the_virtual_leader(tmp_path):
+    from test_hostile_bags import odometry_cdr
+    writer = BagWriter(tmp_path / 'bag', compression='none', chunk_size=1 << 16)
+    writer.add_topic('/leader/odom', 'nav_msgs/msg/Odometry')
+    writer.add_topic('/formation/leader/odom', 'nav_msgs/msg/Odometry')
+    for k in range(5):
+        writer.write('/leader/odom', k, odometry_cdr(k * 10_000_000, x=100.0))
+        writer.write('/formation/leader/odom', k, odometry_cdr(k * 10_000_000, x=1.0))
+    writer.close()
+    bag = read_bag(tmp_path / 'bag')
+    assert bag.robots['leader'].x.tolist() == [1.0] * 5
+    assert 'may not be named leader' in next(iter(bag.refused['/leader/odom']))
