@@ -39,7 +39,7 @@ from formation_control.core.config.json_ready import write_json
 from formation_control.nodes.checker.checker_options import CheckerOptions
 from formation_control.core.control.separation import SeparationMonitor
 from formation_control.core.inputs.stamps import NS_PER_S, yaw_of
-from formation_control.nodes.plumbing.cdr_readers import odometry_pose, twist_stamped
+from formation_control.nodes.plumbing.cdr_readers import NotAMessage, odometry_pose, twist_stamped
 from formation_control.nodes.checker.command_watch import CommandJudge
 from formation_control.nodes.checker.foreign_publishers import PublisherWatch
 from formation_control.nodes.checker.liveness import MonitoredSubscriptions
@@ -122,7 +122,11 @@ class Checker(Node):
         """Odometry as CDR bytes: the stamp (which commands answer it) and the position (see
         nodes.cdr). A state with a bad field is counted and not used."""
         watch = self.robots[name]
-        stamp, x, y, qx, qy, qz, qw = odometry_pose(data)
+        try:
+            stamp, x, y, qx, qy, qz, qw = odometry_pose(data)
+        except NotAMessage:
+            watch.refused_states += 1
+            return
         if stamp < 0 or pose_problem(x, y, qx, qy, qz, qw) is not None:
             watch.refused_states += 1
             return
@@ -177,8 +181,12 @@ class Checker(Node):
         self.t0 = stamp_ns(msg.header.stamp) / NS_PER_S     # the leader's t = 0
 
     def _on_cmd_stamped(self, name: str, data: bytes) -> None:
-        """A TwistStamped as CDR bytes (see nodes.cdr)."""
-        stamp, v, omega = twist_stamped(data)
+        """A TwistStamped as CDR bytes (see nodes.cdr); bytes that are none are refused."""
+        try:
+            stamp, v, omega = twist_stamped(data)
+        except NotAMessage:
+            self.robots[name].refused += 1
+            return
         self.commands.command(name, float(v), float(omega), stamp)
 
     def _on_cmd(self, name: str, msg: Twist) -> None:

@@ -38,7 +38,8 @@ from formation_control.nodes.follower.follower_options import FollowerOptions
 from formation_control.core.config.scenario import lookahead_speed
 from formation_control.core.control.safety import compiled_safety_filter
 from formation_control.core.inputs.stamps import NS_PER_S
-from formation_control.nodes.plumbing.cdr_readers import frame_id, odometry_pose, pose_stamped
+from formation_control.nodes.plumbing.cdr_readers import (frame_id, NotAMessage, odometry_pose,
+                                                          pose_stamped)
 from formation_control.nodes.plumbing.command_output import CommandOutput
 from formation_control.nodes.follower.static_frames import FollowerFrames
 from formation_control.nodes.follower.pose_checks import neighbour_key, PoseInputs
@@ -189,13 +190,21 @@ class FollowerController(Node):
     # --- inputs ----------------------------------------------------------------------------
     def _on_leader(self, data: bytes) -> None:
         """The leader pose as CDR bytes (read by formation_control.nodes.plumbing.cdr_readers)."""
-        received = pose_stamped(data)
+        try:
+            received = pose_stamped(data)
+        except NotAMessage:
+            self.refused['leader'] += 1
+            return
         checked = self.inputs.checked('leader', received, _as_given)
         if checked is not None:
             self.time_mode.take_leader(received.stamp, checked)
 
     def _on_odom(self, data: bytes) -> None:
-        received = odometry_pose(data)
+        try:
+            received = odometry_pose(data)
+        except NotAMessage:
+            self.refused['own'] += 1
+            return
         self.frames.odometry_frame(frame_id(data))     # the robot's own name for its frame
         checked = self.inputs.checked('own', received, self.frames.own_to_world)
         if checked is not None:
@@ -203,7 +212,11 @@ class FollowerController(Node):
 
     def _on_neighbour(self, name: str, data: bytes) -> None:
         """Another follower's odometry (safety on): a pose the filter keeps clear of."""
-        received = odometry_pose(data)
+        try:
+            received = odometry_pose(data)
+        except NotAMessage:
+            self.refused['neighbours'] += 1
+            return
         checked = self.inputs.checked(neighbour_key(name), received,
                                       partial(self.frames.others.to_world, frame_id(data)))
         if checked is not None:

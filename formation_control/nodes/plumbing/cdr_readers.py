@@ -68,7 +68,7 @@ def _stamped(data: bytes, count: int, msg_type: Any, fields: Callable[[Any], Tup
     try:
         stamp, values = _header_and_doubles(data, count)
     except (KeyError, IndexError, struct.error):
-        msg = deserialize_message(data, msg_type)
+        msg = _deserialize(data, msg_type)
         return (_stamp(msg),) + fields(msg)
     return (stamp,) + values
 
@@ -90,13 +90,25 @@ def twist_stamped(data: bytes) -> StampedTwist:
     return StampedTwist(stamp, v, omega)
 
 
+class NotAMessage(ValueError):
+    """Bytes that are not a serialized message of the type read (a hand-made publisher's):
+    the caller counts them as refused."""
+
+
+def _deserialize(data: bytes, msg_type: Any) -> Any:
+    try:
+        return deserialize_message(data, msg_type)
+    except Exception as exc:  # noqa: BLE001 - rclpy's RMWError and its kin: one refusal
+        raise NotAMessage(f'not a serialized {msg_type.__name__} ({len(data)} bytes)') from exc
+
+
 def _stamp(msg: object) -> int:
     stamp = msg.header.stamp  # type: ignore[attr-defined]
     return to_ns(stamp.sec, stamp.nanosec)
 
 
 def _slow_odometry_pose(data: bytes) -> StampedPose:
-    msg = deserialize_message(data, Odometry)
+    msg = _deserialize(data, Odometry)
     p, q = msg.pose.pose.position, msg.pose.pose.orientation
     return StampedPose(_stamp(msg), p.x, p.y, q.x, q.y, q.z, q.w)
 

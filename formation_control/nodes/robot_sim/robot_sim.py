@@ -24,7 +24,7 @@ from formation_control.core.inputs.received import StateEcho
 from formation_control.core.control.kinematics import DiffDriveState
 from formation_control.nodes.robot_sim.robot_sim_options import RobotSimOptions
 from formation_control.core.inputs.stamps import NS_PER_S
-from formation_control.nodes.plumbing.cdr_readers import header_stamp, twist_stamped
+from formation_control.nodes.plumbing.cdr_readers import header_stamp, NotAMessage, twist_stamped
 from formation_control.nodes.plumbing.logs import OnceLogger
 from formation_control.nodes.plumbing.messages import ns_to_step, stamp_ns, time_msg
 from formation_control.nodes.plumbing.declared_options import (scenario_and_options, scenario_of,
@@ -146,7 +146,11 @@ class RobotSim(Node):
 
     # --- input -----------------------------------------------------------------------------
     def _on_cmd_stamped(self, data: bytes) -> None:
-        stamp, v, omega = twist_stamped(data)
+        try:
+            stamp, v, omega = twist_stamped(data)
+        except NotAMessage:
+            self.dropped['refused'] += 1
+            return
         self._take(float(v), float(omega), stamp)
 
     def _on_cmd(self, msg: Twist) -> None:
