@@ -465,8 +465,9 @@ EXPECTED_TYPES = {
     REFERENCE_PATH: ('nav_msgs/msg/Path',),
     '/diagnostics': ('diagnostic_msgs/msg/DiagnosticArray',),
 }
-#: A track's stamps farther than this [s] (or than its own middle 98 % spans, if more) outside
-#: that middle 98 % are refused as not of this run.
+#: A track's stamps farther from its median stamp than this [s], or than twice the span of its
+#: middle 80 % if that is more, are refused as not of this run (a run's own stamps are all
+#: within 0.625 of that span of the median; a few foreign ones move neither).
 STAMP_MARGIN = 60.0
 
 
@@ -567,14 +568,14 @@ class _Tracks:
         reasons[reason] = reasons.get(reason, 0) + count
 
     def _track(self, topic: str, rows: List[Tuple[float, ...]], width: int) -> List[np.ndarray]:
-        """The rows of one topic as columns in stamp order: stamps far outside the rest refused,
+        """The rows of one topic as columns in stamp order: stamps far from the rest refused,
         the first message of a repeated stamp kept (the others counted in ``repeated``)."""
         columns = _columns(rows, width)
         t = columns[0]
         if t.size >= 5:
-            low, high = np.percentile(t, [1.0, 99.0])
-            margin = max(STAMP_MARGIN, float(high - low))
-            inside = (t >= low - margin) & (t <= high + margin)
+            low, middle, high = np.percentile(t, [10.0, 50.0, 90.0])
+            reach = max(STAMP_MARGIN, 2.0 * float(high - low))
+            inside = np.abs(t - middle) <= reach
             if not inside.all():
                 self.refuse(topic, 'stamp far outside the run', int((~inside).sum()))
                 columns = [c[inside] for c in columns]

@@ -160,3 +160,14 @@ def test_an_output_that_cannot_be_written_is_one_line_before_any_work(clean_bag,
     assert proc.returncode == 2, proc.stderr
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and '--out' in lines[0] and 'Traceback' not in proc.stderr
+
+
+def test_several_far_stamps_on_one_topic_are_all_refused(clean_bag, tmp_path):
+    """Two foreign stamps (1e5 s and 4.6e9 s) do not widen what counts as the run."""
+    bag = with_messages(clean_bag, tmp_path / 'bag', [
+        ('/formation/leader/odom', 10, odometry_cdr(10**14)),
+        ('/formation/leader/odom', 20, odometry_cdr(2**62))])
+    read = read_bag(bag)
+    assert read.refused['/formation/leader/odom'] == {'stamp far outside the run': 2}
+    assert read.robots['leader'].t.max() <= SECONDS + 1e-9
+    assert analyze(bag, '--out', tmp_path / 'r').returncode == 0
