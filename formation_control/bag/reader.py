@@ -469,6 +469,9 @@ EXPECTED_TYPES = {
 #: middle 80 % if that is more, are refused as not of this run (a run's own stamps are all
 #: within 0.625 of that span of the median; a few foreign ones move neither).
 STAMP_MARGIN = 60.0
+#: A recorded pose farther than this [m] from the median of its five nearest samples in time
+#: is refused: no robot of the formation goes there and back between two samples.
+SPIKE_DISTANCE = 10.0
 
 
 def _header_problem(header: Any) -> Optional[str]:
@@ -567,6 +570,22 @@ class _Tracks:
         reasons = self.refused.setdefault(topic, {})
         reasons[reason] = reasons.get(reason, 0) + count
 
+    def _spikes(self, topic: str, columns: List[np.ndarray]) -> List[np.ndarray]:
+        """Odometry columns without the poses farther than :data:`SPIKE_DISTANCE` from the
+        median of their five nearest samples in time (a foreign pose among the robot's own:
+        the robot cannot have gone there and come back)."""
+        x, y = columns[1], columns[2]
+        if x.size < 5:
+            return columns
+        pad = np.pad(np.stack([x, y]), ((0, 0), (2, 2)), mode='edge')
+        windows = np.lib.stride_tricks.sliding_window_view(pad, 5, axis=1)
+        middle = np.median(windows, axis=2)
+        far = np.hypot(x - middle[0], y - middle[1]) > SPIKE_DISTANCE
+        if far.any():
+            self.refuse(topic, 'pose far from its neighbours in time', int(far.sum()))
+            columns = [c[~far] for c in columns]
+        return columns
+
     def _track(self, topic: str, rows: List[Tuple[float, ...]], width: int) -> List[np.ndarray]:
         """The rows of one topic as columns in stamp order: stamps far from the rest refused,
         the first message of a repeated stamp kept (the others counted in ``repeated``)."""
@@ -579,6 +598,8 @@ class _Tracks:
             if not inside.all():
                 self.refuse(topic, 'stamp far outside the run', int((~inside).sum()))
                 columns = [c[inside] for c in columns]
+        if topic.endswith('/odom'):
+            columns = self._spikes(topic, columns)
         kept = _dedupe(columns)
         if kept[0].size < columns[0].size:
             self.repeated[topic] = columns[0].size - kept[0].size

@@ -171,3 +171,14 @@ def test_several_far_stamps_on_one_topic_are_all_refused(clean_bag, tmp_path):
     assert read.refused['/formation/leader/odom'] == {'stamp far outside the run': 2}
     assert read.robots['leader'].t.max() <= SECONDS + 1e-9
     assert analyze(bag, '--out', tmp_path / 'r').returncode == 0
+
+
+@pytest.mark.parametrize('stamp', [505_000_000, 500_000_000])
+def test_a_foreign_pose_1000_m_away_is_refused_as_a_spike(clean_bag, tmp_path, stamp):
+    """At a stamp of its own, or at the stamp of a real pose and arriving before it."""
+    bag = with_messages(clean_bag, tmp_path / 'bag',
+                        [('/robot1/odom', stamp - 1, odometry_cdr(stamp, x=1000.0))])
+    read = read_bag(bag)
+    assert read.refused['/robot1/odom'] == {'pose far from its neighbours in time': 1}
+    assert read.robots['robot1'].x.max() < 100.0
+    assert read.robots['robot1'].t.size == int(round(SECONDS / 0.01)) + 1
