@@ -3,16 +3,14 @@
 # package (setup.cfg says what of rclpy it lets pass), pytest over the three tiers of test/:
 # unit (no ROS graph), ros (nodes in one process), system (scripts, multi-process runs).
 #   scripts/test.sh            everything (the README's test command, and CI)
-#   scripts/test.sh --unit     flake8 and the unit tier only: an answer in about a minute
+#   scripts/test.sh --unit     flake8 and the unit tier (on two workers): an answer in a minute
 # Further arguments go to pytest (e.g. scripts/test.sh -k sweep -x).
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$ROOT"
-TIERS=(test)
 UNIT=0
 if [ "${1:-}" = --unit ]; then
     UNIT=1
-    TIERS=(test/unit)
     shift
 fi
 scripts/setup.sh
@@ -25,5 +23,22 @@ if [ "$UNIT" = 0 ]; then
     echo "== mypy --strict (formation_control)"
     mypy --strict formation_control
 fi
-echo "== pytest ${TIERS[*]}"
-python -m pytest -q "${TIERS[@]}" "$@"
+# the unit tier needs no ROS graph: its tests run on two workers side by side (pytest-xdist);
+# the ros and system tiers run one test at a time (realtime runs must have the cores)
+status=0
+selected=0
+tier() {   # tier ARGS...: one pytest run; 5 (nothing selected, e.g. -m ros here) is no failure
+    local code=0
+    python -m pytest -q "$@" || code=$?
+    if [ "$code" = 5 ]; then return 0; fi
+    selected=1
+    [ "$code" = 0 ] || status=$code
+}
+echo "== pytest test/unit (2 workers)"
+tier -n 2 test/unit "$@"
+if [ "$UNIT" = 0 ]; then
+    echo "== pytest test/ros test/system"
+    tier test/ros test/system "$@"
+fi
+[ "$selected" = 1 ] || { echo "test.sh: no test selected" >&2; exit 5; }
+exit $status
