@@ -25,7 +25,7 @@ if [ "$(cat "$VENV/.deps-stamp" 2>/dev/null)" != "$want_deps" ]; then
          "(requirements.txt; the first time takes a few minutes, a line per package)"
     # a line per package as pip goes (the names of its "Collecting" lines), not pip's chatter
     set +e
-    "$VENV/bin/python" -m pip install --disable-pip-version-check --progress-bar off --no-compile \
+    "$VENV/bin/python" -m pip install --disable-pip-version-check --progress-bar off \
         -r requirements.txt | sed -u -n -E \
             -e 's/^Collecting ([^ ]+).*/setup.sh: pip: collecting \1/p' \
             -e 's/^Installing collected packages.*/setup.sh: pip: installing them/p' \
