@@ -60,5 +60,8 @@ if [ "$(cat install/.build-stamp 2>/dev/null)" != "$want_build" ] || [ ! -f inst
         echo "setup.sh: colcon build failed (log/colcon-build.txt)" >&2
         exit 1
     fi
+    # byte-compiled once here: every node process would compile the package again at start-up
+    # where PYTHONDONTWRITEBYTECODE is set (as in many CI images)
+    "$VENV/bin/python" -m compileall -q install/formation_control >/dev/null
     echo "$want_build" > install/.build-stamp
 fi
