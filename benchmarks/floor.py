@@ -12,7 +12,8 @@ recorder-like and a checker-like subscriber on every topic only count. The clock
 step once every command of the step is in, as the lockstep clock does. The floor is the
 real-time factor of that (simulated seconds per wall second); the project's figure is the
 lockstep clock's own count of a one-process run of Example 2 (run_formation.sh
---single-process --lockstep), and its ratio to the floor is printed. Not a test: figures.
+--single-process --lockstep), and its ratio to the floor is printed; so is the one-process-
+per-node run's (run_formation.sh --lockstep) to the same floor. Not a test: figures.
 """
 from __future__ import annotations
 
@@ -177,17 +178,18 @@ def floor_factor(seconds: float, followers: int, listeners: bool) -> float:
     return pattern.steps * TAU_NS * 1e-9 / wall
 
 
-def project_factor(seconds: float) -> float:
-    """The lockstep clock's own real-time factor of a one-process Example 2 run."""
+def project_factor(seconds: float, single: bool) -> float:
+    """The lockstep clock's own real-time factor of an Example 2 run, recording: every node in
+    one process (``single``) or one process per node."""
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp) / 'run'
         subprocess.run([str(ROOT / 'scripts' / 'run_formation.sh'),
                         str(ROOT / 'config' / 'example2_pentagon.yaml'), '--lockstep',
-                        '--single-process', '--duration', f'{seconds:g}', '--no-analyze',
-                        '--out', str(out)], capture_output=True, text=True,
-                       timeout=900)
-        found = re.search(r'real-time factor ([0-9.]+)',
-                          (out / 'logs' / 'formation.log').read_text())
+                        *(['--single-process'] if single else []), '--duration',
+                        f'{seconds:g}', '--no-analyze', '--out', str(out)],
+                       capture_output=True, text=True, timeout=900)
+        log = out / 'logs' / ('formation.log' if single else 'lockstep_clock.log')
+        found = re.search(r'real-time factor ([0-9.]+)', log.read_text())
         return float(found.group(1)) if found else float('nan')
 
 
@@ -203,9 +205,13 @@ def main() -> int:
           f'subscribers: real-time factor {floor:.2f}')
     print(f'floor, the same without the two subscribers: {bare:.2f}')
     if not args.skip_project:
-        project = project_factor(args.seconds)
+        project = project_factor(args.seconds, single=True)
         print(f'project, one process (run_formation.sh --single-process --lockstep, '
               f'recording): real-time factor {project:.2f} = {project / floor:.2f} of the '
+              'floor')
+        per_node = project_factor(args.seconds, single=False)
+        print(f'project, one process per node (run_formation.sh --lockstep, recording): '
+              f'real-time factor {per_node:.2f} = {per_node / floor:.2f} of the one-process '
               'floor')
     return 0
 
