@@ -22,10 +22,6 @@ fc_deal_followers() {
     done
 }
 
-# fc_yaml_str VALUE: VALUE as a single-quoted YAML string, for -p NAME:=VALUE (rcl reads the
-# value as YAML: an unquoted path is cut at " #" and may turn into a number or a bool).
-fc_yaml_str() { local q="'"; printf "'%s'" "${1//$q/$q$q}"; }
-
 # fc_isolate PROG: a ROS domain of the run's own (exported as ROS_DOMAIN_ID), held by a lease
 # process until this script exits: the first free domain, or the given ROS_DOMAIN_ID unless
 # another run or a formation is on it (then one line, exit 2). See formation_control/runs/

@@ -109,7 +109,7 @@ def _verdict(analysis: Analysis, context: ReportContext) -> List[str]:
                  else 'the wheel clamp (1) never needed')
     if context.checker is not None:
         parts += counted(context.checker)
-    ignored = sum(sum(reasons.values()) for reasons in analysis.bag.refused.values())
+    ignored = analysis.bag.ignored_count
     if ignored:
         parts.append(f'{ignored} recorded messages ignored, as the nodes would refuse them '
                      '(see Warnings)')

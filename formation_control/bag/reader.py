@@ -129,6 +129,11 @@ class Bag:
     #: messages dropped because an earlier one of the same topic had their stamp (first wins)
     repeated: Dict[str, int] = field(default_factory=dict)
 
+    @property
+    def ignored_count(self) -> int:
+        """How many recorded messages were not used as data (see :attr:`refused`)."""
+        return sum(sum(reasons.values()) for reasons in self.refused.values())
+
     def refusal_lines(self) -> List[str]:
         """One line per topic with refused messages: how many, and why."""
         return [f'{topic}: {sum(reasons.values())} recorded message(s) ignored ('

@@ -142,7 +142,7 @@ def _say_result(bag: 'Bag', analysis: 'Analysis') -> None:
     if bag.truncated:
         print(f'{PROG}: bag truncated: {bag.truncation_reason}', file=sys.stderr)
     bad = analysis.violating_robots
-    ignored = sum(sum(reasons.values()) for reasons in bag.refused.values())
+    ignored = bag.ignored_count
     print(f'{PROG}: {len(bag.robots)} robots, w_max violations: '
           + (', '.join(f'{n} ({analysis.robots[n].omega_violation_steps} steps)' for n in bad)
              if bad else 'none')

@@ -2,6 +2,7 @@
 quoted with :func:`shlex.quote`, so that no argument is ever pasted into code."""
 from __future__ import annotations
 
+import math
 import shlex
 from typing import Dict, List, Sequence, Union
 
@@ -27,7 +28,7 @@ def plan_variables(plan: RunPlan) -> Dict[str, Value]:
     request = plan.request
     values: Dict[str, Value] = {
         'OUT': str(plan.out), 'DURATION': plan.duration_text,
-        'DURATION_CEIL': int(-(-plan.duration // 1)), 'TIMEOUT': plan.timeout,
+        'DURATION_CEIL': math.ceil(plan.duration), 'TIMEOUT': plan.timeout,
         'STEPPED': int(request.mode.stepped), 'READY_FILE': str(plan.ready_file),
         'LEADER_NAME': plan.leader, 'LEADER_LOG': str(plan.log('virtual_leader')),
         'CLOCK_LOG': str(plan.log('lockstep_clock')), 'CHECKER_LOG': str(plan.log('checker')),

@@ -97,17 +97,28 @@ def bag_problems(metadata: Mapping[str, Any], followers: Sequence[str],
                 + ', '.join(f'{f}: {n}' for f, n in short.items()) + ')')
 
 
-def checker_verdict(end: RunEnd) -> str:
+def read_checker_summary(out: Path) -> Tuple[bool, Any]:
+    """(whether the checker wrote its summary, the summary parsed or None when unreadable),
+    read once for the checker's line and the bag check."""
+    path = out / 'checker_summary.json'
+    if not path.exists():
+        return False, None
+    try:
+        return True, json.loads(path.read_text())
+    except (OSError, ValueError):
+        return True, None
+
+
+def checker_verdict(end: RunEnd, written: bool, summary: Any) -> str:
     """The checker's line ('' when there is none), said; a failure when it is missing or
     unreadable."""
-    path = end.out / 'checker_summary.json'
-    if not path.exists():
+    if not written:
         if not end.interrupted:
             fail(end, f'no checker summary was written (see {end.out / "logs"}/)')
         return ''
     try:
-        line = checker_line(json.loads(path.read_text()))
-    except (OSError, ValueError, KeyError, TypeError, AttributeError):
+        line = checker_line(summary)
+    except (ValueError, KeyError, TypeError, AttributeError):
         fail(end, 'the checker summary is unreadable')
         return ''
     (end.out / 'logs' / 'checker_line.txt').write_text(line + '\n')
@@ -115,16 +126,13 @@ def checker_verdict(end: RunEnd) -> str:
     return line
 
 
-def bag_verdict(end: RunEnd) -> str:
+def bag_verdict(end: RunEnd, summary: Any) -> str:
     """The recorder's note on lost commands ('' when none: it goes on the last line); a
     failure when a robot's state or command topic has no message in the bag."""
     metadata = end.out / 'bag' / 'metadata.yaml'
     if not end.record or not metadata.is_file() or end.interrupted:
         return ''
-    try:
-        robots = json.loads((end.out / 'checker_summary.json').read_text())['robots']
-    except (OSError, ValueError, KeyError, TypeError):
-        robots = {}
+    robots = summary.get('robots') if isinstance(summary, dict) else None
     try:
         missing, lost = bag_problems(yaml.safe_load(metadata.read_text()), end.followers,
                                      robots if isinstance(robots, dict) else {}, end.stepped)
@@ -172,8 +180,9 @@ def last_line(status: int, failures: Sequence[str], checker: str, bag: str) -> s
 def finish(end: RunEnd) -> int:
     """Say what the run's end shows and return the script's exit status."""
     node_failures(end)
-    checker = checker_verdict(end)
-    bag = bag_verdict(end)
+    written, summary = read_checker_summary(end.out)
+    checker = checker_verdict(end, written, summary)
+    bag = bag_verdict(end, summary)
     report_verdict(end)
     status = 1 if end.failures else (130 if end.interrupted else 0)
     print(last_line(status, end.failures, checker, bag), flush=True)
