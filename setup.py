@@ -9,6 +9,8 @@ PACKAGE = 'formation_control'
 EXECUTABLES = {
     # ROS 2 nodes
     'virtual_leader': 'formation_control.nodes.leader.virtual_leader:main',
+    # a robot as the leader
+    'leader_relay': 'formation_control.nodes.leader.leader_relay:main',
     'robot_sim': 'formation_control.nodes.robot_sim.robot_sim:main',
     'follower_controller': 'formation_control.nodes.follower.follower_controller:main',
     'checker': 'formation_control.nodes.checker.checker:main',

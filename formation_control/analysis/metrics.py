@@ -237,7 +237,8 @@ def analyze_bag(bag: Bag, scenario: Optional[Scenario] = None,
     else:
         t0 = float(leader.t[0]) if leader is not None and leader.t.size else 0.0
     offline = None
-    if scenario is not None and compare_offline and leader is not None and leader.t.size:
+    if (scenario is not None and compare_offline and leader is not None and leader.t.size
+            and not scenario.trajectory.external):      # a robot leader: no x_d to simulate
         offline = simulate(scenario, duration=max(tau, float(leader.t[-1] - t0)))
     robots: Dict[str, RobotMetrics] = {}
     for name, track in bag.robots.items():
@@ -252,7 +253,7 @@ def analyze_bag(bag: Bag, scenario: Optional[Scenario] = None,
             max_abs_omega_cmd=_max_abs(track.omega_cmd), omega_max=omega_max,
             omega_violation_steps=len(steps), violation_step_indices=steps,
             violations=episodes, wheel_saturation_steps=_saturated(track, scenario))
-        if scenario is not None:
+        if scenario is not None and not (name == LEADER and scenario.trajectory.external):
             ts, D, e, ex, ey = _errors(scenario, name, track, leader, t0, tau)
             metrics.D_t, metrics.D, metrics.e_theta = ts, D, e
             metrics.e_x, metrics.e_y = ex, ey

@@ -63,7 +63,7 @@ def figure_trajectories(analysis: Analysis) -> Figure:
     """Paths of every robot, the reference x_d and the formation polygon at a few instants."""
     fig, ax = plt.subplots(figsize=(9.5, 6.5))
     bag, colours = analysis.bag, colours_of(analysis)
-    if analysis.scenario is not None:
+    if analysis.scenario is not None and not analysis.scenario.trajectory.external:
         traj = make_trajectory(analysis.scenario.trajectory)
         ts = np.linspace(0.0, traj.period, 800)
         xd, yd = traj.position(ts)

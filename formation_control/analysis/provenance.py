@@ -68,7 +68,7 @@ def reference_gap(bag: Bag, scenario: Scenario) -> Optional[float]:
     """Largest distance [m] between the recorded reference path (one lap of x_d, evenly
     sampled) and the config's x_d at the same times; None when the bag has no path."""
     path = bag.reference_path
-    if path.shape[0] < 2:
+    if path.shape[0] < 2 or scenario.trajectory.external:
         return None
     traj = make_trajectory(scenario.trajectory)
     t = np.linspace(0.0, traj.period, path.shape[0])

@@ -50,9 +50,7 @@ def render(scenario: Scenario, report: FeasibilityReport, source: str,
              f'  controller: eta_v = {ctrl.eta_v:g}, eta_omega = {ctrl.eta_omega:g}, '
              f'tau = {ctrl.sample_time:g} s, epsilon = {ctrl.epsilon:g} rad/s, '
              f'Omega_max = {ctrl.omega_margin:g} rad/s',
-             f'  reference ({scenario.trajectory.type}): |v_traj^sup| = {report.v_traj_sup:.6g} '
-             f'm/s (t = {report.t_v_traj_sup:.4g} s), R_des^min = {report.r_min:.6g} m '
-             f'(t = {report.t_r_min:.4g} s)']
+             _reference_line(scenario, report)]
     if report.formation_size is not None:
         lines.append(f'  formation: {len(scenario.follower_names)} followers, '
                      f'R_f = {report.formation_size:.6g} m')
@@ -70,20 +68,7 @@ def render(scenario: Scenario, report: FeasibilityReport, source: str,
                      f'{_fmt(b.T_e_theta):>10}')
     lines.append('  (b_D [m], b_e_theta [rad], T [s]; T_D, T_e_theta are the conservative '
                  'settle times of (22), (28))')
-    lines.append('Per-slot check (slot point with the leader on x_d, heading along the path)')
-    for index, s in enumerate(report.slots):
-        label = 'virtual leader' if index == 0 else f'follower {index}'
-        lines.append(f'  {_verdict(s.ok)} {s.name} ({label}, R = {s.radius:.4g} m, '
-                     f'alpha = {s.angle:.4f} rad): max speed {s.max_speed:.4f} m/s '
-                     f'(limit {s.speed_limit:.4g}), max direction rate {s.max_rate:.4g} rad/s '
-                     f'(limit {s.rate_limit:.4g})')
-        for br in s.breaches:
-            what = 'speed' if br.kind == 'speed' else 'direction rate'
-            unit = 'm/s' if br.kind == 'speed' else 'rad/s'
-            lines.append(f'      breach: {what} {br.value:.4g} > {br.limit:.4g} {unit} at '
-                         f't = {br.t_peak:.2f} s (of a {scenario_period(report, s):.6g} s lap), '
-                         f'slot at ({br.slot_x:.2f}, {br.slot_y:.2f}), leader at '
-                         f'({br.leader_x:.2f}, {br.leader_y:.2f})')
+    lines += _slot_lines(scenario, report)
     if report.curvature_crossings:
         lines.append(f'  radius of curvature of x_d equals R_f = {report.formation_size:g} m at '
                      f'{len(report.curvature_crossings)} places a lap:')
@@ -98,6 +83,45 @@ def render(scenario: Scenario, report: FeasibilityReport, source: str,
     lines.append('Result: ' + ('PASS (every condition holds)' if not failed
                                else 'FAIL: ' + ', '.join(failed)))
     return '\n'.join(lines)
+
+
+def _slot_lines(scenario: Scenario, report: FeasibilityReport) -> List[str]:
+    """The per-slot check, a line per slot and one per breach."""
+    lines: List[str] = []
+    external = scenario.trajectory.external
+    lines.append('Per-slot check (' + (
+        "slot point on the leader's tightest steady turn at its top speed, turning away"
+        if external else 'slot point with the leader on x_d, heading along the path') + ')')
+    for index, s in enumerate(report.slots):
+        label = ('leader' if external else 'virtual leader') if index == 0 else (
+            f'follower {index}')
+        lines.append(f'  {_verdict(s.ok)} {s.name} ({label}, R = {s.radius:.4g} m, '
+                     f'alpha = {s.angle:.4f} rad): max speed {s.max_speed:.4f} m/s '
+                     f'(limit {s.speed_limit:.4g}), max direction rate {s.max_rate:.4g} rad/s '
+                     f'(limit {s.rate_limit:.4g})')
+        for br in s.breaches:
+            what = 'speed' if br.kind == 'speed' else 'direction rate'
+            unit = 'm/s' if br.kind == 'speed' else 'rad/s'
+            if external:
+                lines.append(f'      breach: {what} {br.value:.4g} > {br.limit:.4g} {unit} on a '
+                             f'turn of {report.r_min:g} m at {report.v_traj_sup:g} m/s')
+                continue
+            lines.append(f'      breach: {what} {br.value:.4g} > {br.limit:.4g} {unit} at '
+                         f't = {br.t_peak:.2f} s (of a {scenario_period(report, s):.6g} s lap), '
+                         f'slot at ({br.slot_x:.2f}, {br.slot_y:.2f}), leader at '
+                         f'({br.leader_x:.2f}, {br.leader_y:.2f})')
+    return lines
+
+
+def _reference_line(scenario: Scenario, report: FeasibilityReport) -> str:
+    """What the checks took of the reference: x_d's extremes, or the leader's envelope."""
+    if scenario.trajectory.external:
+        return (f'  leader envelope (external: the leader is a robot): |v_traj^sup| = '
+                f'max_speed = {report.v_traj_sup:.6g} m/s, R_des^min = min_turn_radius = '
+                f'{report.r_min:.6g} m')
+    return (f'  reference ({scenario.trajectory.type}): |v_traj^sup| = {report.v_traj_sup:.6g} '
+            f'm/s (t = {report.t_v_traj_sup:.4g} s), R_des^min = {report.r_min:.6g} m '
+            f'(t = {report.t_r_min:.4g} s)')
 
 
 class SlotSpacing(NamedTuple):

@@ -12,6 +12,7 @@ from formation_control.core.config.schema import allowed, cell, Option, run_time
 from formation_control.nodes.checker.checker_options import TABLE as CHECKER
 from formation_control.nodes.follower.follower_options import TABLE as FOLLOWER_CONTROLLER
 from formation_control.nodes.leader.leader_options import TABLE as VIRTUAL_LEADER
+from formation_control.nodes.leader.relay_options import TABLE as LEADER_RELAY
 from formation_control.nodes.live.bridge_options import TABLE as FOXGLOVE_BRIDGE
 from formation_control.nodes.lockstep_clock.clock_options import TABLE as LOCKSTEP_CLOCK
 from formation_control.nodes.one_process.one_process_options import TABLE as FORMATION
@@ -22,7 +23,7 @@ from formation_control.nodes.robot_sim.robot_sim_options import TABLE as ROBOT_S
 
 #: Every node's table, by node name (the order of docs/reference.md).
 TABLES: Dict[str, Tuple[Option, ...]] = {
-    'virtual_leader': VIRTUAL_LEADER, 'robot_sim': ROBOT_SIM,
+    'virtual_leader': VIRTUAL_LEADER, 'leader_relay': LEADER_RELAY, 'robot_sim': ROBOT_SIM,
     'follower_controller': FOLLOWER_CONTROLLER, 'checker': CHECKER,
     'lockstep_clock': LOCKSTEP_CLOCK, 'recorder': RECORDER, 'replay': REPLAY,
     'formation': FORMATION, 'foxglove_bridge': FOXGLOVE_BRIDGE}

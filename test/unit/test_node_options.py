@@ -76,7 +76,8 @@ def test_every_option_is_in_one_row_of_the_readme_table():
         assert f'| {nodes} | `{option.name}` |' in table
     # a shared option is one row naming every node that declares it
     qos = dict((o.name, n) for n, o in rows())['qos_deadline']
-    assert qos == 'virtual_leader, robot_sim, follower_controller, checker, replay'
+    assert qos == ('virtual_leader, leader_relay, robot_sim, follower_controller, checker, '
+                   'replay')
     assert '\\|theta_d_hat\\|' in table                  # a | in a cell is escaped
     # shown as written: no emphasis from /robot*/*, no HTML tag swallowing <robot>
     assert '/robot\\*/\\*' in table and '/&lt;robot&gt;/formation_error' in table

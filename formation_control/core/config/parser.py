@@ -20,6 +20,7 @@ from formation_control.core.config.schema import Option
 from formation_control.core.control.slots import circular_slots, offset_slots, slot_goal
 from formation_control.core.config.scenario import (ControllerParams, FeasibilityParams,
                                                     FormationParams, DEFAULT_LEADER_HEADING,
+                                                    EXTERNAL_DURATION,
                                                     RobotParams, SafetyParams, Scenario,
                                                     TrajectoryParams, poses_from_flat,
                                                     safety_params)
@@ -55,7 +56,8 @@ SCHEMA: Tuple[Option, ...] = (
     parameter('controller.epsilon', 'double', 'epsilon_theta of (8) [rad/s]', 1e-12, 1e6),
     parameter('controller.omega_margin', 'double', 'Omega_max of (12), (14) [rad/s]',
               1e-12, 1e6),
-    parameter('trajectory.type', 'string', 'ellipse | circle | lemniscate | waypoints'),
+    parameter('trajectory.type', 'string',
+              'ellipse | circle | lemniscate | waypoints | external (the leader is a robot)'),
     parameter('trajectory.center', 'double_array', 'centre [x, y] [m]', default=[0.0, 0.0]),
     parameter('trajectory.semi_axes', 'double_array',
               'semi-axes [a, b] [m] (ellipse, lemniscate)'),
@@ -64,6 +66,10 @@ SCHEMA: Tuple[Option, ...] = (
               1e-9, 1e12),
     parameter('trajectory.waypoints', 'double_array', 'closed spline points [x1, y1, ...] [m]'),
     parameter('trajectory.speed', 'double', 'speed along the waypoint spline [m/s]', 1e-9, 1e6),
+    parameter('trajectory.max_speed', 'double',
+              'external: the fastest the leader robot goes [m/s] (its envelope)', 1e-9, 1e6),
+    parameter('trajectory.min_turn_radius', 'double',
+              'external: the tightest turn of the leader robot [m] (its envelope)', 1e-9, 1e6),
     parameter('leader.initial_pose', 'double_array',
               f'leader start [x m, y m, theta rad]; default [x_d(0), y_d(0), '
               f'{DEFAULT_LEADER_HEADING}]'),
@@ -74,7 +80,8 @@ SCHEMA: Tuple[Option, ...] = (
     parameter('formation.followers', 'string_array', 'follower names = namespaces'),
     parameter('formation.initial_poses', 'double_array',
               'follower starts [x, y, theta, ...] [m, m, rad]; default: their slots at t = 0'),
-    parameter('duration', 'double', 'run length [s]; default one period of x_d', 1e-9, 1e9),
+    parameter('duration', 'double', 'run length [s]; default one period of x_d (external: '
+              f'{EXTERNAL_DURATION:g} s)', 1e-9, 1e9),
     parameter('feasibility.delta_theta', 'double', 'delta_theta of (5), (9), in (0, 1)',
               1e-9, 0.999999999, 0.99),
     parameter('feasibility.zeta', 'double', 'zeta of (17), (23), in (0, 1)', 1e-9, 0.999999999,
@@ -348,7 +355,7 @@ def scenario_from_parameters(params: Mapping[str, Any]) -> Scenario:
     formation = _formation(params)
     feasibility = FeasibilityParams(num('feasibility.delta_theta') or 0.99,
                                     num('feasibility.zeta') or 0.01)
-    period = make_trajectory(trajectory).period
+    period = EXTERNAL_DURATION if trajectory.external else make_trajectory(trajectory).period
     if period < MIN_SAMPLES_PER_PERIOD * controller.sample_time:
         key = 'trajectory.speed' if trajectory.type == 'waypoints' else 'trajectory.period'
         raise ParameterError(key, period if key == 'trajectory.period' else trajectory.speed,
@@ -408,6 +415,9 @@ def _trajectory(params: Mapping[str, Any]) -> TrajectoryParams:
             raise ParameterError('trajectory.waypoints', list(flat), 'all points lie on one '
                                  'line: a closed path through them turns back on itself')
         fields['speed'] = _number('trajectory.speed', _get(params, 'trajectory.speed', True))
+    if kind == 'external':
+        for key in ('max_speed', 'min_turn_radius'):
+            fields[key] = _number(f'trajectory.{key}', _get(params, f'trajectory.{key}', True))
     return TrajectoryParams(**fields)
 
 
@@ -491,7 +501,10 @@ def _leader_pose(params: Mapping[str, Any]) -> Tuple[float, float, float]:
     if given is not None:
         pose = _numbers('leader.initial_pose', given, 3)
         return pose[0], pose[1], pose[2]
-    x0, y0 = make_trajectory(_trajectory(params)).position(0.0)
+    trajectory = _trajectory(params)
+    if trajectory.external:           # no x_d: the leader robot starts where it is
+        return trajectory.center[0], trajectory.center[1], DEFAULT_LEADER_HEADING
+    x0, y0 = make_trajectory(trajectory).position(0.0)
     return float(x0), float(y0), DEFAULT_LEADER_HEADING
 
 

@@ -15,7 +15,10 @@ from formation_control.core.config.names import check_follower_name
 
 #: The leader's start heading [rad] when ``leader.initial_pose`` is not given (Examples 1-3).
 DEFAULT_LEADER_HEADING = 1.57
-TRAJECTORY_TYPES = ('ellipse', 'circle', 'lemniscate', 'waypoints')
+TRAJECTORY_TYPES = ('ellipse', 'circle', 'lemniscate', 'waypoints', 'external')
+
+#: How long a run with an external leader lasts when the config gives no ``duration`` [s].
+EXTERNAL_DURATION = 60.0
 
 
 def _finite(name: str, value: float) -> None:
@@ -134,8 +137,10 @@ class TrajectoryParams:
     """Reference trajectory x_d(t) of the virtual leader.
 
     ``type`` is one of ellipse (center, semi_axes, period), circle (center, radius, period),
-    lemniscate (center, semi_axes, period) or waypoints (closed spline through ``waypoints`` at
-    constant ``speed``). Lengths in m, period in s, speed in m/s.
+    lemniscate (center, semi_axes, period), waypoints (closed spline through ``waypoints`` at
+    constant ``speed``) or external: no x_d, the leader is a robot (``leader_relay``) that stays
+    within the envelope the formation is checked for, ``max_speed`` [m/s] and
+    ``min_turn_radius`` [m]. Lengths in m, period in s, speed in m/s.
     """
 
     type: str
@@ -145,6 +150,13 @@ class TrajectoryParams:
     period: float = 200.0
     waypoints: Tuple[Tuple[float, float], ...] = ()
     speed: float = 0.1
+    max_speed: float = 0.0
+    min_turn_radius: float = 0.0
+
+    @property
+    def external(self) -> bool:
+        """True when the leader is a robot: no reference x_d, an envelope instead."""
+        return self.type == 'external'
 
     def __post_init__(self) -> None:
         if self.type not in TRAJECTORY_TYPES:
@@ -173,6 +185,9 @@ class TrajectoryParams:
                     raise ParameterError('trajectory.waypoints', a,
                                          'consecutive waypoints must differ')
             _positive('trajectory.speed', self.speed)
+        elif self.external:
+            _positive('trajectory.max_speed', self.max_speed)
+            _positive('trajectory.min_turn_radius', self.min_turn_radius)
         else:
             _positive('trajectory.period', self.period)
 

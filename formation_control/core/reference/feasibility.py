@@ -11,7 +11,7 @@ from __future__ import annotations
 import math
 from dataclasses import asdict, dataclass, field
 from functools import lru_cache
-from typing import Any, Dict, List, Optional, Tuple
+from typing import Any, Callable, Dict, List, NamedTuple, Optional, Tuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -20,6 +20,7 @@ from formation_control.core.control.controller import wrap_to_pi
 from formation_control.core.control.slots import slot_goal
 from formation_control.core.config.scenario import (DEFAULT_LEADER_HEADING, Scenario, Slot,
                                                     TrajectoryParams)
+from formation_control.core.reference.envelope import heading_rate, NAN, slot_speed
 from formation_control.core.reference.trajectory import (Trajectory, make_trajectory, max_speed,
                                                          min_radius_of_curvature,
                                                          radius_of_curvature)
@@ -370,13 +371,59 @@ def _crossings(trajectory: Trajectory, t: NDArray[np.float64], rho: NDArray[np.f
 
 # --- the whole scenario -------------------------------------------------------------------
 
-def check_scenario(scenario: Scenario) -> FeasibilityReport:
-    """Evaluate every condition, the bounds per robot and the per-slot check of a scenario."""
-    robot, ctrl, feas = scenario.robot, scenario.controller, scenario.feasibility
-    profile = reference_profile(scenario.trajectory, ctrl.sample_time)
+class _Reference(NamedTuple):
+    """What the checks of a scenario take of its reference: |v_traj^sup| [m/s] and R_des^min
+    [m] with their times [s] (nan for an envelope), x_d(0) [m], the slot check, the
+    curvature crossings and the lap [s]."""
+
+    v_sup: float
+    t_v_sup: float
+    r_min: float
+    t_r_min: float
+    start: Tuple[float, float]
+    slot_check: Callable[[str, Slot, float, float], SlotCheck]
+    crossings: Callable[[float], Tuple[CurvatureCrossing, ...]]
+    period: float
+
+
+def _sampled_reference(params: TrajectoryParams, tau: float) -> _Reference:
+    """A trajectory x_d: its profile, each slot checked along one lap."""
+    profile = reference_profile(params, tau)
     trajectory = profile.trajectory
-    v_sup, t_v_sup = profile.v_sup, profile.t_v_sup
-    r_min, t_r_min = profile.r_min, profile.t_r_min
+    x0, y0 = (float(v) for v in trajectory.position(0.0))
+    return _Reference(
+        profile.v_sup, profile.t_v_sup, profile.r_min, profile.t_r_min, (x0, y0),
+        lambda name, slot, v_max, rate: _slot_check(params, tau, name, slot, v_max, rate),
+        lambda size: _crossings(trajectory, profile.crossing_t, profile.crossing_rho, size,
+                                tau),
+        trajectory.period)
+
+
+def _envelope_reference(params: TrajectoryParams) -> _Reference:
+    """An external leader's envelope (formation_control.core.reference.envelope): the worst
+    steady turn stands for the whole lap."""
+    v_leader, rho = params.max_speed, params.min_turn_radius
+
+    def check(name: str, slot: Slot, speed_limit: float, rate_limit: float) -> SlotCheck:
+        speed, rate = slot_speed(v_leader, rho, slot), heading_rate(v_leader, rho)
+        bx, by = slot.offset
+        breaches = tuple(Breach(kind, NAN, NAN, NAN, value, limit, bx, by, 0.0, 0.0)
+                         for kind, value, limit in (('speed', speed, speed_limit),
+                                                    ('angular_rate', rate, rate_limit))
+                         if value > limit)
+        return SlotCheck(name, slot.radius, slot.angle, speed, NAN, speed_limit, rate, NAN,
+                         rate_limit, breaches)
+
+    return _Reference(v_leader, NAN, rho, NAN, params.center, check, lambda size: (), NAN)
+
+
+def check_scenario(scenario: Scenario) -> FeasibilityReport:
+    """Evaluate every condition, the bounds per robot and the per-slot check of a scenario (on
+    its trajectory x_d, or on its leader's envelope when the leader is a robot)."""
+    robot, ctrl, feas = scenario.robot, scenario.controller, scenario.feasibility
+    reference = (_envelope_reference(scenario.trajectory) if scenario.trajectory.external
+                 else _sampled_reference(scenario.trajectory, ctrl.sample_time))
+    v_sup, r_min = reference.v_sup, reference.r_min
     v_max, omega_max = robot.v_max, robot.omega_max
     conditions = [condition_speed_ratio(v_max, feas.delta_theta, v_sup),
                   condition_eta_v(ctrl.eta_v, omega_max, ctrl.epsilon, v_max),
@@ -387,18 +434,17 @@ def check_scenario(scenario: Scenario) -> FeasibilityReport:
         conditions += [condition_formation_radius(size, r_min),
                        condition_formation_speed(size, r_min, v_sup, v_max)]
 
-    x0, y0 = (float(v) for v in trajectory.position(0.0))
+    x0, y0 = reference.start
     leader_pose = scenario.leader_initial_pose or (x0, y0, DEFAULT_LEADER_HEADING)
     rate_limit = omega_max - ctrl.omega_margin
-    reference, tau = scenario.trajectory, ctrl.sample_time
-    slots = [_slot_check(reference, tau, 'leader', Slot(0.0, 0.0), v_max, rate_limit)]
+    slots = [reference.slot_check('leader', Slot(0.0, 0.0), v_max, rate_limit)]
     starts = [(math.hypot(x0 - leader_pose[0], y0 - leader_pose[1]),
                math.atan2(y0 - leader_pose[1], x0 - leader_pose[0]) - leader_pose[2]
                if math.hypot(x0 - leader_pose[0], y0 - leader_pose[1]) > 0 else 0.0)]
     if formation is not None:
         for name, slot, pose in zip(formation.followers, formation.slots,
                                     formation.initial_poses):
-            slots.append(_slot_check(reference, tau, name, slot, v_max, rate_limit))
+            slots.append(reference.slot_check(name, slot, v_max, rate_limit))
             gx, gy = slot_goal(leader_pose[0], leader_pose[1], leader_pose[2], slot.radius,
                                slot.angle)
             dist = math.hypot(gx - pose[0], gy - pose[1])
@@ -413,8 +459,7 @@ def check_scenario(scenario: Scenario) -> FeasibilityReport:
                                              ctrl.eta_omega, feas.zeta, e0)
         bounds[check.name] = UltimateBounds(check.max_speed, mu_d, b_d, w_mu, t_d, mu_e, b_e,
                                             u_mu, t_e, d0, e0)
-    crossings = (_crossings(trajectory, profile.crossing_t, profile.crossing_rho, size,
-                            ctrl.sample_time) if size else ())
-    return FeasibilityReport(v_max, omega_max, v_sup, t_v_sup, r_min, t_r_min, size,
-                             tuple(conditions), bounds, tuple(slots), crossings,
-                             trajectory.period)
+    crossings = reference.crossings(size) if size else ()
+    return FeasibilityReport(v_max, omega_max, v_sup, reference.t_v_sup, r_min,
+                             reference.t_r_min, size, tuple(conditions), bounds, tuple(slots),
+                             crossings, reference.period)

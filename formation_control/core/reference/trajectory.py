@@ -223,7 +223,12 @@ class WaypointSpline(Trajectory):
 
 
 def make_trajectory(params: TrajectoryParams) -> Trajectory:
-    """The trajectory object a :class:`TrajectoryParams` describes."""
+    """The trajectory object a :class:`TrajectoryParams` describes (``external`` has none:
+    :class:`ParameterError`, the one line a tool that needs x_d prints)."""
+    if params.external:
+        raise ParameterError('trajectory.type', params.type, 'has no reference x_d: the leader '
+                             'is a robot (run leader_relay); a simulation needs one of '
+                             'ellipse, circle, lemniscate, waypoints')
     cx, cy = (float(v) for v in params.center)
     if params.type == 'ellipse':
         return Ellipse(cx, cy, float(params.semi_axes[0]), float(params.semi_axes[1]),

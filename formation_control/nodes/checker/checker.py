@@ -95,7 +95,7 @@ class Checker(Node):
         self.diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
         self.views = FormationViews(self, self.scenario, self.robots,
                                     self.options.now.markers_every, self.options.now.errors_every,
-                                    self.mode.joins_by_stamp)
+                                    self.mode.joins_by_stamp, self.options.now.world_frame)
         # separation of the followers: per stamp once all reported (lockstep), else each
         # robot's newest position against the others' (realtime); chosen here once
         self.separation = SeparationMonitor(self.scenario.barrier.separation, followers)

@@ -6,7 +6,8 @@ from dataclasses import dataclass
 
 from formation_control.core.config.schema import Option, option_field, table_of
 from formation_control.nodes.plumbing.shared_options import (CMD_VEL_STAMPED, QOS_DEADLINE,
-                                                             QOS_LIVELINESS_LEASE, TIME_MODE)
+                                                             QOS_LIVELINESS_LEASE, TIME_MODE,
+                                                             WORLD_FRAME)
 
 
 @dataclass(frozen=True)
@@ -14,6 +15,7 @@ class CheckerOptions:
     """What ``checker`` was started with, checked (the table below is made from it)."""
 
     time_mode: str = option_field(TIME_MODE)
+    world_frame: str = option_field(WORLD_FRAME)
     summary_path: str = option_field(
         Option('summary_path', 'string', '', 'JSON summary written at shutdown ("": none)'))
     fail_on_violation: bool = option_field(

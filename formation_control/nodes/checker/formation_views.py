@@ -29,8 +29,10 @@ class FormationViews:
     """The markers and formation errors of ``scenario``'s formation, from ``robots``."""
 
     def __init__(self, node: Node, scenario: Scenario, robots: Dict[str, RobotWatch],
-                 markers_every: int, errors_every: int, lockstep: bool) -> None:
+                 markers_every: int, errors_every: int, lockstep: bool,
+                 world: str = WORLD_FRAME) -> None:
         self.scenario = scenario
+        self.world = world                          # the frame the views are drawn in
         self.lockstep = lockstep
         #: lockstep: follower states waiting for the leader pose of their stamp
         self.waiting: Dict[int, List[Tuple[RobotWatch, Tuple[float, float]]]] = {}
@@ -73,7 +75,7 @@ class FormationViews:
         barrier = self.scenario.barrier
         body = barrier.separation if barrier.enabled else self.scenario.robot.wheel_base
         self.markers_pub.publish(self.marker_cache.markers(
-            time_msg(stamp), WORLD_FRAME, pose, slots, robots, body, violations))
+            time_msg(stamp), self.world, pose, slots, robots, body, violations))
 
     def follower_state(self, watch: RobotWatch, stamp: int) -> None:
         """/<robot>/formation_error at the robot's state ``stamp``, against the leader pose of
@@ -100,7 +102,7 @@ class FormationViews:
         gx, gy = slot_goal(lx, ly, lyaw, slot.radius, slot.angle)
         msg = Vector3Stamped()
         msg.header.stamp = time_msg(stamp)
-        msg.header.frame_id = WORLD_FRAME
+        msg.header.frame_id = self.world
         msg.vector.x = gx - position[0]
         msg.vector.y = gy - position[1]
         msg.vector.z = math.hypot(msg.vector.x, msg.vector.y)

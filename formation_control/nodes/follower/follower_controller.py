@@ -38,12 +38,13 @@ from formation_control.nodes.follower.follower_options import FollowerOptions
 from formation_control.core.config.scenario import lookahead_speed
 from formation_control.core.control.safety import compiled_safety_filter
 from formation_control.core.inputs.stamps import NS_PER_S
-from formation_control.nodes.plumbing.cdr_readers import (frame_id, NotAMessage, odometry_pose,
-                                                          pose_stamped)
+from formation_control.nodes.plumbing.cdr_readers import (child_frame_id, frame_id, NotAMessage,
+                                                          odometry_pose, pose_stamped)
 from formation_control.nodes.plumbing.command_output import CommandOutput
 from formation_control.nodes.follower.static_frames import FollowerFrames
 from formation_control.nodes.follower.pose_checks import neighbour_key, PoseInputs
 from formation_control.nodes.follower.strategies import LockstepMode, RealtimeMode
+from formation_control.nodes.follower.tf_poses import neighbour_base_frame, TfPoses
 from formation_control.nodes.plumbing.graph import LEADER_POSE_TOPIC
 from formation_control.nodes.plumbing.logs import OnceLogger
 from formation_control.nodes.plumbing.declared_options import (scenario_and_options, scenario_of,
@@ -106,6 +107,9 @@ class FollowerController(Node):
             self.odom_origin = check_origin('odom_origin', self.options.now.odom_origin)
         except ParameterError as exc:
             raise StartupError(str(exc)) from exc
+        self.world = self.options.now.world_frame
+        self.from_tf = self.options.now.pose_source == 'tf'
+        self.base_frame = self.options.now.base_frame or f'{self.name}/base_link'
         self.scenario = scenario_of(self)
         followers = self.scenario.follower_names
         if self.name not in followers:
@@ -148,7 +152,16 @@ class FollowerController(Node):
         self.output = CommandOutput(self, 'cmd_vel', f'{self.name}/base_link', self.stamped,
                                     self.options.now.serialized_publish, offered)
         self.cmd_pub = self.output.publisher
-        self.frames = FollowerFrames(self, self.name, self.odom_origin)
+        self.frames = FollowerFrames(self, self.name, self.odom_origin, self.world,
+                                     announcing=not self.from_tf)
+        self.tf_poses = (TfPoses(self, self.world, self.options.now.transform_timeout)
+                         if self.from_tf else None)
+        if self.from_tf:
+            self.get_logger().info(
+                f'{self.name}: pose of {self.base_frame} in {self.world} from /tf and '
+                f'/tf_static at each odometry stamp (transform_timeout '
+                f'{self.options.now.transform_timeout:g} s)'
+                + ('; odom_origin is not used' if self.odom_origin != (0.0, 0.0, 0.0) else ''))
         # raw: the poses are read from the CDR bytes
         # (formation_control.nodes.plumbing.cdr_readers), 40x cheaper
         self.create_subscription(PoseStamped, LEADER_POSE_TOPIC, self._on_leader,
@@ -161,8 +174,10 @@ class FollowerController(Node):
     def _subscribe_neighbours(self, others: List[str]) -> None:
         """Collision avoidance: the other followers' odometry, and where their odom frames are
         in the world frame as their controllers announce them (odom_origin -> /tf_static): a
-        robot the formation did not start is seen where it is."""
-        self.frames.listen()
+        robot the formation did not start is seen where it is (pose_source tf: the neighbours'
+        body frames in the TF tree)."""
+        if not self.from_tf:
+            self.frames.listen()
         for other in others:
             topic = f'/{other}/odom'
             self.inputs.add(neighbour_key(other), 'neighbours', f'odometry of neighbour {other}',
@@ -205,10 +220,18 @@ class FollowerController(Node):
         except NotAMessage:
             self.refused['own'] += 1
             return
-        self.frames.odometry_frame(frame_id(data))     # the robot's own name for its frame
-        checked = self.inputs.checked('own', received, self.frames.own_to_world)
+        odom_frame = frame_id(data)
+        if self.tf_poses is None:
+            self.frames.odometry_frame(odom_frame)     # the robot's own name for its frame
+            to_world = self.frames.own_to_world
+        else:
+            to_world = partial(self.tf_poses.pose_of, self.base_frame, odom_frame,
+                               child_frame_id(data), received.stamp)
+        checked = self.inputs.checked('own', received, to_world)
         if checked is not None:
             self.time_mode.take_own(received.stamp, checked)
+        elif self.inputs.unplaced:
+            self.time_mode.pose_unknown(received.stamp)
 
     def _on_neighbour(self, name: str, data: bytes) -> None:
         """Another follower's odometry (safety on): a pose the filter keeps clear of."""
@@ -217,8 +240,12 @@ class FollowerController(Node):
         except NotAMessage:
             self.refused['neighbours'] += 1
             return
-        checked = self.inputs.checked(neighbour_key(name), received,
-                                      partial(self.frames.others.to_world, frame_id(data)))
+        to_world = (partial(self.frames.others.to_world, frame_id(data))
+                    if self.tf_poses is None else
+                    partial(self.tf_poses.pose_of,
+                            neighbour_base_frame(self.base_frame, self.name, name),
+                            frame_id(data), child_frame_id(data), received.stamp))
+        checked = self.inputs.checked(neighbour_key(name), received, to_world)
         if checked is not None:
             self.time_mode.take_neighbour(name, received.stamp, checked.pose)
 

@@ -10,6 +10,7 @@ from formation_control.core.inputs.received import (pose_problem, PoseGate, Pose
                                                     stamp_problem)
 from formation_control.core.pose import Pose, StampedPose
 from formation_control.core.inputs.stamps import NS_PER_S, yaw_of
+from formation_control.core.inputs.tf_buffer import TransformUnavailable
 from formation_control.nodes.plumbing.logs import OnceLogger
 
 
@@ -50,6 +51,8 @@ class PoseInputs:
         self.gates: Dict[str, PoseGate] = {}
         self.inputs: Dict[str, Input] = {}
         self.refused = {'leader': 0, 'own': 0, 'neighbours': 0}
+        #: the last refusal was of a good pose with no transform into the world frame
+        self.unplaced = False
 
     def add(self, key: str, counter: str, what: str, publisher_count: Callable[[], int]) -> None:
         """An input ``key`` (its refusals counted in ``refused[counter]``, called ``what`` in
@@ -60,13 +63,21 @@ class PoseInputs:
     def checked(self, key: str, received: StampedPose,
                 to_world: Callable[[float, float, float], Pose]) -> Optional[CheckedPose]:
         """A pose received on input ``key`` in the world frame (``to_world`` maps it there) and
-        its stream's verdict, or None when it is refused and counted: a bad field, or another
-        publisher's (see PoseGate). Never raises."""
+        its stream's verdict, or None when it is refused and counted: a bad field, another
+        publisher's (see PoseGate), or ``to_world`` raised TransformUnavailable (then
+        ``unplaced`` is True). Never raises."""
         stamp, x, y, qx, qy, qz, qw = received
         what = self.inputs[key].what
         problem = stamp_problem(stamp) or pose_problem(x, y, qx, qy, qz, qw)
+        self.unplaced = False
         if problem is None:
-            pose = to_world(float(x), float(y), yaw_of(qx, qy, qz, qw))
+            try:
+                pose = to_world(float(x), float(y), yaw_of(qx, qy, qz, qw))
+            except TransformUnavailable as exc:     # pose_source tf: no chain at the stamp
+                self.unplaced = True
+                self._refuse(key, received, f'not placed in the world frame: {exc}',
+                             'not used until the chain is whole again')
+                return None
             verdict = self.gates[key].offer(pose, stamp, self.inputs[key].publisher_count)
             if verdict.taken:
                 self.log.clear(f'bad_{key}', f'{self.name}: {what} usable again', self.info)
@@ -74,8 +85,13 @@ class PoseInputs:
             problem = ('not newer than the last one, while several nodes publish it'
                        if verdict is PoseVerdict.STALE else 'out of reach of the last one, '
                        'while several nodes publish it: another publisher\'s')
-        self.refused[self.inputs[key].counter] += 1
-        self.log.start(f'bad_{key}', f'{self.name}: refused {what} ({x}, {y}, q = [{qx}, '
-                       f'{qy}, {qz}, {qw}], stamp {stamp / NS_PER_S:.9f} s): {problem}; '
-                       'keeping the last good one')
+        self._refuse(key, received, problem, 'keeping the last good one')
         return None
+
+    def _refuse(self, key: str, received: StampedPose, problem: str, then: str) -> None:
+        """Count a refused pose of input ``key`` and log it once per episode."""
+        stamp, x, y, qx, qy, qz, qw = received
+        self.refused[self.inputs[key].counter] += 1
+        self.log.start(f'bad_{key}', f'{self.name}: refused {self.inputs[key].what} ({x}, {y}, '
+                       f'q = [{qx}, {qy}, {qz}, {qw}], stamp {stamp / NS_PER_S:.9f} s): '
+                       f'{problem}; {then}')

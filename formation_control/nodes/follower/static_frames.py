@@ -20,25 +20,29 @@ from formation_control.nodes.plumbing.visuals import (TF_STATIC_LISTEN_QOS, TF_S
 
 class FollowerFrames:
     """The odom frames of follower ``name`` on ``node`` (its own at ``origin``: x [m], y [m],
-    yaw [rad] in the world frame)."""
+    yaw [rad] in the frame ``world``); ``announcing`` False (pose_source tf: the robot's own TF
+    tree places its odom frame) announces nothing."""
 
-    def __init__(self, node: Node, name: str, origin: Pose) -> None:
+    def __init__(self, node: Node, name: str, origin: Pose, world: str = WORLD_FRAME,
+                 announcing: bool = True) -> None:
         self.node = node
         self.origin = origin
+        self.world = world
+        self.announcing = announcing
         self.publisher = node.create_publisher(TFMessage, TF_STATIC_TOPIC, TF_STATIC_QOS)
         self.frame = ''
         self.named = False                       # the odometry named its own frame
         self.announce(f'{name}/odom')
-        self.others = OdomFrames(WORLD_FRAME)
+        self.others = OdomFrames(world)
 
     def announce(self, frame: str) -> None:
         """/tf_static world -> ``frame`` (the robot's odom frame) at ``origin``."""
-        if not frame or frame == self.frame:
+        if not frame or frame == self.frame or not self.announcing:
             return
         self.frame = frame
         x, y, yaw = self.origin
         self.publisher.publish(tf_message([transform(
-            WORLD_FRAME, frame, self.node.get_clock().now().to_msg(), x, y, yaw)]))
+            self.world, frame, self.node.get_clock().now().to_msg(), x, y, yaw)]))
 
     def odometry_frame(self, frame: str) -> None:
         """The frame the robot's first odometry message names: announced in place of

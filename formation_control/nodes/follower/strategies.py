@@ -64,6 +64,9 @@ class LockstepMode:
     def take_own(self, stamp: int, checked: CheckedPose) -> None:
         self._offer(stamp, self.inbox.offer_own, checked.pose)
 
+    def pose_unknown(self, stamp: int) -> None:
+        """pose_source tf, no chain at ``stamp``: the step waits for a pose it can place."""
+
     def take_neighbour(self, name: str, stamp: int, pose: Pose) -> None:
         k = ns_to_step(stamp, self.tau_ns)
         self._join_at(k)
@@ -151,6 +154,15 @@ class RealtimeMode:
         if f.neighbours is not None:
             v, omega = f.filtered(v, omega, raw, *f.neighbours.newest(stamp))
         f.send(v, omega, stamp)
+
+    def pose_unknown(self, stamp: int) -> None:
+        """pose_source tf, no chain at ``stamp`` (a localisation gone quiet): the robot does
+        not know where it is in the world, so it stops (zero, answering the odometry); the
+        estimator (7) restarts when the pose is back."""
+        if self.last_command_stamp is not None:
+            self.follower.restart_estimator()
+            self.last_command_stamp = None
+        self.follower.send(0.0, 0.0, stamp)
 
     def take_neighbour(self, name: str, stamp: int, pose: Pose) -> None:
         assert self.follower.neighbours is not None

@@ -8,7 +8,8 @@ from typing import List
 from formation_control.core.config.schema import Option, option_field, table_of
 from formation_control.nodes.plumbing.shared_options import (QOS_DEADLINE, QOS_LIVELINESS_LEASE,
                                                              RATE_LIMIT, SERIALIZED_PUBLISH,
-                                                             TIME_MODE, WAIT_FOR_NODES)
+                                                             TIME_MODE, WAIT_FOR_NODES,
+                                                             WORLD_FRAME)
 
 
 @dataclass(frozen=True)
@@ -16,6 +17,7 @@ class LeaderOptions:
     """What ``virtual_leader`` was started with, checked (the table below is made from it)."""
 
     time_mode: str = option_field(TIME_MODE)
+    world_frame: str = option_field(WORLD_FRAME)
     path_points: int = option_field(
         Option('path_points', 'int', 400, 'poses in the published /formation/reference_path',
                minimum=2, maximum=100000))

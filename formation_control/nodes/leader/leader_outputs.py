@@ -1,5 +1,5 @@
 """What ``virtual_leader`` publishes: its pose (/formation/leader_pose), odometry
-(/formation/leader/odom) and the TF world -> leader/base_link at every step, its command
+(/formation/leader/odom) and the TF <world_frame> -> leader/base_link at every step, its command
 (/formation/leader/cmd_vel, for the checker), and once the reference path
 (/formation/reference_path, transient local). As CDR bytes packed here, or with
 ``serialized_publish:=false`` as message objects of the same content."""
@@ -33,8 +33,9 @@ class LeaderOutputs:
     """The leader's publishers on ``node``: the state topics offered with ``offered``."""
 
     def __init__(self, node: Node, state: DiffDriveState, offered: QoSProfile,
-                 serialized: bool) -> None:
+                 serialized: bool, world: str = WORLD_FRAME) -> None:
         self.state = state
+        self.world = world                          # the formation's fixed frame
         self.serialized = serialized
         self.pose_pub = node.create_publisher(PoseStamped, LEADER_POSE_TOPIC, offered)
         self.odom_pub = node.create_publisher(Odometry, LEADER_ODOM_TOPIC, offered)
@@ -42,9 +43,9 @@ class LeaderOutputs:
                                      offered)
         self.path_pub = node.create_publisher(Path, REFERENCE_PATH_TOPIC, LATCHED_QOS)
         self.tf_pub = node.create_publisher(TFMessage, TF_TOPIC, TF_QOS)   # world -> leader
-        self.pose_writer = PoseStampedWriter(WORLD_FRAME)
-        self.odom_writer = OdometryWriter(WORLD_FRAME, LEADER_FRAME)
-        self.tf_writer = TransformWriter(WORLD_FRAME, LEADER_FRAME)
+        self.pose_writer = PoseStampedWriter(world)
+        self.odom_writer = OdometryWriter(world, LEADER_FRAME)
+        self.tf_writer = TransformWriter(world, LEADER_FRAME)
 
     def path(self, trajectory: Trajectory, points: int, start_ns: int) -> None:
         """The reference path, ``points`` poses over one period, stamped with the leader's
@@ -54,11 +55,11 @@ class LeaderOutputs:
         xs, ys = trajectory.position(t)
         headings = trajectory.heading(t)
         path = Path()
-        path.header.frame_id = WORLD_FRAME
+        path.header.frame_id = self.world
         path.header.stamp = time_msg(start_ns)
         for x, y, yaw in zip(xs, ys, headings):
             pose = PoseStamped()
-            pose.header.frame_id = WORLD_FRAME
+            pose.header.frame_id = self.world
             pose.pose.position.x = float(x)
             pose.pose.position.y = float(y)
             pose.pose.orientation = yaw_to_quaternion(float(yaw))
@@ -81,7 +82,7 @@ class LeaderOutputs:
         stamp_msg = time_msg(stamp)
         pose = PoseStamped()
         pose.header.stamp = stamp_msg
-        pose.header.frame_id = WORLD_FRAME
+        pose.header.frame_id = self.world
         pose.pose.position.x = s.x
         pose.pose.position.y = s.y
         pose.pose.orientation = yaw_to_quaternion(s.theta)
@@ -93,5 +94,5 @@ class LeaderOutputs:
         odom.twist.twist.linear.x = s.v
         odom.twist.twist.angular.z = s.omega
         self.odom_pub.publish(odom)
-        self.tf_pub.publish(tf_message([transform(WORLD_FRAME, LEADER_FRAME, stamp_msg, s.x,
+        self.tf_pub.publish(tf_message([transform(self.world, LEADER_FRAME, stamp_msg, s.x,
                                                   s.y, s.theta)]))

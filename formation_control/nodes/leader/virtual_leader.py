@@ -52,6 +52,10 @@ class VirtualLeader(Node):
         robot, ctrl = self.scenario.robot, self.scenario.controller
         self.tau = ctrl.sample_time
         self.tau_ns = int(round(self.tau * NS_PER_S))
+        if self.scenario.trajectory.external:
+            raise StartupError('trajectory.type is external: the leader is a robot, relayed '
+                               'by leader_relay (-p source:=/<robot>/odom); there is no x_d '
+                               'for a virtual leader to follow')
         self.trajectory = make_trajectory(self.scenario.trajectory)
         rate_limit = self.options.now.theta_d_rate_limit
         limited = self.mode.rate_limited(rate_limit)
@@ -66,7 +70,8 @@ class VirtualLeader(Node):
         offered = with_monitoring(STATE_QOS, *qos_monitoring(
             self.options.now.qos_deadline, self.options.now.qos_liveliness_lease, self.mode))
         self.outputs = LeaderOutputs(self, self.state, offered,
-                                     self.options.now.serialized_publish)
+                                     self.options.now.serialized_publish,
+                                     self.options.now.world_frame)
         self.ready_file = self.options.now.ready_file
         if self.ready_file and not os.path.isdir(os.path.dirname(os.path.abspath(
                 self.ready_file))):

@@ -141,3 +141,16 @@ def frame_id(data: bytes) -> str:
         return raw.rstrip(b'\0').decode('utf-8', errors='replace') if len(raw) == length else ''
     except (KeyError, IndexError, struct.error):
         return ''
+
+
+def child_frame_id(data: bytes) -> str:
+    """child_frame_id of a serialized Odometry ('' when it cannot be read)."""
+    try:
+        order, _ = _ENCAPSULATION[data[1]]
+        offset = _string_end(data, 8, order)            # past header.frame_id
+        offset = (offset + 3) & ~3
+        (length,) = struct.unpack_from(order + 'I', data, _HEADER + offset)
+        raw = data[_HEADER + offset + 4:_HEADER + offset + 4 + length]
+        return raw.rstrip(b'\0').decode('utf-8', errors='replace') if len(raw) == length else ''
+    except (KeyError, IndexError, struct.error):
+        return ''

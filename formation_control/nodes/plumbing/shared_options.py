@@ -42,6 +42,11 @@ WAIT_FOR_NODES = Option(
     'nodes (e.g. checker, recorder) that must subscribe to every robot state topic before '
     't = 0 (a recorder also to the leader pose, the wheel topics, the reference path and the '
     "checker's outputs)")
+WORLD_FRAME = Option(
+    'world_frame', 'string', 'world',
+    "the formation's fixed frame: the leader's pose, odometry and TF are in it, the followers' "
+    "poses are taken in it, the checker's markers drawn in it (map on localised robots)",
+    required='must name a frame (e.g. world, map)')
 EXECUTOR = Option(
     'executor', 'string', 'events',
     "rclpy executor of the node's process: events (rclpy's C++ events executor, several "
