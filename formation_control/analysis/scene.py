@@ -113,8 +113,10 @@ def plot_scene(bag: Path, out: Path, instants: Optional[Sequence[float]] = None,
             ax.text(leader.pose.position.x, leader.pose.position.y - 0.6,
                     f't = {times[index]:.0f} s', fontsize=7, color='0.3', ha='center')
     ax.set_aspect('equal')
-    ax.set_xlabel('x [m] (world)')
-    ax.set_ylabel('y [m] (world)')
+    # the checker's world_frame, as its markers name it
+    frame = next((m.header.frame_id for m in arrays[-1].markers if m.header.frame_id), 'world')
+    ax.set_xlabel(f'x [m] ({frame})')
+    ax.set_ylabel(f'y [m] ({frame})')
     ax.set_title('/formation/markers at ' + ', '.join(f'{times[i]:.0f}' for i in chosen) + ' s')
     ax.legend(loc='upper left', fontsize=7, ncol=2)
     ax.grid(True, lw=0.3)

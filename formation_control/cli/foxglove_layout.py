@@ -16,15 +16,20 @@ import sys
 from pathlib import Path
 from typing import Any, Dict, List, Optional
 
+from formation_control.nodes.plumbing.shared_options import WORLD_FRAME as WORLD_FRAME_OPTION
 from formation_control.cli.common import fail, load_or_exit
 from formation_control.core.reference.feasibility import check_scenario
 from formation_control.core.config.scenario import Scenario
 
 
-def _scene_panel(topics: Dict[str, Any]) -> Dict[str, Any]:
+#: The frame the 3D panel follows unless told: the nodes' default world_frame.
+WORLD_FRAME: str = WORLD_FRAME_OPTION.default
+
+
+def _scene_panel(topics: Dict[str, Any], world: str) -> Dict[str, Any]:
     """The 3D panel: the world frame from above, the grid, and ``topics`` shown."""
     return {
-        'followTf': 'world',
+        'followTf': world,
         'followMode': 'follow-none',
         'cameraState': {'perspective': False, 'distance': 40.0, 'phi': 0.0,
                         'thetaOffset': 0.0, 'target': [0, 0, 0],
@@ -34,13 +39,14 @@ def _scene_panel(topics: Dict[str, Any]) -> Dict[str, Any]:
         'transforms': {},
         'topics': topics,
         'layers': {'grid': {'layerId': 'foxglove.Grid', 'visible': True,
-                            'frameId': 'world', 'size': 40, 'divisions': 40,
+                            'frameId': world, 'size': 40, 'divisions': 40,
                             'lineWidth': 0.5, 'color': '#248eff33'}},
     }
 
 
-def layout(scenario: Scenario) -> Dict[str, Any]:
-    """The layout document for ``scenario`` (followers, w_max, b_D)."""
+def layout(scenario: Scenario, world: str = WORLD_FRAME) -> Dict[str, Any]:
+    """The layout document for ``scenario`` (followers, w_max, b_D), the 3D panel in the
+    frame ``world`` (the nodes' ``world_frame``)."""
     followers = list(scenario.follower_names)
     w_max = scenario.robot.omega_max
     bounds = check_scenario(scenario).bounds
@@ -61,7 +67,7 @@ def layout(scenario: Scenario) -> Dict[str, Any]:
                          'label': label, 'timestampMethod': 'headerStamp'})
     return {
         'configById': {
-            '3D!formation': _scene_panel(topics),
+            '3D!formation': _scene_panel(topics, world),
             'Plot!omega': {
                 'title': f'omega_cmd [rad/s] (w_max = {w_max:g} rad/s)',
                 'paths': omega, 'showLegend': True, 'legendDisplay': 'floating',
@@ -96,11 +102,16 @@ def main(argv: Optional[List[str]] = None) -> int:
                                      description=__doc__.split('\n\n')[0])
     parser.add_argument('config', help='ROS 2 params file (config/*.yaml)')
     parser.add_argument('--out', help='layout file to write (default: standard output)')
+    parser.add_argument('--world-frame', default=WORLD_FRAME, metavar='FRAME',
+                        help="the nodes' world_frame, the 3D panel's fixed frame (default "
+                        f'{WORLD_FRAME}; map on localised robots)')
     args = parser.parse_args(argv)
+    if not args.world_frame.strip('/'):
+        parser.error('--world-frame: must name a frame (e.g. world, map)')
     scenario = load_or_exit('foxglove_layout', args.config)
     if not scenario.follower_names:
         fail('foxglove_layout', f'{args.config}: the config has no followers')
-    text = json.dumps(layout(scenario), indent=2) + '\n'
+    text = json.dumps(layout(scenario, args.world_frame.strip('/')), indent=2) + '\n'
     if args.out:
         try:
             Path(args.out).write_text(text)

@@ -44,8 +44,10 @@ from formation_control.nodes.checker.command_watch import CommandJudge
 from formation_control.nodes.checker.foreign_publishers import PublisherWatch
 from formation_control.nodes.checker.liveness import MonitoredSubscriptions
 from formation_control.nodes.checker.formation_views import FormationViews
-from formation_control.nodes.checker.robot_watch import (robot_status, robot_summary, RobotWatch,
+from formation_control.nodes.checker.robot_watch import (envelope_status, robot_status,
+                                                         robot_summary, RobotWatch,
                                                          separation_status, summary_line)
+from formation_control.core.reference.envelope import EnvelopeWatch
 from formation_control.nodes.plumbing.graph import (LEADER_CMD_TOPIC, LEADER_ODOM_TOPIC,
                                                     REFERENCE_PATH_TOPIC)
 from formation_control.nodes.plumbing.messages import stamp_ns
@@ -73,6 +75,11 @@ class Checker(Node):
         self.robots: Dict[str, RobotWatch] = {
             name: RobotWatch(name, omega_max) for name in ('leader',) + followers}
         self.t0 = 0.0                 # the leader's t = 0 [s] (the reference path's stamp)
+        # a robot leader (trajectory.type external): watched against its envelope, t = 0 at
+        # its first state
+        reference = self.scenario.trajectory
+        self.envelope = (EnvelopeWatch(reference.max_speed, reference.min_turn_radius)
+                         if reference.external else None)
         self.deadline, self.lease = qos_monitoring(self.options.now.qos_deadline,
                                                    self.options.now.qos_liveliness_lease,
                                                    self.mode)
@@ -136,6 +143,8 @@ class Checker(Node):
         self.commands.settle_early(watch, stamp)
         if name == 'leader':
             self.views.leader_state(stamp, (float(x), float(y), watch.yaw))
+            if self.envelope is not None:
+                self._envelope(stamp, float(x), float(y), watch.yaw)
         else:
             self.views.follower_state(watch, stamp)
             self._separation(name, stamp, watch.position)
@@ -177,6 +186,18 @@ class Checker(Node):
         self.newest_positions[name] = position
         return self.separation.update(t, name, self.newest_positions)
 
+    def _envelope(self, stamp: int, x: float, y: float, yaw: float) -> None:
+        """The robot leader's state against its envelope: a line when it leaves it (WARN) and
+        one when it is back."""
+        assert self.envelope is not None
+        if not self.envelope.poses and self.t0 == 0.0:
+            self.t0 = stamp / NS_PER_S            # no reference path: t = 0 is its first state
+        line = self.envelope.offer(stamp / NS_PER_S - self.t0, x, y, yaw)
+        if line is not None and self.envelope.outside:
+            self.get_logger().warning(line)
+        elif line is not None:        # rclpy: one severity per call site
+            self.get_logger().info(line)
+
     def _on_reference_path(self, msg: Path) -> None:
         self.t0 = stamp_ns(msg.header.stamp) / NS_PER_S     # the leader's t = 0
 
@@ -203,6 +224,8 @@ class Checker(Node):
                                              self.deadline))
         if len(self.scenario.follower_names) >= 2:
             array.status.append(separation_status(self.separation.report()))
+        if self.envelope is not None:
+            array.status.append(envelope_status(self.envelope))
         self.diag_pub.publish(array)
 
     def foreign_publishers(self) -> List[Dict[str, Any]]:
@@ -217,7 +240,9 @@ class Checker(Node):
                 'foreign_publishers': self.foreign_publishers(),
                 'incompatible_qos_topics': self.incompatible,
                 'safety_enabled': self.scenario.barrier.enabled,
-                'separation': self.separation.report().to_dict()}
+                'separation': self.separation.report().to_dict(),
+                'leader_envelope': (None if self.envelope is None
+                                    else self.envelope.summary())}
 
     def finish(self) -> int:
         """Log the summary, write it, and return the process exit status."""
@@ -227,6 +252,16 @@ class Checker(Node):
             self.get_logger().info(summary_line(name, r))
         if len(self.scenario.follower_names) >= 2:
             self.get_logger().info('summary ' + self.separation.report().line())
+        envelope = summary['leader_envelope']
+        if envelope is not None:
+            line = (f'summary leader envelope: {len(envelope["episodes"])} episode(s) outside '
+                    f'{envelope["max_speed"]:g} m/s and turns >= '
+                    f'{envelope["min_turn_radius"]:g} m (fastest '
+                    f'{envelope["max_seen_speed"]:.3f} m/s)')
+            if envelope['episodes']:
+                self.get_logger().warning(line)
+            else:
+                self.get_logger().info(line)
         for item in summary['foreign_publishers']:
             self.get_logger().warning(f'summary: foreign publisher {item["node"]} on '
                                       f'{item["topic"]} (from t = {item["first_seen"]:.2f} s)')

@@ -10,6 +10,7 @@ from typing import Any, Dict, List, Set, Tuple
 
 from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
 
+from formation_control.core.reference.envelope import EnvelopeWatch
 from formation_control.core.inputs.episodes import Episode, EpisodeTracker, LimitSummary
 from formation_control.core.inputs.received import StateEcho
 from formation_control.core.control.separation import SeparationReport
@@ -184,3 +185,24 @@ def summary_line(name: str, r: Dict[str, Any]) -> str:
             f'{r["wheel_saturation_steps"]} wheel-saturated steps'
             + (f', {r["foreign_commands"]} foreign commands (peak |omega| '
                f'{r["foreign_max_abs_omega"]:.3f} rad/s)' if r['foreign_commands'] else ''))
+
+
+def envelope_status(watch: EnvelopeWatch) -> DiagnosticStatus:
+    """``checker: leader envelope`` (a robot leader, trajectory.type external): WARN while or
+    after the leader went faster than max_speed or turned tighter than min_turn_radius."""
+    status = DiagnosticStatus()
+    status.name = 'checker: leader envelope'
+    status.hardware_id = 'formation'
+    episodes = len(watch.episodes)
+    status.level = DiagnosticStatus.WARN if episodes else DiagnosticStatus.OK
+    status.message = (('outside its envelope now' if watch.outside else
+                       f'{episodes} episode(s) outside its envelope')
+                      + ": the formation's guarantees do not hold there" if episodes else
+                      f'within {watch.max_speed:g} m/s and turns >= {watch.min_turn_radius:g} m')
+    values = [('max_speed', f'{watch.max_speed:g}'),
+              ('min_turn_radius', f'{watch.min_turn_radius:g}'),
+              ('max_seen_speed', f'{watch.max_seen_speed:.6g}'),
+              ('min_seen_radius', f'{watch.min_seen_radius:.6g}'),
+              ('episodes', str(episodes))]
+    status.values = [KeyValue(key=k, value=v) for k, v in values]
+    return status
