@@ -11,6 +11,7 @@ from typing import Any, Dict, List, Optional
 COUNTS = (('non_finite_commands', 'non-finite commands'),
           ('refused_commands', 'refused commands'),
           ('refused_states', 'refused odometry messages'),
+          ('unplaced_states', 'odometry messages with no transform into the world frame'),
           ('deadline_misses', 'deadline misses'),
           ('liveliness_lost', 'publishers that lost liveliness'))
 
@@ -41,6 +42,10 @@ def counted(summary: Dict[str, Any]) -> List[str]:
     restarts = sum(len(r.get('restarts', []) or []) for r in robots.values())
     if restarts:
         parts.append(f'{restarts} node restart(s)')
+    envelope = summary.get('leader_envelope')
+    episodes = envelope.get('episodes') if isinstance(envelope, dict) else None
+    if isinstance(episodes, list) and episodes:
+        parts.append(f'{len(episodes)} episode(s) of the leader outside its envelope')
     return parts
 
 

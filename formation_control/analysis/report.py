@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Dict, List, Optional, Sequence, Tuple
 
+from formation_control.core.reference.envelope import EnvelopeWatch
 from formation_control.analysis.checker_line import counted, separation_part
 from formation_control.analysis.compare import Comparison
 from formation_control.analysis.metrics import Analysis, RobotMetrics
@@ -216,6 +217,44 @@ def _warnings(analysis: Analysis, context: ReportContext) -> List[str]:
             if isinstance(f, dict):
                 lines.append(f'- checker: foreign publisher {f.get("node", "?")} on '
                              f'{f.get("topic", "?")}')
+    return lines + _envelope_warnings(analysis)
+
+
+def _envelope_warnings(analysis: Analysis) -> List[str]:
+    """A robot leader (trajectory.type external): each stretch the recorded leader spent
+    outside the envelope the formation was checked for, found in the bag as the checker finds
+    it live."""
+    scenario = analysis.scenario
+    leader = analysis.bag.robots.get(LEADER)
+    if scenario is None or not scenario.trajectory.external or leader is None:
+        return []
+    reference = scenario.trajectory
+    watch = EnvelopeWatch(reference.max_speed, reference.min_turn_radius)
+    for t, x, y, theta in zip(leader.t, leader.x, leader.y, leader.theta):
+        watch.offer(float(t) - analysis.t0, float(x), float(y), float(theta))
+    lines = []
+    for e in watch.episodes:
+        end = 'the end' if math.isnan(e['end']) else f't = {e["end"]:.2f} s'
+        lines.append(f'- leader outside its envelope ({reference.max_speed:g} m/s, turns >= '
+                     f'{reference.min_turn_radius:g} m) from t = {e["start"]:.2f} s to {end}: '
+                     f"{watch.extremes(e)}; the formation's guarantees do not hold there")
+    return lines
+
+
+def _leader_section(analysis: Analysis, header: List[str]) -> List[str]:
+    """The leader's table: the virtual leader on x_d, or the robot relayed as the leader."""
+    lines: List[str] = []
+    leader = analysis.robots.get(LEADER)
+    external = analysis.scenario is not None and analysis.scenario.trajectory.external
+    if leader is not None and external:
+        lines += ['', '## Leader (a robot)', '', 'The robot relayed as the leader '
+                  '(trajectory.type external: no x_d, so no D); the conditions above are '
+                  'those of its envelope.', '']
+        lines += _table(header, _robot_rows([leader]))
+    elif leader is not None:
+        lines += ['', '## Virtual leader', '', 'The unicycle tracking x_d(t) (no body, not a '
+                  'follower); D is its distance from x_d(t_k).', '']
+        lines += _table(header, _robot_rows([leader]))
     return lines
 
 
@@ -239,11 +278,7 @@ def render_markdown(analysis: Analysis, figures: Sequence[str] = (),
     if context.feasibility is not None:
         lines += [''] + _conditions(context.feasibility)
     header = ['robot'] + list(ROBOT_COLUMNS)
-    leader = analysis.robots.get(LEADER)
-    if leader is not None:
-        lines += ['', '## Virtual leader', '', 'The unicycle tracking x_d(t) (no body, not a '
-                  'follower); D is its distance from x_d(t_k).', '']
-        lines += _table(header, _robot_rows([leader]))
+    lines += _leader_section(analysis, header)
     followers = [analysis.robots[n] for n in analysis.followers if n in analysis.robots]
     lines += ['', f'## Followers ({len(followers)})', '']
     if followers:

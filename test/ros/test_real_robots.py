@@ -25,6 +25,8 @@ from formation_control.core.control.slots import slot_goal
 from formation_control.nodes.checker.checker import Checker
 from formation_control.nodes.follower.follower_controller import FollowerController
 from formation_control.nodes.leader.leader_relay import LeaderRelay
+from formation_control.nodes.recording.recorder import Recorder
+from bag_helpers import run_in_process
 from ros_helpers import destroy, overrides, spin_until
 
 S = 1_000_000_000
@@ -132,17 +134,21 @@ class StandIns:
         self.errors.append(((k + 1) * tau, math.hypot(gx - self.truth[0], gy - self.truth[1])))
 
 
-def _run(ctx, config, seconds, follower_params, **stand_in):
-    """Drive tb0 (relayed), tb1 (a follower_controller) and a checker for ``seconds``."""
+def _run(ctx, config, seconds, follower_params, bag=None, **stand_in):
+    """Drive tb0 (relayed), tb1 (a follower_controller) and a checker for ``seconds``
+    (and a recorder into ``bag``)."""
     world = StandIns(ctx, config, **stand_in)
     common = dict(world_frame='map', qos_deadline=0.0, qos_liveliness_lease=0.0)
     relay = LeaderRelay(context=ctx, parameter_overrides=overrides(
         config, source='/tb0/odom', **common))
     ctrl = FollowerController(context=ctx, namespace='/tb1', parameter_overrides=overrides(
         config, **common, **follower_params))
-    checker = Checker(context=ctx, parameter_overrides=overrides(config, **common))
+    placing = {k: v for k, v in follower_params.items() if k in ('pose_source', 'base_frame')}
+    checker = Checker(context=ctx, parameter_overrides=overrides(config, **common, **placing))
     executor = SingleThreadedExecutor(context=ctx)
     nodes = (world.node, relay, ctrl, checker)
+    if bag is not None:
+        nodes += (Recorder(context=ctx, parameter_overrides=overrides(config, output=str(bag))),)
     for node in nodes:
         executor.add_node(node)
     try:
@@ -153,6 +159,8 @@ def _run(ctx, config, seconds, follower_params, **stand_in):
             assert spin_until(executor, lambda: ns in world.commands, 5.0), f'step {k}'
             world.advance(k, world.commands[ns])
         spin_until(executor, lambda: False, 0.2)
+        if bag is not None:
+            assert nodes[-1].finish() == 0
         return world, relay, ctrl, checker
     finally:
         checker.commands.settle_all()
@@ -179,6 +187,9 @@ def test_a_drifting_robot_is_held_on_its_slot_through_the_localisation(ctx, root
     envelope = checker.summary()['leader_envelope']
     assert envelope['episodes'] == [] and 0.055 < envelope['max_seen_speed'] < 0.065
     assert not checker.summary()['violating_robots']
+    # the checker places tb1 through the same chain: where it truly is, one step behind
+    assert math.dist(checker.robots['tb1'].position, world.truth[:2]) < 0.01
+    assert checker.robots['tb1'].unplaced_states == 0
 
 
 def test_the_same_robot_on_its_odometry_drifts_off_its_slot(ctx, root):
@@ -198,7 +209,7 @@ def test_a_stale_chain_is_refused_the_robot_stops_and_resumes(ctx, root):
     transform_timeout (0.5 s) the odometry is refused (counted, one log episode) and the robot
     commanded zero; when it is back the follower resumes and holds its slot again."""
     config = root / 'config/external_leader.yaml'
-    world, _, ctrl, _ = _run(ctx, config, 30.0, dict(
+    world, _, ctrl, checker = _run(ctx, config, 30.0, dict(
         pose_source='tf', base_frame='tb1/base_footprint'),
         localisation=lambda t: not 10.0 <= t < 15.0)
     tau = world.tau
@@ -213,13 +224,18 @@ def test_a_stale_chain_is_refused_the_robot_stops_and_resumes(ctx, root):
     assert ctrl.log.count('bad_own') == ctrl.refused['own']
     assert ctrl.estimator_restarts >= 1
     assert max(d for t, d in world.errors if t >= 25.0) < 0.3
+    assert checker.robots['tb1'].unplaced_states == ctrl.refused['own']
+    assert checker.robots['tb1'].violations == []
 
 
-def test_a_leader_leaving_its_envelope_is_reported(ctx, root):
+def test_a_leader_leaving_its_envelope_is_reported(ctx, root, tmp_path):
     """The relayed leader speeds up to 0.12 m/s (envelope 0.08 m/s) from 4 s to 7 s, then
     turns on a 0.8 m radius (envelope 1.5 m) from 10 s to 13 s: two episodes, each a WARN
-    line, in the checker's summary and its diagnostics."""
-    config = root / 'config/external_leader.yaml'
+    line, in the checker's summary and its diagnostics, and in the report of the bag."""
+    config = tmp_path / 'tb1_only.yaml'          # the bag holds tb1 only
+    config.write_text((root / 'config/external_leader.yaml').read_text().replace(
+        'angles: [2.356194490192345, -2.356194490192345]', 'angles: [2.356194490192345]').replace(
+        'followers: [tb1, tb2]', 'followers: [tb1]'))
 
     def motion(t):
         if 4.0 <= t < 7.0:
@@ -229,7 +245,7 @@ def test_a_leader_leaving_its_envelope_is_reported(ctx, root):
         return 0.06, 0.0
     _, _, _, checker = _run(ctx, config, 16.0, dict(pose_source='tf',
                                                     base_frame='tb1/base_footprint'),
-                            motion=motion)
+                            bag=tmp_path / 'bag', motion=motion)
     episodes = checker.summary()['leader_envelope']['episodes']
     assert len(episodes) == 2, episodes
     assert 4.0 < episodes[0]['start'] < 4.6 and 7.0 < episodes[0]['end'] < 7.6
@@ -238,3 +254,47 @@ def test_a_leader_leaving_its_envelope_is_reported(ctx, root):
     from formation_control.nodes.checker.robot_watch import envelope_status
     status = envelope_status(checker.envelope)
     assert status.level == status.WARN and '2 episode(s)' in status.message
+    result = run_in_process('analyze', tmp_path / 'bag', '--config', config, '--out',
+                            tmp_path / 'report', '--no-plots')
+    assert result.returncode == 0, result.stdout + result.stderr
+    report = (tmp_path / 'report/report.md').read_text()
+    outside = [line for line in report.splitlines() if 'leader outside its envelope' in line]
+    assert len(outside) == 2, report
+    assert 'from t = 4.' in outside[0] and 'up to 0.120 m/s;' in outside[0]
+    assert 'turns down to 0.800 m' in outside[1] and 'm/s' not in outside[1].split(':')[-1]
+    assert '## Leader (a robot)' in report and '| (38) | formation smaller' in report
+
+
+def test_the_relay_takes_a_leader_from_its_tf_frame(ctx, root):
+    """source_frame: the leader robot's body in map through map -> tb0/odom -> tb0/base_footprint,
+    relayed at each new body transform with its stamp; a stale localisation is refused."""
+    config = root / 'config/external_leader.yaml'
+    node = rclpy.create_node('tb0', context=ctx)
+    tf_pub = node.create_publisher(TFMessage, '/tf', 100)
+    relay = LeaderRelay(context=ctx, parameter_overrides=overrides(
+        config, source_frame='tb0/base_footprint', world_frame='map', qos_deadline=0.0,
+        qos_liveliness_lease=0.0))
+    poses = []
+    from geometry_msgs.msg import PoseStamped
+    node.create_subscription(PoseStamped, '/formation/leader_pose', poses.append, 50)
+    executor = SingleThreadedExecutor(context=ctx)
+    for n in (node, relay):
+        executor.add_node(n)
+    try:
+        assert spin_until(executor, lambda: tf_pub.get_subscription_count() > 0, 10.0)
+        for k in range(20):
+            ns = T0 + k * S // 10
+            transforms = [_transform('tb0/odom', 'tb0/base_footprint', ns, (0.1 * k, 0.0, 0.0))]
+            if k < 10:
+                transforms.append(_transform('map', 'tb0/odom', ns, (1.0, 2.0, math.pi / 2)))
+            tf_pub.publish(TFMessage(transforms=transforms))
+            spin_until(executor, lambda: False, 0.02)
+        spin_until(executor, lambda: len(poses) >= 15, 2.0)
+    finally:
+        destroy(executor, (node, relay))
+    # map -> odom until 0.9 s holds to 1.4 s: bodies at 0 .. 1.4 s relayed, 1.5 .. 1.9 s not
+    assert len(poses) == 15 and relay.refused == 5
+    last = poses[-1]
+    assert last.header.frame_id == 'map'
+    assert (last.header.stamp.sec * S + last.header.stamp.nanosec) == T0 + 14 * S // 10
+    assert abs(last.pose.position.x - 1.0) < 1e-9 and abs(last.pose.position.y - 3.4) < 1e-9

@@ -127,3 +127,12 @@ def test_old_samples_are_dropped_behind_the_newest():
     assert edge.stamps[0] == 29 * S - CACHE_NS and len(edge.stamps) == 11
     tf.add('map', 'odom', 29 * S, Transform.planar(-1.0, 0.0, 0.0))       # replaces
     assert len(edge.stamps) == 11 and edge.values[-1].x == -1.0
+
+
+def test_a_frame_pattern_names_each_robots_frame():
+    from formation_control.core.inputs.tf_buffer import robot_frame
+    assert robot_frame('{robot}/base_link', 'tb2') == 'tb2/base_link'
+    assert robot_frame('tb1/base_footprint', 'tb1', own='tb1') == 'tb1/base_footprint'
+    assert robot_frame('tb1/base_footprint', 'tb2', own='tb1') == 'tb2/base_footprint'
+    assert robot_frame('/base_footprint', 'tb1', own='tb1') == 'base_footprint'
+    assert robot_frame('base_footprint', 'alpha') == 'alpha/base_footprint'

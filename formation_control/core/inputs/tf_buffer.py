@@ -222,3 +222,16 @@ class TransformBuffer:
                     f'{timeout_ns / NS_PER_S:g} s)')
             out = out.then(value)
         return out
+
+
+def robot_frame(pattern: str, robot: str, own: str = '') -> str:
+    """The frame of ``robot`` that ``pattern`` names: ``{robot}`` in it is replaced by the
+    robot's name (``{robot}/base_footprint``); a pattern without it is the frame of robot
+    ``own`` itself, and of any other robot the same frame under that robot's prefix
+    (``tb1/base_footprint`` -> ``tb2/base_footprint``)."""
+    if '{robot}' in pattern:
+        return frame_name(pattern.replace('{robot}', robot))
+    if robot == own:
+        return frame_name(pattern)
+    head, slash, rest = frame_name(pattern).partition('/')
+    return f'{robot}/{rest if slash else head}'

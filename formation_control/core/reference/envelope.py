@@ -103,9 +103,17 @@ class EnvelopeWatch:
             episode = self.episodes[-1]
             episode['end'] = t
             return (f'leader back within its envelope at t = {t:.2f} s (outside for '
-                    f'{t - episode["start"]:.2f} s: up to {episode["max_speed"]:.3f} m/s, '
-                    f'radius down to {episode["min_radius"]:.3f} m)')
+                    f'{t - episode["start"]:.2f} s: {self.extremes(episode)})')
         return None
+
+    def extremes(self, episode: dict[str, float]) -> str:
+        """What an episode went beyond: its top speed, its tightest turn, or both."""
+        parts = []
+        if episode['max_speed'] > self.max_speed * (1.0 + self.tolerance):
+            parts.append(f'up to {episode["max_speed"]:.3f} m/s')
+        if episode['min_radius'] < self.min_turn_radius * (1.0 - self.tolerance):
+            parts.append(f'turns down to {episode["min_radius"]:.3f} m')
+        return ', '.join(parts) or 'at its limits'
 
     def summary(self) -> dict[str, object]:
         """JSON-ready: the envelope, what the leader did, the episodes outside it."""

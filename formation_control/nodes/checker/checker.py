@@ -39,7 +39,10 @@ from formation_control.core.config.json_ready import write_json
 from formation_control.nodes.checker.checker_options import CheckerOptions
 from formation_control.core.control.separation import SeparationMonitor
 from formation_control.core.inputs.stamps import NS_PER_S, yaw_of
-from formation_control.nodes.plumbing.cdr_readers import NotAMessage, odometry_pose, twist_stamped
+from formation_control.nodes.plumbing.cdr_readers import (child_frame_id, frame_id, NotAMessage,
+                                                          odometry_pose, twist_stamped)
+from formation_control.nodes.transforms.tf_listener import TfListener
+from formation_control.core.inputs.tf_buffer import robot_frame, TransformUnavailable
 from formation_control.nodes.checker.command_watch import CommandJudge
 from formation_control.nodes.checker.foreign_publishers import PublisherWatch
 from formation_control.nodes.checker.liveness import MonitoredSubscriptions
@@ -84,6 +87,9 @@ class Checker(Node):
                                                    self.options.now.qos_liveliness_lease,
                                                    self.mode)
         self.subscriptions_ = MonitoredSubscriptions(self, self.deadline, self.lease)
+        self.tf = (TfListener(self, self.options.now.world_frame,
+                              self.options.now.transform_timeout)
+                   if self.options.now.pose_source == 'tf' else None)
         self.commands = CommandJudge(self, self.robots, self.scenario.robot, self.tau,
                                      lambda: self.t0)
         watch = self.subscriptions_.watch
@@ -137,8 +143,14 @@ class Checker(Node):
         if stamp < 0 or pose_problem(x, y, qx, qy, qz, qw) is not None:
             watch.refused_states += 1
             return
-        watch.position = (float(x), float(y))
-        watch.yaw = yaw_of(qx, qy, qz, qw)
+        pose = self._placed(name, data, stamp, float(x), float(y), yaw_of(qx, qy, qz, qw))
+        if pose is None:                  # no chain into the world: the command still counts
+            watch.unplaced_states += 1
+            watch.echo.published(stamp)
+            self.commands.settle_early(watch, stamp)
+            return
+        watch.position = (pose[0], pose[1])
+        watch.yaw = pose[2]
         watch.echo.published(stamp)
         self.commands.settle_early(watch, stamp)
         if name == 'leader':
@@ -148,6 +160,19 @@ class Checker(Node):
         else:
             self.views.follower_state(watch, stamp)
             self._separation(name, stamp, watch.position)
+
+    def _placed(self, name: str, data: bytes, stamp: int, x: float, y: float,
+                yaw: float) -> Optional[Tuple[float, float, float]]:
+        """A robot's pose in the world frame: its odometry's (pose_source odom; the
+        leader's always, in the world frame by contract), or its base_frame's on the TF tree
+        at the odometry stamp (pose_source tf; None when there is no chain)."""
+        if self.tf is None or name == 'leader':
+            return x, y, yaw
+        try:
+            return self.tf.pose_of(robot_frame(self.options.now.base_frame, name), frame_id(data),
+                                   child_frame_id(data), stamp, x, y, yaw)
+        except TransformUnavailable:
+            return None
 
     def _separation(self, name: str, stamp: int, position: Tuple[float, float]) -> None:
         """Closest approach of the followers; one log line when a pair comes closer than 2 r

@@ -5,7 +5,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from formation_control.core.config.schema import Option, option_field, table_of
-from formation_control.nodes.plumbing.shared_options import (CMD_VEL_STAMPED, QOS_DEADLINE,
+from formation_control.nodes.plumbing.shared_options import (BASE_FRAME, CMD_VEL_STAMPED,
+                                                             POSE_SOURCE, QOS_DEADLINE,
+                                                             TRANSFORM_TIMEOUT,
                                                              QOS_LIVELINESS_LEASE, TIME_MODE,
                                                              WORLD_FRAME)
 
@@ -16,6 +18,9 @@ class CheckerOptions:
 
     time_mode: str = option_field(TIME_MODE)
     world_frame: str = option_field(WORLD_FRAME)
+    pose_source: str = option_field(POSE_SOURCE)
+    base_frame: str = option_field(BASE_FRAME)
+    transform_timeout: float = option_field(TRANSFORM_TIMEOUT)
     summary_path: str = option_field(
         Option('summary_path', 'string', '', 'JSON summary written at shutdown ("": none)'))
     fail_on_violation: bool = option_field(

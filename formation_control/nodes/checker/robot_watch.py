@@ -49,6 +49,7 @@ class RobotWatch:
     foreign_over_omega_max: int = 0
     non_finite_commands: int = 0      # own commands with a NaN or inf: violations
     refused_states: int = 0           # odometry with a bad field
+    unplaced_states: int = 0          # pose_source tf: odometry with no chain into the world
     states: int = 0                   # odometry messages used
 
     @property
@@ -125,7 +126,8 @@ def robot_status(watch: RobotWatch, foreign: List[str], deadline: float) -> Diag
         ('deadline_misses', watch.deadline_misses),
         ('liveliness_lost', watch.liveliness_lost),
         ('foreign_commands', watch.foreign_commands),
-        ('refused_states', watch.refused_states))]
+        ('refused_states', watch.refused_states),
+        ('unplaced_states', watch.unplaced_states))]
     return status
 
 
@@ -174,6 +176,7 @@ def robot_summary(watch: RobotWatch) -> Dict[str, Any]:
         'foreign_max_abs_omega': watch.foreign_max_abs_omega,
         'foreign_over_omega_max': watch.foreign_over_omega_max,
         'refused_states': watch.refused_states,
+        'unplaced_states': watch.unplaced_states,
     }
 
 

@@ -32,6 +32,7 @@ from formation_control.core.control.controller import TrackingController, unwrap
 from formation_control.core.config.errors import ParameterError
 from formation_control.core.control.slots import changed_slot, SLOT_OPTIONS, slot_goal
 from formation_control.core.inputs.frames import check_origin
+from formation_control.core.inputs.tf_buffer import robot_frame
 from formation_control.core.control.leader_predictor import LeaderPredictor
 from formation_control.core.control.neighbours import NeighbourPoses
 from formation_control.nodes.follower.follower_options import FollowerOptions
@@ -44,7 +45,7 @@ from formation_control.nodes.plumbing.command_output import CommandOutput
 from formation_control.nodes.follower.static_frames import FollowerFrames
 from formation_control.nodes.follower.pose_checks import neighbour_key, PoseInputs
 from formation_control.nodes.follower.strategies import LockstepMode, RealtimeMode
-from formation_control.nodes.follower.tf_poses import neighbour_base_frame, TfPoses
+from formation_control.nodes.transforms.tf_listener import TfListener
 from formation_control.nodes.plumbing.graph import LEADER_POSE_TOPIC
 from formation_control.nodes.plumbing.logs import OnceLogger
 from formation_control.nodes.plumbing.declared_options import (scenario_and_options, scenario_of,
@@ -109,7 +110,7 @@ class FollowerController(Node):
             raise StartupError(str(exc)) from exc
         self.world = self.options.now.world_frame
         self.from_tf = self.options.now.pose_source == 'tf'
-        self.base_frame = self.options.now.base_frame or f'{self.name}/base_link'
+        self.base_frame = robot_frame(self.options.now.base_frame, self.name, own=self.name)
         self.scenario = scenario_of(self)
         followers = self.scenario.follower_names
         if self.name not in followers:
@@ -154,7 +155,7 @@ class FollowerController(Node):
         self.cmd_pub = self.output.publisher
         self.frames = FollowerFrames(self, self.name, self.odom_origin, self.world,
                                      announcing=not self.from_tf)
-        self.tf_poses = (TfPoses(self, self.world, self.options.now.transform_timeout)
+        self.tf_poses = (TfListener(self, self.world, self.options.now.transform_timeout)
                          if self.from_tf else None)
         if self.from_tf:
             self.get_logger().info(
@@ -243,7 +244,7 @@ class FollowerController(Node):
         to_world = (partial(self.frames.others.to_world, frame_id(data))
                     if self.tf_poses is None else
                     partial(self.tf_poses.pose_of,
-                            neighbour_base_frame(self.base_frame, self.name, name),
+                            robot_frame(self.base_frame, name, own=self.name),
                             frame_id(data), child_frame_id(data), received.stamp))
         checked = self.inputs.checked(neighbour_key(name), received, to_world)
         if checked is not None:

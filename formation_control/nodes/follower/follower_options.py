@@ -7,7 +7,9 @@ from dataclasses import dataclass
 from typing import List, Optional
 
 from formation_control.core.config.schema import Option, option_field, table_of
-from formation_control.nodes.plumbing.shared_options import (CMD_VEL_STAMPED, QOS_DEADLINE,
+from formation_control.nodes.plumbing.shared_options import (BASE_FRAME, CMD_VEL_STAMPED,
+                                                             POSE_SOURCE, QOS_DEADLINE,
+                                                             TRANSFORM_TIMEOUT,
                                                              QOS_LIVELINESS_LEASE, RATE_LIMIT,
                                                              ROBOT_NAME, SERIALIZED_PUBLISH,
                                                              TIME_MODE, WORLD_FRAME)
@@ -29,20 +31,9 @@ class FollowerOptions:
                "pose [x, y, yaw] of the robot's odom frame in the formation's world frame: its "
                'odometry is in that frame (a robot the formation did not start; robot_sim: '
                '[0, 0, 0])', unit='m, m, rad', length=3))
-    pose_source: str = option_field(
-        Option('pose_source', 'string', 'odom',
-               "odom: the odometry's pose, its frame placed at odom_origin; tf: the pose of "
-               'base_frame in world_frame from /tf and /tf_static at the odometry stamp, '
-               'through any chain (a localisation: map -> odom -> base_footprint)',
-               choices=('odom', 'tf')))
-    base_frame: str = option_field(
-        Option('base_frame', 'string', '', "pose_source tf: the robot's body frame (the "
-               "neighbours': the same with their name as prefix)",
-               shown_default='<robot>/base_link'))
-    transform_timeout: float = option_field(
-        Option('transform_timeout', 'double', 0.5,
-               'pose_source tf: a transform of the chain further than this from the odometry '
-               'stamp is stale (the pose is refused)', unit='s', minimum=0.0, maximum=60.0))
+    pose_source: str = option_field(POSE_SOURCE)
+    base_frame: str = option_field(BASE_FRAME)
+    transform_timeout: float = option_field(TRANSFORM_TIMEOUT)
     leader_timeout: float = option_field(
         Option('leader_timeout', 'double', 0.5,
                'realtime: command zero when the leader pose is older', unit='s', minimum=0.0,

@@ -25,17 +25,14 @@ from nav_msgs.msg import Odometry
 from geometry_msgs.msg import PoseStamped
 from rclpy.node import Node
 from rclpy.serialization import deserialize_message
-from tf2_msgs.msg import TFMessage
 
 from formation_control.core.inputs.frames import check_origin, odom_to_world
 from formation_control.core.inputs.received import pose_problem, stamp_problem
-from formation_control.core.inputs.stamps import NS_PER_S, to_ns, yaw_of, yaw_quaternion
-from formation_control.core.inputs.tf_buffer import (frame_name, transform_of,
-                                                     TransformBuffer, TransformUnavailable)
+from formation_control.core.inputs.stamps import NS_PER_S, yaw_of, yaw_quaternion
+from formation_control.core.inputs.tf_buffer import frame_name, TransformUnavailable
 from formation_control.core.config.errors import ParameterError
 from formation_control.core.pose import Pose
 from formation_control.core.time_mode import REALTIME
-from formation_control.nodes.follower.tf_poses import TF_LISTEN_QOS
 from formation_control.nodes.leader.leader_outputs import LEADER_FRAME
 from formation_control.nodes.leader.relay_options import RelayOptions
 from formation_control.nodes.plumbing.cdr_readers import NotAMessage, odometry_pose
@@ -46,8 +43,7 @@ from formation_control.nodes.plumbing.graph import LEADER_ODOM_TOPIC, LEADER_POS
 from formation_control.nodes.plumbing.logs import OnceLogger
 from formation_control.nodes.plumbing.qos import qos_monitoring, STATE_QOS, with_monitoring
 from formation_control.nodes.plumbing.runtime import run
-from formation_control.nodes.plumbing.visuals import (TF_STATIC_LISTEN_QOS, TF_STATIC_TOPIC,
-                                                      TF_TOPIC)
+from formation_control.nodes.transforms.tf_listener import TfListener
 
 
 class LeaderRelay(Node):
@@ -87,11 +83,7 @@ class LeaderRelay(Node):
                    f'{list(self.origin)} in {self.world})'
         else:
             self.body = frame_name(now.source_frame)
-            self.buffer = TransformBuffer()
-            self.timeout_ns = int(round(now.transform_timeout * NS_PER_S))
-            self.create_subscription(TFMessage, TF_TOPIC, self._on_tf, TF_LISTEN_QOS)
-            self.create_subscription(TFMessage, TF_STATIC_TOPIC, self._on_tf_static,
-                                     TF_STATIC_LISTEN_QOS)
+            self.tf = TfListener(self, self.world, now.transform_timeout, self._on_transforms)
             what = f'frame {self.body} in {self.world} from /tf and /tf_static'
         envelope = self.scenario.trajectory
         self.get_logger().info(
@@ -119,43 +111,16 @@ class LeaderRelay(Node):
                     (0.0, 0.0, 0.0))
 
     # --- source_frame: the TF tree ----------------------------------------------------------
-    def _on_tf_static(self, msg: TFMessage) -> None:
-        self._take(msg, True)
-
-    def _on_tf(self, msg: TFMessage) -> None:
-        for stamp in self._take(msg, False):
+    def _on_transforms(self, taken: List[Tuple[str, int]]) -> None:
+        """New dynamic transforms: the body's pose at the stamp of each on its chain."""
+        chain = self.tf.chain(self.body)
+        for stamp in sorted({stamp for child, stamp in taken if child in chain}):
             try:
-                pose = self.buffer.lookup(self.world, self.body, stamp, self.timeout_ns).pose()
+                pose = self.tf.pose(self.body, stamp)
             except TransformUnavailable as exc:
                 self._refuse(f'no pose of {self.body} in {self.world}: {exc}')
                 continue
             self._relay(stamp, pose, self._twist(stamp, pose))
-
-    def _take(self, msg: TFMessage, static: bool) -> List[int]:
-        """Put the transforms into the buffer; the stamps [ns] of those on the body's chain."""
-        chain = self._chain()
-        stamps = []
-        for tf in msg.transforms:
-            t, r = tf.transform.translation, tf.transform.rotation
-            value = transform_of(t.x, t.y, t.z, r.x, r.y, r.z, r.w)
-            stamp = to_ns(tf.header.stamp.sec, tf.header.stamp.nanosec)
-            if value is None or stamp_problem(stamp) is not None:
-                self._refuse(f'transform {tf.header.frame_id} -> {tf.child_frame_id}: a '
-                             'field is not finite, the rotation no unit quaternion or the '
-                             'stamp negative')
-                continue
-            if self.buffer.add(tf.header.frame_id, tf.child_frame_id, stamp, value,
-                               static) is None and not static and (
-                                   frame_name(tf.child_frame_id) in chain):
-                stamps.append(stamp)
-        return sorted(set(stamps))
-
-    def _chain(self) -> List[str]:
-        """The body frame and its parents, up to the world frame or the root."""
-        chain = [self.body]
-        while chain[-1] in self.buffer.edges and chain[-1] != self.world and len(chain) < 64:
-            chain.append(self.buffer.edges[chain[-1]].parent)
-        return chain
 
     def _twist(self, stamp: int, pose: Pose) -> Tuple[float, float, float]:
         """(v_x, v_y [m/s] in the body frame, omega [rad/s]) from the last relayed pose."""

@@ -7,7 +7,7 @@ from typing import List
 
 from formation_control.core.config.schema import Option, option_field, table_of
 from formation_control.nodes.plumbing.shared_options import (QOS_DEADLINE, QOS_LIVELINESS_LEASE,
-                                                             WORLD_FRAME)
+                                                             TRANSFORM_TIMEOUT, WORLD_FRAME)
 
 
 @dataclass(frozen=True)
@@ -27,10 +27,7 @@ class RelayOptions:
         Option('odom_origin', 'double_array', [0.0, 0.0, 0.0],
                "source: pose [x, y, yaw] of the odometry's frame in world_frame", unit='m, m, rad',
                length=3))
-    transform_timeout: float = option_field(
-        Option('transform_timeout', 'double', 0.5,
-               'source_frame: a transform of the chain further than this from the newest '
-               "body transform is stale", unit='s', minimum=0.0, maximum=60.0))
+    transform_timeout: float = option_field(TRANSFORM_TIMEOUT)
     qos_deadline: float = option_field(QOS_DEADLINE)
     qos_liveliness_lease: float = option_field(QOS_LIVELINESS_LEASE)
 

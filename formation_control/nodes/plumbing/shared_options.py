@@ -47,6 +47,22 @@ WORLD_FRAME = Option(
     "the formation's fixed frame: the leader's pose, odometry and TF are in it, the followers' "
     "poses are taken in it, the checker's markers drawn in it (map on localised robots)",
     required='must name a frame (e.g. world, map)')
+POSE_SOURCE = Option(
+    'pose_source', 'string', 'odom',
+    "odom: a robot's pose is its odometry's (a follower's odom frame placed at odom_origin); "
+    'tf: the pose of its base_frame in world_frame from /tf and /tf_static at the odometry '
+    'stamp, through any chain (a localisation: map -> odom -> base_footprint)',
+    choices=('odom', 'tf'))
+BASE_FRAME = Option(
+    'base_frame', 'string', '{robot}/base_link',
+    "pose_source tf: a robot's body frame; {robot} stands for the robot's name, and a frame "
+    "without it is the robot's own, the same under each other robot's prefix for the others "
+    '(tb1/base_footprint -> tb2/base_footprint)', required='must name a frame')
+TRANSFORM_TIMEOUT = Option(
+    'transform_timeout', 'double', 0.5,
+    'pose_source tf (leader_relay: source_frame): a transform of the chain further than this '
+    "from the stamp looked up (the odometry's) is stale: the pose is refused", unit='s',
+    minimum=0.0, maximum=60.0)
 EXECUTOR = Option(
     'executor', 'string', 'events',
     "rclpy executor of the node's process: events (rclpy's C++ events executor, several "
