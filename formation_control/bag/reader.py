@@ -31,7 +31,9 @@ from rosbags.typesys import get_types_from_msg
 from rosbags.typesys.store import Typestore
 
 from formation_control.core.inputs.received import pose_problem, stamp_problem
-from formation_control.core.inputs.stamps import stamp_seconds, yaw_of
+from formation_control.core.inputs.stamps import NS_PER_S, stamp_seconds, to_ns, yaw_of
+from formation_control.core.inputs.tf_buffer import (robot_frame, transform_of, Transform,
+                                                     TransformBuffer, TransformUnavailable)
 from formation_control.bag.schemas import typestore
 
 MCAP_MAGIC = b'\x89MCAP0\r\n'
@@ -491,12 +493,54 @@ def _finite(*values: float) -> bool:
     return all(math.isfinite(v) for v in values)
 
 
+@dataclass(frozen=True)
+class TfPlacement:
+    """Robots placed through the recorded TF tree, as ``pose_source:=tf`` places them live:
+    each follower's pose is that of its ``base_frame`` (a pattern, see
+    :func:`formation_control.core.inputs.tf_buffer.robot_frame`) in ``world_frame`` at its
+    odometry's stamp, each edge within ``transform_timeout`` [s] of it."""
+
+    world_frame: str = 'world'
+    base_frame: str = '{robot}/base_link'
+    transform_timeout: float = 0.5
+
+
+class _Placer:
+    """The recorded /tf and /tf_static in log order, and odometry placed through them."""
+
+    def __init__(self, placement: TfPlacement) -> None:
+        self.placement = placement
+        self.buffer = TransformBuffer()
+        self.timeout_ns = int(round(placement.transform_timeout * NS_PER_S))
+
+    def take(self, msg: Any, static: bool) -> None:
+        for tf in msg.transforms:
+            t, r = tf.transform.translation, tf.transform.rotation
+            value = transform_of(t.x, t.y, t.z, r.x, r.y, r.z, r.w)
+            stamp = to_ns(int(tf.header.stamp.sec), int(tf.header.stamp.nanosec))
+            if value is not None and stamp >= 0:
+                self.buffer.add(tf.header.frame_id, tf.child_frame_id, stamp, value, static)
+
+    def place(self, robot: str, msg: Any, x: float, y: float, yaw: float) -> Tuple[
+            float, float, float]:
+        """The robot's pose in the world frame (raises TransformUnavailable)."""
+        stamp = to_ns(int(msg.header.stamp.sec), int(msg.header.stamp.nanosec))
+        odom, child = msg.header.frame_id.lstrip('/'), msg.child_frame_id.lstrip('/')
+        edge = self.buffer.edges.get(child)
+        if odom and child and (edge is None or (edge.parent == odom and not edge.static)):
+            self.buffer.add(odom, child, stamp, Transform.planar(x, y, yaw))
+        frame = robot_frame(self.placement.base_frame, robot)
+        return self.buffer.lookup(self.placement.world_frame, frame, stamp,
+                                  self.timeout_ns).pose()
+
+
 class _Tracks:
     """What :func:`read_bag` collects, message by message: rows per robot, the diagnostics and
     the reference path. Every message goes through the nodes' input checks first
     (:mod:`formation_control.core.inputs.received`); :meth:`add` says why one is refused."""
 
-    def __init__(self) -> None:
+    def __init__(self, placement: Optional[TfPlacement] = None) -> None:
+        self.placer = _Placer(placement) if placement is not None else None
         self.odom: Dict[str, List[Tuple[float, ...]]] = {}
         self.cmd: Dict[str, List[Tuple[float, ...]]] = {}
         self.wheel_rows: Dict[str, Dict[float, List[float]]] = {}   # stamp -> r, l, r cmd, l cmd
@@ -540,11 +584,18 @@ class _Tracks:
         problem = pose_problem(p.position.x, p.position.y, q.x, q.y, q.z, q.w)
         if problem is None and not _finite(tw.linear.x, tw.angular.z):
             problem = 'twist not finite'
-        if problem is None:
-            self.odom.setdefault(robot, []).append((
-                _seconds(msg.header.stamp), p.position.x, p.position.y, _yaw(q),
-                tw.linear.x, tw.angular.z))
-        return problem
+        if problem is not None:
+            return problem
+        x, y, yaw = p.position.x, p.position.y, _yaw(q)
+        if self.placer is not None and robot != LEADER:
+            try:
+                x, y, yaw = self.placer.place(robot, msg, x, y, yaw)
+            except TransformUnavailable:
+                return (f'no transform into {self.placer.placement.world_frame} at its stamp '
+                        '(pose_source tf)')
+        self.odom.setdefault(robot, []).append((
+            _seconds(msg.header.stamp), x, y, yaw, tw.linear.x, tw.angular.z))
+        return None
 
     def _reference(self, msg: Any) -> Optional[str]:
         path = np.array([(p.pose.position.x, p.pose.position.y) for p in msg.poses],
@@ -645,10 +696,13 @@ def _skipped_topics(raw: _RawBag, store: Typestore, failed: Dict[str, str]) -> D
     return skipped
 
 
-def read_bag(path: Path, progress: Optional[Callable[[int, int], None]] = None) -> Bag:
+def read_bag(path: Path, progress: Optional[Callable[[int, int], None]] = None,
+             placement: Optional[TfPlacement] = None) -> Bag:
     """Read a bag directory or a lone ``.mcap`` into per-robot arrays (see :class:`RobotTrack`).
 
     ``progress(done, total)`` is called as messages are decoded (about every 2 %) when given.
+    With ``placement`` the followers' poses come through the recorded TF tree
+    (:class:`TfPlacement`); an odometry message it cannot place is refused and counted.
     Raises :class:`BagReadError` when the path is not a readable bag at all.
     """
     path = Path(path)
@@ -656,13 +710,16 @@ def read_bag(path: Path, progress: Optional[Callable[[int, int], None]] = None) 
     store, failed = _decoder(raw.msgdefs)
     skipped = _skipped_topics(raw, store, failed)
     counts: Dict[str, int] = {t: 0 for t in raw.topic_types}
-    tracks = _Tracks()
+    tracks = _Tracks(placement)
     total = len(raw.messages)
     every = max(1, total // 50)
     for n, m in enumerate(raw.messages):
         if progress is not None and n % every == 0:
             progress(n, total)
         counts[m.topic] = counts.get(m.topic, 0) + 1
+        if tracks.placer is not None and m.topic in ('/tf', '/tf_static'):
+            _take_transforms(tracks, store, m, failed)
+            continue
         named, kind = _robot_topic(m.topic)
         if named is None and m.topic not in ('/diagnostics', REFERENCE_PATH):
             continue
@@ -684,6 +741,22 @@ def read_bag(path: Path, progress: Optional[Callable[[int, int], None]] = None) 
     return Bag(path, topics, robots, tracks.diagnostics, raw.truncated, raw.reason,
                skipped, raw.metadata, tracks.reference_start, tracks.reference_path,
                custom_data_of(raw), tracks.refused, tracks.repeated)
+
+
+def _take_transforms(tracks: _Tracks, store: Typestore, m: RawMessage,
+                     failed: Dict[str, str]) -> None:
+    """A recorded /tf or /tf_static message into the placer's tree (a bad one counted)."""
+    assert tracks.placer is not None
+    why = _undecodable(m.msgtype, store, failed)
+    if why is None and not m.msgtype.endswith('TFMessage'):
+        why = f'of type {m.msgtype}, not tf2_msgs/msg/TFMessage'
+    if why is None:
+        try:
+            tracks.placer.take(deserialize(store, m.data, m.msgtype), m.topic == '/tf_static')
+        except Exception:  # noqa: BLE001 - one corrupt message: counted, the rest read
+            why = 'undecodable'
+    if why is not None:
+        tracks.refuse(m.topic, why)
 
 
 def _undecodable(msgtype: str, store: Typestore, failed: Dict[str, str]) -> Optional[str]:

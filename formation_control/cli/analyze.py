@@ -54,6 +54,18 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument('--factor', type=float, default=2.0,
                         help='with --baseline: allowed |D - D_baseline| in units of b_D '
                         '(default 2)')
+    parser.add_argument('--pose-source', choices=('odom', 'tf'), default='odom',
+                        help="tf: place each follower through the recorded /tf and "
+                        "/tf_static as the nodes' pose_source:=tf does (default odom: its "
+                        'odometry is in the world frame)')
+    parser.add_argument('--world-frame', default='world', metavar='FRAME',
+                        help="with --pose-source tf: the nodes' world_frame (default world)")
+    parser.add_argument('--base-frame', default='{robot}/base_link', metavar='FRAME',
+                        help="with --pose-source tf: the nodes' base_frame (default "
+                        '{robot}/base_link)')
+    parser.add_argument('--transform-timeout', type=float, default=0.5, metavar='S',
+                        help="with --pose-source tf: the nodes' transform_timeout (default "
+                        '0.5 s)')
     parser.add_argument('--settle', type=float,
                         help='with --baseline: compare from this time [s after t = 0] '
                         '(default: per robot, when the offline simulation enters b_D)')
@@ -123,6 +135,10 @@ def _arguments(argv: Optional[List[str]]) -> argparse.Namespace:
     args = parser.parse_args(argv)
     if not (args.factor > 0 and math.isfinite(args.factor)):
         parser.error(f'--factor {args.factor}: must be finite and > 0')
+    if not (0 <= args.transform_timeout <= 60):
+        parser.error(f'--transform-timeout {args.transform_timeout}: seconds in [0, 60]')
+    if not args.world_frame.strip('/') or not args.base_frame.strip('/'):
+        parser.error('--world-frame and --base-frame must name a frame')
     if args.baseline and args.no_offline and args.settle is None:
         parser.error('--baseline with --no-offline needs --settle (the default settle time '
                      'comes from the offline simulation)')
@@ -152,11 +168,13 @@ def _say_result(bag: 'Bag', analysis: 'Analysis') -> None:
 
 def _read_bags(args: argparse.Namespace) -> Tuple['Bag', Optional['Bag']]:
     """The bag and the ``--baseline`` bag (exit 2 with one line when either is unreadable)."""
-    from formation_control.bag.reader import BagReadError, read_bag
+    from formation_control.bag.reader import BagReadError, read_bag, TfPlacement
+    placement = (TfPlacement(args.world_frame.strip('/'), args.base_frame,
+                             args.transform_timeout) if args.pose_source == 'tf' else None)
     try:
         progress = ProgressBar(f'{PROG}: reading')
-        bag = read_bag(Path(args.bag), progress=progress)
-        base_bag = read_bag(Path(args.baseline)) if args.baseline else None
+        bag = read_bag(Path(args.bag), progress=progress, placement=placement)
+        base_bag = read_bag(Path(args.baseline), placement=placement) if args.baseline else None
     except BagReadError as exc:
         fail(PROG, str(exc))
     if not bag.robots:

@@ -311,6 +311,7 @@ def test_the_option_table_is_what_the_nodes_declare(ctx, config, tmp_path):
     from formation_control.nodes.live.foxglove_bridge import FoxgloveBridge
     from formation_control.nodes.recording.replay import Replay
     from formation_control.nodes.leader.virtual_leader import VirtualLeader
+    from formation_control.nodes.leader.leader_relay import LeaderRelay
     from formation_control.nodes.plumbing.runtime import declare_executor
     from bag_helpers import small_command_bag
     small_command_bag(tmp_path / 'bag', 10)
@@ -318,6 +319,8 @@ def test_the_option_table_is_what_the_nodes_declare(ctx, config, tmp_path):
     nodes = [VirtualLeader(context=ctx, parameter_overrides=params),
              RobotSim(context=ctx, namespace='/r1', parameter_overrides=params),
              FollowerController(context=ctx, namespace='/r1', parameter_overrides=params),
+             LeaderRelay(context=ctx, parameter_overrides=params + [
+                 rclpy.parameter.Parameter('source', value='/tb0/odom')]),
              Checker(context=ctx, parameter_overrides=params),
              LockstepClock(context=ctx, parameter_overrides=params),
              Recorder(context=ctx, parameter_overrides=params),

@@ -11,7 +11,10 @@ take a few seconds of wall time.
 """
 from __future__ import annotations
 
+import json
 import math
+
+import pytest
 
 import rclpy
 from geometry_msgs.msg import TransformStamped, TwistStamped
@@ -167,17 +170,29 @@ def _run(ctx, config, seconds, follower_params, bag=None, **stand_in):
         destroy(executor, nodes)
 
 
+@pytest.fixture
+def tb1_config(root, tmp_path):
+    """The external-leader config with tb1 alone (what a bag of these runs holds)."""
+    config = tmp_path / 'tb1_only.yaml'
+    config.write_text((root / 'config/external_leader.yaml').read_text().replace(
+        'angles: [2.356194490192345, -2.356194490192345]', 'angles: [2.356194490192345]').replace(
+        'followers: [tb1, tb2]', 'followers: [tb1]'))
+    return config
+
+
 def _error_at(world, t):
     return next(d for tk, d in world.errors if tk >= t - 1e-9)
 
 
-def test_a_drifting_robot_is_held_on_its_slot_through_the_localisation(ctx, root):
+def test_a_drifting_robot_is_held_on_its_slot_through_the_localisation(
+        ctx, tb1_config, tmp_path):
     """pose_source tf, base_frame tb1/base_footprint, world_frame map: the drifting robot stays
     within 0.3 m of its slot (and within b_D = 0.3345 m of check_formation) after 30 s; the
-    relayed leader never leaves its envelope."""
-    config = root / 'config/external_leader.yaml'
+    relayed leader never leaves its envelope; the checker, and analyze on the recorded bag,
+    place the robot through the same chain."""
+    config = tb1_config
     world, relay, ctrl, checker = _run(ctx, config, 60.0, dict(
-        pose_source='tf', base_frame='tb1/base_footprint'))
+        pose_source='tf', base_frame='tb1/base_footprint'), bag=tmp_path / 'bag')
     late = [d for t, d in world.errors if t >= 30.0]
     print(f'pose_source tf: distance to the slot after 30 s at most {max(late):.3f} m, at 60 s '
           f'{world.errors[-1][1]:.3f} m; odometry drifted '
@@ -190,6 +205,14 @@ def test_a_drifting_robot_is_held_on_its_slot_through_the_localisation(ctx, root
     # the checker places tb1 through the same chain: where it truly is, one step behind
     assert math.dist(checker.robots['tb1'].position, world.truth[:2]) < 0.01
     assert checker.robots['tb1'].unplaced_states == 0
+    placed = run_in_process('analyze', tmp_path / 'bag', '--config', config, '--out',
+                            tmp_path / 'report', '--no-plots', '--pose-source', 'tf',
+                            '--world-frame', 'map', '--base-frame', '{robot}/base_footprint')
+    assert placed.returncode == 0, placed.stderr
+    final_d = json.loads((tmp_path / 'report/summary.json').read_text())[
+        'robots']['tb1']['final_D']
+    # the bag's last odometry is one step before the robot's last move
+    assert abs(final_d - world.errors[-2][1]) < 0.005, (final_d, world.errors[-2:])
 
 
 def test_the_same_robot_on_its_odometry_drifts_off_its_slot(ctx, root):
@@ -228,14 +251,11 @@ def test_a_stale_chain_is_refused_the_robot_stops_and_resumes(ctx, root):
     assert checker.robots['tb1'].violations == []
 
 
-def test_a_leader_leaving_its_envelope_is_reported(ctx, root, tmp_path):
+def test_a_leader_leaving_its_envelope_is_reported(ctx, tb1_config, tmp_path):
     """The relayed leader speeds up to 0.12 m/s (envelope 0.08 m/s) from 4 s to 7 s, then
     turns on a 0.8 m radius (envelope 1.5 m) from 10 s to 13 s: two episodes, each a WARN
     line, in the checker's summary and its diagnostics, and in the report of the bag."""
-    config = tmp_path / 'tb1_only.yaml'          # the bag holds tb1 only
-    config.write_text((root / 'config/external_leader.yaml').read_text().replace(
-        'angles: [2.356194490192345, -2.356194490192345]', 'angles: [2.356194490192345]').replace(
-        'followers: [tb1, tb2]', 'followers: [tb1]'))
+    config = tb1_config
 
     def motion(t):
         if 4.0 <= t < 7.0:
