@@ -318,3 +318,16 @@ def test_the_relay_takes_a_leader_from_its_tf_frame(ctx, root):
     assert last.header.frame_id == 'map'
     assert (last.header.stamp.sec * S + last.header.stamp.nanosec) == T0 + 14 * S // 10
     assert abs(last.pose.position.x - 1.0) < 1e-9 and abs(last.pose.position.y - 3.4) < 1e-9
+
+
+def test_a_relay_needs_one_source_and_a_virtual_leader_needs_x_d(ctx, root):
+    from formation_control.nodes.leader.virtual_leader import VirtualLeader
+    from formation_control.nodes.plumbing.declared_options import StartupError
+    config = root / 'config/external_leader.yaml'
+    with pytest.raises(StartupError, match='exactly one of source'):
+        LeaderRelay(context=ctx, parameter_overrides=overrides(config))
+    with pytest.raises(StartupError, match='exactly one of source'):
+        LeaderRelay(context=ctx, parameter_overrides=overrides(
+            config, source='/tb0/odom', source_frame='tb0/base_link'))
+    with pytest.raises(StartupError, match='trajectory.type is external'):
+        VirtualLeader(context=ctx, parameter_overrides=overrides(config))
