@@ -119,9 +119,29 @@ def _reference_line(scenario: Scenario, report: FeasibilityReport) -> str:
         return (f'  leader envelope (external: the leader is a robot): |v_traj^sup| = '
                 f'max_speed = {report.v_traj_sup:.6g} m/s, R_des^min = min_turn_radius = '
                 f'{report.r_min:.6g} m')
-    return (f'  reference ({scenario.trajectory.type}): |v_traj^sup| = {report.v_traj_sup:.6g} '
+    line = (f'  reference ({scenario.trajectory.type}): |v_traj^sup| = {report.v_traj_sup:.6g} '
             f'm/s (t = {report.t_v_traj_sup:.4g} s), R_des^min = {report.r_min:.6g} m '
             f'(t = {report.t_r_min:.4g} s)')
+    if scenario.trajectory.type == 'goals':
+        line += '\n' + '\n'.join(plan_lines(scenario))
+    return line
+
+
+def plan_lines(scenario: Scenario) -> List[str]:
+    """What the planner made of a goal list: its length, its time, what it changed."""
+    from formation_control.core.reference.trajectory import make_trajectory
+    plan = make_trajectory(scenario.trajectory)
+    goals = len(scenario.trajectory.goals)
+    if not goals:
+        return ['  plan: no goal: the leader holds its start pose (send one on '
+                '/formation/goal_pose)']
+    lines = [f'  plan: {goals} goal(s), {getattr(plan, "length", 0.0):.4g} m in '
+             f'{plan.period:.4g} s, at rest at the last goal']
+    lines += [f'  plan: {note}' for note in getattr(plan, 'notes', [])]
+    problem = getattr(plan, 'problem', None)
+    if problem:
+        lines.append(f'  plan: cannot be followed: {problem}')
+    return lines
 
 
 class SlotSpacing(NamedTuple):

@@ -10,6 +10,7 @@ import difflib
 import math
 import re
 from pathlib import Path
+from dataclasses import replace
 from typing import Any, Dict, FrozenSet, Mapping, Optional, Sequence, Tuple, Union
 
 import yaml
@@ -20,7 +21,7 @@ from formation_control.core.config.schema import Option
 from formation_control.core.control.slots import circular_slots, offset_slots, slot_goal
 from formation_control.core.config.scenario import (ControllerParams, FeasibilityParams,
                                                     FormationParams, DEFAULT_LEADER_HEADING,
-                                                    EXTERNAL_DURATION,
+                                                    EXTERNAL_DURATION, PlanLimits,
                                                     RobotParams, SafetyParams, Scenario,
                                                     TrajectoryParams, poses_from_flat,
                                                     safety_params)
@@ -57,7 +58,8 @@ SCHEMA: Tuple[Option, ...] = (
     parameter('controller.omega_margin', 'double', 'Omega_max of (12), (14) [rad/s]',
               1e-12, 1e6),
     parameter('trajectory.type', 'string',
-              'ellipse | circle | lemniscate | waypoints | external (the leader is a robot)'),
+              'ellipse | circle | lemniscate | waypoints | goals | external (the leader is a '
+              'robot)'),
     parameter('trajectory.center', 'double_array', 'centre [x, y] [m]', default=[0.0, 0.0]),
     parameter('trajectory.semi_axes', 'double_array',
               'semi-axes [a, b] [m] (ellipse, lemniscate)'),
@@ -65,7 +67,11 @@ SCHEMA: Tuple[Option, ...] = (
     parameter('trajectory.period', 'double', 'period T [s] (ellipse, circle, lemniscate)',
               1e-9, 1e12),
     parameter('trajectory.waypoints', 'double_array', 'closed spline points [x1, y1, ...] [m]'),
-    parameter('trajectory.speed', 'double', 'speed along the waypoint spline [m/s]', 1e-9, 1e6),
+    parameter('trajectory.speed', 'double',
+              'speed along the waypoint spline; goals: the cruise speed [m/s]', 1e-9, 1e6),
+    parameter('trajectory.goals', 'double_array',
+              'goals: [x1, y1, x2, y2, ...] [m] in order from the leader\'s start (none: it holds '
+              'its start pose until a goal comes on /formation/goal_pose)'),
     parameter('trajectory.max_speed', 'double',
               'external: the fastest the leader robot goes [m/s] (its envelope)', 1e-9, 1e6),
     parameter('trajectory.min_turn_radius', 'double',
@@ -131,6 +137,9 @@ MIN_SAMPLES_PER_PERIOD = 10
 
 #: Most sample periods one run may have (1e9: 116 days at tau = 0.01 s).
 MAX_STEPS = 1_000_000_000
+
+#: A goal list's run lasts its arrival at the last goal and this long after [s] by default.
+GOALS_SETTLE = 10.0
 
 #: Most waypoints a spline reference may pass through.
 MAX_WAYPOINTS = 10_000
@@ -355,8 +364,13 @@ def scenario_from_parameters(params: Mapping[str, Any]) -> Scenario:
     formation = _formation(params)
     feasibility = FeasibilityParams(num('feasibility.delta_theta') or 0.99,
                                     num('feasibility.zeta') or 0.01)
+    if trajectory.type == 'goals':         # planned from the leader's start, within its limits
+        trajectory = _with_plan(trajectory, robot, controller, formation, leader,
+                                num('feasibility.delta_theta') or 0.99)
     period = EXTERNAL_DURATION if trajectory.external else make_trajectory(trajectory).period
-    if period < MIN_SAMPLES_PER_PERIOD * controller.sample_time:
+    if trajectory.type == 'goals':
+        period += GOALS_SETTLE
+    elif period < MIN_SAMPLES_PER_PERIOD * controller.sample_time:
         key = 'trajectory.speed' if trajectory.type == 'waypoints' else 'trajectory.period'
         raise ParameterError(key, period if key == 'trajectory.period' else trajectory.speed,
                              f'one lap of x_d takes {period:.3g} s, less than '
@@ -415,10 +429,35 @@ def _trajectory(params: Mapping[str, Any]) -> TrajectoryParams:
             raise ParameterError('trajectory.waypoints', list(flat), 'all points lie on one '
                                  'line: a closed path through them turns back on itself')
         fields['speed'] = _number('trajectory.speed', _get(params, 'trajectory.speed', True))
+    if kind == 'goals':
+        flat = _numbers('trajectory.goals', _get(params, 'trajectory.goals') or [])
+        if len(flat) % 2:
+            raise ParameterError('trajectory.goals', list(flat),
+                                 'must be a flat list [x1, y1, x2, y2, ...]')
+        if len(flat) > 2 * MAX_WAYPOINTS:
+            raise ParameterError('trajectory.goals', f'{len(flat) // 2} goals',
+                                 f'at most {MAX_WAYPOINTS} goals')
+        fields['goals'] = tuple((flat[i], flat[i + 1]) for i in range(0, len(flat), 2))
+        fields['speed'] = _number('trajectory.speed', _get(params, 'trajectory.speed', True))
     if kind == 'external':
         for key in ('max_speed', 'min_turn_radius'):
             fields[key] = _number(f'trajectory.{key}', _get(params, f'trajectory.{key}', True))
     return TrajectoryParams(**fields)
+
+
+def _with_plan(trajectory: TrajectoryParams, robot: RobotParams, controller: ControllerParams,
+               formation: Optional[FormationParams],
+               leader: Optional[Tuple[float, float, float]],
+               delta_theta: float) -> TrajectoryParams:
+    """A goal list with what its plan starts from (the leader's pose) and must keep."""
+    slots = tuple(s.offset for s in formation.slots) if formation is not None else ()
+    size = formation.size if formation is not None else 0.0
+    plan = PlanLimits(robot.v_max, robot.omega_max - controller.omega_margin, delta_theta,
+                      slots, size or 0.0)
+    start = leader if leader is not None else (trajectory.center[0], trajectory.center[1],
+                                               DEFAULT_LEADER_HEADING)
+    return replace(trajectory, start=(float(start[0]), float(start[1]), float(start[2])),
+                   plan=plan)
 
 
 def _collinear(points: Sequence[Tuple[float, float]]) -> bool:
@@ -502,7 +541,7 @@ def _leader_pose(params: Mapping[str, Any]) -> Tuple[float, float, float]:
         pose = _numbers('leader.initial_pose', given, 3)
         return pose[0], pose[1], pose[2]
     trajectory = _trajectory(params)
-    if trajectory.external:           # no x_d: the leader robot starts where it is
+    if trajectory.external or trajectory.type == 'goals':   # it starts where it is
         return trajectory.center[0], trajectory.center[1], DEFAULT_LEADER_HEADING
     x0, y0 = make_trajectory(trajectory).position(0.0)
     return float(x0), float(y0), DEFAULT_LEADER_HEADING

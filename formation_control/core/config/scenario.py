@@ -15,7 +15,7 @@ from formation_control.core.config.names import check_follower_name
 
 #: The leader's start heading [rad] when ``leader.initial_pose`` is not given (Examples 1-3).
 DEFAULT_LEADER_HEADING = 1.57
-TRAJECTORY_TYPES = ('ellipse', 'circle', 'lemniscate', 'waypoints', 'external')
+TRAJECTORY_TYPES = ('ellipse', 'circle', 'lemniscate', 'waypoints', 'goals', 'external')
 
 #: How long a run with an external leader lasts when the config gives no ``duration`` [s].
 EXTERNAL_DURATION = 60.0
@@ -133,14 +133,30 @@ class ControllerParams:
 
 
 @dataclass(frozen=True)
+class PlanLimits:
+    """What a reference planned through goals must keep (formation_control.core.reference.
+    goals), from the scenario: the robot's v_max [m/s], the authority w_max - Omega_max
+    [rad/s] left to the feedback term, delta_theta of (9), the formation's slots (offsets [m]
+    in the leader frame) and its size R_f [m] (0: no formation)."""
+
+    v_max: float
+    rate_limit: float
+    delta_theta: float
+    slots: Tuple[Tuple[float, float], ...] = ()
+    formation_size: float = 0.0
+
+
+@dataclass(frozen=True)
 class TrajectoryParams:
     """Reference trajectory x_d(t) of the virtual leader.
 
     ``type`` is one of ellipse (center, semi_axes, period), circle (center, radius, period),
     lemniscate (center, semi_axes, period), waypoints (closed spline through ``waypoints`` at
-    constant ``speed``) or external: no x_d, the leader is a robot (``leader_relay``) that stays
-    within the envelope the formation is checked for, ``max_speed`` [m/s] and
-    ``min_turn_radius`` [m]. Lengths in m, period in s, speed in m/s.
+    constant ``speed``), goals (from ``start``, the leader's pose [m, m, rad], through
+    ``goals`` in order at up to ``speed``, planned within ``plan``: see
+    formation_control.core.reference.goals) or external: no x_d, the leader is a robot
+    (``leader_relay``) that stays within the envelope the formation is checked for,
+    ``max_speed`` [m/s] and ``min_turn_radius`` [m]. Lengths in m, period in s, speed in m/s.
     """
 
     type: str
@@ -152,6 +168,9 @@ class TrajectoryParams:
     speed: float = 0.1
     max_speed: float = 0.0
     min_turn_radius: float = 0.0
+    goals: Tuple[Tuple[float, float], ...] = ()
+    start: Tuple[float, float, float] = (0.0, 0.0, 0.0)
+    plan: Optional[PlanLimits] = None
 
     @property
     def external(self) -> bool:
@@ -184,6 +203,11 @@ class TrajectoryParams:
                 if math.hypot(a[0] - b[0], a[1] - b[1]) < 1e-9:
                     raise ParameterError('trajectory.waypoints', a,
                                          'consecutive waypoints must differ')
+            _positive('trajectory.speed', self.speed)
+        elif self.type == 'goals':
+            for point in self.goals:
+                for value in point:
+                    _finite('trajectory.goals', value)
             _positive('trajectory.speed', self.speed)
         elif self.external:
             _positive('trajectory.max_speed', self.max_speed)

@@ -277,6 +277,11 @@ def _runs(mask: NDArray[np.bool_]) -> List[Tuple[int, int]]:
     return [(int(a), int(b) - 1) for a, b in zip(idx[::2], idx[1::2])]
 
 
+#: A slot point slower than this [m/s] has no direction of motion (the per-slot check's rate is
+#: 0 there: a reference through goals comes to rest).
+AT_REST = 1e-9
+
+
 def check_slot(trajectory: Trajectory, name: str, slot: Slot, speed_limit: float,
                rate_limit: float, tau: float) -> SlotCheck:
     """Numeric check of one slot over one period, sampled every ``tau`` [s]."""
@@ -289,9 +294,13 @@ def _check_slot(lap: _LapSamples, name: str, slot: Slot, speed_limit: float,
                 rate_limit: float, tau: float) -> SlotCheck:
     px, py, pvx, pvy = _slot_path(lap, slot)
     t, xd, yd = lap.t, lap.xd, lap.yd
-    speed = np.hypot(pvx, pvy)[1:]
+    speed_all = np.hypot(pvx, pvy)
+    speed = speed_all[1:]
     direction = unwrap(np.arctan2(pvy, pvx))
     rate = np.abs(np.diff(direction)) / tau                 # backward difference, as (7)
+    at_rest = speed_all < AT_REST                           # no direction (a reference that
+    if at_rest.any():                                       # stops: goals)
+        rate[at_rest[1:] | at_rest[:-1]] = 0.0
     t, px, py, xd, yd = t[1:], px[1:], py[1:], xd[1:], yd[1:]
     breaches: List[Breach] = []
     for kind, values, limit in (('speed', speed, speed_limit),

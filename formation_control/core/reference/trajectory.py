@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import lru_cache
 from typing import Any, Callable, Tuple, Union
 
 import numpy as np
@@ -229,6 +230,8 @@ def make_trajectory(params: TrajectoryParams) -> Trajectory:
         raise ParameterError('trajectory.type', params.type, 'has no reference x_d: the leader '
                              'is a robot (run leader_relay); a simulation needs one of '
                              'ellipse, circle, lemniscate, waypoints')
+    if params.type == 'goals':
+        return _goal_path(params)
     cx, cy = (float(v) for v in params.center)
     if params.type == 'ellipse':
         return Ellipse(cx, cy, float(params.semi_axes[0]), float(params.semi_axes[1]),
@@ -239,6 +242,17 @@ def make_trajectory(params: TrajectoryParams) -> Trajectory:
         return Lemniscate(cx, cy, float(params.semi_axes[0]), float(params.semi_axes[1]),
                           float(params.period))
     return WaypointSpline(np.asarray(params.waypoints, dtype=float), params.speed)
+
+
+@lru_cache(maxsize=8)
+def _goal_path(params: TrajectoryParams) -> Trajectory:
+    """The reference planned through ``params.goals`` (formation_control.core.reference.goals),
+    planned once per distinct params (a scenario is checked, simulated and driven from it)."""
+    from formation_control.core.reference.goals import GoalPath
+    if params.plan is None:
+        raise ParameterError('trajectory.type', params.type, 'a goal list needs the scenario '
+                             'to plan within (read the config with the parser)')
+    return GoalPath(params.start, params.goals, params.speed, params.plan)
 
 
 def speed(trajectory: Trajectory, t: Time) -> NDArray[np.float64]:
