@@ -38,7 +38,7 @@ echo "== pytest test/unit (2 workers)"
 tier -n 2 test/unit "$@"
 if [ "$UNIT" = 0 ]; then
     echo "== pytest test/ros test/system"
-    tier test/ros test/system "$@"
+    tier --durations=15 test/ros test/system "$@"
 fi
 [ "$selected" = 1 ] || { echo "test.sh: no test selected" >&2; exit 5; }
 exit $status

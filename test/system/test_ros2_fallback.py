@@ -24,9 +24,9 @@ def ros2(*args, env_extra=None):
 def test_install_layout_is_ament():
     assert (INSTALL / 'share/ament_index/resource_index/packages/formation_control').is_file()
     assert (INSTALL / 'share/formation_control/package.xml').is_file()
-    assert sorted(p.name for p in (INSTALL / 'share/formation_control/config').glob('*.yaml')) \
-        == ['crossing_safety.yaml', 'example1_single.yaml', 'example2_pentagon.yaml',
-            'example3_square.yaml', 'ring20.yaml', 'ring50.yaml']
+    configs = sorted(p.name for p in (INSTALL / 'share/formation_control/config').glob('*.yaml'))
+    assert configs == sorted(p.name for p in (ROOT / 'config').glob('*.yaml'))
+    assert 'example2_pentagon.yaml' in configs
 
 
 def test_pkg_executables_lists_every_executable():

@@ -346,7 +346,12 @@ def _slot_check(params: TrajectoryParams, tau: float, name: str, slot: Slot, spe
 def reference_profile(params: TrajectoryParams, tau: float) -> ReferenceProfile:
     """The :class:`ReferenceProfile` of ``params`` at ``tau`` [s], computed once and kept (a
     sweep checks thousands of scenarios that share their reference)."""
-    trajectory = make_trajectory(params)
+    return profile_of(make_trajectory(params), tau)
+
+
+def profile_of(trajectory: Trajectory, tau: float) -> ReferenceProfile:
+    """The :class:`ReferenceProfile` of ``trajectory`` at ``tau`` [s] (not kept: a plan
+    made while the leader runs)."""
     v_sup, t_v_sup = max_speed(trajectory)
     r_min, t_r_min = min_radius_of_curvature(trajectory)
     lap = _LapSamples.of(trajectory, np.arange(0.0, trajectory.period + 0.5 * tau, tau))
@@ -426,11 +431,26 @@ def _envelope_reference(params: TrajectoryParams) -> _Reference:
     return _Reference(v_leader, NAN, rho, NAN, params.center, check, lambda size: (), NAN)
 
 
-def check_scenario(scenario: Scenario) -> FeasibilityReport:
+def _planned_reference(trajectory: Trajectory, tau: float) -> _Reference:
+    """A reference planned while the leader runs (not kept)."""
+    profile = profile_of(trajectory, tau)
+    x0, y0 = (float(v) for v in trajectory.position(0.0))
+    return _Reference(
+        profile.v_sup, profile.t_v_sup, profile.r_min, profile.t_r_min, (x0, y0),
+        lambda name, slot, v_max, rate: _check_slot(profile.lap, name, slot, v_max, rate, tau),
+        lambda size: _crossings(trajectory, profile.crossing_t, profile.crossing_rho, size,
+                                tau),
+        trajectory.period)
+
+
+def check_scenario(scenario: Scenario,
+                   trajectory: Optional[Trajectory] = None) -> FeasibilityReport:
     """Evaluate every condition, the bounds per robot and the per-slot check of a scenario (on
-    its trajectory x_d, or on its leader's envelope when the leader is a robot)."""
+    its trajectory x_d, on its leader's envelope when the leader is a robot, or on
+    ``trajectory``: a plan made while the leader runs)."""
     robot, ctrl, feas = scenario.robot, scenario.controller, scenario.feasibility
-    reference = (_envelope_reference(scenario.trajectory) if scenario.trajectory.external
+    reference = (_planned_reference(trajectory, ctrl.sample_time) if trajectory is not None
+                 else _envelope_reference(scenario.trajectory) if scenario.trajectory.external
                  else _sampled_reference(scenario.trajectory, ctrl.sample_time))
     v_sup, r_min = reference.v_sup, reference.r_min
     v_max, omega_max = robot.v_max, robot.omega_max
@@ -472,3 +492,12 @@ def check_scenario(scenario: Scenario) -> FeasibilityReport:
     return FeasibilityReport(v_max, omega_max, v_sup, reference.t_v_sup, r_min,
                              reference.t_r_min, size, tuple(conditions), bounds, tuple(slots),
                              crossings, reference.period)
+
+
+def plan_failures(scenario: Scenario, trajectory: Trajectory) -> str:
+    """What fails of ``scenario`` on a plan made while the leader runs ('' when nothing): the
+    conditions and the slots, as check_formation names them."""
+    report = check_scenario(scenario, trajectory)
+    failed = [c.equation for c in report.conditions if not c.holds]
+    failed += [f'slot {s.name}' for s in report.slots if not s.ok]
+    return ', '.join(failed)

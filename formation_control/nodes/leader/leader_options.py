@@ -35,6 +35,11 @@ class LeaderOptions:
         Option('ready_file', 'string', '',
                'a file written at t = 0: JSON with t0_stamp_ns, wall_time, time_mode; what '
                'run_formation.sh and netns_formation.sh wait for ("": none)'))
+    goal_range: float = option_field(
+        Option('goal_range', 'double', 100.0,
+               'trajectory.type goals: a goal received on /formation/goal_pose or '
+               '/formation/goal_path farther than this from the leader is refused', unit='m',
+               minimum=0.0, maximum=1e6))
     qos_deadline: float = option_field(QOS_DEADLINE)
     qos_liveliness_lease: float = option_field(QOS_LIVELINESS_LEASE)
     serialized_publish: bool = option_field(SERIALIZED_PUBLISH)

@@ -13,7 +13,8 @@ from rclpy.qos import QoSProfile
 from tf2_msgs.msg import TFMessage
 
 from formation_control.core.control.kinematics import DiffDriveState
-from formation_control.core.inputs.stamps import yaw_quaternion
+from formation_control.core.inputs.stamps import NS_PER_S, yaw_quaternion
+from formation_control.core.reference.goals import GoalPath
 from formation_control.core.reference.trajectory import Trajectory
 from formation_control.nodes.plumbing.cdr_writers import (OdometryWriter, PoseStampedWriter,
                                                           TransformWriter)
@@ -50,15 +51,20 @@ class LeaderOutputs:
     def path(self, trajectory: Trajectory, points: int, start_ns: int) -> None:
         """The reference path, ``points`` poses over one period, stamped with the leader's
         t = 0 (what ``analyze`` aligns x_d(t) with; transient local, so a late recorder still
-        gets it)."""
+        gets it); a plan through goals from ``start_ns``, when it was made."""
         t = np.linspace(0.0, trajectory.period, points)
         xs, ys = trajectory.position(t)
         headings = trajectory.heading(t)
         path = Path()
         path.header.frame_id = self.world
         path.header.stamp = time_msg(start_ns)
-        for x, y, yaw in zip(xs, ys, headings):
+        # a plan through goals: each pose stamped with when x_d is there (analyze aligns a
+        # replanned reference by them)
+        stamped = isinstance(trajectory, GoalPath)
+        for ti, x, y, yaw in zip(t, xs, ys, headings):
             pose = PoseStamped()
+            if stamped:
+                pose.header.stamp = time_msg(start_ns + int(round(float(ti) * NS_PER_S)))
             pose.header.frame_id = self.world
             pose.pose.position.x = float(x)
             pose.pose.position.y = float(y)

@@ -22,7 +22,10 @@ from formation_control.core.control.kinematics import clamp_wheels, DiffDriveSta
 from formation_control.nodes.leader.leader_options import LeaderOptions
 from formation_control.core.simulation.simulator import leader_initial_pose
 from formation_control.core.inputs.stamps import NS_PER_S
-from formation_control.core.reference.trajectory import make_trajectory
+from formation_control.core.reference.feasibility import plan_failures
+from formation_control.core.reference.goals import GoalPath, Replanned
+from formation_control.core.reference.trajectory import make_trajectory, Trajectory
+from formation_control.nodes.leader.live_goals import LiveGoals
 from formation_control.nodes.plumbing.cdr_readers import header_stamp
 from formation_control.nodes.plumbing.graph import missing_subscriptions
 from formation_control.nodes.leader.leader_outputs import LeaderOutputs
@@ -56,7 +59,10 @@ class VirtualLeader(Node):
             raise StartupError('trajectory.type is external: the leader is a robot, relayed '
                                'by leader_relay (-p source:=/<robot>/odom); there is no x_d '
                                'for a virtual leader to follow')
-        self.trajectory = make_trajectory(self.scenario.trajectory)
+        first = make_trajectory(self.scenario.trajectory)
+        # a goal list is replanned while it runs (goals received live); any other x_d is fixed
+        self.trajectory: Trajectory = (Replanned(first) if isinstance(first, GoalPath)
+                                       else first)
         rate_limit = self.options.now.theta_d_rate_limit
         limited = self.mode.rate_limited(rate_limit)
         self.controller = TrackingController(robot.v_max, robot.omega_max, ctrl.eta_v,
@@ -80,6 +86,9 @@ class VirtualLeader(Node):
         self.wrote_ready = False
         self.waiting = OnceLogger(self.get_logger().info)
         self.warn = OnceLogger(self.get_logger().warning)
+        self.live = LiveGoals(self, self.options.now.world_frame, self.options.now.goal_range,
+                              lambda: (self.state.x, self.state.y), self.mode.stepped,
+                              self.tau_ns)
         if self.mode.stepped:
             self._publish_path(0)                    # t = 0 is simulated time 0
             self.create_subscription(Clock, '/clock', self._on_clock, CLOCK_QOS, raw=True)
@@ -97,7 +106,39 @@ class VirtualLeader(Node):
         return self.state.x, self.state.y, self.state.theta
 
     def _publish_path(self, start_ns: int) -> None:
-        self.outputs.path(self.trajectory, self.options.now.path_points, start_ns)
+        plan = (self.trajectory.current if isinstance(self.trajectory, Replanned)
+                else self.trajectory)
+        self.outputs.path(plan, self.options.now.path_points, start_ns)
+
+    def _replan(self, t: float, start_ns: int) -> None:
+        """Goals due at this step boundary (reference time ``t`` [s], stamp ``start_ns``): a
+        new plan from the reference's state now, checked as check_formation checks, else
+        refused and the plan in force kept."""
+        pending = self.live.take(self.step)
+        if pending is None:
+            return
+        if not isinstance(self.trajectory, Replanned):
+            self.live.refuse(f'{pending.source}: the reference is a fixed '
+                             f'{self.scenario.trajectory.type}; goals are followed with '
+                             'trajectory.type goals')
+            return
+        params = self.scenario.trajectory
+        assert params.plan is not None
+        x, y, heading, speed, kappa = self.trajectory.state_at(t)
+        plan = GoalPath((x, y, heading), pending.goals, params.speed, params.plan, speed, kappa)
+        why = plan.problem or plan_failures(self.scenario, plan)
+        last = pending.goals[-1]
+        if why:
+            self.live.refuse(f'{pending.source}: the formation cannot follow a plan to '
+                             f'({last[0]:.3f}, {last[1]:.3f}): {why}')
+            return
+        self.trajectory.replace_from(t, plan)
+        self.outputs.path(plan, self.options.now.path_points, start_ns)
+        notes = ''.join(f'; {note}' for note in plan.notes)
+        self.live.accepted_plan(
+            f'new plan at t = {t:.2f} s from ({x:.3f}, {y:.3f}) at {speed:.3f} m/s: '
+            f'{len(pending.goals)} goal(s) from {pending.source}, to ({last[0]:.3f}, '
+            f'{last[1]:.3f}), {plan.length:.4g} m in {plan.period:.4g} s{notes}')
 
     def _clamped(self, v_cmd: float, omega_cmd: float) -> None:
         """Hold the command through the wheel clamp (1)."""
@@ -110,6 +151,7 @@ class VirtualLeader(Node):
         """Command at t_step from x_d(t_step), clamp, exact step to t_step+1; returns the
         command (v [m/s], omega [rad/s]) before the clamp."""
         s = self.state
+        self._replan(self.step * self.tau, self.step * self.tau_ns)
         gx, gy = (float(v) for v in self.trajectory.position(self.step * self.tau))
         cmd = self.controller.command(gx, gy, s.x, s.y, s.theta)
         robot = self.scenario.robot
@@ -138,6 +180,7 @@ class VirtualLeader(Node):
         t = (now - self.start_time).nanoseconds / NS_PER_S
         stamp = now.nanoseconds
         self.outputs.publish(stamp)
+        self._replan(t, stamp)
         gx, gy = (float(v) for v in self.trajectory.position(t))
         # (7) over the interval that really passed (at least tau / 2)
         cmd = self.controller.command(gx, gy, s.x, s.y, s.theta,
