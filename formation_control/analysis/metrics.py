@@ -183,15 +183,34 @@ def entry_time(t: np.ndarray, value: np.ndarray, bound: float) -> Optional[float
     return float(t[last + 1]) if last + 1 < t.size else None
 
 
+def planned_reference(plans: List[np.ndarray], t: np.ndarray) -> Tuple[np.ndarray, np.ndarray]:
+    """x_d(t) [m] of a replanned reference (goals) from its recorded plans (rows t [s], x, y):
+    at each time the newest plan made by then, interpolated between its poses."""
+    starts = np.array([plan[0, 0] for plan in plans])
+    which = np.clip(np.searchsorted(starts, t, side='right') - 1, 0, len(plans) - 1)
+    gx, gy = np.empty(t.shape), np.empty(t.shape)
+    for k, plan in enumerate(plans):
+        mask = which == k
+        gx[mask] = np.interp(t[mask], plan[:, 0], plan[:, 1])
+        gy[mask] = np.interp(t[mask], plan[:, 0], plan[:, 2])
+    return gx, gy
+
+
 def _errors(scenario: Scenario, name: str, track: RobotTrack, leader: Optional[RobotTrack],
-            t0: float, tau: float) -> Tuple[Any, Any, Any, Any, Any]:
+            t0: float, tau: float, plans: Optional[List[np.ndarray]] = None) -> Tuple[
+                Any, Any, Any, Any, Any]:
     """(t, D, e_theta, e_x, e_y) recomputed from the recorded poses, as the controller
     computed them."""
     robot, ctrl = scenario.robot, scenario.controller
     controller = TrackingController(robot.v_max, robot.omega_max, ctrl.eta_v, ctrl.eta_omega,
                                     ctrl.omega_margin, ctrl.sample_time)
     theta = np.unwrap(track.theta)
-    if name == LEADER:
+    if name == LEADER and plans and scenario.trajectory.type == 'goals':
+        gx, gy = planned_reference(plans, track.t)      # goals received live: as recorded
+        ts = track.t
+        rows = range(track.t.size)
+        idx = np.arange(track.t.size)
+    elif name == LEADER:
         goal = make_trajectory(scenario.trajectory).position(track.t - t0)
         gx, gy = np.asarray(goal[0], dtype=float), np.asarray(goal[1], dtype=float)
         ts = track.t
@@ -237,8 +256,9 @@ def analyze_bag(bag: Bag, scenario: Optional[Scenario] = None,
     else:
         t0 = float(leader.t[0]) if leader is not None and leader.t.size else 0.0
     offline = None
+    replanned = len(bag.reference_plans) > 1       # goals received live: not the config's
     if (scenario is not None and compare_offline and leader is not None and leader.t.size
-            and not scenario.trajectory.external):      # a robot leader: no x_d to simulate
+            and not scenario.trajectory.external and not replanned):
         offline = simulate(scenario, duration=max(tau, float(leader.t[-1] - t0)))
     robots: Dict[str, RobotMetrics] = {}
     for name, track in bag.robots.items():
@@ -254,7 +274,8 @@ def analyze_bag(bag: Bag, scenario: Optional[Scenario] = None,
             omega_violation_steps=len(steps), violation_step_indices=steps,
             violations=episodes, wheel_saturation_steps=_saturated(track, scenario))
         if scenario is not None and not (name == LEADER and scenario.trajectory.external):
-            ts, D, e, ex, ey = _errors(scenario, name, track, leader, t0, tau)
+            ts, D, e, ex, ey = _errors(scenario, name, track, leader, t0, tau,
+                                       bag.reference_plans)
             metrics.D_t, metrics.D, metrics.e_theta = ts, D, e
             metrics.e_x, metrics.e_y = ex, ey
             if offline is not None and name in offline.names:

@@ -68,6 +68,8 @@ def reference_gap(bag: Bag, scenario: Scenario) -> Optional[float]:
     """Largest distance [m] between the recorded reference path (one lap of x_d, evenly
     sampled) and the config's x_d at the same times; None when the bag has no path."""
     path = bag.reference_path
+    if scenario.trajectory.type == 'goals' and bag.reference_plans:
+        path = bag.reference_plans[0][:, 1:]      # the config's plan (later ones: live goals)
     if path.shape[0] < 2 or scenario.trajectory.external:
         return None
     traj = make_trajectory(scenario.trajectory)

@@ -130,6 +130,10 @@ class Bag:
     refused: Dict[str, Dict[str, int]] = field(default_factory=dict)
     #: messages dropped because an earlier one of the same topic had their stamp (first wins)
     repeated: Dict[str, int] = field(default_factory=dict)
+    #: the plans of a reference through goals, in the order recorded: (t [s], x, y [m]) per
+    #: pose, each pose stamped with when x_d is there (a replanned reference: each from when
+    #: it was made)
+    reference_plans: List[np.ndarray] = field(default_factory=list)
 
     @property
     def ignored_count(self) -> int:
@@ -547,6 +551,7 @@ class _Tracks:
         self.diagnostics: List[DiagnosticSample] = []
         self.reference_start: Optional[float] = None
         self.reference_path = np.empty((0, 2))
+        self.reference_plans: List[np.ndarray] = []
         self.refused: Dict[str, Dict[str, int]] = {}
         self.repeated: Dict[str, int] = {}
 
@@ -604,6 +609,11 @@ class _Tracks:
             return 'reference path not finite'
         self.reference_start = _seconds(msg.header.stamp)
         self.reference_path = path
+        stamps = np.array([_seconds(p.header.stamp) for p in msg.poses], dtype=float)
+        if stamps.size and np.all(stamps > 0) and np.all(np.diff(stamps) >= 0):
+            self.reference_plans.append(np.column_stack((stamps, path)))
+        elif stamps.size > 1 and stamps[0] == 0.0 and np.all(np.diff(stamps[1:]) > 0):
+            self.reference_plans.append(np.column_stack((stamps, path)))     # from t = 0
         return None
 
     def _wheels(self, robot: str, kind: str, msg: Any) -> Optional[str]:
@@ -740,7 +750,7 @@ def read_bag(path: Path, progress: Optional[Callable[[int, int], None]] = None,
     robots = tracks.robots()
     return Bag(path, topics, robots, tracks.diagnostics, raw.truncated, raw.reason,
                skipped, raw.metadata, tracks.reference_start, tracks.reference_path,
-               custom_data_of(raw), tracks.refused, tracks.repeated)
+               custom_data_of(raw), tracks.refused, tracks.repeated, tracks.reference_plans)
 
 
 def _take_transforms(tracks: _Tracks, store: Typestore, m: RawMessage,

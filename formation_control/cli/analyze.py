@@ -85,6 +85,7 @@ def main(argv: Optional[List[str]] = None) -> int:
     context = ReportContext(run=run_description(bag))
     _ignored(bag, context.warnings)
     scenario, context.config = _resolve_config(args, bag, scenario, context.warnings)
+    _replanned(bag, context.warnings)
     if args.baseline and scenario is None:
         fail(PROG, '--baseline needs a config (D and b_D come from the scenario): give '
              '--config CONFIG')
@@ -143,6 +144,16 @@ def _arguments(argv: Optional[List[str]]) -> argparse.Namespace:
         parser.error('--baseline with --no-offline needs --settle (the default settle time '
                      'comes from the offline simulation)')
     return args
+
+
+def _replanned(bag: 'Bag', warnings: List[str]) -> None:
+    """A warning when the leader replanned from goals received live."""
+    if len(bag.reference_plans) > 1:
+        line = (f'{len(bag.reference_plans) - 1} plan(s) made from goals received live: the '
+                "leader's x_d is the recorded plans; no offline comparison (the simulator "
+                "knows the config's goals only)")
+        warnings.append(line)
+        print(f'{PROG}: {line}', file=sys.stderr)
 
 
 def _ignored(bag: 'Bag', warnings: List[str]) -> None:

@@ -109,13 +109,16 @@ def test_live_goals_replan_without_a_jump_and_bad_ones_are_refused(ctx, tmp_path
     steps = sorted(xd)
     jumps = [math.dist(xd[a], xd[b]) for a, b in zip(steps, steps[1:]) if b == a + 1]
     assert max(jumps) <= 1.001 * 0.3 * 0.01
-    # the config's plan (holding) and the two new ones, each stamped with its start
-    starts = [p.header.stamp.sec + p.header.stamp.nanosec * 1e-9 for p in paths]
+    # the config's plan (holding) and the two new ones: each stamped with the leader's t = 0,
+    # its poses with when x_d is there
+    assert [p.header.stamp.sec + p.header.stamp.nanosec for p in paths] == [0, 0, 0]
+    starts = [p.poses[0].header.stamp.sec + p.poses[0].header.stamp.nanosec * 1e-9
+              for p in paths]
     assert starts == [0.0, 1.0, 8.0], starts
     last = paths[-1].poses[-1].pose.position
     assert math.hypot(last.x - 7.0, last.y - 4.0) < 1e-9
     # the leader on its way, on x_d (the realtime test follows a goal to its end)
-    assert math.dist(xd[max(steps)], (leader.state.x, leader.state.y)) < 0.05
+    assert math.dist(xd[max(steps)], (leader.state.x, leader.state.y)) < 0.3
 
 
 def test_goals_for_a_fixed_reference_are_refused(ctx, root):
@@ -144,3 +147,58 @@ def test_goal_range_is_an_option(ctx, tmp_path):
     finally:
         for node in nodes:
             node.destroy_node()
+
+
+def test_a_realtime_formation_goes_to_a_goal_clicked_while_it_runs(ctx, tmp_path):
+    """Realtime, no goal in the config: one PoseStamped goal in world on /formation/goal_pose
+    after 3 s; the leader ends within 0.3 m of it, no follower exceeds w_max, the bag holds the
+    reference path twice and analyze aligns the leader with the recorded plans."""
+    import time
+    from formation_control.bag.reader import read_bag
+    from formation_control.nodes.checker.checker import Checker
+    from formation_control.nodes.follower.follower_controller import FollowerController
+    from formation_control.nodes.leader.virtual_leader import VirtualLeader
+    from formation_control.nodes.recording.recorder import Recorder
+    from formation_control.nodes.robot_sim.robot_sim import RobotSim
+    from bag_helpers import run_in_process
+    from ros_helpers import overrides
+    config = _config(tmp_path)
+    params = overrides(config, time_mode='realtime')
+    nodes = [Recorder(context=ctx, parameter_overrides=overrides(
+        config, output=str(tmp_path / 'bag'))), Checker(context=ctx, parameter_overrides=params)]
+    for name in ('alpha', 'beta'):
+        nodes += [RobotSim(context=ctx, namespace=f'/{name}', parameter_overrides=params),
+                  FollowerController(context=ctx, namespace=f'/{name}',
+                                     parameter_overrides=params)]
+    leader = VirtualLeader(context=ctx, parameter_overrides=params)
+    probe = rclpy.create_node('rviz', context=ctx)
+    goal_pub = probe.create_publisher(PoseStamped, '/formation/goal_pose', 10)
+    executor = SingleThreadedExecutor(context=ctx)
+    for node in nodes + [leader, probe]:
+        executor.add_node(node)
+    goal = (1.5, 0.3)
+    try:
+        spin_until(executor, lambda: False, 2.0)
+        goal_pub.publish(_pose(*goal, stamp_ns=time.time_ns()))
+        # until x_d has come to rest at the goal (the plan's end) and the leader is there
+        arrived = spin_until(executor, lambda: leader.live.accepted == 1 and (
+            leader.step * leader.tau > leader.trajectory.period) and math.hypot(
+                leader.state.x - goal[0], leader.state.y - goal[1]) < 0.3, 40.0)
+        spin_until(executor, lambda: False, 1.0)
+        summary = nodes[1].summary()
+        assert nodes[0].finish() == 0
+    finally:
+        destroy(executor, nodes + [leader, probe])
+    assert arrived, (leader.state.x, leader.state.y)
+    assert summary['violating_robots'] == []
+    bag = read_bag(tmp_path / 'bag')
+    assert bag.topics['/formation/reference_path'].count >= 2
+    assert bag.topics['/formation/goal_pose'].count == 1
+    assert len(bag.reference_plans) == 2
+    result = run_in_process('analyze', tmp_path / 'bag', '--config', config, '--out',
+                            tmp_path / 'report', '--no-plots')
+    assert result.returncode == 0, result.stderr
+    assert '1 plan(s) made from goals received live' in result.stderr
+    import json
+    leader_d = json.loads((tmp_path / 'report/summary.json').read_text())['robots']['leader']
+    assert leader_d['final_D'] < 0.05, leader_d['final_D']

@@ -41,8 +41,8 @@ PLAN_RADIUS_FACTOR = 1.5
 #: Largest |dv/dt| of the planned speed, as a fraction of v_max per second [1/s].
 ACCELERATION_FACTOR = 0.25
 #: The speed [fraction of the cruise speed] below which the time along the path is counted at
-#: this speed (a path starting from rest would take infinitely long otherwise).
-CREEP_FRACTION = 1e-3
+#: this speed (only the very first and last samples, at rest, are that slow).
+CREEP_FRACTION = 1e-6
 #: Tangent lengths tried per segment, as multiples of its chord (1 first: the plain spline).
 TANGENT_SCALES = (1.0, 1.25, 1.5, 2.0, 2.5, 3.0, 0.8)
 #: Arc-length step of the speed profile [m] (finer for short paths).
@@ -263,31 +263,38 @@ class GoalPath(Trajectory):
         return limit, reasons
 
     def _profile(self, start_speed: float) -> None:
-        """v(s): the limit, the acceleration bound both ways, smoothed; then t(s)."""
+        """v(s): the limit, the acceleration bound both ways, smoothed, and the ramps from and
+        to rest; then t(s)."""
         limit, reasons = self._limit()
         accel = ACCELERATION_FACTOR * self.limits.v_max
         ds = np.diff(self.s)
         v2 = limit ** 2
         forward = np.empty_like(v2)
-        forward[0] = start_speed ** 2        # a replanned reference keeps its speed
+        # a replanned reference keeps its speed; one from rest starts on the ramp below
+        forward[0] = start_speed ** 2 if start_speed > 0 else v2[0]
         for i in range(1, v2.size):
             forward[i] = min(v2[i], forward[i - 1] + 2.0 * accel * ds[i - 1])
         backward = forward.copy()
-        backward[-1] = 0.0
         for i in range(v2.size - 2, -1, -1):
             backward[i] = min(backward[i], backward[i + 1] + 2.0 * accel * ds[i])
         smoothed = _smooth(backward, self.s, max(0.5 * self.speed ** 2 / accel,
                                                  5.0 * PROFILE_STEP))
-        # the start speed exactly (a replanned reference continues the one it replaces)
-        width = max(0.25 * self.speed ** 2 / accel, 5.0 * PROFILE_STEP)
-        smoothed += (start_speed ** 2 - smoothed[0]) * np.clip(1.0 - self.s / width, 0.0, 1.0)
+        top2 = float(np.max(smoothed))
+        reach = RAMP_SLOPE * 0.5 * top2 / accel      # the ramps' length: |dv/dt| <= accel
+        smoothed *= _ramp((self.length - self.s) / reach)        # to rest at the last goal
+        if start_speed > 0:
+            # the start speed exactly (a replanned reference continues the one it replaces)
+            width = max(0.25 * self.speed ** 2 / accel, 5.0 * PROFILE_STEP)
+            blend = np.clip(1.0 - self.s / width, 0.0, 1.0)
+            smoothed += (start_speed ** 2 - smoothed[0]) * blend
+        else:
+            smoothed *= _ramp(self.s / reach)                    # from rest
         self.v = np.sqrt(np.maximum(smoothed, 0.0))
         top = float(np.max(self.v))
         if top < 0.999 * self.speed:
             self.notes.append(f'top speed {top:.4g} m/s instead of {self.speed:g} m/s, held '
                               f'down by {", ".join(dict.fromkeys(reasons))}')
-        creep = CREEP_FRACTION * self.speed
-        moving = np.maximum(self.v, creep)
+        moving = np.maximum(self.v, CREEP_FRACTION * self.speed)
         self.t = np.concatenate(([0.0], np.cumsum(2.0 * ds / (moving[1:] + moving[:-1]))))
         self.moving = moving
         self.period = float(self.t[-1])
@@ -392,6 +399,18 @@ class GoalPath(Trajectory):
 
 #: How long the checks look at a reference that holds its start pose (no goal) [s].
 HOLD_PERIOD = 10.0
+
+
+#: The steepest slope of :func:`_ramp` (its acceleration is RAMP_SLOPE v^2 / (2 reach)).
+RAMP_SLOPE = 1.43
+
+
+def _ramp(x: NDArray[np.float64]) -> NDArray[np.float64]:
+    """From rest to full speed over x in [0, 1], as a fraction of v^2: 1 - (1 - x^(4/3))^2,
+    slope zero at 1 and v^2 ~ x^(4/3) at 0, so the time to or from rest is finite and the
+    acceleration continuous (zero at rest)."""
+    y = np.clip(x, 0.0, 1.0) ** (4.0 / 3.0)
+    return np.asarray(1.0 - (1.0 - y) ** 2)
 
 
 def _smooth(values: NDArray[np.float64], s: NDArray[np.float64],

@@ -5,6 +5,8 @@
 ``serialized_publish:=false`` as message objects of the same content."""
 from __future__ import annotations
 
+from typing import Optional
+
 import numpy as np
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Odometry, Path
@@ -48,10 +50,12 @@ class LeaderOutputs:
         self.odom_writer = OdometryWriter(world, LEADER_FRAME)
         self.tf_writer = TransformWriter(world, LEADER_FRAME)
 
-    def path(self, trajectory: Trajectory, points: int, start_ns: int) -> None:
+    def path(self, trajectory: Trajectory, points: int, start_ns: int,
+             plan_ns: Optional[int] = None) -> None:
         """The reference path, ``points`` poses over one period, stamped with the leader's
         t = 0 (what ``analyze`` aligns x_d(t) with; transient local, so a late recorder still
-        gets it); a plan through goals from ``start_ns``, when it was made."""
+        gets it); the poses of a plan through goals stamped with when x_d is there, from
+        ``plan_ns`` (when it was made; default ``start_ns``)."""
         t = np.linspace(0.0, trajectory.period, points)
         xs, ys = trajectory.position(t)
         headings = trajectory.heading(t)
@@ -64,7 +68,8 @@ class LeaderOutputs:
         for ti, x, y, yaw in zip(t, xs, ys, headings):
             pose = PoseStamped()
             if stamped:
-                pose.header.stamp = time_msg(start_ns + int(round(float(ti) * NS_PER_S)))
+                pose.header.stamp = time_msg((start_ns if plan_ns is None else plan_ns)
+                                             + int(round(float(ti) * NS_PER_S)))
             pose.header.frame_id = self.world
             pose.pose.position.x = float(x)
             pose.pose.position.y = float(y)

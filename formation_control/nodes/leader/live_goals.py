@@ -22,9 +22,8 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
 from formation_control.core.inputs.stamps import to_ns
 from formation_control.core.inputs.tf_buffer import frame_name
+from formation_control.nodes.plumbing.graph import GOAL_PATH_TOPIC, GOAL_POSE_TOPIC
 
-GOAL_POSE_TOPIC = '/formation/goal_pose'
-GOAL_PATH_TOPIC = '/formation/goal_path'
 #: Goals are events: reliable, a few kept, volatile (RViz and Foxglove publish so).
 GOAL_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
                       durability=DurabilityPolicy.VOLATILE)

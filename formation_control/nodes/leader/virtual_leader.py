@@ -133,7 +133,8 @@ class VirtualLeader(Node):
                              f'({last[0]:.3f}, {last[1]:.3f}): {why}')
             return
         self.trajectory.replace_from(t, plan)
-        self.outputs.path(plan, self.options.now.path_points, start_ns)
+        t0_ns = 0 if self.start_time is None else self.start_time.nanoseconds
+        self.outputs.path(plan, self.options.now.path_points, t0_ns, start_ns)
         notes = ''.join(f'; {note}' for note in plan.notes)
         self.live.accepted_plan(
             f'new plan at t = {t:.2f} s from ({x:.3f}, {y:.3f}) at {speed:.3f} m/s: '

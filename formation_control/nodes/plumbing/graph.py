@@ -12,6 +12,8 @@ LEADER_POSE_TOPIC = '/formation/leader_pose'
 LEADER_ODOM_TOPIC = '/formation/leader/odom'
 LEADER_CMD_TOPIC = '/formation/leader/cmd_vel'
 REFERENCE_PATH_TOPIC = '/formation/reference_path'
+GOAL_POSE_TOPIC = '/formation/goal_pose'
+GOAL_PATH_TOPIC = '/formation/goal_path'
 WORLD_FRAME = 'world'
 
 
@@ -21,10 +23,11 @@ UNKNOWN_NODE = '_NODE_NAME_UNKNOWN_'
 
 def formation_topics(followers: Sequence[str]) -> List[str]:
     """Every topic the formation of ``followers`` publishes (what the recorder records by
-    default): the leader's, the markers, each follower's odom, cmd_vel, joint_states,
-    wheel_commands, path and formation_error,
+    default): the leader's, the goals sent to it, the markers, each follower's odom, cmd_vel,
+    joint_states, wheel_commands, path and formation_error,
     /diagnostics, /clock, /tf and /tf_static."""
     return ([LEADER_POSE_TOPIC, LEADER_ODOM_TOPIC, LEADER_CMD_TOPIC, REFERENCE_PATH_TOPIC,
+             GOAL_POSE_TOPIC, GOAL_PATH_TOPIC,
              MARKERS_TOPIC, '/diagnostics', '/clock', TF_TOPIC, TF_STATIC_TOPIC]
             + [f'/{f}/{t}' for f in followers
                for t in ('odom', 'cmd_vel', 'joint_states', 'wheel_commands', 'path',
