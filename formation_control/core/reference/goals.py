@@ -297,6 +297,8 @@ class GoalPath(Trajectory):
         moving = np.maximum(self.v, CREEP_FRACTION * self.speed)
         self.t = np.concatenate(([0.0], np.cumsum(2.0 * ds / (moving[1:] + moving[:-1]))))
         self.moving = moving
+        # d2s/dt2 = d(v^2 / 2)/ds at the samples (what makes s(t) C2)
+        self.accel = np.gradient(0.5 * moving ** 2, self.s)
         self.period = float(self.t[-1])
 
     def _hold(self) -> None:
@@ -312,14 +314,16 @@ class GoalPath(Trajectory):
         k = np.clip(np.searchsorted(self.t, tt, side='right') - 1, 0, self.t.size - 2)
         h = self.t[k + 1] - self.t[k]
         x = np.clip((tt - self.t[k]) / h, 0.0, 1.0)
-        s0, s1, m0, m1 = self.s[k], self.s[k + 1], self.moving[k] * h, self.moving[k + 1] * h
-        # cubic Hermite of s(t) with slopes ds/dt at the samples: s C1 in t
-        s = ((2 * x ** 3 - 3 * x ** 2 + 1) * s0 + (x ** 3 - 2 * x ** 2 + x) * m0
-             + (-2 * x ** 3 + 3 * x ** 2) * s1 + (x ** 3 - x ** 2) * m1)
-        ds = ((6 * x ** 2 - 6 * x) * s0 + (3 * x ** 2 - 4 * x + 1) * m0
-              + (-6 * x ** 2 + 6 * x) * s1 + (3 * x ** 2 - 2 * x) * m1) / h
-        dds = ((12 * x - 6) * s0 + (6 * x - 4) * m0 + (-12 * x + 6) * s1
-               + (6 * x - 2) * m1) / (h * h)
+        # quintic Hermite of s(t) with ds/dt and d2s/dt2 at the samples: s C2 in t
+        p0, p1 = self.s[k], self.s[k + 1]
+        v0, v1 = self.moving[k] * h, self.moving[k + 1] * h
+        a0, a1 = self.accel[k] * h * h, self.accel[k + 1] * h * h
+        c3 = -10 * p0 - 6 * v0 - 1.5 * a0 + 0.5 * a1 - 4 * v1 + 10 * p1
+        c4 = 15 * p0 + 8 * v0 + 1.5 * a0 - a1 + 7 * v1 - 15 * p1
+        c5 = -6 * p0 - 3 * v0 - 0.5 * a0 + 0.5 * a1 - 3 * v1 + 6 * p1
+        s = ((((c5 * x + c4) * x + c3) * x + 0.5 * a0) * x + v0) * x + p0
+        ds = ((((5 * c5 * x + 4 * c4) * x + 3 * c3) * x + a0) * x + v0) / h
+        dds = (((20 * c5 * x + 12 * c4) * x + 6 * c3) * x + a0) / (h * h)
         done = tt >= self.period
         ds = np.where(done, 0.0, ds)
         dds = np.where(done, 0.0, dds)
