@@ -1,12 +1,15 @@
-"""``foxglove_layout CONFIG [--out FILE]``: a Foxglove layout for a formation's runs.
+"""``foxglove_layout CONFIG [--out FILE] [--world-frame FRAME]``: a Foxglove layout for a
+formation's runs.
 
 Writes a layout (JSON; Foxglove: Layouts -> Import from file) made for the formation of CONFIG:
 a 3D panel in the ``world`` frame with TF, ``/formation/markers``, the reference path and every
-robot's path; a plot of every follower's commanded omega with the y axis at +-1.1 w_max and a
-title naming w_max; a plot of every follower's formation error D (``/<robot>/formation_error``,
-``vector.z``) with each robot's ultimate bound b_D of (21) in the series name; and the
-``/diagnostics`` summary. Open a bag with Foxglove (Open local file: the ``bag_0.mcap`` of a run),
-then import the layout; a live run through ``foxglove_bridge`` uses the same layout.
+robot's path (its pose tool sends the leader a goal on /formation/goal_pose); a plot of every
+follower's commanded omega with the y axis at +-1.1 w_max and a title naming w_max; a plot of
+every follower's formation error D (``/<robot>/formation_error``, ``vector.z``) with each
+robot's ultimate bound b_D of (21) in the series name; the ``/diagnostics`` summary; a Publish
+panel with a goal to edit and send. Open a bag with Foxglove (Open local file: the
+``bag_0.mcap`` of a run), then import the layout; a live run through ``foxglove_bridge`` uses
+the same layout.
 """
 from __future__ import annotations
 
@@ -22,6 +25,8 @@ from formation_control.core.reference.feasibility import check_scenario
 from formation_control.core.config.scenario import Scenario
 
 
+#: Where the leader takes goals (formation_control.nodes.plumbing.graph, without ROS).
+GOAL_POSE_TOPIC = '/formation/goal_pose'
 #: The frame the 3D panel follows unless told: the nodes' default world_frame.
 WORLD_FRAME: str = WORLD_FRAME_OPTION.default
 
@@ -41,7 +46,23 @@ def _scene_panel(topics: Dict[str, Any], world: str) -> Dict[str, Any]:
         'layers': {'grid': {'layerId': 'foxglove.Grid', 'visible': True,
                             'frameId': world, 'size': 40, 'divisions': 40,
                             'lineWidth': 0.5, 'color': '#248eff33'}},
+        # the panel's pose tool sends a goal to the leader (trajectory.type goals)
+        'publish': {'type': 'pose', 'poseTopic': GOAL_POSE_TOPIC,
+                    'pointTopic': '/clicked_point', 'poseEstimateTopic': '/initialpose',
+                    'poseEstimateXDeviation': 0.5, 'poseEstimateYDeviation': 0.5,
+                    'poseEstimateThetaDeviation': 0.26179939},
     }
+
+
+def _goal_panel(world: str) -> Dict[str, Any]:
+    """A Publish panel with a goal for the leader in ``world`` (edit x, y and send)."""
+    template = {'header': {'stamp': {'sec': 0, 'nanosec': 0}, 'frame_id': world},
+                'pose': {'position': {'x': 0.0, 'y': 0.0, 'z': 0.0},
+                         'orientation': {'x': 0.0, 'y': 0.0, 'z': 0.0, 'w': 1.0}}}
+    return {'topicName': GOAL_POSE_TOPIC, 'datatype': 'geometry_msgs/msg/PoseStamped',
+            'buttonText': 'Send goal', 'buttonTooltip': 'the formation goes there '
+            '(trajectory.type goals)', 'buttonColor': '#2e7d32', 'advancedView': True,
+            'value': json.dumps(template, indent=2)}
 
 
 def layout(scenario: Scenario, world: str = WORLD_FRAME) -> Dict[str, Any]:
@@ -83,6 +104,7 @@ def layout(scenario: Scenario, world: str = WORLD_FRAME) -> Dict[str, Any]:
             'DiagnosticSummary!diagnostics': {'topicToRender': '/diagnostics',
                                               'pinnedIds': [], 'hardwareIdFilter': '',
                                               'sortByLevel': True},
+            'Publish!goal': _goal_panel(world),
         },
         'globalVariables': {},
         'userNodes': {},
@@ -92,7 +114,8 @@ def layout(scenario: Scenario, world: str = WORLD_FRAME) -> Dict[str, Any]:
             'second': {'direction': 'column', 'splitPercentage': 70,
                        'first': {'direction': 'column', 'first': 'Plot!omega',
                                  'second': 'Plot!D'},
-                       'second': 'DiagnosticSummary!diagnostics'},
+                       'second': {'direction': 'row', 'first': 'DiagnosticSummary!diagnostics',
+                                  'second': 'Publish!goal'}},
         },
     }
 

@@ -137,3 +137,47 @@ def test_bridge_advertises_and_forwards_a_realtime_run(root):
         bridge.finish()
         destroy(executor, nodes + [bridge, extra])
         rclpy.shutdown(context=ctx)
+
+
+def test_a_client_publishes_goals_and_nothing_else(root):
+    """Foxglove's publish panel: a goal advertised in CDR on /formation/goal_pose reaches the
+    graph as sent; a client channel on a robot's cmd_vel is not forwarded."""
+    from geometry_msgs.msg import TwistStamped
+    from rclpy.serialization import serialize_message
+    ctx = new_context()
+    bridge = FoxgloveBridge(context=ctx, parameter_overrides=[
+        rclpy.parameter.Parameter('port', value=0)])
+    probe = rclpy.create_node('leader_stand_in', context=ctx)
+    goals, commands = [], []
+    probe.create_subscription(PoseStamped, '/formation/goal_pose', goals.append, 10)
+    probe.create_subscription(TwistStamped, '/robot1/cmd_vel', commands.append, 10)
+    executor = SingleThreadedExecutor(context=ctx)
+    for node in (bridge, probe):
+        executor.add_node(node)
+    client = Client(f'ws://127.0.0.1:{bridge.port}')
+    try:
+        advertise = {'op': 'advertise', 'channels': [
+            {'id': 7, 'topic': '/formation/goal_pose', 'encoding': 'cdr',
+             'schemaName': 'geometry_msgs/msg/PoseStamped'},
+            {'id': 8, 'topic': '/robot1/cmd_vel', 'encoding': 'cdr',
+             'schemaName': 'geometry_msgs/msg/TwistStamped'}]}
+        send = client.ws.send
+        asyncio.run_coroutine_threadsafe(send(json.dumps(advertise)), client.loop).result(5)
+        goal = PoseStamped()
+        goal.header.frame_id = 'world'
+        goal.pose.position.x, goal.pose.position.y = 3.0, -1.5
+        twist = TwistStamped()
+        twist.twist.angular.z = 100.0
+        assert _spin_until(executor, lambda: len(bridge.client_channels) == 1, 5.0)
+        for channel, msg in ((7, goal), (8, twist)):
+            frame = struct.pack('<BI', 1, channel) + serialize_message(msg)
+            asyncio.run_coroutine_threadsafe(send(frame), client.loop).result(5)
+        assert _spin_until(executor, lambda: goals, 5.0)
+        _spin_until(executor, lambda: False, 0.3)
+        assert goals[0].pose.position.x == 3.0 and goals[0].header.frame_id == 'world'
+        assert commands == [] and bridge.from_clients == 1
+    finally:
+        client.close()
+        bridge.finish()
+        destroy(executor, (bridge, probe))
+        rclpy.shutdown(context=ctx)

@@ -18,15 +18,12 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Path
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
 from formation_control.core.inputs.stamps import to_ns
 from formation_control.core.inputs.tf_buffer import frame_name
 from formation_control.nodes.plumbing.graph import GOAL_PATH_TOPIC, GOAL_POSE_TOPIC
+from formation_control.nodes.plumbing.qos import GOAL_QOS
 
-#: Goals are events: reliable, a few kept, volatile (RViz and Foxglove publish so).
-GOAL_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
-                      durability=DurabilityPolicy.VOLATILE)
 #: A lockstep goal stamped further ahead than this many steps is not a time of this run (a
 #: wall-clock stamp): it is taken at the next step boundary.
 MAX_WAIT_STEPS = 10_000_000

@@ -8,7 +8,10 @@ picked up within ``discovery_period``. A transient-local topic (the reference pa
 /tf_static) keeps its last messages (one per distinct message, at most ``latched_depth``) and
 gives them to every client that subscribes later, as a latched topic should. One process; a
 slow client costs bounded memory (the server keeps at most ``message_backlog`` messages for it
-and drops the oldest). Made with foxglove-sdk (PyPI).
+and drops the oldest). A client may publish the leader's goals, and nothing else
+(:data:`CLIENT_TOPICS`: Foxglove's publish panel, its 3D panel's pose tool): they reach the
+graph as the CDR the client sent, and the leader checks them as any goal. Made with
+foxglove-sdk (PyPI).
 """
 from __future__ import annotations
 
@@ -17,11 +20,13 @@ import re
 import threading
 import time
 from collections import OrderedDict
-from typing import Any, Dict, List, Optional
+from typing import Any, Dict, List, Optional, Tuple
 
 import foxglove
 from foxglove import Channel, Schema
-from foxglove.websocket import Capability, ChannelView, Client, ServerListener
+from foxglove.websocket import Capability, ChannelView, Client, ClientChannel, ServerListener
+from geometry_msgs.msg import PoseStamped
+from nav_msgs.msg import Path
 from rclpy.clock import Clock as RclClock, ClockType
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy
@@ -30,17 +35,35 @@ from formation_control.bag.schemas import UnknownMessageType
 from formation_control.nodes.live.bridge_options import BridgeOptions
 from formation_control.nodes.plumbing.declared_options import NodeOptions, StartupError
 from formation_control.nodes.recording.recorder import matching_qos, message_type
+from formation_control.nodes.plumbing.graph import GOAL_PATH_TOPIC, GOAL_POSE_TOPIC
+from formation_control.nodes.plumbing.qos import GOAL_QOS
 from formation_control.nodes.plumbing.runtime import run
 
 
+#: What a client may publish (Foxglove's publish panel, the 3D panel's pose tool): the goals
+#: of the formation's leader, by topic, with their type. Nothing else reaches the graph.
+CLIENT_TOPICS = {GOAL_POSE_TOPIC: PoseStamped, GOAL_PATH_TOPIC: Path}
+
+
 class _Latched(ServerListener):
-    """Hands a client that subscribes to a transient-local topic its kept messages."""
+    """Hands a client that subscribes to a transient-local topic its kept messages, and
+    forwards what a client publishes on :data:`CLIENT_TOPICS` (CDR) to the graph."""
 
     def __init__(self, bridge: 'FoxgloveBridge') -> None:
         self.bridge = bridge
 
     def on_subscribe(self, client: Client, channel: ChannelView) -> None:
         self.bridge.replay_latched(channel.topic)
+
+    def on_client_advertise(self, client: Client, channel: ClientChannel) -> None:
+        self.bridge.client_advertised(client.id, channel.id, channel.topic, channel.encoding,
+                                      channel.schema_name)
+
+    def on_client_unadvertise(self, client: Client, client_channel_id: int) -> None:
+        self.bridge.client_channels.pop((client.id, client_channel_id), None)
+
+    def on_message_data(self, client: Client, client_channel_id: int, data: bytes) -> None:
+        self.bridge.client_message(client.id, client_channel_id, data)
 
 
 class FoxgloveBridge(Node):
@@ -62,10 +85,16 @@ class FoxgloveBridge(Node):
         self.latched: Dict[str, 'OrderedDict[bytes, int]'] = {}
         self.lock = threading.Lock()
         self.forwarded = 0
+        #: (client, its channel) -> the ROS publisher its messages go to
+        self.client_channels: Dict[Tuple[int, int], Any] = {}
+        self.client_publishers = {topic: self.create_publisher(kind, topic, GOAL_QOS)
+                                  for topic, kind in CLIENT_TOPICS.items()}
+        self.from_clients = 0
         try:
             self.server = foxglove.start_server(
                 name='formation_control', host=address, port=int(port),
-                capabilities=[Capability.Time], supported_encodings=['cdr'],
+                capabilities=[Capability.Time, Capability.ClientPublish],
+                supported_encodings=['cdr'],
                 server_listener=_Latched(self), message_backlog_size=int(backlog))
         except Exception as exc:   # the port is taken, the address is not ours
             raise StartupError(f'port = {port}, address = {address!r}: cannot listen '
@@ -76,6 +105,26 @@ class FoxgloveBridge(Node):
         self._discover()
         self.get_logger().info(f'Foxglove WebSocket server on ws://{address}:{self.port} '
                                f'(topics matching {self.pattern.pattern!r})')
+
+    def client_advertised(self, client: int, channel: int, topic: str, encoding: str,
+                          schema: str) -> None:
+        """A client will publish on ``topic``: forwarded when it is a goal topic in CDR."""
+        expected = CLIENT_TOPICS.get(topic)
+        if expected is None or encoding != 'cdr':
+            self.get_logger().warning(
+                f'not forwarding what a Foxglove client publishes on {topic} ({encoding}, '
+                f'{schema}): clients may publish only {", ".join(CLIENT_TOPICS)} in cdr')
+            return
+        self.client_channels[(client, channel)] = self.client_publishers[topic]
+        self.get_logger().info(f'a Foxglove client publishes on {topic}')
+
+    def client_message(self, client: int, channel: int, data: bytes) -> None:
+        """A client's message: its CDR published on the graph as it came (the leader
+        checks it as any goal)."""
+        publisher = self.client_channels.get((client, channel))
+        if publisher is not None:
+            publisher.publish(bytes(data))
+            self.from_clients += 1
 
     def _discover(self) -> None:
         for topic, types in self.get_topic_names_and_types():

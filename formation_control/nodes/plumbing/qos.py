@@ -13,6 +13,9 @@ from formation_control.core.time_mode import TimeMode
 
 #: State and commands: reliable, keep last 50 (at 100 Hz this is 0.5 s of slack for a slow
 #: subscriber), in both time modes: every state publisher offers it.
+#: Goals sent to the leader (RViz, Foxglove): events, reliable, a few kept, volatile.
+GOAL_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
+                      durability=DurabilityPolicy.VOLATILE)
 STATE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=50,
                        reliability=ReliabilityPolicy.RELIABLE,
                        durability=DurabilityPolicy.VOLATILE)
