@@ -63,8 +63,17 @@ def figure_trajectories(analysis: Analysis) -> Figure:
     """Paths of every robot, the reference x_d and the formation polygon at a few instants."""
     fig, ax = plt.subplots(figsize=(9.5, 6.5))
     bag, colours = analysis.bag, colours_of(analysis)
-    if analysis.scenario is not None and not analysis.scenario.trajectory.external:
-        traj = make_trajectory(analysis.scenario.trajectory)
+    scenario = analysis.scenario
+    if scenario is not None and scenario.trajectory.type == 'goals' and bag.reference_plans:
+        moving = [plan for plan in bag.reference_plans           # a plan that holds: no goal
+                  if np.ptp(plan[:, 1]) + np.ptp(plan[:, 2]) > 0.0]
+        for k, plan in enumerate(moving):                        # each plan as recorded
+            ax.plot(plan[:, 1], plan[:, 2], color='0.7', lw=1.0, ls='--',
+                    label='reference $x_d(t)$, as planned' if k == 0 else None)
+            ax.plot(plan[-1, 1], plan[-1, 2], marker='x', ms=9, mew=2, color='0.35',
+                    ls='none', label='goal' if k == 0 else None)
+    elif scenario is not None and not scenario.trajectory.external:
+        traj = make_trajectory(scenario.trajectory)
         ts = np.linspace(0.0, traj.period, 800)
         xd, yd = traj.position(ts)
         ax.plot(xd, yd, color='0.7', lw=1.0, ls='--', label='reference $x_d(t)$')
