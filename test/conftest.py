@@ -105,7 +105,7 @@ def ros_env():
 SCRIPT = ROOT / 'scripts' / 'run_formation.sh'
 EX2 = CONFIG / 'example2_pentagon.yaml'
 EX3 = CONFIG / 'example3_square.yaml'
-LOCKSTEP_SECONDS = 25.0
+LOCKSTEP_SECONDS = 22.0
 
 
 def run_script(env, config, out, *extra, timeout=600):

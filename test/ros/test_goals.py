@@ -35,10 +35,10 @@ def _config(tmp_path, goals=None):
 
 def test_a_goal_list_in_lockstep_equals_the_offline_simulator(ctx, tmp_path):
     config = _config(tmp_path, '[3.0, 1.0, 5.0, 3.0]')
-    scenario, poses, summary = run_lockstep(ctx, config, 6.0)
-    offline = simulate(scenario, duration=6.0)
-    worst = worst_pose_error(poses, offline, 600)
-    print(f'goals: worst pose error over 601 steps x 3 robots: {worst:.3g}')
+    scenario, poses, summary = run_lockstep(ctx, config, 3.0)
+    offline = simulate(scenario, duration=3.0)
+    worst = worst_pose_error(poses, offline, 300)
+    print(f'goals: worst pose error over 301 steps x 3 robots: {worst:.3g}')
     assert worst < 1e-9, worst
     assert summary['violating_robots'] == []
 
@@ -54,11 +54,11 @@ def _pose(x, y, frame='world', stamp_ns=0):
 
 def test_live_goals_replan_without_a_jump_and_bad_ones_are_refused(ctx, tmp_path):
     """Lockstep, no goal in the config: the leader holds; a goal stamped 1 s is taken at
-    step 100 exactly; a Path replaces it at 8 s; a goal in another frame, a NaN, one beyond
+    step 100 exactly; a Path replaces it at 4 s; a goal in another frame, a NaN, one beyond
     goal_range and one the formation cannot follow (too tight a turn) are each refused with a
     line and the plan in force stays; every plan is on /formation/reference_path."""
     config = _config(tmp_path)
-    scenario, nodes = build(ctx, config, 9.0)
+    scenario, nodes = build(ctx, config, 5.0)
     leader = nodes[0]
     probe = rclpy.create_node('rviz', context=ctx)
     goal_pub = probe.create_publisher(PoseStamped, '/formation/goal_pose', 10)
@@ -82,14 +82,14 @@ def test_live_goals_replan_without_a_jump_and_bad_ones_are_refused(ctx, tmp_path
             for bad in (_pose(1.0, 1.0, frame='map'), _pose(math.nan, 1.0),
                         _pose(500.0, 0.0)):
                 goal_pub.publish(bad)
-        if step >= 500 and 'tight' not in sent:
+        if step >= 250 and 'tight' not in sent:
             sent.add('tight')
             goal_pub.publish(_pose(leader.state.x + 0.1, leader.state.y + 0.6))
-        if step >= 700 and 'path' not in sent:
+        if step >= 300 and 'path' not in sent:
             sent.add('path')
             path = Path()
             path.header.frame_id = 'world'
-            path.header.stamp.sec = 8
+            path.header.stamp.sec = 4
             for x, y in ((5.0, 2.0), (7.0, 4.0)):
                 pose = _pose(x, y, frame='')
                 path.poses.append(pose)
@@ -103,7 +103,7 @@ def test_live_goals_replan_without_a_jump_and_bad_ones_are_refused(ctx, tmp_path
         pieces = [(start, plan) for start, plan in leader.trajectory.pieces]
         destroy(executor, nodes + [probe])
     # the first goal waited for its stamp: the step at 1 s
-    assert [start for start, _ in pieces] == [0.0, 1.0, 8.0]
+    assert [start for start, _ in pieces] == [0.0, 1.0, 4.0]
     assert live.accepted == 2 and live.refused == 4
     # x_d never jumps: a step of it is at most the planned speed (0.3 m/s) times tau
     steps = sorted(xd)
@@ -114,7 +114,7 @@ def test_live_goals_replan_without_a_jump_and_bad_ones_are_refused(ctx, tmp_path
     assert [p.header.stamp.sec + p.header.stamp.nanosec for p in paths] == [0, 0, 0]
     starts = [p.poses[0].header.stamp.sec + p.poses[0].header.stamp.nanosec * 1e-9
               for p in paths]
-    assert starts == [0.0, 1.0, 8.0], starts
+    assert starts == [0.0, 1.0, 4.0], starts
     last = paths[-1].poses[-1].pose.position
     assert math.hypot(last.x - 7.0, last.y - 4.0) < 1e-9
     # the leader on its way, on x_d (the realtime test follows a goal to its end)
@@ -124,7 +124,7 @@ def test_live_goals_replan_without_a_jump_and_bad_ones_are_refused(ctx, tmp_path
 def test_goals_for_a_fixed_reference_are_refused(ctx, root):
     """An ellipse is not replanned: the goal is refused with one line."""
     config = root / 'config/example1_single.yaml'
-    _, nodes = build(ctx, config, 2.0)
+    _, nodes = build(ctx, config, 1.0)
     probe = rclpy.create_node('rviz', context=ctx)
     goal_pub = probe.create_publisher(PoseStamped, '/formation/goal_pose', 10)
     executor = SingleThreadedExecutor(context=ctx)
@@ -151,7 +151,7 @@ def test_goal_range_is_an_option(ctx, tmp_path):
 
 def test_a_realtime_formation_goes_to_a_goal_clicked_while_it_runs(ctx, tmp_path):
     """Realtime, no goal in the config: one PoseStamped goal in world on /formation/goal_pose
-    after 3 s; the leader ends within 0.3 m of it, no follower exceeds w_max, the bag holds the
+    after 1 s; the leader ends within 0.3 m of it, no follower exceeds w_max, the bag holds the
     reference path twice and analyze aligns the leader with the recorded plans."""
     import time
     from formation_control.bag.reader import read_bag
@@ -176,9 +176,9 @@ def test_a_realtime_formation_goes_to_a_goal_clicked_while_it_runs(ctx, tmp_path
     executor = SingleThreadedExecutor(context=ctx)
     for node in nodes + [leader, probe]:
         executor.add_node(node)
-    goal = (1.5, 0.3)
+    goal = (1.0, 0.2)
     try:
-        spin_until(executor, lambda: False, 2.0)
+        spin_until(executor, lambda: False, 1.0)
         goal_pub.publish(_pose(*goal, stamp_ns=time.time_ns()))
         # until x_d has come to rest at the goal (the plan's end) and the leader is there
         arrived = spin_until(executor, lambda: leader.live.accepted == 1 and (

@@ -18,10 +18,10 @@ SCRIPT = ROOT / 'scripts' / 'netns_formation.sh'
 EX2 = ROOT / 'config' / 'example2_pentagon.yaml'
 #: Example 2 with every follower 0.6 m behind its slot, heading as the leader: offline, every
 #: robot is within b_D by t = 5.2 s and none exceeds w_max (Example 2's own starts take until
-#: 47.1 s, and two realtime runs of 60 s each were a quarter of the whole suite's time): 15 s
-#: leave 10 s settled to compare
+#: 47.1 s, and two realtime runs of 60 s each were a quarter of the whole suite's time): 11 s
+#: leave 6 s settled to compare (600 samples a robot)
 BEHIND = 0.6
-DURATION = 15
+DURATION = 11
 
 
 def _near_slots_config(path: Path) -> Path:

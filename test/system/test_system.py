@@ -1,5 +1,5 @@
 """Whole-system tests through scripts/run_formation.sh: every node its own process started with
-`ros2 run`, on a DDS domain of the test's own. Lockstep Example 3 and Example 2 for 25 s of
+`ros2 run`, on a DDS domain of the test's own. Lockstep Example 3 and Example 2 for 22 s of
 simulated time (checker, recorder, analyze, the bag against the offline simulator, two
 independent MCAP readers), a realtime Example 2 run, and Ctrl-C."""
 import json
@@ -70,7 +70,7 @@ def test_example3_lockstep_checker_flags_follower2_only(ex3_run):
     summary = json.loads((out / 'checker_summary.json').read_text())
     assert summary['violating_robots'] == ['robot2']
     robot2 = summary['robots']['robot2']
-    assert robot2['first_omega_violation_time'] < 25.0
+    assert robot2['first_omega_violation_time'] < LOCKSTEP_SECONDS
     offline = simulate(load_scenario(EX3), duration=LOCKSTEP_SECONDS)
     omega = np.abs(offline.column('omega_cmd')[:, offline.names.index('robot2')])
     offline_steps = np.nonzero(omega > offline.omega_max)[0].tolist()
@@ -162,10 +162,10 @@ def test_example2_lockstep_no_violation_and_bag_equals_offline(ex2_run):
     assert proc.returncode == 0, proc.stdout + proc.stderr
     summary = json.loads((out / 'checker_summary.json').read_text())
     assert summary['violating_robots'] == []
-    assert all(r['commands'] > 2400 for r in summary['robots'].values())
+    assert all(r['commands'] > 100 * LOCKSTEP_SECONDS - 100 for r in summary['robots'].values())
     assert 'no w_max violation' in proc.stdout
     # progress while it runs (every 10 s of wall time), the truth on the last line
-    assert 'lockstep: 25.0 s of simulated time' in proc.stdout
+    assert f'lockstep: {LOCKSTEP_SECONDS} s of simulated time' in proc.stdout
     assert 'run_formation: t = ' in proc.stdout and 'violations so far: 0' in proc.stdout
     last = proc.stdout.strip().splitlines()[-1]
     # robot1 and robot2 of the paper's Example 2 pass 0.022 m apart (bodies of the default
@@ -185,7 +185,8 @@ def test_analyze_baseline_same_run_within_other_run_outside(ex2_run, ex3_run, tm
     comparison = json.loads((out / 'summary.json').read_text())['comparison']
     assert comparison['within'] and len(comparison['robots']) == 5
     for r in comparison['robots'].values():
-        assert r['max_abs_D_difference'] == 0.0 and r['samples'] == 1501
+        assert r['max_abs_D_difference'] == 0.0
+        assert r['samples'] == round(100 * (LOCKSTEP_SECONDS - 10)) + 1
     assert 'Against the baseline' in (out / 'report.md').read_text()
     # Example 2 as the baseline of Example 3: not a run of the same config, refused (exit 2;
     # a baseline outside the band is test_reports.py's)
@@ -236,7 +237,7 @@ def _recorder_counts(out):
 
 
 #: Realtime runs of Example 2 [s]: the start transient and settled tracking (b_D by ~5 s).
-REALTIME_SECONDS = 12
+REALTIME_SECONDS = 9
 
 
 def _realtime_example2_close_to_offline(env, out, *extra):

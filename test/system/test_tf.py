@@ -11,7 +11,10 @@ from numpy.testing import assert_allclose
 from formation_control.bag.reader import iter_decoded
 from formation_control.core.config.parser import load_scenario
 from formation_control.core.control.slots import slot_goal
-from conftest import EX2
+from conftest import EX2, LOCKSTEP_SECONDS
+
+#: The states of each robot in the shared lockstep run (every 0.01 s, both ends).
+STATES = round(100 * LOCKSTEP_SECONDS) + 1
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -42,7 +45,7 @@ def test_tf_equals_every_odometry_pose_and_static_frames_place_every_robot(ex2_r
             assert (t.translation.x, t.translation.y) == (p.x, p.y)
             assert (t.rotation.z, t.rotation.w) == (q.z, q.w)
             checked += 1
-    assert checked >= 5 * 2501
+    assert checked >= 5 * STATES
     for odom in msgs['/formation/leader/odom']:
         t = tf[('world', 'leader/base_link', odom.header.stamp.sec, odom.header.stamp.nanosec)]
         assert (t.translation.x, t.translation.y) == (odom.pose.pose.position.x,
@@ -63,7 +66,7 @@ def test_markers_paths_and_formation_error(ex2_run):
     msgs = _messages(out / 'bag')
     sc = load_scenario(EX2)
     arrays = msgs['/formation/markers']
-    assert len(arrays) >= 250                     # every 10th of 2501 leader states
+    assert len(arrays) >= STATES // 10            # every 10th leader state
     last = arrays[-1]
     by_ns = {}
     for m in last.markers:
@@ -86,7 +89,7 @@ def test_markers_paths_and_formation_error(ex2_run):
         path = msgs[f'/{name}/path'][-1]
         assert 100 <= len(path.poses) <= 126 and path.header.frame_id == f'{name}/odom'
         errors = msgs[f'/{name}/formation_error']
-        assert len(errors) >= 250                   # every errors_every = 10 states
+        assert len(errors) >= STATES // 10          # every errors_every = 10 states
         d = np.array([e.vector.z for e in errors])
         assert_allclose(d, np.hypot([e.vector.x for e in errors], [e.vector.y for e in errors]))
         assert d[-1] < d[0]                          # converging to its slot

@@ -12,7 +12,7 @@ this run), where the leader replans from the reference's state then
 from __future__ import annotations
 
 import math
-from typing import Callable, List, NamedTuple, Optional, Tuple
+from typing import Callable, List, NamedTuple, Optional, Tuple, Union
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PoseStamped
@@ -29,6 +29,11 @@ from formation_control.nodes.plumbing.qos import GOAL_QOS
 MAX_WAIT_STEPS = 10_000_000
 #: Most poses of one goal path.
 MAX_GOALS = 10_000
+
+
+def _stamp(msg: Union[PoseStamped, Path]) -> int:
+    """The header stamp of a goal message [ns]."""
+    return to_ns(msg.header.stamp.sec, msg.header.stamp.nanosec)
 
 
 class PendingGoals(NamedTuple):
@@ -60,7 +65,7 @@ class LiveGoals:
 
     def _on_pose(self, msg: PoseStamped) -> None:
         p = msg.pose.position
-        self._offer(msg.header, [(p.x, p.y)], [msg.header.frame_id], GOAL_POSE_TOPIC)
+        self._offer(_stamp(msg), [(p.x, p.y)], [msg.header.frame_id], GOAL_POSE_TOPIC)
 
     def _on_path(self, msg: Path) -> None:
         if not msg.poses:
@@ -70,12 +75,12 @@ class LiveGoals:
             self.refuse(f'{GOAL_PATH_TOPIC}: {len(msg.poses)} poses, at most {MAX_GOALS}')
             return
         frames = [p.header.frame_id or msg.header.frame_id for p in msg.poses]
-        self._offer(msg.header, [(p.pose.position.x, p.pose.position.y) for p in msg.poses],
+        self._offer(_stamp(msg), [(p.pose.position.x, p.pose.position.y) for p in msg.poses],
                     [msg.header.frame_id] + frames, GOAL_PATH_TOPIC)
 
-    def _offer(self, header: object, goals: List[Tuple[float, float]], frames: List[str],
+    def _offer(self, stamp: int, goals: List[Tuple[float, float]], frames: List[str],
                source: str) -> None:
-        stamp = to_ns(header.stamp.sec, header.stamp.nanosec)      # type: ignore[attr-defined]
+        """Goals [m] stamped ``stamp`` [ns] in ``frames``, from topic ``source``."""
         wrong = next((f for f in frames if f and frame_name(f) != self.world), None)
         if wrong is not None:
             self.refuse(f'{source}: a goal in frame {wrong!r}, not the world frame '
