@@ -130,16 +130,17 @@ def domain_env():
 
 def lockstep_runs(domain_env, tmp_path_factory, configs):
     """{name: (process, run directory, env)} of LOCKSTEP_SECONDS lockstep runs of ``configs``
-    ({name: config}), all at once, each on its own domain: lockstep results do not depend on
-    timing, so runs that share the machine still equal the offline simulator."""
+    ({name: (config, extra arguments)}), all at once, each on its own domain: lockstep results
+    do not depend on timing, so runs that share the machine still equal the offline
+    simulator."""
     started = {}
-    for name, config in configs.items():
+    for name, (config, extra) in configs.items():
         out = tmp_path_factory.mktemp(name) / 'run'
         env = domain_env()
         started[name] = (subprocess.Popen(
             [str(SCRIPT), str(config), '--out', str(out), '--lockstep', '--duration',
-             str(LOCKSTEP_SECONDS)], env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-            text=True), out, env)
+             str(LOCKSTEP_SECONDS), *extra], env=env, stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE, text=True), out, env)
     runs = {}
     for name, (proc, out, env) in started.items():
         stdout, stderr = proc.communicate(timeout=600)
@@ -150,8 +151,10 @@ def lockstep_runs(domain_env, tmp_path_factory, configs):
 
 @pytest.fixture(scope='session')
 def example_runs(domain_env, tmp_path_factory):
-    """The lockstep runs of Examples 2 and 3, started together."""
-    return lockstep_runs(domain_env, tmp_path_factory, {'ex2': EX2, 'ex3': EX3})
+    """The lockstep runs of Examples 2 and 3, started together (nobody reads Example 2's
+    report: its run is not analysed, the tests analyse its bag themselves)."""
+    return lockstep_runs(domain_env, tmp_path_factory,
+                         {'ex2': (EX2, ['--no-analyze']), 'ex3': (EX3, [])})
 
 
 @pytest.fixture(scope='session')

@@ -331,3 +331,34 @@ def test_a_relay_needs_one_source_and_a_virtual_leader_needs_x_d(ctx, root):
             config, source='/tb0/odom', source_frame='tb0/base_link'))
     with pytest.raises(StartupError, match='trajectory.type is external'):
         VirtualLeader(context=ctx, parameter_overrides=overrides(config))
+
+
+def test_a_neighbour_is_placed_through_its_own_chain(ctx, root):
+    """Collision avoidance with pose_source tf: tb2's odometry (in tb2/odom) is placed in map
+    through its localisation's map -> tb2/odom, as tb1 places itself."""
+    config = root / 'config/external_leader.yaml'
+    ctrl = FollowerController(context=ctx, namespace='/tb1', parameter_overrides=overrides(
+        config, world_frame='map', pose_source='tf', base_frame='tb1/base_footprint',
+        safety__enabled=True, qos_deadline=0.0, qos_liveliness_lease=0.0))
+    node = rclpy.create_node('tb2', context=ctx)
+    odom_pub = node.create_publisher(Odometry, '/tb2/odom', 10)
+    tf_pub = node.create_publisher(TFMessage, '/tf', 100)
+    executor = SingleThreadedExecutor(context=ctx)
+    for n in (ctrl, node):
+        executor.add_node(n)
+    try:
+        assert spin_until(executor, lambda: odom_pub.get_subscription_count() > 0, 10.0)
+        for k in range(5):
+            ns = T0 + k * S // 10
+            tf_pub.publish(TFMessage(transforms=[
+                _transform('map', 'tb2/odom', ns, (2.0, 1.0, math.pi / 2))]))
+            spin_until(executor, lambda: False, 0.05)
+            odom_pub.publish(_odometry('tb2/odom', 'tb2/base_footprint', ns, (1.0, 0.0, 0.0)))
+            spin_until(executor, lambda: False, 0.05)
+        rows, count = ctrl.neighbours.newest(T0 + 4 * S // 10)
+    finally:
+        destroy(executor, (ctrl, node))
+    assert count == 1
+    # 1 m ahead along tb2/odom's x, which is map's +y: (2, 2), facing +y
+    assert abs(rows[0][0] - 2.0) < 1e-9 and abs(rows[0][1] - 2.0) < 1e-9
+    assert ctrl.refused['neighbours'] == 0
