@@ -228,6 +228,13 @@ def main(argv: Optional[List[str]] = None) -> int:
         out = json_ready(report.to_dict())
         if transient is not None:
             out['simulated'] = json_ready(transient)
+        if scenario.trajectory.type == 'goals':
+            from formation_control.core.reference.trajectory import make_trajectory
+            plan = make_trajectory(scenario.trajectory)
+            out['plan'] = {'goals': [list(g) for g in scenario.trajectory.goals],
+                           'length': getattr(plan, 'length', 0.0), 'duration': plan.period,
+                           'notes': list(getattr(plan, 'notes', [])),
+                           'problem': getattr(plan, 'problem', None)}
         out['slot_spacing'] = {'required': spacing.need,
                                'safety_enabled': scenario.barrier.enabled,
                                'fails': bool(spacing.close) and spacing.fails,

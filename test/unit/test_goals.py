@@ -144,3 +144,11 @@ def test_simulate_follows_the_goals(root, tmp_path):
     rows = [r for r in csv.DictReader(open(tmp_path / 'trajectory.csv')) if r['robot'] == 'leader']
     last = rows[-1]
     assert math.hypot(float(last['x']) - 4.0, float(last['y']) - 14.0) < 0.05
+
+
+def test_check_formation_json_carries_the_plan(root):
+    import json
+    result = run_in_process('check_formation', root / 'config/goals_pentagon.yaml', '--json')
+    plan = json.loads(result.stdout)['plan']
+    assert plan['goals'] == [[12.0, 0.0], [16.0, 10.0], [4.0, 14.0]]
+    assert plan['problem'] is None and plan['duration'] > 100.0 and plan['length'] > 38.0
