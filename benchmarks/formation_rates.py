@@ -6,7 +6,9 @@
                                          [--per-node-all]
 
 Runs scripts/run_formation.sh (each run on its own DDS domain) and prints:
-- lockstep, Example 2: real-time factor with one process per node and with every node in one
+- lockstep, Example 2: first the floor (benchmarks/floor.py: rclpy carrying Example 2's own
+  message pattern with no work, one process, measured in this run), then every real-time
+  factor with its ratio to that floor; with one process per node and with every node in one
   process, per rclpy executor (single-threaded, multi-threaded, the C++ events executor); the
   first line (process per node, single-threaded: what the nodes did before the events
   executor) is the baseline of the ratios; and a ground station process (leader, checker,
@@ -163,9 +165,15 @@ def main() -> None:
     results: Dict[str, object] = {}
     with tempfile.TemporaryDirectory() as tmp:
         if not args.skip_lockstep:
-            print(f'lockstep, Example 2, {args.lockstep_seconds:g} s simulated; real-time '
-                  'factor per way of publishing' + (' (bytes / objects)' if len(ways) > 1
-                                                    else ''))
+            sys.path.insert(0, str(ROOT / 'benchmarks'))
+            from floor import floor_factor
+            floor = floor_factor(args.lockstep_seconds, 5, True)
+            results['lockstep floor'] = floor
+            print(f'lockstep, Example 2, {args.lockstep_seconds:g} s simulated; the floor '
+                  f'(floor.py: the same messages, no work, one process): {floor:.2f}x real '
+                  'time; real-time factor per way of publishing' + (
+                      ' (bytes / objects)' if len(ways) > 1 else '') + ', [its ratio to the '
+                  'floor]')
             layouts = [('process per node, events', ('--executor', 'events')),
                        ('one process, events', ('--single-process', '--executor', 'events')),
                        ('ground station + 2 robot processes, events',
@@ -186,7 +194,8 @@ def main() -> None:
                     log = out / 'logs' / ('formation.log' if single else 'lockstep_clock.log')
                     factors[way] = rtf(log)
                 results[f'lockstep {label}'] = factors
-                line = ', '.join(f'{way} {f:5.2f}' for way, f in factors.items())
+                line = ', '.join(f'{way} {f:5.2f} [{f / floor:4.2f}]'
+                                 for way, f in factors.items())
                 ratio = (f'  ({factors["bytes"] / factors["objects"]:4.2f}x)'
                          if len(factors) > 1 else '')
                 print(f'  {label:44s} {line}{ratio}', flush=True)

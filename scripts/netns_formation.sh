@@ -2,7 +2,7 @@
 # Hosts apart: the formation across network namespaces joined by veth, with random packet loss.
 #
 #   scripts/netns_formation.sh [CONFIG] [--hosts N] [--loss P] [--duration S] [--out DIR]
-#                              [--baseline] [--settle S] [--keep-namespaces]
+#                              [--baseline] [--settle S] [--no-plots] [--keep-namespaces]
 #
 # Needs root and iproute2; --loss > 0 also needs iptables (Debian package `iptables`).
 # Makes the namespaces fc<pid>-sw (a bridge, the "switch"), fc<pid>-gs (the ground station: virtual
@@ -16,8 +16,9 @@
 # Runs realtime for the duration (default 30 s), writes DIR/<run>/{bag,checker_summary.json,
 # report,logs}. With --baseline (the default when --loss > 0) it first runs the same formation
 # lossless and then compares the two bags with `analyze --baseline` (|D_loss - D_lossless| after
-# settling against 2 b_D). Exit codes: 0 ok, 1 a run or the comparison failed, 2 bad usage,
-# 77 cannot run here (not root, no `ip netns`, no iptables); the reason is printed.
+# settling against 2 b_D; --no-plots: the reports without their figures). Exit codes: 0 ok,
+# 1 a run or the comparison failed, 2 bad usage, 77 cannot run here (not root, no `ip netns`,
+# no iptables); the reason is printed.
 set -uo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 CONFIG="$ROOT/config/example2_pentagon.yaml"
@@ -27,8 +28,9 @@ DURATION=30
 OUT=""
 BASELINE=auto
 SETTLE=""
+PLOTS=1
 KEEP=0
-usage() { sed -n '2,20p' "${BASH_SOURCE[0]}" | sed 's/^# \{0,1\}//'; }
+usage() { sed -n '2,21p' "${BASH_SOURCE[0]}" | sed 's/^# \{0,1\}//'; }
 while [ $# -gt 0 ]; do
     case "$1" in
         --hosts) HOSTS="${2:?--hosts needs a number}"; shift ;;
@@ -38,6 +40,7 @@ while [ $# -gt 0 ]; do
         --baseline) BASELINE=1 ;;
         --no-baseline) BASELINE=0 ;;
         --settle) SETTLE="${2:?--settle needs seconds}"; shift ;;
+        --no-plots) PLOTS=0 ;;
         --keep-namespaces) KEEP=1 ;;
         -h|--help) usage; exit 0 ;;
         -*) echo "netns_formation.sh: unknown option $1" >&2; usage >&2; exit 2 ;;
@@ -237,6 +240,7 @@ fi
 for run in "${RUNS[@]}"; do
     [ -d "$OUT/$run/bag" ] || { echo "netns_formation: [$run] no bag written" >&2; STATUS=1; continue; }
     ARGS=("$OUT/$run/bag" --config "$CONFIG" --out "$OUT/$run/report")
+    [ "$PLOTS" = 1 ] || ARGS+=(--no-plots)
     if [ "$run" != lossless ] && [ "$BASELINE" = 1 ]; then
         ARGS+=(--baseline "$OUT/lossless/bag")
         [ -n "$SETTLE" ] && ARGS+=(--settle "$SETTLE")

@@ -2,14 +2,15 @@
 # The main job: run the formation as one process per node, started with `ros2 run`.
 #
 #   scripts/run_formation.sh [CONFIG] [--lockstep] [--duration S] [--out DIR]
-#                            [--no-record] [--no-analyze] [--timeout S]
+#                            [--no-record] [--no-analyze] [--no-plots] [--timeout S]
 #                            [--single-process | --processes N] [--executor events|single|multi]
 #                            [--foxglove [PORT]] [--force] [-p NAME:=VALUE ...]
 #
 # CONFIG defaults to config/example2_pentagon.yaml (Example 2). Starts the checker, the recorder,
 # the virtual leader, one robot_sim + follower_controller per follower (namespace /<name>), and in
 # lockstep the lockstep_clock; all logs go to DIR/logs. Stops everything cleanly on Ctrl-C or at
-# the end of the duration, then analyses the bag (DIR/report). Exits non-zero if a node died or
+# the end of the duration, then analyses the bag (DIR/report; --no-plots: metrics and report
+# without the figures, several seconds less). Exits non-zero if a node died or
 # failed. Sets up on first use. --single-process runs every node in one process instead
 # (executable `formation`): cheaper with many followers on few cores. --processes N runs a ground
 # station process (leader, checker, recorder) and N robot processes sharing the followers, as on
@@ -24,7 +25,7 @@
 set -uo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 for arg in "$@"; do
-    case "$arg" in -h|--help) sed -n '2,20p' "${BASH_SOURCE[0]}" | sed 's/^# \{0,1\}//'; exit 0 ;;
+    case "$arg" in -h|--help) sed -n '2,21p' "${BASH_SOURCE[0]}" | sed 's/^# \{0,1\}//'; exit 0 ;;
     esac
 done
 "$ROOT/scripts/setup.sh" || exit 1

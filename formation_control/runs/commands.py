@@ -128,8 +128,8 @@ def finish(argv: List[str]) -> int:
     for flag, value in zip(rest[::2], rest[1::2]):
         (codes if flag == '--exit' else failures).append(value)
     end = verdict.RunEnd(Path(out), stepped == '1', [f for f in followers.split(',') if f],
-                         record == '1', analyze == '1', interrupted == '1',
-                         verdict.parse_exit_codes(codes), failures)
+                         record == '1', analyze in ('1', '2'), interrupted == '1',
+                         verdict.parse_exit_codes(codes), failures, plots=analyze != '2')
     return verdict.finish(end)
 
 

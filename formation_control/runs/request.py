@@ -31,6 +31,7 @@ class RunRequest:
     out: Optional[Path] = None
     record: bool = True
     analyze: bool = True
+    plots: bool = True                        # the report's figures (--no-plots: none)
     timeout: Optional[float] = None           # [s] of wall time; None: max(120, 20 duration)
     processes: int = 0                        # robot processes beside a ground station
     single: bool = False                      # every node in one process
@@ -82,6 +83,7 @@ def _option(request: RunRequest, argv: List[str], i: int, texts: Dict[str, str])
     arg = argv[i]
     flags = {'--lockstep': ('mode', LOCKSTEP), '--realtime': ('mode', REALTIME),
              '--no-record': ('record', False), '--no-analyze': ('analyze', False),
+             '--no-plots': ('plots', False),
              '--force': ('force', True), '--single-process': ('single', True)}
     if arg in flags:
         setattr(request, *flags[arg])

@@ -34,7 +34,9 @@ def plan_variables(plan: RunPlan) -> Dict[str, Value]:
         'CLOCK_LOG': str(plan.log('lockstep_clock')), 'CHECKER_LOG': str(plan.log('checker')),
         'FINISHERS': list(finishers(plan)), 'LISTENERS': list(LISTENERS),
         'FOLLOWERS': ','.join(plan.followers), 'NODE_COUNT': node_count(plan),
-        'RECORD': int(request.record), 'ANALYZE': int(request.analyze),
+        'RECORD': int(request.record),
+        # 0: no analysis, 1: the report with its figures, 2: without them (--no-plots)
+        'ANALYZE': 0 if not request.analyze else 1 if request.plots else 2,
         'LIVE_VIEW': (f'run_formation: live view: ws://127.0.0.1:{request.foxglove} (Foxglove: '
                       'Open connection -> Foxglove WebSocket; layout: foxglove_layout '
                       f'{request.config.name})' if request.foxglove is not None else ''),

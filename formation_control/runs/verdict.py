@@ -34,6 +34,7 @@ class RunEnd:
     interrupted: bool
     exit_codes: Dict[str, int] = field(default_factory=dict)
     failures: List[str] = field(default_factory=list)      # found by the script already
+    plots: bool = True                                      # the report with its figures
 
 
 def fail(end: RunEnd, reason: str) -> None:
@@ -155,14 +156,16 @@ def report_verdict(end: RunEnd) -> None:
     log_path = end.out / 'logs' / 'analyze.log'
     with open(log_path, 'w') as log:
         done = subprocess.run(['ros2', 'run', 'formation_control', 'analyze',
-                               str(end.out / 'bag'), '--out', str(end.out / 'report')],
+                               str(end.out / 'bag'), '--out', str(end.out / 'report')]
+                              + ([] if end.plots else ['--no-plots']),
                               stdout=log, stderr=subprocess.STDOUT)
     if done.returncode != 0:
         fail(end, f'analyze failed, see {log_path}')
     elif end.failures:
         say(f'report of the failed run in {end.out / "report"}')
     else:
-        say(f'report in {end.out / "report"} (summary.json, report.md, figures)')
+        say(f'report in {end.out / "report"} (summary.json, report.md'
+            + (', figures)' if end.plots else ')'))
 
 
 def last_line(status: int, failures: Sequence[str], checker: str, bag: str) -> str:

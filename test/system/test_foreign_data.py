@@ -24,7 +24,7 @@ def test_a_foreign_nan_odometry_is_ignored_and_the_run_ends_ok(tmp_path):
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain))
     out = tmp_path / 'run'
     proc = subprocess.Popen([str(SCRIPT), str(EX2), '--lockstep', '--duration', '4',
-                             '--single-process', '--out', str(out)], env=env,
+                             '--single-process', '--no-plots', '--out', str(out)], env=env,
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     context = rclpy.Context()
     rclpy.init(context=context, domain_id=domain)

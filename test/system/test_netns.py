@@ -72,7 +72,7 @@ def netns_run(tmp_path_factory):
     env = dict(os.environ, ROS_DOMAIN_ID='231')
     before = _namespaces()
     proc = subprocess.run([str(SCRIPT), str(config), '--hosts', '2', '--loss', '0.1',
-                           '--duration', str(DURATION), '--out', str(out)],
+                           '--duration', str(DURATION), '--out', str(out), '--no-plots'],
                           env=env, capture_output=True, text=True, timeout=600)
     return proc, out, before
 

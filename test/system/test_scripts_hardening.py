@@ -78,7 +78,7 @@ def test_two_runs_at_once_are_isolated_and_both_equal_the_offline_simulator(env,
     config = _named_config(tmp_path, ['r1', 'alpha', 'tb1', 'Bot_4', 'x5'])
     outs = [tmp_path / "run #1 $HOME 'a'", tmp_path / 'run "2" b']
     procs = [subprocess.Popen([str(SCRIPT), str(config), '--lockstep', '--duration', '4',
-                               '--out', str(out)], env=env, stdout=subprocess.PIPE,
+                               '--out', str(out), '--no-analyze'], env=env, stdout=subprocess.PIPE,
                               stderr=subprocess.STDOUT, text=True) for out in outs]
     outputs = [p.communicate(timeout=600)[0] for p in procs]
     domains = []

@@ -243,7 +243,7 @@ REALTIME_SECONDS = 9
 def _realtime_example2_close_to_offline(env, out, *extra):
     """A REALTIME_SECONDS realtime run of Example 2: no violation, D within 5 cm of the offline
     simulator at the same stamps. Returns analyze's summary."""
-    proc = run_script(env, EX2, out, '--duration', str(REALTIME_SECONDS), *extra)
+    proc = run_script(env, EX2, out, '--duration', str(REALTIME_SECONDS), '--no-plots', *extra)
     assert proc.returncode == 0, proc.stdout + proc.stderr
     report = json.loads((out / 'report' / 'summary.json').read_text())
     deviations = {n: r['max_D_deviation_from_offline'] for n, r in report['robots'].items()

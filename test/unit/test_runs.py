@@ -213,3 +213,20 @@ def test_netns_helpers():
     ok, lines = netns.run_verdict(checker, report, ['a'], 'lossy')
     assert not ok and lines[0] == 'netns_formation: [lossy] the recorder did not see a'
     assert lines[-1].endswith('(limit 0.9000 m = 2 b_D): ok')
+
+
+def test_no_plots_reaches_analyze(tmp_path, monkeypatch):
+    """--no-plots: the script's ANALYZE is 2 and the verdict runs analyze --no-plots."""
+    from formation_control.runs import commands, verdict
+    assert parse([EX2, '--no-plots'], ROOT).plots is False
+    assert plan_variables(_plan(['--no-plots']))['ANALYZE'] == 2
+    assert plan_variables(_plan([]))['ANALYZE'] == 1
+    assert plan_variables(_plan(['--no-analyze']))['ANALYZE'] == 0
+    (tmp_path / 'bag').mkdir()
+    (tmp_path / 'logs').mkdir()
+    calls = []
+    monkeypatch.setattr(verdict.subprocess, 'run', lambda argv, **_: calls.append(argv) or
+                        subprocess.CompletedProcess(argv, 0))
+    monkeypatch.setattr(verdict, 'finish', verdict.report_verdict)
+    commands.finish([str(tmp_path), '1', 'robot1', '1', '2', '0'])
+    assert calls and calls[0][-1] == '--no-plots'
