@@ -77,6 +77,8 @@ class FollowerController(Node):
         # one pose stream per input, whoever else publishes on the topic
         self.inputs = PoseInputs(self.name, robot.v_max, robot.omega_max, self.log, self.info)
         self.refused = self.inputs.refused             # messages not used, per input
+        if not self.mode.stepped:
+            self.inputs.unplaced_own = 'commanding zero until the chain is whole again'
         odom_topic = self.resolve_topic_name('odom')
         self.inputs.add('leader', 'leader', 'leader pose',
                         partial(self.count_publishers, LEADER_POSE_TOPIC))

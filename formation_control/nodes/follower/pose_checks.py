@@ -53,6 +53,8 @@ class PoseInputs:
         self.refused = {'leader': 0, 'own': 0, 'neighbours': 0}
         #: the last refusal was of a good pose with no transform into the world frame
         self.unplaced = False
+        #: what the follower does while its own pose cannot be placed (said in the log line)
+        self.unplaced_own = 'not used until the chain is whole again'
 
     def add(self, key: str, counter: str, what: str, publisher_count: Callable[[], int]) -> None:
         """An input ``key`` (its refusals counted in ``refused[counter]``, called ``what`` in
@@ -76,7 +78,8 @@ class PoseInputs:
             except TransformUnavailable as exc:     # pose_source tf: no chain at the stamp
                 self.unplaced = True
                 self._refuse(key, received, f'not placed in the world frame: {exc}',
-                             'not used until the chain is whole again')
+                             self.unplaced_own if key == 'own'
+                             else 'not used until the chain is whole again')
                 return None
             verdict = self.gates[key].offer(pose, stamp, self.inputs[key].publisher_count)
             if verdict.taken:
