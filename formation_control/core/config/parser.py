@@ -418,31 +418,29 @@ def _trajectory(params: Mapping[str, Any]) -> TrajectoryParams:
         fields['period'] = _number('trajectory.period', _get(params, 'trajectory.period', True))
     if kind == 'waypoints':
         flat = _numbers('trajectory.waypoints', _get(params, 'trajectory.waypoints', True))
-        if len(flat) % 2:
-            raise ParameterError('trajectory.waypoints', list(flat),
-                                 'must be a flat list [x1, y1, x2, y2, ...]')
-        if len(flat) > 2 * MAX_WAYPOINTS:
-            raise ParameterError('trajectory.waypoints', f'{len(flat) // 2} points',
-                                 f'at most {MAX_WAYPOINTS} points')
-        fields['waypoints'] = tuple((flat[i], flat[i + 1]) for i in range(0, len(flat), 2))
+        fields['waypoints'] = _points('trajectory.waypoints', flat, 'points')
         if _collinear(fields['waypoints']):
             raise ParameterError('trajectory.waypoints', list(flat), 'all points lie on one '
                                  'line: a closed path through them turns back on itself')
         fields['speed'] = _number('trajectory.speed', _get(params, 'trajectory.speed', True))
     if kind == 'goals':
         flat = _numbers('trajectory.goals', _get(params, 'trajectory.goals') or [])
-        if len(flat) % 2:
-            raise ParameterError('trajectory.goals', list(flat),
-                                 'must be a flat list [x1, y1, x2, y2, ...]')
-        if len(flat) > 2 * MAX_WAYPOINTS:
-            raise ParameterError('trajectory.goals', f'{len(flat) // 2} goals',
-                                 f'at most {MAX_WAYPOINTS} goals')
-        fields['goals'] = tuple((flat[i], flat[i + 1]) for i in range(0, len(flat), 2))
+        fields['goals'] = _points('trajectory.goals', flat, 'goals')
         fields['speed'] = _number('trajectory.speed', _get(params, 'trajectory.speed', True))
     if kind == 'external':
         for key in ('max_speed', 'min_turn_radius'):
             fields[key] = _number(f'trajectory.{key}', _get(params, f'trajectory.{key}', True))
     return TrajectoryParams(**fields)
+
+
+def _points(name: str, flat: Sequence[float], what: str) -> Tuple[Tuple[float, float], ...]:
+    """A flat [x1, y1, x2, y2, ...] list [m] of parameter ``name`` as (x, y) pairs, at most
+    MAX_WAYPOINTS of them (``what`` they are, in the refusal)."""
+    if len(flat) % 2:
+        raise ParameterError(name, list(flat), 'must be a flat list [x1, y1, x2, y2, ...]')
+    if len(flat) > 2 * MAX_WAYPOINTS:
+        raise ParameterError(name, f'{len(flat) // 2} {what}', f'at most {MAX_WAYPOINTS} {what}')
+    return tuple((flat[i], flat[i + 1]) for i in range(0, len(flat), 2))
 
 
 def _with_plan(trajectory: TrajectoryParams, robot: RobotParams, controller: ControllerParams,

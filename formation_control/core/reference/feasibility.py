@@ -401,13 +401,20 @@ class _Reference(NamedTuple):
 
 
 def _sampled_reference(params: TrajectoryParams, tau: float) -> _Reference:
-    """A trajectory x_d: its profile, each slot checked along one lap."""
-    profile = reference_profile(params, tau)
+    """A trajectory x_d: its profile (kept), each slot checked along one lap (kept)."""
+    return _profile_reference(
+        reference_profile(params, tau), tau,
+        lambda name, slot, v_max, rate: _slot_check(params, tau, name, slot, v_max, rate))
+
+
+def _profile_reference(profile: ReferenceProfile, tau: float,
+                       slot_check: Callable[[str, Slot, float, float], SlotCheck]
+                       ) -> _Reference:
+    """The :class:`_Reference` of a sampled ``profile`` with its ``slot_check``."""
     trajectory = profile.trajectory
     x0, y0 = (float(v) for v in trajectory.position(0.0))
     return _Reference(
-        profile.v_sup, profile.t_v_sup, profile.r_min, profile.t_r_min, (x0, y0),
-        lambda name, slot, v_max, rate: _slot_check(params, tau, name, slot, v_max, rate),
+        profile.v_sup, profile.t_v_sup, profile.r_min, profile.t_r_min, (x0, y0), slot_check,
         lambda size: _crossings(trajectory, profile.crossing_t, profile.crossing_rho, size,
                                 tau),
         trajectory.period)
@@ -432,15 +439,11 @@ def _envelope_reference(params: TrajectoryParams) -> _Reference:
 
 
 def _planned_reference(trajectory: Trajectory, tau: float) -> _Reference:
-    """A reference planned while the leader runs (not kept)."""
+    """A reference planned while the leader runs (nothing kept)."""
     profile = profile_of(trajectory, tau)
-    x0, y0 = (float(v) for v in trajectory.position(0.0))
-    return _Reference(
-        profile.v_sup, profile.t_v_sup, profile.r_min, profile.t_r_min, (x0, y0),
-        lambda name, slot, v_max, rate: _check_slot(profile.lap, name, slot, v_max, rate, tau),
-        lambda size: _crossings(trajectory, profile.crossing_t, profile.crossing_rho, size,
-                                tau),
-        trajectory.period)
+    return _profile_reference(
+        profile, tau,
+        lambda name, slot, v_max, rate: _check_slot(profile.lap, name, slot, v_max, rate, tau))
 
 
 def check_scenario(scenario: Scenario,
