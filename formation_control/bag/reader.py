@@ -32,8 +32,8 @@ from rosbags.typesys.store import Typestore
 
 from formation_control.core.inputs.received import pose_problem, stamp_problem
 from formation_control.core.inputs.stamps import NS_PER_S, stamp_seconds, to_ns, yaw_of
-from formation_control.core.inputs.tf_buffer import (robot_frame, transform_of, Transform,
-                                                     TransformBuffer, TransformUnavailable)
+from formation_control.core.inputs.tf_buffer import (robot_frame, TransformBuffer,
+                                                     TransformUnavailable)
 from formation_control.bag.schemas import typestore
 
 MCAP_MAGIC = b'\x89MCAP0\r\n'
@@ -517,22 +517,16 @@ class _Placer:
         self.buffer = TransformBuffer()
         self.timeout_ns = int(round(placement.transform_timeout * NS_PER_S))
 
-    def take(self, msg: Any, static: bool) -> None:
-        for tf in msg.transforms:
-            t, r = tf.transform.translation, tf.transform.rotation
-            value = transform_of(t.x, t.y, t.z, r.x, r.y, r.z, r.w)
-            stamp = to_ns(int(tf.header.stamp.sec), int(tf.header.stamp.nanosec))
-            if value is not None and stamp >= 0:
-                self.buffer.add(tf.header.frame_id, tf.child_frame_id, stamp, value, static)
+    def take(self, msg: Any, static: bool) -> List[str]:
+        """A recorded TFMessage into the tree; why each transform it refused was (the live
+        nodes refuse the same)."""
+        return self.buffer.add_message(msg.transforms, static)[1]
 
     def place(self, robot: str, msg: Any, x: float, y: float, yaw: float) -> Tuple[
             float, float, float]:
         """The robot's pose in the world frame (raises TransformUnavailable)."""
         stamp = to_ns(int(msg.header.stamp.sec), int(msg.header.stamp.nanosec))
-        odom, child = msg.header.frame_id.lstrip('/'), msg.child_frame_id.lstrip('/')
-        edge = self.buffer.edges.get(child)
-        if odom and child and (edge is None or (edge.parent == odom and not edge.static)):
-            self.buffer.add(odom, child, stamp, Transform.planar(x, y, yaw))
+        self.buffer.add_odometry(msg.header.frame_id, msg.child_frame_id, stamp, x, y, yaw)
         frame = robot_frame(self.placement.base_frame, robot)
         return self.buffer.lookup(self.placement.world_frame, frame, stamp,
                                   self.timeout_ns).pose()
@@ -762,7 +756,9 @@ def _take_transforms(tracks: _Tracks, store: Typestore, m: RawMessage,
         why = f'of type {m.msgtype}, not tf2_msgs/msg/TFMessage'
     if why is None:
         try:
-            tracks.placer.take(deserialize(store, m.data, m.msgtype), m.topic == '/tf_static')
+            for problem in tracks.placer.take(deserialize(store, m.data, m.msgtype),
+                                              m.topic == '/tf_static'):
+                tracks.refuse(m.topic, f'transform refused: {problem}')
         except Exception:  # noqa: BLE001 - one corrupt message: counted, the rest read
             why = 'undecodable'
     if why is not None:

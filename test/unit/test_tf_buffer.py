@@ -136,3 +136,35 @@ def test_a_frame_pattern_names_each_robots_frame():
     assert robot_frame('tb1/base_footprint', 'tb2', own='tb1') == 'tb2/base_footprint'
     assert robot_frame('/base_footprint', 'tb1', own='tb1') == 'base_footprint'
     assert robot_frame('base_footprint', 'alpha') == 'alpha/base_footprint'
+
+
+def _tf_message_transform(parent, child, sec, x, qw=1.0):
+    from types import SimpleNamespace as NS
+    return NS(header=NS(frame_id=parent, stamp=NS(sec=sec, nanosec=0)), child_frame_id=child,
+              transform=NS(translation=NS(x=x, y=0.0, z=0.0),
+                           rotation=NS(x=0.0, y=0.0, z=0.0, w=qw)))
+
+
+def test_a_tf_message_is_taken_transform_by_transform():
+    tf = TransformBuffer()
+    taken, problems = tf.add_message([_tf_message_transform('map', 'odom', 1, 1.0),
+                                      _tf_message_transform('map', 'bad', 1, math.nan),
+                                      _tf_message_transform('map', 'zero', 1, 0.0, qw=0.0),
+                                      _tf_message_transform('map', 'early', -1, 0.0)])
+    assert taken == [('odom', S)] and len(problems) == 3
+    assert tf.add_message([_tf_message_transform('/map', 'base', 0, 0.0)], static=True) == (
+        [], [])
+
+
+def test_odometry_joins_the_tree_unless_tf_says_otherwise():
+    tf = TransformBuffer()
+    tf.add_odometry('tb1/odom', 'tb1/base_footprint', S, 1.0, 0.0, 0.0)
+    assert tf.edges['tb1/base_footprint'].parent == 'tb1/odom'
+    tf.add('other', 'tb1/base_footprint', 2 * S, IDENTITY)          # /tf: another parent
+    tf.add_odometry('tb1/odom', 'tb1/base_footprint', 3 * S, 5.0, 0.0, 0.0)
+    assert tf.edges['tb1/base_footprint'].parent == 'other'
+    tf.add('tb1/odom', 'fixed', 0, IDENTITY, static=True)
+    tf.add_odometry('tb1/odom', 'fixed', S, 5.0, 0.0, 0.0)
+    assert tf.edges['fixed'].static and tf.edges['fixed'].values == [IDENTITY]
+    tf.add_odometry('', 'nameless', S, 0.0, 0.0, 0.0)
+    assert 'nameless' not in tf.edges

@@ -14,7 +14,7 @@ from __future__ import annotations
 import bisect
 import math
 from dataclasses import dataclass, field
-from typing import Dict, List, NamedTuple, Optional, Tuple
+from typing import Any, Dict, Iterable, List, NamedTuple, Optional, Tuple
 
 from formation_control.core.pose import Pose
 from formation_control.core.inputs.stamps import NS_PER_S, yaw_of, yaw_quaternion
@@ -186,6 +186,38 @@ class TransformBuffer:
             edge = self.edges[child] = Edge(parent, static)
         edge.add(stamp, value)
         return None
+
+    def add_message(self, transforms: Iterable[Any], static: bool = False) -> Tuple[
+            List[Tuple[str, int]], List[str]]:
+        """The transforms of a tf2_msgs/TFMessage (rclpy's or a bag reader's: anything with
+        its fields); returns the (child frame, stamp [ns]) of the dynamic ones taken, and why
+        each other was not (a field not finite, a rotation no unit quaternion, a negative
+        stamp, a loop, a frame without a name)."""
+        taken: List[Tuple[str, int]] = []
+        problems: List[str] = []
+        for tf in transforms:
+            t, r = tf.transform.translation, tf.transform.rotation
+            value = transform_of(t.x, t.y, t.z, r.x, r.y, r.z, r.w)
+            stamp = int(tf.header.stamp.sec) * NS_PER_S + int(tf.header.stamp.nanosec)
+            problem = ('a field is not finite or the rotation is no unit quaternion'
+                       if value is None else 'negative stamp' if stamp < 0 else
+                       self.add(tf.header.frame_id, tf.child_frame_id, stamp, value, static))
+            if problem is not None:
+                problems.append(problem)
+            elif not static:
+                taken.append((frame_name(tf.child_frame_id), stamp))
+        return taken, problems
+
+    def add_odometry(self, parent: str, child: str, stamp: int, x: float, y: float,
+                     yaw: float) -> None:
+        """An odometry message (pose x, y [m], yaw [rad] of ``child`` in ``parent`` at
+        ``stamp`` [ns]) as a sample of that edge, so a chain through it is exact at its stamp
+        even when the robot's /tf of it comes later; not where /tf gives ``child`` another
+        parent or a static transform (/tf is the robot's word)."""
+        parent, child = frame_name(parent), frame_name(child)
+        edge = self.edges.get(child)
+        if parent and child and (edge is None or (edge.parent == parent and not edge.static)):
+            self.add(parent, child, stamp, Transform.planar(x, y, yaw))
 
     def _ancestors(self, frame: str) -> List[str]:
         """``frame`` and its parents up to the root of its tree."""

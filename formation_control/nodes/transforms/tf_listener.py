@@ -23,10 +23,8 @@ from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from tf2_msgs.msg import TFMessage
 
-from formation_control.core.inputs.received import stamp_problem
-from formation_control.core.inputs.stamps import NS_PER_S, to_ns
-from formation_control.core.inputs.tf_buffer import (frame_name, transform_of, Transform,
-                                                     TransformBuffer)
+from formation_control.core.inputs.stamps import NS_PER_S
+from formation_control.core.inputs.tf_buffer import frame_name, TransformBuffer
 from formation_control.core.pose import Pose
 from formation_control.nodes.plumbing.visuals import (TF_STATIC_LISTEN_QOS, TF_STATIC_TOPIC,
                                                       TF_TOPIC)
@@ -56,20 +54,9 @@ class TfListener:
                                  TF_STATIC_LISTEN_QOS)
 
     def _on_tf(self, static: bool, msg: TFMessage) -> None:
-        taken = []
-        for tf in msg.transforms:
-            t, r = tf.transform.translation, tf.transform.rotation
-            value = transform_of(t.x, t.y, t.z, r.x, r.y, r.z, r.w)
-            stamp = to_ns(tf.header.stamp.sec, tf.header.stamp.nanosec)
-            problem = ('a field is not finite or the rotation is no unit quaternion'
-                       if value is None else stamp_problem(stamp))
-            if problem is None and value is not None:
-                problem = self.buffer.add(tf.header.frame_id, tf.child_frame_id, stamp, value,
-                                          static)
-            if problem is not None:
-                self.refused[problem] = self.refused.get(problem, 0) + 1
-            elif not static:
-                taken.append((frame_name(tf.child_frame_id), stamp))
+        taken, problems = self.buffer.add_message(msg.transforms, static)
+        for problem in problems:
+            self.refused[problem] = self.refused.get(problem, 0) + 1
         if taken and self.on_transforms is not None:
             self.on_transforms(taken)
 
@@ -90,8 +77,5 @@ class TfListener:
         """The pose of ``base_frame`` in the world frame at ``stamp`` [ns], the odometry (x, y
         [m], yaw [rad] of ``child_frame`` in ``odom_frame``) taken into the tree first.
         Raises TransformUnavailable."""
-        edge = self.buffer.edges.get(frame_name(child_frame))
-        if odom_frame and child_frame and (edge is None or (
-                edge.parent == frame_name(odom_frame) and not edge.static)):
-            self.buffer.add(odom_frame, child_frame, stamp, Transform.planar(x, y, yaw))
+        self.buffer.add_odometry(odom_frame, child_frame, stamp, x, y, yaw)
         return self.pose(base_frame, stamp)
