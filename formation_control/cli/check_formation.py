@@ -22,7 +22,7 @@ import argparse
 import json
 import math
 import sys
-from typing import Any, Dict, List, NamedTuple, Optional, Tuple
+from typing import Any, Dict, List, NamedTuple, Optional, Tuple, TYPE_CHECKING
 
 from formation_control.cli.common import OVERRIDE_HELP, fail, load_or_exit
 from formation_control.core.config.errors import ParameterError
@@ -30,6 +30,9 @@ from formation_control.core.config.json_ready import json_ready
 from formation_control.core.reference.feasibility import FeasibilityReport, check_scenario
 from formation_control.core.config.scenario import Scenario
 from formation_control.core.control.separation import slot_spacing
+
+if TYPE_CHECKING:
+    from formation_control.core.reference.goals import GoalPath
 
 
 def _verdict(ok: bool) -> str:
@@ -127,20 +130,27 @@ def _reference_line(scenario: Scenario, report: FeasibilityReport) -> str:
     return line
 
 
-def plan_lines(scenario: Scenario) -> List[str]:
-    """What the planner made of a goal list: its length, its time, what it changed."""
+def goal_plan(scenario: Scenario) -> 'GoalPath':
+    """The plan of a goal list (made once: make_trajectory keeps it)."""
+    from formation_control.core.reference.goals import GoalPath
     from formation_control.core.reference.trajectory import make_trajectory
     plan = make_trajectory(scenario.trajectory)
+    assert isinstance(plan, GoalPath)
+    return plan
+
+
+def plan_lines(scenario: Scenario) -> List[str]:
+    """What the planner made of a goal list: its length, its time, what it changed."""
+    plan = goal_plan(scenario)
     goals = len(scenario.trajectory.goals)
     if not goals:
         return ['  plan: no goal: the leader holds its start pose (send one on '
                 '/formation/goal_pose)']
-    lines = [f'  plan: {goals} goal(s), {getattr(plan, "length", 0.0):.4g} m in '
-             f'{plan.period:.4g} s, at rest at the last goal']
-    lines += [f'  plan: {note}' for note in getattr(plan, 'notes', [])]
-    problem = getattr(plan, 'problem', None)
-    if problem:
-        lines.append(f'  plan: cannot be followed: {problem}')
+    lines = [f'  plan: {goals} goal(s), {plan.length:.4g} m in {plan.period:.4g} s, at rest at '
+             'the last goal']
+    lines += [f'  plan: {note}' for note in plan.notes]
+    if plan.problem:
+        lines.append(f'  plan: cannot be followed: {plan.problem}')
     return lines
 
 
@@ -229,12 +239,10 @@ def main(argv: Optional[List[str]] = None) -> int:
         if transient is not None:
             out['simulated'] = json_ready(transient)
         if scenario.trajectory.type == 'goals':
-            from formation_control.core.reference.trajectory import make_trajectory
-            plan = make_trajectory(scenario.trajectory)
+            plan = goal_plan(scenario)
             out['plan'] = {'goals': [list(g) for g in scenario.trajectory.goals],
-                           'length': getattr(plan, 'length', 0.0), 'duration': plan.period,
-                           'notes': list(getattr(plan, 'notes', [])),
-                           'problem': getattr(plan, 'problem', None)}
+                           'length': plan.length, 'duration': plan.period,
+                           'notes': list(plan.notes), 'problem': plan.problem}
         out['slot_spacing'] = {'required': spacing.need,
                                'safety_enabled': scenario.barrier.enabled,
                                'fails': bool(spacing.close) and spacing.fails,

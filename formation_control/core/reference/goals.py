@@ -432,25 +432,25 @@ def _smooth(values: NDArray[np.float64], s: NDArray[np.float64],
 
 
 class Replanned(Trajectory):
-    """A reference replanned while it runs: ``first`` from t = 0, each later plan from the
+    """A goal reference replanned while it runs: ``first`` from t = 0, each later plan from the
     time [s] it was made, as its own t = 0 (its start is where the one before was then:
     position, heading, speed and curvature continue)."""
 
-    def __init__(self, first: Trajectory) -> None:
-        self.pieces: List[Tuple[float, Trajectory]] = [(0.0, first)]
+    def __init__(self, first: GoalPath) -> None:
+        self.pieces: List[Tuple[float, GoalPath]] = [(0.0, first)]
         self.period = first.period
 
     @property
-    def current(self) -> Trajectory:
+    def current(self) -> GoalPath:
         """The plan in force (the newest)."""
         return self.pieces[-1][1]
 
-    def replace_from(self, t: float, plan: Trajectory) -> None:
+    def replace_from(self, t: float, plan: GoalPath) -> None:
         """``plan`` from ``t`` [s] on."""
         self.pieces.append((t, plan))
         self.period = t + plan.period
 
-    def _piece(self, t: float) -> Tuple[float, Trajectory]:
+    def _piece(self, t: float) -> Tuple[float, GoalPath]:
         for start, plan in reversed(self.pieces):
             if t >= start:
                 return start, plan
@@ -483,11 +483,4 @@ class Replanned(Trajectory):
     def state_at(self, t: float) -> Tuple[float, float, float, float, float]:
         """(x, y [m], heading [rad], speed [m/s], curvature [1/m]) at ``t`` [s]."""
         start, plan = self._piece(t)
-        if isinstance(plan, GoalPath):
-            return plan.state_at(t - start)
-        x, y = (float(v) for v in plan.position(t - start))
-        vx, vy = (float(v) for v in plan.velocity(t - start))
-        ax, ay = (float(v) for v in plan.acceleration(t - start))
-        speed = math.hypot(vx, vy)
-        kappa = (vx * ay - vy * ax) / speed ** 3 if speed > 0 else 0.0
-        return x, y, math.atan2(vy, vx), speed, kappa
+        return plan.state_at(t - start)
