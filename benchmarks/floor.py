@@ -1,168 +1,355 @@
 #!/usr/bin/env python3
-"""The floor: what rclpy itself costs to carry the project's lockstep message pattern, with no
-work in the callbacks, and the project's own figure as a ratio to it, measured in one run.
+"""The floor: what rclpy itself costs to carry the project's message pattern, with no work in
+the callbacks, per layout; and the project's own figures as ratios to it, measured in one run.
 
-    python benchmarks/floor.py [--seconds S] [--followers N] [--skip-project]
+    python benchmarks/floor.py [--seconds S] [--followers N] [--repeat R] [--skip-project]
+                               [--layouts L ...] [--compare CHECKOUT] [--pipelined]
+                               [--realtime-followers M] [--tf-every K]
 
-The pattern is Example 2's (N = 5 followers), in one process, on rclpy's events executor, with
-raw CDR bytes: per step of tau = 0.01 s, /clock; the leader's pose, odometry, command and TF;
-each robot's odometry, TF, joint_states and wheel_commands; each follower's command (it answers
-its robot's odometry once the leader pose of that step is in) -- 30 messages for N = 5. A
-recorder-like and a checker-like subscriber on every topic only count. The clock ticks the next
-step once every command of the step is in, as the lockstep clock does. The floor is the
-real-time factor of that (simulated seconds per wall second); the project's figure is the
-lockstep clock's own count of a one-process run of Example 2 (run_formation.sh
---single-process --lockstep), and its ratio to the floor is printed; so is the one-process-
-per-node run's (run_formation.sh --lockstep) to the same floor. Not a test: figures.
+The pattern is Example 2's (N = 5 followers) on rclpy's events executor with raw CDR bytes
+(built once; only the stamp is written per message): per step of tau = 0.01 s, /clock; the
+leader's pose, odometry, command and TF; each robot's odometry, TF, joint_states and
+wheel_commands; each follower's command (sent once its robot's odometry and the leader pose of
+that step are in) -- 30 messages for N = 5. Subscribers per topic as the project has them: a
+recorder-like one on every topic, a checker-like one on every odometry and command, each robot
+on its command, one time source per process on /clock; they only count. The clock ticks the
+next step once the leader pose and every command of the step are in, as the lockstep clock
+does, and every node reads the stamps it gets. Layouts as the project's: every node in one
+process; one process per node (2N + 4 processes); a ground station (clock, leader, recorder,
+checker) with the robots in 2 processes. The floor is the real-time factor of that (simulated
+seconds per wall second). --pipelined: the floors also with robots that step on their own
+command and a leader one step ahead (two hops a step instead of three).
+
+Realtime (--realtime-followers M): M followers on 100 Hz wall-clock timers in one robot process
+(each robot's odometry every step, its TF every K-th, its wheel topics every 10th beyond 10
+followers, as robot_sim; its controller answers every odometry with a command) and a ground
+station (the leader at 100 Hz and the two counting subscribers); the floor is each robot's
+odometry rate.
+
+Every project figure is the same layout run by run_formation.sh (recording), printed with its
+ratio to the floor of its layout and to the one-process floor. With --repeat R every figure is
+measured R times, interleaved, and the median printed. Not a test: figures.
 """
 from __future__ import annotations
 
 import argparse
+import os
 import re
+import signal
+import statistics
+import struct
 import subprocess
 import sys
 import tempfile
 import time
 from pathlib import Path
-from typing import Any, Callable, Dict, List
-
-import rclpy
-from geometry_msgs.msg import PoseStamped, TwistStamped
-from nav_msgs.msg import Odometry
-from rclpy.experimental import EventsExecutor
-from rclpy.qos import QoSProfile, ReliabilityPolicy
-from rclpy.serialization import serialize_message
-from rosgraph_msgs.msg import Clock
-from sensor_msgs.msg import JointState
+from typing import Any, Callable, Dict, List, Optional, Sequence, Set
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
-from tf2_msgs.msg import TFMessage  # noqa: E402
 
 TAU_NS = 10_000_000
+#: lockstep layouts: name -> how the floor's roles and the project's nodes are grouped
+LAYOUTS = ('one process', 'process per node', 'ground station + 2 robot processes')
+DOMAIN = [150]
 
 
-def _tf_bytes() -> bytes:
-    """One transform, as a robot's odom -> base_link on /tf."""
-    from geometry_msgs.msg import TransformStamped
-    message = TFMessage()
-    transform = TransformStamped()
-    transform.header.frame_id, transform.child_frame_id = 'robot1/odom', 'robot1/base_link'
-    message.transforms.append(transform)
-    return bytes(serialize_message(message))
-
-
-TF_BYTES = _tf_bytes()
-QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
-
-
-def _stamped(cls: Any, step: int) -> bytes:
+def _bytes(cls: Any, frame: str = '', child: str = '') -> bytes:
+    """A default message of ``cls`` as CDR, with frame ids of the project's length."""
+    from rclpy.serialization import serialize_message
+    from tf2_msgs.msg import TFMessage
     msg = cls()
-    stamp = msg.clock if cls is Clock else msg.header.stamp
-    stamp.sec, stamp.nanosec = divmod(step * TAU_NS, 1_000_000_000)
+    if cls is TFMessage:
+        from geometry_msgs.msg import TransformStamped
+        transform = TransformStamped()
+        transform.header.frame_id, transform.child_frame_id = frame, child
+        msg.transforms.append(transform)
+    elif hasattr(msg, 'header'):
+        msg.header.frame_id = frame
+        if hasattr(msg, 'child_frame_id'):
+            msg.child_frame_id = child
     return bytes(serialize_message(msg))
 
 
+STAMP = struct.Struct('<iI')
+
+
+def stamped(template: bytes, step: int) -> bytes:
+    """``template`` with the stamp of ``step`` (at byte 4 in every stamped message here; the
+    TF messages are sent as they are)."""
+    out = bytearray(template)
+    STAMP.pack_into(out, 4, *divmod(step * TAU_NS, 1_000_000_000))
+    return bytes(out)
+
+
+def step_of(data: bytes) -> int:
+    """The step of a message's stamp (byte 4: every message this pattern sends there)."""
+    sec, nanosec = STAMP.unpack_from(data, 4)
+    return int((sec * 1_000_000_000 + nanosec) // TAU_NS)
+
+
+def roles_of(layout: str, followers: int) -> List[List[str]]:
+    """The processes of ``layout``, each a list of roles: clock, leader, recorder, checker,
+    sim:NAME, ctrl:NAME."""
+    names = [f'robot{i + 1}' for i in range(followers)]
+    robots = [[f'sim:{n}', f'ctrl:{n}'] for n in names]
+    station = ['clock', 'leader', 'recorder', 'checker']
+    if layout == 'one process':
+        return [station + [r for pair in robots for r in pair]]
+    if layout == 'process per node':
+        return [[r] for r in station] + [[r] for pair in robots for r in pair]
+    groups: List[List[str]] = [[], []]
+    for i, pair in enumerate(robots):
+        groups[i % 2] += pair
+    return [station] + [g for g in groups if g]
+
+
 class Pattern:
-    """The nodes of the floor, all in one context; ``done`` once ``steps`` steps ran."""
+    """The roles of the floor that run in this process, on one context."""
 
-    def __init__(self, context: Any, followers: int, steps: int, listeners: bool) -> None:
-        self.steps, self.step, self.answers = steps, 0, 0
-        self.expected = followers + 1                  # every follower's and the leader's cmd
-        self.nodes: List[Any] = []
+    def __init__(self, context: Any, roles: Sequence[str], followers: int, steps: int,
+                 realtime: bool = False, pipelined: bool = False) -> None:
+        import rclpy
+        from geometry_msgs.msg import PoseStamped, TwistStamped
+        from nav_msgs.msg import Odometry
+        from rclpy.qos import QoSProfile, ReliabilityPolicy
+        from rosgraph_msgs.msg import Clock
+        from sensor_msgs.msg import JointState
+        from tf2_msgs.msg import TFMessage
+        self.rclpy, self.context = rclpy, context
+        self.qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+        self.control_qos = QoSProfile(depth=5, reliability=ReliabilityPolicy.BEST_EFFORT) \
+            if realtime else self.qos
+        self.types = {'clock': Clock, 'pose': PoseStamped, 'odom': Odometry,
+                      'twist': TwistStamped, 'joints': JointState, 'tf': TFMessage}
+        self.templates = {
+            'clock': _bytes(Clock), 'pose': _bytes(PoseStamped, 'world'),
+            'odom': _bytes(Odometry, 'robot1/odom', 'robot1/base_link'),
+            'twist': _bytes(TwistStamped, 'robot1/base_link'),
+            'joints': _bytes(JointState, 'robot1/base_link'),
+            'tf': _bytes(TFMessage, 'robot1/odom', 'robot1/base_link')}
+        self.followers = [f'robot{i + 1}' for i in range(followers)]
+        self.steps, self.step, self.realtime = steps, 0, realtime
+        #: the step contract: robots step on their own command, the leader one step ahead
+        self.pipelined = pipelined
+        self.answered: Dict[int, Set[str]] = {}
         self.counted = 0
-        make = rclpy.create_node
-        clock = make('floor_clock', context=context)
-        self.clock_pub = clock.create_publisher(Clock, '/clock', QOS)
-        leader = make('floor_leader', context=context)
-        self.leader_pubs = [leader.create_publisher(t, n, QOS) for t, n in (
-            (PoseStamped, '/formation/leader_pose'), (Odometry, '/formation/leader/odom'),
-            (TwistStamped, '/formation/leader/cmd_vel'), (TFMessage, '/tf'))]
-        leader.create_subscription(Clock, '/clock', self._leader_tick, QOS, raw=True)
-        topics = ['/clock', '/formation/leader_pose', '/formation/leader/odom',
-                  '/formation/leader/cmd_vel', '/tf']
-        self.nodes += [clock, leader]
-        for i in range(followers):
-            name = f'robot{i + 1}'
-            topics += [f'/{name}/{k}' for k in ('odom', 'cmd_vel', 'joint_states',
-                                                'wheel_commands')]
-            self._robot(context, name)
-        if listeners:
-            for role in ('recorder', 'checker'):
-                node = make(f'floor_{role}', context=context)
-                types = {'/clock': Clock, '/tf': TFMessage,
-                         '/formation/leader_pose': PoseStamped}
-                for topic in topics:
-                    kind = types.get(topic) or (
-                        Odometry if topic.endswith('odom') else TwistStamped
-                        if topic.endswith('cmd_vel') else JointState)
-                    node.create_subscription(kind, topic, self._count, QOS, raw=True)
-                self.nodes.append(node)
-        clock.create_subscription(TwistStamped, '/formation/leader/cmd_vel', self._answer,
-                                  QOS, raw=True)
+        self.published: Dict[str, int] = {}
+        self.nodes: List[Any] = []
+        self.clock_pub: Any = None
+        self.finished = 0.0
+        for role in roles:
+            kind, _, name = role.partition(':')
+            getattr(self, f'_make_{kind}')(name)
+        if not realtime:        # the process's one time source follows /clock (use_sim_time)
+            self._sub(self._node('floor_time_source'), 'clock', '/clock', self._count)
 
-    def _robot(self, context: Any, name: str) -> None:
-        sim = rclpy.create_node('robot_sim', namespace=name, context=context)
-        pubs = [sim.create_publisher(t, f'/{name}/{k}', QOS) for t, k in (
-            (Odometry, 'odom'), (JointState, 'joint_states'), (JointState, 'wheel_commands'))]
-        tf = sim.create_publisher(TFMessage, '/tf', QOS)
-        sim.create_subscription(Clock, '/clock', lambda _: self._robot_tick(pubs, tf), QOS,
-                                raw=True)
-        ctrl = rclpy.create_node('follower_controller', namespace=name, context=context)
-        cmd = ctrl.create_publisher(TwistStamped, f'/{name}/cmd_vel', QOS)
-        seen: Dict[str, int] = {'odom': -1, 'leader': -1}
+    def _node(self, name: str, namespace: str = '') -> Any:
+        node = self.rclpy.create_node(name, namespace=namespace, context=self.context)
+        self.nodes.append(node)
+        return node
+
+    def _pub(self, node: Any, kind: str, topic: str) -> Any:
+        return node.create_publisher(self.types[kind], topic, self.qos)
+
+    def _sub(self, node: Any, kind: str, topic: str, callback: Callable[[bytes], None],
+             qos: Any = None) -> None:
+        node.create_subscription(self.types[kind], topic, callback, qos or self.qos, raw=True)
+
+    def topics(self) -> Dict[str, str]:
+        """Every topic of the pattern and its kind."""
+        out = {'/clock': 'clock', '/formation/leader_pose': 'pose',
+               '/formation/leader/odom': 'odom', '/formation/leader/cmd_vel': 'twist',
+               '/tf': 'tf'}
+        for n in self.followers:
+            out.update({f'/{n}/odom': 'odom', f'/{n}/cmd_vel': 'twist',
+                        f'/{n}/joint_states': 'joints', f'/{n}/wheel_commands': 'joints'})
+        return out
+
+    # --- the roles -------------------------------------------------------------------------
+    def _make_clock(self, _: str) -> None:
+        node = self._node('floor_clock')
+        self.clock_pub = self._pub(node, 'clock', '/clock')
+        self._sub(node, 'pose', '/formation/leader_pose', self._answer_of('leader'))
+        for topic in [f'/{n}/cmd_vel' for n in self.followers]:
+            self._sub(node, 'twist', topic, self._answer_of(topic))
+
+    def _make_leader(self, _: str) -> None:
+        node = self._node('floor_leader')
+        pubs = [(self._pub(node, kind, topic), self.templates[kind]) for kind, topic in (
+            ('pose', '/formation/leader_pose'), ('odom', '/formation/leader/odom'),
+            ('twist', '/formation/leader/cmd_vel'))]
+        tf = self._pub(node, 'tf', '/tf')
+
+        def tick(step: int) -> None:
+            for pub, template in pubs:
+                pub.publish(stamped(template, step))
+            tf.publish(self.templates['tf'])
+        if self.realtime:
+            counter = [0]
+
+            def on_timer() -> None:
+                counter[0] += 1
+                tick(counter[0])
+            node.create_timer(TAU_NS * 1e-9, on_timer)
+        elif self.pipelined:
+            def ahead(data: bytes) -> None:
+                k = step_of(data)
+                if k == 0:
+                    tick(0)
+                tick(k + 1)
+            self._sub(node, 'clock', '/clock', ahead)
+        else:
+            self._sub(node, 'clock', '/clock', lambda data: tick(step_of(data)))
+
+    def _make_sim(self, name: str) -> None:
+        node = self._node('robot_sim', name)
+        odom = self._pub(node, 'odom', f'/{name}/odom')
+        joints = [self._pub(node, 'joints', f'/{name}/{k}')
+                  for k in ('joint_states', 'wheel_commands')]
+        tf = self._pub(node, 'tf', '/tf')
+        every = 10 if self.realtime and len(self.followers) > 10 else 1
+        tf_every = max(1, self.steps) if self.realtime else 1   # realtime: steps = tf_every
+        self.published[name] = 0
+        odom_t, joint_t, tf_t = (self.templates[k] for k in ('odom', 'joints', 'tf'))
+
+        def tick(step: int) -> None:
+            odom.publish(stamped(odom_t, step))
+            if step % tf_every == 0:
+                tf.publish(tf_t)
+            if step % every == 0:
+                for pub in joints:
+                    pub.publish(stamped(joint_t, step))
+            self.published[name] += 1
+        if self.realtime:
+            counter = [0]
+
+            def on_timer() -> None:
+                counter[0] += 1
+                tick(counter[0])
+            node.create_timer(TAU_NS * 1e-9, on_timer)
+        elif self.pipelined:
+            def start(data: bytes) -> None:
+                if step_of(data) == 0:
+                    tick(0)
+            self._sub(node, 'clock', '/clock', start)
+            self._sub(node, 'twist', f'/{name}/cmd_vel', lambda data: tick(step_of(data) + 1))
+        else:
+            self._sub(node, 'clock', '/clock', lambda data: tick(step_of(data)))
+            self._sub(node, 'twist', f'/{name}/cmd_vel', self._count)   # held for the next
+
+    def _make_ctrl(self, name: str) -> None:
+        node = self._node('follower_controller', name)
+        cmd = self._pub(node, 'twist', f'/{name}/cmd_vel')
+        seen = {'odom': -1, 'leader': -1}
+        leader_steps: Set[int] = set()
+        template = self.templates['twist']
 
         def answer(key: str) -> Callable[[bytes], None]:
-            def callback(_: bytes) -> None:
-                seen[key] = self.step
-                if seen['odom'] == seen['leader'] == self.step:
-                    cmd.publish(_stamped(TwistStamped, self.step))
+            def callback(data: bytes) -> None:
+                k = step_of(data)
+                seen[key] = k
+                if self.realtime:
+                    if key == 'odom' and seen['leader'] >= 0:
+                        cmd.publish(stamped(template, k))
+                elif self.pipelined:        # the leader's poses come a step ahead: kept
+                    if key == 'leader':
+                        leader_steps.add(k)
+                    if seen['odom'] in leader_steps and (key == 'odom' or k == seen['odom']):
+                        leader_steps.discard(seen['odom'])
+                        cmd.publish(stamped(template, seen['odom']))
+                elif seen['odom'] == seen['leader'] == k:
+                    cmd.publish(stamped(template, k))
             return callback
-        ctrl.create_subscription(Odometry, f'/{name}/odom', answer('odom'), QOS, raw=True)
-        ctrl.create_subscription(PoseStamped, '/formation/leader_pose', answer('leader'), QOS,
-                                 raw=True)
-        clock_node = self.nodes[0]
-        clock_node.create_subscription(TwistStamped, f'/{name}/cmd_vel', self._answer, QOS,
-                                       raw=True)
-        self.nodes += [sim, ctrl]
+        self._sub(node, 'odom', f'/{name}/odom', answer('odom'), self.control_qos)
+        self._sub(node, 'pose', '/formation/leader_pose', answer('leader'), self.control_qos)
 
-    def _leader_tick(self, _: bytes) -> None:
-        for pub, cls in zip(self.leader_pubs[:3], (PoseStamped, Odometry, TwistStamped)):
-            pub.publish(_stamped(cls, self.step))
-        self.leader_pubs[3].publish(TF_BYTES)
+    def _make_recorder(self, _: str) -> None:
+        self._listener('floor_recorder')
 
-    def _robot_tick(self, pubs: List[Any], tf: Any) -> None:
-        for pub, cls in zip(pubs, (Odometry, JointState, JointState)):
-            pub.publish(_stamped(cls, self.step))
-        tf.publish(TF_BYTES)
+    def _make_checker(self, _: str) -> None:
+        """What the checker subscribes to: the leader's odometry and command, every robot's
+        odometry and command."""
+        self._listener('floor_checker', lambda topic: topic.endswith(('/odom', '/cmd_vel')))
 
+    def _listener(self, name: str, wanted: Callable[[str], bool] = lambda _: True) -> None:
+        node = self._node(name)
+        for topic, kind in self.topics().items():
+            if wanted(topic):
+                self._sub(node, kind, topic, self._count)
+
+    # --- the clock -------------------------------------------------------------------------
     def _count(self, _: bytes) -> None:
         self.counted += 1
 
-    def _answer(self, _: bytes) -> None:
-        self.answers += 1
-        if self.answers == self.expected:
-            self.answers = 0
-            self.step += 1
-            if self.step <= self.steps:
-                self.tick()
+    def _answer_of(self, topic: str) -> Callable[[bytes], None]:
+        def callback(data: bytes) -> None:
+            k = step_of(data)
+            if k < self.step:
+                return
+            self.answered.setdefault(k, set()).add(topic)
+            while len(self.answered.get(self.step, ())) == len(self.followers) + 1:
+                del self.answered[self.step]
+                self.step += 1
+                if self.step <= self.steps:
+                    self.tick()
+                else:
+                    self.finished = time.monotonic()
+                    break
+        return callback
 
     def tick(self) -> None:
-        self.clock_pub.publish(_stamped(Clock, self.step))
+        self.clock_pub.publish(stamped(self.templates['clock'], self.step))
 
     @property
     def done(self) -> bool:
         return self.step > self.steps
 
+    def graph_ready(self, node: Any, processes: int) -> bool:
+        """Every subscription of the pattern matched (seen from the clock's node)."""
+        want = {'/clock': 2 + len(self.followers),
+                '/formation/leader_pose': len(self.followers) + 1}
+        for n in self.followers:
+            want[f'/{n}/odom'] = 3
+        return all(node.count_subscribers(t) >= c for t, c in want.items()) and all(
+            node.count_publishers(f'/{n}/cmd_vel') >= 1 for n in self.followers)
 
-def floor_factor(seconds: float, followers: int, listeners: bool) -> float:
-    """The pattern's real-time factor: simulated seconds per wall second."""
+
+def _init(domain: int) -> Any:
+    import rclpy
     context = rclpy.Context()
-    rclpy.init(context=context, domain_id=200 + followers % 20)
-    pattern = Pattern(context, followers, int(round(seconds / (TAU_NS * 1e-9))), listeners)
+    rclpy.init(context=context, domain_id=domain)
+    return context
+
+
+def _executor(context: Any, nodes: List[Any]) -> Any:
+    from rclpy.experimental import EventsExecutor
     executor = EventsExecutor(context=context)
-    for node in pattern.nodes:
+    for node in nodes:
         executor.add_node(node)
+    return executor
+
+
+def _close(context: Any, executor: Any, nodes: List[Any]) -> None:
+    import rclpy
+    executor.shutdown()
+    for node in nodes:
+        node.destroy_node()
+    rclpy.shutdown(context=context)
+
+
+def floor_factor(seconds: float, followers: int, listeners: bool = True,
+                 pipelined: bool = False) -> float:
+    """The one-process floor's real-time factor (``listeners`` False: without the recorder-
+    and checker-like subscribers)."""
+    roles = roles_of('one process', followers)[0]
+    if not listeners:
+        roles = [r for r in roles if r not in ('recorder', 'checker')]
+    DOMAIN[0] += 1
+    context = _init(DOMAIN[0])
+    pattern = Pattern(context, roles, followers, int(round(seconds / (TAU_NS * 1e-9))),
+                      pipelined=pipelined)
+    executor = _executor(context, pattern.nodes)
     time.sleep(1.0)                                      # discovery, in one process: matched
     for _ in range(20):
         executor.spin_once(timeout_sec=0.05)
@@ -170,49 +357,190 @@ def floor_factor(seconds: float, followers: int, listeners: bool) -> float:
     pattern.tick()
     while not pattern.done and time.monotonic() - start < 600:
         executor.spin_once(timeout_sec=0.5)
-    wall = time.monotonic() - start
-    executor.shutdown()
-    for node in pattern.nodes:
-        node.destroy_node()
-    rclpy.shutdown(context=context)
+    wall = pattern.finished - start
+    _close(context, executor, pattern.nodes)
     return pattern.steps * TAU_NS * 1e-9 / wall
 
 
-def project_factor(seconds: float, single: bool) -> float:
-    """The lockstep clock's own real-time factor of an Example 2 run, recording: every node in
-    one process (``single``) or one process per node."""
+def _child(roles: List[str], followers: int, steps: int, domain: int, processes: int,
+           realtime: float, pipelined: bool) -> None:
+    """One process of a multi-process floor: spin ``roles`` until SIGTERM; the clock's process
+    waits for the whole graph, runs every step and prints its real-time factor; in realtime
+    every robot process prints its robots' rates over ``realtime`` seconds."""
+    stop: List[int] = []
+    signal.signal(signal.SIGTERM, lambda *_: stop.append(1))
+    context = _init(domain)
+    pattern = Pattern(context, roles, followers, steps, realtime > 0, pipelined)
+    executor = _executor(context, pattern.nodes)
+    if 'clock' in roles:
+        while not pattern.graph_ready(pattern.nodes[0], processes) and not stop:
+            executor.spin_once(timeout_sec=0.1)
+        settle = time.monotonic() + 2.0
+        while time.monotonic() < settle:
+            executor.spin_once(timeout_sec=0.05)
+        start = last = time.monotonic()
+        pattern.tick()
+        moved = pattern.step
+        while not pattern.done and not stop and time.monotonic() - start < 600:
+            executor.spin_once(timeout_sec=0.1)
+            if pattern.step != moved:
+                moved, last = pattern.step, time.monotonic()
+            elif time.monotonic() - last > 0.5:          # a message lost at start: tick again
+                pattern.tick()
+                last = time.monotonic()
+        print(f'factor {pattern.steps * TAU_NS * 1e-9 / (pattern.finished - start):.4f}',
+              flush=True)
+    elif realtime > 0 and pattern.published:
+        begin = time.monotonic() + 3.0                   # the timers run from the start
+        while time.monotonic() < begin and not stop:
+            executor.spin_once(timeout_sec=0.1)
+        first = dict(pattern.published)
+        while time.monotonic() < begin + realtime and not stop:
+            executor.spin_once(timeout_sec=0.1)
+        rates = [(pattern.published[n] - first[n]) / realtime for n in first]
+        print(f'rates {" ".join(f"{r:.2f}" for r in rates)}', flush=True)
+    while not stop:
+        executor.spin_once(timeout_sec=0.1)
+    _close(context, executor, pattern.nodes)
+
+
+def _spawn(groups: List[List[str]], followers: int, steps: int, realtime: float,
+           pipelined: bool = False) -> List[subprocess.Popen]:  # type: ignore[type-arg]
+    DOMAIN[0] += 1
+    return [subprocess.Popen(
+        [sys.executable, __file__, '--child', ','.join(g), '--followers', str(followers),
+         '--steps', str(steps), '--domain', str(DOMAIN[0]), '--processes', str(len(groups)),
+         '--realtime', str(realtime)] + (['--pipelined'] if pipelined else []),
+        stdout=subprocess.PIPE, text=True,
+        env=dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')) for g in groups]
+
+
+def _end(procs: List[subprocess.Popen]) -> None:  # type: ignore[type-arg]
+    for proc in procs:
+        if proc.poll() is None:
+            proc.send_signal(signal.SIGTERM)
+    for proc in procs:
+        try:
+            proc.wait(timeout=20)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+
+
+def layout_floor(seconds: float, followers: int, layout: str, pipelined: bool = False
+                 ) -> float:
+    """The floor of a lockstep ``layout`` (one of LAYOUTS): its real-time factor."""
+    if layout == 'one process':
+        return floor_factor(seconds, followers, pipelined=pipelined)
+    groups = roles_of(layout, followers)
+    procs = _spawn(groups, followers, int(round(seconds / (TAU_NS * 1e-9))), 0.0, pipelined)
+    clock = next(p for p, g in zip(procs, groups) if 'clock' in g)
+    try:
+        line = clock.stdout.readline() if clock.stdout else ''
+    finally:
+        _end(procs)
+    found = re.match(r'factor ([0-9.]+)', line)
+    return float(found.group(1)) if found else float('nan')
+
+
+def realtime_floor(seconds: float, followers: int, one_process: bool = False,
+                   tf_every: int = 1) -> List[float]:
+    """Each robot's odometry rate [Hz] of the realtime floor: a ground station (the leader and
+    the two counting subscribers) and one robot process of ``followers`` robots, or all of it
+    in one process; every robot's TF every ``tf_every``-th step."""
+    robots = [r for i in range(followers) for r in (f'sim:robot{i + 1}', f'ctrl:robot{i + 1}')]
+    station = ['leader', 'recorder', 'checker']
+    groups = [station + robots] if one_process else [station, robots]
+    procs = _spawn(groups, followers, tf_every, seconds)
+    try:
+        out = procs[-1].stdout
+        line = out.readline() if out else ''
+    finally:
+        _end(procs)
+    return [float(r) for r in line.split()[1:]]
+
+
+def project_factor(seconds: float, layout: str, root: Path = ROOT) -> float:
+    """The lockstep clock's own real-time factor of an Example 2 run of ``layout``,
+    recording, by the checkout at ``root`` (this one by default)."""
+    extra = {'one process': ['--single-process'], 'process per node': [],
+             'ground station + 2 robot processes': ['--processes', '2']}[layout]
+    DOMAIN[0] += 1
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp) / 'run'
-        subprocess.run([str(ROOT / 'scripts' / 'run_formation.sh'),
-                        str(ROOT / 'config' / 'example2_pentagon.yaml'), '--lockstep',
-                        *(['--single-process'] if single else []), '--duration',
-                        f'{seconds:g}', '--no-analyze', '--out', str(out)],
-                       capture_output=True, text=True, timeout=900)
-        log = out / 'logs' / ('formation.log' if single else 'lockstep_clock.log')
-        found = re.search(r'real-time factor ([0-9.]+)', log.read_text())
+        subprocess.run([str(root / 'scripts' / 'run_formation.sh'),
+                        str(root / 'config' / 'example2_pentagon.yaml'), '--lockstep', *extra,
+                        '--duration', f'{seconds:g}', '--no-analyze', '--out', str(out)],
+                       capture_output=True, text=True, timeout=900,
+                       env=dict(os.environ, ROS_DOMAIN_ID=str(DOMAIN[0])))
+        log = out / 'logs' / ('lockstep_clock.log' if layout == 'process per node'
+                              else 'formation.log')
+        found = re.search(r'real-time factor ([0-9.]+)', log.read_text()) \
+            if log.exists() else None
         return float(found.group(1)) if found else float('nan')
 
 
-def main() -> int:
+def _median(values: List[float]) -> float:
+    return statistics.median(values) if values else float('nan')
+
+
+def main(argv: Optional[List[str]] = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
     parser.add_argument('--seconds', type=float, default=20.0, help='simulated time [s]')
     parser.add_argument('--followers', type=int, default=5)
     parser.add_argument('--skip-project', action='store_true')
-    args = parser.parse_args()
-    floor = floor_factor(args.seconds, args.followers, listeners=True)
-    bare = floor_factor(args.seconds, args.followers, listeners=False)
-    print(f'floor, one process, {args.followers} followers, recorder- and checker-like '
-          f'subscribers: real-time factor {floor:.2f}')
-    print(f'floor, the same without the two subscribers: {bare:.2f}')
-    if not args.skip_project:
-        project = project_factor(args.seconds, single=True)
-        print(f'project, one process (run_formation.sh --single-process --lockstep, '
-              f'recording): real-time factor {project:.2f} = {project / floor:.2f} of the '
-              'floor')
-        per_node = project_factor(args.seconds, single=False)
-        print(f'project, one process per node (run_formation.sh --lockstep, recording): '
-              f'real-time factor {per_node:.2f} = {per_node / floor:.2f} of the one-process '
-              'floor')
+    parser.add_argument('--repeat', type=int, default=1, help='measure each figure R times')
+    parser.add_argument('--layouts', nargs='+', default=list(LAYOUTS), choices=LAYOUTS)
+    parser.add_argument('--realtime-followers', type=int, default=0,
+                        help='also the realtime floor of M followers (0: none)')
+    parser.add_argument('--pipelined', action='store_true',
+                        help='the floors also with the pipelined step contract')
+    parser.add_argument('--tf-every', type=int, default=1,
+                        help='realtime: the robots\' TF every this many steps')
+    parser.add_argument('--compare', type=Path, metavar='CHECKOUT',
+                        help='also the project figures of another checkout (e.g. an earlier '
+                        'commit, set up with its scripts/setup.sh), interleaved')
+    parser.add_argument('--child', help=argparse.SUPPRESS)
+    parser.add_argument('--steps', type=int, default=0, help=argparse.SUPPRESS)
+    parser.add_argument('--domain', type=int, default=0, help=argparse.SUPPRESS)
+    parser.add_argument('--processes', type=int, default=1, help=argparse.SUPPRESS)
+    parser.add_argument('--realtime', type=float, default=0.0, help=argparse.SUPPRESS)
+    args = parser.parse_args(argv)
+    if args.child:
+        _child(args.child.split(','), args.followers, args.steps, args.domain,
+               args.processes, args.realtime, args.pipelined)
+        return 0
+    floors: Dict[str, List[float]] = {layout: [] for layout in args.layouts}
+    projects: Dict[str, List[float]] = {layout: [] for layout in args.layouts}
+    others: Dict[str, List[float]] = {layout: [] for layout in args.layouts}
+    if 'one process' not in floors:
+        floors['one process'] = []
+    for _ in range(args.repeat):
+        for layout in floors:
+            floors[layout].append(layout_floor(args.seconds, args.followers, layout))
+            if not args.skip_project and layout in projects:
+                projects[layout].append(project_factor(args.seconds, layout))
+            if args.compare and layout in others:
+                others[layout].append(project_factor(args.seconds, layout, args.compare))
+    one = _median(floors['one process'])
+    print(f'lockstep, Example 2 ({args.followers} followers), {args.seconds:g} s simulated, '
+          f'median of {args.repeat}; real-time factors')
+    for layout in args.layouts:
+        floor = _median(floors[layout])
+        line = f'  {layout:36s} floor {floor:6.2f} ({floor / one:4.2f} of the one-process floor)'
+        if projects[layout]:
+            project = _median(projects[layout])
+            line += (f'; project {project:5.2f} = {project / floor:4.2f} of its floor, '
+                     f'{project / one:4.2f} of the one-process floor')
+        if others[layout]:
+            other = _median(others[layout])
+            line += (f'\n  {"":36s} {args.compare}: {other:5.2f} = {other / floor:4.2f} of '
+                     f'its floor, {other / one:4.2f} of the one-process floor')
+        print(line, flush=True)
+    if args.realtime_followers:
+        rates = realtime_floor(20.0, args.realtime_followers, tf_every=args.tf_every)
+        print(f'realtime floor, {args.realtime_followers} followers, ground station + 1 robot '
+              f'process, 20 s: odometry {statistics.mean(rates):.1f} Hz mean, '
+              f'{min(rates):.1f} Hz slowest robot')
     return 0
 
 

@@ -152,6 +152,9 @@ def main() -> None:
     parser.add_argument('--followers', type=int, nargs='+', default=[5, 20, 50])
     parser.add_argument('--skip-lockstep', action='store_true')
     parser.add_argument('--skip-realtime', action='store_true')
+    parser.add_argument('--tf-every', type=int, default=0,
+                        help="realtime: -p tf_every:=N on the robots (0: the robots' default); "
+                        'the floor thins its TF the same way')
     parser.add_argument('--per-node-all', action='store_true',
                         help='also run more than 5 followers with one process per node')
     parser.add_argument('--executors', action='store_true',
@@ -163,9 +166,9 @@ def main() -> None:
     args = parser.parse_args()
     ways = ['objects', 'bytes'] if args.publish == 'both' else [args.publish]
     results: Dict[str, object] = {}
+    sys.path.insert(0, str(ROOT / 'benchmarks'))
     with tempfile.TemporaryDirectory() as tmp:
         if not args.skip_lockstep:
-            sys.path.insert(0, str(ROOT / 'benchmarks'))
             from floor import floor_factor
             floor = floor_factor(args.lockstep_seconds, 5, True)
             results['lockstep floor'] = floor
@@ -209,17 +212,29 @@ def main() -> None:
                        ('ground station + 1 robot process', ('--processes', '1'))]
             if n > 5 and not args.per_node_all:
                 layouts = layouts[1:]   # 2n + 3 processes: discovery alone takes minutes
+            from floor import realtime_floor
+            floors = {label: realtime_floor(args.realtime_seconds, n,
+                                            label == 'one process, events', args.tf_every)
+                      for label, _ in layouts if not label.startswith('process per node')}
+            for label, rates in floors.items():
+                results[f'realtime {n} {label} floor'] = rates
+                print(f'  floor, {label:25s} odom {np.mean(rates):5.1f} Hz mean, '
+                      f'{min(rates):5.1f} min', flush=True)
+            tf = ('-p', f'tf_every:={args.tf_every}') if args.tf_every else ()
             for label, extra in layouts:
                 for way in ways:
                     out = Path(tmp) / f'rt_{n}_{label.replace(" ", "_").replace(",", "")}_{way}'
                     cpu = run(config, out, '--duration', str(args.realtime_seconds), *extra,
-                              *PUBLISH[way], sample_cpu_at=args.realtime_seconds / 4)
+                              *PUBLISH[way], *tf, sample_cpu_at=args.realtime_seconds / 4)
                     fig = realtime_figures(out / 'bag', args.realtime_seconds)
                     results[f'realtime {n} {label} {way}'] = dict(fig, cpu=cpu)
                     top = sorted(cpu.items(), key=lambda kv: -kv[1])[:3]
+                    ratio = (f' [{fig["rate_mean"] / np.mean(floors[label]):4.2f} of the floor, '
+                             f'slowest {fig["rate_min"] / min(floors[label]):4.2f}]'
+                             if label in floors else '')
                     print(f'  {label:32s} {way:7s} odom {fig["rate_mean"]:5.1f} Hz mean, '
-                          f'{fig["rate_min"]:5.1f} min ({fig["missed_pct"]:4.1f} % of the '
-                          f'100 Hz steps missed); cmd_vel {fig["cmd_rate_min"]:5.1f} Hz min; '
+                          f'{fig["rate_min"]:5.1f} min{ratio} ({fig["missed_pct"]:4.1f} % of '
+                          f'the 100 Hz steps missed); cmd_vel {fig["cmd_rate_min"]:5.1f} Hz min; '
                           f'state->cmd latency p50 {fig["latency_p50_ms"]:.2f} ms, '
                           f'p99 {fig["latency_p99_ms"]:.2f} ms; CPU total '
                           f'{sum(cpu.values()):.0f} %, top: '

@@ -86,6 +86,15 @@ def add_message_fast(writer: McapWriter, channel_id: int, log_time: int, data: b
     writer._Writer__maybe_finalize_chunk()  # type: ignore[attr-defined]
 
 
+def _chunks_closed(file: '_File') -> int:
+    """How many chunks the file's writer has closed: its statistics' count, or (another mcap
+    version) the stream's position, which moves only when a chunk is written. The count costs
+    no system call: two ``tell()`` a message were a fifth of the recorder's own time."""
+    stats = getattr(file.writer, '_Writer__statistics', None)
+    count = getattr(stats, 'chunk_count', None)
+    return count if isinstance(count, int) else file.stream.tell()
+
+
 class BagError(Exception):
     """The bag cannot be written (exists already, bad option)."""
 
@@ -221,10 +230,10 @@ class BagWriter:
         self._maybe_split(timestamp)
         topic = self.topics[topic_name]
         current = self.files[-1]
-        before = current.stream.tell()
+        before = _chunks_closed(current)
         add_message_fast(current.writer, topic.channel_ids[len(self.files) - 1], timestamp,
                          bytes(data), timestamp, topic.count)
-        if current.stream.tell() != before:
+        if _chunks_closed(current) != before:
             current.stream.flush()                   # a chunk was closed: make it durable
         topic.count += 1
         current.count += 1

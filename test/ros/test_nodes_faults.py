@@ -272,3 +272,38 @@ def test_leader_writes_its_ready_file_at_t0(ctx, config, tmp_path):
         assert not (tmp_path / 'leader_started.json.part').exists()
     finally:
         destroy(executor, [leader])
+
+
+def test_robot_sim_names_a_foreign_cmd_vel_publisher_and_looks_up_infos_only_on_change(
+        ctx, config):
+    """The publishers' infos are read when their count changes (a second look at an unchanged
+    graph costs one count), and a foreign publisher is still named once it appears."""
+    sim = RobotSim(context=ctx, namespace='/robot1', parameter_overrides=overrides(config))
+    executor = SingleThreadedExecutor(context=ctx)
+    executor.add_node(sim)
+    looks = []
+    infos = sim.get_publishers_info_by_topic
+
+    def counted(topic):
+        looks.append(topic)
+        return infos(topic)
+    sim.get_publishers_info_by_topic = counted
+    filter_ = sim.commands
+    try:
+        filter_.check_publishers()
+        filter_.check_publishers()
+        assert len(looks) == 1 and not filter_.foreign_nodes      # nothing changed: no infos
+        teleop = rclpy.create_node('teleop', context=ctx)
+        teleop.create_publisher(TwistStamped, '/robot1/cmd_vel', 10)
+        assert spin_until(executor, lambda: sim.count_publishers('/robot1/cmd_vel') == 1, 5.0)
+
+        def named():
+            filter_.check_publishers()
+            return filter_.foreign_nodes == {'/teleop'}
+        assert spin_until(executor, named, 5.0)
+        before = len(looks)
+        filter_.check_publishers()
+        assert len(looks) == before                            # named, unchanged: no infos
+        teleop.destroy_node()
+    finally:
+        destroy(executor, [sim])

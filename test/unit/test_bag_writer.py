@@ -93,3 +93,33 @@ def test_the_fast_message_path_writes_the_same_file_as_mcap(tmp_path, compressio
         writer.finish()
         files.append(stream.getvalue())
     assert len(files[0]) > 50_000 and files[0] == files[1]
+
+
+def test_every_closed_chunk_is_on_disk_before_the_bag_is_closed(tmp_path):
+    """A run cut short (a crash, a SIGKILL) keeps every chunk closed so far: the writer flushes
+    when a chunk closes (it learns that from the mcap writer's chunk count, not the file
+    position), and not before."""
+    from mcap.records import Chunk
+    from mcap.stream_reader import StreamReader
+    import io
+    bag = tmp_path / 'cut'
+    writer = BagWriter(bag, compression='zstd', chunk_size=1024)
+    writer.add_topic('/formation/leader_pose', 'geometry_msgs/msg/PoseStamped')
+    path = bag / 'cut_0.mcap'
+
+    def chunks_on_disk():
+        data = path.read_bytes()
+        records = StreamReader(io.BytesIO(data), skip_magic=False, emit_chunks=True)
+        found = 0
+        try:
+            for record in records.records:
+                found += isinstance(record, Chunk)
+        except Exception:   # noqa: BLE001 - the file ends mid-record: what a crash leaves
+            pass
+        return found
+    stats = writer.files[-1].writer._Writer__statistics
+    for i in range(300):
+        writer.write('/formation/leader_pose', 1_000_000 * i, _pose_bytes(float(i)))
+        assert chunks_on_disk() == stats.chunk_count     # every closed chunk, at once
+    assert stats.chunk_count > 5
+    writer.close()

@@ -1,10 +1,13 @@
 """lockstep_clock: publishes /clock for the lockstep time mode.
 
-Time advances from t_k to t_k+1 only when, for step k, the leader pose, every follower's odom and
-every follower's cmd_vel stamped t_k have arrived; so a run is the same on any load and equals
-the offline simulator. The current tick is sent again when nothing moved for ``nudge_period``
-(wall seconds), which covers discovery at start and lost messages; every node treats a repeated
-tick as a request to repeat its message for that step. Exits 0 after the last step.
+Time advances from t_k to t_k+1 only when, for step k, the leader pose and every follower's
+cmd_vel stamped t_k have arrived; so a run is the same on any load and equals the offline
+simulator. A follower answers step k only once it holds its robot's odometry and the leader pose
+of t_k, so its command says both were sent: the clock does not subscribe to the odometry as well
+(five fewer deliveries a step for Example 2). The current tick is sent again when nothing moved
+for ``nudge_period`` (wall seconds), which covers discovery at start and lost messages; every
+node treats a repeated tick as a request to repeat its message for that step. Exits 0 after the
+last step.
 """
 from __future__ import annotations
 
@@ -13,7 +16,6 @@ import time
 from typing import Any, Dict, List, Optional, Set, Tuple
 
 from geometry_msgs.msg import PoseStamped, TwistStamped
-from nav_msgs.msg import Odometry
 from rclpy.clock import Clock as RclClock, ClockType
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
@@ -52,8 +54,7 @@ class LockstepClock(Node):
         horizon = duration if duration > 0 else self.scenario.duration
         self.steps = int(round(horizon * NS_PER_S / self.tau_ns))
         self.followers = self.scenario.follower_names
-        self.expected = {('pose', 'leader')} | {(kind, name) for name in self.followers
-                                                for kind in ('odom', 'cmd')}
+        self.expected = {('pose', 'leader')} | {('cmd', name) for name in self.followers}
         self.step = 0
         self.seen: Dict[int, Set[Any]] = {}
         self.started = False
@@ -70,9 +71,6 @@ class LockstepClock(Node):
                                  partial(self._on_stamped, ('pose', 'leader')),
                                  LOCKSTEP_STATE_QOS, raw=True)
         for name in self.followers:
-            self.create_subscription(Odometry, f'/{name}/odom',
-                                     partial(self._on_stamped, ('odom', name)),
-                                     LOCKSTEP_STATE_QOS, raw=True)
             self.create_subscription(TwistStamped, f'/{name}/cmd_vel',
                                      partial(self._on_stamped, ('cmd', name)),
                                      LOCKSTEP_STATE_QOS, raw=True)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import ctypes
 import faulthandler
+import gc
 import math
 import signal
 import sys
@@ -181,6 +182,9 @@ def run_nodes(build: Callable[[], List[Any]], args: Optional[List[str]] = None,
     code = 0
     try:
         nodes = build()
+        # what start-up built (messages, tables, compiled kernels) lives as long as the
+        # process: out of the collector's sight, a collection no longer walks it
+        gc.freeze()
         executor = (executor_factory(nodes) if executor_factory is not None
                     else node_executor(nodes[0]))
         _spin(executor, nodes, stop, until)

@@ -32,6 +32,8 @@ class CommandFilter:
         self.topic = node.resolve_topic_name('cmd_vel')
         self.dropped = {'refused': 0, 'foreign': 0}     # commands not applied, by reason
         self.foreign_nodes: Set[str] = set()
+        self.publisher_count = -1          # at the last look at the publishers' infos
+        self.unnamed = False               # a publisher of that look had no name yet
 
     def valid(self, v: float, omega: float) -> bool:
         """A command within the wheel limits' reach and finite; else refused and counted."""
@@ -69,8 +71,16 @@ class CommandFilter:
     def check_publishers(self) -> None:
         """Name every other node publishing on the topic once, and a publisher of the other
         message type (its messages are never delivered here)."""
+        # the count first: the publishers' infos (a Python object each, QoS and all) only when
+        # it changed or a publisher was still unnamed (with 50 robots the infos every second
+        # cost 6 % of the robot process)
+        count = self.node.count_publishers(self.topic)
+        if count == self.publisher_count and not self.unnamed:
+            return
+        self.publisher_count = count
         expected = 'geometry_msgs/msg/TwistStamped' if self.stamped else 'geometry_msgs/msg/Twist'
         infos = self.node.get_publishers_info_by_topic(self.topic)
+        self.unnamed = any(info.node_name == UNKNOWN_NODE for info in infos)
         others = {info.topic_type for info in infos if info.topic_type != expected}
         nodes = {f'{info.node_namespace.rstrip("/")}/{info.node_name}' for info in infos
                  if info.node_name != UNKNOWN_NODE}     # not yet named: look again later

@@ -16,7 +16,6 @@ from typing import Any, Callable, Dict, List, Optional, Tuple
 from geometry_msgs.msg import Twist, TwistStamped
 from rclpy.clock import Clock as RclClock, ClockType
 from rclpy.node import Node
-from rclpy.time import Time
 from rosgraph_msgs.msg import Clock
 
 from formation_control.core.time_mode import time_mode
@@ -39,6 +38,9 @@ from formation_control.nodes.robot_sim.robot_outputs import SimOutputs
 JOINT_STATES_ALL_UP_TO = 10
 #: ... and every this many steps in a larger formation.
 JOINT_STATES_LARGE_EVERY = 10
+#: A team's robots together look up their command topic's publishers at most this often [1/s]
+#: (each robot once a second up to this many robots).
+PUBLISHER_LOOKS_PER_SECOND = 10.0
 
 #: realtime: the longest interval [in tau] a late tick integrates over.
 MAX_REALTIME_STEP = 10.0
@@ -63,9 +65,9 @@ class RobotSim(Node):
         self.echo = StateEcho()
         # realtime
         self.command: Tuple[float, float] = (0.0, 0.0)
-        self.command_time: Optional[Time] = None
+        self.command_time: Optional[int] = None      # when the held command came [ns]
         self.started = False
-        self.last_tick: Optional[Time] = None
+        self.last_tick: Optional[int] = None         # the last timer tick [ns]
         self.step_seconds = self.tau                  # dt of the next step [s]
         # lockstep: pose held is at t_step; commands by step
         self.step = 0
@@ -113,7 +115,11 @@ class RobotSim(Node):
                                      control_qos(self.mode), raw=True)
         else:
             self.create_subscription(Twist, 'cmd_vel', self._on_cmd, control_qos(self.mode))
-        self.create_timer(1.0, self.commands.check_publishers,
+        # one graph query per robot a second, fewer in a large team (a foreign publisher's
+        # commands are dropped at once anyway; this only names it): with 50 robots in a
+        # process, 50 queries a second of a 200-node graph took 5 % of it
+        self.create_timer(max(1.0, team_size / PUBLISHER_LOOKS_PER_SECOND),
+                          self.commands.check_publishers,
                           clock=RclClock(clock_type=ClockType.STEADY_TIME))
         # the time mode, chosen here once: what drives a step and what a command does
         self._hold: Callable[[Tuple[float, float], Optional[int]], None]
@@ -173,7 +179,7 @@ class RobotSim(Node):
     def _realtime_hold(self, command: Tuple[float, float], stamp: Optional[int]) -> None:
         """realtime: held until the next one, or until cmd_vel_timeout."""
         self.command = command
-        self.command_time = self.get_clock().now()
+        self.command_time = self.get_clock().now().nanoseconds
 
     # --- one step --------------------------------------------------------------------------
     def _integrate(self, v_cmd: float, omega_cmd: float) -> None:
@@ -191,13 +197,14 @@ class RobotSim(Node):
         last tick (the exact step (34) with that dt, at most MAX_REALTIME_STEP tau), so late
         timer ticks slow nothing down; then publish the state stamped now."""
         now = self.get_clock().now()
+        now_ns = now.nanoseconds       # ints, not rclpy Time arithmetic: 50 robots at 100 Hz
         if self.started and self.last_tick is not None:
-            dt = (now - self.last_tick).nanoseconds / NS_PER_S
+            dt = (now_ns - self.last_tick) / NS_PER_S
             self.step_seconds = min(max(dt, 0.0), MAX_REALTIME_STEP * self.tau)
-        self.last_tick = now
+        self.last_tick = now_ns
         if self.started:
             fresh = (self.command_time is not None
-                     and (now - self.command_time).nanoseconds <= self.cmd_timeout * NS_PER_S)
+                     and now_ns - self.command_time <= self.cmd_timeout * NS_PER_S)
             if not fresh and self.command_time is not None:
                 self.warn.start('timeout', f'{self.name}: no cmd_vel for more than '
                                 f'{self.cmd_timeout} s, stopping')
