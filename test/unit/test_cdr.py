@@ -112,6 +112,11 @@ def _writers(rng):
     ts.header.stamp.sec, ts.header.stamp.nanosec, ts.header.frame_id = sec, nanosec, frame
     ts.twist = t
     cases.append((cdr.TwistStampedWriter(frame), (stamp, *values[7:13]), ts))
+    from geometry_msgs.msg import Vector3Stamped
+    vs = Vector3Stamped()
+    vs.header.stamp.sec, vs.header.stamp.nanosec, vs.header.frame_id = sec, nanosec, frame
+    vs.vector.x, vs.vector.y, vs.vector.z = values[:3]
+    cases.append((cdr.Vector3StampedWriter(frame), (stamp, *values[:3]), vs))
     tw = Twist(linear=t.linear, angular=t.angular)
     cases.append((cdr.TwistWriter(), tuple(values[7:13]), tw))
     ps = PoseStamped()

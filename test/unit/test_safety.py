@@ -283,3 +283,29 @@ def test_random_scenes_with_the_filter_never_touch():
         assert result.separation().closest.minimum >= 0.16, (n, radius, angles, poses)
         assert np.abs(result.column('v_cmd')[:, 1:]).max() <= V_MAX
         assert np.abs(result.column('omega_cmd')[:, 1:]).max() <= W_MAX
+
+
+@pytest.mark.parametrize('seed', range(5))
+def test_the_monitors_fast_update_equals_the_pair_by_pair_one(seed):
+    """update() inlines the common case (apart, no episode open); the same random walk of
+    robots that meet, part and appear late gives the same minima, episodes and log pairs as
+    the pair-by-pair path."""
+    import random
+    rng = random.Random(seed)
+    names = tuple(f'r{i}' for i in range(6))
+    fast, slow = SeparationMonitor(0.3, names), SeparationMonitor(0.3, names)
+    positions = {}
+    for k in range(3000):
+        name = rng.choice(names[:3] if k < 500 else names)     # three robots appear late
+        x, y = positions.get(name, (rng.uniform(-1, 1), rng.uniform(-1, 1)))
+        positions[name] = (x + rng.uniform(-0.1, 0.1), y + rng.uniform(-0.1, 0.1))
+        t = 0.01 * k
+        got = fast.update(t, name, positions)
+        want = ([], [])
+        for other in positions:
+            if other != name:
+                slow._pair(t, name, other, positions, *want)
+        assert got == want
+    assert fast.minimum == slow.minimum and fast.episodes == slow.episodes
+    assert sum(len(e) for e in fast.episodes.values()) > 10     # contacts were exercised
+    assert fast.report() == slow.report()

@@ -144,6 +144,9 @@ class SeparationMonitor:
     episodes: Dict[Tuple[str, str], List[ContactEpisode]] = field(default_factory=dict)
     _open: Dict[Tuple[str, str], _Open] = field(default_factory=dict)
     _rank: Dict[str, int] = field(default_factory=dict)
+    #: robot -> (the robots of the last update, every other one with its pair's key)
+    _pairs: Dict[str, Tuple[Tuple[str, ...], List[Tuple[str, Tuple[str, str]]]]] = field(
+        default_factory=dict, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         self._rank = {name: i for i, name in enumerate(self.names)}
@@ -155,10 +158,31 @@ class SeparationMonitor:
         [m]; pairs whose episode ended, with it)."""
         started: List[Tuple[str, str, float]] = []
         ended: List[Tuple[str, str, ContactEpisode]] = []
-        for other in positions:
-            if other != name:
-                self._pair(t, name, other, positions, started, ended)
+        # the per-pair work of _pair, inlined for the common case (apart, no episode open):
+        # realtime with 50 robots runs it 245 000 times a second
+        hx, hy = positions[name]
+        minimum, opened, contact = self.minimum, self._open, self.contact
+        for other, key in self._others(name, positions):
+            there = positions[other]
+            d = math.hypot(hx - there[0], hy - there[1])
+            best = minimum.get(key)
+            if best is None or d < best[0]:
+                minimum[key] = (d, t)
+            if d < contact or key in opened:
+                self._episode(t, key, d, started, ended)
         return started, ended
+
+    def _others(self, name: str, positions: Mapping[str, Tuple[float, float]]
+                ) -> List[Tuple[str, Tuple[str, str]]]:
+        """Every other robot of ``positions`` (in its order) with the pair's key, kept for
+        the next call with the same robots."""
+        names = tuple(positions)
+        cached = self._pairs.get(name)
+        if cached is None or cached[0] != names:
+            cached = (names, [(other, self._key(name, other)) for other in names
+                              if other != name])
+            self._pairs[name] = cached
+        return cached[1]
 
     def sample(self, t: float, positions: Mapping[str, Tuple[float, float]]
                ) -> Tuple[List[Tuple[str, str, float]], List[Tuple[str, str, ContactEpisode]]]:
@@ -182,6 +206,13 @@ class SeparationMonitor:
         best = self.minimum.get(key)
         if best is None or d < best[0]:
             self.minimum[key] = (d, t)
+        self._episode(t, key, d, started, ended)
+
+    def _episode(self, t: float, key: Tuple[str, str], d: float,
+                 started: List[Tuple[str, str, float]],
+                 ended: List[Tuple[str, str, ContactEpisode]]) -> None:
+        """The pair ``key`` at distance ``d`` [m] at ``t`` [s]: an episode below the contact
+        distance starts, goes on or ends."""
         episode = self._open.get(key)
         if d < self.contact:
             if episode is None:

@@ -17,6 +17,7 @@ from formation_control.core.control.slots import slot_goal
 from formation_control.core.config.scenario import Scenario
 from formation_control.nodes.checker.robot_watch import MAX_VIOLATION_MARKERS, RobotWatch
 from formation_control.nodes.plumbing.graph import WORLD_FRAME
+from formation_control.nodes.plumbing.cdr_writers import Vector3StampedWriter
 from formation_control.nodes.plumbing.messages import time_msg
 from formation_control.nodes.plumbing.visuals import MARKERS_TOPIC, MarkerCache
 
@@ -45,6 +46,7 @@ class FormationViews:
         self.leader_states = 0
         self.markers_pub = node.create_publisher(MarkerArray, MARKERS_TOPIC, 10)
         self.marker_cache = MarkerCache()
+        self.error_writer = Vector3StampedWriter(world)
         self.error_pubs = {name: node.create_publisher(Vector3Stamped,
                                                        f'/{name}/formation_error', 10)
                            for name in self.slots}
@@ -100,10 +102,7 @@ class FormationViews:
         lx, ly, lyaw = self.leader_poses.get(stamp) or next(reversed(self.leader_poses.values()))
         slot = self.slots[watch.name]
         gx, gy = slot_goal(lx, ly, lyaw, slot.radius, slot.angle)
-        msg = Vector3Stamped()
-        msg.header.stamp = time_msg(stamp)
-        msg.header.frame_id = self.world
-        msg.vector.x = gx - position[0]
-        msg.vector.y = gy - position[1]
-        msg.vector.z = math.hypot(msg.vector.x, msg.vector.y)
-        self.error_pubs[watch.name].publish(msg)
+        ex, ey = gx - position[0], gy - position[1]
+        # as CDR bytes: a message object cost 15 us each, 500 a second with 50 robots
+        self.error_pubs[watch.name].publish(self.error_writer.encode(stamp, ex, ey,
+                                                                     math.hypot(ex, ey)))

@@ -119,6 +119,24 @@ class TwistStampedWriter:
                                  vx, vy, vz, wx, wy, wz)
 
 
+class Vector3StampedWriter:
+    """geometry_msgs/msg/Vector3Stamped with a fixed frame (the checker's formation errors)."""
+
+    def __init__(self, frame_id: str) -> None:
+        layout = _Layout()
+        layout.stamp()
+        self._frame = layout.string(frame_id)
+        layout.doubles(3)
+        self._struct = layout.compile()
+        self.padding = layout.padding
+
+    def encode(self, stamp_ns: int, x: float, y: float, z: float) -> bytes:
+        """The vector at ``stamp_ns`` [ns]."""
+        sec, nanosec = _split(stamp_ns)
+        return self._struct.pack(ENCAPSULATION_LE, sec, nanosec, len(self._frame), self._frame,
+                                 x, y, z)
+
+
 class TwistWriter:
     """geometry_msgs/msg/Twist."""
 
