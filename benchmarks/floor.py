@@ -52,6 +52,8 @@ TAU_NS = 10_000_000
 #: lockstep layouts: name -> how the floor's roles and the project's nodes are grouped
 LAYOUTS = ('one process', 'process per node', 'ground station + 2 robot processes')
 DOMAIN = [150]
+#: the --layouts names
+SHORT = dict(zip(('one', 'per-node', 'station'), LAYOUTS))
 
 
 def _bytes(cls: Any, frame: str = '', child: str = '') -> bytes:
@@ -487,9 +489,12 @@ def main(argv: Optional[List[str]] = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
     parser.add_argument('--seconds', type=float, default=20.0, help='simulated time [s]')
     parser.add_argument('--followers', type=int, default=5)
-    parser.add_argument('--skip-project', action='store_true')
-    parser.add_argument('--repeat', type=int, default=1, help='measure each figure R times')
-    parser.add_argument('--layouts', nargs='+', default=list(LAYOUTS), choices=LAYOUTS)
+    parser.add_argument('--skip-project', action='store_true', help='the floors only')
+    parser.add_argument('--repeat', type=int, default=1,
+                        help='measure each figure R times, interleaved; print the median')
+    parser.add_argument('--layouts', nargs='+', default=list(SHORT), choices=list(SHORT),
+                        help='one (one process), per-node (one process per node), station '
+                        '(ground station + 2 robot processes); default all')
     parser.add_argument('--realtime-followers', type=int, default=0,
                         help='also the realtime floor of M followers (0: none)')
     parser.add_argument('--pipelined', action='store_true',
@@ -505,6 +510,7 @@ def main(argv: Optional[List[str]] = None) -> int:
     parser.add_argument('--processes', type=int, default=1, help=argparse.SUPPRESS)
     parser.add_argument('--realtime', type=float, default=0.0, help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
+    args.layouts = [SHORT[name] for name in args.layouts]
     if args.child:
         _child(args.child.split(','), args.followers, args.steps, args.domain,
                args.processes, args.realtime, args.pipelined)

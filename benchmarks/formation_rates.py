@@ -3,7 +3,7 @@
 
     python benchmarks/formation_rates.py [--lockstep-seconds S] [--realtime-seconds S]
                                          [--followers 5 20 50] [--skip-lockstep]
-                                         [--per-node-all]
+                                         [--skip-realtime] [--tf-every K] [--per-node-all]
 
 Runs scripts/run_formation.sh (each run on its own DDS domain) and prints:
 - lockstep, Example 2: first the floor (benchmarks/floor.py: rclpy carrying Example 2's own
@@ -13,7 +13,10 @@ Runs scripts/run_formation.sh (each run on its own DDS domain) and prints:
   first line (process per node, single-threaded: what the nodes did before the events
   executor) is the baseline of the ratios; and a ground station process (leader, checker,
   recorder) with the followers in robot processes (run_formation.sh --processes N);
-- realtime, a ring of N followers: per-robot odometry rate against the 100 Hz of tau = 0.01 s
+- realtime, a ring of N followers: first the floor of each layout (floor.py's realtime
+  pattern, measured in this run, the robots' TF thinned as --tf-every thins the run's), then
+  per layout the per-robot odometry rate with its ratio to that floor, against the 100 Hz of
+  tau = 0.01 s
   (missed deadlines = expected steps - samples), the state-to-command latency (odom stamp to
   the recorder receiving the cmd_vel computed from it, p50/p99), and CPU per node (percent of
   one core, sampled over the middle of the run), per layout (one process per node only up to
