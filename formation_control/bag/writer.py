@@ -57,19 +57,24 @@ def _widen(record: Any, empty: bool, log_time: int) -> None:
 
 
 def add_message_fast(writer: McapWriter, channel_id: int, log_time: int, data: bytes,
-                     publish_time: int, sequence: int) -> None:
+                     publish_time: int, sequence: int) -> bool:
     """What ``writer.add_message`` does for a chunked file (statistics, the chunk's message
     index and times, the record), packing the record with one struct call instead of building
     a Message object and writing it field by field (48 us a message in a 50-robot run, a fifth
     of the recorder's process). The same bytes: ``test_bag_writer.py`` compares the files.
-    Falls back to ``add_message`` for a writer of another mcap version or without chunks."""
+    Falls back to ``add_message`` for a writer of another mcap version or without chunks.
+
+    Returns whether the message closed a chunk (the writer's chunk count moved; no system
+    call, where two ``tell()`` a message were a fifth of the recorder's own time), True when
+    the writer keeps no count: the caller then flushes, which loses nothing."""
     stats = getattr(writer, '_Writer__statistics', None)
     chunk = getattr(writer, '_Writer__chunk_builder', None)
     buffer = getattr(getattr(chunk, 'record_writer', None), '_buffer', None)
+    closed = getattr(stats, 'chunk_count', None)
     if stats is None or chunk is None or buffer is None:
         writer.add_message(channel_id=channel_id, log_time=log_time, data=data,
                            publish_time=publish_time, sequence=sequence)
-        return
+        return not isinstance(closed, int) or getattr(stats, 'chunk_count', None) != closed
     _widen(stats, stats.message_count == 0, log_time)
     stats.channel_message_counts[channel_id] += 1
     stats.message_count += 1
@@ -84,15 +89,7 @@ def add_message_fast(writer: McapWriter, channel_id: int, log_time: int, data: b
                                     sequence, log_time, publish_time))
     buffer.write(data)
     writer._Writer__maybe_finalize_chunk()  # type: ignore[attr-defined]
-
-
-def _chunks_closed(file: '_File') -> int:
-    """How many chunks the file's writer has closed: its statistics' count, or (another mcap
-    version) the stream's position, which moves only when a chunk is written. The count costs
-    no system call: two ``tell()`` a message were a fifth of the recorder's own time."""
-    stats = getattr(file.writer, '_Writer__statistics', None)
-    count = getattr(stats, 'chunk_count', None)
-    return count if isinstance(count, int) else file.stream.tell()
+    return bool(stats.chunk_count != closed)
 
 
 class BagError(Exception):
@@ -230,10 +227,8 @@ class BagWriter:
         self._maybe_split(timestamp)
         topic = self.topics[topic_name]
         current = self.files[-1]
-        before = _chunks_closed(current)
-        add_message_fast(current.writer, topic.channel_ids[len(self.files) - 1], timestamp,
-                         bytes(data), timestamp, topic.count)
-        if _chunks_closed(current) != before:
+        if add_message_fast(current.writer, topic.channel_ids[len(self.files) - 1], timestamp,
+                            bytes(data), timestamp, topic.count):
             current.stream.flush()                   # a chunk was closed: make it durable
         topic.count += 1
         current.count += 1
