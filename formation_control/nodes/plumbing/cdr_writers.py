@@ -100,41 +100,45 @@ def clock_bytes(stamp_ns: int) -> bytes:
     return _CLOCK.pack(ENCAPSULATION_LE, sec, nanosec)
 
 
-class TwistStampedWriter:
-    """geometry_msgs/msg/TwistStamped with a fixed frame."""
+class _StampedDoubles:
+    """A message of a header with a fixed frame and ``count`` float64 (TwistStamped,
+    Vector3Stamped, PoseStamped): one layout, packed per message."""
 
-    def __init__(self, frame_id: str) -> None:
+    def __init__(self, frame_id: str, count: int) -> None:
         layout = _Layout()
         layout.stamp()
         self._frame = layout.string(frame_id)
-        layout.doubles(6)
+        layout.doubles(count)
         self._struct = layout.compile()
         self.padding = layout.padding
+
+    def _pack(self, stamp_ns: int, *values: float) -> bytes:
+        sec, nanosec = _split(stamp_ns)
+        return self._struct.pack(ENCAPSULATION_LE, sec, nanosec, len(self._frame), self._frame,
+                                 *values)
+
+
+class TwistStampedWriter(_StampedDoubles):
+    """geometry_msgs/msg/TwistStamped with a fixed frame."""
+
+    def __init__(self, frame_id: str) -> None:
+        super().__init__(frame_id, 6)
 
     def encode(self, stamp_ns: int, vx: float, vy: float, vz: float, wx: float, wy: float,
                wz: float) -> bytes:
         """The command at ``stamp_ns`` [ns]: linear [m/s], angular [rad/s]."""
-        sec, nanosec = _split(stamp_ns)
-        return self._struct.pack(ENCAPSULATION_LE, sec, nanosec, len(self._frame), self._frame,
-                                 vx, vy, vz, wx, wy, wz)
+        return self._pack(stamp_ns, vx, vy, vz, wx, wy, wz)
 
 
-class Vector3StampedWriter:
+class Vector3StampedWriter(_StampedDoubles):
     """geometry_msgs/msg/Vector3Stamped with a fixed frame (the checker's formation errors)."""
 
     def __init__(self, frame_id: str) -> None:
-        layout = _Layout()
-        layout.stamp()
-        self._frame = layout.string(frame_id)
-        layout.doubles(3)
-        self._struct = layout.compile()
-        self.padding = layout.padding
+        super().__init__(frame_id, 3)
 
     def encode(self, stamp_ns: int, x: float, y: float, z: float) -> bytes:
         """The vector at ``stamp_ns`` [ns]."""
-        sec, nanosec = _split(stamp_ns)
-        return self._struct.pack(ENCAPSULATION_LE, sec, nanosec, len(self._frame), self._frame,
-                                 x, y, z)
+        return self._pack(stamp_ns, x, y, z)
 
 
 class TwistWriter:
@@ -152,23 +156,16 @@ class TwistWriter:
         return self._struct.pack(ENCAPSULATION_LE, vx, vy, vz, wx, wy, wz)
 
 
-class PoseStampedWriter:
+class PoseStampedWriter(_StampedDoubles):
     """geometry_msgs/msg/PoseStamped with a fixed frame."""
 
     def __init__(self, frame_id: str) -> None:
-        layout = _Layout()
-        layout.stamp()
-        self._frame = layout.string(frame_id)
-        layout.doubles(7)
-        self._struct = layout.compile()
-        self.padding = layout.padding
+        super().__init__(frame_id, 7)
 
     def encode(self, stamp_ns: int, x: float, y: float, z: float, qx: float, qy: float,
                qz: float, qw: float) -> bytes:
         """The pose at ``stamp_ns`` [ns]: position [m], orientation (quaternion)."""
-        sec, nanosec = _split(stamp_ns)
-        return self._struct.pack(ENCAPSULATION_LE, sec, nanosec, len(self._frame), self._frame,
-                                 x, y, z, qx, qy, qz, qw)
+        return self._pack(stamp_ns, x, y, z, qx, qy, qz, qw)
 
 
 class TransformWriter:
