@@ -110,7 +110,7 @@ class Pattern:
     """The roles of the floor that run in this process, on one context."""
 
     def __init__(self, context: Any, roles: Sequence[str], followers: int, steps: int,
-                 realtime: bool = False, pipelined: bool = False) -> None:
+                 realtime: bool = False, pipelined: bool = False, tf_every: int = 1) -> None:
         import rclpy
         from geometry_msgs.msg import PoseStamped, TwistStamped
         from nav_msgs.msg import Odometry
@@ -134,6 +134,7 @@ class Pattern:
         self.steps, self.step, self.realtime = steps, 0, realtime
         #: the step contract: robots step on their own command, the leader one step ahead
         self.pipelined = pipelined
+        self.tf_every = tf_every                 # each robot's TF every this many steps
         self.answered: Dict[int, Set[str]] = {}
         self.counted = 0
         self.published: Dict[str, int] = {}
@@ -188,12 +189,7 @@ class Pattern:
                 pub.publish(stamped(template, step))
             tf.publish(self.templates['tf'])
         if self.realtime:
-            counter = [0]
-
-            def on_timer() -> None:
-                counter[0] += 1
-                tick(counter[0])
-            node.create_timer(TAU_NS * 1e-9, on_timer)
+            self._every_tau(node, tick)
         elif self.pipelined:
             def ahead(data: bytes) -> None:
                 k = step_of(data)
@@ -204,6 +200,16 @@ class Pattern:
         else:
             self._sub(node, 'clock', '/clock', lambda data: tick(step_of(data)))
 
+    @staticmethod
+    def _every_tau(node: Any, tick: Callable[[int], None]) -> None:
+        """realtime: ``tick(1)``, ``tick(2)``, ... on a wall-clock timer of period tau."""
+        counter = [0]
+
+        def on_timer() -> None:
+            counter[0] += 1
+            tick(counter[0])
+        node.create_timer(TAU_NS * 1e-9, on_timer)
+
     def _make_sim(self, name: str) -> None:
         node = self._node('robot_sim', name)
         odom = self._pub(node, 'odom', f'/{name}/odom')
@@ -211,7 +217,7 @@ class Pattern:
                   for k in ('joint_states', 'wheel_commands')]
         tf = self._pub(node, 'tf', '/tf')
         every = 10 if self.realtime and len(self.followers) > 10 else 1
-        tf_every = max(1, self.steps) if self.realtime else 1   # realtime: steps = tf_every
+        tf_every = self.tf_every
         self.published[name] = 0
         odom_t, joint_t, tf_t = (self.templates[k] for k in ('odom', 'joints', 'tf'))
 
@@ -224,12 +230,7 @@ class Pattern:
                     pub.publish(stamped(joint_t, step))
             self.published[name] += 1
         if self.realtime:
-            counter = [0]
-
-            def on_timer() -> None:
-                counter[0] += 1
-                tick(counter[0])
-            node.create_timer(TAU_NS * 1e-9, on_timer)
+            self._every_tau(node, tick)
         elif self.pipelined:
             def start(data: bytes) -> None:
                 if step_of(data) == 0:
@@ -307,7 +308,7 @@ class Pattern:
     def done(self) -> bool:
         return self.step > self.steps
 
-    def graph_ready(self, node: Any, processes: int) -> bool:
+    def graph_ready(self, node: Any) -> bool:
         """Every subscription of the pattern matched (seen from the clock's node)."""
         want = {'/clock': 2 + len(self.followers),
                 '/formation/leader_pose': len(self.followers) + 1}
@@ -364,18 +365,18 @@ def floor_factor(seconds: float, followers: int, listeners: bool = True,
     return pattern.steps * TAU_NS * 1e-9 / wall
 
 
-def _child(roles: List[str], followers: int, steps: int, domain: int, processes: int,
-           realtime: float, pipelined: bool) -> None:
+def _child(roles: List[str], followers: int, steps: int, domain: int, realtime: float,
+           pipelined: bool, tf_every: int) -> None:
     """One process of a multi-process floor: spin ``roles`` until SIGTERM; the clock's process
     waits for the whole graph, runs every step and prints its real-time factor; in realtime
     every robot process prints its robots' rates over ``realtime`` seconds."""
     stop: List[int] = []
     signal.signal(signal.SIGTERM, lambda *_: stop.append(1))
     context = _init(domain)
-    pattern = Pattern(context, roles, followers, steps, realtime > 0, pipelined)
+    pattern = Pattern(context, roles, followers, steps, realtime > 0, pipelined, tf_every)
     executor = _executor(context, pattern.nodes)
     if 'clock' in roles:
-        while not pattern.graph_ready(pattern.nodes[0], processes) and not stop:
+        while not pattern.graph_ready(pattern.nodes[0]) and not stop:
             executor.spin_once(timeout_sec=0.1)
         settle = time.monotonic() + 2.0
         while time.monotonic() < settle:
@@ -407,12 +408,13 @@ def _child(roles: List[str], followers: int, steps: int, domain: int, processes:
 
 
 def _spawn(groups: List[List[str]], followers: int, steps: int, realtime: float,
-           pipelined: bool = False) -> List[subprocess.Popen]:  # type: ignore[type-arg]
+           pipelined: bool = False, tf_every: int = 1
+           ) -> List[subprocess.Popen]:  # type: ignore[type-arg]
     DOMAIN[0] += 1
     return [subprocess.Popen(
         [sys.executable, __file__, '--child', ','.join(g), '--followers', str(followers),
-         '--steps', str(steps), '--domain', str(DOMAIN[0]), '--processes', str(len(groups)),
-         '--realtime', str(realtime)] + (['--pipelined'] if pipelined else []),
+         '--steps', str(steps), '--domain', str(DOMAIN[0]), '--realtime', str(realtime),
+         '--tf-every', str(tf_every)] + (['--pipelined'] if pipelined else []),
         stdout=subprocess.PIPE, text=True,
         env=dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')) for g in groups]
 
@@ -452,7 +454,7 @@ def realtime_floor(seconds: float, followers: int, one_process: bool = False,
     robots = [r for i in range(followers) for r in (f'sim:robot{i + 1}', f'ctrl:robot{i + 1}')]
     station = ['leader', 'recorder', 'checker']
     groups = [station + robots] if one_process else [station, robots]
-    procs = _spawn(groups, followers, tf_every, seconds)
+    procs = _spawn(groups, followers, 0, seconds, tf_every=max(1, tf_every))
     try:
         out = procs[-1].stdout
         line = out.readline() if out else ''
@@ -507,13 +509,12 @@ def main(argv: Optional[List[str]] = None) -> int:
     parser.add_argument('--child', help=argparse.SUPPRESS)
     parser.add_argument('--steps', type=int, default=0, help=argparse.SUPPRESS)
     parser.add_argument('--domain', type=int, default=0, help=argparse.SUPPRESS)
-    parser.add_argument('--processes', type=int, default=1, help=argparse.SUPPRESS)
     parser.add_argument('--realtime', type=float, default=0.0, help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
     args.layouts = [SHORT[name] for name in args.layouts]
     if args.child:
-        _child(args.child.split(','), args.followers, args.steps, args.domain,
-               args.processes, args.realtime, args.pipelined)
+        _child(args.child.split(','), args.followers, args.steps, args.domain, args.realtime,
+               args.pipelined, args.tf_every)
         return 0
     floors: Dict[str, List[float]] = {layout: [] for layout in args.layouts}
     projects: Dict[str, List[float]] = {layout: [] for layout in args.layouts}
