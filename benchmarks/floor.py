@@ -5,6 +5,7 @@ the callbacks, per layout; and the project's own figures as ratios to it, measur
     python benchmarks/floor.py [--seconds S] [--followers N] [--repeat R] [--skip-project]
                                [--layouts L ...] [--compare CHECKOUT] [--pipelined]
                                [--realtime-followers M] [--tf-every K]
+                               [--monitoring on|off|both]
 
 The pattern is Example 2's (N = 5 followers) on rclpy's events executor with raw CDR bytes
 (built once; only the stamp is written per message): per step of tau = 0.01 s, /clock; the
@@ -24,7 +25,11 @@ Realtime (--realtime-followers M): M followers on 100 Hz wall-clock timers in on
 (each robot's odometry every step, its TF every K-th, its wheel topics every 10th beyond 10
 followers, as robot_sim; its controller answers every odometry with a command) and a ground
 station (the leader at 100 Hz and the two counting subscribers); the floor is each robot's
-odometry rate.
+odometry rate, printed with each process's CPU. Realtime, the project's odometry and command
+publishers offer a DDS deadline (0.5 s) and an automatic liveliness lease (1 s) and the checker
+requests them (its default; -p qos_deadline:=0.0 -p qos_liveliness_lease:=0.0 turns them off):
+Fast DDS then asserts liveliness and restarts a deadline timer on every write and every
+receipt. --monitoring on / off / both: the floor with them, without them, or both (default).
 
 Every project figure is the same layout run by run_formation.sh (recording), printed with its
 ratio to the floor of its layout and to the one-process floor. With --repeat R every figure is
@@ -42,6 +47,7 @@ import subprocess
 import sys
 import tempfile
 import time
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable, Dict, List, Optional, Sequence, Set
 
@@ -110,11 +116,13 @@ class Pattern:
     """The roles of the floor that run in this process, on one context."""
 
     def __init__(self, context: Any, roles: Sequence[str], followers: int, steps: int,
-                 realtime: bool = False, pipelined: bool = False, tf_every: int = 1) -> None:
+                 realtime: bool = False, pipelined: bool = False, tf_every: int = 1,
+                 monitoring: bool = False) -> None:
         import rclpy
         from geometry_msgs.msg import PoseStamped, TwistStamped
         from nav_msgs.msg import Odometry
-        from rclpy.qos import QoSProfile, ReliabilityPolicy
+        from rclpy.duration import Duration
+        from rclpy.qos import LivelinessPolicy, QoSProfile, ReliabilityPolicy
         from rosgraph_msgs.msg import Clock
         from sensor_msgs.msg import JointState
         from tf2_msgs.msg import TFMessage
@@ -122,6 +130,14 @@ class Pattern:
         self.qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
         self.control_qos = QoSProfile(depth=5, reliability=ReliabilityPolicy.BEST_EFFORT) \
             if realtime else self.qos
+        #: the project's realtime monitoring QoS (``qos_deadline`` 0.5 s, ``qos_liveliness_lease``
+        #: 1 s): offered by every odometry and command publisher, requested by the checker
+        self.monitored = self.qos
+        if monitoring:
+            self.monitored = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,
+                                        deadline=Duration(nanoseconds=500_000_000),
+                                        liveliness=LivelinessPolicy.AUTOMATIC,
+                                        liveliness_lease_duration=Duration(seconds=1))
         self.types = {'clock': Clock, 'pose': PoseStamped, 'odom': Odometry,
                       'twist': TwistStamped, 'joints': JointState, 'tf': TFMessage}
         self.templates = {
@@ -153,7 +169,8 @@ class Pattern:
         return node
 
     def _pub(self, node: Any, kind: str, topic: str) -> Any:
-        return node.create_publisher(self.types[kind], topic, self.qos)
+        qos = self.monitored if topic.endswith(('/odom', '/cmd_vel')) else self.qos
+        return node.create_publisher(self.types[kind], topic, qos)
 
     def _sub(self, node: Any, kind: str, topic: str, callback: Callable[[bytes], None],
              qos: Any = None) -> None:
@@ -279,7 +296,8 @@ class Pattern:
         node = self._node(name)
         for topic, kind in self.topics().items():
             if wanted(topic):
-                self._sub(node, kind, topic, self._count)
+                checked = name == 'floor_checker'
+                self._sub(node, kind, topic, self._count, self.monitored if checked else None)
 
     # --- the clock -------------------------------------------------------------------------
     def _count(self, _: bytes) -> None:
@@ -366,14 +384,15 @@ def floor_factor(seconds: float, followers: int, listeners: bool = True,
 
 
 def _child(roles: List[str], followers: int, steps: int, domain: int, realtime: float,
-           pipelined: bool, tf_every: int) -> None:
+           pipelined: bool, tf_every: int, monitoring: bool = False) -> None:
     """One process of a multi-process floor: spin ``roles`` until SIGTERM; the clock's process
     waits for the whole graph, runs every step and prints its real-time factor; in realtime
     every robot process prints its robots' rates over ``realtime`` seconds."""
     stop: List[int] = []
     signal.signal(signal.SIGTERM, lambda *_: stop.append(1))
     context = _init(domain)
-    pattern = Pattern(context, roles, followers, steps, realtime > 0, pipelined, tf_every)
+    pattern = Pattern(context, roles, followers, steps, realtime > 0, pipelined, tf_every,
+                      monitoring)
     executor = _executor(context, pattern.nodes)
     if 'clock' in roles:
         while not pattern.graph_ready(pattern.nodes[0]) and not stop:
@@ -393,28 +412,30 @@ def _child(roles: List[str], followers: int, steps: int, domain: int, realtime: 
                 last = time.monotonic()
         print(f'factor {pattern.steps * TAU_NS * 1e-9 / (pattern.finished - start):.4f}',
               flush=True)
-    elif realtime > 0 and pattern.published:
+    elif realtime > 0:
         begin = time.monotonic() + 3.0                   # the timers run from the start
         while time.monotonic() < begin and not stop:
             executor.spin_once(timeout_sec=0.1)
-        first = dict(pattern.published)
+        first, cpu = dict(pattern.published), time.process_time()
         while time.monotonic() < begin + realtime and not stop:
             executor.spin_once(timeout_sec=0.1)
+        cpu = 100.0 * (time.process_time() - cpu) / realtime
         rates = [(pattern.published[n] - first[n]) / realtime for n in first]
-        print(f'rates {" ".join(f"{r:.2f}" for r in rates)}', flush=True)
+        print(f'rates {" ".join(f"{r:.2f}" for r in rates)}\ncpu {cpu:.1f}', flush=True)
     while not stop:
         executor.spin_once(timeout_sec=0.1)
     _close(context, executor, pattern.nodes)
 
 
 def _spawn(groups: List[List[str]], followers: int, steps: int, realtime: float,
-           pipelined: bool = False, tf_every: int = 1
+           pipelined: bool = False, tf_every: int = 1, monitoring: bool = False
            ) -> List[subprocess.Popen]:  # type: ignore[type-arg]
     DOMAIN[0] += 1
     return [subprocess.Popen(
         [sys.executable, __file__, '--child', ','.join(g), '--followers', str(followers),
          '--steps', str(steps), '--domain', str(DOMAIN[0]), '--realtime', str(realtime),
-         '--tf-every', str(tf_every)] + (['--pipelined'] if pipelined else []),
+         '--tf-every', str(tf_every)] + (['--pipelined'] if pipelined else [])
+        + ['--monitoring', 'on' if monitoring else 'off'],
         stdout=subprocess.PIPE, text=True,
         env=dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')) for g in groups]
 
@@ -446,21 +467,46 @@ def layout_floor(seconds: float, followers: int, layout: str, pipelined: bool = 
     return float(found.group(1)) if found else float('nan')
 
 
+@dataclass
+class RealtimeFloor:
+    """The realtime floor of one layout."""
+
+    rates: List[float]          #: each robot's odometry rate [Hz]
+    cpu: List[float]            #: each process's CPU [% of one core]: the station's first
+
+    @property
+    def mean(self) -> float:
+        return statistics.mean(self.rates) if self.rates else float('nan')
+
+    @property
+    def slowest(self) -> float:
+        return min(self.rates, default=float('nan'))
+
+
 def realtime_floor(seconds: float, followers: int, one_process: bool = False,
-                   tf_every: int = 1) -> List[float]:
-    """Each robot's odometry rate [Hz] of the realtime floor: a ground station (the leader and
-    the two counting subscribers) and one robot process of ``followers`` robots, or all of it
-    in one process; every robot's TF every ``tf_every``-th step."""
+                   tf_every: int = 1, monitoring: bool = True) -> RealtimeFloor:
+    """The realtime floor of a ground station (the leader and the two counting subscribers)
+    and one robot process of ``followers`` robots, or of all of it in one process; every
+    robot's TF every ``tf_every``-th step; ``monitoring``: with the project's realtime
+    monitoring QoS (its default)."""
     robots = [r for i in range(followers) for r in (f'sim:robot{i + 1}', f'ctrl:robot{i + 1}')]
     station = ['leader', 'recorder', 'checker']
     groups = [station + robots] if one_process else [station, robots]
-    procs = _spawn(groups, followers, 0, seconds, tf_every=max(1, tf_every))
+    procs = _spawn(groups, followers, 0, seconds, tf_every=max(1, tf_every),
+                   monitoring=monitoring)
+    rates: List[float] = []
+    cpu: List[float] = []
     try:
-        out = procs[-1].stdout
-        line = out.readline() if out else ''
+        for proc in procs:
+            for _ in range(2):
+                words = (proc.stdout.readline() if proc.stdout else '').split()
+                if words[:1] == ['rates']:
+                    rates += [float(r) for r in words[1:]]
+                elif words[:1] == ['cpu']:
+                    cpu.append(float(words[1]))
     finally:
         _end(procs)
-    return [float(r) for r in line.split()[1:]]
+    return RealtimeFloor(rates, cpu)
 
 
 def project_factor(seconds: float, layout: str, root: Path = ROOT) -> float:
@@ -506,6 +552,11 @@ def main(argv: Optional[List[str]] = None) -> int:
     parser.add_argument('--compare', type=Path, metavar='CHECKOUT',
                         help='also the project figures of another checkout (e.g. an earlier '
                         'commit, set up with its scripts/setup.sh), interleaved')
+    parser.add_argument('--monitoring', choices=('on', 'off', 'both'), default='both',
+                        help="realtime: the floor with the project's monitoring QoS (a 0.5 s "
+                        'deadline and a 1 s liveliness lease on every odometry and command, '
+                        'the realtime default), without it (qos_deadline:=0 '
+                        'qos_liveliness_lease:=0), or both (default)')
     parser.add_argument('--child', help=argparse.SUPPRESS)
     parser.add_argument('--steps', type=int, default=0, help=argparse.SUPPRESS)
     parser.add_argument('--domain', type=int, default=0, help=argparse.SUPPRESS)
@@ -514,7 +565,7 @@ def main(argv: Optional[List[str]] = None) -> int:
     args.layouts = [SHORT[name] for name in args.layouts]
     if args.child:
         _child(args.child.split(','), args.followers, args.steps, args.domain, args.realtime,
-               args.pipelined, args.tf_every)
+               args.pipelined, args.tf_every, args.monitoring == 'on')
         return 0
     floors: Dict[str, List[float]] = {layout: [] for layout in args.layouts}
     projects: Dict[str, List[float]] = {layout: [] for layout in args.layouts}
@@ -544,10 +595,15 @@ def main(argv: Optional[List[str]] = None) -> int:
                      f'its floor, {other / one:4.2f} of the one-process floor')
         print(line, flush=True)
     if args.realtime_followers:
-        rates = realtime_floor(20.0, args.realtime_followers, tf_every=args.tf_every)
-        print(f'realtime floor, {args.realtime_followers} followers, ground station + 1 robot '
-              f'process, 20 s: odometry {statistics.mean(rates):.1f} Hz mean, '
-              f'{min(rates):.1f} Hz slowest robot')
+        ways = {'on': [True], 'off': [False], 'both': [True, False]}[args.monitoring]
+        for monitoring in ways:
+            rt = realtime_floor(20.0, args.realtime_followers, tf_every=args.tf_every,
+                                monitoring=monitoring)
+            print(f'realtime floor, {args.realtime_followers} followers, ground station + 1 '
+                  f'robot process, 20 s, {"with" if monitoring else "without"} the monitoring '
+                  f'QoS: odometry {rt.mean:.1f} Hz mean, {rt.slowest:.1f} Hz slowest robot; '
+                  'CPU (% of one core) station ' + ', robots '.join(f'{c:.0f}' for c in rt.cpu),
+                  flush=True)
     return 0
 
 

@@ -158,6 +158,9 @@ def main() -> None:
     parser.add_argument('--tf-every', type=int, default=0,
                         help="realtime: -p tf_every:=N on the robots (0: the robots' default); "
                         'the floor thins its TF the same way')
+    parser.add_argument('--no-monitoring', action='store_true',
+                        help='realtime: without the DDS deadline and liveliness lease '
+                        '(-p qos_deadline:=0.0 -p qos_liveliness_lease:=0.0), run and floor')
     parser.add_argument('--per-node-all', action='store_true',
                         help='also run more than 5 followers with one process per node')
     parser.add_argument('--executors', action='store_true',
@@ -217,13 +220,17 @@ def main() -> None:
                 layouts = layouts[1:]   # 2n + 3 processes: discovery alone takes minutes
             from floor import realtime_floor
             floors = {label: realtime_floor(args.realtime_seconds, n,
-                                            label == 'one process, events', args.tf_every)
+                                            label == 'one process, events', args.tf_every,
+                                            not args.no_monitoring)
                       for label, _ in layouts if not label.startswith('process per node')}
-            for label, rates in floors.items():
-                results[f'realtime {n} {label} floor'] = rates
-                print(f'  floor, {label:25s} odom {np.mean(rates):5.1f} Hz mean, '
-                      f'{min(rates):5.1f} min', flush=True)
+            for label, floor in floors.items():
+                results[f'realtime {n} {label} floor'] = floor.rates
+                print(f'  floor, {label:25s} odom {floor.mean:5.1f} Hz mean, '
+                      f'{floor.slowest:5.1f} min; CPU per process '
+                      + ', '.join(f'{c:.0f} %' for c in floor.cpu), flush=True)
             tf = ('-p', f'tf_every:={args.tf_every}') if args.tf_every else ()
+            if args.no_monitoring:
+                tf += ('-p', 'qos_deadline:=0.0', '-p', 'qos_liveliness_lease:=0.0')
             for label, extra in layouts:
                 for way in ways:
                     out = Path(tmp) / f'rt_{n}_{label.replace(" ", "_").replace(",", "")}_{way}'
@@ -232,8 +239,8 @@ def main() -> None:
                     fig = realtime_figures(out / 'bag', args.realtime_seconds)
                     results[f'realtime {n} {label} {way}'] = dict(fig, cpu=cpu)
                     top = sorted(cpu.items(), key=lambda kv: -kv[1])[:3]
-                    ratio = (f' [{fig["rate_mean"] / np.mean(floors[label]):4.2f} of the floor, '
-                             f'slowest {fig["rate_min"] / min(floors[label]):4.2f}]'
+                    ratio = (f' [{fig["rate_mean"] / floors[label].mean:4.2f} of the floor, '
+                             f'slowest {fig["rate_min"] / floors[label].slowest:4.2f}]'
                              if label in floors else '')
                     print(f'  {label:32s} {way:7s} odom {fig["rate_mean"]:5.1f} Hz mean, '
                           f'{fig["rate_min"]:5.1f} min{ratio} ({fig["missed_pct"]:4.1f} % of '
