@@ -24,7 +24,9 @@ if [ "$UNIT" = 0 ]; then
     mypy --strict formation_control
 fi
 # the unit tier needs no ROS graph: its tests run on two workers side by side (pytest-xdist);
-# the ros and system tiers run one test at a time (realtime runs must have the cores)
+# of the ros and system tiers, the tests marked untimed (lockstep runs, refusals, CLIs: their
+# results do not depend on timing) too, each worker on DDS domains of its own, and then the
+# others one at a time (realtime rates, deadlines and timeouts must have the cores)
 status=0
 selected=0
 tier() {   # tier ARGS...: one pytest run; 5 (nothing selected, e.g. -m ros here) is no failure
@@ -37,8 +39,10 @@ tier() {   # tier ARGS...: one pytest run; 5 (nothing selected, e.g. -m ros here
 echo "== pytest test/unit (2 workers)"
 tier -n 2 test/unit "$@"
 if [ "$UNIT" = 0 ]; then
-    echo "== pytest test/ros test/system"
-    tier --durations=15 test/ros test/system "$@"
+    echo "== pytest test/ros test/system: untimed (2 workers)"
+    tier -n 2 --dist loadgroup --batch untimed --durations=8 test/ros test/system "$@"
+    echo "== pytest test/ros test/system: timed (one at a time)"
+    tier --batch timed --durations=8 test/ros test/system "$@"
 fi
 [ "$selected" = 1 ] || { echo "test.sh: no test selected" >&2; exit 5; }
 exit $status

@@ -11,12 +11,14 @@ Tiers, one folder each, each test marked with its folder's name:
 """
 from __future__ import annotations
 
+import itertools
 import os
 import subprocess
 from pathlib import Path
 
 import pytest
 
+from domains import worker_domains
 from formation_control.core.config.parser import load_scenario
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -66,10 +68,20 @@ TIERS = {
 }
 
 
+def pytest_addoption(parser):
+    parser.addoption('--batch', choices=('all', 'untimed', 'timed'), default='all',
+                     help="untimed: only the tests marked untimed (they may share the machine: "
+                     "scripts/test.sh runs them on two workers); timed: only the others (wall-"
+                     "clock rates, deadlines and timeouts: one at a time); all (default)")
+
+
 def pytest_configure(config):
     os.environ.setdefault('NUMBA_CACHE_DIR', str(ROOT / 'build' / 'numba-cache'))
     for tier, what in TIERS.items():
         config.addinivalue_line('markers', f'{tier}: {what}')
+    config.addinivalue_line('markers', 'untimed: a ros or system test whose result does not '
+                            'depend on wall-clock timing (lockstep, refusals, CLIs): it may run '
+                            'beside another test')
 
 
 def pytest_collection_modifyitems(config, items):
@@ -83,9 +95,15 @@ def pytest_collection_modifyitems(config, items):
         item.add_marker(getattr(pytest.mark, tier))
     if stray:
         raise pytest.UsageError(f'tests outside test/unit, test/ros, test/system: {stray}')
+    batch = config.getoption('--batch')
+    if batch != 'all':
+        keep = [item for item in items if (item.get_closest_marker('untimed') is not None)
+                == (batch == 'untimed')]
+        config.hook.pytest_deselected(items=[item for item in items if item not in keep])
+        items[:] = keep
 
 
-_DOMAIN = iter(range((os.getpid() * 13) % 60 + 170, 10_000))
+_DOMAIN = itertools.count(os.getpid() * 13)
 
 
 @pytest.fixture
@@ -96,7 +114,8 @@ def ros_env():
     if shutil.which('ros2') is None:
         pytest.skip('ros2 is not on PATH: run through scripts/test.sh (source scripts/env.sh)')
     env = dict(os.environ)
-    env['ROS_DOMAIN_ID'] = str(170 + (next(_DOMAIN) - 170) % 45)   # 170..214
+    own = worker_domains(170, 204)
+    env['ROS_DOMAIN_ID'] = str(own[next(_DOMAIN) % len(own)])
     env['PYTHONUNBUFFERED'] = '1'
     return env
 
@@ -119,11 +138,12 @@ def domain_env():
     if shutil.which('ros2') is None:
         pytest.skip('ros2 is not on PATH: run through scripts/test.sh')
     base = dict(os.environ)
-    counter = iter(range(10_000))
+    counter = itertools.count(os.getpid())
+    own = worker_domains(140, 169)
 
     def make():
         env = dict(base)
-        env['ROS_DOMAIN_ID'] = str(230 - (os.getpid() + next(counter)) % 15)
+        env['ROS_DOMAIN_ID'] = str(own[next(counter) % len(own)])
         return env
     return make
 

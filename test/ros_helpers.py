@@ -13,13 +13,16 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
 
 from formation_control.core.config.parser import read_params_file
+from domains import worker_domains
 
-_DOMAINS = itertools.count((os.getpid() * 7) % 150 + 20)
+_OWN = worker_domains(20, 139)
+_DOMAINS = itertools.count(os.getpid() * 7)
 
 
 def next_domain() -> int:
-    """A DDS domain id no other test of this run uses (20..169 wraps)."""
-    return 20 + (next(_DOMAINS) - 20) % 150
+    """A DDS domain id no other test of this run uses (20..139, or this worker's share,
+    wrapping)."""
+    return _OWN[next(_DOMAINS) % len(_OWN)]
 
 
 def new_context() -> Context:

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import math
 
+import pytest
 import rclpy
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Path
@@ -33,6 +34,7 @@ def _config(tmp_path, goals=None):
     return path
 
 
+@pytest.mark.untimed
 def test_a_goal_list_in_lockstep_equals_the_offline_simulator(ctx, tmp_path):
     config = _config(tmp_path, '[3.0, 1.0, 5.0, 3.0]')
     scenario, poses, summary = run_lockstep(ctx, config, 3.0)
@@ -121,6 +123,7 @@ def test_live_goals_replan_without_a_jump_and_bad_ones_are_refused(ctx, tmp_path
     assert math.dist(xd[max(steps)], (leader.state.x, leader.state.y)) < 0.3
 
 
+@pytest.mark.untimed
 def test_goals_for_a_fixed_reference_are_refused(ctx, root):
     """An ellipse is not replanned: the goal is refused with one line."""
     config = root / 'config/example1_single.yaml'
@@ -139,6 +142,7 @@ def test_goals_for_a_fixed_reference_are_refused(ctx, root):
         destroy(executor, nodes + [probe])
 
 
+@pytest.mark.untimed
 def test_goal_range_is_an_option(ctx, tmp_path):
     _, nodes = build(ctx, _config(tmp_path), 0.1, goal_range=2.0)
     try:

@@ -164,6 +164,7 @@ def test_silent_leader_makes_the_follower_command_zero(ctx, config):
         destroy(executor, [ctrl, probe])
 
 
+@pytest.mark.untimed
 def test_slot_change_validated_and_refusal_keeps_old_slot(ctx, config):
     ctrl, probe, executor, *_ = _controller_rig(ctx, config)
     try:
@@ -184,6 +185,7 @@ def test_slot_change_validated_and_refusal_keeps_old_slot(ctx, config):
         destroy(executor, [ctrl, probe])
 
 
+@pytest.mark.untimed
 def test_slot_given_at_startup_is_in_force_and_shown(ctx, config):
     """A slot option given at start-up goes through the same check and sets the slot; the
     slot in force is what the parameters say (as `ros2 param get` shows it)."""
@@ -207,6 +209,7 @@ def test_slot_given_at_startup_is_in_force_and_shown(ctx, config):
             config) + [Parameter('slot_radius', value=-2.0)])
 
 
+@pytest.mark.untimed
 def test_unknown_follower_name_refused(ctx, config):
     with pytest.raises(StartupError, match='robot_name'):
         RobotSim(context=ctx, namespace='/robot9', parameter_overrides=overrides(config))
@@ -216,6 +219,7 @@ def test_unknown_follower_name_refused(ctx, config):
                                          ('follower_controller', 'leader_timeout:=abc'),
                                          ('virtual_leader', 'time_mode:=fast'),
                                          ('lockstep_clock', 'run_duration:=-5')])
+@pytest.mark.untimed
 def test_bad_option_at_startup_is_one_line_naming_it(ros_env, config, exe, option):
     proc = subprocess.run(['ros2', 'run', 'formation_control', exe, '--ros-args',
                            '--params-file', str(config), '-r', '__ns:=/robot1', '-p', option],
@@ -227,6 +231,7 @@ def test_bad_option_at_startup_is_one_line_naming_it(ros_env, config, exe, optio
     assert 'Traceback' not in proc.stderr
 
 
+@pytest.mark.untimed
 def test_bad_scenario_value_refused_with_its_name(ros_env, config):
     proc = subprocess.run(['ros2', 'run', 'formation_control', 'virtual_leader', '--ros-args',
                            '--params-file', str(config), '-p', 'controller.eta_v:=-2.0'],
@@ -236,6 +241,7 @@ def test_bad_scenario_value_refused_with_its_name(ros_env, config):
 
 
 @pytest.mark.parametrize('exe', EXECUTABLES)
+@pytest.mark.untimed
 def test_every_executable_has_help(ros_env, exe):
     proc = subprocess.run(['ros2', 'run', 'formation_control', exe, '--help'], env=ros_env,
                           capture_output=True, text=True, timeout=120)
@@ -247,6 +253,7 @@ def test_every_executable_has_help(ros_env, exe):
         assert f'  {option.name} (' in proc.stdout, option.name     # the node's whole table
 
 
+@pytest.mark.untimed
 def test_yaw_helper_roundtrip():
     from formation_control.nodes.plumbing.messages import yaw_to_quaternion
     for yaw in (-3.0, -1.0, 0.0, 2.5):

@@ -156,6 +156,7 @@ def test_a_hijacking_publisher_is_dropped_and_counted(ctx, config, reliability):
         destroy(executor, (sim, ctrl, checker, intruder))
 
 
+@pytest.mark.untimed
 def test_lockstep_accepts_a_command_only_for_the_current_step(ctx, config):
     """Commands stamped for future steps (and for no step the robot published) never win a
     step, and nothing is stored for them."""
@@ -223,6 +224,7 @@ def test_a_second_leader_is_not_obeyed(ctx, config):
         destroy(executor, (ctrl, leader, other))
 
 
+@pytest.mark.untimed
 def test_lockstep_clock_names_what_is_missing_instead_of_hanging(ctx, config):
     clock = LockstepClock(context=ctx, parameter_overrides=_params(
         config, time_mode='lockstep', start_timeout=1.0, wait_for_nodes=['checker']))
@@ -302,6 +304,7 @@ def test_full_disk_stops_the_recorder_and_the_checker_cleanly(ctx, config, full_
         destroy(executor, (rec, checker, other))
 
 
+@pytest.mark.untimed
 def test_the_option_table_is_what_the_nodes_declare(ctx, config, tmp_path):
     """``NODE_OPTIONS`` (what the argument check and the config validator accept) equals the
     parameters the package's nodes declare, beyond the scenario's and ROS's own."""

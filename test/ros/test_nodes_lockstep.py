@@ -2,6 +2,7 @@
 one private Context; every pose equals the offline simulator within 1e-9 at every step."""
 import math
 
+import pytest
 import rclpy
 from nav_msgs.msg import Odometry
 from geometry_msgs.msg import PoseStamped
@@ -17,6 +18,8 @@ from formation_control.nodes.lockstep_clock.lockstep_clock import LockstepClock
 from formation_control.nodes.robot_sim.robot_sim import RobotSim
 from formation_control.nodes.leader.virtual_leader import VirtualLeader
 from ros_helpers import destroy, new_context, overrides, spin_until
+
+pytestmark = pytest.mark.untimed   # lockstep, refusals, CLIs: may share the machine
 
 DURATION = 5.0
 

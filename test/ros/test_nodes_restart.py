@@ -56,6 +56,7 @@ def test_realtime_restart_no_violation_and_checker_names_the_node(ctx, root, res
     assert summary['commands'] > 200
 
 
+@pytest.mark.untimed
 def test_lockstep_controller_restart_joins_at_the_current_step(ctx, root):
     params = _params(root, 'lockstep')
     nodes = [VirtualLeader(context=ctx, parameter_overrides=params),

@@ -3,6 +3,7 @@ neighbour's garbage odometry is refused, a neighbour in its own odom frame is se
 import math
 
 import numpy as np
+import pytest
 from numpy.testing import assert_allclose
 
 from formation_control.core.simulation.simulator import simulate
@@ -12,6 +13,7 @@ from conftest import CONFIG
 CROSSING = CONFIG / 'crossing_safety.yaml'
 
 
+@pytest.mark.untimed
 def test_lockstep_run_with_the_filter_equals_the_offline_simulator(ctx):
     """Six follower_controllers, each on its neighbours' odometry, step for step as simulate."""
     from test_nodes_lockstep import run_lockstep, worst_pose_error

@@ -12,6 +12,10 @@ import pytest
 import rclpy
 from nav_msgs.msg import Odometry
 
+from domains import worker_domains
+
+pytestmark = pytest.mark.untimed   # lockstep, refusals, CLIs: may share the machine
+
 ROOT = Path(__file__).resolve().parents[2]
 SCRIPT = ROOT / 'scripts' / 'run_formation.sh'
 EX2 = ROOT / 'config' / 'example2_pentagon.yaml'
@@ -20,7 +24,8 @@ EX2 = ROOT / 'config' / 'example2_pentagon.yaml'
 def test_a_foreign_nan_odometry_is_ignored_and_the_run_ends_ok(tmp_path):
     if shutil.which('ros2') is None:
         pytest.skip('ros2 is not on PATH: run through scripts/test.sh')
-    domain = 214 - os.getpid() % 10
+    own = worker_domains(205, 214)
+    domain = own[os.getpid() % len(own)]
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain))
     out = tmp_path / 'run'
     proc = subprocess.Popen([str(SCRIPT), str(EX2), '--lockstep', '--duration', '4',

@@ -10,7 +10,8 @@ ROS2 = ROOT / 'scripts' / 'ros2_fallback' / 'ros2'
 INSTALL = ROOT / 'install' / 'formation_control'
 EXECUTABLES = sorted(p.name for p in (INSTALL / 'lib' / 'formation_control').iterdir())
 
-pytestmark = pytest.mark.skipif(not INSTALL.is_dir(), reason='run scripts/setup.sh first')
+pytestmark = [pytest.mark.untimed,      # CLIs: may share the machine
+              pytest.mark.skipif(not INSTALL.is_dir(), reason='run scripts/setup.sh first')]
 
 
 def ros2(*args, env_extra=None):

@@ -48,6 +48,7 @@ def _named_config(tmp_path, names):
     (['-p', 'cmd_vel_timout:=1.0'], 'did you mean cmd_vel_timeout'),
     (['--processes', 'two'], '--processes'),
 ])
+@pytest.mark.untimed
 def test_bad_arguments_end_the_script_before_anything_starts(env, tmp_path, args, named):
     out = tmp_path / 'run'
     proc = subprocess.run([str(SCRIPT), str(EX2), '--out', str(out), *args], env=env,
@@ -59,6 +60,7 @@ def test_bad_arguments_end_the_script_before_anything_starts(env, tmp_path, args
     assert not (tmp_path / 'INJECTED').exists() and not (ROOT / 'INJECTED').exists()
 
 
+@pytest.mark.untimed
 def test_bad_config_ends_the_script_with_one_line(env, tmp_path):
     tree = yaml.safe_load(EX2.read_text())
     tree['/**']['ros__parameters']['duraton'] = 30.0
@@ -71,6 +73,7 @@ def test_bad_config_ends_the_script_with_one_line(env, tmp_path):
     assert not (tmp_path / 'run').exists()
 
 
+@pytest.mark.untimed
 def test_two_runs_at_once_are_isolated_and_both_equal_the_offline_simulator(env, tmp_path):
     """Two shells, default settings, followers named their own way, output folders with a
     space, '#', '$' and quotes: each run takes a domain of its own and records exactly its
@@ -97,13 +100,13 @@ def test_two_runs_at_once_are_isolated_and_both_equal_the_offline_simulator(env,
         assert summary['foreign_publishers'] == []
         assert summary['robots']['Bot_4']['commands'] == 401
     assert domains[0] != domains[1]
-    for domain in domains:
-        assert processes_with_domain(domain) == []
+    for domain in domains:     # (the next run of another test may have the domain already)
+        assert processes_with_domain(domain, mentioning=str(config)) == []
 
 
 def test_a_formation_on_a_given_domain_is_refused(env, tmp_path):
     """ROS_DOMAIN_ID set by the user and a formation's node already on it: exit 2, one line,
-    before anything starts."""
+    before anything starts. Timed: the script's probe gives discovery 2 s."""
     domain = 231
     context = rclpy.Context()
     rclpy.init(context=context, domain_id=domain)
@@ -123,6 +126,7 @@ def test_a_formation_on_a_given_domain_is_refused(env, tmp_path):
     assert not (tmp_path / 'run').exists()
 
 
+@pytest.mark.untimed
 def test_an_existing_out_is_refused_unless_force(env, tmp_path):
     out = tmp_path / 'run'
     out.mkdir()
@@ -139,6 +143,7 @@ def test_an_existing_out_is_refused_unless_force(env, tmp_path):
     assert proc.stdout.strip().splitlines()[-1].startswith('run_formation: ok (exit 0)')
 
 
+@pytest.mark.untimed
 def test_a_failed_node_makes_the_last_line_say_failed(env, tmp_path):
     proc = subprocess.run([str(SCRIPT), str(EX2), '--lockstep', '--duration', '1', '--out',
                            str(tmp_path / 'run'), '-p', 'cmd_vel_timeout:=-1'], env=env,

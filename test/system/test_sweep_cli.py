@@ -13,6 +13,8 @@ import pytest
 
 from formation_control.sweep import table
 
+pytestmark = pytest.mark.untimed   # lockstep, refusals, CLIs: may share the machine
+
 ROOT = Path(__file__).resolve().parents[2]
 EX2 = ROOT / 'config' / 'example2_pentagon.yaml'
 ACCEPTANCE_VARY = ['--vary', 'controller.eta_v=1.0..12.0', '--vary', 'formation.radius=0.5..3.0']

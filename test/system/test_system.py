@@ -29,8 +29,9 @@ from ros_helpers import destroy, new_context, overrides, spin_until
 from conftest import EX2, EX3, LOCKSTEP_SECONDS, ROOT, SCRIPT, run_script  # noqa: F401
 
 
-def processes_with_domain(domain):
-    """PIDs of live processes whose environment has ROS_DOMAIN_ID=domain (our nodes)."""
+def processes_with_domain(domain, mentioning=''):
+    """PIDs of live processes whose environment has ROS_DOMAIN_ID=domain (our nodes), and
+    whose command line has ``mentioning`` in it (a run's params file, say)."""
     found = []
     needle = f'ROS_DOMAIN_ID={domain}'.encode()
     for pid in os.listdir('/proc'):
@@ -41,7 +42,8 @@ def processes_with_domain(domain):
             cmdline = Path(f'/proc/{pid}/cmdline').read_bytes()
         except OSError:
             continue
-        if needle in environ and b'formation_control' in cmdline:
+        if needle in environ and b'formation_control' in cmdline and \
+                mentioning.encode() in cmdline:
             found.append(int(pid))
     return found
 
@@ -64,6 +66,8 @@ def assert_bag_equals_offline(bag_dir, config, seconds, tol=1e-9):
     return worst
 
 
+@pytest.mark.untimed
+@pytest.mark.xdist_group('example_runs')   # one worker builds the shared lockstep runs
 def test_example3_lockstep_checker_flags_follower2_only(ex3_run):
     proc, out, env = ex3_run
     assert proc.returncode == 0, proc.stdout + proc.stderr
@@ -79,11 +83,15 @@ def test_example3_lockstep_checker_flags_follower2_only(ex3_run):
     assert processes_with_domain(env['ROS_DOMAIN_ID']) == []
 
 
+@pytest.mark.untimed
+@pytest.mark.xdist_group('example_runs')   # one worker builds the shared lockstep runs
 def test_example3_bag_equals_offline_simulator(ex3_run):
     _, out, _ = ex3_run
     assert_bag_equals_offline(out / 'bag', EX3, LOCKSTEP_SECONDS)
 
 
+@pytest.mark.untimed
+@pytest.mark.xdist_group('example_runs')   # one worker builds the shared lockstep runs
 def test_example3_analyze_matches_checker_and_figures_exist(ex3_run):
     _, out, _ = ex3_run
     report = json.loads((out / 'report' / 'summary.json').read_text())
@@ -100,6 +108,8 @@ def test_example3_analyze_matches_checker_and_figures_exist(ex3_run):
     assert 'robot2' in (out / 'report' / 'report.md').read_text()
 
 
+@pytest.mark.untimed
+@pytest.mark.xdist_group('example_runs')   # one worker builds the shared lockstep runs
 def test_example3_run_is_described_in_the_bag_and_the_report(ex3_run, tmp_path):
     """run_formation.sh says what it ran (run.json, and with the bag); analyze without
     --config uses the config recorded with the bag; the report says what was run."""
@@ -123,6 +133,8 @@ def test_example3_run_is_described_in_the_bag_and_the_report(ex3_run, tmp_path):
                 'robots']['robot2']['violation_step_indices'])
 
 
+@pytest.mark.untimed
+@pytest.mark.xdist_group('example_runs')   # one worker builds the shared lockstep runs
 def test_replay_into_a_fresh_checker_gives_the_same_summary(ex3_run):
     _, out, _ = ex3_run
     recorded = json.loads((out / 'checker_summary.json').read_text())
@@ -157,6 +169,8 @@ def test_replay_into_a_fresh_checker_gives_the_same_summary(ex3_run):
         assert summary['robots'][name]['commands'] == robot['commands'], name
 
 
+@pytest.mark.untimed
+@pytest.mark.xdist_group('example_runs')   # one worker builds the shared lockstep runs
 def test_example2_lockstep_no_violation_and_bag_equals_offline(ex2_run):
     proc, out, _ = ex2_run
     assert proc.returncode == 0, proc.stdout + proc.stderr
@@ -176,6 +190,8 @@ def test_example2_lockstep_no_violation_and_bag_equals_offline(ex2_run):
     assert_bag_equals_offline(out / 'bag', EX2, LOCKSTEP_SECONDS)
 
 
+@pytest.mark.untimed
+@pytest.mark.xdist_group('example_runs')   # one worker builds the shared lockstep runs
 def test_analyze_baseline_same_run_within_other_run_outside(ex2_run, ex3_run, tmp_path):
     from formation_control.cli import analyze
     ex2_bag, ex3_bag = ex2_run[1] / 'bag', ex3_run[1] / 'bag'
@@ -200,6 +216,8 @@ def test_analyze_baseline_same_run_within_other_run_outside(ex2_run, ex3_run, tm
                          str(tmp_path / 'recorded'), '--no-plots', '--settle', '10']) == 0
 
 
+@pytest.mark.untimed
+@pytest.mark.xdist_group('example_runs')   # one worker builds the shared lockstep runs
 def test_example2_bag_read_by_two_readers_agrees_with_metadata(ex2_run):
     _, out, _ = ex2_run
     bag = out / 'bag'
@@ -311,6 +329,7 @@ def test_ctrl_c_stops_every_node_and_closes_the_bag(domain_env, tmp_path):
         assert 'Traceback' not in log.read_text(), log.name
 
 
+@pytest.mark.untimed
 def test_single_process_lockstep_equals_offline(domain_env, tmp_path):
     env = domain_env()
     out = tmp_path / 'single'
@@ -322,6 +341,7 @@ def test_single_process_lockstep_equals_offline(domain_env, tmp_path):
     assert processes_with_domain(env['ROS_DOMAIN_ID']) == []
 
 
+@pytest.mark.untimed
 def test_ground_station_and_robot_processes_lockstep_equals_offline(domain_env, tmp_path):
     """--processes 2: leader, checker, recorder in one process, the followers dealt to two
     robot processes (formation host_*), as on separate machines; nothing changes the run."""

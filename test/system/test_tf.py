@@ -6,12 +6,15 @@ import math
 from pathlib import Path
 
 import numpy as np
+import pytest
 from numpy.testing import assert_allclose
 
 from formation_control.bag.reader import iter_decoded
 from formation_control.core.config.parser import load_scenario
 from formation_control.core.control.slots import slot_goal
 from conftest import EX2, LOCKSTEP_SECONDS
+
+pytestmark = pytest.mark.untimed   # lockstep, refusals, CLIs: may share the machine
 
 #: The states of each robot in the shared lockstep run (every 0.01 s, both ends).
 STATES = round(100 * LOCKSTEP_SECONDS) + 1
@@ -26,6 +29,7 @@ def _messages(bag):
     return out
 
 
+@pytest.mark.xdist_group('example_runs')   # one worker builds the shared lockstep runs
 def test_tf_equals_every_odometry_pose_and_static_frames_place_every_robot(ex2_run):
     proc, out, _ = ex2_run
     assert proc.returncode == 0, proc.stdout + proc.stderr
@@ -61,6 +65,7 @@ def _stamp_of(msg):
     return msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
 
 
+@pytest.mark.xdist_group('example_runs')   # one worker builds the shared lockstep runs
 def test_markers_paths_and_formation_error(ex2_run):
     _, out, _ = ex2_run
     msgs = _messages(out / 'bag')
