@@ -49,6 +49,28 @@ def counted(summary: Dict[str, Any]) -> List[str]:
     return parts
 
 
+#: A robot whose states came at less than this share of 1 / tau is named (realtime; in lockstep
+#: every step is stamped and the rate is 1 / tau).
+SLOW_SHARE = 0.9
+
+
+def rate_part(summary: Dict[str, Any]) -> List[str]:
+    """When some robot's odometry came at less than SLOW_SHARE of 1 / tau (``state_rate``,
+    states per second of their stamps): the mean rate of all and the slowest robot's. A
+    summary without rates (an earlier checker's) says nothing."""
+    tau = summary.get('sample_time')
+    rates = {n: r['state_rate'] for n, r in _robots(summary).items()
+             if isinstance(r.get('state_rate'), (int, float))}
+    if not isinstance(tau, (int, float)) or tau <= 0 or not rates:
+        return []
+    slowest = min(rates, key=lambda n: rates[n])
+    if rates[slowest] >= SLOW_SHARE / tau:
+        return []
+    mean = sum(rates.values()) / len(rates)
+    return [f'odometry at {mean:.1f} Hz mean of the {1 / tau:g} Hz of tau (slowest {slowest} '
+            f'{rates[slowest]:.1f} Hz): the nodes were short of CPU or stalled']
+
+
 def separation_part(summary: Dict[str, Any]) -> List[str]:
     """The followers' contacts below 2 r (with the closest approach); with collision
     avoidance on and no contact, that it held."""
@@ -69,14 +91,15 @@ def separation_part(summary: Dict[str, Any]) -> List[str]:
 
 def checker_line(summary: Dict[str, Any]) -> str:
     """The w_max verdict (each robot over w_max with its steps and first time), then
-    :func:`counted` and :func:`separation_part`."""
+    :func:`counted`, :func:`rate_part` and :func:`separation_part`."""
     robots = _robots(summary)
     bad = summary['violating_robots']
     verdict = ('no w_max violation' if not bad else 'w_max exceeded by ' + ', '.join(
         f"{n} ({robots[n]['omega_violation_steps']} steps, first at t = "
         f"{robots[n]['first_omega_violation_time']:.2f} s)"
         if robots[n]['first_omega_violation_time'] is not None else n for n in bad))
-    return '; '.join([verdict] + counted(summary) + separation_part(summary))
+    return '; '.join([verdict] + counted(summary) + rate_part(summary)
+                     + separation_part(summary))
 
 
 def main(argv: Optional[List[str]] = None) -> int:

@@ -311,3 +311,32 @@ def test_the_checker_line_counts_what_went_wrong():
         '1 node restart(s)')
     assert checker_line({'violating_robots': [], 'robots': {}}) == 'no w_max violation'
     assert main(['/nonexistent/checker_summary.json']) == 1
+
+
+def test_the_checker_line_says_when_the_robots_ran_slower_than_tau():
+    """A realtime run short of CPU: the odometry's mean rate and the slowest robot, against
+    1 / tau; nothing when every robot kept 0.9 / tau, nor from a summary without rates."""
+    from formation_control.analysis.checker_line import checker_line
+
+    def summary(**rates):
+        return {'violating_robots': [], 'sample_time': 0.01,
+                'robots': {n: {'state_rate': r} for n, r in rates.items()}}
+    assert checker_line(summary(leader=15.2, r1=52.3, r2=99.1)) == (
+        'no w_max violation; odometry at 55.5 Hz mean of the 100 Hz of tau (slowest leader '
+        '15.2 Hz): the nodes were short of CPU or stalled')
+    assert checker_line(summary(leader=99.9, r1=90.0)) == 'no w_max violation'
+    assert checker_line(summary(leader=None, r1=None)) == 'no w_max violation'
+    assert checker_line({**summary(r1=10.0), 'sample_time': None}) == 'no w_max violation'
+
+
+def test_a_robots_state_rate_counts_each_stamp_once():
+    """The checker's rate of a robot's states: per second of their stamps, a repeated stamp
+    (a lockstep tick published again) or an older one not counted."""
+    from formation_control.nodes.checker.robot_watch import RobotWatch, robot_summary
+    watch = RobotWatch('r1', 1.0)
+    assert watch.state_rate is None
+    for stamp in (10_000_000, 20_000_000, 20_000_000, 15_000_000, 30_000_000, 50_000_000):
+        watch.stamped_state(stamp)
+    assert watch.state_stamps == 4
+    assert_allclose(watch.state_rate, 3 / 0.04)
+    assert_allclose(robot_summary(watch)['state_rate'], 75.0)

@@ -33,6 +33,7 @@ from nav_msgs.msg import Odometry, Path
 from rclpy.clock import Clock as RclClock, ClockType
 from rclpy.node import Node
 
+from formation_control.analysis.checker_line import rate_part
 from formation_control.core.time_mode import time_mode
 from formation_control.core.inputs.received import pose_problem
 from formation_control.core.config.json_ready import write_json
@@ -143,6 +144,7 @@ class Checker(Node):
         if stamp < 0 or pose_problem(x, y, qx, qy, qz, qw) is not None:
             watch.refused_states += 1
             return
+        watch.stamped_state(stamp)
         pose = self._placed(name, data, stamp, float(x), float(y), yaw_of(qx, qy, qz, qw))
         if pose is None:                  # no chain into the world: the command still counts
             watch.unplaced_states += 1
@@ -277,6 +279,8 @@ class Checker(Node):
             self.get_logger().info(summary_line(name, r))
         if len(self.scenario.follower_names) >= 2:
             self.get_logger().info('summary ' + self.separation.report().line())
+        for part in rate_part(summary):       # realtime robots slower than 1 / tau
+            self.get_logger().warning('summary ' + part)
         envelope = summary['leader_envelope']
         if envelope is not None:
             line = (f'summary leader envelope: {len(envelope["episodes"])} episode(s) outside '

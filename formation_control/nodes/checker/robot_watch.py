@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Any, Dict, List, Set, Tuple
+from typing import Any, Dict, List, Optional, Set, Tuple
 
 from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
 
@@ -51,6 +51,29 @@ class RobotWatch:
     refused_states: int = 0           # odometry with a bad field
     unplaced_states: int = 0          # pose_source tf: odometry with no chain into the world
     states: int = 0                   # odometry messages used
+    #: the stamps [ns] of the first and the newest state, and how many rising stamps between
+    #: (the rate the robot really published at: below 1 / tau on a machine short of CPU)
+    first_state_stamp: int = -1
+    newest_state_stamp: int = -1
+    state_stamps: int = 0
+
+    def stamped_state(self, stamp: int) -> None:
+        """A valid state stamped ``stamp`` [ns]; one stamped as before or earlier (a repeated
+        lockstep tick) is not counted again."""
+        if stamp <= self.newest_state_stamp:
+            return
+        if self.first_state_stamp < 0:
+            self.first_state_stamp = stamp
+        self.newest_state_stamp = stamp
+        self.state_stamps += 1
+
+    @property
+    def state_rate(self) -> Optional[float]:
+        """States per second of stamped time [Hz]; None before the second one."""
+        span = self.newest_state_stamp - self.first_state_stamp
+        if self.state_stamps < 2 or span <= 0:
+            return None
+        return (self.state_stamps - 1) * 1e9 / span
 
     @property
     def violations(self) -> List[Episode]:
@@ -177,6 +200,7 @@ def robot_summary(watch: RobotWatch) -> Dict[str, Any]:
         'foreign_over_omega_max': watch.foreign_over_omega_max,
         'refused_states': watch.refused_states,
         'unplaced_states': watch.unplaced_states,
+        'state_rate': watch.state_rate,
     }
 
 
