@@ -119,10 +119,29 @@ def _executor(nodes: List[Node]) -> Executor:
     options = nodes[0]
     assert isinstance(options, FormationOptions)
     names = ', '.join(n.get_fully_qualified_name() for n in nodes[1:])
+    apart = _apart(nodes)
     options.get_logger().info(f'{len(nodes) - 1} nodes in one process ({names}), '
-                              f'{options.executor_kind} executor')
+                              f'{options.executor_kind} executor'
+                              + (f'; {", ".join(n.get_fully_qualified_name() for n in apart)} '
+                                 'on one of its own' if apart else ''))
     executor: Executor = make_executor(options.executor_kind, options.threads)
     return executor
+
+
+def _apart(nodes: List[Node]) -> List[Node]:
+    """realtime on the events executor, a ground station (no followers here): the virtual
+    leader on an executor of its own when the checker or the recorder share the process.
+    With 50 robots their queue is full, and behind it the leader's 100 Hz timer ran 13-21
+    times a second: the followers' formation error doubled. Not with followers in the process
+    (--single-process): there everything slows down together, and a leader apart only cost
+    the robots a tenth of their rate (measured: the same formation error either way)."""
+    options = nodes[0]
+    assert isinstance(options, FormationOptions)
+    leaders: List[Node] = [n for n in nodes if isinstance(n, VirtualLeader)]
+    if (options.mode.stepped or options.executor_kind != 'events' or options.followers
+            or len(nodes) <= 2):
+        return []
+    return leaders
 
 
 def _lockstep_done(nodes: List[Node]) -> bool:
@@ -140,7 +159,7 @@ def _finish(node: Node) -> int:
 
 def main(args: Optional[List[str]] = None) -> None:
     run_nodes(build, args, exit_code=_finish, until=_lockstep_done,
-              help_factory=FormationOptions, executor_factory=_executor)
+              help_factory=FormationOptions, executor_factory=_executor, apart=_apart)
 
 
 if __name__ == '__main__':

@@ -118,6 +118,47 @@ def _spin_in_thread(executor: Any, done: Future, check: Callable[[], None]) -> N
         raise failure[0]
 
 
+class SpunApart:
+    """Nodes on a C++ events executor of their own, in a thread of their own: a realtime
+    control loop hosted beside monitoring nodes (the leader beside the checker and the
+    recorder of 50 robots) is then not queued behind their backlog. Between them only the GIL
+    is shared, which Python hands over every few milliseconds."""
+
+    def __init__(self, nodes: List[Any], context: Any = None) -> None:
+        from rclpy.experimental import EventsExecutor
+        self.nodes = nodes
+        self.context = context
+        self.executor = EventsExecutor(context=context)
+        for node in nodes:
+            self.executor.add_node(node)
+        self.done = Future()
+        self.failure: List[BaseException] = []
+        self.thread = threading.Thread(target=self._spin, name='events_executor_apart',
+                                       daemon=True)
+
+    def _spin(self) -> None:
+        try:
+            while rclpy.ok(context=self.context) and not self.done.done():
+                self.executor.spin_until_future_complete(self.done, timeout_sec=10 * SPIN_SLICE)
+        except BaseException as exc:      # re-raised in the main thread
+            self.failure.append(exc)
+
+    def close(self) -> None:
+        """Stop spinning and take the nodes off the executor (they are destroyed with the
+        others)."""
+        if not self.done.done():
+            self.done.set_result(True)
+        self.executor.wake()
+        if self.thread.is_alive():
+            self.thread.join(timeout=5.0)
+        self.executor.shutdown(timeout_sec=1.0)
+        for node in self.nodes:
+            try:
+                self.executor.remove_node(node)
+            except Exception:  # noqa: BLE001 - already removed, or the executor gone
+                pass
+
+
 #: Seconds the teardown (destroy_node, rclpy shutdown) may take once everything is saved.
 SHUTDOWN_GRACE = 5.0
 
@@ -149,7 +190,8 @@ def run_nodes(build: Callable[[], List[Any]], args: Optional[List[str]] = None,
               exit_code: Optional[Callable[[Any], int]] = None,
               until: Optional[Callable[[List[Any]], bool]] = None,
               help_factory: Optional[Any] = None,
-              executor_factory: Optional[Callable[[List[Any]], Executor]] = None) -> None:
+              executor_factory: Optional[Callable[[List[Any]], Executor]] = None,
+              apart: Optional[Callable[[List[Any]], List[Any]]] = None) -> None:
     """The Jazzy ``main()`` for the nodes ``build()`` returns: init, spin them with one
     executor (``executor_factory(nodes)``, default single-threaded), clean shutdown on Ctrl-C,
     SIGTERM or external shutdown.
@@ -157,7 +199,8 @@ def run_nodes(build: Callable[[], List[Any]], args: Optional[List[str]] = None,
     ``--help`` prints the usage and the options of the node class ``help_factory``. A bad
     parameter at start-up ends the process with one line naming it and exit code 2.
     ``until(nodes)`` ends spinning when true; ``exit_code(node)`` (after spinning, per node)
-    gives the process status, default 0.
+    gives the process status, default 0. ``apart(nodes)``: those of them to spin on an events
+    executor of their own (:class:`SpunApart`).
     """
     argv = list(sys.argv if args is None else args)
     exe = (argv[0] if argv else 'node').rsplit('/', 1)[-1]
@@ -179,6 +222,7 @@ def run_nodes(build: Callable[[], List[Any]], args: Optional[List[str]] = None,
     previous = {sig: signal.signal(sig, stop) for sig in (signal.SIGINT, signal.SIGTERM)}
     nodes: List[Any] = []
     executor: Optional[Executor] = None
+    side: Optional[SpunApart] = None
     code = 0
     try:
         nodes = build()
@@ -187,7 +231,9 @@ def run_nodes(build: Callable[[], List[Any]], args: Optional[List[str]] = None,
         gc.freeze()
         executor = (executor_factory(nodes) if executor_factory is not None
                     else node_executor(nodes[0]))
-        _spin(executor, nodes, stop, until)
+        picked = apart(nodes) if apart is not None else []
+        side = SpunApart(picked) if picked else None
+        _spin(executor, nodes, stop, until, side)
         if stop.signal is not None:
             nodes[0].get_logger().info(f'{signal.Signals(stop.signal).name}: shutting down')
     except (KeyboardInterrupt, ExternalShutdownException):
@@ -201,20 +247,27 @@ def run_nodes(build: Callable[[], List[Any]], args: Optional[List[str]] = None,
             raise
         # Ctrl-C arrived while the node was being built: the context is gone, nothing to do.
     finally:
+        if side is not None:
+            side.close()
         code = _teardown(executor, nodes, exit_code, code, previous)
     if code:
         sys.exit(code)
 
 
 def _spin(executor: Any, nodes: List[Any], stop: StopRequest,
-          until: Optional[Callable[[List[Any]], bool]]) -> None:
-    """Spin ``nodes`` on ``executor`` until a stop signal or ``until(nodes)``."""
+          until: Optional[Callable[[List[Any]], bool]], side: Optional[SpunApart] = None
+          ) -> None:
+    """Spin ``nodes`` on ``executor`` (those of ``side`` on its own) until a stop signal or
+    ``until(nodes)``."""
     for node in nodes:
-        executor.add_node(node)
+        if side is None or node not in side.nodes:
+            executor.add_node(node)
     done = Future()
+    if side is not None:
+        side.thread.start()
 
     def check() -> None:
-        if not done.done() and (stop.signal is not None
+        if not done.done() and (stop.signal is not None or (side is not None and side.failure)
                                 or (until is not None and until(nodes))):
             done.set_result(True)
     if isinstance(executor, Executor):
@@ -225,6 +278,8 @@ def _spin(executor: Any, nodes: List[Any], stop: StopRequest,
             check()
     else:
         _spin_in_thread(executor, done, check)
+    if side is not None and side.failure:
+        raise side.failure[0]
 
 
 def _teardown(executor: Any, nodes: List[Any], exit_code: Optional[Callable[[Any], int]],
