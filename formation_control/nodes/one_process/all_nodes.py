@@ -133,8 +133,8 @@ def _apart(nodes: List[Node]) -> List[Node]:
     leader on an executor of its own when the checker or the recorder share the process.
     With 50 robots their queue is full, and behind it the leader's 100 Hz timer ran 13-21
     times a second: the followers' formation error doubled. Not with followers in the process
-    (--single-process): there everything slows down together, and a leader apart only cost
-    the robots a tenth of their rate (measured: the same formation error either way)."""
+    (--single-process): there everything slows down together, and a leader apart cost the
+    robots 9-30 % of their rate for the same formation error (measured)."""
     options = nodes[0]
     assert isinstance(options, FormationOptions)
     leaders: List[Node] = [n for n in nodes if isinstance(n, VirtualLeader)]
