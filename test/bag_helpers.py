@@ -96,11 +96,15 @@ def simulated_bag(path: Path, scenario: Scenario, duration: float,
 
 
 def command_cdr(t_ns: int, omega: float) -> bytes:
-    """A TwistStamped command stamped ``t_ns`` [ns] turning at ``omega`` [rad/s], as CDR."""
+    """A TwistStamped command stamped ``t_ns`` [ns] turning at ``omega`` [rad/s], as CDR.
+    Its padding is zero (rclpy leaves the bytes after the frame id as they were in memory,
+    which made every bag of these differ from process to process)."""
     msg = TwistStamped()
     msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(t_ns, 1_000_000_000)
     msg.twist.angular.z = omega
-    return bytes(serialize_message(msg))
+    data = bytearray(serialize_message(msg))
+    data[17:20] = bytes(3)            # after the empty frame id (its length 1 and its NUL)
+    return bytes(data)
 
 
 def small_command_bag(path: Path, n: int = 3000) -> BagWriter:

@@ -349,8 +349,16 @@ def _read_stream(path: Path, messages: List[RawMessage], msgdefs: Dict[str, str]
             lost += 1
             pos = resume
             continue
-        if op == _OP_FOOTER:
-            break
+        if op == _OP_FOOTER and data[end:] == MCAP_MAGIC:
+            break                             # the footer, and the file's closing magic
+        if op == _OP_FOOTER:      # a footer with more after it: a record's opcode flipped
+            resume = _next_chunk(data, pos + 1)
+            lost += 1
+            if resume is None:
+                notes.append(f'a footer at byte {pos}, not at the end')
+                break
+            pos = resume
+            continue
         if op in (_OP_SCHEMA, _OP_CHANNEL, _OP_MESSAGE, _OP_CHUNK, _OP_METADATA):
             records = _records_of(data[pos:end])
             if records is None:               # a corrupt chunk (CRC, compression, framing)

@@ -274,6 +274,28 @@ def test_a_corrupt_chunk_loses_only_that_chunk(tmp_path):
     assert worst <= 200, worst
 
 
+def test_a_chunk_whose_opcode_reads_footer_loses_that_chunk_and_says_so(tmp_path):
+    """One bit turns a chunk's opcode (0x06) into the footer's (0x02): reading used to stop
+    there as at the end of the file, and 2 886 of 3 000 messages went silently (seen once in
+    CI, where the random flips of the test above hit it). A footer that is not followed by
+    the file's closing magic is a corrupt record: that chunk is lost, and the bag says it is
+    truncated."""
+    import struct
+    src = tmp_path / 'bag'
+    small_command_bag(src)
+    data = bytearray((src / 'bag_0.mcap').read_bytes())
+    pos, chunks = 8, []
+    while len(chunks) < 12:                   # walk the top-level records to the 12th chunk
+        if data[pos] == 0x06:
+            chunks.append(pos)
+        pos += 9 + struct.unpack_from('<Q', data, pos + 1)[0]
+    data[chunks[-1]] ^= 0x04
+    (src / 'bag_0.mcap').write_bytes(bytes(data))
+    raw = read_raw(src)
+    assert raw.truncated and '1 corrupt chunk(s) or record(s) skipped' in raw.reason
+    assert 2800 <= len(raw.messages) < 3000
+
+
 def test_malformed_metadata_is_one_line_exit_2(tmp_path):
     src = tmp_path / 'bag'
     small_command_bag(src, 10)
