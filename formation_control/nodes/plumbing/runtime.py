@@ -92,22 +92,36 @@ def node_executor(node: Node) -> Any:
     return make_executor(declare_executor(node))
 
 
+def _spin_events(executor: Any, done: Future, failure: List[BaseException],
+                 context: Any = None) -> None:
+    """Spin the C++ events executor until ``done`` (or rclpy's shutdown); an exception goes
+    into ``failure``, to be re-raised in the main thread, and ends ``done``."""
+    try:
+        while rclpy.ok(context=context) and not done.done():
+            executor.spin_until_future_complete(done, timeout_sec=10 * SPIN_SLICE)
+    except BaseException as exc:
+        failure.append(exc)
+        if not done.done():
+            done.set_result(False)
+
+
+def _remove_from(executor: Any, node: Any) -> None:
+    """``node`` out of ``executor`` before it is destroyed: Jazzy's destroy_node of a node
+    still added to an (events) executor can wait forever for its handle."""
+    try:
+        executor.remove_node(node)
+    except Exception:  # noqa: BLE001 - already removed, or the executor gone
+        pass
+
+
 def _spin_in_thread(executor: Any, done: Future, check: Callable[[], None]) -> None:
     """The C++ events executor spins in a thread of its own until ``done``; this (main) thread
     runs ``check`` every SPIN_SLICE and so sees a signal at once. Spun from the main thread it
     sometimes never returned after a SIGINT while idle (3 of 20 robot_sim starts), as no
     Python code ran there to take the signal."""
     failure: List[BaseException] = []
-
-    def spin() -> None:
-        try:
-            while rclpy.ok() and not done.done():
-                executor.spin_until_future_complete(done, timeout_sec=10 * SPIN_SLICE)
-        except BaseException as exc:     # re-raised in the main thread
-            failure.append(exc)
-            if not done.done():
-                done.set_result(False)
-    thread = threading.Thread(target=spin, name='events_executor', daemon=True)
+    thread = threading.Thread(target=_spin_events, args=(executor, done, failure),
+                              name='events_executor', daemon=True)
     thread.start()
     while thread.is_alive() and rclpy.ok() and not done.done():
         time.sleep(SPIN_SLICE)
@@ -127,21 +141,14 @@ class SpunApart:
     def __init__(self, nodes: List[Any], context: Any = None) -> None:
         from rclpy.experimental import EventsExecutor
         self.nodes = nodes
-        self.context = context
         self.executor = EventsExecutor(context=context)
         for node in nodes:
             self.executor.add_node(node)
         self.done = Future()
         self.failure: List[BaseException] = []
-        self.thread = threading.Thread(target=self._spin, name='events_executor_apart',
-                                       daemon=True)
-
-    def _spin(self) -> None:
-        try:
-            while rclpy.ok(context=self.context) and not self.done.done():
-                self.executor.spin_until_future_complete(self.done, timeout_sec=10 * SPIN_SLICE)
-        except BaseException as exc:      # re-raised in the main thread
-            self.failure.append(exc)
+        self.thread = threading.Thread(
+            target=_spin_events, args=(self.executor, self.done, self.failure, context),
+            name='events_executor_apart', daemon=True)
 
     def close(self) -> None:
         """Stop spinning and take the nodes off the executor (they are destroyed with the
@@ -153,10 +160,7 @@ class SpunApart:
             self.thread.join(timeout=5.0)
         self.executor.shutdown(timeout_sec=1.0)
         for node in self.nodes:
-            try:
-                self.executor.remove_node(node)
-            except Exception:  # noqa: BLE001 - already removed, or the executor gone
-                pass
+            _remove_from(self.executor, node)
 
 
 #: Seconds the teardown (destroy_node, rclpy shutdown) may take once everything is saved.
@@ -300,12 +304,7 @@ def _teardown(executor: Any, nodes: List[Any], exit_code: Optional[Callable[[Any
         armed = code == 0 and arm_teardown_alarm(SHUTDOWN_GRACE)
         for node in nodes:
             if executor is not None:
-                # out of the executor first: Jazzy's destroy_node of a node still added
-                # to an (events) executor can wait forever for its handle
-                try:
-                    executor.remove_node(node)
-                except Exception:  # noqa: BLE001 - already removed, or the executor gone
-                    pass
+                _remove_from(executor, node)
             node.destroy_node()
     finally:
         rclpy.try_shutdown()
