@@ -11,14 +11,13 @@ Tiers, one folder each, each test marked with its folder's name:
 """
 from __future__ import annotations
 
-import itertools
 import os
 import subprocess
 from pathlib import Path
 
 import pytest
 
-from domains import worker_domains
+from domains import domain_cycle
 from formation_control.core.config.parser import load_scenario
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -97,13 +96,15 @@ def pytest_collection_modifyitems(config, items):
         raise pytest.UsageError(f'tests outside test/unit, test/ros, test/system: {stray}')
     batch = config.getoption('--batch')
     if batch != 'all':
-        keep = [item for item in items if (item.get_closest_marker('untimed') is not None)
-                == (batch == 'untimed')]
-        config.hook.pytest_deselected(items=[item for item in items if item not in keep])
+        keep, drop = [], []
+        for item in items:
+            untimed = item.get_closest_marker('untimed') is not None
+            (keep if untimed == (batch == 'untimed') else drop).append(item)
+        config.hook.pytest_deselected(items=drop)
         items[:] = keep
 
 
-_DOMAIN = itertools.count(os.getpid() * 13)
+_DOMAIN = domain_cycle(170, 204, os.getpid() * 13)
 
 
 @pytest.fixture
@@ -114,8 +115,7 @@ def ros_env():
     if shutil.which('ros2') is None:
         pytest.skip('ros2 is not on PATH: run through scripts/test.sh (source scripts/env.sh)')
     env = dict(os.environ)
-    own = worker_domains(170, 204)
-    env['ROS_DOMAIN_ID'] = str(own[next(_DOMAIN) % len(own)])
+    env['ROS_DOMAIN_ID'] = str(next(_DOMAIN))
     env['PYTHONUNBUFFERED'] = '1'
     return env
 
@@ -138,12 +138,11 @@ def domain_env():
     if shutil.which('ros2') is None:
         pytest.skip('ros2 is not on PATH: run through scripts/test.sh')
     base = dict(os.environ)
-    counter = itertools.count(os.getpid())
-    own = worker_domains(140, 169)
+    domains = domain_cycle(140, 169, os.getpid())
 
     def make():
         env = dict(base)
-        env['ROS_DOMAIN_ID'] = str(own[next(counter) % len(own)])
+        env['ROS_DOMAIN_ID'] = str(next(domains))
         return env
     return make
 

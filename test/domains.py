@@ -1,7 +1,9 @@
 """DDS domain ids for the tests, shared out between pytest-xdist workers."""
 from __future__ import annotations
 
+import itertools
 import os
+from typing import Iterator
 
 
 def worker_domains(first: int, last: int) -> range:
@@ -12,3 +14,10 @@ def worker_domains(first: int, last: int) -> range:
     worker = int(os.environ.get('PYTEST_XDIST_WORKER', 'gw0')[2:] or 0)
     size = (last - first + 1) // workers
     return range(first + worker * size, first + (worker + 1) * size)
+
+
+def domain_cycle(first: int, last: int, start: int) -> Iterator[int]:
+    """This worker's share of ``first``..``last`` (:func:`worker_domains`), round and round
+    from the ``start``-th (a process id, say: two runs of the suite start apart)."""
+    own = worker_domains(first, last)
+    return (own[k % len(own)] for k in itertools.count(start))

@@ -2,7 +2,6 @@
 parameter overrides, bounded spinning."""
 from __future__ import annotations
 
-import itertools
 import os
 import time
 from typing import Any, Callable, Iterable, List
@@ -13,16 +12,15 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
 
 from formation_control.core.config.parser import read_params_file
-from domains import worker_domains
+from domains import domain_cycle
 
-_OWN = worker_domains(20, 139)
-_DOMAINS = itertools.count(os.getpid() * 7)
+_DOMAINS = domain_cycle(20, 139, os.getpid() * 7)
 
 
 def next_domain() -> int:
     """A DDS domain id no other test of this run uses (20..139, or this worker's share,
     wrapping)."""
-    return _OWN[next(_DOMAINS) % len(_OWN)]
+    return next(_DOMAINS)
 
 
 def new_context() -> Context:

@@ -12,7 +12,7 @@ import pytest
 import rclpy
 from nav_msgs.msg import Odometry
 
-from domains import worker_domains
+from domains import domain_cycle
 
 pytestmark = pytest.mark.untimed   # lockstep, refusals, CLIs: may share the machine
 
@@ -24,8 +24,7 @@ EX2 = ROOT / 'config' / 'example2_pentagon.yaml'
 def test_a_foreign_nan_odometry_is_ignored_and_the_run_ends_ok(tmp_path):
     if shutil.which('ros2') is None:
         pytest.skip('ros2 is not on PATH: run through scripts/test.sh')
-    own = worker_domains(205, 214)
-    domain = own[os.getpid() % len(own)]
+    domain = next(domain_cycle(205, 214, os.getpid()))
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain))
     out = tmp_path / 'run'
     proc = subprocess.Popen([str(SCRIPT), str(EX2), '--lockstep', '--duration', '4',
