@@ -68,7 +68,7 @@ def per_call(func: Callable[[], Any], repeat: int) -> float:
 @jitable
 def controller_step(goal: Tuple[float, float]) -> Tuple[float, float]:
     out = tracking_command(goal[0], goal[1], 0.0, 0.0, 0.0, 0.1, V_MAX, W_MAX, 10.0, 10.0, 7.9,
-                           TAU)
+                           TAU, math.inf)
     return out[0], out[1]
 
 

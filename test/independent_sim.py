@@ -36,9 +36,11 @@ class Batch:
     margin: np.ndarray
 
 
-def run(batch: Batch, tau: float, steps: int) -> dict:
+def run(batch: Batch, tau: float, steps: int, clip: bool = False) -> dict:
     """Final D of every robot at t = steps tau, and per scenario the (robot, step) pairs with
-    |omega_cmd| > w_max over the steps 0 .. steps - 1."""
+    |omega_cmd| > w_max over the steps 0 .. steps - 1. With ``clip`` the estimate (7) is
+    clipped to [-Omega_max, Omega_max] before (12) (the memory stays the unclipped theta_d),
+    and omega, within w_max by construction, is kept so in floating point too."""
     x, y, th = (batch.poses[:, :, i].astype(float).copy() for i in range(3))
     col = lambda a: a[:, None]  # noqa: E731
     memory = np.full(x.shape, np.nan)
@@ -65,7 +67,11 @@ def run(batch: Batch, tau: float, steps: int) -> dict:
         e_theta = theta_d - th
         v = col(batch.v_max) * np.cos(e_theta) * col(batch.eta_v) * dist / (
             1.0 + col(batch.eta_v) * dist)
+        if clip:
+            rate = np.clip(rate, -col(batch.margin), col(batch.margin))
         w = (col(batch.w_max) - col(batch.margin)) * np.tanh(col(batch.eta_w) * e_theta) + rate
+        if clip:
+            w = np.clip(w, -col(batch.w_max), col(batch.w_max))
         v = np.where(at_goal, 0.0, v)
         w = np.where(at_goal, 0.0, w)
         memory = np.where(at_goal, np.nan, theta_d)

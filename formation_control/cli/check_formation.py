@@ -53,6 +53,7 @@ def render(scenario: Scenario, report: FeasibilityReport, source: str,
              f'  controller: eta_v = {ctrl.eta_v:g}, eta_omega = {ctrl.eta_omega:g}, '
              f'tau = {ctrl.sample_time:g} s, epsilon = {ctrl.epsilon:g} rad/s, '
              f'Omega_max = {ctrl.omega_margin:g} rad/s',
+             '  law: ' + law_line(scenario),
              _reference_line(scenario, report)]
     if report.formation_size is not None:
         lines.append(f'  formation: {len(scenario.follower_names)} followers, '
@@ -71,6 +72,7 @@ def render(scenario: Scenario, report: FeasibilityReport, source: str,
                      f'{_fmt(b.T_e_theta):>10}')
     lines.append('  (b_D [m], b_e_theta [rad], T [s]; T_D, T_e_theta are the conservative '
                  'settle times of (22), (28))')
+    lines += assumption_lines(report)
     lines += _slot_lines(scenario, report)
     if report.curvature_crossings:
         lines.append(f'  radius of curvature of x_d equals R_f = {report.formation_size:g} m at '
@@ -86,6 +88,38 @@ def render(scenario: Scenario, report: FeasibilityReport, source: str,
     lines.append('Result: ' + ('PASS (every condition holds)' if not failed
                                else 'FAIL: ' + ', '.join(failed)))
     return '\n'.join(lines)
+
+
+def law_line(scenario: Scenario) -> str:
+    """Which law the promises below are stated for (``controller.theta_d_rate_limit``)."""
+    value = scenario.controller.theta_d_rate_limit
+    if value == 'on':
+        return ('theta_d_hat clipped to [-Omega_max, Omega_max] before (12) '
+                '(controller.theta_d_rate_limit on): |omega_cmd| <= w_max by construction, '
+                'offline, lockstep and realtime')
+    if value == 'off':
+        return ("the paper's (12), theta_d_hat unclipped (controller.theta_d_rate_limit off): "
+                '(13) bounds theta_d_hat only asymptotically; near D = 0 a command can exceed '
+                'w_max (--simulate shows it)')
+    return ("the paper's (12) offline and in lockstep, theta_d_hat clipped to Omega_max in "
+            'realtime (controller.theta_d_rate_limit auto): w_max holds by construction only '
+            'where it is clipped; set on for every mode')
+
+
+def assumption_lines(report: FeasibilityReport) -> List[str]:
+    """Assumption 1 (5) at t = 0 per robot, and the settle time the theorem then promises."""
+    lines = ['Assumption 1 (5) at t = 0: cos e_theta(0) >= delta_theta, the start the theorem '
+             'covers']
+    for name, b in report.bounds.items():
+        inside = b.inside_assumption_1
+        promise = (f'D <= b_D from T(D0) = {_fmt(b.T_D_from_D0)} s on' if inside else
+                   'it turns first; D <= b_D from t_x + T(D(t_x)) on, t_x its last instant '
+                   'outside (5)')
+        lines.append(f'  {_verdict(inside)} {name:<10} cos e_theta(0) = '
+                     f'{b.cos_e_theta0:+.4f} (e_theta(0) = {b.e_theta0:+.4f} rad): {promise}')
+    lines.append('  (T(D) is the settle time of the comparison system of (19): the time D '
+                 'takes to b_D while (5) holds; (5) is not in the Result)')
+    return lines
 
 
 def _slot_lines(scenario: Scenario, report: FeasibilityReport) -> List[str]:
@@ -259,6 +293,19 @@ def main(argv: Optional[List[str]] = None) -> int:
     return 0 if report.ok and not (spacing.close and spacing.fails) else 1
 
 
+def _rearmed_text(r: Dict[str, Any]) -> str:
+    """The re-armed promise of one simulated robot, in words."""
+    settle, held = r.get('T_D_rearmed'), r.get('D_rearmed_held')
+    if settle is None:
+        return '; D <= b_D re-armed: never (b_D not above the equilibrium, or (9) fails)'
+    if held is None:
+        return f'; D <= b_D from T_D_rearmed = {settle:.2f} s, after the run: not decided'
+    out = r.get('last_outside_5')
+    since = f'outside (5) last at t = {out:.2f} s, ' if out is not None else ''
+    return (f'; {since}D <= b_D from T_D_rearmed = {settle:.2f} s: '
+            + ('held' if held == 'yes' else 'BROKEN'))
+
+
 def render_transient(summary: Dict[str, Any], seconds: float) -> str:
     """The ``--simulate`` lines: per robot, largest |omega_cmd| and w_max violations."""
     lines = [f'Simulated from the initial poses ({seconds:g} s, offline simulator)']
@@ -268,7 +315,8 @@ def render_transient(summary: Dict[str, Any], seconds: float) -> str:
         verdict = 'ok  ' if not r['omega_violation_steps'] else 'WARN'
         lines.append(f'  {verdict} {name}: max |omega_cmd| = {r["max_abs_omega_cmd"]:.4g} rad/s '
                      f'(w_max {r["omega_max"]:g}), {r["omega_violation_steps"]} violation steps'
-                     + (f', first at t = {first:.2f} s' if first is not None else ''))
+                     + (f', first at t = {first:.2f} s' if first is not None else '')
+                     + _rearmed_text(r))
         if r['omega_violation_steps']:
             bad.append(name)
     lines.append('  w_max exceeded by ' + ', '.join(bad) if bad

@@ -52,10 +52,13 @@ class TimeMode:
     #: run), not when it was received
     logs_header_time: bool
 
-    def rate_limited(self, option: str) -> bool:
-        """Whether theta_d_hat is limited, for the ``theta_d_rate_limit`` option
-        (``on`` | ``off`` | ``auto``)."""
-        return option == 'on' or (option == 'auto' and self.limits_rate_by_default)
+    def rate_limited(self, option: str, configured: str = 'auto') -> bool:
+        """Whether theta_d_hat is clipped to Omega_max: the node's ``theta_d_rate_limit``
+        option (``on`` | ``off`` | ``auto``) overrides the config's
+        ``controller.theta_d_rate_limit`` (``configured``); where both are ``auto``, the mode
+        says (on in realtime, off in lockstep)."""
+        chosen = configured if option == 'auto' else option
+        return chosen == 'on' or (chosen == 'auto' and self.limits_rate_by_default)
 
     def __str__(self) -> str:
         return self.name

@@ -56,11 +56,14 @@ class SweepSpec:
 @dataclass(frozen=True)
 class Verdicts:
     """PASS / FAIL of each condition of :data:`CONDITIONS` ('' where it does not apply), of
-    the per-slot check, and overall (INVALID when the sample was refused)."""
+    the per-slot check, and overall (INVALID when the sample was refused). ``cond_5`` is
+    Assumption 1 (5) at t = 0 for every robot (cos e_theta(0) >= delta_theta): not part of
+    the overall verdict, it says whether the theorem covers the start."""
 
     conditions: Tuple[str, ...]
     slot_check: str
     overall: str
+    cond_5: str = ''
 
 
 @dataclass(frozen=True)
@@ -78,6 +81,10 @@ class Measured:
     Where a bound was broken after its settle time, ``D_broken_until`` / ``e_theta_broken_until``
     is the last instant any robot was above it (a start transient or the whole run);
     ``first_violation_time`` the first instant some command exceeded w_max (nan: none).
+    ``T_D_rearmed`` is the largest re-armed settle time over the robots (nan when some robot's
+    lies past the duration) and ``D_rearmed_held`` the re-armed promise: 'yes' every robot
+    kept D <= b_D from its T_D_rearmed on, 'no' some robot did not, '' not decided
+    (formation_control.core.reference.settle).
     """
 
     b_D: float
@@ -95,6 +102,8 @@ class Measured:
     D_broken_until: float = math.nan
     e_theta_broken_until: float = math.nan
     first_violation_time: float = math.nan
+    T_D_rearmed: float = math.nan
+    D_rearmed_held: str = ''
 
 
 @dataclass(frozen=True)
@@ -141,8 +150,9 @@ def verdicts_of(report: FeasibilityReport) -> Verdicts:
     """The verdict columns of a feasibility report."""
     held = {c.equation: (PASS if c.holds else FAIL) for c in report.conditions}
     slots = PASS if all(s.ok for s in report.slots) else FAIL
+    inside = all(b.inside_assumption_1 for b in report.bounds.values())
     return Verdicts(tuple(held.get(eq, '') for eq in CONDITIONS), slots,
-                    PASS if report.ok else FAIL)
+                    PASS if report.ok else FAIL, PASS if inside else FAIL)
 
 
 def invalid_row(sample: Sample, reason: str) -> SweepRow:
@@ -170,7 +180,9 @@ def measured_of(result: SimResult, report: FeasibilityReport, names: Sequence[st
     stats = result.stats
     bounds = [report.bounds[name] for name in names]
     settle_d = [settle_step(b.T_D, tau, steps) for b in bounds]
-    settle_e = [settle_step(b.T_e_theta, tau, steps) for b in bounds]
+    # armed at T_e_theta, or for a robot that starts on its goal at its first step off it
+    settle_e = [min(int(a), steps + 1)
+                for a in stats[:, STATS.index('e_theta_armed_step')].tolist()]
     after = stats[:, STATS.index('max_D_after_settle')]
     decided = [i for i, s in enumerate(settle_d) if s <= steps]
     ratios = [float(after[i]) / bounds[i].b_D for i in decided
@@ -182,6 +194,9 @@ def measured_of(result: SimResult, report: FeasibilityReport, names: Sequence[st
                             settle_e, steps, tau)
     violations = result.applied_count('omega_violation_steps')
     first = stats[:, STATS.index('first_omega_violation_step')]
+    rearmed = [result.rearmed(i) for i in range(len(names))]
+    rearmed_held = ('no' if any(h == 'no' for _, h in rearmed)
+                    else '' if any(h == '' for _, h in rearmed) else 'yes')
     return Measured(
         b_D=max(b.b_D for b in bounds),
         b_e_theta=max(b.b_e_theta for b in bounds),
@@ -198,7 +213,10 @@ def measured_of(result: SimResult, report: FeasibilityReport, names: Sequence[st
         robot_steps=len(names) * (steps + 1),
         D_broken_until=d_until, e_theta_broken_until=e_until,
         first_violation_time=(round(float(first[first >= 0].min()) * tau, 9) if violations
-                              else math.nan))
+                              else math.nan),
+        T_D_rearmed=(round(max(t for t, _ in rearmed), 9) if all(h for _, h in rearmed)
+                     else math.nan),
+        D_rearmed_held=rearmed_held)
 
 
 @dataclass(frozen=True)

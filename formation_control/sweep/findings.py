@@ -16,7 +16,7 @@ from typing import Any, Dict, List, Optional, Sequence, Tuple
 
 import yaml
 
-from formation_control.core.config.parser import ros_params_document
+from formation_control.core.config.parser import rate_limit_value, ros_params_document
 from formation_control.sweep.evaluate import (FAIL, INVALID, PASS, SweepRow, SweepSpec,
                                               sample_scenario)
 from formation_control.sweep.space import VaryRange
@@ -33,7 +33,8 @@ class Counterexample:
 
 
 def broken_promises(row: SweepRow) -> Tuple[str, ...]:
-    """What a scenario broke: 'b_D', 'b_e_theta' (after the settle time), 'w_max'."""
+    """What a scenario broke: 'b_D', 'b_e_theta' (after the settle time), 'b_D re-armed'
+    (after T_D_rearmed), 'w_max'."""
     m = row.measured
     if m is None:
         return ()
@@ -42,6 +43,8 @@ def broken_promises(row: SweepRow) -> Tuple[str, ...]:
         out.append('b_D')
     if m.e_theta_bound_held == 'no':
         out.append('b_e_theta')
+    if m.D_rearmed_held == 'no':
+        out.append('b_D re-armed')
     if m.violation_steps:
         out.append('w_max')
     return tuple(out)
@@ -90,7 +93,7 @@ def _instant(row: SweepRow, promise: str) -> float:
     m = row.measured
     assert m is not None
     return {'b_D': m.D_broken_until, 'b_e_theta': m.e_theta_broken_until,
-            'w_max': m.first_violation_time}[promise]
+            'b_D re-armed': m.T_D_rearmed, 'w_max': m.first_violation_time}[promise]
 
 
 def counterexample_table(found: Sequence[Counterexample]) -> List[str]:
@@ -98,7 +101,7 @@ def counterexample_table(found: Sequence[Counterexample]) -> List[str]:
     lines = ['| promise | broken in | of them only before t = '
              f'{START_TRANSIENT:g} s | median instant [s] |', '|---|---|---|---|']
     for promise, instant in (('b_D', 'last above'), ('b_e_theta', 'last above'),
-                             ('w_max', 'first violation')):
+                             ('b_D re-armed', 'T_D_rearmed'), ('w_max', 'first violation')):
         times = [_instant(c.row, promise) for c in found if promise in c.broken]
         if not times:
             continue
@@ -113,21 +116,28 @@ def _share(part: int, whole: int) -> str:
 
 
 def verdict_table(rows: Sequence[SweepRow]) -> List[str]:
-    """Per verdict: scenarios, and how often each promise held where it was decided."""
-    lines = ['| verdict | scenarios | D <= b_D after T_D | \\|e_theta\\| <= b_e_theta after '
-             'T_e_theta | no w_max violation |', '|---|---|---|---|---|']
+    """Per verdict, and within it inside and outside Assumption 1 (5) at t = 0: scenarios,
+    and how often each promise held where it was decided."""
+    lines = ['| verdict | (5) at t = 0 | scenarios | D <= b_D after T_D | D <= b_D after '
+             'T_D_rearmed | \\|e_theta\\| <= b_e_theta after T_e_theta | no w_max '
+             'violation |', '|---|---|---|---|---|---|---|']
     for verdict in VERDICTS:
         mine = [r for r in rows if r.verdicts.overall == verdict]
         if verdict == INVALID:
-            lines.append(f'| {verdict} | {len(mine)} | - | - | - |')
+            lines.append(f'| {verdict} | - | {len(mine)} | - | - | - | - |')
             continue
-        ms = [r.measured for r in mine if r.measured is not None]
-        d = [m for m in ms if m.D_bound_held]
-        e = [m for m in ms if m.e_theta_bound_held]
-        lines.append(f'| {verdict} | {len(mine)} '
-                     f'| {_share(sum(m.D_bound_held == "yes" for m in d), len(d))} '
-                     f'| {_share(sum(m.e_theta_bound_held == "yes" for m in e), len(e))} '
-                     f'| {_share(sum(m.violation_steps == 0 for m in ms), len(ms))} |')
+        for where, cond in (('inside', PASS), ('outside', FAIL), ('all', None)):
+            part = [r for r in mine if cond is None or r.verdicts.cond_5 == cond]
+            ms = [r.measured for r in part if r.measured is not None]
+            d = [m for m in ms if m.D_bound_held]
+            a = [m for m in ms if m.D_rearmed_held]
+            e = [m for m in ms if m.e_theta_bound_held]
+            lines.append(
+                f'| {verdict} | {where} | {len(part)} '
+                f'| {_share(sum(m.D_bound_held == "yes" for m in d), len(d))} '
+                f'| {_share(sum(m.D_rearmed_held == "yes" for m in a), len(a))} '
+                f'| {_share(sum(m.e_theta_bound_held == "yes" for m in e), len(e))} '
+                f'| {_share(sum(m.violation_steps == 0 for m in ms), len(ms))} |')
     return lines
 
 
@@ -136,6 +146,16 @@ def tightest(rows: Sequence[SweepRow]) -> Optional[SweepRow]:
     ranked = [r for r in rows if r.verdicts.overall == PASS and r.measured is not None
               and not math.isnan(r.measured.D_ratio)]
     return max(ranked, key=lambda r: r.measured.D_ratio if r.measured else 0.0, default=None)
+
+
+def _law(spec: SweepSpec) -> str:
+    """The controller law the sweep ran (``controller.theta_d_rate_limit``; offline, auto is
+    the paper's)."""
+    given = spec.base.get('controller.theta_d_rate_limit')
+    value = rate_limit_value('auto' if given is None else given)
+    return ('theta_d_hat clipped to Omega_max before (12): |omega| <= w_max by construction '
+            '(controller.theta_d_rate_limit on)' if value == 'on' else
+            f"the paper's (12), theta_d_hat unclipped (controller.theta_d_rate_limit {value})")
 
 
 def _values(ranges: Sequence[VaryRange], row: SweepRow) -> str:
@@ -154,6 +174,7 @@ def render(spec: SweepSpec, rows: Sequence[SweepRow], found: Sequence[Counterexa
              f'- seed {spec.seed}; duration '
              f'{"as in the config" if spec.duration is None else f"{spec.duration:g} s"}; '
              f'follower starts {starts}',
+             f'- law: {_law(spec)}',
              f'- ran on {run["where"]} in {run["seconds"]:.1f} s '
              f'({run["robot_steps"]:.3e} robot-steps, {run["rate"]:.3e} robot-steps/s)', '',
              '| varied | from | to |', '|---|---|---|']

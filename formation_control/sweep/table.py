@@ -17,12 +17,13 @@ from formation_control.sweep.evaluate import CONDITIONS, SweepRow
 from formation_control.sweep.space import VaryRange
 
 #: The columns after ``sample`` and the varied parameters, in order.
-VERDICT_COLUMNS = (tuple('cond_' + eq.strip('()') for eq in CONDITIONS)
+VERDICT_COLUMNS = (('cond_5',) + tuple('cond_' + eq.strip('()') for eq in CONDITIONS)
                    + ('slot_check', 'verdict'))
 MEASURED_COLUMNS = ('b_D', 'b_e_theta', 'T_D', 'max_D_final', 'max_D_after_settle',
                     'D_after_settle_over_b_D', 'D_bound_held', 'D_broken_until',
                     'e_theta_bound_held', 'e_theta_broken_until', 'violation_steps',
-                    'first_violation_time', 'clamped_steps', 'min_separation')
+                    'first_violation_time', 'clamped_steps', 'min_separation',
+                    'T_D_rearmed', 'D_rearmed_held')
 
 
 def header(ranges: Sequence[VaryRange]) -> List[str]:
@@ -44,7 +45,8 @@ def number(value: float) -> str:
 def cells(row: SweepRow) -> List[str]:
     """One row's cells in :func:`header` order."""
     out = [str(row.sample)] + [number(v) for v in row.values]
-    out += list(row.verdicts.conditions) + [row.verdicts.slot_check, row.verdicts.overall]
+    out += ([row.verdicts.cond_5] + list(row.verdicts.conditions)
+            + [row.verdicts.slot_check, row.verdicts.overall])
     m = row.measured
     if m is None:
         out += [''] * len(MEASURED_COLUMNS)
@@ -54,7 +56,7 @@ def cells(row: SweepRow) -> List[str]:
                 number(m.D_broken_until), m.e_theta_bound_held,
                 number(m.e_theta_broken_until), str(m.violation_steps),
                 number(m.first_violation_time), str(m.clamped_steps),
-                number(m.min_separation)]
+                number(m.min_separation), number(m.T_D_rearmed), m.D_rearmed_held]
     return out + [row.reason]
 
 

@@ -11,7 +11,7 @@ VMAX, WMAX, EV, EW, OM, TAU = 0.52, 11.5, 10.0, 10.0, 7.9, 0.01
 
 def command(goal, pose, prev=math.nan):
     return tracking_command(goal[0], goal[1], pose[0], pose[1], pose[2], prev, VMAX, WMAX, EV,
-                            EW, OM, TAU)
+                            EW, OM, TAU, math.inf)
 
 
 def test_wrap_to_pi_half_open_interval():
@@ -90,3 +90,25 @@ def test_rate_limit_keeps_omega_within_omega_max_on_a_direction_jump():
     assert jump_limited.theta_d_hat == 7.9
     assert abs(jump_limited.omega) <= 11.5
     assert jump_limited.v == jump_free.v and jump_limited.e_theta == jump_free.e_theta
+
+
+def test_the_clip_keeps_the_memory_unclipped_and_changes_only_omega():
+    """(7) then the clip: theta_d of (4) is remembered as computed, the clipped estimate
+    enters (12), and v, D, e_theta are those of the paper's law."""
+    prev = 0.0
+    paper = command((0.0, 1.0), (0.0, 0.0, 0.0), prev)
+    clipped = tracking_command(0.0, 1.0, 0.0, 0.0, 0.0, prev, VMAX, WMAX, EV, EW, OM, TAU, OM)
+    assert clipped[4] == paper[4] == math.pi / 2            # the memory: unclipped theta_d
+    assert paper[5] == math.pi / 2 / TAU and clipped[5] == OM
+    assert clipped[:4:2] == paper[:4:2] and clipped[3] == paper[3]    # v, D, e_theta
+    assert_allclose(clipped[1], min(WMAX, (WMAX - OM) * math.tanh(EW * math.pi / 2) + OM))
+    assert abs(clipped[1]) <= WMAX < abs(paper[1])
+
+
+def test_an_infinite_rate_limit_is_the_paper_law_bit_for_bit():
+    prev = 0.3
+    for goal in ((1.0, 0.2), (-0.5, 0.7), (0.01, -0.02)):
+        a = command(goal, (0.1, -0.1, 0.4), prev)
+        b = tracking_command(goal[0], goal[1], 0.1, -0.1, 0.4, prev, VMAX, WMAX, EV, EW, OM,
+                             TAU, math.inf)
+        assert a == b

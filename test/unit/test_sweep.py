@@ -6,6 +6,7 @@ from __future__ import annotations
 import csv
 import io
 import math
+from dataclasses import replace
 import socket
 from pathlib import Path
 from typing import List
@@ -238,17 +239,22 @@ def test_cli_unreachable_scheduler_is_one_line_exit_2(tmp_path, capsys, monkeypa
     assert 'cannot reach the Dask scheduler' in err and len(err.splitlines()) == 1
 
 
-@pytest.mark.parametrize('pose_radius', [None, 1.0])
-def test_acceptance_sweep_agrees_with_an_independent_simulation(pose_radius):
+@pytest.mark.parametrize('pose_radius,clip', [(None, False), (1.0, False), (1.0, True)])
+def test_acceptance_sweep_agrees_with_an_independent_simulation(pose_radius, clip):
     """Example 2 over eta_v in [1, 12] and R_f in [0.5, 3], 48 samples of 40 s (as configured,
-    and with random starts, which exceed w_max): every row's max_D_final (1e-6 m) and
-    violation_steps as a second implementation of the paper finds them."""
+    and with random starts, which exceed w_max with the paper's law and never with the clip):
+    every row's max_D_final (1e-6 m) and violation_steps as a second implementation of the
+    law finds them."""
     from independent_sim import Batch, run
     spec = _spec(duration=40.0, seed=0, pose_radius=pose_radius)
+    if clip:
+        spec = replace(spec, base={**spec.base, 'controller.theta_d_rate_limit': 'on'})
     rows = evaluate_samples(spec, 0, 48)
     assert len(rows) == 48 and all(r.measured is not None for r in rows)
-    if pose_radius is not None:
+    if pose_radius is not None and not clip:
         assert sum(r.measured.violation_steps > 0 for r in rows) >= 5
+    if clip:
+        assert sum(r.measured.violation_steps for r in rows) == 0
     scenarios = [sample_scenario(spec, spec.sample(r.sample))[1] for r in rows]
     leader = [sc.leader_initial_pose for sc in scenarios]
     poses = np.array([[lp] + list(sc.formation.initial_poses) for lp, sc in zip(leader,
@@ -267,7 +273,7 @@ def test_acceptance_sweep_agrees_with_an_independent_simulation(pose_radius):
                   each(lambda sc: sc.robot.v_max), each(lambda sc: sc.robot.omega_max),
                   each(lambda sc: sc.controller.eta_v), each(lambda sc: sc.controller.eta_omega),
                   each(lambda sc: sc.controller.omega_margin))
-    other = run(batch, 0.01, 4000)
+    other = run(batch, 0.01, 4000, clip=clip)
     assert_allclose([r.measured.max_D_final for r in rows], other['final_D'][:, 1:].max(axis=1),
                     atol=1e-6)
     assert [r.measured.violation_steps for r in rows] == other['violations'].tolist()

@@ -22,6 +22,7 @@ from formation_control.core.control.slots import circular_slots, offset_slots, s
 from formation_control.core.config.scenario import (ControllerParams, FeasibilityParams,
                                                     FormationParams, DEFAULT_LEADER_HEADING,
                                                     EXTERNAL_DURATION, PlanLimits,
+                                                    RATE_LIMIT_CHOICES,
                                                     RobotParams, SafetyParams, Scenario,
                                                     TrajectoryParams, poses_from_flat,
                                                     safety_params)
@@ -57,6 +58,11 @@ SCHEMA: Tuple[Option, ...] = (
     parameter('controller.epsilon', 'double', 'epsilon_theta of (8) [rad/s]', 1e-12, 1e6),
     parameter('controller.omega_margin', 'double', 'Omega_max of (12), (14) [rad/s]',
               1e-12, 1e6),
+    parameter('controller.theta_d_rate_limit', 'string',
+              "on: theta_d_hat of (7) clipped to [-Omega_max, Omega_max] before (12), so "
+              "|omega| <= w_max by construction; off: the paper's law; auto: on in realtime, "
+              'off in lockstep and offline (YAML true / false read as on / off)',
+              default='auto'),
     parameter('trajectory.type', 'string',
               'ellipse | circle | lemniscate | waypoints | goals | external (the leader is a '
               'robot)'),
@@ -326,6 +332,19 @@ def _numbers(name: str, value: Any, length: Optional[int] = None) -> Tuple[float
     return out
 
 
+def rate_limit_value(value: Any, name: str = 'controller.theta_d_rate_limit') -> str:
+    """``auto`` | ``on`` | ``off`` from a config or option value: YAML's booleans (``on``
+    unquoted is true in YAML 1.1, as ROS reads it) are on and off."""
+    if value is True:
+        return 'on'
+    if value is False:
+        return 'off'
+    if isinstance(value, str) and value.strip().lower() in RATE_LIMIT_CHOICES:
+        return value.strip().lower()
+    raise ParameterError(name, value, f'must be one of {", ".join(RATE_LIMIT_CHOICES)} '
+                         '(or true / false)')
+
+
 def _get(params: Mapping[str, Any], name: str, required: bool = False) -> Any:
     value = params.get(name)
     if value is None:
@@ -358,7 +377,9 @@ def scenario_from_parameters(params: Mapping[str, Any]) -> Scenario:
                         num('robot.max_linear_speed'), num('robot.max_angular_speed'))
     controller = ControllerParams(*(num(f'controller.{key}', True) or 0.0 for key in
                                     ('eta_v', 'eta_omega', 'sample_time', 'epsilon',
-                                     'omega_margin')))
+                                     'omega_margin')),
+                                  theta_d_rate_limit=rate_limit_value(
+                                      _get(params, 'controller.theta_d_rate_limit')))
     trajectory = _trajectory(params)
     leader = _leader_pose(params)
     formation = _formation(params)

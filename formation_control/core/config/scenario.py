@@ -100,6 +100,10 @@ class RobotParams:
         return self.max_angular_speed
 
 
+#: The values of ``controller.theta_d_rate_limit`` (and of the nodes' ``theta_d_rate_limit``).
+RATE_LIMIT_CHOICES = ('auto', 'on', 'off')
+
+
 @dataclass(frozen=True)
 class ControllerParams:
     """Gains of the controller (11), (12) (Table I).
@@ -116,6 +120,10 @@ class ControllerParams:
         epsilon_theta [rad/s], bound on the error of the estimate (7), eq. (8).
     omega_margin : float
         Omega_max [rad/s] of (12), (14).
+    theta_d_rate_limit : str
+        ``on``: theta_d_hat of (7) is clipped to [-Omega_max, Omega_max] before (12), so
+        |omega| <= omega_max holds by construction; ``off``: the paper's law unchanged;
+        ``auto``: on in realtime, off in lockstep and offline (the paper's figures).
     """
 
     eta_v: float
@@ -123,6 +131,7 @@ class ControllerParams:
     sample_time: float
     epsilon: float
     omega_margin: float
+    theta_d_rate_limit: str = 'auto'
 
     def __post_init__(self) -> None:
         _positive('controller.eta_v', self.eta_v)
@@ -130,6 +139,20 @@ class ControllerParams:
         _open_unit('controller.sample_time', self.sample_time)
         _positive('controller.epsilon', self.epsilon)
         _positive('controller.omega_margin', self.omega_margin)
+        if self.theta_d_rate_limit not in RATE_LIMIT_CHOICES:
+            raise ParameterError('controller.theta_d_rate_limit', self.theta_d_rate_limit,
+                                 f'must be one of {", ".join(RATE_LIMIT_CHOICES)}')
+
+    def clips_theta_d_hat(self, by_default: bool = False) -> bool:
+        """Whether theta_d_hat is clipped to Omega_max: ``on``, or ``auto`` where the time mode
+        clips by default (``by_default``: realtime); offline ``auto`` is the paper's law."""
+        return self.theta_d_rate_limit == 'on' or (self.theta_d_rate_limit == 'auto'
+                                                   and by_default)
+
+    def law(self, by_default: bool = False) -> str:
+        """The law's name for reports: 'clipped theta_d_hat' or "the paper's"."""
+        return ("theta_d_hat clipped to Omega_max" if self.clips_theta_d_hat(by_default)
+                else "the paper's (theta_d_hat unclipped)")
 
 
 @dataclass(frozen=True)

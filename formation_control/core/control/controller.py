@@ -34,8 +34,8 @@ def unwrap_against(angle: float, reference: float) -> float:
 @jitable
 def tracking_command(goal_x: float, goal_y: float, x: float, y: float, theta: float,
                      theta_d_prev: float, v_max: float, omega_max: float, eta_v: float,
-                     eta_omega: float, omega_margin: float,
-                     tau: float) -> Tuple[float, float, float, float, float, float]:
+                     eta_omega: float, omega_margin: float, tau: float,
+                     rate_limit: float) -> Tuple[float, float, float, float, float, float]:
     """One step of the controller (11), (12) towards ``(goal_x, goal_y)`` [m].
 
     Parameters
@@ -50,12 +50,17 @@ def tracking_command(goal_x: float, goal_y: float, x: float, y: float, theta: fl
         Limits of (3) [m/s, rad/s].
     eta_v, eta_omega, omega_margin, tau : float
         eta_v [1/m], eta_omega [1/rad], Omega_max [rad/s], sample time [s].
+    rate_limit : float
+        Bound [rad/s] on |theta_d_hat| before it enters (12): ``inf`` is the paper's law
+        unchanged; Omega_max (``controller.theta_d_rate_limit: on``, see
+        :func:`theta_d_rate_bound`) makes |omega| <= omega_max hold by construction.
 
     Returns
     -------
     (v [m/s], omega [rad/s], D [m], e_theta [rad], theta_d [rad], theta_d_hat [rad/s])
         ``theta_d`` is NaN at the singular point (memory cleared); pass it back as
-        ``theta_d_prev`` next step.
+        ``theta_d_prev`` next step: it is the unclipped theta_d of (4), whatever
+        ``rate_limit`` is. ``theta_d_hat`` is the estimate that entered (12) (clipped).
     """
     e_x = goal_x - x
     e_y = goal_y - y
@@ -69,10 +74,25 @@ def tracking_command(goal_x: float, goal_y: float, x: float, y: float, theta: fl
     else:
         theta_d = unwrap_against(heading, theta_d_prev)  # (4) unwrap
         theta_d_hat = (theta_d - theta_d_prev) / tau     # (7) backward difference
+    if theta_d_hat > rate_limit:                         # the clip (inf: never)
+        theta_d_hat = rate_limit
+    elif theta_d_hat < -rate_limit:
+        theta_d_hat = -rate_limit
     e_theta = theta_d - theta
     v = v_max * math.cos(e_theta) * eta_v * distance / (1.0 + eta_v * distance)      # (11)
     omega = (omega_max - omega_margin) * math.tanh(eta_omega * e_theta) + theta_d_hat  # (12)
+    if rate_limit <= omega_margin:
+        # |(w_max - Omega) tanh(.) + theta_d_hat| <= w_max holds exactly; keep it so in
+        # floating point too (3.6 + 7.9 = 11.500000000000002)
+        omega = min(max(omega, -omega_max), omega_max)
     return v, omega, distance, e_theta, theta_d, theta_d_hat
+
+
+@jitable
+def theta_d_rate_bound(clipped: bool, omega_margin: float) -> float:
+    """The ``rate_limit`` of :func:`tracking_command` [rad/s]: Omega_max when theta_d_hat is
+    clipped (``controller.theta_d_rate_limit`` on), else inf (the paper's law)."""
+    return omega_margin if clipped else math.inf
 
 
 class Command(NamedTuple):
@@ -102,10 +122,9 @@ class TrackingController:
     omega_margin: float
     tau: float
     theta_d_prev: float = math.nan
-    #: |theta_d_hat| is kept within this [rad/s] (inf: the paper's controller unchanged). With
-    #: Omega_max it makes |omega| <= omega_max hold by construction, which (13) only ensures
-    #: for exact sampling: realtime jitter near D = 0 can make the backward difference (7)
-    #: arbitrarily large.
+    #: |theta_d_hat| is kept within this [rad/s] before (12) (inf: the paper's controller
+    #: unchanged; Omega_max: |omega| <= omega_max by construction, see
+    #: :func:`tracking_command`).
     rate_limit: float = math.inf
 
     def command(self, goal_x: float, goal_y: float, x: float, y: float,
@@ -118,17 +137,9 @@ class TrackingController:
         step = self.tau if dt is None else dt
         result = Command(*tracking_command(goal_x, goal_y, x, y, theta, self.theta_d_prev,
                                            self.v_max, self.omega_max, self.eta_v,
-                                           self.eta_omega, self.omega_margin, step))
+                                           self.eta_omega, self.omega_margin, step,
+                                           self.rate_limit))
         self.theta_d_prev = result.theta_d
-        if abs(result.theta_d_hat) > self.rate_limit:
-            rate = math.copysign(self.rate_limit, result.theta_d_hat)
-            result = result._replace(omega=result.omega - result.theta_d_hat + rate,
-                                     theta_d_hat=rate)
-        if math.isfinite(self.rate_limit) and self.rate_limit <= self.omega_margin:
-            # |(w_max - Omega) tanh(.) + theta_d_hat| <= w_max holds exactly; keep it so in
-            # floating point too (3.6 + 7.9 = 11.500000000000002)
-            result = result._replace(omega=min(max(result.omega, -self.omega_max),
-                                               self.omega_max))
         return result
 
     def reset(self) -> None:

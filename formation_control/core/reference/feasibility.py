@@ -21,6 +21,7 @@ from formation_control.core.control.slots import slot_goal
 from formation_control.core.config.scenario import (DEFAULT_LEADER_HEADING, Scenario, Slot,
                                                     TrajectoryParams)
 from formation_control.core.reference.envelope import heading_rate, NAN, slot_speed
+from formation_control.core.reference.settle import outside_assumption_1, settle_time_from
 from formation_control.core.reference.trajectory import (Trajectory, make_trajectory, max_speed,
                                                          min_radius_of_curvature,
                                                          radius_of_curvature)
@@ -50,8 +51,12 @@ class UltimateBounds:
 
     mu_D, b_D [m] of (20), (21); W(mu_D) [m^2/s] and T_D [s] of (22); mu_e_theta, b_e_theta [rad]
     of (26), (27); U(mu_e_theta) [rad^2/s] and T_e_theta [s] of (28). D0 [m] and e_theta0 [rad]
-    are the initial errors the settle times start from; v_traj_sup [m/s] the speed of the point
-    the robot tracks. Values are inf/nan where the premises ((9), (14)) fail.
+    are the initial errors the settle times start from (a robot on its goal at t = 0 has
+    e_theta0 from the direction its goal moves in, x_d's tangent for the leader); v_traj_sup
+    [m/s] the speed of the point the robot tracks. Values are inf/nan where the premises ((9),
+    (14)) fail. ``delta_theta`` is that of (5); ``T_D_from_D0`` [s] the settle time T(D0) of
+    the comparison system of (19) (formation_control.core.reference.settle), the re-armed
+    promise's for a robot that starts inside (5).
     """
 
     v_traj_sup: float
@@ -65,6 +70,18 @@ class UltimateBounds:
     T_e_theta: float
     D0: float
     e_theta0: float
+    delta_theta: float = math.nan
+    T_D_from_D0: float = math.nan
+
+    @property
+    def cos_e_theta0(self) -> float:
+        """cos e_theta(0), compared with delta_theta by Assumption 1 (5)."""
+        return math.cos(self.e_theta0)
+
+    @property
+    def inside_assumption_1(self) -> bool:
+        """Whether the robot starts inside (5): cos e_theta(0) >= delta_theta."""
+        return not outside_assumption_1(self.e_theta0, self.delta_theta)
 
 
 @dataclass(frozen=True)
@@ -398,6 +415,8 @@ class _Reference(NamedTuple):
     slot_check: Callable[[str, Slot, float, float], SlotCheck]
     crossings: Callable[[float], Tuple[CurvatureCrossing, ...]]
     period: float
+    #: the direction [rad] a slot point moves in at t = 0 (nan: at rest, or not known)
+    start_direction: Callable[[Slot], float] = lambda slot: NAN
 
 
 def _sampled_reference(params: TrajectoryParams, tau: float) -> _Reference:
@@ -413,11 +432,17 @@ def _profile_reference(profile: ReferenceProfile, tau: float,
     """The :class:`_Reference` of a sampled ``profile`` with its ``slot_check``."""
     trajectory = profile.trajectory
     x0, y0 = (float(v) for v in trajectory.position(0.0))
+
+    def start_direction(slot: Slot) -> float:
+        _, _, pvx, pvy = _slot_path(profile.lap, slot)
+        return (float(math.atan2(pvy[0], pvx[0])) if math.hypot(pvx[0], pvy[0]) >= AT_REST
+                else NAN)
+
     return _Reference(
         profile.v_sup, profile.t_v_sup, profile.r_min, profile.t_r_min, (x0, y0), slot_check,
         lambda size: _crossings(trajectory, profile.crossing_t, profile.crossing_rho, size,
                                 tau),
-        trajectory.period)
+        trajectory.period, start_direction)
 
 
 def _envelope_reference(params: TrajectoryParams) -> _Reference:
@@ -470,31 +495,44 @@ def check_scenario(scenario: Scenario,
     leader_pose = scenario.leader_initial_pose or (x0, y0, DEFAULT_LEADER_HEADING)
     rate_limit = omega_max - ctrl.omega_margin
     slots = [reference.slot_check('leader', Slot(0.0, 0.0), v_max, rate_limit)]
-    starts = [(math.hypot(x0 - leader_pose[0], y0 - leader_pose[1]),
-               math.atan2(y0 - leader_pose[1], x0 - leader_pose[0]) - leader_pose[2]
-               if math.hypot(x0 - leader_pose[0], y0 - leader_pose[1]) > 0 else 0.0)]
+    starts = [_start_error((x0, y0), leader_pose, reference.start_direction(Slot(0.0, 0.0)))]
     if formation is not None:
         for name, slot, pose in zip(formation.followers, formation.slots,
                                     formation.initial_poses):
             slots.append(reference.slot_check(name, slot, v_max, rate_limit))
-            gx, gy = slot_goal(leader_pose[0], leader_pose[1], leader_pose[2], slot.radius,
-                               slot.angle)
-            dist = math.hypot(gx - pose[0], gy - pose[1])
-            starts.append((dist, math.atan2(gy - pose[1], gx - pose[0]) - pose[2]
-                           if dist > 0 else 0.0))
+            goal = slot_goal(leader_pose[0], leader_pose[1], leader_pose[2], slot.radius,
+                             slot.angle)
+            starts.append(_start_error(goal, pose, reference.start_direction(slot)))
     bounds: Dict[str, UltimateBounds] = {}
-    for check, (d0, e_raw) in zip(slots, starts):
-        e0 = float(wrap_to_pi(e_raw))
+    for check, (d0, e0) in zip(slots, starts):
         mu_d, b_d, w_mu, t_d = distance_bound(v_max, check.max_speed, ctrl.eta_v,
                                               feas.delta_theta, feas.zeta, d0)
         mu_e, b_e, u_mu, t_e = heading_bound(omega_max, ctrl.omega_margin, ctrl.epsilon,
                                              ctrl.eta_omega, feas.zeta, e0)
-        bounds[check.name] = UltimateBounds(check.max_speed, mu_d, b_d, w_mu, t_d, mu_e, b_e,
-                                            u_mu, t_e, d0, e0)
+        bounds[check.name] = UltimateBounds(
+            check.max_speed, mu_d, b_d, w_mu, t_d, mu_e, b_e, u_mu, t_e, d0, e0,
+            feas.delta_theta, settle_time_from(d0, v_max, check.max_speed, ctrl.eta_v,
+                                               feas.delta_theta, b_d))
     crossings = reference.crossings(size) if size else ()
     return FeasibilityReport(v_max, omega_max, v_sup, reference.t_v_sup, r_min,
                              reference.t_r_min, size, tuple(conditions), bounds, tuple(slots),
                              crossings, reference.period)
+
+
+def _start_error(goal: Tuple[float, float], pose: Tuple[float, ...],
+                 goal_direction: float) -> Tuple[float, float]:
+    """(D(0) [m], e_theta(0) [rad] in (-pi, pi]) of a robot at ``pose`` towards ``goal``. On
+    its goal (D = 0, where (4) has no direction) e_theta(0) is taken from the direction the
+    goal moves in (x_d's tangent for the leader; 0 where the goal is at rest): the heading
+    error the robot meets on its first step."""
+    dist = math.hypot(goal[0] - pose[0], goal[1] - pose[1])
+    if dist > 0.0:
+        direction = math.atan2(goal[1] - pose[1], goal[0] - pose[0])
+    elif math.isfinite(goal_direction):
+        direction = goal_direction
+    else:
+        return dist, 0.0
+    return dist, float(wrap_to_pi(direction - pose[2]))
 
 
 def plan_failures(scenario: Scenario, trajectory: Trajectory) -> str:

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import math
 import os
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from functools import lru_cache
 from typing import Any, Callable, Dict, List, Optional, Sequence, Tuple
 
@@ -19,7 +19,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from formation_control.core._jit import drop_stale_cache, register_jitables
-from formation_control.core.control.controller import tracking_command
+from formation_control.core.control.controller import (SINGULAR_DISTANCE, theta_d_rate_bound,
+                                                       tracking_command)
 from formation_control.core.inputs.episodes import Episode, episodes_of, LimitSummary
 from formation_control.core.reference.feasibility import FeasibilityReport, check_scenario
 from formation_control.core.control.slots import slot_goal
@@ -30,6 +31,7 @@ from formation_control.core.config.scenario import (DEFAULT_LEADER_HEADING, Scen
                                                     TrajectoryParams)
 from formation_control.core.control.safety import safety_filter, wire_heading
 from formation_control.core.control.separation import SeparationReport, separation_report
+from formation_control.core.reference.settle import outside_assumption_1, settle_time_from
 from formation_control.core.reference.trajectory import make_trajectory
 
 import numba
@@ -39,7 +41,7 @@ from numba import njit, prange
 #: The modules whose functions the kernels inline (their change must recompile the kernels).
 KERNEL_SOURCES = ('simulation/simulator.py', 'control/controller.py', 'control/kinematics.py',
                   'control/slots.py', 'control/safety.py', 'inputs/stamps.py',
-                  '_jit.py')
+                  'reference/settle.py', '_jit.py')
 drop_stale_cache(__file__, 'simulator.', KERNEL_SOURCES)
 register_jitables()                # the kernels inline the core's scalar functions
 
@@ -52,7 +54,8 @@ _NCOL = len(COLUMNS)
 STATS = ('max_abs_v', 'max_abs_omega_cmd', 'omega_violation_steps', 'omega_violation_episodes',
          'first_omega_violation_step', 'saturation_steps', 'max_D_after_settle',
          'last_step_D_above_bound', 'last_step_e_theta_above_bound', 'final_D', 'final_e_theta',
-         'safety_active_steps', 'min_separation')
+         'safety_active_steps', 'min_separation', 'last_step_outside_5', 'T_D_rearmed',
+         'last_step_D_above_after_rearmed', 'e_theta_armed_step')
 #: Columns of a robot's collision-avoidance row: enabled (0/1), r [m], l [m], gamma [1/s],
 #: sensing range [m] (see :class:`formation_control.core.config.scenario.SafetyParams`).
 SAFETY_COLUMNS = ('enabled', 'robot_radius', 'lookahead', 'gamma', 'sensing_range')
@@ -62,7 +65,12 @@ _NSTAT = len(STATS)
 #: Each stat's column in ``stats`` (the kernels index by these; Python code by name).
 (_MAX_ABS_V, _MAX_ABS_OMEGA_CMD, _VIOLATION_STEPS, _VIOLATION_EPISODES, _FIRST_VIOLATION,
  _SATURATION_STEPS, _MAX_D_AFTER_SETTLE, _LAST_D_ABOVE, _LAST_E_THETA_ABOVE, _FINAL_D,
- _FINAL_E_THETA, _SAFETY_ACTIVE, _MIN_SEPARATION) = range(len(STATS))
+ _FINAL_E_THETA, _SAFETY_ACTIVE, _MIN_SEPARATION, _LAST_OUTSIDE_5, _T_D_REARMED,
+ _LAST_D_ABOVE_REARMED, _E_THETA_ARMED) = range(len(STATS))
+#: Columns of a robot's row of ``promise``: delta_theta of (5), |v_traj^sup| [m/s] of the
+#: point it tracks (the re-armed settle time, :mod:`formation_control.core.reference.settle`),
+#: U(mu_e_theta) [rad^2/s] of (26) (T_e_theta of a robot that starts on its goal).
+PROMISE_COLUMNS = ('delta_theta', 'v_traj_sup', 'U_mu_e_theta')
 
 
 @njit(cache=True, nogil=True)
@@ -85,7 +93,7 @@ def _command(k: int, i: int, first: int, last: int, state: NDArray[np.float64],
                            slot_a[i])
     v_cmd, w_cmd, dist, e_th, th_d, _ = tracking_command(
         gx, gy, state[i, 0], state[i, 1], state[i, 2], memory[i], robot[i, 3],
-        robot[i, 4], robot[i, 5], robot[i, 6], robot[i, 7], tau)
+        robot[i, 4], robot[i, 5], robot[i, 6], robot[i, 7], tau, robot[i, 8])
     memory[i] = th_d
     if lead >= 0 and safety[i, 0] > 0.0:
         m = 0
@@ -153,6 +161,36 @@ def _accumulate(s: NDArray[np.float64], k: int, v: float, w_cmd: float, dist: fl
 
 
 @njit(cache=True, nogil=True)
+def _rearm(s: NDArray[np.float64], k: int, tau: float, dist: float, e_th: float,
+           bound_D: float, delta_theta: float, v_traj_sup: float, v_max: float,
+           eta_v: float) -> None:
+    """The re-armed promise of robot stats ``s`` after step k: outside (5) at t_k (or at
+    t_0), it is armed again at T_D_rearmed = t_k + T(D(t_k)) and what broke it before is
+    forgotten; from T_D_rearmed on, a D above b_D breaks it
+    (:mod:`formation_control.core.reference.settle`)."""
+    if k == 0 or outside_assumption_1(e_th, delta_theta):
+        if k > 0 or outside_assumption_1(e_th, delta_theta):
+            s[_LAST_OUTSIDE_5] = k
+        s[_T_D_REARMED] = k * tau + settle_time_from(dist, v_max, v_traj_sup, eta_v,
+                                                     delta_theta, bound_D)
+        s[_LAST_D_ABOVE_REARMED] = -1.0
+    if k >= s[_T_D_REARMED] / tau - 1e-9 and dist > bound_D:
+        s[_LAST_D_ABOVE_REARMED] = k
+
+
+@njit(cache=True, nogil=True)
+def _arm_heading(s: NDArray[np.float64], k: int, tau: float, dist: float, e_th: float,
+                 bound_e: float, u_mu: float) -> None:
+    """A robot that starts on its goal (D(0) = 0: (4) has no direction, e_theta(0) is not
+    defined) has its e_theta promise armed at the first step its goal is off it: from then on
+    T_e_theta of (28) from the e_theta it meets, counted in steps."""
+    if s[_E_THETA_ARMED] < 0.0 and dist >= SINGULAR_DISTANCE:
+        excess = 0.5 * (e_th * e_th - bound_e * bound_e)
+        settle = 0.0 if excess <= 0.0 else (excess / u_mu if u_mu > 0.0 else math.inf)
+        s[_E_THETA_ARMED] = k + math.ceil(settle / tau - 1e-9) if settle < 1e15 else 1e18
+
+
+@njit(cache=True, nogil=True)
 def _closest(s: NDArray[np.float64], i: int, last: int, lead: int,
              leader_of: NDArray[np.int64], state: NDArray[np.float64]) -> None:
     """``min_separation``: robot ``i``'s closest centre distance [m] so far to the followers of
@@ -174,16 +212,19 @@ def _kernel(first: int, last: int, state: NDArray[np.float64], memory: NDArray[n
             settle_step: NDArray[np.int64], bound_D: NDArray[np.float64],
             bound_e: NDArray[np.float64], history: NDArray[np.float64],
             stats: NDArray[np.float64], prev_violation: NDArray[np.bool_], k_begin: int,
-            k_end: int, safety: NDArray[np.float64], track_separation: bool) -> None:
+            k_end: int, safety: NDArray[np.float64], track_separation: bool,
+            promise: NDArray[np.float64]) -> None:
     """Run steps k_begin <= k < k_end of 0..steps for robots first <= i < last (a set that
     contains its leaders); record every ``stride`` steps (0: never).
 
     At each k every robot's command is computed from the poses at t_k, then (for k < steps) all
     poses advance to t_{k+1}. robot[i] = (R, L, max_wheel_speed, v_max, omega_max, eta_v,
     eta_omega, Omega_max). leader_of[i] = -1 for a leader tracking ref_x/ref_y[ref_row[i]], else
-    the index of its leader. ``state``, ``memory``, ``stats``, ``prev_violation`` carry over
-    between calls. A follower with ``safety[i, 0]`` on filters its command through the barrier
-    towards the other followers of its leader (poses at t_k, as the lockstep nodes do). With
+    the index of its leader; robot[i, 8] the bound on |theta_d_hat| (inf: the paper's law),
+    promise[i] the :data:`PROMISE_COLUMNS`. ``state``, ``memory``, ``stats``,
+    ``prev_violation`` carry over between calls. A follower with ``safety[i, 0]`` on filters
+    its command through the barrier towards the other followers of its leader (poses at t_k,
+    as the lockstep nodes do). With
     ``track_separation`` a follower's stat ``min_separation`` [m] keeps its closest centre
     distance at any t_k to the followers of its leader after it in the layout.
     """
@@ -203,6 +244,9 @@ def _kernel(first: int, last: int, state: NDArray[np.float64], memory: NDArray[n
             prev_violation[i] = _accumulate(stats[i], k, v, w_cmd, dist, e_th, sat,
                                             robot[i, 4], settle_step[i], bound_D[i],
                                             bound_e[i], prev_violation[i])
+            _rearm(stats[i], k, tau, dist, e_th, bound_D[i], promise[i, 0], promise[i, 1],
+                   robot[i, 3], robot[i, 5])
+            _arm_heading(stats[i], k, tau, dist, e_th, bound_e[i], promise[i, 2])
             if track_separation and leader_of[i] >= 0:
                 _closest(stats[i], i, last, leader_of[i], leader_of, state)
         if k == steps:
@@ -225,13 +269,15 @@ def _kernel_spans(spans: NDArray[np.int64], state: NDArray[np.float64],
                   bound_D: NDArray[np.float64], bound_e: NDArray[np.float64],
                   history: NDArray[np.float64], stats: NDArray[np.float64],
                   prev_violation: NDArray[np.bool_], k_begin: int, k_end: int,
-                  safety: NDArray[np.float64], track_separation: bool) -> None:
+                  safety: NDArray[np.float64], track_separation: bool,
+                  promise: NDArray[np.float64]) -> None:
     """:func:`_kernel` for independent scenarios (rows of ``spans``) on every core: each
     scenario writes only its own robots' rows, so they run in parallel unchanged."""
     for j in prange(spans.shape[0]):
         _kernel(spans[j, 0], spans[j, 1], state, memory, leader_of, slot_r, slot_a, ref_row,
                 ref_x, ref_y, robot, tau, steps, stride, settle_step, bound_D, bound_e,
-                history, stats, prev_violation, k_begin, k_end, safety, track_separation)
+                history, stats, prev_violation, k_begin, k_end, safety, track_separation,
+                promise)
 
 
 @dataclass
@@ -259,6 +305,20 @@ class SimResult:
     #: ``stats`` over the commands that were applied, t_0 .. t_{K-1} (the command at
     #: t_K = duration is computed but never acts): shape (robots, len(STATS))
     applied_stats: Optional[NDArray[np.float64]] = None
+    #: K: the last step simulated (t_K = duration)
+    steps: int = 0
+    #: theta_d_hat was clipped to Omega_max (``controller.theta_d_rate_limit`` on)
+    clipped: bool = False
+
+    def rearmed(self, robot: int) -> Tuple[float, str]:
+        """Robot ``robot``'s re-armed promise: (T_D_rearmed [s], 'yes' | 'no' | '') where
+        'yes' is D <= b_D at every t_k >= T_D_rearmed, 'no' a D above it, '' not decided
+        (T_D_rearmed past the duration; see :mod:`formation_control.core.reference.settle`)."""
+        s = self.stats_of(robot)
+        settle = s['T_D_rearmed']
+        if not settle / self.tau <= self.steps + 1e-9:
+            return settle, ''
+        return settle, 'no' if s['last_step_D_above_after_rearmed'] >= 0 else 'yes'
 
     def column(self, name: str) -> NDArray[np.float64]:
         """History of one column, shape (rows, robots)."""
@@ -295,10 +355,20 @@ class SimResult:
                                                * self.tau, 9),
                 'final_D': s['final_D'],
                 'final_e_theta': s['final_e_theta'],
+                **self._rearmed_summary(i),
             }
             if self.safety_enabled and i > 0:
                 out[name]['safety_active_steps'] = int(s['safety_active_steps'])
         return out
+
+    def _rearmed_summary(self, i: int) -> Dict[str, Any]:
+        """The re-armed promise's entries of :meth:`summary` (robot ``i``)."""
+        s = self.stats_of(i)
+        settle, held = self.rearmed(i)
+        last_out = s['last_step_outside_5']
+        return {'last_outside_5': round(last_out * self.tau, 9) if last_out >= 0 else None,
+                'T_D_rearmed': round(settle, 9) if math.isfinite(settle) else None,
+                'D_rearmed_held': held or None}
 
     def _violations(self, i: int) -> Optional[List[Episode]]:
         """Robot ``i``'s episodes of |omega_cmd| > w_max from the history (None unless every
@@ -352,6 +422,10 @@ class KernelLayout:
     #: per scenario, its rows in the order of its robots (leader, then followers): a scenario
     #: split into parts has a copy of its leader in each part, the first one is its leader
     rows_of: Tuple[Tuple[int, ...], ...] = ()
+    #: per robot, :data:`PROMISE_COLUMNS` (delta_theta -inf without bounds: never re-armed)
+    promise: NDArray[np.float64] = field(default_factory=lambda: np.zeros((0, 3)))
+    #: per robot, the step its e_theta promise is armed at (-1: at its first step off its goal)
+    e_armed: NDArray[np.float64] = field(default_factory=lambda: np.zeros(0))
 
 
 def leader_initial_pose(scenario: Scenario) -> Tuple[float, float, float]:
@@ -412,7 +486,8 @@ def kernel_layout(scenarios: Sequence[Scenario], steps: int, with_bounds: bool,
     else from :func:`check_scenario`."""
     rows: Dict[str, List[Any]] = {k: [] for k in ('state', 'leader_of', 'slot_r', 'slot_a',
                                                   'ref_row', 'robot', 'settle_step', 'bound_D',
-                                                  'bound_e', 'settle_time', 'safety')}
+                                                  'bound_e', 'settle_time', 'safety',
+                                                  'promise', 'e_armed')}
     ref_x, ref_y = [], []
     spans: List[Tuple[int, int]] = []
     rows_of: List[Tuple[int, ...]] = []
@@ -423,7 +498,8 @@ def kernel_layout(scenarios: Sequence[Scenario], steps: int, with_bounds: bool,
         ref_y.append(yd)
         r, c = sc.robot, sc.controller
         constants = [r.wheel_radius, r.wheel_base, r.max_wheel_speed, r.v_max, r.omega_max,
-                     c.eta_v, c.eta_omega, c.omega_margin]
+                     c.eta_v, c.eta_omega, c.omega_margin,
+                     theta_d_rate_bound(c.clips_theta_d_hat(), c.omega_margin)]
         poses = [leader_initial_pose(sc)]
         slots = [(0.0, 0.0)]
         if sc.formation is not None:
@@ -444,19 +520,21 @@ def kernel_layout(scenarios: Sequence[Scenario], steps: int, with_bounds: bool,
             members = [0] + list(range(1 + a, 1 + b))
             order += members if part == 0 else members[1:]
             added = _add_rows(rows, members, poses, slots, first, row, constants, bounds, tau,
-                              steps)
+                              steps, sc.feasibility.delta_theta)
             rows['safety'] += [safety] * added
             spans.append((first, first + added))
         rows_of.append(tuple(_positions(order, spans, len(parts))))
     integer = ('leader_of', 'ref_row', 'settle_step')
     arrays = {key: np.array(rows[key], dtype=np.int64 if key in integer else float)
-              for key in rows if key != 'safety'}
+              for key in rows if key not in ('safety', 'promise')}
     return KernelLayout(arrays['state'], arrays['leader_of'], arrays['slot_r'],
                         arrays['slot_a'], arrays['ref_row'], np.array(ref_x),
                         np.array(ref_y), arrays['robot'], arrays['settle_step'],
                         arrays['bound_D'], arrays['bound_e'], arrays['settle_time'],
                         np.array(rows['safety'], dtype=float).reshape(-1, len(SAFETY_COLUMNS)),
-                        tuple(spans), tuple(rows_of))
+                        tuple(spans), tuple(rows_of),
+                        np.array(rows['promise'], dtype=float).reshape(-1, len(PROMISE_COLUMNS)),
+                        arrays['e_armed'])
 
 
 def _positions(order: List[int], spans: List[Tuple[int, int]], parts: int) -> List[int]:
@@ -471,7 +549,7 @@ def _positions(order: List[int], spans: List[Tuple[int, int]], parts: int) -> Li
 
 def _add_rows(rows: Dict[str, List[Any]], members: List[int], poses: List[Any],
               slots: List[Tuple[float, float]], first: int, row: int, constants: List[float],
-              bounds: Optional[List[Any]], tau: float, steps: int) -> int:
+              bounds: Optional[List[Any]], tau: float, steps: int, delta_theta: float) -> int:
     """Append the rows of robots ``members`` (0: the leader) of one part; returns how many."""
     for i in members:
         pose, slot = poses[i], slots[i]
@@ -486,10 +564,16 @@ def _add_rows(rows: Dict[str, List[Any]], members: List[int], poses: List[Any],
             settle = b.T_D
             rows['bound_D'].append(b.b_D)
             rows['bound_e'].append(b.b_e_theta)
+            rows['promise'].append([delta_theta, b.v_traj_sup, b.U_mu_e_theta])
+            # armed from the start, or (-1) at the first step off the goal
+            rows['e_armed'].append(float(settle_step(b.T_e_theta, tau, steps))
+                                   if b.D0 > 0.0 else -1.0)
         else:
             settle = math.inf
             rows['bound_D'].append(math.inf)
             rows['bound_e'].append(math.inf)
+            rows['promise'].append([-math.inf, 0.0, 0.0])
+            rows['e_armed'].append(float(steps + 1))
         rows['settle_time'].append(settle)
         rows['settle_step'].append(settle_step(settle, tau, steps))
     return len(members)
@@ -593,8 +677,10 @@ def simulate_batch(scenarios: Sequence[Scenario], duration: Optional[float] = No
     history = np.zeros((rows, count, _NCOL))
     stats = np.zeros((count, _NSTAT))
     # 'never' for the first violation and the last steps above the bounds
-    stats[:, [_FIRST_VIOLATION, _LAST_D_ABOVE, _LAST_E_THETA_ABOVE]] = -1.0
+    stats[:, [_FIRST_VIOLATION, _LAST_D_ABOVE, _LAST_E_THETA_ABOVE, _LAST_OUTSIDE_5,
+              _LAST_D_ABOVE_REARMED]] = -1.0
     stats[:, _MIN_SEPARATION] = math.inf if track_separation else math.nan
+    stats[:, _E_THETA_ARMED] = lay.e_armed
     memory = np.full(count, math.nan)
     state = lay.state.copy()
     prev_violation = np.zeros(count, dtype=np.bool_)
@@ -608,7 +694,7 @@ def simulate_batch(scenarios: Sequence[Scenario], duration: Optional[float] = No
         args = (state, memory, lay.leader_of, lay.slot_r, lay.slot_a, lay.ref_row, lay.ref_x,
                 lay.ref_y, lay.robot, tau, steps, record_every, lay.settle_step, lay.bound_D,
                 lay.bound_e, history, stats, prev_violation, k_begin, k_end, lay.safety,
-                track_separation)
+                track_separation, lay.promise)
         if parallel and len(lay.spans) > 1:
             _kernel_spans(spans, *args)
         else:                          # one scenario after the other, on this thread
@@ -628,7 +714,8 @@ def simulate_batch(scenarios: Sequence[Scenario], duration: Optional[float] = No
         results.append(SimResult(('leader',) + sc.follower_names, t, history[:, pick],
                                  stats[pick], tau, sc.robot.omega_max, sc.robot.v_max,
                                  lay.bound_D[pick], lay.bound_e[pick], lay.settle_time[pick],
-                                 sc.barrier.separation, sc.barrier.enabled, applied[pick]))
+                                 sc.barrier.separation, sc.barrier.enabled, applied[pick],
+                                 steps, sc.controller.clips_theta_d_hat()))
     return results
 
 
@@ -662,7 +749,8 @@ def simulate_reference(scenario: Scenario,
                 gx, gy = slot_goal(lead[0], lead[1], lead[2], slots[i][0], slots[i][1])
             v_cmd, w_cmd, dist, e_th, th_d, _ = tracking_command(
                 gx, gy, pose[0], pose[1], pose[2], memory[i], r.v_max, r.omega_max, c.eta_v,
-                c.eta_omega, c.omega_margin, tau)
+                c.eta_omega, c.omega_margin, tau,
+                theta_d_rate_bound(c.clips_theta_d_hat(), c.omega_margin))
             memory[i] = th_d
             if i > 0 and barrier.enabled:
                 others = np.array([[p[0], p[1], wire_heading(p[2]), 0.0]

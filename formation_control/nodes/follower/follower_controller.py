@@ -17,7 +17,6 @@ newest ones, each taken as having moved as fast as it can since.
 """
 from __future__ import annotations
 
-import math
 from functools import partial
 from typing import Any, List, Optional, Tuple, Union
 
@@ -28,7 +27,8 @@ from rclpy.parameter import Parameter
 
 from formation_control.core.pose import Pose
 from formation_control.core.time_mode import time_mode
-from formation_control.core.control.controller import TrackingController, unwrap_against
+from formation_control.core.control.controller import (theta_d_rate_bound, TrackingController,
+                                                       unwrap_against)
 from formation_control.core.config.errors import ParameterError
 from formation_control.core.control.slots import changed_slot, SLOT_OPTIONS, slot_goal
 from formation_control.core.inputs.frames import check_origin
@@ -129,10 +129,11 @@ class FollowerController(Node):
     def _tracking_controller(self) -> TrackingController:
         """The controller (11), (12) with the estimator (7), rate-limited as the mode says."""
         robot, ctrl = self.scenario.robot, self.scenario.controller
-        limited = self.mode.rate_limited(self.options.now.theta_d_rate_limit)
+        limited = self.mode.rate_limited(self.options.now.theta_d_rate_limit,
+                                         ctrl.theta_d_rate_limit)
         return TrackingController(robot.v_max, robot.omega_max, ctrl.eta_v, ctrl.eta_omega,
                                   ctrl.omega_margin, ctrl.sample_time,
-                                  rate_limit=ctrl.omega_margin if limited else math.inf)
+                                  rate_limit=theta_d_rate_bound(limited, ctrl.omega_margin))
 
     def _collision_avoidance(self, others: List[str]) -> None:
         """With ``safety.enabled``: the neighbours' poses and the compiled barrier filter."""

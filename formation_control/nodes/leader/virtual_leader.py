@@ -6,7 +6,6 @@ transient local). realtime: a timer at 1/tau; lockstep: one step per /clock tick
 """
 from __future__ import annotations
 
-import math
 import os
 import time
 from typing import Any, List, Optional, Tuple
@@ -16,7 +15,7 @@ from rclpy.time import Time
 from rosgraph_msgs.msg import Clock
 
 from formation_control.core.time_mode import time_mode
-from formation_control.core.control.controller import TrackingController
+from formation_control.core.control.controller import TrackingController, theta_d_rate_bound
 from formation_control.core.config.json_ready import write_json
 from formation_control.core.control.kinematics import clamp_wheels, DiffDriveState, unicycle_step
 from formation_control.nodes.leader.leader_options import LeaderOptions
@@ -63,12 +62,12 @@ class VirtualLeader(Node):
         # a goal list is replanned while it runs (goals received live); any other x_d is fixed
         self.trajectory: Trajectory = (Replanned(first) if isinstance(first, GoalPath)
                                        else first)
-        rate_limit = self.options.now.theta_d_rate_limit
-        limited = self.mode.rate_limited(rate_limit)
+        limited = self.mode.rate_limited(self.options.now.theta_d_rate_limit,
+                                         ctrl.theta_d_rate_limit)
         self.controller = TrackingController(robot.v_max, robot.omega_max, ctrl.eta_v,
                                              ctrl.eta_omega, ctrl.omega_margin, self.tau,
-                                             rate_limit=(ctrl.omega_margin if limited
-                                                         else math.inf))
+                                             rate_limit=theta_d_rate_bound(limited,
+                                                                           ctrl.omega_margin))
         self.state = DiffDriveState(*leader_initial_pose(self.scenario))
         self.step = 0                     # the pose held is the pose at t_step
         self.start_time: Optional[Time] = None     # realtime: t = 0 (first tick)

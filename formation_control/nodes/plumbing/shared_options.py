@@ -13,8 +13,10 @@ TIME_MODE = Option(
     'every robot reported (sets use_sim_time)', choices=tuple(TIME_MODES))
 RATE_LIMIT = Option(
     'theta_d_rate_limit', 'string', 'auto',
-    'keep |theta_d_hat| of (7) within Omega_max, so |omega_cmd| <= w_max by construction; '
-    "auto: on in realtime, off in lockstep (the paper's controller exactly)",
+    'clip |theta_d_hat| of (7) to Omega_max before (12), so |omega_cmd| <= w_max '
+    'by construction; overrides the config\'s controller.theta_d_rate_limit; auto: as the '
+    "config says, and where it says auto too, on in realtime, off in lockstep (the paper's "
+    'controller exactly)',
     choices=('auto', 'on', 'off'))
 SERIALIZED_PUBLISH = Option(
     'serialized_publish', 'bool', True,
