@@ -161,6 +161,30 @@ def _separation(analysis: Analysis) -> List[str]:
     return lines
 
 
+def _promises(context: ReportContext) -> List[str]:
+    """The re-armed promise per robot, as the checker worked it out live (its summary)."""
+    robots = (context.checker or {}).get('robots')
+    if not isinstance(robots, dict):
+        return []
+    rows = []
+    for name, r in robots.items():
+        p = r.get('promise') if isinstance(r, dict) else None
+        if not isinstance(p, dict):
+            continue
+        held = {'yes': 'held', 'no': f'broken at t = {_f(p.get("broken_at"), ".2f")} s',
+                None: 'not reached'}.get(p.get('held'), '?')
+        rows.append((name, _f(p.get('b_D')), _f(p.get('last_outside_5'), '.2f'),
+                     _f(p.get('T_D_rearmed'), '.2f'), held, _f(p.get('max_D_after'))))
+    if not rows:
+        return []
+    return ['', '## The settle promise, re-armed (checker, live)', '',
+            'D <= b_D from T_D_rearmed = t_x + T(D(t_x)) on, t_x the last instant the robot '
+            'was outside Assumption 1 (5) (cos e_theta < delta_theta; - : never) and T(D) the '
+            'settle time of the comparison system of (19).', ''] + _table(
+                ('robot', 'b_D [m]', 'outside (5) last [s]', 'T_D_rearmed [s]', 'promise',
+                 'max D after [m]'), rows)
+
+
 def _conditions(report: FeasibilityReport) -> List[str]:
     rows = [(c.equation, c.description, f'{c.lhs_text} = {_f(c.lhs)}', c.relation,
              f'{c.rhs_text} = {_f(c.rhs)}', 'PASS' if c.holds else 'FAIL')
@@ -289,6 +313,7 @@ def render_markdown(analysis: Analysis, figures: Sequence[str] = (),
     else:
         lines.append('No follower in the bag.')
     lines += _separation(analysis)
+    lines += _promises(context)
     episodes = [(n, v) for n, m in analysis.robots.items() for v in m.violations]
     if episodes:
         lines += ['', '## Violations of w_max', '']

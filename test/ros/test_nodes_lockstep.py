@@ -172,3 +172,40 @@ def test_one_time_source_drives_every_clock_of_a_process(ctx):
     assert spin_until(executor, lambda: at(42), 10.0)
     assert spin_until(executor, lambda: pub_node.count_subscribers('/clock') == 1, 5.0)
     destroy(executor, nodes + [pub_node])
+
+
+#: Example 2's followers started near their slots with headings that make the paper's law
+#: exceed w_max 10 times within 3 s (the first at t = 0.84 s).
+NEAR_SLOT_STARTS = [9.939, 2.287, 0.933, 8.032, 0.861, -3.132, 8.735, -1.335, -1.169,
+                    10.931, -1.763, -0.18, 12.162, 0.667, 1.3]
+
+
+def test_lockstep_with_the_clip_equals_simulate_with_it_and_keeps_w_max(ctx, root, tmp_path):
+    """controller.theta_d_rate_limit on: the lockstep nodes run the clipped law exactly as
+    simulate does (1e-9), and no command exceeds w_max where the paper's law does."""
+    import yaml
+    from formation_control.core.config.parser import read_params_file, scenario_from_parameters
+    document = yaml.safe_load((root / 'config/example2_pentagon.yaml').read_text())
+    params = document['/**']['ros__parameters']
+    params['formation']['initial_poses'] = NEAR_SLOT_STARTS
+    params['controller']['theta_d_rate_limit'] = 'on'
+    config = tmp_path / 'clipped.yaml'
+    config.write_text(yaml.safe_dump(document))
+    duration = 3.0
+    scenario, poses, summary = run_lockstep(ctx, config, duration)
+    assert scenario.controller.clips_theta_d_hat()
+    offline = simulate(scenario, duration=duration)
+    steps = int(round(duration / scenario.controller.sample_time))
+    assert worst_pose_error(poses, offline, steps) < 1e-9
+    assert summary['violating_robots'] == []
+    flat = read_params_file(config)
+    flat['controller.theta_d_rate_limit'] = 'off'
+    paper = simulate(scenario_from_parameters(flat), duration=duration)
+    assert paper.applied_count('omega_violation_steps') == 10
+    assert offline.applied_count('omega_violation_steps') == 0
+    for i, name in enumerate(offline.names):             # the live promise is the offline one
+        live = summary['robots'][name]['promise']
+        settle, _ = offline.rearmed(i)
+        assert live['T_D_rearmed'] == pytest.approx(settle, abs=1e-6), name
+        last = offline.stats_of(i)['last_step_outside_5']
+        assert live['last_outside_5'] == (None if last < 0 else pytest.approx(last * 0.01))

@@ -169,3 +169,18 @@ def test_the_law_is_in_the_scenario_not_in_the_examples():
         assert load_scenario(path).controller.theta_d_rate_limit == 'auto'
         assert not load_scenario(path).controller.clips_theta_d_hat()
     assert replace(load_scenario(EX2).controller, theta_d_rate_limit='on').clips_theta_d_hat()
+
+
+def test_a_live_promise_rearms_outside_5_and_forgets_what_broke_it_before():
+    from formation_control.core.reference.settle import RearmedPromise
+    promise = RearmedPromise(0.2, 0.52, 0.3, 10.0, 0.99)
+    assert not promise.offer(0.0, 0.1, 1.0)          # armed at t = 0 within b_D
+    assert promise.held == 'yes' and promise.armed_at == 0.0
+    assert promise.offer(1.0, 0.3, 1.0)              # broken: D above b_D after T_D_rearmed
+    assert not promise.offer(1.1, 0.4, 1.0)          # the first break only is news
+    assert promise.held == 'no' and promise.broken_at == 1.0
+    assert not promise.offer(2.0, 0.5, 0.0)          # outside (5): re-armed at 2 + T(0.5)
+    assert promise.last_outside == 2.0 and promise.held == ''
+    assert_allclose(promise.armed_at, 2.0 + settle_time_from(0.5, 0.52, 0.3, 10.0, 0.99, 0.2))
+    assert not promise.offer(promise.armed_at + 0.1, 0.19, 1.0)
+    assert promise.held == 'yes' and promise.to_dict()['armings'] == 2

@@ -375,11 +375,11 @@ def scenario_from_parameters(params: Mapping[str, Any]) -> Scenario:
                         num('robot.wheel_base', True) or 0.0,
                         num('robot.max_wheel_speed', True) or 0.0,
                         num('robot.max_linear_speed'), num('robot.max_angular_speed'))
-    controller = ControllerParams(*(num(f'controller.{key}', True) or 0.0 for key in
-                                    ('eta_v', 'eta_omega', 'sample_time', 'epsilon',
-                                     'omega_margin')),
-                                  theta_d_rate_limit=rate_limit_value(
-                                      _get(params, 'controller.theta_d_rate_limit')))
+    gains = [num(f'controller.{key}', True) or 0.0 for key in
+             ('eta_v', 'eta_omega', 'sample_time', 'epsilon', 'omega_margin')]
+    controller = ControllerParams(gains[0], gains[1], gains[2], gains[3], gains[4],
+                                  rate_limit_value(_get(params,
+                                                        'controller.theta_d_rate_limit')))
     trajectory = _trajectory(params)
     leader = _leader_pose(params)
     formation = _formation(params)

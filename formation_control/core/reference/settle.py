@@ -29,6 +29,7 @@ Pure and compiled (numba) into the simulator's kernel; the checker uses the same
 from __future__ import annotations
 
 import math
+from typing import Any, Dict, Optional
 
 from formation_control.core._jit import jitable
 
@@ -62,3 +63,64 @@ def outside_assumption_1(e_theta: float, delta_theta: float) -> bool:
     """Whether the robot is outside Assumption 1 (5): cos e_theta < delta_theta (the branch
     e_theta in (-pi/2, pi/2) that the analysis of (23)-(28) works on)."""
     return math.cos(e_theta) < delta_theta
+
+
+class RearmedPromise:
+    """The re-armed promise of one robot, worked out live from the states a watcher sees
+    (the checker): each state's time t [s], D [m] and cos e_theta; outside (5) it is armed
+    again at t + T(D) and what broke it before is forgotten.
+
+    ``bound_D`` b_D [m], ``v_max`` [m/s], ``v_traj_sup`` [m/s] of the point tracked,
+    ``eta_v`` [1/m], ``delta_theta`` of (5): as :func:`settle_time_from` takes them.
+    """
+
+    def __init__(self, bound_D: float, v_max: float, v_traj_sup: float, eta_v: float,
+                 delta_theta: float) -> None:
+        self.bound_D, self.v_max, self.v_traj_sup = bound_D, v_max, v_traj_sup
+        self.eta_v, self.delta_theta = eta_v, delta_theta
+        #: the last instant outside (5) [s] (None: never), and T_D_rearmed [s]
+        self.last_outside: Optional[float] = None
+        self.armed_at = math.nan
+        #: since the last arming: the first instant [s] D was above b_D after armed_at, and
+        #: the largest D [m] after armed_at
+        self.broken_at: Optional[float] = None
+        self.peak_after = 0.0
+        self.latest = math.nan
+        self.armings = 0
+
+    def offer(self, t: float, distance: float, cos_e_theta: float) -> bool:
+        """One state; True when it breaks the promise (the first D above b_D after
+        T_D_rearmed since the last arming)."""
+        if not (math.isfinite(t) and math.isfinite(distance)):
+            return False
+        self.latest = t
+        outside = cos_e_theta < self.delta_theta
+        if outside or self.armings == 0:
+            if outside:
+                self.last_outside = t
+            self.armed_at = t + settle_time_from(distance, self.v_max, self.v_traj_sup,
+                                                 self.eta_v, self.delta_theta, self.bound_D)
+            self.broken_at, self.peak_after = None, 0.0
+            self.armings += 1
+        if t < self.armed_at:
+            return False
+        self.peak_after = max(self.peak_after, distance)
+        if distance > self.bound_D and self.broken_at is None:
+            self.broken_at = t
+            return True
+        return False
+
+    @property
+    def held(self) -> str:
+        """'yes' (D <= b_D at every state from T_D_rearmed on), 'no', or '' (not reached)."""
+        if not self.latest >= self.armed_at:
+            return ''
+        return 'no' if self.broken_at is not None else 'yes'
+
+    def to_dict(self) -> Dict[str, Any]:
+        """JSON-ready (a checker summary's ``promise``)."""
+        finite = math.isfinite(self.armed_at)
+        return {'b_D': self.bound_D, 'T_D_rearmed': self.armed_at if finite else None,
+                'last_outside_5': self.last_outside, 'held': self.held or None,
+                'broken_at': self.broken_at, 'max_D_after': self.peak_after if self.held
+                else None, 'armings': self.armings}

@@ -25,6 +25,7 @@ permissive subscription (one warning per topic), without deadline or liveliness 
 """
 from __future__ import annotations
 
+import math
 from typing import Any, Dict, List, Optional, Tuple
 
 from diagnostic_msgs.msg import DiagnosticArray
@@ -47,7 +48,11 @@ from formation_control.core.inputs.tf_buffer import robot_frame, TransformUnavai
 from formation_control.nodes.checker.command_watch import CommandJudge
 from formation_control.nodes.checker.foreign_publishers import PublisherWatch
 from formation_control.nodes.checker.liveness import MonitoredSubscriptions
-from formation_control.nodes.checker.formation_views import FormationViews
+from formation_control.nodes.checker.formation_views import FormationViews, offer_state
+from formation_control.core.config.scenario import Scenario
+from formation_control.core.reference.feasibility import check_scenario
+from formation_control.core.reference.settle import RearmedPromise
+from formation_control.core.reference.trajectory import make_trajectory
 from formation_control.nodes.checker.robot_watch import (envelope_status, robot_status,
                                                          robot_summary, RobotWatch,
                                                          separation_status, summary_line)
@@ -107,9 +112,13 @@ class Checker(Node):
         self.create_subscription(Path, REFERENCE_PATH_TOPIC, self._on_reference_path,
                                  LATCHED_QOS)
         self.diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
+        self.promises = rearmed_promises(self.scenario)
+        # the leader's goal x_d(t), where it is fixed (not replanned live, not a robot)
+        self.reference = (make_trajectory(reference) if 'leader' in self.promises else None)
         self.views = FormationViews(self, self.scenario, self.robots,
                                     self.options.now.markers_every, self.options.now.errors_every,
-                                    self.mode.joins_by_stamp, self.options.now.world_frame)
+                                    self.mode.joins_by_stamp, self.options.now.world_frame,
+                                    self.promises, lambda: self.t0)
         # separation of the followers: per stamp once all reported (lockstep), else each
         # robot's newest position against the others' (realtime); chosen here once
         self.separation = SeparationMonitor(self.scenario.barrier.separation, followers)
@@ -157,6 +166,12 @@ class Checker(Node):
         self.commands.settle_early(watch, stamp)
         if name == 'leader':
             self.views.leader_state(stamp, (float(x), float(y), watch.yaw))
+            if self.reference is not None:
+                t = stamp / NS_PER_S - self.t0
+                gx, gy = self.reference.position(t)
+                ex, ey = float(gx) - float(x), float(gy) - float(y)
+                offer_state(self, name, self.promises[name], t, math.hypot(ex, ey), ex, ey,
+                            watch.yaw)
             if self.envelope is not None:
                 self._envelope(stamp, float(x), float(y), watch.yaw)
         else:
@@ -262,6 +277,9 @@ class Checker(Node):
     def summary(self) -> Dict[str, Any]:
         """Per-robot summary (what goes to ``summary_path``)."""
         robots = {watch.name: robot_summary(watch) for watch in self.robots.values()}
+        for name, r in robots.items():
+            promise = self.promises.get(name)
+            r['promise'] = None if promise is None else promise.to_dict()
         violating = [n for n, r in robots.items() if r['omega_violation_steps']]
         return {'sample_time': self.tau, 'violating_robots': violating, 'robots': robots,
                 'foreign_publishers': self.foreign_publishers(),
@@ -277,6 +295,11 @@ class Checker(Node):
         summary = self.summary()
         for name, r in summary['robots'].items():
             self.get_logger().info(summary_line(name, r))
+            line = promise_line(name, r.get('promise'))
+            if r.get('promise') and r['promise']['held'] == 'no':
+                self.get_logger().warning(line)
+            else:
+                self.get_logger().info(line)
         if len(self.scenario.follower_names) >= 2:
             self.get_logger().info('summary ' + self.separation.report().line())
         for part in rate_part(summary):       # realtime robots slower than 1 / tau
@@ -303,6 +326,37 @@ class Checker(Node):
             self.get_logger().info(f'summary written to {path}')
         violated = bool(summary['violating_robots'])
         return 1 if (violated and self.options.now.fail_on_violation) else 0
+
+
+def rearmed_promises(scenario: Scenario) -> Dict[str, RearmedPromise]:
+    """Each robot's re-armed promise, with its b_D and |v_traj^sup| of the feasibility check;
+    the leader's only where x_d is fixed (not a plan replanned live, not a robot leader)."""
+    report = check_scenario(scenario)
+    robot, ctrl = scenario.robot, scenario.controller
+    delta = scenario.feasibility.delta_theta
+    fixed = not scenario.trajectory.external and scenario.trajectory.type != 'goals'
+    return {name: RearmedPromise(b.b_D, robot.v_max, b.v_traj_sup, ctrl.eta_v, delta)
+            for name, b in report.bounds.items() if fixed or name != 'leader'}
+
+
+def promise_line(name: str, promise: Optional[Dict[str, Any]]) -> str:
+    """The summary line of a robot's re-armed promise."""
+    if promise is None:
+        return (f'summary {name}: re-armed promise not watched (its x_d is replanned live or '
+                'it is a robot)')
+    settle, held = promise['T_D_rearmed'], promise['held']
+    out = promise['last_outside_5']
+    since = '' if out is None else f', outside (5) last at t = {out:.2f} s'
+    if settle is None:
+        return f'summary {name}: D <= b_D re-armed: never promised (b_D not reachable){since}'
+    if held == 'yes':
+        what = f'held (D at most {promise["max_D_after"]:.4g} m)'
+    elif held == 'no':
+        what = f'BROKEN at t = {promise["broken_at"]:.2f} s'
+    else:
+        what = 'not reached before the end'
+    return (f'summary {name}: D <= b_D = {promise["b_D"]:.4g} m from T_D_rearmed = '
+            f'{settle:.2f} s on: {what}{since}')
 
 
 def main(args: Optional[List[str]] = None) -> None:

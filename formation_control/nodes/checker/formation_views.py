@@ -7,7 +7,7 @@ the same on every run; in realtime against the newest leader pose."""
 from __future__ import annotations
 
 import math
-from typing import Dict, List, Tuple
+from typing import Callable, Dict, List, Optional, Tuple
 
 from geometry_msgs.msg import Vector3Stamped
 from rclpy.node import Node
@@ -15,6 +15,7 @@ from visualization_msgs.msg import MarkerArray
 
 from formation_control.core.control.slots import slot_goal
 from formation_control.core.config.scenario import Scenario
+from formation_control.core.reference.settle import RearmedPromise
 from formation_control.nodes.checker.robot_watch import MAX_VIOLATION_MARKERS, RobotWatch
 from formation_control.nodes.plumbing.graph import WORLD_FRAME
 from formation_control.nodes.plumbing.cdr_writers import Vector3StampedWriter
@@ -31,12 +32,18 @@ class FormationViews:
 
     def __init__(self, node: Node, scenario: Scenario, robots: Dict[str, RobotWatch],
                  markers_every: int, errors_every: int, lockstep: bool,
-                 world: str = WORLD_FRAME) -> None:
+                 world: str = WORLD_FRAME,
+                 promises: Optional[Dict[str, RearmedPromise]] = None,
+                 t0: Callable[[], float] = lambda: 0.0) -> None:
         self.scenario = scenario
+        self.node = node
+        #: each follower's re-armed promise, offered every state's D and cos e_theta
+        self.promises = promises or {}
+        self.t0 = t0
         self.world = world                          # the frame the views are drawn in
         self.lockstep = lockstep
         #: lockstep: follower states waiting for the leader pose of their stamp
-        self.waiting: Dict[int, List[Tuple[RobotWatch, Tuple[float, float]]]] = {}
+        self.waiting: Dict[int, List[Tuple[RobotWatch, Tuple[float, float, float]]]] = {}
         self.last_stamp: Dict[str, int] = {}          # robot -> its newest state's stamp
         self.robots = robots
         self.markers_every, self.errors_every = markers_every, errors_every
@@ -61,8 +68,8 @@ class FormationViews:
         self.leader_poses[stamp] = pose
         while len(self.leader_poses) > LEADER_POSES_KEPT:
             del self.leader_poses[next(iter(self.leader_poses))]
-        for watch, position in self.waiting.pop(stamp, ()):
-            self._error(watch, stamp, position)
+        for watch, robot_pose in self.waiting.pop(stamp, ()):
+            self._error(watch, stamp, robot_pose)
         self.leader_states += 1
         if not self.markers_every or (self.leader_states - 1) % self.markers_every:
             return
@@ -86,23 +93,42 @@ class FormationViews:
         if watch.name not in self.error_pubs or self.last_stamp.get(watch.name) == stamp:
             return
         self.last_stamp[watch.name] = stamp
+        robot_pose = (watch.position[0], watch.position[1], watch.yaw)
         if self.lockstep and stamp not in self.leader_poses:
-            self.waiting.setdefault(stamp, []).append((watch, watch.position))
+            self.waiting.setdefault(stamp, []).append((watch, robot_pose))
             while len(self.waiting) > LEADER_POSES_KEPT:
                 del self.waiting[next(iter(self.waiting))]
             return
-        self._error(watch, stamp, watch.position)
+        self._error(watch, stamp, robot_pose)
 
-    def _error(self, watch: RobotWatch, stamp: int, position: Tuple[float, float]) -> None:
+    def _error(self, watch: RobotWatch, stamp: int,
+               robot_pose: Tuple[float, float, float]) -> None:
         if not self.leader_poses:
             return
         watch.states += 1
-        if not self.errors_every or (watch.states - 1) % self.errors_every:
-            return
         lx, ly, lyaw = self.leader_poses.get(stamp) or next(reversed(self.leader_poses.values()))
         slot = self.slots[watch.name]
         gx, gy = slot_goal(lx, ly, lyaw, slot.radius, slot.angle)
-        ex, ey = gx - position[0], gy - position[1]
+        x, y, yaw = robot_pose
+        ex, ey = gx - x, gy - y
+        distance = math.hypot(ex, ey)
+        promise = self.promises.get(watch.name)
+        if promise is not None:
+            offer_state(self.node, watch.name, promise, stamp / 1e9 - self.t0(), distance,
+                        ex, ey, yaw)
+        if not self.errors_every or (watch.states - 1) % self.errors_every:
+            return
         # as CDR bytes: a message object cost 15 us each, 500 a second with 50 robots
-        self.error_pubs[watch.name].publish(self.error_writer.encode(stamp, ex, ey,
-                                                                     math.hypot(ex, ey)))
+        self.error_pubs[watch.name].publish(self.error_writer.encode(stamp, ex, ey, distance))
+
+
+def offer_state(node: Node, name: str, promise: RearmedPromise, t: float, distance: float,
+                ex: float, ey: float, yaw: float) -> None:
+    """One state of robot ``name`` for its re-armed promise (cos e_theta from the error
+    (ex, ey) [m] and the heading ``yaw`` [rad]; 1 on the goal); a WARN line when it breaks."""
+    cos_e = (ex * math.cos(yaw) + ey * math.sin(yaw)) / distance if distance > 1e-6 else 1.0
+    if promise.offer(t, distance, cos_e):
+        node.get_logger().warning(
+            f'{name}: D = {distance:.4f} m above b_D = {promise.bound_D:.4g} m at t = {t:.2f} '
+            f's, after its re-armed settle time T_D_rearmed = {promise.armed_at:.2f} s: the '
+            'promise is broken')
