@@ -16,6 +16,7 @@ from typing import Any, Dict, List, Optional
 
 import numpy as np
 
+from formation_control.analysis.checker_line import SLOW_SHARE
 from formation_control.analysis.metrics import median_sample_time
 from formation_control.bag.reader import LEADER, Bag
 from formation_control.bag.writer import RUN_KEY, SCENARIO_KEY
@@ -79,10 +80,17 @@ def reference_gap(bag: Bag, scenario: Scenario) -> Optional[float]:
 
 
 def config_mismatch(bag: Bag, scenario: Scenario,
-                    recorded: Optional[Scenario] = None) -> Optional[str]:
+                    recorded: Optional[Scenario] = None,
+                    is_recorded: bool = False) -> Optional[str]:
     """The first way ``scenario`` cannot be the config of ``bag`` (whose own recorded config
-    is ``recorded``, if any), as one sentence; None when it can. A bag may hold more robots
-    than the formation (a wider recording), but every follower of the config must be in it."""
+    is ``recorded``, if any; ``is_recorded``: ``scenario`` is that recorded config), as one
+    sentence; None when it can. A bag may hold more robots than the formation (a wider
+    recording), but every follower of the config must be in it.
+
+    The sample time: where the bag's own config vouches for tau (``scenario`` is it, or has
+    its tau), a bag sampled slower than tau is a run that was short of CPU, a finding the
+    report states (:func:`slow_sampling`), not a mismatch; sampled faster it is not this
+    run. Without a recorded config the sampling is the only evidence, and must be tau."""
     followers = sorted(n for n in bag.robots if n != LEADER)
     configured = list(scenario.follower_names)
     missing = [n for n in configured if n not in followers]
@@ -93,7 +101,12 @@ def config_mismatch(bag: Bag, scenario: Scenario,
         return (f'follower(s) {_names(missing)} of the config have no data in the bag (it '
                 f'holds {_names(followers)})')
     tau, measured = scenario.controller.sample_time, median_sample_time(bag)
-    if math.isfinite(measured) and abs(measured - tau) > SAMPLE_TIME_TOLERANCE * tau:
+    if recorded is not None and recorded.controller.sample_time != tau:
+        return (f'the config\'s sample time is {tau:g} s, the run was recorded with '
+                f'{recorded.controller.sample_time:g} s')
+    vouched = is_recorded or recorded is not None
+    if math.isfinite(measured) and abs(measured - tau) > SAMPLE_TIME_TOLERANCE * tau and not (
+            vouched and measured > tau):
         return (f'the bag was sampled every {measured:.4g} s, the config\'s sample time is '
                 f'{tau:g} s')
     gap = reference_gap(bag, scenario)
@@ -101,6 +114,30 @@ def config_mismatch(bag: Bag, scenario: Scenario,
         return (f'the reference path recorded in the bag is not the config\'s x_d(t) '
                 f'({scenario.trajectory.type}; up to {gap:.3g} m apart)')
     return None
+
+
+def slow_sampling(bag: Bag, tau: float) -> Optional[str]:
+    """A realtime run whose robots published slower than ``SLOW_SHARE`` / tau, in words (the
+    mean rate, the slowest robot's), as the checker's last line says it; None otherwise."""
+    rates = robot_rates(bag)
+    if not rates:
+        return None
+    slowest = min(rates, key=lambda n: rates[n])
+    if rates[slowest] >= SLOW_SHARE / tau:
+        return None
+    mean = sum(rates.values()) / len(rates)
+    return (f'the robots published odometry at {mean:.1f} Hz mean of the {1 / tau:g} Hz of '
+            f'tau (slowest {slowest} {rates[slowest]:.1f} Hz): the run was short of CPU')
+
+
+def robot_rates(bag: Bag) -> Dict[str, float]:
+    """Each robot's odometry per second of its stamps [Hz] (two samples at least)."""
+    out = {}
+    for name, track in bag.robots.items():
+        t = np.unique(track.t)
+        if t.size >= 2 and t[-1] > t[0]:
+            out[name] = float((t.size - 1) / (t[-1] - t[0]))
+    return out
 
 
 def config_differences(given: Dict[str, Any], recorded: Dict[str, Any]) -> List[str]:
@@ -129,4 +166,4 @@ def _text(value: Any) -> str:
 
 
 __all__ = ['RecordedConfig', 'config_differences', 'config_mismatch', 'recorded_scenario',
-           'reference_gap', 'run_description']
+           'reference_gap', 'robot_rates', 'run_description', 'slow_sampling']

@@ -46,6 +46,8 @@ class ReportContext:
     feasibility: Optional[FeasibilityReport] = None
     checker: Optional[Dict[str, Any]] = None
     warnings: List[str] = field(default_factory=list)
+    #: a realtime run slower than tau, in words (a finding, not a mismatch); '' otherwise
+    slow: str = ''
 
 
 def _f(value: Optional[float], fmt: str = '.4g') -> str:
@@ -110,6 +112,8 @@ def _verdict(analysis: Analysis, context: ReportContext) -> List[str]:
                  else 'the wheel clamp (1) never needed')
     if context.checker is not None:
         parts += counted(context.checker)
+    if context.slow:
+        parts.append(context.slow)
     ignored = analysis.bag.ignored_count
     if ignored:
         parts.append(f'{ignored} recorded messages ignored, as the nodes would refuse them '
@@ -159,6 +163,19 @@ def _separation(analysis: Analysis) -> List[str]:
                         [(f'{p.a}-{p.b}', f'{e.start:.2f}', f'{e.end:.2f}', f'{e.minimum:.4f}',
                           f'{e.time:.2f}') for p, e in episodes])
     return lines
+
+
+def _slow_offline(analysis: Analysis, context: ReportContext) -> List[str]:
+    """A slow realtime run: how far it was from offline, and that its rate explains it."""
+    if not context.slow:
+        return []
+    gaps = [m.max_position_deviation_from_offline for m in analysis.robots.values()
+            if m.max_position_deviation_from_offline is not None]
+    far = (f'it was up to {max(gaps):.3g} m from the offline simulation' if gaps
+           else 'no offline comparison was made')
+    return [f'**A slow run**: {context.slow}. Each robot integrated over the time that really '
+            f'passed, so {far}; the offline simulator steps every tau, and the rate explains '
+            'the difference (the same config in lockstep equals offline to 1e-9 m).', '']
 
 
 def _promises(context: ReportContext) -> List[str]:
@@ -309,6 +326,7 @@ def render_markdown(analysis: Analysis, figures: Sequence[str] = (),
         lines += ['D is the distance from the slot (36) around the recorded leader pose; the '
                   'offline columns compare with the offline simulator of the same config at '
                   'the same stamps.', '']
+        lines += _slow_offline(analysis, context)
         lines += _table(header, _robot_rows(followers))
     else:
         lines.append('No follower in the bag.')

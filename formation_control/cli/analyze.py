@@ -86,6 +86,11 @@ def main(argv: Optional[List[str]] = None) -> int:
     _ignored(bag, context.warnings)
     scenario, context.config = _resolve_config(args, bag, scenario, context.warnings)
     _replanned(bag, context.warnings)
+    if scenario is not None:
+        from formation_control.analysis.provenance import slow_sampling
+        context.slow = slow_sampling(bag, scenario.controller.sample_time) or ''
+        if context.slow:
+            print(f'{PROG}: finding: {context.slow}', file=sys.stderr)
     if args.baseline and scenario is None:
         fail(PROG, '--baseline needs a config (D and b_D come from the scenario): give '
              '--config CONFIG')
@@ -259,7 +264,7 @@ def _resolve_config(args: argparse.Namespace, bag: 'Bag', given: Optional['Scena
                 print(f'{PROG}: warning: {warnings[-1]}', file=sys.stderr)
         return given, str(args.config)
     if recorded is not None:
-        why = config_mismatch(bag, recorded.scenario)
+        why = config_mismatch(bag, recorded.scenario, is_recorded=True)
         if why:
             fail(PROG, f'the config recorded with {args.bag} does not match its data: {why}')
         name = run_description(bag).get('config', '')

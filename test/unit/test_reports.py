@@ -169,7 +169,7 @@ def _edited(tmp_path, old, new):
      'the run was recorded with followers robot1, robot2, robot3, robot4, the config has '
      'robot1, robot2, robot4, robot3'),
     ('sample_time: 0.01', 'sample_time: 0.02',
-     "the bag was sampled every 0.01 s, the config's sample time is 0.02 s"),
+     "the config's sample time is 0.02 s, the run was recorded with 0.01 s"),
     ('semi_axes: [10.0, 5.0]', 'semi_axes: [10.0, 6.0]',
      "the reference path recorded in the bag is not the config's x_d(t) (ellipse; up to 1 m"),
 ])
@@ -181,6 +181,30 @@ def test_analyze_refuses_a_config_that_does_not_match(ex3_bag, tmp_path, old, ne
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and 'does not match' in lines[0] and why in lines[0], lines
     assert not out.exists()
+
+
+@pytest.mark.parametrize('given', [False, True])
+def test_a_slow_run_of_its_own_config_is_a_finding_not_a_mismatch(tmp_path, given):
+    """A realtime run short of CPU (odometry every 0.02 s, tau 0.01 s) with its config
+    recorded: analyze exits 0 and says how fast the robots ran, in its output and the report,
+    with or without --config of the same sample time."""
+    bag = simulated_bag(tmp_path / 'bag', load_scenario(EX3), 4.0, config=EX3,
+                        run='{"config": "example3_square.yaml"}', every=2)
+    extra = ['--config', EX3] if given else []
+    proc = _analyze(bag, *extra, '--out', tmp_path / 'r', '--no-plots')
+    assert proc.returncode == 0, proc.stderr
+    finding = ('the robots published odometry at 50.0 Hz mean of the 100 Hz of tau (slowest')
+    assert finding in proc.stderr
+    report = (tmp_path / 'r' / 'report.md').read_text()
+    assert finding in report and '**A slow run**' in report
+    assert 'the rate explains the difference' in report
+
+
+def test_without_a_recorded_config_the_sampling_must_be_tau(tmp_path):
+    bag = simulated_bag(tmp_path / 'bag', load_scenario(EX3), 2.0, every=2)
+    proc = _analyze(bag, '--config', EX3, '--out', tmp_path / 'r', '--no-plots')
+    assert proc.returncode == 2
+    assert "the bag was sampled every 0.02 s, the config's sample time is 0.01 s" in proc.stderr
 
 
 def test_analyze_refuses_another_examples_config(tmp_path):
