@@ -131,3 +131,14 @@ def run_in_process(tool, *args):
         except SystemExit as exc:
             code = exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 1)
     return subprocess.CompletedProcess([tool, *args], code, out.getvalue(), err.getvalue())
+
+
+def topic_pairs(bag: Path) -> Dict[str, set]:
+    """Every topic's distinct (log time [ns], CDR bytes) pairs of a bag's MCAP files."""
+    from mcap.reader import make_reader
+    out: Dict[str, set] = {}
+    for path in sorted(Path(bag).glob('*.mcap')):
+        with path.open('rb') as handle:
+            for _, channel, message in make_reader(handle).iter_messages():
+                out.setdefault(channel.topic, set()).add((message.log_time, message.data))
+    return out

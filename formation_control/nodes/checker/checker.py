@@ -118,7 +118,8 @@ class Checker(Node):
         self.views = FormationViews(self, self.scenario, self.robots,
                                     self.options.now.markers_every, self.options.now.errors_every,
                                     self.mode.joins_by_stamp, self.options.now.world_frame,
-                                    self.promises, lambda: self.t0)
+                                    self.promises, lambda: self.t0,
+                                    int(round(self.tau * NS_PER_S)))
         # separation of the followers: per stamp once all reported (lockstep), else each
         # robot's newest position against the others' (realtime); chosen here once
         self.separation = SeparationMonitor(self.scenario.barrier.separation, followers)
@@ -160,7 +161,7 @@ class Checker(Node):
             watch.echo.published(stamp)
             self.commands.settle_early(watch, stamp)
             return
-        watch.position = (pose[0], pose[1])
+        watch.placed(stamp, pose[0], pose[1])
         watch.yaw = pose[2]
         watch.echo.published(stamp)
         self.commands.settle_early(watch, stamp)
@@ -251,6 +252,7 @@ class Checker(Node):
             self.robots[name].refused += 1
             return
         self.commands.command(name, float(v), float(omega), stamp)
+        self.views.commands_in()
 
     def _on_cmd(self, name: str, msg: Twist) -> None:
         """An unstamped command (cmd_vel_stamped:=false): timed on arrival."""

@@ -3,6 +3,7 @@ own, |omega_cmd| > w_max (3) and a wheel at its limit (1), one log line when an 
 and one when it ends."""
 from __future__ import annotations
 
+import math
 import time
 from typing import Callable, Dict, Optional
 
@@ -113,18 +114,24 @@ class CommandJudge:
             saturated, violation = False, True
         if violation:
             watch.violation_steps.append(step)
+            x, y = watch.where(stamp)
+            watch.violation_points.append((-1 if stamp is None else stamp, x, y,
+                                           abs(omega) if finite(v, omega) else math.inf))
         if saturated:
             watch.saturation_steps += 1
         self._episode(watch, watch.violation_track, True, violation, t, step, abs(omega),
-                      f'|omega_cmd| = {abs(omega):.3f} rad/s > w_max = {watch.omega_max:g} rad/s')
+                      f'|omega_cmd| = {abs(omega):.3f} rad/s > w_max = {watch.omega_max:g} rad/s',
+                      stamp)
         self._episode(watch, watch.saturation_track, False, saturated, t, step, abs(omega),
-                      f'wheel saturation (v_cmd = {v:.3f} m/s, omega_cmd = {omega:.3f} rad/s)')
+                      f'wheel saturation (v_cmd = {v:.3f} m/s, omega_cmd = {omega:.3f} rad/s)',
+                      stamp)
 
     def _episode(self, watch: RobotWatch, track: EpisodeTracker, violation: bool,
-                 holds: bool, t: float, step: int, value: float, what: str) -> None:
+                 holds: bool, t: float, step: int, value: float, what: str,
+                 stamp: Optional[int]) -> None:
         """One command's sample of a condition: a line when an episode starts and one when it
-        ends."""
-        x, y = watch.position
+        ends; placed at the state the command answers (``stamp``) where it is known."""
+        x, y = watch.where(stamp)
         change = track.sample(holds, t, step, value, x, y)
         if change == 'start':
             line = f'{watch.name}: {what} at t = {t:.2f} s, position ({x:.3f}, {y:.3f})'

@@ -3,7 +3,9 @@ polygon, leader, bodies, violations) every ``markers_every`` leader states, and 
 ``/<robot>/formation_error`` (geometry_msgs/Vector3Stamped: e_x, e_y [m] in the world frame,
 D [m] of (36) in ``vector.z``) every ``errors_every`` states of the robot. In lockstep a
 robot's error at t_k is against the leader pose of t_k (a state waits for it), so the topic is
-the same on every run; in realtime against the newest leader pose."""
+the same on every run; in realtime against the newest leader pose. In lockstep the markers of
+t_k wait too: for every robot's state of t_k and every robot's commands before t_k (the
+violations they draw), so two runs of one config record the same markers."""
 from __future__ import annotations
 
 import math
@@ -34,12 +36,17 @@ class FormationViews:
                  markers_every: int, errors_every: int, lockstep: bool,
                  world: str = WORLD_FRAME,
                  promises: Optional[Dict[str, RearmedPromise]] = None,
-                 t0: Callable[[], float] = lambda: 0.0) -> None:
+                 t0: Callable[[], float] = lambda: 0.0, step_ns: int = 10_000_000) -> None:
         self.scenario = scenario
         self.node = node
         #: each follower's re-armed promise, offered every state's D and cos e_theta
         self.promises = promises or {}
         self.t0 = t0
+        self.step_ns = step_ns                        # tau [ns]
+        #: lockstep: each follower's pose by stamp, and the leader stamps whose markers wait
+        self.poses_at: Dict[int, Dict[str, Tuple[float, float, float]]] = {}
+        self.pending: List[int] = []
+        self.first_leader_stamp = -1
         self.world = world                          # the frame the views are drawn in
         self.lockstep = lockstep
         #: lockstep: follower states waiting for the leader pose of their stamp
@@ -66,6 +73,8 @@ class FormationViews:
         if stamp in self.leader_poses:
             return
         self.leader_poses[stamp] = pose
+        if self.first_leader_stamp < 0:
+            self.first_leader_stamp = stamp
         while len(self.leader_poses) > LEADER_POSES_KEPT:
             del self.leader_poses[next(iter(self.leader_poses))]
         for watch, robot_pose in self.waiting.pop(stamp, ()):
@@ -73,14 +82,46 @@ class FormationViews:
         self.leader_states += 1
         if not self.markers_every or (self.leader_states - 1) % self.markers_every:
             return
-        lx, ly, lyaw = pose
-        slots = [slot_goal(lx, ly, lyaw, slot.radius, slot.angle)
-                 for slot in self.slots.values()]
+        if self.lockstep:
+            self.pending.append(stamp)
+            self.commands_in()
+            return
         robots = [(w.name, (w.position[0], w.position[1], w.yaw))
                   for w in self.robots.values() if w.name != 'leader']
         violations = [(w.name, e.x, e.y, e.peak)
                       for w in self.robots.values() for e in w.violations
                       if math.isfinite(e.x)][-MAX_VIOLATION_MARKERS:]
+        self._draw(stamp, pose, robots, violations)
+
+    def commands_in(self) -> None:
+        """lockstep: draw the markers that wait, in stamp order, once every follower's state
+        of their stamp and every robot's commands before it are here."""
+        while self.pending:
+            stamp = self.pending[0]
+            poses = self.poses_at.get(stamp, {})
+            first = stamp == self.first_leader_stamp
+            if len(poses) < len(self.slots) or not (first or all(
+                    w.last_stamp >= stamp - self.step_ns for w in self.robots.values())):
+                if len(self.pending) <= LEADER_POSES_KEPT:
+                    return
+            else:
+                robots = [(name, poses[name]) for name in self.slots]
+                violations = [(w.name, x, y, peak) for w in self.robots.values()
+                              for x, y, peak in w.violation_marks(stamp, self.step_ns)
+                              if math.isfinite(x)][-MAX_VIOLATION_MARKERS:]
+                leader = self.leader_poses.get(stamp)
+                if leader is not None:
+                    self._draw(stamp, leader, robots, violations)
+            self.pending.pop(0)        # drawn, or given up (a robot fell silent)
+            for old in [s for s in self.poses_at if s <= stamp]:
+                del self.poses_at[old]
+
+    def _draw(self, stamp: int, pose: Tuple[float, float, float],
+              robots: List[Tuple[str, Tuple[float, float, float]]],
+              violations: List[Tuple[str, float, float, float]]) -> None:
+        lx, ly, lyaw = pose
+        slots = [slot_goal(lx, ly, lyaw, slot.radius, slot.angle)
+                 for slot in self.slots.values()]
         barrier = self.scenario.barrier
         body = barrier.separation if barrier.enabled else self.scenario.robot.wheel_base
         self.markers_pub.publish(self.marker_cache.markers(
@@ -94,6 +135,11 @@ class FormationViews:
             return
         self.last_stamp[watch.name] = stamp
         robot_pose = (watch.position[0], watch.position[1], watch.yaw)
+        if self.lockstep:
+            self.poses_at.setdefault(stamp, {})[watch.name] = robot_pose
+            while len(self.poses_at) > LEADER_POSES_KEPT:
+                del self.poses_at[next(iter(self.poses_at))]
+            self.commands_in()
         if self.lockstep and stamp not in self.leader_poses:
             self.waiting.setdefault(stamp, []).append((watch, robot_pose))
             while len(self.waiting) > LEADER_POSES_KEPT:

@@ -56,6 +56,39 @@ class RobotWatch:
     first_state_stamp: int = -1
     newest_state_stamp: int = -1
     state_stamps: int = 0
+    #: the positions [m] of the newest states by stamp [ns] (a lockstep command's violation
+    #: is placed at the state it answers, whatever came in between)
+    position_at: Dict[int, Tuple[float, float]] = field(default_factory=dict)
+    #: every own command over w_max: (stamp [ns] or -1, x [m], y [m], |omega| [rad/s])
+    violation_points: List[Tuple[int, float, float, float]] = field(default_factory=list)
+
+    def placed(self, stamp: int, x: float, y: float) -> None:
+        """The robot's position at a state of ``stamp`` [ns] (the newest POSITIONS_KEPT)."""
+        self.position = (x, y)
+        self.position_at[stamp] = (x, y)
+        while len(self.position_at) > POSITIONS_KEPT:
+            del self.position_at[next(iter(self.position_at))]
+
+    def where(self, stamp: Optional[int]) -> Tuple[float, float]:
+        """The position at the state of ``stamp``, else the newest one."""
+        return self.position if stamp is None else self.position_at.get(stamp, self.position)
+
+    def violation_marks(self, before: int, step_ns: int) -> List[Tuple[float, float, float]]:
+        """The violation episodes of the commands stamped before ``before`` [ns], from the
+        points: (x, y of the first command, peak |omega|); consecutive stamps (``step_ns``
+        apart) are one episode."""
+        out: List[Tuple[float, float, float]] = []
+        previous = None
+        for stamp, x, y, peak in self.violation_points:
+            if stamp >= before:
+                break
+            if previous is not None and abs(stamp - previous - step_ns) < step_ns // 2:
+                ex, ey, top = out[-1]
+                out[-1] = (ex, ey, max(top, peak))
+            else:
+                out.append((x, y, peak))
+            previous = stamp
+        return out
 
     def stamped_state(self, stamp: int) -> None:
         """A valid state stamped ``stamp`` [ns]; one stamped as before or earlier (a repeated
@@ -91,6 +124,8 @@ class RobotWatch:
         return self.saturation_track.episodes
 
 
+#: Positions kept by stamp per robot.
+POSITIONS_KEPT = 64
 #: This package's replay node plays a recorded run back: not a foreign publisher.
 REPLAY_NODE = '/replay'
 #: At most this many violation markers (the newest).
