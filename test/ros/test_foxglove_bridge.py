@@ -181,3 +181,48 @@ def test_a_client_publishes_goals_and_nothing_else(root):
         bridge.finish()
         destroy(executor, (bridge, probe))
         rclpy.shutdown(context=ctx)
+
+
+@pytest.mark.parametrize('subscriber_first', [True, False])
+def test_a_topic_that_becomes_latched_is_replayed_to_a_late_client(subscriber_first):
+    """The bridge follows the graph: the reference path's topic first seen with a subscriber
+    only (the checker starts before the leader) becomes latched once a transient-local
+    publisher comes, and a client that connects later gets the path; the same with the
+    publisher there first."""
+    from rclpy.qos import DurabilityPolicy, QoSProfile
+    ctx = new_context()
+    bridge = FoxgloveBridge(context=ctx, parameter_overrides=[
+        rclpy.parameter.Parameter('port', value=0),
+        rclpy.parameter.Parameter('discovery_period', value=0.1)])
+    other = rclpy.create_node('other', context=ctx)
+    executor = SingleThreadedExecutor(context=ctx)
+    executor.add_node(bridge)
+    executor.add_node(other)
+    latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+    topic = '/formation/reference_path'
+    client = None
+    try:
+        if subscriber_first:
+            other.create_subscription(Path, topic, lambda _m: None, latched)
+            assert _spin_until(executor, lambda: topic in bridge.channels, 5.0)
+            assert topic not in bridge.latched               # no publisher: volatile
+        publisher = other.create_publisher(Path, topic, latched)
+        sent = Path()
+        sent.header.frame_id = 'world'
+        sent.poses = [PoseStamped() for _ in range(7)]
+        publisher.publish(sent)
+        assert _spin_until(executor, lambda: bool(bridge.latched.get(topic)), 5.0)
+        for _ in range(30):                                  # 3 s of a run go by
+            executor.spin_once(timeout_sec=0.1)
+        client = Client(f'ws://127.0.0.1:{bridge.port}')
+        assert _spin_until(executor, lambda: topic in client.channels, 5.0)
+        client.subscribe(topic)
+        assert _spin_until(executor, lambda: client.messages.get(topic), 5.0)
+        path = deserialize_message(client.messages[topic][0], Path)
+        assert len(path.poses) == 7 and path.header.frame_id == 'world'
+    finally:
+        if client is not None:
+            client.close()
+        bridge.finish()
+        destroy(executor, [bridge, other])
+        rclpy.shutdown(context=ctx)

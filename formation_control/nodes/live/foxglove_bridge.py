@@ -4,7 +4,9 @@
 connection -> Foxglove WebSocket -> ``ws://localhost:8765``. Every topic of the graph (or those
 matching ``topics_regex``) is advertised with its ros2msg schema and forwarded as the CDR bytes
 it arrived in (subscribed serialized: nothing is deserialised); topics that appear later are
-picked up within ``discovery_period``. A transient-local topic (the reference path,
+picked up within ``discovery_period``, and so are changes of a topic's publishers: the
+subscription follows what they offer (a topic first seen with a subscriber only, then
+published transient local, becomes latched). A transient-local topic (the reference path,
 /tf_static) keeps its last messages (one per distinct message, at most ``latched_depth``) and
 gives them to every client that subscribes later, as a latched topic should. One process; a
 slow client costs bounded memory (the server keeps at most ``message_backlog`` messages for it
@@ -81,8 +83,12 @@ class FoxgloveBridge(Node):
         self.latched_depth = self.options.now.latched_depth
         backlog = self.options.now.message_backlog
         self.channels: Dict[str, Channel] = {}
+        self.types: Dict[str, Any] = {}
         self.skipped: Dict[str, str] = {}
         self.latched: Dict[str, 'OrderedDict[bytes, int]'] = {}
+        #: per topic: its subscription, the (durability, reliability) it has, and the
+        #: publishers it was chosen for
+        self.subscribed: Dict[str, Tuple[Any, Tuple[Any, Any], Tuple[Any, ...]]] = {}
         self.lock = threading.Lock()
         self.forwarded = 0
         #: (client, its channel) -> the ROS publisher its messages go to
@@ -128,7 +134,10 @@ class FoxgloveBridge(Node):
 
     def _discover(self) -> None:
         for topic, types in self.get_topic_names_and_types():
-            if topic in self.channels or topic in self.skipped or not self.pattern.search(topic):
+            if topic in self.channels:
+                self._follow(topic)
+                continue
+            if topic in self.skipped or not self.pattern.search(topic):
                 continue
             msgtype = types[0]
             try:
@@ -137,19 +146,48 @@ class FoxgloveBridge(Node):
                 self.skipped[topic] = msgtype
                 self.get_logger().warning(f'not forwarding {topic}: {exc}')
                 continue
-            qos = matching_qos(list(self.get_publishers_info_by_topic(topic)), 100)
-            latched = qos.durability == DurabilityPolicy.TRANSIENT_LOCAL
-            if latched:
-                qos.depth = self.latched_depth
             self.channels[topic] = Channel(
                 topic, message_encoding='cdr',
                 schema=Schema(name=msgtype, encoding='ros2msg', data=msgdef.encode()))
-            if latched:
-                self.latched[topic] = OrderedDict()
-            self.create_subscription(msg_class, topic, partial(self._forward, topic), qos,
-                                     raw=True)
+            self.types[topic] = msg_class
+            latched = self._subscribe(topic)
             self.get_logger().info(f'advertising {topic} [{msgtype}]'
                                    + (' (latched)' if latched else ''))
+
+    def _subscribe(self, topic: str) -> bool:
+        """Subscribe to ``topic`` with what its publishers now offer (reliable unless one is
+        best effort, transient local when all are); whether it is latched."""
+        infos = list(self.get_publishers_info_by_topic(topic))
+        qos = matching_qos(infos, 100)
+        latched = bool(qos.durability == DurabilityPolicy.TRANSIENT_LOCAL)
+        if latched:
+            qos.depth = self.latched_depth
+            self.latched.setdefault(topic, OrderedDict())
+        else:
+            self.latched.pop(topic, None)
+        subscription = self.create_subscription(self.types[topic], topic,
+                                                partial(self._forward, topic), qos, raw=True)
+        self.subscribed[topic] = (subscription, (qos.durability, qos.reliability),
+                                  _publishers_key(infos))
+        return latched
+
+    def _follow(self, topic: str) -> None:
+        """A known topic: when its publishers changed and offer another durability or
+        reliability, subscribe again with it (the bridge follows the graph)."""
+        subscription, policies, publishers = self.subscribed[topic]
+        infos = list(self.get_publishers_info_by_topic(topic))
+        key = _publishers_key(infos)
+        if key == publishers:
+            return
+        qos = matching_qos(infos, 100)
+        if (qos.durability, qos.reliability) == policies:
+            self.subscribed[topic] = (subscription, policies, key)
+            return
+        self.destroy_subscription(subscription)
+        latched = self._subscribe(topic)
+        self.get_logger().info(f'{topic}: its publishers changed, now '
+                               + ('latched (transient local)' if latched else 'volatile')
+                               + f', {qos.reliability.name.lower()}')
 
     def _forward(self, topic: str, data: bytes) -> None:
         data = bytes(data)
@@ -180,6 +218,13 @@ class FoxgloveBridge(Node):
         self.get_logger().info(f'stopped: {self.forwarded} messages forwarded on '
                                f'{len(self.channels)} topics')
         return 0
+
+
+def _publishers_key(infos: List[Any]) -> Tuple[Any, ...]:
+    """Who publishes a topic, with what durability and reliability (a change of it is a
+    reason to look at the topic's QoS again)."""
+    return tuple(sorted((i.node_namespace, i.node_name, int(i.qos_profile.durability),
+                         int(i.qos_profile.reliability)) for i in infos))
 
 
 def main(args: Optional[List[str]] = None) -> None:
