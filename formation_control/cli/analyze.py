@@ -86,11 +86,7 @@ def main(argv: Optional[List[str]] = None) -> int:
     _ignored(bag, context.warnings)
     scenario, context.config = _resolve_config(args, bag, scenario, context.warnings)
     _replanned(bag, context.warnings)
-    if scenario is not None:
-        from formation_control.analysis.provenance import slow_sampling
-        context.slow = slow_sampling(bag, scenario.controller.sample_time) or ''
-        if context.slow:
-            print(f'{PROG}: finding: {context.slow}', file=sys.stderr)
+    context.slow = _slow(bag, scenario)
     if args.baseline and scenario is None:
         fail(PROG, '--baseline needs a config (D and b_D come from the scenario): give '
              '--config CONFIG')
@@ -149,6 +145,17 @@ def _arguments(argv: Optional[List[str]]) -> argparse.Namespace:
         parser.error('--baseline with --no-offline needs --settle (the default settle time '
                      'comes from the offline simulation)')
     return args
+
+
+def _slow(bag: 'Bag', scenario: Optional['Scenario']) -> str:
+    """A realtime run slower than tau, in words, said on stderr as a finding ('' if not)."""
+    if scenario is None:
+        return ''
+    from formation_control.analysis.provenance import slow_sampling
+    slow = slow_sampling(bag, scenario.controller.sample_time) or ''
+    if slow:
+        print(f'{PROG}: finding: {slow}', file=sys.stderr)
+    return slow
 
 
 def _replanned(bag: 'Bag', warnings: List[str]) -> None:

@@ -98,23 +98,13 @@ class Checker(Node):
                    if self.options.now.pose_source == 'tf' else None)
         self.commands = CommandJudge(self, self.robots, self.scenario.robot, self.tau,
                                      lambda: self.t0)
-        watch = self.subscriptions_.watch
-        watch(self.robots['leader'], TwistStamped, LEADER_CMD_TOPIC, self._on_cmd_stamped,
-              raw=True)
-        watch(self.robots['leader'], Odometry, LEADER_ODOM_TOPIC, self._on_odom, raw=True)
-        for name in followers:
-            if self.options.now.cmd_vel_stamped:
-                watch(self.robots[name], TwistStamped, f'/{name}/cmd_vel',
-                      self._on_cmd_stamped, raw=True)
-            else:
-                watch(self.robots[name], Twist, f'/{name}/cmd_vel', self._on_cmd)
-            watch(self.robots[name], Odometry, f'/{name}/odom', self._on_odom, raw=True)
+        self._watch_robots(followers)
         self.create_subscription(Path, REFERENCE_PATH_TOPIC, self._on_reference_path,
                                  LATCHED_QOS)
         self.diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
         self.promises = rearmed_promises(self.scenario)
         # the leader's goal x_d(t), where it is fixed (not replanned live, not a robot)
-        self.reference = (make_trajectory(reference) if 'leader' in self.promises else None)
+        self.reference = make_trajectory(reference) if 'leader' in self.promises else None
         self.views = FormationViews(self, self.scenario, self.robots,
                                     self.options.now.markers_every, self.options.now.errors_every,
                                     self.mode.joins_by_stamp, self.options.now.world_frame,
@@ -136,6 +126,20 @@ class Checker(Node):
         self.get_logger().info(f'checking {len(self.robots)} robots against w_max = '
                                f'{omega_max:g} rad/s and wheel limit '
                                f'{self.scenario.robot.max_wheel_speed:g} rad/s')
+
+    def _watch_robots(self, followers: Tuple[str, ...]) -> None:
+        """Every robot's command and odometry, on monitored subscriptions."""
+        watch = self.subscriptions_.watch
+        watch(self.robots['leader'], TwistStamped, LEADER_CMD_TOPIC, self._on_cmd_stamped,
+              raw=True)
+        watch(self.robots['leader'], Odometry, LEADER_ODOM_TOPIC, self._on_odom, raw=True)
+        for name in followers:
+            if self.options.now.cmd_vel_stamped:
+                watch(self.robots[name], TwistStamped, f'/{name}/cmd_vel',
+                      self._on_cmd_stamped, raw=True)
+            else:
+                watch(self.robots[name], Twist, f'/{name}/cmd_vel', self._on_cmd)
+            watch(self.robots[name], Odometry, f'/{name}/odom', self._on_odom, raw=True)
 
     @property
     def incompatible(self) -> List[str]:
