@@ -23,13 +23,13 @@ from pathlib import Path
 from typing import Any, Callable, Dict, Iterator, List, Optional, Tuple
 
 import numpy as np
-import yaml
 from mcap.exceptions import EndOfFile
 from mcap.records import Channel, Message, Metadata, Schema
 from mcap.stream_reader import StreamReader
 from rosbags.typesys import get_types_from_msg
 from rosbags.typesys.store import Typestore
 
+from formation_control.core.config import strict_yaml
 from formation_control.core.inputs.received import pose_problem, stamp_problem
 from formation_control.core.inputs.stamps import NS_PER_S, stamp_seconds, to_ns, yaw_of
 from formation_control.core.inputs.tf_buffer import (robot_frame, TransformBuffer,
@@ -178,14 +178,14 @@ def bag_files(path: Path) -> Tuple[List[Path], Optional[Dict[str, Any]]]:
         try:
             if meta_path.stat().st_size > MAX_METADATA_BYTES:
                 raise ValueError(f'larger than {MAX_METADATA_BYTES >> 20} MiB')
-            metadata = yaml.safe_load(meta_path.read_text())['rosbag2_bagfile_information']
+            metadata = strict_yaml.load(meta_path.read_text())['rosbag2_bagfile_information']
             names = metadata.get('relative_file_paths', [])
             if not isinstance(names, list) or not all(isinstance(n, str) for n in names):
                 raise TypeError('relative_file_paths is not a list of file names')
         except RecursionError:
             raise BagReadError(f'{meta_path}: not rosbag2 metadata (nested too deeply)') from None
-        except (yaml.YAMLError, KeyError, TypeError, AttributeError, UnicodeDecodeError,
-                OSError, ValueError) as exc:
+        except (KeyError, TypeError, AttributeError, UnicodeDecodeError, OSError,
+                ValueError) as exc:
             why = ' '.join(str(exc).split())[:200]
             raise BagReadError(f'{meta_path}: not rosbag2 metadata ({why})') from None
         files = [path / name for name in names]
@@ -388,8 +388,8 @@ def _read_stream(path: Path, messages: List[RawMessage], msgdefs: Dict[str, str]
 
 def _yaml_mapping(text: str) -> Optional[Dict[str, Any]]:
     try:
-        value = yaml.safe_load(text)
-    except yaml.YAMLError:
+        value = strict_yaml.load(text)
+    except strict_yaml.YamlRefused:
         return None
     return value if isinstance(value, dict) else None
 

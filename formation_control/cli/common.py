@@ -6,9 +6,10 @@ import sys
 from pathlib import Path
 from typing import Any, Dict, NoReturn, Sequence
 
-import yaml
 
-from formation_control.core.config.parser import (SCHEMA_BY_NAME, check_ros_value, known_option,
+from formation_control.core.config import strict_yaml
+from formation_control.core.config.parser import (SCHEMA_BY_NAME, as_rcl_reads,
+                                                  check_ros_value, known_option,
                                                   read_params_file, scenario_from_parameters,
                                                   unknown_key_error)
 from formation_control.core.config.errors import ParameterError, shortened
@@ -58,12 +59,15 @@ def parse_override(text: str) -> Dict[str, Any]:
         raise unknown_key_error(name, value)
     if len(value) > MAX_VALUE_CHARACTERS:
         raise ParameterError(name, value, f'longer than {MAX_VALUE_CHARACTERS} characters')
+    if not value.strip():
+        raise ParameterError(name, value, 'has no value: give one (NAME:=VALUE); an empty '
+                             'value would silently restore the default')
     try:
-        parsed = yaml.safe_load(value) if value.strip() else None
-    except RecursionError:
-        raise ParameterError(name, value, 'is nested too deeply') from None
-    except yaml.YAMLError as exc:
-        raise ParameterError(name, value, 'is not a valid value') from exc
+        parsed = as_rcl_reads(strict_yaml.load(value))
+    except strict_yaml.YamlRefused as exc:
+        raise ParameterError(name, value, f'is not a valid value ({exc})') from None
+    if parsed is None:
+        raise ParameterError(name, value, 'is null: give a value')
     check_ros_value(name, parsed)
     return {name: parsed}
 

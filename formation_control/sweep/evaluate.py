@@ -104,6 +104,8 @@ class Measured:
     first_violation_time: float = math.nan
     T_D_rearmed: float = math.nan
     D_rearmed_held: str = ''
+    #: the largest of D after T_D_rearmed over b_D of the same robot (nan: none decided)
+    D_rearmed_ratio: float = math.nan
 
 
 @dataclass(frozen=True)
@@ -197,6 +199,10 @@ def measured_of(result: SimResult, report: FeasibilityReport, names: Sequence[st
     rearmed = [result.rearmed(i) for i in range(len(names))]
     rearmed_held = ('no' if any(h == 'no' for _, h in rearmed)
                     else '' if any(h == '' for _, h in rearmed) else 'yes')
+    after_rearmed = stats[:, STATS.index('max_D_after_rearmed')]
+    rearmed_ratios = [float(after_rearmed[i]) / bounds[i].b_D
+                      for i, (_, held) in enumerate(rearmed)
+                      if held and math.isfinite(bounds[i].b_D) and bounds[i].b_D > 0.0]
     return Measured(
         b_D=max(b.b_D for b in bounds),
         b_e_theta=max(b.b_e_theta for b in bounds),
@@ -216,7 +222,8 @@ def measured_of(result: SimResult, report: FeasibilityReport, names: Sequence[st
                               else math.nan),
         T_D_rearmed=(round(max(t for t, _ in rearmed), 9) if all(h for _, h in rearmed)
                      else math.nan),
-        D_rearmed_held=rearmed_held)
+        D_rearmed_held=rearmed_held,
+        D_rearmed_ratio=max(rearmed_ratios) if rearmed_ratios else math.nan)
 
 
 @dataclass(frozen=True)

@@ -4,6 +4,8 @@ writes them as PNG next to ``report.md``.
 - ``D_vs_bound.png``: per scenario, the measured D against b_D, coloured by verdict; filled
   where D is the largest after the settle time T_D, hollow where T_D lies past the duration
   and D is the largest at t = duration;
+- ``D_rearmed.png``: per scenario where it was decided, the largest D after T_D_rearmed over
+  b_D of the same robot against T_D_rearmed;
 - ``within_bounds.png``: per verdict, the share of scenarios within b_D at t = duration and
   after T_D (where decided);
 - ``parameters.png``: D at t = duration over b_D against each varied parameter.
@@ -58,6 +60,30 @@ def figure_d_vs_bound(rows: Sequence[SweepRow]) -> Figure:
     ax.grid(alpha=0.3)
     if ax.get_legend_handles_labels()[0]:
         ax.legend(fontsize=8)
+    fig.tight_layout()
+    return fig
+
+
+def figure_rearmed(rows: Sequence[SweepRow]) -> Figure:
+    """Per scenario where the re-armed promise was decided: the largest D after T_D_rearmed
+    over b_D of the same robot, against T_D_rearmed [s]."""
+    fig, ax = plt.subplots(figsize=(6.4, 5.2))
+    for verdict, colour in COLOURS.items():
+        ms = [m for m in _measured(rows, verdict) if m.D_rearmed_held
+              and math.isfinite(m.D_rearmed_ratio) and math.isfinite(m.T_D_rearmed)]
+        if ms:
+            held = sum(m.D_rearmed_held == 'yes' for m in ms)
+            ax.scatter([m.T_D_rearmed for m in ms], [m.D_rearmed_ratio for m in ms], s=10,
+                       color=colour, alpha=0.6,
+                       label=f'{verdict}: {held} of {len(ms)} held')
+    ax.axhline(1.0, color='black', lw=0.8, label='D = b_D')
+    ax.set_xlabel('T_D_rearmed = t_x + T(D(t_x)), largest over the robots [s]')
+    ax.set_ylabel('largest D after T_D_rearmed / b_D of the same robot')
+    ax.set_title('The settle promise re-armed after the last instant outside (5)')
+    ax.set_ylim(bottom=0.0)
+    ax.grid(alpha=0.3)
+    if ax.get_legend_handles_labels()[0]:
+        ax.legend(fontsize=8, loc='lower right')
     fig.tight_layout()
     return fig
 
@@ -120,6 +146,7 @@ def figure_parameters(ranges: Sequence[VaryRange], rows: Sequence[SweepRow]) -> 
 def save_all(ranges: Sequence[VaryRange], rows: Sequence[SweepRow], out: Path) -> List[str]:
     """Write every figure into ``out``; returns their file names."""
     figures: Dict[str, Figure] = {'D_vs_bound.png': figure_d_vs_bound(rows),
+                                  'D_rearmed.png': figure_rearmed(rows),
                                   'within_bounds.png': figure_within_bounds(rows)}
     if ranges:
         figures['parameters.png'] = figure_parameters(ranges, rows)

@@ -23,7 +23,7 @@ MEASURED_COLUMNS = ('b_D', 'b_e_theta', 'T_D', 'max_D_final', 'max_D_after_settl
                     'D_after_settle_over_b_D', 'D_bound_held', 'D_broken_until',
                     'e_theta_bound_held', 'e_theta_broken_until', 'violation_steps',
                     'first_violation_time', 'clamped_steps', 'min_separation',
-                    'T_D_rearmed', 'D_rearmed_held')
+                    'T_D_rearmed', 'D_rearmed_held', 'D_after_rearmed_over_b_D')
 
 
 def header(ranges: Sequence[VaryRange]) -> List[str]:
@@ -56,7 +56,8 @@ def cells(row: SweepRow) -> List[str]:
                 number(m.D_broken_until), m.e_theta_bound_held,
                 number(m.e_theta_broken_until), str(m.violation_steps),
                 number(m.first_violation_time), str(m.clamped_steps),
-                number(m.min_separation), number(m.T_D_rearmed), m.D_rearmed_held]
+                number(m.min_separation), number(m.T_D_rearmed), m.D_rearmed_held,
+                number(m.D_rearmed_ratio)]
     return out + [row.reason]
 
 

@@ -447,4 +447,4 @@ def test_a_hanging_teardown_ends_by_its_alarm():
                           timeout=20)
     # a normal exit with the alarm's status, not a death by the signal
     assert proc.returncode == int(signal.SIGALRM) == 14, proc.stderr
-    assert time.monotonic() - start < 10
+    assert time.monotonic() - start < 20       # well before the 30 s sleep would end

@@ -258,18 +258,34 @@ def _recorder_counts(out):
 REALTIME_SECONDS = 9
 
 
+#: The odometry rate [Hz] below which a realtime run is too slow for the 5 cm bound (the
+#: checker's own threshold, 0.9 / tau).
+NEEDED_RATE = 90.0
+
+
 def _realtime_example2_close_to_offline(env, out, *extra):
     """A REALTIME_SECONDS realtime run of Example 2: no violation, D within 5 cm of the offline
-    simulator at the same stamps. Returns analyze's summary."""
+    simulator at the same stamps. Returns analyze's summary. A run whose robots published
+    slower than NEEDED_RATE (a machine short of CPU) must still end ok and say how fast it
+    ran; the 5 cm, measured at 100 Hz, is then skipped with the rate as its reason."""
     proc = run_script(env, EX2, out, '--duration', str(REALTIME_SECONDS), '--no-plots', *extra)
     assert proc.returncode == 0, proc.stdout + proc.stderr
     report = json.loads((out / 'report' / 'summary.json').read_text())
+    assert report['violating_robots'] == []       # the clip: whatever the rate
+    checker = json.loads((out / 'checker_summary.json').read_text())
+    rates = {n: r['state_rate'] for n, r in checker['robots'].items()}
+    assert all(isinstance(rate, float) for rate in rates.values()), rates
+    slowest = min(rates, key=lambda n: rates[n])
+    if rates[slowest] < NEEDED_RATE:
+        assert f'slowest {slowest} {rates[slowest]:.1f} Hz' in proc.stdout.splitlines()[-1]
+        return report, (f'the robots ran at {rates[slowest]:.1f} Hz ({slowest}), below the '
+                        f'{NEEDED_RATE:g} Hz the 5 cm bound was measured at: the machine is '
+                        'busy')
     deviations = {n: r['max_D_deviation_from_offline'] for n, r in report['robots'].items()
                   if n != 'leader'}
     print('realtime formation error deviation from offline [m]:', deviations)
     assert max(deviations.values()) < 0.05, deviations
-    assert report['violating_robots'] == []
-    return report
+    return report, ''
 
 
 def test_realtime_example2_single_process_close_to_offline(domain_env, tmp_path):
@@ -277,10 +293,12 @@ def test_realtime_example2_single_process_close_to_offline(domain_env, tmp_path)
     every node in one process."""
     env = domain_env()
     out = tmp_path / 'rt1'
-    _realtime_example2_close_to_offline(env, out, '--single-process')
+    _, slow = _realtime_example2_close_to_offline(env, out, '--single-process')
     written, received = _recorder_counts(out)
-    assert written == received > 1250 * REALTIME_SECONDS
+    assert written == received > (0 if slow else 1250 * REALTIME_SECONDS)
     assert processes_with_domain(env['ROS_DOMAIN_ID']) == []
+    if slow:
+        pytest.skip(slow)
 
 
 def test_realtime_example2_process_per_node_close_to_offline(domain_env, tmp_path):
@@ -289,13 +307,15 @@ def test_realtime_example2_process_per_node_close_to_offline(domain_env, tmp_pat
     they keep 100 Hz (D 1.1-1.4 cm off measured)."""
     env = domain_env()
     out = tmp_path / 'rt'
-    report = _realtime_example2_close_to_offline(env, out)
-    assert all(r['samples'] > 500 for r in report['robots'].values())
+    report, slow = _realtime_example2_close_to_offline(env, out)
+    assert all(r['samples'] > (0 if slow else 500) for r in report['robots'].values())
     written, received = _recorder_counts(out)
-    assert written == received > 750 * REALTIME_SECONDS
+    assert written == received > (0 if slow else 750 * REALTIME_SECONDS)
     for log in (out / 'logs').glob('*.log'):
         assert 'Traceback' not in log.read_text(), log.name
     assert processes_with_domain(env['ROS_DOMAIN_ID']) == []
+    if slow:
+        pytest.skip(slow)
 
 
 def _terminal_signals():

@@ -18,9 +18,11 @@ TOOLS = {'check_formation': [], 'simulate': ['--duration', '0.1'], 'analyze': No
 
 
 def _run(tool, *args, timeout=60):
-    start = time.monotonic()
+    """The tool run in this process, and the CPU seconds it took (not wall time: a busy
+    machine must not fail a bound on the work)."""
+    start = time.process_time()
     proc = run_in_process(tool, *args)
-    return proc, time.monotonic() - start
+    return proc, time.process_time() - start
 
 
 def _one_line(proc, *words):
@@ -104,9 +106,9 @@ def test_100_000_waypoints_are_refused_quickly_and_10_000_are_checked_in_linear_
     assert seconds < 10, seconds
     from formation_control.core.config.parser import _collinear
     points = [(float(i), 2.0 * i) for i in range(10_000)]
-    start = time.monotonic()
+    start = time.process_time()
     assert _collinear(points) and not _collinear(points + [(0.0, 1.0)])
-    assert time.monotonic() - start < 1.0
+    assert time.process_time() - start < 1.0
 
 
 def test_a_huge_value_is_shortened_in_its_message(tmp_path):
@@ -171,3 +173,60 @@ def test_a_robot_named_leader_does_not_merge_into_the_virtual_leader(tmp_path):
     bag = read_bag(tmp_path / 'bag')
     assert bag.robots['leader'].x.tolist() == [1.0] * 5
     assert 'may not be named leader' in next(iter(bag.refused['/leader/odom']))
+
+
+BOMB = ('a: &a ["x", "x", "x", "x", "x", "x", "x", "x", "x"]\n'
+        + ''.join(f'{chr(98 + i)}: &{chr(98 + i)} [*{chr(97 + i)}, *{chr(97 + i)}, '
+                  f'*{chr(97 + i)}, *{chr(97 + i)}, *{chr(97 + i)}, *{chr(97 + i)}, '
+                  f'*{chr(97 + i)}, *{chr(97 + i)}, *{chr(97 + i)}]\n' for i in range(8)))
+
+
+@pytest.mark.parametrize('tool', ['check_formation', 'simulate'])
+def test_a_yaml_alias_bomb_is_refused_before_it_expands(tmp_path, tool):
+    """A kilobyte of 'billion laughs' (9^9 strings once expanded) in a config: one line, in
+    a fraction of a second of CPU, no memory to speak of."""
+    path = tmp_path / 'bomb.yaml'
+    path.write_text(EX2.read_text() + ''.join('    ' + line + '\n'
+                                              for line in BOMB.splitlines()))
+    assert len(path.read_bytes()) < 4096
+    proc, seconds = _run(tool, path, *TOOLS[tool])
+    _one_line(proc, 'alias')
+    assert seconds < 2.0, seconds
+
+
+def test_a_key_given_twice_is_refused_naming_both_lines(tmp_path):
+    text = EX2.read_text().replace('      eta_v: 10.0\n', '      eta_v: 10.0\n      eta_v: 2.0\n')
+    path = tmp_path / 'twice.yaml'
+    path.write_text(text)
+    proc, _ = _run('check_formation', path)
+    line = _one_line(proc, "key 'eta_v' is given twice")
+    first = text.splitlines().index('      eta_v: 10.0') + 1
+    assert f'on line {first} and on line {first + 1}' in line
+    section = tmp_path / 'sections.yaml'
+    section.write_text(EX2.read_text() + '    controller:\n      eta_v: 2.0\n')
+    _one_line(_run('check_formation', section)[0], "key 'controller' is given twice")
+    dotted = tmp_path / 'dotted.yaml'
+    dotted.write_text(EX2.read_text() + '    controller.eta_v: 2.0\n')
+    _one_line(_run('check_formation', dotted)[0], 'controller.eta_v', 'given twice')
+
+
+def test_an_empty_override_is_refused_and_every_number_form_is_taken():
+    proc, _ = _run('check_formation', EX2, '-p', 'safety.enabled:=')
+    _one_line(proc, 'safety.enabled', 'has no value')
+    proc, _ = _run('check_formation', EX2, '-p', 'controller.eta_v:=~')
+    _one_line(proc, 'controller.eta_v', 'null')
+    for form in ('1e1', '10', '10.0', '1.0e+1', '1E1'):
+        proc, _ = _run('check_formation', EX2, '--json', '-p', f'controller.eta_v:={form}')
+        assert proc.returncode == 0, (form, proc.stderr)
+    proc, _ = _run('check_formation', EX2, '-p', 'controller.eta_v:=&a 3')
+    assert proc.returncode == 0                    # an anchor alone expands nothing
+    proc, _ = _run('check_formation', EX2, '-p', 'formation.angles:=[*a]')
+    _one_line(proc, 'formation.angles', 'alias')
+
+
+def test_bag_metadata_with_an_alias_bomb_is_refused(tmp_path):
+    small_command_bag(tmp_path / 'bag', 10)
+    meta = tmp_path / 'bag' / 'metadata.yaml'
+    meta.write_text(BOMB + meta.read_text())
+    with pytest.raises(BagReadError, match='alias'):
+        read_raw(tmp_path / 'bag')

@@ -329,3 +329,33 @@ def test_a_full_disk_is_one_line_exit_1_and_no_partial_table(tmp_path, capsys, m
     err = capsys.readouterr().err.strip()
     assert err.endswith('No space left on device') and len(err.splitlines()) == 1
     assert 'cannot write' in err and not list(out.glob('*.partial'))
+
+
+def test_rows_say_assumption_1_and_the_rearmed_promise_as_simulate_does():
+    """cond_5 from every robot's cos e_theta(0); T_D_rearmed and D_rearmed_held as the
+    simulator's per-robot summary gives them (the largest, every robot's held)."""
+    spec = _spec(duration=30.0, seed=4, pose_radius=0.5,
+                 vary=('controller.eta_v=4..12', 'formation.radius=1..3'))
+    rows = evaluate_samples(spec, 0, 6)
+    assert all(r.verdicts.cond_5 == FAIL for r in rows)       # random headings: outside
+    for row in rows[:3]:
+        _, scenario = sample_scenario(spec, spec.sample(row.sample))
+        result = simulate(scenario)
+        summary = result.summary()
+        held = [r['D_rearmed_held'] for r in summary.values()]
+        m = row.measured
+        assert m is not None and m.D_rearmed_held != 'no'
+        assert m.D_rearmed_held == ('yes' if all(h == 'yes' for h in held) else '')
+        if m.D_rearmed_held:
+            assert_allclose(m.T_D_rearmed, max(r['T_D_rearmed'] for r in summary.values()))
+            assert m.D_rearmed_ratio <= 1.0
+    inside = _spec(duration=5.0, seed=4, vary=('controller.eta_v=4..12',))
+    starts = read_params_file(EX2)
+    assert evaluate_samples(inside, 0, 1)[0].verdicts.cond_5 == FAIL   # Example 2's own starts
+    # on the slots at t = 0 with the leader's heading: the slots move up to 0.198 rad off it
+    lined_up = dict(starts, **{'formation.initial_poses': None, 'feasibility.delta_theta': 0.95})
+    aligned = replace(inside, base=lined_up)
+    assert evaluate_samples(aligned, 0, 1)[0].verdicts.cond_5 == PASS
+    cells = dict(zip(table.header(aligned.ranges),
+                     table.cells(evaluate_samples(aligned, 0, 1)[0])))
+    assert cells['cond_5'] == PASS and cells['D_rearmed_held'] in ('yes', '')

@@ -13,8 +13,8 @@ from pathlib import Path
 from dataclasses import replace
 from typing import Any, Dict, FrozenSet, Mapping, Optional, Sequence, Tuple, Union
 
-import yaml
 
+from formation_control.core.config import strict_yaml
 from formation_control.core.config.errors import ParameterError
 from formation_control.core.config.names import check_follower_name
 from formation_control.core.config.schema import Option
@@ -127,10 +127,13 @@ def flatten(tree: Mapping[str, Any], prefix: str = '', depth: int = 0) -> Dict[s
     out: Dict[str, Any] = {}
     for key, value in tree.items():
         name = f'{prefix}{key}'
-        if isinstance(value, Mapping):
-            out.update(flatten(value, name + '.', depth + 1))
-        else:
-            out[name] = value
+        inner = flatten(value, name + '.', depth + 1) if isinstance(value, Mapping) else {
+            name: value}
+        for key, item in inner.items():
+            if key in out:
+                raise ParameterError(key, item, 'is given twice (as a dotted name and in its '
+                                     'section): give it once')
+            out[key] = item
     return out
 
 
@@ -212,12 +215,9 @@ def read_params_text(text: str, source: str) -> Dict[str, Any]:
         raise ParameterError('CONFIG', str(path), f'is larger than {MAX_CONFIG_BYTES >> 10} KiB:'
                              ' not a params file')
     try:
-        document = yaml.safe_load(text)
-    except RecursionError:
-        raise ParameterError('CONFIG', str(path), 'is nested too deeply') from None
-    except yaml.YAMLError as exc:
-        first = ' '.join(str(exc).split())
-        raise ParameterError('CONFIG', str(path), f'is not valid YAML ({first})') from exc
+        document = strict_yaml.load(text)
+    except strict_yaml.YamlRefused as exc:
+        raise ParameterError('CONFIG', str(path), f'is refused: {exc}') from None
     if not isinstance(document, Mapping) or not document:
         raise ParameterError('CONFIG', str(path), 'must be a ROS 2 params file '
                              '(/**: ros__parameters: ...)')
@@ -238,7 +238,7 @@ def read_params_text(text: str, source: str) -> Dict[str, Any]:
     for name, value in list(flat.items()):
         if not isinstance(name, str) or not known_option(name):
             raise unknown_key_error(str(name), value)
-        value = flat[name] = _as_rcl_reads(value)
+        value = flat[name] = as_rcl_reads(value)
         check_ros_value(name, value)
     return flat
 
@@ -248,12 +248,12 @@ def read_params_text(text: str, source: str) -> Dict[str, Any]:
 _FLOAT_TEXT = re.compile(r'^[-+]?(\.[0-9]+|[0-9]+(\.[0-9]*)?)[eE][-+]?[0-9]+$')
 
 
-def _as_rcl_reads(value: Any) -> Any:
+def as_rcl_reads(value: Any) -> Any:
     """``value`` with the number strings rcl reads as doubles turned into floats."""
     if isinstance(value, str) and _FLOAT_TEXT.match(value.strip()):
         return float(value)
     if isinstance(value, list):
-        return [_as_rcl_reads(v) for v in value]
+        return [as_rcl_reads(v) for v in value]
     return value
 
 

@@ -55,7 +55,7 @@ STATS = ('max_abs_v', 'max_abs_omega_cmd', 'omega_violation_steps', 'omega_viola
          'first_omega_violation_step', 'saturation_steps', 'max_D_after_settle',
          'last_step_D_above_bound', 'last_step_e_theta_above_bound', 'final_D', 'final_e_theta',
          'safety_active_steps', 'min_separation', 'last_step_outside_5', 'T_D_rearmed',
-         'last_step_D_above_after_rearmed', 'e_theta_armed_step')
+         'last_step_D_above_after_rearmed', 'e_theta_armed_step', 'max_D_after_rearmed')
 #: Columns of a robot's collision-avoidance row: enabled (0/1), r [m], l [m], gamma [1/s],
 #: sensing range [m] (see :class:`formation_control.core.config.scenario.SafetyParams`).
 SAFETY_COLUMNS = ('enabled', 'robot_radius', 'lookahead', 'gamma', 'sensing_range')
@@ -66,7 +66,7 @@ _NSTAT = len(STATS)
 (_MAX_ABS_V, _MAX_ABS_OMEGA_CMD, _VIOLATION_STEPS, _VIOLATION_EPISODES, _FIRST_VIOLATION,
  _SATURATION_STEPS, _MAX_D_AFTER_SETTLE, _LAST_D_ABOVE, _LAST_E_THETA_ABOVE, _FINAL_D,
  _FINAL_E_THETA, _SAFETY_ACTIVE, _MIN_SEPARATION, _LAST_OUTSIDE_5, _T_D_REARMED,
- _LAST_D_ABOVE_REARMED, _E_THETA_ARMED) = range(len(STATS))
+ _LAST_D_ABOVE_REARMED, _E_THETA_ARMED, _MAX_D_REARMED) = range(len(STATS))
 #: Columns of a robot's row of ``promise``: delta_theta of (5), |v_traj^sup| [m/s] of the
 #: point it tracks (the re-armed settle time, :mod:`formation_control.core.reference.settle`),
 #: U(mu_e_theta) [rad^2/s] of (26) (T_e_theta of a robot that starts on its goal).
@@ -174,8 +174,11 @@ def _rearm(s: NDArray[np.float64], k: int, tau: float, dist: float, e_th: float,
         s[_T_D_REARMED] = k * tau + settle_time_from(dist, v_max, v_traj_sup, eta_v,
                                                      delta_theta, bound_D)
         s[_LAST_D_ABOVE_REARMED] = -1.0
-    if k >= s[_T_D_REARMED] / tau - 1e-9 and dist > bound_D:
-        s[_LAST_D_ABOVE_REARMED] = k
+        s[_MAX_D_REARMED] = 0.0
+    if k >= s[_T_D_REARMED] / tau - 1e-9:
+        s[_MAX_D_REARMED] = max(s[_MAX_D_REARMED], dist)
+        if dist > bound_D:
+            s[_LAST_D_ABOVE_REARMED] = k
 
 
 @njit(cache=True, nogil=True)

@@ -15,13 +15,13 @@ import time
 from pathlib import Path
 from typing import Any, Dict, List, Optional, Set
 
-import yaml
 from rclpy.clock import Clock as RclClock, ClockType
 from rclpy.exceptions import InvalidTopicNameException
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 
+from formation_control.core.config import strict_yaml
 from formation_control.core.time_mode import REALTIME
 from formation_control.bag.reader import BagReadError, RawMessage, read_raw
 from formation_control.nodes.recording.replay_options import ReplayOptions
@@ -44,7 +44,10 @@ def _latched_topics(metadata: Optional[Dict[str, Any]]) -> Set[str]:
         meta = entry.get('topic_metadata', {})
         profiles = meta.get('offered_qos_profiles', [])
         if isinstance(profiles, str):
-            profiles = yaml.safe_load(profiles) or []
+            try:
+                profiles = strict_yaml.load(profiles) or []
+            except strict_yaml.YamlRefused:
+                profiles = []
         if any(str(p.get('durability')) in ('transient_local', '1') for p in profiles
                if isinstance(p, dict)):
             latched.add(meta.get('name'))
