@@ -89,6 +89,10 @@ class Analysis:
     #: (t [s from t0], x [m], y [m], names): the samples the separation was taken at, shape
     #: (rows,) and (rows, followers)
     separation_samples: Optional[Any] = None
+    #: w_max [rad/s] the commands were judged against (None: not judged), and where it came
+    #: from or why it could not be known
+    omega_max: Optional[float] = None
+    w_max_source: str = ''
 
     @property
     def followers(self) -> List[str]:
@@ -116,6 +120,8 @@ class Analysis:
                        for t in self.bag.topics.values()},
             'sample_time': self.tau,
             'violating_robots': self.violating_robots,
+            'w_max_judged': self.omega_max is not None,
+            'w_max_source': self.w_max_source,
             'robots': {n: r.to_dict() for n, r in self.robots.items()},
             **({'safety_enabled': bool(self.scenario is not None
                                        and self.scenario.barrier.enabled),
@@ -126,17 +132,41 @@ class Analysis:
 
 
 def _omega_max_from_diagnostics(bag: Bag) -> Optional[float]:
-    """w_max [rad/s] as the checker's diagnostics give it: the first finite value > 0 (a
-    foreign status with nan, -1, inf or text is passed over)."""
+    """w_max [rad/s] as the checker's diagnostics give it (see :func:`omega_max_known`)."""
+    return omega_max_known(bag)[0]
+
+
+def omega_max_known(bag: Bag) -> Tuple[Optional[float], str]:
+    """(w_max [rad/s] of the recorded checker's diagnostics, or None; how it is known, or
+    why it cannot be judged). Only statuses named as the checker names them (``checker:
+    <robot>``) with a finite value > 0 count; any other status carrying ``omega_max`` (nan,
+    -1, inf, text, another name) is ignored and counted. Statuses that disagree (a foreign
+    ``omega_max = 1e308`` beside the checker's 11.5) leave w_max unjudged: nothing in a bag
+    says which of them is the checker."""
+    seen: Dict[float, int] = {}
+    ignored = 0
     for d in bag.diagnostics:
-        if 'omega_max' in d.values:
-            try:
-                value = float(d.values['omega_max'])
-            except ValueError:
-                continue
-            if math.isfinite(value) and value > 0:
-                return value
-    return None
+        if 'omega_max' not in d.values:
+            continue
+        try:
+            value = float(d.values['omega_max'])
+        except ValueError:
+            value = math.nan
+        if not d.name.startswith('checker: ') or not (math.isfinite(value) and value > 0):
+            ignored += 1
+            continue
+        seen[value] = seen.get(value, 0) + 1
+    aside = (f' ({ignored} other /diagnostics statuses with an omega_max ignored)' if ignored
+             else '')
+    if not seen:
+        return None, ('no config and no w_max in the checker\'s /diagnostics: w_max cannot be '
+                      'judged' + aside)
+    if len(seen) > 1:
+        values = ', '.join(f'{v:g}' for v in sorted(seen))
+        return None, (f'the /diagnostics statuses give different w_max ({values} rad/s): w_max '
+                      'cannot be judged without a config' + aside)
+    value = next(iter(seen))
+    return value, f'w_max = {value:g} rad/s from the checker\'s /diagnostics' + aside
 
 
 def median_sample_time(bag: Bag) -> float:
@@ -248,8 +278,8 @@ def analyze_bag(bag: Bag, scenario: Optional[Scenario] = None,
                 compare_offline: bool = True) -> Analysis:
     """Metrics of every robot in ``bag`` (see :class:`RobotMetrics`)."""
     tau = scenario.controller.sample_time if scenario is not None else median_sample_time(bag)
-    omega_max = (scenario.robot.omega_max if scenario is not None
-                 else _omega_max_from_diagnostics(bag))
+    omega_max, w_max_source = ((scenario.robot.omega_max, 'the config')
+                               if scenario is not None else omega_max_known(bag))
     leader = bag.robots.get(LEADER)
     if bag.reference_start is not None:
         t0 = bag.reference_start           # the leader's t = 0, even if recording began later
@@ -288,7 +318,8 @@ def analyze_bag(bag: Bag, scenario: Optional[Scenario] = None,
                 _compare(metrics, track, offline, i, t0)
             metrics.final_D = float(D[-1]) if D.size else None
         robots[name] = metrics
-    analysis = Analysis(bag, scenario, tau, t0, robots, offline)
+    analysis = Analysis(bag, scenario, tau, t0, robots, offline, omega_max=omega_max,
+                        w_max_source=w_max_source)
     analysis.robots = {n: robots[n] for n in [LEADER] + analysis.followers if n in robots}
     contact = scenario.barrier.separation if scenario is not None else math.nan
     samples = follower_positions(bag, analysis.followers, tau)

@@ -103,7 +103,8 @@ def _verdict(analysis: Analysis, context: ReportContext) -> List[str]:
     bad = [n for n in analysis.violating_robots if n != LEADER]
     parts = ['w_max exceeded by ' + ', '.join(
         f'{n} ({analysis.robots[n].omega_violation_steps} steps)' for n in bad)
-        if bad else 'no follower exceeds w_max']
+        if bad else 'no follower exceeds w_max' if analysis.omega_max is not None
+        else f'w_max not judged: {analysis.w_max_source}']
     if LEADER in analysis.violating_robots:
         parts.append(f'the virtual leader exceeds w_max in '
                      f'{analysis.robots[LEADER].omega_violation_steps} steps')

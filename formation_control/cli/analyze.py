@@ -184,7 +184,8 @@ def _say_result(bag: 'Bag', analysis: 'Analysis') -> None:
     ignored = bag.ignored_count
     print(f'{PROG}: {len(bag.robots)} robots, w_max violations: '
           + (', '.join(f'{n} ({analysis.robots[n].omega_violation_steps} steps)' for n in bad)
-             if bad else 'none')
+             if bad else 'none' if analysis.omega_max is not None
+             else f'not judged ({analysis.w_max_source})')
           + (f'; {ignored} recorded messages ignored (see the report\'s Warnings)'
              if ignored else ''))
 

@@ -230,3 +230,35 @@ def test_bag_metadata_with_an_alias_bomb_is_refused(tmp_path):
     meta.write_text(BOMB + meta.read_text())
     with pytest.raises(BagReadError, match='alias'):
         read_raw(tmp_path / 'bag')
+
+
+def test_w_max_is_not_judged_without_a_config_or_against_a_foreign_status():
+    """No config and no checker status: 'cannot be judged', not 'no violation'; a foreign
+    status beside the checker's (another name, or a value that disagrees) leaves it
+    unjudged and is counted."""
+    from formation_control.analysis.metrics import omega_max_known
+
+    class FakeBag:
+        diagnostics = []
+    value, why = omega_max_known(FakeBag())
+    assert value is None and 'cannot be judged' in why
+
+    def sample(name, value):
+        return DiagnosticSample(0.0, name, 0, '', {'omega_max': value})
+    FakeBag.diagnostics = [sample('checker: robot1', '11.5'), sample('spoof', '1e308')]
+    value, why = omega_max_known(FakeBag())
+    assert value == 11.5 and '1 other /diagnostics statuses' in why
+    FakeBag.diagnostics.append(sample('checker: robot2', '1e308'))
+    value, why = omega_max_known(FakeBag())
+    assert value is None and 'different w_max (11.5, 1e+308 rad/s)' in why
+
+
+def test_analyze_without_a_config_does_not_say_no_violation(tmp_path):
+    """Commands of 1e5 rad/s, no config, no diagnostics: the report and the result line say
+    that w_max was not judged."""
+    small_command_bag(tmp_path / 'bag', 50)
+    proc, _ = _run('analyze', tmp_path / 'bag', '--out', tmp_path / 'r', '--no-plots')
+    assert proc.returncode == 0, proc.stderr
+    assert 'w_max violations: not judged' in proc.stdout
+    report = (tmp_path / 'r' / 'report.md').read_text()
+    assert 'w_max not judged' in report and 'no follower exceeds w_max' not in report
