@@ -17,7 +17,7 @@ from typing import Any, Dict, List, Optional
 import numpy as np
 
 from formation_control.analysis.checker_line import SLOW_SHARE
-from formation_control.analysis.metrics import median_sample_time
+from formation_control.analysis.metrics import median_sample_time, omega_max_known
 from formation_control.bag.reader import LEADER, Bag
 from formation_control.bag.writer import RUN_KEY, SCENARIO_KEY
 from formation_control.core.config.parser import read_params_text, scenario_from_parameters
@@ -113,7 +113,50 @@ def config_mismatch(bag: Bag, scenario: Scenario,
     if gap is not None and gap > REFERENCE_TOLERANCE:
         return (f'the reference path recorded in the bag is not the config\'s x_d(t) '
                 f'({scenario.trajectory.type}; up to {gap:.3g} m apart)')
+    return start_mismatch(bag, scenario) or w_max_mismatch(bag, scenario)
+
+
+#: How far [m] a robot's first recorded odometry may be from its configured start, besides
+#: what it can have driven since t = 0 at v_max.
+START_TOLERANCE = 1e-3
+
+
+def start_mismatch(bag: Bag, scenario: Scenario) -> Optional[str]:
+    """The first robot whose first recorded odometry is not where the config starts it
+    (``formation.initial_poses``, ``leader.initial_pose``: a config with the followers in
+    another order, another formation or other starts), as a sentence; None when each is.
+    A robot recorded from after t = 0 may have moved up to v_max per second since."""
+    starts = {}
+    if scenario.formation is not None:
+        starts.update(zip(scenario.formation.followers, scenario.formation.initial_poses))
+    if scenario.leader_initial_pose is not None and not scenario.trajectory.external:
+        starts[LEADER] = scenario.leader_initial_pose
+    firsts = [float(r.t[0]) for r in bag.robots.values() if r.t.size]
+    # t = 0: the reference path's stamp, else the first odometry of any robot
+    t0 = bag.reference_start if bag.reference_start is not None else min(firsts, default=0.0)
+    for name, pose in starts.items():
+        track = bag.robots.get(name)
+        if track is None or track.t.size == 0:
+            continue
+        since = max(0.0, float(track.t[0]) - t0)
+        allowed = START_TOLERANCE + scenario.robot.v_max * since
+        gap = math.hypot(float(track.x[0]) - pose[0], float(track.y[0]) - pose[1])
+        if gap > allowed:
+            return (f'{name} starts at ({pose[0]:.4g}, {pose[1]:.4g}) in the config, its '
+                    f'first odometry is at ({float(track.x[0]):.4g}, {float(track.y[0]):.4g}),'
+                    f' {gap:.3g} m away')
     return None
+
+
+def w_max_mismatch(bag: Bag, scenario: Scenario) -> Optional[str]:
+    """The recorded checker judged the commands against another w_max than the config's
+    (its /diagnostics statuses state the one it used), as a sentence; None otherwise."""
+    recorded, _ = omega_max_known(bag)
+    configured = scenario.robot.omega_max
+    if recorded is None or abs(recorded - configured) <= 1e-9 * configured:
+        return None
+    return (f'the checker of the run judged against w_max = {recorded:g} rad/s, the config '
+            f'has {configured:g} rad/s')
 
 
 def slow_sampling(bag: Bag, tau: float) -> Optional[str]:

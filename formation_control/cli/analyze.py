@@ -43,7 +43,12 @@ def build_parser() -> argparse.ArgumentParser:
                                      'match the bag.')
     parser.add_argument('bag', help='bag directory (metadata.yaml + *.mcap) or a .mcap file')
     parser.add_argument('--config', help='the params file the run used (default: the one '
-                        'recorded in the bag); refused when it does not match the bag')
+                        'recorded in the bag); refused when it does not match the bag, or '
+                        'differs from the recorded one in any parameter but duration')
+    parser.add_argument('--override-recorded-config', action='store_true',
+                        help='analyse with --config although it differs from the config '
+                        'recorded with the run (what-if: other bounds, another w_max); the '
+                        'report names every difference')
     parser.add_argument('--out', help='output directory (default: <bag>_report)')
     parser.add_argument('--no-plots', action='store_true', help='metrics and report only')
     parser.add_argument('--no-offline', action='store_true',
@@ -263,9 +268,15 @@ def _resolve_config(args: argparse.Namespace, bag: 'Bag', given: Optional['Scena
         if recorded is not None:
             from formation_control.core.config.parser import read_params_file
             diffs = config_differences(read_params_file(args.config), recorded.parameters)
+            diffs = [d for d in diffs if not d.startswith('duration ')]   # a run's length
             if diffs:
                 shown = ', '.join(diffs[:4]) + (f' and {len(diffs) - 4} more'
                                                 if len(diffs) > 4 else '')
+                if not args.override_recorded_config:
+                    fail(PROG, f'--config {args.config} differs from the config recorded with '
+                         f'{args.bag} in {len(diffs)} parameter(s): {shown} (given vs '
+                         'recorded); give --override-recorded-config to analyse with it '
+                         'anyway')
                 warnings.append(f'--config differs from the config recorded with the run in '
                                 f'{len(diffs)} parameter(s): {shown} (given vs recorded); the '
                                 'analysis uses --config')

@@ -237,10 +237,17 @@ def test_analyze_without_any_config_says_what_it_leaves_out(tmp_path):
     assert (tmp_path / 'r' / 'velocities.png').exists()
 
 
-def test_analyze_warns_when_the_config_changes_a_recorded_parameter(ex3_bag, tmp_path):
+def test_analyze_refuses_a_config_that_changes_a_recorded_parameter(ex3_bag, tmp_path):
+    """One line, exit 2, unless --override-recorded-config, which warns and names it."""
     config = _edited(tmp_path, 'eta_omega: 10.0', 'eta_omega: 8.0')
     proc = _analyze(ex3_bag, '--config', config, '--out', tmp_path / 'r', '--no-plots',
                     '--no-offline')
+    assert proc.returncode == 2, proc.stderr
+    line = proc.stderr.strip().splitlines()
+    assert len(line) == 1 and 'controller.eta_omega (8.0 vs 10.0)' in line[0]
+    assert '--override-recorded-config' in line[0] and not (tmp_path / 'r').exists()
+    proc = _analyze(ex3_bag, '--config', config, '--out', tmp_path / 'r', '--no-plots',
+                    '--no-offline', '--override-recorded-config')
     assert proc.returncode == 0, proc.stderr
     assert ('warning: --config differs from the config recorded with the run in 1 '
             'parameter(s): controller.eta_omega (8.0 vs 10.0)') in proc.stderr
@@ -364,3 +371,28 @@ def test_a_robots_state_rate_counts_each_stamp_once():
     assert watch.state_stamps == 4
     assert_allclose(watch.state_rate, 3 / 0.04)
     assert_allclose(robot_summary(watch)['state_rate'], 75.0)
+
+
+def test_a_config_with_the_followers_in_another_order_is_refused_by_their_starts(tmp_path):
+    """Nothing recorded but the data: followers in another order (robot2's D would come out
+    from robot3's track) start where the config puts none of them."""
+    bag = simulated_bag(tmp_path / 'bag', load_scenario(EX3), 2.0)
+    config = _edited(tmp_path, 'followers: [robot1, robot2, robot3, robot4]',
+                     'followers: [robot1, robot3, robot2, robot4]')
+    proc = _analyze(bag, '--config', config, '--out', tmp_path / 'r', '--no-plots')
+    assert proc.returncode == 2
+    assert 'robot3 starts at' in proc.stderr and 'its first odometry is at' in proc.stderr
+
+
+def test_a_recorded_config_with_another_w_max_than_its_checker_is_refused(tmp_path):
+    """The checker's /diagnostics state the w_max it judged against; a recorded config that
+    says another one is not this run's (it would invent violations)."""
+    from formation_control.analysis.provenance import w_max_mismatch
+    from formation_control.bag.reader import DiagnosticSample
+
+    class FakeBag:
+        diagnostics = [DiagnosticSample(0.0, 'checker: robot1', 0, '', {'omega_max': '11.5'})]
+    assert w_max_mismatch(FakeBag(), load_scenario(EX3)) is None
+    FakeBag.diagnostics[0].values['omega_max'] = '6'
+    assert 'judged against w_max = 6 rad/s, the config has 11.5' in w_max_mismatch(
+        FakeBag(), load_scenario(EX3))
