@@ -12,7 +12,7 @@ from __future__ import annotations
 import json
 import math
 from dataclasses import dataclass
-from typing import Any, Dict, List, Optional
+from typing import Any, Dict, List, Optional, Tuple
 
 import numpy as np
 
@@ -126,7 +126,7 @@ def start_mismatch(bag: Bag, scenario: Scenario) -> Optional[str]:
     (``formation.initial_poses``, ``leader.initial_pose``: a config with the followers in
     another order, another formation or other starts), as a sentence; None when each is.
     A robot recorded from after t = 0 may have moved up to v_max per second since."""
-    starts = {}
+    starts: Dict[str, Tuple[float, ...]] = {}
     if scenario.formation is not None:
         starts.update(zip(scenario.formation.followers, scenario.formation.initial_poses))
     if scenario.leader_initial_pose is not None and not scenario.trajectory.external:
