@@ -134,6 +134,9 @@ class Bag:
     #: pose, each pose stamped with when x_d is there (a replanned reference: each from when
     #: it was made)
     reference_plans: List[np.ndarray] = field(default_factory=list)
+    #: stamps with messages that disagree (a second message of a stamp that is not the
+    #: first's resend: a forgery, or two publishers), by topic; the first of each is used
+    conflicts: Dict[str, int] = field(default_factory=dict)
 
     @property
     def ignored_count(self) -> int:
@@ -147,8 +150,11 @@ class Bag:
                 for topic, reasons in sorted(self.refused.items())]
 
     def thin_lines(self) -> List[str]:
-        """A line per topic where repeated stamps left under half of the messages."""
-        out = []
+        """A line per topic where repeated stamps left under half of the messages, and one
+        per topic with conflicting messages of one stamp, whatever their share."""
+        out = [f'{topic}: {n} stamp(s) with messages that disagree (two publishers, or a '
+               'forged one): the first recorded of each is used'
+               for topic, n in sorted(self.conflicts.items())]
         for topic, dropped in sorted(self.repeated.items()):
             total = self.topics[topic].count if topic in self.topics else dropped
             if total and dropped * 2 > total:
@@ -556,6 +562,9 @@ class _Tracks:
         self.reference_plans: List[np.ndarray] = []
         self.refused: Dict[str, Dict[str, int]] = {}
         self.repeated: Dict[str, int] = {}
+        self.conflicts: Dict[str, int] = {}
+        #: the run's span [s] as the bulk of the states establishes it (None: too few)
+        self.span: Optional[Tuple[float, float]] = None
 
     def add(self, m: RawMessage, msg: Any, robot: str, kind: str) -> Optional[str]:
         """One decoded message of ``robot``'s topic ``kind`` (or a formation-wide topic); why
@@ -671,6 +680,9 @@ class _Tracks:
         kept = _dedupe(columns)
         if kept[0].size < columns[0].size:
             self.repeated[topic] = columns[0].size - kept[0].size
+            conflicts = _conflicts(columns)
+            if conflicts:
+                self.conflicts[topic] = conflicts
         return kept
 
     def robots(self) -> Dict[str, RobotTrack]:
@@ -687,6 +699,38 @@ class _Tracks:
                 columns.update(zip(fields_, self._track(topic, rows.get(name, []),
                                                         len(fields_))))
             out[name] = RobotTrack(name=name, **columns)
+        return self._within_run(out)
+
+    def _within_run(self, tracks: Dict[str, RobotTrack]) -> Dict[str, RobotTrack]:
+        """Every robot's samples within the run's span as the bulk of the recorded states
+        establishes it (the 1st to 99th percentile of every odometry and command stamp, with a
+        margin of STAMP_MARGIN or a tenth of the span): a stream or a message stamped outside
+        it (four leader states, the last 2e5 s on; a follower 2e9 s away) is refused and
+        counted, not analysed nor simulated."""
+        stamps = [a for track in tracks.values() for a in (track.t, track.cmd_t) if a.size]
+        pooled = np.concatenate(stamps) if stamps else np.empty(0)
+        if pooled.size < 10:
+            return tracks
+        low, high = (float(v) for v in np.percentile(pooled, [1.0, 99.0]))
+        reach = max(STAMP_MARGIN, 0.1 * (high - low))
+        low, high = low - reach, high + reach
+        self.span = (low, high)
+        out = {}
+        for name, track in tracks.items():
+            fields_ = dict(track.__dict__)
+            for time_key, keys, kind in (('t', ODOM_FIELDS, 'odom'),
+                                         ('cmd_t', CMD_FIELDS, 'cmd_vel'),
+                                         ('wheel_t', WHEEL_FIELDS, 'joint_states')):
+                t = fields_[time_key]
+                inside = (t >= low) & (t <= high)
+                if not inside.all():
+                    topic = (f'/formation/leader/{kind}' if name == LEADER
+                             else f'/{name}/{kind}')
+                    self.refuse(topic, "stamp outside the run's span (the other streams')",
+                                int((~inside).sum()))
+                    for key in keys:
+                        fields_[key] = fields_[key][inside]
+            out[name] = RobotTrack(**fields_)
         return out
 
 
@@ -750,9 +794,14 @@ def read_bag(path: Path, progress: Optional[Callable[[int, int], None]] = None,
         progress(total, total)
     topics = {t: TopicSummary(t, raw.topic_types[t], counts.get(t, 0)) for t in raw.topic_types}
     robots = tracks.robots()
+    if (tracks.span is not None and tracks.reference_start is not None
+            and not tracks.span[0] <= tracks.reference_start <= tracks.span[1]):
+        tracks.refuse(REFERENCE_PATH, "stamp outside the run's span: not taken as t = 0")
+        tracks.reference_start = None
     return Bag(path, topics, robots, tracks.diagnostics, raw.truncated, raw.reason,
                skipped, raw.metadata, tracks.reference_start, tracks.reference_path,
-               custom_data_of(raw), tracks.refused, tracks.repeated, tracks.reference_plans)
+               custom_data_of(raw), tracks.refused, tracks.repeated, tracks.reference_plans,
+               tracks.conflicts)
 
 
 def _take_transforms(tracks: _Tracks, store: Typestore, m: RawMessage,
@@ -795,6 +844,19 @@ def _columns(rows: List[Tuple[float, ...]], width: int) -> List[np.ndarray]:
         return [np.empty(0) for _ in range(width)]
     array = np.asarray(sorted(rows, key=lambda r: r[0]), dtype=float)
     return [array[:, i].copy() for i in range(width)]
+
+
+def _conflicts(cols: List[np.ndarray]) -> int:
+    """How many stamps of ``cols`` (stamp order, arrival order within a stamp) have a message
+    that differs from the first of that stamp (a resend is the same message again)."""
+    t = cols[0]
+    keep = np.concatenate([[True], np.diff(t) > 0])
+    first = np.flatnonzero(keep)[np.cumsum(keep) - 1]
+    differs = np.zeros(t.size, dtype=bool)
+    for column in cols[1:]:
+        a, b = column, column[first]
+        differs |= ~((a == b) | (np.isnan(a) & np.isnan(b)))
+    return int(np.unique(first[differs]).size)
 
 
 def _dedupe(cols: List[np.ndarray]) -> List[np.ndarray]:

@@ -182,3 +182,49 @@ def test_a_foreign_pose_1000_m_away_is_refused_as_a_spike(clean_bag, tmp_path, s
     assert read.refused['/robot1/odom'] == {'pose far from its neighbours in time': 1}
     assert read.robots['robot1'].x.max() < 100.0
     assert read.robots['robot1'].t.size == int(round(SECONDS / 0.01)) + 1
+
+
+def test_a_forged_pose_on_a_real_stamp_is_a_conflict_said_whatever_its_share(clean_bag,
+                                                                             tmp_path):
+    """A second message with the stamp of a real pose, 0.5 m off (under the spike filter):
+    one stamp of 201, yet the report names it; a lockstep resend (the same bytes) is not."""
+    stamp = 1_000_000_000
+    real = read_bag(clean_bag).robots['robot1']
+    k = int(round(stamp / 1e7))
+    forged = odometry_cdr(stamp, x=float(real.x[k]) + 0.5, y=float(real.y[k]))
+    bag = with_messages(clean_bag, tmp_path / 'bag', [('/robot1/odom', stamp - 1, forged)])
+    read = read_bag(bag)
+    assert read.conflicts == {'/robot1/odom': 1}
+    assert any('/robot1/odom: 1 stamp(s) with messages that disagree' in line
+               for line in read.thin_lines())
+    proc = analyze(bag, '--out', tmp_path / 'r')
+    assert proc.returncode == 0 and 'messages that disagree' in proc.stderr
+    resent = [m for m in read_raw(clean_bag).messages if m.topic == '/robot1/odom'][k]
+    again = with_messages(clean_bag, tmp_path / 'again', [('/robot1/odom', stamp + 1,
+                                                           resent.data)])
+    assert read_bag(again).conflicts == {}
+
+
+def test_a_stream_stamped_beyond_the_run_is_refused_not_simulated(clean_bag, tmp_path):
+    """The leader's odometry as four messages, the last at t = 2e5 s (its own stream too
+    short to judge alone): refused against the other streams' span, and the offline
+    comparison stays within the run."""
+    raw = read_raw(clean_bag)
+    path = tmp_path / 'bag'
+    writer = BagWriter(path, compression='none', chunk_size=1 << 20,
+                       custom_data=read_bag(clean_bag).custom_data)
+    for topic, msgtype in raw.topic_types.items():
+        writer.add_topic(topic, msgtype)
+    kept = [(m.topic, m.log_time, m.data) for m in raw.messages
+            if m.topic != '/formation/leader/odom']
+    lone = [('/formation/leader/odom', t, odometry_cdr(t, x=10.0, y=0.0))
+            for t in (0, 10_000_000, 20_000_000, 200_000 * 1_000_000_000)]
+    for topic, log_time, data in sorted(kept + lone, key=lambda m: m[1]):
+        writer.write(topic, log_time, data)
+    writer.close()
+    read = read_bag(path)
+    assert read.refused['/formation/leader/odom'] == {
+        "stamp outside the run's span (the other streams')": 1}
+    assert read.robots['leader'].t.max() < 1.0
+    proc = run_in_process('analyze', path, '--no-plots', '--out', tmp_path / 'r')
+    assert proc.returncode == 0, proc.stderr
