@@ -25,7 +25,9 @@ import sys
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Dict, List, Optional, Tuple
 
-from formation_control.cli.common import check_out_dir, fail, load_or_exit, ProgressBar
+from formation_control.cli.common import (check_out_dir, fail, load_or_exit, path_problem,
+                                          ProgressBar)
+from formation_control.core.config.errors import shortened
 
 if TYPE_CHECKING:
     from formation_control.analysis.compare import Comparison
@@ -81,7 +83,10 @@ def main(argv: Optional[List[str]] = None) -> int:
     args = _arguments(argv)
     scenario = load_or_exit(PROG, args.config) if args.config else None
     out = Path(args.out) if args.out else Path(str(Path(args.bag)).rstrip('/') + '_report')
-    check_out_dir(PROG, out)
+    why = path_problem(Path(args.bag))
+    if why is not None:
+        fail(PROG, f'{shortened(args.bag)}: {why}')
+    check_out_dir(PROG, out, ('summary.json', 'report.md'))
     # imported here so that --help stays fast
     from formation_control.analysis.metrics import analyze_bag
     from formation_control.analysis.provenance import config_mismatch, run_description

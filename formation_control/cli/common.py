@@ -4,7 +4,7 @@ from __future__ import annotations
 import os
 import sys
 from pathlib import Path
-from typing import Any, Dict, NoReturn, Sequence
+from typing import Any, Dict, NoReturn, Optional, Sequence
 
 
 from formation_control.core.config import strict_yaml
@@ -24,9 +24,37 @@ def fail(prog: str, message: str, code: int = EXIT_BAD_INPUT) -> NoReturn:
     raise SystemExit(code)
 
 
-def check_out_dir(prog: str, out: Path) -> None:
+#: Longest path and path component the kernel takes (PATH_MAX, NAME_MAX) [bytes].
+PATH_MAX, NAME_MAX = 4095, 255
+
+
+def path_problem(path: Path) -> Optional[str]:
+    """Why ``path`` cannot be used at all (too long, a component too long, a symlink loop, a
+    NUL byte), or None; never raises."""
+    text = str(path)
+    if '\x00' in text:
+        return 'contains a NUL byte'
+    if len(os.fsencode(text)) > PATH_MAX:
+        return f'is longer than {PATH_MAX + 1} bytes (PATH_MAX)'
+    long = [part for part in path.parts if len(os.fsencode(part)) > NAME_MAX]
+    if long:
+        return f'has a name longer than {NAME_MAX} bytes (NAME_MAX): {long[0][:40]}...'
+    try:
+        path.exists()
+        path.resolve()
+    except (OSError, RuntimeError) as exc:
+        return str(getattr(exc, 'strerror', None) or exc)
+    return None
+
+
+def check_out_dir(prog: str, out: Path, files: Sequence[str] = ()) -> None:
     """An output directory that can be written: an existing directory, or one that can be made
-    in the nearest existing directory above it; else one line and exit 2, before any work."""
+    in the nearest existing directory above it, where none of the ``files`` it will hold is
+    anything but a regular file (a directory, a FIFO); else one line and exit 2, before any
+    work."""
+    why = path_problem(out)
+    if why is not None:
+        fail(prog, f'--out {shortened(str(out))}: {why}')
     if out.exists() and not out.is_dir():
         fail(prog, f'--out {out}: exists and is not a directory')
     above = out
@@ -37,6 +65,10 @@ def check_out_dir(prog: str, out: Path) -> None:
     if not os.access(above, os.W_OK | os.X_OK) or str(above.resolve()).startswith(
             ('/proc', '/sys')):
         fail(prog, f'--out {out}: {above} cannot be written')
+    for name in files:
+        target = out / name
+        if (target.exists() or target.is_symlink()) and not target.is_file():
+            fail(prog, f'--out {out}: {name} exists there and is not a regular file')
 
 
 #: Longest value a ``-p NAME:=VALUE`` may give [characters].
@@ -76,6 +108,9 @@ def load_params_or_exit(prog: str, path: str,
                         overrides: Sequence[str] = ()) -> Dict[str, Any]:
     """The flat parameters of ``path`` with the ``-p NAME:=VALUE`` ``overrides`` applied (not
     yet validated as a scenario), or a one-line error and exit code 2."""
+    why = path_problem(Path(path))
+    if why is not None:
+        fail(prog, f'config {shortened(path)}: {why}')
     if not Path(path).exists():
         fail(prog, f'config {path!r} not found')
     if not Path(path).is_file():

@@ -20,7 +20,8 @@ from pathlib import Path
 from typing import Any, Dict, List, Optional
 
 from formation_control.nodes.plumbing.shared_options import WORLD_FRAME as WORLD_FRAME_OPTION
-from formation_control.cli.common import fail, load_or_exit
+from formation_control.cli.common import fail, load_or_exit, path_problem
+from formation_control.core.config.errors import shortened
 from formation_control.core.reference.feasibility import check_scenario
 from formation_control.core.config.scenario import Scenario
 
@@ -136,6 +137,11 @@ def main(argv: Optional[List[str]] = None) -> int:
         fail('foxglove_layout', f'{args.config}: the config has no followers')
     text = json.dumps(layout(scenario, args.world_frame.strip('/')), indent=2) + '\n'
     if args.out:
+        why = path_problem(Path(args.out))
+        if why is None and Path(args.out).exists() and not Path(args.out).is_file():
+            why = 'exists and is not a regular file'
+        if why is not None:
+            fail('foxglove_layout', f'--out {shortened(args.out)}: {why}')
         try:
             Path(args.out).write_text(text)
         except OSError as exc:

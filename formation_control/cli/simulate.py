@@ -20,7 +20,8 @@ from typing import Any, Dict, List, Optional
 
 from formation_control.core.config.errors import ParameterError
 from formation_control.core.config.json_ready import json_ready
-from formation_control.cli.common import OVERRIDE_HELP, ProgressBar, fail, load_or_exit
+from formation_control.cli.common import (OVERRIDE_HELP, ProgressBar, check_out_dir, fail,
+                                          load_or_exit)
 from formation_control.core.simulation.simulator import COLUMNS, SimResult, simulate
 
 CSV_HEADER = ('t,robot,x,y,theta,v_cmd,omega_cmd,v,omega,D,e_theta,wheel_right,wheel_left')
@@ -53,6 +54,7 @@ def main(argv: Optional[List[str]] = None) -> int:
     if args.duration is not None and not (math.isfinite(args.duration) and args.duration > 0):
         fail('simulate', f'--duration {args.duration}: must be a finite number > 0')
     out = Path(args.out)
+    check_out_dir('simulate', out, ('trajectory.csv', 'summary.json'))
     try:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:

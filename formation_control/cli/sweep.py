@@ -27,10 +27,10 @@ from collections import Counter
 from pathlib import Path
 from typing import Any, Dict, List, Optional
 
-from formation_control.cli.common import (EXIT_BAD_INPUT, OVERRIDE_HELP, fail,
+from formation_control.cli.common import (EXIT_BAD_INPUT, OVERRIDE_HELP, fail, path_problem,
                                           load_params_or_exit)
 from formation_control.core.config.parser import scenario_from_parameters
-from formation_control.core.config.errors import ParameterError
+from formation_control.core.config.errors import ParameterError, shortened
 from formation_control.core.config.json_ready import json_ready, write_json
 from formation_control.sweep import figures, findings, table
 from formation_control.sweep.evaluate import INVALID, PASS, SweepRow, SweepSpec
@@ -118,6 +118,9 @@ def _spec(args: argparse.Namespace) -> SweepSpec:
 def _out_dir(text: str) -> Path:
     """``--out`` created (or empty), before any work."""
     out = Path(text)
+    why = path_problem(out)
+    if why is not None:
+        fail(PROG, f'--out {shortened(text)}: {why}')
     if out.exists() and (not out.is_dir() or any(out.iterdir())):
         fail(PROG, f'--out {text}: exists and is not an empty directory: choose a new one')
     try:

@@ -262,3 +262,31 @@ def test_analyze_without_a_config_does_not_say_no_violation(tmp_path):
     assert 'w_max violations: not judged' in proc.stdout
     report = (tmp_path / 'r' / 'report.md').read_text()
     assert 'w_max not judged' in report and 'no follower exceeds w_max' not in report
+
+
+@pytest.mark.parametrize('tool, args', [
+    ('check_formation', ['{long}']),
+    ('simulate', [EX2, '--duration', '0.1', '--out', '{long}']),
+    ('analyze', ['{long}']),
+    ('sweep', [EX2, '--vary', 'controller.eta_v=1..2', '--samples', '1', '--out', '{long}']),
+    ('foxglove_layout', [EX2, '--out', '{long}']),
+])
+def test_a_path_of_5000_characters_is_one_line(tool, args):
+    long = '/tmp/' + 'x' * 5000
+    proc, _ = _run(tool, *[long if a == '{long}' else a for a in args])
+    _one_line(proc, 'longer than')
+
+
+@pytest.mark.parametrize('target', ['directory', 'fifo'])
+def test_an_output_file_that_is_not_a_file_is_refused_before_the_simulation(tmp_path, target):
+    out = tmp_path / 'out'
+    out.mkdir()
+    if target == 'directory':
+        (out / 'summary.json').mkdir()
+    else:
+        os.mkfifo(out / 'summary.json')
+    proc, seconds = _run('simulate', EX2, '--duration', '50', '--out', out)
+    _one_line(proc, 'summary.json exists there and is not a regular file')
+    assert seconds < 2.0                            # before 5000 steps of simulation
+    proc, _ = _run('simulate', EX2, '--duration', '0.1', '--out', '/proc/formation')
+    _one_line(proc, 'cannot be written')
