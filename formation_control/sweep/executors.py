@@ -8,6 +8,8 @@ from __future__ import annotations
 import math
 import multiprocessing
 import os
+import socket
+import struct
 import time
 from concurrent.futures import Future, ProcessPoolExecutor, as_completed
 from concurrent.futures.process import BrokenProcessPool
@@ -109,6 +111,9 @@ def run_dask(spec: SweepSpec, tasks: Sequence[Task], address: str,
     except ImportError as exc:       # pragma: no cover - pinned in requirements.txt
         raise SweepRunError(f'--scheduler needs the distributed package ({exc})') from exc
     timeout = SCHEDULER_TIMEOUT if timeout is None else timeout
+    why = dask_handshake_problem(address, timeout)
+    if why is not None:
+        raise SweepRunError(f'cannot reach the Dask scheduler at {address}: {why}', code=2)
     try:
         client = Client(address, timeout=f'{timeout}s', set_as_default=False)
     except (OSError, TimeoutError, ValueError) as exc:
@@ -129,6 +134,47 @@ def run_dask(spec: SweepSpec, tasks: Sequence[Task], address: str,
                             'the environment formation_control is installed in') from exc
     finally:
         client.close()
+
+
+#: Most frames a Dask message has in its first (handshake) write.
+MAX_HANDSHAKE_FRAMES = 64
+
+
+def dask_handshake_problem(address: str, timeout: float) -> Optional[str]:
+    """Why ``address`` (``tcp://HOST:PORT``) is no Dask scheduler within ``timeout`` [s], or
+    None. A Dask TCP server writes its handshake first, as a frame count (8 bytes, little
+    endian) and the frames: a listener that says nothing, or something else, is refused here
+    before distributed's Client, which waited 45 s and more on one and left a traceback
+    behind. Addresses of other schemes (tls://, ucx://) are left to the Client."""
+    scheme, _, rest = address.partition('://')
+    if scheme != 'tcp' or not rest:
+        return None if scheme and rest else f'{address!r} is not tcp://HOST:PORT'
+    host, _, port_text = rest.rpartition(':')
+    host = host.strip('[]')
+    try:
+        port = int(port_text)
+        if not 0 < port < 65536:
+            raise ValueError(port_text)
+    except ValueError:
+        return f'{port_text!r} is not a port'
+    deadline = time.monotonic() + timeout
+    try:
+        with socket.create_connection((host or '127.0.0.1', port), timeout=timeout) as conn:
+            head = b''
+            while len(head) < 8:
+                conn.settimeout(max(0.01, deadline - time.monotonic()))
+                chunk = conn.recv(8 - len(head))
+                if not chunk:
+                    return 'it closed the connection without a Dask handshake'
+                head += chunk
+    except socket.timeout:
+        return f'no Dask handshake within {timeout:g} s (is it a Dask scheduler?)'
+    except OSError as exc:
+        return exc.strerror or str(exc)
+    frames = struct.unpack('<Q', head)[0]
+    if not 1 <= frames <= MAX_HANDSHAKE_FRAMES:
+        return 'it answered, but not as a Dask scheduler does'
+    return None
 
 
 def default_workers() -> int:

@@ -359,3 +359,44 @@ def test_rows_say_assumption_1_and_the_rearmed_promise_as_simulate_does():
     cells = dict(zip(table.header(aligned.ranges),
                      table.cells(evaluate_samples(aligned, 0, 1)[0])))
     assert cells['cond_5'] == PASS and cells['D_rearmed_held'] in ('yes', '')
+
+
+@pytest.mark.parametrize('answer', [b'', b'HTTP/1.1 400 Bad Request\r\n\r\n', None])
+def test_cli_a_listener_that_is_not_dask_is_one_line_exit_2_in_time(tmp_path, capsys,
+                                                                    monkeypatch, answer):
+    """A port that accepts and says nothing, closes, or speaks HTTP: one line, exit 2,
+    within the scheduler timeout (it hung over 45 s, then left a traceback)."""
+    import threading
+    import time
+    monkeypatch.setattr(executors, 'SCHEDULER_TIMEOUT', 1.0)
+    server = socket.socket()
+    server.bind(('127.0.0.1', 0))
+    server.listen(4)
+    port = server.getsockname()[1]
+    held = []
+
+    def serve():
+        try:
+            while True:
+                conn, _ = server.accept()
+                if answer is None:
+                    held.append(conn)             # accepts and says nothing
+                else:
+                    conn.sendall(answer)
+                    conn.close()
+        except OSError:
+            pass
+    threading.Thread(target=serve, daemon=True).start()
+    start = time.monotonic()
+    try:
+        with pytest.raises(SystemExit) as info:
+            sweep_cli.main([str(EX2), '--vary', 'controller.eta_v=1..12', '--samples', '2',
+                            '--scheduler', f'tcp://127.0.0.1:{port}',
+                            '--out', str(tmp_path / 'o')])
+    finally:
+        server.close()
+        for conn in held:
+            conn.close()
+    assert info.value.code == 2 and time.monotonic() - start < 10.0
+    err = capsys.readouterr().err.strip()
+    assert 'cannot reach the Dask scheduler' in err and len(err.splitlines()) == 1, err
