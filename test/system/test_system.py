@@ -136,6 +136,9 @@ def test_example3_run_is_described_in_the_bag_and_the_report(ex3_run, tmp_path):
 @pytest.mark.untimed
 @pytest.mark.xdist_group('example_runs')   # one worker builds the shared lockstep runs
 def test_replay_into_a_fresh_checker_gives_the_same_summary(ex3_run):
+    """At the speed it was recorded at: at 3x, beside two busy processes, the checker fell
+    more than the writers' 1000 messages behind and lost 307 of the leader's commands (the
+    middleware's, not the checker's: a live checker that slow would too)."""
     _, out, _ = ex3_run
     recorded = json.loads((out / 'checker_summary.json').read_text())
     ctx = new_context()
@@ -143,7 +146,7 @@ def test_replay_into_a_fresh_checker_gives_the_same_summary(ex3_run):
         params = overrides(EX3, time_mode='lockstep')
         checker = Checker(context=ctx, parameter_overrides=params)
         replay = Replay(context=ctx, parameter_overrides=[
-            Parameter('bag', value=str(out / 'bag')), Parameter('rate', value=3.0),
+            Parameter('bag', value=str(out / 'bag')), Parameter('rate', value=1.0),
             Parameter('topics_regex', value=r'cmd_vel$|odom$'),
             Parameter('start_delay', value=0.2),
             Parameter('wait_for_subscribers', value=True)])
