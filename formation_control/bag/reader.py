@@ -287,6 +287,24 @@ def _next_chunk(data: bytes, start: int) -> Optional[int]:
         pos += 1
 
 
+#: Largest uncompressed chunk [bytes] a bag may declare: the recorder's chunk_size at most
+#: (1 GiB) is far more than any chunk it writes (1 MiB by default); and a chunk may expand at
+#: most this many times its compressed size (zstd reaches about 20 on these messages).
+MAX_CHUNK_BYTES = 1 << 30
+MAX_CHUNK_RATIO = 1000
+
+
+def _chunk_too_large(data: bytes, pos: int, end: int) -> bool:
+    """Whether the chunk record at ``pos`` .. ``end`` declares more uncompressed bytes than
+    :data:`MAX_CHUNK_BYTES` or :data:`MAX_CHUNK_RATIO` times its own size (56 kB that
+    decompress to 1.5 GB of zeros): refused before any decompression."""
+    body = pos + 9
+    if end - body < 24:
+        return False                          # too short to say: its CRC check decides
+    declared = int.from_bytes(data[body + 16:body + 24], 'little')
+    return declared > MAX_CHUNK_BYTES or declared > MAX_CHUNK_RATIO * max(end - body, 1)
+
+
 def _records_of(record: bytes) -> Optional[List[Any]]:
     """The records of one top-level MCAP record (a chunk holds many), CRC checked; None when it
     is corrupt (that record only is lost)."""
@@ -340,7 +358,7 @@ def _read_stream(path: Path, messages: List[RawMessage], msgdefs: Dict[str, str]
         return f'unreadable ({exc.strerror})'
     if not data.startswith(MCAP_MAGIC):
         return 'not an MCAP file'
-    lost = 0
+    lost = oversized = 0
     notes: List[str] = []
     found: List[Message] = []
     pos = len(MCAP_MAGIC)
@@ -365,6 +383,10 @@ def _read_stream(path: Path, messages: List[RawMessage], msgdefs: Dict[str, str]
                 break
             pos = resume
             continue
+        if op == _OP_CHUNK and _chunk_too_large(data, pos, end):
+            oversized += 1                    # refused before it is decompressed
+            pos = end
+            continue
         if op in (_OP_SCHEMA, _OP_CHANNEL, _OP_MESSAGE, _OP_CHUNK, _OP_METADATA):
             records = _records_of(data[pos:end])
             if records is None:               # a corrupt chunk (CRC, compression, framing)
@@ -387,6 +409,9 @@ def _read_stream(path: Path, messages: List[RawMessage], msgdefs: Dict[str, str]
         notes.append(f'{unknown} messages of a channel whose definition was lost')
     if lost:
         notes.insert(0, f'{lost} corrupt chunk(s) or record(s) skipped')
+    if oversized:
+        notes.insert(0, f'{oversized} chunk(s) declaring more than {MAX_CHUNK_RATIO} times '
+                     f'their size (or {MAX_CHUNK_BYTES >> 20} MiB) uncompressed refused')
     if not notes and not mcap_complete(path):
         notes.append('no footer')
     return '; '.join(notes)

@@ -228,3 +228,24 @@ def test_a_stream_stamped_beyond_the_run_is_refused_not_simulated(clean_bag, tmp
     assert read.robots['leader'].t.max() < 1.0
     proc = run_in_process('analyze', path, '--no-plots', '--out', tmp_path / 'r')
     assert proc.returncode == 0, proc.stderr
+
+
+def test_a_chunk_that_decompresses_to_gigabytes_is_refused_before_it_does(tmp_path):
+    """7 kB of zstd that expand to 200 MB of zeros: refused from its declared size, in
+    milliseconds, and said."""
+    import time
+    from mcap.writer import CompressionType, Writer
+    path = tmp_path / 'bomb.mcap'
+    with path.open('wb') as handle:
+        writer = Writer(handle, compression=CompressionType.ZSTD, chunk_size=1 << 31)
+        writer.start()
+        schema = writer.register_schema('std_msgs/msg/String', 'ros2msg', b'string data')
+        channel = writer.register_channel('/x', 'cdr', schema)
+        writer.add_message(channel, 0, bytes(200 << 20), 0)
+        writer.finish()
+    assert path.stat().st_size < 100_000
+    start = time.process_time()
+    raw = read_raw(path)
+    assert time.process_time() - start < 1.0
+    assert raw.messages == [] and raw.truncated
+    assert 'uncompressed refused' in raw.reason
