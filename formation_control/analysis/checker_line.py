@@ -51,7 +51,7 @@ def counted(summary: Dict[str, Any]) -> List[str]:
 
 #: A robot whose states came at less than this share of 1 / tau is named (realtime; in lockstep
 #: every step is stamped and the rate is 1 / tau).
-SLOW_SHARE = 0.9
+SLOW_SHARE = 0.95
 
 
 def rate_part(summary: Dict[str, Any]) -> List[str]:

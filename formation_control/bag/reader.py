@@ -391,18 +391,7 @@ def _read_stream(path: Path, messages: List[RawMessage], msgdefs: Dict[str, str]
             records = _records_of(data[pos:end])
             if records is None:               # a corrupt chunk (CRC, compression, framing)
                 lost += 1
-            for record in records or []:
-                if isinstance(record, Schema):
-                    schemas[record.id] = record
-                elif isinstance(record, Channel):
-                    channels[record.id] = record
-                elif isinstance(record, Message):
-                    found.append(record)
-                elif (isinstance(record, Metadata) and record.name == 'rosbag2'
-                      and records_out is not None):
-                    info = _yaml_mapping(record.metadata.get('serialized_metadata', ''))
-                    if info is not None:
-                        records_out.append(info)
+            _sort_records(records or [], schemas, channels, found, records_out)
         pos = end
     unknown = _resolve(schemas, channels, found, messages, msgdefs, topic_types)
     if unknown:
@@ -415,6 +404,24 @@ def _read_stream(path: Path, messages: List[RawMessage], msgdefs: Dict[str, str]
     if not notes and not mcap_complete(path):
         notes.append('no footer')
     return '; '.join(notes)
+
+
+def _sort_records(records: List[Any], schemas: Dict[int, Schema], channels: Dict[int, Channel],
+                  found: List[Message], records_out: Optional[List[Dict[str, Any]]]) -> None:
+    """The records of one top-level record into the schemas, channels, messages and (the
+    rosbag2 metadata record) ``records_out``."""
+    for record in records:
+        if isinstance(record, Schema):
+            schemas[record.id] = record
+        elif isinstance(record, Channel):
+            channels[record.id] = record
+        elif isinstance(record, Message):
+            found.append(record)
+        elif (isinstance(record, Metadata) and record.name == 'rosbag2'
+              and records_out is not None):
+            info = _yaml_mapping(record.metadata.get('serialized_metadata', ''))
+            if info is not None:
+                records_out.append(info)
 
 
 def _yaml_mapping(text: str) -> Optional[Dict[str, Any]]:

@@ -1,7 +1,8 @@
 """domain_probe: who is on a ROS domain (what the run scripts isolate a run with).
 
 ``python -m formation_control.cli.domain_probe DOMAIN [--seconds S] [--any]`` joins DOMAIN for
-S seconds (default 1.0, long enough for discovery on one host) and prints, on one line, the nodes
+S seconds (default 1.0, long enough for discovery on one host; longer in proportion to the
+load average per core, up to 4 times, on a busy machine) and prints, on one line, the nodes
 of a formation it found there (a virtual_leader, lockstep_clock, checker, recorder, formation,
 robot_sim or follower_controller node, or any node publishing /formation/leader_pose), or with
 ``--any`` every node. Exit status 0 when there
@@ -10,6 +11,7 @@ is none, 3 when there is, 2 on a bad argument.
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import time
 from typing import List, Optional, Tuple
@@ -34,7 +36,7 @@ def nodes_on(domain: int, seconds: float,
         node = rclpy.create_node('formation_control_domain_probe', context=context,
                                  start_parameter_services=False,
                                  enable_rosout=False)
-        deadline = time.monotonic() + seconds
+        deadline = time.monotonic() + seconds * load_factor()
         found: List[str] = []
         while time.monotonic() < deadline:
             time.sleep(0.1)
@@ -49,6 +51,22 @@ def nodes_on(domain: int, seconds: float,
         return found, leaders
     finally:
         rclpy.try_shutdown(context=context)
+
+
+#: The longest a loaded machine stretches the probe's listening [times ``--seconds``].
+MAX_LOAD_FACTOR = 4.0
+
+
+def load_factor() -> float:
+    """How much longer discovery takes on this machine now: the 1-minute load average per
+    core, at least 1, at most MAX_LOAD_FACTOR (beside two busy processes on 2 cores a formation
+    went unseen in 2 s and a second one started on its domain)."""
+    try:
+        load = os.getloadavg()[0]
+        cores = len(os.sched_getaffinity(0))
+    except (OSError, AttributeError):
+        return 1.0
+    return min(MAX_LOAD_FACTOR, max(1.0, load / max(cores, 1)))
 
 
 def main(argv: Optional[List[str]] = None) -> int:

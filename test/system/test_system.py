@@ -262,8 +262,9 @@ REALTIME_SECONDS = 9
 
 
 #: The odometry rate [Hz] below which a realtime run is too slow for the 5 cm bound (the
-#: checker's own threshold, 0.9 / tau).
-NEEDED_RATE = 90.0
+#: checker's own threshold, 0.95 / tau: beside two busy processes, a run whose robots kept
+#: 90 Hz or more came 5.2 cm off).
+NEEDED_RATE = 95.0
 
 
 def _realtime_example2_close_to_offline(env, out, *extra):

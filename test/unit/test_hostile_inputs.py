@@ -290,3 +290,23 @@ def test_an_output_file_that_is_not_a_file_is_refused_before_the_simulation(tmp_
     assert seconds < 2.0                            # before 5000 steps of simulation
     proc, _ = _run('simulate', EX2, '--duration', '0.1', '--out', '/proc/formation')
     _one_line(proc, 'cannot be written')
+
+
+GOALS = ROOT / 'config' / 'goals_pentagon.yaml'
+
+
+@pytest.mark.parametrize('edit, key', [
+    (lambda p: p['trajectory'].update(goals=[1e6, 0.0]), 'trajectory.goals'),
+    (lambda p: p['trajectory'].update(period=1e12), 'trajectory.period'),
+])
+def test_a_lap_too_long_to_check_is_refused_before_it_is_sampled(tmp_path, edit, key):
+    """A goal 1e6 m away (inside the documented +-1e6 m) asked for 3e8 lap samples (10-15 GB);
+    an ellipse of period 1e12 s for 1e14: one line, in seconds of CPU."""
+    base = GOALS if key == 'trajectory.goals' else EX2
+    tree = yaml.safe_load(base.read_text())
+    edit(tree['/**']['ros__parameters'])
+    path = tmp_path / 'long.yaml'
+    path.write_text(yaml.safe_dump(tree, sort_keys=False))
+    proc, seconds = _run('check_formation', path)
+    _one_line(proc, key, 'sample times of 0.01 s', 'at most 2e+06')
+    assert seconds < 15.0, seconds

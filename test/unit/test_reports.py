@@ -346,7 +346,7 @@ def test_the_checker_line_counts_what_went_wrong():
 
 def test_the_checker_line_says_when_the_robots_ran_slower_than_tau():
     """A realtime run short of CPU: the odometry's mean rate and the slowest robot, against
-    1 / tau; nothing when every robot kept 0.9 / tau, nor from a summary without rates."""
+    1 / tau; nothing when every robot kept 0.95 / tau, nor from a summary without rates."""
     from formation_control.analysis.checker_line import checker_line
 
     def summary(**rates):
@@ -355,7 +355,8 @@ def test_the_checker_line_says_when_the_robots_ran_slower_than_tau():
     assert checker_line(summary(leader=15.2, r1=52.3, r2=99.1)) == (
         'no w_max violation; odometry at 55.5 Hz mean of the 100 Hz of tau (slowest leader '
         '15.2 Hz): the nodes were short of CPU or stalled')
-    assert checker_line(summary(leader=99.9, r1=90.0)) == 'no w_max violation'
+    assert checker_line(summary(leader=99.9, r1=95.0)) == 'no w_max violation'
+    assert 'slowest r1 94.0 Hz' in checker_line(summary(leader=99.9, r1=94.0))
     assert checker_line(summary(leader=None, r1=None)) == 'no w_max violation'
     assert checker_line({**summary(r1=10.0), 'sample_time': None}) == 'no w_max violation'
 

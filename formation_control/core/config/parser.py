@@ -26,6 +26,7 @@ from formation_control.core.config.scenario import (ControllerParams, Feasibilit
                                                     RobotParams, SafetyParams, Scenario,
                                                     TrajectoryParams, poses_from_flat,
                                                     safety_params)
+from formation_control.core.reference.feasibility import lap_samples_problem
 from formation_control.core.reference.trajectory import make_trajectory
 
 
@@ -389,6 +390,12 @@ def scenario_from_parameters(params: Mapping[str, Any]) -> Scenario:
         trajectory = _with_plan(trajectory, robot, controller, formation, leader,
                                 num('feasibility.delta_theta') or 0.99)
     period = EXTERNAL_DURATION if trajectory.external else make_trajectory(trajectory).period
+    too_long = '' if trajectory.external else lap_samples_problem(period,
+                                                                  controller.sample_time)
+    if too_long:
+        key = {'goals': 'trajectory.goals', 'waypoints': 'trajectory.waypoints'}.get(
+            trajectory.type, 'trajectory.period')
+        raise ParameterError(key, params.get(key), too_long)
     if trajectory.type == 'goals':
         period += GOALS_SETTLE
     elif period < MIN_SAMPLES_PER_PERIOD * controller.sample_time:

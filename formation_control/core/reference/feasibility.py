@@ -535,9 +535,27 @@ def _start_error(goal: Tuple[float, float], pose: Tuple[float, ...],
     return dist, float(wrap_to_pi(direction - pose[2]))
 
 
+#: Most samples of one lap of x_d the checks take (every tau): 2e6 is a lap of 20 000 s at
+#: tau = 0.01 s, 16 MB an array; a goal 1e4 m away asked for 2e8 (1.1 GB, 10-15 GB at 1e6 m).
+MAX_LAP_SAMPLES = 2_000_000
+
+
+def lap_samples_problem(period: float, tau: float) -> str:
+    """Why a lap of ``period`` [s] is too long to check at ``tau`` [s] ('' when it is not),
+    said before anything is sampled."""
+    if period / tau <= MAX_LAP_SAMPLES:
+        return ''
+    return (f'one lap of x_d takes {period:.4g} s, {period / tau:.3g} sample times of '
+            f'{tau:g} s; the checks sample a lap every tau and take at most '
+            f'{MAX_LAP_SAMPLES:.0e}: shorten the path, or raise the speed or the sample time')
+
+
 def plan_failures(scenario: Scenario, trajectory: Trajectory) -> str:
     """What fails of ``scenario`` on a plan made while the leader runs ('' when nothing): the
-    conditions and the slots, as check_formation names them."""
+    conditions and the slots, as check_formation names them; a plan too long to check."""
+    too_long = lap_samples_problem(trajectory.period, scenario.controller.sample_time)
+    if too_long:
+        return too_long
     report = check_scenario(scenario, trajectory)
     failed = [c.equation for c in report.conditions if not c.holds]
     failed += [f'slot {s.name}' for s in report.slots if not s.ok]
