@@ -10,12 +10,18 @@ import sys
 from pathlib import Path
 from typing import List
 
-from formation_control.core.config.errors import ParameterError
-from formation_control.core.config.parser import load_scenario
+from formation_control.core.config.errors import ParameterError, shortened
+from formation_control.cli.common import parse_override
+from formation_control.core.config import strict_yaml
+from formation_control.core.config.parser import (SCHEMA_BY_NAME, as_rcl_reads, load_scenario,
+                                                  read_params_file, scenario_from_parameters)
+from formation_control.core.config.scenario import Scenario
+from formation_control.core.config.schema import checked
 from formation_control.runs import domain_lease, netns, verdict
 from formation_control.runs.plan import default_out, hint, plan_launches, run_info, RunPlan
 from formation_control.runs.progress import progress_line
-from formation_control.runs.request import (parse, PROG, RequestError, positive_seconds,
+from formation_control.runs.request import (parse, PROG, RequestError, RunRequest,
+                                            positive_seconds,
                                             wall_timeout)
 from formation_control.runs.shell import assignments, plan_variables
 
@@ -51,6 +57,46 @@ def _prepare_out(plan: RunPlan, force: bool) -> None:
     (out / 'logs').mkdir(parents=True, exist_ok=True)
 
 
+def checked_scenario(request: RunRequest) -> Scenario:
+    """The scenario the nodes will run, validated as they will validate it: the config with
+    the scenario parameters of ``-p`` and the ``--duration``, and every node option of ``-p``
+    against the option's own rules (a value some node would refuse: exit 2 before anything
+    starts, not a node that dies after every other one started)."""
+    try:
+        params = read_params_file(request.config)
+        for text in request.overrides:
+            name, _, value = text.partition(':=')
+            if name in SCHEMA_BY_NAME:
+                params.update(parse_override(text))
+                continue
+            try:
+                _check_node_option(name, value)
+            except ParameterError as exc:
+                raise RequestError(f'{PROG}: -p {shortened(text)}: {exc.rule}') from None
+        if request.duration is not None:
+            params['duration'] = request.duration
+        return scenario_from_parameters(params)
+    except ParameterError as exc:
+        raise RequestError(f'{PROG}: invalid config: {exc}') from None
+
+
+def _check_node_option(name: str, text: str) -> None:
+    """``-p NAME:=VALUE`` of a node option: VALUE read as ros2 run reads it, and checked by
+    every table that declares NAME (ParameterError naming the option and the rule)."""
+    from formation_control.nodes.option_tables import TABLES
+    from formation_control.nodes.plumbing.shared_options import PROCESS
+    if not text.strip():
+        raise ParameterError(name, text, 'has no value: give one (NAME:=VALUE)')
+    try:
+        value = as_rcl_reads(strict_yaml.load(text))
+    except strict_yaml.YamlRefused as exc:
+        raise ParameterError(name, text, f'is not a valid value ({exc})') from None
+    for options in list(TABLES.values()) + [PROCESS]:
+        for option in options:
+            if option.name == name:
+                checked(option, value)
+
+
 def plan(argv: List[str]) -> int:
     """``plan [--check] ROOT ARGS...``: check the arguments and the config; without
     ``--check`` also make the output folder, write run.json and print the plan."""
@@ -58,10 +104,7 @@ def plan(argv: List[str]) -> int:
     root, args = Path(argv[int(check)]), argv[int(check) + 1:]
     try:
         request = parse(args, root)
-        try:
-            scenario = load_scenario(request.config)
-        except ParameterError as exc:
-            raise RequestError(f'{PROG}: invalid config: {exc}') from None
+        scenario = checked_scenario(request)
         duration_text = request.duration_text or str(scenario.duration)
         duration = request.duration if request.duration is not None else scenario.duration
         stamp = datetime.datetime.now().strftime('%Y%m%d-%H%M%S')

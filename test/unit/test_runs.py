@@ -230,3 +230,35 @@ def test_no_plots_reaches_analyze(tmp_path, monkeypatch):
     monkeypatch.setattr(verdict, 'finish', verdict.report_verdict)
     commands.finish([str(tmp_path), '1', 'robot1', '1', '2', '0'])
     assert calls and calls[0][-1] == '--no-plots'
+
+
+@pytest.mark.parametrize('args, words', [
+    (['-p', 'controller.eta_v:=nan'], 'controller.eta_v'),
+    (['--duration', '1e12'], 'duration'),
+    (['-p', 'markers_every:=-5'], 'markers_every:=-5: must be in [0, 100000]'),
+    (['-p', 'time_mode:=warp'], 'must be one of realtime, lockstep'),
+    (['-p', 'qos_deadline:='], 'has no value'),
+    (['-p', 'safety.enabled:='], 'has no value'),
+])
+def test_the_run_plan_refuses_what_a_node_would_refuse(args, words):
+    """run_formation.sh validates the config with its -p and --duration, and every node
+    option, as the nodes will, before anything starts: exit 2, one line."""
+    import subprocess
+    import sys
+    root = Path(__file__).resolve().parents[2]
+    proc = subprocess.run([sys.executable, '-m', 'formation_control.runs', 'plan', '--check',
+                           str(root), *args], capture_output=True, text=True, timeout=60,
+                          cwd=root)
+    assert proc.returncode == 2, proc.stderr
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and words in lines[0], lines
+
+
+def test_the_run_plan_takes_every_number_form_a_config_takes():
+    import subprocess
+    import sys
+    root = Path(__file__).resolve().parents[2]
+    proc = subprocess.run([sys.executable, '-m', 'formation_control.runs', 'plan', '--check',
+                           str(root), '-p', 'controller.eta_v:=1e1', '-p', 'qos_deadline:=0.0'],
+                          capture_output=True, text=True, timeout=60, cwd=root)
+    assert proc.returncode == 0, proc.stderr
