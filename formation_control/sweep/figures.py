@@ -68,19 +68,22 @@ def figure_rearmed(rows: Sequence[SweepRow]) -> Figure:
     """Per scenario where the re-armed promise was decided: the largest D after T_D_rearmed
     over b_D of the same robot, against T_D_rearmed [s]."""
     fig, ax = plt.subplots(figsize=(6.4, 5.2))
+    lowest, highest = 1.0, 1.0
     for verdict, colour in COLOURS.items():
         ms = [m for m in _measured(rows, verdict) if m.D_rearmed_held
               and math.isfinite(m.D_rearmed_ratio) and math.isfinite(m.T_D_rearmed)]
         if ms:
             held = sum(m.D_rearmed_held == 'yes' for m in ms)
-            ax.scatter([m.T_D_rearmed for m in ms], [m.D_rearmed_ratio for m in ms], s=10,
-                       color=colour, alpha=0.6,
-                       label=f'{verdict}: {held} of {len(ms)} held')
-    ax.axhline(1.0, color='black', lw=0.8, label='D = b_D')
+            ratios = [m.D_rearmed_ratio for m in ms]
+            lowest, highest = min([lowest] + ratios), max([highest] + ratios)
+            ax.scatter([m.T_D_rearmed for m in ms], ratios, s=8, color=colour, alpha=0.5,
+                       label=f'{verdict}: held in {held} of {len(ms)} decided')
+    ax.axhline(1.0, color='black', lw=1.2, ls='--', label='D = b_D (above it: broken)')
     ax.set_xlabel('T_D_rearmed = t_x + T(D(t_x)), largest over the robots [s]')
     ax.set_ylabel('largest D after T_D_rearmed / b_D of the same robot')
     ax.set_title('The settle promise re-armed after the last instant outside (5)')
-    ax.set_ylim(bottom=0.0)
+    span = max(highest - lowest, 0.05)
+    ax.set_ylim(max(0.0, lowest - 0.1 * span), highest + 0.15 * span)
     ax.grid(alpha=0.3)
     if ax.get_legend_handles_labels()[0]:
         ax.legend(fontsize=8, loc='lower right')
