@@ -174,9 +174,14 @@ def _slow_offline(analysis: Analysis, context: ReportContext) -> List[str]:
             if m.max_position_deviation_from_offline is not None]
     far = (f'it was up to {max(gaps):.3g} m from the offline simulation' if gaps
            else 'no offline comparison was made')
-    return [f'**A slow run**: {context.slow}. Each robot integrated over the time that really '
-            f'passed, so {far}; the offline simulator steps every tau, and the rate explains '
-            'the difference (the same config in lockstep equals offline to 1e-9 m).', '']
+    from formation_control.analysis.provenance import robot_rates
+    rates = robot_rates(analysis.bag)
+    each = ', '.join(f'{name} {rates[name]:.1f}' for name in
+                     [n for n in [LEADER] + analysis.followers if n in rates])
+    return [f'**A slow run**: {context.slow}. Odometry per robot [Hz]: {each}. Each robot '
+            f'integrated over the time that really passed, so {far}; the offline simulator '
+            'steps every tau, and the rate explains the difference (the same config in '
+            'lockstep equals offline to 1e-9 m).', '']
 
 
 def _promises(context: ReportContext) -> List[str]:

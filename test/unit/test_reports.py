@@ -197,6 +197,7 @@ def test_a_slow_run_of_its_own_config_is_a_finding_not_a_mismatch(tmp_path, give
     assert finding in proc.stderr
     report = (tmp_path / 'r' / 'report.md').read_text()
     assert finding in report and '**A slow run**' in report
+    assert 'Odometry per robot [Hz]: leader 50.0, robot1 50.0' in report
     assert 'the rate explains the difference' in report
 
 
