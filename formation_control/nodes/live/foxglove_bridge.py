@@ -180,7 +180,9 @@ class FoxgloveBridge(Node):
         if key == publishers:
             return
         qos = matching_qos(infos, 100)
-        if (qos.durability, qos.reliability) == policies:
+        if not infos or (qos.durability, qos.reliability) == policies:
+            # the same QoS, or nobody left to match: the subscription (and what a latched
+            # topic kept, for a client that comes after the run) stays
             self.subscribed[topic] = (subscription, policies, key)
             return
         self.destroy_subscription(subscription)
