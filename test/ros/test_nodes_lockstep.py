@@ -209,3 +209,27 @@ def test_lockstep_with_the_clip_equals_simulate_with_it_and_keeps_w_max(ctx, roo
         assert live['T_D_rearmed'] == pytest.approx(settle, abs=1e-6), name
         last = offline.stats_of(i)['last_step_outside_5']
         assert live['last_outside_5'] == (None if last < 0 else pytest.approx(last * 0.01))
+    # and as an implementation of the clipped law written apart from the package's
+    import numpy as np
+    from independent_sim import Batch, run
+    sc = scenario
+    poses0 = np.array([[list(sc.leader_initial_pose)] + [list(p) for p in
+                                                          sc.formation.initial_poses]])
+    slots = np.array([[(0.0, 0.0)] + [(s.radius, s.angle) for s in sc.formation.slots]])
+
+    def one(value):
+        return np.array([value], dtype=float)
+    batch = Batch(poses0, slots[:, :, 0], slots[:, :, 1], np.array([sc.trajectory.center]),
+                  np.array([[sc.trajectory.radius] * 2]), one(sc.trajectory.period),
+                  one(sc.robot.wheel_radius), one(sc.robot.wheel_base),
+                  one(sc.robot.max_wheel_speed), one(sc.robot.v_max), one(sc.robot.omega_max),
+                  one(sc.controller.eta_v), one(sc.controller.eta_omega),
+                  one(sc.controller.omega_margin))
+    other = run(batch, 0.01, steps, clip=True)
+    lx, ly, lth = poses[('leader', steps)]
+    for i, (name, slot) in enumerate(zip(sc.follower_names, sc.formation.slots), start=1):
+        x, y, _ = poses[(name, steps)]
+        gx = lx + slot.radius * math.cos(lth + slot.angle)
+        gy = ly + slot.radius * math.sin(lth + slot.angle)
+        assert math.hypot(gx - x, gy - y) == pytest.approx(other['final_D'][0, i], abs=1e-6)
+    assert other['violations'][0] == 0
