@@ -187,9 +187,10 @@ def main(argv: Optional[List[str]] = None) -> int:
     else:
         passed = [r.measured for r in rows if r.verdicts.overall == PASS and r.measured]
         decided = sum(1 for m in passed if m.D_bound_held)
+        rearmed = sum(1 for m in passed if m.D_rearmed_held)
         print(f'{PROG}: no counterexample: the {len(passed)} scenarios that pass every '
               f'condition kept w_max, and b_D where it was decided within the duration '
-              f'({decided} of them)')
+              f'(after T_D: {decided} of them; after T_D_rearmed: {rearmed})')
     if verdicts[INVALID] == len(rows):
         reason = Counter(r.reason for r in rows).most_common(1)[0][0]
         fail(PROG, f'every sample was refused, e.g. {reason}', EXIT_BAD_INPUT)
