@@ -42,6 +42,15 @@ def write_csv(result: SimResult, path: Path) -> int:
     return int(rows * robots)
 
 
+def _rearmed(name: str, s: Dict[str, Any]) -> str:
+    """One robot's re-armed promise in a few words."""
+    settle, held = s.get('T_D_rearmed'), s.get('D_rearmed_held')
+    if settle is None:
+        return f'{name} never (b_D out of reach)'
+    what = {'yes': 'held', 'no': 'BROKEN'}.get(held or '', 'not reached in the run')
+    return f'{name} from {settle:.2f} s: {what}'
+
+
 def main(argv: Optional[List[str]] = None) -> int:
     parser = argparse.ArgumentParser(prog='simulate', description=__doc__.split('\n\n')[0])
     parser.add_argument('config', help='ROS 2 params file (config/*.yaml)')
@@ -85,6 +94,9 @@ def main(argv: Optional[List[str]] = None) -> int:
                   f'max |omega_cmd| = {s["max_abs_omega_cmd"]:.3f} rad/s')
     else:
         print('simulate: no robot exceeds w_max')
+    print(f'simulate: law: {scenario.controller.law()}')
+    print('simulate: D <= b_D re-armed (from the last instant outside (5)): '
+          + ', '.join(_rearmed(name, s) for name, s in summary['robots'].items()))
     if separation is not None:
         print(f'simulate: {separation.line()}'
               + (' (collision avoidance on)' if result.safety_enabled else ''))
