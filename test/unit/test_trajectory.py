@@ -86,3 +86,26 @@ def test_waypoints_need_three_distinct_points():
 def test_unknown_type_refused():
     with pytest.raises(ParameterError, match='trajectory.type.*one of'):
         TrajectoryParams('spiral')
+
+
+def test_the_closed_spline_solves_its_cyclic_system_in_linear_time():
+    """The same second derivatives as a dense solve, for 3 to 500 knots; 10 000 in a fraction
+    of a second (the dense solve of 1e4 x 1e4 took 1.6 GB)."""
+    import time
+    from formation_control.core.reference.trajectory import cyclic_tridiagonal
+    rng = np.random.default_rng(3)
+    for n in (3, 4, 17, 500):
+        h = rng.uniform(0.1, 3.0, n)
+        before = np.roll(h, 1)
+        rhs = rng.normal(size=n)
+        dense = np.zeros((n, n))
+        for i in range(n):
+            dense[i, (i - 1) % n] += before[i]
+            dense[i, i] += 2.0 * (before[i] + h[i])
+            dense[i, (i + 1) % n] += h[i]
+        assert_allclose(cyclic_tridiagonal(before, 2.0 * (before + h), h, rhs),
+                        np.linalg.solve(dense, rhs), rtol=0, atol=1e-12)
+    h = rng.uniform(0.1, 3.0, 10_000)
+    start = time.process_time()
+    cyclic_tridiagonal(np.roll(h, 1), 2.0 * (np.roll(h, 1) + h), h, rng.normal(size=h.size))
+    assert time.process_time() - start < 1.0

@@ -115,6 +115,45 @@ class Lemniscate(Trajectory):
                 -4.0 * self.semi_y * w * w * np.sin(2.0 * phase))
 
 
+def _thomas(lower: NDArray[np.float64], diagonal: NDArray[np.float64],
+            upper: NDArray[np.float64], rhs: NDArray[np.float64]) -> NDArray[np.float64]:
+    """x of the tridiagonal system lower[i] x[i-1] + diagonal[i] x[i] + upper[i] x[i+1] =
+    rhs[i] (lower[0], upper[-1] unused), in O(n)."""
+    n = rhs.size
+    c = np.empty(n)
+    d = np.empty(n)
+    c[0] = upper[0] / diagonal[0]
+    d[0] = rhs[0] / diagonal[0]
+    for i in range(1, n):
+        denominator = diagonal[i] - lower[i] * c[i - 1]
+        c[i] = upper[i] / denominator if i < n - 1 else 0.0
+        d[i] = (rhs[i] - lower[i] * d[i - 1]) / denominator
+    x = np.empty(n)
+    x[-1] = d[-1]
+    for i in range(n - 2, -1, -1):
+        x[i] = d[i] - c[i] * x[i + 1]
+    return x
+
+
+def cyclic_tridiagonal(lower: NDArray[np.float64], diagonal: NDArray[np.float64],
+                       upper: NDArray[np.float64], rhs: NDArray[np.float64]
+                       ) -> NDArray[np.float64]:
+    """x of the cyclic tridiagonal system lower[i] x[i-1] + diagonal[i] x[i] + upper[i]
+    x[i+1] = rhs[i], indices mod n (n >= 3), in O(n) by Sherman-Morrison: a closed spline
+    through 10 000 waypoints was a dense 1e4 x 1e4 solve (1.6 GB)."""
+    n = rhs.size
+    gamma = -diagonal[0]
+    modified = np.array(diagonal, dtype=float)
+    modified[0] -= gamma
+    modified[-1] -= lower[0] * upper[-1] / gamma
+    x = _thomas(lower, modified, upper, rhs)
+    u = np.zeros(n)
+    u[0], u[-1] = gamma, upper[-1]
+    z = _thomas(lower, modified, upper, u)
+    factor = (x[0] + lower[0] * x[-1] / gamma) / (1.0 + z[0] + lower[0] * z[-1] / gamma)
+    return np.asarray(x - factor * z, dtype=np.float64)
+
+
 class WaypointSpline(Trajectory):
     """Closed C2 cubic spline through waypoints [m], traversed at constant speed [m/s].
 
@@ -150,18 +189,10 @@ class WaypointSpline(Trajectory):
 
     def _periodic_second_derivative(self, values: NDArray[np.float64]) -> NDArray[np.float64]:
         """Second derivatives M_i at the knots of the periodic cubic spline (cyclic system)."""
-        n = len(values)
         h = self.h
         h_prev = np.roll(h, 1)
-        matrix = np.zeros((n, n))
-        rhs = np.zeros(n)
-        for i in range(n):
-            matrix[i, (i - 1) % n] += h_prev[i]
-            matrix[i, i] += 2.0 * (h_prev[i] + h[i])
-            matrix[i, (i + 1) % n] += h[i]
-            rhs[i] = 6.0 * ((values[(i + 1) % n] - values[i]) / h[i]
-                            - (values[i] - values[(i - 1) % n]) / h_prev[i])
-        return np.asarray(np.linalg.solve(matrix, rhs), dtype=np.float64)
+        rhs = 6.0 * ((np.roll(values, -1) - values) / h - (values - np.roll(values, 1)) / h_prev)
+        return cyclic_tridiagonal(h_prev, 2.0 * (h_prev + h), h, rhs)
 
     def _eval(self, u: NDArray[np.float64], order: int) -> Vec:
         """Spline (order 0), first or second derivative w.r.t. u at chord parameters u."""
