@@ -189,8 +189,9 @@ def plan_lines(scenario: Scenario) -> List[str]:
 
 
 class SlotSpacing(NamedTuple):
-    """Every slot pair's distance [m], closest first; the distance the bodies need (or, with
-    safety on, the barrier: 2 (r + l)) [m]; whether a pair closer than that fails the check."""
+    """The closest slot pair and every pair closer than the distance the bodies need (or,
+    with safety on, the barrier: 2 (r + l)) [m], closest first, with that distance; whether a
+    pair closer than it fails the check."""
 
     pairs: List[Tuple[str, str, float]]
     need: float
@@ -209,7 +210,7 @@ def slot_spacing_of(scenario: Scenario) -> SlotSpacing:
     if formation is None or len(formation.slots) < 2:
         return SlotSpacing([], need, barrier.enabled)
     return SlotSpacing(slot_spacing([slot.offset for slot in formation.slots],
-                                    formation.followers), need, barrier.enabled)
+                                    formation.followers, need), need, barrier.enabled)
 
 
 def render_spacing(spacing: SlotSpacing) -> Tuple[List[str], List[str]]:
@@ -226,11 +227,19 @@ def render_spacing(spacing: SlotSpacing) -> Tuple[List[str], List[str]]:
         lines.append(f'  PASS closest slots {a} and {b}: {d:.4g} m')
         return lines, []
     verdict = 'FAIL' if fails else 'WARN'
-    for a, b, d in close:
+    for a, b, d in close[:SHOWN_PAIRS]:
         lines.append(f'  {verdict} slots of {a} and {b} are {d:.4g} m apart, closer than '
                      f'{need:.4g} m' + (': the filter keeps the robots from reaching them'
                                         if fails else ': the robots would touch'))
+    if len(close) > SHOWN_PAIRS:
+        lines.append(f'  {verdict} ... and {len(close) - SHOWN_PAIRS} more pairs closer than '
+                     f'{need:.4g} m (--json lists the first {JSON_PAIRS})')
     return lines, ([f'slot spacing ({len(close)} pair(s))'] if fails else [])
+
+
+#: Close slot pairs named in the text (the closest first) and in --json.
+SHOWN_PAIRS = 20
+JSON_PAIRS = 1000
 
 
 def scenario_period(report: FeasibilityReport, _slot: object) -> float:
@@ -280,8 +289,9 @@ def main(argv: Optional[List[str]] = None) -> int:
         out['slot_spacing'] = {'required': spacing.need,
                                'safety_enabled': scenario.barrier.enabled,
                                'fails': bool(spacing.close) and spacing.fails,
+                               'too_close_count': len(spacing.close),
                                'too_close': [{'pair': [a, b], 'distance': d}
-                                             for a, b, d in spacing.close]}
+                                             for a, b, d in spacing.close[:JSON_PAIRS]]}
         print(json.dumps(out, indent=2))
     else:
         print(render(scenario, report, args.config, spacing))

@@ -41,26 +41,76 @@ class _StrictLoader(yaml.SafeLoader):
 
     def construct_mapping(self, node: MappingNode,
                           deep: bool = False) -> Dict[Hashable, Any]:
-        if isinstance(node, MappingNode):
-            seen: Dict[Any, int] = {}
-            for key_node, _ in node.value:
-                key = self.construct_object(key_node, deep=True)
-                try:
-                    first = seen.get(key)
-                except TypeError:          # an unhashable key: the base class says so
-                    break
-                line = key_node.start_mark.line + 1
-                if first is not None:
-                    raise YamlRefused(f'key {key!r} is given twice in one mapping, on line '
-                                      f'{first} and on line {line}')
-                seen[key] = line
-        return super().construct_mapping(node, deep=deep)
+        return _unique_keys(self, node, deep)
+
+
+def _unique_keys(loader: Any, node: MappingNode, deep: bool) -> Dict[Hashable, Any]:
+    """The safe constructor's mapping of ``node``, refusing a key given twice (both lines
+    named)."""
+    seen: Dict[Any, int] = {}
+    for key_node, _ in node.value:
+        key = loader.construct_object(key_node, deep=True)
+        try:
+            first = seen.get(key)
+        except TypeError:              # an unhashable key: the base class says so
+            break
+        line = key_node.start_mark.line + 1
+        if first is not None:
+            raise YamlRefused(f'key {key!r} is given twice in one mapping, on line {first} '
+                              f'and on line {line}')
+        seen[key] = line
+    result: Dict[Hashable, Any] = yaml.constructor.SafeConstructor.construct_mapping(
+        loader, node, deep=deep)
+    return result
+
+
+_FastBase: Any = getattr(yaml, 'CSafeLoader', None)
+
+
+def _check_graph(root: Any) -> None:
+    """The composed node graph of a document (libyaml's): an alias is a node reached twice,
+    refused; and so is nesting deeper than MAX_NESTING."""
+    seen = set()
+    stack = [(root, 0)]
+    while stack:
+        node, depth = stack.pop()
+        if id(node) in seen:
+            raise YamlRefused(f'line {node.start_mark.line + 1}: an alias: anchors and aliases '
+                              'are not accepted')
+        seen.add(id(node))
+        if depth > MAX_NESTING:
+            raise YamlRefused(f'line {node.start_mark.line + 1}: nested deeper than '
+                              f'{MAX_NESTING} levels')
+        if isinstance(node, yaml.SequenceNode):
+            stack.extend((child, depth + 1) for child in node.value)
+        elif isinstance(node, yaml.MappingNode):
+            for key, value in node.value:
+                stack.extend(((key, depth + 1), (value, depth + 1)))
+
+
+if _FastBase is not None:
+    class _FastStrictLoader(_FastBase):  # type: ignore[misc]
+        """libyaml's safe loader (10x the pure one: a config of 10 000 followers), the same
+        refusals: the composed graph is checked before anything is constructed, and the
+        keys of every mapping as it is constructed."""
+
+        def get_single_data(self) -> Any:
+            node = self.get_single_node()
+            if node is None:
+                return None
+            _check_graph(node)
+            return self.construct_document(node)
+
+        def construct_mapping(self, node: MappingNode,
+                              deep: bool = False) -> Dict[Hashable, Any]:
+            return _unique_keys(self, node, deep)
 
 
 def load(text: str) -> Any:
     """The document of ``text``, or :class:`YamlRefused` saying what and where."""
+    loader = _FastStrictLoader if _FastBase is not None else _StrictLoader
     try:
-        return yaml.load(text, Loader=_StrictLoader)  # noqa: S506 (a SafeLoader)
+        return yaml.load(text, Loader=loader)  # noqa: S506 (a safe loader)
     except YamlRefused:
         raise
     except RecursionError:

@@ -250,10 +250,36 @@ class SeparationMonitor:
         return SeparationReport(self.contact, tuple(pairs))
 
 
-def slot_spacing(offsets: Sequence[Tuple[float, float]],
-                 names: Sequence[str]) -> List[Tuple[str, str, float]]:
-    """Distance [m] between every pair of slots (offsets in the leader frame), closest first."""
-    out = [(names[i], names[j], math.hypot(offsets[i][0] - offsets[j][0],
-                                           offsets[i][1] - offsets[j][1]))
-           for i, j in combinations(range(len(names)), 2)]
-    return sorted(out, key=lambda item: item[2])
+def slot_spacing(offsets: Sequence[Tuple[float, float]], names: Sequence[str],
+                 within: float = math.inf) -> List[Tuple[str, str, float]]:
+    """The closest pair of slots (offsets in the leader frame) and every pair closer than
+    ``within`` [m], closest first, with their distances [m] (every pair when ``within`` is
+    inf). A sweep along x: each slot is compared only with those less than the distance
+    sought to its right, so 10 000 slots are not 5e7 pairs."""
+    count = len(names)
+    if count < 2:
+        return []
+    if not math.isfinite(within):
+        out = [(names[i], names[j], math.hypot(offsets[i][0] - offsets[j][0],
+                                               offsets[i][1] - offsets[j][1]))
+               for i, j in combinations(range(count), 2)]
+        return sorted(out, key=lambda item: item[2])
+    order = sorted(range(count), key=lambda i: offsets[i][0])
+    best: Tuple[float, int, int] = (math.inf, -1, -1)
+    close: List[Tuple[str, str, float]] = []
+    for a, i in enumerate(order):
+        xi, yi = offsets[i]
+        for j in order[a + 1:]:
+            dx = offsets[j][0] - xi
+            if dx >= max(within, best[0]):
+                break
+            d = math.hypot(dx, offsets[j][1] - yi)
+            first, second = (i, j) if i < j else (j, i)
+            if d < within:
+                close.append((names[first], names[second], d))
+            if d < best[0]:
+                best = (d, first, second)
+    out = sorted(close, key=lambda item: item[2])
+    if best[1] >= 0 and not any(d == best[0] for _, _, d in out):
+        out.insert(0, (names[best[1]], names[best[2]], best[0]))
+    return out
