@@ -322,12 +322,19 @@ def analyze_bag(bag: Bag, scenario: Optional[Scenario] = None,
                         w_max_source=w_max_source)
     analysis.robots = {n: robots[n] for n in [LEADER] + analysis.followers if n in robots}
     contact = scenario.barrier.separation if scenario is not None else math.nan
+    if len(analysis.followers) > MAX_PAIRWISE_FOLLOWERS:
+        return analysis                   # pairwise separation: said by analyze
     samples = follower_positions(bag, analysis.followers, tau)
     if samples is not None:
         t, x, y, names = samples
         analysis.separation = separation_report(t - t0, x, y, names, contact)
         analysis.separation_samples = (t - t0, x, y, names)
     return analysis
+
+
+#: Most followers whose pairwise separation a bag's analysis works out (19 900 pairs; 3 000
+#: robots would be 4.5e6 pairs, hours); beyond it the separation is left out and said.
+MAX_PAIRWISE_FOLLOWERS = 200
 
 
 def follower_positions(bag: Bag, names: List[str], tau: float) -> Optional[Any]:

@@ -109,6 +109,7 @@ def main(argv: Optional[List[str]] = None) -> int:
         analysis = analyze_bag(bag, scenario, compare_offline=not args.no_offline)
     except ParameterError as exc:
         fail(PROG, str(exc))
+    _pairwise(analysis, context.warnings)
     if scenario is not None:
         from formation_control.core.reference.feasibility import check_scenario
         context.feasibility = check_scenario(scenario)
@@ -155,6 +156,15 @@ def _arguments(argv: Optional[List[str]]) -> argparse.Namespace:
         parser.error('--baseline with --no-offline needs --settle (the default settle time '
                      'comes from the offline simulation)')
     return args
+
+
+def _pairwise(analysis: 'Analysis', warnings: List[str]) -> None:
+    """A warning when the bag has too many followers for the pairwise separation."""
+    from formation_control.analysis.metrics import MAX_PAIRWISE_FOLLOWERS
+    if len(analysis.followers) > MAX_PAIRWISE_FOLLOWERS:
+        warnings.append(f'{len(analysis.followers)} followers: the separation of every pair '
+                        f'is left out (at most {MAX_PAIRWISE_FOLLOWERS} followers)')
+        print(f'{PROG}: warning: {warnings[-1]}', file=sys.stderr)
 
 
 def _slow(bag: 'Bag', scenario: Optional['Scenario']) -> str:

@@ -213,8 +213,8 @@ def test_lockstep_with_the_clip_equals_simulate_with_it_and_keeps_w_max(ctx, roo
     import numpy as np
     from independent_sim import Batch, run
     sc = scenario
-    poses0 = np.array([[list(sc.leader_initial_pose)] + [list(p) for p in
-                                                          sc.formation.initial_poses]])
+    starts = [list(p) for p in sc.formation.initial_poses]
+    poses0 = np.array([[list(sc.leader_initial_pose)] + starts])
     slots = np.array([[(0.0, 0.0)] + [(s.radius, s.angle) for s in sc.formation.slots]])
 
     def one(value):

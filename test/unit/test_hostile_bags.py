@@ -249,3 +249,24 @@ def test_a_chunk_that_decompresses_to_gigabytes_is_refused_before_it_does(tmp_pa
     assert time.process_time() - start < 1.0
     assert raw.messages == [] and raw.truncated
     assert 'uncompressed refused' in raw.reason
+
+
+def test_a_bag_of_many_robots_is_answered_without_the_pairwise_separation(tmp_path):
+    """More robots than MAX_PAIRWISE_FOLLOWERS (3 000 were 4.5e6 pairs, hours): the analysis
+    leaves the pairwise separation out and says so."""
+    import time
+    path = tmp_path / 'many'
+    writer = BagWriter(path, compression='none', chunk_size=1 << 22)
+    robots = 300
+    for k in range(robots):
+        writer.add_topic(f'/r{k}/odom', 'nav_msgs/msg/Odometry')
+    for step in range(3):
+        for k in range(robots):
+            t = step * 10_000_000
+            writer.write(f'/r{k}/odom', t, odometry_cdr(t, x=float(k), y=0.0))
+    writer.close()
+    start = time.process_time()
+    proc = analyze(path, '--out', tmp_path / 'r')
+    assert proc.returncode == 0, proc.stderr
+    assert '300 followers: the separation of every pair is left out' in proc.stderr
+    assert time.process_time() - start < 30.0
