@@ -168,3 +168,19 @@ def test_odometry_joins_the_tree_unless_tf_says_otherwise():
     assert tf.edges['fixed'].static and tf.edges['fixed'].values == [IDENTITY]
     tf.add_odometry('', 'nameless', S, 0.0, 0.0, 0.0)
     assert 'nameless' not in tf.edges
+
+
+def test_a_chain_of_100_000_frames_is_bounded_not_walked_quadratically():
+    """A 1e5-frame chain on /tf: every edge walked the chain above it (5e9 steps). Depth and
+    size are bounded, what is refused is said, and it all takes under a second."""
+    import time
+    from formation_control.core.inputs.tf_buffer import MAX_DEPTH, MAX_FRAMES, Transform
+    buffer = TransformBuffer()
+    start = time.process_time()
+    problems = [buffer.add(f'f{k}', f'f{k + 1}', 0, Transform.planar(1.0, 0.0, 0.0))
+                for k in range(100_000)]
+    assert time.process_time() - start < 5.0
+    assert len(buffer.edges) == MAX_FRAMES
+    assert f'f{MAX_DEPTH} would hang {MAX_DEPTH} or more frames deep' in problems[MAX_DEPTH - 1]
+    assert any(p and 'holds 10000 frames already' in p for p in problems)
+    assert buffer.lookup('f0', 'f200', 0, 0).x == 200.0

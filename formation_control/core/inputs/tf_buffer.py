@@ -24,6 +24,11 @@ CACHE_NS = 10 * NS_PER_S
 
 #: Most samples a dynamic edge keeps (a publisher at 1 kHz fills 10 s).
 MAX_SAMPLES = 10_000
+#: Most frames a tree may hold, and the deepest chain of parents a frame may have (a robot's
+#: tree has tens and a depth under ten; a 1e5-frame chain made every new edge walk the whole
+#: chain: 5e9 steps).
+MAX_FRAMES = 10_000
+MAX_DEPTH = 256
 
 
 class TransformUnavailable(Exception):
@@ -179,8 +184,13 @@ class TransformBuffer:
             return 'a transform needs a parent and a child frame'
         if parent == child:
             return f'{child!r} cannot be its own parent'
-        if child in self._ancestors(parent):
+        if child not in self.edges and len(self.edges) >= MAX_FRAMES:
+            return f'the TF tree holds {MAX_FRAMES} frames already (at most {MAX_FRAMES})'
+        above = self._ancestors(parent)
+        if child in above:
             return f'{parent} -> {child} would close a loop'
+        if len(above) >= MAX_DEPTH:
+            return f'{child} would hang {MAX_DEPTH} or more frames deep (at most {MAX_DEPTH})'
         edge = self.edges.get(child)
         if edge is None or edge.parent != parent or edge.static != static:
             edge = self.edges[child] = Edge(parent, static)
@@ -222,7 +232,7 @@ class TransformBuffer:
     def _ancestors(self, frame: str) -> List[str]:
         """``frame`` and its parents up to the root of its tree."""
         chain = [frame]
-        while chain[-1] in self.edges and len(chain) <= len(self.edges):
+        while chain[-1] in self.edges and len(chain) <= min(len(self.edges), MAX_DEPTH):
             chain.append(self.edges[chain[-1]].parent)
         return chain
 
@@ -232,7 +242,8 @@ class TransformBuffer:
         sample. Raises :class:`TransformUnavailable` with the reason."""
         target, source = frame_name(target), frame_name(source)
         up_target, up_source = self._ancestors(target), self._ancestors(source)
-        common = next((f for f in up_source if f in up_target), None)
+        in_target = set(up_target)
+        common = next((f for f in up_source if f in in_target), None)
         if common is None:
             raise TransformUnavailable(
                 f'no chain of transforms from {target} to {source} on /tf or /tf_static '
