@@ -529,6 +529,10 @@ STAMP_MARGIN = 60.0
 #: A recorded pose farther than this [m] from the median of its five nearest samples in time
 #: is refused: no robot of the formation goes there and back between two samples.
 SPIKE_DISTANCE = 10.0
+#: ... and so is one farther from that median than this speed [m/s] covers over the five
+#: samples' time span (at least SPIKE_FLOOR [m]): a jump of 9 m in 0.04 s is no robot's.
+SPIKE_SPEED = 50.0
+SPIKE_FLOOR = 0.5
 
 
 def _header_problem(header: Any) -> Optional[str]:
@@ -683,13 +687,15 @@ class _Tracks:
         """Odometry columns without the poses farther than :data:`SPIKE_DISTANCE` from the
         median of their five nearest samples in time (a foreign pose among the robot's own:
         the robot cannot have gone there and come back)."""
-        x, y = columns[1], columns[2]
+        t, x, y = columns[0], columns[1], columns[2]
         if x.size < 5:
             return columns
         pad = np.pad(np.stack([x, y]), ((0, 0), (2, 2)), mode='edge')
         windows = np.lib.stride_tricks.sliding_window_view(pad, 5, axis=1)
         middle = np.median(windows, axis=2)
-        far = np.hypot(x - middle[0], y - middle[1]) > SPIKE_DISTANCE
+        times = np.lib.stride_tricks.sliding_window_view(np.pad(t, 2, mode='edge'), 5)
+        reach = np.clip(SPIKE_SPEED * (times[:, -1] - times[:, 0]), SPIKE_FLOOR, SPIKE_DISTANCE)
+        far = np.hypot(x - middle[0], y - middle[1]) > reach
         if far.any():
             self.refuse(topic, 'pose far from its neighbours in time', int(far.sum()))
             columns = [c[~far] for c in columns]

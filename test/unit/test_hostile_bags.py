@@ -7,6 +7,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from numpy.testing import assert_allclose
 from nav_msgs.msg import Odometry
 from rclpy.serialization import serialize_message
 
@@ -270,3 +271,17 @@ def test_a_bag_of_many_robots_is_answered_without_the_pairwise_separation(tmp_pa
     assert proc.returncode == 0, proc.stderr
     assert '300 followers: the separation of every pair is left out' in proc.stderr
     assert time.process_time() - start < 30.0
+
+
+def test_odometry_jumping_9_m_every_10th_message_is_refused_as_spikes(clean_bag, tmp_path):
+    """Under the 10 m spike distance, but 9 m in the 40 ms of five samples: no robot's."""
+    real = read_bag(clean_bag).robots['robot1']
+    extra = []
+    for k in range(5, real.t.size - 5, 10):
+        stamp = int(round(float(real.t[k]) * 1e9))
+        extra.append(('/robot1/odom', stamp - 1,
+                      odometry_cdr(stamp, x=float(real.x[k]) + 9.0, y=float(real.y[k]))))
+    bag = with_messages(clean_bag, tmp_path / 'bag', extra)
+    read = read_bag(bag)
+    assert read.refused['/robot1/odom'] == {'pose far from its neighbours in time': len(extra)}
+    assert_allclose(read.robots['robot1'].x, real.x)
