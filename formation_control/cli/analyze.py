@@ -82,11 +82,7 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: Optional[List[str]] = None) -> int:
     args = _arguments(argv)
     scenario = load_or_exit(PROG, args.config) if args.config else None
-    out = Path(args.out) if args.out else Path(str(Path(args.bag)).rstrip('/') + '_report')
-    why = path_problem(Path(args.bag))
-    if why is not None:
-        fail(PROG, f'{shortened(args.bag)}: {why}')
-    check_out_dir(PROG, out, ('summary.json', 'report.md'))
+    out = _checked_paths(args)
     # imported here so that --help stays fast
     from formation_control.analysis.metrics import analyze_bag
     from formation_control.analysis.provenance import config_mismatch, run_description
@@ -156,6 +152,16 @@ def _arguments(argv: Optional[List[str]]) -> argparse.Namespace:
         parser.error('--baseline with --no-offline needs --settle (the default settle time '
                      'comes from the offline simulation)')
     return args
+
+
+def _checked_paths(args: argparse.Namespace) -> Path:
+    """The output directory, the bag's and the output's paths checked before any work."""
+    out = Path(args.out) if args.out else Path(str(Path(args.bag)).rstrip('/') + '_report')
+    why = path_problem(Path(args.bag))
+    if why is not None:
+        fail(PROG, f'{shortened(args.bag)}: {why}')
+    check_out_dir(PROG, out, ('summary.json', 'report.md'))
+    return out
 
 
 def _pairwise(analysis: 'Analysis', warnings: List[str]) -> None:
