@@ -125,7 +125,10 @@ def start_mismatch(bag: Bag, scenario: Scenario) -> Optional[str]:
     """The first robot whose first recorded odometry is not where the config starts it
     (``formation.initial_poses``, ``leader.initial_pose``: a config with the followers in
     another order, another formation or other starts), as a sentence; None when each is.
-    A robot recorded from after t = 0 may have moved up to v_max per second since."""
+    A robot recorded from after t = 0 may have moved up to v_max per second since. Only the
+    robots the package simulates are judged (their ``wheel_commands`` are in the bag, and
+    their odometry starts where the config puts them), and the virtual leader: a robot's own
+    odometry starts in its own odom frame, wherever that is."""
     starts: Dict[str, Tuple[float, ...]] = {}
     if scenario.formation is not None:
         starts.update(zip(scenario.formation.followers, scenario.formation.initial_poses))
@@ -136,7 +139,8 @@ def start_mismatch(bag: Bag, scenario: Scenario) -> Optional[str]:
     t0 = bag.reference_start if bag.reference_start is not None else min(firsts, default=0.0)
     for name, pose in starts.items():
         track = bag.robots.get(name)
-        if track is None or track.t.size == 0:
+        simulated = name == LEADER or f'/{name}/wheel_commands' in bag.topics
+        if track is None or track.t.size == 0 or not simulated:
             continue
         since = max(0.0, float(track.t[0]) - t0)
         allowed = START_TOLERANCE + scenario.robot.v_max * since

@@ -145,11 +145,21 @@ def test_an_existing_out_is_refused_unless_force(env, tmp_path):
 
 @pytest.mark.untimed
 def test_a_failed_node_makes_the_last_line_say_failed(env, tmp_path):
+    """A node that refuses at start what only it can judge (a robot_name that is no follower
+    of the config: the run plan checks an option's own rules, not the graph): exit 1, the last
+    line names it. A value no node takes (cmd_vel_timeout:=-1) is refused before anything
+    starts, exit 2."""
     proc = subprocess.run([str(SCRIPT), str(EX2), '--lockstep', '--duration', '1', '--out',
-                           str(tmp_path / 'run'), '-p', 'cmd_vel_timeout:=-1'], env=env,
+                           str(tmp_path / 'run'), '-p', 'robot_name:=ghost'], env=env,
                           capture_output=True, text=True, timeout=300)
-    assert proc.returncode == 1
+    assert proc.returncode == 1, proc.stdout + proc.stderr
     last = proc.stdout.strip().splitlines()[-1]
-    assert last.startswith('run_formation: FAILED (exit 1): robot')
-    assert 'cmd_vel_timeout' in proc.stderr
+    assert last.startswith('run_formation: FAILED (exit 1): robot'), last
+    assert 'ghost' in proc.stderr
     assert 'report in' not in proc.stdout
+    refused = subprocess.run([str(SCRIPT), str(EX2), '--lockstep', '--duration', '1', '--out',
+                              str(tmp_path / 'run2'), '-p', 'cmd_vel_timeout:=-1'], env=env,
+                             capture_output=True, text=True, timeout=120)
+    assert refused.returncode == 2 and not (tmp_path / 'run2').exists()
+    assert refused.stderr.strip() == ('run_formation.sh: -p cmd_vel_timeout:=-1: must be in '
+                                      '[0, 3600] s')
