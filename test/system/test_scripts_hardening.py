@@ -14,6 +14,7 @@ import pytest
 import rclpy
 import yaml
 
+from bag_helpers import topic_pairs
 from test_system import assert_bag_equals_offline, processes_with_domain
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -30,9 +31,17 @@ def env():
     return out
 
 
-def _named_config(tmp_path, names):
+#: Example 2's followers near their slots, headings that make the paper's law exceed w_max
+#: from t = 0.84 s: the checker's markers then draw violations too.
+NEAR_SLOT_STARTS = [9.939, 2.287, 0.933, 8.032, 0.861, -3.132, 8.735, -1.335, -1.169,
+                    10.931, -1.763, -0.18, 12.162, 0.667, 1.3]
+
+
+def _named_config(tmp_path, names, starts=None):
     tree = yaml.safe_load(EX2.read_text())
     tree['/**']['ros__parameters']['formation']['followers'] = names
+    if starts is not None:
+        tree['/**']['ros__parameters']['formation']['initial_poses'] = starts
     tree['/**']['ros__parameters']['trajectory']['center'] = [0, 0]      # integers: accepted
     path = tmp_path / 'named.yaml'
     path.write_text(yaml.safe_dump(tree, sort_keys=False))
@@ -77,8 +86,9 @@ def test_bad_config_ends_the_script_with_one_line(env, tmp_path):
 def test_two_runs_at_once_are_isolated_and_both_equal_the_offline_simulator(env, tmp_path):
     """Two shells, default settings, followers named their own way, output folders with a
     space, '#', '$' and quotes: each run takes a domain of its own and records exactly its
-    own formation."""
-    config = _named_config(tmp_path, ['r1', 'alpha', 'tb1', 'Bot_4', 'x5'])
+    own formation; and the two lockstep bags are the same, every topic's distinct (log time,
+    CDR bytes) pairs, /rosout and /diagnostics aside (markers with violations included)."""
+    config = _named_config(tmp_path, ['r1', 'alpha', 'tb1', 'Bot_4', 'x5'], NEAR_SLOT_STARTS)
     outs = [tmp_path / "run #1 $HOME 'a'", tmp_path / 'run "2" b']
     procs = [subprocess.Popen([str(SCRIPT), str(config), '--lockstep', '--duration', '4',
                                '--out', str(out), '--no-analyze'], env=env, stdout=subprocess.PIPE,
@@ -87,7 +97,7 @@ def test_two_runs_at_once_are_isolated_and_both_equal_the_offline_simulator(env,
     domains = []
     for proc, out, output in zip(procs, outs, outputs):
         assert proc.returncode == 0, output
-        assert 'checker: no w_max violation' in output, output
+        assert 'checker: w_max exceeded by' in output, output     # the paper's law, near D = 0
         line = next(x for x in output.splitlines() if 'ROS_DOMAIN_ID=' in x)
         domains.append(line.rsplit('ROS_DOMAIN_ID=', 1)[1].rstrip(')'))
         worst = assert_bag_equals_offline(out / 'bag', config, 4.0)
@@ -100,6 +110,11 @@ def test_two_runs_at_once_are_isolated_and_both_equal_the_offline_simulator(env,
         assert summary['foreign_publishers'] == []
         assert summary['robots']['Bot_4']['commands'] == 401
     assert domains[0] != domains[1]
+    first, second = (topic_pairs(out / 'bag') for out in outs)
+    assert set(first) == set(second) and '/formation/markers' in first
+    differ = {topic: len(first[topic] ^ second[topic]) for topic in first
+              if topic not in ('/rosout', '/diagnostics') and first[topic] != second[topic]}
+    assert not differ, differ
     for domain in domains:     # (the next run of another test may have the domain already)
         assert processes_with_domain(domain, mentioning=str(config)) == []
 
