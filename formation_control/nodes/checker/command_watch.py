@@ -33,13 +33,17 @@ class CommandJudge:
     def command(self, name: str, v: float, omega: float, stamp: Optional[int]) -> None:
         """A command on a robot's topic: the robot's own controller's when it answers one of
         the robot's states (see StateEcho), else another publisher's, counted apart. While no
-        state of the robot was heard (a robot whose odometry is elsewhere) every command is
-        taken as its own."""
+        state of the robot was heard, a command waits for one (EARLY_WAIT at most: a robot
+        whose odometry is elsewhere has every command taken as its own)."""
         watch = self.robots[name]
-        if stamp is None or watch.echo.newest < 0:
+        if stamp is None:
             self._judge(watch, v, omega, stamp, CommandOrigin.OWN)
             return
-        verdict = watch.echo.classify(stamp)
+        # before any state of the robot is heard, a command waits for one as an early one does
+        # (on a busy machine a foreign command came before the first state and was taken as
+        # the robot's); after EARLY_WAIT it is the robot's own
+        verdict = (CommandOrigin.EARLY if watch.echo.newest < 0
+                   else watch.echo.classify(stamp))
         if verdict is CommandOrigin.EARLY:
             if len(watch.early) >= EARLY_LIMIT:
                 self.settle_early(watch, watch.early[0][2])
