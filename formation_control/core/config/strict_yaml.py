@@ -20,30 +20,6 @@ class YamlRefused(ValueError):
     not YAML at all; the message names the place (line numbers from 1)."""
 
 
-class _StrictLoader(yaml.SafeLoader):
-    """PyYAML's safe loader that refuses aliases, duplicate keys and deep nesting."""
-
-    def compose_node(self, parent: Any, index: Any) -> Any:
-        if self.check_event(yaml.events.AliasEvent):
-            event = self.peek_event()  # type: ignore[no-untyped-call]
-            raise YamlRefused(f'line {event.start_mark.line + 1}: an alias (*{event.anchor}): '
-                              'anchors and aliases are not accepted')
-        depth = getattr(self, '_depth', 0)
-        if depth > MAX_NESTING:
-            event = self.peek_event()  # type: ignore[no-untyped-call]
-            raise YamlRefused(f'line {event.start_mark.line + 1}: nested deeper than '
-                              f'{MAX_NESTING} levels')
-        self._depth = depth + 1
-        try:
-            return super().compose_node(parent, index)
-        finally:
-            self._depth = depth
-
-    def construct_mapping(self, node: MappingNode,
-                          deep: bool = False) -> Dict[Hashable, Any]:
-        return _unique_keys(self, node, deep)
-
-
 def _unique_keys(loader: Any, node: MappingNode, deep: bool) -> Dict[Hashable, Any]:
     """The safe constructor's mapping of ``node``, refusing a key given twice (both lines
     named)."""
@@ -64,11 +40,8 @@ def _unique_keys(loader: Any, node: MappingNode, deep: bool) -> Dict[Hashable, A
     return result
 
 
-_FastBase: Any = getattr(yaml, 'CSafeLoader', None)
-
-
 def _check_graph(root: Any) -> None:
-    """The composed node graph of a document (libyaml's): an alias is a node reached twice,
+    """The composed node graph of a document: an alias is a node reached twice,
     refused; and so is nesting deeper than MAX_NESTING."""
     seen = set()
     stack = [(root, 0)]
@@ -88,29 +61,30 @@ def _check_graph(root: Any) -> None:
                 stack.extend(((key, depth + 1), (value, depth + 1)))
 
 
-if _FastBase is not None:
-    class _FastStrictLoader(_FastBase):  # type: ignore[misc]
-        """libyaml's safe loader (10x the pure one: a config of 10 000 followers), the same
-        refusals: the composed graph is checked before anything is constructed, and the
-        keys of every mapping as it is constructed."""
+class _Strict:
+    """The refusals, on top of a safe loader: the composed graph is checked (aliases, depth)
+    before anything is constructed, and the keys of every mapping as it is constructed."""
 
-        def get_single_data(self) -> Any:
-            node = self.get_single_node()
-            if node is None:
-                return None
-            _check_graph(node)
-            return self.construct_document(node)
+    def get_single_data(self) -> Any:
+        node = self.get_single_node()  # type: ignore[attr-defined]
+        if node is None:
+            return None
+        _check_graph(node)
+        return self.construct_document(node)  # type: ignore[attr-defined]
 
-        def construct_mapping(self, node: MappingNode,
-                              deep: bool = False) -> Dict[Hashable, Any]:
-            return _unique_keys(self, node, deep)
+    def construct_mapping(self, node: MappingNode, deep: bool = False) -> Dict[Hashable, Any]:
+        return _unique_keys(self, node, deep)
+
+
+#: libyaml's safe loader where it is there (10x the pure one: a config of 10 000 followers),
+#: else PyYAML's own; the same refusals either way.
+_Loader: Any = type('_Loader', (_Strict, getattr(yaml, 'CSafeLoader', yaml.SafeLoader)), {})
 
 
 def load(text: str) -> Any:
     """The document of ``text``, or :class:`YamlRefused` saying what and where."""
-    loader = _FastStrictLoader if _FastBase is not None else _StrictLoader
     try:
-        return yaml.load(text, Loader=loader)  # noqa: S506 (a safe loader)
+        return yaml.load(text, Loader=_Loader)  # noqa: S506 (a safe loader)
     except YamlRefused:
         raise
     except RecursionError:
