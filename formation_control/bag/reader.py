@@ -740,16 +740,29 @@ class _Tracks:
         return self._within_run(out)
 
     def _within_run(self, tracks: Dict[str, RobotTrack]) -> Dict[str, RobotTrack]:
-        """Every robot's samples within the run's span as the bulk of the recorded states
-        establishes it (the 1st to 99th percentile of every odometry and command stamp, with a
-        margin of STAMP_MARGIN or a tenth of the span): a stream or a message stamped outside
-        it (four leader states, the last 2e5 s on; a follower 2e9 s away) is refused and
-        counted, not analysed nor simulated."""
-        stamps = [a for track in tracks.values() for a in (track.t, track.cmd_t) if a.size]
-        pooled = np.concatenate(stamps) if stamps else np.empty(0)
-        if pooled.size < 10:
+        """Every robot's samples within the run's span as the majority of the recorded state
+        streams establishes it: each odometry and command stream spans its 1st to 99th
+        percentile stamp; of the spans that hold the most streams' median stamps (the
+        tightest on a tie), the median start and end of the streams it holds, widened by
+        STAMP_MARGIN or a tenth of the span, are the run's. A stream or a message
+        stamped outside it (four leader states, the last 2e5 s on; a whole follower 2e9 s
+        away) is refused and counted, not analysed nor simulated."""
+        streams = [a for track in tracks.values() for a in (track.t, track.cmd_t) if a.size]
+        if sum(a.size for a in streams) < 10:
             return tracks
-        low, high = (float(v) for v in np.percentile(pooled, [1.0, 99.0]))
+        spans = [(float(np.percentile(a, 1.0)), float(np.percentile(a, 99.0)), a.size)
+                 for a in streams]
+        centres = [float(np.median(a)) for a in streams]
+
+        def support(span: Tuple[float, float, int]) -> Tuple[int, float]:
+            reach = max(STAMP_MARGIN, 0.1 * (span[1] - span[0]))
+            inside = sum(span[0] - reach <= c <= span[1] + reach for c in centres)
+            return inside, span[0] - span[1]          # on a tie, the tightest
+        best = max(spans, key=support)
+        reach = max(STAMP_MARGIN, 0.1 * (best[1] - best[0]))
+        agreed = [s for s, c in zip(spans, centres) if best[0] - reach <= c <= best[1] + reach]
+        low = float(np.median([s[0] for s in agreed]))
+        high = float(np.median([s[1] for s in agreed]))
         reach = max(STAMP_MARGIN, 0.1 * (high - low))
         low, high = low - reach, high + reach
         self.span = (low, high)

@@ -10,6 +10,7 @@ import multiprocessing
 import os
 import socket
 import struct
+import sys
 import time
 from concurrent.futures import Future, ProcessPoolExecutor, as_completed
 from concurrent.futures.process import BrokenProcessPool
@@ -115,6 +116,7 @@ def run_dask(spec: SweepSpec, tasks: Sequence[Task], address: str,
     if why is not None:
         raise SweepRunError(f'cannot reach the Dask scheduler at {address}: {why}', code=2)
     try:
+        sys.unraisablehook = _quiet_failed_client
         client = Client(address, timeout=f'{timeout}s', set_as_default=False)
     except (OSError, TimeoutError, ValueError) as exc:
         raise SweepRunError(f'cannot reach the Dask scheduler at {address}: '
@@ -140,15 +142,25 @@ def run_dask(spec: SweepSpec, tasks: Sequence[Task], address: str,
 MAX_HANDSHAKE_FRAMES = 64
 
 
+def _quiet_failed_client(unraisable: Any) -> None:
+    """A Client that failed to connect raises again from its ``__del__`` at exit, after the
+    one line that said why: that second report is dropped; any other is printed as usual."""
+    if 'Client' in repr(getattr(unraisable, 'object', '')):
+        return
+    sys.__unraisablehook__(unraisable)
+
+
 def dask_handshake_problem(address: str, timeout: float) -> Optional[str]:
     """Why ``address`` (``tcp://HOST:PORT``) is no Dask scheduler within ``timeout`` [s], or
     None. A Dask TCP server writes its handshake first, as a frame count (8 bytes, little
     endian) and the frames: a listener that says nothing, or something else, is refused here
     before distributed's Client, which waited 45 s and more on one and left a traceback
-    behind. Addresses of other schemes (tls://, ucx://) are left to the Client."""
+    behind. Other schemes are refused: sweep takes no TLS or websocket settings."""
     scheme, _, rest = address.partition('://')
     if scheme != 'tcp' or not rest:
-        return None if scheme and rest else f'{address!r} is not tcp://HOST:PORT'
+        return (f'{address!r} is not tcp://HOST:PORT' if scheme == address or not rest else
+                f'the scheme {scheme}:// is not taken: give tcp://HOST:PORT (tls:// and ws:// '
+                'need security settings that sweep does not take)')
     host, _, port_text = rest.rpartition(':')
     host = host.strip('[]')
     try:

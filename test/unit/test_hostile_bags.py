@@ -285,3 +285,33 @@ def test_odometry_jumping_9_m_every_10th_message_is_refused_as_spikes(clean_bag,
     read = read_bag(bag)
     assert read.refused['/robot1/odom'] == {'pose far from its neighbours in time': len(extra)}
     assert_allclose(read.robots['robot1'].x, real.x)
+
+
+@pytest.mark.parametrize('shift_ns', [992 * 10**9, 2 * 10**18])
+def test_a_whole_follower_stream_far_from_the_others_is_refused(clean_bag, tmp_path, shift_ns):
+    """robot2's odometry, every message stamped 992 s (or 2e9 s) after the run: a 201-sample
+    stream of its own, but not the run that the other streams agree on."""
+    import struct
+    raw = read_raw(clean_bag)
+    moved = []
+    for m in raw.messages:
+        if m.topic == '/robot2/odom':
+            sec, nanosec = struct.unpack_from('<iI', m.data, 4)
+            sec, nanosec = divmod(sec * 10**9 + nanosec + shift_ns, 10**9)
+            moved.append((m.topic, m.log_time + shift_ns,
+                          m.data[:4] + struct.pack('<iI', min(sec, 2**31 - 1), nanosec)
+                          + m.data[12:]))
+    path = tmp_path / 'bag'
+    writer = BagWriter(path, compression='none', chunk_size=1 << 20,
+                       custom_data=read_bag(clean_bag).custom_data)
+    for topic, msgtype in raw.topic_types.items():
+        writer.add_topic(topic, msgtype)
+    kept = [(m.topic, m.log_time, m.data) for m in raw.messages if m.topic != '/robot2/odom']
+    for topic, log_time, data in sorted(kept + moved, key=lambda m: m[1]):
+        writer.write(topic, log_time, data)
+    writer.close()
+    read = read_bag(path)
+    assert read.refused['/robot2/odom'] == {
+        "stamp outside the run's span (the other streams')": len(moved)}
+    assert read.robots['robot2'].t.size == 0
+    assert read.robots['robot1'].t.size == int(round(SECONDS / 0.01)) + 1

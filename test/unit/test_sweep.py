@@ -400,3 +400,18 @@ def test_cli_a_listener_that_is_not_dask_is_one_line_exit_2_in_time(tmp_path, ca
     assert info.value.code == 2 and time.monotonic() - start < 10.0
     err = capsys.readouterr().err.strip()
     assert 'cannot reach the Dask scheduler' in err and len(err.splitlines()) == 1, err
+
+
+@pytest.mark.parametrize('address', ['http://127.0.0.1:8786', 'tls://127.0.0.1:1',
+                                     'ws://127.0.0.1:1'])
+def test_cli_a_scheme_other_than_tcp_is_one_line_exit_2_at_once(tmp_path, capsys, address):
+    """http:// printed its line, then a Client.__del__ traceback 20 s later; tls:// took 21 s
+    to say that a worker failed: one line, before any connection."""
+    import time
+    start = time.monotonic()
+    with pytest.raises(SystemExit) as info:
+        sweep_cli.main([str(EX2), '--vary', 'controller.eta_v=1..12', '--samples', '2',
+                        '--scheduler', address, '--out', str(tmp_path / 'o')])
+    assert info.value.code == 2 and time.monotonic() - start < 2.0
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and 'give tcp://HOST:PORT' in err, err
