@@ -71,7 +71,8 @@ def bag_families(rng: random.Random, folder: Path, per_family: int) -> Iterator[
         kind = _mismatch(rng, tree)
         claimed = _dump(folder, f'claimed{k}.yaml', tree)
         bag = simulated_bag(folder / f'mismatch{k}', scenario, 2.0, config=claimed)
-        yield _analyze(f'recorded config not the data ({kind})', bag, folder, k, 'refuse')
+        yield _analyze(f'recorded config not the data ({kind})', bag, folder, k, 'either',
+                       ('does not reproduce|does not match|not valid here',))
         tree = _tree()
         kind = _mismatch(rng, tree)
         given = _dump(folder, f'given{k}.yaml', tree)
@@ -97,7 +98,8 @@ def bag_families(rng: random.Random, folder: Path, per_family: int) -> Iterator[
         forged = odometry_cdr(stamp, x=float(track.x[j]) + rng.uniform(0.2, 2.0),
                               y=float(track.y[j]))
         bag = _bag_with(clean, folder / f'forged{k}', [(f'/{name}/odom', stamp - 1, forged)])
-        yield _analyze('forged stamp', bag, folder, k, 'answer', ('disagree',))
+        yield _analyze('forged stamp', bag, folder, k, 'answer',
+                       ('disagree|far from its neighbours',))
         value = rng.choice([-math.inf, math.inf, math.nan])
         bag = _bag_with(clean, folder / f'nonfinite{k}',
                         [(f'/{name}/cmd_vel', stamp + 1, command_cdr(stamp + 1, value))])

@@ -5,7 +5,9 @@ A case expects one of:
 
 - ``refuse``: exit 2 with one line on stderr (naming ``words`` when given);
 - ``answer``: exit 0 or 1, with ``words`` in its output or report (what it refused, named);
-- ``either``: a clean refusal or an answer, both in time (sizes the docs allow).
+- ``either``: a clean refusal or an answer (naming ``words``), both in time.
+
+A word ``a|b`` is found when either is.
 
 Any other ending is a defect: a traceback, a hang (over the time limit), or ``silent`` (an
 answer where a refusal was due, or an answer that does not name what it left out).
@@ -71,11 +73,12 @@ def config_tool_args(tool: str, config: Path, folder: Path, k: int,
                      extra: Sequence[str] = ()) -> Case:
     """How each config tool is called on ``config`` (expectation filled in by the family)."""
     out = str(folder / f'o{k}')
-    args = {'check_formation': [MODULE[tool], str(config)],
-            'simulate': [MODULE[tool], str(config), '--duration', '0.5', '--out', out],
-            'sweep': [MODULE[tool], str(config), '--vary', 'controller.eta_v=5..10',
+    module = MODULE.get(tool, '')
+    args = {'check_formation': [module, str(config)],
+            'simulate': [module, str(config), '--duration', '0.5', '--out', out],
+            'sweep': [module, str(config), '--vary', 'controller.eta_v=5..10',
                       '--samples', '2', '--duration', '0.5', '--workers', '1', '--out', out],
-            'foxglove_layout': [MODULE[tool], str(config), '--out', out + '.json'],
+            'foxglove_layout': [module, str(config), '--out', out + '.json'],
             'run_formation.sh': [str(ROOT / 'scripts' / 'run_formation.sh'), str(config),
                                  '--lockstep', '--duration', '0.5', '--no-analyze',
                                  '--out', out]}[tool]
@@ -142,8 +145,8 @@ def size_families(rng: random.Random, folder: Path, per_family: int) -> Iterator
         tree = _tree(GOALS)
         distance = 10 ** rng.uniform(3.5, 6.0)
         angle = rng.uniform(0, 2 * math.pi)
-        _params(tree)['trajectory']['goals'] = [distance * math.cos(angle),
-                                               distance * math.sin(angle)]
+        goal = [distance * math.cos(angle), distance * math.sin(angle)]
+        _params(tree)['trajectory']['goals'] = goal
         path = _dump(folder, f'far{k}.yaml', tree)
         yield _with(config_tool_args(tool, path, folder, k), 'goal far away', 'either')
         tree = _tree(GOALS)
@@ -305,4 +308,3 @@ def _analyze(family: str, bag: Path, folder: Path, k: int, expect: str,
 def _with(case: Case, family: str, expect: str, words: Tuple[str, ...] = ()) -> Case:
     case.family, case.expect, case.words = family, expect, words
     return case
-

@@ -92,14 +92,14 @@ def _run(case: Case, timeout: float, memory_mb: float) -> Tuple[str, float, floa
     text = stdout + stderr
     if case.report is not None and case.report.is_file():
         text += case.report.read_text(errors='replace')
-    named = all(word in text for word in case.words)
+    named = all(any(w in text for w in word.split('|')) for word in case.words)
     if code == 2:
         if case.expect == 'answer':
             return 'silent', seconds, peak, first      # refused what it should answer
         one = len(lines) == 1 or (case.script and lines and lines[-1] == lines[0])
         return ('refused cleanly' if one and named else 'wrong refusal'), seconds, peak, first
     if code in (0, 1):
-        if case.expect == 'refuse' or (case.expect == 'answer' and not named):
+        if case.expect == 'refuse' or (case.expect != 'refuse' and not named):
             return 'silent', seconds, peak, first
         return 'answered', seconds, peak, first
     return 'wrong refusal', seconds, peak, f'exit {code}: {first}'

@@ -17,7 +17,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from formation_control.nodes.option_tables import markdown_table  # noqa: E402
+from formation_control.core.options.option_tables import markdown_table  # noqa: E402
 
 BEGIN = '<!-- node options: begin -->\n'
 END = '<!-- node options: end -->\n'

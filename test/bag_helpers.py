@@ -16,7 +16,7 @@ from formation_control.bag.writer import BagWriter, run_custom_data
 from formation_control.core.config.parser import read_params_file
 from formation_control.core.config.scenario import Scenario
 from formation_control.core.simulation.simulator import COLUMNS, simulate
-from formation_control.core.reference.trajectory import make_trajectory
+from formation_control.core.reference.factory import make_trajectory
 
 LEADER_TOPIC = '/formation/leader'
 

@@ -22,9 +22,10 @@ from formation_control.core.control.slots import slot_goal
 from formation_control.core.config.json_ready import json_ready
 from formation_control.core.control.kinematics import clamp_wheels
 from formation_control.core.config.scenario import Scenario
-from formation_control.core.control.separation import SeparationReport, separation_report
+from formation_control.core.control.separation import (MAX_PAIRWISE_FOLLOWERS, SeparationReport,
+                                                       separation_report)
 from formation_control.core.simulation.simulator import SimResult, simulate
-from formation_control.core.reference.trajectory import make_trajectory
+from formation_control.core.reference.factory import make_trajectory
 
 
 @dataclass
@@ -330,11 +331,6 @@ def analyze_bag(bag: Bag, scenario: Optional[Scenario] = None,
         analysis.separation = separation_report(t - t0, x, y, names, contact)
         analysis.separation_samples = (t - t0, x, y, names)
     return analysis
-
-
-#: Most followers whose pairwise separation a bag's analysis works out (19 900 pairs; 3 000
-#: robots would be 4.5e6 pairs, hours); beyond it the separation is left out and said.
-MAX_PAIRWISE_FOLLOWERS = 200
 
 
 def follower_positions(bag: Bag, names: List[str], tau: float) -> Optional[Any]:

@@ -12,7 +12,7 @@ drawn); :func:`plot_all` saves them as PNG:
   peak written on the axis;
 - ``wheels.png``: right and left wheel speeds, applied and commanded, against the wheel limit.
 
-Every robot keeps one colour in every figure (:mod:`formation_control.analysis.colours`); each
+Every robot keeps one colour in every figure (:mod:`formation_control.presentation.colours`); each
 artist drawn for a robot carries the robot's name as its ``gid``. Every w_max violation episode
 is shaded, in the robot's colour, on every time plot.
 """
@@ -31,10 +31,10 @@ from matplotlib.colors import to_rgb  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
 from matplotlib.patches import Circle, Patch  # noqa: E402
 
-from formation_control.analysis.colours import RGB, robot_colours  # noqa: E402
+from formation_control.presentation.colours import RGB, robot_colours  # noqa: E402
 from formation_control.analysis.metrics import Analysis  # noqa: E402
 from formation_control.bag.reader import LEADER  # noqa: E402
-from formation_control.core.reference.trajectory import make_trajectory  # noqa: E402
+from formation_control.core.reference.factory import make_trajectory  # noqa: E402
 
 LIMIT_COLOUR = 'black'
 #: An episode is shaded at least this share of the time axis wide, so one step shows.

@@ -16,13 +16,13 @@ from typing import Any, Dict, List, Optional, Tuple
 
 import numpy as np
 
-from formation_control.analysis.checker_line import SLOW_SHARE
+from formation_control.presentation.checker_line import SLOW_SHARE
 from formation_control.analysis.metrics import median_sample_time, omega_max_known
 from formation_control.bag.reader import LEADER, Bag
 from formation_control.bag.writer import RUN_KEY, SCENARIO_KEY
 from formation_control.core.config.parser import read_params_text, scenario_from_parameters
 from formation_control.core.config.scenario import Scenario
-from formation_control.core.reference.trajectory import make_trajectory
+from formation_control.core.reference.factory import make_trajectory
 
 #: Largest distance [m] between the recorded reference path and the config's x_d(t).
 REFERENCE_TOLERANCE = 1e-6
@@ -44,7 +44,7 @@ def recorded_scenario(bag: Bag) -> Optional[RecordedConfig]:
     text = bag.custom_data.get(SCENARIO_KEY)
     if not text:
         return None
-    flat = read_params_text(text, f'{bag.path} (recorded config)')
+    flat = read_params_text(text, f'{bag.path} (recorded config)', allow_null=True)
     return RecordedConfig(flat, scenario_from_parameters(flat))
 
 

@@ -14,11 +14,12 @@ from pathlib import Path
 from typing import Any, Dict, List, Optional, Sequence, Tuple
 
 from formation_control.core.reference.envelope import EnvelopeWatch
-from formation_control.analysis.checker_line import counted, separation_part
+from formation_control.presentation.checker_line import counted, separation_part
 from formation_control.analysis.compare import Comparison
 from formation_control.analysis.metrics import Analysis, RobotMetrics
 from formation_control.bag.reader import LEADER
 from formation_control.core.reference.feasibility import FeasibilityReport
+from formation_control.core.topics import CLOCK_TOPIC
 
 #: What each figure of :mod:`formation_control.analysis.plots` shows.
 FIGURE_CAPTIONS = {
@@ -94,7 +95,7 @@ def _time_mode(bag: Any) -> str:
     log_time = bag.custom_data.get('formation_control.log_time')
     if log_time == 'header':
         return 'lockstep (header-stamped bag)'
-    if '/clock' in bag.topics:
+    if CLOCK_TOPIC in bag.topics:
         return 'lockstep (/clock recorded)'
     return '-'
 

@@ -15,8 +15,9 @@ import matplotlib.pyplot as plt  # noqa: E402
 from matplotlib.patches import Circle  # noqa: E402
 
 from formation_control.bag.reader import iter_decoded  # noqa: E402
+from formation_control.core.topics import MARKERS_TOPIC, REFERENCE_PATH_TOPIC  # noqa: E402
 
-MARKERS = '/formation/markers'
+MARKERS = MARKERS_TOPIC
 
 
 def _rgba(color: Any) -> Tuple[float, float, float, float]:
@@ -35,9 +36,9 @@ def _read_markers(bag: Path) -> Tuple[List[Any], Dict[str, Any], Any]:
     for raw, msg in iter_decoded(bag):
         if raw.topic == MARKERS:
             arrays.append(msg)
-        elif raw.topic.endswith('/path') and raw.topic != '/formation/reference_path':
+        elif raw.topic.endswith('/path') and raw.topic != REFERENCE_PATH_TOPIC:
             paths[raw.topic.split('/')[1]] = msg
-        elif raw.topic == '/formation/reference_path':
+        elif raw.topic == REFERENCE_PATH_TOPIC:
             reference = msg
     return [a for a in arrays if a.markers], paths, reference
 

@@ -28,6 +28,7 @@ from typing import TYPE_CHECKING, Any, Dict, List, Optional, Tuple
 from formation_control.cli.common import (check_out_dir, fail, load_or_exit, path_problem,
                                           ProgressBar)
 from formation_control.core.config.errors import shortened
+from formation_control.core.topics import MARKERS_TOPIC
 
 if TYPE_CHECKING:
     from formation_control.analysis.compare import Comparison
@@ -106,6 +107,7 @@ def main(argv: Optional[List[str]] = None) -> int:
     except ParameterError as exc:
         fail(PROG, str(exc))
     _pairwise(analysis, context.warnings)
+    _reproduced(args, analysis, context.run, context.warnings)
     if scenario is not None:
         from formation_control.core.reference.feasibility import check_scenario
         context.feasibility = check_scenario(scenario)
@@ -164,12 +166,42 @@ def _checked_paths(args: argparse.Namespace) -> Path:
     return out
 
 
+#: A lockstep run replays in the offline simulator of its own config to far better than this
+#: [m] (about 1e-11 m); a run that deviates more was not made with that config.
+REPRODUCTION_TOLERANCE = 1e-6
+
+
+def _reproduced(args: argparse.Namespace, analysis: 'Analysis', run: Dict[str, Any],
+                warnings: List[str]) -> None:
+    """The config against the data, step by step: the robot that deviates most from the offline
+    simulation of the config. A lockstep run must replay exactly (else exit 2, unless
+    --override-recorded-config); a run of unknown mode is said to deviate; a realtime run
+    replays only roughly and is not judged."""
+    deviations = [(m.max_position_deviation_from_offline, name)
+                  for name, m in analysis.robots.items()
+                  if m.max_position_deviation_from_offline is not None]
+    if not deviations:
+        return
+    worst, name = max(deviations)
+    from formation_control.core.time_mode import LOCKSTEP, REALTIME
+    if worst <= REPRODUCTION_TOLERANCE or run.get('time_mode') == REALTIME.name:
+        return
+    line = (f'{name} deviates up to {worst:.3g} m from the offline simulation of the config '
+            f'(a lockstep run of it replays within {REPRODUCTION_TOLERANCE:g} m)')
+    if run.get('time_mode') == LOCKSTEP.name and not args.override_recorded_config:
+        fail(PROG, f'the config is not the one this lockstep run was made with: {line}; give '
+             '--override-recorded-config to analyse it anyway')
+    warnings.append(f'the config does not reproduce the data: {line}; unless the run was '
+                    'realtime, it was made with another config')
+    print(f'{PROG}: warning: {warnings[-1]}', file=sys.stderr)
+
+
 def _pairwise(analysis: 'Analysis', warnings: List[str]) -> None:
     """A warning when the bag has too many followers for the pairwise separation."""
-    from formation_control.analysis.metrics import MAX_PAIRWISE_FOLLOWERS
-    if len(analysis.followers) > MAX_PAIRWISE_FOLLOWERS:
-        warnings.append(f'{len(analysis.followers)} followers: the separation of every pair '
-                        f'is left out (at most {MAX_PAIRWISE_FOLLOWERS} followers)')
+    from formation_control.core.control.separation import pairwise_left_out
+    left_out = pairwise_left_out(len(analysis.followers))
+    if left_out:
+        warnings.append(left_out)
         print(f'{PROG}: warning: {warnings[-1]}', file=sys.stderr)
 
 
@@ -238,7 +270,7 @@ def _figures(args: argparse.Namespace, bag: 'Bag', analysis: 'Analysis',
     """The figures written into ``out`` (names): the metrics' and, with markers, the scene."""
     from formation_control.analysis.plots import plot_all
     figures = [p.name for p in plot_all(analysis, out)]
-    if '/formation/markers' in bag.topics:
+    if MARKERS_TOPIC in bag.topics:
         from formation_control.analysis.scene import plot_scene
         try:
             figures.append(plot_scene(Path(args.bag), out / 'scene.png').name)

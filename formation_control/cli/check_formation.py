@@ -167,7 +167,7 @@ def _reference_line(scenario: Scenario, report: FeasibilityReport) -> str:
 def goal_plan(scenario: Scenario) -> 'GoalPath':
     """The plan of a goal list (made once: make_trajectory keeps it)."""
     from formation_control.core.reference.goals import GoalPath
-    from formation_control.core.reference.trajectory import make_trajectory
+    from formation_control.core.reference.factory import make_trajectory
     plan = make_trajectory(scenario.trajectory)
     assert isinstance(plan, GoalPath)
     return plan

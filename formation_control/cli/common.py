@@ -8,10 +8,9 @@ from typing import Any, Dict, NoReturn, Optional, Sequence
 
 
 from formation_control.core.config import strict_yaml
-from formation_control.core.config.parser import (SCHEMA_BY_NAME, as_rcl_reads,
-                                                  check_ros_value, known_option,
-                                                  read_params_file, scenario_from_parameters,
-                                                  unknown_key_error)
+from formation_control.core.config.parser import (SCHEMA_BY_NAME, as_rcl_reads, check_ros_value,
+                                                  known_option, read_params_file,
+                                                  scenario_from_parameters, unknown_key_error)
 from formation_control.core.config.errors import ParameterError, shortened
 from formation_control.core.config.scenario import Scenario
 
@@ -69,6 +68,23 @@ def check_out_dir(prog: str, out: Path, files: Sequence[str] = ()) -> None:
         target = out / name
         if (target.exists() or target.is_symlink()) and not target.is_file():
             fail(prog, f'--out {out}: {name} exists there and is not a regular file')
+
+
+def check_out_file(prog: str, out: Path) -> None:
+    """An output file that can be written: a usable path, not anything but a regular file
+    where it exists, in an existing directory that can be written; else one line and exit 2,
+    before any work."""
+    why = path_problem(out)
+    if why is None and (out.exists() or out.is_symlink()) and not out.is_file():
+        why = 'exists and is not a regular file'
+    folder = out.parent
+    if why is None and not folder.is_dir():
+        why = f'{folder} is not a directory'
+    if why is None and (not os.access(folder, os.W_OK | os.X_OK)
+                        or str(folder.resolve()).startswith(('/proc', '/sys'))):
+        why = f'{folder} cannot be written'
+    if why is not None:
+        fail(prog, f'--out {shortened(str(out))}: {why}')
 
 
 #: Longest value a ``-p NAME:=VALUE`` may give [characters].

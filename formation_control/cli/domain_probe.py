@@ -18,9 +18,10 @@ from typing import List, Optional, Tuple
 
 import rclpy
 from rclpy.context import Context
+from formation_control.core.topics import LEADER_POSE_TOPIC
 
 #: Node names that only a formation of this package uses.
-LEADER_POSE = '/formation/leader_pose'
+LEADER_POSE = LEADER_POSE_TOPIC
 FORMATION_NODES = ('virtual_leader', 'lockstep_clock', 'checker', 'recorder', 'formation',
                    'robot_sim', 'follower_controller')
 

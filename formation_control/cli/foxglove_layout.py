@@ -19,15 +19,15 @@ import sys
 from pathlib import Path
 from typing import Any, Dict, List, Optional
 
-from formation_control.nodes.plumbing.shared_options import WORLD_FRAME as WORLD_FRAME_OPTION
-from formation_control.cli.common import fail, load_or_exit, path_problem
-from formation_control.core.config.errors import shortened
+from formation_control.core.options.shared_options import WORLD_FRAME as WORLD_FRAME_OPTION
+from formation_control.cli.common import check_out_file, fail, load_or_exit
 from formation_control.core.reference.feasibility import check_scenario
 from formation_control.core.config.scenario import Scenario
+from formation_control.core.topics import (DIAGNOSTICS_TOPIC, GOAL_POSE_TOPIC, MARKERS_TOPIC,
+                                           REFERENCE_PATH_TOPIC)
 
 
 #: Where the leader takes goals (formation_control.nodes.plumbing.graph, without ROS).
-GOAL_POSE_TOPIC = '/formation/goal_pose'
 #: The frame the 3D panel follows unless told: the nodes' default world_frame.
 WORLD_FRAME: str = WORLD_FRAME_OPTION.default
 
@@ -72,10 +72,9 @@ def layout(scenario: Scenario, world: str = WORLD_FRAME) -> Dict[str, Any]:
     followers = list(scenario.follower_names)
     w_max = scenario.robot.omega_max
     bounds = check_scenario(scenario).bounds
-    topics: Dict[str, Any] = {'/formation/markers': {'visible': True},
-                              '/formation/reference_path': {'visible': True, 'lineWidth': 0.03,
-                                                            'gradient': ['#7f7f7fff',
-                                                                         '#7f7f7fff']}}
+    topics: Dict[str, Any] = {MARKERS_TOPIC: {'visible': True},
+                              REFERENCE_PATH_TOPIC: {'visible': True, 'lineWidth': 0.03,
+                                                     'gradient': ['#7f7f7fff', '#7f7f7fff']}}
     for name in followers:
         topics[f'/{name}/path'] = {'visible': True, 'lineWidth': 0.02}
     omega: List[Dict[str, Any]] = [
@@ -102,7 +101,7 @@ def layout(scenario: Scenario, world: str = WORLD_FRAME) -> Dict[str, Any]:
                 'minYValue': 0.0, 'xAxisVal': 'timestamp', 'showXAxisLabels': True,
                 'showYAxisLabels': True,
             },
-            'DiagnosticSummary!diagnostics': {'topicToRender': '/diagnostics',
+            'DiagnosticSummary!diagnostics': {'topicToRender': DIAGNOSTICS_TOPIC,
                                               'pinnedIds': [], 'hardwareIdFilter': '',
                                               'sortByLevel': True},
             'Publish!goal': _goal_panel(world),
@@ -132,16 +131,13 @@ def main(argv: Optional[List[str]] = None) -> int:
     args = parser.parse_args(argv)
     if not args.world_frame.strip('/'):
         parser.error('--world-frame: must name a frame (e.g. world, map)')
+    if args.out:
+        check_out_file('foxglove_layout', Path(args.out))       # before any work
     scenario = load_or_exit('foxglove_layout', args.config)
     if not scenario.follower_names:
         fail('foxglove_layout', f'{args.config}: the config has no followers')
     text = json.dumps(layout(scenario, args.world_frame.strip('/')), indent=2) + '\n'
     if args.out:
-        why = path_problem(Path(args.out))
-        if why is None and Path(args.out).exists() and not Path(args.out).is_file():
-            why = 'exists and is not a regular file'
-        if why is not None:
-            fail('foxglove_layout', f'--out {shortened(args.out)}: {why}')
         try:
             Path(args.out).write_text(text)
         except OSError as exc:

@@ -22,6 +22,7 @@ from formation_control.core.config.errors import ParameterError
 from formation_control.core.config.json_ready import json_ready
 from formation_control.cli.common import (OVERRIDE_HELP, ProgressBar, check_out_dir, fail,
                                           load_or_exit)
+from formation_control.core.control.separation import pairwise_left_out
 from formation_control.core.simulation.simulator import COLUMNS, SimResult, simulate
 
 CSV_HEADER = ('t,robot,x,y,theta,v_cmd,omega_cmd,v,omega,D,e_theta,wheel_right,wheel_left')
@@ -51,6 +52,25 @@ def _rearmed(name: str, s: Dict[str, Any]) -> str:
     return f'{name} from {settle:.2f} s: {what}'
 
 
+#: Most robots named one by one on the re-armed line; beyond it the line counts them.
+NAMED_ROBOTS = 12
+
+
+def _rearmed_line(robots: Dict[str, Dict[str, Any]]) -> str:
+    """Every robot's re-armed promise, or with many robots the count of each verdict and the
+    robots whose promise broke (the first NAMED_ROBOTS)."""
+    words = {name: _rearmed(name, s) for name, s in robots.items()}
+    if len(words) <= NAMED_ROBOTS:
+        return ', '.join(words.values())
+    counts: Dict[str, int] = {}
+    for text in words.values():
+        verdict = text.rsplit(': ', 1)[-1] if ': ' in text else 'never (b_D out of reach)'
+        counts[verdict] = counts.get(verdict, 0) + 1
+    broken = [w for w in words.values() if w.endswith('BROKEN')][:NAMED_ROBOTS]
+    return (f'{len(words)} robots: ' + ', '.join(f'{n} {v}' for v, n in counts.items())
+            + (f'; {", ".join(broken)}' if broken else ''))
+
+
 def main(argv: Optional[List[str]] = None) -> int:
     parser = argparse.ArgumentParser(prog='simulate', description=__doc__.split('\n\n')[0])
     parser.add_argument('config', help='ROS 2 params file (config/*.yaml)')
@@ -76,10 +96,13 @@ def main(argv: Optional[List[str]] = None) -> int:
     summary: Dict[str, Any] = {
         'config': str(args.config), 'duration': float(result.t[-1]), 'sample_time': result.tau,
         'steps': len(result.t) - 1, 'robots': result.summary()}
-    separation = result.separation() if len(result.names) > 2 else None
+    left_out = pairwise_left_out(len(result.names) - 1)
+    separation = result.separation() if len(result.names) > 2 and not left_out else None
     if separation is not None:
         summary['safety_enabled'] = result.safety_enabled
         summary['separation'] = separation.to_dict()
+    elif left_out:
+        summary['separation'] = {'left_out': left_out}
     (out / 'summary.json').write_text(json.dumps(json_ready(summary), indent=2) + '\n')
     worst = [name for name, s in summary['robots'].items() if s['omega_violation_steps']]
     print(f'simulate: {len(result.t) - 1} steps of {result.tau} s, {len(result.names)} robots, '
@@ -96,7 +119,9 @@ def main(argv: Optional[List[str]] = None) -> int:
         print('simulate: no robot exceeds w_max')
     print(f'simulate: law: {scenario.controller.law()}')
     print('simulate: D <= b_D re-armed (from the last instant outside (5)): '
-          + ', '.join(_rearmed(name, s) for name, s in summary['robots'].items()))
+          + _rearmed_line(summary['robots']))
+    if left_out:
+        print(f'simulate: {left_out}')
     if separation is not None:
         print(f'simulate: {separation.line()}'
               + (' (collision avoidance on)' if result.safety_enabled else ''))

@@ -21,8 +21,7 @@ from formation_control.runs import domain_lease, netns, verdict
 from formation_control.runs.plan import default_out, hint, plan_launches, run_info, RunPlan
 from formation_control.runs.progress import progress_line
 from formation_control.runs.request import (parse, PROG, RequestError, RunRequest,
-                                            positive_seconds,
-                                            wall_timeout)
+                                            positive_seconds, wall_timeout)
 from formation_control.runs.shell import assignments, plan_variables
 
 #: What a run writes into its output folder (all that --force replaces).
@@ -83,8 +82,8 @@ def checked_scenario(request: RunRequest) -> Scenario:
 def _check_node_option(name: str, text: str) -> None:
     """``-p NAME:=VALUE`` of a node option: VALUE read as ros2 run reads it, and checked by
     every table that declares NAME (ParameterError naming the option and the rule)."""
-    from formation_control.nodes.option_tables import TABLES
-    from formation_control.nodes.plumbing.shared_options import PROCESS
+    from formation_control.core.options.option_tables import TABLES
+    from formation_control.core.options.shared_options import PROCESS
     if not text.strip():
         raise ParameterError(name, text, 'has no value: give one (NAME:=VALUE)')
     try:

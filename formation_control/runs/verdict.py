@@ -13,7 +13,8 @@ from typing import Any, Dict, List, Mapping, Sequence, Tuple
 
 import yaml
 
-from formation_control.analysis.checker_line import checker_line
+from formation_control.presentation.checker_line import checker_line
+from formation_control.core.topics import LEADER_ODOM_TOPIC, LEADER_POSE_TOPIC
 
 #: The teardown alarm of a node that saved everything and then hung in rclpy (a warning).
 TEARDOWN_ALARM = 14
@@ -80,7 +81,7 @@ def bag_problems(metadata: Mapping[str, Any], followers: Sequence[str],
     info = metadata['rosbag2_bagfile_information']
     counts = {t['topic_metadata']['name']: t['message_count']
               for t in info['topics_with_message_count']}
-    need = ['/formation/leader_pose', '/formation/leader/odom'] + [
+    need = [LEADER_POSE_TOPIC, LEADER_ODOM_TOPIC] + [
         f'/{f}/{kind}' for f in followers for kind in ('odom', 'cmd_vel')]
     empty = [t for t in need if not counts.get(t)]
     if empty:

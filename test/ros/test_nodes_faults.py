@@ -248,7 +248,7 @@ def test_every_executable_has_help(ros_env, exe):
     assert proc.returncode == 0, proc.stderr
     assert 'usage' in proc.stdout.lower()
     assert 'Traceback' not in proc.stderr
-    from formation_control.nodes.option_tables import PROCESS, TABLES
+    from formation_control.core.options.option_tables import PROCESS, TABLES
     for option in TABLES.get(exe, ()) + (PROCESS if exe in TABLES else ()):
         assert f'  {option.name} (' in proc.stdout, option.name     # the node's whole table
 

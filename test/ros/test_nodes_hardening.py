@@ -309,7 +309,7 @@ def test_the_option_table_is_what_the_nodes_declare(ctx, config, tmp_path):
     """``NODE_OPTIONS`` (what the argument check and the config validator accept) equals the
     parameters the package's nodes declare, beyond the scenario's and ROS's own."""
     from formation_control.core.config.parser import ROS_OPTIONS, SCHEMA_BY_NAME
-    from formation_control.nodes.option_tables import NODE_OPTIONS
+    from formation_control.core.options.option_tables import NODE_OPTIONS
     from formation_control.nodes.one_process.all_nodes import FormationOptions
     from formation_control.nodes.live.foxglove_bridge import FoxgloveBridge
     from formation_control.nodes.recording.replay import Replay

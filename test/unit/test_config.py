@@ -104,7 +104,7 @@ def test_readme_option_table_is_the_generated_one(root):
     """The node option table of docs/reference.md is what the nodes' option tables make of it
     (``scripts/option_table.py`` writes it): no option missing, none left over, the same
     defaults and ranges."""
-    from formation_control.nodes.option_tables import markdown_table
+    from formation_control.core.options.option_tables import markdown_table
     text = (root / 'docs' / 'reference.md').read_text()
     begin, end = '<!-- node options: begin -->\n', '<!-- node options: end -->\n'
     table = text[text.index(begin) + len(begin):text.index(end)]

@@ -10,8 +10,9 @@ from bag_helpers import run_in_process
 from formation_control.core.config.errors import ParameterError
 from formation_control.core.config.parser import read_params_file, scenario_from_parameters
 from formation_control.core.reference.feasibility import check_scenario, plan_failures
-from formation_control.core.reference.goals import GoalPath, Replanned
-from formation_control.core.reference.trajectory import make_trajectory
+from formation_control.core.reference.goals import GoalPath
+from formation_control.core.reference.replanned import Replanned
+from formation_control.core.reference.factory import make_trajectory
 
 
 @pytest.fixture

@@ -315,3 +315,29 @@ def test_a_whole_follower_stream_far_from_the_others_is_refused(clean_bag, tmp_p
         "stamp outside the run's span (the other streams')": len(moved)}
     assert read.robots['robot2'].t.size == 0
     assert read.robots['robot1'].t.size == int(round(SECONDS / 0.01)) + 1
+
+
+@pytest.mark.parametrize('mode, code', [('lockstep', 2), ('', 0), ('realtime', 0)])
+def test_a_recorded_radius_that_is_not_the_datas_is_caught_by_the_replay(tmp_path, mode, code):
+    """R_f 3 m recorded with the data of 2 m: the start poses, names and reference agree, but
+    the offline simulation of the recorded config leaves the data by 0.1 m within 2 s. A
+    lockstep run replays exactly: refused; a run of unknown mode: said; a realtime run
+    replays only roughly: not judged."""
+    import yaml
+    tree = yaml.safe_load(EX2.read_text())
+    tree['/**']['ros__parameters']['formation']['radius'] = 3.0
+    claimed = tmp_path / 'claimed.yaml'
+    claimed.write_text(yaml.safe_dump(tree, sort_keys=False))
+    run = json.dumps({'time_mode': mode}) if mode else ''
+    bag = simulated_bag(tmp_path / 'bag', load_scenario(EX2), SECONDS, config=claimed, run=run)
+    proc = run_in_process('analyze', bag, '--no-plots', '--out', tmp_path / 'r')
+    assert proc.returncode == code, proc.stderr
+    if mode == 'lockstep':
+        assert 'not the one this lockstep run was made with' in proc.stderr
+        assert len(proc.stderr.strip().splitlines()) == 1
+    said = 'the config does not reproduce the data: robot' in proc.stderr
+    assert said == (mode == '')
+    if mode == 'lockstep':
+        again = run_in_process('analyze', bag, '--no-plots', '--out', tmp_path / 'r2',
+                               '--override-recorded-config')
+        assert again.returncode == 0 and 'does not reproduce' in again.stderr

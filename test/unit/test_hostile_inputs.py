@@ -310,3 +310,76 @@ def test_a_lap_too_long_to_check_is_refused_before_it_is_sampled(tmp_path, edit,
     proc, seconds = _run('check_formation', path)
     _one_line(proc, key, 'sample times of 0.01 s', 'at most 2e+06')
     assert seconds < 15.0, seconds
+
+
+@pytest.mark.parametrize('key, value, words', [
+    ('controller.eta_v', None, ['controller.eta_v', 'has no value']),
+    ('formation.followers', None, ['formation.followers', 'has no value']),
+    ('robot.wheel_radius', 10 ** 401, ['robot.wheel_radius', 'must be finite']),
+    ('trajectory.period', 10 ** 401, ['trajectory.period']),
+])
+def test_a_key_without_a_value_or_beyond_a_double_is_one_line(tmp_path, key, value, words):
+    """``key:`` in a file silently meant the default (followers robot1..5, whatever the file
+    said before); a 401-digit integer raised OverflowError in every config tool."""
+    section, name = key.split('.')
+    path = _config(tmp_path, lambda p: p[section].update({name: value}))
+    for tool in ('check_formation', 'simulate'):
+        _one_line(_run(tool, path, *TOOLS[tool])[0], *words)
+
+
+def test_simulate_of_many_followers_leaves_the_pairs_out_and_says_so(tmp_path):
+    """2 000 followers were 2e6 pairs in summary.json: 85 s and 4 GB for 0.5 s simulated."""
+    import json
+    import math
+    count = 300
+
+    def ring(p):
+        p['formation'].update(
+            followers=[f'r{i}' for i in range(count)], radius=count / 5.0,
+            angles=[2 * math.pi * i / count for i in range(count)],
+            initial_poses=[v for i in range(count) for v in (
+                10 + count / 5.0 * math.cos(2 * math.pi * i / count),
+                count / 5.0 * math.sin(2 * math.pi * i / count), 0.0)])
+    proc, seconds = _run('simulate', _config(tmp_path, ring), '--duration', '0.2',
+                         '--out', tmp_path / 'o')
+    assert proc.returncode == 0, proc.stderr
+    assert '300 followers: the separation of every pair is left out' in proc.stdout
+    assert '301 robots: 301 held' in proc.stdout
+    summary = json.loads((tmp_path / 'o' / 'summary.json').read_text())
+    assert summary['separation'] == {'left_out': '300 followers: the separation of every '
+                                     'pair is left out (at most 200 followers)'}
+    assert seconds < 30.0
+
+
+@pytest.mark.parametrize('out', ['/proc/formation.json', '/sys/kernel/x.json', '{tmp}',
+                                 '{tmp}/missing/x.json'])
+def test_foxglove_layout_refuses_an_output_it_cannot_write_before_any_work(tmp_path, out):
+    proc, _ = _run('foxglove_layout', EX2, '--out', out.format(tmp=tmp_path))
+    _one_line(proc, '--out')
+
+
+def test_a_spline_lap_is_solved_in_blocks_with_the_same_bits():
+    """The chord parameter of 200 000 samples, in blocks (a 1.3e6-sample lap of 10 000
+    waypoints took 1.1 GB at once), equals the one-shot solve bit for bit."""
+    import numpy as np
+    from formation_control.core.reference import trajectory
+    points = np.array([[10 * np.cos(a), 6 * np.sin(a)] for a in np.linspace(0, 6.2, 40)])
+    spline = trajectory.WaypointSpline(points, 0.3)
+    t = np.linspace(0.0, spline.period, 200_000)
+    blocked = spline._param(t).copy()
+    assert spline._param(t) is spline._param(t)                   # the last answer is kept
+    whole = spline._param_block(t)
+    np.testing.assert_array_equal(blocked, whole)
+
+
+@pytest.mark.parametrize('name', ['loop.mcap', 'a\x00b.mcap'])
+def test_metadata_listing_a_symlink_loop_or_a_nul_is_one_line(tmp_path, name):
+    """Both raised from pathlib (RuntimeError, ValueError) through analyze."""
+    small_command_bag(tmp_path / 'bag', 10)
+    meta = tmp_path / 'bag' / 'metadata.yaml'
+    document = yaml.safe_load(meta.read_text())
+    document['rosbag2_bagfile_information']['relative_file_paths'] = [name]
+    meta.write_text(yaml.safe_dump(document))
+    if name == 'loop.mcap':
+        (tmp_path / 'bag' / name).symlink_to(tmp_path / 'bag' / name)
+    _one_line(_run('analyze', tmp_path / 'bag', '--out', tmp_path / 'r')[0], 'no file name')

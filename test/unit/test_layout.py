@@ -1,5 +1,6 @@
-"""The package's shape (docs/design.md, Layout): folders of at most 12 modules, no module name
-used twice, no function longer than 60 lines, and core free of rclpy."""
+"""The package's shape (docs/design.md, Layout): folders of at most 12 modules, modules of at
+most 400 lines, no module name used twice, no function longer than 60 lines, and the layers'
+imports: a DAG in which each layer imports only the layers below it, core free of rclpy."""
 import ast
 from collections import Counter
 from pathlib import Path
@@ -35,6 +36,137 @@ def _long_functions(path: Path, limit: int):
 def test_no_function_is_longer_than_60_lines():
     long = [f for p in MODULES for f in _long_functions(p, 60)]
     assert not long, long
+
+
+def test_no_module_is_longer_than_400_lines():
+    long = {str(p.relative_to(PACKAGE)): n for p in MODULES
+            if (n := len(p.read_text().splitlines())) > 400}
+    assert not long, long
+
+
+#: What each layer (a folder of the package) may import, itself included.
+LAYERS = {
+    'core': {'core'},
+    'presentation': {'core', 'presentation'},
+    'bag': {'core', 'bag'},
+    'sweep': {'core', 'sweep'},
+    'analysis': {'core', 'presentation', 'bag', 'analysis'},
+    'nodes': {'core', 'presentation', 'bag', 'nodes'},
+    'cli': {'core', 'presentation', 'bag', 'analysis', 'sweep', 'cli'},
+    'runs': {'core', 'presentation', 'bag', 'analysis', 'cli', 'runs'},
+}
+
+
+def _module_name(path: Path, package: Path) -> str:
+    parts = path.relative_to(package.parent).with_suffix('').parts
+    return '.'.join(parts[:-1] if parts[-1] == '__init__' else parts)
+
+
+def import_graph(package: Path = PACKAGE):
+    """{module: the package's modules it imports} (at any depth of the file: a lazy import
+    inside a function is an edge too; ``from pkg import mod`` is an edge to mod)."""
+    paths = {_module_name(p, package): p for p in package.rglob('*.py')}
+    graph = {}
+    for name, path in paths.items():
+        is_package = path.name == '__init__.py'
+        deps = set()
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.Import):
+                targets = [a.name for a in node.names]
+            elif isinstance(node, ast.ImportFrom):
+                base = node.module or ''
+                if node.level:
+                    here = name.split('.')[:len(name.split('.')) - (not is_package)]
+                    here = here[:len(here) - (node.level - 1)]
+                    base = '.'.join(here + ([base] if base else []))
+                targets = [f'{base}.{a.name}' if f'{base}.{a.name}' in paths else base
+                           for a in node.names]
+            else:
+                continue
+            for target in targets:
+                while target not in paths and '.' in target:
+                    target = target.rsplit('.', 1)[0]
+                if target in paths and target != name and target != package.name:
+                    deps.add(target)
+        graph[name] = deps
+    return graph
+
+
+def _layer(module: str) -> str:
+    parts = module.split('.')
+    return parts[1] if len(parts) > 1 else ''
+
+
+def layer_violations(graph):
+    return sorted(f'{m} imports {d}' for m, deps in graph.items() for d in deps
+                  if _layer(m) in LAYERS and _layer(d) not in LAYERS[_layer(m)])
+
+
+def cycles(graph):
+    """Every strongly connected set of more than one module (Tarjan, iterative)."""
+    index, low, stack, on, out, counter = {}, {}, [], set(), [], [0]
+    for root in graph:
+        if root in index:
+            continue
+        work = [(root, iter(sorted(graph[root])))]
+        index[root] = low[root] = counter[0]
+        counter[0] += 1
+        stack.append(root)
+        on.add(root)
+        while work:
+            node, children = work[-1]
+            child = next(children, None)
+            if child is not None:
+                if child not in index:
+                    index[child] = low[child] = counter[0]
+                    counter[0] += 1
+                    stack.append(child)
+                    on.add(child)
+                    work.append((child, iter(sorted(graph[child]))))
+                elif child in on:
+                    low[node] = min(low[node], index[child])
+                continue
+            work.pop()
+            if work:
+                low[work[-1][0]] = min(low[work[-1][0]], low[node])
+            if low[node] == index[node]:
+                group = []
+                while True:
+                    member = stack.pop()
+                    on.discard(member)
+                    group.append(member)
+                    if member == node:
+                        break
+                if len(group) > 1:
+                    out.append(sorted(group))
+    return out
+
+
+def test_the_imports_form_a_dag_of_layers():
+    graph = import_graph()
+    assert set(_layer(m) for m in graph) - {''} <= set(LAYERS)     # every layer has a rule
+    assert layer_violations(graph) == []
+    assert cycles(graph) == []
+
+
+def test_the_layer_check_finds_what_it_must(tmp_path):
+    """A core module that imports a node, which imports back (a cycle of three, one edge
+    relative, one inside a function)."""
+    package = tmp_path / 'formation_control'
+    for folder in ('core', 'nodes'):
+        (package / folder).mkdir(parents=True)
+        (package / folder / '__init__.py').write_text('')
+    (package / '__init__.py').write_text('')
+    (package / 'core' / 'a.py').write_text('from formation_control.core import b\n')
+    (package / 'core' / 'b.py').write_text('def f():\n    from . import a\n'
+                                           '    import formation_control.nodes.n\n')
+    (package / 'nodes' / 'n.py').write_text('from ..core.a import x\n')
+    graph = import_graph(package)
+    assert graph['formation_control.nodes.n'] == {'formation_control.core.a'}
+    assert layer_violations(graph) == ['formation_control.core.b imports '
+                                       'formation_control.nodes.n']
+    assert cycles(graph) == [['formation_control.core.a', 'formation_control.core.b',
+                              'formation_control.nodes.n']]
 
 
 def test_core_imports_neither_rclpy_nor_the_nodes():

@@ -1,14 +1,14 @@
-"""The nodes' option tables (core/node_options.py): the one check every value goes through,
-and what --help and docs/reference.md are made of. No ROS graph."""
+"""The nodes' option tables (formation_control.core.options): the one check every value goes
+through, and what --help and docs/reference.md are made of. No ROS graph."""
 import math
 
 import pytest
 
 from formation_control.core.config.errors import ParameterError
 from formation_control.core.config.schema import checked, help_text, Option
-from formation_control.nodes.option_tables import (FOLLOWER_CONTROLLER, markdown_table,
-                                                   NODE_OPTIONS, PROCESS, RECORDER, REPLAY,
-                                                   ROBOT_SIM, rows, TABLES)
+from formation_control.core.options.option_tables import (FOLLOWER_CONTROLLER, markdown_table,
+                                                          NODE_OPTIONS, PROCESS, RECORDER, REPLAY,
+                                                          ROBOT_SIM, rows, TABLES)
 
 
 def _option(table, name):

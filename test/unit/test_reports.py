@@ -17,7 +17,7 @@ from matplotlib.colors import to_rgb
 from numpy.testing import assert_allclose
 
 from bag_helpers import simulated_bag
-from formation_control.analysis.colours import LEADER_COLOUR, robot_colours
+from formation_control.presentation.colours import LEADER_COLOUR, robot_colours
 from formation_control.analysis.metrics import analyze_bag
 from formation_control.bag.reader import read_bag
 from formation_control.core.config.parser import load_scenario
@@ -332,7 +332,7 @@ def test_a_run_that_left_the_baseline_band_exits_1(ex3_bag, tmp_path):
 def test_the_checker_line_counts_what_went_wrong():
     """The one line run_formation.sh ends with (and report.md's counts) from a checker
     summary: the w_max verdict, foreign publishers, every non-zero counter, restarts."""
-    from formation_control.analysis.checker_line import checker_line, main
+    from formation_control.presentation.checker_line import checker_line, main
     robot = {'omega_violation_steps': 3, 'first_omega_violation_time': 20.931,
              'foreign_commands': 7, 'deadline_misses': 2, 'restarts': [{'t': 3.0}]}
     summary = {'violating_robots': ['r1'], 'robots': {'r1': robot, 'leader': {}},
@@ -348,7 +348,7 @@ def test_the_checker_line_counts_what_went_wrong():
 def test_the_checker_line_says_when_the_robots_ran_slower_than_tau():
     """A realtime run short of CPU: the odometry's mean rate and the slowest robot, against
     1 / tau; nothing when every robot kept 0.95 / tau, nor from a summary without rates."""
-    from formation_control.analysis.checker_line import checker_line
+    from formation_control.presentation.checker_line import checker_line
 
     def summary(**rates):
         return {'violating_robots': [], 'sample_time': 0.01,

@@ -241,7 +241,7 @@ def test_simulate_reports_contacts_and_refuses_an_unknown_override(tmp_path, cap
 
 
 def test_checker_line_names_the_contacts():
-    from formation_control.analysis.checker_line import checker_line
+    from formation_control.presentation.checker_line import checker_line
     base = {'violating_robots': [], 'robots': {}}
     sep = {'minimum': 0.004, 'closest_pair': ['robot3', 'robot4'], 'time_of_minimum': 1.62,
            'contact_distance': 0.16, 'contact_episodes': 5}

@@ -100,7 +100,7 @@ def test_each_time_mode_says_what_it_means_and_only_its_option_names_it():
     (the names stand only where the modes are defined and the option is declared)."""
     import re
     from pathlib import Path
-    from formation_control.nodes.plumbing.shared_options import TIME_MODE
+    from formation_control.core.options.shared_options import TIME_MODE
     from formation_control.core.time_mode import LOCKSTEP, REALTIME, TIME_MODES, time_mode
     assert set(TIME_MODE.choices) == set(TIME_MODES) == {'realtime', 'lockstep'}
     assert time_mode('lockstep') is LOCKSTEP and time_mode('realtime') is REALTIME
@@ -112,7 +112,7 @@ def test_each_time_mode_says_what_it_means_and_only_its_option_names_it():
         time_mode('fast')
     package = Path(__file__).resolve().parents[2] / 'formation_control'
     allowed = {package / 'core' / 'time_mode.py',
-               package / 'nodes' / 'plumbing' / 'shared_options.py'}
+               package / 'core' / 'options' / 'shared_options.py'}
     named = [f'{p.relative_to(package)}:{n}' for p in sorted(package.rglob('*.py'))
              if p not in allowed
              for n, line in enumerate(p.read_text().splitlines(), 1)

@@ -7,9 +7,9 @@ from numpy.testing import assert_allclose
 
 from formation_control.core.config.errors import ParameterError
 from formation_control.core.config.scenario import TrajectoryParams
-from formation_control.core.reference.trajectory import (make_trajectory, max_speed,
-                                                         min_radius_of_curvature,
-                                                         radius_of_curvature, speed)
+from formation_control.core.reference.factory import make_trajectory
+from formation_control.core.reference.path import (max_speed, min_radius_of_curvature,
+                                                   radius_of_curvature, speed)
 
 KINDS = [
     TrajectoryParams('ellipse', (1.0, -2.0), semi_axes=(10.0, 6.0), period=200.0),

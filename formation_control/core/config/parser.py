@@ -22,12 +22,12 @@ from formation_control.core.control.slots import circular_slots, offset_slots, s
 from formation_control.core.config.scenario import (ControllerParams, FeasibilityParams,
                                                     FormationParams, DEFAULT_LEADER_HEADING,
                                                     EXTERNAL_DURATION, PlanLimits,
-                                                    RATE_LIMIT_CHOICES,
-                                                    RobotParams, SafetyParams, Scenario,
-                                                    TrajectoryParams, poses_from_flat,
+                                                    RATE_LIMIT_CHOICES, RobotParams, SafetyParams,
+                                                    Scenario, TrajectoryParams, poses_from_flat,
                                                     safety_params)
+from formation_control.core.options.option_tables import NODE_OPTIONS
 from formation_control.core.reference.feasibility import lap_samples_problem
-from formation_control.core.reference.trajectory import make_trajectory
+from formation_control.core.reference.factory import make_trajectory
 
 
 def parameter(name: str, kind: str, description: str, minimum: Optional[float] = None,
@@ -38,9 +38,7 @@ def parameter(name: str, kind: str, description: str, minimum: Optional[float] =
 
 
 def node_option_names() -> FrozenSet[str]:
-    """Every node option's name. The tables live with their nodes (pure modules, no rclpy), one
-    layer above core: imported on first use."""
-    from formation_control.nodes.option_tables import NODE_OPTIONS
+    """Every node option's name (:mod:`formation_control.core.options`)."""
     return NODE_OPTIONS
 
 
@@ -208,9 +206,11 @@ def read_params_file(path: Union[str, Path]) -> Dict[str, Any]:
     return read_params_text(text, str(path))
 
 
-def read_params_text(text: str, source: str) -> Dict[str, Any]:
+def read_params_text(text: str, source: str, allow_null: bool = False) -> Dict[str, Any]:
     """Flat parameters of a params file's text (``source`` names it in errors); the rules of
-    :func:`read_params_file`."""
+    :func:`read_params_file`. A key with no value (``key:``, ``~``, ``null``) is refused, as an
+    empty ``-p NAME:=`` is: leave the key out for its default. ``allow_null`` takes it as left
+    out (the configs older recorders stored with a bag)."""
     path = source
     if len(text) > MAX_CONFIG_BYTES:
         raise ParameterError('CONFIG', str(path), f'is larger than {MAX_CONFIG_BYTES >> 10} KiB:'
@@ -239,6 +239,12 @@ def read_params_text(text: str, source: str) -> Dict[str, Any]:
     for name, value in list(flat.items()):
         if not isinstance(name, str) or not known_option(name):
             raise unknown_key_error(str(name), value)
+        if value is None:
+            if not allow_null:
+                raise ParameterError(name, value, 'has no value: give one, or leave the key '
+                                     'out for its default')
+            del flat[name]
+            continue
         value = flat[name] = as_rcl_reads(value)
         check_ros_value(name, value)
     return flat
@@ -288,6 +294,8 @@ def ros_params_document(flat: Mapping[str, Any]) -> Dict[str, Any]:
     ``[0, 0.5]`` outright), a double parameter given as an integer as a float."""
     tree: Dict[str, Any] = {}
     for name, value in flat.items():
+        if value is None:
+            continue                                # not given: the default
         spec = SCHEMA_BY_NAME.get(name)
         numeric_list = isinstance(value, (list, tuple)) and all(
             isinstance(v, (int, float)) and not isinstance(v, bool) for v in value)
@@ -308,7 +316,10 @@ def ros_params_document(flat: Mapping[str, Any]) -> Dict[str, Any]:
 def _number(name: str, value: Any) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise ParameterError(name, value, 'must be a number')
-    out = float(value)
+    try:
+        out = float(value)
+    except OverflowError:
+        raise ParameterError(name, value, 'must be finite (an integer beyond a double)') from None
     if not math.isfinite(out):
         raise ParameterError(name, value, 'must be finite')
     spec = SCHEMA_BY_NAME.get(name)

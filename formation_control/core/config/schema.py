@@ -7,7 +7,7 @@ class is the node's one table (:func:`table_of`) and, filled with checked values
 (:func:`typed`), the typed object the node reads. From the table come the declaration with
 descriptors (``formation_control.nodes.plumbing.declared_options``), the check of every value
 (:func:`checked`), ``--help`` (:func:`help_text`) and docs/reference.md
-(``formation_control.nodes.option_tables``). The scenario's parameters are
+(``formation_control.core.options.option_tables``). The scenario's parameters are
 :data:`formation_control.core.config.parser.SCHEMA`.
 
 Pure: no ROS import.
@@ -89,7 +89,10 @@ def checked(option: Option, value: Any) -> Any:
                 kind == 'int' and not isinstance(value, int)):
             raise ParameterError(option.name, value, 'must be an integer' if kind == 'int'
                                  else 'must be a number')
-        number = float(value)
+        try:
+            number = float(value)
+        except OverflowError:
+            number = math.inf                       # a 401-digit integer: out of every range
         low = -math.inf if option.minimum is None else option.minimum
         high = math.inf if option.maximum is None else option.maximum
         if not math.isfinite(number) or not low <= number <= high:

@@ -15,6 +15,20 @@ import numpy as np
 from numpy.typing import NDArray
 
 
+#: Most followers whose pairwise separation the offline tools work out (19 900 pairs; 2 000
+#: followers were 2e6 pairs, 85 s and 4 GB for half a second of simulation, 3 000 robots in a
+#: bag hours); beyond it the separation is left out and said.
+MAX_PAIRWISE_FOLLOWERS = 200
+
+
+def pairwise_left_out(followers: int) -> Optional[str]:
+    """Why the separation of ``followers`` is not worked out (None: it is)."""
+    if followers <= MAX_PAIRWISE_FOLLOWERS:
+        return None
+    return (f'{followers} followers: the separation of every pair is left out (at most '
+            f'{MAX_PAIRWISE_FOLLOWERS} followers)')
+
+
 @dataclass(frozen=True)
 class ContactEpisode:
     """One stretch of consecutive samples with two robots closer than the contact distance.

@@ -22,9 +22,9 @@ from formation_control.core.config.scenario import (DEFAULT_LEADER_HEADING, Scen
                                                     TrajectoryParams)
 from formation_control.core.reference.envelope import heading_rate, NAN, slot_speed
 from formation_control.core.reference.settle import outside_assumption_1, settle_time_from
-from formation_control.core.reference.trajectory import (Trajectory, make_trajectory, max_speed,
-                                                         min_radius_of_curvature,
-                                                         radius_of_curvature)
+from formation_control.core.reference.factory import make_trajectory
+from formation_control.core.reference.path import (max_speed, min_radius_of_curvature,
+                                                   radius_of_curvature, Trajectory)
 
 
 @dataclass(frozen=True)

@@ -34,7 +34,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from formation_control.core.config.scenario import PlanLimits
-from formation_control.core.reference.trajectory import Time, Trajectory, Vec
+from formation_control.core.reference.hermite import knot_headings, QuinticSegment, SAME_POINT
+from formation_control.core.reference.path import Time, Trajectory, Vec
 
 #: (38) with a margin: the planned path turns no tighter than this many R_f.
 PLAN_RADIUS_FACTOR = 1.5
@@ -51,64 +52,6 @@ PROFILE_STEP = 0.002
 MAX_PROFILE_SAMPLES = 400_000
 #: The smallest turn radius [m] of a path that turns about towards a goal behind the leader.
 TURN_ABOUT_RADIUS = 0.5
-#: Goals closer than this to the point before them are dropped [m].
-SAME_POINT = 1e-6
-
-
-class _Segment:
-    """One quintic Hermite segment p(u), u in [0, 1]: coefficients c[k] of u^k per axis."""
-
-    def __init__(self, p0: NDArray[np.float64], d0: NDArray[np.float64],
-                 p1: NDArray[np.float64], d1: NDArray[np.float64], scale: float,
-                 kappa0: float) -> None:
-        length = float(np.hypot(*(p1 - p0)))
-        v0, v1 = d0 * scale * length, d1 * scale * length
-        a0 = kappa0 * (scale * length) ** 2 * np.array([-d0[1], d0[0]])
-        a1 = np.zeros(2)
-        self.c = np.array([p0, v0, a0 / 2.0,
-                           -10 * p0 - 6 * v0 - 1.5 * a0 + 0.5 * a1 - 4 * v1 + 10 * p1,
-                           15 * p0 + 8 * v0 + 1.5 * a0 - a1 + 7 * v1 - 15 * p1,
-                           -6 * p0 - 3 * v0 - 0.5 * a0 + 0.5 * a1 - 3 * v1 + 6 * p1])
-
-    def at(self, u: NDArray[np.float64], order: int) -> NDArray[np.float64]:
-        """p, p' or p'' at ``u`` (shape (len(u), 2))."""
-        c, w = self.c, u[:, None]
-        if order == 0:
-            out = ((((c[5] * w + c[4]) * w + c[3]) * w + c[2]) * w + c[1]) * w + c[0]
-        elif order == 1:
-            out = (((5 * c[5] * w + 4 * c[4]) * w + 3 * c[3]) * w + 2 * c[2]) * w + c[1]
-        else:
-            out = ((20 * c[5] * w + 12 * c[4]) * w + 6 * c[3]) * w + 2 * c[2]
-        return np.asarray(out, dtype=np.float64)
-
-    def curvature(self, u: NDArray[np.float64]) -> NDArray[np.float64]:
-        d1, d2 = self.at(u, 1), self.at(u, 2)
-        cross = d1[:, 0] * d2[:, 1] - d1[:, 1] * d2[:, 0]
-        return np.asarray(cross / np.maximum(np.hypot(d1[:, 0], d1[:, 1]) ** 3, 1e-300))
-
-
-def _headings(points: NDArray[np.float64], start_heading: float,
-              fixed: Dict[int, NDArray[np.float64]]) -> NDArray[np.float64]:
-    """A unit heading per knot (see the module's docstring); ``fixed`` ones as given."""
-    out = [np.array([math.cos(start_heading), math.sin(start_heading)])]
-    for i in range(1, len(points) - 1):
-        if i in fixed:
-            out.append(fixed[i])
-            continue
-        direction = points[i + 1] - points[i - 1]
-        norm = float(np.hypot(*direction))
-        if norm < SAME_POINT:             # back to where it came from: along the way in
-            direction = points[i] - points[i - 1]
-            norm = float(np.hypot(*direction))
-        out.append(direction / norm)
-    if len(points) > 1:
-        # the last goal: reached as on a circular arc from the knot before (the heading there
-        # mirrored about the chord), the gentlest turn into it
-        chord = points[-1] - points[-2]
-        c = chord / float(np.hypot(*chord))
-        d = out[-1]
-        out.append(2.0 * float(np.dot(d, c)) * c - d)
-    return np.array(out)
 
 
 class GoalPath(Trajectory):
@@ -169,15 +112,15 @@ class GoalPath(Trajectory):
         if line not in self.notes:
             self.notes.append(line)
 
-    def _segments(self, heading: float, kappa0: float) -> List[_Segment]:
-        headings = _headings(self.points, heading, self.fixed)
+    def _segments(self, heading: float, kappa0: float) -> List[QuinticSegment]:
+        headings = knot_headings(self.points, heading, self.fixed)
         u = np.linspace(0.0, 1.0, 257)
         out = []
         for i in range(len(self.points) - 1):
-            best: Optional[Tuple[float, _Segment, float]] = None
+            best: Optional[Tuple[float, QuinticSegment, float]] = None
             for scale in TANGENT_SCALES:
-                seg = _Segment(self.points[i], headings[i], self.points[i + 1],
-                               headings[i + 1], scale, kappa0 if i == 0 else 0.0)
+                seg = QuinticSegment(self.points[i], headings[i], self.points[i + 1],
+                                     headings[i + 1], scale, kappa0 if i == 0 else 0.0)
                 radius = 1.0 / max(float(np.max(np.abs(seg.curvature(u)))), 1e-12)
                 d1 = seg.at(u, 1)
                 if float(np.min(np.hypot(d1[:, 0], d1[:, 1]))) < 0.05 * float(
@@ -429,58 +372,3 @@ def _smooth(values: NDArray[np.float64], s: NDArray[np.float64],
     padded = np.concatenate((np.full(half, eroded[0]), eroded, np.full(half, eroded[-1])))
     kernel = np.ones(2 * half + 1) / (2 * half + 1)
     return np.asarray(np.convolve(padded, kernel, mode='valid'))
-
-
-class Replanned(Trajectory):
-    """A goal reference replanned while it runs: ``first`` from t = 0, each later plan from the
-    time [s] it was made, as its own t = 0 (its start is where the one before was then:
-    position, heading, speed and curvature continue)."""
-
-    def __init__(self, first: GoalPath) -> None:
-        self.pieces: List[Tuple[float, GoalPath]] = [(0.0, first)]
-        self.period = first.period
-
-    @property
-    def current(self) -> GoalPath:
-        """The plan in force (the newest)."""
-        return self.pieces[-1][1]
-
-    def replace_from(self, t: float, plan: GoalPath) -> None:
-        """``plan`` from ``t`` [s] on."""
-        self.pieces.append((t, plan))
-        self.period = t + plan.period
-
-    def _piece(self, t: float) -> Tuple[float, GoalPath]:
-        for start, plan in reversed(self.pieces):
-            if t >= start:
-                return start, plan
-        return self.pieces[0]
-
-    def _map(self, t: Time, what: str) -> Vec:
-        if np.ndim(t) == 0:
-            start, plan = self._piece(float(t))
-            out: Vec = getattr(plan, what)(float(t) - start)
-            return out
-        tt = np.asarray(t, dtype=float)
-        x, y = np.empty(tt.shape), np.empty(tt.shape)
-        bounds = [p[0] for p in self.pieces[1:]] + [math.inf]
-        for (start, plan), end in zip(self.pieces, bounds):
-            mask = (tt >= start) & (tt < end) if start > 0 else tt < end
-            if mask.any():
-                px, py = getattr(plan, what)(tt[mask] - start)
-                x[mask], y[mask] = px, py
-        return x, y
-
-    def position(self, t: Time) -> Vec:
-        return self._map(t, 'position')
-
-    def velocity(self, t: Time) -> Vec:
-        return self._map(t, 'velocity')
-
-    def acceleration(self, t: Time) -> Vec:
-        return self._map(t, 'acceleration')
-
-    def state_at(self, t: float) -> Tuple[float, float, float, float, float]:
-        """(x, y [m], heading [rad], speed [m/s], curvature [1/m]) at ``t`` [s]."""
-        start, plan = self._piece(t)
-        return plan.state_at(t - start)

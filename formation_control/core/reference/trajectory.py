@@ -12,44 +12,13 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from functools import lru_cache
-from typing import Any, Callable, Tuple, Union
+from typing import Optional, Tuple
 
 import numpy as np
 from numpy.typing import NDArray
 
 from formation_control.core.config.errors import ParameterError
-from formation_control.core.config.scenario import TrajectoryParams
-
-Time = Union[float, NDArray[np.float64]]
-Vec = Tuple[NDArray[np.float64], NDArray[np.float64]]
-
-
-class Trajectory:
-    """A closed reference trajectory; subclasses implement the three derivatives."""
-
-    period: float
-
-    def position(self, t: Time) -> Vec:
-        """x_d(t), y_d(t) [m]."""
-        raise NotImplementedError
-
-    def velocity(self, t: Time) -> Vec:
-        """dx_d/dt, dy_d/dt [m/s]."""
-        raise NotImplementedError
-
-    def acceleration(self, t: Time) -> Vec:
-        """d2x_d/dt2, d2y_d/dt2 [m/s^2]."""
-        raise NotImplementedError
-
-    def heading(self, t: Time) -> NDArray[np.float64]:
-        """Direction of motion atan2(dy_d, dx_d) [rad], wrapped."""
-        vx, vy = self.velocity(t)
-        return np.arctan2(vy, vx)
-
-    def samples(self, count: int = 100_000) -> NDArray[np.float64]:
-        """``count`` equally spaced times covering one period [s]."""
-        return np.linspace(0.0, self.period, count, endpoint=False)
+from formation_control.core.reference.path import Time, Trajectory, Vec
 
 
 @dataclass(frozen=True)
@@ -154,6 +123,10 @@ def cyclic_tridiagonal(lower: NDArray[np.float64], diagonal: NDArray[np.float64]
     return np.asarray(x - factor * z, dtype=np.float64)
 
 
+#: Samples of the chord parameter solved at once (bounds the memory of a long lap).
+PARAM_BLOCK = 65536
+
+
 class WaypointSpline(Trajectory):
     """Closed C2 cubic spline through waypoints [m], traversed at constant speed [m/s].
 
@@ -186,6 +159,7 @@ class WaypointSpline(Trajectory):
         self.grid_s = np.concatenate(([0.0], np.cumsum(cell)))
         self.length = float(self.grid_s[-1])
         self.period = self.length / self.speed
+        self._last: Optional[Tuple[NDArray[np.float64], NDArray[np.float64]]] = None
 
     def _periodic_second_derivative(self, values: NDArray[np.float64]) -> NDArray[np.float64]:
         """Second derivatives M_i at the knots of the periodic cubic spline (cyclic system)."""
@@ -220,14 +194,29 @@ class WaypointSpline(Trajectory):
         return out[0], out[1]
 
     def _param(self, t: Time) -> NDArray[np.float64]:
-        """Chord parameter u at time t [s] (arc length s = speed t, Newton-refined)."""
-        s = np.mod(self.speed * np.asarray(t, dtype=float), self.length)
+        """Chord parameter u at time t [s] (arc length s = speed t, Newton-refined), in blocks
+        of PARAM_BLOCK samples (a lap of 1.3e6 samples took 1.1 GB at once); the last answer
+        is kept, as position, velocity and acceleration ask for the same times in turn."""
+        times = np.asarray(t, dtype=float)
+        last = self._last
+        if last is not None and last[0].shape == times.shape and np.array_equal(last[0], times):
+            return last[1]
+        flat = times.ravel()
+        u = np.empty(flat.size)
+        for start in range(0, flat.size, PARAM_BLOCK):
+            u[start:start + PARAM_BLOCK] = self._param_block(flat[start:start + PARAM_BLOCK])
+        out = u.reshape(times.shape)
+        self._last = (times.copy(), out)
+        return out
+
+    def _param_block(self, t: NDArray[np.float64]) -> NDArray[np.float64]:
+        s = np.mod(self.speed * t, self.length)
         u = np.interp(s, self.grid_s, self.grid_u)
         cell = np.clip(np.searchsorted(self.grid_s, s, side='right') - 1, 0, len(self.grid_s) - 2)
+        nodes, weights = np.polynomial.legendre.leggauss(5)
         for _ in range(3):
             # s(u) = s(grid_u[cell]) + integral_{grid_u[cell]}^{u} |P'|, by 5-point Gauss
             lo = self.grid_u[cell]
-            nodes, weights = np.polynomial.legendre.leggauss(5)
             mid, half = (lo + u) / 2.0, (u - lo) / 2.0
             uq = mid[..., None] + half[..., None] * nodes
             dx, dy = self._eval(uq, 1)
@@ -252,99 +241,3 @@ class WaypointSpline(Trajectory):
         du_dt = self.speed / np.sqrt(norm2)
         d2u_dt2 = -self.speed ** 2 * (dx * ddx + dy * ddy) / (norm2 * norm2)
         return ddx * du_dt ** 2 + dx * d2u_dt2, ddy * du_dt ** 2 + dy * d2u_dt2
-
-
-def make_trajectory(params: TrajectoryParams) -> Trajectory:
-    """The trajectory object a :class:`TrajectoryParams` describes (``external`` has none:
-    :class:`ParameterError`, the one line a tool that needs x_d prints)."""
-    if params.external:
-        raise ParameterError('trajectory.type', params.type, 'has no reference x_d: the leader '
-                             'is a robot (run leader_relay); a simulation needs one of '
-                             'ellipse, circle, lemniscate, waypoints')
-    if params.type == 'goals':
-        return _goal_path(params)
-    cx, cy = (float(v) for v in params.center)
-    if params.type == 'ellipse':
-        return Ellipse(cx, cy, float(params.semi_axes[0]), float(params.semi_axes[1]),
-                       float(params.period))
-    if params.type == 'circle':
-        return Ellipse(cx, cy, float(params.radius), float(params.radius), float(params.period))
-    if params.type == 'lemniscate':
-        return Lemniscate(cx, cy, float(params.semi_axes[0]), float(params.semi_axes[1]),
-                          float(params.period))
-    return WaypointSpline(np.asarray(params.waypoints, dtype=float), params.speed)
-
-
-@lru_cache(maxsize=8)
-def _goal_path(params: TrajectoryParams) -> Trajectory:
-    """The reference planned through ``params.goals`` (formation_control.core.reference.goals),
-    planned once per distinct params (a scenario is checked, simulated and driven from it)."""
-    from formation_control.core.reference.goals import GoalPath
-    if params.plan is None:
-        raise ParameterError('trajectory.type', params.type, 'a goal list needs the scenario '
-                             'to plan within (read the config with the parser)')
-    return GoalPath(params.start, params.goals, params.speed, params.plan)
-
-
-def speed(trajectory: Trajectory, t: Time) -> NDArray[np.float64]:
-    """|v_traj(t)| = sqrt(dx_d^2 + dy_d^2) [m/s]."""
-    vx, vy = trajectory.velocity(t)
-    return np.asarray(np.hypot(vx, vy), dtype=float)
-
-
-def radius_of_curvature(trajectory: Trajectory, t: Time) -> NDArray[np.float64]:
-    """|(dx^2 + dy^2)^1.5 / (dx ddy - dy ddx)| of (38) [m]; inf where the path is straight."""
-    vx, vy = trajectory.velocity(t)
-    ax, ay = trajectory.acceleration(t)
-    cross = np.abs(vx * ay - vy * ax)
-    num = np.hypot(vx, vy) ** 3
-    with np.errstate(divide='ignore'):
-        rho = np.where(cross > 0.0, num / np.where(cross > 0.0, cross, 1.0), np.inf)
-    return np.asarray(rho, dtype=float)
-
-
-def _refine_min(f: Callable[[float], Any], t0: float,
-                half_width: float) -> Tuple[float, float]:
-    """Golden-section refinement of a sampled minimum of ``f`` around ``t0``."""
-    lo, hi = t0 - half_width, t0 + half_width
-    ratio = (math.sqrt(5.0) - 1.0) / 2.0
-    a, b = hi - ratio * (hi - lo), lo + ratio * (hi - lo)
-    fa, fb = float(f(a)), float(f(b))
-    for _ in range(60):
-        if fa < fb:
-            hi, b, fb = b, a, fa
-            a = hi - ratio * (hi - lo)
-            fa = float(f(a))
-        else:
-            lo, a, fa = a, b, fb
-            b = lo + ratio * (hi - lo)
-            fb = float(f(b))
-    t_best = (lo + hi) / 2.0
-    return t_best, float(f(t_best))
-
-
-def min_radius_of_curvature(trajectory: Trajectory,
-                            count: int = 100_000) -> Tuple[float, float]:
-    """R_des^min of (38) [m] and the time [s] where it occurs, sampled then refined."""
-    t = trajectory.samples(count)
-    rho = radius_of_curvature(trajectory, t)
-    k = int(np.argmin(rho))
-    if not math.isfinite(float(rho[k])):
-        return math.inf, 0.0
-    t_best, rho_best = _refine_min(lambda s: radius_of_curvature(trajectory, s),
-                                   float(t[k]), trajectory.period / count)
-    if rho_best > rho[k]:
-        return float(rho[k]), float(t[k])
-    return rho_best, t_best % trajectory.period
-
-
-def max_speed(trajectory: Trajectory, count: int = 100_000) -> Tuple[float, float]:
-    """|v_traj^sup| of (9), (39) [m/s] and the time [s] where it occurs."""
-    t = trajectory.samples(count)
-    s = speed(trajectory, t)
-    k = int(np.argmax(s))
-    t_best, neg = _refine_min(lambda x: -speed(trajectory, x), float(t[k]),
-                              trajectory.period / count)
-    if -neg < s[k]:
-        return float(s[k]), float(t[k])
-    return -neg, t_best % trajectory.period

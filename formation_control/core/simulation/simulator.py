@@ -32,7 +32,7 @@ from formation_control.core.config.scenario import (DEFAULT_LEADER_HEADING, Scen
 from formation_control.core.control.safety import safety_filter, wire_heading
 from formation_control.core.control.separation import SeparationReport, separation_report
 from formation_control.core.reference.settle import outside_assumption_1, settle_time_from
-from formation_control.core.reference.trajectory import make_trajectory
+from formation_control.core.reference.factory import make_trajectory
 
 import numba
 from numba import njit, prange

@@ -34,11 +34,11 @@ from nav_msgs.msg import Odometry, Path
 from rclpy.clock import Clock as RclClock, ClockType
 from rclpy.node import Node
 
-from formation_control.analysis.checker_line import rate_part
+from formation_control.presentation.checker_line import rate_part
 from formation_control.core.time_mode import time_mode
 from formation_control.core.inputs.received import pose_problem
 from formation_control.core.config.json_ready import write_json
-from formation_control.nodes.checker.checker_options import CheckerOptions
+from formation_control.core.options.checker_options import CheckerOptions
 from formation_control.core.control.separation import SeparationMonitor
 from formation_control.core.inputs.stamps import NS_PER_S, yaw_of
 from formation_control.nodes.plumbing.cdr_readers import (child_frame_id, frame_id, NotAMessage,
@@ -52,17 +52,17 @@ from formation_control.nodes.checker.formation_views import FormationViews, offe
 from formation_control.core.config.scenario import Scenario
 from formation_control.core.reference.feasibility import check_scenario
 from formation_control.core.reference.settle import RearmedPromise
-from formation_control.core.reference.trajectory import make_trajectory
+from formation_control.core.reference.factory import make_trajectory
 from formation_control.nodes.checker.robot_watch import (envelope_status, robot_status,
                                                          robot_summary, RobotWatch,
                                                          separation_status, summary_line)
 from formation_control.core.reference.envelope import EnvelopeWatch
-from formation_control.nodes.plumbing.graph import (LEADER_CMD_TOPIC, LEADER_ODOM_TOPIC,
-                                                    REFERENCE_PATH_TOPIC)
+from formation_control.core.topics import LEADER_CMD_TOPIC, LEADER_ODOM_TOPIC, REFERENCE_PATH_TOPIC
 from formation_control.nodes.plumbing.messages import stamp_ns
 from formation_control.nodes.plumbing.declared_options import scenario_and_options, scenario_of
 from formation_control.nodes.plumbing.qos import LATCHED_QOS, qos_monitoring
 from formation_control.nodes.plumbing.runtime import run
+from formation_control.core.topics import DIAGNOSTICS_TOPIC
 
 #: Positions kept per stamp while a lockstep step waits for every follower's.
 POSITIONS_KEPT = 256
@@ -101,7 +101,7 @@ class Checker(Node):
         self._watch_robots(followers)
         self.create_subscription(Path, REFERENCE_PATH_TOPIC, self._on_reference_path,
                                  LATCHED_QOS)
-        self.diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
+        self.diag_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC, 10)
         self.promises = rearmed_promises(self.scenario)
         # the leader's goal x_d(t), where it is fixed (not replanned live, not a robot)
         self.reference = make_trajectory(reference) if 'leader' in self.promises else None

@@ -9,8 +9,8 @@ from rclpy.node import Node
 
 from formation_control.core.inputs.stamps import NS_PER_S
 from formation_control.nodes.checker.robot_watch import REPLAY_NODE, RobotWatch, WATCH_PER_TICK
-from formation_control.nodes.plumbing.graph import (LEADER_CMD_TOPIC, LEADER_ODOM_TOPIC,
-                                                    LEADER_POSE_TOPIC, UNKNOWN_NODE)
+from formation_control.nodes.plumbing.graph import UNKNOWN_NODE
+from formation_control.core.topics import LEADER_CMD_TOPIC, LEADER_ODOM_TOPIC, LEADER_POSE_TOPIC
 
 
 def watched_sources(followers: Sequence[str]) -> List[Tuple[str, str, str]]:

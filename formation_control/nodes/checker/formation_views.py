@@ -19,10 +19,11 @@ from formation_control.core.control.slots import slot_goal
 from formation_control.core.config.scenario import Scenario
 from formation_control.core.reference.settle import RearmedPromise
 from formation_control.nodes.checker.robot_watch import MAX_VIOLATION_MARKERS, RobotWatch
-from formation_control.nodes.plumbing.graph import WORLD_FRAME
+from formation_control.core.topics import WORLD_FRAME
 from formation_control.nodes.plumbing.cdr_writers import Vector3StampedWriter
 from formation_control.nodes.plumbing.messages import time_msg
-from formation_control.nodes.plumbing.visuals import MARKERS_TOPIC, MarkerCache
+from formation_control.nodes.plumbing.visuals import MarkerCache
+from formation_control.core.topics import MARKERS_TOPIC
 
 #: Leader poses kept by stamp (the formation error of a state is against the leader pose of the
 #: same stamp).

@@ -35,7 +35,7 @@ from formation_control.core.inputs.frames import check_origin
 from formation_control.core.inputs.tf_buffer import robot_frame
 from formation_control.core.control.leader_predictor import LeaderPredictor
 from formation_control.core.control.neighbours import NeighbourPoses
-from formation_control.nodes.follower.follower_options import FollowerOptions
+from formation_control.core.options.follower_options import FollowerOptions
 from formation_control.core.config.scenario import lookahead_speed
 from formation_control.core.control.safety import compiled_safety_filter
 from formation_control.core.inputs.stamps import NS_PER_S
@@ -46,7 +46,7 @@ from formation_control.nodes.follower.static_frames import FollowerFrames
 from formation_control.nodes.follower.pose_checks import neighbour_key, PoseInputs
 from formation_control.nodes.follower.strategies import LockstepMode, RealtimeMode
 from formation_control.nodes.transforms.tf_listener import TfListener
-from formation_control.nodes.plumbing.graph import LEADER_POSE_TOPIC
+from formation_control.core.topics import LEADER_POSE_TOPIC
 from formation_control.nodes.plumbing.logs import OnceLogger
 from formation_control.nodes.plumbing.declared_options import (scenario_and_options, scenario_of,
                                                                StartupError)

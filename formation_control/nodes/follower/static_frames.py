@@ -12,10 +12,11 @@ from tf2_msgs.msg import TFMessage
 from formation_control.core.pose import Pose
 from formation_control.core.inputs.frames import IDENTITY, odom_to_world, OdomFrames
 from formation_control.core.inputs.stamps import yaw_of
-from formation_control.nodes.plumbing.graph import WORLD_FRAME
+from formation_control.core.topics import WORLD_FRAME
 from formation_control.nodes.plumbing.messages import finite
 from formation_control.nodes.plumbing.visuals import (TF_STATIC_LISTEN_QOS, TF_STATIC_QOS,
-                                                      TF_STATIC_TOPIC, tf_message, transform)
+                                                      tf_message, transform)
+from formation_control.core.topics import TF_STATIC_TOPIC
 
 
 class FollowerFrames:

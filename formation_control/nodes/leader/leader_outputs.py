@@ -17,16 +17,16 @@ from tf2_msgs.msg import TFMessage
 from formation_control.core.control.kinematics import DiffDriveState
 from formation_control.core.inputs.stamps import NS_PER_S, yaw_quaternion
 from formation_control.core.reference.goals import GoalPath
-from formation_control.core.reference.trajectory import Trajectory
+from formation_control.core.reference.path import Trajectory
 from formation_control.nodes.plumbing.cdr_writers import (OdometryWriter, PoseStampedWriter,
                                                           TransformWriter)
 from formation_control.nodes.plumbing.command_output import CommandOutput
-from formation_control.nodes.plumbing.graph import (LEADER_CMD_TOPIC, LEADER_ODOM_TOPIC,
-                                                    LEADER_POSE_TOPIC, REFERENCE_PATH_TOPIC,
-                                                    WORLD_FRAME)
+from formation_control.core.topics import (LEADER_CMD_TOPIC, LEADER_ODOM_TOPIC, LEADER_POSE_TOPIC,
+                                           REFERENCE_PATH_TOPIC, WORLD_FRAME)
 from formation_control.nodes.plumbing.messages import time_msg, yaw_to_quaternion
 from formation_control.nodes.plumbing.qos import LATCHED_QOS
-from formation_control.nodes.plumbing.visuals import TF_QOS, TF_TOPIC, tf_message, transform
+from formation_control.nodes.plumbing.visuals import TF_QOS, tf_message, transform
+from formation_control.core.topics import TF_TOPIC
 
 #: The leader's body frame (REP-105 with the formation's prefix).
 LEADER_FRAME = 'leader/base_link'

@@ -34,12 +34,12 @@ from formation_control.core.config.errors import ParameterError
 from formation_control.core.pose import Pose
 from formation_control.core.time_mode import REALTIME
 from formation_control.nodes.leader.leader_outputs import LEADER_FRAME
-from formation_control.nodes.leader.relay_options import RelayOptions
+from formation_control.core.options.relay_options import RelayOptions
 from formation_control.nodes.plumbing.cdr_readers import NotAMessage, odometry_pose
 from formation_control.nodes.plumbing.cdr_writers import OdometryWriter, PoseStampedWriter
 from formation_control.nodes.plumbing.declared_options import (scenario_and_options, scenario_of,
                                                                StartupError)
-from formation_control.nodes.plumbing.graph import LEADER_ODOM_TOPIC, LEADER_POSE_TOPIC
+from formation_control.core.topics import LEADER_ODOM_TOPIC, LEADER_POSE_TOPIC
 from formation_control.nodes.plumbing.logs import OnceLogger
 from formation_control.nodes.plumbing.qos import qos_monitoring, STATE_QOS, with_monitoring
 from formation_control.nodes.plumbing.runtime import run

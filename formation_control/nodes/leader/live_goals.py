@@ -21,8 +21,9 @@ from rclpy.node import Node
 
 from formation_control.core.inputs.stamps import to_ns
 from formation_control.core.inputs.tf_buffer import frame_name
-from formation_control.nodes.plumbing.graph import GOAL_PATH_TOPIC, GOAL_POSE_TOPIC
+from formation_control.core.topics import GOAL_PATH_TOPIC, GOAL_POSE_TOPIC
 from formation_control.nodes.plumbing.qos import GOAL_QOS
+from formation_control.core.topics import DIAGNOSTICS_TOPIC
 
 #: A lockstep goal stamped further ahead than this many steps is not a time of this run (a
 #: wall-clock stamp): it is taken at the next step boundary.
@@ -59,7 +60,7 @@ class LiveGoals:
         self.pending: Optional[PendingGoals] = None
         self.refused = 0
         self.accepted = 0
-        self.diagnostics = node.create_publisher(DiagnosticArray, '/diagnostics', 10)
+        self.diagnostics = node.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC, 10)
         node.create_subscription(PoseStamped, GOAL_POSE_TOPIC, self._on_pose, GOAL_QOS)
         node.create_subscription(Path, GOAL_PATH_TOPIC, self._on_path, GOAL_QOS)
 

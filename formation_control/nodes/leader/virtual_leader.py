@@ -18,12 +18,14 @@ from formation_control.core.time_mode import time_mode
 from formation_control.core.control.controller import TrackingController, theta_d_rate_bound
 from formation_control.core.config.json_ready import write_json
 from formation_control.core.control.kinematics import clamp_wheels, DiffDriveState, unicycle_step
-from formation_control.nodes.leader.leader_options import LeaderOptions
+from formation_control.core.options.leader_options import LeaderOptions
 from formation_control.core.simulation.simulator import leader_initial_pose
 from formation_control.core.inputs.stamps import NS_PER_S
 from formation_control.core.reference.feasibility import plan_failures
-from formation_control.core.reference.goals import GoalPath, Replanned
-from formation_control.core.reference.trajectory import make_trajectory, Trajectory
+from formation_control.core.reference.goals import GoalPath
+from formation_control.core.reference.replanned import Replanned
+from formation_control.core.reference.factory import make_trajectory
+from formation_control.core.reference.path import Trajectory
 from formation_control.nodes.leader.live_goals import LiveGoals
 from formation_control.nodes.plumbing.cdr_readers import header_stamp
 from formation_control.nodes.plumbing.graph import missing_subscriptions
@@ -35,6 +37,7 @@ from formation_control.nodes.plumbing.declared_options import (scenario_and_opti
 from formation_control.nodes.plumbing.qos import (CLOCK_QOS, STATE_QOS, qos_monitoring,
                                                   with_monitoring)
 from formation_control.nodes.plumbing.runtime import run
+from formation_control.core.topics import CLOCK_TOPIC
 
 #: realtime: the longest interval [in tau] a late tick integrates over (a stalled process
 #: does not teleport the robot).
@@ -90,7 +93,7 @@ class VirtualLeader(Node):
                               self.tau_ns)
         if self.mode.stepped:
             self._publish_path(0)                    # t = 0 is simulated time 0
-            self.create_subscription(Clock, '/clock', self._on_clock, CLOCK_QOS, raw=True)
+            self.create_subscription(Clock, CLOCK_TOPIC, self._on_clock, CLOCK_QOS, raw=True)
         else:
             self.create_timer(self.tau, self._on_timer)
         s = self.state

@@ -34,10 +34,10 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy
 
 from formation_control.bag.schemas import UnknownMessageType
-from formation_control.nodes.live.bridge_options import BridgeOptions
+from formation_control.core.options.bridge_options import BridgeOptions
 from formation_control.nodes.plumbing.declared_options import NodeOptions, StartupError
 from formation_control.nodes.recording.recorder import matching_qos, message_type
-from formation_control.nodes.plumbing.graph import GOAL_PATH_TOPIC, GOAL_POSE_TOPIC
+from formation_control.core.topics import GOAL_PATH_TOPIC, GOAL_POSE_TOPIC
 from formation_control.nodes.plumbing.qos import GOAL_QOS
 from formation_control.nodes.plumbing.runtime import run
 

@@ -20,15 +20,17 @@ from rclpy.clock import Clock as RclClock, ClockType
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 
-from formation_control.nodes.lockstep_clock.clock_options import ClockOptions
+from formation_control.core.options.clock_options import ClockOptions
 from formation_control.core.inputs.stamps import NS_PER_S
 from formation_control.nodes.plumbing.cdr_readers import header_stamp
 from formation_control.nodes.plumbing.cdr_writers import clock_bytes
-from formation_control.nodes.plumbing.graph import LEADER_POSE_TOPIC, missing_subscriptions
+from formation_control.nodes.plumbing.graph import missing_subscriptions
+from formation_control.core.topics import LEADER_POSE_TOPIC
 from formation_control.nodes.plumbing.messages import ns_to_step
 from formation_control.nodes.plumbing.declared_options import scenario_and_options, scenario_of
 from formation_control.nodes.plumbing.qos import LOCKSTEP_STATE_QOS
 from formation_control.nodes.plumbing.runtime import run
+from formation_control.core.topics import CLOCK_TOPIC
 
 
 #: Wall seconds between two progress lines (``progress: t = ...``, what run_formation.sh shows).
@@ -65,7 +67,7 @@ class LockstepClock(Node):
         self.last_report = time.monotonic()
         self.created = time.monotonic()
 
-        self.clock_pub = self.create_publisher(Clock, '/clock', LOCKSTEP_STATE_QOS)
+        self.clock_pub = self.create_publisher(Clock, CLOCK_TOPIC, LOCKSTEP_STATE_QOS)
         # raw: only the stamp is needed (nodes.cdr reads it without building the message)
         self.create_subscription(PoseStamped, LEADER_POSE_TOPIC,
                                  partial(self._on_stamped, ('pose', 'leader')),
@@ -85,7 +87,7 @@ class LockstepClock(Node):
         nodes of ``wait_for_nodes`` listening (see ``missing_subscriptions``)."""
         out: List[str] = []
         clock_subs = {f'{i.node_namespace.rstrip("/")}/{i.node_name}'
-                      for i in self.get_subscriptions_info_by_topic('/clock')}
+                      for i in self.get_subscriptions_info_by_topic(CLOCK_TOPIC)}
         for node in ['/virtual_leader'] + [f'/{n}/robot_sim' for n in self.followers]:
             if node not in clock_subs:
                 out.append(f'{node} <- /clock')

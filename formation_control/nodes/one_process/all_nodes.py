@@ -22,8 +22,8 @@ from rclpy.executors import Executor
 from rclpy.node import Node
 
 from formation_control.core.time_mode import time_mode
-from formation_control.nodes.one_process.one_process_options import OneProcessOptions
-from formation_control.nodes.plumbing.shared_options import ProcessOptions
+from formation_control.core.options.one_process_options import OneProcessOptions
+from formation_control.core.options.shared_options import ProcessOptions
 from formation_control.nodes.checker.checker import Checker
 from formation_control.nodes.follower.follower_controller import FollowerController
 from formation_control.nodes.lockstep_clock.lockstep_clock import LockstepClock

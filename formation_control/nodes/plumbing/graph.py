@@ -1,37 +1,16 @@
-"""The formation's topic names and frames, and who on the graph listens to them."""
+"""Who on the graph listens to the formation's topics (their names: core.topics)."""
 from __future__ import annotations
 
 from typing import Dict, List, Sequence, Set, Tuple
 
 from rclpy.node import Node
 
-from formation_control.nodes.plumbing.visuals import MARKERS_TOPIC, TF_STATIC_TOPIC, TF_TOPIC
-
-
-LEADER_POSE_TOPIC = '/formation/leader_pose'
-LEADER_ODOM_TOPIC = '/formation/leader/odom'
-LEADER_CMD_TOPIC = '/formation/leader/cmd_vel'
-REFERENCE_PATH_TOPIC = '/formation/reference_path'
-GOAL_POSE_TOPIC = '/formation/goal_pose'
-GOAL_PATH_TOPIC = '/formation/goal_path'
-WORLD_FRAME = 'world'
+from formation_control.core.topics import (DIAGNOSTICS_TOPIC, LEADER_CMD_TOPIC, LEADER_ODOM_TOPIC,
+                                           LEADER_POSE_TOPIC, MARKERS_TOPIC, REFERENCE_PATH_TOPIC)
 
 
 #: The name the graph gives an endpoint discovered before the name of its node.
 UNKNOWN_NODE = '_NODE_NAME_UNKNOWN_'
-
-
-def formation_topics(followers: Sequence[str]) -> List[str]:
-    """Every topic the formation of ``followers`` publishes (what the recorder records by
-    default): the leader's, the goals sent to it, the markers, each follower's odom, cmd_vel,
-    joint_states, wheel_commands, path and formation_error,
-    /diagnostics, /clock, /tf and /tf_static."""
-    return ([LEADER_POSE_TOPIC, LEADER_ODOM_TOPIC, LEADER_CMD_TOPIC, REFERENCE_PATH_TOPIC,
-             GOAL_POSE_TOPIC, GOAL_PATH_TOPIC,
-             MARKERS_TOPIC, '/diagnostics', '/clock', TF_TOPIC, TF_STATIC_TOPIC]
-            + [f'/{f}/{t}' for f in followers
-               for t in ('odom', 'cmd_vel', 'joint_states', 'wheel_commands', 'path',
-                         'formation_error')])
 
 
 def missing_subscriptions(node: Node, followers: Sequence[str],
@@ -63,8 +42,8 @@ def missing_subscriptions(node: Node, followers: Sequence[str],
     recorded = (state + [LEADER_POSE_TOPIC, REFERENCE_PATH_TOPIC]
                 + [f'/{f}/joint_states' for f in followers])
     if any('checker' in listener for listener in listeners):
-        recorded += [MARKERS_TOPIC, '/diagnostics'] + [f'/{f}/formation_error'
-                                                       for f in followers]
+        recorded += [MARKERS_TOPIC, DIAGNOSTICS_TOPIC] + [f'/{f}/formation_error'
+                                                          for f in followers]
     for listener in listeners:
         need += [(listener, t) for t in (recorded if 'recorder' in listener else state)]
     cache: Dict[str, Set[str]] = {}

@@ -27,7 +27,7 @@ from formation_control.core.config.errors import ParameterError
 from formation_control.nodes.plumbing.arguments import ArgumentError, checked_ros_args
 from formation_control.core.config.schema import help_text, table_of
 from formation_control.nodes.plumbing.declared_options import NodeOptions, StartupError
-from formation_control.nodes.plumbing.shared_options import PROCESS, ProcessOptions
+from formation_control.core.options.shared_options import PROCESS, ProcessOptions
 
 
 #: How long the main loop lets the executor spin before it checks for a stop request [s].

@@ -25,12 +25,9 @@ from tf2_msgs.msg import TFMessage
 from visualization_msgs.msg import Marker, MarkerArray
 
 from formation_control.core.pose import Pose
-from formation_control.analysis.colours import LEADER_COLOUR, PALETTE as PALETTE_RGB
+from formation_control.presentation.colours import LEADER_COLOUR, PALETTE as PALETTE_RGB
 from formation_control.core.inputs.stamps import yaw_quaternion
 
-TF_TOPIC = '/tf'
-TF_STATIC_TOPIC = '/tf_static'
-MARKERS_TOPIC = '/formation/markers'
 #: /tf as tf2's broadcaster offers it: reliable, keep last 100, volatile.
 TF_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
                     reliability=ReliabilityPolicy.RELIABLE,
@@ -100,7 +97,7 @@ def _color(r: float, g: float, b: float, a: float = 1.0) -> ColorRGBA:
 
 
 #: Followers in config order take the colours the figures of ``analyze`` give the same robots
-#: (:mod:`formation_control.analysis.colours`); the leader is dark grey.
+#: (:mod:`formation_control.presentation.colours`); the leader is dark grey.
 PALETTE = PALETTE_RGB
 LEADER_COLOR = LEADER_COLOUR
 VIOLATION_COLOR = (1.0, 0.0, 0.0)

@@ -29,9 +29,9 @@ from formation_control.bag.schemas import definition, UnknownMessageType
 from formation_control.bag.writer import BagError, BagWriter, qos_dict, run_custom_data
 from formation_control.core.time_mode import time_mode
 from formation_control.core.config.parser import SCHEMA
-from formation_control.nodes.recording.recorder_options import RecorderOptions
+from formation_control.core.options.recorder_options import RecorderOptions
 from formation_control.nodes.plumbing.cdr_readers import stamp_at
-from formation_control.nodes.plumbing.graph import formation_topics
+from formation_control.core.topics import formation_topics
 from formation_control.nodes.plumbing.declared_options import (scenario_and_options, scenario_of,
                                                                StartupError)
 from formation_control.nodes.plumbing.runtime import run

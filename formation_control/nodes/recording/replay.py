@@ -24,13 +24,14 @@ from rosgraph_msgs.msg import Clock
 from formation_control.core.config import strict_yaml
 from formation_control.core.time_mode import REALTIME
 from formation_control.bag.reader import BagReadError, RawMessage, read_raw
-from formation_control.nodes.recording.replay_options import ReplayOptions
+from formation_control.core.options.replay_options import ReplayOptions
 from formation_control.nodes.plumbing.messages import time_msg
 from formation_control.nodes.plumbing.declared_options import NodeOptions, StartupError
 from formation_control.nodes.plumbing.qos import (CLOCK_QOS, LATCHED_QOS, qos_monitoring,
                                                   with_monitoring)
 from formation_control.nodes.recording.recorder import get_message
 from formation_control.nodes.plumbing.runtime import run
+from formation_control.core.topics import CLOCK_TOPIC
 
 REPLAY_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
                         reliability=ReliabilityPolicy.RELIABLE,
@@ -81,7 +82,7 @@ class Replay(Node):
         self.publishers_: Dict[str, Any] = {}
         skipped: List[str] = []
         for topic, msgtype in sorted(raw.topic_types.items()):
-            if not pattern.search(topic) or (self.publish_clock and topic == '/clock'):
+            if not pattern.search(topic) or (self.publish_clock and topic == CLOCK_TOPIC):
                 continue
             try:
                 cls = get_message(msgtype)
@@ -100,7 +101,7 @@ class Replay(Node):
             skipped.append(f'{others} message(s) of another type than their topic\'s')
         if skipped:
             self.get_logger().warning(f'not replayed: {"; ".join(skipped)}')
-        self.clock_pub = (self.create_publisher(Clock, '/clock', CLOCK_QOS)
+        self.clock_pub = (self.create_publisher(Clock, CLOCK_TOPIC, CLOCK_QOS)
                           if self.publish_clock else None)
         self.index = 0
         self.done = not self.messages

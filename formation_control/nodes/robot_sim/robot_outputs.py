@@ -21,8 +21,9 @@ from formation_control.nodes.plumbing.cdr_writers import (JointStateWriter, Odom
                                                           TransformWriter)
 from formation_control.nodes.plumbing.messages import stamp_ns
 from formation_control.nodes.plumbing.qos import LATCHED_QOS
-from formation_control.nodes.plumbing.visuals import (PATH_PERIOD, PathBuffer, TF_QOS, TF_TOPIC,
-                                                      tf_message, transform)
+from formation_control.nodes.plumbing.visuals import (PATH_PERIOD, PathBuffer, TF_QOS, tf_message,
+                                                      transform)
+from formation_control.core.topics import TF_TOPIC
 
 #: The wheel joints, as a URDF (TurtleBot3, ros2_control's diff_drive_controller) names them.
 WHEEL_JOINTS = ('wheel_left_joint', 'wheel_right_joint')

@@ -21,7 +21,7 @@ from rosgraph_msgs.msg import Clock
 from formation_control.core.time_mode import time_mode
 from formation_control.core.inputs.received import StateEcho
 from formation_control.core.control.kinematics import DiffDriveState
-from formation_control.nodes.robot_sim.robot_sim_options import RobotSimOptions
+from formation_control.core.options.robot_sim_options import RobotSimOptions
 from formation_control.core.inputs.stamps import NS_PER_S
 from formation_control.nodes.plumbing.cdr_readers import header_stamp, NotAMessage, twist_stamped
 from formation_control.nodes.plumbing.logs import OnceLogger
@@ -33,6 +33,7 @@ from formation_control.nodes.plumbing.qos import (CLOCK_QOS, control_qos, qos_mo
 from formation_control.nodes.plumbing.runtime import run
 from formation_control.nodes.robot_sim.command_source import CommandFilter
 from formation_control.nodes.robot_sim.robot_outputs import SimOutputs
+from formation_control.core.topics import CLOCK_TOPIC
 
 #: joint_states_every = 0 (the default): every step up to this many followers ...
 JOINT_STATES_ALL_UP_TO = 10
@@ -125,7 +126,7 @@ class RobotSim(Node):
         self._hold: Callable[[Tuple[float, float], Optional[int]], None]
         if self.mode.stepped:
             self._hold = self._lockstep_hold
-            self.create_subscription(Clock, '/clock', self._on_clock, CLOCK_QOS, raw=True)
+            self.create_subscription(Clock, CLOCK_TOPIC, self._on_clock, CLOCK_QOS, raw=True)
         else:
             self._hold = self._realtime_hold
             self.create_timer(self.tau, self._on_timer)

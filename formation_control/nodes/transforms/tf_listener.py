@@ -26,8 +26,8 @@ from tf2_msgs.msg import TFMessage
 from formation_control.core.inputs.stamps import NS_PER_S
 from formation_control.core.inputs.tf_buffer import frame_name, TransformBuffer
 from formation_control.core.pose import Pose
-from formation_control.nodes.plumbing.visuals import (TF_STATIC_LISTEN_QOS, TF_STATIC_TOPIC,
-                                                      TF_TOPIC)
+from formation_control.nodes.plumbing.visuals import TF_STATIC_LISTEN_QOS
+from formation_control.core.topics import TF_STATIC_TOPIC, TF_TOPIC
 
 #: /tf as a listener takes it: best effort hears reliable and best-effort broadcasters alike.
 TF_LISTEN_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,

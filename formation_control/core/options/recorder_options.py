@@ -6,7 +6,7 @@ from dataclasses import dataclass
 from typing import List
 
 from formation_control.core.config.schema import Option, option_field, table_of
-from formation_control.nodes.plumbing.shared_options import TIME_MODE
+from formation_control.core.options.shared_options import TIME_MODE
 
 
 @dataclass(frozen=True)

@@ -1,5 +1,5 @@
 """The checker's summary in one line: what ``run_formation.sh`` ends with, and what report.md
-counts (``python -m formation_control.analysis.checker_line SUMMARY.json``). Pure: json only.
+counts (``python -m formation_control.presentation.checker_line SUMMARY.json``). Pure: json only.
 """
 from __future__ import annotations
 

@@ -5,11 +5,10 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from formation_control.core.config.schema import Option, option_field, table_of
-from formation_control.nodes.plumbing.shared_options import (BASE_FRAME, CMD_VEL_STAMPED,
-                                                             POSE_SOURCE, QOS_DEADLINE,
-                                                             TRANSFORM_TIMEOUT,
-                                                             QOS_LIVELINESS_LEASE, TIME_MODE,
-                                                             WORLD_FRAME)
+from formation_control.core.options.shared_options import (BASE_FRAME, CMD_VEL_STAMPED,
+                                                           POSE_SOURCE, QOS_DEADLINE,
+                                                           TRANSFORM_TIMEOUT, QOS_LIVELINESS_LEASE,
+                                                           TIME_MODE, WORLD_FRAME)
 
 
 @dataclass(frozen=True)

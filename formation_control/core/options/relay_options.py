@@ -6,8 +6,8 @@ from dataclasses import dataclass
 from typing import List
 
 from formation_control.core.config.schema import Option, option_field, table_of
-from formation_control.nodes.plumbing.shared_options import (QOS_DEADLINE, QOS_LIVELINESS_LEASE,
-                                                             TRANSFORM_TIMEOUT, WORLD_FRAME)
+from formation_control.core.options.shared_options import (QOS_DEADLINE, QOS_LIVELINESS_LEASE,
+                                                           TRANSFORM_TIMEOUT, WORLD_FRAME)
 
 
 @dataclass(frozen=True)

@@ -2,24 +2,24 @@
 accept (:data:`NODE_OPTIONS`) and the option table of docs/reference.md
 (:func:`markdown_table`; ``scripts/option_table.py`` writes it, a test keeps the two equal).
 
-Each table lives with its node (``nodes/<node>/*_options.py``); pure: no ROS import.
+Each node's table is a module of this package; pure: no ROS import.
 """
 from __future__ import annotations
 
 from typing import Dict, FrozenSet, List, Tuple
 
 from formation_control.core.config.schema import allowed, cell, Option, run_time, shown_default
-from formation_control.nodes.checker.checker_options import TABLE as CHECKER
-from formation_control.nodes.follower.follower_options import TABLE as FOLLOWER_CONTROLLER
-from formation_control.nodes.leader.leader_options import TABLE as VIRTUAL_LEADER
-from formation_control.nodes.leader.relay_options import TABLE as LEADER_RELAY
-from formation_control.nodes.live.bridge_options import TABLE as FOXGLOVE_BRIDGE
-from formation_control.nodes.lockstep_clock.clock_options import TABLE as LOCKSTEP_CLOCK
-from formation_control.nodes.one_process.one_process_options import TABLE as FORMATION
-from formation_control.nodes.plumbing.shared_options import PROCESS
-from formation_control.nodes.recording.recorder_options import TABLE as RECORDER
-from formation_control.nodes.recording.replay_options import TABLE as REPLAY
-from formation_control.nodes.robot_sim.robot_sim_options import TABLE as ROBOT_SIM
+from formation_control.core.options.checker_options import TABLE as CHECKER
+from formation_control.core.options.follower_options import TABLE as FOLLOWER_CONTROLLER
+from formation_control.core.options.leader_options import TABLE as VIRTUAL_LEADER
+from formation_control.core.options.relay_options import TABLE as LEADER_RELAY
+from formation_control.core.options.bridge_options import TABLE as FOXGLOVE_BRIDGE
+from formation_control.core.options.clock_options import TABLE as LOCKSTEP_CLOCK
+from formation_control.core.options.one_process_options import TABLE as FORMATION
+from formation_control.core.options.shared_options import PROCESS
+from formation_control.core.options.recorder_options import TABLE as RECORDER
+from formation_control.core.options.replay_options import TABLE as REPLAY
+from formation_control.core.options.robot_sim_options import TABLE as ROBOT_SIM
 
 #: Every node's table, by node name (the order of docs/reference.md).
 TABLES: Dict[str, Tuple[Option, ...]] = {

@@ -6,10 +6,9 @@ from dataclasses import dataclass
 from typing import List
 
 from formation_control.core.config.schema import Option, option_field, table_of
-from formation_control.nodes.plumbing.shared_options import (QOS_DEADLINE, QOS_LIVELINESS_LEASE,
-                                                             RATE_LIMIT, SERIALIZED_PUBLISH,
-                                                             TIME_MODE, WAIT_FOR_NODES,
-                                                             WORLD_FRAME)
+from formation_control.core.options.shared_options import (QOS_DEADLINE, QOS_LIVELINESS_LEASE,
+                                                           RATE_LIMIT, SERIALIZED_PUBLISH,
+                                                           TIME_MODE, WAIT_FOR_NODES, WORLD_FRAME)
 
 
 @dataclass(frozen=True)

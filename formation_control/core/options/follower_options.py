@@ -7,12 +7,12 @@ from dataclasses import dataclass
 from typing import List, Optional
 
 from formation_control.core.config.schema import Option, option_field, table_of
-from formation_control.nodes.plumbing.shared_options import (BASE_FRAME, CMD_VEL_STAMPED,
-                                                             POSE_SOURCE, QOS_DEADLINE,
-                                                             TRANSFORM_TIMEOUT,
-                                                             QOS_LIVELINESS_LEASE, RATE_LIMIT,
-                                                             ROBOT_NAME, SERIALIZED_PUBLISH,
-                                                             TIME_MODE, WORLD_FRAME)
+from formation_control.core.options.shared_options import (BASE_FRAME, CMD_VEL_STAMPED,
+                                                           POSE_SOURCE, QOS_DEADLINE,
+                                                           TRANSFORM_TIMEOUT, QOS_LIVELINESS_LEASE,
+                                                           RATE_LIMIT, ROBOT_NAME,
+                                                           SERIALIZED_PUBLISH, TIME_MODE,
+                                                           WORLD_FRAME)
 
 
 @dataclass(frozen=True)

@@ -5,9 +5,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from formation_control.core.config.schema import Option, option_field, table_of
-from formation_control.nodes.plumbing.shared_options import (CMD_VEL_STAMPED, QOS_DEADLINE,
-                                                             QOS_LIVELINESS_LEASE, ROBOT_NAME,
-                                                             SERIALIZED_PUBLISH, TIME_MODE)
+from formation_control.core.options.shared_options import (CMD_VEL_STAMPED, QOS_DEADLINE,
+                                                           QOS_LIVELINESS_LEASE, ROBOT_NAME,
+                                                           SERIALIZED_PUBLISH, TIME_MODE)
 
 
 @dataclass(frozen=True)

@@ -5,7 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from formation_control.core.config.schema import Option, option_field, table_of
-from formation_control.nodes.plumbing.shared_options import (QOS_DEADLINE, QOS_LIVELINESS_LEASE)
+from formation_control.core.options.shared_options import QOS_DEADLINE, QOS_LIVELINESS_LEASE
 
 
 @dataclass(frozen=True)
