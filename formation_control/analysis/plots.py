@@ -18,38 +18,24 @@ is shaded, in the robot's colour, on every time plot.
 """
 from __future__ import annotations
 
-import math
 from pathlib import Path
-from typing import Any, Dict, List, Optional, Sequence, Tuple
+from typing import Dict, List
 
 import matplotlib
 
 matplotlib.use('Agg')
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
-from matplotlib.colors import to_rgb  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
-from matplotlib.patches import Circle, Patch  # noqa: E402
 
-from formation_control.presentation.colours import RGB, robot_colours  # noqa: E402
 from formation_control.analysis.metrics import Analysis  # noqa: E402
 from formation_control.bag.reader import LEADER  # noqa: E402
 from formation_control.core.reference.factory import make_trajectory  # noqa: E402
-
-LIMIT_COLOUR = 'black'
-#: An episode is shaded at least this share of the time axis wide, so one step shows.
-MIN_SHADE_SHARE = 0.004
-#: Clip the omega axis when the largest |omega| exceeds this many times the readable range.
-SPIKE_FACTOR = 2.0
-
-
-def colours_of(analysis: Analysis) -> Dict[str, RGB]:
-    """The colour of every robot of ``analysis`` (the leader, then followers in config order)."""
-    return robot_colours(analysis.followers)
-
-
-def _names(analysis: Analysis) -> List[str]:
-    return [n for n in [LEADER] + analysis.followers if n in analysis.bag.robots]
+from formation_control.analysis.figure_parts import (  # noqa: E402
+    LIMIT_COLOUR, _finish_panels, _names, _save, _shade_violations, clip_spikes, colours_of,
+    violation_spans)
+from formation_control.analysis.separation_figure import (_mark_closest_approaches,  # noqa: E402
+                                                          closest_approaches, figure_separation)
 
 
 def snapshot_times(t: np.ndarray, count: int = 5) -> List[float]:
@@ -115,113 +101,6 @@ def figure_trajectories(analysis: Analysis) -> Figure:
     ax.grid(True, alpha=0.3)
     ax.legend(fontsize=8, loc='upper left', bbox_to_anchor=(1.02, 1.0))
     ax.set_title('Trajectories and formation (cf. Figs. 5, 10, 11)')
-    fig.tight_layout()
-    return fig
-
-
-#: Closest approaches marked on the trajectory figure at most (the closest first).
-MAX_MARKED_APPROACHES = 6
-CONTACT_COLOUR = '#d62728'
-
-
-def closest_approaches(analysis: Analysis) -> List[Tuple[str, str, float, float, bool]]:
-    """(a, b, distance [m], t [s from t0], contact) to mark: the closest instant of every
-    contact episode below 2 r, else the closest pair of the run; closest first."""
-    report = analysis.separation
-    if report is None or not report.pairs:
-        return []
-    marks = [(p.a, p.b, e.minimum, e.time, True) for p in report.pairs for e in p.episodes]
-    if not marks:
-        closest = report.closest
-        assert closest is not None
-        marks = [(closest.a, closest.b, closest.minimum, closest.time, False)]
-    return sorted(marks, key=lambda m: m[2])[:MAX_MARKED_APPROACHES]
-
-
-def _mark_closest_approaches(analysis: Analysis, ax: Any) -> None:
-    """Each closest approach: both robots joined at that instant; and a zoomed inset around the
-    closest one with the robots' paths and their discs of radius r there."""
-    samples = analysis.separation_samples
-    marks = closest_approaches(analysis)
-    if samples is None or not marks or analysis.separation is None:
-        return
-    t, x, y, names = samples
-    colours = colours_of(analysis)
-    for a, b, distance, when, contact in marks:
-        k = int(np.argmin(np.abs(t - when)))
-        i, j = names.index(a), names.index(b)
-        ax.plot([x[k, i], x[k, j]], [y[k, i], y[k, j]], '-o',
-                color=CONTACT_COLOUR if contact else '0.25', ms=7, mfc='none', mew=1.4, lw=1.2)
-    contact_distance = analysis.separation.contact
-    ax.plot([], [], '-o', color=CONTACT_COLOUR if marks[0][4] else '0.25', ms=6, mfc='none',
-            label=(f'closest approach below 2 r = {contact_distance:g} m' if marks[0][4]
-                   else 'closest approach of two followers'))
-    a, b, distance, when, contact = marks[0]
-    k = int(np.argmin(np.abs(t - when)))
-    i, j = names.index(a), names.index(b)
-    cx, cy = 0.5 * (x[k, i] + x[k, j]), 0.5 * (y[k, i] + y[k, j])
-    radius = 0.5 * contact_distance if math.isfinite(contact_distance) else 0.5 * distance
-    half = max(6.0 * radius, 2.0 * distance, 1e-3)
-    # the inset in the corner of the plotted data farthest from the approach
-    box = ax.dataLim
-    fx = (cx - box.x0) / max(box.width, 1e-9)
-    fy = (cy - box.y0) / max(box.height, 1e-9)
-    left = 0.03 if fx > 0.5 else 0.59
-    bottom = 0.59 if fy < 0.5 else 0.03
-    inset = ax.inset_axes([left, bottom, 0.38, 0.38])
-    window = np.abs(t - when) <= max(2.0, 40.0 * (t[1] - t[0]) if t.size > 1 else 2.0)
-    for n, name in enumerate(names):
-        inset.plot(x[window, n], y[window, n], lw=1.0, color=colours[name], gid=name)
-    for n, name in ((i, a), (j, b)):
-        rgb = to_rgb(colours[name])
-        inset.add_patch(Circle((x[k, n], y[k, n]), radius, facecolor=(*rgb, 0.2),
-                               edgecolor=rgb, lw=1.2, gid=name))
-    inset.plot([x[k, i], x[k, j]], [y[k, i], y[k, j]], '-', lw=1.0,
-               color=CONTACT_COLOUR if contact else '0.25')
-    inset.set_xlim(cx - half, cx + half)
-    inset.set_ylim(cy - half, cy + half)
-    inset.set_aspect('equal', adjustable='box')
-    inset.tick_params(labelsize=6)
-    inset.text(0.03, 0.97, f'{a}-{b}: {distance:.3f} m\nat t = {when:.2f} s'
-               + (' (contact)' if contact else '') + f'\ndiscs of r = {radius:g} m',
-               transform=inset.transAxes, fontsize=7, va='top',
-               color=CONTACT_COLOUR if contact else '0.2',
-               bbox={'facecolor': 'white', 'alpha': 0.8, 'lw': 0})
-    ax.indicate_inset_zoom(inset, edgecolor='0.4')
-
-
-def figure_separation(analysis: Analysis) -> Figure:
-    """Each follower's distance to its nearest other follower over time, against 2 r (and
-    the look-ahead separation 2 (r + l) the filter keeps, when it is on)."""
-    fig, ax = plt.subplots(figsize=(10, 4.2))
-    samples, colours = analysis.separation_samples, colours_of(analysis)
-    assert samples is not None and analysis.separation is not None
-    t, x, y, names = samples
-    nearest = np.empty_like(x)
-    for i in range(len(names)):                 # a robot at a time: rows x robots memory
-        d = np.hypot(x - x[:, i:i + 1], y - y[:, i:i + 1])
-        d[:, i] = np.inf
-        nearest[:, i] = d.min(axis=1)
-    for i, name in enumerate(names):
-        ax.plot(t, nearest[:, i], lw=1.0, color=colours[name], label=name, gid=name)
-    contact = analysis.separation.contact
-    if math.isfinite(contact):
-        ax.axhline(contact, color=CONTACT_COLOUR, lw=1.2, ls='--',
-                   label=f'2 r = {contact:g} m (contact)')
-    scenario = analysis.scenario
-    if scenario is not None and scenario.barrier.enabled:
-        ax.axhline(contact + 2.0 * scenario.barrier.lookahead, color='0.35', lw=0.9, ls=':',
-                   label=f'2 (r + l) = {scenario.barrier.safe_distance:g} m (barrier, on the '
-                   'look-ahead points)')
-    top = float(np.nanpercentile(nearest, 99.5)) if nearest.size else 1.0
-    ax.set_ylim(0.0, max(top, 2.5 * contact if math.isfinite(contact) else 0.0) * 1.05 or 1.0)
-    ax.set_xlabel('t [s]')
-    ax.set_ylabel('nearest follower [m]')
-    ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=7, loc='upper left', bbox_to_anchor=(1.01, 1.0))
-    on = scenario is not None and scenario.barrier.enabled
-    ax.set_title('Separation of the followers (centre to centre), collision avoidance '
-                 + ('on' if on else 'off'))
     fig.tight_layout()
     return fig
 
@@ -339,105 +218,6 @@ def figure_wheels(analysis: Analysis) -> Figure:
     _shade_violations(analysis, (ax_r, ax_l))
     return _finish_panels(fig, (ax_r, ax_l), ('right wheel [rad/s]', 'left wheel [rad/s]'),
                           'Wheel speeds against the motor limit (1)')
-
-
-Series = Tuple[str, np.ndarray, np.ndarray]      # robot, t [s after t = 0], values
-
-
-def clip_spikes(ax: Any, series: Sequence[Series], limit: Optional[float], unit: str,
-                colours: Dict[str, RGB]) -> List[str]:
-    """Clip the axis ``ax`` when one robot's peak would flatten everything else: the range then
-    covers ``limit`` and 99.5 % of the values, and each robot's clipped peak is written on the
-    axis edge (in ``unit``) with a triangle at its time. Returns the texts written."""
-    finite = [np.abs(v[np.isfinite(v)]) for _, _, v in series]
-    finite = [v for v in finite if v.size]
-    if not finite:
-        return []
-    every = np.concatenate(finite)
-    readable = 1.25 * max(float(np.percentile(every, 99.5)), limit or 0.0)
-    if not readable > 0 or float(every.max()) <= SPIKE_FACTOR * readable:
-        return []
-    ax.set_ylim(-readable, readable)
-    peaks: Dict[str, Tuple[float, float]] = {}
-    for name, t, values in series:
-        ok = np.isfinite(values)
-        if not ok.any():
-            continue
-        k = int(np.argmax(np.where(ok, np.abs(values), -1.0)))
-        if abs(values[k]) > readable and abs(values[k]) > abs(peaks.get(name, (0, 0))[1]):
-            peaks[name] = (float(t[k]), float(values[k]))
-    texts = []
-    t_end = max((float(np.nanmax(t)) for _, t, _ in series if t.size), default=0.0)
-    for n, (name, (t_peak, peak)) in enumerate(peaks.items()):
-        late = t_peak > 0.55 * t_end       # write it to the left, inside the axes
-        edge = math.copysign(0.96 * readable, peak)
-        ax.plot(t_peak, edge, '^' if peak > 0 else 'v', ms=8, color=colours[name], mec='black',
-                gid=name)
-        text = f'{name}: peak {peak:.4g} {unit} at t = {t_peak:.2f} s (axis clipped)'
-        ax.annotate(text, (t_peak, edge), xytext=(-6 if late else 6,
-                                                  (-12 if peak > 0 else 6) - 12 * n),
-                    ha='right' if late else 'left', textcoords='offset points', fontsize=7,
-                    color='black', gid=name,
-                    bbox=dict(boxstyle='round,pad=0.2', fc='white', ec=colours[name], lw=0.8))
-        texts.append(text)
-    return texts
-
-
-def violation_spans(analysis: Analysis) -> List[Tuple[str, float, float]]:
-    """``(robot, start, end)`` [s after t = 0] of every w_max violation episode; an episode
-    still open at the end of the bag ends at the robot's last command."""
-    spans = []
-    for name, m in analysis.robots.items():
-        track = analysis.bag.robots.get(name)
-        last = float(track.cmd_t[-1]) if track is not None and track.cmd_t.size else math.nan
-        for v in m.violations:
-            end = v.end if v.end is not None else last
-            spans.append((name, v.start - analysis.t0, end - analysis.t0))
-    return spans
-
-
-def _shade_violations(analysis: Analysis, axes: Sequence[Any]) -> None:
-    spans = violation_spans(analysis)
-    if not spans:
-        return
-    colours = colours_of(analysis)
-    times = [tr.t for tr in analysis.bag.robots.values() if tr.t.size]
-    extent = (max(float(t[-1]) for t in times) - min(float(t[0]) for t in times)
-              if times else 0.0)
-    width = MIN_SHADE_SHARE * extent
-    for ax in axes:
-        for name, start, end in spans:
-            mid, half = 0.5 * (start + end), 0.5 * max(end - start, width)
-            ax.axvspan(mid - half, mid + half, color=colours.get(name, 'red'), alpha=0.25,
-                       lw=0, gid=name)
-    axes[0].add_artist(axes[0].legend(
-        handles=[Patch(color='0.5', alpha=0.35, label='$|\\omega_{cmd}| > w_{max}$ '
-                       '(robot colour)')], fontsize=7, loc='lower right'))
-
-
-def _finish_panels(fig: Figure, axes: Sequence[Any], ylabels: Sequence[str],
-                   title: str) -> Figure:
-    """Stacked time plots sharing t: labels, grid, a legend on top, the title."""
-    for ax, ylabel in zip(axes, ylabels):
-        ax.set_ylabel(ylabel)
-        ax.grid(True, alpha=0.3)
-    handles, labels = axes[0].get_legend_handles_labels()
-    for ax in axes[1:]:
-        more = ax.get_legend_handles_labels()
-        handles += [h for h, lab in zip(*more) if lab not in labels]
-        labels += [lab for lab in more[1] if lab not in labels]
-    if handles:
-        axes[0].legend(handles, labels, fontsize=7, loc='upper right', ncol=2)
-    axes[-1].set_xlabel('t [s]')
-    axes[0].set_title(title)
-    fig.tight_layout()
-    return fig
-
-
-def _save(fig: Figure, path: Path) -> Path:
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
 
 
 def figures_of(analysis: Analysis) -> Dict[str, Figure]:

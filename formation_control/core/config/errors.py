@@ -1,6 +1,7 @@
 """The project's exception type for invalid parameters and configuration."""
 from __future__ import annotations
 
+import math
 from typing import Any
 
 
@@ -34,3 +35,23 @@ def shortened(text: str, longest: int = LONGEST_VALUE) -> str:
         return text
     half = (longest - 5) // 2
     return f'{text[:half]} ... {text[-half:]} ({len(text)} characters)'
+
+
+def require_finite(name: str, value: float) -> None:
+    """ParameterError unless ``value`` is a finite number (bool is not)."""
+    if not isinstance(value, (int, float)) or isinstance(value, bool) or not math.isfinite(value):
+        raise ParameterError(name, value, 'must be a finite number')
+
+
+def require_positive(name: str, value: float) -> None:
+    """ParameterError unless ``value`` is a finite number > 0."""
+    require_finite(name, value)
+    if value <= 0.0:
+        raise ParameterError(name, value, 'must be > 0')
+
+
+def require_open_unit(name: str, value: float) -> None:
+    """ParameterError unless ``value`` is a finite number in (0, 1)."""
+    require_finite(name, value)
+    if not 0.0 < value < 1.0:
+        raise ParameterError(name, value, 'must lie in the open interval (0, 1)')

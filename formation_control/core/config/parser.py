@@ -6,18 +6,14 @@ declare exactly these (with descriptors), and :func:`scenario_from_parameters` v
 """
 from __future__ import annotations
 
-import difflib
 import math
-import re
 from pathlib import Path
 from dataclasses import replace
-from typing import Any, Dict, FrozenSet, Mapping, Optional, Sequence, Tuple, Union
+from typing import Any, Dict, Mapping, Optional, Sequence, Tuple, Union
 
 
-from formation_control.core.config import strict_yaml
 from formation_control.core.config.errors import ParameterError
 from formation_control.core.config.names import check_follower_name
-from formation_control.core.config.schema import Option
 from formation_control.core.control.slots import circular_slots, offset_slots, slot_goal
 from formation_control.core.config.scenario import (ControllerParams, FeasibilityParams,
                                                     FormationParams, DEFAULT_LEADER_HEADING,
@@ -25,292 +21,24 @@ from formation_control.core.config.scenario import (ControllerParams, Feasibilit
                                                     RATE_LIMIT_CHOICES, RobotParams, SafetyParams,
                                                     Scenario, TrajectoryParams, poses_from_flat,
                                                     safety_params)
-from formation_control.core.options.option_tables import NODE_OPTIONS
 from formation_control.core.reference.feasibility import lap_samples_problem
 from formation_control.core.reference.factory import make_trajectory
+from formation_control.core.config.params_file import (MAX_CONFIG_BYTES, MAX_DEPTH, as_rcl_reads,
+                                                       check_ros_value, flatten, read_params_file,
+                                                       read_params_text, ros_params_document)
+from formation_control.core.config.scenario_keys import (GOALS_SETTLE, MAX_COORDINATE, MAX_STEPS,
+                                                         MAX_WAYPOINTS, MIN_SAMPLES_PER_PERIOD,
+                                                         ROS_OPTIONS, SCHEMA, SCHEMA_BY_NAME,
+                                                         SECTIONS, known_option, node_option_names,
+                                                         parameter, unknown_key_error)
 
-
-def parameter(name: str, kind: str, description: str, minimum: Optional[float] = None,
-              maximum: Optional[float] = None, default: Any = None) -> Option:
-    """One scenario parameter of the params file (an :class:`Option`, as a node option is):
-    its dotted name, kind, description with unit, range and default."""
-    return Option(name, kind, default, description, minimum=minimum, maximum=maximum)
-
-
-def node_option_names() -> FrozenSet[str]:
-    """Every node option's name (:mod:`formation_control.core.options`)."""
-    return NODE_OPTIONS
-
-
-SCHEMA: Tuple[Option, ...] = (
-    parameter('robot.wheel_radius', 'double', 'wheel radius R [m]', 1e-4, 10.0),
-    parameter('robot.wheel_base', 'double', 'track width L [m]', 1e-4, 100.0),
-    parameter('robot.max_wheel_speed', 'double', 'motor limit omega_{r,l}^max [rad/s]', 1e-6, 1e6),
-    parameter('robot.max_linear_speed', 'double',
-              'v_max [m/s], optional, at most R omega_max_wheel / 2 (3)', 1e-9, 1e6),
-    parameter('robot.max_angular_speed', 'double',
-              'omega_max [rad/s], optional, at most R omega_max_wheel / L (3)', 1e-9, 1e6),
-    parameter('controller.eta_v', 'double', 'eta_v of (11) [1/m]', 1e-9, 1e6),
-    parameter('controller.eta_omega', 'double', 'eta_omega of (12) [1/rad]', 1e-9, 1e6),
-    parameter('controller.sample_time', 'double', 'sample time tau [s], in (0, 1)',
-              1e-5, 0.999999),
-    parameter('controller.epsilon', 'double', 'epsilon_theta of (8) [rad/s]', 1e-12, 1e6),
-    parameter('controller.omega_margin', 'double', 'Omega_max of (12), (14) [rad/s]',
-              1e-12, 1e6),
-    parameter('controller.theta_d_rate_limit', 'string',
-              "on: theta_d_hat of (7) clipped to [-Omega_max, Omega_max] before (12), so "
-              "|omega| <= w_max by construction; off: the paper's law; auto: on in realtime, "
-              'off in lockstep and offline (YAML true / false read as on / off)',
-              default='auto'),
-    parameter('trajectory.type', 'string',
-              'ellipse | circle | lemniscate | waypoints | goals | external (the leader is a '
-              'robot)'),
-    parameter('trajectory.center', 'double_array', 'centre [x, y] [m]', default=[0.0, 0.0]),
-    parameter('trajectory.semi_axes', 'double_array',
-              'semi-axes [a, b] [m] (ellipse, lemniscate)'),
-    parameter('trajectory.radius', 'double', 'radius [m] (circle)', 1e-9, 1e6),
-    parameter('trajectory.period', 'double', 'period T [s] (ellipse, circle, lemniscate)',
-              1e-9, 1e12),
-    parameter('trajectory.waypoints', 'double_array', 'closed spline points [x1, y1, ...] [m]'),
-    parameter('trajectory.speed', 'double',
-              'speed along the waypoint spline; goals: the cruise speed [m/s]', 1e-9, 1e6),
-    parameter('trajectory.goals', 'double_array',
-              'goals: [x1, y1, x2, y2, ...] [m] in order from the leader\'s start (none: it holds '
-              'its start pose until a goal comes on /formation/goal_pose)'),
-    parameter('trajectory.max_speed', 'double',
-              'external: the fastest the leader robot goes [m/s] (its envelope)', 1e-9, 1e6),
-    parameter('trajectory.min_turn_radius', 'double',
-              'external: the tightest turn of the leader robot [m] (its envelope)', 1e-9, 1e6),
-    parameter('leader.initial_pose', 'double_array',
-              f'leader start [x m, y m, theta rad]; default [x_d(0), y_d(0), '
-              f'{DEFAULT_LEADER_HEADING}]'),
-    parameter('formation.radius', 'double', 'formation radius R_f [m] of (35)', 0.0, 1e6),
-    parameter('formation.angles', 'double_array', 'slot angles alpha_i [rad] of (35)'),
-    parameter('formation.offsets', 'double_array',
-              'slot offsets [x1, y1, ...] in the leader frame [m] (instead of radius + angles)'),
-    parameter('formation.followers', 'string_array', 'follower names = namespaces'),
-    parameter('formation.initial_poses', 'double_array',
-              'follower starts [x, y, theta, ...] [m, m, rad]; default: their slots at t = 0'),
-    parameter('duration', 'double', 'run length [s]; default one period of x_d (external: '
-              f'{EXTERNAL_DURATION:g} s)', 1e-9, 1e9),
-    parameter('feasibility.delta_theta', 'double', 'delta_theta of (5), (9), in (0, 1)',
-              1e-9, 0.999999999, 0.99),
-    parameter('feasibility.zeta', 'double', 'zeta of (17), (23), in (0, 1)', 1e-9, 0.999999999,
-              0.01),
-    parameter('safety.enabled', 'bool', 'filter every follower command through the collision '
-              'barrier (beyond the paper)', default=False),
-    parameter('safety.robot_radius', 'double', 'radius r [m] of the disc that bounds one robot; '
-              'centres kept >= 2 r apart; default 0.75 robot.wheel_base', 1e-4, 100.0),
-    parameter('safety.lookahead', 'double', 'look-ahead distance l [m] of the point the barrier '
-              'acts on; default 0.25 safety.robot_radius', 1e-6, 100.0),
-    parameter('safety.gamma', 'double', 'barrier rate gamma [1/s]: the gap may shrink by gamma '
-              'tau of itself per step; <= 1 / tau; default 5', 1e-6, 1e6),
-    parameter('safety.sensing_range', 'double', 'neighbours farther than this [m] are ignored; '
-              'default 10 (r + l), at least 2 (r + l) + 2 tau sqrt(v_max^2 + (l omega_max)^2)',
-              1e-6, 1e6),
-)
-SCHEMA_BY_NAME: Dict[str, Option] = {spec.name: spec for spec in SCHEMA}
-SECTIONS = ('robot', 'controller', 'trajectory', 'leader', 'formation', 'feasibility',
-            'safety')
-
-
-#: Deepest nesting of sections a params file may have (the schema's is 2).
-MAX_DEPTH = 16
-
-
-def flatten(tree: Mapping[str, Any], prefix: str = '', depth: int = 0) -> Dict[str, Any]:
-    """Nested dicts -> dotted names, as ROS 2 reads a params file."""
-    if depth > MAX_DEPTH:
-        raise ParameterError('CONFIG', prefix.rstrip('.'), f'nested deeper than {MAX_DEPTH} '
-                             'sections')
-    out: Dict[str, Any] = {}
-    for key, value in tree.items():
-        name = f'{prefix}{key}'
-        inner = flatten(value, name + '.', depth + 1) if isinstance(value, Mapping) else {
-            name: value}
-        for key, item in inner.items():
-            if key in out:
-                raise ParameterError(key, item, 'is given twice (as a dotted name and in its '
-                                     'section): give it once')
-            out[key] = item
-    return out
-
-
-#: Largest coordinate or length a config may give [m]: beyond it float64 positions lose the
-#: 1e-10 m the lockstep contract is held to, and 1e300 overflows the spline maths.
-MAX_COORDINATE = 1e6
-
-#: A reference lap must span at least this many sample times.
-MIN_SAMPLES_PER_PERIOD = 10
-
-#: Most sample periods one run may have (1e9: 116 days at tau = 0.01 s).
-MAX_STEPS = 1_000_000_000
-
-#: A goal list's run lasts its arrival at the last goal and this long after [s] by default.
-GOALS_SETTLE = 10.0
-
-#: Most waypoints a spline reference may pass through.
-MAX_WAYPOINTS = 10_000
-
-#: Largest params file read [bytes]: a config is a few kB; a bigger file is refused before
-#: YAML parsing (a 50 MB list took minutes and gigabytes to refuse).
-MAX_CONFIG_BYTES = 1 << 20
-
-#: ROS's own parameters, accepted as well as the node options (``qos_overrides.*`` too).
-ROS_OPTIONS = frozenset(('use_sim_time', 'start_type_description_service'))
-
-
-def known_option(name: str) -> bool:
-    """True for a scenario parameter, a node option or one of ROS's own parameters."""
-    return (name in SCHEMA_BY_NAME or name in node_option_names() or name in ROS_OPTIONS
-            or name.startswith('qos_overrides.'))
-
-
-def unknown_key_error(name: str, value: Any) -> ParameterError:
-    """The error for a parameter that no node and no scenario section knows, with the nearest
-    known name as a hint."""
-    known = sorted(set(SCHEMA_BY_NAME) | node_option_names() | ROS_OPTIONS)
-    near = difflib.get_close_matches(name, known, n=1, cutoff=0.6)
-    if not near and '.' in name:       # a misspelled section: compare with the section names
-        section, rest = name.split('.', 1)
-        close = difflib.get_close_matches(section, SECTIONS, n=1, cutoff=0.6)
-        if close:
-            fixed = f'{close[0]}.{rest}'
-            near = [fixed if fixed in SCHEMA_BY_NAME else f'section {close[0]!r}']
-    hint = f' (did you mean {near[0]}?)' if near else ''
-    return ParameterError(name, value, f'is not a known parameter{hint}')
-
-
-def read_params_file(path: Union[str, Path]) -> Dict[str, Any]:
-    """Flat parameters of a ROS 2 params file: the ``/**`` entry's ``ros__parameters``.
-
-    Raises :class:`ParameterError` for a missing or unreadable file, one that is not a params
-    file, a node-specific section (``/robot1/robot_sim:``: only ``/**`` is read, by every node
-    and by the offline tools alike, so that they can never disagree), a key that no node and no
-    scenario section knows (with the nearest known name), or a value no ROS parameter can hold
-    (a list of lists, a list mixing strings and numbers).
-    """
-    path = Path(path)
-    try:
-        if path.exists() and not path.is_file():
-            raise ParameterError('CONFIG', str(path), 'is not a regular file')
-        if path.stat().st_size > MAX_CONFIG_BYTES:
-            raise ParameterError('CONFIG', str(path), f'is larger than {MAX_CONFIG_BYTES >> 10}'
-                                 ' KiB: not a params file')
-        text = path.read_text()
-    except FileNotFoundError as exc:
-        raise ParameterError('CONFIG', str(path), 'not found') from exc
-    except (OSError, UnicodeDecodeError) as exc:
-        reason = getattr(exc, 'strerror', None) or str(exc)
-        raise ParameterError('CONFIG', str(path), f'cannot be read ({reason})') from exc
-    return read_params_text(text, str(path))
-
-
-def read_params_text(text: str, source: str, allow_null: bool = False) -> Dict[str, Any]:
-    """Flat parameters of a params file's text (``source`` names it in errors); the rules of
-    :func:`read_params_file`. A key with no value (``key:``, ``~``, ``null``) is refused, as an
-    empty ``-p NAME:=`` is: leave the key out for its default. ``allow_null`` takes it as left
-    out (the configs older recorders stored with a bag)."""
-    path = source
-    if len(text) > MAX_CONFIG_BYTES:
-        raise ParameterError('CONFIG', str(path), f'is larger than {MAX_CONFIG_BYTES >> 10} KiB:'
-                             ' not a params file')
-    try:
-        document = strict_yaml.load(text)
-    except strict_yaml.YamlRefused as exc:
-        raise ParameterError('CONFIG', str(path), f'is refused: {exc}') from None
-    if not isinstance(document, Mapping) or not document:
-        raise ParameterError('CONFIG', str(path), 'must be a ROS 2 params file '
-                             '(/**: ros__parameters: ...)')
-    flat: Dict[str, Any] = {}
-    for node_name, entry in document.items():
-        if not isinstance(entry, Mapping) or 'ros__parameters' not in entry:
-            raise ParameterError('CONFIG', str(path),
-                                 f'entry {node_name!r} has no ros__parameters mapping')
-        if node_name != '/**':
-            raise ParameterError('CONFIG', str(path),
-                                 f'has a node-specific section {node_name!r}: only /** is '
-                                 'read (by every node and the offline tools alike); give '
-                                 'node options with -p NAME:=VALUE')
-        params = entry['ros__parameters']
-        if not isinstance(params, Mapping):
-            raise ParameterError('CONFIG', str(path), 'ros__parameters must be a mapping')
-        flat.update(flatten(params))
-    for name, value in list(flat.items()):
-        if not isinstance(name, str) or not known_option(name):
-            raise unknown_key_error(str(name), value)
-        if value is None:
-            if not allow_null:
-                raise ParameterError(name, value, 'has no value: give one, or leave the key '
-                                     'out for its default')
-            del flat[name]
-            continue
-        value = flat[name] = as_rcl_reads(value)
-        check_ros_value(name, value)
-    return flat
-
-
-#: A float as rcl's params-file parser reads one (strtod) but PyYAML's YAML 1.1 does not:
-#: ``1e-5``, ``9.0e6`` (no dot or no exponent sign).
-_FLOAT_TEXT = re.compile(r'^[-+]?(\.[0-9]+|[0-9]+(\.[0-9]*)?)[eE][-+]?[0-9]+$')
-
-
-def as_rcl_reads(value: Any) -> Any:
-    """``value`` with the number strings rcl reads as doubles turned into floats."""
-    if isinstance(value, str) and _FLOAT_TEXT.match(value.strip()):
-        return float(value)
-    if isinstance(value, list):
-        return [as_rcl_reads(v) for v in value]
-    return value
-
-
-def check_ros_value(name: str, value: Any) -> None:
-    """``value`` is one a ROS parameter can hold: a scalar, or a non-empty flat list of scalars
-    of one kind (integers and floats mix: they are read as floats)."""
-    if value is None or isinstance(value, (bool, int, float, str)):
-        return
-    if not isinstance(value, (list, tuple)) or not value:
-        raise ParameterError(name, value, 'must be a number, a string, a bool or a non-empty '
-                             'flat list of them')
-    kinds = set()
-    for item in value:
-        if isinstance(item, bool):
-            kinds.add('bools')
-        elif isinstance(item, (int, float)):
-            kinds.add('numbers')
-        elif isinstance(item, str):
-            kinds.add('strings')
-        else:
-            raise ParameterError(name, list(value), 'must be a flat list (no nested lists or '
-                                 'maps)')
-    if len(kinds) > 1:
-        raise ParameterError(name, list(value), 'must not mix ' + ' and '.join(sorted(kinds)))
-
-
-def ros_params_document(flat: Mapping[str, Any]) -> Dict[str, Any]:
-    """A params-file document (``/**: ros__parameters:``) of flat parameters that rcl's own
-    parser reads exactly as :func:`read_params_file` does: the numbers of a double-array
-    parameter, or of a list mixing integers and floats, all written as floats (rcl refuses
-    ``[0, 0.5]`` outright), a double parameter given as an integer as a float."""
-    tree: Dict[str, Any] = {}
-    for name, value in flat.items():
-        if value is None:
-            continue                                # not given: the default
-        spec = SCHEMA_BY_NAME.get(name)
-        numeric_list = isinstance(value, (list, tuple)) and all(
-            isinstance(v, (int, float)) and not isinstance(v, bool) for v in value)
-        if numeric_list and ((spec is not None and spec.kind == 'double_array')
-                             or any(isinstance(v, float) for v in value)):
-            value = [float(v) for v in value]
-        elif (spec is not None and spec.kind == 'double' and isinstance(value, int)
-              and not isinstance(value, bool)):
-            value = float(value)
-        node = tree
-        parts = name.split('.')
-        for part in parts[:-1]:
-            node = node.setdefault(part, {})
-        node[parts[-1]] = list(value) if isinstance(value, tuple) else value
-    return {'/**': {'ros__parameters': tree}}
+#: The config package's one validator, with the schema and params-file I/O it builds on.
+__all__ = ['GOALS_SETTLE', 'MAX_CONFIG_BYTES', 'MAX_COORDINATE', 'MAX_DEPTH', 'MAX_STEPS',
+           'MAX_WAYPOINTS', 'MIN_SAMPLES_PER_PERIOD', 'ROS_OPTIONS', 'SCHEMA', 'SCHEMA_BY_NAME',
+           'SECTIONS', 'as_rcl_reads', 'check_ros_value', 'flatten', 'known_option',
+           'load_scenario', 'node_option_names', 'parameter', 'rate_limit_value',
+           'read_params_file', 'read_params_text', 'ros_params_document',
+           'scenario_from_parameters', 'unknown_key_error']
 
 
 def _number(name: str, value: Any) -> float:

@@ -12,6 +12,22 @@ from typing import Optional, Sequence, Tuple
 from formation_control.core.pose import Pose
 from formation_control.core.config.errors import ParameterError
 from formation_control.core.config.names import check_follower_name
+from formation_control.core.config.errors import (require_finite, require_open_unit,
+                                                  require_positive)
+from formation_control.core.config.safety_params import (DEFAULT_GAMMA,
+                                                         DEFAULT_LOOKAHEAD_PER_RADIUS,
+                                                         DEFAULT_RADIUS_PER_WHEEL_BASE,
+                                                         DEFAULT_RANGE_PER_SAFE_DISTANCE,
+                                                         SafetyParams, lookahead_speed,
+                                                         min_sensing_range, safety_params)
+
+#: The scenario's dataclasses (the safety section's from safety_params).
+__all__ = ['ControllerParams', 'DEFAULT_GAMMA', 'DEFAULT_LEADER_HEADING',
+           'DEFAULT_LOOKAHEAD_PER_RADIUS', 'DEFAULT_RADIUS_PER_WHEEL_BASE',
+           'DEFAULT_RANGE_PER_SAFE_DISTANCE', 'EXTERNAL_DURATION', 'FeasibilityParams',
+           'FormationParams', 'PlanLimits', 'RATE_LIMIT_CHOICES', 'RobotParams', 'SafetyParams',
+           'Scenario', 'Slot', 'TRAJECTORY_TYPES', 'TrajectoryParams', 'lookahead_speed',
+           'min_sensing_range', 'poses_from_flat', 'safety_params']
 
 #: The leader's start heading [rad] when ``leader.initial_pose`` is not given (Examples 1-3).
 DEFAULT_LEADER_HEADING = 1.57
@@ -19,23 +35,6 @@ TRAJECTORY_TYPES = ('ellipse', 'circle', 'lemniscate', 'waypoints', 'goals', 'ex
 
 #: How long a run with an external leader lasts when the config gives no ``duration`` [s].
 EXTERNAL_DURATION = 60.0
-
-
-def _finite(name: str, value: float) -> None:
-    if not isinstance(value, (int, float)) or isinstance(value, bool) or not math.isfinite(value):
-        raise ParameterError(name, value, 'must be a finite number')
-
-
-def _positive(name: str, value: float) -> None:
-    _finite(name, value)
-    if value <= 0.0:
-        raise ParameterError(name, value, 'must be > 0')
-
-
-def _open_unit(name: str, value: float) -> None:
-    _finite(name, value)
-    if not 0.0 < value < 1.0:
-        raise ParameterError(name, value, 'must lie in the open interval (0, 1)')
 
 
 @dataclass(frozen=True)
@@ -61,16 +60,16 @@ class RobotParams:
     max_angular_speed: Optional[float] = None
 
     def __post_init__(self) -> None:
-        _positive('robot.wheel_radius', self.wheel_radius)
-        _positive('robot.wheel_base', self.wheel_base)
-        _positive('robot.max_wheel_speed', self.max_wheel_speed)
+        require_positive('robot.wheel_radius', self.wheel_radius)
+        require_positive('robot.wheel_base', self.wheel_base)
+        require_positive('robot.max_wheel_speed', self.max_wheel_speed)
         for name, given, limit in (
                 ('robot.max_linear_speed', self.max_linear_speed, self.wheel_limit_linear_speed),
                 ('robot.max_angular_speed', self.max_angular_speed,
                  self.wheel_limit_angular_speed)):
             if given is None:
                 continue
-            _positive(name, given)
+            require_positive(name, given)
             if given > limit * (1.0 + 1e-12):
                 raise ParameterError(name, given,
                                      f'must not exceed the wheel limit of (3), {limit:.6g}')
@@ -134,11 +133,11 @@ class ControllerParams:
     theta_d_rate_limit: str = 'auto'
 
     def __post_init__(self) -> None:
-        _positive('controller.eta_v', self.eta_v)
-        _positive('controller.eta_omega', self.eta_omega)
-        _open_unit('controller.sample_time', self.sample_time)
-        _positive('controller.epsilon', self.epsilon)
-        _positive('controller.omega_margin', self.omega_margin)
+        require_positive('controller.eta_v', self.eta_v)
+        require_positive('controller.eta_omega', self.eta_omega)
+        require_open_unit('controller.sample_time', self.sample_time)
+        require_positive('controller.epsilon', self.epsilon)
+        require_positive('controller.omega_margin', self.omega_margin)
         if self.theta_d_rate_limit not in RATE_LIMIT_CHOICES:
             raise ParameterError('controller.theta_d_rate_limit', self.theta_d_rate_limit,
                                  f'must be one of {", ".join(RATE_LIMIT_CHOICES)}')
@@ -207,36 +206,36 @@ class TrajectoryParams:
         if len(self.center) != 2:
             raise ParameterError('trajectory.center', self.center, 'must be [x, y]')
         for value in self.center:
-            _finite('trajectory.center', value)
+            require_finite('trajectory.center', value)
         if self.type in ('ellipse', 'lemniscate'):
             if len(self.semi_axes) != 2:
                 raise ParameterError('trajectory.semi_axes', self.semi_axes, 'must be [a, b]')
             for value in self.semi_axes:
-                _positive('trajectory.semi_axes', value)
+                require_positive('trajectory.semi_axes', value)
         if self.type == 'circle':
-            _positive('trajectory.radius', self.radius)
+            require_positive('trajectory.radius', self.radius)
         if self.type == 'waypoints':
             if len(self.waypoints) < 3:
                 raise ParameterError('trajectory.waypoints', self.waypoints,
                                      'needs at least 3 points (a flat [x1, y1, x2, y2, ...] list)')
             for point in self.waypoints:
                 for value in point:
-                    _finite('trajectory.waypoints', value)
+                    require_finite('trajectory.waypoints', value)
             for a, b in zip(self.waypoints, self.waypoints[1:] + self.waypoints[:1]):
                 if math.hypot(a[0] - b[0], a[1] - b[1]) < 1e-9:
                     raise ParameterError('trajectory.waypoints', a,
                                          'consecutive waypoints must differ')
-            _positive('trajectory.speed', self.speed)
+            require_positive('trajectory.speed', self.speed)
         elif self.type == 'goals':
             for point in self.goals:
                 for value in point:
-                    _finite('trajectory.goals', value)
-            _positive('trajectory.speed', self.speed)
+                    require_finite('trajectory.goals', value)
+            require_positive('trajectory.speed', self.speed)
         elif self.external:
-            _positive('trajectory.max_speed', self.max_speed)
-            _positive('trajectory.min_turn_radius', self.min_turn_radius)
+            require_positive('trajectory.max_speed', self.max_speed)
+            require_positive('trajectory.min_turn_radius', self.min_turn_radius)
         else:
-            _positive('trajectory.period', self.period)
+            require_positive('trajectory.period', self.period)
 
 
 @dataclass(frozen=True)
@@ -290,13 +289,13 @@ class FormationParams:
             raise ParameterError('formation.initial_poses', len(self.initial_poses),
                                  f'needs one [x, y, theta] per follower ({len(self.followers)})')
         for slot in self.slots:
-            _finite('formation.angles', slot.angle)
-            _finite('formation.radius', slot.radius)
+            require_finite('formation.angles', slot.angle)
+            require_finite('formation.radius', slot.radius)
             if slot.radius < 0.0:
                 raise ParameterError('formation.radius', slot.radius, 'must be >= 0')
         for pose in self.initial_poses:
             for value in pose:
-                _finite('formation.initial_poses', value)
+                require_finite('formation.initial_poses', value)
 
     @property
     def size(self) -> float:
@@ -314,96 +313,8 @@ class FeasibilityParams:
     zeta: float = 0.01
 
     def __post_init__(self) -> None:
-        _open_unit('feasibility.delta_theta', self.delta_theta)
-        _open_unit('feasibility.zeta', self.zeta)
-
-
-#: Defaults of the collision-avoidance filter, relative to the robot (a key not given).
-DEFAULT_RADIUS_PER_WHEEL_BASE = 0.75     # safety.robot_radius = 0.75 L [m]
-DEFAULT_LOOKAHEAD_PER_RADIUS = 0.25      # safety.lookahead = 0.25 robot_radius [m]
-DEFAULT_GAMMA = 5.0                      # safety.gamma [1/s]
-DEFAULT_RANGE_PER_SAFE_DISTANCE = 5.0    # safety.sensing_range = 5 x 2 (r + l) [m]
-
-
-@dataclass(frozen=True)
-class SafetyParams:
-    """The collision-avoidance filter (``safety.*``), beyond the paper.
-
-    Attributes
-    ----------
-    enabled : bool
-        Filter every follower's command through the barrier of
-        :mod:`formation_control.core.control.safety`.
-    robot_radius : float
-        r [m]: the disc that bounds one robot; robot centres are kept >= 2 r apart.
-    lookahead : float
-        l [m]: the barrier acts on the point l ahead of the wheel axle, which moves in any
-        direction (a unicycle's centre cannot move sideways).
-    gamma : float
-        [1/s]: the gap to the safe distance may shrink by at most gamma tau of itself per step
-        (the discrete-time barrier condition); gamma tau <= 1.
-    sensing_range : float
-        [m]: neighbours whose look-ahead points are farther apart than this are ignored; at
-        least the safe distance 2 (r + l) plus what two robots can close in one step.
-    """
-
-    enabled: bool
-    robot_radius: float
-    lookahead: float
-    gamma: float
-    sensing_range: float
-
-    @property
-    def safe_distance(self) -> float:
-        """2 (r + l) [m]: the look-ahead points' separation the barrier keeps."""
-        return 2.0 * (self.robot_radius + self.lookahead)
-
-    @property
-    def separation(self) -> float:
-        """2 r [m]: the centre-to-centre separation below which two robots touch."""
-        return 2.0 * self.robot_radius
-
-
-def lookahead_speed(v_max: float, omega_max: float, lookahead: float) -> float:
-    """The fastest a look-ahead point ``lookahead`` [m] ahead of the axle moves inside the box
-    |v| <= v_max [m/s], |omega| <= omega_max [rad/s] of (3) [m/s]."""
-    return math.hypot(v_max, lookahead * omega_max)
-
-
-def min_sensing_range(robot_radius: float, lookahead: float, v_max: float, omega_max: float,
-                      tau: float) -> float:
-    """Smallest sensing range [m] that keeps the guarantee: 2 (r + l) plus the distance two
-    look-ahead points close in one step, 2 tau sqrt(v_max^2 + (l omega_max)^2)."""
-    return (2.0 * (robot_radius + lookahead)
-            + 2.0 * tau * lookahead_speed(v_max, omega_max, lookahead))
-
-
-def safety_params(robot: 'RobotParams', tau: float, enabled: bool = False,
-                  robot_radius: Optional[float] = None, lookahead: Optional[float] = None,
-                  gamma: Optional[float] = None,
-                  sensing_range: Optional[float] = None) -> SafetyParams:
-    """:class:`SafetyParams` with the defaults filled in and the cross-key rules checked:
-    gamma tau <= 1, sensing_range >= :func:`min_sensing_range`."""
-    radius = (DEFAULT_RADIUS_PER_WHEEL_BASE * robot.wheel_base if robot_radius is None
-              else robot_radius)
-    _positive('safety.robot_radius', radius)
-    ahead = DEFAULT_LOOKAHEAD_PER_RADIUS * radius if lookahead is None else lookahead
-    _positive('safety.lookahead', ahead)
-    rate = DEFAULT_GAMMA if gamma is None else gamma
-    _positive('safety.gamma', rate)
-    if rate * tau > 1.0:
-        raise ParameterError('safety.gamma', rate, f'must be <= 1 / controller.sample_time = '
-                             f'{1.0 / tau:.6g} 1/s (the gap may shrink by at most itself in '
-                             'one step)')
-    least = min_sensing_range(radius, ahead, robot.v_max, robot.omega_max, tau)
-    reach = DEFAULT_RANGE_PER_SAFE_DISTANCE * 2.0 * (radius + ahead)
-    reach = max(reach, least) if sensing_range is None else sensing_range
-    _positive('safety.sensing_range', reach)
-    if reach < least * (1.0 - 1e-12):
-        raise ParameterError('safety.sensing_range', reach, f'must be >= {least:.6g} m: the '
-                             'safe distance 2 (safety.robot_radius + safety.lookahead) plus what '
-                             'two robots close in one sample time')
-    return SafetyParams(bool(enabled), float(radius), float(ahead), float(rate), float(reach))
+        require_open_unit('feasibility.delta_theta', self.delta_theta)
+        require_open_unit('feasibility.zeta', self.zeta)
 
 
 @dataclass(frozen=True)
@@ -424,7 +335,7 @@ class Scenario:
         if self.safety is None:
             object.__setattr__(self, 'safety',
                                safety_params(self.robot, self.controller.sample_time))
-        _positive('duration', self.duration)
+        require_positive('duration', self.duration)
         if self.duration < self.controller.sample_time:
             raise ParameterError('duration', self.duration,
                                  'must be at least one sample time')
@@ -433,7 +344,7 @@ class Scenario:
                 raise ParameterError('leader.initial_pose', self.leader_initial_pose,
                                      'must be [x, y, theta]')
             for value in self.leader_initial_pose:
-                _finite('leader.initial_pose', value)
+                require_finite('leader.initial_pose', value)
 
     @property
     def barrier(self) -> SafetyParams:
