@@ -59,7 +59,7 @@ def _mismatch(rng: random.Random, tree: Dict) -> str:
 def bag_families(rng: random.Random, folder: Path, per_family: int) -> Iterator[Case]:
     """Every bag family, ``per_family`` cases each."""
     from bag_helpers import command_cdr, simulated_bag
-    from test_hostile_bags import odometry_cdr
+    from messages import odometry_cdr
     from formation_control.bag.reader import read_bag
     from formation_control.bag.writer import BagWriter, run_custom_data
     from formation_control.core.config.parser import load_scenario, read_params_file
@@ -211,7 +211,7 @@ def _tf_chain(folder: Path, k: int, frames: int) -> Case:
     from rclpy.serialization import serialize_message
     from tf2_msgs.msg import TFMessage
     from formation_control.bag.writer import BagWriter
-    from test_hostile_bags import odometry_cdr
+    from messages import odometry_cdr
     msg = TFMessage()
     parent = 'world'
     for i in range(frames):

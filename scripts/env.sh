@@ -9,10 +9,13 @@ if [ ! -f "$_fc_root/.venv/bin/activate" ] || [ ! -f "$_fc_root/install/setup.ba
 fi
 # shellcheck disable=SC1091
 source "$_fc_root/.venv/bin/activate"
-# install/setup.bash expects unset variables to be tolerated
+# install/setup.bash expects unset variables to be tolerated: nounset off while it runs, then
+# back as the caller had it (a script under set -u keeps it)
+case "$-" in *u*) _fc_nounset=1 ;; *) _fc_nounset= ;; esac
 set +u
 # shellcheck disable=SC1091
 source "$_fc_root/install/setup.bash"
+[ -n "$_fc_nounset" ] && set -u
 _fc_ros2="$(command -v ros2 2>/dev/null || true)"
 if [ -z "$_fc_ros2" ] || [ "$_fc_ros2" = "$_fc_root/scripts/ros2_fallback/ros2" ]; then
     case ":$PATH:" in
@@ -27,4 +30,4 @@ esac
 export FORMATION_CONTROL_ROOT="$_fc_root"
 # NUMBA's on-disk cache of the offline simulator kernel lives inside the repository.
 export NUMBA_CACHE_DIR="${NUMBA_CACHE_DIR:-$_fc_root/build/numba-cache}"
-unset _fc_root _fc_ros2
+unset _fc_root _fc_ros2 _fc_nounset

@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Host tools some tests need beyond the venv: iptables for the network-namespace test (random
-# packet loss, test/test_netns.py). Installed from Debian's packages only when running as root
+# packet loss, test/system/test_netns.py). Installed from Debian's packages only when running as root
 # with apt-get available and the tool missing; otherwise says why and leaves the machine alone
 # (the test then skips with that reason). Never fails the caller.
 set -uo pipefail

@@ -1,10 +1,13 @@
 #!/usr/bin/env python3
-"""Write the node option table of docs/reference.md from the nodes' option tables.
+"""Write the config table and the node option table of docs/reference.md from their schemas.
 
     scripts/option_table.py [--check] [PAGE]
 
-The table between the lines ``<!-- node options: begin -->`` and ``<!-- node options: end -->``
-is made by ``formation_control.core.config.schema.markdown_table()``: every option of every node,
+The config table between ``<!-- config keys: begin -->`` and ``<!-- config keys: end -->`` is
+made by ``formation_control.core.config.scenario_keys.config_table()`` (the scenario schema the
+parser validates against). The table between ``<!-- node options: begin -->`` and
+``<!-- node options: end -->`` is made by
+``formation_control.core.options.option_tables.markdown_table()``: every option of every node,
 stated once in that module. ``--check`` only says whether the page is up to date (exit 1 if
 not); ``test_config.py`` runs the same comparison.
 """
@@ -17,19 +20,27 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+from formation_control.core.config.scenario_keys import config_table  # noqa: E402
 from formation_control.core.options.option_tables import markdown_table  # noqa: E402
 
 BEGIN = '<!-- node options: begin -->\n'
 END = '<!-- node options: end -->\n'
+CONFIG_BEGIN = '<!-- config keys: begin -->\n'
+CONFIG_END = '<!-- config keys: end -->'
+
+
+def _between(text: str, begin: str, end: str, table: str) -> str:
+    if begin not in text or end not in text:
+        raise SystemExit(f'option_table.py: no {begin.strip()} ... {end.strip()} in the page')
+    head, rest = text.split(begin, 1)
+    _, tail = rest.split(end, 1)
+    return head + begin + table + end + tail
 
 
 def with_table(text: str) -> str:
-    """``text`` (docs/reference.md) with the generated table between the markers."""
-    if BEGIN not in text or END not in text:
-        raise SystemExit(f'option_table.py: no {BEGIN.strip()} ... {END.strip()} in the page')
-    head, rest = text.split(BEGIN, 1)
-    _, tail = rest.split(END, 1)
-    return head + BEGIN + markdown_table() + END + tail
+    """``text`` (docs/reference.md) with both generated tables between their markers."""
+    text = _between(text, CONFIG_BEGIN, CONFIG_END, config_table())
+    return _between(text, BEGIN, END, markdown_table())
 
 
 def main() -> int:

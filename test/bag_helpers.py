@@ -4,7 +4,7 @@ from __future__ import annotations
 import math
 import subprocess
 from pathlib import Path
-from typing import Any, Dict, Optional, Tuple
+from typing import Dict, Optional, Tuple
 
 import numpy as np
 from geometry_msgs.msg import PoseStamped, TwistStamped
@@ -12,6 +12,7 @@ from nav_msgs.msg import Odometry, Path as PathMsg
 from rclpy.serialization import serialize_message
 from sensor_msgs.msg import JointState
 
+from messages import stamp
 from formation_control.bag.writer import BagWriter, run_custom_data
 from formation_control.core.config.parser import read_params_file
 from formation_control.core.config.scenario import Scenario
@@ -19,10 +20,6 @@ from formation_control.core.simulation.simulator import COLUMNS, simulate
 from formation_control.core.reference.factory import make_trajectory
 
 LEADER_TOPIC = '/formation/leader'
-
-
-def _stamp(msg: Any, ns: int) -> None:
-    msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(ns, 1_000_000_000)
 
 
 def simulated_bag(path: Path, scenario: Scenario, duration: float,
@@ -53,7 +50,7 @@ def simulated_bag(path: Path, scenario: Scenario, duration: float,
     ts = np.linspace(0.0, traj.period, 200)
     xs, ys = traj.position(ts)
     ref = PathMsg()
-    _stamp(ref, 0)
+    stamp(ref, 0)
     for x, y in zip(xs, ys):
         pose = PoseStamped()
         pose.pose.position.x, pose.pose.position.y = float(x), float(y)
@@ -65,7 +62,7 @@ def simulated_bag(path: Path, scenario: Scenario, duration: float,
         for i, name in enumerate(result.names):
             row = result.history[k, i]
             odom = Odometry()
-            _stamp(odom, ns)
+            stamp(odom, ns)
             moved = shift is not None and name == shift[0] and result.t[k] >= shift[1]
             odom.pose.pose.position.x = float(row[col['x']]) + (shift[2] if moved else 0.0)
             odom.pose.pose.position.y = float(row[col['y']])
@@ -75,7 +72,7 @@ def simulated_bag(path: Path, scenario: Scenario, duration: float,
             odom.twist.twist.angular.z = float(row[col['omega']])
             writer.write(f'{topics[name]}/odom', ns, serialize_message(odom))
             cmd = TwistStamped()
-            _stamp(cmd, ns)
+            stamp(cmd, ns)
             cmd.twist.linear.x = float(row[col['v_cmd']])
             cmd.twist.angular.z = float(row[col['omega_cmd']])
             writer.write(f'{topics[name]}/cmd_vel', ns, serialize_message(cmd))
@@ -87,7 +84,7 @@ def simulated_bag(path: Path, scenario: Scenario, duration: float,
             asked = (float(row[col['wheel_right']]), float(row[col['wheel_left']]))
             for kind, (right, left) in (('joint_states', applied), ('wheel_commands', asked)):
                 js = JointState()
-                _stamp(js, ns)
+                stamp(js, ns)
                 js.name = ['wheel_left_joint', 'wheel_right_joint']
                 js.velocity = [left, right]
                 writer.write(f'{topics[name]}/{kind}', ns, serialize_message(js))

@@ -19,6 +19,9 @@ def probability(text: str) -> float:
 def dropped_line(namespace: str, dropped: str, received: str) -> str:
     """How many of the packets that arrived the loss rule dropped."""
     d, r = int(dropped or 0), int(received or 0)
+    if d > r:                   # the counters disagree (one missing, or read at other times)
+        return (f'{namespace}: dropped {d} incoming packets (the count of those that arrived '
+                f'says {r}: no share)')
     return f'{namespace}: dropped {d} of {r} incoming packets ({100 * d / max(r, 1):.1f} %)'
 
 

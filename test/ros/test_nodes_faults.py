@@ -16,6 +16,7 @@ from formation_control.nodes.plumbing.declared_options import StartupError
 from formation_control.nodes.follower.follower_controller import FollowerController
 from formation_control.nodes.robot_sim.robot_sim import RobotSim
 from ros_helpers import destroy, overrides, spin_for, spin_until
+from messages import odometry
 
 EXECUTABLES = ('virtual_leader', 'robot_sim', 'follower_controller', 'checker',
                'lockstep_clock', 'recorder', 'replay', 'formation', 'simulate', 'check_formation',
@@ -92,11 +93,7 @@ def _leader_pose(x, y, yaw=0.0, qw=None):
 
 
 def _odom(x, y):
-    msg = Odometry()
-    msg.pose.pose.position.x = x
-    msg.pose.pose.position.y = y
-    msg.pose.pose.orientation.w = 1.0
-    return msg
+    return odometry(x=x, y=y)
 
 
 def _controller_rig(ctx, config, **extra):

@@ -26,6 +26,7 @@ from formation_control.nodes.lockstep_clock.lockstep_clock import LockstepClock
 from formation_control.nodes.recording.recorder import Recorder
 from formation_control.nodes.robot_sim.robot_sim import RobotSim
 from ros_helpers import destroy, overrides, spin_for, spin_until
+from messages import stamp
 
 NAMES = ['r1', 'alpha', 'tb1', 'Bot_4', 'x5']
 
@@ -34,16 +35,12 @@ def _params(config, **extra):
     return overrides(config, formation__followers=NAMES, **extra)
 
 
-def _stamp(msg, ns):
-    msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(int(ns), 1_000_000_000)
-
-
 GARBAGE = [math.nan, math.inf, -math.inf, 1e308, -1e308, 0.0, 1e-320, 7.0, -3.5]
 
 
 def _garbage_odom(rng):
     msg = Odometry()
-    _stamp(msg, rng.choice([0, 1, 2**62, rng.randrange(2**40)]))
+    stamp(msg, rng.choice([0, 1, 2**62, rng.randrange(2**40)]))
     p, q = msg.pose.pose.position, msg.pose.pose.orientation
     p.x, p.y = rng.choice(GARBAGE), rng.choice(GARBAGE)
     q.x, q.y, q.z, q.w = (rng.choice(GARBAGE) for _ in range(4))
@@ -52,7 +49,7 @@ def _garbage_odom(rng):
 
 def _garbage_pose(rng):
     msg = PoseStamped()
-    _stamp(msg, rng.randrange(2**40))
+    stamp(msg, rng.randrange(2**40))
     p, q = msg.pose.position, msg.pose.orientation
     p.x, p.y = rng.choice(GARBAGE), rng.choice(GARBAGE)
     q.x, q.y, q.z, q.w = (rng.choice(GARBAGE) for _ in range(4))
@@ -61,7 +58,7 @@ def _garbage_pose(rng):
 
 def _garbage_cmd(rng):
     msg = TwistStamped()
-    _stamp(msg, rng.randrange(2**40))
+    stamp(msg, rng.randrange(2**40))
     msg.twist.linear.x, msg.twist.angular.z = rng.choice(GARBAGE), rng.choice(GARBAGE)
     return msg
 
@@ -176,7 +173,7 @@ def test_lockstep_accepts_a_command_only_for_the_current_step(ctx, config):
         start = (sim.x, sim.y, sim.theta)
         for k in range(1, 101):
             msg = TwistStamped()
-            _stamp(msg, k * 10_000_000)
+            stamp(msg, k * 10_000_000)
             msg.twist.angular.z = 5.0
             cmd.publish(msg)
             spin_for(executor, 0.005)
@@ -285,7 +282,7 @@ def test_full_disk_stops_the_recorder_and_the_checker_cleanly(ctx, config, full_
     def send():
         for _ in range(20):
             count[0] += 1
-            _stamp(msg, count[0] * 10_000_000)
+            stamp(msg, count[0] * 10_000_000)
             pub.publish(msg)
     other.create_timer(0.005, send)
     executor = SingleThreadedExecutor(context=ctx)

@@ -129,8 +129,8 @@ def _lockstep_messages(ctx, config, duration, serialized):
 
 
 def test_bytes_and_message_objects_publish_the_same_messages(root):
-    """serialized_publish (CDR packed by nodes.cdr, the default) and rclpy message objects
-    (serialized_publish:=false) give the same content on every per-step topic."""
+    """serialized_publish (CDR packed by nodes.plumbing.cdr_writers, the default) and rclpy message
+    objects (serialized_publish:=false) give the same content on every per-step topic."""
     config = root / 'config/example2_pentagon.yaml'
     runs = []
     for serialized in (False, True):

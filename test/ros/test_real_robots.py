@@ -31,14 +31,11 @@ from formation_control.nodes.leader.leader_relay import LeaderRelay
 from formation_control.nodes.recording.recorder import Recorder
 from bag_helpers import run_in_process
 from ros_helpers import destroy, overrides, spin_until
+from messages import odometry, stamp
 
 S = 1_000_000_000
 T0 = 1000 * S                     # the stamps start at 1000 s (a robot's clock, not zero)
 SPEED_READ, TURN_APPLIED = 1.08, 0.94
-
-
-def _stamp(header, ns):
-    header.stamp.sec, header.stamp.nanosec = divmod(int(ns), S)
 
 
 def _quaternion(yaw):
@@ -58,7 +55,7 @@ def _inverse(a):
 
 def _transform(parent, child, ns, pose):
     tf = TransformStamped()
-    _stamp(tf.header, ns)
+    stamp(tf.header, ns)
     tf.header.frame_id, tf.child_frame_id = parent, child
     tf.transform.translation.x, tf.transform.translation.y = pose[0], pose[1]
     tf.transform.rotation.z, tf.transform.rotation.w = _quaternion(pose[2])
@@ -66,13 +63,7 @@ def _transform(parent, child, ns, pose):
 
 
 def _odometry(frame, child, ns, pose, v=0.0, omega=0.0):
-    msg = Odometry()
-    _stamp(msg.header, ns)
-    msg.header.frame_id, msg.child_frame_id = frame, child
-    msg.pose.pose.position.x, msg.pose.pose.position.y = pose[0], pose[1]
-    msg.pose.pose.orientation.z, msg.pose.pose.orientation.w = _quaternion(pose[2])
-    msg.twist.twist.linear.x, msg.twist.twist.angular.z = v, omega
-    return msg
+    return odometry(ns, pose[0], pose[1], pose[2], frame=frame, child=child, v=v, omega=omega)
 
 
 def leader_motion(t):

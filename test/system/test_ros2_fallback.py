@@ -8,7 +8,10 @@ import pytest
 ROOT = Path(__file__).resolve().parents[2]
 ROS2 = ROOT / 'scripts' / 'ros2_fallback' / 'ros2'
 INSTALL = ROOT / 'install' / 'formation_control'
-EXECUTABLES = sorted(p.name for p in (INSTALL / 'lib' / 'formation_control').iterdir())
+#: The installed executables (none without install/: the module is skipped, not an error at
+#: collection)
+EXECUTABLES = (sorted(p.name for p in (INSTALL / 'lib' / 'formation_control').iterdir())
+               if (INSTALL / 'lib' / 'formation_control').is_dir() else [])
 
 pytestmark = [pytest.mark.untimed,      # CLIs: may share the machine
               pytest.mark.skipif(not INSTALL.is_dir(), reason='run scripts/setup.sh first')]

@@ -132,3 +132,36 @@ def test_one_pose_type_for_the_package(root):
     own = [str(p.relative_to(package)) for p in sorted(package.rglob('*.py'))
            if p.name != 'pose.py' and re.search(r'(?m)^Pose\s*=', p.read_text())]
     assert not own, own
+
+
+def test_run_formation_has_one_synopsis_and_the_docs_use_it(root):
+    """The synopsis of docs/running.md is the one ``run_formation.sh --help`` prints (its
+    first lines, up to the blank one), and no other page spells the options out again."""
+    import subprocess
+    done = subprocess.run(['bash', str(root / 'scripts' / 'run_formation.sh'), '--help'],
+                          capture_output=True, text=True, timeout=30)
+    assert done.returncode == 0, done.stderr
+    lines = done.stdout.splitlines()
+    import textwrap
+    synopsis = textwrap.dedent('\n'.join(lines[2:lines.index('', 2)])).strip()
+    assert synopsis.startswith('scripts/run_formation.sh [CONFIG] [--lockstep]'), synopsis
+    text = (root / 'docs' / 'running.md').read_text()
+    begin = text.index('<!-- synopsis: begin')
+    start = text.index('```\n', begin) + 4
+    block = text[start:text.index('\n```', start)]
+    assert block.strip() == synopsis
+    pages = [root / 'README.md'] + sorted((root / 'docs').glob('*.md'))
+    again = [p.name for p in pages for line in p.read_text().splitlines()
+             if 'run_formation.sh [CONFIG] [--lockstep]' in line and p.name != 'running.md']
+    assert again == []
+
+
+def test_reference_config_table_is_the_generated_one(root):
+    """The config table of docs/reference.md is the scenario schema's (scripts/option_table.py
+    writes it): a key added, removed or given another range shows here at once."""
+    from formation_control.core.config.scenario_keys import config_table, SCHEMA
+    text = (root / 'docs' / 'reference.md').read_text()
+    begin, end = '<!-- config keys: begin -->\n', '<!-- config keys: end -->'
+    table = text[text.index(begin) + len(begin):text.index(end)]
+    assert table == config_table(), 'stale: run scripts/option_table.py'
+    assert all(f'| `{option.name}` |' in table for option in SCHEMA)

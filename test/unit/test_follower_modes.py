@@ -1,4 +1,4 @@
-"""The follower's time modes (nodes/follower_modes.py) driven by a stand-in follower: no ROS
+"""The follower's time modes (nodes/follower/strategies.py) driven by a stand-in follower: no ROS
 graph, no node."""
 import pytest
 

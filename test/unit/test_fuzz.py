@@ -5,16 +5,15 @@ import math
 import struct
 
 from hypothesis import given, HealthCheck, settings, strategies as st
-from nav_msgs.msg import Odometry
-from rclpy.serialization import serialize_message
 
 from formation_control.bag.reader import read_bag
 from formation_control.bag.writer import BagWriter
 from formation_control.core.config.errors import ParameterError
 from formation_control.core.config.parser import (read_params_text, SCHEMA,
                                                   scenario_from_parameters)
-from formation_control.nodes.plumbing.cdr_readers import (NotAMessage, odometry_pose,
-                                                          pose_stamped, twist_stamped)
+from formation_control.nodes.plumbing.cdr_readers import (NotAMessage, odometry_pose, pose_stamped,
+                                                          twist_stamped)
+from messages import odometry_cdr
 
 FUZZ = settings(max_examples=60, deadline=None, derandomize=True, database=None,
                 suppress_health_check=[HealthCheck.function_scoped_fixture,
@@ -57,12 +56,7 @@ def test_any_params_text_is_read_or_refused(text):
 
 
 def _odometry(stamp, x, y, q):
-    msg = Odometry()
-    msg.header.stamp.sec, msg.header.stamp.nanosec = stamp
-    p, o = msg.pose.pose.position, msg.pose.pose.orientation
-    p.x, p.y = x, y
-    o.x, o.y, o.z, o.w = q
-    return bytes(serialize_message(msg))
+    return odometry_cdr(0, x, y, q, sec=stamp[0], nanosec=stamp[1])
 
 
 STAMPS = st.tuples(st.integers(-2**31, 2**31 - 1), st.integers(0, 2**32 - 1))

@@ -224,7 +224,8 @@ def test_field_checks():
     assert 'position' in pose_problem(1e7, 0.0, 0.0, 0.0, 0.0, 1.0)
     assert command_problem(0.1, 1.0, 0.52, 11.5) is None
     assert command_problem(0.1, math.inf, 0.52, 11.5) == 'not finite'
-    assert command_problem(0.1, 2000.0, 0.52, 11.5) is not None
+    assert command_problem(0.1, 2000.0, 0.52, 11.5) == 'beyond 100 x the wheel limits'
+    assert command_problem(60.0, 0.0, 0.52, 11.5) == 'beyond 100 x the wheel limits'
     assert command_problem(0.1, 1000.0, 0.52, 11.5) is None       # clamped, and flagged
 
 

@@ -8,9 +8,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 from numpy.testing import assert_allclose
-from nav_msgs.msg import Odometry
 from rclpy.serialization import serialize_message
 
+from messages import odometry_cdr
 from bag_helpers import command_cdr, run_in_process, simulated_bag
 from formation_control.bag.reader import read_bag, read_raw
 from formation_control.bag.writer import BagWriter
@@ -27,19 +27,6 @@ def clean_bag(tmp_path_factory):
     """2 s of Example 2 as the nodes record it, with its config."""
     return simulated_bag(tmp_path_factory.mktemp('clean') / 'bag', load_scenario(EX2), SECONDS,
                          config=EX2)
-
-
-def odometry_cdr(t_ns, x=1.0, y=2.0, q=(0.0, 0.0, 0.0, 1.0), sec=None, nanosec=None):
-    msg = Odometry()
-    msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(t_ns, 1_000_000_000)
-    if sec is not None:
-        msg.header.stamp.sec = sec
-    if nanosec is not None:
-        msg.header.stamp.nanosec = nanosec
-    p, o = msg.pose.pose.position, msg.pose.pose.orientation
-    p.x, p.y = x, y
-    o.x, o.y, o.z, o.w = q
-    return bytes(serialize_message(msg))
 
 
 def with_messages(clean, path, extra, types=None):

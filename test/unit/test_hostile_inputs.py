@@ -162,7 +162,7 @@ def test_w_max_from_diagnostics_passes_over_garbage():
 
 
 def test_a_robot_named_leader_does_not_merge_into_the_virtual_leader(tmp_path):
-    from test_hostile_bags import odometry_cdr
+    from messages import odometry_cdr
     writer = BagWriter(tmp_path / 'bag', compression='none', chunk_size=1 << 16)
     writer.add_topic('/leader/odom', 'nav_msgs/msg/Odometry')
     writer.add_topic('/formation/leader/odom', 'nav_msgs/msg/Odometry')

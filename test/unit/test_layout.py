@@ -2,6 +2,7 @@
 most 400 lines, no module name used twice, no function longer than 60 lines, and the layers'
 imports: a DAG in which each layer imports only the layers below it, core free of rclpy."""
 import ast
+import re
 from collections import Counter
 from pathlib import Path
 
@@ -204,3 +205,110 @@ def test_no_module_of_the_package_is_ignored_by_git():
     ignored = subprocess.run(['git', 'check-ignore', '--no-index', *files],
                              cwd=PACKAGE.parent, capture_output=True, text=True).stdout.split()
     assert ignored == []
+
+
+ROOT = PACKAGE.parent
+#: Dotted names that are not modules: the keys of a bag's custom data.
+NOT_MODULES = {'formation_control.scenario', 'formation_control.run',
+               'formation_control.log_time'}
+DOTTED = re.compile(r'\bformation_control(?:\.[A-Za-z_][A-Za-z0-9_]*)+')
+#: ... and a module named from inside the package (``nodes.plumbing.cdr_readers``).
+RELATIVE = re.compile(r'(?<![\w.])(?:core|nodes|analysis|bag|cli|runs|sweep|presentation)'
+                      r'(?:\.[a-z_][a-z0-9_]*)+')
+#: A repository path: a folder of the repository or the package, then a file of a kind the
+#: repository holds (run outputs such as runs/sweep48 or bag/bag_0.mcap are not checked).
+PATH = re.compile(r'(?<![\w/.-])((?:formation_control|core|nodes|analysis|bag|cli|runs|sweep|'
+                  r'presentation|test|benchmarks|scripts|docs|config)/[\w/.-]*\.(?:py|md|sh|yaml))'
+                  r'\b')
+
+
+def _defined(path: Path):
+    names = set()
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, (ast.FunctionDef, ast.ClassDef, ast.AsyncFunctionDef)):
+            names.add(node.name)
+        elif isinstance(node, (ast.Assign, ast.AnnAssign)):
+            targets = node.targets if isinstance(node, ast.Assign) else [node.target]
+            names.update(n.id for t in targets for n in ast.walk(t) if isinstance(n, ast.Name))
+        elif isinstance(node, (ast.Import, ast.ImportFrom)):
+            names.update((a.asname or a.name).split('.')[0] for a in node.names)
+    return names
+
+
+def dotted_name_exists(dotted: str, root: Path = ROOT) -> bool:
+    """``formation_control.a.b[.attr]`` names a module of the package, or a name one
+    defines (or imports)."""
+    parts = dotted.split('.')
+    for k in range(len(parts), 0, -1):
+        base = root.joinpath(*parts[:k])
+        path = base.with_suffix('.py')
+        path = path if path.is_file() else base / '__init__.py'
+        if path.is_file():
+            return k == len(parts) or parts[k] in _defined(path)
+    return False
+
+
+def _words_of_python(text: str) -> str:
+    """The docstrings and comments of a module: its prose."""
+    import io
+    import tokenize
+    parts = [ast.get_docstring(node) or '' for node in ast.walk(ast.parse(text))
+             if isinstance(node, (ast.Module, ast.ClassDef, ast.FunctionDef,
+                                  ast.AsyncFunctionDef))]
+    parts += [tok.string for tok in tokenize.generate_tokens(io.StringIO(text).readline)
+              if tok.type == tokenize.COMMENT]
+    return '\n'.join(parts)
+
+
+def _prose():
+    """(file, text, prose) of every page of docs/, the README, and every module, test,
+    benchmark and script: the text is searched for formation_control.* names and paths, the
+    prose (a module's docstrings and comments) for names given from inside the package."""
+    files = (sorted((ROOT / 'docs').glob('*.md')) + [ROOT / 'README.md']
+             + sorted(PACKAGE.rglob('*.py')) + sorted((ROOT / 'test').rglob('*.py'))
+             + sorted((ROOT / 'benchmarks').glob('*.py')) + sorted((ROOT / 'scripts').glob('*')))
+    here = Path(__file__).resolve()                 # its examples are stale on purpose
+    out = []
+    for f in files:
+        if not f.is_file() or f.resolve() == here:
+            continue
+        text = f.read_text(errors='replace')
+        out.append((f, text, _words_of_python(text) if f.suffix == '.py' else text))
+    return out
+
+
+def stale_names(prose):
+    bad = set()
+    for path, text, words in prose:
+        where = path.relative_to(ROOT)
+        for match in DOTTED.finditer(text):
+            name = match.group(0).rstrip('.')
+            if name not in NOT_MODULES and not dotted_name_exists(name):
+                bad.add(f'{where}: {name}')
+        for match in RELATIVE.finditer(words):
+            name = match.group(0).rstrip('.')
+            if not dotted_name_exists('formation_control.' + name):
+                bad.add(f'{where}: {name}')
+        for match in PATH.finditer(text):
+            name = match.group(1)
+            if not any((base / name).exists() for base in (ROOT, PACKAGE, ROOT / 'test')):
+                bad.add(f'{where}: {name}')
+    return sorted(bad)
+
+
+def test_no_doc_or_docstring_names_a_module_or_path_that_does_not_exist():
+    """Every ``formation_control.x.y`` and every repository path (``core/reference/goals.py``,
+    ``test/system/test_netns.py``) in docs/, the README and the code's prose exists: a module
+    that moved leaves no stale name behind."""
+    assert stale_names(_prose()) == []
+
+
+def test_the_stale_name_check_finds_what_it_must():
+    text = ('see formation_control.bag.read_bag, '
+            'formation_control.core.reference.goals.GoalPath and core/node_options.py, '
+            'test/system/test_netns.py, runs/sweep48, formation_control.scenario, '
+            'nodes.cdr and nodes.plumbing.cdr_readers')
+    prose = [(ROOT / 'README.md', text, text)]
+    assert stale_names(prose) == ['README.md: core/node_options.py',
+                                  'README.md: formation_control.bag.read_bag',
+                                  'README.md: nodes.cdr']

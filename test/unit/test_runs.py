@@ -203,7 +203,10 @@ def test_netns_helpers():
     for bad in ('1', '-0.1', 'nan', 'x'):
         with pytest.raises(ValueError):
             netns.probability(bad)
-    assert netns.dropped_line('h1', '5', '') == 'h1: dropped 5 of 0 incoming packets (500.0 %)'
+    assert netns.dropped_line('h1', '5', '50') == 'h1: dropped 5 of 50 incoming packets (10.0 %)'
+    assert netns.dropped_line('h1', '', '') == 'h1: dropped 0 of 0 incoming packets (0.0 %)'
+    assert netns.dropped_line('h1', '5', '') == ('h1: dropped 5 incoming packets (the count of '
+                                                 'those that arrived says 0: no share)')
     checker = {'robots': {'leader': {'commands': 3}, 'a': {'commands': 3}},
                'violating_robots': []}
     report = {'robots': {'leader': {'commands': 3}},

@@ -9,7 +9,7 @@ from typing import Any, Dict, FrozenSet, Optional, Tuple
 
 
 from formation_control.core.config.errors import ParameterError
-from formation_control.core.config.schema import Option
+from formation_control.core.config.schema import allowed, cell, Option, shown_default
 from formation_control.core.config.scenario import DEFAULT_LEADER_HEADING, EXTERNAL_DURATION
 from formation_control.core.options.option_tables import NODE_OPTIONS
 
@@ -17,8 +17,34 @@ from formation_control.core.options.option_tables import NODE_OPTIONS
 def parameter(name: str, kind: str, description: str, minimum: Optional[float] = None,
               maximum: Optional[float] = None, default: Any = None) -> Option:
     """One scenario parameter of the params file (an :class:`Option`, as a node option is):
-    its dotted name, kind, description with unit, range and default."""
-    return Option(name, kind, default, description, minimum=minimum, maximum=maximum)
+    its dotted name, kind, description with unit, range and default (what docs/reference.md
+    shows as its default: :data:`SHOWN_DEFAULTS`, else the value)."""
+    return Option(name, kind, default, description, minimum=minimum, maximum=maximum,
+                  shown_default=SHOWN_DEFAULTS.get(name, ''))
+
+
+#: The default of a key the parser fills in from others, or that one kind of reference needs,
+#: as the config table of docs/reference.md says it.
+SHOWN_DEFAULTS = {
+    'robot.wheel_radius': 'required', 'robot.wheel_base': 'required',
+    'robot.max_wheel_speed': 'required', 'robot.max_linear_speed': 'R w_wheel / 2',
+    'robot.max_angular_speed': 'R w_wheel / L', 'controller.eta_v': 'required',
+    'controller.eta_omega': 'required', 'controller.sample_time': 'required',
+    'controller.epsilon': 'required', 'controller.omega_margin': 'required',
+    'trajectory.type': 'required', 'trajectory.semi_axes': '(ellipse, lemniscate)',
+    'trajectory.radius': '(circle)', 'trajectory.period': '(ellipse, circle, lemniscate)',
+    'trajectory.waypoints': '(waypoints)', 'trajectory.speed': '(waypoints, goals)',
+    'trajectory.goals': '(goals) none', 'trajectory.max_speed': '(external)',
+    'trajectory.min_turn_radius': '(external)',
+    'leader.initial_pose': '[x_d(0), y_d(0), 1.57] (goals, external: [center, 1.57])',
+    'formation.radius': '(with angles)', 'formation.angles': '(with radius)',
+    'formation.offsets': '(instead of radius + angles)',
+    'formation.followers': 'robot1..robotN', 'formation.initial_poses': 'the slots at t = 0',
+    'duration': 'one period of x_d (goals: the arrival + 10 s; external: 60 s)',
+    'safety.robot_radius': '0.75 robot.wheel_base',
+    'safety.lookahead': '0.25 safety.robot_radius', 'safety.gamma': '5',
+    'safety.sensing_range': '10 (r + l), at least the minimum',
+}
 
 
 def node_option_names() -> FrozenSet[str]:
@@ -96,6 +122,16 @@ SCHEMA: Tuple[Option, ...] = (
 
 
 SCHEMA_BY_NAME: Dict[str, Option] = {spec.name: spec for spec in SCHEMA}
+
+
+def config_table() -> str:
+    """The config table of docs/reference.md (``scripts/option_table.py`` puts it there, a test
+    keeps the two equal): every key of :data:`SCHEMA`, its default, its values and meaning."""
+    lines = ['| parameter | default | values | meaning |', '|---|---|---|---|']
+    for option in SCHEMA:
+        lines.append(f'| `{option.name}` | {cell(shown_default(option))} | '
+                     f'{cell(allowed(option))} | {cell(option.description)} |')
+    return '\n'.join(lines) + '\n'
 
 
 SECTIONS = ('robot', 'controller', 'trajectory', 'leader', 'formation', 'feasibility',

@@ -148,7 +148,7 @@ class Checker(Node):
 
     def _on_odom(self, name: str, data: bytes) -> None:
         """Odometry as CDR bytes: the stamp (which commands answer it) and the position (see
-        nodes.cdr). A state with a bad field is counted and not used."""
+        nodes.plumbing.cdr_readers). A state with a bad field is counted and not used."""
         watch = self.robots[name]
         try:
             stamp, x, y, qx, qy, qz, qw = odometry_pose(data)
@@ -249,7 +249,8 @@ class Checker(Node):
         self.t0 = stamp_ns(msg.header.stamp) / NS_PER_S     # the leader's t = 0
 
     def _on_cmd_stamped(self, name: str, data: bytes) -> None:
-        """A TwistStamped as CDR bytes (see nodes.cdr); bytes that are none are refused."""
+        """A TwistStamped as CDR bytes (see nodes.plumbing.cdr_readers); bytes that are none
+        are refused."""
         try:
             stamp, v, omega = twist_stamped(data)
         except NotAMessage:

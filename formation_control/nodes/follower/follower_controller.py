@@ -3,8 +3,8 @@
 Subscribes to /formation/leader_pose and its own ``odom``; publishes ``cmd_vel``. The slot comes
 from the formation (by follower name) and can be changed at run time with the parameters
 ``slot_radius`` + ``slot_angle`` or ``slot_offset`` [x, y] (validated; a refused value leaves the
-old slot in force). The time mode is a strategy chosen once (formation_control.nodes.
-follower_modes): realtime, one command per odom message, with the newest leader pose; a leader
+old slot in force). The time mode is a strategy chosen once (nodes.follower.strategies):
+realtime, one command per odom message, with the newest leader pose; a leader
 silent for longer than ``leader_timeout`` makes the follower command zero, and the estimator (7)
 restarts when it returns. lockstep: the command for t_k is computed once both the leader pose
 and the odom stamped t_k are here, steps strictly in order. Every received pose goes through
@@ -87,7 +87,7 @@ class FollowerController(Node):
         self._collision_avoidance(others)
         leader_timeout = self.options.now.leader_timeout
         # the time mode, chosen here once: what a leader pose and an odometry message do
-        self.time_mode: Union[LockstepMode, RealtimeMode] = (
+        self.strategy: Union[LockstepMode, RealtimeMode] = (
             LockstepMode(self, int(round(ctrl.sample_time * NS_PER_S)))
             if self.mode.stepped else
             RealtimeMode(self, LeaderPredictor(robot.v_max, robot.omega_max, ctrl.sample_time,
@@ -216,7 +216,7 @@ class FollowerController(Node):
             return
         checked = self.inputs.checked('leader', received, _as_given)
         if checked is not None:
-            self.time_mode.take_leader(received.stamp, checked)
+            self.strategy.take_leader(received.stamp, checked)
 
     def _on_odom(self, data: bytes) -> None:
         try:
@@ -233,9 +233,9 @@ class FollowerController(Node):
                                child_frame_id(data), received.stamp)
         checked = self.inputs.checked('own', received, to_world)
         if checked is not None:
-            self.time_mode.take_own(received.stamp, checked)
+            self.strategy.take_own(received.stamp, checked)
         elif self.inputs.unplaced:
-            self.time_mode.pose_unknown(received.stamp)
+            self.strategy.pose_unknown(received.stamp)
 
     def _on_neighbour(self, name: str, data: bytes) -> None:
         """Another follower's odometry (safety on): a pose the filter keeps clear of."""
@@ -251,12 +251,12 @@ class FollowerController(Node):
                             frame_id(data), child_frame_id(data), received.stamp))
         checked = self.inputs.checked(neighbour_key(name), received, to_world)
         if checked is not None:
-            self.time_mode.take_neighbour(name, received.stamp, checked.pose)
+            self.strategy.take_neighbour(name, received.stamp, checked.pose)
 
     @property
     def leader(self) -> Optional[Pose]:
         """realtime: the newest leader pose taken (None before the first)."""
-        return self.time_mode.leader
+        return self.strategy.leader
 
     # --- what the time modes use (formation_control.nodes.follower.strategies.Follower) ---------
     def info(self, line: str) -> None:

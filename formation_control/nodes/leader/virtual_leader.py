@@ -227,7 +227,7 @@ class VirtualLeader(Node):
             self.get_logger().error(f'cannot write ready_file {self.ready_file}: {error}')
 
     def _on_clock(self, data: bytes) -> None:
-        """A /clock tick as CDR bytes (only its time is read, see nodes.cdr)."""
+        """A /clock tick as CDR bytes (only its time is read, see nodes.plumbing.cdr_readers)."""
         stamp = header_stamp(data)
         if stamp < 0:
             return

@@ -68,7 +68,8 @@ class LockstepClock(Node):
         self.created = time.monotonic()
 
         self.clock_pub = self.create_publisher(Clock, CLOCK_TOPIC, LOCKSTEP_STATE_QOS)
-        # raw: only the stamp is needed (nodes.cdr reads it without building the message)
+        # raw: only the stamp is needed (nodes.plumbing.cdr_readers reads it without building
+        # the message)
         self.create_subscription(PoseStamped, LEADER_POSE_TOPIC,
                                  partial(self._on_stamped, ('pose', 'leader')),
                                  LOCKSTEP_STATE_QOS, raw=True)

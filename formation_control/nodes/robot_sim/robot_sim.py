@@ -218,7 +218,7 @@ class RobotSim(Node):
         self.step_seconds = self.tau
 
     def _on_clock(self, data: bytes) -> None:
-        """A /clock tick as CDR bytes (only its time is read, see nodes.cdr)."""
+        """A /clock tick as CDR bytes (only its time is read, see nodes.plumbing.cdr_readers)."""
         stamp = header_stamp(data)
         if stamp < 0:
             return
