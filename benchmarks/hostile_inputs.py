@@ -86,7 +86,7 @@ def _run(case: Case, timeout: float, memory_mb: float) -> Tuple[str, float, floa
     if outcome:
         return outcome, seconds, peak, first
     if 'Traceback' in stderr:
-        return 'traceback', seconds, peak, first
+        return 'traceback', seconds, peak, f'{first} ... {lines[-1][:160]}'
     if peak > memory_mb:
         return 'memory', seconds, peak, first
     text = stdout + stderr
@@ -120,6 +120,7 @@ def main() -> int:
                         help='peak resident memory of a case that counts as unbounded [MB]')
     parser.add_argument('--only', default='', help='run only families containing this')
     parser.add_argument('--verbose', action='store_true', help='a line per case')
+    parser.add_argument('--keep', metavar='DIR', help='make the cases in DIR and keep them')
     args = parser.parse_args()
     resource.setrlimit(resource.RLIMIT_CORE, (0, 0))
     rng = random.Random(args.seed)
@@ -128,7 +129,9 @@ def main() -> int:
     bad: List[str] = []
     slowest: Dict[str, float] = defaultdict(float)
     heaviest: Dict[str, float] = defaultdict(float)
-    with tempfile.TemporaryDirectory() as tmp:
+    with tempfile.TemporaryDirectory() as scratch:
+        tmp = args.keep or scratch
+        Path(tmp).mkdir(parents=True, exist_ok=True)
         for case in _cases(rng, Path(tmp), args.cases):
             if args.only and args.only not in case.family:
                 continue

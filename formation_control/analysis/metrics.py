@@ -26,6 +26,7 @@ from formation_control.core.control.separation import (MAX_PAIRWISE_FOLLOWERS, S
                                                        separation_report)
 from formation_control.core.simulation.simulator import SimResult, simulate
 from formation_control.core.reference.factory import make_trajectory
+from formation_control.analysis.recorded_limits import median_sample_time, omega_max_known
 
 
 @dataclass
@@ -132,50 +133,9 @@ class Analysis:
         return ready
 
 
-def _omega_max_from_diagnostics(bag: Bag) -> Optional[float]:
-    """w_max [rad/s] as the checker's diagnostics give it (see :func:`omega_max_known`)."""
-    return omega_max_known(bag)[0]
-
-
-def omega_max_known(bag: Bag) -> Tuple[Optional[float], str]:
-    """(w_max [rad/s] of the recorded checker's diagnostics, or None; how it is known, or
-    why it cannot be judged). Only statuses named as the checker names them (``checker:
-    <robot>``) with a finite value > 0 count; any other status carrying ``omega_max`` (nan,
-    -1, inf, text, another name) is ignored and counted. Statuses that disagree (a foreign
-    ``omega_max = 1e308`` beside the checker's 11.5) leave w_max unjudged: nothing in a bag
-    says which of them is the checker."""
-    seen: Dict[float, int] = {}
-    ignored = 0
-    for d in bag.diagnostics:
-        if 'omega_max' not in d.values:
-            continue
-        try:
-            value = float(d.values['omega_max'])
-        except ValueError:
-            value = math.nan
-        if not d.name.startswith('checker: ') or not (math.isfinite(value) and value > 0):
-            ignored += 1
-            continue
-        seen[value] = seen.get(value, 0) + 1
-    aside = (f' ({ignored} other /diagnostics statuses with an omega_max ignored)' if ignored
-             else '')
-    if not seen:
-        return None, ('no config and no w_max in the checker\'s /diagnostics: w_max cannot be '
-                      'judged' + aside)
-    if len(seen) > 1:
-        values = ', '.join(f'{v:g}' for v in sorted(seen))
-        return None, (f'the /diagnostics statuses give different w_max ({values} rad/s): w_max '
-                      'cannot be judged without a config' + aside)
-    value = next(iter(seen))
-    return value, f'w_max = {value:g} rad/s from the checker\'s /diagnostics' + aside
-
-
-def median_sample_time(bag: Bag) -> float:
-    """The median period between odometry samples of every robot [s] (nan without any)."""
-    diffs = [np.diff(r.t) for r in bag.robots.values() if r.t.size > 2]
-    if not diffs:
-        return math.nan
-    return float(np.median(np.concatenate(diffs)))
+def _step(t: float, t0: float, tau: float) -> int:
+    """The step of a stamp t [s] (-1 when the sample time is not known: two messages)."""
+    return int(round((t - t0) / tau)) if math.isfinite(tau) and tau > 0 else -1
 
 
 def violation_episodes(track: RobotTrack, omega_max: float, tau: float, t0: float
@@ -187,7 +147,7 @@ def violation_episodes(track: RobotTrack, omega_max: float, tau: float, t0: floa
         holds = _violates(w, omega_max)
         peak = abs(float(w)) if math.isfinite(w) else math.inf
         x, y = _position_at(track, t) if holds and not tracker.active else (math.nan, math.nan)
-        tracker.sample(holds, float(t), int(round((t - t0) / tau)), peak, x, y)
+        tracker.sample(holds, float(t), _step(t, t0, tau), peak, x, y)
     return tracker.episodes
 
 
@@ -295,7 +255,7 @@ def analyze_bag(bag: Bag, scenario: Optional[Scenario] = None,
     for name, track in bag.robots.items():
         episodes = (violation_episodes(track, omega_max, tau, t0)
                     if omega_max is not None else [])
-        steps = ([int(round((t - t0) / tau)) for t, w in zip(track.cmd_t, track.omega_cmd)
+        steps = ([_step(t, t0, tau) for t, w in zip(track.cmd_t, track.omega_cmd)
                   if _violates(w, omega_max)] if omega_max is not None else [])
         metrics = RobotMetrics(
             name=name, samples=int(track.t.size), commands=int(track.cmd_t.size),

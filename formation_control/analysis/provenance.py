@@ -17,7 +17,7 @@ from typing import Any, Dict, List, Optional, Tuple
 import numpy as np
 
 from formation_control.presentation.checker_line import SLOW_SHARE
-from formation_control.analysis.metrics import median_sample_time, omega_max_known
+from formation_control.analysis.recorded_limits import median_sample_time, omega_max_known
 from formation_control.bag.reader import LEADER, Bag
 from formation_control.bag.writer import RUN_KEY, SCENARIO_KEY
 from formation_control.core.config.parser import read_params_text, scenario_from_parameters

@@ -8,7 +8,7 @@ import pytest
 import yaml
 
 from bag_helpers import run_in_process, small_command_bag
-from formation_control.analysis.metrics import _omega_max_from_diagnostics
+from formation_control.analysis.recorded_limits import _omega_max_from_diagnostics
 from formation_control.bag.reader import BagReadError, DiagnosticSample, read_bag, read_raw
 from formation_control.bag.writer import BagWriter
 
@@ -155,9 +155,10 @@ def test_w_max_from_diagnostics_passes_over_garbage():
         return DiagnosticSample(0.0, 'checker: x', 0, '', {'omega_max': value})
 
     class FakeBag:
-        diagnostics = [sample(v) for v in ('nan', '-1', 'inf', 'abc', '11.5')]
+        robots = {'x': None}
+        diagnostics = [sample(v) for v in ('nan', '-1', 'inf', 'abc', '1e308', '11.5')]
     assert _omega_max_from_diagnostics(FakeBag()) == 11.5
-    FakeBag.diagnostics = FakeBag.diagnostics[:4]
+    FakeBag.diagnostics = FakeBag.diagnostics[:5]
     assert _omega_max_from_diagnostics(FakeBag()) is None
 
 
@@ -236,21 +237,24 @@ def test_w_max_is_not_judged_without_a_config_or_against_a_foreign_status():
     """No config and no checker status: 'cannot be judged', not 'no violation'; a foreign
     status beside the checker's (another name, or a value that disagrees) leaves it
     unjudged and is counted."""
-    from formation_control.analysis.metrics import omega_max_known
+    from formation_control.analysis.recorded_limits import omega_max_known
 
     class FakeBag:
+        robots = {'robot1': None, 'robot2': None}
         diagnostics = []
     value, why = omega_max_known(FakeBag())
     assert value is None and 'cannot be judged' in why
 
     def sample(name, value):
         return DiagnosticSample(0.0, name, 0, '', {'omega_max': value})
-    FakeBag.diagnostics = [sample('checker: robot1', '11.5'), sample('spoof', '1e308')]
+    FakeBag.diagnostics = [sample('checker: robot1', '11.5'), sample('spoof', '1e308'),
+                           sample('checker: robot9', '11.5'),        # no robot of the bag
+                           sample('checker: robot2', '1e308')]       # no config could say it
     value, why = omega_max_known(FakeBag())
-    assert value == 11.5 and '1 other /diagnostics statuses' in why
-    FakeBag.diagnostics.append(sample('checker: robot2', '1e308'))
+    assert value == 11.5 and '3 other /diagnostics statuses' in why
+    FakeBag.diagnostics.append(sample('checker: robot2', '12'))
     value, why = omega_max_known(FakeBag())
-    assert value is None and 'different w_max (11.5, 1e+308 rad/s)' in why
+    assert value is None and 'different w_max (11.5, 12 rad/s)' in why
 
 
 def test_analyze_without_a_config_does_not_say_no_violation(tmp_path):
@@ -383,3 +387,32 @@ def test_metadata_listing_a_symlink_loop_or_a_nul_is_one_line(tmp_path, name):
     if name == 'loop.mcap':
         (tmp_path / 'bag' / name).symlink_to(tmp_path / 'bag' / name)
     _one_line(_run('analyze', tmp_path / 'bag', '--out', tmp_path / 'r')[0], 'no file name')
+
+
+def test_a_bag_of_commands_only_takes_its_sample_time_from_the_commands(tmp_path):
+    """No odometry: the sample time was nan and the checker's w_max then raised ValueError
+    (nan to integer) in every step count; a status named 'checker: r1 (foreign)' passed as the
+    checker's."""
+    import json
+    from bag_helpers import command_cdr
+    from formation_control.bag.writer import BagWriter
+    from rclpy.serialization import serialize_message
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+    for name, judged in (('checker: r1', True), ('checker: r1 (foreign)', False)):
+        path = tmp_path / name.replace(' ', '_').replace(':', '')
+        writer = BagWriter(path, compression='none', chunk_size=1 << 16)
+        writer.add_topic('/r1/cmd_vel', 'geometry_msgs/msg/TwistStamped')
+        writer.add_topic('/diagnostics', 'diagnostic_msgs/msg/DiagnosticArray')
+        status = DiagnosticStatus(name=name, values=[KeyValue(key='omega_max', value='11.5')])
+        writer.write('/diagnostics', 1, bytes(serialize_message(DiagnosticArray(
+            status=[status]))))
+        for k in range(20):
+            writer.write('/r1/cmd_vel', k * 10_000_000, command_cdr(k * 10_000_000, 50.0))
+        writer.close()
+        proc, _ = _run('analyze', path, '--no-plots', '--out', path.with_suffix('.r'))
+        assert proc.returncode == 0 and 'Traceback' not in proc.stderr, proc.stderr
+        summary = json.loads((path.with_suffix('.r') / 'summary.json').read_text())
+        assert summary['w_max_judged'] is judged
+        if judged:
+            assert summary['sample_time'] == pytest.approx(0.01)
+            assert summary['robots']['r1']['omega_violation_steps'] == 20

@@ -393,6 +393,7 @@ def test_a_recorded_config_with_another_w_max_than_its_checker_is_refused(tmp_pa
     from formation_control.bag.reader import DiagnosticSample
 
     class FakeBag:
+        robots = {'robot1': None}
         diagnostics = [DiagnosticSample(0.0, 'checker: robot1', 0, '', {'omega_max': '11.5'})]
     assert w_max_mismatch(FakeBag(), load_scenario(EX3)) is None
     FakeBag.diagnostics[0].values['omega_max'] = '6'
