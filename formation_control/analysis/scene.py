@@ -118,7 +118,7 @@ def plot_scene(bag: Path, out: Path, instants: Optional[Sequence[float]] = None,
     frame = next((m.header.frame_id for m in arrays[-1].markers if m.header.frame_id), 'world')
     ax.set_xlabel(f'x [m] ({frame})')
     ax.set_ylabel(f'y [m] ({frame})')
-    ax.set_title('/formation/markers at ' + ', '.join(f'{times[i]:.0f}' for i in chosen) + ' s')
+    ax.set_title(MARKERS_TOPIC + ' at ' + ', '.join(f'{times[i]:.0f}' for i in chosen) + ' s')
     ax.legend(loc='upper left', fontsize=7, ncol=2)
     ax.grid(True, lw=0.3)
     fig.tight_layout()

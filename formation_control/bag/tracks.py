@@ -18,8 +18,8 @@ from formation_control.core.inputs.tf_buffer import (robot_frame, TransformBuffe
                                                      TransformUnavailable)
 from formation_control.bag.container import RawMessage
 from formation_control.bag.decoding import _finite, _header_problem, _seconds, _yaw
-from formation_control.core.topics import (DIAGNOSTICS_TOPIC, LEADER_CMD_TOPIC, LEADER_ODOM_TOPIC,
-                                           REFERENCE_PATH_TOPIC)
+from formation_control.core.topics import (robot_topic, DIAGNOSTICS_TOPIC, LEADER_CMD_TOPIC,
+                                           LEADER_ODOM_TOPIC, REFERENCE_PATH_TOPIC)
 
 
 LEADER = 'leader'
@@ -285,7 +285,7 @@ class _Tracks:
             for fields_, rows, kind in ((ODOM_FIELDS, self.odom, 'odom'),
                                         (CMD_FIELDS, self.cmd, 'cmd_vel'),
                                         (WHEEL_FIELDS, wheels, 'joint_states')):
-                topic = f'/formation/leader/{kind}' if name == LEADER else f'/{name}/{kind}'
+                topic = robot_topic(name, kind)
                 columns.update(zip(fields_, self._track(topic, rows.get(name, []),
                                                         len(fields_))))
             out[name] = RobotTrack(name=name, **columns)
@@ -327,8 +327,7 @@ class _Tracks:
                 t = fields_[time_key]
                 inside = (t >= low) & (t <= high)
                 if not inside.all():
-                    topic = (f'/formation/leader/{kind}' if name == LEADER
-                             else f'/{name}/{kind}')
+                    topic = robot_topic(name, kind)
                     self.refuse(topic, "stamp outside the run's span (the other streams')",
                                 int((~inside).sum()))
                     for key in keys:

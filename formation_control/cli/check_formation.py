@@ -30,6 +30,7 @@ from formation_control.core.config.json_ready import json_ready
 from formation_control.core.reference.feasibility import FeasibilityReport, check_scenario
 from formation_control.core.config.scenario import Scenario
 from formation_control.core.control.separation import slot_spacing
+from formation_control.core.topics import GOAL_POSE_TOPIC
 
 if TYPE_CHECKING:
     from formation_control.core.reference.goals import GoalPath
@@ -179,7 +180,7 @@ def plan_lines(scenario: Scenario) -> List[str]:
     goals = len(scenario.trajectory.goals)
     if not goals:
         return ['  plan: no goal: the leader holds its start pose (send one on '
-                '/formation/goal_pose)']
+                f'{GOAL_POSE_TOPIC})']
     lines = [f'  plan: {goals} goal(s), {plan.length:.4g} m in {plan.period:.4g} s, at rest at '
              'the last goal']
     lines += [f'  plan: {note}' for note in plan.notes]
