@@ -25,8 +25,10 @@ if [ "$(cat "$VENV/.deps-stamp" 2>/dev/null)" != "$want_deps" ]; then
          "(requirements.txt; the first time takes a few minutes, a line per package)"
     # a line per package as pip goes (the names of its "Collecting" lines), not pip's chatter
     set +e
+    # --no-compile, then compileall on every core: pip byte-compiles one file at a time (57 s
+    # against 38 + 9 s on 2 cores)
     "$VENV/bin/python" -m pip install --disable-pip-version-check --progress-bar off \
-        -r requirements.txt | sed -u -n -E \
+        --no-compile -r requirements.txt | sed -u -n -E \
             -e 's/^Collecting ([^ ]+).*/setup.sh: pip: collecting \1/p' \
             -e 's/^Installing collected packages.*/setup.sh: pip: installing them/p' \
             -e 's/^Successfully installed.*/setup.sh: pip: installed/p'
@@ -34,6 +36,8 @@ if [ "$(cat "$VENV/.deps-stamp" 2>/dev/null)" != "$want_deps" ]; then
     set -e
     [ "$pip_status" = 0 ] || { echo "setup.sh: pip install failed (its error is above)" >&2
                                exit 1; }
+    # a file of a wheel that is not Python 3.11 (templates, test data) only fails to compile
+    "$VENV/bin/python" -m compileall -q -j 0 "$VENV/lib" >/dev/null 2>&1 || true
     echo "$want_deps" > "$VENV/.deps-stamp"
 fi
 

@@ -328,7 +328,8 @@ def _terminal_signals():
     signal.signal(signal.SIGINT, signal.SIG_DFL)
 
 
-def test_ctrl_c_stops_every_node_and_closes_the_bag(domain_env, tmp_path):
+@pytest.mark.untimed      # what it asserts (exit 130, every node gone, the bag closed) needs no
+def test_ctrl_c_stops_every_node_and_closes_the_bag(domain_env, tmp_path):    # cores of its own
     env = domain_env()
     out = tmp_path / 'int'
     proc = subprocess.Popen([str(SCRIPT), str(EX2), '--out', str(out), '--duration', '300',
