@@ -19,9 +19,12 @@ scripts/setup.sh
 source scripts/env.sh
 echo "== flake8"
 flake8 formation_control test scripts/ros2_fallback/ros2 scripts/option_table.py benchmarks
+mypy_pid=
 if [ "$UNIT" = 0 ]; then
-    echo "== mypy --strict (formation_control)"
-    mypy --strict formation_control
+    # beside the unit tier (one process, 14 s on a fresh clone): its verdict comes after it
+    mypy_log="$(mktemp)"
+    mypy --strict formation_control >"$mypy_log" 2>&1 &
+    mypy_pid=$!
 fi
 # the unit tier needs no ROS graph: its tests run on two workers side by side (pytest-xdist);
 # of the ros and system tiers, the tests marked untimed (lockstep runs, refusals, CLIs: their
@@ -38,6 +41,14 @@ tier() {   # tier ARGS...: one pytest run; 5 (nothing selected, e.g. -m ros here
 }
 echo "== pytest test/unit (2 workers)"
 tier -n 2 test/unit "$@"
+if [ -n "$mypy_pid" ]; then
+    echo "== mypy --strict (formation_control)"
+    mypy_code=0
+    wait "$mypy_pid" || mypy_code=$?
+    cat "$mypy_log"
+    rm -f "$mypy_log"
+    [ "$mypy_code" = 0 ] || status=$mypy_code
+fi
 if [ "$UNIT" = 0 ]; then
     echo "== pytest test/ros test/system: untimed (2 workers)"
     tier -n 2 --dist loadgroup --batch untimed --durations=8 test/ros test/system "$@"

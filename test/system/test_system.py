@@ -258,7 +258,7 @@ def _recorder_counts(out):
 
 
 #: Realtime runs of Example 2 [s]: the start transient and settled tracking (b_D by ~5 s).
-REALTIME_SECONDS = 9
+REALTIME_SECONDS = 7
 
 
 #: The odometry rate [Hz] below which a realtime run is too slow for the 5 cm bound (the
