@@ -11,11 +11,13 @@ from __future__ import annotations
 
 import hashlib
 from pathlib import Path
-from typing import Callable, List, Sequence, TypeVar
+from typing import Callable, List, Sequence, Tuple, TypeVar
 
 F = TypeVar('F', bound=Callable[..., object])
 
 _PENDING: List[Callable[..., object]] = []
+#: (Python function, what numba compiles in its place) of :func:`compiled_as`
+_OVERLOADS: List[Tuple[Callable[..., object], Callable[..., object]]] = []
 _REGISTERED: List[bool] = []            # [True] once numba has been given the functions
 
 
@@ -29,10 +31,36 @@ def jitable(func: F) -> F:
     return func
 
 
+def compiled_as(compiled: Callable[..., object]) -> Callable[[F], F]:
+    """Return the function itself for Python callers; inside numba kernels ``compiled`` (a
+    numba-compilable function of the same arguments) runs in its place. For a primitive whose
+    numba version differs from CPython's in the last bit (``math.hypot``): ``compiled`` computes
+    what CPython computes, so that a compiled path gives the same bits as the Python one."""
+    def mark(func: F) -> F:
+        if _REGISTERED:
+            _overload(func, compiled)
+        else:
+            _OVERLOADS.append((func, compiled))
+        return func
+    return mark
+
+
+def _overload(func: Callable[..., object], compiled: Callable[..., object]) -> None:
+    from numba.extending import overload, register_jitable
+    register_jitable(compiled)
+
+    def typing(*args: object) -> Callable[..., object]:
+        return compiled
+    typing.__wrapped__ = compiled       # type: ignore[attr-defined]  # its signature, for numba
+    overload(func)(typing)
+
+
 def register_jitables() -> None:
-    """Register every :func:`jitable` function with numba (imported here): before compiling a
-    kernel that calls them."""
+    """Register every :func:`jitable` function (and every :func:`compiled_as` one) with numba
+    (imported here): before compiling a kernel that calls them."""
     from numba.extending import register_jitable
+    while _OVERLOADS:
+        _overload(*_OVERLOADS.pop(0))
     while _PENDING:
         register_jitable(_PENDING.pop(0))
     _REGISTERED[:] = [True]

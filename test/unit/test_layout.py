@@ -186,12 +186,19 @@ def test_the_compiled_kernels_name_every_source_they_inline():
     change drops the cache) name files that exist, and every module with jitable functions."""
     from formation_control.core._jit import CORE_DIR
     from formation_control.core.control.safety import FILTER_SOURCES
+    from formation_control.core.hot_path.compiled import HOT_PATH_SOURCES
     from formation_control.core.simulation.simulator import KERNEL_SOURCES
-    for name in KERNEL_SOURCES + FILTER_SOURCES:
+    for name in KERNEL_SOURCES + FILTER_SOURCES + HOT_PATH_SOURCES:
         assert (CORE_DIR / name).is_file(), name
     jitted = sorted(str(p.relative_to(CORE_DIR)) for p in CORE_DIR.rglob('*.py')
-                    if '@jitable' in p.read_text() and p.name != '_jit.py')
-    assert set(jitted) <= set(KERNEL_SOURCES), jitted
+                    if ('@jitable' in p.read_text() or '@compiled_as' in p.read_text())
+                    and p.name != '_jit.py')
+    assert set(jitted) <= set(KERNEL_SOURCES) | set(HOT_PATH_SOURCES), jitted
+    # a hot path inlines what it imports from core: each of those modules is in its list
+    for path in (CORE_DIR / 'hot_path').glob('*_path.py'):
+        imported = re.findall(r'from formation_control\.core\.([a-z_.]+) import', path.read_text())
+        for module in imported:
+            assert module.replace('.', '/') + '.py' in HOT_PATH_SOURCES, (path.name, module)
 
 
 def test_no_module_of_the_package_is_ignored_by_git():

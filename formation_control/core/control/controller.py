@@ -11,6 +11,7 @@ from dataclasses import dataclass
 from typing import NamedTuple, Optional, Tuple
 
 from formation_control.core._jit import jitable
+from formation_control.core.floating import hypot
 
 #: D [m] below which the robot is at its goal: v = omega = 0 and the memory is cleared
 #: (the singular point of (4)).
@@ -64,7 +65,7 @@ def tracking_command(goal_x: float, goal_y: float, x: float, y: float, theta: fl
     """
     e_x = goal_x - x
     e_y = goal_y - y
-    distance = math.hypot(e_x, e_y)
+    distance = hypot(e_x, e_y)
     if distance < SINGULAR_DISTANCE:                    # singular point of (4): zero controller
         return 0.0, 0.0, distance, 0.0, math.nan, 0.0
     heading = math.atan2(e_y, e_x)                       # (4) before unwrap
@@ -86,6 +87,13 @@ def tracking_command(goal_x: float, goal_y: float, x: float, y: float, theta: fl
         # floating point too (3.6 + 7.9 = 11.500000000000002)
         omega = min(max(omega, -omega_max), omega_max)
     return v, omega, distance, e_theta, theta_d, theta_d_hat
+
+
+@jitable
+def measured_interval(stamp: int, last_stamp: int, tau: float) -> float:
+    """realtime: the dt [s] of the backward difference (7) from the stamp [ns] of the last
+    command to ``stamp``: the interval that really passed, within [tau / 2, 10 tau]."""
+    return min(max((stamp - last_stamp) / 1e9, 0.5 * tau), 10.0 * tau)
 
 
 @jitable

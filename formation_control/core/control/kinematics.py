@@ -10,6 +10,7 @@ from dataclasses import dataclass, field
 from typing import List, Tuple
 
 from formation_control.core._jit import jitable
+from formation_control.core.floating import hypot, remainder
 
 #: |omega| below which the exact step of (34) is taken as a straight line [rad/s].
 STRAIGHT_LINE_OMEGA = 1e-9
@@ -79,6 +80,7 @@ def unicycle_step(x: float, y: float, theta: float, v: float, omega: float,
             theta_next)
 
 
+@jitable
 def implausible_motion(previous: Tuple[float, float, float], current: Tuple[float, float, float],
                        dt: float, v_max: float, omega_max: float,
                        slack_distance: float = 0.05, slack_angle: float = 0.1) -> bool:
@@ -89,8 +91,8 @@ def implausible_motion(previous: Tuple[float, float, float], current: Tuple[floa
     heading difference: a heading that crosses +-pi (a yaw from a quaternion) has not jumped.
     """
     dt = max(dt, 0.0)
-    distance = math.hypot(current[0] - previous[0], current[1] - previous[1])
-    turn = abs(math.remainder(current[2] - previous[2], 2.0 * math.pi))
+    distance = hypot(current[0] - previous[0], current[1] - previous[1])
+    turn = abs(remainder(current[2] - previous[2], 2.0 * math.pi))
     return (distance > 2.0 * v_max * dt + slack_distance
             or turn > 2.0 * omega_max * dt + slack_angle)
 

@@ -13,10 +13,21 @@ from __future__ import annotations
 import math
 from typing import Optional, Tuple
 
+from formation_control.core._jit import jitable
+from formation_control.core.floating import hypot
 from formation_control.core.pose import Pose
 from formation_control.core.control.controller import wrap_to_pi
 from formation_control.core.control.kinematics import unicycle_step
 from formation_control.core.inputs.stamps import NS_PER_S
+
+
+@jitable
+def carried_forward(pose: Pose, pose_stamp: int, twist: Tuple[float, float], stamp: int,
+                    tau: float) -> Pose:
+    """``pose`` (stamped ``pose_stamp`` [ns]) carried forward to ``stamp`` [ns] with ``twist``
+    (v [m/s], omega [rad/s]) by the exact step (34), between 0 and 10 tau [s] ahead."""
+    dt = min(max((stamp - pose_stamp) / NS_PER_S, 0.0), 10.0 * tau)
+    return unicycle_step(pose[0], pose[1], pose[2], twist[0], twist[1], dt)
 
 
 class LeaderPredictor:
@@ -56,9 +67,7 @@ class LeaderPredictor:
         assert self.pose is not None
         if self.stamp is None or self.twist is None:
             return self.pose
-        dt = min(max((stamp - self.stamp) / NS_PER_S, 0.0), 10.0 * self.tau)
-        v, w = self.twist
-        return unicycle_step(self.pose[0], self.pose[1], self.pose[2], v, w, dt)
+        return carried_forward(self.pose, self.stamp, self.twist, stamp, self.tau)
 
     def _twist_from(self, pose: Pose, stamp: int) -> None:
         """(v, omega) from the previous pose to ``pose``, when 0 < dt < 0.5 s and within twice
@@ -70,7 +79,7 @@ class LeaderPredictor:
             return
         dx, dy = pose[0] - self.pose[0], pose[1] - self.pose[1]
         forward = dx * math.cos(self.pose[2]) + dy * math.sin(self.pose[2])
-        v = math.copysign(math.hypot(dx, dy), forward) / dt
+        v = math.copysign(hypot(dx, dy), forward) / dt
         w = wrap_to_pi(pose[2] - self.pose[2]) / dt
         if abs(v) <= 2.0 * self.v_max and abs(w) <= 2.0 * self.omega_max:
             self.twist = (v, w)

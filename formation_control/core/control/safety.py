@@ -262,7 +262,8 @@ def _exact_interval(theta: float, omega: float, rows: NDArray[np.float64], used:
 
 FilterFunction = Callable[..., Tuple[float, float, float, int]]
 #: The modules whose functions the compiled filter inlines.
-FILTER_SOURCES = ('control/safety.py', 'control/kinematics.py', 'inputs/stamps.py', '_jit.py')
+FILTER_SOURCES = ('control/safety.py', 'control/kinematics.py', 'inputs/stamps.py',
+                  'floating.py', '_jit.py')
 _COMPILED: List[FilterFunction] = []
 
 

@@ -10,6 +10,7 @@ from __future__ import annotations
 import math
 from typing import Sequence
 
+from formation_control.core._jit import jitable
 from formation_control.core.pose import Pose
 from formation_control.core.config.errors import ParameterError
 
@@ -28,6 +29,7 @@ def check_origin(name: str, value: Sequence[float]) -> Pose:
     return float(numbers[0]), float(numbers[1]), float(numbers[2])
 
 
+@jitable
 def odom_to_world(origin: Pose, x: float, y: float, yaw: float) -> Pose:
     """The pose (x, y [m], yaw [rad]) of the odom frame ``origin`` in the world frame."""
     ox, oy, oyaw = origin

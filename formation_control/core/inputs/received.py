@@ -21,6 +21,7 @@ from dataclasses import dataclass, field
 from enum import Enum
 from typing import Callable, Dict, Optional
 
+from formation_control.core._jit import jitable
 from formation_control.core.pose import Pose
 from formation_control.core.inputs.stamps import NS_PER_S
 from formation_control.core.control.kinematics import implausible_motion
@@ -34,11 +35,29 @@ ABSURD_FACTOR = 100.0
 QUATERNION_TOLERANCE = 1e-3
 
 
+@jitable
+def stamp_usable(stamp_ns: int) -> bool:
+    """A header stamp [ns] that can be a time of this run (not negative)."""
+    return stamp_ns >= 0
+
+
 def stamp_problem(stamp_ns: int) -> Optional[str]:
     """Why a header stamp [ns] cannot be a time of this run (negative), else None."""
-    if stamp_ns < 0:
+    if not stamp_usable(stamp_ns):
         return f'negative stamp {stamp_ns / NS_PER_S:.9g} s'
     return None
+
+
+@jitable
+def pose_usable(x: float, y: float, qx: float, qy: float, qz: float, qw: float) -> bool:
+    """A received planar pose (position [m], orientation quaternion) that can be used: finite,
+    within :data:`ABSURD_POSITION`, a quaternion of unit norm (see :func:`pose_problem`)."""
+    # on every received pose: one comparison chain (a NaN fails every comparison, an inf the
+    # bounds) instead of a generator over six isfinite calls
+    square = qx * qx + qy * qy + qz * qz + qw * qw
+    return (-ABSURD_POSITION <= x <= ABSURD_POSITION
+            and -ABSURD_POSITION <= y <= ABSURD_POSITION
+            and (1.0 - QUATERNION_TOLERANCE) ** 2 <= square <= (1.0 + QUATERNION_TOLERANCE) ** 2)
 
 
 def pose_problem(x: float, y: float, qx: float, qy: float, qz: float,
@@ -46,12 +65,9 @@ def pose_problem(x: float, y: float, qx: float, qy: float, qz: float,
     """Why a received planar pose (position [m], orientation quaternion) cannot be used:
     a non-finite value, a position beyond :data:`ABSURD_POSITION`, a quaternion not of unit
     norm; None when it can."""
-    # on every received pose: one comparison chain (a NaN fails every comparison, an inf the
-    # bounds) instead of a generator over six isfinite calls
-    square = qx * qx + qy * qy + qz * qz + qw * qw
-    if (-ABSURD_POSITION <= x <= ABSURD_POSITION and -ABSURD_POSITION <= y <= ABSURD_POSITION
-            and (1.0 - QUATERNION_TOLERANCE) ** 2 <= square <= (1.0 + QUATERNION_TOLERANCE) ** 2):
+    if pose_usable(x, y, qx, qy, qz, qw):
         return None
+    square = qx * qx + qy * qy + qz * qz + qw * qw
     if not all(math.isfinite(v) for v in (x, y, qx, qy, qz, qw)):
         return 'not finite'
     if max(abs(x), abs(y)) > ABSURD_POSITION:
@@ -62,12 +78,22 @@ def pose_problem(x: float, y: float, qx: float, qy: float, qz: float,
     return None          # at the edge of the tolerance, within it after all
 
 
+@jitable
+def command_usable(v: float, omega: float, v_limit: float, omega_limit: float) -> bool:
+    """A received command (v [m/s], omega [rad/s]) that can be applied: finite and within
+    :data:`ABSURD_FACTOR` times the wheel limits (see :func:`command_problem`)."""
+    return (math.isfinite(v) and math.isfinite(omega) and abs(v) <= ABSURD_FACTOR * v_limit
+            and abs(omega) <= ABSURD_FACTOR * omega_limit)
+
+
 def command_problem(v: float, omega: float, v_limit: float,
                     omega_limit: float) -> Optional[str]:
     """Why a received command (v [m/s], omega [rad/s]) cannot be applied: not finite, or beyond
     :data:`ABSURD_FACTOR` times the wheel limits ``v_limit``, ``omega_limit`` of (3). A command
     within that bar but above the limits is applied through the wheel clamp (1) and flagged by
     the checker."""
+    if command_usable(v, omega, v_limit, omega_limit):
+        return None
     if not (math.isfinite(v) and math.isfinite(omega)):
         return 'not finite'
     if abs(v) > ABSURD_FACTOR * v_limit or abs(omega) > ABSURD_FACTOR * omega_limit:
@@ -140,6 +166,16 @@ class StateEcho:
         return CommandOrigin.OWN
 
 
+@jitable
+def stream_motion(last: Pose, last_stamp: int, pose: Pose, stamp_ns: int, v_max: float,
+                  omega_max: float) -> tuple[float, bool]:
+    """(dt [s], jumped) from the last pose of a stream (stamped ``last_stamp`` [ns]) to
+    ``pose`` (stamped ``stamp_ns``): jumped when it goes back in time or moved more than the
+    robot can (:func:`implausible_motion`)."""
+    dt = (stamp_ns - last_stamp) / NS_PER_S
+    return dt, dt < 0.0 or implausible_motion(last, pose, dt, v_max, omega_max)
+
+
 @dataclass
 class PoseGate:
     """One pose stream out of the publishers of a topic.
@@ -162,8 +198,8 @@ class PoseGate:
         if self.last is None:
             self.last, self.last_stamp = pose, stamp_ns
             return PoseVerdict.TAKE
-        dt = (stamp_ns - self.last_stamp) / NS_PER_S
-        jumped = dt < 0.0 or implausible_motion(self.last, pose, dt, self.v_max, self.omega_max)
+        dt, jumped = stream_motion(self.last, self.last_stamp, pose, stamp_ns, self.v_max,
+                                   self.omega_max)
         if (jumped or dt == 0.0) and publishers() > 1:
             return PoseVerdict.FOREIGN if jumped else PoseVerdict.STALE
         self.last, self.last_stamp = pose, stamp_ns

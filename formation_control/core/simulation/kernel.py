@@ -24,8 +24,9 @@ from numba import njit, prange
 
 #: The modules whose functions the kernels inline (their change must recompile the kernels).
 KERNEL_SOURCES = ('simulation/kernel.py', 'control/controller.py', 'control/kinematics.py',
-                  'control/slots.py', 'control/safety.py', 'inputs/stamps.py',
-                  'reference/settle.py', '_jit.py')
+                  'control/slots.py', 'control/safety.py', 'control/leader_predictor.py',
+                  'inputs/stamps.py', 'inputs/received.py', 'inputs/frames.py',
+                  'reference/settle.py', 'floating.py', '_jit.py')
 drop_stale_cache(__file__, 'kernel.', KERNEL_SOURCES)
 register_jitables()                # the kernels inline the core's scalar functions
 

@@ -14,6 +14,7 @@ import time
 from typing import Any, Callable, Optional, Protocol, Tuple
 
 from formation_control.core.pose import Pose
+from formation_control.core.control.controller import measured_interval
 from formation_control.core.control.leader_predictor import LeaderPredictor
 from formation_control.core.inputs.lockstep_inbox import LockstepInbox
 from formation_control.core.control.neighbours import NeighbourPoses
@@ -147,8 +148,7 @@ class RealtimeMode:
         dt = None
         if self.last_command_stamp is not None:
             # (7) over the interval that really passed, within [tau / 2, 10 tau]
-            dt = min(max((stamp - self.last_command_stamp) / NS_PER_S, 0.5 * self.tau),
-                     10.0 * self.tau)
+            dt = measured_interval(stamp, self.last_command_stamp, self.tau)
         self.last_command_stamp = stamp
         v, omega = f.command(leader, own, dt)
         if f.neighbours is not None:

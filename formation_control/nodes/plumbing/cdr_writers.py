@@ -26,6 +26,9 @@ class _Layout:
         self.fmt = '<4s'
         self.offset = 0                 # from after the encapsulation header
         self.padding: List[range] = []  # byte positions (from the message's start) of padding
+        #: where each stamp and each run of doubles starts [bytes from the message's start]:
+        #: what a compiled hot path writes into a template (core.wire.cdr)
+        self.marks: List[int] = []
 
     def align(self, size: int) -> None:
         pad = -self.offset % size
@@ -46,9 +49,13 @@ class _Layout:
         return data
 
     def stamp(self) -> None:
+        self.align(4)
+        self.marks.append(4 + self.offset)
         self.add('iI', 8, 4)
 
     def doubles(self, count: int) -> None:
+        self.align(8)
+        self.marks.append(4 + self.offset)
         self.add(f'{count}d', 8 * count, 8)
 
     def zeros(self, count: int) -> None:
@@ -79,6 +86,7 @@ class OdometryWriter:
         layout.zeros(36)            # twist.covariance
         self._struct = layout.compile()
         self.padding = layout.padding
+        self.marks = tuple(layout.marks)
 
     def encode(self, stamp_ns: int, x: float, y: float, z: float, qx: float, qy: float,
                qz: float, qw: float, vx: float, vy: float, vz: float, wx: float, wy: float,
@@ -111,6 +119,7 @@ class _StampedDoubles:
         layout.doubles(count)
         self._struct = layout.compile()
         self.padding = layout.padding
+        self.marks = tuple(layout.marks)
 
     def _pack(self, stamp_ns: int, *values: float) -> bytes:
         sec, nanosec = _split(stamp_ns)
@@ -149,6 +158,7 @@ class TwistWriter:
         layout.doubles(6)
         self._struct = layout.compile()
         self.padding = layout.padding
+        self.marks = tuple(layout.marks)
 
     def encode(self, vx: float, vy: float, vz: float, wx: float, wy: float,
                wz: float) -> bytes:
@@ -180,6 +190,7 @@ class TransformWriter:
         layout.doubles(7)           # translation, rotation
         self._struct = layout.compile()
         self.padding = layout.padding
+        self.marks = tuple(layout.marks)
 
     def encode(self, stamp_ns: int, x: float, y: float, z: float, qx: float, qy: float,
                qz: float, qw: float) -> bytes:
@@ -188,6 +199,40 @@ class TransformWriter:
         return self._struct.pack(ENCAPSULATION_LE, 1, sec, nanosec, len(self._frame),
                                  self._frame, len(self._child), self._child, x, y, z, qx, qy,
                                  qz, qw)
+
+
+class PathWriter:
+    """nav_msgs/msg/Path whose header and poses are all in one fixed frame: the struct of a
+    path of n poses is built when n changes (a robot's path grows to its length, then stays)."""
+
+    def __init__(self, frame_id: str) -> None:
+        self.frame_id = frame_id
+        self._frame = frame_id.encode() + b'\0'
+        self._count = -1
+        self._struct = struct.Struct('<')
+
+    def _layout(self, count: int) -> struct.Struct:
+        if count != self._count:
+            layout = _Layout()
+            layout.stamp()
+            layout.string(self.frame_id)
+            layout.add('I', 4, 4)
+            for _ in range(count):
+                layout.stamp()
+                layout.string(self.frame_id)
+                layout.doubles(7)
+            self._count, self._struct = count, layout.compile()
+        return self._struct
+
+    def encode(self, stamp_ns: int, poses: Sequence[Tuple[int, float, float, float, float]]
+               ) -> bytes:
+        """The path at ``stamp_ns`` [ns] of ``poses``: (stamp [ns], x [m], y [m], qz, qw) each
+        (a planar pose: z, qx, qy are 0)."""
+        frame, size = self._frame, len(self._frame)
+        values: List[Any] = [ENCAPSULATION_LE, *_split(stamp_ns), size, frame, len(poses)]
+        for ns, x, y, qz, qw in poses:
+            values += [*_split(ns), size, frame, x, y, 0.0, 0.0, 0.0, qz, qw]
+        return self._layout(len(poses)).pack(*values)
 
 
 class JointStateWriter:
@@ -215,6 +260,7 @@ class JointStateWriter:
         self._positions = positions
         self._struct = layout.compile()
         self.padding = layout.padding
+        self.marks = tuple(layout.marks)
 
     def encode(self, stamp_ns: int, position: Sequence[float],
                velocity: Sequence[float]) -> bytes:

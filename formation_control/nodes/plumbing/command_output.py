@@ -25,6 +25,11 @@ class CommandOutput:
         self.twist_writer = TwistWriter()
         self.publisher = node.create_publisher(TwistStamped if stamped else Twist, topic, qos)
 
+    @staticmethod
+    def writer(stamped: bool, frame: str) -> Any:
+        """The CDR writer of the command: TwistStamped in ``frame``, or Twist."""
+        return TwistStampedWriter(frame) if stamped else TwistWriter()
+
     def send(self, v: float, omega: float, stamp: int) -> Any:
         """Publish the command (v [m/s], omega [rad/s]) answering the odometry of ``stamp``
         [ns]; returns what was published (to resend on a repeated tick)."""

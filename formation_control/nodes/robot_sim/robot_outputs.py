@@ -7,8 +7,9 @@ refilled every step: building an Odometry from scratch was a tenth of the CPU of
 process)."""
 from __future__ import annotations
 
-from typing import Any, Tuple
+from typing import Any, Optional, Tuple
 
+import numpy as np
 from nav_msgs.msg import Odometry, Path
 from rclpy.node import Node
 from rclpy.qos import QoSProfile
@@ -16,6 +17,8 @@ from sensor_msgs.msg import JointState
 from tf2_msgs.msg import TFMessage
 
 from formation_control.core.control.kinematics import DiffDriveState
+from formation_control.core.hot_path.compiled import compiled
+from formation_control.core.hot_path.robot_path import step_and_encode
 from formation_control.core.inputs.stamps import yaw_quaternion
 from formation_control.nodes.plumbing.cdr_writers import (JointStateWriter, OdometryWriter,
                                                           TransformWriter)
@@ -64,6 +67,66 @@ class SimOutputs:
         self.wheel_cmd_writer = JointStateWriter('', WHEEL_JOINTS, positions=False)
         self.path = PathBuffer(odom_frame)
         self.path_pub = node.create_publisher(Path, 'path', LATCHED_QOS)
+        if serialized:
+            self._compiled_templates()
+
+    def _compiled_templates(self) -> None:
+        """The four messages as templates the compiled step writes into (frames and joint
+        names in place), with the offsets of their stamps and doubles; compiled (or loaded
+        from numba's cache) before the node subscribes to anything."""
+        def template(data: bytes) -> Any:
+            return np.frombuffer(data, np.uint8).copy()
+        self.odom_bytes = template(self.odom_writer.encode(0, *(0.0,) * 13))
+        self.tf_bytes = template(self.tf_writer.encode(0, *(0.0,) * 7))
+        self.joint_bytes = template(self.joint_writer.encode(0, (0.0, 0.0), (0.0, 0.0)))
+        self.wheel_cmd_bytes = template(self.wheel_cmd_writer.encode(0, (), (0.0, 0.0)))
+        self.step_and_encode = compiled(step_and_encode)
+        self.encode_state(0)                        # compile now, write nothing
+        self.last_stamp = -1
+
+    def _state(self) -> Tuple[float, ...]:
+        s = self.state
+        return (s.x, s.y, s.theta, s.v, s.omega, s.wheels_cmd[0], s.wheels_cmd[1],
+                s.wheels_applied[0], s.wheels_applied[1], s.wheel_angle[0], s.wheel_angle[1])
+
+    def encode_state(self, ns: int, command: Optional[Tuple[float, float]] = None,
+                     dt: float = 0.0, wheels: Tuple[float, float, float] = (1.0, 1.0, 1.0)
+                     ) -> None:
+        """serialized: with ``command`` (v [m/s], omega [rad/s]) the robot's step over ``dt``
+        [s] (``wheels``: wheel radius [m], base [m], max wheel speed [rad/s]), then its state at
+        ``ns`` into the four templates, in one compiled call."""
+        v_cmd, omega_cmd = command if command is not None else (0.0, 0.0)
+        (x, y, theta, v, omega, right_cmd, left_cmd, right, left, angle_right,
+         angle_left) = self.step_and_encode(
+            self._state(), v_cmd, omega_cmd, dt, command is not None, wheels, ns,
+            self.odom_bytes, self.odom_writer.marks, self.tf_bytes, self.tf_writer.marks,
+            self.joint_bytes, self.joint_writer.marks, self.wheel_cmd_bytes,
+            self.wheel_cmd_writer.marks)
+        s = self.state
+        s.x, s.y, s.theta, s.v, s.omega = x, y, theta, v, omega
+        s.wheels_cmd, s.wheels_applied = (right_cmd, left_cmd), (right, left)
+        s.wheel_angle[0], s.wheel_angle[1] = angle_right, angle_left
+
+    def step_and_publish(self, ns: int, command: Optional[Tuple[float, float]], dt: float,
+                         wheels: Tuple[float, float, float]) -> None:
+        """serialized: the step (see :meth:`encode_state`) and the state at ``ns`` [ns]
+        published, as :meth:`publish` publishes it."""
+        self.encode_state(ns, command, dt, wheels)
+        self.odom_pub.publish(self.odom_bytes.tobytes())
+        if ns == self.last_stamp:
+            return
+        self.last_stamp = ns
+        if self.published % self.tf_every == 0:
+            self.tf_pub.publish(self.tf_bytes.tobytes())
+        s = self.state
+        self.path.add_at(ns, s.x, s.y, s.theta)
+        if self.published % PATH_PERIOD == 0:
+            self.path_pub.publish(self.path.cdr())
+        self.published += 1
+        if (self.published - 1) % self.joint_states_every:
+            return
+        self.joint_pub.publish(self.joint_bytes.tobytes())
+        self.wheel_cmd_pub.publish(self.wheel_cmd_bytes.tobytes())
 
     def publish(self, stamp: Any) -> int:
         """The state at ``stamp`` (a builtin_interfaces/Time); returns the stamp [ns]. The

@@ -18,7 +18,11 @@ from rclpy.clock import Clock as RclClock, ClockType
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 
+import numpy as np
+
 from formation_control.core.time_mode import time_mode
+from formation_control.core.hot_path.compiled import compiled, Outcome
+from formation_control.core.hot_path.robot_path import stamped_command
 from formation_control.core.inputs.received import StateEcho
 from formation_control.core.control.kinematics import DiffDriveState
 from formation_control.core.options.robot_sim_options import RobotSimOptions
@@ -111,6 +115,12 @@ class RobotSim(Node):
         self.commands = CommandFilter(self, self.name, self.robot, self.echo, self.warn,
                                       self.stamped, follow_any)
         self.dropped = self.commands.dropped           # commands not applied, by reason
+        self.serialized = self.options.now.serialized_publish
+        r = self.robot
+        self.wheels = (r.wheel_radius, r.wheel_base, r.max_wheel_speed)
+        self.command_limits = (r.wheel_limit_linear_speed, r.wheel_limit_angular_speed)
+        self.read_command = compiled(stamped_command)      # compiled before any subscription
+        self.read_command(np.frombuffer(b"", np.uint8), *self.command_limits)   # read-only
         if self.stamped:    # raw: read from the CDR bytes (nodes.plumbing.cdr_readers)
             self.create_subscription(TwistStamped, 'cmd_vel', self._on_cmd_stamped,
                                      control_qos(self.mode), raw=True)
@@ -153,6 +163,13 @@ class RobotSim(Node):
 
     # --- input -----------------------------------------------------------------------------
     def _on_cmd_stamped(self, data: bytes) -> None:
+        outcome, stamp, v, omega = self.read_command(np.frombuffer(data, np.uint8),
+                                                     *self.command_limits)
+        if outcome == Outcome.DONE and not self.warn.episodes.active:
+            # compiled: read and checked (no episode open, so no line is due)
+            if self.commands.from_own_controller(stamp):
+                self._hold((v, omega), stamp)
+            return
         try:
             stamp, v, omega = twist_stamped(data)
         except NotAMessage:
@@ -203,6 +220,7 @@ class RobotSim(Node):
             dt = (now_ns - self.last_tick) / NS_PER_S
             self.step_seconds = min(max(dt, 0.0), MAX_REALTIME_STEP * self.tau)
         self.last_tick = now_ns
+        command: Optional[Tuple[float, float]] = None
         if self.started:
             fresh = (self.command_time is not None
                      and now_ns - self.command_time <= self.cmd_timeout * NS_PER_S)
@@ -212,10 +230,21 @@ class RobotSim(Node):
             elif fresh:
                 self.warn.clear('timeout', f'{self.name}: cmd_vel again',
                                 self.get_logger().info)
-            self._integrate(*(self.command if fresh else (0.0, 0.0)))
+            command = self.command if fresh else (0.0, 0.0)
         self.started = True
-        self._publish(now.to_msg())
+        if self.serialized:
+            self._step_and_publish(now_ns, command)         # one compiled call
+        else:
+            if command is not None:
+                self._integrate(*command)
+            self._publish(now.to_msg())
         self.step_seconds = self.tau
+
+    def _step_and_publish(self, ns: int, command: Optional[Tuple[float, float]]) -> None:
+        """serialized_publish: the step (``command`` over ``step_seconds``; None: no step)
+        and the state at ``ns`` [ns] published, in one compiled call."""
+        self.echo.published(ns)
+        self.outputs.step_and_publish(ns, command, self.step_seconds, self.wheels)
 
     def _on_clock(self, data: bytes) -> None:
         """A /clock tick as CDR bytes (only its time is read, see nodes.plumbing.cdr_readers)."""
@@ -231,15 +260,22 @@ class RobotSim(Node):
                             f'(this robot is at step {self.step}): not from the lockstep clock')
             return
         self.tick = tick
-        if tick == self.step:
-            self._publish(time_msg(self.step * self.tau_ns))   # (re)publish odom(t_step)
+        if tick == self.step:                                   # (re)publish odom(t_step)
+            if self.serialized:
+                self._step_and_publish(self.step * self.tau_ns, None)
+            else:
+                self._publish(time_msg(self.step * self.tau_ns))
         self._lockstep_advance()
 
     def _lockstep_advance(self) -> None:
         """Step while the clock is ahead and the command of the current step is here."""
         while self.tick > self.step and self.step in self.pending:
-            self._integrate(*self.pending.pop(self.step))
+            command = self.pending.pop(self.step)
             self.step += 1
+            if self.serialized:
+                self._step_and_publish(self.step * self.tau_ns, command)
+                continue
+            self._integrate(*command)
             self._publish(time_msg(self.step * self.tau_ns))
 
 

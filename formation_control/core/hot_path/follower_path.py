@@ -1,0 +1,96 @@
+"""follower_controller's odometry in realtime, as one compiled call: the CDR bytes of the own
+odometry and the follower's state in; the command's CDR bytes written and the new state out.
+
+It is the Python path of ``nodes.follower`` (read, check, frame, stream, heading, the leader
+carried to the stamp, (7), (36), (40), (41), the command) for the plain message: the same
+``core`` functions in the same order, so the same bits. Anything not plain returns its
+:class:`formation_control.core.hot_path.compiled.Outcome` with nothing changed.
+"""
+from __future__ import annotations
+
+from typing import Any, Tuple
+
+from formation_control.core.control.controller import (measured_interval, tracking_command,
+                                                       unwrap_against)
+from formation_control.core.control.leader_predictor import carried_forward
+from formation_control.core.control.slots import slot_goal
+from formation_control.core.inputs.frames import odom_to_world
+from formation_control.core.inputs.received import pose_usable, stamp_usable, stream_motion
+from formation_control.core.inputs.stamps import yaw_of
+from formation_control.core.wire.cdr import f64_at, odometry_pose_at, put_f64, put_stamp
+
+# the outcome codes, as plain ints inside compiled code (compiled.Outcome)
+DONE, NOT_READ, REFUSED, NOT_PLAIN = 0, 1, 2, 3
+
+
+def realtime_odometry(data: Any, command: Any, command_stamp_at: int, command_doubles_at: int,
+                      own: Tuple[float, float, float], own_stamp: int,
+                      origin: Tuple[float, float, float], heading: float,
+                      leader: Tuple[float, float, float], leader_stamp: int,
+                      leader_twist: Tuple[float, float], has_twist: bool,
+                      last_command_stamp: int, theta_d_prev: float,
+                      slot_radius: float, slot_angle: float,
+                      limits: Tuple[float, float], gains: Tuple[float, float, float],
+                      tau: float, rate_limit: float
+                      ) -> Tuple[int, int, float, float, float, float, float, float, float]:
+    """One own odometry message of a realtime follower.
+
+    Parameters
+    ----------
+    data : uint8 array
+        The odometry's CDR bytes.
+    command : uint8 array
+        The cmd_vel template (frames written); the stamp at ``command_stamp_at`` (-1: an
+        unstamped Twist) and linear.x .. angular.z at ``command_doubles_at`` are written.
+    own, own_stamp
+        The last pose of the own odometry stream in the world frame [m, m, rad] and its stamp
+        [ns] (``PoseGate.last``, ``last_stamp``).
+    origin
+        ``odom_origin``: the robot's odom frame in the world [m, m, rad].
+    heading
+        The continuous heading so far [rad].
+    leader, leader_stamp, leader_twist, has_twist
+        The newest leader pose [m, m, rad], its stamp [ns], and its twist (v [m/s], omega
+        [rad/s]) when known (``LeaderPredictor``).
+    last_command_stamp
+        The stamp [ns] of the last command, -1 when none: the interval of (7).
+    theta_d_prev
+        The memory of (7) [rad] (NaN: none).
+    slot_radius, slot_angle
+        The slot (35) R_f [m], alpha_i [rad].
+    limits, gains, tau, rate_limit
+        (v_max [m/s], omega_max [rad/s]); (eta_v [1/m], eta_omega [1/rad], Omega_max [rad/s]);
+        the sample time [s]; the bound on theta_d_hat [rad/s].
+
+    Returns
+    -------
+    (outcome, stamp [ns], x, y, yaw [world, m, m, rad], heading [rad], theta_d [rad],
+     v [m/s], omega [rad/s])
+    """
+    stamp, at = odometry_pose_at(data)
+    if at < 0:
+        return NOT_READ, 0, 0.0, 0.0, 0.0, heading, theta_d_prev, 0.0, 0.0
+    x, y = f64_at(data, at), f64_at(data, at + 8)
+    qx, qy = f64_at(data, at + 24), f64_at(data, at + 32)
+    qz, qw = f64_at(data, at + 40), f64_at(data, at + 48)
+    if not (stamp_usable(stamp) and pose_usable(x, y, qx, qy, qz, qw)):
+        return REFUSED, stamp, 0.0, 0.0, 0.0, heading, theta_d_prev, 0.0, 0.0
+    yaw = yaw_of(qx, qy, qz, qw)
+    if origin[0] != 0.0 or origin[1] != 0.0 or origin[2] != 0.0:      # odom frame -> world
+        x, y, yaw = odom_to_world(origin, x, y, yaw)
+    dt, jumped = stream_motion(own, own_stamp, (x, y, yaw), stamp, limits[0], limits[1])
+    if jumped or dt == 0.0:
+        return NOT_PLAIN, stamp, x, y, yaw, heading, theta_d_prev, 0.0, 0.0
+    new_heading = unwrap_against(yaw, heading)           # a continuous heading
+    goal_of = (carried_forward(leader, leader_stamp, leader_twist, stamp, tau) if has_twist
+               else leader)
+    step = measured_interval(stamp, last_command_stamp, tau) if last_command_stamp >= 0 else tau
+    goal_x, goal_y = slot_goal(goal_of[0], goal_of[1], goal_of[2], slot_radius, slot_angle)
+    v, omega, _, _, theta_d, _ = tracking_command(                # (40), (41)
+        goal_x, goal_y, x, y, new_heading, theta_d_prev, limits[0], limits[1], gains[0],
+        gains[1], gains[2], step, rate_limit)
+    if command_stamp_at >= 0:
+        put_stamp(command, command_stamp_at, stamp)
+    put_f64(command, command_doubles_at, v)
+    put_f64(command, command_doubles_at + 40, omega)
+    return DONE, stamp, x, y, yaw, new_heading, theta_d, v, omega

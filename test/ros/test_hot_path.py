@@ -1,0 +1,179 @@
+"""The compiled hot paths (core.hot_path) publish the same bytes as the Python paths they
+replace, message by message, and hand every message that is not plain to the Python path:
+refused fields, jumps, a repeated stamp, another encoding, a leader gone silent."""
+import math
+import time
+
+import numpy as np
+import pytest
+from nav_msgs.msg import Path
+from rclpy.serialization import deserialize_message, serialize_message
+
+from formation_control.core.hot_path.compiled import compiled, Outcome
+from formation_control.core.hot_path.robot_path import stamped_command
+from formation_control.nodes.follower.follower_controller import FollowerController
+from formation_control.nodes.plumbing.cdr_writers import (clock_bytes, OdometryWriter,
+                                                          PoseStampedWriter, TwistStampedWriter)
+from formation_control.nodes.robot_sim.robot_sim import RobotSim
+from ros_helpers import overrides
+
+pytestmark = pytest.mark.untimed   # no wall-clock rate is judged: may share the machine
+
+MS = 1_000_000
+TAU_NS = 10 * MS
+
+
+class Sent:
+    """Stands in for a publisher: keeps what would be published."""
+
+    def __init__(self):
+        self.messages = []
+
+    def publish(self, data):
+        """Bytes as they are; a message object serialised now (it is refilled later)."""
+        self.messages.append(bytes(data) if isinstance(data, (bytes, bytearray))
+                             else serialize_message(data))
+
+
+def _follower(ctx, config, compiled_path):
+    node = FollowerController(context=ctx, namespace='robot1', parameter_overrides=overrides(
+        config, time_mode='realtime', robot_name='robot1'))
+    if not compiled_path:
+        node.fast_odometry = None
+    # a busy machine must not make the leader look silent between two calls of a test
+    node.strategy.predictor.timeout = 60.0
+    node.cmd_pub = node.output.publisher = Sent()
+    return node
+
+
+def _odometry_stream(writer, x0, y0):
+    """Odometry of a robot driving a curve, with the cases the compiled path must hand on."""
+    big = OdometryWriter('robot1/odom', 'robot1/base_link')
+    out = []
+    for k in range(1, 300):
+        x, y, yaw = x0 + 0.004 * k, y0 + 0.002 * k, 0.01 * k
+        qz, qw = math.sin(yaw / 2), math.cos(yaw / 2)
+        data = writer.encode(k * TAU_NS, x, y, 0.0, 0.0, 0.0, qz, qw, 0.4, 0.0, 0.0, 0.0, 0.0,
+                             0.3)
+        if k == 50:
+            data = big.encode(k * TAU_NS, math.nan, y, 0.0, 0.0, 0.0, qz, qw, 0.0, 0.0, 0.0,
+                              0.0, 0.0, 0.0)                   # refused: not finite
+        elif k == 120:
+            data = writer.encode(k * TAU_NS, x + 5.0, y, 0.0, 0.0, 0.0, qz, qw, 0.0, 0.0, 0.0,
+                                 0.0, 0.0, 0.0)                # a jump: the estimator restarts
+        elif k == 200:
+            out.append(data)                                  # the same stamp again
+        elif k == 250:
+            data = b'\x00\x00' + data[2:]                      # big endian: the Python path
+        out.append(data)
+    return out
+
+
+def _run(ctx, config, compiled_path):
+    node = _follower(ctx, config, compiled_path)
+    leader = PoseStampedWriter('world')
+    odometry = OdometryWriter('robot1/odom', 'robot1/base_link')
+    stream = _odometry_stream(odometry, 1.0, -1.0)
+    taken = 0
+    for k, data in enumerate(stream, start=1):
+        node._on_leader(leader.encode(k * TAU_NS, 0.003 * k, 0.001 * k, 0.0, 0.0, 0.0,
+                                      math.sin(0.005 * k), math.cos(0.005 * k)))
+        before = node.strategy.last_command_stamp
+        node._on_odom(data)
+        taken += node.strategy.last_command_stamp != before
+    sent = node.cmd_pub.messages
+    state = (node.heading, node.controller.theta_d_prev, node.estimator_restarts,
+             dict(node.refused), node.inputs.gates['own'].last)
+    node.destroy_node()
+    return sent, state
+
+
+def test_the_compiled_follower_publishes_what_the_python_path_publishes(ctx, config):
+    fast, fast_state = _run(ctx, config, True)
+    slow, slow_state = _run(ctx, config, False)
+    assert len(fast) == len(slow) > 250
+    assert fast == slow                                   # bit for bit
+    assert fast_state == slow_state
+    # the jump restarts (7); the NaN and the big-endian bytes (garbage read so) are refused
+    assert fast_state[2] >= 1 and fast_state[3]['own'] == 2
+
+
+def test_the_follower_takes_the_compiled_path_for_plain_odometry(ctx, config):
+    node = _follower(ctx, config, True)
+    calls = []
+    compiled_call = node.fast_odometry
+    node.fast_odometry = lambda *args: calls.append(compiled_call(*args)[0]) or (
+        compiled_call(*args))
+    leader = PoseStampedWriter('world')
+    odometry = OdometryWriter('robot1/odom', 'robot1/base_link')
+    for k, data in enumerate(_odometry_stream(odometry, 1.0, -1.0)[:40], start=1):
+        node._on_leader(leader.encode(k * TAU_NS, 0.003 * k, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0))
+        node._on_odom(data)
+    node.destroy_node()
+    # the first message starts the stream and the heading in Python; the rest are plain
+    assert calls.count(Outcome.DONE) == 39     # the first starts the stream in Python
+
+
+def test_a_silent_leader_takes_the_python_path(ctx, config):
+    node = _follower(ctx, config, True)
+    node.strategy.predictor.timeout = 0.05             # then a sleep of 0.1 s: always silent
+    leader = PoseStampedWriter('world')
+    odometry = OdometryWriter('robot1/odom', 'robot1/base_link')
+    stream = _odometry_stream(odometry, 1.0, -1.0)
+    node._on_leader(leader.encode(TAU_NS, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0))
+    node._on_odom(stream[0])
+    node._on_odom(stream[1])
+    time.sleep(0.1)
+    node._on_odom(stream[2])
+    node.destroy_node()
+    last = TwistStampedWriter('robot1/base_link').encode(3 * TAU_NS, 0.0, 0.0, 0.0, 0.0, 0.0,
+                                                         0.0)
+    assert node.cmd_pub.messages[-1] == last              # zero, from the Python path
+
+
+def test_robot_sim_steps_and_encodes_as_the_python_path(ctx, config):
+    """Lockstep: the compiled step and its four messages equal DiffDriveState.step and the
+    struct writers', with a command that saturates the wheels."""
+    def run(serialized):
+        node = RobotSim(context=ctx, namespace='robot1', parameter_overrides=overrides(
+            config, time_mode='lockstep', robot_name='robot1', use_sim_time=True,
+            serialized_publish=True))
+        node.serialized = serialized
+        out = node.outputs
+        pubs = [Sent() for _ in range(5)]
+        out.odom_pub, out.tf_pub, out.joint_pub, out.wheel_cmd_pub, out.path_pub = pubs
+        cmd = TwistStampedWriter('robot1/base_link')
+        node._on_clock(clock_bytes(0))
+        for k in range(1, 450):
+            node._on_cmd_stamped(cmd.encode((k - 1) * TAU_NS, 0.05 * (k % 7), 0.0, 0.0, 0.0,
+                                            0.0, 3.0 * math.sin(0.1 * k)))
+            node._on_clock(clock_bytes(k * TAU_NS))
+        node.destroy_node()
+        return pubs
+
+    fast, slow = run(True), run(False)
+    for compiled_sent, python_sent in zip(fast[:4], slow[:4]):
+        assert len(compiled_sent.messages) == len(python_sent.messages) > 400
+        assert compiled_sent.messages == python_sent.messages
+    # the path: packed here, serialised by rclpy there (whose padding bytes are not zeroed)
+    assert len(fast[4].messages) == len(slow[4].messages) == 3
+    for packed, serialized in zip(fast[4].messages, slow[4].messages):
+        assert deserialize_message(packed, Path) == deserialize_message(serialized, Path)
+
+
+def test_the_compiled_command_read_refuses_what_command_problem_refuses():
+    read = compiled(stamped_command)
+    writer = TwistStampedWriter('robot1/base_link')
+    limits = (0.5, 4.0)
+
+    def outcome(stamp, v, omega):
+        return read(np.frombuffer(writer.encode(stamp, v, 0.0, 0.0, 0.0, 0.0, omega),
+                                  np.uint8), *limits)
+
+    assert outcome(5, 0.2, 1.0) == (Outcome.DONE, 5, 0.2, 1.0)
+    assert outcome(5, math.inf, 1.0)[0] == Outcome.REFUSED
+    assert outcome(5, 0.2, 401.0)[0] == Outcome.REFUSED
+    assert outcome(-5, 0.2, 1.0)[0] == Outcome.REFUSED
+    assert read(np.frombuffer(b'\x00\x01\x00\x00' + b'\x00' * 10, np.uint8),
+                *limits)[0] == Outcome.NOT_READ
+    assert read(np.zeros(0, np.uint8), *limits)[0] == Outcome.NOT_READ
