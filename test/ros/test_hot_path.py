@@ -35,19 +35,27 @@ class Sent:
                              else serialize_message(data))
 
 
-def _follower(ctx, config, compiled_path):
+def _never(*args):
+    """A compiled check that hands every message to the Python path."""
+    return (Outcome.NOT_PLAIN, 0, 0.0, 0.0, 0.0)
+
+
+def _follower(ctx, config, compiled_path, mode='realtime'):
     node = FollowerController(context=ctx, namespace='robot1', parameter_overrides=overrides(
-        config, time_mode='realtime', robot_name='robot1'))
+        config, time_mode=mode, robot_name='robot1', use_sim_time=mode == 'lockstep'))
     if not compiled_path:
-        node.fast_odometry = None
-    # a busy machine must not make the leader look silent between two calls of a test
-    node.strategy.predictor.timeout = 60.0
+        node.compiled.odometry = None
+        node.compiled.pose = _never
+    if mode == 'realtime':
+        # a busy machine must not make the leader look silent between two calls of a test
+        node.strategy.predictor.timeout = 60.0
     node.cmd_pub = node.output.publisher = Sent()
     return node
 
 
-def _odometry_stream(writer, x0, y0):
-    """Odometry of a robot driving a curve, with the cases the compiled path must hand on."""
+def _odometry_stream(writer, x0, y0, refused=True):
+    """Odometry of a robot driving a curve, with the cases the compiled path must hand on
+    (without the refused ones: a lockstep step waits for a pose it can use)."""
     big = OdometryWriter('robot1/odom', 'robot1/base_link')
     out = []
     for k in range(1, 300):
@@ -55,7 +63,7 @@ def _odometry_stream(writer, x0, y0):
         qz, qw = math.sin(yaw / 2), math.cos(yaw / 2)
         data = writer.encode(k * TAU_NS, x, y, 0.0, 0.0, 0.0, qz, qw, 0.4, 0.0, 0.0, 0.0, 0.0,
                              0.3)
-        if k == 50:
+        if k == 50 and refused:
             data = big.encode(k * TAU_NS, math.nan, y, 0.0, 0.0, 0.0, qz, qw, 0.0, 0.0, 0.0,
                               0.0, 0.0, 0.0)                   # refused: not finite
         elif k == 120:
@@ -63,24 +71,21 @@ def _odometry_stream(writer, x0, y0):
                                  0.0, 0.0, 0.0)                # a jump: the estimator restarts
         elif k == 200:
             out.append(data)                                  # the same stamp again
-        elif k == 250:
+        elif k == 250 and refused:
             data = b'\x00\x00' + data[2:]                      # big endian: the Python path
         out.append(data)
     return out
 
 
-def _run(ctx, config, compiled_path):
-    node = _follower(ctx, config, compiled_path)
+def _run(ctx, config, compiled_path, mode='realtime'):
+    node = _follower(ctx, config, compiled_path, mode)
     leader = PoseStampedWriter('world')
     odometry = OdometryWriter('robot1/odom', 'robot1/base_link')
-    stream = _odometry_stream(odometry, 1.0, -1.0)
-    taken = 0
+    stream = _odometry_stream(odometry, 1.0, -1.0, refused=mode == 'realtime')
     for k, data in enumerate(stream, start=1):
         node._on_leader(leader.encode(k * TAU_NS, 0.003 * k, 0.001 * k, 0.0, 0.0, 0.0,
                                       math.sin(0.005 * k), math.cos(0.005 * k)))
-        before = node.strategy.last_command_stamp
         node._on_odom(data)
-        taken += node.strategy.last_command_stamp != before
     sent = node.cmd_pub.messages
     state = (node.heading, node.controller.theta_d_prev, node.estimator_restarts,
              dict(node.refused), node.inputs.gates['own'].last)
@@ -98,11 +103,19 @@ def test_the_compiled_follower_publishes_what_the_python_path_publishes(ctx, con
     assert fast_state[2] >= 1 and fast_state[3]['own'] == 2
 
 
+def test_the_lockstep_follower_checks_poses_as_the_python_path(ctx, config):
+    fast, fast_state = _run(ctx, config, True, 'lockstep')
+    slow, slow_state = _run(ctx, config, False, 'lockstep')
+    assert len(fast) == len(slow) > 190     # until the leader runs ahead of the repeated stamp
+    assert fast == slow
+    assert fast_state == slow_state
+
+
 def test_the_follower_takes_the_compiled_path_for_plain_odometry(ctx, config):
     node = _follower(ctx, config, True)
     calls = []
-    compiled_call = node.fast_odometry
-    node.fast_odometry = lambda *args: calls.append(compiled_call(*args)[0]) or (
+    compiled_call = node.compiled.odometry
+    node.compiled.odometry = lambda *args: calls.append(compiled_call(*args)[0]) or (
         compiled_call(*args))
     leader = PoseStampedWriter('world')
     odometry = OdometryWriter('robot1/odom', 'robot1/base_link')

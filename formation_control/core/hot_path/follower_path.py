@@ -1,5 +1,7 @@
-"""follower_controller's odometry in realtime, as one compiled call: the CDR bytes of the own
-odometry and the follower's state in; the command's CDR bytes written and the new state out.
+"""follower_controller's hot paths as compiled calls: a received pose checked (the leader's,
+or the own odometry in lockstep); and in realtime the own odometry to the command in one call:
+the CDR bytes of the own odometry and the follower's state in; the command's CDR bytes written
+and the new state out.
 
 It is the Python path of ``nodes.follower`` (read, check, frame, stream, heading, the leader
 carried to the stamp, (7), (36), (40), (41), the command) for the plain message: the same
@@ -10,6 +12,7 @@ from __future__ import annotations
 
 from typing import Any, Tuple
 
+from formation_control.core._jit import jitable
 from formation_control.core.control.controller import (measured_interval, tracking_command,
                                                        unwrap_against)
 from formation_control.core.control.leader_predictor import carried_forward
@@ -17,10 +20,39 @@ from formation_control.core.control.slots import slot_goal
 from formation_control.core.inputs.frames import odom_to_world
 from formation_control.core.inputs.received import pose_usable, stamp_usable, stream_motion
 from formation_control.core.inputs.stamps import yaw_of
-from formation_control.core.wire.cdr import f64_at, odometry_pose_at, put_f64, put_stamp
+from formation_control.core.wire.cdr import (f64_at, header_doubles, odometry_pose_at, put_f64,
+                                             put_stamp)
 
 # the outcome codes, as plain ints inside compiled code (compiled.Outcome)
 DONE, NOT_READ, REFUSED, NOT_PLAIN = 0, 1, 2, 3
+
+
+@jitable
+def checked_pose(data: Any, odometry: bool, origin: Tuple[float, float, float],
+                 last: Tuple[float, float, float], last_stamp: int, v_max: float,
+                 omega_max: float) -> Tuple[int, int, float, float, float]:
+    """A received pose through the follower's input check (``PoseInputs.checked``) when it is
+    plainly the next of its stream: (outcome, stamp [ns], x, y, yaw [world: m, m, rad]).
+
+    ``odometry``: a nav_msgs/Odometry in the robot's odom frame at ``origin`` [m, m, rad]
+    (the own odometry), else a geometry_msgs/PoseStamped taken as given (the leader's);
+    ``last``, ``last_stamp``: the stream's last pose [m, m, rad] and stamp [ns]
+    (``PoseGate``) for a robot of ``v_max`` [m/s], ``omega_max`` [rad/s]."""
+    stamp, at = odometry_pose_at(data) if odometry else header_doubles(data, 7)
+    if at < 0:
+        return NOT_READ, 0, 0.0, 0.0, 0.0
+    x, y = f64_at(data, at), f64_at(data, at + 8)
+    qx, qy = f64_at(data, at + 24), f64_at(data, at + 32)
+    qz, qw = f64_at(data, at + 40), f64_at(data, at + 48)
+    if not (stamp_usable(stamp) and pose_usable(x, y, qx, qy, qz, qw)):
+        return REFUSED, stamp, 0.0, 0.0, 0.0
+    yaw = yaw_of(qx, qy, qz, qw)
+    if origin[0] != 0.0 or origin[1] != 0.0 or origin[2] != 0.0:      # odom frame -> world
+        x, y, yaw = odom_to_world(origin, x, y, yaw)
+    dt, jumped = stream_motion(last, last_stamp, (x, y, yaw), stamp, v_max, omega_max)
+    if jumped or dt == 0.0:
+        return NOT_PLAIN, stamp, x, y, yaw
+    return DONE, stamp, x, y, yaw
 
 
 def realtime_odometry(data: Any, command: Any, command_stamp_at: int, command_doubles_at: int,
@@ -67,20 +99,10 @@ def realtime_odometry(data: Any, command: Any, command_stamp_at: int, command_do
     (outcome, stamp [ns], x, y, yaw [world, m, m, rad], heading [rad], theta_d [rad],
      v [m/s], omega [rad/s])
     """
-    stamp, at = odometry_pose_at(data)
-    if at < 0:
-        return NOT_READ, 0, 0.0, 0.0, 0.0, heading, theta_d_prev, 0.0, 0.0
-    x, y = f64_at(data, at), f64_at(data, at + 8)
-    qx, qy = f64_at(data, at + 24), f64_at(data, at + 32)
-    qz, qw = f64_at(data, at + 40), f64_at(data, at + 48)
-    if not (stamp_usable(stamp) and pose_usable(x, y, qx, qy, qz, qw)):
-        return REFUSED, stamp, 0.0, 0.0, 0.0, heading, theta_d_prev, 0.0, 0.0
-    yaw = yaw_of(qx, qy, qz, qw)
-    if origin[0] != 0.0 or origin[1] != 0.0 or origin[2] != 0.0:      # odom frame -> world
-        x, y, yaw = odom_to_world(origin, x, y, yaw)
-    dt, jumped = stream_motion(own, own_stamp, (x, y, yaw), stamp, limits[0], limits[1])
-    if jumped or dt == 0.0:
-        return NOT_PLAIN, stamp, x, y, yaw, heading, theta_d_prev, 0.0, 0.0
+    outcome, stamp, x, y, yaw = checked_pose(data, True, origin, own, own_stamp, limits[0],
+                                             limits[1])
+    if outcome != DONE:
+        return outcome, stamp, x, y, yaw, heading, theta_d_prev, 0.0, 0.0
     new_heading = unwrap_against(yaw, heading)           # a continuous heading
     goal_of = (carried_forward(leader, leader_stamp, leader_twist, stamp, tau) if has_twist
                else leader)

@@ -17,11 +17,8 @@ newest ones, each taken as having moved as fast as it can since.
 """
 from __future__ import annotations
 
-import time
 from functools import partial
-from typing import Any, Callable, List, Optional, Tuple, Union
-
-import numpy as np
+from typing import Any, List, Optional, Tuple, Union
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
@@ -29,8 +26,6 @@ from rclpy.parameter import Parameter
 
 from formation_control.core.pose import Pose
 from formation_control.core.time_mode import time_mode
-from formation_control.core.hot_path.compiled import compiled, Outcome
-from formation_control.core.hot_path.follower_path import realtime_odometry
 from formation_control.core.control.controller import (theta_d_rate_bound, TrackingController,
                                                        unwrap_against)
 from formation_control.core.config.errors import ParameterError
@@ -47,6 +42,7 @@ from formation_control.nodes.plumbing.cdr_readers import (child_frame_id, frame_
                                                           odometry_pose, pose_stamped)
 from formation_control.nodes.plumbing.command_output import CommandOutput
 from formation_control.nodes.follower.static_frames import FollowerFrames
+from formation_control.nodes.follower.compiled_inputs import CompiledInputs
 from formation_control.nodes.follower.pose_checks import neighbour_key, PoseInputs
 from formation_control.nodes.follower.strategies import LockstepMode, RealtimeMode
 from formation_control.nodes.transforms.tf_listener import TfListener
@@ -97,7 +93,8 @@ class FollowerController(Node):
             RealtimeMode(self, LeaderPredictor(robot.v_max, robot.omega_max, ctrl.sample_time,
                                                leader_timeout),
                          ctrl.sample_time, leader_timeout))
-        self._compiled_path()
+        # compiled (or loaded from numba's cache) before any subscription
+        self.compiled = CompiledInputs(self)
         self._connect(others)
         self.options.on_change = self._slot_changed
         self.get_logger().info(f'{self.name}: slot R = {self.slot.radius:g} m, alpha = '
@@ -153,61 +150,6 @@ class FollowerController(Node):
             # a lockstep clock must not tick while a follower still compiles
             self.safety_filter = compiled_safety_filter()
             self.filtered(0.0, 0.0, (0.0, 0.0, 0.0), *self.neighbours.newest(0))
-
-    def _compiled_path(self) -> None:
-        """realtime, own odometry from the odometry itself, no collision avoidance, the command
-        as CDR bytes: the plain odometry message takes one compiled call
-        (core.hot_path.follower_path), compiled (or loaded from numba's cache) here, before
-        any subscription; every other message takes the Python path."""
-        self.fast_odometry: Optional[Callable[..., Any]] = None
-        if (self.mode.stepped or self.from_tf or self.neighbours is not None
-                or not self.options.now.serialized_publish):
-            return
-        robot, ctrl = self.scenario.robot, self.scenario.controller
-        writer = CommandOutput.writer(self.stamped, f'{self.name}/base_link')
-        self.command_bytes = np.frombuffer(writer.encode(*(0,) * (7 if self.stamped else 6)),
-                                           np.uint8).copy()
-        # (offset of the stamp, -1 unstamped; offset of linear.x .. angular.z)
-        self.command_at = ((writer.marks[0], writer.marks[1]) if self.stamped
-                           else (-1, writer.marks[0]))
-        self.fast_limits = (robot.v_max, robot.omega_max)
-        self.fast_gains = (ctrl.eta_v, ctrl.eta_omega, ctrl.omega_margin)
-        self.fast_odometry = compiled(realtime_odometry)
-        nothing = np.frombuffer(b"", np.uint8)          # read-only, as every message is
-        self.fast_odometry(nothing, self.command_bytes, *self.command_at, (0.0, 0.0, 0.0), 0,
-                           (0.0, 0.0, 0.0), 0.0, (0.0, 0.0, 0.0), 0, (0.0, 0.0), False, -1,
-                           0.0, 0.0, 0.0, self.fast_limits, self.fast_gains, 0.01, 1.0)
-
-    def _plain_odometry(self, data: bytes) -> bool:
-        """The own odometry through the compiled path when its state is plain (a leader that
-        is not stale, a stream and a heading under way, no episode open so no line is due);
-        True when it was handled (the command published), False: take the Python path."""
-        strategy, gate = self.strategy, self.inputs.gates['own']
-        if (self.log.episodes.active or gate.last is None
-                or self.heading is None or not self.frames.named):
-            return False
-        predictor = strategy.predictor             # type: ignore[union-attr]  # realtime
-        if predictor.pose is None or predictor.stale(time.monotonic_ns()):
-            return False
-        twist = predictor.twist
-        last = strategy.last_command_stamp         # type: ignore[union-attr]
-        ctrl = self.controller
-        assert self.fast_odometry is not None
-        (outcome, stamp, x, y, yaw, heading, theta_d, _, _) = self.fast_odometry(
-            np.frombuffer(data, np.uint8), self.command_bytes, *self.command_at, gate.last,
-            gate.last_stamp, self.odom_origin, self.heading, predictor.pose, predictor.stamp,
-            twist if twist is not None else (0.0, 0.0), twist is not None,
-            -1 if last is None else last, ctrl.theta_d_prev, self.slot.radius,
-            self.slot.angle, self.fast_limits, self.fast_gains, ctrl.tau, ctrl.rate_limit)
-        if outcome != Outcome.DONE:
-            return False
-        gate.last, gate.last_stamp = (x, y, yaw), stamp
-        self.inputs.unplaced = False
-        self.heading = heading
-        strategy.last_command_stamp = stamp         # type: ignore[union-attr]
-        ctrl.theta_d_prev = theta_d
-        self.cmd_pub.publish(self.command_bytes.tobytes())
-        return True
 
     def _connect(self, others: List[str]) -> None:
         """The command output, the odom frames and every subscription."""
@@ -269,6 +211,10 @@ class FollowerController(Node):
     # --- inputs ----------------------------------------------------------------------------
     def _on_leader(self, data: bytes) -> None:
         """The leader pose as CDR bytes (read by formation_control.nodes.plumbing.cdr_readers)."""
+        plain = self.compiled.plain_pose('leader', data, False)
+        if plain is not None:
+            self.strategy.take_leader(*plain)
+            return
         try:
             received = pose_stamped(data)
         except NotAMessage:
@@ -279,8 +225,13 @@ class FollowerController(Node):
             self.strategy.take_leader(received.stamp, checked)
 
     def _on_odom(self, data: bytes) -> None:
-        if self.fast_odometry is not None and self._plain_odometry(data):
+        if self.compiled.odometry is not None and self.compiled.plain_odometry(data):
             return
+        if self.compiled.own and self.frames.named:
+            plain = self.compiled.plain_pose('own', data, True)
+            if plain is not None:
+                self.strategy.take_own(*plain)
+                return
         try:
             received = odometry_pose(data)
         except NotAMessage:

@@ -1,0 +1,104 @@
+"""The follower's compiled inputs (:mod:`formation_control.core.hot_path.follower_path`): the
+plain messages of its streams through one compiled call each, everything else handed back to
+the node's Python path (which refuses, counts and logs as it always did)."""
+from __future__ import annotations
+
+import time
+from typing import Any, Callable, Optional, Tuple, TYPE_CHECKING
+
+import numpy as np
+
+from formation_control.core.hot_path.compiled import compiled, Outcome
+from formation_control.core.hot_path.follower_path import checked_pose, realtime_odometry
+from formation_control.core.inputs.frames import IDENTITY
+from formation_control.core.inputs.received import PoseVerdict
+from formation_control.nodes.follower.pose_checks import CheckedPose
+from formation_control.nodes.plumbing.command_output import CommandOutput
+
+if TYPE_CHECKING:
+    from formation_control.nodes.follower.follower_controller import FollowerController
+
+
+class CompiledInputs:
+    """The compiled calls of follower ``node``, and the state they need of it."""
+
+    def __init__(self, node: 'FollowerController') -> None:
+        """The compiled paths (core.hot_path.follower_path), compiled (or loaded from numba's
+        cache) here, before any subscription: every plain leader pose, and in lockstep every
+        plain own odometry, is checked in one call; in realtime (own pose from the odometry
+        itself, no collision avoidance, the command as CDR bytes) the plain odometry message
+        is one call to its command. Every other message takes the Python path."""
+        self.node = node
+        robot, ctrl = node.scenario.robot, node.scenario.controller
+        self.limits = (robot.v_max, robot.omega_max)
+        self.pose = compiled(checked_pose)
+        nothing = np.frombuffer(b"", np.uint8)          # read-only, as every message is
+        self.pose(nothing, False, IDENTITY, IDENTITY, 0, *self.limits)
+        #: lockstep: the own odometry checked by the compiled call (not from TF)
+        self.own = node.mode.stepped and not node.from_tf
+        self.odometry: Optional[Callable[..., Any]] = None
+        if (node.mode.stepped or node.from_tf or node.neighbours is not None
+                or not node.options.now.serialized_publish):
+            return
+        writer = CommandOutput.writer(node.stamped, f'{node.name}/base_link')
+        self.command_bytes = np.frombuffer(writer.encode(*(0,) * (7 if node.stamped else 6)),
+                                           np.uint8).copy()
+        # (offset of the stamp, -1 unstamped; offset of linear.x .. angular.z)
+        self.command_at = ((writer.marks[0], writer.marks[1]) if node.stamped
+                           else (-1, writer.marks[0]))
+        self.gains = (ctrl.eta_v, ctrl.eta_omega, ctrl.omega_margin)
+        self.odometry = compiled(realtime_odometry)
+        self.odometry(nothing, self.command_bytes, *self.command_at, (0.0, 0.0, 0.0), 0,
+                      (0.0, 0.0, 0.0), 0.0, (0.0, 0.0, 0.0), 0, (0.0, 0.0), False, -1, 0.0,
+                      0.0, 0.0, self.limits, self.gains, 0.01, 1.0)
+
+    def plain_pose(self, key: str, data: bytes,
+                   odometry: bool) -> Optional[Tuple[int, CheckedPose]]:
+        """A pose of input ``key`` ('leader': a PoseStamped as given; 'own': the odometry in
+        its odom frame) checked by the compiled call when its stream is under way and no
+        episode is open: (stamp [ns], the checked pose), or None: take the Python path."""
+        node = self.node
+        gate = node.inputs.gates[key]
+        if node.log.episodes.active or gate.last is None:
+            return None
+        outcome, stamp, x, y, yaw = self.pose(
+            np.frombuffer(data, np.uint8), odometry, node.odom_origin if odometry else IDENTITY,
+            gate.last, gate.last_stamp, *self.limits)
+        if outcome != Outcome.DONE:
+            return None
+        pose = (x, y, yaw)
+        gate.last, gate.last_stamp = pose, stamp
+        node.inputs.unplaced = False
+        return stamp, CheckedPose(pose, PoseVerdict.TAKE)
+
+    def plain_odometry(self, data: bytes) -> bool:
+        """The own odometry through the compiled path when its state is plain (a leader that
+        is not stale, a stream and a heading under way, no episode open so no line is due);
+        True when it was handled (the command published), False: take the Python path."""
+        node = self.node
+        strategy, gate = node.strategy, node.inputs.gates['own']
+        if (node.log.episodes.active or gate.last is None
+                or node.heading is None or not node.frames.named):
+            return False
+        predictor = strategy.predictor             # type: ignore[union-attr]  # realtime
+        if predictor.pose is None or predictor.stale(time.monotonic_ns()):
+            return False
+        twist = predictor.twist
+        last = strategy.last_command_stamp         # type: ignore[union-attr]
+        ctrl = node.controller
+        assert self.odometry is not None
+        (outcome, stamp, x, y, yaw, heading, theta_d, _, _) = self.odometry(
+            np.frombuffer(data, np.uint8), self.command_bytes, *self.command_at, gate.last,
+            gate.last_stamp, node.odom_origin, node.heading, predictor.pose, predictor.stamp,
+            twist if twist is not None else (0.0, 0.0), twist is not None,
+            -1 if last is None else last, ctrl.theta_d_prev, node.slot.radius,
+            node.slot.angle, self.limits, self.gains, ctrl.tau, ctrl.rate_limit)
+        if outcome != Outcome.DONE:
+            return False
+        gate.last, gate.last_stamp = (x, y, yaw), stamp
+        node.inputs.unplaced = False
+        node.heading = heading
+        strategy.last_command_stamp = stamp         # type: ignore[union-attr]
+        ctrl.theta_d_prev = theta_d
+        node.cmd_pub.publish(self.command_bytes.tobytes())
+        return True
