@@ -16,7 +16,8 @@ from typing import Any, Callable, Dict
 from formation_control.core._jit import drop_stale_cache, register_jitables
 
 #: Every module the hot paths inline (numba's cache is keyed on the defining file alone).
-HOT_PATH_SOURCES = ('hot_path/follower_path.py', 'hot_path/robot_path.py', 'wire/cdr.py',
+HOT_PATH_SOURCES = ('hot_path/follower_path.py', 'hot_path/robot_path.py',
+                    'hot_path/checker_path.py', 'wire/cdr.py',
                     'control/controller.py', 'control/kinematics.py', 'control/slots.py',
                     'control/leader_predictor.py', 'inputs/stamps.py', 'inputs/received.py',
                     'inputs/frames.py', 'floating.py', '_jit.py')
@@ -40,7 +41,7 @@ def compiled(function: Callable[..., Any]) -> Callable[..., Any]:
     key = f'{function.__module__}.{function.__qualname__}'
     if key not in _COMPILED:
         from numba import njit
-        for module in ('follower_path', 'robot_path'):
+        for module in ('follower_path', 'robot_path', 'checker_path'):
             drop_stale_cache(__file__, f'{module}.', HOT_PATH_SOURCES)
         register_jitables()
         _COMPILED[key] = njit(cache=True, nogil=True)(function)

@@ -28,6 +28,8 @@ from __future__ import annotations
 import math
 from typing import Any, Dict, List, Optional, Tuple
 
+import numpy as np
+
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import Twist, TwistStamped
 from nav_msgs.msg import Odometry, Path
@@ -36,6 +38,8 @@ from rclpy.node import Node
 
 from formation_control.presentation.checker_line import rate_part
 from formation_control.core.time_mode import time_mode
+from formation_control.core.hot_path.checker_path import odometry_state
+from formation_control.core.hot_path.compiled import compiled, Outcome
 from formation_control.core.inputs.received import pose_problem
 from formation_control.core.config.json_ready import write_json
 from formation_control.core.options.checker_options import CheckerOptions
@@ -83,6 +87,10 @@ class Checker(Node):
         followers = self.scenario.follower_names
         self.robots: Dict[str, RobotWatch] = {
             name: RobotWatch(name, omega_max) for name in ('leader',) + followers}
+        # the odometry read and checked in one compiled call (core.hot_path.checker_path),
+        # compiled or loaded from numba's cache before any subscription
+        self.read_state = compiled(odometry_state)
+        self.read_state(np.frombuffer(b'', np.uint8))        # read-only, as every message is
         self.t0 = 0.0                 # the leader's t = 0 [s] (the reference path's stamp)
         # a robot leader (trajectory.type external): watched against its envelope, t = 0 at
         # its first state
@@ -150,16 +158,21 @@ class Checker(Node):
         """Odometry as CDR bytes: the stamp (which commands answer it) and the position (see
         nodes.plumbing.cdr_readers). A state with a bad field is counted and not used."""
         watch = self.robots[name]
-        try:
-            stamp, x, y, qx, qy, qz, qw = odometry_pose(data)
-        except NotAMessage:
-            watch.refused_states += 1
-            return
-        if stamp < 0 or pose_problem(x, y, qx, qy, qz, qw) is not None:
-            watch.refused_states += 1
-            return
+        # compiled: read and checked in one call; anything else (another encoding, a field
+        # refused) is judged by the Python reader and checks
+        outcome, stamp, x, y, yaw = self.read_state(np.frombuffer(data, np.uint8))
+        if outcome != Outcome.DONE:
+            try:
+                stamp, x, y, qx, qy, qz, qw = odometry_pose(data)
+            except NotAMessage:
+                watch.refused_states += 1
+                return
+            if stamp < 0 or pose_problem(x, y, qx, qy, qz, qw) is not None:
+                watch.refused_states += 1
+                return
+            yaw = yaw_of(qx, qy, qz, qw)
         watch.stamped_state(stamp)
-        pose = self._placed(name, data, stamp, float(x), float(y), yaw_of(qx, qy, qz, qw))
+        pose = self._placed(name, data, stamp, float(x), float(y), yaw)
         if pose is None:                  # no chain into the world: the command still counts
             watch.unplaced_states += 1
             watch.echo.published(stamp)
