@@ -30,6 +30,11 @@ from rclpy.context import Context  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402
 
 from formation_control.core.config.parser import read_params_file  # noqa: E402
+try:
+    from formation_control.core.hot_path.compiled import wait_loaded
+except ImportError:             # a checkout before the compiled paths (to compare)
+    def wait_loaded(timeout: float) -> bool:
+        return True
 from formation_control.nodes.plumbing.cdr_writers import (  # noqa: E402
     clock_bytes, OdometryWriter, PoseStampedWriter, TwistStampedWriter)
 
@@ -64,6 +69,7 @@ def measure(steps: int, mode: str) -> Dict[str, float]:
                                       parameter_overrides=_overrides(**common))
         robot = RobotSim(context=context, namespace='robot1',
                          parameter_overrides=_overrides(**common))
+        wait_loaded(300)                          # the compiled paths, loaded in the background
         odom = OdometryWriter('robot1/odom', 'robot1/base_link')
         leader = PoseStampedWriter('world')
         cmd = TwistStampedWriter('robot1/base_link')

@@ -2,6 +2,7 @@
 replace, message by message, and hand every message that is not plain to the Python path:
 refused fields, jumps, a repeated stamp, another encoding, a leader gone silent."""
 import math
+import threading
 import time
 
 import numpy as np
@@ -9,7 +10,7 @@ import pytest
 from nav_msgs.msg import Path
 from rclpy.serialization import deserialize_message, serialize_message
 
-from formation_control.core.hot_path.compiled import compiled, Outcome
+from formation_control.core.hot_path.compiled import compiled, Outcome, wait_loaded
 from formation_control.core.hot_path.robot_path import stamped_command
 from formation_control.nodes.follower.follower_controller import FollowerController
 from formation_control.nodes.plumbing.cdr_writers import (clock_bytes, OdometryWriter,
@@ -43,6 +44,7 @@ def _never(*args):
 def _follower(ctx, config, compiled_path, mode='realtime'):
     node = FollowerController(context=ctx, namespace='robot1', parameter_overrides=overrides(
         config, time_mode=mode, robot_name='robot1', use_sim_time=mode == 'lockstep'))
+    assert wait_loaded(300)                   # the compiled paths load in the background
     if not compiled_path:
         node.compiled.odometry = None
         node.compiled.pose = _never
@@ -151,6 +153,7 @@ def test_robot_sim_steps_and_encodes_as_the_python_path(ctx, config):
         node = RobotSim(context=ctx, namespace='robot1', parameter_overrides=overrides(
             config, time_mode='lockstep', robot_name='robot1', use_sim_time=True,
             serialized_publish=True))
+        assert wait_loaded(300)
         node.serialized = serialized
         out = node.outputs
         pubs = [Sent() for _ in range(5)]
@@ -172,6 +175,30 @@ def test_robot_sim_steps_and_encodes_as_the_python_path(ctx, config):
     assert len(fast[4].messages) == len(slow[4].messages) == 3
     for packed, serialized in zip(fast[4].messages, slow[4].messages):
         assert deserialize_message(packed, Path) == deserialize_message(serialized, Path)
+
+
+def test_a_node_starts_on_the_python_path_and_takes_the_compiled_one_once_loaded(ctx, config):
+    """A node does not wait for numba: its first messages take the Python path."""
+    from formation_control.core.hot_path.checker_path import odometry_state
+    from formation_control.core.hot_path.compiled import load_in_background
+    blocked = threading.Event()
+    # the loader thread held up until the end of the test's first part
+    load_in_background(odometry_state, (np.frombuffer(b'', np.uint8),),
+                       lambda _: blocked.wait(60), print)
+    node = FollowerController(context=ctx, namespace='robot1', parameter_overrides=overrides(
+        config, time_mode='realtime', robot_name='robot1'))
+    assert node.compiled.pose is None and node.compiled.odometry is None
+    node.cmd_pub = node.output.publisher = Sent()
+    leader = PoseStampedWriter('world')
+    stream = _odometry_stream(OdometryWriter('robot1/odom', 'robot1/base_link'), 1.0, -1.0)
+    for k, data in enumerate(stream[:3], start=1):
+        node._on_leader(leader.encode(k * TAU_NS, 0.003 * k, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0))
+        node._on_odom(data)
+    assert len(node.cmd_pub.messages) == 3                 # answered on the Python path
+    blocked.set()
+    assert wait_loaded(300)
+    assert node.compiled.pose is not None and node.compiled.odometry is not None
+    node.destroy_node()
 
 
 def test_the_compiled_command_read_refuses_what_command_problem_refuses():

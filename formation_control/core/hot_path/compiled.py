@@ -7,11 +7,18 @@ function of ``core`` that the Python path calls too: one source. A compiled path
 plain case only; for anything else (a refused field, a pose that jumped, a stream that is not
 plainly the next message, another encoding) it changes nothing and says why, and the node
 runs its Python path on the same message, which refuses, counts and logs as it always did.
+
+A node loads its compiled paths in the background (:func:`load_in_background`): importing
+numba and loading a compiled function from its cache takes about 0.6 s, compiling one with a
+cold cache 3 to 7 s, and a node must start as fast as without them. Until a path is loaded
+its messages take the Python path, which gives the same bits (``test/ros/test_hot_path.py``).
 """
 from __future__ import annotations
 
+import queue
+import threading
 from enum import IntEnum
-from typing import Any, Callable, Dict
+from typing import Any, Callable, Dict, List, Optional, Sequence, Tuple
 
 from formation_control.core._jit import drop_stale_cache, register_jitables
 
@@ -46,3 +53,63 @@ def compiled(function: Callable[..., Any]) -> Callable[..., Any]:
         register_jitables()
         _COMPILED[key] = njit(cache=True, nogil=True)(function)
     return _COMPILED[key]
+
+
+#: (function, warm-up arguments, ready, failed) waiting for the loader thread
+_Request = Tuple[Callable[..., Any], Sequence[Any], Callable[[Any], None], Callable[[str], None]]
+_WAITING: 'queue.Queue[_Request]' = queue.Queue()
+_LOADER: List[threading.Thread] = []
+#: set by :func:`start_loading` (the process's nodes are built); the loader starts then, or
+#: after :data:`START_DELAY` at the latest
+_START = threading.Event()
+#: [s] the loader waits at most this long for :func:`start_loading`
+START_DELAY = 2.0
+
+
+def start_loading() -> None:
+    """The process's nodes are built: load their compiled paths now (numba's import and the
+    cache take the GIL for about 0.6 s, which would slow the nodes' construction)."""
+    _START.set()
+
+
+def _load_forever() -> None:
+    _START.wait(START_DELAY)
+    while True:
+        function, warm_up, ready, failed = _WAITING.get()
+        try:
+            path = compiled(function)
+            path(*warm_up)          # the types of every real call: compiled or loaded now
+        except Exception as exc:  # noqa: BLE001 - numba's errors are many: one line, no path
+            failed(f'{function.__name__}: {type(exc).__name__}: {exc}'.splitlines()[0])
+        else:
+            ready(path)
+        finally:
+            _WAITING.task_done()
+
+
+def load_in_background(function: Callable[..., Any], warm_up: Sequence[Any],
+                       ready: Callable[[Any], None], failed: Callable[[str], None]) -> None:
+    """Compile ``function`` (or load it from numba's cache) and call it once with ``warm_up``
+    in the process's loader thread (a daemon: it never holds up an exit; it starts with
+    :func:`start_loading`), then
+    ``ready(compiled function)``; ``failed(one line)`` when numba cannot. The warm-up
+    arguments must have the types of the real calls (a message is a read-only array), or the
+    first real call compiles again."""
+    _WAITING.put((function, warm_up, ready, failed))
+    if not _LOADER:
+        thread = threading.Thread(target=_load_forever, name='hot-path-loader', daemon=True)
+        _LOADER.append(thread)
+        thread.start()
+
+
+def wait_loaded(timeout: Optional[float] = None) -> bool:
+    """Block until every path asked for so far is loaded (tests, benchmarks); True when it
+    was within ``timeout`` [s]."""
+    start_loading()
+    done = threading.Event()
+
+    def wait() -> None:
+        _WAITING.join()
+        done.set()
+    threading.Thread(target=wait, daemon=True).start()
+    return done.wait(timeout)

@@ -26,7 +26,8 @@ permissive subscription (one warning per topic), without deadline or liveliness 
 from __future__ import annotations
 
 import math
-from typing import Any, Dict, List, Optional, Tuple
+from functools import partial
+from typing import Any, Callable, Dict, List, Optional, Tuple
 
 import numpy as np
 
@@ -39,7 +40,7 @@ from rclpy.node import Node
 from formation_control.presentation.checker_line import rate_part
 from formation_control.core.time_mode import time_mode
 from formation_control.core.hot_path.checker_path import odometry_state
-from formation_control.core.hot_path.compiled import compiled, Outcome
+from formation_control.core.hot_path.compiled import load_in_background, Outcome
 from formation_control.core.inputs.received import pose_problem
 from formation_control.core.config.json_ready import write_json
 from formation_control.core.options.checker_options import CheckerOptions
@@ -88,9 +89,10 @@ class Checker(Node):
         self.robots: Dict[str, RobotWatch] = {
             name: RobotWatch(name, omega_max) for name in ('leader',) + followers}
         # the odometry read and checked in one compiled call (core.hot_path.checker_path),
-        # compiled or loaded from numba's cache before any subscription
-        self.read_state = compiled(odometry_state)
-        self.read_state(np.frombuffer(b'', np.uint8))        # read-only, as every message is
+        # loaded in the background (until then: the Python reader)
+        self.read_state: Optional[Callable[..., Any]] = None
+        load_in_background(odometry_state, (np.frombuffer(b'', np.uint8),),
+                           partial(setattr, self, 'read_state'), self.get_logger().warning)
         self.t0 = 0.0                 # the leader's t = 0 [s] (the reference path's stamp)
         # a robot leader (trajectory.type external): watched against its envelope, t = 0 at
         # its first state
@@ -160,7 +162,9 @@ class Checker(Node):
         watch = self.robots[name]
         # compiled: read and checked in one call; anything else (another encoding, a field
         # refused) is judged by the Python reader and checks
-        outcome, stamp, x, y, yaw = self.read_state(np.frombuffer(data, np.uint8))
+        read = self.read_state
+        outcome, stamp, x, y, yaw = (read(np.frombuffer(data, np.uint8)) if read is not None
+                                     else (Outcome.NOT_READ, 0, 0.0, 0.0, 0.0))
         if outcome != Outcome.DONE:
             try:
                 stamp, x, y, qx, qy, qz, qw = odometry_pose(data)

@@ -4,11 +4,12 @@ the node's Python path (which refuses, counts and logs as it always did)."""
 from __future__ import annotations
 
 import time
+from functools import partial
 from typing import Any, Callable, Optional, Tuple, TYPE_CHECKING
 
 import numpy as np
 
-from formation_control.core.hot_path.compiled import compiled, Outcome
+from formation_control.core.hot_path.compiled import load_in_background, Outcome
 from formation_control.core.hot_path.follower_path import checked_pose, realtime_odometry
 from formation_control.core.inputs.frames import IDENTITY
 from formation_control.core.inputs.received import PoseVerdict
@@ -23,20 +24,21 @@ class CompiledInputs:
     """The compiled calls of follower ``node``, and the state they need of it."""
 
     def __init__(self, node: 'FollowerController') -> None:
-        """The compiled paths (core.hot_path.follower_path), compiled (or loaded from numba's
-        cache) here, before any subscription: every plain leader pose, and in lockstep every
-        plain own odometry, is checked in one call; in realtime (own pose from the odometry
-        itself, no collision avoidance, the command as CDR bytes) the plain odometry message
-        is one call to its command. Every other message takes the Python path."""
+        """The compiled paths (core.hot_path.follower_path), loaded in the background: every
+        plain leader pose, and in lockstep every plain own odometry, is checked in one call;
+        in realtime (own pose from the odometry itself, no collision avoidance, the command as
+        CDR bytes) the plain odometry message is one call to its command. Every other message,
+        and every message before a path is loaded, takes the Python path."""
         self.node = node
         robot, ctrl = node.scenario.robot, node.scenario.controller
         self.limits = (robot.v_max, robot.omega_max)
-        self.pose = compiled(checked_pose)
+        self.pose: Optional[Callable[..., Any]] = None
+        self.odometry: Optional[Callable[..., Any]] = None
         nothing = np.frombuffer(b"", np.uint8)          # read-only, as every message is
-        self.pose(nothing, False, IDENTITY, IDENTITY, 0, *self.limits)
+        load_in_background(checked_pose, (nothing, False, IDENTITY, IDENTITY, 0, *self.limits),
+                           partial(setattr, self, 'pose'), self._failed)
         #: lockstep: the own odometry checked by the compiled call (not from TF)
         self.own = node.mode.stepped and not node.from_tf
-        self.odometry: Optional[Callable[..., Any]] = None
         if (node.mode.stepped or node.from_tf or node.neighbours is not None
                 or not node.options.now.serialized_publish):
             return
@@ -47,10 +49,15 @@ class CompiledInputs:
         self.command_at = ((writer.marks[0], writer.marks[1]) if node.stamped
                            else (-1, writer.marks[0]))
         self.gains = (ctrl.eta_v, ctrl.eta_omega, ctrl.omega_margin)
-        self.odometry = compiled(realtime_odometry)
-        self.odometry(nothing, self.command_bytes, *self.command_at, (0.0, 0.0, 0.0), 0,
-                      (0.0, 0.0, 0.0), 0.0, (0.0, 0.0, 0.0), 0, (0.0, 0.0), False, -1, 0.0,
-                      0.0, 0.0, self.limits, self.gains, 0.01, 1.0)
+        warm_up = (nothing, self.command_bytes.copy(), *self.command_at, IDENTITY, 0, IDENTITY,
+                   0.0, IDENTITY, 0, (0.0, 0.0), False, -1, 0.0, 0.0, 0.0, self.limits,
+                   self.gains, 0.01, 1.0)
+        load_in_background(realtime_odometry, warm_up, partial(setattr, self, 'odometry'),
+                           self._failed)
+
+    def _failed(self, why: str) -> None:
+        self.node.get_logger().warning(f'{self.node.name}: a compiled path did not load ({why}):'
+                                       ' its messages take the Python path')
 
     def plain_pose(self, key: str, data: bytes,
                    odometry: bool) -> Optional[Tuple[int, CheckedPose]]:
@@ -59,7 +66,7 @@ class CompiledInputs:
         episode is open: (stamp [ns], the checked pose), or None: take the Python path."""
         node = self.node
         gate = node.inputs.gates[key]
-        if node.log.episodes.active or gate.last is None:
+        if self.pose is None or node.log.episodes.active or gate.last is None:
             return None
         outcome, stamp, x, y, yaw = self.pose(
             np.frombuffer(data, np.uint8), odometry, node.odom_origin if odometry else IDENTITY,

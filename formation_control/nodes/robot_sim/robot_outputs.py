@@ -7,7 +7,8 @@ refilled every step: building an Odometry from scratch was a tenth of the CPU of
 process)."""
 from __future__ import annotations
 
-from typing import Any, Optional, Tuple
+from functools import partial
+from typing import Any, Callable, Optional, Tuple
 
 import numpy as np
 from nav_msgs.msg import Odometry, Path
@@ -17,7 +18,7 @@ from sensor_msgs.msg import JointState
 from tf2_msgs.msg import TFMessage
 
 from formation_control.core.control.kinematics import DiffDriveState
-from formation_control.core.hot_path.compiled import compiled
+from formation_control.core.hot_path.compiled import load_in_background
 from formation_control.core.hot_path.robot_path import step_and_encode
 from formation_control.core.inputs.stamps import yaw_quaternion
 from formation_control.nodes.plumbing.cdr_writers import (JointStateWriter, OdometryWriter,
@@ -39,6 +40,7 @@ class SimOutputs:
     def __init__(self, node: Node, name: str, state: DiffDriveState, offered: QoSProfile,
                  wheel_qos: QoSProfile, serialized: bool, tf_every: int,
                  joint_states_every: int) -> None:
+        self.node, self.name = node, name
         self.state = state
         self.serialized = serialized
         self.tf_every, self.joint_states_every = tf_every, joint_states_every
@@ -72,17 +74,25 @@ class SimOutputs:
 
     def _compiled_templates(self) -> None:
         """The four messages as templates the compiled step writes into (frames and joint
-        names in place), with the offsets of their stamps and doubles; compiled (or loaded
-        from numba's cache) before the node subscribes to anything."""
+        names in place), with the offsets of their stamps and doubles; the step loaded in the
+        background (until then :attr:`step_and_encode` is None: the Python path)."""
         def template(data: bytes) -> Any:
             return np.frombuffer(data, np.uint8).copy()
         self.odom_bytes = template(self.odom_writer.encode(0, *(0.0,) * 13))
         self.tf_bytes = template(self.tf_writer.encode(0, *(0.0,) * 7))
         self.joint_bytes = template(self.joint_writer.encode(0, (0.0, 0.0), (0.0, 0.0)))
         self.wheel_cmd_bytes = template(self.wheel_cmd_writer.encode(0, (), (0.0, 0.0)))
-        self.step_and_encode = compiled(step_and_encode)
-        self.encode_state(0)                        # compile now, write nothing
-        self.last_stamp = -1
+        self.step_and_encode: Optional[Callable[..., Any]] = None
+        warm_up = (self._state(), 0.0, 0.0, 0.0, False, (1.0, 1.0, 1.0), 0,
+                   self.odom_bytes.copy(), self.odom_writer.marks, self.tf_bytes.copy(),
+                   self.tf_writer.marks, self.joint_bytes.copy(), self.joint_writer.marks,
+                   self.wheel_cmd_bytes.copy(), self.wheel_cmd_writer.marks)
+        load_in_background(step_and_encode, warm_up, partial(setattr, self, 'step_and_encode'),
+                           self._failed)
+
+    def _failed(self, why: str) -> None:
+        self.node.get_logger().warning(f'{self.name}: the compiled step did not load ({why}):'
+                                       ' every step takes the Python path')
 
     def _state(self) -> Tuple[float, ...]:
         s = self.state
@@ -96,6 +106,7 @@ class SimOutputs:
         [s] (``wheels``: wheel radius [m], base [m], max wheel speed [rad/s]), then its state at
         ``ns`` into the four templates, in one compiled call."""
         v_cmd, omega_cmd = command if command is not None else (0.0, 0.0)
+        assert self.step_and_encode is not None
         (x, y, theta, v, omega, right_cmd, left_cmd, right, left, angle_right,
          angle_left) = self.step_and_encode(
             self._state(), v_cmd, omega_cmd, dt, command is not None, wheels, ns,

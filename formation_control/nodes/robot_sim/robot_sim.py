@@ -11,6 +11,7 @@ robot. lockstep: the command stamped t_k moves the pose from t_k to t_k+1, publi
 """
 from __future__ import annotations
 
+from functools import partial
 from typing import Any, Callable, Dict, List, Optional, Tuple
 
 from geometry_msgs.msg import Twist, TwistStamped
@@ -21,7 +22,7 @@ from rosgraph_msgs.msg import Clock
 import numpy as np
 
 from formation_control.core.time_mode import time_mode
-from formation_control.core.hot_path.compiled import compiled, Outcome
+from formation_control.core.hot_path.compiled import load_in_background, Outcome
 from formation_control.core.hot_path.robot_path import stamped_command
 from formation_control.core.inputs.received import StateEcho
 from formation_control.core.control.kinematics import DiffDriveState
@@ -119,8 +120,9 @@ class RobotSim(Node):
         r = self.robot
         self.wheels = (r.wheel_radius, r.wheel_base, r.max_wheel_speed)
         self.command_limits = (r.wheel_limit_linear_speed, r.wheel_limit_angular_speed)
-        self.read_command = compiled(stamped_command)      # compiled before any subscription
-        self.read_command(np.frombuffer(b"", np.uint8), *self.command_limits)   # read-only
+        self.read_command: Optional[Callable[..., Any]] = None   # loaded in the background
+        load_in_background(stamped_command, (np.frombuffer(b'', np.uint8), *self.command_limits),
+                           partial(setattr, self, 'read_command'), self.outputs._failed)
         if self.stamped:    # raw: read from the CDR bytes (nodes.plumbing.cdr_readers)
             self.create_subscription(TwistStamped, 'cmd_vel', self._on_cmd_stamped,
                                      control_qos(self.mode), raw=True)
@@ -163,13 +165,14 @@ class RobotSim(Node):
 
     # --- input -----------------------------------------------------------------------------
     def _on_cmd_stamped(self, data: bytes) -> None:
-        outcome, stamp, v, omega = self.read_command(np.frombuffer(data, np.uint8),
-                                                     *self.command_limits)
-        if outcome == Outcome.DONE and not self.warn.episodes.active:
-            # compiled: read and checked (no episode open, so no line is due)
-            if self.commands.from_own_controller(stamp):
-                self._hold((v, omega), stamp)
-            return
+        read = self.read_command
+        if read is not None:
+            outcome, stamp, v, omega = read(np.frombuffer(data, np.uint8), *self.command_limits)
+            if outcome == Outcome.DONE and not self.warn.episodes.active:
+                # compiled: read and checked (no episode open, so no line is due)
+                if self.commands.from_own_controller(stamp):
+                    self._hold((v, omega), stamp)
+                return
         try:
             stamp, v, omega = twist_stamped(data)
         except NotAMessage:
@@ -232,7 +235,7 @@ class RobotSim(Node):
                                 self.get_logger().info)
             command = self.command if fresh else (0.0, 0.0)
         self.started = True
-        if self.serialized:
+        if self.serialized and self.outputs.step_and_encode is not None:
             self._step_and_publish(now_ns, command)         # one compiled call
         else:
             if command is not None:
@@ -261,7 +264,7 @@ class RobotSim(Node):
             return
         self.tick = tick
         if tick == self.step:                                   # (re)publish odom(t_step)
-            if self.serialized:
+            if self.serialized and self.outputs.step_and_encode is not None:
                 self._step_and_publish(self.step * self.tau_ns, None)
             else:
                 self._publish(time_msg(self.step * self.tau_ns))
@@ -272,7 +275,7 @@ class RobotSim(Node):
         while self.tick > self.step and self.step in self.pending:
             command = self.pending.pop(self.step)
             self.step += 1
-            if self.serialized:
+            if self.serialized and self.outputs.step_and_encode is not None:
                 self._step_and_publish(self.step * self.tau_ns, command)
                 continue
             self._integrate(*command)
