@@ -88,6 +88,12 @@ def _run(ctx, config, compiled_path, mode='realtime'):
         node._on_leader(leader.encode(k * TAU_NS, 0.003 * k, 0.001 * k, 0.0, 0.0, 0.0,
                                       math.sin(0.005 * k), math.cos(0.005 * k)))
         node._on_odom(data)
+    if compiled_path:
+        # every call had the types of the warm-up: nothing compiled twice (a second compile
+        # stalls the executor for seconds on a cold cache)
+        assert len(node.compiled.pose.signatures) == 1
+        if mode == 'realtime':
+            assert len(node.compiled.odometry.signatures) == 1
     sent = node.cmd_pub.messages
     state = (node.heading, node.controller.theta_d_prev, node.estimator_restarts,
              dict(node.refused), node.inputs.gates['own'].last)
@@ -168,6 +174,9 @@ def test_robot_sim_steps_and_encodes_as_the_python_path(ctx, config):
         return pubs
 
     fast, slow = run(True), run(False)
+    from formation_control.core.hot_path import compiled as hot
+    for function in hot._COMPILED.values():
+        assert len(function.signatures) == 1, function
     for compiled_sent, python_sent in zip(fast[:4], slow[:4]):
         assert len(compiled_sent.messages) == len(python_sent.messages) > 400
         assert compiled_sent.messages == python_sent.messages

@@ -4,7 +4,9 @@ What the checker then does with the state (its watches, echoes, views and separa
 own Python."""
 from __future__ import annotations
 
-from typing import Any, Tuple
+from typing import Any, Callable, Sequence, Tuple
+
+import numpy as np
 
 from formation_control.core._jit import jitable
 from formation_control.core.inputs.received import pose_usable, stamp_usable
@@ -28,3 +30,8 @@ def odometry_state(data: Any) -> Tuple[int, int, float, float, float]:
     if not (stamp_usable(stamp) and pose_usable(x, y, qx, qy, qz, qw)):
         return REFUSED, stamp, x, y, 0.0
     return DONE, stamp, x, y, yaw_of(qx, qy, qz, qw)
+
+
+def odometry_state_warm_up() -> Tuple[Callable[..., Any], Sequence[Any]]:
+    """:func:`odometry_state` and arguments of the types of the node's calls."""
+    return odometry_state, (np.frombuffer(b'', np.uint8),)

@@ -102,6 +102,18 @@ def load_in_background(function: Callable[..., Any], warm_up: Sequence[Any],
         thread.start()
 
 
+def compile_all() -> None:
+    """Compile every hot path for the types of the nodes' calls into numba's cache (what
+    ``scripts/setup.sh`` does once, so that no node compiles)."""
+    from formation_control.core.hot_path import checker_path, follower_path, robot_path
+    for function, warm_up in (follower_path.checked_pose_warm_up(),
+                              follower_path.realtime_odometry_warm_up(),
+                              robot_path.stamped_command_warm_up(),
+                              robot_path.step_and_encode_warm_up(),
+                              checker_path.odometry_state_warm_up()):
+        compiled(function)(*warm_up)
+
+
 def wait_loaded(timeout: Optional[float] = None) -> bool:
     """Block until every path asked for so far is loaded (tests, benchmarks); True when it
     was within ``timeout`` [s]."""

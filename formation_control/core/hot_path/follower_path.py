@@ -10,7 +10,9 @@ carried to the stamp, (7), (36), (40), (41), the command) for the plain message:
 """
 from __future__ import annotations
 
-from typing import Any, Tuple
+from typing import Any, Callable, Sequence, Tuple
+
+import numpy as np
 
 from formation_control.core._jit import jitable
 from formation_control.core.control.controller import (measured_interval, tracking_command,
@@ -116,3 +118,26 @@ def realtime_odometry(data: Any, command: Any, command_stamp_at: int, command_do
     put_f64(command, command_doubles_at, v)
     put_f64(command, command_doubles_at + 40, omega)
     return DONE, stamp, x, y, yaw, new_heading, theta_d, v, omega
+
+
+#: a message as the nodes pass it: a read-only view of its bytes
+NO_MESSAGE = np.frombuffer(b'', np.uint8)
+_ORIGIN = (0.0, 0.0, 0.0)
+
+
+def checked_pose_warm_up(limits: Tuple[float, float] = (1.0, 1.0)
+                         ) -> Tuple[Callable[..., Any], Sequence[Any]]:
+    """:func:`checked_pose` and arguments of the types of the node's calls (for a warm-up)."""
+    return checked_pose, (NO_MESSAGE, False, _ORIGIN, _ORIGIN, 0, *limits)
+
+
+def realtime_odometry_warm_up(command: Any = None, command_at: Tuple[int, int] = (-1, 4),
+                              limits: Tuple[float, float] = (1.0, 1.0),
+                              gains: Tuple[float, float, float] = (1.0, 1.0, 0.5)
+                              ) -> Tuple[Callable[..., Any], Sequence[Any]]:
+    """:func:`realtime_odometry` and arguments of the types of the node's calls (``command``:
+    a writable template, a copy of which is written)."""
+    template = np.zeros(52, np.uint8) if command is None else command.copy()
+    return realtime_odometry, (NO_MESSAGE, template, *command_at, _ORIGIN, 0, _ORIGIN, 0.0,
+                               _ORIGIN, 0, (0.0, 0.0), False, -1, 0.0, 0.0, 0.0, limits, gains,
+                               0.01, 1.0)

@@ -7,7 +7,9 @@ The same ``core`` functions the Python path calls (``DiffDriveState.step``, ``co
 """
 from __future__ import annotations
 
-from typing import Any, Tuple
+from typing import Any, Callable, Sequence, Tuple
+
+import numpy as np
 
 from formation_control.core.control.kinematics import (clamp_wheels, clip_wheel_speed,
                                                        unicycle_step)
@@ -86,3 +88,24 @@ def step_and_encode(state: Tuple[float, float, float, float, float, float, float
     put_f64(wheel_cmds, wheel_cmds_at[1], left_cmd)
     put_f64(wheel_cmds, wheel_cmds_at[1] + 8, right_cmd)
     return (x, y, theta, v, omega, right_cmd, left_cmd, right, left, angle_right, angle_left)
+
+
+#: a message as the nodes pass it: a read-only view of its bytes
+NO_MESSAGE = np.frombuffer(b'', np.uint8)
+
+
+def stamped_command_warm_up(limits: Tuple[float, float] = (1.0, 1.0)
+                            ) -> Tuple[Callable[..., Any], Sequence[Any]]:
+    """:func:`stamped_command` and arguments of the types of the node's calls."""
+    return stamped_command, (NO_MESSAGE, *limits)
+
+
+def step_and_encode_warm_up(templates: Sequence[Any] = (), marks: Sequence[Any] = ()
+                            ) -> Tuple[Callable[..., Any], Sequence[Any]]:
+    """:func:`step_and_encode` and arguments of the types of the node's calls: the four
+    templates (odom, TF, joints, wheel commands; copies are written) and their offsets."""
+    buffers = [t.copy() for t in templates] or [np.zeros(400, np.uint8) for _ in range(4)]
+    offsets = list(marks) or [(4, 40, 448), (8, 60), (4, 80, 104), (4, 80)]
+    return step_and_encode, ((0.0,) * len(STATE_FIELDS), 0.0, 0.0, 0.0, False,
+                             (1.0, 1.0, 1.0), 0, buffers[0], offsets[0], buffers[1], offsets[1],
+                             buffers[2], offsets[2], buffers[3], offsets[3])

@@ -39,7 +39,7 @@ from rclpy.node import Node
 
 from formation_control.presentation.checker_line import rate_part
 from formation_control.core.time_mode import time_mode
-from formation_control.core.hot_path.checker_path import odometry_state
+from formation_control.core.hot_path.checker_path import odometry_state_warm_up
 from formation_control.core.hot_path.compiled import load_in_background, Outcome
 from formation_control.core.inputs.received import pose_problem
 from formation_control.core.config.json_ready import write_json
@@ -91,8 +91,8 @@ class Checker(Node):
         # the odometry read and checked in one compiled call (core.hot_path.checker_path),
         # loaded in the background (until then: the Python reader)
         self.read_state: Optional[Callable[..., Any]] = None
-        load_in_background(odometry_state, (np.frombuffer(b'', np.uint8),),
-                           partial(setattr, self, 'read_state'), self.get_logger().warning)
+        load_in_background(*odometry_state_warm_up(), partial(setattr, self, 'read_state'),
+                           self.get_logger().warning)
         self.t0 = 0.0                 # the leader's t = 0 [s] (the reference path's stamp)
         # a robot leader (trajectory.type external): watched against its envelope, t = 0 at
         # its first state

@@ -5,25 +5,24 @@ from __future__ import annotations
 
 import time
 from functools import partial
-from typing import Any, Callable, Optional, Tuple, TYPE_CHECKING
+from typing import Any, Callable, Optional, Tuple
 
 import numpy as np
 
 from formation_control.core.hot_path.compiled import load_in_background, Outcome
-from formation_control.core.hot_path.follower_path import checked_pose, realtime_odometry
+from formation_control.core.hot_path.follower_path import (checked_pose_warm_up,
+                                                           realtime_odometry_warm_up)
 from formation_control.core.inputs.frames import IDENTITY
 from formation_control.core.inputs.received import PoseVerdict
 from formation_control.nodes.follower.pose_checks import CheckedPose
 from formation_control.nodes.plumbing.command_output import CommandOutput
 
-if TYPE_CHECKING:
-    from formation_control.nodes.follower.follower_controller import FollowerController
-
 
 class CompiledInputs:
-    """The compiled calls of follower ``node``, and the state they need of it."""
+    """The compiled calls of follower ``node`` (a FollowerController: this module is below it),
+    and the state they need of it."""
 
-    def __init__(self, node: 'FollowerController') -> None:
+    def __init__(self, node: Any) -> None:
         """The compiled paths (core.hot_path.follower_path), loaded in the background: every
         plain leader pose, and in lockstep every plain own odometry, is checked in one call;
         in realtime (own pose from the odometry itself, no collision avoidance, the command as
@@ -31,12 +30,12 @@ class CompiledInputs:
         and every message before a path is loaded, takes the Python path."""
         self.node = node
         robot, ctrl = node.scenario.robot, node.scenario.controller
-        self.limits = (robot.v_max, robot.omega_max)
+        # floats, as every real call passes them (an int would compile another version)
+        self.limits = (float(robot.v_max), float(robot.omega_max))
         self.pose: Optional[Callable[..., Any]] = None
         self.odometry: Optional[Callable[..., Any]] = None
-        nothing = np.frombuffer(b"", np.uint8)          # read-only, as every message is
-        load_in_background(checked_pose, (nothing, False, IDENTITY, IDENTITY, 0, *self.limits),
-                           partial(setattr, self, 'pose'), self._failed)
+        load_in_background(*checked_pose_warm_up(self.limits), partial(setattr, self, 'pose'),
+                           self._failed)
         #: lockstep: the own odometry checked by the compiled call (not from TF)
         self.own = node.mode.stepped and not node.from_tf
         if (node.mode.stepped or node.from_tf or node.neighbours is not None
@@ -48,12 +47,10 @@ class CompiledInputs:
         # (offset of the stamp, -1 unstamped; offset of linear.x .. angular.z)
         self.command_at = ((writer.marks[0], writer.marks[1]) if node.stamped
                            else (-1, writer.marks[0]))
-        self.gains = (ctrl.eta_v, ctrl.eta_omega, ctrl.omega_margin)
-        warm_up = (nothing, self.command_bytes.copy(), *self.command_at, IDENTITY, 0, IDENTITY,
-                   0.0, IDENTITY, 0, (0.0, 0.0), False, -1, 0.0, 0.0, 0.0, self.limits,
-                   self.gains, 0.01, 1.0)
-        load_in_background(realtime_odometry, warm_up, partial(setattr, self, 'odometry'),
-                           self._failed)
+        self.gains = (float(ctrl.eta_v), float(ctrl.eta_omega), float(ctrl.omega_margin))
+        load_in_background(*realtime_odometry_warm_up(self.command_bytes, self.command_at,
+                                                      self.limits, self.gains),
+                           partial(setattr, self, 'odometry'), self._failed)
 
     def _failed(self, why: str) -> None:
         self.node.get_logger().warning(f'{self.node.name}: a compiled path did not load ({why}):'
@@ -87,25 +84,26 @@ class CompiledInputs:
         if (node.log.episodes.active or gate.last is None
                 or node.heading is None or not node.frames.named):
             return False
-        predictor = strategy.predictor             # type: ignore[union-attr]  # realtime
+        predictor = strategy.predictor   # realtime: a RealtimeMode
         if predictor.pose is None or predictor.stale(time.monotonic_ns()):
             return False
         twist = predictor.twist
-        last = strategy.last_command_stamp         # type: ignore[union-attr]
+        last = strategy.last_command_stamp
         ctrl = node.controller
         assert self.odometry is not None
         (outcome, stamp, x, y, yaw, heading, theta_d, _, _) = self.odometry(
             np.frombuffer(data, np.uint8), self.command_bytes, *self.command_at, gate.last,
             gate.last_stamp, node.odom_origin, node.heading, predictor.pose, predictor.stamp,
             twist if twist is not None else (0.0, 0.0), twist is not None,
-            -1 if last is None else last, ctrl.theta_d_prev, node.slot.radius,
-            node.slot.angle, self.limits, self.gains, ctrl.tau, ctrl.rate_limit)
+            -1 if last is None else last, ctrl.theta_d_prev, float(node.slot.radius),
+            float(node.slot.angle), self.limits, self.gains, float(ctrl.tau),
+            float(ctrl.rate_limit))
         if outcome != Outcome.DONE:
             return False
         gate.last, gate.last_stamp = (x, y, yaw), stamp
         node.inputs.unplaced = False
         node.heading = heading
-        strategy.last_command_stamp = stamp         # type: ignore[union-attr]
+        strategy.last_command_stamp = stamp
         ctrl.theta_d_prev = theta_d
         node.cmd_pub.publish(self.command_bytes.tobytes())
         return True

@@ -19,7 +19,7 @@ from tf2_msgs.msg import TFMessage
 
 from formation_control.core.control.kinematics import DiffDriveState
 from formation_control.core.hot_path.compiled import load_in_background
-from formation_control.core.hot_path.robot_path import step_and_encode
+from formation_control.core.hot_path.robot_path import step_and_encode_warm_up
 from formation_control.core.inputs.stamps import yaw_quaternion
 from formation_control.nodes.plumbing.cdr_writers import (JointStateWriter, OdometryWriter,
                                                           TransformWriter)
@@ -83,21 +83,21 @@ class SimOutputs:
         self.joint_bytes = template(self.joint_writer.encode(0, (0.0, 0.0), (0.0, 0.0)))
         self.wheel_cmd_bytes = template(self.wheel_cmd_writer.encode(0, (), (0.0, 0.0)))
         self.step_and_encode: Optional[Callable[..., Any]] = None
-        warm_up = (self._state(), 0.0, 0.0, 0.0, False, (1.0, 1.0, 1.0), 0,
-                   self.odom_bytes.copy(), self.odom_writer.marks, self.tf_bytes.copy(),
-                   self.tf_writer.marks, self.joint_bytes.copy(), self.joint_writer.marks,
-                   self.wheel_cmd_bytes.copy(), self.wheel_cmd_writer.marks)
-        load_in_background(step_and_encode, warm_up, partial(setattr, self, 'step_and_encode'),
-                           self._failed)
+        load_in_background(*step_and_encode_warm_up(
+            (self.odom_bytes, self.tf_bytes, self.joint_bytes, self.wheel_cmd_bytes),
+            (self.odom_writer.marks, self.tf_writer.marks, self.joint_writer.marks,
+             self.wheel_cmd_writer.marks)), partial(setattr, self, 'step_and_encode'),
+            self._failed)
 
     def _failed(self, why: str) -> None:
         self.node.get_logger().warning(f'{self.name}: the compiled step did not load ({why}):'
                                        ' every step takes the Python path')
 
     def _state(self) -> Tuple[float, ...]:
-        s = self.state
-        return (s.x, s.y, s.theta, s.v, s.omega, s.wheels_cmd[0], s.wheels_cmd[1],
-                s.wheels_applied[0], s.wheels_applied[1], s.wheel_angle[0], s.wheel_angle[1])
+        s = self.state       # floats, as the compiled step was compiled for
+        return (float(s.x), float(s.y), float(s.theta), float(s.v), float(s.omega),
+                float(s.wheels_cmd[0]), float(s.wheels_cmd[1]), float(s.wheels_applied[0]),
+                float(s.wheels_applied[1]), float(s.wheel_angle[0]), float(s.wheel_angle[1]))
 
     def encode_state(self, ns: int, command: Optional[Tuple[float, float]] = None,
                      dt: float = 0.0, wheels: Tuple[float, float, float] = (1.0, 1.0, 1.0)

@@ -23,7 +23,7 @@ import numpy as np
 
 from formation_control.core.time_mode import time_mode
 from formation_control.core.hot_path.compiled import load_in_background, Outcome
-from formation_control.core.hot_path.robot_path import stamped_command
+from formation_control.core.hot_path.robot_path import stamped_command_warm_up
 from formation_control.core.inputs.received import StateEcho
 from formation_control.core.control.kinematics import DiffDriveState
 from formation_control.core.options.robot_sim_options import RobotSimOptions
@@ -118,10 +118,11 @@ class RobotSim(Node):
         self.dropped = self.commands.dropped           # commands not applied, by reason
         self.serialized = self.options.now.serialized_publish
         r = self.robot
-        self.wheels = (r.wheel_radius, r.wheel_base, r.max_wheel_speed)
-        self.command_limits = (r.wheel_limit_linear_speed, r.wheel_limit_angular_speed)
+        self.wheels = (float(r.wheel_radius), float(r.wheel_base), float(r.max_wheel_speed))
+        self.command_limits = (float(r.wheel_limit_linear_speed),
+                               float(r.wheel_limit_angular_speed))
         self.read_command: Optional[Callable[..., Any]] = None   # loaded in the background
-        load_in_background(stamped_command, (np.frombuffer(b'', np.uint8), *self.command_limits),
+        load_in_background(*stamped_command_warm_up(self.command_limits),
                            partial(setattr, self, 'read_command'), self.outputs._failed)
         if self.stamped:    # raw: read from the CDR bytes (nodes.plumbing.cdr_readers)
             self.create_subscription(TwistStamped, 'cmd_vel', self._on_cmd_stamped,
