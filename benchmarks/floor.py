@@ -534,6 +534,9 @@ def _median(values: List[float]) -> float:
 
 
 def main(argv: Optional[List[str]] = None) -> int:
+    # the project's runs measured with their compiled hot paths from the start: a process
+    # otherwise loads them after 30 000 messages on the Python path (a first second or two)
+    os.environ.setdefault('FORMATION_CONTROL_COMPILE_AFTER', '0')
     parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
     parser.add_argument('--seconds', type=float, default=20.0, help='simulated time [s]')
     parser.add_argument('--followers', type=int, default=5)

@@ -149,6 +149,9 @@ PUBLISH = {'objects': ('-p', 'serialized_publish:=false'), 'bytes': ()}
 
 
 def main() -> None:
+    # the project's runs measured with their compiled hot paths from the start: a process
+    # otherwise loads them after 30 000 messages on the Python path (a first second or two)
+    os.environ.setdefault('FORMATION_CONTROL_COMPILE_AFTER', '0')
     parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
     parser.add_argument('--lockstep-seconds', type=float, default=10.0)
     parser.add_argument('--realtime-seconds', type=float, default=20.0)

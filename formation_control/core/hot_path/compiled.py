@@ -8,14 +8,21 @@ plain case only; for anything else (a refused field, a pose that jumped, a strea
 plainly the next message, another encoding) it changes nothing and says why, and the node
 runs its Python path on the same message, which refuses, counts and logs as it always did.
 
-A node loads its compiled paths in the background (:func:`load_in_background`): importing
-numba and loading a compiled function from its cache takes about 0.6 s, compiling one with a
-cold cache 3 to 7 s, and a node must start as fast as without them. Until a path is loaded
-its messages take the Python path, which gives the same bits (``test/ros/test_hot_path.py``).
+A process loads its nodes' compiled paths in the background (:func:`load_in_background`),
+once they pay: importing numba and loading the paths from its cache takes about 0.5 s of CPU
+(compiling them with a cold cache 10 s; ``scripts/setup.sh`` fills the cache), and a compiled
+path saves about 15 us of a message. So the loader starts once the process's messages have
+taken the Python path :data:`COMPILE_AFTER` times (about what the load costs, as a ski rental:
+at most twice the best cost whatever the run's length), or at once with
+``FORMATION_CONTROL_COMPILE_AFTER=0``. Until a path is loaded its messages take the Python path,
+which gives the same bits (``test/ros/test_hot_path.py``). A node starts as fast as without
+compiled paths.
 """
 from __future__ import annotations
 
+import os
 import queue
+import sys
 import threading
 from enum import IntEnum
 from typing import Any, Callable, Dict, List, Optional, Sequence, Tuple
@@ -59,21 +66,44 @@ def compiled(function: Callable[..., Any]) -> Callable[..., Any]:
 _Request = Tuple[Callable[..., Any], Sequence[Any], Callable[[Any], None], Callable[[str], None]]
 _WAITING: 'queue.Queue[_Request]' = queue.Queue()
 _LOADER: List[threading.Thread] = []
-#: set by :func:`start_loading` (the process's nodes are built); the loader starts then, or
-#: after :data:`START_DELAY` at the latest
+#: set by :func:`start_loading`: the loader starts then
 _START = threading.Event()
-#: [s] the loader waits at most this long for :func:`start_loading`
-START_DELAY = 2.0
+#: messages on the Python path after which a process loads its compiled paths (default)
+COMPILE_AFTER = 30_000
+_TAKEN = [0]
+
+
+def compile_after() -> int:
+    """:data:`COMPILE_AFTER`, or the environment's ``FORMATION_CONTROL_COMPILE_AFTER`` (an
+    integer >= 0; anything else is refused with one line, and the default holds)."""
+    text = os.environ.get('FORMATION_CONTROL_COMPILE_AFTER', '')
+    if not text:
+        return COMPILE_AFTER
+    if text.isdigit() and len(text) <= 12:
+        return int(text)
+    print(f'FORMATION_CONTROL_COMPILE_AFTER={text[:40]!r}: not an integer >= 0; '
+          f'{COMPILE_AFTER} holds', file=sys.stderr)
+    return COMPILE_AFTER
+
+
+_AFTER = [compile_after()]
 
 
 def start_loading() -> None:
-    """The process's nodes are built: load their compiled paths now (numba's import and the
-    cache take the GIL for about 0.6 s, which would slow the nodes' construction)."""
+    """Load the compiled paths now (the loader thread starts on the first request)."""
     _START.set()
 
 
+def python_path_taken() -> None:
+    """A message took the Python path because its compiled path is not loaded: after
+    :func:`compile_after` of them the process loads its paths."""
+    _TAKEN[0] += 1
+    if _TAKEN[0] >= _AFTER[0]:
+        _START.set()
+
+
 def _load_forever() -> None:
-    _START.wait(START_DELAY)
+    _START.wait()
     while True:
         function, warm_up, ready, failed = _WAITING.get()
         try:
@@ -91,7 +121,7 @@ def load_in_background(function: Callable[..., Any], warm_up: Sequence[Any],
                        ready: Callable[[Any], None], failed: Callable[[str], None]) -> None:
     """Compile ``function`` (or load it from numba's cache) and call it once with ``warm_up``
     in the process's loader thread (a daemon: it never holds up an exit; it starts with
-    :func:`start_loading`), then
+    :func:`start_loading` or :func:`python_path_taken`), then
     ``ready(compiled function)``; ``failed(one line)`` when numba cannot. The warm-up
     arguments must have the types of the real calls (a message is a read-only array), or the
     first real call compiles again."""

@@ -40,7 +40,8 @@ from rclpy.node import Node
 from formation_control.presentation.checker_line import rate_part
 from formation_control.core.time_mode import time_mode
 from formation_control.core.hot_path.checker_path import odometry_state_warm_up
-from formation_control.core.hot_path.compiled import load_in_background, Outcome
+from formation_control.core.hot_path.compiled import (load_in_background, Outcome,
+                                                      python_path_taken)
 from formation_control.core.inputs.received import pose_problem
 from formation_control.core.config.json_ready import write_json
 from formation_control.core.options.checker_options import CheckerOptions
@@ -163,6 +164,8 @@ class Checker(Node):
         # compiled: read and checked in one call; anything else (another encoding, a field
         # refused) is judged by the Python reader and checks
         read = self.read_state
+        if read is None:
+            python_path_taken()
         outcome, stamp, x, y, yaw = (read(np.frombuffer(data, np.uint8)) if read is not None
                                      else (Outcome.NOT_READ, 0, 0.0, 0.0, 0.0))
         if outcome != Outcome.DONE:

@@ -9,7 +9,8 @@ from typing import Any, Callable, Optional, Tuple
 
 import numpy as np
 
-from formation_control.core.hot_path.compiled import load_in_background, Outcome
+from formation_control.core.hot_path.compiled import (load_in_background, Outcome,
+                                                      python_path_taken)
 from formation_control.core.hot_path.follower_path import (checked_pose_warm_up,
                                                            realtime_odometry_warm_up)
 from formation_control.core.inputs.frames import IDENTITY
@@ -63,7 +64,10 @@ class CompiledInputs:
         episode is open: (stamp [ns], the checked pose), or None: take the Python path."""
         node = self.node
         gate = node.inputs.gates[key]
-        if self.pose is None or node.log.episodes.active or gate.last is None:
+        if self.pose is None:
+            python_path_taken()
+            return None
+        if node.log.episodes.active or gate.last is None:
             return None
         outcome, stamp, x, y, yaw = self.pose(
             np.frombuffer(data, np.uint8), odometry, node.odom_origin if odometry else IDENTITY,

@@ -22,7 +22,8 @@ from rosgraph_msgs.msg import Clock
 import numpy as np
 
 from formation_control.core.time_mode import time_mode
-from formation_control.core.hot_path.compiled import load_in_background, Outcome
+from formation_control.core.hot_path.compiled import (load_in_background, Outcome,
+                                                      python_path_taken)
 from formation_control.core.hot_path.robot_path import stamped_command_warm_up
 from formation_control.core.inputs.received import StateEcho
 from formation_control.core.control.kinematics import DiffDriveState
@@ -167,7 +168,9 @@ class RobotSim(Node):
     # --- input -----------------------------------------------------------------------------
     def _on_cmd_stamped(self, data: bytes) -> None:
         read = self.read_command
-        if read is not None:
+        if read is None:
+            python_path_taken()
+        else:
             outcome, stamp, v, omega = read(np.frombuffer(data, np.uint8), *self.command_limits)
             if outcome == Outcome.DONE and not self.warn.episodes.active:
                 # compiled: read and checked (no episode open, so no line is due)
