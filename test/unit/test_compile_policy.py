@@ -5,11 +5,13 @@ import pytest
 from formation_control.core.hot_path import compiled as hot
 
 
-@pytest.mark.parametrize('text, expected', [('', hot.COMPILE_AFTER), ('0', 0), ('250', 250),
-                                            ('-1', hot.COMPILE_AFTER), ('1e3', hot.COMPILE_AFTER),
-                                            ('9' * 40, hot.COMPILE_AFTER)])
-def test_compile_after_reads_the_environment_or_refuses_in_one_line(monkeypatch, capsys, text,
-                                                                     expected):
+CASES = [('', hot.COMPILE_AFTER), ('0', 0), ('250', 250), ('-1', hot.COMPILE_AFTER),
+         ('1e3', hot.COMPILE_AFTER), ('9' * 40, hot.COMPILE_AFTER)]
+
+
+@pytest.mark.parametrize('text, expected', CASES)
+def test_compile_after_reads_the_environment_or_refuses_in_one_line(
+        monkeypatch, capsys, text, expected):
     monkeypatch.setenv('FORMATION_CONTROL_COMPILE_AFTER', text)
     assert hot.compile_after() == expected
     err = capsys.readouterr().err
