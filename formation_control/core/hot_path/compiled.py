@@ -13,7 +13,7 @@ once they pay: importing numba and loading the paths from its cache takes about 
 (compiling them with a cold cache 10 s; ``scripts/setup.sh`` fills the cache), and a compiled
 path saves about 15 us of a message. So the loader starts once the process's messages have
 taken the Python path :data:`COMPILE_AFTER` times (about what the load costs, as a ski rental:
-at most twice the best cost whatever the run's length), or at once with
+at most twice the best cost whatever the run's length), or before the nodes spin with
 ``FORMATION_CONTROL_COMPILE_AFTER=0``. Until a path is loaded its messages take the Python path,
 which gives the same bits (``test/ros/test_hot_path.py``). A node starts as fast as without
 compiled paths.

@@ -22,7 +22,7 @@ from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 from rclpy.task import Future
 
-from formation_control.core.hot_path.compiled import compile_after, start_loading
+from formation_control.core.hot_path.compiled import compile_after, wait_loaded
 from formation_control.core.config.parser import SCHEMA
 from formation_control.core.config.errors import ParameterError
 from formation_control.nodes.plumbing.arguments import ArgumentError, checked_ros_args
@@ -235,7 +235,8 @@ def run_nodes(build: Callable[[], List[Any]], args: Optional[List[str]] = None,
         # process: out of the collector's sight, a collection no longer walks it
         gc.freeze()
         if compile_after() == 0:
-            start_loading()         # the compiled hot paths, in the background from now on
+            # FORMATION_CONTROL_COMPILE_AFTER=0: the compiled hot paths loaded before spinning
+            wait_loaded(120.0)
         executor = (executor_factory(nodes) if executor_factory is not None
                     else node_executor(nodes[0]))
         picked = apart(nodes) if apart is not None else []
