@@ -10,7 +10,8 @@ import pytest
 from nav_msgs.msg import Path
 from rclpy.serialization import deserialize_message, serialize_message
 
-from formation_control.core.hot_path.compiled import compiled, Outcome, wait_loaded
+from formation_control.core.hot_path.compiled import compiled, wait_loaded
+from formation_control.core.hot_path.outcome import Outcome
 from formation_control.core.hot_path.robot_path import stamped_command
 from formation_control.nodes.follower.follower_controller import FollowerController
 from formation_control.nodes.plumbing.cdr_writers import (clock_bytes, OdometryWriter,
@@ -188,11 +189,11 @@ def test_robot_sim_steps_and_encodes_as_the_python_path(ctx, config):
 
 def test_a_node_starts_on_the_python_path_and_takes_the_compiled_one_once_loaded(ctx, config):
     """A node does not wait for numba: its first messages take the Python path."""
-    from formation_control.core.hot_path.checker_path import odometry_state
+    from formation_control.core.hot_path.received_pose import received_pose
     from formation_control.core.hot_path.compiled import load_in_background
     blocked = threading.Event()
     # the loader thread held up until the end of the test's first part
-    load_in_background(odometry_state, (np.frombuffer(b'', np.uint8),),
+    load_in_background(received_pose, (np.frombuffer(b'', np.uint8), True),
                        lambda _: blocked.wait(60), print)
     node = FollowerController(context=ctx, namespace='robot1', parameter_overrides=overrides(
         config, time_mode='realtime', robot_name='robot1'))

@@ -195,7 +195,7 @@ def test_the_compiled_kernels_name_every_source_they_inline():
                     and p.name != '_jit.py')
     assert set(jitted) <= set(KERNEL_SOURCES) | set(HOT_PATH_SOURCES), jitted
     # a hot path inlines what it imports from core: each of those modules is in its list
-    for path in (CORE_DIR / 'hot_path').glob('*_path.py'):
+    for path in (CORE_DIR / 'hot_path').glob('*.py'):
         imported = re.findall(r'from formation_control\.core\.([a-z_.]+) import', path.read_text())
         for module in imported:
             assert module.replace('.', '/') + '.py' in HOT_PATH_SOURCES, (path.name, module)

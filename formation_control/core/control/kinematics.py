@@ -97,6 +97,31 @@ def implausible_motion(previous: Tuple[float, float, float], current: Tuple[floa
             or turn > 2.0 * omega_max * dt + slack_angle)
 
 
+@jitable
+def drive_step(x: float, y: float, theta: float, angle_right: float, angle_left: float,
+               v_cmd: float, omega_cmd: float, dt: float, wheel_radius: float,
+               wheel_base: float, max_wheel_speed: float
+               ) -> Tuple[float, float, float, float, float, float, float, float, float, float,
+                          float]:
+    """One step of a differential-drive robot: hold (v_cmd [m/s], omega_cmd [rad/s]) for
+    ``dt`` [s], the wheel speeds it asks for clipped to ``max_wheel_speed`` [rad/s] (1), the
+    wheel angles [rad] turned by the applied speeds, then the exact step (34) from the pose
+    (x, y [m], theta [rad]).
+
+    Returns
+    -------
+    (x, y, theta, v, omega [applied], wheel_right_cmd, wheel_left_cmd, wheel_right,
+     wheel_left [applied, rad/s], angle_right, angle_left [rad])
+    """
+    v, omega, right_cmd, left_cmd, _ = clamp_wheels(v_cmd, omega_cmd, wheel_radius,
+                                                    wheel_base, max_wheel_speed)
+    right = clip_wheel_speed(right_cmd, max_wheel_speed)
+    left = clip_wheel_speed(left_cmd, max_wheel_speed)
+    x, y, theta = unicycle_step(x, y, theta, v, omega, dt)
+    return (x, y, theta, v, omega, right_cmd, left_cmd, right, left, angle_right + right * dt,
+            angle_left + left * dt)
+
+
 @dataclass
 class DiffDriveState:
     """A differential-drive robot moved by (34) under the wheel clamp (1), one step at a time
@@ -119,13 +144,10 @@ class DiffDriveState:
     def step(self, v_cmd: float, omega_cmd: float, dt: float, wheel_radius: float,
              wheel_base: float, max_wheel_speed: float) -> None:
         """Hold the command (v_cmd [m/s], omega_cmd [rad/s]) for ``dt`` [s]: the wheel speeds
-        it asks for, clipped to ``max_wheel_speed`` [rad/s] (1), then the exact step (34)."""
-        self.v, self.omega, right, left, _ = clamp_wheels(v_cmd, omega_cmd, wheel_radius,
-                                                          wheel_base, max_wheel_speed)
-        self.wheels_cmd = (right, left)
-        self.wheels_applied = (clip_wheel_speed(right, max_wheel_speed),
-                               clip_wheel_speed(left, max_wheel_speed))
-        self.wheel_angle[0] += self.wheels_applied[0] * dt
-        self.wheel_angle[1] += self.wheels_applied[1] * dt
-        self.x, self.y, self.theta = unicycle_step(self.x, self.y, self.theta, self.v,
-                                                   self.omega, dt)
+        it asks for, clipped to ``max_wheel_speed`` [rad/s] (1), then the exact step (34)
+        (:func:`drive_step`)."""
+        (self.x, self.y, self.theta, self.v, self.omega, right_cmd, left_cmd, right, left,
+         self.wheel_angle[0], self.wheel_angle[1]) = drive_step(
+            self.x, self.y, self.theta, self.wheel_angle[0], self.wheel_angle[1], v_cmd,
+            omega_cmd, dt, wheel_radius, wheel_base, max_wheel_speed)
+        self.wheels_cmd, self.wheels_applied = (right_cmd, left_cmd), (right, left)

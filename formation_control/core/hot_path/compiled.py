@@ -1,6 +1,7 @@
 """The hot paths compiled by numba, cached on disk: one function per callback, that takes a
-message's CDR bytes (a ``uint8`` array) and the node's state, and returns a :class:`Outcome`
-code with the new state, having written the output's bytes into a template.
+message's CDR bytes (a ``uint8`` array) and the node's state, and returns an ``Outcome`` code
+(:mod:`formation_control.core.hot_path.outcome`) with the new state, having written the
+output's bytes into a template.
 
 Every check and every equation in them is a :func:`formation_control.core._jit.jitable`
 function of ``core`` that the Python path calls too: one source. A compiled path handles the
@@ -24,26 +25,16 @@ import os
 import queue
 import sys
 import threading
-from enum import IntEnum
 from typing import Any, Callable, Dict, List, Optional, Sequence, Tuple
 
 from formation_control.core._jit import drop_stale_cache, register_jitables
 
 #: Every module the hot paths inline (numba's cache is keyed on the defining file alone).
 HOT_PATH_SOURCES = ('hot_path/follower_path.py', 'hot_path/robot_path.py',
-                    'hot_path/checker_path.py', 'wire/cdr.py',
+                    'hot_path/received_pose.py', 'hot_path/outcome.py', 'wire/cdr.py',
                     'control/controller.py', 'control/kinematics.py', 'control/slots.py',
                     'control/leader_predictor.py', 'inputs/stamps.py', 'inputs/received.py',
                     'inputs/frames.py', 'floating.py', '_jit.py')
-
-
-class Outcome(IntEnum):
-    """What a compiled path did with a message."""
-
-    DONE = 0           # handled: the output's bytes are written, the new state returned
-    NOT_READ = 1       # not plain little-endian CDR of the type, or too short
-    REFUSED = 2        # a field the input checks refuse (the Python path says which)
-    NOT_PLAIN = 3      # not plainly the next of its stream (a jump, the same stamp again)
 
 
 _COMPILED: Dict[str, Callable[..., Any]] = {}
@@ -55,8 +46,9 @@ def compiled(function: Callable[..., Any]) -> Callable[..., Any]:
     key = f'{function.__module__}.{function.__qualname__}'
     if key not in _COMPILED:
         from numba import njit
-        for module in ('follower_path', 'robot_path', 'checker_path'):
-            drop_stale_cache(__file__, f'{module}.', HOT_PATH_SOURCES)
+        if not _COMPILED:               # once a process: the sources are the same for all
+            for module in ('follower_path', 'robot_path', 'received_pose'):
+                drop_stale_cache(__file__, f'{module}.', HOT_PATH_SOURCES)
         register_jitables()
         _COMPILED[key] = njit(cache=True, nogil=True)(function)
     return _COMPILED[key]
@@ -135,12 +127,14 @@ def load_in_background(function: Callable[..., Any], warm_up: Sequence[Any],
 def compile_all() -> None:
     """Compile every hot path for the types of the nodes' calls into numba's cache (what
     ``scripts/setup.sh`` does once, so that no node compiles)."""
-    from formation_control.core.hot_path import checker_path, follower_path, robot_path
-    for function, warm_up in (follower_path.checked_pose_warm_up(),
-                              follower_path.realtime_odometry_warm_up(),
-                              robot_path.stamped_command_warm_up(),
-                              robot_path.step_and_encode_warm_up(),
-                              checker_path.odometry_state_warm_up()):
+    from formation_control.core.hot_path.follower_path import (checked_pose_warm_up,
+                                                               realtime_odometry_warm_up)
+    from formation_control.core.hot_path.received_pose import received_pose_warm_up
+    from formation_control.core.hot_path.robot_path import (stamped_command_warm_up,
+                                                            step_and_encode_warm_up)
+    for function, warm_up in (checked_pose_warm_up(), realtime_odometry_warm_up(),
+                              stamped_command_warm_up(), step_and_encode_warm_up(),
+                              received_pose_warm_up()):
         compiled(function)(*warm_up)
 
 

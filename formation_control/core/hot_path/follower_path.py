@@ -6,7 +6,7 @@ and the new state out.
 It is the Python path of ``nodes.follower`` (read, check, frame, stream, heading, the leader
 carried to the stamp, (7), (36), (40), (41), the command) for the plain message: the same
 ``core`` functions in the same order, so the same bits. Anything not plain returns its
-:class:`formation_control.core.hot_path.compiled.Outcome` with nothing changed.
+:class:`formation_control.core.hot_path.outcome.Outcome` with nothing changed.
 """
 from __future__ import annotations
 
@@ -19,14 +19,11 @@ from formation_control.core.control.controller import (measured_interval, tracki
                                                        unwrap_against)
 from formation_control.core.control.leader_predictor import carried_forward
 from formation_control.core.control.slots import slot_goal
+from formation_control.core.hot_path.outcome import DONE, NO_MESSAGE, NOT_PLAIN
+from formation_control.core.hot_path.received_pose import received_pose
 from formation_control.core.inputs.frames import odom_to_world
-from formation_control.core.inputs.received import pose_usable, stamp_usable, stream_motion
-from formation_control.core.inputs.stamps import yaw_of
-from formation_control.core.wire.cdr import (f64_at, header_doubles, odometry_pose_at, put_f64,
-                                             put_stamp)
-
-# the outcome codes, as plain ints inside compiled code (compiled.Outcome)
-DONE, NOT_READ, REFUSED, NOT_PLAIN = 0, 1, 2, 3
+from formation_control.core.inputs.received import stream_motion
+from formation_control.core.wire.cdr import put_f64, put_stamp
 
 
 @jitable
@@ -40,15 +37,9 @@ def checked_pose(data: Any, odometry: bool, origin: Tuple[float, float, float],
     (the own odometry), else a geometry_msgs/PoseStamped taken as given (the leader's);
     ``last``, ``last_stamp``: the stream's last pose [m, m, rad] and stamp [ns]
     (``PoseGate``) for a robot of ``v_max`` [m/s], ``omega_max`` [rad/s]."""
-    stamp, at = odometry_pose_at(data) if odometry else header_doubles(data, 7)
-    if at < 0:
-        return NOT_READ, 0, 0.0, 0.0, 0.0
-    x, y = f64_at(data, at), f64_at(data, at + 8)
-    qx, qy = f64_at(data, at + 24), f64_at(data, at + 32)
-    qz, qw = f64_at(data, at + 40), f64_at(data, at + 48)
-    if not (stamp_usable(stamp) and pose_usable(x, y, qx, qy, qz, qw)):
-        return REFUSED, stamp, 0.0, 0.0, 0.0
-    yaw = yaw_of(qx, qy, qz, qw)
+    outcome, stamp, x, y, yaw = received_pose(data, odometry)
+    if outcome != DONE:
+        return outcome, stamp, x, y, yaw
     if origin[0] != 0.0 or origin[1] != 0.0 or origin[2] != 0.0:      # odom frame -> world
         x, y, yaw = odom_to_world(origin, x, y, yaw)
     dt, jumped = stream_motion(last, last_stamp, (x, y, yaw), stamp, v_max, omega_max)
@@ -120,8 +111,6 @@ def realtime_odometry(data: Any, command: Any, command_stamp_at: int, command_do
     return DONE, stamp, x, y, yaw, new_heading, theta_d, v, omega
 
 
-#: a message as the nodes pass it: a read-only view of its bytes
-NO_MESSAGE = np.frombuffer(b'', np.uint8)
 _ORIGIN = (0.0, 0.0, 0.0)
 
 

@@ -11,14 +11,11 @@ from typing import Any, Callable, Sequence, Tuple
 
 import numpy as np
 
-from formation_control.core.control.kinematics import (clamp_wheels, clip_wheel_speed,
-                                                       unicycle_step)
+from formation_control.core.control.kinematics import drive_step
+from formation_control.core.hot_path.outcome import DONE, NO_MESSAGE, NOT_READ, REFUSED
 from formation_control.core.inputs.received import command_usable, stamp_usable
 from formation_control.core.inputs.stamps import yaw_quaternion
 from formation_control.core.wire.cdr import f64_at, header_doubles, put_f64, put_stamp
-
-# the outcome codes, as plain ints inside compiled code (compiled.Outcome)
-DONE, NOT_READ, REFUSED = 0, 1, 2
 
 #: The robot's state as the compiled step takes and returns it (DiffDriveState's fields).
 STATE_FIELDS = ('x', 'y', 'theta', 'v', 'omega', 'wheel_right_cmd', 'wheel_left_cmd',
@@ -50,21 +47,16 @@ def step_and_encode(state: Tuple[float, float, float, float, float, float, float
                                                              float]:
     """With ``integrate``: hold (v_cmd [m/s], omega_cmd [rad/s]) for ``dt`` [s], the wheel
     speeds clipped (1) (``wheels``: wheel radius [m], wheel base [m], max wheel speed
-    [rad/s]), then the exact step (34), as ``DiffDriveState.step``. Then the state at ``stamp``
-    [ns] into the templates ``odom``, ``tf``, ``joints`` (wheel angles [rad] and applied speeds
-    [rad/s], left then right), ``wheel_cmds`` (commanded speeds): their stamps and doubles at
-    the ``*_at`` offsets. Returns the state (:data:`STATE_FIELDS`)."""
+    [rad/s]), then the exact step (34): ``drive_step``, as ``DiffDriveState.step``. Then the
+    state at ``stamp`` [ns] into the templates ``odom``, ``tf``, ``joints`` (wheel angles
+    [rad] and applied speeds [rad/s], left then right), ``wheel_cmds`` (commanded speeds):
+    their stamps and doubles at the ``*_at`` offsets. Returns the state (:data:`STATE_FIELDS`)."""
     (x, y, theta, v, omega, right_cmd, left_cmd, right, left,
      angle_right, angle_left) = state
     if integrate:
-        radius, base, max_speed = wheels
-        v, omega, right_cmd, left_cmd, _ = clamp_wheels(v_cmd, omega_cmd, radius, base,
-                                                        max_speed)
-        right = clip_wheel_speed(right_cmd, max_speed)
-        left = clip_wheel_speed(left_cmd, max_speed)
-        angle_right += right * dt
-        angle_left += left * dt
-        x, y, theta = unicycle_step(x, y, theta, v, omega, dt)
+        (x, y, theta, v, omega, right_cmd, left_cmd, right, left, angle_right,
+         angle_left) = drive_step(x, y, theta, angle_right, angle_left, v_cmd, omega_cmd, dt,
+                                  wheels[0], wheels[1], wheels[2])
     qz, qw = yaw_quaternion(theta)
     put_stamp(odom, odom_at[0], stamp)
     pose, twist = odom_at[1], odom_at[2]          # pose.pose, twist.twist
@@ -88,10 +80,6 @@ def step_and_encode(state: Tuple[float, float, float, float, float, float, float
     put_f64(wheel_cmds, wheel_cmds_at[1], left_cmd)
     put_f64(wheel_cmds, wheel_cmds_at[1] + 8, right_cmd)
     return (x, y, theta, v, omega, right_cmd, left_cmd, right, left, angle_right, angle_left)
-
-
-#: a message as the nodes pass it: a read-only view of its bytes
-NO_MESSAGE = np.frombuffer(b'', np.uint8)
 
 
 def stamped_command_warm_up(limits: Tuple[float, float] = (1.0, 1.0)

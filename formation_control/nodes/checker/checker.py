@@ -39,9 +39,9 @@ from rclpy.node import Node
 
 from formation_control.presentation.checker_line import rate_part
 from formation_control.core.time_mode import time_mode
-from formation_control.core.hot_path.checker_path import odometry_state_warm_up
-from formation_control.core.hot_path.compiled import (load_in_background, Outcome,
-                                                      python_path_taken)
+from formation_control.core.hot_path.received_pose import received_pose_warm_up
+from formation_control.core.hot_path.compiled import load_in_background, python_path_taken
+from formation_control.core.hot_path.outcome import Outcome
 from formation_control.core.inputs.received import pose_problem
 from formation_control.core.config.json_ready import write_json
 from formation_control.core.options.checker_options import CheckerOptions
@@ -89,10 +89,10 @@ class Checker(Node):
         followers = self.scenario.follower_names
         self.robots: Dict[str, RobotWatch] = {
             name: RobotWatch(name, omega_max) for name in ('leader',) + followers}
-        # the odometry read and checked in one compiled call (core.hot_path.checker_path),
+        # the odometry read and checked in one compiled call (core.hot_path.received_pose),
         # loaded in the background (until then: the Python reader)
         self.read_state: Optional[Callable[..., Any]] = None
-        load_in_background(*odometry_state_warm_up(), partial(setattr, self, 'read_state'),
+        load_in_background(*received_pose_warm_up(), partial(setattr, self, 'read_state'),
                            self.get_logger().warning)
         self.t0 = 0.0                 # the leader's t = 0 [s] (the reference path's stamp)
         # a robot leader (trajectory.type external): watched against its envelope, t = 0 at
@@ -166,8 +166,9 @@ class Checker(Node):
         read = self.read_state
         if read is None:
             python_path_taken()
-        outcome, stamp, x, y, yaw = (read(np.frombuffer(data, np.uint8)) if read is not None
-                                     else (Outcome.NOT_READ, 0, 0.0, 0.0, 0.0))
+            outcome, stamp, x, y, yaw = Outcome.NOT_READ, 0, 0.0, 0.0, 0.0
+        else:
+            outcome, stamp, x, y, yaw = read(np.frombuffer(data, np.uint8), True)
         if outcome != Outcome.DONE:
             try:
                 stamp, x, y, qx, qy, qz, qw = odometry_pose(data)

@@ -9,8 +9,8 @@ from typing import Any, Callable, Optional, Tuple
 
 import numpy as np
 
-from formation_control.core.hot_path.compiled import (load_in_background, Outcome,
-                                                      python_path_taken)
+from formation_control.core.hot_path.compiled import load_in_background, python_path_taken
+from formation_control.core.hot_path.outcome import Outcome
 from formation_control.core.hot_path.follower_path import (checked_pose_warm_up,
                                                            realtime_odometry_warm_up)
 from formation_control.core.inputs.frames import IDENTITY

@@ -124,20 +124,31 @@ class SimOutputs:
         published, as :meth:`publish` publishes it."""
         self.encode_state(ns, command, dt, wheels)
         self.odom_pub.publish(self.odom_bytes.tobytes())
-        if ns == self.last_stamp:
+        due = self._due(ns)
+        if due is None:
             return
-        self.last_stamp = ns
-        if self.published % self.tf_every == 0:
+        tf_due, path_due, wheels_due = due
+        if tf_due:
             self.tf_pub.publish(self.tf_bytes.tobytes())
         s = self.state
         self.path.add_at(ns, s.x, s.y, s.theta)
-        if self.published % PATH_PERIOD == 0:
+        if path_due:
             self.path_pub.publish(self.path.cdr())
+        if wheels_due:
+            self.joint_pub.publish(self.joint_bytes.tobytes())
+            self.wheel_cmd_pub.publish(self.wheel_cmd_bytes.tobytes())
+
+    def _due(self, ns: int) -> Optional[Tuple[bool, bool, bool]]:
+        """What is due beside the odometry at ``ns`` [ns]: (TF, path, wheel topics), thinned
+        by the count of distinct stamps so far; None for the same stamp again (a repeated
+        lockstep tick: the odometry only)."""
+        if ns == self.last_stamp:
+            return None
+        self.last_stamp = ns
+        count = self.published
         self.published += 1
-        if (self.published - 1) % self.joint_states_every:
-            return
-        self.joint_pub.publish(self.joint_bytes.tobytes())
-        self.wheel_cmd_pub.publish(self.wheel_cmd_bytes.tobytes())
+        return (count % self.tf_every == 0, count % PATH_PERIOD == 0,
+                count % self.joint_states_every == 0)
 
     def publish(self, stamp: Any) -> int:
         """The state at ``stamp`` (a builtin_interfaces/Time); returns the stamp [ns]. The
@@ -148,16 +159,16 @@ class SimOutputs:
         s = self.state
         qz, qw = yaw_quaternion(s.theta)
         self.odom_pub.publish(self._odometry(stamp, ns, qz, qw))
-        if ns == self.last_stamp:
+        due = self._due(ns)
+        if due is None:
             return ns
-        self.last_stamp = ns
-        if self.published % self.tf_every == 0:
+        tf_due, path_due, wheels_due = due
+        if tf_due:
             self.tf_pub.publish(self._transform(stamp, ns, qz, qw))
         self.path.add(stamp, s.x, s.y, s.theta)
-        if self.published % PATH_PERIOD == 0:
+        if path_due:
             self.path_pub.publish(self.path.msg)
-        self.published += 1
-        if (self.published - 1) % self.joint_states_every:
+        if not wheels_due:
             return ns
         angle, applied, asked = s.wheel_angle, s.wheels_applied, s.wheels_cmd
         self.joint_pub.publish(self._wheels(self.joint_msg, self.joint_writer, stamp, ns,

@@ -22,8 +22,8 @@ from rosgraph_msgs.msg import Clock
 import numpy as np
 
 from formation_control.core.time_mode import time_mode
-from formation_control.core.hot_path.compiled import (load_in_background, Outcome,
-                                                      python_path_taken)
+from formation_control.core.hot_path.compiled import load_in_background, python_path_taken
+from formation_control.core.hot_path.outcome import Outcome
 from formation_control.core.hot_path.robot_path import stamped_command_warm_up
 from formation_control.core.inputs.received import StateEcho
 from formation_control.core.control.kinematics import DiffDriveState
