@@ -28,8 +28,10 @@ if [ "$UNIT" = 0 ]; then
 fi
 # the unit tier needs no ROS graph: its tests run on two workers side by side (pytest-xdist);
 # of the ros and system tiers, the tests marked untimed (lockstep runs, refusals, CLIs: their
-# results do not depend on timing) too, each worker on DDS domains of its own, and then the
-# others one at a time (realtime rates, deadlines and timeouts must have the cores)
+# results do not depend on timing) on three, each worker on DDS domains of its own (a run waits
+# on discovery and start-up about 8 s of its 10-20: a third worker fills the idle core, 148
+# against 178 s on 2 cores), and then the others one at a time (realtime rates, deadlines and
+# timeouts must have the cores)
 status=0
 selected=0
 tier() {   # tier ARGS...: one pytest run; 5 (nothing selected, e.g. -m ros here) is no failure
@@ -50,8 +52,8 @@ if [ -n "$mypy_pid" ]; then
     [ "$mypy_code" = 0 ] || status=$mypy_code
 fi
 if [ "$UNIT" = 0 ]; then
-    echo "== pytest test/ros test/system: untimed (2 workers)"
-    tier -n 2 --dist loadgroup --batch untimed --durations=8 test/ros test/system "$@"
+    echo "== pytest test/ros test/system: untimed (3 workers)"
+    tier -n 3 --dist loadgroup --batch untimed --durations=8 test/ros test/system "$@"
     echo "== pytest test/ros test/system: timed (one at a time)"
     tier --batch timed --durations=8 test/ros test/system "$@"
 fi

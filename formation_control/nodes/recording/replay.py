@@ -7,6 +7,11 @@ message's log time (the recorded /clock is then not replayed), so nodes with
 ``use_sim_time:=true`` follow the bag's time. ``topics_regex`` selects topics. It waits
 ``start_delay`` wall seconds for subscribers to connect (with ``wait_for_subscribers:=true``
 until every replayed topic has one), then exits 0 after the last message.
+
+A timer callback publishes at most one message per replayed topic (what a subscriber takes in
+one turn of its executor): a replay that falls behind its schedule on a busy machine catches up
+at that pace instead of in one burst that overflows its subscribers' queues, and its last line
+says the rate it reached.
 """
 from __future__ import annotations
 
@@ -129,8 +134,10 @@ class Replay(Node):
             self.wall_start = now
         first = self.messages[0].log_time
         elapsed_ns = (now - self.wall_start) * self.rate * 1e9
-        while self.index < len(self.messages) and \
+        budget = len(self.publishers_)        # at most one a topic on average (the module)
+        while budget > 0 and self.index < len(self.messages) and \
                 self.messages[self.index].log_time - first <= elapsed_ns:
+            budget -= 1
             m = self.messages[self.index]
             if self.clock_pub is not None:
                 self.clock_pub.publish(Clock(clock=time_msg(m.log_time)))
@@ -140,8 +147,11 @@ class Replay(Node):
         if self.index >= len(self.messages):
             self.done = True
             self.finished_at = time.monotonic()
+            wall = time.monotonic() - self.wall_start
+            span = (self.messages[-1].log_time - first) / 1e9
+            reached = f' ({span / wall:.2f}x of the bag\'s time)' if wall > 0 else ''
             self.get_logger().info(f'replay complete: {self.published} messages in '
-                                   f'{time.monotonic() - self.wall_start:.2f} s')
+                                   f'{wall:.2f} s{reached}')
 
 
 def finished(node: Replay, linger: float = 0.5) -> bool:
