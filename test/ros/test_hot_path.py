@@ -51,7 +51,7 @@ def _follower(ctx, config, compiled_path, mode='realtime'):
         node.compiled.pose = _never
     if mode == 'realtime':
         # a busy machine must not make the leader look silent between two calls of a test
-        node.strategy.predictor.timeout = 60.0
+        node.schedule.predictor.timeout = 60.0
     node.cmd_pub = node.output.publisher = Sent()
     return node
 
@@ -138,7 +138,7 @@ def test_the_follower_takes_the_compiled_path_for_plain_odometry(ctx, config):
 
 def test_a_silent_leader_takes_the_python_path(ctx, config):
     node = _follower(ctx, config, True)
-    node.strategy.predictor.timeout = 0.05             # then a sleep of 0.1 s: always silent
+    node.schedule.predictor.timeout = 0.05             # then a sleep of 0.1 s: always silent
     leader = PoseStampedWriter('world')
     odometry = OdometryWriter('robot1/odom', 'robot1/base_link')
     stream = _odometry_stream(odometry, 1.0, -1.0)

@@ -51,7 +51,7 @@ def test_robot_sim_refuses_nan_and_absurd_commands(ctx, config):
             spin_for(executor, 0.3)
             assert math.isfinite(sim.x) and math.isfinite(sim.theta)
             assert (sim.x, sim.y, sim.theta) == pytest.approx(start, abs=1e-12)
-            assert sim.command == (0.0, 0.0)
+            assert sim.schedule.command == (0.0, 0.0)
         assert all(math.isfinite(o.pose.pose.position.x) for o in odoms)
         # a valid command afterwards moves the robot again
         pub.publish(_cmd(0.2, 0.0, odoms))

@@ -178,14 +178,14 @@ def test_lockstep_accepts_a_command_only_for_the_current_step(ctx, config):
             cmd.publish(msg)
             spin_for(executor, 0.005)
         spin_for(executor, 0.3)
-        assert sim.pending == {} and sim.step == 0
+        assert sim.schedule.pending == {} and sim.schedule.step == 0
         assert sim.dropped['foreign'] >= 90
         # a leap of the clock is not the lockstep clock's tick
         leap = Clock()
         leap.clock.sec = 1000
         clock.publish(leap)
         spin_for(executor, 0.2)
-        assert sim.step == 0 and (sim.x, sim.y, sim.theta) == start
+        assert sim.schedule.step == 0 and (sim.x, sim.y, sim.theta) == start
     finally:
         destroy(executor, (sim, probe))
 

@@ -84,30 +84,30 @@ class CompiledInputs:
         is not stale, a stream and a heading under way, no episode open so no line is due);
         True when it was handled (the command published), False: take the Python path."""
         node = self.node
-        strategy, gate = node.strategy, node.inputs.gates['own']
+        schedule, law, gate = node.schedule, node.law, node.inputs.gates['own']
         if (node.log.episodes.active or gate.last is None
-                or node.heading is None or not node.frames.named):
+                or law.heading is None or not node.frames.named):
             return False
-        predictor = strategy.predictor   # realtime: a RealtimeMode
+        predictor = schedule.predictor   # realtime: a RealtimeSchedule
         if predictor.pose is None or predictor.stale(time.monotonic_ns()):
             return False
         twist = predictor.twist
-        last = strategy.last_command_stamp
-        ctrl = node.controller
+        last = schedule.last_command_stamp
+        ctrl = law.controller
         assert self.odometry is not None
         (outcome, stamp, x, y, yaw, heading, theta_d, _, _) = self.odometry(
             np.frombuffer(data, np.uint8), self.command_bytes, *self.command_at, gate.last,
-            gate.last_stamp, node.odom_origin, node.heading, predictor.pose, predictor.stamp,
+            gate.last_stamp, node.odom_origin, law.heading, predictor.pose, predictor.stamp,
             twist if twist is not None else (0.0, 0.0), twist is not None,
-            -1 if last is None else last, ctrl.theta_d_prev, float(node.slot.radius),
-            float(node.slot.angle), self.limits, self.gains, float(ctrl.tau),
+            -1 if last is None else last, ctrl.theta_d_prev, float(law.slot.radius),
+            float(law.slot.angle), self.limits, self.gains, float(ctrl.tau),
             float(ctrl.rate_limit))
         if outcome != Outcome.DONE:
             return False
         gate.last, gate.last_stamp = (x, y, yaw), stamp
         node.inputs.unplaced = False
-        node.heading = heading
-        strategy.last_command_stamp = stamp
+        law.heading = heading
+        schedule.last_command_stamp = stamp
         ctrl.theta_d_prev = theta_d
         node.cmd_pub.publish(self.command_bytes.tobytes())
         return True

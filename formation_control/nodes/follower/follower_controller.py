@@ -3,8 +3,10 @@
 Subscribes to /formation/leader_pose and its own ``odom``; publishes ``cmd_vel``. The slot comes
 from the formation (by follower name) and can be changed at run time with the parameters
 ``slot_radius`` + ``slot_angle`` or ``slot_offset`` [x, y] (validated; a refused value leaves the
-old slot in force). The time mode is a strategy chosen once (nodes.follower.strategies):
-realtime, one command per odom message, with the newest leader pose; a leader
+old slot in force). The time mode gives the schedule, chosen once (nodes.follower.strategies),
+which returns the commands the node publishes; the command itself is the follower's law
+(core.control.follower_law). realtime: one command per odom message, with the newest leader
+pose; a leader
 silent for longer than ``leader_timeout`` makes the follower command zero, and the estimator (7)
 restarts when it returns. lockstep: the command for t_k is computed once both the leader pose
 and the odom stamped t_k are here, steps strictly in order. Every received pose goes through
@@ -18,7 +20,7 @@ newest ones, each taken as having moved as fast as it can since.
 from __future__ import annotations
 
 from functools import partial
-from typing import Any, List, Optional, Tuple, Union
+from typing import Any, List, Optional, Union
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
@@ -26,17 +28,17 @@ from rclpy.parameter import Parameter
 
 from formation_control.core.pose import Pose
 from formation_control.core.time_mode import time_mode
-from formation_control.core.control.controller import (theta_d_rate_bound, TrackingController,
-                                                       unwrap_against)
+from formation_control.core.control.controller import theta_d_rate_bound, TrackingController
+from formation_control.core.control.follower_law import FollowerLaw
 from formation_control.core.config.errors import ParameterError
-from formation_control.core.control.slots import changed_slot, SLOT_OPTIONS, slot_goal
+from formation_control.core.config.scenario import Slot
+from formation_control.core.control.slots import changed_slot, SLOT_OPTIONS
 from formation_control.core.inputs.frames import check_origin
 from formation_control.core.inputs.tf_buffer import robot_frame
 from formation_control.core.control.leader_predictor import LeaderPredictor
 from formation_control.core.control.neighbours import NeighbourPoses
 from formation_control.core.options.follower_options import FollowerOptions
 from formation_control.core.config.scenario import lookahead_speed
-from formation_control.core.control.safety import compiled_safety_filter
 from formation_control.core.inputs.stamps import NS_PER_S
 from formation_control.nodes.plumbing.cdr_readers import (child_frame_id, frame_id, NotAMessage,
                                                           odometry_pose, pose_stamped)
@@ -44,7 +46,8 @@ from formation_control.nodes.plumbing.command_output import CommandOutput
 from formation_control.nodes.follower.static_frames import FollowerFrames
 from formation_control.nodes.follower.compiled_inputs import CompiledInputs
 from formation_control.nodes.follower.pose_checks import neighbour_key, PoseInputs
-from formation_control.nodes.follower.strategies import LockstepMode, RealtimeMode
+from formation_control.nodes.follower.strategies import (Commands, LockstepSchedule,
+                                                         RealtimeSchedule)
 from formation_control.nodes.transforms.tf_listener import TfListener
 from formation_control.core.topics import LEADER_POSE_TOPIC
 from formation_control.nodes.plumbing.logs import OnceLogger
@@ -69,11 +72,7 @@ class FollowerController(Node):
         super().__init__('follower_controller', **kwargs)
         self._read_options()
         robot, ctrl = self.scenario.robot, self.scenario.controller
-        self.controller = self._tracking_controller()
         self.log = OnceLogger(self.get_logger().warning)
-        #: how often the estimator (7) restarted (a leader back from silence, a pose jump)
-        self.estimator_restarts = 0
-        self.heading: Optional[float] = None          # continuous heading from odom yaws
         # one pose stream per input, whoever else publishes on the topic
         self.inputs = PoseInputs(self.name, robot.v_max, robot.omega_max, self.log, self.info)
         self.refused = self.inputs.refused             # messages not used, per input
@@ -85,14 +84,20 @@ class FollowerController(Node):
         self.inputs.add('own', 'own', 'odometry', partial(self.count_publishers, odom_topic))
         others = [other for other in self.scenario.follower_names if other != self.name]
         self._collision_avoidance(others)
+        #: the command of this follower from its inputs (its heading, the estimator (7))
+        self.law = FollowerLaw(self._tracking_controller(), self._start_slot, robot,
+                               self.barrier, self.neighbours)
+        self.controller = self.law.controller
         leader_timeout = self.options.now.leader_timeout
-        # the time mode, chosen here once: what a leader pose and an odometry message do
-        self.strategy: Union[LockstepMode, RealtimeMode] = (
-            LockstepMode(self, int(round(ctrl.sample_time * NS_PER_S)))
+        # the time mode's schedule, chosen here once: which inputs make a command, and when
+        self.schedule: Union[LockstepSchedule, RealtimeSchedule] = (
+            LockstepSchedule(self.law, self.name, int(round(ctrl.sample_time * NS_PER_S)),
+                             self.info)
             if self.mode.stepped else
-            RealtimeMode(self, LeaderPredictor(robot.v_max, robot.omega_max, ctrl.sample_time,
-                                               leader_timeout),
-                         ctrl.sample_time, leader_timeout))
+            RealtimeSchedule(self.law, self.name,
+                             LeaderPredictor(robot.v_max, robot.omega_max, ctrl.sample_time,
+                                             leader_timeout),
+                             ctrl.sample_time, leader_timeout, self.log, self.info))
         # compiled (or loaded from numba's cache) before any subscription
         self.compiled = CompiledInputs(self)
         self._connect(others)
@@ -121,9 +126,10 @@ class FollowerController(Node):
             raise StartupError(f'robot_name = {self.name!r}: not in formation.followers '
                                f'{list(followers)} (run in namespace /<follower>)')
         assert self.scenario.formation is not None          # it has followers
-        self.slot = self.scenario.formation.slots[followers.index(self.name)]
-        self._slot_changed(list(SLOT_OPTIONS))            # a slot given at start-up
-        slot = self.slot
+        slot = self.scenario.formation.slots[followers.index(self.name)]
+        # a slot given at start-up
+        slot = changed_slot(slot, self._slot_options(list(SLOT_OPTIONS))) or slot
+        self._start_slot = slot
         # the slot in force, as `ros2 param get` shows it
         self.set_parameters([Parameter('slot_radius', value=slot.radius),
                              Parameter('slot_angle', value=slot.angle)])
@@ -138,18 +144,13 @@ class FollowerController(Node):
                                   rate_limit=theta_d_rate_bound(limited, ctrl.omega_margin))
 
     def _collision_avoidance(self, others: List[str]) -> None:
-        """With ``safety.enabled``: the neighbours' poses and the compiled barrier filter."""
+        """With ``safety.enabled``: the neighbours' poses (the law compiles the filter)."""
         robot, ctrl = self.scenario.robot, self.scenario.controller
         self.barrier = self.scenario.barrier
         self.neighbours = NeighbourPoses(
             others, lookahead_speed(robot.v_max, robot.omega_max, self.barrier.lookahead),
             max(self.options.now.leader_timeout, 10.0 * ctrl.sample_time)
         ) if self.barrier.enabled else None
-        if self.neighbours is not None:
-            # compiled (or loaded from numba's cache) before the node subscribes to anything:
-            # a lockstep clock must not tick while a follower still compiles
-            self.safety_filter = compiled_safety_filter()
-            self.filtered(0.0, 0.0, (0.0, 0.0, 0.0), *self.neighbours.newest(0))
 
     def _connect(self, others: List[str]) -> None:
         """The command output, the odom frames and every subscription."""
@@ -197,23 +198,41 @@ class FollowerController(Node):
             f'against {", ".join(others) or "nobody"}')
 
     # --- run-time slot changes -------------------------------------------------------------
+    def _slot_options(self, names: List[str]) -> List[Any]:
+        """(name, value) of the slot options among ``names`` that have a value."""
+        return [(name, self.options.values[name]) for name in names
+                if name in SLOT_OPTIONS and self.options.values[name] is not None]
+
     def _slot_changed(self, names: List[str]) -> None:
         """The slot after a change of ``slot_radius``, ``slot_angle`` or ``slot_offset`` among
         ``names`` (already checked: a refused value never gets here and the old slot stays)."""
-        changes = [(name, self.options.values[name]) for name in names
-                   if name in SLOT_OPTIONS and self.options.values[name] is not None]
-        new_slot = changed_slot(self.slot, changes)
+        new_slot = changed_slot(self.slot, self._slot_options(names))
         if new_slot is not None and new_slot != self.slot:
-            self.slot = new_slot
+            self.law.slot = new_slot
             self.get_logger().info(f'{self.name}: slot R = {new_slot.radius:g} m, alpha = '
                                    f'{new_slot.angle:.4f} rad')
 
-    # --- inputs ----------------------------------------------------------------------------
+    @property
+    def slot(self) -> Slot:
+        """The slot in force (35): R [m], alpha [rad]."""
+        return self.law.slot
+
+    @property
+    def heading(self) -> Optional[float]:
+        """The continuous heading made from the odometry yaws [rad] (None before the first)."""
+        return self.law.heading
+
+    @property
+    def estimator_restarts(self) -> int:
+        """How often the estimator (7) restarted (a leader back, a pose jump, a lost pose)."""
+        return self.law.estimator_restarts
+
+    # --- inputs: each gives the schedule a checked pose and publishes what it returns --------
     def _on_leader(self, data: bytes) -> None:
         """The leader pose as CDR bytes (read by formation_control.nodes.plumbing.cdr_readers)."""
         plain = self.compiled.plain_pose('leader', data, False)
         if plain is not None:
-            self.strategy.take_leader(*plain)
+            self._publish(self.schedule.take_leader(*plain))
             return
         try:
             received = pose_stamped(data)
@@ -222,7 +241,7 @@ class FollowerController(Node):
             return
         checked = self.inputs.checked('leader', received, _as_given)
         if checked is not None:
-            self.strategy.take_leader(received.stamp, checked)
+            self._publish(self.schedule.take_leader(received.stamp, checked))
 
     def _on_odom(self, data: bytes) -> None:
         if self.compiled.odometry is not None and self.compiled.plain_odometry(data):
@@ -230,7 +249,7 @@ class FollowerController(Node):
         if self.compiled.own and self.frames.named:
             plain = self.compiled.plain_pose('own', data, True)
             if plain is not None:
-                self.strategy.take_own(*plain)
+                self._publish(self.schedule.take_own(*plain))
                 return
         try:
             received = odometry_pose(data)
@@ -246,9 +265,9 @@ class FollowerController(Node):
                                child_frame_id(data), received.stamp)
         checked = self.inputs.checked('own', received, to_world)
         if checked is not None:
-            self.strategy.take_own(received.stamp, checked)
+            self._publish(self.schedule.take_own(received.stamp, checked))
         elif self.inputs.unplaced:
-            self.strategy.pose_unknown(received.stamp)
+            self._publish(self.schedule.pose_unknown(received.stamp))
 
     def _on_neighbour(self, name: str, data: bytes) -> None:
         """Another follower's odometry (safety on): a pose the filter keeps clear of."""
@@ -264,55 +283,21 @@ class FollowerController(Node):
                             frame_id(data), child_frame_id(data), received.stamp))
         checked = self.inputs.checked(neighbour_key(name), received, to_world)
         if checked is not None:
-            self.strategy.take_neighbour(name, received.stamp, checked.pose)
+            self._publish(self.schedule.take_neighbour(name, received.stamp, checked.pose))
+
+    def _publish(self, commands: Commands) -> None:
+        """Publish the commands a schedule returned, in order."""
+        for command in commands:
+            self.output.send(command.v, command.omega, command.stamp)
 
     @property
     def leader(self) -> Optional[Pose]:
         """realtime: the newest leader pose taken (None before the first)."""
-        return self.strategy.leader
+        return self.schedule.leader
 
-    # --- what the time modes use (formation_control.nodes.follower.strategies.Follower) ---------
     def info(self, line: str) -> None:
         """An info line on the node's logger."""
         self.get_logger().info(line)
-
-    def own_pose(self, raw: Pose) -> Pose:
-        """The own pose with a continuous heading: the controller compares it with the
-        unwrapped theta_d."""
-        yaw = raw[2]
-        self.heading = yaw if self.heading is None else unwrap_against(yaw, self.heading)
-        return raw[0], raw[1], self.heading
-
-    def restart_estimator(self) -> None:
-        """Forget theta_d: the next step restarts (7) with theta_d_hat = 0."""
-        self.controller.reset()
-        self.estimator_restarts += 1
-
-    def command(self, leader: Pose, own: Pose,
-                dt: Optional[float] = None) -> Tuple[float, float]:
-        """(40), (41) towards the slot goal (36) of ``leader``: (v [m/s], omega [rad/s])."""
-        gx, gy = slot_goal(leader[0], leader[1], leader[2], self.slot.radius, self.slot.angle)
-        cmd = self.controller.command(gx, gy, own[0], own[1], own[2], dt)
-        return cmd.v, cmd.omega
-
-    def filtered(self, v: float, omega: float, own: Pose, rows: Any,
-                 count: int) -> Tuple[float, float]:
-        """The command (v [m/s], omega [rad/s]) through the collision-avoidance filter; ``own``
-        with the yaw as received (the offline simulator feeds the filter the same)."""
-        b, robot = self.barrier, self.scenario.robot
-        v, omega, _, _ = self.safety_filter(
-            float(v), float(omega), float(own[0]), float(own[1]), float(own[2]), rows, count,
-            b.robot_radius, b.lookahead, b.gamma, b.sensing_range, robot.v_max,
-            robot.omega_max, self.controller.tau)
-        return float(v), float(omega)
-
-    def send(self, v: float, omega: float, stamp: int) -> Any:
-        """Publish the command answering the odometry of ``stamp`` [ns]."""
-        return self.output.send(v, omega, stamp)
-
-    def resend(self, published: Any) -> None:
-        """Publish a command again (a repeated lockstep tick)."""
-        self.output.resend(published)
 
 
 def main(args: Optional[List[str]] = None) -> None:

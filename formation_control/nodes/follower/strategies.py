@@ -1,17 +1,20 @@
-"""The follower's two time modes, each a strategy the controller node chooses once at start-up:
-what a leader pose, an own odometry message and a neighbour's odometry do.
+"""The follower's two schedules, one per time mode, chosen once at start-up: which inputs make
+a command, and when. Each takes a received pose and returns the commands to publish (none, one,
+or in lockstep several steps at once); the node publishes them. The command itself is the
+follower's law (:class:`formation_control.core.control.follower_law.FollowerLaw`).
 
-- :class:`LockstepMode`: a step's command is computed once the leader pose, the own odometry
+- :class:`LockstepSchedule`: a step's command is computed once the leader pose, the own odometry
   (and with collision avoidance every neighbour's) stamped t_k are here, steps strictly in
-  order (:class:`formation_control.core.inputs.lockstep_inbox.LockstepInbox`).
-- :class:`RealtimeMode`: one command per odometry message, with the leader carried to its stamp
-  (:class:`formation_control.core.control.leader_predictor.LeaderPredictor`); a silent leader
-  makes the command zero, a leader or odometry that jumps restarts the estimator (7).
+  order (:class:`formation_control.core.inputs.lockstep_inbox.LockstepInbox`); a repeated tick
+  is answered with the same command again.
+- :class:`RealtimeSchedule`: one command per odometry message, with the leader carried to its
+  stamp (:class:`formation_control.core.control.leader_predictor.LeaderPredictor`); a silent
+  leader makes the command zero, a leader or odometry that jumps restarts the estimator (7).
 """
 from __future__ import annotations
 
 import time
-from typing import Any, Callable, Optional, Protocol, Tuple
+from typing import Any, Callable, List, NamedTuple, Optional, Protocol, Tuple
 
 from formation_control.core.pose import Pose
 from formation_control.core.control.controller import measured_interval
@@ -25,90 +28,100 @@ from formation_control.nodes.plumbing.logs import OnceLogger
 from formation_control.nodes.plumbing.messages import ns_to_step
 
 
-class Follower(Protocol):
-    """What a time mode uses of the follower node."""
+class Command(NamedTuple):
+    """A command to publish: v [m/s], omega [rad/s], answering the odometry of ``stamp``
+    [ns]."""
 
-    name: str
-    log: OnceLogger
+    v: float
+    omega: float
+    stamp: int
+
+
+#: What a schedule returns: the commands to publish, in order.
+Commands = List[Command]
+
+
+class Law(Protocol):
+    """What a schedule uses of the follower's law (FollowerLaw)."""
+
     neighbours: Optional[NeighbourPoses]
-
-    def info(self, line: str) -> None: ...
 
     def own_pose(self, raw: Pose) -> Pose: ...
 
-    def command(self, leader: Pose, own: Pose,
-                dt: Optional[float] = None) -> Tuple[float, float]: ...
-
-    def filtered(self, v: float, omega: float, own: Pose, rows: Any,
-                 count: int) -> Tuple[float, float]: ...
-
-    def send(self, v: float, omega: float, stamp: int) -> Any: ...
-
-    def resend(self, published: Any) -> None: ...
+    def command(self, leader: Pose, raw: Pose, dt: Optional[float],
+                neighbours: Optional[Tuple[Any, int]]) -> Tuple[float, float]: ...
 
     def restart_estimator(self) -> None: ...
 
 
-class LockstepMode:
+class LockstepSchedule:
     """A step is computed once all its inputs are here, in step order (sample time
-    ``tau_ns`` [ns])."""
+    ``tau_ns`` [ns]); ``info`` takes the line of a controller joining a run under way."""
 
-    def __init__(self, follower: Follower, tau_ns: int) -> None:
-        self.follower = follower
+    def __init__(self, law: Law, name: str, tau_ns: int, info: Callable[[str], None]) -> None:
+        self.law = law
+        self.name = name
         self.tau_ns = tau_ns
-        self.inbox = LockstepInbox(follower.neighbours)
+        self.info = info
+        self.inbox = LockstepInbox(law.neighbours)
         self.leader: Optional[Pose] = None         # realtime's notion: not used here
 
-    def take_leader(self, stamp: int, checked: CheckedPose) -> None:
-        self._offer(stamp, self.inbox.offer_leader, checked.pose)
+    def take_leader(self, stamp: int, checked: CheckedPose) -> Commands:
+        return self._offer(stamp, self.inbox.offer_leader, checked.pose)
 
-    def take_own(self, stamp: int, checked: CheckedPose) -> None:
-        self._offer(stamp, self.inbox.offer_own, checked.pose)
+    def take_own(self, stamp: int, checked: CheckedPose) -> Commands:
+        return self._offer(stamp, self.inbox.offer_own, checked.pose)
 
-    def pose_unknown(self, stamp: int) -> None:
+    def pose_unknown(self, stamp: int) -> Commands:
         """pose_source tf, no chain at ``stamp``: the step waits for a pose it can place."""
+        return []
 
-    def take_neighbour(self, name: str, stamp: int, pose: Pose) -> None:
+    def take_neighbour(self, name: str, stamp: int, pose: Pose) -> Commands:
         k = ns_to_step(stamp, self.tau_ns)
         self._join_at(k)
         self.inbox.offer_neighbour(name, k, pose)
-        self._compute()
+        return self._compute([])
 
-    def _offer(self, stamp: int, offer: Callable[[int, Pose], Any], pose: Pose) -> None:
+    def _offer(self, stamp: int, offer: Callable[[int, Pose], Optional[Any]],
+               pose: Pose) -> Commands:
         k = ns_to_step(stamp, self.tau_ns)
         self._join_at(k)
-        again = offer(k, pose)
-        if again is not None:
-            self.follower.resend(again)                 # a repeated tick: resend
-        self._compute()
+        again = offer(k, pose)            # a repeated tick: the command of that step again
+        return self._compute([] if again is None else [again])
 
     def _join_at(self, k: int) -> None:
         """A controller (re)started while the run is at step k > 0 joins there."""
         if self.inbox.join_at(k):
-            self.follower.info(f'{self.follower.name}: joining the lockstep run at step {k}')
+            self.info(f'{self.name}: joining the lockstep run at step {k}')
 
-    def _compute(self) -> None:
-        f = self.follower
+    def _compute(self, out: Commands) -> Commands:
+        """Every step whose inputs are all here, in order, appended to ``out``."""
+        law = self.law
         step = self.inbox.ready()
         while step is not None:
             k, leader, raw = step
-            v, omega = f.command(leader, f.own_pose(raw))
-            if f.neighbours is not None:
-                v, omega = f.filtered(v, omega, raw, *f.neighbours.at_step(k))
-            self.inbox.sent(k, f.send(v, omega, k * self.tau_ns))
+            neighbours = None if law.neighbours is None else law.neighbours.at_step(k)
+            command = Command(*law.command(leader, raw, None, neighbours), k * self.tau_ns)
+            self.inbox.sent(k, command)
+            out.append(command)
             step = self.inbox.ready()
+        return out
 
 
-class RealtimeMode:
+class RealtimeSchedule:
     """One command per odometry message, the leader carried to its stamp (sample time ``tau``
-    [s], leader silent for longer than ``leader_timeout`` [s]: zero commands)."""
+    [s], leader silent for longer than ``leader_timeout`` [s]: zero commands). ``log`` takes
+    the episodes (a loss, a jump), ``info`` the line of a leader back."""
 
-    def __init__(self, follower: Follower, predictor: LeaderPredictor, tau: float,
-                 leader_timeout: float) -> None:
-        self.follower = follower
+    def __init__(self, law: Law, name: str, predictor: LeaderPredictor, tau: float,
+                 leader_timeout: float, log: OnceLogger, info: Callable[[str], None]) -> None:
+        self.law = law
+        self.name = name
         self.predictor = predictor
         self.tau = tau
         self.leader_timeout = leader_timeout
+        self.log = log
+        self.info = info
         self.last_command_stamp: Optional[int] = None   # (7) over the real interval
 
     @property
@@ -116,63 +129,59 @@ class RealtimeMode:
         """The newest leader pose taken (None before the first)."""
         return self.predictor.pose
 
-    def take_leader(self, stamp: int, checked: CheckedPose) -> None:
-        f = self.follower
-        pose = checked.pose
+    def take_leader(self, stamp: int, checked: CheckedPose) -> Commands:
         if checked.verdict is PoseVerdict.JUMP:
             self._jumped('leader pose', stamp)
         else:
-            f.log.clear('jump_leader pose')
-        if self.predictor.offer(pose, stamp, time.monotonic_ns()):
-            f.restart_estimator()                    # estimator (7) restarts
+            self.log.clear('jump_leader pose')
+        if self.predictor.offer(checked.pose, stamp, time.monotonic_ns()):
+            self.law.restart_estimator()                    # estimator (7) restarts
+        return []
 
-    def take_own(self, stamp: int, checked: CheckedPose) -> None:
-        f = self.follower
+    def take_own(self, stamp: int, checked: CheckedPose) -> Commands:
         raw = checked.pose
-        own = f.own_pose(raw)
         if checked.verdict is PoseVerdict.JUMP:
             self._jumped('odometry', stamp)
         else:
-            f.log.clear('jump_odometry')
+            self.log.clear('jump_odometry')
         # the steady clock: a wall-clock step does not make the leader look silent
         if self.predictor.stale(time.monotonic_ns()):
+            self.law.own_pose(raw)                  # the heading stays continuous
             if self.predictor.pose is not None:
-                f.log.start('leader_lost', f'{f.name}: no leader pose for more than '
-                            f'{self.leader_timeout} s: commanding zero')
-            f.send(0.0, 0.0, stamp)
-            return
+                self.log.start('leader_lost', f'{self.name}: no leader pose for more than '
+                               f'{self.leader_timeout} s: commanding zero')
+            return [Command(0.0, 0.0, stamp)]
         # the episode ends once the leader has been back for a while (OnceLogger's quiet
         # time): one line per loss, however many odometry messages it lasted
-        f.log.clear('leader_lost', f'{f.name}: leader pose again, resuming', f.info)
+        self.log.clear('leader_lost', f'{self.name}: leader pose again, resuming', self.info)
         leader = self.predictor.at(stamp)
         dt = None
         if self.last_command_stamp is not None:
             # (7) over the interval that really passed, within [tau / 2, 10 tau]
             dt = measured_interval(stamp, self.last_command_stamp, self.tau)
         self.last_command_stamp = stamp
-        v, omega = f.command(leader, own, dt)
-        if f.neighbours is not None:
-            v, omega = f.filtered(v, omega, raw, *f.neighbours.newest(stamp))
-        f.send(v, omega, stamp)
+        law = self.law
+        neighbours = None if law.neighbours is None else law.neighbours.newest(stamp)
+        return [Command(*law.command(leader, raw, dt, neighbours), stamp)]
 
-    def pose_unknown(self, stamp: int) -> None:
+    def pose_unknown(self, stamp: int) -> Commands:
         """pose_source tf, no chain at ``stamp`` (a localisation gone quiet): the robot does
         not know where it is in the world, so it stops (zero, answering the odometry); the
         estimator (7) restarts when the pose is back."""
         if self.last_command_stamp is not None:
-            self.follower.restart_estimator()
+            self.law.restart_estimator()
             self.last_command_stamp = None
-        self.follower.send(0.0, 0.0, stamp)
+        return [Command(0.0, 0.0, stamp)]
 
-    def take_neighbour(self, name: str, stamp: int, pose: Pose) -> None:
-        assert self.follower.neighbours is not None
-        self.follower.neighbours.offer(name, stamp, pose)
+    def take_neighbour(self, name: str, stamp: int, pose: Pose) -> Commands:
+        assert self.law.neighbours is not None
+        self.law.neighbours.offer(name, stamp, pose)
+        return []
 
     def _jumped(self, what: str, stamp: int) -> None:
         """A pose that moved more than the robot can (a restarted robot_sim or leader, a
         relocalisation) restarts the estimator (7); else theta_d_hat would spike by the jump of
         theta_d over tau and break w_max. One log line per episode."""
-        f = self.follower
-        f.restart_estimator()
-        f.log.start(f'jump_{what}', f'{f.name}: {what} jumped at t = {stamp / NS_PER_S:.3f} s '
-                    '(restarted node?): the estimator restarts')
+        self.law.restart_estimator()
+        self.log.start(f'jump_{what}', f'{self.name}: {what} jumped at t = '
+                       f'{stamp / NS_PER_S:.3f} s (restarted node?): the estimator restarts')

@@ -12,7 +12,7 @@ robot. lockstep: the command stamped t_k moves the pose from t_k to t_k+1, publi
 from __future__ import annotations
 
 from functools import partial
-from typing import Any, Callable, Dict, List, Optional, Tuple
+from typing import Any, Callable, List, Optional, Union
 
 from geometry_msgs.msg import Twist, TwistStamped
 from rclpy.clock import Clock as RclClock, ClockType
@@ -31,7 +31,7 @@ from formation_control.core.options.robot_sim_options import RobotSimOptions
 from formation_control.core.inputs.stamps import NS_PER_S
 from formation_control.nodes.plumbing.cdr_readers import header_stamp, NotAMessage, twist_stamped
 from formation_control.nodes.plumbing.logs import OnceLogger
-from formation_control.nodes.plumbing.messages import ns_to_step, stamp_ns, time_msg
+from formation_control.nodes.plumbing.messages import time_msg
 from formation_control.nodes.plumbing.declared_options import (scenario_and_options, scenario_of,
                                                                StartupError)
 from formation_control.nodes.plumbing.qos import (CLOCK_QOS, control_qos, qos_monitoring,
@@ -39,6 +39,8 @@ from formation_control.nodes.plumbing.qos import (CLOCK_QOS, control_qos, qos_mo
 from formation_control.nodes.plumbing.runtime import run
 from formation_control.nodes.robot_sim.command_source import CommandFilter
 from formation_control.nodes.robot_sim.robot_outputs import SimOutputs
+from formation_control.nodes.robot_sim.schedules import (LockstepSteps, RealtimeSteps, Step,
+                                                         WheelCommand)
 from formation_control.core.topics import CLOCK_TOPIC
 
 #: joint_states_every = 0 (the default): every step up to this many followers ...
@@ -48,9 +50,6 @@ JOINT_STATES_LARGE_EVERY = 10
 #: A team's robots together look up their command topic's publishers at most this often [1/s]
 #: (each robot once a second up to this many robots).
 PUBLISHER_LOOKS_PER_SECOND = 10.0
-
-#: realtime: the longest interval [in tau] a late tick integrates over.
-MAX_REALTIME_STEP = 10.0
 
 
 class RobotSim(Node):
@@ -70,16 +69,12 @@ class RobotSim(Node):
         self.tau_ns = int(round(self.tau * NS_PER_S))
         self.warn = OnceLogger(self.get_logger().warning)
         self.echo = StateEcho()
-        # realtime
-        self.command: Tuple[float, float] = (0.0, 0.0)
-        self.command_time: Optional[int] = None      # when the held command came [ns]
-        self.started = False
-        self.last_tick: Optional[int] = None         # the last timer tick [ns]
-        self.step_seconds = self.tau                  # dt of the next step [s]
-        # lockstep: pose held is at t_step; commands by step
-        self.step = 0
-        self.pending: Dict[int, Any] = {}
-        self.tick = -1
+        # the time mode's schedule, chosen here once: what a command and a tick do
+        self.schedule: Union[LockstepSteps, RealtimeSteps] = (
+            LockstepSteps(self.name, self.tau, self.tau_ns, self.warn) if self.mode.stepped else
+            RealtimeSteps(self.name, self.tau, self.cmd_timeout,
+                          lambda: self.get_clock().now().nanoseconds, self.warn,
+                          self.get_logger().info))
         self._connect(len(followers))
         s = self.state
         self.get_logger().info(
@@ -136,13 +131,10 @@ class RobotSim(Node):
         self.create_timer(max(1.0, team_size / PUBLISHER_LOOKS_PER_SECOND),
                           self.commands.check_publishers,
                           clock=RclClock(clock_type=ClockType.STEADY_TIME))
-        # the time mode, chosen here once: what drives a step and what a command does
-        self._hold: Callable[[Tuple[float, float], Optional[int]], None]
+        # what drives a step: the lockstep clock, or a timer at 1/tau
         if self.mode.stepped:
-            self._hold = self._lockstep_hold
             self.create_subscription(Clock, CLOCK_TOPIC, self._on_clock, CLOCK_QOS, raw=True)
         else:
-            self._hold = self._realtime_hold
             self.create_timer(self.tau, self._on_timer)
 
     @property
@@ -165,7 +157,7 @@ class RobotSim(Node):
         """The linear speed applied over the last step [m/s]."""
         return self.state.v
 
-    # --- input -----------------------------------------------------------------------------
+    # --- input: each gives the schedule a command or a tick and takes the steps it returns -
     def _on_cmd_stamped(self, data: bytes) -> None:
         read = self.read_command
         if read is None:
@@ -175,7 +167,7 @@ class RobotSim(Node):
             if outcome == Outcome.DONE and not self.warn.episodes.active:
                 # compiled: read and checked (no episode open, so no line is due)
                 if self.commands.from_own_controller(stamp):
-                    self._hold((v, omega), stamp)
+                    self._take_steps(self.schedule.take_command((v, omega), stamp))
                 return
         try:
             stamp, v, omega = twist_stamped(data)
@@ -191,99 +183,37 @@ class RobotSim(Node):
     def _take(self, v: float, omega: float, stamp: Optional[int]) -> None:
         if stamp is not None and not self.commands.from_own_controller(stamp):
             return
-        self._hold((v, omega) if self.commands.valid(v, omega) else (0.0, 0.0), stamp)
-
-    def _lockstep_hold(self, command: Tuple[float, float], stamp: Optional[int]) -> None:
-        """lockstep: the command of the current step (the first one wins), then step."""
-        assert stamp is not None                  # lockstep needs stamped commands
-        k = ns_to_step(stamp, self.tau_ns)
-        if k == self.step and k not in self.pending:   # only the current step: bounded
-            self.pending[k] = command
-        self._lockstep_advance()
-
-    def _realtime_hold(self, command: Tuple[float, float], stamp: Optional[int]) -> None:
-        """realtime: held until the next one, or until cmd_vel_timeout."""
-        self.command = command
-        self.command_time = self.get_clock().now().nanoseconds
-
-    # --- one step --------------------------------------------------------------------------
-    def _integrate(self, v_cmd: float, omega_cmd: float) -> None:
-        r = self.robot
-        self.state.step(v_cmd, omega_cmd, self.step_seconds, r.wheel_radius, r.wheel_base,
-                        r.max_wheel_speed)
-
-    def _publish(self, stamp: Any) -> None:
-        """The state at ``stamp``: a command answering it is the robot's own from now on."""
-        self.echo.published(stamp_ns(stamp))
-        self.outputs.publish(stamp)
-
-    def _on_timer(self) -> None:
-        """realtime: integrate the held command over the time that really passed since the
-        last tick (the exact step (34) with that dt, at most MAX_REALTIME_STEP tau), so late
-        timer ticks slow nothing down; then publish the state stamped now."""
-        now = self.get_clock().now()
-        now_ns = now.nanoseconds       # ints, not rclpy Time arithmetic: 50 robots at 100 Hz
-        if self.started and self.last_tick is not None:
-            dt = (now_ns - self.last_tick) / NS_PER_S
-            self.step_seconds = min(max(dt, 0.0), MAX_REALTIME_STEP * self.tau)
-        self.last_tick = now_ns
-        command: Optional[Tuple[float, float]] = None
-        if self.started:
-            fresh = (self.command_time is not None
-                     and now_ns - self.command_time <= self.cmd_timeout * NS_PER_S)
-            if not fresh and self.command_time is not None:
-                self.warn.start('timeout', f'{self.name}: no cmd_vel for more than '
-                                f'{self.cmd_timeout} s, stopping')
-            elif fresh:
-                self.warn.clear('timeout', f'{self.name}: cmd_vel again',
-                                self.get_logger().info)
-            command = self.command if fresh else (0.0, 0.0)
-        self.started = True
-        if self.serialized and self.outputs.step_and_encode is not None:
-            self._step_and_publish(now_ns, command)         # one compiled call
-        else:
-            if command is not None:
-                self._integrate(*command)
-            self._publish(now.to_msg())
-        self.step_seconds = self.tau
-
-    def _step_and_publish(self, ns: int, command: Optional[Tuple[float, float]]) -> None:
-        """serialized_publish: the step (``command`` over ``step_seconds``; None: no step)
-        and the state at ``ns`` [ns] published, in one compiled call."""
-        self.echo.published(ns)
-        self.outputs.step_and_publish(ns, command, self.step_seconds, self.wheels)
+        command: WheelCommand = (v, omega) if self.commands.valid(v, omega) else (0.0, 0.0)
+        self._take_steps(self.schedule.take_command(command, stamp))
 
     def _on_clock(self, data: bytes) -> None:
         """A /clock tick as CDR bytes (only its time is read, see nodes.plumbing.cdr_readers)."""
         stamp = header_stamp(data)
-        if stamp < 0:
-            return
-        tick = ns_to_step(stamp, self.tau_ns)
-        if tick < self.tick:
-            return
-        if tick > max(self.tick, self.step) + 1:
-            # the lockstep clock advances one step at a time: a leap is not its tick
-            self.warn.start('bad_clock', f'{self.name}: refused a /clock tick at step {tick} '
-                            f'(this robot is at step {self.step}): not from the lockstep clock')
-            return
-        self.tick = tick
-        if tick == self.step:                                   # (re)publish odom(t_step)
-            if self.serialized and self.outputs.step_and_encode is not None:
-                self._step_and_publish(self.step * self.tau_ns, None)
-            else:
-                self._publish(time_msg(self.step * self.tau_ns))
-        self._lockstep_advance()
+        if stamp >= 0:
+            assert isinstance(self.schedule, LockstepSteps)
+            self._take_steps(self.schedule.take_tick(stamp))
 
-    def _lockstep_advance(self) -> None:
-        """Step while the clock is ahead and the command of the current step is here."""
-        while self.tick > self.step and self.step in self.pending:
-            command = self.pending.pop(self.step)
-            self.step += 1
-            if self.serialized and self.outputs.step_and_encode is not None:
-                self._step_and_publish(self.step * self.tau_ns, command)
+    def _on_timer(self) -> None:
+        """realtime: a step over the time since the last tick, the state stamped now."""
+        # ints, not rclpy Time arithmetic: 50 robots at 100 Hz
+        self._take_steps(self.schedule.take_tick(self.get_clock().now().nanoseconds))
+
+    # --- one step --------------------------------------------------------------------------
+    def _take_steps(self, steps: List[Step]) -> None:
+        """Each step (34) in order, and the state after it published: a command answering its
+        stamp is the robot's own from then on. serialized_publish: one compiled call a step."""
+        compiled = self.serialized and self.outputs.step_and_encode is not None
+        for step in steps:
+            self.echo.published(step.stamp)
+            if compiled:
+                self.outputs.step_and_publish(step.stamp, step.command, step.seconds,
+                                              self.wheels)
                 continue
-            self._integrate(*command)
-            self._publish(time_msg(self.step * self.tau_ns))
+            if step.command is not None:
+                r = self.robot
+                self.state.step(step.command[0], step.command[1], step.seconds,
+                                r.wheel_radius, r.wheel_base, r.max_wheel_speed)
+            self.outputs.publish(time_msg(step.stamp))
 
 
 def main(args: Optional[List[str]] = None) -> None:
