@@ -36,8 +36,11 @@ if [ "$(cat "$VENV/.deps-stamp" 2>/dev/null)" != "$want_deps" ]; then
     set -e
     [ "$pip_status" = 0 ] || { echo "setup.sh: pip install failed (its error is above)" >&2
                                exit 1; }
-    # a file of a wheel that is not Python 3.11 (templates, test data) only fails to compile
-    "$VENV/bin/python" -m compileall -q -j 0 "$VENV/lib" >/dev/null 2>&1 || true
+    # a file of a wheel that is not Python 3.11 (templates, test data) only fails to compile;
+    # the wheels' own tests and the installers no run imports are left out (6.3 against 9.4 s)
+    "$VENV/bin/python" -m compileall -q -j 0 \
+        -x '/(tests|pip|setuptools|_distutils_hack|pygments|mypyc|docutils)/' \
+        "$VENV/lib" >/dev/null 2>&1 || true
     echo "$want_deps" > "$VENV/.deps-stamp"
 fi
 

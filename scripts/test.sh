@@ -21,17 +21,18 @@ echo "== flake8"
 flake8 formation_control test scripts/ros2_fallback/ros2 scripts/option_table.py benchmarks
 mypy_pid=
 if [ "$UNIT" = 0 ]; then
-    # beside the unit tier (one process, 14 s on a fresh clone): its verdict comes after it
+    # beside the first tier (one process, 14 s on a fresh clone): its verdict comes after it
     mypy_log="$(mktemp)"
     mypy --strict formation_control >"$mypy_log" 2>&1 &
     mypy_pid=$!
 fi
-# the unit tier needs no ROS graph: its tests run on two workers side by side (pytest-xdist);
-# of the ros and system tiers, the tests marked untimed (lockstep runs, refusals, CLIs: their
-# results do not depend on timing) on three, each worker on DDS domains of its own (a run waits
-# on discovery and start-up about 8 s of its 10-20: a third worker fills the idle core, 148
-# against 178 s on 2 cores), and then the others one at a time (realtime rates, deadlines and
-# timeouts must have the cores)
+# the unit tier needs no ROS graph and no wall clock: --unit runs it alone on two workers
+# (pytest-xdist). The full run takes it with the tests of the ros and system tiers marked
+# untimed (lockstep runs, refusals, CLIs: their results do not depend on timing) on three
+# workers, each on DDS domains of its own: a run waits on discovery and start-up about 8 s of
+# its 10-20 s, and unit tests fill the idle core (196 s against 66 + 148 s apart). The system
+# tests go first, so that the longest (the shared Example 2 and 3 runs) start at once. Then the
+# others one at a time (realtime rates, deadlines and timeouts must have the cores).
 status=0
 selected=0
 tier() {   # tier ARGS...: one pytest run; 5 (nothing selected, e.g. -m ros here) is no failure
@@ -41,19 +42,18 @@ tier() {   # tier ARGS...: one pytest run; 5 (nothing selected, e.g. -m ros here
     selected=1
     [ "$code" = 0 ] || status=$code
 }
-echo "== pytest test/unit (2 workers)"
-tier -n 2 test/unit "$@"
-if [ -n "$mypy_pid" ]; then
+if [ "$UNIT" = 1 ]; then
+    echo "== pytest test/unit (2 workers)"
+    tier -n 2 test/unit "$@"
+else
+    echo "== pytest test/unit, and the untimed tests of test/ros test/system (3 workers)"
+    tier -n 3 --dist loadgroup --batch untimed --durations=8 test/system test/ros test/unit "$@"
     echo "== mypy --strict (formation_control)"
     mypy_code=0
     wait "$mypy_pid" || mypy_code=$?
     cat "$mypy_log"
     rm -f "$mypy_log"
     [ "$mypy_code" = 0 ] || status=$mypy_code
-fi
-if [ "$UNIT" = 0 ]; then
-    echo "== pytest test/ros test/system: untimed (3 workers)"
-    tier -n 3 --dist loadgroup --batch untimed --durations=8 test/ros test/system "$@"
     echo "== pytest test/ros test/system: timed (one at a time)"
     tier --batch timed --durations=8 test/ros test/system "$@"
 fi

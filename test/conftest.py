@@ -69,9 +69,10 @@ TIERS = {
 
 def pytest_addoption(parser):
     parser.addoption('--batch', choices=('all', 'untimed', 'timed'), default='all',
-                     help="untimed: only the tests marked untimed (they may share the machine: "
-                     "scripts/test.sh runs them on two workers); timed: only the others (wall-"
-                     "clock rates, deadlines and timeouts: one at a time); all (default)")
+                     help="untimed: the unit tier and the tests marked untimed (they may share "
+                     "the machine: scripts/test.sh runs them on three workers); timed: only "
+                     "the others (wall-clock rates, deadlines and timeouts: one at a time); "
+                     "all (default)")
 
 
 def pytest_configure(config):
@@ -98,7 +99,9 @@ def pytest_collection_modifyitems(config, items):
     if batch != 'all':
         keep, drop = [], []
         for item in items:
-            untimed = item.get_closest_marker('untimed') is not None
+            # a unit test needs no ROS graph and no wall clock: untimed by its tier
+            untimed = (item.get_closest_marker('untimed') is not None
+                       or item.get_closest_marker('unit') is not None)
             (keep if untimed == (batch == 'untimed') else drop).append(item)
         config.hook.pytest_deselected(items=drop)
         items[:] = keep

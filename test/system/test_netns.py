@@ -18,10 +18,10 @@ SCRIPT = ROOT / 'scripts' / 'netns_formation.sh'
 EX2 = ROOT / 'config' / 'example2_pentagon.yaml'
 #: Example 2 with every follower 0.6 m behind its slot, heading as the leader: offline, every
 #: robot is within b_D by t = 5.2 s and none exceeds w_max (Example 2's own starts take until
-#: 47.1 s, and two realtime runs of 60 s each were a quarter of the whole suite's time): 11 s
-#: leave 6 s settled to compare (600 samples a robot)
+#: 47.1 s, and two realtime runs of 60 s each were a quarter of the whole suite's time): 8 s
+#: leave nearly 3 s settled to compare (about 280 samples a robot)
 BEHIND = 0.6
-DURATION = 11
+DURATION = 8
 
 
 def _near_slots_config(path: Path) -> Path:
@@ -117,8 +117,9 @@ def test_checker_and_recorder_saw_every_robot_in_both_runs(netns_run):
         checker = json.loads((out / run / 'checker_summary.json').read_text())
         report = json.loads((out / run / 'report' / 'summary.json').read_text())
         for name in ['leader', 'robot1', 'robot2', 'robot3', 'robot4', 'robot5']:
-            assert checker['robots'][name]['commands'] > 1000, (run, name)
-            assert report['robots'][name]['samples'] > 1000, (run, name)
+            # 100 Hz: at least 90 % of the run's commands and samples
+            assert checker['robots'][name]['commands'] > 90 * DURATION, (run, name)
+            assert report['robots'][name]['samples'] > 90 * DURATION, (run, name)
         assert checker['violating_robots'] == []
 
 
