@@ -70,16 +70,18 @@ if [ "$(cat install/.build-stamp 2>/dev/null)" != "$want_build" ] || [ ! -f inst
     # byte-compiled once here: every node process would compile the package again at start-up
     # where PYTHONDONTWRITEBYTECODE is set (as in many CI images)
     "$VENV/bin/python" -m compileall -q install/formation_control >/dev/null
-    # the nodes' compiled hot paths into numba's cache, for install/ and for the source tree
-    # (numba keys its cache on the file's path): no node, test or run compiles them (3 to 7 s
-    # each, with the GIL held); both at once, one per core
-    echo "setup.sh: compiling the hot paths into numba's cache (about 20 s)"
-    warm='from formation_control.core.hot_path.compiled import compile_all; compile_all()'
+    # numba's cache, for install/ and for the source tree (numba keys its cache on the file's
+    # path): the nodes' hot paths, the follower's barrier filter and the offline kernel
+    # (scripts/warm_caches.py), so that no node, run or test compiles them (3 to 10 s each,
+    # with the GIL held); both at once, one per core
+    echo "setup.sh: compiling the hot paths and the simulator into numba's cache (about 20 s)"
     export NUMBA_CACHE_DIR="${NUMBA_CACHE_DIR:-$ROOT/build/numba-cache}"
     site="$(echo install/formation_control/lib/python3*/site-packages)"
-    PYTHONPATH="$ROOT/$site" "$VENV/bin/python" -c "import sys; sys.path.insert(0, '$ROOT/$site'); $warm" &
+    PYTHONPATH="$ROOT/$site" "$VENV/bin/python" -c "import runpy, sys
+sys.path.insert(0, '$ROOT/$site'); sys.argv = ['warm_caches.py', '$ROOT/config']
+runpy.run_path('$ROOT/scripts/warm_caches.py', run_name='__main__')" &
     warm_install=$!
-    (cd "$ROOT" && "$VENV/bin/python" -c "$warm")
+    PYTHONPATH="$ROOT" "$VENV/bin/python" "$ROOT/scripts/warm_caches.py" "$ROOT/config"
     wait "$warm_install"
     echo "$want_build" > install/.build-stamp
 fi

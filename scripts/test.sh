@@ -18,12 +18,15 @@ scripts/setup.sh
 # shellcheck disable=SC1091
 source scripts/env.sh
 echo "== flake8"
-flake8 formation_control test scripts/ros2_fallback/ros2 scripts/option_table.py benchmarks
+flake8 formation_control test scripts/ros2_fallback/ros2 scripts/option_table.py \
+    scripts/warm_caches.py benchmarks
 mypy_pid=
 if [ "$UNIT" = 0 ]; then
-    # beside the first tier (one process, 14 s on a fresh clone): its verdict comes after it
+    # beside the tests, at the lowest priority (nice 19: about 1/70 of a contended core), so
+    # that it takes the cycles the tests leave idle (a realtime test mostly waits) instead of
+    # theirs (40 s of CPU on a fresh clone); its verdict comes after the last tier
     mypy_log="$(mktemp)"
-    mypy --strict formation_control >"$mypy_log" 2>&1 &
+    nice -n 19 mypy --strict formation_control >"$mypy_log" 2>&1 &
     mypy_pid=$!
 fi
 # the unit tier needs no ROS graph and no wall clock: --unit runs it alone on two workers
@@ -48,14 +51,14 @@ if [ "$UNIT" = 1 ]; then
 else
     echo "== pytest test/unit, and the untimed tests of test/ros test/system (3 workers)"
     tier -n 3 --dist loadgroup --batch untimed --durations=8 test/system test/ros test/unit "$@"
+    echo "== pytest test/ros test/system: timed (one at a time)"
+    tier --batch timed --durations=8 test/ros test/system "$@"
     echo "== mypy --strict (formation_control)"
     mypy_code=0
     wait "$mypy_pid" || mypy_code=$?
     cat "$mypy_log"
     rm -f "$mypy_log"
     [ "$mypy_code" = 0 ] || status=$mypy_code
-    echo "== pytest test/ros test/system: timed (one at a time)"
-    tier --batch timed --durations=8 test/ros test/system "$@"
 fi
 [ "$selected" = 1 ] || { echo "test.sh: no test selected" >&2; exit 5; }
 exit $status

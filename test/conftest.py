@@ -173,10 +173,11 @@ def lockstep_runs(domain_env, tmp_path_factory, configs):
 
 @pytest.fixture(scope='session')
 def example_runs(domain_env, tmp_path_factory):
-    """The lockstep runs of Examples 2 and 3, started together (nobody reads Example 2's
-    report: its run is not analysed, the tests analyse its bag themselves)."""
+    """The lockstep runs of Examples 2 and 3, started together: Example 3 one process per node
+    (the default), Example 2 in one process (the other layout; a third of the CPU; nobody reads
+    its report: its run is not analysed, the tests analyse its bag themselves)."""
     return lockstep_runs(domain_env, tmp_path_factory,
-                         {'ex2': (EX2, ['--no-analyze']), 'ex3': (EX3, [])})
+                         {'ex2': (EX2, ['--no-analyze', '--single-process']), 'ex3': (EX3, [])})
 
 
 @pytest.fixture(scope='session')

@@ -84,15 +84,18 @@ def test_bad_config_ends_the_script_with_one_line(env, tmp_path):
 
 @pytest.mark.untimed
 def test_two_runs_at_once_are_isolated_and_both_equal_the_offline_simulator(env, tmp_path):
-    """Two shells, default settings, followers named their own way, output folders with a
+    """Two shells, no ROS_DOMAIN_ID, followers named their own way, output folders with a
     space, '#', '$' and quotes: each run takes a domain of its own and records exactly its
     own formation; and the two lockstep bags are the same, every topic's distinct (log time,
-    CDR bytes) pairs, /rosout and /diagnostics aside (markers with violations included)."""
+    CDR bytes) pairs, /rosout and /diagnostics aside (markers with violations included). Each
+    run in one process (a third of the CPU of 26 processes; the domains keep them apart
+    whatever the layout)."""
     config = _named_config(tmp_path, ['r1', 'alpha', 'tb1', 'Bot_4', 'x5'], NEAR_SLOT_STARTS)
     outs = [tmp_path / "run #1 $HOME 'a'", tmp_path / 'run "2" b']
     procs = [subprocess.Popen([str(SCRIPT), str(config), '--lockstep', '--duration', '4',
-                               '--out', str(out), '--no-analyze'], env=env, stdout=subprocess.PIPE,
-                              stderr=subprocess.STDOUT, text=True) for out in outs]
+                               '--out', str(out), '--no-analyze', '--single-process'], env=env,
+                              stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+             for out in outs]
     outputs = [p.communicate(timeout=600)[0] for p in procs]
     domains = []
     for proc, out, output in zip(procs, outs, outputs):

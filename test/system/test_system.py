@@ -1,7 +1,8 @@
-"""Whole-system tests through scripts/run_formation.sh: every node its own process started with
-`ros2 run`, on a DDS domain of the test's own. Lockstep Example 3 and Example 2 for 22 s of
-simulated time (checker, recorder, analyze, the bag against the offline simulator, two
-independent MCAP readers), a realtime Example 2 run, and Ctrl-C."""
+"""Whole-system tests through scripts/run_formation.sh, on a DDS domain of the test's own.
+Lockstep Example 3 (every node its own process started with `ros2 run`) and Example 2 (every
+node in one process) for 22 s of simulated time (checker, recorder, analyze, the bag against
+the offline simulator, two independent MCAP readers), a ground station apart from its robots,
+realtime Example 2 runs in both layouts, and Ctrl-C."""
 import json
 import os
 import re
@@ -175,8 +176,10 @@ def test_replay_into_a_fresh_checker_gives_the_same_summary(ex3_run):
 @pytest.mark.untimed
 @pytest.mark.xdist_group('example_runs')   # one worker builds the shared lockstep runs
 def test_example2_lockstep_no_violation_and_bag_equals_offline(ex2_run):
-    proc, out, _ = ex2_run
+    """Every node in one process (--single-process)."""
+    proc, out, env = ex2_run
     assert proc.returncode == 0, proc.stdout + proc.stderr
+    assert 'single process' in proc.stdout.splitlines()[0]
     summary = json.loads((out / 'checker_summary.json').read_text())
     assert summary['violating_robots'] == []
     assert all(r['commands'] > 100 * LOCKSTEP_SECONDS - 100 for r in summary['robots'].values())
@@ -191,6 +194,7 @@ def test_example2_lockstep_no_violation_and_bag_equals_offline(ex2_run):
                     'episode(s) below 2 r = 0.135 m (closest robot1-robot2 0.022 m at '
                     't = 12.74 s)')
     assert_bag_equals_offline(out / 'bag', EX2, LOCKSTEP_SECONDS)
+    assert processes_with_domain(env['ROS_DOMAIN_ID']) == []
 
 
 @pytest.mark.untimed
@@ -352,18 +356,6 @@ def test_ctrl_c_stops_every_node_and_closes_the_bag(domain_env, tmp_path):    # 
     assert json.loads((out / 'checker_summary.json').read_text())['violating_robots'] == []
     for log in (out / 'logs').glob('*.log'):
         assert 'Traceback' not in log.read_text(), log.name
-
-
-@pytest.mark.untimed
-def test_single_process_lockstep_equals_offline(domain_env, tmp_path):
-    env = domain_env()
-    out = tmp_path / 'single'
-    proc = run_script(env, EX2, out, '--lockstep', '--duration', '5', '--single-process',
-                      '--no-analyze')
-    assert proc.returncode == 0, proc.stdout + proc.stderr
-    assert 'no w_max violation' in proc.stdout
-    assert_bag_equals_offline(out / 'bag', EX2, 5.0)
-    assert processes_with_domain(env['ROS_DOMAIN_ID']) == []
 
 
 @pytest.mark.untimed

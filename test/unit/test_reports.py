@@ -5,10 +5,11 @@ refusing a config that does not match the bag and using the one recorded with it
 saying what was run."""
 from __future__ import annotations
 
+import contextlib
+import io
 import json
 import re
 import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -152,8 +153,17 @@ def test_applied_and_commanded_are_told_apart(figures):
 
 
 def _analyze(*args):
-    return subprocess.run([sys.executable, '-m', 'formation_control.cli.analyze', *map(str, args)],
-                          capture_output=True, text=True, timeout=180)
+    """``analyze ARGS`` in this process (its main, as the console script calls it: a process
+    of its own cost a second of start-up each), as a CompletedProcess."""
+    from formation_control.cli.analyze import main
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        try:
+            code = main([str(a) for a in args])
+        except SystemExit as exc:           # a refusal ends the CLI with its status
+            code = exc.code if isinstance(exc.code, int) else 1
+    return subprocess.CompletedProcess(['analyze', *map(str, args)], code, out.getvalue(),
+                                       err.getvalue())
 
 
 def _edited(tmp_path, old, new):
