@@ -137,9 +137,11 @@ def test_example3_run_is_described_in_the_bag_and_the_report(ex3_run, tmp_path):
 @pytest.mark.untimed
 @pytest.mark.xdist_group('example_runs')   # one worker builds the shared lockstep runs
 def test_replay_into_a_fresh_checker_gives_the_same_summary(ex3_run):
-    """At the speed it was recorded at: at 3x, beside two busy processes, the checker fell
-    more than the writers' 1000 messages behind and lost 307 of the leader's commands (the
-    middleware's, not the checker's: a live checker that slow would too)."""
+    """At twice the speed it was recorded at. A replay publishes at most one message per topic
+    per timer call (the checker, in the same executor, takes one per topic a turn): a machine
+    too busy for 2x makes the replay slower, not lossy (it published everything due in one
+    call before, and at 3x beside two busy processes the checker lost 307 of the leader's
+    commands)."""
     _, out, _ = ex3_run
     recorded = json.loads((out / 'checker_summary.json').read_text())
     ctx = new_context()
@@ -147,7 +149,7 @@ def test_replay_into_a_fresh_checker_gives_the_same_summary(ex3_run):
         params = overrides(EX3, time_mode='lockstep')
         checker = Checker(context=ctx, parameter_overrides=params)
         replay = Replay(context=ctx, parameter_overrides=[
-            Parameter('bag', value=str(out / 'bag')), Parameter('rate', value=1.0),
+            Parameter('bag', value=str(out / 'bag')), Parameter('rate', value=2.0),
             Parameter('topics_regex', value=r'cmd_vel$|odom$'),
             Parameter('start_delay', value=0.2),
             Parameter('wait_for_subscribers', value=True)])
