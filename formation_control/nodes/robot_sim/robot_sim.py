@@ -12,7 +12,7 @@ robot. lockstep: the command stamped t_k moves the pose from t_k to t_k+1, publi
 from __future__ import annotations
 
 from functools import partial
-from typing import Any, Callable, List, Optional, Union
+from typing import Any, Callable, List, Optional, Sequence, Union
 
 from geometry_msgs.msg import Twist, TwistStamped
 from rclpy.clock import Clock as RclClock, ClockType
@@ -199,7 +199,7 @@ class RobotSim(Node):
         self._take_steps(self.schedule.take_tick(self.get_clock().now().nanoseconds))
 
     # --- one step --------------------------------------------------------------------------
-    def _take_steps(self, steps: List[Step]) -> None:
+    def _take_steps(self, steps: Sequence[Step]) -> None:
         """Each step (34) in order, and the state after it published: a command answering its
         stamp is the robot's own from then on. serialized_publish: one compiled call a step."""
         compiled = self.serialized and self.outputs.step_and_encode is not None

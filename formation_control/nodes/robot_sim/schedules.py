@@ -10,7 +10,7 @@ in order; the node integrates each (34) and publishes the state after it.
 """
 from __future__ import annotations
 
-from typing import Callable, Dict, List, NamedTuple, Optional, Tuple
+from typing import Callable, Dict, List, NamedTuple, Optional, Sequence, Tuple
 
 from formation_control.core.inputs.stamps import NS_PER_S
 from formation_control.nodes.plumbing.logs import OnceLogger
@@ -32,6 +32,10 @@ class Step(NamedTuple):
     stamp: int
 
 
+#: No step to take.
+NO_STEPS: Tuple[Step, ...] = ()
+
+
 class LockstepSteps:
     """lockstep at sample time ``tau`` [s] (``tau_ns`` [ns]): a step once its tick and its
     command are here; ``warn`` takes a tick that is not the lockstep clock's."""
@@ -44,25 +48,26 @@ class LockstepSteps:
         self.pending: Dict[int, WheelCommand] = {}    # commands by step
         self.tick = -1                                # the newest tick taken
 
-    def take_command(self, command: WheelCommand, stamp: Optional[int]) -> List[Step]:
+    def take_command(self, command: WheelCommand, stamp: Optional[int]) -> Sequence[Step]:
         """The command of the current step (the first one wins), then every step due."""
         assert stamp is not None                  # lockstep needs stamped commands
         k = ns_to_step(stamp, self.tau_ns)
         if k == self.step and k not in self.pending:   # only the current step: bounded
             self.pending[k] = command
-        return self._advance([])
+        # the common case, the command before its tick: nothing is due yet
+        return self._advance([]) if self.tick > self.step else NO_STEPS
 
-    def take_tick(self, stamp: int) -> List[Step]:
+    def take_tick(self, stamp: int) -> Sequence[Step]:
         """A /clock tick at ``stamp`` [ns]: the current state again on its own step's tick,
         then every step due; a tick that leaps ahead is refused with one line."""
         tick = ns_to_step(stamp, self.tau_ns)
         if tick < self.tick:
-            return []
+            return NO_STEPS
         if tick > max(self.tick, self.step) + 1:
             # the lockstep clock advances one step at a time: a leap is not its tick
             self.warn.start('bad_clock', f'{self.name}: refused a /clock tick at step {tick} '
                             f'(this robot is at step {self.step}): not from the lockstep clock')
-            return []
+            return NO_STEPS
         self.tick = tick
         again = [Step(None, self.tau, self.step * self.tau_ns)] if tick == self.step else []
         return self._advance(again)
@@ -95,13 +100,13 @@ class RealtimeSteps:
         self.started = False
         self.last_tick: Optional[int] = None         # the last timer tick [ns]
 
-    def take_command(self, command: WheelCommand, stamp: Optional[int]) -> List[Step]:
+    def take_command(self, command: WheelCommand, stamp: Optional[int]) -> Sequence[Step]:
         """Held until the next one, or until the timeout: no step now."""
         self.command = command
         self.command_time = self.now_ns()
-        return []
+        return NO_STEPS
 
-    def take_tick(self, now_ns: int) -> List[Step]:
+    def take_tick(self, now_ns: int) -> Sequence[Step]:
         """A timer tick at ``now_ns`` [ns]: the held command (zero once it is older than the
         timeout) over the time since the last tick, within [0, MAX_REALTIME_STEP tau]; the
         first tick only publishes the start."""
