@@ -16,6 +16,7 @@ formation this process runs, so that each machine (or network namespace, see
 """
 from __future__ import annotations
 
+import time
 from typing import Any, List, Optional, Sequence
 
 from rclpy.executors import Executor
@@ -144,9 +145,35 @@ def _apart(nodes: List[Node]) -> List[Node]:
     return leaders
 
 
-def _lockstep_done(nodes: List[Node]) -> bool:
-    clock = nodes[0].clock if isinstance(nodes[0], FormationOptions) else None
-    return clock is not None and clock.done
+#: lockstep: after the last step, the process ends once its recorder has taken nothing for this
+#: long [s] of wall time: the messages of the last step still on their way (the checker's last
+#: formation_error, the last commands) are in the bag on every run. One process per node gets
+#: the same from run_formation.sh, which stops the checker and the recorder 1 s after the rest.
+DRAIN_QUIET = 0.3
+#: ... and at most this long after the last step [s].
+DRAIN_LIMIT = 3.0
+
+
+class LockstepEnd:
+    """``until`` of a lockstep run in one process: the clock's last step, then the recorder
+    quiet for DRAIN_QUIET (at most DRAIN_LIMIT). Without a clock here, never."""
+
+    def __init__(self) -> None:
+        self.done_at: Optional[float] = None
+        self.received = -1
+        self.quiet_since = 0.0
+
+    def __call__(self, nodes: List[Node]) -> bool:
+        clock = nodes[0].clock if isinstance(nodes[0], FormationOptions) else None
+        if clock is None or not clock.done:
+            return False
+        now = time.monotonic()
+        if self.done_at is None:
+            self.done_at = now
+        received = sum(sum(n.received.values()) for n in nodes if isinstance(n, Recorder))
+        if received != self.received:
+            self.received, self.quiet_since = received, now
+        return now - self.quiet_since >= DRAIN_QUIET or now - self.done_at >= DRAIN_LIMIT
 
 
 def _finish(node: Node) -> int:
@@ -158,7 +185,7 @@ def _finish(node: Node) -> int:
 
 
 def main(args: Optional[List[str]] = None) -> None:
-    run_nodes(build, args, exit_code=_finish, until=_lockstep_done,
+    run_nodes(build, args, exit_code=_finish, until=LockstepEnd(),
               help_factory=FormationOptions, executor_factory=_executor, apart=_apart)
 
 
