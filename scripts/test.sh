@@ -35,7 +35,7 @@ fi
 # workers, each on DDS domains of its own: a run waits on discovery and start-up about 8 s of
 # its 10-20 s, and unit tests fill the idle core (196 s against 66 + 148 s apart). The system
 # tests go first, so that the longest (the shared Example 2 and 3 runs) start at once. Then the
-# others one at a time (realtime rates, deadlines and timeouts must have the cores).
+# others (realtime rates, deadlines and timeouts must have the cores), see below.
 status=0
 selected=0
 tier() {   # tier ARGS...: one pytest run; 5 (nothing selected, e.g. -m ros here) is no failure
@@ -51,8 +51,13 @@ if [ "$UNIT" = 1 ]; then
 else
     echo "== pytest test/unit, and the untimed tests of test/ros test/system (3 workers)"
     tier -n 3 --dist loadgroup --batch untimed --durations=8 test/system test/ros test/unit "$@"
-    echo "== pytest test/ros test/system: timed (one at a time)"
-    tier --batch timed --durations=8 test/ros test/system "$@"
+    # the timed tests of test/ros (a few nodes in one process each) two at a time: each has a
+    # core, more than beside two busy processes, where they pass; those of test/system (whole
+    # formations of 13 processes, network namespaces) one at a time
+    echo "== pytest test/ros: timed (2 workers)"
+    tier -n 2 --batch timed --durations=8 test/ros "$@"
+    echo "== pytest test/system: timed (one at a time)"
+    tier --batch timed --durations=8 test/system "$@"
     echo "== mypy --strict (formation_control)"
     mypy_code=0
     wait "$mypy_pid" || mypy_code=$?
