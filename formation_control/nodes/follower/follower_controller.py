@@ -70,7 +70,7 @@ class FollowerController(Node):
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__('follower_controller', **kwargs)
-        self._read_options()
+        start_slot = self._read_options()
         robot, ctrl = self.scenario.robot, self.scenario.controller
         self.log = OnceLogger(self.get_logger().warning)
         # one pose stream per input, whoever else publishes on the topic
@@ -85,9 +85,8 @@ class FollowerController(Node):
         others = [other for other in self.scenario.follower_names if other != self.name]
         self._collision_avoidance(others)
         #: the command of this follower from its inputs (its heading, the estimator (7))
-        self.law = FollowerLaw(self._tracking_controller(), self._start_slot, robot,
+        self.law = FollowerLaw(self._tracking_controller(), start_slot, robot,
                                self.barrier, self.neighbours)
-        self.controller = self.law.controller
         leader_timeout = self.options.now.leader_timeout
         # the time mode's schedule, chosen here once: which inputs make a command, and when
         self.schedule: Union[LockstepSchedule, RealtimeSchedule] = (
@@ -105,8 +104,9 @@ class FollowerController(Node):
         self.get_logger().info(f'{self.name}: slot R = {self.slot.radius:g} m, alpha = '
                                f'{self.slot.angle:.4f} rad, {self.mode}')
 
-    def _read_options(self) -> None:
-        """The options, the scenario and this follower's slot (StartupError when refused)."""
+    def _read_options(self) -> Slot:
+        """The options and the scenario; returns this follower's slot at start-up (StartupError
+        when refused)."""
         default_name = self.get_namespace().strip('/').split('/')[-1]
         self.options = scenario_and_options(self, self.OPTIONS, {'robot_name': default_name})
         self.mode = time_mode(self.options.now.time_mode)
@@ -129,10 +129,10 @@ class FollowerController(Node):
         slot = self.scenario.formation.slots[followers.index(self.name)]
         # a slot given at start-up
         slot = changed_slot(slot, self._slot_options(list(SLOT_OPTIONS))) or slot
-        self._start_slot = slot
         # the slot in force, as `ros2 param get` shows it
         self.set_parameters([Parameter('slot_radius', value=slot.radius),
                              Parameter('slot_angle', value=slot.angle)])
+        return slot
 
     def _tracking_controller(self) -> TrackingController:
         """The controller (11), (12) with the estimator (7), rate-limited as the mode says."""
@@ -216,6 +216,11 @@ class FollowerController(Node):
     def slot(self) -> Slot:
         """The slot in force (35): R [m], alpha [rad]."""
         return self.law.slot
+
+    @property
+    def controller(self) -> TrackingController:
+        """The controller (11), (12) with the estimator (7) memory."""
+        return self.law.controller
 
     @property
     def heading(self) -> Optional[float]:
