@@ -9,9 +9,10 @@ short by a crash keeps every chunk written before it (the writer flushes after e
 from __future__ import annotations
 
 import struct
+from itertools import chain
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import IO, Any, Dict, List, Optional
+from typing import IO, Any, Dict, Iterable, List, Optional, Tuple
 
 import yaml
 from mcap.opcode import Opcode
@@ -45,51 +46,112 @@ def run_custom_data(scenario: Dict[str, Any], run_info: str, log_time: str) -> D
 #: u64, channel id u16, sequence u32, log time u64, publish time u64, then the data.
 _MESSAGE_HEAD = struct.Struct('<BQHIQQ')
 _MESSAGE_FIELDS = 2 + 4 + 8 + 8
+#: messages taken before they go into the open chunk in one run (about two lockstep steps of
+#: Example 2): the per-message cost of the mcap writer's bookkeeping is paid once a run
+PENDING_RUN = 64
 
 
-def _widen(record: Any, empty: bool, log_time: int) -> None:
-    """Stretch the message time range of ``record`` (the file's statistics or the open
-    chunk; ``empty``: it holds no message yet) over ``log_time`` [ns]."""
-    if empty or log_time < record.message_start_time:
-        record.message_start_time = log_time
-    if log_time > record.message_end_time:
-        record.message_end_time = log_time
+class _PackedIndex(MessageIndex):
+    """A chunk's message index of one channel, written in one struct call where
+    ``MessageIndex.write`` makes two calls a message (a third of the writer's time): the same
+    record, byte for byte."""
+
+    def write(self, stream: Any) -> None:
+        stream.start_record(Opcode.MESSAGE_INDEX)
+        stream.write2(self.channel_id)
+        stream.write4(len(self.records) * 16)
+        stream.write(struct.pack(f'<{2 * len(self.records)}Q', *chain.from_iterable(self.records)))
+        stream.finish_record()
 
 
 def add_message_fast(writer: McapWriter, channel_id: int, log_time: int, data: bytes,
                      publish_time: int, sequence: int) -> bool:
-    """What ``writer.add_message`` does for a chunked file (statistics, the chunk's message
-    index and times, the record), packing the record with one struct call instead of building
-    a Message object and writing it field by field (48 us a message in a 50-robot run, a fifth
-    of the recorder's process). The same bytes: ``test_bag_writer.py`` compares the files.
-    Falls back to ``add_message`` for a writer of another mcap version or without chunks.
+    """What ``writer.add_message`` does for a chunked file: ``add_messages_fast`` of one
+    message. Returns whether it closed a chunk."""
+    return add_messages_fast(writer, ((channel_id, log_time, data, publish_time, sequence),))
 
-    Returns whether the message closed a chunk (the writer's chunk count moved; no system
-    call, where two ``tell()`` a message were a fifth of the recorder's own time), True when
-    the writer keeps no count: the caller then flushes, which loses nothing."""
+
+def add_messages_fast(writer: McapWriter,
+                      messages: Iterable[Tuple[int, int, bytes, int, int]]) -> bool:
+    """What ``writer.add_message`` does for each of ``messages`` (channel id, log time [ns],
+    data, publish time [ns], sequence), in order, for a chunked file (statistics, the chunk's
+    index and times, the record, a chunk closed past the chunk size), packing each record with
+    one struct call and a run into the chunk with one write, where ``add_message`` builds a
+    Message object and writes it field by field (48 us a message in a 50-robot run). The same
+    bytes: ``test_bag_writer.py`` compares the files. Another mcap version or a writer
+    without chunks: ``add_message``. Returns whether a chunk was closed (the chunk count
+    moved: no system call), True when the writer keeps no count (the caller then flushes)."""
     stats = getattr(writer, '_Writer__statistics', None)
     chunk = getattr(writer, '_Writer__chunk_builder', None)
-    buffer = getattr(getattr(chunk, 'record_writer', None), '_buffer', None)
+    limit = getattr(writer, '_Writer__chunk_size', None)
     closed = getattr(stats, 'chunk_count', None)
-    if stats is None or chunk is None or buffer is None:
+    if (stats is None or chunk is None or not isinstance(limit, int)
+            or getattr(getattr(chunk, 'record_writer', None), '_buffer', None) is None):
+        return _add_messages(writer, messages)
+    counts = stats.channel_message_counts
+    pack = _MESSAGE_HEAD.pack
+    head = _MESSAGE_HEAD.size
+    # the file's and the chunk's message time ranges and counts, kept in locals over the run
+    # and stored back before a chunk closes and at the end
+    file_empty, file_start, file_end = (stats.message_count == 0, stats.message_start_time,
+                                        stats.message_end_time)
+    chunk_empty, chunk_start, chunk_end = (chunk.num_messages == 0, chunk.message_start_time,
+                                           chunk.message_end_time)
+    in_file = in_chunk = 0
+    indices = chunk.message_indices
+    position = chunk.record_writer._buffer.tell()
+    parts: List[bytes] = []
+    for channel_id, log_time, data, publish_time, sequence in messages:
+        if file_empty or log_time < file_start:
+            file_start, file_empty = log_time, False
+        if log_time > file_end:
+            file_end = log_time
+        if chunk_empty or log_time < chunk_start:
+            chunk_start, chunk_empty = log_time, False
+        if log_time > chunk_end:
+            chunk_end = log_time
+        counts[channel_id] += 1
+        in_file += 1
+        in_chunk += 1
+        index = indices.get(channel_id)
+        if not index:
+            index = indices[channel_id] = _PackedIndex(channel_id=channel_id, records=[])
+        index.records.append((log_time, position))
+        parts.append(pack(Opcode.MESSAGE, _MESSAGE_FIELDS + len(data), channel_id, sequence,
+                          log_time, publish_time))
+        parts.append(data)
+        position += head + len(data)
+        if position > limit:            # what add_message's __maybe_finalize_chunk decides
+            chunk.record_writer._buffer.write(b''.join(parts))
+            parts.clear()
+            chunk.num_messages += in_chunk
+            chunk.message_start_time, chunk.message_end_time = chunk_start, chunk_end
+            writer._Writer__maybe_finalize_chunk()  # type: ignore[attr-defined]
+            chunk = writer._Writer__chunk_builder  # type: ignore[attr-defined]
+            chunk_empty, chunk_start, chunk_end = (chunk.num_messages == 0,
+                                                   chunk.message_start_time,
+                                                   chunk.message_end_time)
+            in_chunk = 0
+            indices = chunk.message_indices
+            position = chunk.record_writer._buffer.tell()
+    if parts:
+        chunk.record_writer._buffer.write(b''.join(parts))
+    chunk.num_messages += in_chunk
+    chunk.message_start_time, chunk.message_end_time = chunk_start, chunk_end
+    stats.message_count += in_file
+    stats.message_start_time, stats.message_end_time = file_start, file_end
+    return bool(stats.chunk_count != closed)
+
+
+def _add_messages(writer: McapWriter,
+                  messages: Iterable[Tuple[int, int, bytes, int, int]]) -> bool:
+    """``add_messages_fast`` by mcap's own ``add_message``."""
+    stats = getattr(writer, '_Writer__statistics', None)
+    closed = getattr(stats, 'chunk_count', None)
+    for channel_id, log_time, data, publish_time, sequence in messages:
         writer.add_message(channel_id=channel_id, log_time=log_time, data=data,
                            publish_time=publish_time, sequence=sequence)
-        return not isinstance(closed, int) or getattr(stats, 'chunk_count', None) != closed
-    _widen(stats, stats.message_count == 0, log_time)
-    stats.channel_message_counts[channel_id] += 1
-    stats.message_count += 1
-    _widen(chunk, chunk.num_messages == 0, log_time)
-    index = chunk.message_indices.get(channel_id)
-    if not index:
-        index = chunk.message_indices[channel_id] = MessageIndex(channel_id=channel_id,
-                                                                 records=[])
-    index.records.append((log_time, buffer.tell()))
-    chunk.num_messages += 1
-    buffer.write(_MESSAGE_HEAD.pack(Opcode.MESSAGE, _MESSAGE_FIELDS + len(data), channel_id,
-                                    sequence, log_time, publish_time))
-    buffer.write(data)
-    writer._Writer__maybe_finalize_chunk()  # type: ignore[attr-defined]
-    return bool(stats.chunk_count != closed)
+    return not isinstance(closed, int) or getattr(stats, 'chunk_count', None) != closed
 
 
 class BagError(Exception):
@@ -169,6 +231,9 @@ class BagWriter:
         self.topics: Dict[str, _Topic] = {}
         self.files: List[_File] = []
         self.closed = False
+        #: messages taken and not yet in the file: (topic, log time [ns], data)
+        self._pending: List[Tuple[_Topic, int, bytes]] = []
+        self._run = 1 if self.max_bag_size or self.max_bag_duration_ns else PENDING_RUN
         self._open_file()
 
     # --- files ------------------------------------------------------------------------------
@@ -218,27 +283,46 @@ class BagWriter:
         if name in self.topics:
             return
         msgdef, rihs01 = definition(msgtype)
+        self._write_pending()           # its channel record after the messages taken before
         topic = _Topic(name, msgtype, qos or [qos_dict()], msgdef, rihs01)
         self.topics[name] = topic
         self._register(topic)
 
     def write(self, topic_name: str, timestamp: int, data: bytes) -> None:
-        """Write one CDR-serialised message with log time ``timestamp`` [ns]."""
-        self._maybe_split(timestamp)
-        topic = self.topics[topic_name]
-        current = self.files[-1]
-        if add_message_fast(current.writer, topic.channel_ids[len(self.files) - 1], timestamp,
-                            bytes(data), timestamp, topic.count):
+        """Write one CDR-serialised message with log time ``timestamp`` [ns].
+
+        Messages are taken in runs of PENDING_RUN, one by one when the bag splits: a run
+        goes into the open chunk at once, message by message as mcap would add them, so the
+        file holds the same bytes, and a crash loses no more than the open chunk it would
+        have lost."""
+        self._pending.append((self.topics[topic_name], timestamp, data))
+        if len(self._pending) >= self._run:
+            self._write_pending()
+
+    def _write_pending(self) -> None:
+        """The messages taken since the last run, into the current file."""
+        pending, self._pending = self._pending, []
+        if not pending:
+            return
+        if self._run == 1:                     # a bag that splits: decided message by message
+            self._maybe_split(pending[0][1])
+        index = len(self.files) - 1
+        current = self.files[index]
+        run = []
+        for topic, timestamp, data in pending:
+            run.append((topic.channel_ids[index], timestamp, bytes(data), timestamp,
+                        topic.count))
+            topic.count += 1
+        current.count += len(run)
+        current.start = min(current.start, min(m[1] for m in run))
+        current.end = max(current.end, max(m[1] for m in run))
+        if add_messages_fast(current.writer, run):
             current.stream.flush()                   # a chunk was closed: make it durable
-        topic.count += 1
-        current.count += 1
-        current.start = min(current.start, timestamp)
-        current.end = max(current.end, timestamp)
 
     @property
     def message_count(self) -> int:
-        """Messages written so far."""
-        return sum(t.count for t in self.topics.values())
+        """Messages written so far (the run not yet in the file too)."""
+        return sum(t.count for t in self.topics.values()) + len(self._pending)
 
     # --- metadata ---------------------------------------------------------------------------
     def _metadata(self) -> Dict[str, Any]:
@@ -271,6 +355,7 @@ class BagWriter:
         """Finish the last file (summary, footer) and write metadata.yaml."""
         if self.closed:
             return
+        self._write_pending()
         self.closed = True
         self._finish_file(self.files[-1])
         self._write_metadata()
@@ -292,6 +377,7 @@ class BagWriter:
         if self.closed:
             return
         self.closed = True
+        self._pending = []                     # not in the file, and they cannot be now
         stream = self.files[-1].stream
         try:
             stream.close()

@@ -63,13 +63,15 @@ def test_split_by_size(tmp_path):
 
 
 @pytest.mark.parametrize('compression', ['zstd', 'none'])
-def test_the_fast_message_path_writes_the_same_file_as_mcap(tmp_path, compression):
-    """add_message_fast (one struct call a message) against mcap's own add_message: the same
-    bytes, over several chunks and channels, with out-of-order log times."""
+@pytest.mark.parametrize('runs', [False, True])
+def test_the_fast_message_path_writes_the_same_file_as_mcap(tmp_path, compression, runs):
+    """add_message_fast (one message) and add_messages_fast (runs of 1 to 150 messages, which
+    cross chunk boundaries inside a run) against mcap's own add_message: the same bytes, over
+    several chunks and channels, with out-of-order log times."""
     import io
     import random
     from mcap.writer import CompressionType, Writer
-    from formation_control.bag.writer import add_message_fast
+    from formation_control.bag.writer import add_message_fast, add_messages_fast
     kinds = {'zstd': CompressionType.ZSTD, 'none': CompressionType.NONE}
     files = []
     for fast in (False, True):
@@ -81,15 +83,24 @@ def test_the_fast_message_path_writes_the_same_file_as_mcap(tmp_path, compressio
         channels = [writer.register_channel(topic=f'/t{i}', message_encoding='cdr',
                                             schema_id=schema) for i in range(3)]
         rng = random.Random(7)
+        messages = []
         for k in range(2000):
             channel = rng.choice(channels)
             log_time = 1_000_000 * k + rng.randrange(-5_000_000, 5_000_000) + 10**12
             data = bytes(rng.randrange(256) for _ in range(rng.randrange(0, 200)))
-            if fast:
-                add_message_fast(writer, channel, log_time, data, log_time + 3, k)
-            else:
+            messages.append((channel, log_time, data, log_time + 3, k))
+        sizes = random.Random(3)
+        while messages:
+            if not fast:
+                channel, log_time, data, publish_time, k = messages.pop(0)
                 writer.add_message(channel_id=channel, log_time=log_time, data=data,
-                                   publish_time=log_time + 3, sequence=k)
+                                   publish_time=publish_time, sequence=k)
+            elif runs:
+                count = sizes.randrange(1, 150)
+                add_messages_fast(writer, messages[:count])
+                del messages[:count]
+            else:
+                add_message_fast(writer, *messages.pop(0))
         writer.finish()
         files.append(stream.getvalue())
     assert len(files[0]) > 50_000 and files[0] == files[1]

@@ -1,5 +1,5 @@
-"""TF and markers without a graph: tf2_msgs built here has Jazzy's type hash; the marker cache
-equals building the markers anew."""
+"""TF and markers without a graph: tf2_msgs built here has Jazzy's type hash; the markers
+packed to CDR are the bytes rclpy serialises."""
 from __future__ import annotations
 
 import json
@@ -18,16 +18,23 @@ def test_tf2_msgs_built_here_has_jazzy_type_hash():
     assert hashes['tf2_msgs/msg/TFMessage'] == definition('tf2_msgs/msg/TFMessage')[1]
 
 
-def test_the_marker_cache_equals_building_the_markers_anew():
+def test_the_marker_writer_packs_what_rclpy_serialises():
+    """MarkerArrayWriter's bytes against rclpy's serialisation of formation_markers over 60
+    instants in which the array changes shape (a robot without a pose, violations added,
+    another frame), with the layout reused in between: rclpy reads them as the same message,
+    and they are its bytes except in the alignment padding (zero here, uninitialised there)
+    and the trailing padding rclpy adds."""
     import random
     from builtin_interfaces.msg import Time
-    from formation_control.nodes.plumbing.visuals import MarkerCache, formation_markers
+    from rclpy.serialization import deserialize_message, serialize_message
+    from visualization_msgs.msg import MarkerArray
+    from formation_control.nodes.plumbing.cdr_writers import MarkerArrayWriter
+    from formation_control.nodes.plumbing.visuals import formation_markers, marker_specs
     rng = random.Random(3)
-    cache = MarkerCache()
+    writer = MarkerArrayWriter()
     names = ['robot1', 'robot2', 'robot3']
     violations = []
     for k in range(60):
-        stamp = Time(sec=k, nanosec=10 * k)
         leader = (rng.uniform(-5, 5), rng.uniform(-5, 5), rng.uniform(-3, 3))
         slots = [(rng.uniform(-5, 5), rng.uniform(-5, 5)) for _ in names]
         robots = [(n, (rng.uniform(-5, 5), rng.uniform(-5, 5), rng.uniform(-3, 3)))
@@ -36,6 +43,16 @@ def test_the_marker_cache_equals_building_the_markers_anew():
             robots[1] = ('robot2', (float('nan'), 0.0, 0.0))
         if k % 10 == 5:                         # a new violation: the array grows
             violations.append(('robot2', rng.uniform(-5, 5), rng.uniform(-5, 5), 250.0 + k))
-        got = cache.markers(stamp, 'world', leader, slots, robots, 0.09, list(violations))
-        assert got == formation_markers(stamp, 'world', leader, slots, robots, 0.09,
-                                        list(violations)), k
+        frame = 'map' if k % 13 == 4 else 'world'
+        stamp_ns = 1_000_000_007 * k
+        got = writer.encode(stamp_ns, frame, marker_specs(leader, slots, robots, 0.09,
+                                                          list(violations)))
+        want = formation_markers(Time(sec=stamp_ns // 10**9, nanosec=stamp_ns % 10**9), frame,
+                                 leader, slots, robots, 0.09, list(violations))
+        theirs = bytes(serialize_message(want))
+        # the same message, colours as float32
+        assert deserialize_message(got, MarkerArray) == deserialize_message(theirs,
+                                                                            MarkerArray), k
+        padding = {i for span in writer.padding for i in span}
+        assert len(theirs) >= len(got) and all(got[i] == 0 for i in padding), k
+        assert [i for i in range(len(got)) if i not in padding and got[i] != theirs[i]] == [], k

@@ -20,9 +20,8 @@ from formation_control.core.config.scenario import Scenario
 from formation_control.core.reference.settle import RearmedPromise
 from formation_control.nodes.checker.robot_watch import MAX_VIOLATION_MARKERS, RobotWatch
 from formation_control.core.topics import WORLD_FRAME
-from formation_control.nodes.plumbing.cdr_writers import Vector3StampedWriter
-from formation_control.nodes.plumbing.messages import time_msg
-from formation_control.nodes.plumbing.visuals import MarkerCache
+from formation_control.nodes.plumbing.cdr_writers import MarkerArrayWriter, Vector3StampedWriter
+from formation_control.nodes.plumbing.visuals import marker_specs
 from formation_control.core.topics import MARKERS_TOPIC
 
 #: Leader poses kept by stamp (the formation error of a state is against the leader pose of the
@@ -60,7 +59,7 @@ class FormationViews:
         self.leader_poses: Dict[int, Tuple[float, float, float]] = {}   # stamp -> pose
         self.leader_states = 0
         self.markers_pub = node.create_publisher(MarkerArray, MARKERS_TOPIC, 10)
-        self.marker_cache = MarkerCache()
+        self.marker_writer = MarkerArrayWriter()
         self.error_writer = Vector3StampedWriter(world)
         self.error_pubs = {name: node.create_publisher(Vector3Stamped,
                                                        f'/{name}/formation_error', 10)
@@ -125,8 +124,8 @@ class FormationViews:
                  for slot in self.slots.values()]
         barrier = self.scenario.barrier
         body = barrier.separation if barrier.enabled else self.scenario.robot.wheel_base
-        self.markers_pub.publish(self.marker_cache.markers(
-            time_msg(stamp), self.world, pose, slots, robots, body, violations))
+        self.markers_pub.publish(self.marker_writer.encode(
+            stamp, self.world, marker_specs(pose, slots, robots, body, violations)))
 
     def follower_state(self, watch: RobotWatch, stamp: int) -> None:
         """/<robot>/formation_error at the robot's state ``stamp``, against the leader pose of

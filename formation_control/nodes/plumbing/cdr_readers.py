@@ -20,7 +20,7 @@ from geometry_msgs.msg import PoseStamped, TwistStamped
 from nav_msgs.msg import Odometry
 from rclpy.serialization import deserialize_message
 
-from formation_control.core.inputs.stamps import to_ns
+from formation_control.core.inputs.stamps import NS_PER_S, to_ns
 from formation_control.core.pose import StampedPose, StampedTwist
 
 _ENCAPSULATION = {   # second byte of the RTPS encapsulation header: (byte order, max alignment)
@@ -28,6 +28,8 @@ _ENCAPSULATION = {   # second byte of the RTPS encapsulation header: (byte order
     0x06: ('>', 4), 0x07: ('<', 4),     # XCDR2 plain, big / little endian
 }
 _HEADER = 4   # encapsulation header; CDR alignment counts from after it
+#: a builtin_interfaces/Time (int32 sec, uint32 nanosec) per encapsulation
+_TIME = {kind: struct.Struct(order + 'iI') for kind, (order, _) in _ENCAPSULATION.items()}
 
 
 def _string_end(data: bytes, offset: int, order: str) -> int:
@@ -124,11 +126,10 @@ def stamp_at(data: bytes, offset: int) -> int:
     first field, right after the encapsulation header); -1 when it cannot be read (an
     encapsulation other than plain CDR / XCDR2, a message too short)."""
     try:
-        order, _ = _ENCAPSULATION[data[1]]
-        sec, nanosec = struct.unpack_from(order + 'iI', data, offset)
+        sec, nanosec = _TIME[data[1]].unpack_from(data, offset)
     except (KeyError, IndexError, struct.error):
         return -1
-    return to_ns(sec, nanosec)
+    return int(sec * NS_PER_S + nanosec)
 
 
 def frame_id(data: bytes) -> str:

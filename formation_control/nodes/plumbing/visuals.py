@@ -13,7 +13,7 @@ robot paths. Message builders only; the nodes decide when to publish.
 from __future__ import annotations
 
 import math
-from typing import Any, Iterable, List, Optional, Sequence, Tuple
+from typing import Iterable, List, NamedTuple, Sequence, Tuple
 
 from builtin_interfaces.msg import Time as TimeMsg
 from geometry_msgs.msg import Point, PoseStamped, TransformStamped
@@ -114,10 +114,6 @@ class PathBuffer:
         self.msg.header.stamp = stamp
 
 
-def _color(r: float, g: float, b: float, a: float = 1.0) -> ColorRGBA:
-    return ColorRGBA(r=r, g=g, b=b, a=a)
-
-
 #: Followers in config order take the colours the figures of ``analyze`` give the same robots
 #: (:mod:`formation_control.presentation.colours`); the leader is dark grey.
 PALETTE = PALETTE_RGB
@@ -125,110 +121,79 @@ LEADER_COLOR = LEADER_COLOUR
 VIOLATION_COLOR = (1.0, 0.0, 0.0)
 
 
-def _new_marker(ns: str, marker_id: int, kind: int, stamp: TimeMsg, frame: str) -> Marker:
-    m = Marker()
-    m.header.stamp = stamp
-    m.header.frame_id = frame
-    m.ns = ns
-    m.id = marker_id
-    m.type = kind
-    m.action = Marker.ADD
-    m.pose.orientation.w = 1.0
-    m.frame_locked = False
-    m.lifetime = Duration(seconds=0).to_msg()
-    return m
+class MarkerSpec(NamedTuple):
+    """One marker of the formation's array, as numbers: what :func:`formation_markers` turns
+    into a Marker and :class:`~formation_control.nodes.plumbing.cdr_writers.MarkerArrayWriter`
+    packs into CDR bytes (action ADD, lifetime 0, in the array's frame)."""
+
+    ns: str
+    id: int
+    kind: int                                   #: Marker.type
+    x: float                                    #: pose.position [m]
+    y: float
+    qz: float                                   #: pose.orientation (a rotation about z)
+    qw: float
+    scale: Tuple[float, float, float]           #: [m]
+    color: Tuple[float, float, float, float]    #: r, g, b, a
+    points: Tuple[Tuple[float, float], ...] = ()     #: a line strip's points [m]
+    text: str = ''
+
+
+def marker_specs(leader: Pose, slots: Sequence[Tuple[float, float]],
+                 robots: Sequence[Tuple[str, Pose]], body_diameter: float,
+                 violations: Sequence[Tuple[str, float, float, float]]) -> List[MarkerSpec]:
+    """The markers of one instant: ``slots`` (goal points [m], follower order), the formation
+    polygon through them, the ``leader`` pose, each robot's body (a disc of ``body_diameter``
+    [m], to scale, with a heading arrow and its name) where its pose is finite, and every
+    violation (robot, x, y, peak |omega|)."""
+    d = float(body_diameter)
+    dark = (0.1, 0.1, 0.1, 1.0)
+    out = [MarkerSpec('formation', 0, Marker.LINE_STRIP, 0.0, 0.0, 0.0, 1.0, (0.02, 0.0, 0.0),
+                      (0.3, 0.3, 0.3, 0.6),
+                      tuple((float(x), float(y)) for x, y in list(slots) + list(slots[:1])))]
+    for i, (x, y) in enumerate(slots):
+        out.append(MarkerSpec('slots', i, Marker.SPHERE, float(x), float(y), 0.0, 1.0,
+                              (0.5 * d,) * 3, (*PALETTE[i % len(PALETTE)], 0.35)))
+    qz, qw = yaw_quaternion(leader[2])
+    out.append(MarkerSpec('leader', 0, Marker.ARROW, float(leader[0]), float(leader[1]), qz, qw,
+                          (3.0 * d, d, d), (*LEADER_COLOR, 1.0)))
+    for i, (name, (x, y, yaw)) in enumerate(robots):
+        if not (math.isfinite(x) and math.isfinite(y)):
+            continue
+        x, y = float(x), float(y)
+        qz, qw = yaw_quaternion(yaw)
+        out += [MarkerSpec('bodies', i, Marker.CYLINDER, x, y, 0.0, 1.0, (d, d, 0.3 * d),
+                           (*PALETTE[i % len(PALETTE)], 0.9)),
+                MarkerSpec('headings', i, Marker.ARROW, x, y, qz, qw, (d, 0.2 * d, 0.2 * d),
+                           dark),
+                MarkerSpec('names', i, Marker.TEXT_VIEW_FACING, x, y + d, 0.0, 1.0,
+                           (0.0, 0.0, d), dark, text=name)]
+    for k, (name, x, y, peak) in enumerate(violations):
+        out.append(MarkerSpec('violations', k, Marker.SPHERE, float(x), float(y), 0.0, 1.0,
+                              (1.5 * d,) * 3, (*VIOLATION_COLOR, 0.8),
+                              text=f'{name}: |omega_cmd| = {peak:.3g} rad/s'))
+    return out
 
 
 def formation_markers(stamp: TimeMsg, frame: str, leader: Pose,
                       slots: Sequence[Tuple[float, float]], robots: Sequence[Tuple[str, Pose]],
                       body_diameter: float,
-                      violations: Sequence[Tuple[str, float, float, float]],
-                      reuse: Optional[MarkerArray] = None) -> MarkerArray:
-    """The markers of one instant: ``slots`` (goal points [m], follower order), the formation
-    polygon through them, the ``leader`` pose, each robot's body (a disc of ``body_diameter``
-    [m], to scale, with a heading arrow) and every violation (robot, x, y, peak |omega|).
-
-    ``reuse``: an array this function returned before for the same frame, robots with a pose,
-    number of slots and violations; its markers are filled in again instead of built (building
-    ~25 Marker objects took 2.4 ms of a lockstep step every ``markers_every`` steps)."""
-    out: List[Marker] = []
-    pool = iter(reuse.markers) if reuse is not None else None
-
-    def _marker(ns: str, marker_id: int, kind: int, stamp: TimeMsg, frame: str) -> Marker:
-        if pool is None:
-            return _new_marker(ns, marker_id, kind, stamp, frame)
-        m = next(pool)                  # the same ns, id, type and frame as when built
+                      violations: Sequence[Tuple[str, float, float, float]]) -> MarkerArray:
+    """:func:`marker_specs` as a MarkerArray stamped ``stamp`` in ``frame`` (what the checker
+    publishes on /formation/markers, as bytes packed by MarkerArrayWriter)."""
+    out = []
+    for spec in marker_specs(leader, slots, robots, body_diameter, violations):
+        m = Marker()
         m.header.stamp = stamp
-        return m
-
-    polygon = _marker('formation', 0, Marker.LINE_STRIP, stamp, frame)
-    polygon.scale.x = 0.02
-    polygon.color = _color(0.3, 0.3, 0.3, 0.6)
-    polygon.points = [Point(x=float(x), y=float(y)) for x, y in list(slots) + list(slots[:1])]
-    out.append(polygon)
-    for i, (x, y) in enumerate(slots):
-        slot = _marker('slots', i, Marker.SPHERE, stamp, frame)
-        slot.pose.position.x, slot.pose.position.y = float(x), float(y)
-        slot.scale.x = slot.scale.y = slot.scale.z = 0.5 * body_diameter
-        slot.color = _color(*PALETTE[i % len(PALETTE)], 0.35)
-        out.append(slot)
-    lead = _marker('leader', 0, Marker.ARROW, stamp, frame)
-    lead.pose.position.x, lead.pose.position.y = leader[0], leader[1]
-    lead.pose.orientation.z, lead.pose.orientation.w = yaw_quaternion(leader[2])
-    lead.scale.x, lead.scale.y, lead.scale.z = 3.0 * body_diameter, body_diameter, body_diameter
-    lead.color = _color(*LEADER_COLOR)
-    out.append(lead)
-    for i, (name, (x, y, yaw)) in enumerate(robots):
-        if not (math.isfinite(x) and math.isfinite(y)):
-            continue
-        body = _marker('bodies', i, Marker.CYLINDER, stamp, frame)
-        body.pose.position.x, body.pose.position.y = x, y
-        body.scale.x = body.scale.y = body_diameter
-        body.scale.z = 0.3 * body_diameter
-        body.color = _color(*PALETTE[i % len(PALETTE)], 0.9)
-        out.append(body)
-        heading = _marker('headings', i, Marker.ARROW, stamp, frame)
-        heading.pose.position.x, heading.pose.position.y = x, y
-        heading.pose.orientation.z, heading.pose.orientation.w = yaw_quaternion(yaw)
-        heading.scale.x, heading.scale.y = body_diameter, 0.2 * body_diameter
-        heading.scale.z = 0.2 * body_diameter
-        heading.color = _color(0.1, 0.1, 0.1)
-        out.append(heading)
-        label = _marker('names', i, Marker.TEXT_VIEW_FACING, stamp, frame)
-        label.pose.position.x, label.pose.position.y = x, y + body_diameter
-        label.scale.z = body_diameter
-        label.color = _color(0.1, 0.1, 0.1)
-        label.text = name
-        out.append(label)
-    for k, (name, x, y, peak) in enumerate(violations):
-        mark = _marker('violations', k, Marker.SPHERE, stamp, frame)
-        mark.pose.position.x, mark.pose.position.y = float(x), float(y)
-        mark.scale.x = mark.scale.y = mark.scale.z = 1.5 * body_diameter
-        mark.color = _color(*VIOLATION_COLOR, 0.8)
-        mark.text = f'{name}: |omega_cmd| = {peak:.3g} rad/s'
-        out.append(mark)
-    return reuse if reuse is not None else MarkerArray(markers=out)
-
-
-class MarkerCache:
-    """:func:`formation_markers`, its array built once and then filled in again: the same
-    messages at a fraction of the cost. Built anew whenever what the array holds changes (the
-    frame, the robots with a finite pose, the number of slots or violations)."""
-
-    def __init__(self) -> None:
-        self.array: Optional[MarkerArray] = None
-        self.key: Optional[Tuple[Any, ...]] = None
-
-    def markers(self, stamp: TimeMsg, frame: str, leader: Pose,
-                slots: Sequence[Tuple[float, float]], robots: Sequence[Tuple[str, Pose]],
-                body_diameter: float,
-                violations: Sequence[Tuple[str, float, float, float]]) -> MarkerArray:
-        """What ``formation_markers`` with the same arguments returns."""
-        shown = tuple(name for name, (x, y, _) in robots
-                      if math.isfinite(x) and math.isfinite(y))
-        key = (frame, len(slots), shown, len(violations), body_diameter)
-        reuse = self.array if key == self.key else None
-        self.array = formation_markers(stamp, frame, leader, slots, robots, body_diameter,
-                                       violations, reuse)
-        self.key = key
-        return self.array
+        m.header.frame_id = frame
+        m.ns, m.id, m.type, m.action = spec.ns, spec.id, spec.kind, Marker.ADD
+        m.pose.position.x, m.pose.position.y = spec.x, spec.y
+        m.pose.orientation.z, m.pose.orientation.w = spec.qz, spec.qw
+        m.scale.x, m.scale.y, m.scale.z = spec.scale
+        m.color = ColorRGBA(r=spec.color[0], g=spec.color[1], b=spec.color[2], a=spec.color[3])
+        m.lifetime = Duration(seconds=0).to_msg()
+        m.frame_locked = False
+        m.points = [Point(x=x, y=y) for x, y in spec.points]
+        m.text = spec.text
+        out.append(m)
+    return MarkerArray(markers=out)
