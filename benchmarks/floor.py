@@ -32,14 +32,17 @@ Fast DDS then asserts liveliness and restarts a deadline timer on every write an
 receipt. --monitoring on / off / both: the floor with them, without them, or both (default).
 
 Every project figure is the same layout run by run_formation.sh (recording), printed with its
-ratio to the floor of its layout and to the one-process floor. With --repeat R every figure is
-measured R times, interleaved, and the median printed. Not a test: figures.
+ratio to the floor of its layout and to the one-process floor, and with the CPU the whole run
+took (every process, start-up included) per simulated second: less noisy than the wall clock
+on a shared machine. With --repeat R every figure is measured R times, interleaved, and the
+median printed. Not a test: figures.
 """
 from __future__ import annotations
 
 import argparse
 import os
 import re
+import resource
 import signal
 import statistics
 import struct
@@ -49,7 +52,7 @@ import tempfile
 import time
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Callable, Dict, List, Optional, Sequence, Set
+from typing import Any, Callable, Dict, List, Optional, Sequence, Set, Tuple
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
@@ -58,6 +61,8 @@ TAU_NS = 10_000_000
 #: lockstep layouts: name -> how the floor's roles and the project's nodes are grouped
 LAYOUTS = ('one process', 'process per node', 'ground station + 2 robot processes')
 DOMAIN = [150]
+#: (checkout, layout) -> CPU seconds of each project run per simulated second
+CPU: Dict[Tuple[str, str], List[float]] = {}
 #: the --layouts names
 SHORT = dict(zip(('one', 'per-node', 'station'), LAYOUTS))
 
@@ -511,17 +516,22 @@ def realtime_floor(seconds: float, followers: int, one_process: bool = False,
 
 def project_factor(seconds: float, layout: str, root: Path = ROOT) -> float:
     """The lockstep clock's own real-time factor of an Example 2 run of ``layout``,
-    recording, by the checkout at ``root`` (this one by default)."""
+    recording, by the checkout at ``root`` (this one by default). The CPU the whole run took
+    (every process, start-up included) per simulated second goes to CPU."""
     extra = {'one process': ['--single-process'], 'process per node': [],
              'ground station + 2 robot processes': ['--processes', '2']}[layout]
     DOMAIN[0] += 1
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp) / 'run'
+        before = resource.getrusage(resource.RUSAGE_CHILDREN)
         subprocess.run([str(root / 'scripts' / 'run_formation.sh'),
                         str(root / 'config' / 'example2_pentagon.yaml'), '--lockstep', *extra,
                         '--duration', f'{seconds:g}', '--no-analyze', '--out', str(out)],
                        capture_output=True, text=True, timeout=900,
                        env=dict(os.environ, ROS_DOMAIN_ID=str(DOMAIN[0])))
+        after = resource.getrusage(resource.RUSAGE_CHILDREN)
+        CPU.setdefault((str(root), layout), []).append(
+            (after.ru_utime + after.ru_stime - before.ru_utime - before.ru_stime) / seconds)
         log = out / 'logs' / ('lockstep_clock.log' if layout == 'process per node'
                               else 'formation.log')
         found = re.search(r'real-time factor ([0-9.]+)', log.read_text()) \
@@ -591,11 +601,13 @@ def main(argv: Optional[List[str]] = None) -> int:
         if projects[layout]:
             project = _median(projects[layout])
             line += (f'; project {project:5.2f} = {project / floor:4.2f} of its floor, '
-                     f'{project / one:4.2f} of the one-process floor')
+                     f'{project / one:4.2f} of the one-process floor; CPU '
+                     f'{_median(CPU[(str(ROOT), layout)]):.3f} s a simulated s')
         if others[layout]:
             other = _median(others[layout])
             line += (f'\n  {"":36s} {args.compare}: {other:5.2f} = {other / floor:4.2f} of '
-                     f'its floor, {other / one:4.2f} of the one-process floor')
+                     f'its floor, {other / one:4.2f} of the one-process floor; CPU '
+                     f'{_median(CPU[(str(args.compare), layout)]):.3f} s a simulated s')
         print(line, flush=True)
     if args.realtime_followers:
         ways = {'on': [True], 'off': [False], 'both': [True, False]}[args.monitoring]

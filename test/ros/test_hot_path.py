@@ -1,6 +1,7 @@
 """The compiled hot paths (core.hot_path) publish the same bytes as the Python paths they
 replace, message by message, and hand every message that is not plain to the Python path:
 refused fields, jumps, a repeated stamp, another encoding, a leader gone silent."""
+import json
 import math
 import threading
 import time
@@ -227,3 +228,60 @@ def test_the_compiled_command_read_refuses_what_command_problem_refuses():
     assert read(np.frombuffer(b'\x00\x01\x00\x00' + b'\x00' * 10, np.uint8),
                 *limits)[0] == Outcome.NOT_READ
     assert read(np.zeros(0, np.uint8), *limits)[0] == Outcome.NOT_READ
+
+
+def _checker_verdicts(ctx, config, compiled_path):
+    """robot1's summary entry from a checker fed 199 states and the commands that answer
+    them: over w_max, saturated, not finite, repeated, foreign, big endian."""
+    from formation_control.nodes.checker.checker import Checker
+    node = Checker(context=ctx, parameter_overrides=overrides(config, time_mode='realtime'))
+    assert wait_loaded(300)
+    taken = [0]
+    if compiled_path:
+        judge = node.commands.judge
+
+        def counted(*args):
+            taken[0] += 1
+            return judge(*args)
+        node.commands.judge = counted
+    else:
+        node.commands.judge = None
+    robot = node.scenario.robot
+    odometry = OdometryWriter('robot1/odom', 'robot1/base_link')
+    command = TwistStampedWriter('robot1/base_link')
+    fast = 1.2 * robot.max_wheel_speed * robot.wheel_radius      # a wheel past its limit
+    for k in range(1, 200):
+        node._on_odom('robot1', odometry.encode(k * TAU_NS, 0.01 * k, 0.0, 0.0, 0.0, 0.0, 0.0,
+                                                1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0))
+        v, omega = 0.05, 0.3 * robot.omega_max
+        if k in (50, 51, 52):
+            omega = (1.1 + 0.1 * (k - 50)) * robot.omega_max      # over w_max, 3 steps
+        elif 100 <= k < 104:
+            v = fast
+        elif k == 80:
+            omega = math.nan
+        data = command.encode(k * TAU_NS, v, 0.0, 0.0, 0.0, 0.0, omega)
+        if k == 170:
+            data = b'\x00\x00' + data[2:]                       # big endian: Python
+        node._on_cmd_stamped('robot1', data)
+        if k == 160:
+            node._on_cmd_stamped('robot1', data)                # the same command again
+        if k == 150:                                            # answers no state: foreign
+            node._on_cmd_stamped('robot1', command.encode(k * TAU_NS + 1, 0.0, 0.0, 0.0, 0.0,
+                                                          0.0, 9.0 * robot.omega_max))
+    entry = node.summary()['robots']['robot1']
+    node.destroy_node()
+    return entry, taken[0]
+
+
+def test_the_checker_judges_commands_as_the_python_path(ctx, config):
+    compiled_entry, taken = _checker_verdicts(ctx, config, True)
+    python_entry, none = _checker_verdicts(ctx, config, False)
+    assert taken > 150 and none == 0
+    # equal, NaN too (the NaN command's peak)
+    assert json.dumps(compiled_entry, sort_keys=True) == json.dumps(python_entry, sort_keys=True)
+    assert python_entry['omega_violation_steps'] == 4                 # 3 over w_max, 1 NaN
+    assert python_entry['wheel_saturation_steps'] == 4
+    # the big-endian bytes read as garbage and refused, the NaN one refused by the robot
+    assert python_entry['refused_commands'] == 2 and python_entry['non_finite_commands'] == 1
+    assert python_entry['foreign_commands'] == 1 and python_entry['commands'] == 198

@@ -31,7 +31,8 @@ from formation_control.core._jit import drop_stale_cache, register_jitables
 
 #: Every module the hot paths inline (numba's cache is keyed on the defining file alone).
 HOT_PATH_SOURCES = ('hot_path/follower_path.py', 'hot_path/robot_path.py',
-                    'hot_path/received_pose.py', 'hot_path/outcome.py', 'wire/cdr.py',
+                    'hot_path/received_pose.py', 'hot_path/checker_path.py',
+                    'hot_path/outcome.py', 'wire/cdr.py',
                     'control/controller.py', 'control/kinematics.py', 'control/slots.py',
                     'control/leader_predictor.py', 'inputs/stamps.py', 'inputs/received.py',
                     'inputs/frames.py', 'floating.py', '_jit.py')
@@ -47,7 +48,7 @@ def compiled(function: Callable[..., Any]) -> Callable[..., Any]:
     if key not in _COMPILED:
         from numba import njit
         if not _COMPILED:               # once a process: the sources are the same for all
-            for module in ('follower_path', 'robot_path', 'received_pose'):
+            for module in ('follower_path', 'robot_path', 'received_pose', 'checker_path'):
                 drop_stale_cache(__file__, f'{module}.', HOT_PATH_SOURCES)
         register_jitables()
         _COMPILED[key] = njit(cache=True, nogil=True)(function)
@@ -127,6 +128,7 @@ def load_in_background(function: Callable[..., Any], warm_up: Sequence[Any],
 def compile_all() -> None:
     """Compile every hot path for the types of the nodes' calls into numba's cache (what
     ``scripts/setup.sh`` does once, so that no node compiles)."""
+    from formation_control.core.hot_path.checker_path import judged_command_warm_up
     from formation_control.core.hot_path.follower_path import (checked_pose_warm_up,
                                                                realtime_odometry_warm_up)
     from formation_control.core.hot_path.received_pose import received_pose_warm_up
@@ -134,7 +136,7 @@ def compile_all() -> None:
                                                             step_and_encode_warm_up)
     for function, warm_up in (checked_pose_warm_up(), realtime_odometry_warm_up(),
                               stamped_command_warm_up(), step_and_encode_warm_up(),
-                              received_pose_warm_up()):
+                              received_pose_warm_up(), judged_command_warm_up()):
         compiled(function)(*warm_up)
 
 

@@ -272,6 +272,9 @@ class Checker(Node):
     def _on_cmd_stamped(self, name: str, data: bytes) -> None:
         """A TwistStamped as CDR bytes (see nodes.plumbing.cdr_readers); bytes that are none
         are refused."""
+        if self.commands.command_bytes(name, data):      # compiled, for plain bytes
+            self.views.commands_in()
+            return
         try:
             stamp, v, omega = twist_stamped(data)
         except NotAMessage:

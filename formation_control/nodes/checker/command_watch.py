@@ -5,10 +5,15 @@ from __future__ import annotations
 
 import math
 import time
-from typing import Callable, Dict, Optional
+from functools import partial
+from typing import Any, Callable, Dict, Optional, Tuple
 
+import numpy as np
 from rclpy.node import Node
 
+from formation_control.core.hot_path.checker_path import judged_command_warm_up
+from formation_control.core.hot_path.compiled import load_in_background, python_path_taken
+from formation_control.core.hot_path.outcome import Outcome
 from formation_control.core.inputs.episodes import EpisodeTracker
 from formation_control.core.inputs.received import CommandOrigin
 from formation_control.core.control.kinematics import clamp_wheels
@@ -29,15 +34,41 @@ class CommandJudge:
         self.robot = robot
         self.tau = tau
         self.t0 = t0
+        # a command read and judged in one compiled call (core.hot_path.checker_path), loaded
+        # in the background (until then: the Python reader)
+        self.judge: Optional[Callable[..., Any]] = None
+        # as floats: a call of other types would compile again
+        self.wheels = (float(robot.wheel_radius), float(robot.wheel_base),
+                       float(robot.max_wheel_speed))
+        load_in_background(*judged_command_warm_up(), partial(setattr, self, 'judge'),
+                           node.get_logger().warning)
 
-    def command(self, name: str, v: float, omega: float, stamp: Optional[int]) -> None:
+    def command_bytes(self, name: str, data: bytes) -> bool:
+        """A command's CDR bytes on a robot's topic, read and judged by the compiled call and
+        then taken as :meth:`command` takes it; False, with nothing done, for bytes it cannot
+        take (another encoding, a value not finite) or before it is loaded: the caller reads
+        them in Python."""
+        judge = self.judge
+        if judge is None:
+            python_path_taken()
+            return False
+        outcome, stamp, v, omega, over, saturated = judge(
+            np.frombuffer(data, np.uint8), float(self.robots[name].omega_max), *self.wheels)
+        if outcome != Outcome.DONE:
+            return False
+        self.command(name, v, omega, stamp, (over, saturated))
+        return True
+
+    def command(self, name: str, v: float, omega: float, stamp: Optional[int],
+                judged: Optional[Tuple[bool, bool]] = None) -> None:
         """A command on a robot's topic: the robot's own controller's when it answers one of
         the robot's states (see StateEcho), else another publisher's, counted apart. While no
         state of the robot was heard, a command waits for one (EARLY_WAIT at most: a robot
-        whose odometry is elsewhere has every command taken as its own)."""
+        whose odometry is elsewhere has every command taken as its own). ``judged``: see
+        :meth:`_own`."""
         watch = self.robots[name]
         if stamp is None:
-            self._judge(watch, v, omega, stamp, CommandOrigin.OWN)
+            self._judge(watch, v, omega, stamp, CommandOrigin.OWN, judged)
             return
         # before any state of the robot is heard, a command waits for one as an early one does
         # (on a busy machine a foreign command came before the first state and was taken as
@@ -49,7 +80,7 @@ class CommandJudge:
                 self.settle_early(watch, watch.early[0][2])
             watch.early.append((v, omega, stamp, time.monotonic()))
             return
-        self._judge(watch, v, omega, stamp, verdict)
+        self._judge(watch, v, omega, stamp, verdict, judged)
 
     def settle_early(self, watch: RobotWatch, newest: Optional[int] = None) -> None:
         """Commands that came before the state they answer: decided once that state's time is
@@ -76,7 +107,7 @@ class CommandJudge:
             watch.early = []
 
     def _judge(self, watch: RobotWatch, v: float, omega: float, stamp: Optional[int],
-               verdict: CommandOrigin) -> None:
+               verdict: CommandOrigin, judged: Optional[Tuple[bool, bool]] = None) -> None:
         """Count a command as the robot's own (OWN, REPEAT) or a foreign one."""
         if verdict is CommandOrigin.FOREIGN:
             watch.foreign_commands += 1
@@ -90,37 +121,47 @@ class CommandJudge:
                     f'publisher; omega = {omega:.6g} rad/s): counted apart as foreign, the '
                     'robot does not follow it')
             return
-        self._own(watch, v, omega, stamp)
+        self._own(watch, v, omega, stamp, judged)
 
-    def _own(self, watch: RobotWatch, v: float, omega: float, stamp: Optional[int]) -> None:
-        if not finite(v, omega):
+    def _own(self, watch: RobotWatch, v: float, omega: float, stamp: Optional[int],
+             judged: Optional[Tuple[bool, bool]] = None) -> None:
+        """The robot's own command: counted, judged against w_max (3) and the wheel limit
+        (1) (``judged``: (over w_max, saturated) as ``judged_command`` found them, for a
+        finite command), and its episodes sampled."""
+        finite_command = judged is not None or finite(v, omega)
+        if not finite_command:
             # refused by the robot (it stops), but a controller that commanded it broke w_max
             watch.refused += 1
             watch.non_finite_commands += 1
-        if stamp is not None:
-            t = stamp / NS_PER_S - self.t0()       # since the leader's t = 0 (reference path)
-        else:
-            t = self.node.get_clock().now().nanoseconds / NS_PER_S - self.t0()
-        step = int(round(t / self.tau))
         if stamp is not None:
             if stamp == watch.last_stamp:
                 return   # the same command again (lockstep resends on a repeated tick)
             watch.last_stamp = stamp
         watch.commands += 1
-        robot = self.robot
-        if finite(v, omega):
+        if finite_command:
             watch.max_abs_omega_cmd = max(watch.max_abs_omega_cmd, abs(omega))
             watch.max_abs_v_cmd = max(watch.max_abs_v_cmd, abs(v))
-            saturated = clamp_wheels(v, omega, robot.wheel_radius, robot.wheel_base,
-                                     robot.max_wheel_speed)[4]
-            violation = abs(omega) > watch.omega_max
+            if judged is None:
+                robot = self.robot
+                judged = (abs(omega) > watch.omega_max,
+                          clamp_wheels(v, omega, robot.wheel_radius, robot.wheel_base,
+                                       robot.max_wheel_speed)[4])
+            violation, saturated = judged
         else:
             saturated, violation = False, True
+        if not (violation or saturated or watch.violation_track.active
+                or watch.saturation_track.active):
+            return            # no episode starts or ends: nothing more to note
+        if stamp is not None:
+            t = stamp / NS_PER_S - self.t0()       # since the leader's t = 0 (reference path)
+        else:
+            t = self.node.get_clock().now().nanoseconds / NS_PER_S - self.t0()
+        step = int(round(t / self.tau))
         if violation:
             watch.violation_steps.append(step)
             x, y = watch.where(stamp)
             watch.violation_points.append((-1 if stamp is None else stamp, x, y,
-                                           abs(omega) if finite(v, omega) else math.inf))
+                                           abs(omega) if finite_command else math.inf))
         if saturated:
             watch.saturation_steps += 1
         self._episode(watch, watch.violation_track, True, violation, t, step, abs(omega),

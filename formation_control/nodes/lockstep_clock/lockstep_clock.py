@@ -63,6 +63,7 @@ class LockstepClock(Node):
         self.ready_since: Optional[float] = None
         self.done = False
         self.wall_start = 0.0
+        self.cpu_start = 0.0          # this process's CPU time [s] at the first step
         self.last_progress = time.monotonic()
         self.last_report = time.monotonic()
         self.created = time.monotonic()
@@ -123,6 +124,7 @@ class LockstepClock(Node):
                 return
             self.started = True
             self.wall_start = self.last_report = time.monotonic()
+            self.cpu_start = time.process_time()
             self.get_logger().info('every node is up: starting at t = 0')
             self._tick()
             self.last_progress = time.monotonic()
@@ -163,8 +165,13 @@ class LockstepClock(Node):
         self.done = True
         wall = time.monotonic() - self.wall_start
         sim = self.steps * self.tau_ns / NS_PER_S
+        cpu = time.process_time() - self.cpu_start
+        # the CPU of this process: every node of the run when they share it (one process)
+        factor = sim / max(wall, 1e-9)
         self.get_logger().info(f'lockstep complete: {self.steps} steps, {sim:g} s simulated in '
-                               f'{wall:.2f} s wall (real-time factor {sim / max(wall, 1e-9):.2f})')
+                               f'{wall:.2f} s wall (real-time factor {factor:.2f}); this '
+                               f'process used {cpu:.2f} s of CPU, '
+                               f'{1e3 * cpu / max(self.steps, 1):.2f} ms a step')
 
 
 def main(args: Optional[List[str]] = None) -> None:
