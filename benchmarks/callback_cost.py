@@ -1,7 +1,9 @@
 #!/usr/bin/env python3
 """What one hot callback costs, in microseconds, against what rclpy itself costs to publish its
 output: the follower's odometry and leader pose, robot_sim's command and /clock tick (lockstep)
-and its timer (realtime), driven directly with CDR bytes, in one process, no executor.
+and its timer (realtime), driven directly with CDR bytes, in one process, no executor; and, with
+nothing to compare to (the floor's subscribers only count), the checker's callbacks and the
+recorder's bag writer for one step of Example 2.
 
     python benchmarks/callback_cost.py [--steps N] [--repeat R]
 
@@ -123,8 +125,59 @@ def measure(steps: int, mode: str) -> Dict[str, float]:
             robot_floor, steps)
         follower.destroy_node()
         robot.destroy_node()
+        figures.update(measure_checker(context, steps, mode))
     finally:
         rclpy.try_shutdown(context=context)
+    figures.update(measure_bag(steps))
+    return figures
+
+
+def measure_checker(context: Context, steps: int, mode: str) -> Dict[str, float]:
+    """The checker's callbacks for one step of Example 2: the leader's and every follower's
+    odometry and command (12 messages; its markers every markers_every-th step)."""
+    from formation_control.nodes.checker.checker import Checker
+    checker = Checker(context=context, parameter_overrides=_overrides(
+        time_mode=mode, use_sim_time=mode == 'lockstep'))
+    wait_loaded(300)
+    names = ('leader',) + checker.scenario.follower_names
+    odometry = {name: OdometryWriter(f'{name}/odom', f'{name}/base_link') for name in names}
+    command = TwistStampedWriter('base_link')
+    start = {name: (1.5 * i, -1.0) for i, name in enumerate(names)}
+    messages = []
+    for k in range(steps + 1):
+        messages.append([(name, odometry[name].encode(
+            k * TAU_NS, start[name][0] + 1e-4 * k, start[name][1], 0.0, 0.0, 0.0, 0.0, 1.0,
+            0.01, 0.0, 0.0, 0.0, 0.0, 0.0), command.encode(k * TAU_NS, 0.01, 0.0, 0.0, 0.0,
+                                                           0.0, 0.2)) for name in names])
+
+    def checker_step(k: int) -> None:
+        for name, state, cmd in messages[k]:
+            checker._on_odom(name, state)
+        for name, state, cmd in messages[k]:
+            checker._on_cmd_stamped(name, cmd)
+    figures = {'checker: one step, 6 odometry + 6 commands': _timed(checker_step, steps)}
+    checker.destroy_node()
+    return figures
+
+
+def measure_bag(steps: int) -> Dict[str, float]:
+    """The recorder's bag writer: a lockstep step of Example 2 (31 messages of its sizes)."""
+    import tempfile
+    from formation_control.bag.writer import BagWriter
+    with tempfile.TemporaryDirectory() as tmp:
+        bag = BagWriter(Path(tmp) / 'bag')
+        topics = [(f'/t{i}', 'nav_msgs/msg/Odometry', 724) for i in range(12)] + [
+            (f'/c{i}', 'geometry_msgs/msg/TwistStamped', 76) for i in range(12)] + [
+            (f'/j{i}', 'sensor_msgs/msg/JointState', 120) for i in range(7)]
+        for name, msgtype, _ in topics:
+            bag.add_topic(name, msgtype)
+        payload = {size: bytes(size) for _, _, size in topics}
+
+        def bag_step(k: int) -> None:
+            for name, _, size in topics:
+                bag.write(name, k * TAU_NS, payload[size])
+        figures = {'bag writer: one step, 31 messages': _timed(bag_step, steps)}
+        bag.close()
     return figures
 
 
@@ -142,7 +195,7 @@ def main() -> None:
         print(f'{mode}: us per call, median of {args.repeat} x {args.steps} calls')
         floors = [v for name, v in medians.items() if name.startswith('floor')]
         for name, value in medians.items():
-            if name.startswith('floor'):
+            if name.startswith(('floor', 'checker', 'bag')):
                 print(f'  {name:55s} {value:7.2f}')
             else:
                 floor = floors[0] if name.startswith('follower') else floors[1]
