@@ -10,6 +10,7 @@ of a second of start-up per process).
 from __future__ import annotations
 
 import hashlib
+import os
 from pathlib import Path
 from typing import Callable, List, Sequence, Tuple, TypeVar
 
@@ -66,6 +67,14 @@ def register_jitables() -> None:
     _REGISTERED[:] = [True]
 
 
+def numba_cache_subdir(module_file: str) -> str:
+    """The directory, inside ``NUMBA_CACHE_DIR``, in which numba caches the functions defined
+    in the files of ``module_file``'s directory: that directory's name and the SHA1 of its
+    absolute path (numba's ``_CacheLocator.get_suitable_cache_subpath``)."""
+    source_dir = os.path.dirname(os.path.abspath(module_file))
+    return f'{os.path.basename(source_dir)}_{hashlib.sha1(source_dir.encode()).hexdigest()}'
+
+
 #: The ``core`` package: what the kernels' sources are named relative to.
 CORE_DIR = Path(__file__).resolve().parent
 
@@ -76,7 +85,12 @@ def drop_stale_cache(module_file: str, cached: str, sources: Sequence[str]) -> N
     ``cached``* (e.g. ``simulator.``: every compiled function of that module) when any of
     ``sources`` (paths relative to the ``core`` package, e.g. ``control/controller.py``)
     changed, or a stale compiled function would run. A source that does not exist is an error:
-    the check must not pass unnoticed."""
+    the check must not pass unnoticed.
+
+    In ``NUMBA_CACHE_DIR`` the stamp and the files dropped are those of numba's directory for
+    ``module_file``'s directory alone (:func:`numba_cache_subdir`): two checkouts that share a
+    cache directory keep their own caches, where each used to drop the other's on every start
+    (every process then compiled its paths again: 3 to 7 s of CPU each)."""
     here = Path(module_file).resolve().parent
     core = CORE_DIR
     digest = hashlib.sha256()
@@ -86,7 +100,7 @@ def drop_stale_cache(module_file: str, cached: str, sources: Sequence[str]) -> N
     import numba
     cache_dir = str(getattr(numba.config, 'CACHE_DIR', '') or '')
     if cache_dir:
-        roots.append(Path(cache_dir))
+        roots.append(Path(cache_dir) / numba_cache_subdir(module_file))
     for root in roots:
         stamp = root / f'formation_control_{cached}.sha256'
         try:
