@@ -285,3 +285,15 @@ def test_the_checker_judges_commands_as_the_python_path(ctx, config):
     # the big-endian bytes read as garbage and refused, the NaN one refused by the robot
     assert python_entry['refused_commands'] == 2 and python_entry['non_finite_commands'] == 1
     assert python_entry['foreign_commands'] == 1 and python_entry['commands'] == 198
+
+
+def test_the_compiled_paths_keep_the_gil():
+    """A path that releases the GIL for its few microseconds may hand it to another thread,
+    and the executor's thread then waits to have it back: one process per node ran lockstep
+    about 20 % slower so."""
+    from formation_control.core.control.safety import compiled_safety_filter
+    from formation_control.core.hot_path.checker_path import judged_command
+    from formation_control.core.hot_path.follower_path import realtime_odometry
+    for path in (compiled(stamped_command), compiled(judged_command),
+                 compiled(realtime_odometry), compiled_safety_filter()):
+        assert not path.targetoptions.get('nogil', False), path

@@ -270,10 +270,11 @@ _COMPILED: List[FilterFunction] = []
 def compiled_safety_filter() -> FilterFunction:
     """:func:`safety_filter` compiled by numba (cached on disk), for the follower node: the
     same results bit for bit (tested), 10 to 90 times faster than the plain Python function
-    (``benchmarks/safety_cost.py``). The first call in a process compiles or loads it."""
+    (``benchmarks/safety_cost.py``). The first call in a process compiles or loads it. It
+    keeps the GIL, as the hot paths do (see ``core.hot_path.compiled.compiled``)."""
     if not _COMPILED:
         from numba import njit
         drop_stale_cache(__file__, 'safety.safety_filter', FILTER_SOURCES)
         register_jitables()
-        _COMPILED.append(njit(cache=True, nogil=True)(safety_filter))
+        _COMPILED.append(njit(cache=True)(safety_filter))
     return _COMPILED[0]
