@@ -514,6 +514,14 @@ def realtime_floor(seconds: float, followers: int, one_process: bool = False,
     return RealtimeFloor(rates, cpu)
 
 
+def _run_env(root: Path) -> Dict[str, str]:
+    """The environment of a project run by the checkout at ``root``: a domain of its own, and
+    that checkout's own numba cache (env.sh's default), never this one's."""
+    env = dict(os.environ, ROS_DOMAIN_ID=str(DOMAIN[0]))
+    env.pop('NUMBA_CACHE_DIR', None)
+    return env
+
+
 def project_factor(seconds: float, layout: str, root: Path = ROOT) -> float:
     """The lockstep clock's own real-time factor of an Example 2 run of ``layout``,
     recording, by the checkout at ``root`` (this one by default). The CPU the whole run took
@@ -528,7 +536,7 @@ def project_factor(seconds: float, layout: str, root: Path = ROOT) -> float:
                         str(root / 'config' / 'example2_pentagon.yaml'), '--lockstep', *extra,
                         '--duration', f'{seconds:g}', '--no-analyze', '--out', str(out)],
                        capture_output=True, text=True, timeout=900,
-                       env=dict(os.environ, ROS_DOMAIN_ID=str(DOMAIN[0])))
+                       env=_run_env(root))
         after = resource.getrusage(resource.RUSAGE_CHILDREN)
         CPU.setdefault((str(root), layout), []).append(
             (after.ru_utime + after.ru_stime - before.ru_utime - before.ru_stime) / seconds)
