@@ -60,7 +60,17 @@ else
     tier --batch timed --durations=8 test/system "$@"
     echo "== mypy --strict (formation_control)"
     mypy_code=0
-    wait "$mypy_pid" || mypy_code=$?
+    if kill -0 "$mypy_pid" 2>/dev/null; then
+        # still at nice 19 when the tests are done: the machine is busy with other work, and
+        # at 1/70 of a core it would take most of an hour more; it runs again at the tests'
+        # own priority (an unprivileged process cannot lower its nice value)
+        kill "$mypy_pid" 2>/dev/null || true
+        wait "$mypy_pid" 2>/dev/null || true
+        echo "test.sh: mypy had not finished beside the tests: run again at their priority"
+        mypy --strict formation_control >"$mypy_log" 2>&1 || mypy_code=$?
+    else
+        wait "$mypy_pid" || mypy_code=$?
+    fi
     cat "$mypy_log"
     rm -f "$mypy_log"
     [ "$mypy_code" = 0 ] || status=$mypy_code
