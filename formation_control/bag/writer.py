@@ -309,13 +309,17 @@ class BagWriter:
         index = len(self.files) - 1
         current = self.files[index]
         run = []
+        start, end = current.start, current.end
         for topic, timestamp, data in pending:
             run.append((topic.channel_ids[index], timestamp, bytes(data), timestamp,
                         topic.count))
             topic.count += 1
+            if timestamp < start:
+                start = timestamp
+            if timestamp > end:
+                end = timestamp
         current.count += len(run)
-        current.start = min(current.start, min(m[1] for m in run))
-        current.end = max(current.end, max(m[1] for m in run))
+        current.start, current.end = start, end
         if add_messages_fast(current.writer, run):
             current.stream.flush()                   # a chunk was closed: make it durable
 

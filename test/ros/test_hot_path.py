@@ -50,6 +50,9 @@ def _follower(ctx, config, compiled_path, mode='realtime'):
     if not compiled_path:
         node.compiled.odometry = None
         node.compiled.pose = _never
+        node.compiled.lockstep = None
+        if mode == 'lockstep':
+            node.schedule.encoded = None
     if mode == 'realtime':
         # a busy machine must not make the leader look silent between two calls of a test
         node.schedule.predictor.timeout = 60.0
@@ -83,6 +86,11 @@ def _odometry_stream(writer, x0, y0, refused=True):
 
 def _run(ctx, config, compiled_path, mode='realtime'):
     node = _follower(ctx, config, compiled_path, mode)
+    steps = []
+    if mode == 'lockstep' and compiled_path:
+        encoded = node.schedule.encoded
+        assert encoded is not None                # loaded: the steps take the compiled call
+        node.schedule.encoded = lambda *args: steps.append(args[0]) or encoded(*args)
     leader = PoseStampedWriter('world')
     odometry = OdometryWriter('robot1/odom', 'robot1/base_link')
     stream = _odometry_stream(odometry, 1.0, -1.0, refused=mode == 'realtime')
@@ -96,6 +104,10 @@ def _run(ctx, config, compiled_path, mode='realtime'):
         assert len(node.compiled.pose.signatures) == 1
         if mode == 'realtime':
             assert len(node.compiled.odometry.signatures) == 1
+        else:
+            assert len(node.compiled.lockstep.signatures) == 1
+            # every step but the first ones of a stream (its heading starts in Python)
+            assert len(steps) >= len(node.cmd_pub.messages) - 5
     sent = node.cmd_pub.messages
     state = (node.heading, node.controller.theta_d_prev, node.estimator_restarts,
              dict(node.refused), node.inputs.gates['own'].last)
@@ -113,7 +125,7 @@ def test_the_compiled_follower_publishes_what_the_python_path_publishes(ctx, con
     assert fast_state[2] >= 1 and fast_state[3]['own'] == 2
 
 
-def test_the_lockstep_follower_checks_poses_as_the_python_path(ctx, config):
+def test_the_lockstep_follower_checks_poses_and_commands_as_the_python_path(ctx, config):
     fast, fast_state = _run(ctx, config, True, 'lockstep')
     slow, slow_state = _run(ctx, config, False, 'lockstep')
     assert len(fast) == len(slow) > 190     # until the leader runs ahead of the repeated stamp

@@ -91,7 +91,7 @@ def test_lockstep_joins_a_run_in_progress_and_says_so():
     follower = Follower()
     follower.leader(500 * TAU_NS, take((1.0, 0.0, 0.0)))
     follower.own(500 * TAU_NS, take((0.0, 0.0, 0.0)))
-    assert follower.sent == [(0.3, 0.1, 500 * TAU_NS)]
+    assert follower.sent == [Command(0.3, 0.1, 500 * TAU_NS)]
     assert any('joining the lockstep run at step 500' in line for line in follower.lines)
 
 
@@ -108,7 +108,7 @@ def test_realtime_commands_zero_while_the_leader_is_silent_one_line_per_loss(clo
     follower.leader(0, take((1.0, 0.0, 0.0)))
     restarts = follower.law.restarts
     follower.own(10 * MS, take((0.0, 0.0, 0.0)))
-    assert follower.sent[-1] == (0.3, 0.1, 10 * MS)
+    assert follower.sent[-1] == Command(0.3, 0.1, 10 * MS)
 
     def odometry(start_ms, end_ms, leader=False):     # 100 Hz, the clock with it
         for ms in range(start_ms, end_ms, 10):
@@ -118,11 +118,11 @@ def test_realtime_commands_zero_while_the_leader_is_silent_one_line_per_loss(clo
             follower.own(ms * MS, take((0.0, 0.0, 0.0)))
 
     odometry(600, 900)                           # leader silent for more than 0.5 s
-    assert follower.sent[-1] == (0.0, 0.0, 890 * MS)
+    assert follower.sent[-1] == Command(0.0, 0.0, 890 * MS)
     assert len(follower.law.headings) == 1 + 30  # the heading follows while silent too
     odometry(900, 2500, leader=True)             # back for 1.6 s
     assert follower.law.restarts == restarts + 1      # the estimator (7) starts over
-    assert follower.sent[-1] == (0.3, 0.1, 2490 * MS)
+    assert follower.sent[-1] == Command(0.3, 0.1, 2490 * MS)
     odometry(3100, 3300)                         # silent again
     lost = [line for line in follower.lines if 'no leader pose for more than 0.5 s' in line]
     back = [line for line in follower.lines if 'leader pose again, resuming' in line]

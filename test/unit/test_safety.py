@@ -285,6 +285,18 @@ def test_random_scenes_with_the_filter_never_touch():
         assert np.abs(result.column('omega_cmd')[:, 1:]).max() <= W_MAX
 
 
+def _pair_by_pair(monitor, t, name, other, positions, started, ended):
+    """The reference of one pair: its distance, its minimum, and its episode looked at on
+    every sample (update and sample inline it and look only when near or open)."""
+    here, there = positions[name], positions[other]
+    key = monitor._key(name, other)
+    d = math.hypot(here[0] - there[0], here[1] - there[1])
+    best = monitor.minimum.get(key)
+    if best is None or d < best[0]:
+        monitor.minimum[key] = (d, t)
+    monitor._episode(t, key, d, started, ended)
+
+
 @pytest.mark.parametrize('seed', range(5))
 def test_the_monitors_fast_update_equals_the_pair_by_pair_one(seed):
     """update() inlines the common case (apart, no episode open); the same random walk of
@@ -304,8 +316,32 @@ def test_the_monitors_fast_update_equals_the_pair_by_pair_one(seed):
         want = ([], [])
         for other in positions:
             if other != name:
-                slow._pair(t, name, other, positions, *want)
+                _pair_by_pair(slow, t, name, other, positions, *want)
         assert got == want
     assert fast.minimum == slow.minimum and fast.episodes == slow.episodes
     assert sum(len(e) for e in fast.episodes.values()) > 10     # contacts were exercised
     assert fast.report() == slow.report()
+
+
+@pytest.mark.parametrize('seed', range(3))
+def test_the_monitors_lockstep_sample_equals_the_pair_by_pair_one(seed):
+    """sample() (every robot at one instant, lockstep) inlines the same way: the same minima,
+    episodes and log pairs as every pair taken one by one, in the robots' order."""
+    import random
+    rng = random.Random(seed)
+    names = tuple(f'r{i}' for i in range(6))
+    fast, slow = SeparationMonitor(0.3, names), SeparationMonitor(0.3, names)
+    positions = {name: (rng.uniform(-1, 1), rng.uniform(-1, 1)) for name in names}
+    for k in range(2000):
+        here = names if k >= 300 else names[:4]                  # two robots appear late
+        positions = {n: (positions[n][0] + rng.uniform(-0.1, 0.1),
+                         positions[n][1] + rng.uniform(-0.1, 0.1)) for n in names}
+        at = {n: positions[n] for n in here}
+        got = fast.sample(0.01 * k, at)
+        want = ([], [])
+        for i, name in enumerate(here):
+            for other in here[i + 1:]:
+                _pair_by_pair(slow, 0.01 * k, name, other, at, *want)
+        assert got == want
+    assert fast.minimum == slow.minimum and fast.episodes == slow.episodes
+    assert sum(len(e) for e in fast.episodes.values()) > 10     # contacts were exercised

@@ -161,6 +161,9 @@ class SeparationMonitor:
     #: robot -> (the robots of the last update, every other one with its pair's key)
     _pairs: Dict[str, Tuple[Tuple[str, ...], List[Tuple[str, Tuple[str, str]]]]] = field(
         default_factory=dict, repr=False, compare=False)
+    #: (the robots of the last sample, every pair of them with its key)
+    _pairs_of_all: Tuple[Tuple[str, ...], List[Tuple[str, str, Tuple[str, str]]]] = field(
+        default_factory=lambda: ((), []), repr=False, compare=False)
 
     def __post_init__(self) -> None:
         self._rank = {name: i for i, name in enumerate(self.names)}
@@ -172,8 +175,8 @@ class SeparationMonitor:
         [m]; pairs whose episode ended, with it)."""
         started: List[Tuple[str, str, float]] = []
         ended: List[Tuple[str, str, ContactEpisode]] = []
-        # the per-pair work of _pair, inlined for the common case (apart, no episode open):
-        # realtime with 50 robots runs it 245 000 times a second
+        # the per-pair work inlined (an episode looked at only when near or open): realtime
+        # with 50 robots runs it 245 000 times a second
         hx, hy = positions[name]
         minimum, opened, contact = self.minimum, self._open, self.contact
         for other, key in self._others(name, positions):
@@ -204,23 +207,25 @@ class SeparationMonitor:
         once; returns what :meth:`update` does."""
         started: List[Tuple[str, str, float]] = []
         ended: List[Tuple[str, str, ContactEpisode]] = []
-        names = list(positions)
-        for i, name in enumerate(names):
-            for other in names[i + 1:]:
-                self._pair(t, name, other, positions, started, ended)
+        # inlined as in update: lockstep runs it for every pair at every step
+        minimum, opened, contact = self.minimum, self._open, self.contact
+        for name, other, key in self._every_pair(tuple(positions)):
+            here, there = positions[name], positions[other]
+            d = math.hypot(here[0] - there[0], here[1] - there[1])
+            best = minimum.get(key)
+            if best is None or d < best[0]:
+                minimum[key] = (d, t)
+            if d < contact or key in opened:
+                self._episode(t, key, d, started, ended)
         return started, ended
 
-    def _pair(self, t: float, name: str, other: str,
-              positions: Mapping[str, Tuple[float, float]],
-              started: List[Tuple[str, str, float]],
-              ended: List[Tuple[str, str, ContactEpisode]]) -> None:
-        here, there = positions[name], positions[other]
-        key = self._key(name, other)
-        d = math.hypot(here[0] - there[0], here[1] - there[1])
-        best = self.minimum.get(key)
-        if best is None or d < best[0]:
-            self.minimum[key] = (d, t)
-        self._episode(t, key, d, started, ended)
+    def _every_pair(self, names: Tuple[str, ...]) -> List[Tuple[str, str, Tuple[str, str]]]:
+        """Every pair of ``names`` once, in their order, with the pair's key (kept for the
+        next call with the same robots)."""
+        if self._pairs_of_all[0] != names:
+            self._pairs_of_all = (names, [(a, b, self._key(a, b))
+                                          for i, a in enumerate(names) for b in names[i + 1:]])
+        return self._pairs_of_all[1]
 
     def _episode(self, t: float, key: Tuple[str, str], d: float,
                  started: List[Tuple[str, str, float]],

@@ -133,11 +133,13 @@ def compile_all() -> None:
     ``scripts/setup.sh`` does once, so that no node compiles)."""
     from formation_control.core.hot_path.checker_path import judged_command_warm_up
     from formation_control.core.hot_path.follower_path import (checked_pose_warm_up,
+                                                               lockstep_command_warm_up,
                                                                realtime_odometry_warm_up)
     from formation_control.core.hot_path.received_pose import received_pose_warm_up
     from formation_control.core.hot_path.robot_path import (stamped_command_warm_up,
                                                             step_and_encode_warm_up)
     for function, warm_up in (checked_pose_warm_up(), realtime_odometry_warm_up(),
+                              lockstep_command_warm_up(),
                               stamped_command_warm_up(), step_and_encode_warm_up(),
                               received_pose_warm_up(), judged_command_warm_up()):
         compiled(function)(*warm_up)

@@ -3,6 +3,9 @@ or the own odometry in lockstep); and in realtime the own odometry to the comman
 the CDR bytes of the own odometry and the follower's state in; the command's CDR bytes written
 and the new state out.
 
+In lockstep, the command of a step whose inputs are all here in one call too: the command's CDR
+bytes written and the law's new state out.
+
 It is the Python path of ``nodes.follower`` (read, check, frame, stream, heading, the leader
 carried to the stamp, (7), (36), (40), (41), the command) for the plain message: the same
 ``core`` functions in the same order, so the same bits. Anything not plain returns its
@@ -10,6 +13,7 @@ carried to the stamp, (7), (36), (40), (41), the command) for the plain message:
 """
 from __future__ import annotations
 
+import math
 from typing import Any, Callable, Sequence, Tuple
 
 import numpy as np
@@ -100,15 +104,51 @@ def realtime_odometry(data: Any, command: Any, command_stamp_at: int, command_do
     goal_of = (carried_forward(leader, leader_stamp, leader_twist, stamp, tau) if has_twist
                else leader)
     step = measured_interval(stamp, last_command_stamp, tau) if last_command_stamp >= 0 else tau
-    goal_x, goal_y = slot_goal(goal_of[0], goal_of[1], goal_of[2], slot_radius, slot_angle)
+    theta_d, v, omega = slot_command(goal_of, x, y, new_heading, theta_d_prev, step,
+                                     slot_radius, slot_angle, limits, gains, rate_limit,
+                                     command, command_stamp_at, command_doubles_at, stamp)
+    return DONE, stamp, x, y, yaw, new_heading, theta_d, v, omega
+
+
+def lockstep_command(leader: Tuple[float, float, float], own: Tuple[float, float, float],
+                     heading: float, theta_d_prev: float, slot_radius: float,
+                     slot_angle: float, limits: Tuple[float, float],
+                     gains: Tuple[float, float, float], tau: float, rate_limit: float,
+                     command: Any, command_stamp_at: int, command_doubles_at: int,
+                     stamp: int) -> Tuple[float, float, float, float]:
+    """The command of one lockstep step (``FollowerLaw.command`` without collision
+    avoidance, over tau): the leader pose and the own pose of t_k [m, m, rad; the own yaw as
+    received], the continuous heading so far [rad] (NaN: none yet), the memory of (7) [rad];
+    the other arguments as :func:`realtime_odometry` takes them. The command's CDR bytes are
+    written into ``command``, stamped ``stamp`` [ns] = t_k.
+
+    Returns (heading [rad], theta_d [rad], v [m/s], omega [rad/s])."""
+    yaw = own[2]
+    new_heading = yaw if math.isnan(heading) else unwrap_against(yaw, heading)
+    theta_d, v, omega = slot_command(leader, own[0], own[1], new_heading, theta_d_prev, tau,
+                                     slot_radius, slot_angle, limits, gains, rate_limit,
+                                     command, command_stamp_at, command_doubles_at, stamp)
+    return new_heading, theta_d, v, omega
+
+
+@jitable
+def slot_command(leader: Tuple[float, float, float], x: float, y: float, heading: float,
+                 theta_d_prev: float, step: float, slot_radius: float, slot_angle: float,
+                 limits: Tuple[float, float], gains: Tuple[float, float, float],
+                 rate_limit: float, command: Any, command_stamp_at: int,
+                 command_doubles_at: int, stamp: int) -> Tuple[float, float, float]:
+    """The command towards the slot goal (36) of ``leader`` from the pose (x, y [m],
+    ``heading`` continuous [rad]) over ``step`` [s], written into ``command`` as
+    :func:`realtime_odometry` says: (theta_d [rad], v [m/s], omega [rad/s])."""
+    goal_x, goal_y = slot_goal(leader[0], leader[1], leader[2], slot_radius, slot_angle)
     v, omega, _, _, theta_d, _ = tracking_command(                # (40), (41)
-        goal_x, goal_y, x, y, new_heading, theta_d_prev, limits[0], limits[1], gains[0],
+        goal_x, goal_y, x, y, heading, theta_d_prev, limits[0], limits[1], gains[0],
         gains[1], gains[2], step, rate_limit)
     if command_stamp_at >= 0:
         put_stamp(command, command_stamp_at, stamp)
     put_f64(command, command_doubles_at, v)
     put_f64(command, command_doubles_at + 40, omega)
-    return DONE, stamp, x, y, yaw, new_heading, theta_d, v, omega
+    return theta_d, v, omega
 
 
 _ORIGIN = (0.0, 0.0, 0.0)
@@ -118,6 +158,17 @@ def checked_pose_warm_up(limits: Tuple[float, float] = (1.0, 1.0)
                          ) -> Tuple[Callable[..., Any], Sequence[Any]]:
     """:func:`checked_pose` and arguments of the types of the node's calls (for a warm-up)."""
     return checked_pose, (NO_MESSAGE, False, _ORIGIN, _ORIGIN, 0, *limits)
+
+
+def lockstep_command_warm_up(command: Any = None, command_at: Tuple[int, int] = (-1, 4),
+                             limits: Tuple[float, float] = (1.0, 1.0),
+                             gains: Tuple[float, float, float] = (1.0, 1.0, 0.5)
+                             ) -> Tuple[Callable[..., Any], Sequence[Any]]:
+    """:func:`lockstep_command` and arguments of the types of the node's calls (``command``:
+    as :func:`realtime_odometry_warm_up` takes it)."""
+    template = np.zeros(52, np.uint8) if command is None else command.copy()
+    return lockstep_command, (_ORIGIN, _ORIGIN, 0.0, 0.0, 0.0, 0.0, limits, gains, 0.01, 1.0,
+                              template, *command_at, 0)
 
 
 def realtime_odometry_warm_up(command: Any = None, command_at: Tuple[int, int] = (-1, 4),

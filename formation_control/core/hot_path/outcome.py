@@ -16,7 +16,8 @@ class Outcome(IntEnum):
     NOT_PLAIN = 3      # not plainly the next of its stream (a jump, the same stamp again)
 
 
-#: the outcomes as the plain ints compiled code returns
+#: the outcomes as the plain ints compiled code returns (what the nodes compare with: on
+#: Python 3.11 ``Outcome.DONE`` is a descriptor call, 60 ns each time)
 DONE, NOT_READ, REFUSED, NOT_PLAIN = (int(outcome) for outcome in Outcome)
 #: a message as the nodes pass it to a compiled path: a read-only view of its bytes
 NO_MESSAGE = np.frombuffer(b'', np.uint8)

@@ -151,8 +151,9 @@ class StateEcho:
         if stamp_ns in self._states:
             return
         self._states[stamp_ns] = False
-        self.newest = max(self.newest, stamp_ns)
-        while len(self._states) > self.window:
+        if stamp_ns > self.newest:
+            self.newest = stamp_ns
+        if len(self._states) > self.window:           # one in, at most one out
             self._states.popitem(last=False)
 
     def classify(self, stamp_ns: int) -> 'CommandOrigin':

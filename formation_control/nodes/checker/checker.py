@@ -41,7 +41,7 @@ from formation_control.presentation.checker_line import rate_part
 from formation_control.core.time_mode import time_mode
 from formation_control.core.hot_path.received_pose import received_pose_warm_up
 from formation_control.core.hot_path.compiled import load_in_background, python_path_taken
-from formation_control.core.hot_path.outcome import Outcome
+from formation_control.core.hot_path.outcome import DONE, NOT_READ
 from formation_control.core.inputs.received import pose_problem
 from formation_control.core.config.json_ready import write_json
 from formation_control.core.options.checker_options import CheckerOptions
@@ -166,10 +166,10 @@ class Checker(Node):
         read = self.read_state
         if read is None:
             python_path_taken()
-            outcome, stamp, x, y, yaw = Outcome.NOT_READ, 0, 0.0, 0.0, 0.0
+            outcome, stamp, x, y, yaw = NOT_READ, 0, 0.0, 0.0, 0.0
         else:
             outcome, stamp, x, y, yaw = read(np.frombuffer(data, np.uint8), True)
-        if outcome != Outcome.DONE:
+        if outcome != DONE:
             try:
                 stamp, x, y, qx, qy, qz, qw = odometry_pose(data)
             except NotAMessage:

@@ -13,7 +13,7 @@ from rclpy.node import Node
 
 from formation_control.core.hot_path.checker_path import judged_command_warm_up
 from formation_control.core.hot_path.compiled import load_in_background, python_path_taken
-from formation_control.core.hot_path.outcome import Outcome
+from formation_control.core.hot_path.outcome import DONE
 from formation_control.core.inputs.episodes import EpisodeTracker
 from formation_control.core.inputs.received import CommandOrigin
 from formation_control.core.control.kinematics import clamp_wheels
@@ -54,7 +54,7 @@ class CommandJudge:
             return False
         outcome, stamp, v, omega, over, saturated = judge(
             np.frombuffer(data, np.uint8), float(self.robots[name].omega_max), *self.wheels)
-        if outcome != Outcome.DONE:
+        if outcome != DONE:
             return False
         self.command(name, v, omega, stamp, (over, saturated))
         return True

@@ -66,7 +66,7 @@ class RobotWatch:
         """The robot's position at a state of ``stamp`` [ns] (the newest POSITIONS_KEPT)."""
         self.position = (x, y)
         self.position_at[stamp] = (x, y)
-        while len(self.position_at) > POSITIONS_KEPT:
+        if len(self.position_at) > POSITIONS_KEPT:          # one in, at most one out
             del self.position_at[next(iter(self.position_at))]
 
     def where(self, stamp: Optional[int]) -> Tuple[float, float]:

@@ -293,7 +293,10 @@ class FollowerController(Node):
     def _publish(self, commands: Commands) -> None:
         """Publish the commands a schedule returned, in order."""
         for command in commands:
-            self.output.send(command.v, command.omega, command.stamp)
+            if command.data is not None:           # written by a compiled path
+                self.cmd_pub.publish(command.data)
+            else:
+                self.output.send(command.v, command.omega, command.stamp)
 
     @property
     def leader(self) -> Optional[Pose]:

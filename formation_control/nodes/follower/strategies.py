@@ -30,11 +30,12 @@ from formation_control.nodes.plumbing.messages import ns_to_step
 
 class Command(NamedTuple):
     """A command to publish: v [m/s], omega [rad/s], answering the odometry of ``stamp``
-    [ns]."""
+    [ns]; ``data``: its CDR bytes when a compiled path wrote them (None: the node encodes)."""
 
     v: float
     omega: float
     stamp: int
+    data: Optional[bytes] = None
 
 
 #: What a schedule returns: the commands to publish, in order.
@@ -65,6 +66,9 @@ class LockstepSchedule:
         self.info = info
         self.inbox = LockstepInbox(law.neighbours)
         self.leader: Optional[Pose] = None         # realtime's notion: not used here
+        #: the command of a step (stamp [ns], leader pose, own pose) by the compiled call,
+        #: once it is loaded (no collision avoidance); None: the law's Python
+        self.encoded: Optional[Callable[[int, Pose, Pose], Command]] = None
 
     def take_leader(self, stamp: int, checked: CheckedPose) -> Commands:
         return self._offer(stamp, self.inbox.offer_leader, checked.pose)
@@ -100,8 +104,12 @@ class LockstepSchedule:
         step = self.inbox.ready()
         while step is not None:
             k, leader, raw = step
-            neighbours = None if law.neighbours is None else law.neighbours.at_step(k)
-            command = Command(*law.command(leader, raw, None, neighbours), k * self.tau_ns)
+            encoded = self.encoded
+            if encoded is not None and law.neighbours is None:
+                command = encoded(k * self.tau_ns, leader, raw)
+            else:
+                neighbours = None if law.neighbours is None else law.neighbours.at_step(k)
+                command = Command(*law.command(leader, raw, None, neighbours), k * self.tau_ns)
             self.inbox.sent(k, command)
             out.append(command)
             step = self.inbox.ready()

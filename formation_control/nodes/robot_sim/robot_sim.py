@@ -23,7 +23,7 @@ import numpy as np
 
 from formation_control.core.time_mode import time_mode
 from formation_control.core.hot_path.compiled import load_in_background, python_path_taken
-from formation_control.core.hot_path.outcome import Outcome
+from formation_control.core.hot_path.outcome import DONE
 from formation_control.core.hot_path.robot_path import stamped_command_warm_up
 from formation_control.core.inputs.received import StateEcho
 from formation_control.core.control.kinematics import DiffDriveState
@@ -164,7 +164,7 @@ class RobotSim(Node):
             python_path_taken()
         else:
             outcome, stamp, v, omega = read(np.frombuffer(data, np.uint8), *self.command_limits)
-            if outcome == Outcome.DONE and not self.warn.episodes.active:
+            if outcome == DONE and not self.warn.episodes.active:
                 # compiled: read and checked (no episode open, so no line is due)
                 if self.commands.from_own_controller(stamp):
                     self._take_steps(self.schedule.take_command((v, omega), stamp))
