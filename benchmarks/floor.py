@@ -611,6 +611,9 @@ def main(argv: Optional[List[str]] = None) -> int:
             line += (f'; project {project:5.2f} = {project / floor:4.2f} of its floor, '
                      f'{project / one:4.2f} of the one-process floor; CPU '
                      f'{_median(CPU[(str(ROOT), layout)]):.3f} s a simulated s')
+            if len(projects[layout]) > 1:     # each run against the floor measured just before
+                line += (f'\n  {"":36s} run by run, project / floor: ' + ', '.join(
+                    f'{p / f:.2f}' for p, f in zip(projects[layout], floors[layout])))
         if others[layout]:
             other = _median(others[layout])
             line += (f'\n  {"":36s} {args.compare}: {other:5.2f} = {other / floor:4.2f} of '
