@@ -160,15 +160,20 @@ def checked_pose_warm_up(limits: Tuple[float, float] = (1.0, 1.0)
     return checked_pose, (NO_MESSAGE, False, _ORIGIN, _ORIGIN, 0, *limits)
 
 
+def _warm_up_template(command: Any) -> Any:
+    """A copy of the node's command template to write into (a blank Twist-sized one when
+    None): a warm-up never writes into the node's own."""
+    return np.zeros(52, np.uint8) if command is None else command.copy()
+
+
 def lockstep_command_warm_up(command: Any = None, command_at: Tuple[int, int] = (-1, 4),
                              limits: Tuple[float, float] = (1.0, 1.0),
                              gains: Tuple[float, float, float] = (1.0, 1.0, 0.5)
                              ) -> Tuple[Callable[..., Any], Sequence[Any]]:
     """:func:`lockstep_command` and arguments of the types of the node's calls (``command``:
     as :func:`realtime_odometry_warm_up` takes it)."""
-    template = np.zeros(52, np.uint8) if command is None else command.copy()
     return lockstep_command, (_ORIGIN, _ORIGIN, 0.0, 0.0, 0.0, 0.0, limits, gains, 0.01, 1.0,
-                              template, *command_at, 0)
+                              _warm_up_template(command), *command_at, 0)
 
 
 def realtime_odometry_warm_up(command: Any = None, command_at: Tuple[int, int] = (-1, 4),
@@ -177,7 +182,6 @@ def realtime_odometry_warm_up(command: Any = None, command_at: Tuple[int, int] =
                               ) -> Tuple[Callable[..., Any], Sequence[Any]]:
     """:func:`realtime_odometry` and arguments of the types of the node's calls (``command``:
     a writable template, a copy of which is written)."""
-    template = np.zeros(52, np.uint8) if command is None else command.copy()
-    return realtime_odometry, (NO_MESSAGE, template, *command_at, _ORIGIN, 0, _ORIGIN, 0.0,
-                               _ORIGIN, 0, (0.0, 0.0), False, -1, 0.0, 0.0, 0.0, limits, gains,
-                               0.01, 1.0)
+    return realtime_odometry, (NO_MESSAGE, _warm_up_template(command), *command_at, _ORIGIN, 0,
+                               _ORIGIN, 0.0, _ORIGIN, 0, (0.0, 0.0), False, -1, 0.0, 0.0, 0.0,
+                               limits, gains, 0.01, 1.0)
