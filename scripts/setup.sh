@@ -9,6 +9,17 @@ PY="${FORMATION_PYTHON:-python3.11}"
 VENV="$ROOT/.venv"
 stamp() { cat "$@" | sha256sum | cut -d' ' -f1; }
 
+# One setup at a time: two runs started together after a change (or a run beside the tests)
+# would both rebuild install/ and the second would fail half-way. The second waits for the
+# first and then finds everything up to date. (No flock, as on macOS: no lock.)
+if command -v flock >/dev/null 2>&1; then
+    exec 9>"$ROOT/.setup.lock"
+    if ! flock -w 2 9; then
+        echo "setup.sh: another setup.sh is running in $ROOT; waiting for it"
+        flock 9
+    fi
+fi
+
 if ! command -v "$PY" >/dev/null 2>&1; then
     echo "setup.sh: $PY not found; install Python 3.11 (the ROS 2 Jazzy wheels are cp311)" >&2
     exit 1

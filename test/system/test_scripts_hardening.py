@@ -70,6 +70,30 @@ def test_bad_arguments_end_the_script_before_anything_starts(env, tmp_path, args
 
 
 @pytest.mark.untimed
+def test_a_second_setup_waits_for_the_first(env, tmp_path):
+    """Two runs started together after a change both ran setup.sh, and the second failed
+    half-way through the first one's build: a setup waits while another holds its lock."""
+    if shutil.which('flock') is None:
+        pytest.skip('no flock on this machine: setup.sh takes no lock')
+    held, released = tmp_path / 'held', tmp_path / 'released'
+    holder = subprocess.Popen(['flock', str(ROOT / '.setup.lock'), '-c',
+                               f'touch {held}; sleep 3; touch {released}'])
+    try:
+        deadline = time.monotonic() + 60
+        while not held.exists() and time.monotonic() < deadline:
+            time.sleep(0.05)
+        assert held.exists(), 'the holder never took the lock'
+        proc = subprocess.run([str(ROOT / 'scripts' / 'setup.sh')], env=env,
+                              capture_output=True, text=True, timeout=300)
+        assert proc.returncode == 0, proc.stdout + proc.stderr
+        assert released.exists(), 'setup.sh went on while another setup held the lock'
+        assert 'another setup.sh is running' in proc.stdout
+    finally:
+        holder.kill()
+        holder.wait()
+
+
+@pytest.mark.untimed
 def test_bad_config_ends_the_script_with_one_line(env, tmp_path):
     tree = yaml.safe_load(EX2.read_text())
     tree['/**']['ros__parameters']['duraton'] = 30.0
