@@ -24,12 +24,14 @@ LEADER_TOPIC = '/formation/leader'
 
 def simulated_bag(path: Path, scenario: Scenario, duration: float,
                   config: Optional[Path] = None, run: str = '',
-                  every: int = 1, shift: Optional[Tuple[str, float, float]] = None) -> Path:
+                  every: int = 1, shift: Optional[Tuple[str, float, float]] = None,
+                  wheels: bool = True) -> Path:
     """Write ``duration`` s of the offline simulation of ``scenario`` as a bag at ``path``:
     odometry, cmd_vel, joint_states (applied) and wheel_commands of every robot, the reference
     path, and (with ``config``) the config recorded with the run, and ``run`` as its
     description. Every ``every``-th step is written. ``shift = (robot, t, dx)`` moves that
-    robot's recorded x by dx [m] from t [s] on (a run that left the formation)."""
+    robot's recorded x by dx [m] from t [s] on (a run that left the formation). ``wheels``
+    False: no joint_states and wheel_commands (a bag of another robot stack)."""
     result = simulate(scenario, duration=duration)
     custom: Dict[str, str] = {}
     if config is not None:
@@ -42,7 +44,7 @@ def simulated_bag(path: Path, scenario: Scenario, duration: float,
         topics[name] = base
         writer.add_topic(f'{base}/odom', 'nav_msgs/msg/Odometry')
         writer.add_topic(f'{base}/cmd_vel', 'geometry_msgs/msg/TwistStamped')
-        if i:
+        if i and wheels:
             writer.add_topic(f'{base}/joint_states', 'sensor_msgs/msg/JointState')
             writer.add_topic(f'{base}/wheel_commands', 'sensor_msgs/msg/JointState')
     writer.add_topic('/formation/reference_path', 'nav_msgs/msg/Path')
@@ -76,7 +78,7 @@ def simulated_bag(path: Path, scenario: Scenario, duration: float,
             cmd.twist.linear.x = float(row[col['v_cmd']])
             cmd.twist.angular.z = float(row[col['omega_cmd']])
             writer.write(f'{topics[name]}/cmd_vel', ns, serialize_message(cmd))
-            if i == 0:
+            if i == 0 or not wheels:
                 continue
             half = 0.5 * robot.wheel_base * float(row[col['omega']])
             applied = ((float(row[col['v']]) + half) / robot.wheel_radius,

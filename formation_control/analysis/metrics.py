@@ -45,6 +45,9 @@ class RobotMetrics:
     violation_step_indices: List[int]
     violations: List[Episode]          # |omega_cmd| > w_max (the checker's episodes)
     wheel_saturation_steps: int
+    #: False: no config and no wheel topic, so the wheel clamp (1) cannot be judged (the
+    #: summary then writes wheel_saturation_steps as null)
+    wheel_saturation_judged: bool = True
     b_D: Optional[float] = None
     b_e_theta: Optional[float] = None
     time_within_b_D: Optional[float] = None          # enters and stays within b_D from here
@@ -72,6 +75,8 @@ class RobotMetrics:
         out = {k: v for k, v in asdict(self).items()
                if k not in ('D', 'e_theta', 'D_t', 'e_x', 'e_y')}
         out.update(self.limits().to_dict())
+        if not self.wheel_saturation_judged:
+            out['wheel_saturation_steps'] = None
         ready: Dict[str, Any] = json_ready(out)
         return ready
 
@@ -263,7 +268,8 @@ def analyze_bag(bag: Bag, scenario: Optional[Scenario] = None,
             max_abs_v=_max_abs(track.v), max_abs_v_cmd=_max_abs(track.v_cmd),
             max_abs_omega_cmd=_max_abs(track.omega_cmd), omega_max=omega_max,
             omega_violation_steps=len(steps), violation_step_indices=steps,
-            violations=episodes, wheel_saturation_steps=_saturated(track, scenario))
+            violations=episodes, wheel_saturation_steps=_saturated(track, scenario),
+            wheel_saturation_judged=scenario is not None or track.wheel_t.size > 0)
         if scenario is not None and not (name == LEADER and scenario.trajectory.external):
             ts, D, e, ex, ey = _errors(scenario, name, track, leader, t0, tau,
                                        bag.reference_plans)

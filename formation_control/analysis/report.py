@@ -109,9 +109,7 @@ def _verdict(analysis: Analysis, context: ReportContext) -> List[str]:
     if LEADER in analysis.violating_robots:
         parts.append(f'the virtual leader exceeds w_max in '
                      f'{analysis.robots[LEADER].omega_violation_steps} steps')
-    saturated = [n for n, m in analysis.robots.items() if m.wheel_saturation_steps]
-    parts.append('wheel clamp (1) needed by ' + ', '.join(saturated) if saturated
-                 else 'the wheel clamp (1) never needed')
+    parts.append(_wheel_verdict(analysis))
     if context.checker is not None:
         parts += counted(context.checker)
     if context.slow:
@@ -123,6 +121,22 @@ def _verdict(analysis: Analysis, context: ReportContext) -> List[str]:
     if analysis.separation is not None:
         parts.append(_separation_verdict(analysis))
     return [f'**{"; ".join(parts)}.**']
+
+
+def _wheel_verdict(analysis: Analysis) -> str:
+    """Who needed the wheel clamp (1); the followers it cannot be judged for (no config and
+    no wheel topic) are named, not counted as never needing it."""
+    saturated = [n for n, m in analysis.robots.items() if m.wheel_saturation_steps]
+    unjudged = [n for n in analysis.followers
+                if n in analysis.robots and not analysis.robots[n].wheel_saturation_judged]
+    if saturated:
+        return 'wheel clamp (1) needed by ' + ', '.join(saturated)
+    if unjudged and len(unjudged) == len(analysis.followers):
+        return 'the wheel clamp (1) not judged (no config and no wheel topic)'
+    if unjudged:
+        return ('the wheel clamp (1) never needed where judged; not judged for '
+                + ', '.join(unjudged) + ' (no config and no wheel topic)')
+    return 'the wheel clamp (1) never needed'
 
 
 def _separation_verdict(analysis: Analysis) -> str:
@@ -230,8 +244,10 @@ ROBOT_COLUMNS: 'OrderedDict[str, Any]' = OrderedDict((
     ('max \\|v\\| [m/s]', lambda m: f'{m.max_abs_v:.4f}'),
     ('max \\|omega_cmd\\| [rad/s]', lambda m: f'{m.max_abs_omega_cmd:.4g}'),
     ('w_max [rad/s]', lambda m: _f(m.omega_max, 'g')),
-    ('violation steps', lambda m: str(m.omega_violation_steps)),
-    ('wheel-clamped steps', lambda m: str(m.wheel_saturation_steps)),
+    ('violation steps', lambda m: str(m.omega_violation_steps)
+     if m.omega_max is not None else '-'),
+    ('wheel-clamped steps', lambda m: str(m.wheel_saturation_steps)
+     if m.wheel_saturation_judged else '-'),
     ('b_D [m]', lambda m: _f(m.b_D)),
     ('within b_D from [s]', lambda m: _f(m.time_within_b_D, '.2f')),
     ('b_e_theta [rad]', lambda m: _f(m.b_e_theta)),

@@ -240,7 +240,8 @@ def _say_result(bag: 'Bag', analysis: 'Analysis') -> None:
         print(f'{PROG}: bag truncated: {bag.truncation_reason}', file=sys.stderr)
     bad = analysis.violating_robots
     ignored = bag.ignored_count
-    print(f'{PROG}: {len(bag.robots)} robots, w_max violations: '
+    count = len(bag.robots)
+    print(f'{PROG}: {count} robot{"" if count == 1 else "s"}, w_max violations: '
           + (', '.join(f'{n} ({analysis.robots[n].omega_violation_steps} steps)' for n in bad)
              if bad else 'none' if analysis.omega_max is not None
              else f'not judged ({analysis.w_max_source})')

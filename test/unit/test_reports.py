@@ -248,6 +248,26 @@ def test_analyze_without_any_config_says_what_it_leaves_out(tmp_path):
     assert (tmp_path / 'r' / 'velocities.png').exists()
 
 
+def test_without_config_or_wheel_topics_the_wheel_clamp_is_not_judged(tmp_path):
+    """A bag of another stack (odometry and commands only) and no config: the wheel limit is
+    unknown, so the verdict says the clamp was not judged instead of never needed."""
+    bag = simulated_bag(tmp_path / 'bag', load_scenario(EX3), 1.0, wheels=False)
+    proc = _analyze(bag, '--out', tmp_path / 'r')
+    assert proc.returncode == 0, proc.stderr
+    report = (tmp_path / 'r' / 'report.md').read_text()
+    assert 'the wheel clamp (1) not judged (no config and no wheel topic)' in report
+    assert 'never needed' not in report
+    header = next(line for line in report.splitlines() if 'wheel-clamped steps' in line)
+    row = next(line for line in report.splitlines() if line.startswith('| robot1 |'))
+    cells = dict(zip(header.split('|'), row.split('|')))
+    assert cells[' violation steps '] == cells[' wheel-clamped steps '] == ' - '
+    summary = json.loads((tmp_path / 'r' / 'summary.json').read_text())
+    assert summary['robots']['robot1']['wheel_saturation_steps'] is None
+    with_wheels = simulated_bag(tmp_path / 'wheels', load_scenario(EX3), 1.0)
+    assert _analyze(with_wheels, '--out', tmp_path / 'w').returncode == 0
+    assert 'the wheel clamp (1) never needed' in (tmp_path / 'w' / 'report.md').read_text()
+
+
 def test_analyze_refuses_a_config_that_changes_a_recorded_parameter(ex3_bag, tmp_path):
     """One line, exit 2, unless --override-recorded-config, which warns and names it."""
     config = _edited(tmp_path, 'eta_omega: 10.0', 'eta_omega: 8.0')
