@@ -29,7 +29,7 @@ from formation_control.core.config.errors import ParameterError
 from formation_control.core.config.json_ready import json_ready
 from formation_control.core.reference.feasibility import FeasibilityReport, check_scenario
 from formation_control.core.config.scenario import Scenario
-from formation_control.core.control.separation import slot_spacing
+from formation_control.core.control.separation import pairwise_left_out, slot_spacing
 from formation_control.core.topics import GOAL_POSE_TOPIC
 
 if TYPE_CHECKING:
@@ -83,6 +83,7 @@ def render(scenario: Scenario, report: FeasibilityReport, source: str,
                          f'{crossing.leader_y:.2f})')
     spacing_lines, spacing_failed = render_spacing(spacing)
     lines += spacing_lines
+    lines += render_start_spacing(start_spacing_of(scenario))
     failed = [c.equation for c in report.conditions if not c.holds]
     failed += [f'slot {s.name}' for s in report.slots if not s.ok]
     failed += spacing_failed
@@ -238,6 +239,37 @@ def render_spacing(spacing: SlotSpacing) -> Tuple[List[str], List[str]]:
     return lines, ([f'slot spacing ({len(close)} pair(s))'] if fails else [])
 
 
+def start_spacing_of(scenario: Scenario) -> SlotSpacing:
+    """The followers' initial positions (formation.initial_poses) against 2 r, the distance
+    their bodies need (safety.robot_radius, centre to centre): the closest pair and every pair
+    closer. Never a failure: the conditions are about the slots, not the start."""
+    formation = scenario.formation
+    need = scenario.barrier.separation
+    if formation is None or len(formation.initial_poses) < 2:
+        return SlotSpacing([], need, False)
+    starts = [(pose[0], pose[1]) for pose in formation.initial_poses]
+    return SlotSpacing(slot_spacing(starts, formation.followers, need), need, False)
+
+
+def render_start_spacing(spacing: SlotSpacing) -> List[str]:
+    """The initial-spacing lines: PASS for the closest pair, or WARN for each pair that
+    starts closer than 2 r (the bodies would overlap at t = 0)."""
+    if not spacing.pairs:
+        return []
+    lines = [f'Initial spacing (against 2 r = {spacing.need:.4g} m, safety.robot_radius)']
+    close = spacing.close
+    if not close:
+        a, b, d = spacing.pairs[0]
+        return lines + [f'  PASS closest starts {a} and {b}: {d:.4g} m']
+    for a, b, d in close[:SHOWN_PAIRS]:
+        lines.append(f'  WARN {a} and {b} start {d:.4g} m apart, closer than {spacing.need:.4g}'
+                     ' m: their bodies would overlap at t = 0 (formation.initial_poses)')
+    if len(close) > SHOWN_PAIRS:
+        lines.append(f'  WARN ... and {len(close) - SHOWN_PAIRS} more pairs closer than '
+                     f'{spacing.need:.4g} m')
+    return lines
+
+
 #: Close slot pairs named in the text (the closest first) and in --json.
 SHOWN_PAIRS = 20
 JSON_PAIRS = 1000
@@ -271,22 +303,33 @@ def main(argv: Optional[List[str]] = None) -> int:
     report = check_scenario(scenario)
     spacing = slot_spacing_of(scenario)
     transient = None
+    separation = ''
     if args.simulate is not None:
         from formation_control.core.simulation.simulator import simulate
         seconds = scenario.duration if args.simulate is CONFIG_DURATION else args.simulate
         try:
-            transient = simulate(scenario, duration=seconds).summary()
+            result = simulate(scenario, duration=seconds)
         except ParameterError as exc:
             fail('check_formation', str(exc))
+        transient = result.summary()
+        followers = len(result.names) - 1
+        separation = (pairwise_left_out(followers) or result.separation().line()
+                      if followers >= 2 else '')
     if args.json:
         out = json_ready(report.to_dict())
         if transient is not None:
             out['simulated'] = json_ready(transient)
+            if separation:
+                out['simulated_separation'] = separation
         if scenario.trajectory.type == 'goals':
             plan = goal_plan(scenario)
             out['plan'] = {'goals': [list(g) for g in scenario.trajectory.goals],
                            'length': plan.length, 'duration': plan.period,
                            'notes': list(plan.notes), 'problem': plan.problem}
+        starts = start_spacing_of(scenario)
+        out['initial_spacing'] = {'required': starts.need, 'too_close_count': len(starts.close),
+                                  'too_close': [{'pair': [a, b], 'distance': d}
+                                                for a, b, d in starts.close[:JSON_PAIRS]]}
         out['slot_spacing'] = {'required': spacing.need,
                                'safety_enabled': scenario.barrier.enabled,
                                'fails': bool(spacing.close) and spacing.fails,
@@ -298,6 +341,8 @@ def main(argv: Optional[List[str]] = None) -> int:
         print(render(scenario, report, args.config, spacing))
         if transient is not None:
             print(render_transient(transient, seconds))
+            if separation:
+                print(f'  {separation}')
         elif report.ok:
             print('Note: the conditions are asymptotic; --simulate checks the start from the '
                   'configured initial poses too')

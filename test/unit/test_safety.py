@@ -223,6 +223,34 @@ def test_check_formation_fails_slots_the_filter_cannot_hold(capsys):
         capsys.readouterr().out
 
 
+def test_check_formation_warns_of_starts_closer_than_the_bodies(capsys):
+    """Initial poses closer than 2 r: a WARN line per pair (and in --json), the exit code
+    still that of the conditions."""
+    import json
+    from formation_control.cli import check_formation
+    example2 = CROSSING.parent / 'example2_pentagon.yaml'
+    assert check_formation.main([str(example2)]) == 0
+    assert 'PASS closest starts robot1 and robot2: 2 m' in capsys.readouterr().out
+    starts = '[2.0, 0.0, 1.0, 2.1, 0.0, -0.5, 0.0, 4.0, 0.0, 0.0, -4.0, -1.0, 2.0, 0.05, 0.0]'
+    assert check_formation.main([str(example2), '-p', f'formation.initial_poses:={starts}']) == 0
+    out = capsys.readouterr().out
+    assert 'WARN robot1 and robot5 start 0.05 m apart, closer than 0.135 m' in out
+    assert 'WARN robot2 and robot5 start 0.1118 m apart' in out
+    assert 'WARN robot1 and robot2 start 0.1 m apart' in out
+    assert 'Result: PASS' in out
+    assert check_formation.main([str(example2), '--json',
+                                 '-p', f'formation.initial_poses:={starts}']) == 0
+    spacing = json.loads(capsys.readouterr().out)['initial_spacing']
+    assert spacing['too_close_count'] == 3
+    assert spacing['too_close'][0] == {'pair': ['robot1', 'robot5'], 'distance': 0.05}
+    # --simulate: the closest approach of the simulated run as simulate prints it
+    assert check_formation.main([str(example2), '--simulate', '1',
+                                 '-p', f'formation.initial_poses:={starts}']) == 0
+    assert ('  separation: closest robot1-robot5 0.029 m at t = 0.16 s; 3 contact episode(s)'
+            ' below 2 r = 0.135 m') in \
+        capsys.readouterr().out
+
+
 def test_simulate_reports_contacts_and_refuses_an_unknown_override(tmp_path, capsys):
     import json
     from formation_control.cli import simulate as cli
