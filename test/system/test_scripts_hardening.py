@@ -93,6 +93,32 @@ def test_a_second_setup_waits_for_the_first(env, tmp_path):
         holder.wait()
 
 
+@pytest.mark.parametrize('name', ['robot 1', 'robot9', 'Scout-B'])
+@pytest.mark.untimed
+def test_run_follower_refuses_a_name_that_is_not_a_follower(ros_env, name):
+    """One line before anything starts (a name with a space was a traceback of rcl's
+    start-up)."""
+    proc = subprocess.run([str(ROOT / 'scripts' / 'run_follower.sh'), name], env=ros_env,
+                          capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 2, proc.stdout + proc.stderr
+    lines = [line for line in proc.stderr.splitlines() if not line.startswith('setup.sh')]
+    assert lines == [f"run_follower.sh: '{name}' is not a follower of {EX2} "
+                     '(formation.followers: robot1,robot2,robot3,robot4,robot5)'], proc.stderr
+
+
+@pytest.mark.untimed
+def test_run_follower_stops_the_robot_when_its_controller_is_refused(ros_env):
+    """A refused parameter ends follower_controller at start-up: the robot it would drive is
+    stopped too and the script ends with 1, instead of running on without its controller."""
+    proc = subprocess.run([str(ROOT / 'scripts' / 'run_follower.sh'), 'robot1', '--',
+                           '-p', 'leader_timeout:=-5'], env=ros_env, capture_output=True,
+                          text=True, timeout=120)
+    assert proc.returncode == 1, proc.stdout + proc.stderr
+    assert 'leader_timeout = -5: must be in [0, 3600] s' in proc.stderr
+    assert 'run_follower.sh: a node of robot1 ended with exit 2: stopping the other' in \
+        proc.stderr
+
+
 @pytest.mark.untimed
 def test_bad_config_ends_the_script_with_one_line(env, tmp_path):
     tree = yaml.safe_load(EX2.read_text())
