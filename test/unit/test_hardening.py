@@ -368,3 +368,16 @@ def test_a_simulation_larger_than_the_memory_is_refused_up_front(tmp_path):
     assert proc.returncode == 2, proc.stderr
     line = proc.stderr.strip()
     assert '\n' not in line and 'GiB' in line and 'left' in line, line
+
+
+def test_a_replay_slower_than_asked_says_so():
+    """The replay's last line: the factor reached, and a warning when it is below 0.8 of the
+    rate asked (a 60 s bag asked at 50x took 4.7 s: 12.7x, and said only that)."""
+    from formation_control.nodes.recording.replay import completion_line
+    line, slow = completion_line(183856, 4.72, 60.0, 50.0)
+    assert slow and line == ('replay complete: 183856 messages in 4.72 s (12.71x of the bag\'s '
+                             'time): slower than the 50x asked (short of CPU, or more than '
+                             'one message a topic a millisecond)')
+    assert completion_line(183856, 12.0, 60.0, 5.0) == (
+        'replay complete: 183856 messages in 12.00 s (5.00x of the bag\'s time)', False)
+    assert completion_line(1, 0.0, 0.0, 1.0) == ('replay complete: 1 message in 0.00 s', False)

@@ -15,10 +15,11 @@ says the rate it reached.
 """
 from __future__ import annotations
 
+import math
 import re
 import time
 from pathlib import Path
-from typing import Any, Dict, List, Optional, Set
+from typing import Any, Dict, List, Optional, Set, Tuple
 
 from rclpy.clock import Clock as RclClock, ClockType
 from rclpy.exceptions import InvalidTopicNameException
@@ -37,6 +38,9 @@ from formation_control.nodes.plumbing.qos import (CLOCK_QOS, LATCHED_QOS, qos_mo
 from formation_control.nodes.recording.recorder import get_message
 from formation_control.nodes.plumbing.runtime import run
 from formation_control.core.topics import CLOCK_TOPIC
+
+#: A replay below this share of the rate asked says so (WARN) at its end.
+SLOW_SHARE = 0.8
 
 REPLAY_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
                         reliability=ReliabilityPolicy.RELIABLE,
@@ -149,9 +153,24 @@ class Replay(Node):
             self.finished_at = time.monotonic()
             wall = time.monotonic() - self.wall_start
             span = (self.messages[-1].log_time - first) / 1e9
-            reached = f' ({span / wall:.2f}x of the bag\'s time)' if wall > 0 else ''
-            self.get_logger().info(f'replay complete: {self.published} messages in '
-                                   f'{wall:.2f} s{reached}')
+            line, slow = completion_line(self.published, wall, span, self.rate)
+            if slow:                                 # a finding: the rate asked was not kept
+                self.get_logger().warning(line)
+            else:
+                self.get_logger().info(line)
+
+
+def completion_line(published: int, wall: float, span: float, rate: float) -> Tuple[str, bool]:
+    """The replay's last line: ``published`` messages of ``span`` [s] of bag time in ``wall``
+    [s] at ``rate`` asked; True when it fell below SLOW_SHARE of that rate."""
+    factor = span / wall if wall > 0 else math.inf
+    reached = f' ({factor:.2f}x of the bag\'s time)' if wall > 0 else ''
+    noun = 'message' if published == 1 else 'messages'
+    line = f'replay complete: {published} {noun} in {wall:.2f} s{reached}'
+    if factor >= SLOW_SHARE * rate:
+        return line, False
+    return (f'{line}: slower than the {rate:g}x asked (short of CPU, or more than one message '
+            'a topic a millisecond)'), True
 
 
 def finished(node: Replay, linger: float = 0.5) -> bool:
