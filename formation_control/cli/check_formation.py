@@ -280,6 +280,29 @@ def scenario_period(report: FeasibilityReport, _slot: object) -> float:
     return report.lap_period
 
 
+def json_report(scenario: Scenario, report: FeasibilityReport,
+                spacing: SlotSpacing) -> Dict[str, Any]:
+    """The ``--json`` report: the conditions and bounds, a goal list's plan, the initial and
+    the slot spacing."""
+    out: Dict[str, Any] = json_ready(report.to_dict())
+    if scenario.trajectory.type == 'goals':
+        plan = goal_plan(scenario)
+        out['plan'] = {'goals': [list(g) for g in scenario.trajectory.goals],
+                       'length': plan.length, 'duration': plan.period,
+                       'notes': list(plan.notes), 'problem': plan.problem}
+    starts = start_spacing_of(scenario)
+    out['initial_spacing'] = {'required': starts.need, 'too_close_count': len(starts.close),
+                              'too_close': [{'pair': [a, b], 'distance': d}
+                                            for a, b, d in starts.close[:JSON_PAIRS]]}
+    out['slot_spacing'] = {'required': spacing.need,
+                           'safety_enabled': scenario.barrier.enabled,
+                           'fails': bool(spacing.close) and spacing.fails,
+                           'too_close_count': len(spacing.close),
+                           'too_close': [{'pair': [a, b], 'distance': d}
+                                         for a, b, d in spacing.close[:JSON_PAIRS]]}
+    return out
+
+
 #: ``--simulate`` without a value: the config's duration (no number a user can type).
 CONFIG_DURATION = object()
 
@@ -316,26 +339,11 @@ def main(argv: Optional[List[str]] = None) -> int:
         separation = (pairwise_left_out(followers) or result.separation().line()
                       if followers >= 2 else '')
     if args.json:
-        out = json_ready(report.to_dict())
+        out = json_report(scenario, report, spacing)
         if transient is not None:
             out['simulated'] = json_ready(transient)
             if separation:
                 out['simulated_separation'] = separation
-        if scenario.trajectory.type == 'goals':
-            plan = goal_plan(scenario)
-            out['plan'] = {'goals': [list(g) for g in scenario.trajectory.goals],
-                           'length': plan.length, 'duration': plan.period,
-                           'notes': list(plan.notes), 'problem': plan.problem}
-        starts = start_spacing_of(scenario)
-        out['initial_spacing'] = {'required': starts.need, 'too_close_count': len(starts.close),
-                                  'too_close': [{'pair': [a, b], 'distance': d}
-                                                for a, b, d in starts.close[:JSON_PAIRS]]}
-        out['slot_spacing'] = {'required': spacing.need,
-                               'safety_enabled': scenario.barrier.enabled,
-                               'fails': bool(spacing.close) and spacing.fails,
-                               'too_close_count': len(spacing.close),
-                               'too_close': [{'pair': [a, b], 'distance': d}
-                                             for a, b, d in spacing.close[:JSON_PAIRS]]}
         print(json.dumps(out, indent=2))
     else:
         print(render(scenario, report, args.config, spacing))
