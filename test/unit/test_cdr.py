@@ -158,10 +158,38 @@ def test_writers_equal_rclpy_both_ways(seed):
         assert all(ours[i] == 0 for i in padding)
         mismatch = [i for i in range(len(ours)) if i not in padding and ours[i] != theirs[i]]
         assert not mismatch, (type(msg).__name__, mismatch[:5])
-        assert len(ours) % 4 == 0 or type(msg).__name__ == 'JointState'
+        assert len(ours) % 4 == 0              # as a payload to another process is padded
 
 
 def test_joint_state_writer_refuses_a_wrong_count():
     from formation_control.nodes.plumbing.cdr_writers import JointStateWriter
     with pytest.raises(ValueError, match='2 joints: got 1 positions'):
         JointStateWriter('', ['a', 'b']).encode(0, [1.0], [1.0, 2.0])
+
+
+@pytest.mark.parametrize('seed', range(20))
+def test_diagnostic_arrays_are_rclpys_with_zero_padding(seed):
+    """The checker's /diagnostics as bytes: rclpy reads them as the array; where they differ
+    from rclpy's own serialisation it is rclpy's uninitialised padding, zero in ours."""
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+    from rclpy.serialization import deserialize_message
+    from formation_control.nodes.plumbing.cdr_arrays import diagnostic_array_bytes
+    rng = random.Random(seed)
+
+    def text():
+        return ''.join(rng.choice('abc_: 0.9') for _ in range(rng.randrange(0, 12)))
+    statuses = [DiagnosticStatus(level=bytes([rng.randrange(0, 4)]), name=text(),
+                                 message=text(), hardware_id=text(),
+                                 values=[KeyValue(key=text(), value=text())
+                                         for _ in range(rng.randrange(0, 4))])
+                for _ in range(rng.randrange(0, 6))]
+    stamp = rng.randrange(0, 2**31) * 10**9 + rng.randrange(0, 10**9)
+    msg = DiagnosticArray(status=statuses)
+    msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(stamp, 10**9)
+    ours = diagnostic_array_bytes(stamp, statuses)
+    assert deserialize_message(ours, DiagnosticArray) == msg
+    theirs = serialize_message(msg)
+    # rclpy leaves its padding as it was in memory and does not pad the end; ours is zero
+    assert len(ours) == len(theirs) + (-len(theirs) % 4) and not any(ours[len(theirs):])
+    assert all(ours[i] == 0 for i in range(len(theirs)) if ours[i] != theirs[i])
+    assert diagnostic_array_bytes(stamp, statuses) == ours

@@ -23,12 +23,12 @@ def test_the_marker_writer_packs_what_rclpy_serialises():
     instants in which the array changes shape (a robot without a pose, violations added,
     another frame), with the layout reused in between: rclpy reads them as the same message,
     and they are its bytes except in the alignment padding (zero here, uninitialised there)
-    and the trailing padding rclpy adds."""
+    and the zeros that end ours on a 4-byte word."""
     import random
     from builtin_interfaces.msg import Time
     from rclpy.serialization import deserialize_message, serialize_message
     from visualization_msgs.msg import MarkerArray
-    from formation_control.nodes.plumbing.cdr_writers import MarkerArrayWriter
+    from formation_control.nodes.plumbing.cdr_arrays import MarkerArrayWriter
     from formation_control.nodes.plumbing.visuals import formation_markers, marker_specs
     rng = random.Random(3)
     writer = MarkerArrayWriter()
@@ -54,5 +54,8 @@ def test_the_marker_writer_packs_what_rclpy_serialises():
         assert deserialize_message(got, MarkerArray) == deserialize_message(theirs,
                                                                             MarkerArray), k
         padding = {i for span in writer.padding for i in span}
-        assert len(theirs) >= len(got) and all(got[i] == 0 for i in padding), k
-        assert [i for i in range(len(got)) if i not in padding and got[i] != theirs[i]] == [], k
+        # ours ends on a 4-byte word, as Fast DDS pads a payload for another process
+        assert len(got) == len(theirs) + (-len(theirs) % 4), k
+        assert all(got[i] == 0 for i in padding) and not any(got[len(theirs):]), k
+        assert [i for i in range(len(theirs))
+                if i not in padding and got[i] != theirs[i]] == [], k

@@ -4,7 +4,8 @@ Subscribes to every follower's ``cmd_vel`` and ``odom`` and to the leader's comm
 odometry. Each violation episode gives one log line when it starts (robot, time, position,
 value) and one when it ends; /diagnostics carries one status per robot (``checker: <robot>``:
 OK, WARN after wheel saturation, ERROR while or after w_max was exceeded or while a foreign
-publisher is on its topics) every ``diagnostics_period``; at shutdown a JSON summary goes to
+publisher is on its topics) every ``diagnostics_period`` (lockstep: once every robot's step
+before it is in, see diagnostics_due); at shutdown a JSON summary goes to
 ``summary_path``; ``fail_on_violation`` makes the exit code 1 if any. It also publishes what a
 viewer shows: ``/formation/markers`` (slots, polygon, leader, bodies, violations) and per
 follower ``/<robot>/formation_error`` (geometry_msgs/Vector3Stamped: e_x, e_y [m] in the world
@@ -31,7 +32,7 @@ from typing import Any, Callable, Dict, List, Optional, Tuple
 
 import numpy as np
 
-from diagnostic_msgs.msg import DiagnosticArray
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import Twist, TwistStamped
 from nav_msgs.msg import Odometry, Path
 from rclpy.clock import Clock as RclClock, ClockType
@@ -47,13 +48,16 @@ from formation_control.core.config.json_ready import write_json
 from formation_control.core.options.checker_options import CheckerOptions
 from formation_control.core.control.separation import SeparationMonitor
 from formation_control.core.inputs.stamps import NS_PER_S, yaw_of
+from formation_control.nodes.plumbing.cdr_arrays import diagnostic_array_bytes
 from formation_control.nodes.plumbing.cdr_readers import (child_frame_id, frame_id, NotAMessage,
                                                           odometry_pose, twist_stamped)
 from formation_control.nodes.transforms.tf_listener import TfListener
 from formation_control.core.inputs.tf_buffer import robot_frame, TransformUnavailable
+from formation_control.nodes.checker.diagnostics_due import DiagnosticsDue
 from formation_control.nodes.checker.command_watch import CommandJudge
 from formation_control.nodes.checker.foreign_publishers import PublisherWatch
 from formation_control.nodes.checker.liveness import MonitoredSubscriptions
+from formation_control.nodes.checker.separation_watch import SeparationWatch
 from formation_control.nodes.checker.formation_views import FormationViews, offer_state
 from formation_control.core.config.scenario import Scenario
 from formation_control.core.reference.feasibility import check_scenario
@@ -63,15 +67,12 @@ from formation_control.nodes.checker.robot_watch import (envelope_status, robot_
                                                          robot_summary, RobotWatch,
                                                          separation_status, summary_line)
 from formation_control.core.reference.envelope import EnvelopeWatch
-from formation_control.core.topics import LEADER_CMD_TOPIC, LEADER_ODOM_TOPIC, REFERENCE_PATH_TOPIC
+from formation_control.core.topics import (DIAGNOSTICS_TOPIC, LEADER_CMD_TOPIC,
+                                           LEADER_ODOM_TOPIC, REFERENCE_PATH_TOPIC)
 from formation_control.nodes.plumbing.messages import stamp_ns
 from formation_control.nodes.plumbing.declared_options import scenario_and_options, scenario_of
 from formation_control.nodes.plumbing.qos import LATCHED_QOS, qos_monitoring
 from formation_control.nodes.plumbing.runtime import run
-from formation_control.core.topics import DIAGNOSTICS_TOPIC
-
-#: Positions kept per stamp while a lockstep step waits for every follower's.
-POSITIONS_KEPT = 256
 
 
 class Checker(Node):
@@ -124,16 +125,14 @@ class Checker(Node):
         # separation of the followers: per stamp once all reported (lockstep), else each
         # robot's newest position against the others' (realtime); chosen here once
         self.separation = SeparationMonitor(self.scenario.barrier.separation, followers)
-        self.positions_at: Dict[int, Dict[str, Tuple[float, float]]] = {}
-        self.newest_positions: Dict[str, Tuple[float, float]] = {}
-        self._sample_separation = self._at_stamp if self.mode.joins_by_stamp else self._newest
-        self.create_timer(self.options.now.diagnostics_period, self._publish_diagnostics)
+        self.separation_watch = SeparationWatch(self, self.separation, followers,
+                                                self.mode.joins_by_stamp, lambda: self.t0)
+        self.diagnostics = self._diagnostics_due(len(followers) >= 2)
         # who publishes each robot's command and state: a publisher replaced by another is a
         # restarted node (checked on the steady clock, also while simulated time stands still)
         self.publishers_watch = PublisherWatch(self, self.robots, followers, lambda: self.t0,
                                                self.mode.sim_time)
-        self.create_timer(0.2, self.publishers_watch.look,
-                          clock=RclClock(clock_type=ClockType.STEADY_TIME))
+        self.create_timer(0.2, self._look, clock=RclClock(clock_type=ClockType.STEADY_TIME))
         self.get_logger().info(f'checking {len(self.robots)} robots against w_max = '
                                f'{omega_max:g} rad/s and wheel limit '
                                f'{self.scenario.robot.max_wheel_speed:g} rad/s')
@@ -202,7 +201,7 @@ class Checker(Node):
                 self._envelope(stamp, float(x), float(y), watch.yaw)
         else:
             self.views.follower_state(watch, stamp)
-            self._separation(name, stamp, watch.position)
+            self.separation_watch.position(name, stamp, watch.position)
 
     def _placed(self, name: str, data: bytes, stamp: int, x: float, y: float,
                 yaw: float) -> Optional[Tuple[float, float, float]]:
@@ -216,43 +215,6 @@ class Checker(Node):
                                    child_frame_id(data), stamp, x, y, yaw)
         except TransformUnavailable:
             return None
-
-    def _separation(self, name: str, stamp: int, position: Tuple[float, float]) -> None:
-        """Closest approach of the followers; one log line when a pair comes closer than 2 r
-        (``safety.robot_radius``, centre to centre) and one when it is apart again."""
-        if len(self.scenario.follower_names) < 2:
-            return
-        t = stamp / NS_PER_S - self.t0          # since the leader's t = 0
-        sampled = self._sample_separation(t, name, stamp, position)
-        if sampled is None:
-            return
-        started, ended = sampled
-        for a, b, d in started:
-            self.get_logger().warning(
-                f'{a} and {b} closer than 2 r = {self.separation.contact:g} m at t = {t:.2f} '
-                f's: {d:.3f} m centre to centre')
-        for a, b, episode in ended:
-            self.get_logger().info(
-                f'{a} and {b} apart again after t = {episode.end:.2f} s (closest '
-                f'{episode.minimum:.3f} m at t = {episode.time:.2f} s)')
-
-    def _at_stamp(self, t: float, name: str, stamp: int,
-                  position: Tuple[float, float]) -> Optional[Tuple[Any, Any]]:
-        """lockstep: every follower's position at ``stamp``, once all of them are here."""
-        at = self.positions_at.setdefault(stamp, {})
-        at.setdefault(name, position)
-        if len(at) < len(self.scenario.follower_names):
-            while len(self.positions_at) > POSITIONS_KEPT:
-                del self.positions_at[next(iter(self.positions_at))]
-            return None
-        del self.positions_at[stamp]
-        return self.separation.sample(t, at)
-
-    def _newest(self, t: float, name: str, stamp: int,
-                position: Tuple[float, float]) -> Optional[Tuple[Any, Any]]:
-        """realtime: each robot's newest position against the others'."""
-        self.newest_positions[name] = position
-        return self.separation.update(t, name, self.newest_positions)
 
     def _envelope(self, stamp: int, x: float, y: float, yaw: float) -> None:
         """The robot leader's state against its envelope: a line when it leaves it (WARN) and
@@ -272,34 +234,55 @@ class Checker(Node):
     def _on_cmd_stamped(self, name: str, data: bytes) -> None:
         """A TwistStamped as CDR bytes (see nodes.plumbing.cdr_readers); bytes that are none
         are refused."""
-        if self.commands.command_bytes(name, data):      # compiled, for plain bytes
-            self.views.commands_in()
-            return
-        try:
-            stamp, v, omega = twist_stamped(data)
-        except NotAMessage:
-            self.robots[name].refused += 1
-            return
-        self.commands.command(name, float(v), float(omega), stamp)
+        if not self.commands.command_bytes(name, data):      # compiled, for plain bytes
+            try:
+                stamp, v, omega = twist_stamped(data)
+            except NotAMessage:
+                self.robots[name].refused += 1
+                return
+            self.commands.command(name, float(v), float(omega), stamp)
         self.views.commands_in()
+
+    def _look(self) -> None:
+        """On the wall clock: who publishes on the robots' topics, an array that waits."""
+        self.publishers_watch.look()
+        self.diagnostics.look()
 
     def _on_cmd(self, name: str, msg: Twist) -> None:
         """An unstamped command (cmd_vel_stamped:=false): timed on arrival."""
         self.commands.command(name, float(msg.linear.x), float(msg.angular.z), None)
 
-    def _publish_diagnostics(self) -> None:
-        array = DiagnosticArray()
-        array.header.stamp = self.get_clock().now().to_msg()
-        foreign_by_robot = self.publishers_watch.by_robot()
+    def _diagnostics_due(self, separation: bool) -> DiagnosticsDue:
+        """/diagnostics: lockstep, each array as of the steps before its stamp (see
+        diagnostics_due); realtime, what the checker holds every diagnostics_period."""
+        period = self.options.now.diagnostics_period
+        due = DiagnosticsDue(self.robots, int(round(self.tau * NS_PER_S)),
+                             int(round(period * NS_PER_S)), self._robot_status,
+                             (lambda: separation_status(self.separation.report()))
+                             if separation else None, self._publish_diagnostics)
+        if self.mode.joins_by_stamp:
+            self.commands.on_own = due.judged
+            self.separation_watch.sampled = due.sampled
+        else:
+            self.create_timer(period, self._diagnostics_now)
+        return due
+
+    def _diagnostics_now(self) -> None:
+        """Realtime: the array of now, commands that waited EARLY_WAIT for their state
+        decided first."""
         for watch in self.robots.values():
             self.commands.settle_early(watch)
-            array.status.append(robot_status(watch, foreign_by_robot.get(watch.name, []),
-                                             self.deadline))
-        if len(self.scenario.follower_names) >= 2:
-            array.status.append(separation_status(self.separation.report()))
+        self.diagnostics.now(self.get_clock().now().nanoseconds)
+
+    def _robot_status(self, watch: RobotWatch) -> DiagnosticStatus:
+        return robot_status(watch, self.publishers_watch.by_robot().get(watch.name, []),
+                            self.deadline)
+
+    def _publish_diagnostics(self, stamp: int, statuses: List[DiagnosticStatus]) -> None:
         if self.envelope is not None:
-            array.status.append(envelope_status(self.envelope))
-        self.diag_pub.publish(array)
+            statuses.append(envelope_status(self.envelope))
+        # as CDR bytes with zero padding: the same bytes for the same array on every run
+        self.diag_pub.publish(diagnostic_array_bytes(stamp, statuses))
 
     def foreign_publishers(self) -> List[Dict[str, Any]]:
         """Every foreign publisher seen: topic, node, first seen [s since t = 0]."""

@@ -40,6 +40,8 @@ class CommandJudge:
         # as floats: a call of other types would compile again
         self.wheels = (float(robot.wheel_radius), float(robot.wheel_base),
                        float(robot.max_wheel_speed))
+        #: told of each robot whose command was judged its own (lockstep: diagnostics_due)
+        self.on_own: Optional[Callable[[RobotWatch], None]] = None
         load_in_background(*judged_command_warm_up(), partial(setattr, self, 'judge'),
                            node.get_logger().warning)
 
@@ -122,6 +124,8 @@ class CommandJudge:
                     'robot does not follow it')
             return
         self._own(watch, v, omega, stamp, judged)
+        if self.on_own is not None:
+            self.on_own(watch)
 
     def _own(self, watch: RobotWatch, v: float, omega: float, stamp: Optional[int],
              judged: Optional[Tuple[bool, bool]] = None) -> None:

@@ -20,7 +20,8 @@ from formation_control.core.config.scenario import Scenario
 from formation_control.core.reference.settle import RearmedPromise
 from formation_control.nodes.checker.robot_watch import MAX_VIOLATION_MARKERS, RobotWatch
 from formation_control.core.topics import WORLD_FRAME
-from formation_control.nodes.plumbing.cdr_writers import MarkerArrayWriter, Vector3StampedWriter
+from formation_control.nodes.plumbing.cdr_arrays import MarkerArrayWriter
+from formation_control.nodes.plumbing.cdr_writers import Vector3StampedWriter
 from formation_control.nodes.plumbing.visuals import marker_specs
 from formation_control.core.topics import MARKERS_TOPIC
 

@@ -18,7 +18,7 @@ from formation_control.core.inputs.stamps import from_ns
 ENCAPSULATION_LE = b'\x00\x01\x00\x00'
 
 
-class _Layout:
+class CdrLayout:
     """A struct format for one CDR message, built field by field: the offsets of alignment
     are known because every string in it is fixed when the writer is made."""
 
@@ -65,6 +65,15 @@ class _Layout:
         self.offset += 8 * count
 
     def compile(self) -> struct.Struct:
+        """The struct, padded with zeros to a whole number of 4-byte words. Fast DDS pads a
+        payload it sends to another process so (a 2 897-byte /diagnostics array was recorded
+        as 2 900 bytes by a recorder in another process, as 2 897 in the same one): padded
+        here, a message is the same bytes whichever process its subscriber is in."""
+        tail = -self.offset % 4
+        if tail:
+            self.padding.append(range(4 + self.offset, 4 + self.offset + tail))
+            self.offset += tail
+            self.fmt += f'{tail}x'
         return struct.Struct(self.fmt)
 
 
@@ -76,7 +85,7 @@ class OdometryWriter:
     """nav_msgs/msg/Odometry with fixed frames and zero covariances."""
 
     def __init__(self, frame_id: str, child_frame_id: str) -> None:
-        layout = _Layout()
+        layout = CdrLayout()
         layout.stamp()
         self._frame = layout.string(frame_id)
         self._child = layout.string(child_frame_id)
@@ -113,7 +122,7 @@ class _StampedDoubles:
     Vector3Stamped, PoseStamped): one layout, packed per message."""
 
     def __init__(self, frame_id: str, count: int) -> None:
-        layout = _Layout()
+        layout = CdrLayout()
         layout.stamp()
         self._frame = layout.string(frame_id)
         layout.doubles(count)
@@ -154,7 +163,7 @@ class TwistWriter:
     """geometry_msgs/msg/Twist."""
 
     def __init__(self) -> None:
-        layout = _Layout()
+        layout = CdrLayout()
         layout.doubles(6)
         self._struct = layout.compile()
         self.padding = layout.padding
@@ -182,7 +191,7 @@ class TransformWriter:
     """tf2_msgs/msg/TFMessage holding one transform between fixed frames."""
 
     def __init__(self, frame_id: str, child_frame_id: str) -> None:
-        layout = _Layout()
+        layout = CdrLayout()
         layout.add('I', 4, 4)       # sequence length: 1
         layout.stamp()
         self._frame = layout.string(frame_id)
@@ -213,7 +222,7 @@ class PathWriter:
 
     def _layout(self, count: int) -> struct.Struct:
         if count != self._count:
-            layout = _Layout()
+            layout = CdrLayout()
             layout.stamp()
             layout.string(self.frame_id)
             layout.add('I', 4, 4)
@@ -241,7 +250,7 @@ class JointStateWriter:
 
     def __init__(self, frame_id: str, names: Sequence[str], positions: bool = True) -> None:
         count = len(names)
-        layout = _Layout()
+        layout = CdrLayout()
         layout.stamp()
         self._frame = layout.string(frame_id)
         layout.add('I', 4, 4)
@@ -274,94 +283,3 @@ class JointStateWriter:
         return self._struct.pack(ENCAPSULATION_LE, sec, nanosec, len(self._frame), self._frame,
                                  self._count, *self._names_args, want, *position,
                                  self._count, *velocity, 0)
-
-
-class MarkerArrayWriter:
-    """visualization_msgs/msg/MarkerArray of marker specs (see
-    :class:`~formation_control.nodes.plumbing.visuals.MarkerSpec`), every marker in one frame,
-    action ADD, lifetime 0, no colours per point, no texture or mesh. The layout is built once
-    per shape (the frame, each marker's namespace, id, type, text and number of points) and the
-    numbers are packed with one struct call: rclpy took 0.6-0.7 ms to convert and serialise an
-    array of 22 markers, every ``markers_every`` steps of the checker."""
-
-    def __init__(self) -> None:
-        self._shape: Any = None
-        self._struct = struct.Struct('')
-        #: the values to pack, constants filled in once per shape; per marker, the index of
-        #: its stamp and of its numbers
-        self._values: List[Any] = []
-        self._slots: List[Tuple[int, int]] = []
-        #: the alignment padding of the last shape (byte ranges, zero)
-        self.padding: List[range] = []
-
-    def _build(self, frame: str, markers: Sequence[Any]) -> None:
-        layout = _Layout()
-        values: List[Any] = [ENCAPSULATION_LE]
-        layout.add('I', 4, 4)
-        values.append(len(markers))
-        self._slots = [_marker_layout(layout, values, frame, m) for m in markers]
-        self._struct = layout.compile()
-        self.padding = layout.padding
-        self._values = values
-
-    def encode(self, stamp_ns: int, frame: str, markers: Sequence[Any]) -> bytes:
-        """The array of ``markers`` stamped ``stamp_ns`` [ns] in ``frame``."""
-        shape = (frame, tuple((m.ns, m.id, m.kind, m.text, len(m.points)) for m in markers))
-        if shape != self._shape:
-            self._build(frame, markers)
-            self._shape = shape
-        sec, nanosec = _split(stamp_ns)
-        values = self._values
-        for m, (stamp_at, at) in zip(markers, self._slots):
-            values[stamp_at] = sec
-            values[stamp_at + 1] = nanosec
-            values[at:at + 14] = (m.x, m.y, 0.0, 0.0, 0.0, m.qz, m.qw, *m.scale, *m.color)
-            if m.points:
-                values[at + 18:at + 18 + 3 * len(m.points)] = [
-                    c for x, y in m.points for c in (x, y, 0.0)]
-        return self._struct.pack(*values)
-
-
-def _marker_layout(layout: _Layout, values: List[Any], frame: str, m: Any) -> Tuple[int, int]:
-    """One visualization_msgs/msg/Marker of spec ``m`` added to ``layout``, its constants to
-    ``values``; returns where its stamp and its numbers go in ``values``."""
-    def string(text: str) -> None:
-        data = layout.string(text)
-        values.extend((len(data), data))
-
-    def count(n: int) -> None:
-        layout.add('I', 4, 4)
-        values.append(n)
-
-    layout.stamp()                                          # header
-    stamp_at = len(values)
-    values += [0, 0]
-    string(frame)
-    string(m.ns)
-    layout.add('3i', 12, 4)                                 # id, type, action ADD
-    values += [m.id, m.kind, 0]
-    numbers_at = len(values)
-    layout.doubles(3 + 4 + 3)                               # pose, scale
-    layout.add('4f', 16, 4)                                 # color
-    values += [0.0] * 14
-    layout.add('iI?', 9, 4)                                 # lifetime 0, frame_locked
-    values += [0, 0, False]
-    count(len(m.points))                                    # points
-    if m.points:
-        layout.doubles(3 * len(m.points))
-        values += [0.0] * (3 * len(m.points))
-    count(0)                                                # colors
-    string('')                                              # texture_resource
-    layout.stamp()                                          # texture: header, format, data
-    values += [0, 0]
-    string('')
-    string('')
-    count(0)
-    count(0)                                                # uv_coordinates
-    string(m.text)
-    string('')                                              # mesh_resource
-    string('')                                              # mesh_file: filename, data
-    count(0)
-    layout.add('?', 1, 1)                                   # mesh_use_embedded_materials
-    values.append(False)
-    return stamp_at, numbers_at

@@ -123,7 +123,7 @@ VIOLATION_COLOR = (1.0, 0.0, 0.0)
 
 class MarkerSpec(NamedTuple):
     """One marker of the formation's array, as numbers: what :func:`formation_markers` turns
-    into a Marker and :class:`~formation_control.nodes.plumbing.cdr_writers.MarkerArrayWriter`
+    into a Marker and :class:`~formation_control.nodes.plumbing.cdr_arrays.MarkerArrayWriter`
     packs into CDR bytes (action ADD, lifetime 0, in the array's frame)."""
 
     ns: str
