@@ -4,7 +4,7 @@ from __future__ import annotations
 import math
 import subprocess
 from pathlib import Path
-from typing import Dict, Optional, Tuple
+from typing import Dict, List, Optional, Tuple
 
 import numpy as np
 from geometry_msgs.msg import PoseStamped, TwistStamped
@@ -132,12 +132,12 @@ def run_in_process(tool, *args):
     return subprocess.CompletedProcess([tool, *args], code, out.getvalue(), err.getvalue())
 
 
-def topic_pairs(bag: Path) -> Dict[str, set]:
-    """Every topic's distinct (log time [ns], CDR bytes) pairs of a bag's MCAP files."""
+def topic_sequences(bag: Path) -> Dict[str, List[Tuple[int, bytes]]]:
+    """Every topic's (log time [ns], CDR bytes) in the order of a bag's MCAP files."""
     from mcap.reader import make_reader
-    out: Dict[str, set] = {}
+    out: Dict[str, List[Tuple[int, bytes]]] = {}
     for path in sorted(Path(bag).glob('*.mcap')):
         with path.open('rb') as handle:
-            for _, channel, message in make_reader(handle).iter_messages():
-                out.setdefault(channel.topic, set()).add((message.log_time, message.data))
+            for _, channel, message in make_reader(handle).iter_messages(log_time_order=False):
+                out.setdefault(channel.topic, []).append((message.log_time, message.data))
     return out

@@ -14,7 +14,7 @@ import pytest
 import rclpy
 import yaml
 
-from bag_helpers import topic_pairs
+from bag_helpers import topic_sequences
 from test_system import assert_bag_equals_offline, processes_with_domain
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -136,16 +136,17 @@ def test_bad_config_ends_the_script_with_one_line(env, tmp_path):
 def test_two_runs_at_once_are_isolated_and_both_equal_the_offline_simulator(env, tmp_path):
     """Two shells, no ROS_DOMAIN_ID, followers named their own way, output folders with a
     space, '#', '$' and quotes: each run takes a domain of its own and records exactly its
-    own formation; and the two lockstep bags are the same, every topic's distinct (log time,
-    CDR bytes) pairs, /rosout and /diagnostics aside (markers with violations included). Each
-    run in one process (a third of the CPU of 26 processes; the domains keep them apart
-    whatever the layout)."""
+    own formation; and the two lockstep bags are the same, every topic's messages (log time,
+    CDR bytes) in the same order: /tf, which six processes write, /diagnostics, whose arrays
+    are of the steps before their stamp, and the markers with violations included. One run
+    in one process, the other with a process per node (its robots' TF arrive in any order,
+    its checker takes its topics in any order): the bag does not depend on the layout."""
     config = _named_config(tmp_path, ['r1', 'alpha', 'tb1', 'Bot_4', 'x5'], NEAR_SLOT_STARTS)
     outs = [tmp_path / "run #1 $HOME 'a'", tmp_path / 'run "2" b']
     procs = [subprocess.Popen([str(SCRIPT), str(config), '--lockstep', '--duration', '4',
-                               '--out', str(out), '--no-analyze', '--single-process'], env=env,
+                               '--out', str(out), '--no-analyze', *layout], env=env,
                               stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-             for out in outs]
+             for out, layout in zip(outs, (['--single-process'], []))]
     outputs = [p.communicate(timeout=600)[0] for p in procs]
     domains = []
     for proc, out, output in zip(procs, outs, outputs):
@@ -163,10 +164,10 @@ def test_two_runs_at_once_are_isolated_and_both_equal_the_offline_simulator(env,
         assert summary['foreign_publishers'] == []
         assert summary['robots']['Bot_4']['commands'] == 401
     assert domains[0] != domains[1]
-    first, second = (topic_pairs(out / 'bag') for out in outs)
-    assert set(first) == set(second) and '/formation/markers' in first
-    differ = {topic: len(first[topic] ^ second[topic]) for topic in first
-              if topic not in ('/rosout', '/diagnostics') and first[topic] != second[topic]}
+    first, second = (topic_sequences(out / 'bag') for out in outs)
+    assert set(first) == set(second) and {'/formation/markers', '/diagnostics', '/tf'} <= set(
+        first)
+    differ = [topic for topic in first if first[topic] != second[topic]]
     assert not differ, differ
     for domain in domains:     # (the next run of another test may have the domain already)
         assert processes_with_domain(domain, mentioning=str(config)) == []

@@ -8,7 +8,9 @@ formation publishes (the leader's topics, every follower's odom, cmd_vel and joi
 under /formation, /robot*, /diagnostics and /clock. A full disk ends the recording cleanly: the
 bag stays readable up to its last chunk, one error line says so, the exit status is 1.
 Log times are receive times; with ``log_time:=header`` (the default in lockstep) they are the
-message's header stamp, so a lockstep bag is the same on every run. SIGINT/SIGTERM close the bag
+message's header stamp, and a topic that several processes write (TF) has each stamp's
+messages in one order (bag.stamp_order), so a lockstep bag is the same on every run, whatever
+the layout. SIGINT/SIGTERM close the bag
 properly; a bag cut short by SIGKILL keeps every chunk flushed before it.
 """
 from __future__ import annotations
@@ -26,6 +28,7 @@ from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
 from formation_control.bag.schemas import definition, UnknownMessageType
+from formation_control.bag.stamp_order import StampOrder
 from formation_control.bag.writer import BagError, BagWriter, qos_dict, run_custom_data
 from formation_control.core.time_mode import time_mode
 from formation_control.core.config.parser import SCHEMA
@@ -48,6 +51,8 @@ def get_message(msgtype: str) -> Any:
 #: Types whose first field is a sequence of stamped messages: the first one's stamp sits after
 #: the sequence length (TF and markers get their header stamp as log time too).
 _STAMPED_SEQUENCES = ('tf2_msgs/msg/TFMessage', 'visualization_msgs/msg/MarkerArray')
+#: Types that several of the formation's processes write on one topic (every robot's TF)
+_MANY_WRITERS = ('tf2_msgs/msg/TFMessage',)
 
 
 def scenario_values(node: Node) -> Dict[str, Any]:
@@ -124,6 +129,9 @@ class Recorder(Node):
                                                              self.log_time))
         except (BagError, OSError) as exc:
             raise StartupError(f'output = {output!r}: {exc}') from exc
+        # header log times (lockstep): a topic that several processes write (TF), each
+        # stamp's messages in one order on every run (see bag.stamp_order)
+        self.orders: Dict[str, StampOrder] = {}
         self.received: Dict[str, int] = {}
         self.use_header: Dict[str, int] = {}      # topic -> offset of its stamp, 0: none
         self.skipped: Dict[str, str] = {}
@@ -162,6 +170,8 @@ class Recorder(Node):
             self.received[topic] = 0
             self.use_header[topic] = (_stamp_offset(msgtype, msgdef)
                                       if self.log_time == 'header' else 0)
+            if self.log_time == 'header' and msgtype in _MANY_WRITERS:
+                self.orders[topic] = StampOrder()
             self.create_subscription(msg_class, topic, partial(self._on_message, topic), qos,
                                      raw=True)
             self.get_logger().info(f'recording {topic} [{msgtype}]')
@@ -180,7 +190,12 @@ class Recorder(Node):
         if timestamp < 0:        # no header stamp, or a negative one (a foreign message)
             timestamp = self.get_clock().now().nanoseconds
         try:
-            self.bag.write(topic, timestamp, data)
+            order = self.orders.get(topic)
+            if order is None:
+                self.bag.write(topic, timestamp, data)
+                return
+            for stamp, held in order.offer(timestamp, data):
+                self.bag.write(topic, stamp, held)
         except OSError as exc:
             self._fail(exc)
 
@@ -199,6 +214,9 @@ class Recorder(Node):
         """Close the bag and report received against written per topic."""
         if not self.failed:
             try:
+                for topic, order in self.orders.items():
+                    for stamp, held in order.drain():
+                        self.bag.write(topic, stamp, held)
                 self.bag.close()
             except OSError as exc:
                 self._fail(exc)
