@@ -27,7 +27,8 @@ class CheckerOptions:
                'exit status 1 when any w_max violation was seen'))
     diagnostics_period: float = option_field(
         Option('diagnostics_period', 'double', 1.0,
-               'period of /diagnostics (one status "checker: <robot>" per robot, OK/WARN/ERROR)',
+               'period of /diagnostics (one status "checker: <robot>" per robot, OK/WARN/ERROR;'
+               ' lockstep: each array as of the steps before its stamp)',
                unit='s', minimum=0.01, maximum=3600.0))
     markers_every: int = option_field(
         Option('markers_every', 'int', 10,
