@@ -21,15 +21,20 @@ Held = Tuple[int, bytes]
 ORDER_WINDOW_NS = 50_000_000
 #: Messages taken before the held ones are sorted and those out of the window handed out.
 ORDER_BATCH = 32
+#: At most this many held, whatever their stamps (a foreign publisher with one stamp forever
+#: would otherwise be held to the end): the oldest beyond it are handed out.
+MAX_HELD = 4096
 
 
 class StampOrder:
-    """Holds one topic's messages for ``window`` [ns] of stamp time, hands them out in
-    (stamp, bytes) order, checked every ``batch`` messages taken."""
+    """Holds one topic's messages for ``window`` [ns] of stamp time (at most ``most`` of
+    them), hands them out in (stamp, bytes) order, checked every ``batch`` messages taken."""
 
-    def __init__(self, window: int = ORDER_WINDOW_NS, batch: int = ORDER_BATCH) -> None:
+    def __init__(self, window: int = ORDER_WINDOW_NS, batch: int = ORDER_BATCH,
+                 most: int = MAX_HELD) -> None:
         self.window = window
         self.batch = batch
+        self.most = most
         self.held: List[Held] = []
         self.newest = -1
         self.taken = 0                  # messages taken since the held ones were last sorted
@@ -45,7 +50,8 @@ class StampOrder:
             return []
         self.taken = 0
         self.held.sort()
-        cut = bisect_left(self.held, (self.newest - self.window,))
+        cut = max(bisect_left(self.held, (self.newest - self.window,)),
+                  len(self.held) - self.most)
         out, self.held = self.held[:cut], self.held[cut:]
         return out
 

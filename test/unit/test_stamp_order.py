@@ -60,3 +60,13 @@ def test_the_held_ones_are_sorted_once_a_batch_is_taken():
     assert order.held == [(3, b'')]
     assert order.offer(5, b'') == [] and order.offer(4, b'') == []    # two taken since
     assert order.offer(6, b'') == [(3, b''), (4, b''), (5, b'')]
+
+
+def test_a_stamp_that_never_moves_is_not_held_without_bound():
+    """A foreign TF publisher with one stamp forever: at most ``most`` messages stay held."""
+    order = StampOrder(window=5 * MS, batch=4, most=10)
+    out = []
+    for k in range(1000):
+        out += order.offer(7 * MS, bytes([k % 256, k // 256]))
+        assert len(order.held) <= 10 + 4
+    assert len(out) + len(order.drain()) == 1000
