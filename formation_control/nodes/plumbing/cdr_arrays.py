@@ -8,10 +8,23 @@ hot-path messages.
 from __future__ import annotations
 
 import struct
+from functools import partial
 from typing import Any, List, Sequence, Tuple
 
 from formation_control.core.inputs.stamps import from_ns
 from formation_control.nodes.plumbing.cdr_writers import CdrLayout, ENCAPSULATION_LE
+
+
+def _string(layout: CdrLayout, values: List[Any], text: str) -> None:
+    """A string field into ``layout``, its length and bytes into ``values``."""
+    data = layout.string(text)
+    values.extend((len(data), data))
+
+
+def _count(layout: CdrLayout, values: List[Any], n: int) -> None:
+    """A sequence's length ``n`` into ``layout`` and ``values``."""
+    layout.add('I', 4, 4)
+    values.append(n)
 
 
 class MarkerArrayWriter:
@@ -35,8 +48,7 @@ class MarkerArrayWriter:
     def _build(self, frame: str, markers: Sequence[Any]) -> None:
         layout = CdrLayout()
         values: List[Any] = [ENCAPSULATION_LE]
-        layout.add('I', 4, 4)
-        values.append(len(markers))
+        _count(layout, values, len(markers))
         self._slots = [_marker_layout(layout, values, frame, m) for m in markers]
         self._struct = layout.compile()
         self.padding = layout.padding
@@ -63,14 +75,7 @@ class MarkerArrayWriter:
 def _marker_layout(layout: CdrLayout, values: List[Any], frame: str, m: Any) -> Tuple[int, int]:
     """One visualization_msgs/msg/Marker of spec ``m`` added to ``layout``, its constants to
     ``values``; returns where its stamp and its numbers go in ``values``."""
-    def string(text: str) -> None:
-        data = layout.string(text)
-        values.extend((len(data), data))
-
-    def count(n: int) -> None:
-        layout.add('I', 4, 4)
-        values.append(n)
-
+    string, count = partial(_string, layout, values), partial(_count, layout, values)
     layout.stamp()                                          # header
     stamp_at = len(values)
     values += [0, 0]
@@ -113,14 +118,7 @@ def diagnostic_array_bytes(stamp_ns: int, statuses: Sequence[Any]) -> bytes:
     layout = CdrLayout()
     values: List[Any] = [ENCAPSULATION_LE, *from_ns(stamp_ns)]
 
-    def string(text: str) -> None:
-        data = layout.string(text)
-        values.extend((len(data), data))
-
-    def count(n: int) -> None:
-        layout.add('I', 4, 4)
-        values.append(n)
-
+    string, count = partial(_string, layout, values), partial(_count, layout, values)
     layout.stamp()
     string('')                                              # header.frame_id
     count(len(statuses))
