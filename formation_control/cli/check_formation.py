@@ -292,15 +292,18 @@ def json_report(scenario: Scenario, report: FeasibilityReport,
                        'notes': list(plan.notes), 'problem': plan.problem}
     starts = start_spacing_of(scenario)
     out['initial_spacing'] = {'required': starts.need, 'too_close_count': len(starts.close),
-                              'too_close': [{'pair': [a, b], 'distance': d}
-                                            for a, b, d in starts.close[:JSON_PAIRS]]}
+                              'too_close': _pairs_json(starts.close)}
     out['slot_spacing'] = {'required': spacing.need,
                            'safety_enabled': scenario.barrier.enabled,
                            'fails': bool(spacing.close) and spacing.fails,
                            'too_close_count': len(spacing.close),
-                           'too_close': [{'pair': [a, b], 'distance': d}
-                                         for a, b, d in spacing.close[:JSON_PAIRS]]}
+                           'too_close': _pairs_json(spacing.close)}
     return out
+
+
+def _pairs_json(pairs: List[Tuple[str, str, float]]) -> List[Dict[str, Any]]:
+    """The first JSON_PAIRS of ``pairs`` (a, b, distance [m]) for --json."""
+    return [{'pair': [a, b], 'distance': d} for a, b, d in pairs[:JSON_PAIRS]]
 
 
 #: ``--simulate`` without a value: the config's duration (no number a user can type).
