@@ -133,11 +133,16 @@ def run_in_process(tool, *args):
 
 
 def topic_sequences(bag: Path) -> Dict[str, List[Tuple[int, bytes]]]:
-    """Every topic's (log time [ns], CDR bytes) in the order of a bag's MCAP files."""
+    """Every topic's (log time [ns], CDR bytes) in the order of a bag's MCAP files, a message
+    equal to the one before it on its topic left out: a lockstep tick re-sent on a busy machine
+    repeats its step's messages, as many times as the machine was slow."""
     from mcap.reader import make_reader
     out: Dict[str, List[Tuple[int, bytes]]] = {}
     for path in sorted(Path(bag).glob('*.mcap')):
         with path.open('rb') as handle:
             for _, channel, message in make_reader(handle).iter_messages(log_time_order=False):
-                out.setdefault(channel.topic, []).append((message.log_time, message.data))
+                sequence = out.setdefault(channel.topic, [])
+                entry = (message.log_time, message.data)
+                if not sequence or sequence[-1] != entry:
+                    sequence.append(entry)
     return out

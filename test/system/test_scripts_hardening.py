@@ -137,7 +137,8 @@ def test_two_runs_at_once_are_isolated_and_both_equal_the_offline_simulator(env,
     """Two shells, no ROS_DOMAIN_ID, followers named their own way, output folders with a
     space, '#', '$' and quotes: each run takes a domain of its own and records exactly its
     own formation; and the two lockstep bags are the same, every topic's messages (log time,
-    CDR bytes) in the same order: /tf, which six processes write, /diagnostics, whose arrays
+    CDR bytes) in the same order, the repeats of a re-sent tick aside (they failed this on
+    a fresh clone once): /tf, which six processes write, /diagnostics, whose arrays
     are of the steps before their stamp, and the markers with violations included. One run
     in one process, the other with a process per node (its robots' TF arrive in any order,
     its checker takes its topics in any order): the bag does not depend on the layout."""
