@@ -23,13 +23,14 @@ command and a leader one step ahead (two hops a step instead of three).
 
 Realtime (--realtime-followers M): M followers on 100 Hz wall-clock timers in one robot process
 (each robot's odometry every step, its TF every K-th, its wheel topics every 10th beyond 10
-followers, as robot_sim; its controller answers every odometry with a command) and a ground
-station (the leader at 100 Hz and the two counting subscribers); the floor is each robot's
-odometry rate, printed with each process's CPU. Realtime, the project's odometry and command
-publishers offer a DDS deadline (0.5 s) and an automatic liveliness lease (1 s) and the checker
-requests them (its default; -p qos_deadline:=0.0 -p qos_liveliness_lease:=0.0 turns them off):
-Fast DDS then asserts liveliness and restarts a deadline timer on every write and every
-receipt. --monitoring on / off / both: the floor with them, without them, or both (default).
+followers, and its command taken as it comes, as robot_sim; its controller answers every
+odometry with a command) and a ground station (the leader at 100 Hz and the two counting
+subscribers); the floor is each robot's odometry rate, printed with each process's CPU.
+Realtime, the project's odometry and command publishers offer a DDS deadline (0.5 s) and an
+automatic liveliness lease (1 s) and the checker requests them (its default; -p
+qos_deadline:=0.0 -p qos_liveliness_lease:=0.0 turns them off): Fast DDS then asserts
+liveliness and restarts a deadline timer on every write and every receipt. --monitoring on /
+off / both: the floor with them, without them, or both (default).
 
 Every project figure is the same layout run by run_formation.sh (recording), printed with its
 ratio to the floor of its layout and to the one-process floor, and with the CPU the whole run
@@ -253,6 +254,8 @@ class Pattern:
             self.published[name] += 1
         if self.realtime:
             self._every_tau(node, tick)
+            # robot_sim takes its command as it comes and steps on its own timer
+            self._sub(node, 'twist', f'/{name}/cmd_vel', self._count, self.control_qos)
         elif self.pipelined:
             def start(data: bytes) -> None:
                 if step_of(data) == 0:
