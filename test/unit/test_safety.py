@@ -313,12 +313,13 @@ def test_random_scenes_with_the_filter_never_touch():
         assert np.abs(result.column('omega_cmd')[:, 1:]).max() <= W_MAX
 
 
-def _pair_by_pair(monitor, t, name, other, positions, started, ended):
+def _pair_by_pair(monitor, t, name, other, positions, started, ended, hypot=math.hypot):
     """The reference of one pair: its distance, its minimum, and its episode looked at on
-    every sample (update and sample inline it and look only when near or open)."""
+    every sample (update and sample inline it and look only when near or open). ``hypot``:
+    numpy's for update (as separation_report), math's for sample."""
     here, there = positions[name], positions[other]
     key = monitor._key(name, other)
-    d = math.hypot(here[0] - there[0], here[1] - there[1])
+    d = float(hypot(here[0] - there[0], here[1] - there[1]))
     best = monitor.minimum.get(key)
     if best is None or d < best[0]:
         monitor.minimum[key] = (d, t)
@@ -327,9 +328,9 @@ def _pair_by_pair(monitor, t, name, other, positions, started, ended):
 
 @pytest.mark.parametrize('seed', range(5))
 def test_the_monitors_fast_update_equals_the_pair_by_pair_one(seed):
-    """update() inlines the common case (apart, no episode open); the same random walk of
-    robots that meet, part and appear late gives the same minima, episodes and log pairs as
-    the pair-by-pair path."""
+    """update() takes a robot's every pair in one array operation and looks at an episode
+    only when near or open; the same random walk of robots that meet, part and appear late
+    gives the same minima, episodes and log pairs as the pair-by-pair path."""
     import random
     rng = random.Random(seed)
     names = tuple(f'r{i}' for i in range(6))
@@ -340,15 +341,15 @@ def test_the_monitors_fast_update_equals_the_pair_by_pair_one(seed):
         x, y = positions.get(name, (rng.uniform(-1, 1), rng.uniform(-1, 1)))
         positions[name] = (x + rng.uniform(-0.1, 0.1), y + rng.uniform(-0.1, 0.1))
         t = 0.01 * k
-        got = fast.update(t, name, positions)
+        got = fast.update(t, name, *positions[name])
         want = ([], [])
         for other in positions:
             if other != name:
-                _pair_by_pair(slow, t, name, other, positions, *want)
+                _pair_by_pair(slow, t, name, other, positions, *want, hypot=np.hypot)
         assert got == want
+    assert fast.report() == slow.report()           # the minima folded in from the rows
     assert fast.minimum == slow.minimum and fast.episodes == slow.episodes
     assert sum(len(e) for e in fast.episodes.values()) > 10     # contacts were exercised
-    assert fast.report() == slow.report()
 
 
 @pytest.mark.parametrize('seed', range(3))

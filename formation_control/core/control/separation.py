@@ -9,7 +9,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 from itertools import combinations
-from typing import Any, Dict, List, Mapping, Optional, Sequence, Tuple
+from typing import Any, Callable, Dict, List, Mapping, Optional, Sequence, Tuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -145,6 +145,64 @@ class _Open:
     time: float
 
 
+class _Newest:
+    """Realtime: each robot's newest position [m] (a row per robot, in the order they first
+    reported) and, per pair, the closest distance [m] so far and its time [s] as each robot's
+    own reports found it: ``closest[i, j]`` from robot i's reports, ``closest[j, i]`` from
+    j's (inf: none yet); a pair's closest approach is the smaller of the two."""
+
+    def __init__(self) -> None:
+        self.names: List[str] = []
+        self.index: Dict[str, int] = {}
+        self.x, self.y = np.zeros(0), np.zeros(0)
+        self.closest = np.zeros((0, 0))
+        self.when = np.zeros((0, 0))
+
+    def place(self, name: str, x: float, y: float) -> int:
+        """Robot ``name`` is now at (``x``, ``y``): its row."""
+        i = self.index.get(name)
+        if i is None:
+            i = self.index[name] = len(self.names)
+            self.names.append(name)
+            if i >= len(self.x):                    # room for twice as many robots
+                size = 2 * i + 2
+                self.x, self.y = np.resize(self.x, size), np.resize(self.y, size)
+                self.closest = _grown(self.closest, size, math.inf)
+                self.when = _grown(self.when, size, 0.0)
+        self.x[i], self.y[i] = x, y
+        return i
+
+    def closer(self, i: int, t: float) -> NDArray[np.float64]:
+        """Robot ``i``'s distance [m] at ``t`` [s] to every robot so far (inf to itself), each
+        pair's closest so far updated with it."""
+        count = len(self.names)
+        d: NDArray[np.float64] = np.hypot(self.x[:count] - self.x[i],
+                                          self.y[:count] - self.y[i])
+        d[i] = math.inf
+        closest, when = self.closest[i, :count], self.when[i, :count]
+        np.copyto(when, t, where=d < closest)
+        np.minimum(closest, d, out=closest)
+        return d
+
+    def fold_into(self, minimum: Dict[Tuple[str, str], Tuple[float, float]],
+                  key: Callable[[str, str], Tuple[str, str]]) -> None:
+        """Every pair's closest approach so far into ``minimum`` (key -> (distance, time)):
+        the smaller of its two halves, the earlier on a tie."""
+        for i, j in zip(*np.triu_indices(len(self.names), 1)):
+            best = min((float(self.closest[i, j]), float(self.when[i, j])),
+                       (float(self.closest[j, i]), float(self.when[j, i])))
+            pair = key(self.names[i], self.names[j])
+            if math.isfinite(best[0]) and (pair not in minimum or best[0] < minimum[pair][0]):
+                minimum[pair] = best
+
+
+def _grown(square: NDArray[np.float64], size: int, fill: float) -> NDArray[np.float64]:
+    """``square`` in the top-left corner of a ``size`` x ``size`` array of ``fill``."""
+    out = np.full((size, size), fill)
+    out[:len(square), :len(square)] = square
+    return out
+
+
 @dataclass
 class SeparationMonitor:
     """The same numbers one sample at a time (the live checker): :meth:`update` with each
@@ -158,9 +216,8 @@ class SeparationMonitor:
     episodes: Dict[Tuple[str, str], List[ContactEpisode]] = field(default_factory=dict)
     _open: Dict[Tuple[str, str], _Open] = field(default_factory=dict)
     _rank: Dict[str, int] = field(default_factory=dict)
-    #: robot -> (the robots of the last update, every other one with its pair's key)
-    _pairs: Dict[str, Tuple[Tuple[str, ...], List[Tuple[str, Tuple[str, str]]]]] = field(
-        default_factory=dict, repr=False, compare=False)
+    #: realtime: every robot's newest position and each pair's closest approach so far
+    _newest: _Newest = field(default_factory=lambda: _Newest(), repr=False, compare=False)
     #: (the robots of the last sample, every pair of them with its key)
     _pairs_of_all: Tuple[Tuple[str, ...], List[Tuple[str, str, Tuple[str, str]]]] = field(
         default_factory=lambda: ((), []), repr=False, compare=False)
@@ -168,38 +225,25 @@ class SeparationMonitor:
     def __post_init__(self) -> None:
         self._rank = {name: i for i, name in enumerate(self.names)}
 
-    def update(self, t: float, name: str, positions: Mapping[str, Tuple[float, float]]
+    def update(self, t: float, name: str, x: float, y: float
                ) -> Tuple[List[Tuple[str, str, float]], List[Tuple[str, str, ContactEpisode]]]:
-        """Robot ``name`` reported at ``t`` [s]; ``positions`` holds every robot's newest
-        position [m] (realtime). Returns (pairs that started an episode, with their distance
-        [m]; pairs whose episode ended, with it)."""
+        """Robot ``name`` reported at ``t`` [s] from (``x``, ``y``) [m] (realtime): against
+        every other robot's newest position. Returns (pairs that started an episode, with
+        their distance [m]; pairs whose episode ended, with it)."""
         started: List[Tuple[str, str, float]] = []
         ended: List[Tuple[str, str, ContactEpisode]] = []
-        # the per-pair work inlined (an episode looked at only when near or open): realtime
-        # with 50 robots runs it 245 000 times a second
-        hx, hy = positions[name]
-        minimum, opened, contact = self.minimum, self._open, self.contact
-        for other, key in self._others(name, positions):
-            there = positions[other]
-            d = math.hypot(hx - there[0], hy - there[1])
-            best = minimum.get(key)
-            if best is None or d < best[0]:
-                minimum[key] = (d, t)
-            if d < contact or key in opened:
-                self._episode(t, key, d, started, ended)
+        newest = self._newest
+        i = newest.place(name, x, y)
+        # every pair of this robot in a few array operations (realtime with 50 robots: 2 500
+        # updates of 49 pairs a second); an episode is looked at only when near or open
+        d = newest.closer(i, t)
+        near = np.flatnonzero(d < self.contact).tolist()
+        if self._open:
+            near = sorted(set(near).union(newest.index[b if a == name else a]
+                                          for a, b in self._open if name in (a, b)))
+        for j in near:
+            self._episode(t, self._key(name, newest.names[j]), float(d[j]), started, ended)
         return started, ended
-
-    def _others(self, name: str, positions: Mapping[str, Tuple[float, float]]
-                ) -> List[Tuple[str, Tuple[str, str]]]:
-        """Every other robot of ``positions`` (in its order) with the pair's key, kept for
-        the next call with the same robots."""
-        names = tuple(positions)
-        cached = self._pairs.get(name)
-        if cached is None or cached[0] != names:
-            cached = (names, [(other, self._key(name, other)) for other in names
-                              if other != name])
-            self._pairs[name] = cached
-        return cached[1]
 
     def sample(self, t: float, positions: Mapping[str, Tuple[float, float]]
                ) -> Tuple[List[Tuple[str, str, float]], List[Tuple[str, str, ContactEpisode]]]:
@@ -257,6 +301,7 @@ class SeparationMonitor:
         """Everything so far (open episodes end at their last sample)."""
         pairs = []
         rank = self._rank
+        self._newest.fold_into(self.minimum, self._key)
         for key in sorted(self.minimum, key=lambda k: (rank.get(k[0], len(rank)), k[0],
                                                        rank.get(k[1], len(rank)), k[1])):
             episodes = list(self.episodes.get(key, []))

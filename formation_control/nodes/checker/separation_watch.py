@@ -29,7 +29,6 @@ class SeparationWatch:
         self.t0 = t0
         self.sampled = sampled
         self.positions_at: Dict[int, Dict[str, Tuple[float, float]]] = {}
-        self.newest_positions: Dict[str, Tuple[float, float]] = {}
         self._sample = self._at_stamp if by_stamp else self._newest
 
     def position(self, name: str, stamp: int, position: Tuple[float, float]) -> None:
@@ -67,5 +66,4 @@ class SeparationWatch:
     def _newest(self, t: float, name: str, stamp: int,
                 position: Tuple[float, float]) -> Optional[Tuple[Any, Any]]:
         """realtime: each robot's newest position against the others'."""
-        self.newest_positions[name] = position
-        return self.monitor.update(t, name, self.newest_positions)
+        return self.monitor.update(t, name, position[0], position[1])
