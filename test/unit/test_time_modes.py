@@ -118,3 +118,24 @@ def test_each_time_mode_says_what_it_means_and_only_its_option_names_it():
              for n, line in enumerate(p.read_text().splitlines(), 1)
              if re.search(r"""['"](lockstep|realtime)['"]""", line)]
     assert not named, named
+
+
+def test_clock_now_reads_the_system_time_and_follows_a_clock_override():
+    import time
+    from rclpy.clock import Clock, ClockType, ROSClock
+    from rclpy.time import Time
+    from formation_control.nodes.plumbing.messages import ClockNow, LOOK_EVERY
+    clock = ROSClock()
+    now = ClockNow(clock)
+    before = time.time_ns()
+    read = now()
+    assert before <= read <= time.time_ns()
+    assert abs(clock.now().nanoseconds - read) < 50 * MS
+    # /clock drives it (use_sim_time): the override is what it reads, within LOOK_EVERY calls
+    clock._set_ros_time_is_active(True)
+    clock.set_ros_time_override(Time(nanoseconds=5_000_000_000))
+    assert ClockNow(clock)() == 5_000_000_000
+    assert [now() for _ in range(LOOK_EVERY + 1)][-1] == 5_000_000_000
+    # a steady clock is never the system's
+    steady = ClockNow(Clock(clock_type=ClockType.STEADY_TIME))
+    assert abs(steady() - time.monotonic_ns()) < 50 * MS

@@ -34,6 +34,7 @@ from formation_control.core.time_mode import time_mode
 from formation_control.core.config.parser import SCHEMA
 from formation_control.core.options.recorder_options import RecorderOptions
 from formation_control.nodes.plumbing.cdr_readers import stamp_at
+from formation_control.nodes.plumbing.messages import ClockNow
 from formation_control.core.topics import formation_topics
 from formation_control.nodes.plumbing.declared_options import (scenario_and_options, scenario_of,
                                                                StartupError)
@@ -102,6 +103,7 @@ class Recorder(Node):
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__('recorder', **kwargs)
+        self.now_ns = ClockNow(self.get_clock())      # a message's receive time [ns]
         self.options = scenario_and_options(self, self.OPTIONS)
         output = self.options.now.output
         topics = self.options.now.topics
@@ -188,7 +190,7 @@ class Recorder(Node):
         offset = self.use_header[topic]
         timestamp = stamp_at(data, offset) if offset else -1
         if timestamp < 0:        # no header stamp, or a negative one (a foreign message)
-            timestamp = self.get_clock().now().nanoseconds
+            timestamp = self.now_ns()
         try:
             order = self.orders.get(topic)
             if order is None:

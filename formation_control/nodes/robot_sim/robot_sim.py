@@ -31,7 +31,7 @@ from formation_control.core.options.robot_sim_options import RobotSimOptions
 from formation_control.core.inputs.stamps import NS_PER_S
 from formation_control.nodes.plumbing.cdr_readers import header_stamp, NotAMessage, twist_stamped
 from formation_control.nodes.plumbing.logs import OnceLogger
-from formation_control.nodes.plumbing.messages import time_msg
+from formation_control.nodes.plumbing.messages import ClockNow, time_msg
 from formation_control.nodes.plumbing.declared_options import (scenario_and_options, scenario_of,
                                                                StartupError)
 from formation_control.nodes.plumbing.qos import (CLOCK_QOS, control_qos, qos_monitoring,
@@ -69,11 +69,12 @@ class RobotSim(Node):
         self.tau_ns = int(round(self.tau * NS_PER_S))
         self.warn = OnceLogger(self.get_logger().warning)
         self.echo = StateEcho()
+        self.now_ns = ClockNow(self.get_clock())      # realtime: each step's time [ns]
         # the time mode's schedule, chosen here once: what a command and a tick do
         self.schedule: Union[LockstepSteps, RealtimeSteps] = (
             LockstepSteps(self.name, self.tau, self.tau_ns, self.warn) if self.mode.stepped else
             RealtimeSteps(self.name, self.tau, self.cmd_timeout,
-                          lambda: self.get_clock().now().nanoseconds, self.warn,
+                          self.now_ns, self.warn,
                           self.get_logger().info))
         self._connect(len(followers))
         s = self.state
@@ -196,7 +197,7 @@ class RobotSim(Node):
     def _on_timer(self) -> None:
         """realtime: a step over the time since the last tick, the state stamped now."""
         # ints, not rclpy Time arithmetic: 50 robots at 100 Hz
-        self._take_steps(self.schedule.take_tick(self.get_clock().now().nanoseconds))
+        self._take_steps(self.schedule.take_tick(self.now_ns()))
 
     # --- one step --------------------------------------------------------------------------
     def _take_steps(self, steps: Sequence[Step]) -> None:
