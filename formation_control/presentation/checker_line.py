@@ -11,6 +11,8 @@ from typing import Any, Dict, List, Optional
 COUNTS = (('non_finite_commands', 'non-finite commands'),
           ('refused_commands', 'refused commands'),
           ('refused_states', 'refused odometry messages'),
+          ('commands_without_state', "commands whose state never reached the checker (judged "
+                                     "as the robots' own)"),
           ('unplaced_states', 'odometry messages with no transform into the world frame'),
           ('deadline_misses', 'deadline misses'),
           ('liveliness_lost', 'publishers that lost liveliness'))

@@ -154,6 +154,52 @@ def test_a_hijacking_publisher_is_dropped_and_counted(ctx, config, reliability):
 
 
 @pytest.mark.untimed
+def test_a_command_whose_state_never_reached_the_checker_is_judged_its_own(ctx, config):
+    """A busy machine loses a state on its way to the checker (the bag lacks it too) while
+    the robot follows the command that answers it: with only the robot's own controller on
+    its cmd_vel the command is judged (here over w_max) and counted, not called foreign; with
+    another node there it is foreign, as before."""
+    from formation_control.nodes.plumbing.cdr_writers import OdometryWriter, TwistStampedWriter
+    checker = Checker(context=ctx, parameter_overrides=_params(config, time_mode='realtime'))
+    own = rclpy.create_node('follower_controller', namespace='/r1', context=ctx)
+    own.create_publisher(TwistStamped, '/r1/cmd_vel', 10)
+    odometry, command = OdometryWriter('r1/odom', 'r1/base_link'), TwistStampedWriter('r1')
+    omega_max = checker.robots['r1'].omega_max
+    tau_ns = 10_000_000
+
+    def step(k, omega, state=True):
+        if state:
+            checker._on_odom('r1', odometry.encode(k * tau_ns, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
+                                                   1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0))
+        checker._on_cmd_stamped('r1', command.encode(k * tau_ns, 0.1, 0.0, 0.0, 0.0, 0.0,
+                                                     omega))
+    intruder = None
+    executor = SingleThreadedExecutor(context=ctx)
+    executor.add_node(checker)
+    try:
+        assert spin_until(executor, lambda: len(checker.get_publishers_info_by_topic(
+            '/r1/cmd_vel')) == 1, 10.0)
+        for k in range(1, 20):
+            step(k, 2.0 * omega_max if k == 7 else 0.1, state=k != 7)
+        watch = checker.robots['r1']
+        assert (watch.commands_without_state, watch.foreign_commands) == (1, 0)
+        assert watch.commands == 19 and len(watch.violation_steps) == 1
+        assert checker.summary()['robots']['r1']['commands_without_state'] == 1
+        intruder = rclpy.create_node('intruder', context=ctx)
+        intruder.create_publisher(TwistStamped, '/r1/cmd_vel', 10)
+        assert spin_until(executor, lambda: len(checker.get_publishers_info_by_topic(
+            '/r1/cmd_vel')) == 2, 10.0)
+        for k in range(20, 30):
+            step(k, 2.0 * omega_max if k == 25 else 0.1, state=k != 25)
+        assert (watch.commands_without_state, watch.foreign_commands) == (1, 1)
+        assert len(watch.violation_steps) == 1 and watch.foreign_over_omega_max == 1
+    finally:
+        executor.shutdown()
+        for node in (checker, own, intruder):
+            if node is not None:
+                node.destroy_node()
+
+
 def test_lockstep_accepts_a_command_only_for_the_current_step(ctx, config):
     """Commands stamped for future steps (and for no step the robot published) never win a
     step, and nothing is stored for them."""

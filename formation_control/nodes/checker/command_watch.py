@@ -42,6 +42,10 @@ class CommandJudge:
                        float(robot.max_wheel_speed))
         #: told of each robot whose command was judged its own (lockstep: diagnostics_due)
         self.on_own: Optional[Callable[[RobotWatch], None]] = None
+        #: whether only the robot's own controller publishes its command now (the checker's
+        #: PublisherWatch): a command answering none of its states then answers one the
+        #: checker never received
+        self.only_own_publishes: Callable[[str], bool] = lambda name: False
         load_in_background(*judged_command_warm_up(), partial(setattr, self, 'judge'),
                            node.get_logger().warning)
 
@@ -111,6 +115,9 @@ class CommandJudge:
     def _judge(self, watch: RobotWatch, v: float, omega: float, stamp: Optional[int],
                verdict: CommandOrigin, judged: Optional[Tuple[bool, bool]] = None) -> None:
         """Count a command as the robot's own (OWN, REPEAT) or a foreign one."""
+        if (verdict is CommandOrigin.FOREIGN and stamp is not None
+                and self.only_own_publishes(watch.name)):
+            verdict = self._state_lost(watch, stamp)
         if verdict is CommandOrigin.FOREIGN:
             watch.foreign_commands += 1
             if finite(v, omega):
@@ -126,6 +133,21 @@ class CommandJudge:
         self._own(watch, v, omega, stamp, judged)
         if self.on_own is not None:
             self.on_own(watch)
+
+    def _state_lost(self, watch: RobotWatch, stamp: int) -> CommandOrigin:
+        """A command stamped ``stamp`` [ns] answers no state the checker received while only
+        the robot's own controller publishes: the state was lost on the way to the checker
+        (a machine short of CPU; the bag lacks it too). The robot follows the command (it
+        published that state), so it is judged as the robot's own and counted."""
+        watch.commands_without_state += 1
+        if sum(w.commands_without_state for w in self.robots.values()) == 1:    # the first
+            self.node.get_logger().warning(
+                f'{watch.name}: a command answers a state that never reached the checker (lost '
+                'on the way: a machine short of CPU?); only its own controller publishes, so '
+                "it is judged as the robot's own; such commands are counted per robot "
+                '(commands_without_state)')
+        watch.echo.published(stamp)
+        return watch.echo.classify(stamp)
 
     def _own(self, watch: RobotWatch, v: float, omega: float, stamp: Optional[int],
              judged: Optional[Tuple[bool, bool]] = None) -> None:

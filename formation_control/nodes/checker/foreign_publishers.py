@@ -3,6 +3,7 @@ the formation's own is a foreign publisher (logged once, counted, named in the s
 publisher of the formation's own after the first one is a restart."""
 from __future__ import annotations
 
+import time
 from typing import Any, Callable, Dict, List, Sequence, Set, Tuple
 
 from rclpy.node import Node
@@ -11,6 +12,10 @@ from formation_control.core.inputs.stamps import NS_PER_S
 from formation_control.nodes.checker.robot_watch import REPLAY_NODE, RobotWatch, WATCH_PER_TICK
 from formation_control.nodes.plumbing.graph import UNKNOWN_NODE
 from formation_control.core.topics import LEADER_CMD_TOPIC, LEADER_ODOM_TOPIC, LEADER_POSE_TOPIC
+
+
+#: How long [s] an answer of "another node publishes this command" is kept.
+FOREIGN_KEPT = 0.2
 
 
 def watched_sources(followers: Sequence[str]) -> List[Tuple[str, str, str]]:
@@ -38,6 +43,8 @@ class PublisherWatch:
         self.cursor = 0
         #: (topic, node) -> first seen [s since t = 0]
         self.foreign: Dict[Tuple[str, str], float] = {}
+        #: robot -> until when [s, monotonic] another node was last seen on its command
+        self.foreign_until: Dict[str, float] = {}
 
     def _now(self) -> float:
         return self.node.get_clock().now().nanoseconds / NS_PER_S - self.t0()
@@ -87,6 +94,22 @@ class PublisherWatch:
                 'it is not used while it is out of reach of the real one')
         self.node.get_logger().error(f'{name}: foreign publisher {node} on {topic} '
                                      f'(expected only {own}) {when}; {what}')
+
+    def only_own_publishes(self, name: str) -> bool:
+        """Whether robot ``name``'s own controller (or a replay of a bag) is, right now, the
+        only node publishing its command (a graph query; an answer of no is kept
+        FOREIGN_KEPT s, so that a foreign flood costs a few queries a second)."""
+        if time.monotonic() < self.foreign_until.get(name, 0.0):
+            return False
+        topic, kind = ((LEADER_CMD_TOPIC, 'virtual_leader') if name == 'leader'
+                       else (f'/{name}/cmd_vel', 'follower_controller'))
+        own = f'/{kind}' if name == 'leader' else f'/{name}/{kind}'
+        nodes = {f'{info.node_namespace.rstrip("/")}/{info.node_name}'
+                 for info in self.node.get_publishers_info_by_topic(topic)}
+        if nodes and nodes <= {own, REPLAY_NODE}:
+            return True
+        self.foreign_until[name] = time.monotonic() + FOREIGN_KEPT
+        return False
 
     def summary(self) -> List[Dict[str, Any]]:
         """Every foreign publisher seen: topic, node, first seen [s since t = 0]."""

@@ -45,6 +45,9 @@ class RobotWatch:
     echo: StateEcho = field(default_factory=lambda: StateEcho(window=8192))
     early: List[Tuple[float, float, int, float]] = field(default_factory=list)  # (v, w, stamp, t)
     foreign_commands: int = 0         # commands that answer none of the robot's states
+    #: commands answering a state that never reached the checker (lost on the way) while
+    #: only the robot's own controller published: judged as the robot's own
+    commands_without_state: int = 0
     foreign_max_abs_omega: float = 0.0
     foreign_over_omega_max: int = 0
     non_finite_commands: int = 0      # own commands with a NaN or inf: violations
@@ -184,6 +187,7 @@ def robot_status(watch: RobotWatch, foreign: List[str], deadline: float) -> Diag
         ('deadline_misses', watch.deadline_misses),
         ('liveliness_lost', watch.liveliness_lost),
         ('foreign_commands', watch.foreign_commands),
+        ('commands_without_state', watch.commands_without_state),
         ('refused_states', watch.refused_states),
         ('unplaced_states', watch.unplaced_states))]
     return status
@@ -233,6 +237,7 @@ def robot_summary(watch: RobotWatch) -> Dict[str, Any]:
         'foreign_commands': watch.foreign_commands,
         'foreign_max_abs_omega': watch.foreign_max_abs_omega,
         'foreign_over_omega_max': watch.foreign_over_omega_max,
+        'commands_without_state': watch.commands_without_state,
         'refused_states': watch.refused_states,
         'unplaced_states': watch.unplaced_states,
         'state_rate': watch.state_rate,
