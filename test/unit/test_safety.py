@@ -374,3 +374,25 @@ def test_the_monitors_lockstep_sample_equals_the_pair_by_pair_one(seed):
         assert got == want
     assert fast.minimum == slow.minimum and fast.episodes == slow.episodes
     assert sum(len(e) for e in fast.episodes.values()) > 10     # contacts were exercised
+
+
+@pytest.mark.parametrize('order', [('a0', 'b0', 'a1', 'b1'), ('a0', 'a1', 'b0', 'b1')])
+def test_the_realtime_monitor_compares_states_of_the_same_time(order):
+    """A robot whose states reach the checker late is compared with the others' states of
+    its time, not with where they are by then: b leaves the spot a reaches one second later,
+    and they never meet (compared with newest positions, both orders read a contact)."""
+    states = {'a0': (0.0, 0.0, 0.0), 'a1': (1.0, 1.0, 0.0),
+              'b0': (0.0, 1.0, 0.0), 'b1': (1.0, 1.0, 5.0)}
+    monitor = SeparationMonitor(0.2, ('a', 'b'), apart=0.03)
+    said = [monitor.update(*states[key][:1], key[0], *states[key][1:]) for key in order]
+    assert all(started == [] for started, _ in said)
+    (pair,) = monitor.report().pairs
+    assert (pair.minimum, pair.time, pair.episodes) == (1.0, 0.0, ())
+    # an episode open goes on while the other's states are late: it ends with a sample
+    monitor = SeparationMonitor(0.2, ('a', 'b'), apart=0.03)
+    monitor.update(0.0, 'a', 0.0, 0.0)
+    assert monitor.update(0.0, 'b', 0.1, 0.0)[0] == [('a', 'b', 0.1)]
+    assert monitor.update(1.0, 'a', 5.0, 0.0) == ([], [])          # b's state of then: none
+    started, ended = monitor.update(1.0, 'b', 0.1, 0.0)
+    assert started == [] and [(a, b, e.start, e.end) for a, b, e in ended] == [
+        ('a', 'b', 0.0, 0.0)]

@@ -145,39 +145,65 @@ class _Open:
     time: float
 
 
-class _Newest:
-    """Realtime: each robot's newest position [m] (a row per robot, in the order they first
-    reported) and, per pair, the closest distance [m] so far and its time [s] as each robot's
-    own reports found it: ``closest[i, j]`` from robot i's reports, ``closest[j, i]`` from
-    j's (inf: none yet); a pair's closest approach is the smaller of the two."""
+#: Realtime: the states kept per robot to compare others' against (0.64 s at 100 Hz).
+HISTORY = 64
+
+
+class _Recent:
+    """Realtime: each robot's last HISTORY states, time [s] and position [m], in a ring per
+    row (rows in the order the robots first reported), and per pair the closest distance [m]
+    so far with its time [s], as each robot's own reports found it: ``closest[i, j]`` from
+    robot i's reports, ``closest[j, i]`` from j's (inf: none yet); a pair's closest approach
+    is the smaller of the two."""
 
     def __init__(self) -> None:
         self.names: List[str] = []
         self.index: Dict[str, int] = {}
-        self.x, self.y = np.zeros(0), np.zeros(0)
+        self.count = np.zeros(0, np.int64)          # states so far, per robot
+        self.t = np.zeros((0, HISTORY))             # -inf: no state in that slot
+        self.x, self.y = np.zeros((0, HISTORY)), np.zeros((0, HISTORY))
         self.closest = np.zeros((0, 0))
         self.when = np.zeros((0, 0))
+        #: each robot's newest state: time [s], x, y [m]
+        self.newest: Tuple[NDArray[np.float64], ...] = (np.zeros(0), np.zeros(0), np.zeros(0))
 
-    def place(self, name: str, x: float, y: float) -> int:
-        """Robot ``name`` is now at (``x``, ``y``): its row."""
+    def place(self, name: str, t: float, x: float, y: float) -> int:
+        """Robot ``name`` was at (``x``, ``y``) at ``t``: its row."""
         i = self.index.get(name)
         if i is None:
             i = self.index[name] = len(self.names)
             self.names.append(name)
-            if i >= len(self.x):                    # room for twice as many robots
+            if i >= len(self.count):                 # room for twice as many robots
                 size = 2 * i + 2
-                self.x, self.y = np.resize(self.x, size), np.resize(self.y, size)
+                self.count = np.resize(self.count, size)
+                self.count[i:] = 0
+                self.t = _rows(self.t, size, -math.inf)
+                self.x, self.y = _rows(self.x, size, 0.0), _rows(self.y, size, 0.0)
                 self.closest = _grown(self.closest, size, math.inf)
                 self.when = _grown(self.when, size, 0.0)
-        self.x[i], self.y[i] = x, y
+                self.newest = tuple(np.resize(a, size) for a in self.newest)
+        slot = self.count[i] % HISTORY
+        self.t[i, slot], self.x[i, slot], self.y[i, slot] = t, x, y
+        self.count[i] += 1
+        for row, value in zip(self.newest, (t, x, y)):
+            row[i] = value
         return i
 
-    def closer(self, i: int, t: float) -> NDArray[np.float64]:
-        """Robot ``i``'s distance [m] at ``t`` [s] to every robot so far (inf to itself), each
-        pair's closest so far updated with it."""
+    def closer(self, i: int, t: float, x: float, y: float, apart: float
+               ) -> NDArray[np.float64]:
+        """Robot ``i``'s distance [m] at ``t`` [s] from (``x``, ``y``) to each robot's last
+        state at or before ``t`` (inf to itself and to a robot with none within ``apart``
+        [s]), each pair's closest so far updated with it."""
         count = len(self.names)
-        d: NDArray[np.float64] = np.hypot(self.x[:count] - self.x[i],
-                                          self.y[:count] - self.y[i])
+        held, hx, hy = (a[:count].copy() for a in self.newest)
+        ahead = np.flatnonzero(held > t)      # newer states than t: their last one before it
+        if ahead.size:
+            older = np.where(self.t[ahead] <= t, self.t[ahead], -math.inf)
+            last = older.argmax(axis=1)
+            held[ahead] = older[np.arange(ahead.size), last]
+            hx[ahead], hy[ahead] = self.x[ahead, last], self.y[ahead, last]
+        d: NDArray[np.float64] = np.hypot(hx - x, hy - y)
+        d[(held == -math.inf) | (t - held > apart)] = math.inf     # none within apart
         d[i] = math.inf
         closest, when = self.closest[i, :count], self.when[i, :count]
         np.copyto(when, t, where=d < closest)
@@ -194,6 +220,13 @@ class _Newest:
             pair = key(self.names[i], self.names[j])
             if math.isfinite(best[0]) and (pair not in minimum or best[0] < minimum[pair][0]):
                 minimum[pair] = best
+
+
+def _rows(rows: NDArray[np.float64], size: int, fill: float) -> NDArray[np.float64]:
+    """``rows`` followed by rows of ``fill``, ``size`` rows in all."""
+    out = np.full((size, rows.shape[1]), fill)
+    out[:len(rows)] = rows
+    return out
 
 
 def _grown(square: NDArray[np.float64], size: int, fill: float) -> NDArray[np.float64]:
@@ -216,8 +249,11 @@ class SeparationMonitor:
     episodes: Dict[Tuple[str, str], List[ContactEpisode]] = field(default_factory=dict)
     _open: Dict[Tuple[str, str], _Open] = field(default_factory=dict)
     _rank: Dict[str, int] = field(default_factory=dict)
-    #: realtime: every robot's newest position and each pair's closest approach so far
-    _newest: _Newest = field(default_factory=lambda: _Newest(), repr=False, compare=False)
+    #: realtime: the most [s] by which the states of two robots compared may be apart (the
+    #: checker's: a few sample times; inf: every other robot's last state)
+    apart: float = math.inf
+    #: realtime: every robot's recent states and each pair's closest approach so far
+    _recent: _Recent = field(default_factory=lambda: _Recent(), repr=False, compare=False)
     #: (the robots of the last sample, every pair of them with its key)
     _pairs_of_all: Tuple[Tuple[str, ...], List[Tuple[str, str, Tuple[str, str]]]] = field(
         default_factory=lambda: ((), []), repr=False, compare=False)
@@ -227,22 +263,25 @@ class SeparationMonitor:
 
     def update(self, t: float, name: str, x: float, y: float
                ) -> Tuple[List[Tuple[str, str, float]], List[Tuple[str, str, ContactEpisode]]]:
-        """Robot ``name`` reported at ``t`` [s] from (``x``, ``y``) [m] (realtime): against
-        every other robot's newest position. Returns (pairs that started an episode, with
-        their distance [m]; pairs whose episode ended, with it)."""
+        """Robot ``name`` was at (``x``, ``y``) [m] at ``t`` [s] (realtime): against every
+        other robot's last state at or before ``t``, if it is at most ``apart`` older (a
+        robot whose states reach the checker late is compared when they come, against the
+        others' states of then, not against where they are now). Returns (pairs that started
+        an episode, with their distance [m]; pairs whose episode ended, with it)."""
         started: List[Tuple[str, str, float]] = []
         ended: List[Tuple[str, str, ContactEpisode]] = []
-        newest = self._newest
-        i = newest.place(name, x, y)
+        recent = self._recent
+        i = recent.place(name, t, x, y)
         # every pair of this robot in a few array operations (realtime with 50 robots: 2 500
         # updates of 49 pairs a second); an episode is looked at only when near or open
-        d = newest.closer(i, t)
+        d = recent.closer(i, t, x, y, self.apart)
         near = np.flatnonzero(d < self.contact).tolist()
-        if self._open:
-            near = sorted(set(near).union(newest.index[b if a == name else a]
-                                          for a, b in self._open if name in (a, b)))
+        if self._open:        # an open episode goes on or ends with a sample, not without
+            near = sorted(set(near).union(
+                j for j in (recent.index[b if a == name else a]
+                            for a, b in self._open if name in (a, b)) if d[j] < math.inf))
         for j in near:
-            self._episode(t, self._key(name, newest.names[j]), float(d[j]), started, ended)
+            self._episode(t, self._key(name, recent.names[j]), float(d[j]), started, ended)
         return started, ended
 
     def sample(self, t: float, positions: Mapping[str, Tuple[float, float]]
@@ -301,7 +340,7 @@ class SeparationMonitor:
         """Everything so far (open episodes end at their last sample)."""
         pairs = []
         rank = self._rank
-        self._newest.fold_into(self.minimum, self._key)
+        self._recent.fold_into(self.minimum, self._key)
         for key in sorted(self.minimum, key=lambda k: (rank.get(k[0], len(rank)), k[0],
                                                        rank.get(k[1], len(rank)), k[1])):
             episodes = list(self.episodes.get(key, []))

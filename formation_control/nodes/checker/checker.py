@@ -75,6 +75,11 @@ from formation_control.nodes.plumbing.qos import LATCHED_QOS, qos_monitoring
 from formation_control.nodes.plumbing.runtime import run
 
 
+#: Realtime: two followers' states are compared when at most this many sample times apart
+#: (a robot's states that reach the checker late are compared with the others' of then).
+SEPARATION_APART = 3.0
+
+
 class Checker(Node):
     """Watches the formation's commands against w_max and the wheel limit."""
 
@@ -124,7 +129,8 @@ class Checker(Node):
                                     int(round(self.tau * NS_PER_S)))
         # separation of the followers: per stamp once all reported (lockstep), else each
         # robot's newest position against the others' (realtime); chosen here once
-        self.separation = SeparationMonitor(self.scenario.barrier.separation, followers)
+        self.separation = SeparationMonitor(self.scenario.barrier.separation, followers,
+                                            apart=SEPARATION_APART * self.tau)
         self.separation_watch = SeparationWatch(self, self.separation, followers,
                                                 self.mode.joins_by_stamp, lambda: self.t0)
         self.diagnostics = self._diagnostics_due(len(followers) >= 2)
