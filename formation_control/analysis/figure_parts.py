@@ -13,6 +13,7 @@ matplotlib.use('Agg')
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
+from matplotlib.lines import Line2D  # noqa: E402
 from matplotlib.patches import Patch  # noqa: E402
 
 from formation_control.presentation.colours import RGB, robot_colours  # noqa: E402
@@ -114,6 +115,28 @@ def _shade_violations(analysis: Analysis, axes: Sequence[Any]) -> None:
                        '(robot colour)')], fontsize=7, loc='lower right'))
 
 
+#: Most robots a legend names; the others are one entry ("and 38 more robots"): 51 entries
+#: were taller than the figure, and its panels were squeezed flat to make room.
+LEGEND_ROBOTS = 12
+
+
+def few_robots(handles: Sequence[Any], labels: Sequence[str], keep: Sequence[str] = ()
+               ) -> Tuple[List[Any], List[str]]:
+    """A legend's entries with at most LEGEND_ROBOTS robots named (an entry is a robot's when
+    its artist's gid is its label): those of ``keep`` and then the first ones; every other
+    entry as it was, and one for the robots left out."""
+    robots = [k for k, (h, lab) in enumerate(zip(handles, labels))
+              if getattr(h, 'get_gid', lambda: None)() == lab]
+    if len(robots) <= LEGEND_ROBOTS:
+        return list(handles), list(labels)
+    named = ([k for k in robots if labels[k] in keep]
+             + [k for k in robots if labels[k] not in keep])[:LEGEND_ROBOTS]
+    dropped = set(robots) - set(named)
+    out = [(h, lab) for k, (h, lab) in enumerate(zip(handles, labels)) if k not in dropped]
+    out.append((Line2D([], [], color='none'), f'and {len(dropped)} more robots'))
+    return [h for h, _ in out], [lab for _, lab in out]
+
+
 def _finish_panels(fig: Figure, axes: Sequence[Any], ylabels: Sequence[str],
                    title: str) -> Figure:
     """Stacked time plots sharing t: labels, grid, a legend on top, the title."""
@@ -126,7 +149,7 @@ def _finish_panels(fig: Figure, axes: Sequence[Any], ylabels: Sequence[str],
         handles += [h for h, lab in zip(*more) if lab not in labels]
         labels += [lab for lab in more[1] if lab not in labels]
     if handles:
-        axes[0].legend(handles, labels, fontsize=7, loc='upper right', ncol=2)
+        axes[0].legend(*few_robots(handles, labels), fontsize=7, loc='upper right', ncol=2)
     axes[-1].set_xlabel('t [s]')
     axes[0].set_title(title)
     fig.tight_layout()

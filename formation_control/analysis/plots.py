@@ -33,7 +33,7 @@ from formation_control.bag.reader import LEADER  # noqa: E402
 from formation_control.core.reference.factory import make_trajectory  # noqa: E402
 from formation_control.analysis.figure_parts import (  # noqa: E402
     LIMIT_COLOUR, _finish_panels, _names, _save, _shade_violations, clip_spikes, colours_of,
-    violation_spans)
+    few_robots, violation_spans)
 from formation_control.analysis.separation_figure import (_mark_closest_approaches,  # noqa: E402
                                                           closest_approaches, figure_separation)
 
@@ -99,7 +99,8 @@ def figure_trajectories(analysis: Analysis) -> Figure:
     ax.set_ylabel('y [m]')
     ax.set_aspect('equal', adjustable='datalim')
     ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=8, loc='upper left', bbox_to_anchor=(1.02, 1.0))
+    ax.legend(*few_robots(*ax.get_legend_handles_labels()), fontsize=8, loc='upper left',
+              bbox_to_anchor=(1.02, 1.0))
     ax.set_title('Trajectories and formation (cf. Figs. 5, 10, 11)')
     fig.tight_layout()
     return fig

@@ -14,6 +14,7 @@ matplotlib.use('Agg')
 import matplotlib.pyplot as plt  # noqa: E402
 from matplotlib.patches import Circle  # noqa: E402
 
+from formation_control.analysis.figure_parts import few_robots  # noqa: E402
 from formation_control.bag.reader import iter_decoded  # noqa: E402
 from formation_control.core.topics import MARKERS_TOPIC, REFERENCE_PATH_TOPIC  # noqa: E402
 
@@ -119,7 +120,8 @@ def plot_scene(bag: Path, out: Path, instants: Optional[Sequence[float]] = None,
     ax.set_xlabel(f'x [m] ({frame})')
     ax.set_ylabel(f'y [m] ({frame})')
     ax.set_title(MARKERS_TOPIC + ' at ' + ', '.join(f'{times[i]:.0f}' for i in chosen) + ' s')
-    ax.legend(loc='upper left', fontsize=7, ncol=2)
+    ax.legend(*few_robots(*ax.get_legend_handles_labels()), loc='upper left', fontsize=7,
+              ncol=2)
     ax.grid(True, lw=0.3)
     fig.tight_layout()
     fig.savefig(out, dpi=120)

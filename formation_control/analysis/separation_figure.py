@@ -16,7 +16,7 @@ from matplotlib.figure import Figure  # noqa: E402
 from matplotlib.patches import Circle  # noqa: E402
 
 from formation_control.analysis.metrics import Analysis  # noqa: E402
-from formation_control.analysis.figure_parts import colours_of  # noqa: E402
+from formation_control.analysis.figure_parts import colours_of, few_robots  # noqa: E402
 
 
 #: Closest approaches marked on the trajectory figure at most (the closest first).
@@ -120,7 +120,10 @@ def figure_separation(analysis: Analysis) -> Figure:
     ax.set_xlabel('t [s]')
     ax.set_ylabel('nearest follower [m]')
     ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=7, loc='upper left', bbox_to_anchor=(1.01, 1.0))
+    closest = analysis.separation.closest
+    ax.legend(*few_robots(*ax.get_legend_handles_labels(),
+                          keep=(closest.a, closest.b) if closest is not None else ()),
+              fontsize=7, loc='upper left', bbox_to_anchor=(1.01, 1.0))
     on = scenario is not None and scenario.barrier.enabled
     ax.set_title('Separation of the followers (centre to centre), collision avoidance '
                  + ('on' if on else 'off'))

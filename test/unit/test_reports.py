@@ -429,3 +429,18 @@ def test_a_recorded_config_with_another_w_max_than_its_checker_is_refused(tmp_pa
     FakeBag.diagnostics[0].values['omega_max'] = '6'
     assert 'judged against w_max = 6 rad/s, the config has 11.5' in w_max_mismatch(
         FakeBag(), load_scenario(EX3))
+
+
+def test_a_legend_names_a_dozen_robots_and_counts_the_rest():
+    """51 entries were taller than the figure, and its panels were squeezed flat."""
+    from matplotlib.lines import Line2D
+    from formation_control.analysis.figure_parts import LEGEND_ROBOTS, few_robots
+    names = [f'robot{i}' for i in range(1, 51)]
+    handles = [Line2D([], [], gid=n) for n in names] + [Line2D([], [])]
+    labels = names + ['2 r = 0.135 m (contact)']
+    kept, said = few_robots(handles, labels, keep=('robot31',))
+    assert len(said) == len(kept) == LEGEND_ROBOTS + 2
+    assert said[:LEGEND_ROBOTS - 1] == names[:LEGEND_ROBOTS - 1]
+    assert said[LEGEND_ROBOTS - 1:] == ['robot31', '2 r = 0.135 m (contact)',
+                                        'and 38 more robots']
+    assert few_robots(handles[:5], labels[:5]) == (handles[:5], labels[:5])
