@@ -158,7 +158,8 @@ def test_a_command_whose_state_never_reached_the_checker_is_judged_its_own(ctx, 
     """A busy machine loses a state on its way to the checker (the bag lacks it too) while
     the robot follows the command that answers it: with only the robot's own controller on
     its cmd_vel the command is judged (here over w_max) and counted, not called foreign; with
-    another node there it is foreign, as before."""
+    another node there it is foreign, as before. A command whose state never comes is the
+    robot's own only while no other node publishes on its topic."""
     from formation_control.nodes.plumbing.cdr_writers import OdometryWriter, TwistStampedWriter
     checker = Checker(context=ctx, parameter_overrides=_params(config, time_mode='realtime'))
     own = rclpy.create_node('follower_controller', namespace='/r1', context=ctx)
@@ -185,6 +186,11 @@ def test_a_command_whose_state_never_reached_the_checker_is_judged_its_own(ctx, 
         assert (watch.commands_without_state, watch.foreign_commands) == (1, 0)
         assert watch.commands == 19 and len(watch.violation_steps) == 1
         assert checker.summary()['robots']['r1']['commands_without_state'] == 1
+        # ahead of every state, and its state never comes: the robot's own at the end
+        checker._on_cmd_stamped('r1', command.encode(19 * tau_ns + 5, 0.1, 0.0, 0.0, 0.0, 0.0,
+                                                     2.0 * omega_max))
+        checker.commands.settle_all()
+        assert len(watch.violation_steps) == 2 and watch.foreign_commands == 0
         intruder = rclpy.create_node('intruder', context=ctx)
         intruder.create_publisher(TwistStamped, '/r1/cmd_vel', 10)
         assert spin_until(executor, lambda: len(checker.get_publishers_info_by_topic(
@@ -192,7 +198,13 @@ def test_a_command_whose_state_never_reached_the_checker_is_judged_its_own(ctx, 
         for k in range(20, 30):
             step(k, 2.0 * omega_max if k == 25 else 0.1, state=k != 25)
         assert (watch.commands_without_state, watch.foreign_commands) == (1, 1)
-        assert len(watch.violation_steps) == 1 and watch.foreign_over_omega_max == 1
+        assert len(watch.violation_steps) == 2 and watch.foreign_over_omega_max == 1
+        # with another node on the topic, one ahead of every state is foreign at the end (a
+        # flood stamped ahead of the states was the robot's violation)
+        checker._on_cmd_stamped('r1', command.encode(40 * tau_ns, 0.1, 0.0, 0.0, 0.0, 0.0,
+                                                     2.0 * omega_max))
+        checker.commands.settle_all()
+        assert len(watch.violation_steps) == 2 and watch.foreign_over_omega_max == 2
     finally:
         executor.shutdown()
         for node in (checker, own, intruder):

@@ -139,6 +139,7 @@ class Checker(Node):
         self.publishers_watch = PublisherWatch(self, self.robots, followers, lambda: self.t0,
                                                self.mode.sim_time)
         self.commands.only_own_publishes = self.publishers_watch.only_own_publishes
+        self.commands.foreign_on_command = self.publishers_watch.foreign_on_command
         self.create_timer(0.2, self._look, clock=RclClock(clock_type=ClockType.STEADY_TIME))
         self.get_logger().info(f'checking {len(self.robots)} robots against w_max = '
                                f'{omega_max:g} rad/s and wheel limit '

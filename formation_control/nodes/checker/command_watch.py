@@ -46,6 +46,9 @@ class CommandJudge:
         #: PublisherWatch): a command answering none of its states then answers one the
         #: checker never received
         self.only_own_publishes: Callable[[str], bool] = lambda name: False
+        #: whether another node publishes, or published, the robot's command (PublisherWatch):
+        #: a command whose state never comes is then not taken as the robot's own
+        self.foreign_on_command: Callable[[str], bool] = lambda name: False
         load_in_background(*judged_command_warm_up(), partial(setattr, self, 'judge'),
                            node.get_logger().warning)
 
@@ -99,7 +102,7 @@ class CommandJudge:
             if newest is not None and stamp <= newest:
                 self._judge(watch, v, omega, stamp, watch.echo.classify(stamp))
             elif now - arrived > EARLY_WAIT:
-                self._judge(watch, v, omega, stamp, CommandOrigin.OWN)
+                self._judge(watch, v, omega, stamp, self._unanswered(watch))
             else:
                 waiting.append((v, omega, stamp, arrived))
         watch.early = waiting
@@ -109,8 +112,17 @@ class CommandJudge:
         own."""
         for watch in self.robots.values():
             for v, omega, stamp, _ in watch.early:
-                self._judge(watch, v, omega, stamp, CommandOrigin.OWN)
+                self._judge(watch, v, omega, stamp, self._unanswered(watch))
             watch.early = []
+
+    def _unanswered(self, watch: RobotWatch) -> CommandOrigin:
+        """A command newer than every state, whose state did not come: the robot's own (a
+        violation is never hidden for want of a state), unless another node publishes, or
+        published, on its topic: then foreign (counted apart, its |omega| against w_max
+        too). A foreign flood stamped ahead of the states was judged the robot's own once it
+        had waited EARLY_WAIT, and at the end of a run."""
+        return (CommandOrigin.FOREIGN if self.foreign_on_command(watch.name)
+                else CommandOrigin.OWN)
 
     def _judge(self, watch: RobotWatch, v: float, omega: float, stamp: Optional[int],
                verdict: CommandOrigin, judged: Optional[Tuple[bool, bool]] = None) -> None:

@@ -4,7 +4,7 @@ publisher of the formation's own after the first one is a restart."""
 from __future__ import annotations
 
 import time
-from typing import Any, Callable, Dict, List, Sequence, Set, Tuple
+from typing import Any, Callable, Dict, List, Optional, Sequence, Set, Tuple
 
 from rclpy.node import Node
 
@@ -97,19 +97,37 @@ class PublisherWatch:
 
     def only_own_publishes(self, name: str) -> bool:
         """Whether robot ``name``'s own controller (or a replay of a bag) is, right now, the
-        only node publishing its command (a graph query; an answer of no is kept
-        FOREIGN_KEPT s, so that a foreign flood costs a few queries a second)."""
+        only node publishing its command."""
+        return self._others_now(name) is False
+
+    def foreign_on_command(self, name: str) -> bool:
+        """Whether a node other than robot ``name``'s own controller publishes its command
+        now, or did during the run (its commands may be any of those on the topic)."""
+        topic = self._command_topic(name)[0]
+        return any(t == topic for t, _ in self.foreign) or self._others_now(name) is True
+
+    @staticmethod
+    def _command_topic(name: str) -> Tuple[str, str]:
+        """Robot ``name``'s command topic and the node that should publish it."""
+        if name == 'leader':
+            return LEADER_CMD_TOPIC, '/virtual_leader'
+        return f'/{name}/cmd_vel', f'/{name}/follower_controller'
+
+    def _others_now(self, name: str) -> Optional[bool]:
+        """Whether a node other than the robot's own and a replay publishes its command now
+        (None: nobody does). A graph query; an answer of yes is kept FOREIGN_KEPT s, so that a
+        foreign flood costs a few queries a second."""
         if time.monotonic() < self.foreign_until.get(name, 0.0):
-            return False
-        topic, kind = ((LEADER_CMD_TOPIC, 'virtual_leader') if name == 'leader'
-                       else (f'/{name}/cmd_vel', 'follower_controller'))
-        own = f'/{kind}' if name == 'leader' else f'/{name}/{kind}'
+            return True
+        topic, own = self._command_topic(name)
         nodes = {f'{info.node_namespace.rstrip("/")}/{info.node_name}'
                  for info in self.node.get_publishers_info_by_topic(topic)}
-        if nodes and nodes <= {own, REPLAY_NODE}:
-            return True
+        if not nodes:
+            return None
+        if nodes <= {own, REPLAY_NODE}:
+            return False
         self.foreign_until[name] = time.monotonic() + FOREIGN_KEPT
-        return False
+        return True
 
     def summary(self) -> List[Dict[str, Any]]:
         """Every foreign publisher seen: topic, node, first seen [s since t = 0]."""
