@@ -83,7 +83,7 @@ class CommandJudge:
         # (on a busy machine a foreign command came before the first state and was taken as
         # the robot's); after EARLY_WAIT it is the robot's own
         verdict = (CommandOrigin.EARLY if watch.echo.newest < 0
-                   else watch.echo.classify(stamp))
+                   else self._origin(watch, stamp))
         if verdict is CommandOrigin.EARLY:
             if len(watch.early) >= EARLY_LIMIT:
                 self.settle_early(watch, watch.early[0][2])
@@ -100,7 +100,7 @@ class CommandJudge:
         waiting = []
         for v, omega, stamp, arrived in watch.early:
             if newest is not None and stamp <= newest:
-                self._judge(watch, v, omega, stamp, watch.echo.classify(stamp))
+                self._judge(watch, v, omega, stamp, self._origin(watch, stamp))
             elif now - arrived > EARLY_WAIT:
                 self._judge(watch, v, omega, stamp, self._unanswered(watch))
             else:
@@ -127,9 +127,6 @@ class CommandJudge:
     def _judge(self, watch: RobotWatch, v: float, omega: float, stamp: Optional[int],
                verdict: CommandOrigin, judged: Optional[Tuple[bool, bool]] = None) -> None:
         """Count a command as the robot's own (OWN, REPEAT) or a foreign one."""
-        if (verdict is CommandOrigin.FOREIGN and stamp is not None
-                and self.only_own_publishes(watch.name)):
-            verdict = self._state_lost(watch, stamp)
         if verdict is CommandOrigin.FOREIGN:
             watch.foreign_commands += 1
             if finite(v, omega):
@@ -145,6 +142,15 @@ class CommandJudge:
         self._own(watch, v, omega, stamp, judged)
         if self.on_own is not None:
             self.on_own(watch)
+
+    def _origin(self, watch: RobotWatch, stamp: int) -> CommandOrigin:
+        """Whose the command stamped ``stamp`` [ns] is, by the robot's states
+        (StateEcho.classify); one that answers none of them while only the robot's own
+        controller publishes answers a state the checker never received (:meth:`_state_lost`)."""
+        verdict = watch.echo.classify(stamp)
+        if verdict is CommandOrigin.FOREIGN and self.only_own_publishes(watch.name):
+            return self._state_lost(watch, stamp)
+        return verdict
 
     def _state_lost(self, watch: RobotWatch, stamp: int) -> CommandOrigin:
         """A command stamped ``stamp`` [ns] answers no state the checker received while only
