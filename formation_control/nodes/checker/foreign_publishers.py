@@ -10,7 +10,7 @@ from rclpy.node import Node
 
 from formation_control.core.inputs.stamps import NS_PER_S
 from formation_control.nodes.checker.robot_watch import REPLAY_NODE, RobotWatch, WATCH_PER_TICK
-from formation_control.nodes.plumbing.graph import UNKNOWN_NODE
+from formation_control.nodes.plumbing.graph import node_of, UNKNOWN_NODE
 from formation_control.core.topics import LEADER_CMD_TOPIC, LEADER_ODOM_TOPIC, LEADER_POSE_TOPIC
 
 
@@ -25,6 +25,11 @@ def watched_sources(followers: Sequence[str]) -> List[Tuple[str, str, str]]:
              ('leader', LEADER_CMD_TOPIC, 'virtual_leader')]
             + [(n, f'/{n}/cmd_vel', 'follower_controller') for n in followers]
             + [(n, f'/{n}/odom', 'robot_sim') for n in followers])
+
+
+def own_node(name: str, kind: str) -> str:
+    """The formation's own node of ``kind`` for robot ``name`` (the leader's at the root)."""
+    return f'/{kind}' if name == 'leader' else f'/{name}/{kind}'
 
 
 class PublisherWatch:
@@ -63,11 +68,11 @@ class PublisherWatch:
         for key in keys:
             name, topic, kind = key
             infos = self.node.get_publishers_info_by_topic(topic)
-            own = f'/{kind}' if name == 'leader' else f'/{name}/{kind}'
+            own = own_node(name, kind)
             for info in infos:
                 self._foreign(info, name, topic, kind, own)
             now = {bytes(info.endpoint_gid) for info in infos
-                   if f'{info.node_namespace.rstrip("/")}/{info.node_name}' == own}
+                   if node_of(info) == own}
             if not now:
                 continue                  # gone for now: the next one to appear is a restart
             known = self.watched[key]
@@ -80,7 +85,7 @@ class PublisherWatch:
             self.watched[key] = now
 
     def _foreign(self, info: Any, name: str, topic: str, kind: str, own: str) -> None:
-        node = f'{info.node_namespace.rstrip("/")}/{info.node_name}'
+        node = node_of(info)
         if info.node_name == UNKNOWN_NODE:
             return                        # discovered before its node's name: look again later
         if node in (own, REPLAY_NODE) or (topic, node) in self.foreign:
@@ -110,8 +115,8 @@ class PublisherWatch:
     def _command_topic(name: str) -> Tuple[str, str]:
         """Robot ``name``'s command topic and the node that should publish it."""
         if name == 'leader':
-            return LEADER_CMD_TOPIC, '/virtual_leader'
-        return f'/{name}/cmd_vel', f'/{name}/follower_controller'
+            return LEADER_CMD_TOPIC, own_node(name, 'virtual_leader')
+        return f'/{name}/cmd_vel', own_node(name, 'follower_controller')
 
     def _others_now(self, name: str) -> Optional[bool]:
         """Whether a node other than the robot's own and a replay publishes its command now
@@ -120,7 +125,7 @@ class PublisherWatch:
         if time.monotonic() < self.foreign_until.get(name, 0.0):
             return True
         topic, own = self._command_topic(name)
-        nodes = {f'{info.node_namespace.rstrip("/")}/{info.node_name}'
+        nodes = {node_of(info)
                  for info in self.node.get_publishers_info_by_topic(topic)}
         if not nodes:
             return None

@@ -24,7 +24,7 @@ from formation_control.core.options.clock_options import ClockOptions
 from formation_control.core.inputs.stamps import NS_PER_S
 from formation_control.nodes.plumbing.cdr_readers import header_stamp
 from formation_control.nodes.plumbing.cdr_writers import clock_bytes
-from formation_control.nodes.plumbing.graph import missing_subscriptions
+from formation_control.nodes.plumbing.graph import missing_subscriptions, node_of
 from formation_control.core.topics import LEADER_POSE_TOPIC
 from formation_control.nodes.plumbing.messages import ns_to_step
 from formation_control.nodes.plumbing.declared_options import scenario_and_options, scenario_of
@@ -88,8 +88,7 @@ class LockstepClock(Node):
         on /clock, a publisher on every state topic, every subscription of the graph, the
         nodes of ``wait_for_nodes`` listening (see ``missing_subscriptions``)."""
         out: List[str] = []
-        clock_subs = {f'{i.node_namespace.rstrip("/")}/{i.node_name}'
-                      for i in self.get_subscriptions_info_by_topic(CLOCK_TOPIC)}
+        clock_subs = {node_of(i) for i in self.get_subscriptions_info_by_topic(CLOCK_TOPIC)}
         for node in ['/virtual_leader'] + [f'/{n}/robot_sim' for n in self.followers]:
             if node not in clock_subs:
                 out.append(f'{node} <- /clock')

@@ -1,7 +1,7 @@
 """Who on the graph listens to the formation's topics (their names: core.topics)."""
 from __future__ import annotations
 
-from typing import Dict, List, Sequence, Set, Tuple
+from typing import Any, Dict, List, Sequence, Set, Tuple
 
 from rclpy.node import Node
 
@@ -11,6 +11,12 @@ from formation_control.core.topics import (DIAGNOSTICS_TOPIC, LEADER_CMD_TOPIC, 
 
 #: The name the graph gives an endpoint discovered before the name of its node.
 UNKNOWN_NODE = '_NODE_NAME_UNKNOWN_'
+
+
+def node_of(info: Any) -> str:
+    """The full name of an endpoint's node (``/ns/name``, ``/name`` at the root) from its
+    ``TopicEndpointInfo``."""
+    return f'{info.node_namespace.rstrip("/")}/{info.node_name}'
 
 
 def missing_subscriptions(node: Node, followers: Sequence[str],
@@ -28,8 +34,7 @@ def missing_subscriptions(node: Node, followers: Sequence[str],
     def subscribers(topic: str) -> Set[str]:
         names = set()
         for info in node.get_subscriptions_info_by_topic(topic):
-            ns = info.node_namespace.rstrip('/')
-            names.update({info.node_name, f'{ns}/{info.node_name}'})
+            names.update({info.node_name, node_of(info)})
         return names
 
     need: List[Tuple[str, str]] = []

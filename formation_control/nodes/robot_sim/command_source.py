@@ -13,7 +13,7 @@ from formation_control.core.inputs.received import (command_problem, CommandOrig
                                                     StateEcho)
 from formation_control.core.config.scenario import RobotParams
 from formation_control.core.inputs.stamps import NS_PER_S
-from formation_control.nodes.plumbing.graph import UNKNOWN_NODE
+from formation_control.nodes.plumbing.graph import node_of, UNKNOWN_NODE
 from formation_control.nodes.plumbing.logs import OnceLogger
 
 
@@ -82,7 +82,7 @@ class CommandFilter:
         infos = self.node.get_publishers_info_by_topic(self.topic)
         self.unnamed = any(info.node_name == UNKNOWN_NODE for info in infos)
         others = {info.topic_type for info in infos if info.topic_type != expected}
-        nodes = {f'{info.node_namespace.rstrip("/")}/{info.node_name}' for info in infos
+        nodes = {node_of(info) for info in infos
                  if info.node_name != UNKNOWN_NODE}     # not yet named: look again later
         own = f'{self.node.get_namespace().rstrip("/")}/follower_controller'
         answers_only = self.stamped and not self.follow_any
