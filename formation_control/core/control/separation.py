@@ -164,7 +164,8 @@ class _Recent:
         self.x, self.y = np.zeros((0, HISTORY)), np.zeros((0, HISTORY))
         self.closest = np.zeros((0, 0))
         self.when = np.zeros((0, 0))
-        #: each robot's newest state: time [s], x, y [m]
+        #: each robot's newest state: time [s], x, y [m] (its ring's last slot, kept apart:
+        #: read from the rings by fancy indexing, an update of 50 robots took 18.5 us, not 11.7)
         self.newest: Tuple[NDArray[np.float64], ...] = (np.zeros(0), np.zeros(0), np.zeros(0))
 
     def place(self, name: str, t: float, x: float, y: float) -> int:
@@ -239,8 +240,9 @@ def _grown(square: NDArray[np.float64], size: int, fill: float) -> NDArray[np.fl
 @dataclass
 class SeparationMonitor:
     """The same numbers one sample at a time (the live checker): :meth:`update` with each
-    robot's newest position; it returns the pairs that just went below the contact distance
-    [m] and those that just came back above it."""
+    robot's state as it comes (realtime), :meth:`sample` with every robot's at one stamp
+    (lockstep); each returns the pairs that just went below the contact distance [m] and
+    those that just came back above it."""
 
     contact: float
     #: the robots in config order: a pair is named in this order, as in separation_report

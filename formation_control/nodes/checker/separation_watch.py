@@ -2,7 +2,8 @@
 closer than 2 r (``safety.robot_radius``, centre to centre) and one when it is apart again.
 
 Lockstep: every follower's position at a stamp, sampled once all of them are here (the same
-samples on every run); realtime: each robot's newest position against the others'."""
+samples on every run); realtime: each robot's state as it comes, against the others' states of
+its time (SeparationMonitor.update)."""
 from __future__ import annotations
 
 from typing import Any, Callable, Dict, Optional, Tuple
@@ -29,7 +30,7 @@ class SeparationWatch:
         self.t0 = t0
         self.sampled = sampled
         self.positions_at: Dict[int, Dict[str, Tuple[float, float]]] = {}
-        self._sample = self._at_stamp if by_stamp else self._newest
+        self._sample = self._at_stamp if by_stamp else self._as_it_comes
 
     def position(self, name: str, stamp: int, position: Tuple[float, float]) -> None:
         """Follower ``name`` at ``position`` [m] at ``stamp`` [ns]."""
@@ -63,7 +64,7 @@ class SeparationWatch:
         self.sampled(stamp)
         return out
 
-    def _newest(self, t: float, name: str, stamp: int,
-                position: Tuple[float, float]) -> Optional[Tuple[Any, Any]]:
-        """realtime: each robot's newest position against the others'."""
+    def _as_it_comes(self, t: float, name: str, stamp: int,
+                     position: Tuple[float, float]) -> Optional[Tuple[Any, Any]]:
+        """realtime: each robot's state as it comes, against the others' of its time."""
         return self.monitor.update(t, name, position[0], position[1])
