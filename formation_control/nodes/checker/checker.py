@@ -128,7 +128,7 @@ class Checker(Node):
                                     self.promises, lambda: self.t0,
                                     int(round(self.tau * NS_PER_S)))
         # separation of the followers: per stamp once all reported (lockstep), else each
-        # robot's newest position against the others' (realtime); chosen here once
+        # robot's state as it comes against the others' of its time (realtime)
         self.separation = SeparationMonitor(self.scenario.barrier.separation, followers,
                                             apart=SEPARATION_APART * self.tau)
         self.separation_watch = SeparationWatch(self, self.separation, followers,
