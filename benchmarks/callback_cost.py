@@ -91,7 +91,7 @@ def measure(steps: int, mode: str) -> Dict[str, float]:
         sample_cmd = cmd.encode(TAU_NS, 0.1, 0.0, 0.0, 0.0, 0.0, 0.2)
 
         def follower_step(k: int) -> None:
-            follower._on_leader(leaders[k])
+            follower.on_leader_pose(leaders[k])
             follower._on_odom(odoms[k])
 
         figures['follower: leader pose + odometry'] = _timed(follower_step, steps)

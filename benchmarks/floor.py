@@ -123,7 +123,7 @@ class Pattern:
 
     def __init__(self, context: Any, roles: Sequence[str], followers: int, steps: int,
                  realtime: bool = False, pipelined: bool = False, tf_every: int = 1,
-                 monitoring: bool = False) -> None:
+                 monitoring: bool = False, leader_subscribers: int = 0) -> None:
         import rclpy
         from geometry_msgs.msg import PoseStamped, TwistStamped
         from nav_msgs.msg import Odometry
@@ -163,9 +163,17 @@ class Pattern:
         self.nodes: List[Any] = []
         self.clock_pub: Any = None
         self.finished = 0.0
+        #: the followers' callbacks of the leader pose, and the first follower's node
+        self.leader_takers: List[Callable[[bytes], None]] = []
+        self.leader_node: Any = None
+        #: leader pose subscriptions the graph must show before t = 0 (the clock's, and one
+        #: per process of followers)
+        self.leader_subscribers = leader_subscribers
         for role in roles:
             kind, _, name = role.partition(':')
             getattr(self, f'_make_{kind}')(name)
+        if self.leader_takers:
+            self._share_leader_pose()
         if not realtime:        # the process's one time source follows /clock (use_sim_time)
             self._sub(self._node('floor_time_source'), 'clock', '/clock', self._count)
 
@@ -290,7 +298,18 @@ class Pattern:
                     cmd.publish(stamped(template, k))
             return callback
         self._sub(node, 'odom', f'/{name}/odom', answer('odom'), self.control_qos)
-        self._sub(node, 'pose', '/formation/leader_pose', answer('leader'), self.control_qos)
+        self.leader_takers.append(answer('leader'))
+        self.leader_node = self.leader_node or node
+
+    def _share_leader_pose(self) -> None:
+        """One leader pose subscription for the followers of this process, on the first one's
+        node, as the project's formation process has (one_process.shared_subscriptions)."""
+        takers = list(self.leader_takers)
+
+        def fan_out(data: bytes) -> None:
+            for take in takers:
+                take(data)
+        self._sub(self.leader_node, 'pose', '/formation/leader_pose', fan_out, self.control_qos)
 
     def _make_recorder(self, _: str) -> None:
         self._listener('floor_recorder')
@@ -337,7 +356,7 @@ class Pattern:
     def graph_ready(self, node: Any) -> bool:
         """Every subscription of the pattern matched (seen from the clock's node)."""
         want = {'/clock': 2 + len(self.followers),
-                '/formation/leader_pose': len(self.followers) + 1}
+                '/formation/leader_pose': self.leader_subscribers}
         for n in self.followers:
             want[f'/{n}/odom'] = 3
         return all(node.count_subscribers(t) >= c for t, c in want.items()) and all(
@@ -392,7 +411,8 @@ def floor_factor(seconds: float, followers: int, listeners: bool = True,
 
 
 def _child(roles: List[str], followers: int, steps: int, domain: int, realtime: float,
-           pipelined: bool, tf_every: int, monitoring: bool = False) -> None:
+           pipelined: bool, tf_every: int, monitoring: bool = False,
+           leader_subscribers: int = 0) -> None:
     """One process of a multi-process floor: spin ``roles`` until SIGTERM; the clock's process
     waits for the whole graph, runs every step and prints its real-time factor; in realtime
     every robot process prints its robots' rates over ``realtime`` seconds."""
@@ -400,7 +420,7 @@ def _child(roles: List[str], followers: int, steps: int, domain: int, realtime: 
     signal.signal(signal.SIGTERM, lambda *_: stop.append(1))
     context = _init(domain)
     pattern = Pattern(context, roles, followers, steps, realtime > 0, pipelined, tf_every,
-                      monitoring)
+                      monitoring, leader_subscribers)
     executor = _executor(context, pattern.nodes)
     if 'clock' in roles:
         while not pattern.graph_ready(pattern.nodes[0]) and not stop:
@@ -439,10 +459,13 @@ def _spawn(groups: List[List[str]], followers: int, steps: int, realtime: float,
            pipelined: bool = False, tf_every: int = 1, monitoring: bool = False
            ) -> List[subprocess.Popen]:  # type: ignore[type-arg]
     DOMAIN[0] += 1
+    # the clock's, and one per process of followers
+    leader_subscribers = 1 + sum(any(r.startswith('ctrl:') for r in g) for g in groups)
     return [subprocess.Popen(
         [sys.executable, __file__, '--child', ','.join(g), '--followers', str(followers),
          '--steps', str(steps), '--domain', str(DOMAIN[0]), '--realtime', str(realtime),
-         '--tf-every', str(tf_every)] + (['--pipelined'] if pipelined else [])
+         '--tf-every', str(tf_every), '--leader-subscribers', str(leader_subscribers)]
+        + (['--pipelined'] if pipelined else [])
         + ['--monitoring', 'on' if monitoring else 'off'],
         stdout=subprocess.PIPE, text=True,
         env=dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')) for g in groups]
@@ -585,11 +608,12 @@ def main(argv: Optional[List[str]] = None) -> int:
     parser.add_argument('--steps', type=int, default=0, help=argparse.SUPPRESS)
     parser.add_argument('--domain', type=int, default=0, help=argparse.SUPPRESS)
     parser.add_argument('--realtime', type=float, default=0.0, help=argparse.SUPPRESS)
+    parser.add_argument('--leader-subscribers', type=int, default=0, help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
     args.layouts = [SHORT[name] for name in args.layouts]
     if args.child:
         _child(args.child.split(','), args.followers, args.steps, args.domain, args.realtime,
-               args.pipelined, args.tf_every, args.monitoring == 'on')
+               args.pipelined, args.tf_every, args.monitoring == 'on', args.leader_subscribers)
         return 0
     floors: Dict[str, List[float]] = {layout: [] for layout in args.layouts}
     projects: Dict[str, List[float]] = {layout: [] for layout in args.layouts}

@@ -95,8 +95,8 @@ def _run(ctx, config, compiled_path, mode='realtime'):
     odometry = OdometryWriter('robot1/odom', 'robot1/base_link')
     stream = _odometry_stream(odometry, 1.0, -1.0, refused=mode == 'realtime')
     for k, data in enumerate(stream, start=1):
-        node._on_leader(leader.encode(k * TAU_NS, 0.003 * k, 0.001 * k, 0.0, 0.0, 0.0,
-                                      math.sin(0.005 * k), math.cos(0.005 * k)))
+        node.on_leader_pose(leader.encode(k * TAU_NS, 0.003 * k, 0.001 * k, 0.0, 0.0, 0.0,
+                                          math.sin(0.005 * k), math.cos(0.005 * k)))
         node._on_odom(data)
     if compiled_path:
         # every call had the types of the warm-up: nothing compiled twice (a second compile
@@ -142,7 +142,7 @@ def test_the_follower_takes_the_compiled_path_for_plain_odometry(ctx, config):
     leader = PoseStampedWriter('world')
     odometry = OdometryWriter('robot1/odom', 'robot1/base_link')
     for k, data in enumerate(_odometry_stream(odometry, 1.0, -1.0)[:40], start=1):
-        node._on_leader(leader.encode(k * TAU_NS, 0.003 * k, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0))
+        node.on_leader_pose(leader.encode(k * TAU_NS, 0.003 * k, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0))
         node._on_odom(data)
     node.destroy_node()
     # the first message starts the stream and the heading in Python; the rest are plain
@@ -155,7 +155,7 @@ def test_a_silent_leader_takes_the_python_path(ctx, config):
     leader = PoseStampedWriter('world')
     odometry = OdometryWriter('robot1/odom', 'robot1/base_link')
     stream = _odometry_stream(odometry, 1.0, -1.0)
-    node._on_leader(leader.encode(TAU_NS, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0))
+    node.on_leader_pose(leader.encode(TAU_NS, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0))
     node._on_odom(stream[0])
     node._on_odom(stream[1])
     time.sleep(0.1)
@@ -215,7 +215,7 @@ def test_a_node_starts_on_the_python_path_and_takes_the_compiled_one_once_loaded
     leader = PoseStampedWriter('world')
     stream = _odometry_stream(OdometryWriter('robot1/odom', 'robot1/base_link'), 1.0, -1.0)
     for k, data in enumerate(stream[:3], start=1):
-        node._on_leader(leader.encode(k * TAU_NS, 0.003 * k, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0))
+        node.on_leader_pose(leader.encode(k * TAU_NS, 0.003 * k, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0))
         node._on_odom(data)
     assert len(node.cmd_pub.messages) == 3                 # answered on the Python path
     blocked.set()

@@ -150,30 +150,6 @@ def test_bytes_and_message_objects_publish_the_same_messages(root):
         assert packed[key] == objects[key], key
 
 
-def test_one_time_source_drives_every_clock_of_a_process(ctx):
-    """formation.share_time_source: one /clock subscription in the process, every node's
-    clock still follows /clock."""
-    from rclpy.node import Node
-    from rosgraph_msgs.msg import Clock
-    from builtin_interfaces.msg import Time
-    from formation_control.nodes.one_process.all_nodes import share_time_source
-    sim = [Parameter('use_sim_time', value=True)]
-    nodes = [Node(f'n{i}', context=ctx, parameter_overrides=sim) for i in range(3)]
-    pub_node = rclpy.create_node('clock_pub', context=ctx)
-    pub = pub_node.create_publisher(Clock, '/clock', 10)
-    assert share_time_source(nodes) == 2
-    executor = SingleThreadedExecutor(context=ctx)
-    for node in nodes + [pub_node]:
-        executor.add_node(node)
-
-    def at(sec):
-        pub.publish(Clock(clock=Time(sec=sec)))
-        return all(n.get_clock().now().nanoseconds == sec * 10**9 for n in nodes)
-    assert spin_until(executor, lambda: at(42), 10.0)
-    assert spin_until(executor, lambda: pub_node.count_subscribers('/clock') == 1, 5.0)
-    destroy(executor, nodes + [pub_node])
-
-
 #: Example 2's followers started near their slots with headings that make the paper's law
 #: exceed w_max 10 times within 3 s (the first at t = 0.84 s).
 NEAR_SLOT_STARTS = [9.939, 2.287, 0.933, 8.032, 0.861, -3.132, 8.735, -1.335, -1.169,

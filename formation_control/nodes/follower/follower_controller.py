@@ -171,8 +171,11 @@ class FollowerController(Node):
                 + ('; odom_origin is not used' if self.odom_origin != (0.0, 0.0, 0.0) else ''))
         # raw: the poses are read from the CDR bytes
         # (formation_control.nodes.plumbing.cdr_readers), 40x cheaper
-        self.create_subscription(PoseStamped, LEADER_POSE_TOPIC, self._on_leader,
-                                 control_qos(self.mode), raw=True)
+        # in one process of several followers, the first one's takes it for all of them
+        # (formation_control.nodes.one_process.shared_subscriptions)
+        self.leader_subscription = self.create_subscription(
+            PoseStamped, LEADER_POSE_TOPIC, self.on_leader_pose, control_qos(self.mode),
+            raw=True)
         self.create_subscription(Odometry, 'odom', self._on_odom, control_qos(self.mode),
                                  raw=True)
         if self.neighbours is not None:
@@ -233,8 +236,9 @@ class FollowerController(Node):
         return self.law.estimator_restarts
 
     # --- inputs: each gives the schedule a checked pose and publishes what it returns --------
-    def _on_leader(self, data: bytes) -> None:
-        """The leader pose as CDR bytes (read by formation_control.nodes.plumbing.cdr_readers)."""
+    def on_leader_pose(self, data: bytes) -> None:
+        """The leader pose as CDR bytes (read by formation_control.nodes.plumbing.cdr_readers),
+        from this node's subscription or the one its process shares."""
         plain = self.compiled.plain_pose('leader', data, False)
         if plain is not None:
             self._publish(self.schedule.take_leader(*plain))

@@ -33,6 +33,8 @@ from formation_control.nodes.plumbing.declared_options import (NodeOptions, scen
 from formation_control.nodes.recording.recorder import Recorder
 from formation_control.nodes.robot_sim.robot_sim import RobotSim
 from formation_control.nodes.plumbing.runtime import make_executor, run_nodes
+from formation_control.nodes.one_process.shared_subscriptions import (share_leader_pose,
+                                                                      share_time_source)
 from formation_control.nodes.leader.virtual_leader import VirtualLeader
 
 
@@ -54,6 +56,8 @@ class FormationOptions(Node):
         self.scenario = scenario_of(self)
         self.followers = hosted_followers(hosted, self.scenario.follower_names)
         self.clock: Optional[LockstepClock] = None     # set by build() when it runs here
+        #: followers beyond the first that take the leader pose through its subscription
+        self.shared_leader_pose = 0
 
 
 def hosted_followers(spec: str, followers: Sequence[str]) -> List[str]:
@@ -94,26 +98,8 @@ def build() -> List[Node]:
             nodes.append(options.clock)
         nodes.append(VirtualLeader())
     share_time_source(nodes)
+    options.shared_leader_pose = share_leader_pose(nodes)
     return nodes
-
-
-def share_time_source(nodes: List[Node]) -> int:
-    """Under sim time, one /clock subscription for the whole process: every node's clock is
-    driven by the first node's time source (rclpy gives each node its own, and each one
-    deserialised every /clock tick: 14 a step in a one-process lockstep run). Returns how many
-    subscriptions were saved."""
-    hub = getattr(nodes[0], '_time_source', None) if nodes else None
-    if hub is None or not hub.ros_time_is_active:
-        return 0
-    saved = 0
-    for node in nodes[1:]:
-        source = getattr(node, '_time_source', None)
-        if source is None or source is hub or not source.ros_time_is_active:
-            continue
-        source.detach_node()               # its /clock subscription goes
-        hub.attach_clock(node.get_clock())
-        saved += 1
-    return saved
 
 
 def _executor(nodes: List[Node]) -> Executor:
@@ -123,6 +109,9 @@ def _executor(nodes: List[Node]) -> Executor:
     apart = _apart(nodes)
     options.get_logger().info(f'{len(nodes) - 1} nodes in one process ({names}), '
                               f'{options.executor_kind} executor'
+                              + (f'; {options.shared_leader_pose + 1} followers take the '
+                                 'leader pose through one subscription'
+                                 if options.shared_leader_pose else '')
                               + (f'; {", ".join(n.get_fully_qualified_name() for n in apart)} '
                                  'on one of its own' if apart else ''))
     executor: Executor = make_executor(options.executor_kind, options.threads)

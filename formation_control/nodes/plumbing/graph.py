@@ -9,6 +9,8 @@ from formation_control.core.topics import (DIAGNOSTICS_TOPIC, LEADER_CMD_TOPIC, 
                                            LEADER_POSE_TOPIC, MARKERS_TOPIC, REFERENCE_PATH_TOPIC)
 
 
+#: The last part of a follower controller's full name (``/<follower>/follower_controller``).
+CONTROLLER = '/follower_controller'
 #: The name the graph gives an endpoint discovered before the name of its node.
 UNKNOWN_NODE = '_NODE_NAME_UNKNOWN_'
 
@@ -19,24 +21,59 @@ def node_of(info: Any) -> str:
     return f'{info.node_namespace.rstrip("/")}/{info.node_name}'
 
 
+def participant_of(info: Any) -> bytes:
+    """The DDS participant (the process, for rclpy) of an endpoint: the GUID prefix, the first
+    12 bytes of its ``endpoint_gid``."""
+    return bytes(info.endpoint_gid)[:12]
+
+
+class _Listeners:
+    """Who subscribes to each topic, as seen from one node: full node names (and the graph's
+    bare names), and the DDS participants of each (one graph query per topic)."""
+
+    def __init__(self, node: Node) -> None:
+        self.node = node
+        self.cache: Dict[str, Dict[str, Set[bytes]]] = {}
+
+    def of(self, topic: str) -> Dict[str, Set[bytes]]:
+        """node name -> the participants it subscribes to ``topic`` from."""
+        if topic not in self.cache:
+            names: Dict[str, Set[bytes]] = {}
+            for info in self.node.get_subscriptions_info_by_topic(topic):
+                for name in (info.node_name, node_of(info)):
+                    names.setdefault(name, set()).add(participant_of(info))
+            self.cache[topic] = names
+        return self.cache[topic]
+
+    def takes(self, who: str, topic: str) -> bool:
+        """``who`` (a full node name) takes ``topic``. A follower controller takes the leader
+        pose through a subscription of its own, or through the one its process shares, which
+        a follower controller of the same participant holds
+        (formation_control.nodes.one_process.shared_subscriptions)."""
+        listeners = self.of(topic)
+        if who in listeners:
+            return True
+        if topic != LEADER_POSE_TOPIC or not who.endswith(CONTROLLER):
+            return False
+        own = self.of(f'{who[:-len(CONTROLLER)]}/odom').get(who, set())
+        return any(name.endswith(CONTROLLER) and bool(own & participants)
+                   for name, participants in listeners.items())
+
+
 def missing_subscriptions(node: Node, followers: Sequence[str],
                           listeners: Sequence[str]) -> List[str]:
     """What is not yet wired up in the formation graph, as seen from ``node``.
 
-    Every follower's controller must subscribe to the leader pose and its own ``odom``, its
-    robot_sim to its ``cmd_vel``; every node in ``listeners`` (e.g. ``checker``, ``recorder``)
-    to the state topics (leader odom and command, every follower's odom and cmd_vel; a
-    recorder also to the leader pose, the joint states and the reference path, and when a
-    checker listens too, to what the checker publishes: markers, /diagnostics, every
-    formation_error; a recorder that found those topics late lost their first seconds).
-    Returns ``node <- topic`` items.
+    Every follower's controller must subscribe to the leader pose (or share its process's
+    subscription of it, see ``_Listeners.takes``) and its own ``odom``, its robot_sim
+    to its ``cmd_vel``; every node in ``listeners`` (e.g. ``checker``, ``recorder``) to the
+    state topics (leader odom and command, every follower's odom and cmd_vel; a recorder also
+    to the leader pose, the joint states and the reference path, and when a checker listens
+    too, to what the checker publishes: markers, /diagnostics, every formation_error; a
+    recorder that found those topics late lost their first seconds). Returns ``node <- topic``
+    items.
     """
-    def subscribers(topic: str) -> Set[str]:
-        names = set()
-        for info in node.get_subscriptions_info_by_topic(topic):
-            names.update({info.node_name, node_of(info)})
-        return names
-
+    graph = _Listeners(node)
     need: List[Tuple[str, str]] = []
     for f in followers:
         need += [(f'/{f}/follower_controller', LEADER_POSE_TOPIC),
@@ -51,11 +88,4 @@ def missing_subscriptions(node: Node, followers: Sequence[str],
                                                           for f in followers]
     for listener in listeners:
         need += [(listener, t) for t in (recorded if 'recorder' in listener else state)]
-    cache: Dict[str, Set[str]] = {}
-    missing = []
-    for who, topic in need:
-        if topic not in cache:
-            cache[topic] = subscribers(topic)
-        if who not in cache[topic]:
-            missing.append(f'{who} <- {topic}')
-    return missing
+    return [f'{who} <- {topic}' for who, topic in need if not graph.takes(who, topic)]
