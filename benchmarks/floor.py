@@ -169,6 +169,7 @@ class Pattern:
         #: leader pose subscriptions the graph must show before t = 0 (the clock's, and one
         #: per process of followers)
         self.leader_subscribers = leader_subscribers
+        self.roles = list(roles)
         for role in roles:
             kind, _, name = role.partition(':')
             getattr(self, f'_make_{kind}')(name)
@@ -312,7 +313,12 @@ class Pattern:
         self._sub(self.leader_node, 'pose', '/formation/leader_pose', fan_out, self.control_qos)
 
     def _make_recorder(self, _: str) -> None:
-        self._listener('floor_recorder')
+        """Every topic; beside the checker not the robots' odometry and commands: the project's
+        recorder takes those from the checker's subscriptions (one_process.shared_subscriptions).
+        """
+        beside = 'checker' in self.roles
+        self._listener('floor_recorder', lambda topic: not (
+            beside and topic.endswith(('/odom', '/cmd_vel'))))
 
     def _make_checker(self, _: str) -> None:
         """What the checker subscribes to: the leader's odometry and command, every robot's
@@ -357,8 +363,11 @@ class Pattern:
         """Every subscription of the pattern matched (seen from the clock's node)."""
         want = {'/clock': 2 + len(self.followers),
                 '/formation/leader_pose': self.leader_subscribers}
+        # the controller's, the checker's, and the recorder's unless it is beside the checker
+        # (the clock runs beside both, or apart from both, in every layout)
+        beside = 'recorder' in self.roles and 'checker' in self.roles
         for n in self.followers:
-            want[f'/{n}/odom'] = 3
+            want[f'/{n}/odom'] = 2 if beside else 3
         return all(node.count_subscribers(t) >= c for t, c in want.items()) and all(
             node.count_publishers(f'/{n}/cmd_vel') >= 1 for n in self.followers)
 

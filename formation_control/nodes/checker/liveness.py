@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import math
 import time
-from typing import Any, Callable, Dict, Set, Tuple
+from typing import Any, Callable, Dict, Optional, Set, Tuple
 
 from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.node import Node
@@ -38,6 +38,20 @@ class MonitoredSubscriptions:
         self.args: Dict[str, Tuple[Any, Any, bool]] = {}
         self.fallbacks: Dict[str, Any] = {}      # topic -> its permissive second subscription
         self.recent: Dict[str, Dict[bytes, int]] = {}    # topic -> message -> subscription
+        #: topic -> who else in the process takes each of its messages, before the checker (the
+        #: recorder: formation_control.nodes.one_process.shared_subscriptions)
+        self.taps: Dict[str, Callable[[bytes], None]] = {}
+
+    def tap(self, topic: str, take: Callable[[bytes], None]) -> Optional[str]:
+        """Hand every message of ``topic`` this checker hears (once, as CDR bytes) to ``take``
+        first; returns the topic's type (``pkg/msg/Name``), or None, and nothing changes, when
+        the checker does not take ``topic`` raw or someone already taps it."""
+        args = self.args.get(topic)
+        if args is None or not args[2] or topic in self.taps:
+            return None
+        self.taps[topic] = take
+        msg_type = args[0]
+        return f'{msg_type.__module__.split(".")[0]}/msg/{msg_type.__name__}'
 
     def watch(self, watch: RobotWatch, msg_type: Any, topic: str,
               handler: Callable[[str, Any], None], raw: bool = False) -> None:
@@ -74,6 +88,9 @@ class MonitoredSubscriptions:
                 recent[key] = source
                 while len(recent) > RECENT_PER_TOPIC:
                     del recent[next(iter(recent))]
+            tap = self.taps.get(topic)
+            if tap is not None:
+                tap(msg)
             callback(msg)
         return deliver
 

@@ -33,7 +33,8 @@ from formation_control.nodes.plumbing.declared_options import (NodeOptions, scen
 from formation_control.nodes.recording.recorder import Recorder
 from formation_control.nodes.robot_sim.robot_sim import RobotSim
 from formation_control.nodes.plumbing.runtime import make_executor, run_nodes
-from formation_control.nodes.one_process.shared_subscriptions import (share_leader_pose,
+from formation_control.nodes.one_process.shared_subscriptions import (recorder_tap,
+                                                                      share_leader_pose,
                                                                       share_time_source)
 from formation_control.nodes.leader.virtual_leader import VirtualLeader
 
@@ -85,10 +86,11 @@ def build() -> List[Node]:
         raise StartupError('nothing to run here: host_followers = none, host_leader and '
                            'host_checker false, and no output')
     nodes: List[Node] = [options]
-    if options.host_checker:
-        nodes.append(Checker())
+    checker = Checker() if options.host_checker else None
+    if checker is not None:
+        nodes.append(checker)
     if options.output:
-        nodes.append(Recorder())
+        nodes.append(Recorder(tap=recorder_tap(checker)))
     for name in options.followers:
         nodes.append(RobotSim(namespace=f'/{name}'))
         nodes.append(FollowerController(namespace=f'/{name}'))

@@ -2,8 +2,8 @@
 
 rclpy gives every node its own subscriptions, and every message then reaches every one of
 them: DDS keeps a copy per reader, and the executor takes and dispatches each copy on its one
-thread. With 50 followers in a process that is 50 deliveries of each leader pose. Two topics
-are taken once per process here, both before the executor spins:
+thread. With 50 followers in a process that is 50 deliveries of each leader pose. These are
+taken once per process here, before the executor spins:
 
 - /clock under sim time: every node's clock is driven by the first node's time source;
 - the leader pose: the first follower's subscription hands each message to every follower of
@@ -13,11 +13,13 @@ are taken once per process here, both before the executor spins:
 """
 from __future__ import annotations
 
-from typing import Callable, List, Sequence
+from typing import Callable, List, Optional, Sequence
 
 from rclpy.node import Node
 
+from formation_control.nodes.checker.checker import Checker
 from formation_control.nodes.follower.follower_controller import FollowerController
+from formation_control.nodes.recording.recorder import Tap
 
 
 def share_time_source(nodes: Sequence[Node]) -> int:
@@ -65,3 +67,9 @@ def share_leader_pose(nodes: Sequence[Node]) -> int:
     hub = followers[0].leader_subscription
     hub.callback = LeaderPoseFanOut([f.on_leader_pose for f in followers])
     return len(followers) - 1
+
+
+def recorder_tap(checker: Optional[Checker]) -> Optional[Tap]:
+    """What a recorder beside ``checker`` takes the robots' state topics from: the checker's
+    monitored subscriptions (None without a checker in the process)."""
+    return None if checker is None else checker.subscriptions_.tap

@@ -27,6 +27,19 @@ def participant_of(info: Any) -> bytes:
     return bytes(info.endpoint_gid)[:12]
 
 
+def _by_node(infos: Any) -> Dict[str, Set[bytes]]:
+    """node name (bare and full) -> the participants of its endpoints among ``infos``."""
+    names: Dict[str, Set[bytes]] = {}
+    for info in infos:
+        for name in (info.node_name, node_of(info)):
+            names.setdefault(name, set()).add(participant_of(info))
+    return names
+
+
+#: The cache key of the nodes' participants in ``_Listeners`` (no topic is named so).
+NODES = ''
+
+
 class _Listeners:
     """Who subscribes to each topic, as seen from one node: full node names (and the graph's
     bare names), and the DDS participants of each (one graph query per topic)."""
@@ -38,21 +51,33 @@ class _Listeners:
     def of(self, topic: str) -> Dict[str, Set[bytes]]:
         """node name -> the participants it subscribes to ``topic`` from."""
         if topic not in self.cache:
-            names: Dict[str, Set[bytes]] = {}
-            for info in self.node.get_subscriptions_info_by_topic(topic):
-                for name in (info.node_name, node_of(info)):
-                    names.setdefault(name, set()).add(participant_of(info))
-            self.cache[topic] = names
+            self.cache[topic] = _by_node(self.node.get_subscriptions_info_by_topic(topic))
         return self.cache[topic]
 
+    def participants(self, who: str) -> Set[bytes]:
+        """The participants of the nodes named ``who`` (from the publishers every rclpy node
+        has: /rosout, /parameter_events)."""
+        if NODES not in self.cache:
+            infos = [i for topic in ('/rosout', '/parameter_events')
+                     for i in self.node.get_publishers_info_by_topic(topic)]
+            self.cache[NODES] = _by_node(infos)
+        return self.cache[NODES].get(who, set())
+
     def takes(self, who: str, topic: str) -> bool:
-        """``who`` (a full node name) takes ``topic``. A follower controller takes the leader
-        pose through a subscription of its own, or through the one its process shares, which
-        a follower controller of the same participant holds
-        (formation_control.nodes.one_process.shared_subscriptions)."""
+        """``who`` (a node name) takes ``topic``: through a subscription of its own, or one
+        its process shares (formation_control.nodes.one_process.shared_subscriptions). A
+        follower controller takes the leader pose through a follower controller of the same
+        participant; a recorder takes what a checker of its participant takes (one built
+        beside a checker takes those topics through it from its start; one composed without
+        that subscribes itself within 0.5 s of the topic's first publisher)."""
         listeners = self.of(topic)
         if who in listeners:
             return True
+        if 'recorder' in who.rsplit('/', 1)[-1]:
+            # the recorder beside the checker writes what the checker's subscriptions hear
+            mine = self.participants(who)
+            return any('checker' in name.rsplit('/', 1)[-1] and bool(mine & participants)
+                       for name, participants in listeners.items())
         if topic != LEADER_POSE_TOPIC or not who.endswith(CONTROLLER):
             return False
         own = self.of(f'{who[:-len(CONTROLLER)]}/odom').get(who, set())

@@ -2,11 +2,14 @@
 
 Subscribes serialized (``raw=True``: the CDR bytes go straight to the bag, nothing is
 deserialised) to the topics named in ``topics`` or matching ``regex``, and picks up matching
-topics that appear later. By default, with a params file, exactly what the configured
-formation publishes (the leader's topics, every follower's odom, cmd_vel and joint_states,
-/diagnostics, /clock), so nobody else's topics can fill its disk; without one, everything
-under /formation, /robot*, /diagnostics and /clock. A full disk ends the recording cleanly: the
-bag stays readable up to its last chunk, one error line says so, the exit status is 1.
+topics that appear later (built beside the checker in one process, as the ``formation``
+executable does, it takes the robots' odometry and commands from the checker's subscriptions
+instead: each message is delivered to the process once). By default, with a params file,
+exactly what the configured formation publishes (the leader's topics, every follower's odom,
+cmd_vel and joint_states, /diagnostics, /clock), so nobody else's topics can fill its disk;
+without one, everything under /formation, /robot*, /diagnostics and /clock. A full disk ends
+the recording cleanly: the bag stays readable up to its last chunk, one error line says so,
+the exit status is 1.
 Log times are receive times; with ``log_time:=header`` (the default in lockstep) they are the
 message's header stamp, and a topic that several processes write (TF) has each stamp's
 messages in one order (bag.stamp_order), so a lockstep bag is the same on every run, whatever
@@ -20,7 +23,7 @@ import re
 import time
 from functools import partial
 from pathlib import Path
-from typing import Any, Dict, List, Optional, Sequence, Tuple
+from typing import Any, Callable, Dict, List, Optional, Sequence, Tuple
 
 from rclpy.clock import Clock as RclClock, ClockType
 from rclpy.node import Node
@@ -39,6 +42,10 @@ from formation_control.core.topics import formation_topics
 from formation_control.nodes.plumbing.declared_options import (scenario_and_options, scenario_of,
                                                                StartupError)
 from formation_control.nodes.plumbing.runtime import run
+
+#: ``tap(topic, take)``: another subscription of the process hands each of ``topic``'s messages
+#: (CDR bytes) to ``take``; returns the topic's type (``pkg/msg/Name``), or None when it cannot.
+Tap = Callable[[str, Callable[[bytes], None]], Optional[str]]
 
 DEFAULT_REGEX = r'^/(formation|robot[^/]*)(/.*)?$|^/diagnostics$|^/clock$'
 
@@ -101,7 +108,7 @@ class Recorder(Node):
 
     OPTIONS = RecorderOptions
 
-    def __init__(self, **kwargs: Any) -> None:
+    def __init__(self, tap: Optional[Tap] = None, **kwargs: Any) -> None:
         super().__init__('recorder', **kwargs)
         self.now_ns = ClockNow(self.get_clock())      # a message's receive time [ns]
         self.options = scenario_and_options(self, self.OPTIONS)
@@ -137,6 +144,15 @@ class Recorder(Node):
         self.received: Dict[str, int] = {}
         self.use_header: Dict[str, int] = {}      # topic -> offset of its stamp, 0: none
         self.skipped: Dict[str, str] = {}
+        #: topic -> its type, for the topics of the list taken through ``tap`` (in one process
+        #: with the checker: its subscriptions, one_process.shared_subscriptions), from the
+        #: start, before a publisher is seen
+        self.tapped: Dict[str, str] = {}
+        if tap is not None:
+            for topic in self.topic_list or []:
+                msgtype = tap(topic, partial(self._on_message, topic))
+                if msgtype is not None:
+                    self.tapped[topic] = msgtype
         self.wall_start = time.monotonic()
         self.create_timer(0.5, self._discover, clock=RclClock(clock_type=ClockType.STEADY_TIME))
         self._discover()
@@ -153,7 +169,7 @@ class Recorder(Node):
         for topic, types in self.get_topic_names_and_types():
             if topic in self.received or topic in self.skipped or not self._wanted(topic):
                 continue
-            msgtype = types[0]
+            msgtype = self.tapped.get(topic, types[0])
             try:
                 msg_class, msgdef = message_type(msgtype)
             except UnknownMessageType as exc:
@@ -166,17 +182,31 @@ class Recorder(Node):
                 # path): subscribe once a publisher says what it offers, or a latched topic
                 # would get a volatile subscription and lose its one message
                 continue
-            offered = [self._qos(info.qos_profile) for info in infos]
-            qos = matching_qos(infos, 1000)
-            self.bag.add_topic(topic, msgtype, offered or None)
-            self.received[topic] = 0
-            self.use_header[topic] = (_stamp_offset(msgtype, msgdef)
-                                      if self.log_time == 'header' else 0)
-            if self.log_time == 'header' and msgtype in _MANY_WRITERS:
-                self.orders[topic] = StampOrder()
-            self.create_subscription(msg_class, topic, partial(self._on_message, topic), qos,
-                                     raw=True)
+            self._open(topic, msgtype, msgdef, infos)
+            if topic in self.tapped:
+                continue
+            self.create_subscription(msg_class, topic, partial(self._on_message, topic),
+                                     matching_qos(infos, 1000), raw=True)
             self.get_logger().info(f'recording {topic} [{msgtype}]')
+
+    def _open(self, topic: str, msgtype: str, msgdef: str, infos: List[Any]) -> None:
+        """``topic`` into the bag, with the QoS its publishers ``infos`` offer."""
+        offered = [self._qos(info.qos_profile) for info in infos]
+        self.bag.add_topic(topic, msgtype, offered or None)
+        self.received[topic] = 0
+        self.use_header[topic] = (_stamp_offset(msgtype, msgdef)
+                                  if self.log_time == 'header' else 0)
+        if self.log_time == 'header' and msgtype in _MANY_WRITERS:
+            self.orders[topic] = StampOrder()
+        if topic in self.tapped:
+            self.get_logger().info(f'recording {topic} [{msgtype}] from the checker\'s '
+                                   'subscription')
+
+    def _first_tapped(self, topic: str) -> None:
+        """A tapped topic's first message came before the graph showed its publisher here."""
+        msgtype = self.tapped[topic]
+        self._open(topic, msgtype, message_type(msgtype)[1],
+                   list(self.get_publishers_info_by_topic(topic)))
 
     @staticmethod
     def _qos(profile: QoSProfile) -> Dict[str, Any]:
@@ -184,7 +214,11 @@ class Recorder(Node):
                         profile.reliability.name.lower(), profile.durability.name.lower())
 
     def _on_message(self, topic: str, data: bytes) -> None:
-        self.received[topic] += 1
+        try:
+            self.received[topic] += 1
+        except KeyError:                  # tapped, and heard before it was discovered here
+            self._first_tapped(topic)
+            self.received[topic] += 1
         if self.failed:
             return
         offset = self.use_header[topic]
