@@ -64,8 +64,29 @@ LAYOUTS = ('one process', 'process per node', 'ground station + 2 robot processe
 DOMAIN = [150]
 #: (checkout, layout) -> CPU seconds of each project run per simulated second
 CPU: Dict[Tuple[str, str], List[float]] = {}
+#: the domain locks this process holds, until it ends: another benchmark or formation_control
+#: run on the machine leaves those domains alone (formation_control.runs.domain_lease)
+HELD: List[Any] = []
 #: the --layouts names
 SHORT = dict(zip(('one', 'per-node', 'station'), LAYOUTS))
+
+
+def next_domain(hold: bool = True) -> int:
+    """The next ROS domain after the last one used that no formation_control run or benchmark
+    holds (1..232, 0 left to the user); ``hold``: keep its lock while this process lives
+    (False: for a run_formation.sh run, which takes the lease itself)."""
+    from formation_control.runs.domain_lease import LOCK_DIR, lock_domain
+    LOCK_DIR.mkdir(parents=True, exist_ok=True)
+    for _ in range(232):
+        DOMAIN[0] = DOMAIN[0] % 232 + 1
+        handle = lock_domain(LOCK_DIR, DOMAIN[0])
+        if handle is not None:
+            if hold:
+                HELD.append(handle)
+            else:
+                handle.close()
+            return DOMAIN[0]
+    raise SystemExit('floor: every ROS domain is held by another run')
 
 
 def _bytes(cls: Any, frame: str = '', child: str = '') -> bytes:
@@ -402,8 +423,7 @@ def floor_factor(seconds: float, followers: int, listeners: bool = True,
     roles = roles_of('one process', followers)[0]
     if not listeners:
         roles = [r for r in roles if r not in ('recorder', 'checker')]
-    DOMAIN[0] += 1
-    context = _init(DOMAIN[0])
+    context = _init(next_domain())
     pattern = Pattern(context, roles, followers, int(round(seconds / (TAU_NS * 1e-9))),
                       pipelined=pipelined)
     executor = _executor(context, pattern.nodes)
@@ -467,12 +487,12 @@ def _child(roles: List[str], followers: int, steps: int, domain: int, realtime: 
 def _spawn(groups: List[List[str]], followers: int, steps: int, realtime: float,
            pipelined: bool = False, tf_every: int = 1, monitoring: bool = False
            ) -> List[subprocess.Popen]:  # type: ignore[type-arg]
-    DOMAIN[0] += 1
+    domain = next_domain()
     # the clock's, and one per process of followers
     leader_subscribers = 1 + sum(any(r.startswith('ctrl:') for r in g) for g in groups)
     return [subprocess.Popen(
         [sys.executable, __file__, '--child', ','.join(g), '--followers', str(followers),
-         '--steps', str(steps), '--domain', str(DOMAIN[0]), '--realtime', str(realtime),
+         '--steps', str(steps), '--domain', str(domain), '--realtime', str(realtime),
          '--tf-every', str(tf_every), '--leader-subscribers', str(leader_subscribers)]
         + (['--pipelined'] if pipelined else [])
         + ['--monitoring', 'on' if monitoring else 'off'],
@@ -552,7 +572,7 @@ def realtime_floor(seconds: float, followers: int, one_process: bool = False,
 def _run_env(root: Path) -> Dict[str, str]:
     """The environment of a project run by the checkout at ``root``: a domain of its own, and
     that checkout's own numba cache (env.sh's default), never this one's."""
-    env = dict(os.environ, ROS_DOMAIN_ID=str(DOMAIN[0]))
+    env = dict(os.environ, ROS_DOMAIN_ID=str(next_domain(hold=False)))
     env.pop('NUMBA_CACHE_DIR', None)
     return env
 
@@ -563,7 +583,6 @@ def project_factor(seconds: float, layout: str, root: Path = ROOT) -> float:
     (every process, start-up included) per simulated second goes to CPU."""
     extra = {'one process': ['--single-process'], 'process per node': [],
              'ground station + 2 robot processes': ['--processes', '2']}[layout]
-    DOMAIN[0] += 1
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp) / 'run'
         before = resource.getrusage(resource.RUSAGE_CHILDREN)

@@ -49,7 +49,8 @@ DOMAIN = [90]
 
 def run(config: Path, out: Path, *extra: str, sample_cpu_at: Optional[float] = None
         ) -> Dict[str, float]:
-    DOMAIN[0] += 1
+    from floor import next_domain
+    DOMAIN[0] = next_domain(hold=False)
     env = dict(os.environ, ROS_DOMAIN_ID=str(DOMAIN[0]))
     proc = subprocess.Popen([str(SCRIPT), str(config), '--out', str(out), '--no-analyze',
                              *extra], env=env, stdout=subprocess.PIPE,

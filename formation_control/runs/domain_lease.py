@@ -51,7 +51,7 @@ def probe(domain: int, any_node: bool) -> Tuple[int, str]:
     return done.returncode, done.stdout.strip()
 
 
-def _lock(lock_dir: Path, domain: int) -> Optional[IO[str]]:
+def lock_domain(lock_dir: Path, domain: int) -> Optional[IO[str]]:
     """The lock file of ``domain``, locked; None when another run holds it."""
     handle = open(lock_dir / f'{domain}.lock', 'w')
     try:
@@ -75,7 +75,7 @@ def acquire(prog: str, given: Optional[str], lock_dir: Path = LOCK_DIR,
         if not given.isdigit() or int(given) > 232:
             raise LeaseError(f"{prog}: ROS_DOMAIN_ID '{given}': must be a number in 0..232", 2)
         domain = int(given)
-        held = _lock(lock_dir, domain)
+        held = lock_domain(lock_dir, domain)
         if held is None:
             raise LeaseError(f'{prog}: another formation_control run is using ROS_DOMAIN_ID='
                              f'{domain}; unset ROS_DOMAIN_ID to take a free domain', 2)
@@ -87,7 +87,7 @@ def acquire(prog: str, given: Optional[str], lock_dir: Path = LOCK_DIR,
             raise LeaseError(f'{prog}: cannot look at ROS_DOMAIN_ID={domain}', 1)
         return domain, held
     for domain in candidates:
-        held = _lock(lock_dir, domain)
+        held = lock_domain(lock_dir, domain)
         if held is None:
             continue
         if probe(domain, True)[0] == 0:
