@@ -10,7 +10,7 @@ its slot (36) around the recorded leader pose at t_k), takes the ultimate bounds
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from typing import Any, Dict, List, Optional, Tuple
 
 import numpy as np
@@ -57,6 +57,13 @@ class RobotMetrics:
     max_position_deviation_from_offline: Optional[float] = None   # [m]
     max_heading_deviation_from_offline: Optional[float] = None    # [rad]
     max_D_deviation_from_offline: Optional[float] = None
+    #: stamped commands that answer none of the robot's recorded states, when its other
+    #: commands do (``own_commands``): another node's on its cmd_vel, which robot_sim does not
+    #: follow, or commands whose state the bag lacks. Not judged against w_max above; how many,
+    #: their largest finite |omega| [rad/s], and how many of them exceed w_max.
+    unanswered_commands: int = 0
+    unanswered_max_abs_omega: float = 0.0
+    unanswered_over_omega_max: int = 0
     # arrays for the plots (not in the JSON summary)
     D: np.ndarray = field(default_factory=lambda: np.empty(0), repr=False)
     e_theta: np.ndarray = field(default_factory=lambda: np.empty(0), repr=False)
@@ -114,6 +121,16 @@ class Analysis:
         """Robots with at least one |omega_cmd| > w_max, leader first."""
         return [n for n, r in self.robots.items() if r.omega_violation_steps]
 
+    @property
+    def unanswered(self) -> List[str]:
+        """One phrase per robot with commands that answer none of its states (see
+        ``own_commands``), for the verdict lines."""
+        return [f'{r.unanswered_commands} commands on {n}\'s cmd_vel answer none of its '
+                f'states (another publisher, or states the bag lacks; not judged, '
+                f'{r.unanswered_over_omega_max} above w_max, |omega| up to '
+                f'{r.unanswered_max_abs_omega:.3g} rad/s)'
+                for n, r in self.robots.items() if r.unanswered_commands]
+
     def to_dict(self) -> Dict[str, Any]:
         """What ``analyze`` writes to summary.json."""
         ready: Dict[str, Any] = json_ready({
@@ -154,6 +171,20 @@ def violation_episodes(track: RobotTrack, omega_max: float, tau: float, t0: floa
         x, y = _position_at(track, t) if holds and not tracker.active else (math.nan, math.nan)
         tracker.sample(holds, float(t), _step(t, t0, tau), peak, x, y)
     return tracker.episodes
+
+
+def own_commands(track: RobotTrack) -> Tuple[RobotTrack, np.ndarray]:
+    """The track with only the robot's own commands, as robot_sim follows them, and the
+    omega_cmd [rad/s] of the others. The formation's controllers stamp a command with the
+    stamp of the state it answers, so when some of the robot's commands answer a recorded
+    state, those that answer none are another publisher's (or their state is not in the bag).
+    When none answers one (unstamped Twist, a controller of another convention), all are its
+    own."""
+    answers = np.isin(track.cmd_t, track.t)
+    if answers.all() or not answers.any():
+        return track, np.empty(0)
+    return replace(track, cmd_t=track.cmd_t[answers], v_cmd=track.v_cmd[answers],
+                   omega_cmd=track.omega_cmd[answers]), track.omega_cmd[~answers]
 
 
 def _violates(omega: float, omega_max: float) -> bool:
@@ -257,7 +288,8 @@ def analyze_bag(bag: Bag, scenario: Optional[Scenario] = None,
             and not scenario.trajectory.external and not replanned):
         offline = simulate(scenario, duration=max(tau, float(leader.t[-1] - t0)))
     robots: Dict[str, RobotMetrics] = {}
-    for name, track in bag.robots.items():
+    for name, recorded in bag.robots.items():
+        track, unanswered = own_commands(recorded)
         episodes = (violation_episodes(track, omega_max, tau, t0)
                     if omega_max is not None else [])
         steps = ([_step(t, t0, tau) for t, w in zip(track.cmd_t, track.omega_cmd)
@@ -269,7 +301,10 @@ def analyze_bag(bag: Bag, scenario: Optional[Scenario] = None,
             max_abs_omega_cmd=_max_abs(track.omega_cmd), omega_max=omega_max,
             omega_violation_steps=len(steps), violation_step_indices=steps,
             violations=episodes, wheel_saturation_steps=_saturated(track, scenario),
-            wheel_saturation_judged=scenario is not None or track.wheel_t.size > 0)
+            wheel_saturation_judged=scenario is not None or track.wheel_t.size > 0,
+            unanswered_commands=int(unanswered.size), unanswered_max_abs_omega=_max_abs(
+                unanswered), unanswered_over_omega_max=0 if omega_max is None else sum(
+                _violates(w, omega_max) for w in unanswered))
         if scenario is not None and not (name == LEADER and scenario.trajectory.external):
             ts, D, e, ex, ey = _errors(scenario, name, track, leader, t0, tau,
                                        bag.reference_plans)

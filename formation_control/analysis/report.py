@@ -110,6 +110,7 @@ def _verdict(analysis: Analysis, context: ReportContext) -> List[str]:
         parts.append(f'the virtual leader exceeds w_max in '
                      f'{analysis.robots[LEADER].omega_violation_steps} steps')
     parts.append(_wheel_verdict(analysis))
+    parts += analysis.unanswered
     if context.checker is not None:
         parts += counted(context.checker)
     if context.slow:

@@ -245,6 +245,7 @@ def _say_result(bag: 'Bag', analysis: 'Analysis') -> None:
           + (', '.join(f'{n} ({analysis.robots[n].omega_violation_steps} steps)' for n in bad)
              if bad else 'none' if analysis.omega_max is not None
              else f'not judged ({analysis.w_max_source})')
+          + ''.join(f'; {part}' for part in analysis.unanswered)
           + (f'; {ignored} recorded messages ignored (see the report\'s Warnings)'
              if ignored else ''))
 

@@ -328,3 +328,27 @@ def test_a_recorded_radius_that_is_not_the_datas_is_caught_by_the_replay(tmp_pat
         again = run_in_process('analyze', bag, '--no-plots', '--out', tmp_path / 'r2',
                                '--override-recorded-config')
         assert again.returncode == 0 and 'does not reproduce' in again.stderr
+
+
+def test_commands_another_node_sent_are_not_the_robots_violations(clean_bag, tmp_path):
+    """A foreign node's commands on robot1's cmd_vel, stamped between its states (robot_sim
+    does not follow them): not robot1's w_max violations, counted apart with their |omega|,
+    and said on the result line and in the report; robot1's own commands all judged."""
+    from formation_control.analysis.metrics import analyze_bag
+    clean = analyze_bag(read_bag(clean_bag), load_scenario(EX2), compare_offline=False)
+    assert clean.unanswered == [] and clean.robots['robot1'].unanswered_commands == 0
+    flood = [('/robot1/cmd_vel', t, command_cdr(t, 50.0))
+             for t in range(1_003_000_000, 1_203_000_000, 10_000_000)]        # 20, between
+    bag = with_messages(clean_bag, tmp_path / 'bag', flood)
+    analysis = analyze_bag(read_bag(bag), load_scenario(EX2), compare_offline=False)
+    robot1 = analysis.robots['robot1']
+    assert analysis.violating_robots == [] and robot1.omega_violation_steps == 0
+    assert robot1.commands == clean.robots['robot1'].commands
+    assert (robot1.unanswered_commands, robot1.unanswered_over_omega_max) == (20, 20)
+    assert robot1.unanswered_max_abs_omega == 50.0
+    assert analysis.unanswered == ["20 commands on robot1's cmd_vel answer none of its states "
+                                   '(another publisher, or states the bag lacks; not judged, '
+                                   '20 above w_max, |omega| up to 50 rad/s)']
+    proc = analyze(bag, '--out', tmp_path / 'r')
+    assert 'w_max violations: none; 20 commands on robot1' in proc.stdout
+    assert '20 commands on robot1' in (tmp_path / 'r' / 'report.md').read_text()
