@@ -10,11 +10,12 @@ its slot (36) around the recorded leader pose at t_k), takes the ultimate bounds
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, field, replace
+from dataclasses import asdict, dataclass, field
 from typing import Any, Dict, List, Optional, Tuple
 
 import numpy as np
 
+from formation_control.analysis.recorded_limits import own_commands
 from formation_control.bag.reader import LEADER, Bag, RobotTrack
 from formation_control.core.control.controller import TrackingController
 from formation_control.core.inputs.episodes import Episode, EpisodeTracker, LimitSummary
@@ -123,13 +124,21 @@ class Analysis:
 
     @property
     def unanswered(self) -> List[str]:
-        """One phrase per robot with commands that answer none of its states (see
-        ``own_commands``), for the verdict lines."""
-        return [f'{r.unanswered_commands} commands on {n}\'s cmd_vel answer none of its '
-                f'states (another publisher, or states the bag lacks; not judged, '
-                f'{r.unanswered_over_omega_max} above w_max, |omega| up to '
-                f'{r.unanswered_max_abs_omega:.3g} rad/s)'
-                for n, r in self.robots.items() if r.unanswered_commands]
+        """The phrase of the verdict lines on the commands that answer none of their robot's
+        states (see ``own_commands``); [] when there are none."""
+        robots = {n: r for n, r in self.robots.items() if r.unanswered_commands}
+        if not robots:
+            return []
+        total = sum(r.unanswered_commands for r in robots.values())
+        over = sum(r.unanswered_over_omega_max for r in robots.values())
+        whose = (f"{next(iter(robots))}'s cmd_vel answer none of its" if len(robots) == 1
+                 else f"{len(robots)} robots' cmd_vel answer none of their")
+        name, worst = max(robots.items(), key=lambda item: item[1].unanswered_max_abs_omega)
+        return [f'{total} commands on {whose} recorded states (another publisher, or states '
+                'the bag lacks): not judged, ' + (
+                    f'{over} of them above w_max (|omega| up to '
+                    f'{worst.unanswered_max_abs_omega:.3g} rad/s, {name})' if over
+                    else 'none above w_max')]
 
     def to_dict(self) -> Dict[str, Any]:
         """What ``analyze`` writes to summary.json."""
@@ -171,20 +180,6 @@ def violation_episodes(track: RobotTrack, omega_max: float, tau: float, t0: floa
         x, y = _position_at(track, t) if holds and not tracker.active else (math.nan, math.nan)
         tracker.sample(holds, float(t), _step(t, t0, tau), peak, x, y)
     return tracker.episodes
-
-
-def own_commands(track: RobotTrack) -> Tuple[RobotTrack, np.ndarray]:
-    """The track with only the robot's own commands, as robot_sim follows them, and the
-    omega_cmd [rad/s] of the others. The formation's controllers stamp a command with the
-    stamp of the state it answers, so when some of the robot's commands answer a recorded
-    state, those that answer none are another publisher's (or their state is not in the bag).
-    When none answers one (unstamped Twist, a controller of another convention), all are its
-    own."""
-    answers = np.isin(track.cmd_t, track.t)
-    if answers.all() or not answers.any():
-        return track, np.empty(0)
-    return replace(track, cmd_t=track.cmd_t[answers], v_cmd=track.v_cmd[answers],
-                   omega_cmd=track.omega_cmd[answers]), track.omega_cmd[~answers]
 
 
 def _violates(omega: float, omega_max: float) -> bool:

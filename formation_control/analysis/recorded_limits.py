@@ -1,15 +1,17 @@
-"""What a bag says of its own run when no config does: the sample time its streams keep, and
+"""What a bag says of its own run when no config does: the sample time its streams keep,
 w_max as the project's checker published it on /diagnostics (a foreign or absurd status
-ignored and counted; statuses that disagree leave w_max unjudged).
+ignored and counted; statuses that disagree leave w_max unjudged), and which of a robot's
+recorded commands are its own (those it followed).
 """
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 from typing import Dict, Optional, Tuple
 
 import numpy as np
 
-from formation_control.bag.reader import Bag
+from formation_control.bag.reader import Bag, RobotTrack
 from formation_control.core.config.scenario_keys import SCHEMA_BY_NAME
 
 
@@ -69,3 +71,17 @@ def median_sample_time(bag: Bag) -> float:
     if not diffs or not sum(d.size for d in diffs):
         return math.nan
     return float(np.median(np.concatenate(diffs)))
+
+
+def own_commands(track: RobotTrack) -> Tuple[RobotTrack, np.ndarray]:
+    """The track with only the robot's own commands, as robot_sim follows them, and the
+    omega_cmd [rad/s] of the others. The formation's controllers stamp a command with the
+    stamp of the state it answers, so when some of the robot's commands answer a recorded
+    state, those that answer none are another publisher's (or their state is not in the bag).
+    When none answers one (unstamped Twist, a controller of another convention), all are its
+    own."""
+    answers = np.isin(track.cmd_t, track.t)
+    if answers.all() or not answers.any():
+        return track, np.empty(0)
+    return replace(track, cmd_t=track.cmd_t[answers], v_cmd=track.v_cmd[answers],
+                   omega_cmd=track.omega_cmd[answers]), track.omega_cmd[~answers]

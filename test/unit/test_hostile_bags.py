@@ -346,9 +346,10 @@ def test_commands_another_node_sent_are_not_the_robots_violations(clean_bag, tmp
     assert robot1.commands == clean.robots['robot1'].commands
     assert (robot1.unanswered_commands, robot1.unanswered_over_omega_max) == (20, 20)
     assert robot1.unanswered_max_abs_omega == 50.0
-    assert analysis.unanswered == ["20 commands on robot1's cmd_vel answer none of its states "
-                                   '(another publisher, or states the bag lacks; not judged, '
-                                   '20 above w_max, |omega| up to 50 rad/s)']
+    assert analysis.unanswered == ["20 commands on robot1's cmd_vel answer none of its recorded "
+                                   'states (another publisher, or states the bag lacks): not '
+                                   'judged, 20 of them above w_max (|omega| up to 50 rad/s, '
+                                   'robot1)']
     proc = analyze(bag, '--out', tmp_path / 'r')
     assert 'w_max violations: none; 20 commands on robot1' in proc.stdout
     assert '20 commands on robot1' in (tmp_path / 'r' / 'report.md').read_text()
