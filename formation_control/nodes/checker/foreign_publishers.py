@@ -45,6 +45,10 @@ class PublisherWatch:
         self.lockstep = lockstep
         self.watched: Dict[Tuple[str, str, str], Set[bytes]] = {
             key: set() for key in watched_sources(followers)}
+        #: robot -> its command topic and the node that should publish it
+        self.command_of: Dict[str, Tuple[str, str]] = {
+            name: (topic, own_node(name, kind)) for name, topic, kind in self.watched
+            if topic.endswith('/cmd_vel')}
         self.cursor = 0
         #: (topic, node) -> first seen [s since t = 0]
         self.foreign: Dict[Tuple[str, str], float] = {}
@@ -108,15 +112,8 @@ class PublisherWatch:
     def foreign_on_command(self, name: str) -> bool:
         """Whether a node other than robot ``name``'s own controller publishes its command
         now, or did during the run (its commands may be any of those on the topic)."""
-        topic = self._command_topic(name)[0]
+        topic = self.command_of[name][0]
         return any(t == topic for t, _ in self.foreign) or self._others_now(name) is True
-
-    @staticmethod
-    def _command_topic(name: str) -> Tuple[str, str]:
-        """Robot ``name``'s command topic and the node that should publish it."""
-        if name == 'leader':
-            return LEADER_CMD_TOPIC, own_node(name, 'virtual_leader')
-        return f'/{name}/cmd_vel', own_node(name, 'follower_controller')
 
     def _others_now(self, name: str) -> Optional[bool]:
         """Whether a node other than the robot's own and a replay publishes its command now
@@ -124,7 +121,7 @@ class PublisherWatch:
         foreign flood costs a few queries a second."""
         if time.monotonic() < self.foreign_until.get(name, 0.0):
             return True
-        topic, own = self._command_topic(name)
+        topic, own = self.command_of[name]
         nodes = {node_of(info)
                  for info in self.node.get_publishers_info_by_topic(topic)}
         if not nodes:
