@@ -1,7 +1,7 @@
 """Who on the graph listens to the formation's topics (their names: core.topics)."""
 from __future__ import annotations
 
-from typing import Any, Dict, List, Sequence, Set, Tuple
+from typing import Any, Dict, List, Optional, Sequence, Set, Tuple
 
 from rclpy.node import Node
 
@@ -36,10 +36,6 @@ def _by_node(infos: Any) -> Dict[str, Set[bytes]]:
     return names
 
 
-#: The cache key of the nodes' participants in ``_Listeners`` (no topic is named so).
-NODES = ''
-
-
 class _Listeners:
     """Who subscribes to each topic, as seen from one node: full node names (and the graph's
     bare names), and the DDS participants of each (one graph query per topic)."""
@@ -47,6 +43,8 @@ class _Listeners:
     def __init__(self, node: Node) -> None:
         self.node = node
         self.cache: Dict[str, Dict[str, Set[bytes]]] = {}
+        #: node name -> its participants (one query of each topic below, when first asked)
+        self.nodes: Optional[Dict[str, Set[bytes]]] = None
 
     def of(self, topic: str) -> Dict[str, Set[bytes]]:
         """node name -> the participants it subscribes to ``topic`` from."""
@@ -57,11 +55,10 @@ class _Listeners:
     def participants(self, who: str) -> Set[bytes]:
         """The participants of the nodes named ``who`` (from the publishers every rclpy node
         has: /rosout, /parameter_events)."""
-        if NODES not in self.cache:
-            infos = [i for topic in ('/rosout', '/parameter_events')
-                     for i in self.node.get_publishers_info_by_topic(topic)]
-            self.cache[NODES] = _by_node(infos)
-        return self.cache[NODES].get(who, set())
+        if self.nodes is None:
+            self.nodes = _by_node([i for topic in ('/rosout', '/parameter_events')
+                                   for i in self.node.get_publishers_info_by_topic(topic)])
+        return self.nodes.get(who, set())
 
     def takes(self, who: str, topic: str) -> bool:
         """``who`` (a node name) takes ``topic``: through a subscription of its own, or one
