@@ -73,6 +73,31 @@ def rate_part(summary: Dict[str, Any]) -> List[str]:
             f'{rates[slowest]:.1f} Hz): the nodes were short of CPU or stalled']
 
 
+#: The share of a run's timed commands that may come more than one tau after their state
+#: before the checker says so (realtime; Example 2 on 2 cores, one process per node: 0.3-0.5 %
+#: idle, 0.8-6.1 % beside two busy processes, when D came up to 6.7 cm off the simulator).
+LATE_SHARE = 0.02
+
+
+def late_part(summary: Dict[str, Any]) -> List[str]:
+    """When more than LATE_SHARE of the commands the checker timed (``timed_commands``) came
+    more than one tau after the state they answer (``late_commands``): how many, and the
+    longest delay with its robot. Rates can hold while commands come late (a busy machine):
+    the robot then steps on with the command before, and the formation error grows. A summary
+    without the counts (lockstep, an earlier checker's) says nothing."""
+    robots = _robots(summary)
+    timed = sum(int(r.get('timed_commands', 0) or 0) for r in robots.values())
+    late = sum(int(r.get('late_commands', 0) or 0) for r in robots.values())
+    delays = {n: r['max_command_delay'] for n, r in robots.items()
+              if isinstance(r.get('max_command_delay'), (int, float))}
+    if not timed or late <= LATE_SHARE * timed or not delays:
+        return []
+    longest = max(delays, key=lambda n: delays[n])
+    return [f'{late} of {timed} commands came more than one tau after their state (up to '
+            f'{1e3 * delays[longest]:.0f} ms, {longest}): the nodes were short of CPU or the '
+            'network slow']
+
+
 def separation_part(summary: Dict[str, Any]) -> List[str]:
     """The followers' contacts below 2 r (with the closest approach); with collision
     avoidance on and no contact, that it held."""
@@ -93,14 +118,14 @@ def separation_part(summary: Dict[str, Any]) -> List[str]:
 
 def checker_line(summary: Dict[str, Any]) -> str:
     """The w_max verdict (each robot over w_max with its steps and first time), then
-    :func:`counted`, :func:`rate_part` and :func:`separation_part`."""
+    :func:`counted`, :func:`rate_part`, :func:`late_part` and :func:`separation_part`."""
     robots = _robots(summary)
     bad = summary['violating_robots']
     verdict = ('no w_max violation' if not bad else 'w_max exceeded by ' + ', '.join(
         f"{n} ({robots[n]['omega_violation_steps']} steps, first at t = "
         f"{robots[n]['first_omega_violation_time']:.2f} s)"
         if robots[n]['first_omega_violation_time'] is not None else n for n in bad))
-    return '; '.join([verdict] + counted(summary) + rate_part(summary)
+    return '; '.join([verdict] + counted(summary) + rate_part(summary) + late_part(summary)
                      + separation_part(summary))
 
 

@@ -283,6 +283,8 @@ def _checker_verdicts(ctx, config, compiled_path):
                                                           0.0, 9.0 * robot.omega_max))
     entry = node.summary()['robots']['robot1']
     node.destroy_node()
+    for timing in ('late_commands', 'max_command_delay'):   # the wall clock's, not a verdict
+        entry.pop(timing)
     return entry, taken[0]
 
 

@@ -1,10 +1,11 @@
 """DDS deadline and liveliness events reach the checker's log, /diagnostics and summary: a robot
 whose publisher is there but silent (deadline missed), a robot_sim process that hangs (SIGSTOP:
-its liveliness lease runs out) and comes back, and a publisher offering no deadline (an
-incompatible QoS, named in an error)."""
+its liveliness lease runs out) and comes back, a publisher offering no deadline (an
+incompatible QoS, named in an error), and commands that come late after their state."""
 import os
 import signal
 import subprocess
+import time
 from pathlib import Path
 
 import pytest
@@ -17,6 +18,9 @@ from rclpy.node import Node
 
 from formation_control.nodes.checker.checker import Checker
 from formation_control.nodes.plumbing.qos import STATE_QOS, with_monitoring
+from bag_helpers import command_cdr
+from formation_control.presentation.checker_line import checker_line
+from messages import odometry_cdr
 from ros_helpers import destroy, new_context, overrides, spin_for, spin_until
 
 EX2 = Path(__file__).resolve().parents[2] / 'config' / 'example2_pentagon.yaml'
@@ -134,4 +138,36 @@ def test_publisher_without_deadline(mode, matched):
     finally:
         timer.cancel()
         destroy(executor, (checker, source))
+        rclpy.shutdown(context=ctx)
+
+
+@pytest.mark.parametrize('mode', ['realtime', 'lockstep'])
+def test_commands_that_come_late_after_their_state_are_counted_and_said(mode):
+    """realtime: the checker times each command against the arrival of the state it answers;
+    those more than one tau after it (a busy machine keeps its rates while its commands lag,
+    and the robot steps on with the command before) are counted and said in its last line.
+    lockstep waits for every command: nothing is timed."""
+    ctx = new_context()
+    checker = _checker(ctx, time_mode=mode)
+    try:
+        for k in range(1, 9):
+            checker._on_odom('robot1', odometry_cdr(k * 10_000_000))
+            if k > 4:
+                time.sleep(0.03)          # three tau after its state
+            checker._on_cmd_stamped('robot1', command_cdr(k * 10_000_000, 0.5))
+        checker._on_cmd_stamped('robot1', command_cdr(8 * 10_000_000, 0.5))   # a repeat
+        robot = checker.summary()['robots']['robot1']
+        assert robot['commands'] == 8
+        if mode == 'lockstep':
+            assert (robot['timed_commands'], robot['late_commands']) == (0, 0)
+            assert robot['max_command_delay'] is None
+            assert 'tau' not in checker_line(checker.summary())
+            return
+        assert robot['timed_commands'] == 8
+        assert 4 <= robot['late_commands'] <= 8     # the first four too, only on a stalled host
+        assert 0.03 <= robot['max_command_delay'] < 5.0
+        assert (f"{robot['late_commands']} of 8 commands came more than one tau after their "
+                'state (up to ') in checker_line(checker.summary())
+    finally:
+        checker.destroy_node()
         rclpy.shutdown(context=ctx)

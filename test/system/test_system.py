@@ -7,7 +7,6 @@ import json
 import os
 import re
 import signal
-import struct
 import subprocess
 import time
 from pathlib import Path
@@ -26,7 +25,7 @@ from formation_control.core.config.parser import load_scenario
 from formation_control.core.simulation.simulator import simulate
 from formation_control.nodes.checker.checker import Checker
 from formation_control.nodes.recording.replay import Replay, finished
-from bag_helpers import topic_sequences
+from formation_control.presentation.checker_line import late_part, rate_part
 from ros_helpers import destroy, new_context, overrides, spin_until
 
 from conftest import EX2, EX3, LOCKSTEP_SECONDS, ROOT, SCRIPT, run_script  # noqa: F401
@@ -269,38 +268,15 @@ def _recorder_counts(out):
 REALTIME_SECONDS = 7
 
 
-#: The odometry rate [Hz] below which a realtime run is too slow for the 5 cm bound (the
-#: checker's own threshold, 0.95 / tau: beside two busy processes, a run whose robots kept
-#: 90 Hz or more came 5.2 cm off).
-NEEDED_RATE = 95.0
-
-#: The share of the followers' commands that may reach the recorder later than one tau after
-#: the state they answer (robot_sim has by then stepped on with the command before) for the
-#: 5 cm bound to hold: a busy machine keeps its rates while its latency grows. Measured on
-#: Example 2, one process per node: idle 1.5-2.4 % (D 1.0-1.2 cm off); beside two busy
-#: processes 6.5-17.5 % (1.9-2.7 cm) and 38 % at 96.4 Hz (5.6 cm).
-LATE_COMMAND_SHARE = 0.2
-
-
-def _late_command_share(bag, robots, tau):
-    """The share of the robots' commands in ``bag`` whose log time is more than ``tau`` [s]
-    after their header stamp (that of the state they answer)."""
-    late = total = 0
-    for topic, messages in topic_sequences(bag).items():
-        if topic.strip('/').split('/')[0] in robots and topic.endswith('/cmd_vel'):
-            for log_time, data in messages:
-                sec, nanosec = struct.unpack_from('<iI' if data[1] == 1 else '>iI', data, 4)
-                late += log_time - (sec * 1_000_000_000 + nanosec) > tau * 1e9
-                total += 1
-    return late / max(total, 1)
-
-
 def _realtime_example2_close_to_offline(env, out, *extra):
     """A REALTIME_SECONDS realtime run of Example 2: no violation, D within 5 cm of the offline
-    simulator at the same stamps. Returns analyze's summary. A run whose robots published
-    slower than NEEDED_RATE (a machine short of CPU) must still end ok and say how fast it
-    ran; the 5 cm, measured at 100 Hz, is then skipped with the rate as its reason, as it is
-    when more than LATE_COMMAND_SHARE of the commands came late."""
+    simulator at the same stamps. Returns analyze's summary, and why the 5 cm were not
+    checked: a run short of CPU must still end ok and say so in its last line (a robot below
+    0.95 / tau, or more than 2 % of the commands later than one tau after their state); the
+    5 cm, measured on a machine that keeps up, are then skipped with that as the reason.
+    Beside two busy processes the robots kept 96-100 Hz while their commands lagged, and D
+    came 2.1-6.7 cm off (f057f41's suite failed at 5.9-6.7 cm with every rate above 95 Hz);
+    5.0-6.1 % of the commands late at the checker then, 0.3-0.5 % idle."""
     proc = run_script(env, EX2, out, '--duration', str(REALTIME_SECONDS), '--no-plots', *extra)
     assert proc.returncode == 0, proc.stdout + proc.stderr
     report = json.loads((out / 'report' / 'summary.json').read_text())
@@ -308,17 +284,11 @@ def _realtime_example2_close_to_offline(env, out, *extra):
     checker = json.loads((out / 'checker_summary.json').read_text())
     rates = {n: r['state_rate'] for n, r in checker['robots'].items()}
     assert all(isinstance(rate, float) for rate in rates.values()), rates
-    slowest = min(rates, key=lambda n: rates[n])
-    if rates[slowest] < NEEDED_RATE:
-        assert f'slowest {slowest} {rates[slowest]:.1f} Hz' in proc.stdout.splitlines()[-1]
-        return report, (f'the robots ran at {rates[slowest]:.1f} Hz ({slowest}), below the '
-                        f'{NEEDED_RATE:g} Hz the 5 cm bound was measured at: the machine is '
-                        'busy')
-    late = _late_command_share(out / 'bag', set(rates), checker['sample_time'])
-    if late > LATE_COMMAND_SHARE:
-        return report, (f'{late:.0%} of the commands reached the recorder more than one tau '
-                        f'after their state (the 5 cm bound holds to {LATE_COMMAND_SHARE:.0%}):'
-                        ' the machine is busy')
+    assert all(r['timed_commands'] > 0 for r in checker['robots'].values()), checker['robots']
+    short = rate_part(checker) + late_part(checker)
+    if short:
+        assert all(part in proc.stdout.splitlines()[-1] for part in short), proc.stdout
+        return report, f'the run was short of CPU ({short[0]}): the machine is busy'
     deviations = {n: r['max_D_deviation_from_offline'] for n, r in report['robots'].items()
                   if n != 'leader'}
     print('realtime formation error deviation from offline [m]:', deviations)

@@ -23,9 +23,9 @@ from formation_control.bag.writer import BagWriter
 from formation_control.core.config.parser import (load_scenario, read_params_file,
                                                   scenario_from_parameters)
 from formation_control.core.config.errors import ParameterError
-from formation_control.core.inputs.received import (CommandOrigin, command_problem, Episodes,
-                                                    pose_problem, PoseGate, PoseVerdict,
-                                                    StateEcho)
+from formation_control.core.inputs.received import (AnswerDelays, CommandOrigin,
+                                                    command_problem, Episodes, pose_problem,
+                                                    PoseGate, PoseVerdict, StateEcho)
 from formation_control.core.config.names import check_follower_name
 from formation_control.nodes.plumbing.arguments import ArgumentError, checked_ros_args
 
@@ -200,6 +200,24 @@ def test_state_echo_tells_own_commands_from_foreign_ones():
     # out of the window: memory stays bounded
     assert echo.classify(10) is CommandOrigin.FOREIGN
     assert len(echo) == 4
+
+
+def test_answer_delays_time_the_first_answer_of_each_state_received():
+    delays = AnswerDelays(late_after=0.01, window=3)
+    delays.state(10, 1.000)
+    delays.state(10, 1.500)                       # seen before: keeps its first arrival
+    delays.state(20, 1.010)
+    assert delays.command(10, 1.004) == pytest.approx(0.004)
+    assert delays.command(10, 1.100) is None      # answered before (a repeat, a second node)
+    assert delays.command(15, 1.100) is None      # answers no state received
+    assert delays.command(20, 1.035) == pytest.approx(0.025)
+    assert (delays.timed, delays.late) == (2, 1)
+    assert delays.longest == pytest.approx(0.025)
+    for stamp in (30, 40, 50, 60):
+        delays.state(stamp, 2.0)
+    assert delays.command(30, 9.0) is None        # out of the window: memory stays bounded
+    assert delays.command(60, 1.9) == 0.0         # before its state (clock steps): no delay
+    assert (delays.timed, delays.late) == (3, 1)
 
 
 def test_pose_gate_keeps_one_stream_when_several_publish():

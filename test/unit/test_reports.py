@@ -392,6 +392,21 @@ def test_the_checker_line_says_when_the_robots_ran_slower_than_tau():
     assert checker_line({**summary(r1=10.0), 'sample_time': None}) == 'no w_max violation'
 
 
+def test_the_checker_line_says_when_commands_came_late_after_their_state():
+    from formation_control.presentation.checker_line import checker_line
+
+    def summary(**robots):
+        return {'violating_robots': [], 'sample_time': 0.01, 'robots': {
+            n: {'timed_commands': timed, 'late_commands': late, 'max_command_delay': longest}
+            for n, (timed, late, longest) in robots.items()}}
+    assert checker_line(summary(r1=(500, 80, 0.43), r2=(500, 40, 1.21))) == (
+        'no w_max violation; 120 of 1000 commands came more than one tau after their state '
+        '(up to 1210 ms, r2): the nodes were short of CPU or the network slow')
+    assert checker_line(summary(r1=(500, 15, 0.43), r2=(500, 5, 0.2))) == 'no w_max violation'
+    assert checker_line(summary(r1=(0, 0, None))) == 'no w_max violation'      # lockstep
+    assert checker_line({'violating_robots': [], 'robots': {'r1': {}}}) == 'no w_max violation'
+
+
 def test_a_robots_state_rate_counts_each_stamp_once():
     """The checker's rate of a robot's states: per second of their stamps, a repeated stamp
     (a lockstep tick published again) or an older one not counted."""

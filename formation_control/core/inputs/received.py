@@ -8,6 +8,7 @@ by the caller.
   cannot be used (``None`` when it can).
 - :class:`StateEcho`: which commands answer this robot's own state (one command source per
   robot, see the class).
+- :class:`AnswerDelays`: how long after its state a command came, as a watcher received both.
 - :class:`PoseGate`: one pose stream out of several publishers of the same topic.
 - :class:`Episodes`: one log line when a condition starts and one when it has been clear for a
   while, however the condition flaps in between.
@@ -165,6 +166,46 @@ class StateEcho:
             return CommandOrigin.REPEAT
         self._states[stamp_ns] = True
         return CommandOrigin.OWN
+
+
+class AnswerDelays:
+    """How long after a robot's state its command came, both as one watcher received them
+    (the checker's clock, whatever the robots' clocks say): the state-to-command round trip
+    through the controller. Realtime, a command that comes more than ``late_after`` [s] (one
+    tau) after its state comes after the robot has stepped on with the command before: a
+    machine short of CPU keeps its rates while its commands come late, and the formation
+    error grows. The first command to answer a state is timed (a repeat or a second publisher
+    is not); a command with no state received is not. Memory is bounded by ``window``."""
+
+    def __init__(self, late_after: float, window: int = 128) -> None:
+        self.late_after = late_after
+        self.window = window
+        self._arrived: 'OrderedDict[int, float]' = OrderedDict()   # stamp -> arrival [s]
+        self.timed = 0              # commands timed
+        self.late = 0               # of them, more than late_after after their state
+        self.longest = 0.0          # the longest delay [s]
+
+    def state(self, stamp_ns: int, arrived: float) -> None:
+        """A state stamped ``stamp_ns`` was received at ``arrived`` [s] (any clock, the same
+        for the commands); a stamp seen before keeps its first arrival."""
+        if stamp_ns in self._arrived:
+            return
+        self._arrived[stamp_ns] = arrived
+        if len(self._arrived) > self.window:          # one in, at most one out
+            self._arrived.popitem(last=False)
+
+    def command(self, stamp_ns: int, arrived: float) -> Optional[float]:
+        """A command stamped ``stamp_ns`` (that of the state it answers) was received at
+        ``arrived`` [s]: its delay [s], or None when it answers no state still remembered
+        or one answered before."""
+        state = self._arrived.pop(stamp_ns, None)
+        if state is None:
+            return None
+        delay = max(arrived - state, 0.0)
+        self.timed += 1
+        self.late += delay > self.late_after
+        self.longest = max(self.longest, delay)
+        return delay
 
 
 @jitable

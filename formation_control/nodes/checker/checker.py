@@ -27,6 +27,7 @@ permissive subscription (one warning per topic), without deadline or liveliness 
 from __future__ import annotations
 
 import math
+import time
 from functools import partial
 from typing import Any, Callable, Dict, List, Optional, Tuple
 
@@ -38,12 +39,12 @@ from nav_msgs.msg import Odometry, Path
 from rclpy.clock import Clock as RclClock, ClockType
 from rclpy.node import Node
 
-from formation_control.presentation.checker_line import rate_part
+from formation_control.presentation.checker_line import late_part, rate_part
 from formation_control.core.time_mode import time_mode
 from formation_control.core.hot_path.received_pose import received_pose_warm_up
 from formation_control.core.hot_path.compiled import load_in_background, python_path_taken
 from formation_control.core.hot_path.outcome import DONE, NOT_READ
-from formation_control.core.inputs.received import pose_problem
+from formation_control.core.inputs.received import AnswerDelays, pose_problem
 from formation_control.core.config.json_ready import write_json
 from formation_control.core.options.checker_options import CheckerOptions
 from formation_control.core.control.separation import SeparationMonitor
@@ -94,7 +95,8 @@ class Checker(Node):
         omega_max = self.scenario.robot.omega_max
         followers = self.scenario.follower_names
         self.robots: Dict[str, RobotWatch] = {
-            name: RobotWatch(name, omega_max) for name in ('leader',) + followers}
+            name: RobotWatch(name, omega_max, delays=None if self.mode.stepped
+                             else AnswerDelays(self.tau)) for name in ('leader',) + followers}
         # the odometry read and checked in one compiled call (core.hot_path.received_pose),
         # loaded in the background (until then: the Python reader)
         self.read_state: Optional[Callable[..., Any]] = None
@@ -187,6 +189,8 @@ class Checker(Node):
                 return
             yaw = yaw_of(qx, qy, qz, qw)
         watch.stamped_state(stamp)
+        if watch.delays is not None:
+            watch.delays.state(stamp, time.monotonic())
         pose = self._placed(name, data, stamp, float(x), float(y), yaw)
         if pose is None:                  # no chain into the world: the command still counts
             watch.unplaced_states += 1
@@ -324,7 +328,7 @@ class Checker(Node):
                 self.get_logger().info(line)
         if len(self.scenario.follower_names) >= 2:
             self.get_logger().info('summary ' + self.separation.report().line())
-        for part in rate_part(summary):       # realtime robots slower than 1 / tau
+        for part in rate_part(summary) + late_part(summary):   # realtime: slow, or late
             self.get_logger().warning('summary ' + part)
         envelope = summary['leader_envelope']
         if envelope is not None:

@@ -79,6 +79,8 @@ class CommandJudge:
         if stamp is None:
             self._judge(watch, v, omega, stamp, CommandOrigin.OWN, judged)
             return
+        if watch.delays is not None:
+            watch.delays.command(stamp, time.monotonic())
         # before any state of the robot is heard, a command waits for one as an early one does
         # (on a busy machine a foreign command came before the first state and was taken as
         # the robot's); after EARLY_WAIT it is the robot's own

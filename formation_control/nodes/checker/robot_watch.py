@@ -12,7 +12,7 @@ from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
 
 from formation_control.core.reference.envelope import EnvelopeWatch
 from formation_control.core.inputs.episodes import Episode, EpisodeTracker, LimitSummary
-from formation_control.core.inputs.received import StateEcho
+from formation_control.core.inputs.received import AnswerDelays, StateEcho
 from formation_control.core.control.separation import SeparationReport
 
 
@@ -64,6 +64,9 @@ class RobotWatch:
     position_at: Dict[int, Tuple[float, float]] = field(default_factory=dict)
     #: every own command over w_max: (stamp [ns] or -1, x [m], y [m], |omega| [rad/s])
     violation_points: List[Tuple[int, float, float, float]] = field(default_factory=list)
+    #: realtime: how long after its state each command came, at the checker (lockstep: None,
+    #: a step waits for every command)
+    delays: Optional[AnswerDelays] = None
 
     def placed(self, stamp: int, x: float, y: float) -> None:
         """The robot's position at a state of ``stamp`` [ns] (the newest POSITIONS_KEPT)."""
@@ -189,7 +192,8 @@ def robot_status(watch: RobotWatch, foreign: List[str], deadline: float) -> Diag
         ('foreign_commands', watch.foreign_commands),
         ('commands_without_state', watch.commands_without_state),
         ('refused_states', watch.refused_states),
-        ('unplaced_states', watch.unplaced_states))]
+        ('unplaced_states', watch.unplaced_states),
+        ('late_commands', watch.delays.late if watch.delays is not None else 0))]
     return status
 
 
@@ -241,6 +245,12 @@ def robot_summary(watch: RobotWatch) -> Dict[str, Any]:
         'refused_states': watch.refused_states,
         'unplaced_states': watch.unplaced_states,
         'state_rate': watch.state_rate,
+        # realtime: commands timed against their state's arrival, those later than one tau,
+        # and the longest delay [s] (lockstep: 0, 0, None)
+        'timed_commands': watch.delays.timed if watch.delays is not None else 0,
+        'late_commands': watch.delays.late if watch.delays is not None else 0,
+        'max_command_delay': (watch.delays.longest if watch.delays is not None
+                              and watch.delays.timed else None),
     }
 
 
