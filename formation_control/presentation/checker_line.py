@@ -82,9 +82,10 @@ LATE_SHARE = 0.02
 def late_part(summary: Dict[str, Any]) -> List[str]:
     """When more than LATE_SHARE of the commands the checker timed (``timed_commands``) came
     more than one tau after the state they answer (``late_commands``): how many, and the
-    longest delay with its robot. Rates can hold while commands come late (a busy machine):
-    the robot then steps on with the command before, and the formation error grows. A summary
-    without the counts (lockstep, an earlier checker's) says nothing."""
+    longest delay with its robot, and the cause unless :func:`rate_part` gave it. Rates can
+    hold while commands come late (a busy machine): the robot then steps on with the command
+    before, and the formation error grows. A summary without the counts (lockstep, an earlier
+    checker's) says nothing."""
     robots = _robots(summary)
     timed = sum(int(r.get('timed_commands', 0) or 0) for r in robots.values())
     late = sum(int(r.get('late_commands', 0) or 0) for r in robots.values())
@@ -93,9 +94,9 @@ def late_part(summary: Dict[str, Any]) -> List[str]:
     if not timed or late <= LATE_SHARE * timed or not delays:
         return []
     longest = max(delays, key=lambda n: delays[n])
+    cause = '' if rate_part(summary) else ': the nodes were short of CPU or the network slow'
     return [f'{late} of {timed} commands came more than one tau after their state (up to '
-            f'{1e3 * delays[longest]:.0f} ms, {longest}): the nodes were short of CPU or the '
-            'network slow']
+            f'{1e3 * delays[longest]:.0f} ms, {longest}){cause}']
 
 
 def separation_part(summary: Dict[str, Any]) -> List[str]:

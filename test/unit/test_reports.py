@@ -403,6 +403,12 @@ def test_the_checker_line_says_when_commands_came_late_after_their_state():
         'no w_max violation; 120 of 1000 commands came more than one tau after their state '
         '(up to 1210 ms, r2): the nodes were short of CPU or the network slow')
     assert checker_line(summary(r1=(500, 15, 0.43), r2=(500, 5, 0.2))) == 'no w_max violation'
+    slow = summary(r1=(500, 80, 0.43))
+    slow['robots']['r1']['state_rate'] = 52.3       # the rate's part says why, once
+    assert checker_line(slow) == (
+        'no w_max violation; odometry at 52.3 Hz mean of the 100 Hz of tau (slowest r1 52.3 '
+        'Hz): the nodes were short of CPU or stalled; 80 of 500 commands came more than one '
+        'tau after their state (up to 430 ms, r1)')
     assert checker_line(summary(r1=(0, 0, None))) == 'no w_max violation'      # lockstep
     assert checker_line({'violating_robots': [], 'robots': {'r1': {}}}) == 'no w_max violation'
 
