@@ -74,9 +74,10 @@ def rate_part(summary: Dict[str, Any]) -> List[str]:
 
 
 #: The share of a run's timed commands that may come more than one tau after their state
-#: before the checker says so (realtime; Example 2 on 2 cores, one process per node: 0.3-0.5 %
-#: idle, 0.8-6.1 % beside two busy processes, when D came up to 6.7 cm off the simulator).
-LATE_SHARE = 0.02
+#: before the checker says so (realtime; Example 2 on 2 cores, one process per node: 0.3-2.3 %
+#: on a quiet host, 2.1-4.8 % beside two busy processes, D then within 0.9 cm of the offline
+#: simulator; 43 % in a ring of 50 at 42 Hz).
+LATE_SHARE = 0.1
 
 
 def late_part(summary: Dict[str, Any]) -> List[str]:

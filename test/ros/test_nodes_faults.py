@@ -278,6 +278,60 @@ def test_leader_writes_its_ready_file_at_t0(ctx, config, tmp_path):
         destroy(executor, [leader])
 
 
+@pytest.mark.parametrize('config_name', ['example2_pentagon.yaml', 'goals_pentagon.yaml'])
+def test_the_realtime_leaders_first_state_is_not_held_back_at_t0(ctx, root, tmp_path,
+                                                                 config_name):
+    """At t = 0 the realtime leader publishes the reference path, then its first state, then
+    writes its ready file. Building the path there (400 message objects, a whole tau of
+    Python) held the first pose back 20-110 ms, and every follower started that much behind
+    the offline run (D 1-6.7 cm off it): the path is computed before t = 0 and sent as CDR.
+    Measured in CPU time of the thread, which a busy machine does not stretch. The bytes say
+    what the message objects said, a plan's per-pose stamps too."""
+    import json
+    import time
+    from nav_msgs.msg import Path as PathMsg
+    from rclpy.serialization import deserialize_message
+    from formation_control.nodes.leader.virtual_leader import VirtualLeader
+    ready = tmp_path / 'leader_started.json'
+    config = root / 'config' / config_name
+    leader = VirtualLeader(context=ctx, parameter_overrides=overrides(config,
+                                                                      ready_file=str(ready)))
+    objects = VirtualLeader(context=ctx, parameter_overrides=overrides(
+        config, serialized_publish=False))
+    seen = []
+    for node in (leader, objects):
+        path_pub = node.outputs.path_pub
+        path_pub.publish = lambda m, pub=path_pub.publish: (seen.append(('path', m)), pub(m))
+    states = leader.outputs.publish
+    leader.outputs.publish = lambda stamp: (seen.append(('state', time.thread_time(),
+                                                         ready.exists())), states(stamp))
+
+    def ns(stamp):
+        return stamp.sec * 10**9 + stamp.nanosec
+    try:
+        started = time.thread_time()
+        leader._on_timer()                                    # t = 0
+        assert [kind for kind, *_ in seen] == ['path', 'state'] and ready.exists()
+        assert seen[1][1] - started < 0.004, 'the first state waited for the path'
+        assert not seen[1][2], 'the first state waited for the ready file'
+        t0 = json.loads(ready.read_text())['t0_stamp_ns']
+        objects._on_timer()
+        sent, built = deserialize_message(seen[0][1], PathMsg), seen[2][1]
+        assert ns(sent.header.stamp) == t0
+        shift = t0 - ns(built.header.stamp)                   # the other leader's own t = 0
+        built.header.stamp = sent.header.stamp
+        for pose in built.poses:
+            if 'goals' in config_name:                      # a plan: stamped from t = 0
+                pose.header.stamp.sec, pose.header.stamp.nanosec = divmod(
+                    ns(pose.header.stamp) + shift, 10**9)
+            else:
+                assert ns(pose.header.stamp) == 0
+        assert len(sent.poses) == 400 and sent == built
+    finally:
+        leader.destroy_node()
+        objects.destroy_node()
+
+
 def test_robot_sim_names_a_foreign_cmd_vel_publisher_and_looks_up_infos_only_on_change(
         ctx, config):
     """The publishers' infos are read when their count changes (a second look at an unchanged

@@ -272,11 +272,11 @@ def _realtime_example2_close_to_offline(env, out, *extra):
     """A REALTIME_SECONDS realtime run of Example 2: no violation, D within 5 cm of the offline
     simulator at the same stamps. Returns analyze's summary, and why the 5 cm were not
     checked: a run short of CPU must still end ok and say so in its last line (a robot below
-    0.95 / tau, or more than 2 % of the commands later than one tau after their state); the
+    0.95 / tau, or more than 10 % of the commands later than one tau after their state); the
     5 cm, measured on a machine that keeps up, are then skipped with that as the reason.
-    Beside two busy processes the robots kept 96-100 Hz while their commands lagged, and D
-    came 2.1-6.7 cm off (f057f41's suite failed at 5.9-6.7 cm with every rate above 95 Hz);
-    5.0-6.1 % of the commands late at the checker then, 0.3-0.5 % idle."""
+    f057f41's suite failed here beside two busy processes, D 5.9-6.7 cm off at 98 Hz: the
+    leader held its first pose back 20-110 ms to build its reference path. Since, D is
+    0.5-0.8 cm off, busy or not."""
     proc = run_script(env, EX2, out, '--duration', str(REALTIME_SECONDS), '--no-plots', *extra)
     assert proc.returncode == 0, proc.stdout + proc.stderr
     report = json.loads((out / 'report' / 'summary.json').read_text())

@@ -402,7 +402,7 @@ def test_the_checker_line_says_when_commands_came_late_after_their_state():
     assert checker_line(summary(r1=(500, 80, 0.43), r2=(500, 40, 1.21))) == (
         'no w_max violation; 120 of 1000 commands came more than one tau after their state '
         '(up to 1210 ms, r2): the nodes were short of CPU or the network slow')
-    assert checker_line(summary(r1=(500, 15, 0.43), r2=(500, 5, 0.2))) == 'no w_max violation'
+    assert checker_line(summary(r1=(500, 60, 0.43), r2=(500, 40, 0.2))) == 'no w_max violation'
     slow = summary(r1=(500, 80, 0.43))
     slow['robots']['r1']['state_rate'] = 52.3       # the rate's part says why, once
     assert checker_line(slow) == (

@@ -29,7 +29,7 @@ from formation_control.core.reference.path import Trajectory
 from formation_control.nodes.leader.live_goals import LiveGoals
 from formation_control.nodes.plumbing.cdr_readers import header_stamp
 from formation_control.nodes.plumbing.graph import missing_subscriptions
-from formation_control.nodes.leader.leader_outputs import LeaderOutputs
+from formation_control.nodes.leader.leader_outputs import LeaderOutputs, ReferencePath
 from formation_control.nodes.plumbing.logs import OnceLogger
 from formation_control.nodes.plumbing.messages import ns_to_step
 from formation_control.nodes.plumbing.declared_options import (scenario_and_options, scenario_of,
@@ -91,10 +91,14 @@ class VirtualLeader(Node):
         self.live = LiveGoals(self, self.options.now.world_frame, self.options.now.goal_range,
                               lambda: (self.state.x, self.state.y), self.mode.stepped,
                               self.tau_ns)
+        # realtime: the first reference path built now, published at t = 0 (see _start)
+        self.first_path: Optional[ReferencePath] = None
         if self.mode.stepped:
             self._publish_path(0)                    # t = 0 is simulated time 0
             self.create_subscription(Clock, CLOCK_TOPIC, self._on_clock, CLOCK_QOS, raw=True)
         else:
+            self.first_path = self.outputs.path_message(self._plan(),
+                                                        self.options.now.path_points)
             self.create_timer(self.tau, self._on_timer)
         s = self.state
         self.get_logger().info(
@@ -107,10 +111,13 @@ class VirtualLeader(Node):
         """The pose held (x [m], y [m], theta [rad])."""
         return self.state.x, self.state.y, self.state.theta
 
-    def _publish_path(self, start_ns: int) -> None:
-        plan = (self.trajectory.current if isinstance(self.trajectory, Replanned)
+    def _plan(self) -> Trajectory:
+        """The plan in force (a goal list's current one)."""
+        return (self.trajectory.current if isinstance(self.trajectory, Replanned)
                 else self.trajectory)
-        self.outputs.path(plan, self.options.now.path_points, start_ns)
+
+    def _publish_path(self, start_ns: int) -> None:
+        self.outputs.path(self._plan(), self.options.now.path_points, start_ns)
 
     def _replan(self, t: float, start_ns: int) -> None:
         """Goals due at this step boundary (reference time ``t`` [s], stamp ``start_ns``): a
@@ -169,7 +176,8 @@ class VirtualLeader(Node):
         command is computed from x_d(t) at the real time t, so a late or missed timer tick
         does not put the formation behind the reference."""
         now = self.get_clock().now()
-        if self.start_time is None and not self._start(now):
+        starting = self.start_time is None
+        if starting and not self._start(now):
             return
         assert self.start_time is not None
         s = self.state
@@ -191,6 +199,9 @@ class VirtualLeader(Node):
         self._clamped(cmd.v, cmd.omega)
         self.outputs.command.send(cmd.v, cmd.omega, stamp)
         self.step += 1
+        if starting:                # after the first state: file I/O would hold it back
+            self.get_logger().info('realtime start: t = 0')
+            self._started(stamp)
 
     def _start(self, now: Time) -> bool:
         """realtime: t = 0 once the graph is complete (``wait_for_graph``: every follower's
@@ -210,10 +221,12 @@ class VirtualLeader(Node):
                 self.options.now.start_delay * NS_PER_S):
             return False
         self.waiting.clear('wait')
-        self.get_logger().info('realtime start: t = 0')
         self.start_time = self.last_time = now
-        self._publish_path(now.nanoseconds)
-        self._started(now.nanoseconds)
+        if self.first_path is not None:           # built before t = 0, stamped now
+            self.outputs.publish_path(self.first_path, now.nanoseconds)
+            self.first_path = None
+        else:
+            self._publish_path(now.nanoseconds)
         return True
 
     def _started(self, stamp_ns: int) -> None:
