@@ -302,9 +302,10 @@ def test_the_realtime_leaders_first_state_is_not_held_back_at_t0(ctx, root, tmp_
     for node in (leader, objects):
         path_pub = node.outputs.path_pub
         path_pub.publish = lambda m, pub=path_pub.publish: (seen.append(('path', m)), pub(m))
-    states = leader.outputs.publish
-    leader.outputs.publish = lambda stamp: (seen.append(('state', time.thread_time(),
-                                                         ready.exists())), states(stamp))
+    for node in (leader, objects):
+        states = node.outputs.publish
+        node.outputs.publish = lambda stamp, states=states: (
+            seen.append(('state', time.thread_time(), ready.exists())), states(stamp))
 
     def ns(stamp):
         return stamp.sec * 10**9 + stamp.nanosec
@@ -312,10 +313,14 @@ def test_the_realtime_leaders_first_state_is_not_held_back_at_t0(ctx, root, tmp_
         started = time.thread_time()
         leader._on_timer()                                    # t = 0
         assert [kind for kind, *_ in seen] == ['path', 'state'] and ready.exists()
-        assert seen[1][1] - started < 0.004, 'the first state waited for the path'
         assert not seen[1][2], 'the first state waited for the ready file'
         t0 = json.loads(ready.read_text())['t0_stamp_ns']
-        objects._on_timer()
+        first = seen[1][1] - started
+        started = time.thread_time()
+        objects._on_timer()                 # message objects: what held the first state back
+        assert [kind for kind, *_ in seen[2:]] == ['path', 'state']
+        # 1.3 against 5.8 ms here, 0.23 (the objects built at t = 0: 10 ms, and 1.0)
+        assert first < 0.5 * (seen[3][1] - started), 'the first state waited for the path'
         sent, built = deserialize_message(seen[0][1], PathMsg), seen[2][1]
         assert ns(sent.header.stamp) == t0
         shift = t0 - ns(built.header.stamp)                   # the other leader's own t = 0

@@ -312,7 +312,7 @@ def test_realtime_example2_single_process_close_to_offline(domain_env, tmp_path)
 def test_realtime_example2_process_per_node_close_to_offline(domain_env, tmp_path):
     """13 processes on 2 cores. With rclpy's Python executor they saturated the CPU (55-85 Hz,
     the heading loop oscillated, D 0.1-1.9 m off the simulator); with the events executor
-    they keep 100 Hz (D 1.1-1.4 cm off measured)."""
+    they keep 100 Hz (D 0.4-0.8 cm off, the leader's first pose on time)."""
     env = domain_env()
     out = tmp_path / 'rt'
     report, slow = _realtime_example2_close_to_offline(env, out)
