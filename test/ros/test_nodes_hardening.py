@@ -212,6 +212,28 @@ def test_a_command_whose_state_never_reached_the_checker_is_judged_its_own(ctx, 
                 node.destroy_node()
 
 
+def test_the_checker_takes_t0_from_the_reference_paths_stamp_and_ignores_garbage(ctx, config):
+    """The checker reads only the stamp of /formation/reference_path, from its CDR bytes (a
+    path of 400 message objects took the executor and the GIL for 5-10 ms at t = 0); bytes
+    that are no path leave t = 0 as it was."""
+    from nav_msgs.msg import Path as PathMsg
+    from rclpy.serialization import serialize_message
+    checker = Checker(context=ctx, parameter_overrides=_params(config, time_mode='realtime'))
+    try:
+        assert [sub.raw for sub in checker.subscriptions
+                if sub.topic_name == '/formation/reference_path'] == [True]
+        path = PathMsg()
+        stamp(path, 12 * 10**9 + 5)
+        path.poses = [PoseStamped() for _ in range(3)]
+        checker._on_reference_path(serialize_message(path))
+        assert checker.t0 == pytest.approx(12.000000005, abs=1e-12)
+        for garbage in (b'', b'\x00\x01', b'\x00\x01\x00\x00\x05', b'\x00\x09' + bytes(14)):
+            checker._on_reference_path(garbage)
+            assert checker.t0 == pytest.approx(12.000000005, abs=1e-12)
+    finally:
+        checker.destroy_node()
+
+
 def test_lockstep_accepts_a_command_only_for_the_current_step(ctx, config):
     """Commands stamped for future steps (and for no step the robot published) never win a
     step, and nothing is stored for them."""

@@ -50,7 +50,8 @@ from formation_control.core.options.checker_options import CheckerOptions
 from formation_control.core.control.separation import SeparationMonitor
 from formation_control.core.inputs.stamps import NS_PER_S, yaw_of
 from formation_control.nodes.plumbing.cdr_arrays import diagnostic_array_bytes
-from formation_control.nodes.plumbing.cdr_readers import (child_frame_id, frame_id, NotAMessage,
+from formation_control.nodes.plumbing.cdr_readers import (child_frame_id, frame_id,
+                                                          header_stamp, NotAMessage,
                                                           odometry_pose, twist_stamped)
 from formation_control.nodes.transforms.tf_listener import TfListener
 from formation_control.core.inputs.tf_buffer import robot_frame, TransformUnavailable
@@ -70,7 +71,6 @@ from formation_control.nodes.checker.robot_watch import (envelope_status, robot_
 from formation_control.core.reference.envelope import EnvelopeWatch
 from formation_control.core.topics import (DIAGNOSTICS_TOPIC, LEADER_CMD_TOPIC,
                                            LEADER_ODOM_TOPIC, REFERENCE_PATH_TOPIC)
-from formation_control.nodes.plumbing.messages import stamp_ns
 from formation_control.nodes.plumbing.declared_options import scenario_and_options, scenario_of
 from formation_control.nodes.plumbing.qos import LATCHED_QOS, qos_monitoring
 from formation_control.nodes.plumbing.runtime import run
@@ -118,8 +118,10 @@ class Checker(Node):
         self.commands = CommandJudge(self, self.robots, self.scenario.robot, self.tau,
                                      lambda: self.t0)
         self._watch_robots(followers)
+        # as CDR bytes: only its stamp counts (as message objects, its 400 poses took the
+        # process's executor and the GIL for 5-10 ms at t = 0)
         self.create_subscription(Path, REFERENCE_PATH_TOPIC, self._on_reference_path,
-                                 LATCHED_QOS)
+                                 LATCHED_QOS, raw=True)
         self.diag_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC, 10)
         self.promises = rearmed_promises(self.scenario)
         # the leader's goal x_d(t), where it is fixed (not replanned live, not a robot)
@@ -240,8 +242,10 @@ class Checker(Node):
         elif line is not None:        # rclpy: one severity per call site
             self.get_logger().info(line)
 
-    def _on_reference_path(self, msg: Path) -> None:
-        self.t0 = stamp_ns(msg.header.stamp) / NS_PER_S     # the leader's t = 0
+    def _on_reference_path(self, data: bytes) -> None:
+        stamp = header_stamp(data)
+        if stamp >= 0:                                       # readable
+            self.t0 = stamp / NS_PER_S                       # the leader's t = 0
 
     def _on_cmd_stamped(self, name: str, data: bytes) -> None:
         """A TwistStamped as CDR bytes (see nodes.plumbing.cdr_readers); bytes that are none
