@@ -118,8 +118,7 @@ class Checker(Node):
         self.commands = CommandJudge(self, self.robots, self.scenario.robot, self.tau,
                                      lambda: self.t0)
         self._watch_robots(followers)
-        # as CDR bytes: only its stamp counts (as message objects, its 400 poses took the
-        # process's executor and the GIL for 5-10 ms at t = 0)
+        # as CDR bytes, only its stamp read (400 message objects held the GIL at t = 0)
         self.create_subscription(Path, REFERENCE_PATH_TOPIC, self._on_reference_path,
                                  LATCHED_QOS, raw=True)
         self.diag_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC, 10)
