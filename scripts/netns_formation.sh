@@ -167,8 +167,15 @@ run_once() {   # run_once NAME LOSS -> DIR/NAME
             --ros-args "${COMMON[@]}" -p host_leader:=false -p host_checker:=false \
             -p "host_followers:=${HOSTED[h-1]}"
     done
+    # with loss, t = 0 waits 7 s after the leader sees every follower, not 2: what the leader
+    # cannot see is whether each robot host has matched its pose publisher, and a lost
+    # discovery message is repaired on the next heartbeat (3 s). With 2 s, one robot host in
+    # a run went its first 2.5 s without a leader pose, and its robots stood
+    local start_delay=2.0
+    "${FC_PY[@]}" positive "$loss" && start_delay=7.0
     in_ns "$GS" "$dir/logs/ground_station.log" ros2 run formation_control formation \
-        --ros-args "${COMMON[@]}" -p host_followers:=none -p "output:=$dir/bag" \
+        --ros-args "${COMMON[@]}" -p "start_delay:=$start_delay" \
+        -p host_followers:=none -p "output:=$dir/bag" \
         -p "summary_path:=$dir/checker_summary.json" -p "run_duration:=$DURATION" \
         -p wait_for_graph:=true -p "wait_for_nodes:=[checker, recorder]" \
         -p "ready_file:=$dir/logs/leader_started.json"
