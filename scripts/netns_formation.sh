@@ -171,8 +171,8 @@ run_once() {   # run_once NAME LOSS -> DIR/NAME
     # cannot see is whether each robot host has matched its pose publisher, and a lost
     # discovery message is repaired on the next heartbeat (3 s). With 2 s, one robot host in
     # a run went its first 2.5 s without a leader pose, and its robots stood
-    local start_delay=2.0
-    "${FC_PY[@]}" positive "$loss" && start_delay=7.0
+    local lossy=0 start_delay=2.0
+    "${FC_PY[@]}" positive "$loss" && lossy=1 && start_delay=7.0
     in_ns "$GS" "$dir/logs/ground_station.log" ros2 run formation_control formation \
         --ros-args "${COMMON[@]}" -p "start_delay:=$start_delay" \
         -p host_followers:=none -p "output:=$dir/bag" \
@@ -207,7 +207,7 @@ run_once() {   # run_once NAME LOSS -> DIR/NAME
         [ $status = 0 ] || break
         sleep 0.2
     done
-    "${FC_PY[@]}" positive "$loss" &&
+    [ $lossy = 1 ] &&
         dropped | sed "s/^/netns_formation: [$name] /"
     # robots first, then the ground station (the checker and the recorder see the last message)
     for ((i = 0; i < ${#PIDS[@]} - 1; i++)); do kill -TERM "${PIDS[$i]}" 2>/dev/null; done

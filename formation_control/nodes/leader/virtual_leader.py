@@ -222,11 +222,9 @@ class VirtualLeader(Node):
             return False
         self.waiting.clear('wait')
         self.start_time = self.last_time = now
-        if self.first_path is not None:           # built before t = 0, stamped now
-            self.outputs.publish_path(self.first_path, now.nanoseconds)
-            self.first_path = None
-        else:
-            self._publish_path(now.nanoseconds)
+        assert self.first_path is not None          # built before t = 0, stamped now
+        self.outputs.publish_path(self.first_path, now.nanoseconds)
+        self.first_path = None
         return True
 
     def _started(self, stamp_ns: int) -> None:
